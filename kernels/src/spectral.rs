@@ -1,0 +1,148 @@
+//! Spectral interpolation and Fourier transforms of quadrature sums.
+//!
+//! Both kernels evaluate `e^{±i m Δν x_q}` for many `m` and a few hundred
+//! nodes `x_q` by a rotation recurrence across the nodes (vectorisable),
+//! re-seeded with exact `sin_cos` every [`RESYNC`] modes so that rounding
+//! does not accumulate.
+
+use crate::error::check_len;
+use crate::{Complex64, Grid1, KernelError};
+
+/// Modes between exact re-seeds of the rotation recurrence.
+pub const RESYNC: usize = 32;
+
+/// Evaluate the trigonometric interpolant of a real function from its
+/// transform samples `spectrum[m] = F(m·π/L)` (`L` the half-width of `grid`),
+/// using modes `m = 0..=modes`:
+/// `f(x) = (1/2L) [F_0 + 2 Σ_{m=1}^{modes} Re(F_m e^{i m π x / L})]`.
+pub fn interpolate(
+    spectrum: &[Complex64],
+    grid: Grid1,
+    modes: usize,
+    xs: &[f64],
+    out: &mut [f64],
+) -> Result<(), KernelError> {
+    check_len("interpolation output", xs.len(), out.len())?;
+    if modes + 1 > spectrum.len() {
+        return Err(KernelError::LengthMismatch {
+            what: "interpolation spectrum (modes + 1)",
+            expected: modes + 1,
+            got: spectrum.len(),
+        });
+    }
+    let dnu = grid.frequency_step();
+    let q = xs.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
+    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
+    for (k, &x) in xs.iter().enumerate() {
+        let (s, c) = (dnu * x).sin_cos();
+        cr[k] = c;
+        ci[k] = s;
+    }
+    out.iter_mut().for_each(|o| *o = 0.5 * spectrum[0].re);
+    for (m, f) in spectrum.iter().enumerate().take(modes + 1).skip(1) {
+        if (m - 1) % RESYNC == 0 {
+            for (k, &x) in xs.iter().enumerate() {
+                let (s, c) = (m as f64 * dnu * x).sin_cos();
+                zr[k] = c;
+                zi[k] = s;
+            }
+        } else {
+            rotate(&mut zr, &mut zi, &cr, &ci);
+        }
+        let (fr, fi) = (f.re, f.im);
+        for k in 0..q {
+            out[k] += fr * zr[k] - fi * zi[k];
+        }
+    }
+    let scale = 1.0 / grid.half_width();
+    out.iter_mut().for_each(|o| *o *= scale);
+    Ok(())
+}
+
+/// `out[m] = Σ_q c_q e^{−i m·dnu·x_q}` for `m = 0..out.len()`: the Fourier
+/// transform, at `ν_m = m·dnu`, of a quadrature sum with nodes `xs` and
+/// weighted values `c_q = w_q f(x_q)`.
+pub fn quadrature_transform(
+    xs: &[f64],
+    cs: &[f64],
+    dnu: f64,
+    out: &mut [Complex64],
+) -> Result<(), KernelError> {
+    check_len("transform coefficients", xs.len(), cs.len())?;
+    let q = xs.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
+    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
+    for (k, &x) in xs.iter().enumerate() {
+        let (s, c) = (dnu * x).sin_cos();
+        cr[k] = c;
+        ci[k] = -s;
+    }
+    for (m, o) in out.iter_mut().enumerate() {
+        if m % RESYNC == 0 {
+            for (k, &x) in xs.iter().enumerate() {
+                let (s, c) = (m as f64 * dnu * x).sin_cos();
+                zr[k] = c;
+                zi[k] = -s;
+            }
+        } else {
+            rotate(&mut zr, &mut zi, &cr, &ci);
+        }
+        let (mut re, mut im) = (0.0, 0.0);
+        for k in 0..q {
+            re += cs[k] * zr[k];
+            im += cs[k] * zi[k];
+        }
+        *o = Complex64::new(re, im);
+    }
+    Ok(())
+}
+
+#[inline]
+fn rotate(zr: &mut [f64], zi: &mut [f64], cr: &[f64], ci: &[f64]) {
+    for k in 0..zr.len() {
+        let (a, b) = (zr[k], zi[k]);
+        zr[k] = a * cr[k] - b * ci[k];
+        zi[k] = a * ci[k] + b * cr[k];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{normal, oracle, GaussLegendre, Panels, SpectralPlanner};
+
+    #[test]
+    fn interpolant_reproduces_gaussian_off_grid() {
+        let var = 0.8;
+        let grid = Grid1::with_half_width(128, 10.0).unwrap();
+        let mut f: Vec<f64> = grid.points().iter().map(|&x| normal::pdf(x, var)).collect();
+        let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+        SpectralPlanner::new().forward(grid).process(&mut f, &mut spec).unwrap();
+        let xs: Vec<f64> = (0..57).map(|k| -3.1 + 0.1234 * k as f64).collect();
+        let mut out = vec![0.0; xs.len()];
+        interpolate(&spec, grid, 63, &xs, &mut out).unwrap();
+        for (x, v) in xs.iter().zip(&out) {
+            assert!((v - normal::pdf(*x, var)).abs() < 1e-14, "x = {x}");
+        }
+    }
+
+    #[test]
+    fn transform_matches_direct_sum_and_closed_form() {
+        // ∫_{−Δ}^{Δ} cos(νx) dx = 2 sin(νΔ)/ν; the sine part vanishes.
+        let delta = 1.7;
+        let gl = GaussLegendre::new(16).unwrap();
+        let p = Panels::new(-delta, delta, 8, &gl).unwrap();
+        let dnu = 0.37;
+        let mut out = vec![Complex64::new(0.0, 0.0); 60];
+        quadrature_transform(p.nodes(), p.weights(), dnu, &mut out).unwrap();
+        for (m, z) in out.iter().enumerate() {
+            let nu = m as f64 * dnu;
+            let exact = if m == 0 { 2.0 * delta } else { 2.0 * (nu * delta).sin() / nu };
+            assert!((z.re - exact).abs() < 1e-13, "m = {m}");
+            assert!(z.im.abs() < 1e-13);
+            let direct = oracle::direct_transform(p.nodes(), p.weights(), nu);
+            assert!((z - direct).norm() < 1e-13);
+        }
+    }
+}

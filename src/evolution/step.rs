@@ -1,0 +1,271 @@
+//! One step of the density evolution, `φ_{d−1} → φ_d`.
+//!
+//! With `q_d = ∫_{|x|≤Δ} φ_{d−1}`, `p = 1 − q_d`, `c_in = 1/(1 − p s)` and
+//! `c_out = (1 − s) c_in`, the filtered density is
+//! `φ^e = c_out φ_{d−1} + (c_in − c_out) φ_{d−1}·1_{|x|≤Δ}` and
+//! `φ_d(y) = ∫ φ^e(x) N(y − A x; Σw) dx`, whose transform is
+//! `Φ_d(ω) = exp(−Σw ω²/2) [c_out Φ_{d−1}(Aω) + (c_in − c_out) Ψ(Aω)]`,
+//! `Ψ(ν) = ∫_{−Δ}^{Δ} φ_{d−1}(x) e^{−iνx} dx`.
+//!
+//! * `Φ_{d−1}` comes from a real FFT of the grid samples (trapezoid rule,
+//!   spectrally accurate for the smooth `φ_{d−1}`). The new grid's
+//!   half-width is `|A|·L·r` (`r` a power of two, by zero padding), so
+//!   `Φ_{d−1}(Aω_m)` is exactly a sample of that FFT: no resampling.
+//! * `Ψ` (the only non-smooth piece) is integrated by composite
+//!   Gauss–Legendre panels on `[−Δ, Δ]`, with `φ_{d−1}` at the nodes from its
+//!   trigonometric interpolant. This keeps spectral accuracy at the cut,
+//!   where a plain grid sum is first order (DESIGN.md §3).
+//! * The Gaussian convolution is a product with the analytic characteristic
+//!   function, and one inverse real FFT gives `φ_d` on the new grid.
+
+use super::params::EvolutionParams;
+use crate::error::EtdeError;
+use etde_kernels::fft::{ForwardTransform, InverseTransform};
+use etde_kernels::{normal, spectral, Complex64, GaussLegendre, Grid1, Panels, SpectralPlanner};
+use std::f64::consts::PI;
+
+/// A 1-D density sampled on a grid, with its first two moments (carried by
+/// an exact recursion, not read off the grid).
+#[derive(Debug, Clone)]
+pub struct Density1 {
+    /// The grid.
+    pub grid: Grid1,
+    /// Samples `φ(x_k)`.
+    pub values: Vec<f64>,
+    /// `∫ x φ`.
+    pub mean: f64,
+    /// `∫ x² φ`.
+    pub second_moment: f64,
+}
+
+impl Density1 {
+    /// Variance `∫ x² φ − (∫ x φ)²`.
+    pub fn variance(&self) -> f64 {
+        self.second_moment - self.mean * self.mean
+    }
+}
+
+/// What one step needs besides the previous density.
+#[derive(Debug, Clone, Copy)]
+pub struct StepSpec {
+    /// Plant coefficient `A`.
+    pub a: f64,
+    /// Threshold `Δ_d > 0`.
+    pub delta: f64,
+    /// Delivery probability `s ∈ (0, 1]`.
+    pub delivery: f64,
+    /// The new grid must reach at least this half-width.
+    pub min_half_width: f64,
+}
+
+/// Diagnostics of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// `p_γ,d = P_{φ_{d−1}}(|x| > Δ_d)`.
+    pub p_event: f64,
+    /// Quadrature nodes on `[−Δ, Δ]`.
+    pub nodes: usize,
+    /// Retained modes of `φ_d`.
+    pub modes: usize,
+    /// Zero-padding factor `r` of the forward FFT.
+    pub padding: usize,
+}
+
+/// Reusable state for steps with one noise variance: plan cache, the
+/// Gauss–Legendre rule and work buffers.
+#[derive(Debug)]
+pub struct Stepper {
+    params: EvolutionParams,
+    noise_var: f64,
+    omega_cut: f64,
+    planner: SpectralPlanner,
+    rule: GaussLegendre,
+    padded: Vec<f64>,
+    spectrum: Vec<Complex64>,
+    psi: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+    phi_nodes: Vec<f64>,
+    coeffs: Vec<f64>,
+}
+
+impl Stepper {
+    /// A stepper for noise variance `noise_var > 0`.
+    pub fn new(params: EvolutionParams, noise_var: f64) -> Result<Self, EtdeError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            noise_var,
+            omega_cut: normal::band_limit(noise_var, params.band_eps),
+            planner: SpectralPlanner::new(),
+            rule: GaussLegendre::new(params.panel_nodes)?,
+            padded: Vec::new(),
+            spectrum: Vec::new(),
+            psi: Vec::new(),
+            scratch: Vec::new(),
+            phi_nodes: Vec::new(),
+            coeffs: Vec::new(),
+        })
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &EvolutionParams {
+        &self.params
+    }
+
+    /// Frequency beyond which every `φ_d`, `d ≥ 0`, has a transform below
+    /// `band_eps`.
+    pub fn omega_cut(&self) -> f64 {
+        self.omega_cut
+    }
+
+    /// The grid used for a density on `[−half_width, half_width)`.
+    pub fn grid_for(&self, half_width: f64) -> Result<Grid1, EtdeError> {
+        let modes = self.modes_for(half_width);
+        let want = (self.params.oversample * 2.0 * (modes as f64 + 1.0)).ceil() as usize;
+        let n = etde_kernels::next_smooth(want.max(self.params.min_points));
+        if n > self.params.max_points {
+            return Err(EtdeError::Numerics(format!(
+                "a grid of half-width {half_width:.4e} needs {n} points, more than numerics.max_points = {}; \
+                 lower thresholds.delays or raise numerics.max_points",
+                self.params.max_points
+            )));
+        }
+        Ok(Grid1::with_half_width(n, half_width)?)
+    }
+
+    fn modes_for(&self, half_width: f64) -> usize {
+        (self.omega_cut * half_width / PI).ceil() as usize
+    }
+
+    /// `φ_0 = N(0, Σw)` on a grid of the given half-width.
+    pub fn initial(&self, half_width: f64) -> Result<Density1, EtdeError> {
+        let grid = self.grid_for(half_width)?;
+        let values = grid.points().iter().map(|&x| normal::pdf(x, self.noise_var)).collect();
+        Ok(Density1 { grid, values, mean: 0.0, second_moment: self.noise_var })
+    }
+
+    /// Advance `prev = φ_{d−1}` to `φ_d`.
+    pub fn step(&mut self, prev: &Density1, spec: &StepSpec) -> Result<(Density1, StepReport), EtdeError> {
+        self.step_with_transforms(prev, spec, None)
+    }
+
+    /// As [`Self::step`], with pre-built transforms (for benchmarks that
+    /// hold plans fixed).
+    pub fn step_with_transforms(
+        &mut self,
+        prev: &Density1,
+        spec: &StepSpec,
+        plans: Option<(&ForwardTransform, &InverseTransform)>,
+    ) -> Result<(Density1, StepReport), EtdeError> {
+        let a = spec.a;
+        let l = prev.grid.half_width();
+        let n = prev.grid.n();
+        let h = prev.grid.h();
+
+        // Domain of the new grid: |A|·L·r, r a power of two.
+        let mut r = 1usize;
+        let base = a.abs() * l;
+        if a != 0.0 {
+            while base * (r as f64) < spec.min_half_width {
+                r *= 2;
+                if r > 1 << 20 {
+                    return Err(EtdeError::Numerics("domain padding factor above 2^20".into()));
+                }
+            }
+        }
+        let new_l = if a == 0.0 { spec.min_half_width } else { base * r as f64 };
+        let new_grid = match plans {
+            Some((_, inv)) => inv.grid(),
+            None => self.grid_for(new_l)?,
+        };
+        let new_l = new_grid.half_width();
+        let modes = self.modes_for(new_l).min(new_grid.n() / 2 - 1);
+
+        // Forward FFT of the zero-padded samples: Φ_{d−1}(π m / (rL)).
+        let padded_grid = Grid1::new(n * r, h)?;
+        self.padded.clear();
+        self.padded.resize(n * r, 0.0);
+        let off = (n * r - n) / 2;
+        self.padded[off..off + n].copy_from_slice(&prev.values);
+        self.spectrum.resize(padded_grid.spectrum_len(), Complex64::new(0.0, 0.0));
+        let owned_fwd;
+        let fwd = match plans {
+            Some((f, _)) if f.grid() == padded_grid => f,
+            _ => {
+                owned_fwd = self.planner.forward(padded_grid);
+                &owned_fwd
+            }
+        };
+        self.scratch.resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
+        fwd.process_with_scratch(&mut self.padded, &mut self.spectrum, &mut self.scratch)?;
+
+        // φ_{d−1} at Gauss–Legendre nodes on [−Δ, Δ] (clipped to the cell).
+        let de = spec.delta.min(l);
+        let kappa = self.omega_cut * (1.0 + a.abs());
+        let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
+        let quad = Panels::new(-de, de, panels, &self.rule)?;
+        let interp_modes = ((self.omega_cut * padded_grid.half_width() / PI).ceil() as usize)
+            .min(padded_grid.n() / 2 - 1);
+        self.phi_nodes.resize(quad.nodes().len(), 0.0);
+        spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
+        self.coeffs.clear();
+        self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
+        let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
+        for (&x, &c) in quad.nodes().iter().zip(&self.coeffs) {
+            q0 += c;
+            q1 += c * x;
+            q2 += c * x * x;
+        }
+        let p_event = (1.0 - q0).clamp(0.0, 1.0);
+        let s = spec.delivery;
+        let c_in = 1.0 / (1.0 - p_event * s);
+        let c_out = (1.0 - s) * c_in;
+        let c_diff = c_in - c_out;
+
+        // New transform on the new grid.
+        let psi_len = if a == 0.0 { 1 } else { modes + 1 };
+        self.psi.resize(psi_len, Complex64::new(0.0, 0.0));
+        spectral::quadrature_transform(quad.nodes(), &self.coeffs, padded_grid.frequency_step(), &mut self.psi)?;
+        let mut out_spec = vec![Complex64::new(0.0, 0.0); new_grid.spectrum_len()];
+        let dw = new_grid.frequency_step();
+        if a == 0.0 {
+            let total = c_out * self.spectrum[0].re + c_diff * self.psi[0].re;
+            for (m, z) in out_spec.iter_mut().enumerate().take(modes + 1) {
+                *z = Complex64::new(total * normal::char_fn(m as f64 * dw, self.noise_var), 0.0);
+            }
+        } else {
+            let f_len = padded_grid.n() / 2;
+            for m in 0..=modes {
+                let f = if m < f_len { self.spectrum[m] } else { Complex64::new(0.0, 0.0) };
+                let mut e = f * c_out + self.psi[m] * c_diff;
+                if a < 0.0 {
+                    e = e.conj();
+                }
+                out_spec[m] = e * normal::char_fn(m as f64 * dw, self.noise_var);
+            }
+        }
+        let mut values = vec![0.0; new_grid.n()];
+        let owned_inv;
+        let inv = match plans {
+            Some((_, i)) => i,
+            None => {
+                owned_inv = self.planner.inverse(new_grid);
+                &owned_inv
+            }
+        };
+        self.scratch.resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
+        inv.process_with_scratch(&mut out_spec, &mut values, &mut self.scratch)?;
+
+        // Exact moment recursion.
+        let m1e = c_out * prev.mean + c_diff * q1;
+        let m2e = c_out * prev.second_moment + c_diff * q2;
+        let next = Density1 {
+            grid: new_grid,
+            values,
+            mean: a * m1e,
+            second_moment: a * a * m2e + self.noise_var,
+        };
+        let report = StepReport { p_event, nodes: quad.nodes().len(), modes, padding: r };
+        Ok((next, report))
+    }
+}

@@ -1,0 +1,34 @@
+//! Every numerical tolerance and default accuracy setting of etde, in one
+//! place.
+
+/// Default Gauss–Legendre nodes per panel on the cut interval `[−Δ, Δ]`.
+pub const PANEL_NODES: usize = 16;
+
+/// Default phase (radians) that the fastest integrand oscillation may turn
+/// through on one panel. Sixteen nodes integrate `e^{iθ}` over `2π` of phase
+/// to about machine precision.
+pub const PANEL_PHASE: f64 = 2.0 * std::f64::consts::PI;
+
+/// Default half-width of each grid in standard deviations of the majorizing
+/// Gaussian `N(0, P̂_d)`: in 1-D the mass of `φ_d` beyond `c·√P̂_d` is at
+/// most `erfc(c/√2)` (Lemma 3), `2.3e-19` for `c = 9`.
+pub const DOMAIN_SIGMAS: f64 = 9.0;
+
+/// Default spectral cut: modes where the noise characteristic function
+/// `exp(−Σw ν²/2)` is below this are dropped.
+pub const BAND_EPS: f64 = 1e-18;
+
+/// Default oversampling of grid points over the retained modes (≥ 1). The
+/// evolution is exact at 1; more points only make the stored densities
+/// nicer to plot.
+pub const OVERSAMPLE: f64 = 2.0;
+
+/// Default smallest grid.
+pub const MIN_POINTS: usize = 64;
+
+/// Default largest grid; a step that would need more stops with an error.
+pub const MAX_POINTS: usize = 1 << 22;
+
+/// Accuracy the default settings are designed for (and tested at) on
+/// `p_event` and on the relative variance.
+pub const TARGET_ACCURACY: f64 = 1e-10;
