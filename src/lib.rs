@@ -1,6 +1,39 @@
-//! etde: event-triggered density evolution.
+//! # etde — event-triggered density evolution
+//!
+//! Control loops share a p-persistent CSMA network; each sensor sends when
+//! its prediction error leaves a ball of radius `Δ_d`, where `d` is the
+//! number of periods since the last delivered packet. etde propagates the
+//! predicted-error density `φ_d` through the non-event / event / idle
+//! states, with error estimates, and writes self-describing HDF5.
+//!
+//! ## Conventions
+//!
+//! * `d` = periods since the last delivery. `φ_0 = N(0, Σw)` is the
+//!   predicted error one period after a delivery; arrays indexed by `d`
+//!   hold `d = 0..=D` (densities, variances, `π(I,d)`) or `d = 1..=D`
+//!   (thresholds `Δ_d`, event probabilities `p_γ,d`), as each field says.
+//! * The event at delay `d` is `|x̃| > Δ_d` with `x̃ ~ φ_{d−1}`
+//!   (the mass *outside* the ball; DESIGN erratum b).
+//! * `s` is the probability that an event is delivered within its period;
+//!   with a fixed busy probability `p` and persistence `pα`, `s = pα(1 − p)`.
+//! * Densities have unit mass; units are those of the plant state (`x` in
+//!   "state", densities in "1/state", variances in "state²").
+//! * Fourier transforms are `F(ν) = ∫ f(x) e^{−iνx} dx`.
+//!
+//! ## Layout
+//!
+//! [`config`] parses and validates job files; [`evolution`] is the engine;
+//! [`markov`] the idle-state chain; [`io`] the HDF5 writer; [`commands`] and
+//! [`cli`] the commands. Numerical primitives live in the `etde-kernels`
+//! crate. Tolerances are in [`tolerances`].
+
+pub mod cli;
+pub mod commands;
+pub mod config;
 pub mod error;
 pub mod evolution;
+pub mod io;
 pub mod markov;
 pub mod tolerances;
+
 pub use error::EtdeError;

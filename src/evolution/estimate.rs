@@ -48,5 +48,11 @@ pub fn evolve_with_estimate(
         .zip(&fine.variance_predicted)
         .map(|(a, b)| ((a - b) / b).abs())
         .collect();
-    Ok((base, ErrorEstimate { p_event, variance_relative }))
+    Ok((
+        base,
+        ErrorEstimate {
+            p_event,
+            variance_relative,
+        },
+    ))
 }

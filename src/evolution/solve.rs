@@ -26,18 +26,30 @@ impl EvolutionProblem {
             return Err(invalid("system.A", self.a, "a finite number"));
         }
         if !(self.noise_var.is_finite() && self.noise_var > 0.0) {
-            return Err(invalid("system.noise_cov", self.noise_var, "a finite number > 0"));
+            return Err(invalid(
+                "system.noise_cov",
+                self.noise_var,
+                "a finite number > 0",
+            ));
         }
         if self.thresholds.is_empty() {
             return Err(invalid("thresholds.delays", 0, "an integer ≥ 1"));
         }
         for (i, &t) in self.thresholds.iter().enumerate() {
             if !(t.is_finite() && t > 0.0) {
-                return Err(invalid(&format!("thresholds.values[{i}] (Δ_{})", i + 1), t, "a finite number > 0"));
+                return Err(invalid(
+                    &format!("thresholds.values[{i}] (Δ_{})", i + 1),
+                    t,
+                    "a finite number > 0",
+                ));
             }
         }
         if !(self.delivery.is_finite() && self.delivery > 0.0 && self.delivery <= 1.0) {
-            return Err(invalid("delivery probability s", self.delivery, "a number in (0, 1]"));
+            return Err(invalid(
+                "delivery probability s",
+                self.delivery,
+                "a number in (0, 1]",
+            ));
         }
         Ok(())
     }
@@ -79,16 +91,25 @@ pub struct EvolutionResult {
 }
 
 /// Run the evolution.
-pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<EvolutionResult, EtdeError> {
+pub fn evolve(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
     let d_max = problem.delays();
     let bound = problem.variance_bound();
-    let need: Vec<f64> = bound.iter().map(|p| params.domain_sigmas * p.sqrt()).collect();
+    let need: Vec<f64> = bound
+        .iter()
+        .map(|p| params.domain_sigmas * p.sqrt())
+        .collect();
     let abs_a = problem.a.abs();
     // With |A| > 1 the grid grows by |A| per step; start wide enough that
     // no padding is needed later.
     let l0 = if abs_a > 1.0 {
-        need.iter().enumerate().map(|(d, l)| l / abs_a.powi(d as i32)).fold(need[0], f64::max)
+        need.iter()
+            .enumerate()
+            .map(|(d, l)| l / abs_a.powi(d as i32))
+            .fold(need[0], f64::max)
     } else {
         need[0]
     };
@@ -105,7 +126,13 @@ pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<Ev
             min_half_width: need[d],
         };
         let (next, report) = stepper.step(&densities[d - 1], &spec)?;
-        tracing::debug!(d, n = next.grid.n(), modes = report.modes, nodes = report.nodes, "step");
+        tracing::debug!(
+            d,
+            n = next.grid.n(),
+            modes = report.modes,
+            nodes = report.nodes,
+            "step"
+        );
         p_event.push(report.p_event);
         steps.push(report);
         densities.push(next);

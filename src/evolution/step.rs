@@ -140,12 +140,25 @@ impl Stepper {
     /// `φ_0 = N(0, Σw)` on a grid of the given half-width.
     pub fn initial(&self, half_width: f64) -> Result<Density1, EtdeError> {
         let grid = self.grid_for(half_width)?;
-        let values = grid.points().iter().map(|&x| normal::pdf(x, self.noise_var)).collect();
-        Ok(Density1 { grid, values, mean: 0.0, second_moment: self.noise_var })
+        let values = grid
+            .points()
+            .iter()
+            .map(|&x| normal::pdf(x, self.noise_var))
+            .collect();
+        Ok(Density1 {
+            grid,
+            values,
+            mean: 0.0,
+            second_moment: self.noise_var,
+        })
     }
 
     /// Advance `prev = φ_{d−1}` to `φ_d`.
-    pub fn step(&mut self, prev: &Density1, spec: &StepSpec) -> Result<(Density1, StepReport), EtdeError> {
+    pub fn step(
+        &mut self,
+        prev: &Density1,
+        spec: &StepSpec,
+    ) -> Result<(Density1, StepReport), EtdeError> {
         self.step_with_transforms(prev, spec, None)
     }
 
@@ -169,11 +182,17 @@ impl Stepper {
             while base * (r as f64) < spec.min_half_width {
                 r *= 2;
                 if r > 1 << 20 {
-                    return Err(EtdeError::Numerics("domain padding factor above 2^20".into()));
+                    return Err(EtdeError::Numerics(
+                        "domain padding factor above 2^20".into(),
+                    ));
                 }
             }
         }
-        let new_l = if a == 0.0 { spec.min_half_width } else { base * r as f64 };
+        let new_l = if a == 0.0 {
+            spec.min_half_width
+        } else {
+            base * r as f64
+        };
         let new_grid = match plans {
             Some((_, inv)) => inv.grid(),
             None => self.grid_for(new_l)?,
@@ -187,7 +206,8 @@ impl Stepper {
         self.padded.resize(n * r, 0.0);
         let off = (n * r - n) / 2;
         self.padded[off..off + n].copy_from_slice(&prev.values);
-        self.spectrum.resize(padded_grid.spectrum_len(), Complex64::new(0.0, 0.0));
+        self.spectrum
+            .resize(padded_grid.spectrum_len(), Complex64::new(0.0, 0.0));
         let owned_fwd;
         let fwd = match plans {
             Some((f, _)) if f.grid() == padded_grid => f,
@@ -196,20 +216,34 @@ impl Stepper {
                 &owned_fwd
             }
         };
-        self.scratch.resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
+        self.scratch
+            .resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
         fwd.process_with_scratch(&mut self.padded, &mut self.spectrum, &mut self.scratch)?;
 
         // φ_{d−1} at Gauss–Legendre nodes on [−Δ, Δ] (clipped to the cell).
         let de = spec.delta.min(l);
         let kappa = self.omega_cut * (1.0 + a.abs());
-        let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
+        let panels = ((2.0 * de * kappa) / self.params.panel_phase)
+            .ceil()
+            .max(1.0) as usize;
         let quad = Panels::new(-de, de, panels, &self.rule)?;
         let interp_modes = ((self.omega_cut * padded_grid.half_width() / PI).ceil() as usize)
             .min(padded_grid.n() / 2 - 1);
         self.phi_nodes.resize(quad.nodes().len(), 0.0);
-        spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
+        spectral::interpolate(
+            &self.spectrum,
+            padded_grid,
+            interp_modes,
+            quad.nodes(),
+            &mut self.phi_nodes,
+        )?;
         self.coeffs.clear();
-        self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
+        self.coeffs.extend(
+            quad.weights()
+                .iter()
+                .zip(&self.phi_nodes)
+                .map(|(w, f)| w * f),
+        );
         let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
         for (&x, &c) in quad.nodes().iter().zip(&self.coeffs) {
             q0 += c;
@@ -225,7 +259,12 @@ impl Stepper {
         // New transform on the new grid.
         let psi_len = if a == 0.0 { 1 } else { modes + 1 };
         self.psi.resize(psi_len, Complex64::new(0.0, 0.0));
-        spectral::quadrature_transform(quad.nodes(), &self.coeffs, padded_grid.frequency_step(), &mut self.psi)?;
+        spectral::quadrature_transform(
+            quad.nodes(),
+            &self.coeffs,
+            padded_grid.frequency_step(),
+            &mut self.psi,
+        )?;
         let mut out_spec = vec![Complex64::new(0.0, 0.0); new_grid.spectrum_len()];
         let dw = new_grid.frequency_step();
         if a == 0.0 {
@@ -236,7 +275,11 @@ impl Stepper {
         } else {
             let f_len = padded_grid.n() / 2;
             for m in 0..=modes {
-                let f = if m < f_len { self.spectrum[m] } else { Complex64::new(0.0, 0.0) };
+                let f = if m < f_len {
+                    self.spectrum[m]
+                } else {
+                    Complex64::new(0.0, 0.0)
+                };
                 let mut e = f * c_out + self.psi[m] * c_diff;
                 if a < 0.0 {
                     e = e.conj();
@@ -253,7 +296,8 @@ impl Stepper {
                 &owned_inv
             }
         };
-        self.scratch.resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
+        self.scratch
+            .resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
         inv.process_with_scratch(&mut out_spec, &mut values, &mut self.scratch)?;
 
         // Exact moment recursion.
@@ -265,7 +309,12 @@ impl Stepper {
             mean: a * m1e,
             second_moment: a * a * m2e + self.noise_var,
         };
-        let report = StepReport { p_event, nodes: quad.nodes().len(), modes, padding: r };
+        let report = StepReport {
+            p_event,
+            nodes: quad.nodes().len(),
+            modes,
+            padding: r,
+        };
         Ok((next, report))
     }
 }

@@ -1,0 +1,148 @@
+//! Command-line interface (`etde <command> [job.toml] [-o out.h5]`).
+
+use crate::config;
+use crate::error::EtdeError;
+use crate::io::{print_evolve_table, write_evolve, H5Writer};
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
+
+/// etde: event-triggered density evolution over shared CSMA networks.
+#[derive(Debug, Parser)]
+#[command(name = "etde", version, about, long_about = None)]
+pub struct Cli {
+    /// Print only errors (no table, no notes).
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Job file and output path, shared by all commands.
+#[derive(Debug, Args)]
+pub struct JobArgs {
+    /// Job file (TOML). Without it the command runs its built-in default.
+    pub job: Option<PathBuf>,
+    /// Output HDF5 file [default: <job stem>.h5 in the current folder].
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Density evolution for given thresholds Δ_d and a fixed delivery or busy probability.
+    Evolve(JobArgs),
+    /// Threshold synthesis from target event probabilities (planned).
+    Thresholds(JobArgs),
+    /// CDF majorization against the Gaussian bound (planned).
+    Majorize(JobArgs),
+    /// Stability region sweep over (p_event, persistence) (planned).
+    Region(JobArgs),
+    /// Monte Carlo simulation of the real network (planned).
+    Simulate(JobArgs),
+    /// Parameter sweeps (planned).
+    Batch(JobArgs),
+    /// Merge sweep shards (planned).
+    Merge(JobArgs),
+}
+
+/// Exit status for an error: 2 for bad input, 1 for anything else.
+pub fn exit_code(e: &EtdeError) -> i32 {
+    match e {
+        EtdeError::ReadJob { .. }
+        | EtdeError::Parse(_)
+        | EtdeError::Invalid { .. }
+        | EtdeError::Missing { .. }
+        | EtdeError::Unsupported(_) => 2,
+        _ => 1,
+    }
+}
+
+fn load(
+    args: &JobArgs,
+    default_name: &str,
+    default_text: &str,
+    what: &str,
+    quiet: bool,
+) -> Result<(String, String), EtdeError> {
+    match &args.job {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|source| EtdeError::ReadJob {
+                path: p.display().to_string(),
+                source,
+            })?;
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "etde".into());
+            Ok((text, stem))
+        }
+        None => {
+            if !quiet {
+                eprintln!("no job file given: running the built-in default, {what} (data/{default_name}.toml)");
+            }
+            Ok((default_text.to_string(), default_name.to_string()))
+        }
+    }
+}
+
+fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
+    args.output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")))
+}
+
+/// Run the CLI; returns the process exit code.
+pub fn run(cli: Cli) -> Result<(), EtdeError> {
+    match cli.command {
+        Command::Evolve(args) => evolve(&args, cli.quiet),
+        Command::Thresholds(_) => Err(planned("thresholds")),
+        Command::Majorize(_) => Err(planned("majorize")),
+        Command::Region(_) => Err(planned("region")),
+        Command::Simulate(_) => Err(planned("simulate")),
+        Command::Batch(_) => Err(planned("batch")),
+        Command::Merge(_) => Err(planned("merge")),
+    }
+}
+
+fn planned(cmd: &str) -> EtdeError {
+    EtdeError::Unsupported(format!(
+        "`etde {cmd}` is planned but not built yet; `etde evolve` works"
+    ))
+}
+
+fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
+    let (text, stem) = load(
+        args,
+        "majorization_example",
+        config::MAJORIZATION_EXAMPLE,
+        "the paper's majorization example (A = 2, noise_cov = 1, Delta_d = 1, persistence 1, busy 0.6, D = 6)",
+        quiet,
+    )?;
+    // Validate everything before touching the output.
+    let job = config::evolve_job(&config::parse(&text)?)?;
+    let out_path = output_path(args, &stem);
+    let writer = H5Writer::create(&out_path, "evolve", &text)?;
+    let t0 = std::time::Instant::now();
+    let out = crate::commands::run_evolve(job)?;
+    tracing::info!(
+        elapsed_ms = t0.elapsed().as_secs_f64() * 1e3,
+        "evolution done"
+    );
+    write_evolve(&writer, &out)?;
+    let path = writer.finish()?;
+    if !quiet {
+        let stdout = std::io::stdout();
+        print_evolve_table(&out, stdout.lock()).map_err(|e| EtdeError::Output {
+            path: "stdout".into(),
+            msg: e.to_string(),
+        })?;
+        println!("wrote {}", display(&path));
+    }
+    Ok(())
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
+}

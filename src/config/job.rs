@@ -1,0 +1,147 @@
+//! The job file as written (TOML), before validation. Unknown keys are
+//! errors. Key names follow the interface contract (DESIGN.md §5).
+
+use serde::Deserialize;
+
+/// A number or a matrix given as rows.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ScalarOrMatrix {
+    /// A number.
+    Scalar(f64),
+    /// Rows of a matrix.
+    Matrix(Vec<Vec<f64>>),
+}
+
+/// A number or a list of numbers.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ScalarOrList {
+    /// One number.
+    Scalar(f64),
+    /// A list.
+    List(Vec<f64>),
+}
+
+/// The whole job file.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JobFile {
+    /// One loop (or `network.nodes` identical loops).
+    pub system: Option<SystemSpec>,
+    /// Heterogeneous loops, one table each.
+    pub systems: Option<Vec<SystemSpec>>,
+    /// The network.
+    pub network: Option<NetworkSpec>,
+    /// Target event probabilities (for `thresholds`).
+    pub policy: Option<PolicySpec>,
+    /// Given thresholds.
+    pub thresholds: Option<ThresholdSpec>,
+    /// Monte Carlo settings (for `simulate`).
+    pub simulate: Option<SimulateSpec>,
+    /// Accuracy settings of the numerics.
+    pub numerics: Option<NumericsSpec>,
+}
+
+/// `[system]` or one `[[systems]]` table.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSpec {
+    /// Plant matrix `A`.
+    #[serde(rename = "A")]
+    pub a: Option<ScalarOrMatrix>,
+    /// Noise covariance `Σw`.
+    pub noise_cov: Option<ScalarOrMatrix>,
+    /// Input matrix `B` (simulation only).
+    #[serde(rename = "B")]
+    pub b: Option<ScalarOrMatrix>,
+    /// Per-loop policy (heterogeneous networks).
+    pub policy: Option<PolicySpec>,
+    /// Per-loop thresholds (heterogeneous networks).
+    pub thresholds: Option<ThresholdSpec>,
+}
+
+/// `[network]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSpec {
+    /// `M`.
+    pub nodes: Option<i64>,
+    /// `pα` or one per attempt.
+    pub persistence: Option<ScalarOrList>,
+    /// `R`.
+    pub attempts: Option<i64>,
+    /// `"bianchi"` or `"exact"`.
+    pub model: Option<String>,
+    /// Fixed busy probability `p`.
+    pub busy: Option<f64>,
+    /// Fixed delivery probability `s`.
+    pub delivery: Option<f64>,
+}
+
+/// `[policy]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PolicySpec {
+    /// constant | additive | exponential | table.
+    pub kind: String,
+    /// `p_γ` (constant), `p_γ,1` (additive, exponential) or the table.
+    pub p_event: Option<ScalarOrList>,
+    /// Additive increment ratio.
+    pub eta: Option<f64>,
+    /// Exponential factor.
+    pub mu: Option<f64>,
+    /// `D` for the policy.
+    pub delays: Option<i64>,
+}
+
+/// `[thresholds]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ThresholdSpec {
+    /// `Δ_1..`; the last value repeats up to `delays`.
+    pub values: Option<Vec<f64>>,
+    /// `D`.
+    pub delays: Option<i64>,
+}
+
+/// `[simulate]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateSpec {
+    /// Periods per replication.
+    pub periods: Option<i64>,
+    /// Periods discarded at the start.
+    pub warmup: Option<i64>,
+    /// Independent networks.
+    pub replications: Option<i64>,
+    /// Seed.
+    pub seed: Option<i64>,
+    /// State traces kept.
+    pub traces: Option<i64>,
+}
+
+/// `[numerics]`: accuracy settings (defaults in `etde::tolerances`).
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSpec {
+    /// Gauss–Legendre nodes per panel.
+    pub panel_nodes: Option<i64>,
+    /// Phase per panel (radians).
+    pub panel_phase: Option<f64>,
+    /// Grid half-width in standard deviations of the bound.
+    pub domain_sigmas: Option<f64>,
+    /// Spectral cut.
+    pub band_eps: Option<f64>,
+    /// Grid oversampling.
+    pub oversample: Option<f64>,
+    /// Smallest grid.
+    pub min_points: Option<i64>,
+    /// Largest grid.
+    pub max_points: Option<i64>,
+}
+
+/// Parse TOML text into a [`JobFile`]; errors keep the parser's line and key.
+pub fn parse(text: &str) -> Result<JobFile, crate::EtdeError> {
+    toml::from_str(text).map_err(|e| crate::EtdeError::Parse(e.to_string()))
+}

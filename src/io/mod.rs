@@ -1,0 +1,7 @@
+//! Output: HDF5 (one writer) and the evolve result layout.
+
+mod evolve_out;
+mod h5;
+
+pub use evolve_out::{print_evolve_table, write_evolve, EvolveOutput};
+pub use h5::H5Writer;
