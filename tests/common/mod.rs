@@ -1,0 +1,75 @@
+//! Shared helpers of the integration tests: the reference table and an
+//! independent oracle.
+#![allow(dead_code, unreachable_pub, missing_docs)]
+
+use etde_kernels::{normal, GaussLegendre, Panels};
+
+/// The public reference table (`data/reference/public.toml`).
+pub fn reference() -> toml::Table {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/reference/public.toml"))
+        .expect("reference table");
+    text.parse::<toml::Table>().expect("valid TOML")
+}
+
+pub fn floats(t: &toml::Table, section: &str, key: &str) -> Vec<f64> {
+    t[section][key].as_array().unwrap().iter().map(|v| v.as_float().unwrap()).collect()
+}
+
+/// Slow, independent oracle: Nyström quadrature in real space. Each `φ_d` is
+/// represented by its values at composite Gauss–Legendre nodes on
+/// `[−L_d, L_d]` whose panel edges sit on `±Δ_{d+1}`, and
+/// `φ_d(y) = Σ_j w_j φ^e(x_j) N(y − A x_j; Σw)` is evaluated directly
+/// (O(N²) per step). No FFT, no grid, no interpolation: a different method
+/// from the engine. Returns `(p_event[d = 1..D], variance[d = 0..D])`.
+pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -> (Vec<f64>, Vec<f64>) {
+    let gl = GaussLegendre::new(16).unwrap();
+    let mut bound = var;
+    let make_nodes = |half: f64, cut: f64, width: f64| -> (Vec<f64>, Vec<f64>) {
+        let mut xs = Vec::new();
+        let mut ws = Vec::new();
+        let cut = cut.min(half * 0.999);
+        for (lo, hi) in [(-half, -cut), (-cut, cut), (cut, half)] {
+            let panels = ((hi - lo) / width).ceil().max(1.0) as usize;
+            let p = Panels::new(lo, hi, panels, &gl).unwrap();
+            xs.extend_from_slice(p.nodes());
+            ws.extend_from_slice(p.weights());
+        }
+        (xs, ws)
+    };
+    // Panel width: the integrand x ↦ N(y − A x) varies on the scale σ/|A|.
+    let width = (var.sqrt() / a.abs().max(1.0)) * 16.0 / nodes_per_sigma;
+    let (mut xs, mut ws) = make_nodes(12.0 * bound.sqrt(), deltas[0], width);
+    let mut phi: Vec<f64> = xs.iter().map(|&x| normal::pdf(x, var)).collect();
+    let mut p_event = Vec::new();
+    let mut variance = vec![var];
+    for (d, &delta) in deltas.iter().enumerate() {
+        let mut outside = 0.0;
+        for ((x, w), f) in xs.iter().zip(&ws).zip(&phi) {
+            if x.abs() > delta {
+                outside += w * f;
+            }
+        }
+        p_event.push(outside);
+        let norm = 1.0 - outside * s;
+        let filt: Vec<f64> = xs
+            .iter()
+            .zip(&phi)
+            .map(|(x, f)| if x.abs() <= delta { f / norm } else { f * (1.0 - s) / norm })
+            .collect();
+        let m2: f64 = xs.iter().zip(&ws).zip(&filt).map(|((x, w), f)| w * f * x * x).sum();
+        variance.push(a * a * m2 + var);
+        bound = a * a * bound + var;
+        let next_cut = deltas.get(d + 1).copied().unwrap_or(1.0);
+        let (nx, nw) = make_nodes(12.0 * bound.sqrt(), next_cut, width);
+        let next: Vec<f64> = nx
+            .iter()
+            .map(|&y| {
+                xs.iter().zip(&ws).zip(&filt).map(|((x, w), f)| w * f * normal::pdf(y - a * x, var)).sum()
+            })
+            .collect();
+        xs = nx;
+        ws = nw;
+        phi = next;
+    }
+    (p_event, variance)
+}
