@@ -6,13 +6,21 @@ use etde_kernels::{normal, GaussLegendre, Panels};
 
 /// The public reference table (`data/reference/public.toml`).
 pub fn reference() -> toml::Table {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/reference/public.toml"))
-        .expect("reference table");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/reference/public.toml"
+    ))
+    .expect("reference table");
     text.parse::<toml::Table>().expect("valid TOML")
 }
 
 pub fn floats(t: &toml::Table, section: &str, key: &str) -> Vec<f64> {
-    t[section][key].as_array().unwrap().iter().map(|v| v.as_float().unwrap()).collect()
+    t[section][key]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect()
 }
 
 /// Slow, independent oracle: Nyström quadrature in real space. Each `φ_d` is
@@ -21,7 +29,13 @@ pub fn floats(t: &toml::Table, section: &str, key: &str) -> Vec<f64> {
 /// `φ_d(y) = Σ_j w_j φ^e(x_j) N(y − A x_j; Σw)` is evaluated directly
 /// (O(N²) per step). No FFT, no grid, no interpolation: a different method
 /// from the engine. Returns `(p_event[d = 1..D], variance[d = 0..D])`.
-pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -> (Vec<f64>, Vec<f64>) {
+pub fn nystrom(
+    a: f64,
+    var: f64,
+    deltas: &[f64],
+    s: f64,
+    nodes_per_sigma: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let gl = GaussLegendre::new(16).unwrap();
     let mut bound = var;
     let make_nodes = |half: f64, cut: f64, width: f64| -> (Vec<f64>, Vec<f64>) {
@@ -54,9 +68,20 @@ pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -
         let filt: Vec<f64> = xs
             .iter()
             .zip(&phi)
-            .map(|(x, f)| if x.abs() <= delta { f / norm } else { f * (1.0 - s) / norm })
+            .map(|(x, f)| {
+                if x.abs() <= delta {
+                    f / norm
+                } else {
+                    f * (1.0 - s) / norm
+                }
+            })
             .collect();
-        let m2: f64 = xs.iter().zip(&ws).zip(&filt).map(|((x, w), f)| w * f * x * x).sum();
+        let m2: f64 = xs
+            .iter()
+            .zip(&ws)
+            .zip(&filt)
+            .map(|((x, w), f)| w * f * x * x)
+            .sum();
         variance.push(a * a * m2 + var);
         bound = a * a * bound + var;
         let next_cut = deltas.get(d + 1).copied().unwrap_or(1.0);
@@ -64,7 +89,11 @@ pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -
         let next: Vec<f64> = nx
             .iter()
             .map(|&y| {
-                xs.iter().zip(&ws).zip(&filt).map(|((x, w), f)| w * f * normal::pdf(y - a * x, var)).sum()
+                xs.iter()
+                    .zip(&ws)
+                    .zip(&filt)
+                    .map(|((x, w), f)| w * f * normal::pdf(y - a * x, var))
+                    .sum()
             })
             .collect();
         xs = nx;

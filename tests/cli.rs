@@ -1,0 +1,231 @@
+//! `etde evolve` end to end: the default run, job files, the HDF5 layout,
+//! and bad input (clear error naming the key, non-zero exit, no output).
+
+use std::path::Path;
+use std::process::Command;
+
+fn etde(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_etde"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run etde");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn read_attr(loc: &hdf5::Location, name: &str) -> String {
+    let a = loc
+        .attr(name)
+        .unwrap_or_else(|_| panic!("attribute {name}"));
+    a.read_scalar::<hdf5::types::VarLenUnicode>()
+        .unwrap()
+        .as_str()
+        .to_string()
+}
+
+#[test]
+fn default_run_writes_the_documented_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, stdout, stderr) = etde(dir.path(), &["evolve"]);
+    assert_eq!(code, 0, "stderr: {stderr}");
+    assert!(
+        stderr.contains("built-in default"),
+        "must say it runs the default: {stderr}"
+    );
+    assert!(
+        stdout.contains("p_event") && stdout.contains("0.317310507862914"),
+        "{stdout}"
+    );
+    assert_eq!(
+        files_in(dir.path()),
+        vec!["majorization_example.h5".to_string()]
+    );
+    let f = hdf5::File::open(dir.path().join("majorization_example.h5")).unwrap();
+    assert!(read_attr(&f, "job_toml").contains("busy = 0.6"));
+    assert_eq!(read_attr(&f, "etde_version"), env!("CARGO_PKG_VERSION"));
+    for (name, len) in [
+        ("evolution/p_event", 6),
+        ("evolution/p_event_error_estimate", 6),
+        ("evolution/variance_predicted", 7),
+        ("evolution/variance_predicted_error_estimate", 7),
+        ("evolution/variance_bound", 7),
+        ("evolution/mass_outside_grid_bound", 7),
+        ("markov/pi_idle", 7),
+        ("thresholds/delta", 6),
+        ("network/delivery", 1),
+        ("network/busy", 1),
+        ("network/reliability", 1),
+    ] {
+        let ds = f.dataset(name).unwrap_or_else(|_| panic!("{name}"));
+        assert_eq!(ds.shape(), vec![len], "{name}");
+        assert!(!read_attr(&ds, "units").is_empty(), "{name} units");
+        assert!(
+            !read_attr(&ds, "description").is_empty(),
+            "{name} description"
+        );
+    }
+    let p: Vec<f64> = f.dataset("evolution/p_event").unwrap().read_raw().unwrap();
+    assert!((p[0] - 0.317_310_507_862_914_15).abs() < 1e-10);
+    let pi: Vec<f64> = f.dataset("markov/pi_idle").unwrap().read_raw().unwrap();
+    let tail: f64 = f
+        .dataset("markov/tail_mass")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    assert!((pi.iter().sum::<f64>() + tail - 1.0).abs() < 1e-14);
+    for d in 0..=6 {
+        let x: Vec<f64> = f
+            .dataset(&format!("density/d_{d}/x"))
+            .unwrap()
+            .read_raw()
+            .unwrap();
+        let phi: Vec<f64> = f
+            .dataset(&format!("density/d_{d}/phi"))
+            .unwrap()
+            .read_raw()
+            .unwrap();
+        assert_eq!(x.len(), phi.len());
+        let h = x[1] - x[0];
+        let mass: f64 = phi.iter().sum::<f64>() * h;
+        assert!((mass - 1.0).abs() < 1e-12, "d = {d}: mass {mass}");
+        if d >= 1 {
+            let ev: Vec<f64> = f
+                .dataset(&format!("density/d_{d}/phi_event"))
+                .unwrap()
+                .read_raw()
+                .unwrap();
+            assert_eq!(
+                ev.len(),
+                f.dataset(&format!("density/d_{d}/x_cut")).unwrap().size()
+            );
+        }
+    }
+}
+
+#[test]
+fn job_file_with_output_path() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("neg.toml"),
+        "[system]\nA = -0.8\nnoise_cov = 2.0\n[network]\ndelivery = 0.7\n[thresholds]\nvalues = [0.5, 1.0, 1.5]\ndelays = 5\n",
+    )
+    .unwrap();
+    let (code, stdout, stderr) = etde(dir.path(), &["evolve", "neg.toml", "-o", "res.h5"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(!stderr.contains("built-in default"));
+    assert!(stdout.contains("D = 5"));
+    let f = hdf5::File::open(dir.path().join("res.h5")).unwrap();
+    let delta: Vec<f64> = f.dataset("thresholds/delta").unwrap().read_raw().unwrap();
+    assert_eq!(delta, vec![0.5, 1.0, 1.5, 1.5, 1.5]);
+    assert!(
+        f.dataset("network/busy").is_err(),
+        "no busy dataset when delivery is given"
+    );
+}
+
+/// Each bad job: (file text, words the error must contain).
+const BAD: &[(&str, &[&str])] = &[
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\nfoo = 3\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["unknown field", "foo"]),
+    ("[sytem]\nA = 2.0\n", &["unknown field", "sytem"]),
+    ("[system]\nA = 2.0\nnoise_cov = 0.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["system.noise_cov", "> 0"]),
+    ("[system]\nA = 2.0\nnoise_cov = -1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["system.noise_cov"]),
+    ("[system]\nA = nan\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["system.A", "finite"]),
+    ("[system]\nA = inf\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["system.A"]),
+    ("[system]\nA = 1.0\nnoise_cov = nan\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["system.noise_cov"]),
+    ("[system]\nA = [[1.0, 2.0]]\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n", &["system.A", "square"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = 1.0\npersistence = 1.0\n[thresholds]\nvalues = [1.0]\n", &["network.busy", "[0, 1)"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = -0.1\npersistence = 1.0\n[thresholds]\nvalues = [1.0]\n", &["network.busy"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = 0.5\npersistence = 0.0\n[thresholds]\nvalues = [1.0]\n", &["network.persistence", "(0, 1]"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = 0.5\npersistence = 1.5\n[thresholds]\nvalues = [1.0]\n", &["network.persistence"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = 0.5\n[thresholds]\nvalues = [1.0]\n", &["network.persistence", "missing"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.5\n[thresholds]\nvalues = [1.0]\n", &["network.delivery", "(0, 1]"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\nbusy = 0.6\n[thresholds]\nvalues = [1.0]\n", &["network.busy", "not both"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [0.0]\n", &["thresholds.values[0]", "> 0"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0, -2.0]\n", &["thresholds.values[1]"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\ndelays = 0\n", &["thresholds.delays", "1..="]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0, 2.0, 3.0]\ndelays = 2\n", &["thresholds.values", "at most delays"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nnodes = 5\nattempts = 10\npersistence = 0.4\n[thresholds]\nvalues = [1.0]\n", &["not yet supported", "fixed point"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n", &["thresholds", "missing"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n[numerics]\npanel_nodes = 1\n", &["numerics.panel_nodes"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network\ndelivery = 0.4\n", &["not valid", "line"]),
+    ("[system]\nA = \"two\"\nnoise_cov = 1.0\n", &["not valid"]),
+];
+
+#[test]
+fn bad_input_is_rejected_with_the_key_and_nothing_is_written() {
+    for (i, (text, words)) in BAD.iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("job.toml"), text).unwrap();
+        let (code, _, stderr) = etde(dir.path(), &["evolve", "job.toml", "-o", "out.h5"]);
+        assert_eq!(code, 2, "case {i}: exit code {code}, stderr {stderr}");
+        for w in *words {
+            assert!(
+                stderr.contains(w),
+                "case {i}: error must mention {w:?}: {stderr}"
+            );
+        }
+        assert_eq!(
+            files_in(dir.path()),
+            vec!["job.toml".to_string()],
+            "case {i}: something was written"
+        );
+    }
+}
+
+#[test]
+fn missing_job_file_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, stderr) = etde(dir.path(), &["evolve", "nope.toml"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("nope.toml"), "{stderr}");
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
+fn unwritable_output_is_an_error_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, stderr) = etde(dir.path(), &["evolve", "-o", "no/such/folder/out.h5"]);
+    assert_ne!(code, 0);
+    assert!(
+        stderr.contains("cannot write output") && stderr.contains("out.h5"),
+        "{stderr}"
+    );
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
+fn planned_commands_say_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, stderr) = etde(dir.path(), &["thresholds"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("not built yet"), "{stderr}");
+}
+
+#[test]
+fn failure_during_the_computation_leaves_no_partial_file() {
+    // Valid input whose grid would exceed numerics.max_points: the writer is
+    // already open when the engine fails, and its temporary file must go.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("big.toml"),
+        "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\ndelays = 6\n[numerics]\nmax_points = 600\n",
+    )
+    .unwrap();
+    let (code, _, stderr) = etde(dir.path(), &["evolve", "big.toml"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("numerics.max_points"), "{stderr}");
+    assert_eq!(files_in(dir.path()), vec!["big.toml".to_string()]);
+}
