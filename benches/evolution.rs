@@ -1,1 +1,81 @@
-fn main() {}
+#![allow(missing_docs)]
+//! Benchmarks: one evolution step beside the bare real-FFT pair of the same
+//! length (same run), and the whole default `evolve` job.
+//! Run: `cargo bench --bench evolution`; numbers in `benches/README.md`.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use etde::evolution::{evolve, EvolutionParams, EvolutionProblem, StepSpec, Stepper};
+use realfft::RealFftPlanner;
+use std::hint::black_box;
+use std::time::Duration;
+
+fn step_vs_fft_pair(c: &mut Criterion) {
+    let mut g = c.benchmark_group("step");
+    g.measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1));
+    for log2n in [12u32, 14, 16] {
+        let n = 1usize << log2n;
+        // The default example's step d = 2 (A = 2, Δ = 1, s = 0.4), with both
+        // grids forced to n points.
+        let params = EvolutionParams {
+            min_points: n,
+            ..Default::default()
+        };
+        let pb = EvolutionProblem {
+            a: 2.0,
+            noise_var: 1.0,
+            thresholds: vec![1.0; 2],
+            delivery: 0.4,
+        };
+        let res = evolve(&pb, &params).expect("evolve");
+        let prev = res.densities[1].clone();
+        assert_eq!(prev.grid.n(), n);
+        let spec = StepSpec {
+            a: 2.0,
+            delta: 1.0,
+            delivery: 0.4,
+            min_half_width: params.domain_sigmas * res.variance_bound[2].sqrt(),
+        };
+        let mut stepper = Stepper::new(params, 1.0).expect("stepper");
+        let (next, report) = stepper.step(&prev, &spec).expect("step");
+        assert_eq!((next.grid.n(), report.padding), (n, 1));
+        g.bench_with_input(BenchmarkId::new("evolution_step", n), &n, |b, _| {
+            b.iter(|| black_box(stepper.step(black_box(&prev), &spec).expect("step")))
+        });
+
+        let mut planner = RealFftPlanner::<f64>::new();
+        let r2c = planner.plan_fft_forward(n);
+        let c2r = planner.plan_fft_inverse(n);
+        let mut x = prev.values.clone();
+        let mut spec_buf = r2c.make_output_vec();
+        let mut scratch = r2c.make_scratch_vec();
+        let mut scratch2 = c2r.make_scratch_vec();
+        g.bench_with_input(BenchmarkId::new("fft_pair_r2c_c2r", n), &n, |b, _| {
+            b.iter(|| {
+                r2c.process_with_scratch(&mut x, &mut spec_buf, &mut scratch)
+                    .expect("r2c");
+                spec_buf[0].im = 0.0;
+                let last = spec_buf.len() - 1;
+                spec_buf[last].im = 0.0;
+                c2r.process_with_scratch(&mut spec_buf, &mut x, &mut scratch2)
+                    .expect("c2r");
+                black_box(&x);
+            })
+        });
+    }
+    g.finish();
+}
+
+fn default_job(c: &mut Criterion) {
+    let mut g = c.benchmark_group("job");
+    g.measurement_time(Duration::from_secs(4));
+    g.bench_function("evolve_default_with_error_estimate", |b| {
+        let job = etde::config::evolve_job(&etde::config::parse(etde::config::MAJORIZATION_EXAMPLE).unwrap())
+            .unwrap();
+        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step_vs_fft_pair, default_job);
+criterion_main!(benches);

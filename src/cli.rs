@@ -80,7 +80,9 @@ fn load(
         }
         None => {
             if !quiet {
-                eprintln!("no job file given: running the built-in default, {what} (data/{default_name}.toml)");
+                eprintln!(
+                    "no job file given: running the built-in default, {what} (data/{default_name}.toml)"
+                );
             }
             Ok((default_text.to_string(), default_name.to_string()))
         }
@@ -126,10 +128,7 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let writer = H5Writer::create(&out_path, "evolve", &text)?;
     let t0 = std::time::Instant::now();
     let out = crate::commands::run_evolve(job)?;
-    tracing::info!(
-        elapsed_ms = t0.elapsed().as_secs_f64() * 1e3,
-        "evolution done"
-    );
+    tracing::info!(elapsed_ms = t0.elapsed().as_secs_f64() * 1e3, "evolution done");
     write_evolve(&writer, &out)?;
     let path = writer.finish()?;
     if !quiet {

@@ -4,8 +4,7 @@ use clap::Parser;
 
 fn main() {
     let cli = etde::cli::Cli::parse();
-    let filter =
-        tracing_subscriber::EnvFilter::try_from_env("ETDE_LOG").unwrap_or_else(|_| "warn".into());
+    let filter = tracing_subscriber::EnvFilter::try_from_env("ETDE_LOG").unwrap_or_else(|_| "warn".into());
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

@@ -1,5 +1,6 @@
 //! `etde evolve` end to end: the default run, job files, the HDF5 layout,
 //! and bad input (clear error naming the key, non-zero exit, no output).
+#![allow(clippy::needless_range_loop)]
 
 use std::path::Path;
 use std::process::Command;
@@ -27,9 +28,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 }
 
 fn read_attr(loc: &hdf5::Location, name: &str) -> String {
-    let a = loc
-        .attr(name)
-        .unwrap_or_else(|_| panic!("attribute {name}"));
+    let a = loc.attr(name).unwrap_or_else(|_| panic!("attribute {name}"));
     a.read_scalar::<hdf5::types::VarLenUnicode>()
         .unwrap()
         .as_str()
@@ -49,10 +48,7 @@ fn default_run_writes_the_documented_layout() {
         stdout.contains("p_event") && stdout.contains("0.317310507862914"),
         "{stdout}"
     );
-    assert_eq!(
-        files_in(dir.path()),
-        vec!["majorization_example.h5".to_string()]
-    );
+    assert_eq!(files_in(dir.path()), vec!["majorization_example.h5".to_string()]);
     let f = hdf5::File::open(dir.path().join("majorization_example.h5")).unwrap();
     assert!(read_attr(&f, "job_toml").contains("busy = 0.6"));
     assert_eq!(read_attr(&f, "etde_version"), env!("CARGO_PKG_VERSION"));
@@ -72,19 +68,12 @@ fn default_run_writes_the_documented_layout() {
         let ds = f.dataset(name).unwrap_or_else(|_| panic!("{name}"));
         assert_eq!(ds.shape(), vec![len], "{name}");
         assert!(!read_attr(&ds, "units").is_empty(), "{name} units");
-        assert!(
-            !read_attr(&ds, "description").is_empty(),
-            "{name} description"
-        );
+        assert!(!read_attr(&ds, "description").is_empty(), "{name} description");
     }
     let p: Vec<f64> = f.dataset("evolution/p_event").unwrap().read_raw().unwrap();
     assert!((p[0] - 0.317_310_507_862_914_15).abs() < 1e-10);
     let pi: Vec<f64> = f.dataset("markov/pi_idle").unwrap().read_raw().unwrap();
-    let tail: f64 = f
-        .dataset("markov/tail_mass")
-        .unwrap()
-        .read_scalar()
-        .unwrap();
+    let tail: f64 = f.dataset("markov/tail_mass").unwrap().read_scalar().unwrap();
     assert!((pi.iter().sum::<f64>() + tail - 1.0).abs() < 1e-14);
     for d in 0..=6 {
         let x: Vec<f64> = f
@@ -172,10 +161,7 @@ fn bad_input_is_rejected_with_the_key_and_nothing_is_written() {
         let (code, _, stderr) = etde(dir.path(), &["evolve", "job.toml", "-o", "out.h5"]);
         assert_eq!(code, 2, "case {i}: exit code {code}, stderr {stderr}");
         for w in *words {
-            assert!(
-                stderr.contains(w),
-                "case {i}: error must mention {w:?}: {stderr}"
-            );
+            assert!(stderr.contains(w), "case {i}: error must mention {w:?}: {stderr}");
         }
         assert_eq!(
             files_in(dir.path()),

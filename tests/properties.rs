@@ -1,6 +1,7 @@
 //! Property tests of the evolution step: mass conservation, probabilities
 //! in range, symmetry, non-negativity (monotone CDF), and the majorizing
 //! bound on the variance.
+#![allow(clippy::needless_range_loop)]
 
 use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
 use proptest::prelude::*;

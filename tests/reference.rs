@@ -1,9 +1,11 @@
 //! Accuracy of `etde evolve` against independent references.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
 use etde::config;
 use etde::evolution::{evolve, evolve_with_estimate, EvolutionParams, EvolutionProblem};
+use etde::par::Par;
 use etde_kernels::normal;
 
 const TOL: f64 = etde::tolerances::TARGET_ACCURACY;
@@ -19,11 +21,7 @@ fn majorization_example_matches_public_reference_to_1e_10() {
     assert_eq!(out.result.p_event.len(), 6);
     for (d, want) in p_ref.iter().enumerate() {
         let got = out.result.p_event[d];
-        assert!(
-            (got - want).abs() <= TOL,
-            "p_event d={}: {got} vs {want}",
-            d + 1
-        );
+        assert!((got - want).abs() <= TOL, "p_event d={}: {got} vs {want}", d + 1);
         // The engine's own estimate is honest: it covers the actual error
         // (the reference itself is good to ~1e-15).
         assert!(
@@ -65,8 +63,7 @@ fn first_step_matches_closed_form_for_many_plants() {
         let p = normal::two_sided_tail(delta, var);
         let c_in = 1.0 / (1.0 - p * s);
         let c_out = (1.0 - s) * c_in;
-        let v1 = a * a * (c_out * var + (c_in - c_out) * normal::central_second_moment(delta, var))
-            + var;
+        let v1 = a * a * (c_out * var + (c_in - c_out) * normal::central_second_moment(delta, var)) + var;
         assert!(
             (res.p_event[0] - p).abs() < 1e-13,
             "A={a} Δ={delta}: {} vs {p}",
@@ -86,7 +83,7 @@ fn check_against_nystrom(a: f64, var: f64, deltas: &[f64], s: f64) {
         thresholds: deltas.to_vec(),
         delivery: s,
     };
-    let (res, est) = evolve_with_estimate(&pb, &EvolutionParams::default()).unwrap();
+    let (res, est) = evolve_with_estimate(&pb, &EvolutionParams::default(), Par::Seq).unwrap();
     let (p_ref, v_ref) = common::nystrom(a, var, deltas, s, 16.0);
     for d in 0..deltas.len() {
         let err = (res.p_event[d] - p_ref[d]).abs();
@@ -171,11 +168,7 @@ fn first_density_pointwise_matches_closed_form() {
     // φ_1(y) = c_out N(y; A²σ² + σ²) + (c_in − c_out) ∫_{−Δ}^{Δ} N(x; σ²) N(y − Ax; σ²) dx,
     // and the integral is N(y; A²σ² + σ²)·P(|X| ≤ Δ) for X ~ N(μ(y), τ²),
     // τ² = σ⁴/(σ² + A²σ²), μ = Aσ² y/(σ² + A²σ²): a closed form on every grid point.
-    for &(a, v, delta, s) in &[
-        (2.0, 1.0, 1.0, 0.4),
-        (-0.7, 0.5, 0.3, 1.0),
-        (1.4, 2.0, 2.5, 0.2),
-    ] {
+    for &(a, v, delta, s) in &[(2.0, 1.0, 1.0, 0.4), (-0.7, 0.5, 0.3, 1.0), (1.4, 2.0, 2.5, 0.2)] {
         let pb = EvolutionProblem {
             a,
             noise_var: v,
@@ -219,13 +212,8 @@ fn uncut_step_matches_direct_quadratic_convolution() {
     };
     let res = evolve(&pb, &EvolutionParams::default()).unwrap();
     let (d0, d1) = (&res.densities[0], &res.densities[1]);
-    let direct = etde_kernels::oracle::direct_gaussian_convolution(
-        d0.grid,
-        &d0.values,
-        -1.3,
-        0.8,
-        &d1.grid.points(),
-    );
+    let direct =
+        etde_kernels::oracle::direct_gaussian_convolution(d0.grid, &d0.values, -1.3, 0.8, &d1.grid.points());
     for (k, (got, want)) in d1.values.iter().zip(&direct).enumerate() {
         assert!((got - want).abs() < 1e-15, "k = {k}: {got} vs {want}");
     }

@@ -1,5 +1,6 @@
 //! Convergence under refinement: the error falls as the discretisation is
 //! refined, at the observed rates stated in each test.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
@@ -51,12 +52,7 @@ fn error_falls_exponentially_with_gauss_legendre_nodes_per_panel() {
     for w in errs.windows(2) {
         let ((_, e0), (_, e1)) = (w[0], w[1]);
         if e0 > 1e-13 {
-            assert!(
-                e1 < e0 / 10.0,
-                "no tenfold gain from {:?} to {:?}",
-                w[0],
-                w[1]
-            );
+            assert!(e1 < e0 / 10.0, "no tenfold gain from {:?} to {:?}", w[0], w[1]);
         }
     }
     assert!(
@@ -88,19 +84,11 @@ fn error_falls_with_the_spectral_cut() {
     for w in errs.windows(2) {
         let ((_, e0), (_, e1)) = (w[0], w[1]);
         if e0 > 1e-13 {
-            assert!(
-                e1 < e0 / 10.0,
-                "no tenfold gain from {:?} to {:?}",
-                w[0],
-                w[1]
-            );
+            assert!(e1 < e0 / 10.0, "no tenfold gain from {:?} to {:?}", w[0], w[1]);
         }
     }
     for (eps, e) in &errs {
-        assert!(
-            *e < 0.01 * eps + 1e-14,
-            "error {e:e} far above the cut {eps:e}"
-        );
+        assert!(*e < 0.01 * eps + 1e-14, "error {e:e} far above the cut {eps:e}");
     }
 }
 

@@ -25,18 +25,10 @@ pub enum KernelError {
     },
 }
 
-pub(crate) fn check_len(
-    what: &'static str,
-    expected: usize,
-    got: usize,
-) -> Result<(), KernelError> {
+pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), KernelError> {
     if expected == got {
         Ok(())
     } else {
-        Err(KernelError::LengthMismatch {
-            what,
-            expected,
-            got,
-        })
+        Err(KernelError::LengthMismatch { what, expected, got })
     }
 }

@@ -188,10 +188,7 @@ mod tests {
             .unwrap();
         for (m, z) in out.iter().enumerate() {
             let nu = m as f64 * grid.frequency_step();
-            assert!(
-                (z - normal::char_fn(nu, var)).norm() < 1e-14,
-                "m = {m}: {z}"
-            );
+            assert!((z - normal::char_fn(nu, var)).norm() < 1e-14, "m = {m}: {z}");
         }
     }
 

@@ -51,10 +51,10 @@ mod tests {
         // P(|Z| > 1) for Z ~ N(0,1): erfc(1/√2), 0.31731050786291415 (mpmath, 30 digits: 0.3173105078629141028;
         // the public reference table gives 0.31731050786291415).
         let v = two_sided_tail(1.0, 1.0);
-        assert!((v - 0.317_310_507_862_914_10).abs() < 3e-16, "{v}");
+        assert!((v - 0.317_310_507_862_914_1).abs() < 3e-16, "{v}");
         // Far tail keeps relative accuracy: P(|Z| > 10) = 1.5239706e-23.
         let t = two_sided_tail(10.0, 1.0);
-        assert!((t / 1.523_970_604_832_105_2e-23 - 1.0).abs() < 1e-12, "{t}");
+        assert!((t / 1.523_970_604_832_105e-23 - 1.0).abs() < 1e-12, "{t}");
         assert!((central_mass(1.0, 1.0) + v - 1.0).abs() < 1e-16);
     }
 

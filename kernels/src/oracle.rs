@@ -14,13 +14,7 @@ pub fn direct_transform(xs: &[f64], cs: &[f64], nu: f64) -> Complex64 {
 
 /// Direct O(N·M) evaluation of `∫ f(x) N(y − a x; var) dx` by the trapezoid
 /// rule on `grid`, at each `y` of `ys`.
-pub fn direct_gaussian_convolution(
-    grid: Grid1,
-    f: &[f64],
-    a: f64,
-    var: f64,
-    ys: &[f64],
-) -> Vec<f64> {
+pub fn direct_gaussian_convolution(grid: Grid1, f: &[f64], a: f64, var: f64, ys: &[f64]) -> Vec<f64> {
     let h = grid.h();
     ys.iter()
         .map(|&y| {

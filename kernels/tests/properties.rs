@@ -1,8 +1,7 @@
 //! Property tests of the kernels against slow, obvious oracles.
+#![allow(clippy::needless_range_loop)]
 
-use etde_kernels::{
-    normal, oracle, spectral, Complex64, GaussLegendre, Grid1, Panels, SpectralPlanner,
-};
+use etde_kernels::{normal, oracle, spectral, Complex64, GaussLegendre, Grid1, Panels, SpectralPlanner};
 use proptest::prelude::*;
 
 proptest! {

@@ -5,6 +5,7 @@ use crate::error::EtdeError;
 use crate::evolution::evolve_with_estimate;
 use crate::io::EvolveOutput;
 use crate::markov::idle_distribution;
+use crate::par::Par;
 
 /// Parse, validate and run an `evolve` job given as TOML text.
 pub fn evolve_from_text(text: &str) -> Result<EvolveOutput, EtdeError> {
@@ -14,7 +15,7 @@ pub fn evolve_from_text(text: &str) -> Result<EvolveOutput, EtdeError> {
 
 /// Run a validated `evolve` job.
 pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
-    let (result, estimate) = evolve_with_estimate(&job.problem, &job.params)?;
+    let (result, estimate) = evolve_with_estimate(&job.problem, &job.params, Par::default())?;
     let idle = idle_distribution(&result.p_event, job.problem.delivery);
     Ok(EvolveOutput {
         job,

@@ -79,11 +79,7 @@ fn scalar_of(v: &ScalarOrMatrix, key: &str) -> Result<(f64, usize), EtdeError> {
                 if row.len() != n {
                     return Err(invalid(
                         key,
-                        format!(
-                            "a {n}-row matrix whose row {} has {} entries",
-                            i + 1,
-                            row.len()
-                        ),
+                        format!("a {n}-row matrix whose row {} has {} entries", i + 1, row.len()),
                         "a square matrix (every row as long as the number of rows)",
                     ));
                 }
@@ -104,13 +100,10 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
         key: a_key.clone(),
         why: "the plant matrix is needed".into(),
     })?;
-    let q = system
-        .noise_cov
-        .as_ref()
-        .ok_or_else(|| EtdeError::Missing {
-            key: q_key.clone(),
-            why: "the noise covariance Σw is needed".into(),
-        })?;
+    let q = system.noise_cov.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: q_key.clone(),
+        why: "the noise covariance Σw is needed".into(),
+    })?;
     let (a, na) = scalar_of(a, &a_key)?;
     let (q, nq) = scalar_of(q, &q_key)?;
     if na != nq {
@@ -161,7 +154,7 @@ fn thresholds(job: &JobFile) -> Result<Vec<f64>, EtdeError> {
     }
     let d = match spec.delays {
         None => values.len(),
-        Some(d) if d >= 1 && d <= 100_000 => d as usize,
+        Some(d) if (1..=100_000).contains(&d) => d as usize,
         Some(d) => return Err(invalid("thresholds.delays", d, "an integer in 1..=100000")),
     };
     if values.len() > d {
@@ -207,9 +200,7 @@ fn delivery(net: Option<&NetworkSpec>) -> Result<(f64, DeliverySource), EtdeErro
                 return Err(invalid(
                     &format!("network.{k}"),
                     "given",
-                    &format!(
-                        "not used when network.{what} is fixed (no network fixed point); remove it"
-                    ),
+                    &format!("not used when network.{what} is fixed (no network fixed point); remove it"),
                 ));
             }
         }

@@ -3,6 +3,7 @@
 use super::params::EvolutionParams;
 use super::solve::{evolve, EvolutionProblem, EvolutionResult};
 use crate::error::EtdeError;
+use crate::par::Par;
 
 /// Estimated errors of an [`EvolutionResult`].
 #[derive(Debug, Clone)]
@@ -29,12 +30,15 @@ impl ErrorEstimate {
 /// Run at `params` and at [`EvolutionParams::refined`]; the base result is
 /// returned with the difference as its error estimate. For a spectrally
 /// convergent method the difference is dominated by the base run's error.
+/// The two runs are independent; `par` only decides whether they overlap.
 pub fn evolve_with_estimate(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
+    par: Par,
 ) -> Result<(EvolutionResult, ErrorEstimate), EtdeError> {
-    let base = evolve(problem, params)?;
-    let fine = evolve(problem, &params.refined())?;
+    let refined = params.refined();
+    let (base, fine) = par.join(|| evolve(problem, params), || evolve(problem, &refined));
+    let (base, fine) = (base?, fine?);
     let p_event = base
         .p_event
         .iter()

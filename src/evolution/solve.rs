@@ -26,11 +26,7 @@ impl EvolutionProblem {
             return Err(invalid("system.A", self.a, "a finite number"));
         }
         if !(self.noise_var.is_finite() && self.noise_var > 0.0) {
-            return Err(invalid(
-                "system.noise_cov",
-                self.noise_var,
-                "a finite number > 0",
-            ));
+            return Err(invalid("system.noise_cov", self.noise_var, "a finite number > 0"));
         }
         if self.thresholds.is_empty() {
             return Err(invalid("thresholds.delays", 0, "an integer ≥ 1"));
@@ -91,17 +87,11 @@ pub struct EvolutionResult {
 }
 
 /// Run the evolution.
-pub fn evolve(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-) -> Result<EvolutionResult, EtdeError> {
+pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
     let d_max = problem.delays();
     let bound = problem.variance_bound();
-    let need: Vec<f64> = bound
-        .iter()
-        .map(|p| params.domain_sigmas * p.sqrt())
-        .collect();
+    let need: Vec<f64> = bound.iter().map(|p| params.domain_sigmas * p.sqrt()).collect();
     let abs_a = problem.a.abs();
     // With |A| > 1 the grid grows by |A| per step; start wide enough that
     // no padding is needed later.

@@ -154,11 +154,7 @@ impl Stepper {
     }
 
     /// Advance `prev = φ_{d−1}` to `φ_d`.
-    pub fn step(
-        &mut self,
-        prev: &Density1,
-        spec: &StepSpec,
-    ) -> Result<(Density1, StepReport), EtdeError> {
+    pub fn step(&mut self, prev: &Density1, spec: &StepSpec) -> Result<(Density1, StepReport), EtdeError> {
         self.step_with_transforms(prev, spec, None)
     }
 
@@ -182,9 +178,7 @@ impl Stepper {
             while base * (r as f64) < spec.min_half_width {
                 r *= 2;
                 if r > 1 << 20 {
-                    return Err(EtdeError::Numerics(
-                        "domain padding factor above 2^20".into(),
-                    ));
+                    return Err(EtdeError::Numerics("domain padding factor above 2^20".into()));
                 }
             }
         }
@@ -216,19 +210,16 @@ impl Stepper {
                 &owned_fwd
             }
         };
-        self.scratch
-            .resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
+        self.scratch.resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
         fwd.process_with_scratch(&mut self.padded, &mut self.spectrum, &mut self.scratch)?;
 
         // φ_{d−1} at Gauss–Legendre nodes on [−Δ, Δ] (clipped to the cell).
         let de = spec.delta.min(l);
         let kappa = self.omega_cut * (1.0 + a.abs());
-        let panels = ((2.0 * de * kappa) / self.params.panel_phase)
-            .ceil()
-            .max(1.0) as usize;
+        let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
         let quad = Panels::new(-de, de, panels, &self.rule)?;
-        let interp_modes = ((self.omega_cut * padded_grid.half_width() / PI).ceil() as usize)
-            .min(padded_grid.n() / 2 - 1);
+        let interp_modes =
+            ((self.omega_cut * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
         self.phi_nodes.resize(quad.nodes().len(), 0.0);
         spectral::interpolate(
             &self.spectrum,
@@ -238,12 +229,8 @@ impl Stepper {
             &mut self.phi_nodes,
         )?;
         self.coeffs.clear();
-        self.coeffs.extend(
-            quad.weights()
-                .iter()
-                .zip(&self.phi_nodes)
-                .map(|(w, f)| w * f),
-        );
+        self.coeffs
+            .extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
         let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
         for (&x, &c) in quad.nodes().iter().zip(&self.coeffs) {
             q0 += c;
@@ -274,17 +261,18 @@ impl Stepper {
             }
         } else {
             let f_len = padded_grid.n() / 2;
-            for m in 0..=modes {
-                let f = if m < f_len {
-                    self.spectrum[m]
-                } else {
-                    Complex64::new(0.0, 0.0)
-                };
-                let mut e = f * c_out + self.psi[m] * c_diff;
+            for (m, (z, psi)) in out_spec.iter_mut().zip(&self.psi).enumerate() {
+                let f = self
+                    .spectrum
+                    .get(m)
+                    .filter(|_| m < f_len)
+                    .copied()
+                    .unwrap_or_default();
+                let mut e = f * c_out + psi * c_diff;
                 if a < 0.0 {
                     e = e.conj();
                 }
-                out_spec[m] = e * normal::char_fn(m as f64 * dw, self.noise_var);
+                *z = e * normal::char_fn(m as f64 * dw, self.noise_var);
             }
         }
         let mut values = vec![0.0; new_grid.n()];
@@ -296,8 +284,7 @@ impl Stepper {
                 &owned_inv
             }
         };
-        self.scratch
-            .resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
+        self.scratch.resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
         inv.process_with_scratch(&mut out_spec, &mut values, &mut self.scratch)?;
 
         // Exact moment recursion.

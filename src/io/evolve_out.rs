@@ -61,12 +61,7 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         "state^2",
         "tr P_hat_d of the majorizing Gaussian, P_hat_d = rho(A)^2 P_hat_{d-1} + Sigma_w, P_hat_0 = Sigma_w; d = 0..D",
     )?;
-    w.f64_1d(
-        "/evolution/mean",
-        &r.mean,
-        "state",
-        "mean of phi_d; d = 0..D",
-    )?;
+    w.f64_1d("/evolution/mean", &r.mean, "state", "mean of phi_d; d = 0..D")?;
     w.f64_1d(
         "/evolution/mass_outside_grid_bound",
         &r.mass_outside_bound,
@@ -158,13 +153,7 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
             let ev: Vec<f64> = xp
                 .iter()
                 .zip(&prev.values)
-                .map(|(x, v)| {
-                    if x.abs() > delta && p > 0.0 {
-                        v / p
-                    } else {
-                        0.0
-                    }
-                })
+                .map(|(x, v)| if x.abs() > delta && p > 0.0 { v / p } else { 0.0 })
                 .collect();
             w.f64_1d(
                 &format!("{g}/x_cut"),
@@ -176,19 +165,13 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
                 &format!("{g}/phi_nonevent"),
                 &non,
                 "1/state",
-                &format!(
-                    "phi(N,{d}) = phi_{} 1(|x| <= Delta_{d}) / q_gamma,{d}",
-                    d - 1
-                ),
+                &format!("phi(N,{d}) = phi_{} 1(|x| <= Delta_{d}) / q_gamma,{d}", d - 1),
             )?;
             w.f64_1d(
                 &format!("{g}/phi_event"),
                 &ev,
                 "1/state",
-                &format!(
-                    "phi(E,{d}) = phi_{} 1(|x| > Delta_{d}) / p_gamma,{d}",
-                    d - 1
-                ),
+                &format!("phi(E,{d}) = phi_{} 1(|x| > Delta_{d}) / p_gamma,{d}", d - 1),
             )?;
         }
     }
@@ -215,14 +198,7 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
     writeln!(
         to,
         "{:>3} {:>10} {:>19} {:>9} {:>19} {:>9} {:>14} {:>12}",
-        "d",
-        "Delta_d",
-        "p_event",
-        "+-",
-        "variance_predicted",
-        "rel +-",
-        "variance_bound",
-        "pi_idle"
+        "d", "Delta_d", "p_event", "+-", "variance_predicted", "rel +-", "variance_bound", "pi_idle"
     )?;
     let r = &out.result;
     for d in 0..=pb.delays() {

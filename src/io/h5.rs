@@ -81,12 +81,7 @@ impl H5Writer {
         Ok((g, name))
     }
 
-    fn annotate(
-        &self,
-        ds: &hdf5::Dataset,
-        units: &str,
-        description: &str,
-    ) -> Result<(), EtdeError> {
+    fn annotate(&self, ds: &hdf5::Dataset, units: &str, description: &str) -> Result<(), EtdeError> {
         for (k, v) in [("units", units), ("description", description)] {
             let v = vlu(v, &self.dest)?;
             ds.new_attr::<VarLenUnicode>()
@@ -99,13 +94,7 @@ impl H5Writer {
     }
 
     /// A 1-D float64 dataset.
-    pub fn f64_1d(
-        &self,
-        path: &str,
-        data: &[f64],
-        units: &str,
-        description: &str,
-    ) -> Result<(), EtdeError> {
+    pub fn f64_1d(&self, path: &str, data: &[f64], units: &str, description: &str) -> Result<(), EtdeError> {
         let (g, name) = self.group_of(path)?;
         let ds = g
             .new_dataset_builder()
@@ -125,8 +114,7 @@ impl H5Writer {
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
-        let view = ndarray::ArrayView2::from_shape((rows, cols), data)
-            .map_err(|e| out_err(&self.dest, e))?;
+        let view = ndarray::ArrayView2::from_shape((rows, cols), data).map_err(|e| out_err(&self.dest, e))?;
         let (g, name) = self.group_of(path)?;
         let ds = g
             .new_dataset_builder()
@@ -150,19 +138,12 @@ impl H5Writer {
             .shape(())
             .create(name.as_str())
             .map_err(|e| out_err(&self.dest, e))?;
-        ds.write_scalar(&value)
-            .map_err(|e| out_err(&self.dest, e))?;
+        ds.write_scalar(&value).map_err(|e| out_err(&self.dest, e))?;
         self.annotate(&ds, units, description)
     }
 
     /// A 1-D unsigned 64-bit integer dataset.
-    pub fn u64_1d(
-        &self,
-        path: &str,
-        data: &[u64],
-        units: &str,
-        description: &str,
-    ) -> Result<(), EtdeError> {
+    pub fn u64_1d(&self, path: &str, data: &[u64], units: &str, description: &str) -> Result<(), EtdeError> {
         let (g, name) = self.group_of(path)?;
         let ds = g
             .new_dataset_builder()

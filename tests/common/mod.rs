@@ -6,11 +6,8 @@ use etde_kernels::{normal, GaussLegendre, Panels};
 
 /// The public reference table (`data/reference/public.toml`).
 pub fn reference() -> toml::Table {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/data/reference/public.toml"
-    ))
-    .expect("reference table");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/reference/public.toml"))
+        .expect("reference table");
     text.parse::<toml::Table>().expect("valid TOML")
 }
 
@@ -29,13 +26,7 @@ pub fn floats(t: &toml::Table, section: &str, key: &str) -> Vec<f64> {
 /// `φ_d(y) = Σ_j w_j φ^e(x_j) N(y − A x_j; Σw)` is evaluated directly
 /// (O(N²) per step). No FFT, no grid, no interpolation: a different method
 /// from the engine. Returns `(p_event[d = 1..D], variance[d = 0..D])`.
-pub fn nystrom(
-    a: f64,
-    var: f64,
-    deltas: &[f64],
-    s: f64,
-    nodes_per_sigma: f64,
-) -> (Vec<f64>, Vec<f64>) {
+pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -> (Vec<f64>, Vec<f64>) {
     let gl = GaussLegendre::new(16).unwrap();
     let mut bound = var;
     let make_nodes = |half: f64, cut: f64, width: f64| -> (Vec<f64>, Vec<f64>) {

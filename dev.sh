@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# etde set-up and entry points. On a fresh Debian machine with Rust:
+#   ./dev.sh run    build etde and run `etde evolve` on its built-in default
+#   ./dev.sh test   build and run the whole test suite
+#   ./dev.sh deps   only install the system libraries (HDF5, pkg-config)
+# Extra arguments after `run` go to `etde evolve` (e.g. ./dev.sh run data/x.toml -o x.h5).
+set -euo pipefail
+cd "$(dirname "$0")"
+
+deps() {
+    if command -v pkg-config >/dev/null 2>&1 && pkg-config --exists hdf5; then
+        return 0
+    fi
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "dev.sh: installing libhdf5-dev and pkg-config with apt-get" >&2
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libhdf5-dev pkg-config >/dev/null
+    else
+        echo "dev.sh: etde needs the HDF5 C library and pkg-config." >&2
+        echo "        On Debian/Ubuntu: sudo apt-get install -y libhdf5-dev pkg-config" >&2
+        exit 1
+    fi
+}
+
+case "${1:-}" in
+    deps) deps ;;
+    run)
+        shift
+        deps
+        cargo run --release --quiet --bin etde -- evolve "$@"
+        ;;
+    test)
+        shift
+        deps
+        cargo test --release --workspace "$@"
+        ;;
+    *)
+        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh deps" >&2
+        exit 2
+        ;;
+esac
