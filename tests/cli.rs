@@ -215,3 +215,32 @@ fn failure_during_the_computation_leaves_no_partial_file() {
     assert!(stderr.contains("numerics.max_points"), "{stderr}");
     assert_eq!(files_in(dir.path()), vec!["big.toml".to_string()]);
 }
+
+#[test]
+fn every_example_job_in_data_runs() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&data).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let (code, _, stderr) = etde(
+            dir.path(),
+            &["evolve", path.to_str().unwrap(), "-o", "x.h5", "-q"],
+        );
+        assert_eq!(code, 0, "{}: {stderr}", path.display());
+        assert!(dir.path().join("x.h5").exists());
+        n += 1;
+    }
+    assert!(n >= 3, "expected the example jobs in data/");
+}
+
+#[test]
+fn built_in_default_is_the_data_file() {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("data/majorization_example.toml"))
+            .unwrap();
+    assert_eq!(text, etde::config::MAJORIZATION_EXAMPLE);
+}
