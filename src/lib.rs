@@ -34,6 +34,7 @@ pub mod error;
 pub mod evolution;
 pub mod io;
 pub mod markov;
+pub mod network;
 pub mod par;
 pub mod tolerances;
 

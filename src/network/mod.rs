@@ -1,0 +1,91 @@
+//! The network: p-persistent CSMA with `R` attempts per period
+//! (DESIGN.md §2). [`bianchi`] is the paper's decoupled model (with the
+//! corrected product over *earlier* attempts, erratum a); [`exact`] is the
+//! exact intra-period model (Poisson-binomial contenders, dynamic program
+//! over the pending count). Both map the per-period event probabilities
+//! `τ_i` of the nodes to each node's delivery probability `s_j`.
+
+pub mod bianchi;
+pub mod exact;
+
+use crate::error::{invalid, EtdeError};
+
+/// Which network model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NetworkModel {
+    /// Bianchi's decoupling (the paper's model).
+    #[default]
+    Bianchi,
+    /// Exact within a period, given independent events across nodes.
+    Exact,
+}
+
+impl std::str::FromStr for NetworkModel {
+    type Err = EtdeError;
+    fn from_str(s: &str) -> Result<Self, EtdeError> {
+        match s {
+            "bianchi" => Ok(Self::Bianchi),
+            "exact" => Ok(Self::Exact),
+            other => Err(invalid(
+                "network.model",
+                format!("{other:?}"),
+                "\"bianchi\" or \"exact\"",
+            )),
+        }
+    }
+}
+
+/// CSMA settings: persistence per attempt (`R = persistence.len()`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Csma {
+    /// `pα,r`, `r = 1..=R`, each in `(0, 1]`.
+    pub persistence: Vec<f64>,
+    /// The model.
+    pub model: NetworkModel,
+}
+
+/// What a network model says about each node for given `τ`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetworkState {
+    /// Delivery probability `s_j` of an event of node `j` within its period.
+    pub delivery: Vec<f64>,
+    /// Per-attempt busy probability `p_{j,r}` (Bianchi: `1 − q_{j,r}`; exact:
+    /// the probability that node `j`'s attempt `r`, given it is made, fails),
+    /// row-major `M × R`.
+    pub busy_per_attempt: Vec<f64>,
+    /// The paper's aggregate busy probability `p_j = 1 − s_j/pα` (for a
+    /// constant `pα`; with per-attempt values `pα,1` is used).
+    pub busy: Vec<f64>,
+}
+
+impl Csma {
+    /// Check the settings; `key` prefixes the error.
+    pub fn validate(&self) -> Result<(), EtdeError> {
+        if self.persistence.is_empty() {
+            return Err(invalid("network.attempts", 0, "an integer ≥ 1"));
+        }
+        for (r, &p) in self.persistence.iter().enumerate() {
+            if !(p.is_finite() && p > 0.0 && p <= 1.0) {
+                return Err(invalid(
+                    &format!("network.persistence[{r}]"),
+                    p,
+                    "a probability in (0, 1]",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Attempts per period `R`.
+    pub fn attempts(&self) -> usize {
+        self.persistence.len()
+    }
+
+    /// Apply the model to event probabilities `tau` (one per node).
+    pub fn state(&self, tau: &[f64]) -> NetworkState {
+        match self.model {
+            NetworkModel::Bianchi => bianchi::state(&self.persistence, tau),
+            NetworkModel::Exact => exact::state(&self.persistence, tau),
+        }
+    }
+}
