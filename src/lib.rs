@@ -32,10 +32,13 @@ pub mod commands;
 pub mod config;
 pub mod error;
 pub mod evolution;
+pub mod fixed_point;
 pub mod io;
+pub mod joint;
 pub mod markov;
 pub mod network;
 pub mod par;
+pub mod policy;
 pub mod tolerances;
 
 pub use error::EtdeError;

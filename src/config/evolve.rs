@@ -1,30 +1,18 @@
 //! Validation of a job for `etde evolve`.
 
-use super::job::{JobFile, NetworkSpec, ScalarOrList, ScalarOrMatrix, SystemSpec};
+use super::job::{JobFile, ScalarOrMatrix, SystemSpec};
+use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
 use crate::evolution::{EvolutionParams, EvolutionProblem};
-
-/// How the delivery probability was given.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DeliverySource {
-    /// `network.delivery = s`.
-    Delivery,
-    /// `network.busy = p` and `network.persistence = pα`: `s = pα (1 − p)`.
-    Busy {
-        /// `p`.
-        busy: f64,
-        /// `pα`.
-        persistence: f64,
-    },
-}
 
 /// A validated `evolve` job.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvolveJob {
-    /// The scalar problem.
+    /// The scalar problem (`delivery` is a placeholder `1` until the
+    /// network is solved, when `network` is not fixed).
     pub problem: EvolutionProblem,
-    /// Where `s` came from.
-    pub delivery_source: DeliverySource,
+    /// The network.
+    pub network: NetworkChoice,
     /// Numerics.
     pub params: EvolutionParams,
 }
@@ -51,7 +39,11 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
     })?;
     let (a, noise_var) = scalar_plant(system, "system")?;
     let thresholds = thresholds(job)?;
-    let (delivery, delivery_source) = delivery(job.network.as_ref())?;
+    let network = network_choice(job.network.as_ref(), None)?;
+    let delivery = match &network {
+        NetworkChoice::Fixed { delivery, .. } => *delivery,
+        NetworkChoice::Csma { .. } => 1.0,
+    };
     let params = numerics(job)?;
     let problem = EvolutionProblem {
         a,
@@ -62,7 +54,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
     problem.validate()?;
     Ok(EvolveJob {
         problem,
-        delivery_source,
+        network,
         params,
     })
 }
@@ -127,7 +119,7 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
     Ok((a, q))
 }
 
-fn thresholds(job: &JobFile) -> Result<Vec<f64>, EtdeError> {
+pub(crate) fn thresholds(job: &JobFile) -> Result<Vec<f64>, EtdeError> {
     let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
         key: "thresholds".into(),
         why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
@@ -170,107 +162,7 @@ fn thresholds(job: &JobFile) -> Result<Vec<f64>, EtdeError> {
     Ok(out)
 }
 
-fn unit_interval(key: &str, v: f64, open_low: bool, open_high: bool) -> Result<f64, EtdeError> {
-    let ok_low = if open_low { v > 0.0 } else { v >= 0.0 };
-    let ok_high = if open_high { v < 1.0 } else { v <= 1.0 };
-    if v.is_finite() && ok_low && ok_high {
-        Ok(v)
-    } else {
-        let range = format!(
-            "a probability in {}0, 1{}",
-            if open_low { "(" } else { "[" },
-            if open_high { ")" } else { "]" }
-        );
-        Err(invalid(key, v, &range))
-    }
-}
-
-fn delivery(net: Option<&NetworkSpec>) -> Result<(f64, DeliverySource), EtdeError> {
-    let net = net.ok_or_else(|| EtdeError::Missing {
-        key: "network".into(),
-        why: "give [network] with delivery = s, or busy = p and persistence = pα".into(),
-    })?;
-    let fixed = |what: &str| -> Result<(), EtdeError> {
-        for (k, present) in [
-            ("nodes", net.nodes.is_some()),
-            ("attempts", net.attempts.is_some()),
-            ("model", net.model.is_some()),
-        ] {
-            if present {
-                return Err(invalid(
-                    &format!("network.{k}"),
-                    "given",
-                    &format!("not used when network.{what} is fixed (no network fixed point); remove it"),
-                ));
-            }
-        }
-        Ok(())
-    };
-    match (net.busy, net.delivery) {
-        (Some(_), Some(_)) => Err(invalid(
-            "network.busy",
-            "given together with network.delivery",
-            "one of busy or delivery, not both",
-        )),
-        (None, Some(s)) => {
-            fixed("delivery")?;
-            if net.persistence.is_some() {
-                return Err(invalid(
-                    "network.persistence",
-                    "given",
-                    "not used with a fixed network.delivery (s already includes it); remove it",
-                ));
-            }
-            Ok((
-                unit_interval("network.delivery", s, true, false)?,
-                DeliverySource::Delivery,
-            ))
-        }
-        (Some(p), None) => {
-            fixed("busy")?;
-            let p = unit_interval("network.busy", p, false, true)?;
-            let pa = match &net.persistence {
-                None => {
-                    return Err(EtdeError::Missing {
-                        key: "network.persistence".into(),
-                        why: "a fixed busy probability needs the persistence pα (s = pα (1 − p))".into(),
-                    })
-                }
-                Some(ScalarOrList::Scalar(x)) => unit_interval("network.persistence", *x, true, false)?,
-                Some(ScalarOrList::List(_)) => {
-                    return Err(invalid(
-                        "network.persistence",
-                        "a list",
-                        "a single number with a fixed busy probability (per-attempt values need the network model)",
-                    ))
-                }
-            };
-            Ok((
-                pa * (1.0 - p),
-                DeliverySource::Busy {
-                    busy: p,
-                    persistence: pa,
-                },
-            ))
-        }
-        (None, None) => {
-            if net.nodes.is_some() || net.attempts.is_some() || net.persistence.is_some() {
-                Err(EtdeError::Unsupported(
-                    "the network fixed point (nodes / attempts / persistence without a fixed delivery or busy) \
-                     is planned but not built yet; give network.delivery = s or network.busy = p with persistence"
-                        .into(),
-                ))
-            } else {
-                Err(EtdeError::Missing {
-                    key: "network.delivery".into(),
-                    why: "give network.delivery = s, or network.busy = p and network.persistence = pα".into(),
-                })
-            }
-        }
-    }
-}
-
-fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
+pub(crate) fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
     if (lo..=hi).contains(&v) {
         Ok(v as usize)
     } else {
@@ -278,7 +170,7 @@ fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
     }
 }
 
-fn numerics(job: &JobFile) -> Result<EvolutionParams, EtdeError> {
+pub(crate) fn numerics(job: &JobFile) -> Result<EvolutionParams, EtdeError> {
     let mut p = EvolutionParams::default();
     if let Some(n) = &job.numerics {
         if let Some(v) = n.panel_nodes {

@@ -2,10 +2,18 @@
 
 mod evolve;
 pub mod job;
+mod network;
+mod thresholds;
 
-pub use evolve::{evolve_job, DeliverySource, EvolveJob};
+pub use evolve::{evolve_job, EvolveJob};
 pub use job::{parse, JobFile};
+pub use network::{DeliverySource, NetworkChoice};
+pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
 
 /// The built-in default job of `etde evolve`: the paper's majorization
 /// example (also in `data/majorization_example.toml`).
 pub const MAJORIZATION_EXAMPLE: &str = include_str!("../../data/majorization_example.toml");
+
+/// The built-in default job of `etde thresholds`: the paper's threshold
+/// example (also in `data/threshold_example.toml`).
+pub const THRESHOLD_EXAMPLE: &str = include_str!("../../data/threshold_example.toml");

@@ -5,8 +5,10 @@ mod estimate;
 mod params;
 mod solve;
 mod step;
+mod threshold;
 
 pub use estimate::{evolve_with_estimate, ErrorEstimate};
 pub use params::EvolutionParams;
 pub use solve::{evolve, EvolutionProblem, EvolutionResult};
 pub use step::{Density1, StepReport, StepSpec, Stepper};
+pub use threshold::{synthesize, ROOT_TOL};

@@ -71,6 +71,8 @@ impl EvolutionProblem {
 pub struct EvolutionResult {
     /// `p_γ,d`, `d = 1..=D` (index `d − 1`).
     pub p_event: Vec<f64>,
+    /// `Δ_d` used, `d = 1..=D` (index `d − 1`).
+    pub thresholds: Vec<f64>,
     /// `Var φ_d`, `d = 0..=D`.
     pub variance_predicted: Vec<f64>,
     /// `P̂_d`, `d = 0..=D`.
@@ -86,9 +88,21 @@ pub struct EvolutionResult {
     pub steps: Vec<StepReport>,
 }
 
-/// Run the evolution.
+/// Run the evolution with the given thresholds.
 pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
+    let given = problem.thresholds.clone();
+    evolve_with_rule(problem, params, |d, _, _| Ok(given[d - 1]))
+}
+
+/// The evolution loop, with `rule(d, φ_{d−1}, stepper)` choosing `Δ_d`
+/// (given values, or a root-find for a target event probability). The
+/// thresholds in `problem` only fix `D` here.
+pub(crate) fn evolve_with_rule(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    mut rule: impl FnMut(usize, &Density1, &mut Stepper) -> Result<f64, EtdeError>,
+) -> Result<EvolutionResult, EtdeError> {
     let d_max = problem.delays();
     let bound = problem.variance_bound();
     let need: Vec<f64> = bound.iter().map(|p| params.domain_sigmas * p.sqrt()).collect();
@@ -107,11 +121,13 @@ pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<Ev
     let mut densities = Vec::with_capacity(d_max + 1);
     densities.push(stepper.initial(l0)?);
     let mut p_event = Vec::with_capacity(d_max);
+    let mut thresholds = Vec::with_capacity(d_max);
     let mut steps = Vec::with_capacity(d_max);
     for d in 1..=d_max {
+        let delta = rule(d, &densities[d - 1], &mut stepper)?;
         let spec = StepSpec {
             a: problem.a,
-            delta: problem.thresholds[d - 1],
+            delta,
             delivery: problem.delivery,
             min_half_width: need[d],
         };
@@ -124,6 +140,7 @@ pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<Ev
             "step"
         );
         p_event.push(report.p_event);
+        thresholds.push(delta);
         steps.push(report);
         densities.push(next);
     }
@@ -134,6 +151,7 @@ pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<Ev
         .collect();
     Ok(EvolutionResult {
         p_event,
+        thresholds,
         variance_predicted: densities.iter().map(Density1::variance).collect(),
         variance_bound: bound,
         mean: densities.iter().map(|d| d.mean).collect(),

@@ -1,9 +1,10 @@
 //! The result of `etde evolve` as a value, its HDF5 layout and its table.
 
 use super::H5Writer;
-use crate::config::{DeliverySource, EvolveJob};
+use crate::config::{DeliverySource, EvolveJob, NetworkChoice};
 use crate::error::EtdeError;
 use crate::evolution::{ErrorEstimate, EvolutionResult};
+use crate::joint::JointSolution;
 use crate::markov::IdleDistribution;
 use std::io::Write;
 
@@ -18,6 +19,8 @@ pub struct EvolveOutput {
     pub estimate: ErrorEstimate,
     /// `π(I, d)`.
     pub idle: IdleDistribution,
+    /// The network fixed point, when the job gave a CSMA network.
+    pub joint: Option<JointSolution>,
 }
 
 /// Write the documented layout (README "HDF5 layout").
@@ -99,26 +102,15 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         "1",
         "ratio 1 - p_gamma,D s of the geometric tail",
     )?;
-    w.f64_1d(
-        "/network/delivery",
-        &[pb.delivery],
-        "1",
-        "delivery probability s per loop (given)",
-    )?;
-    if let DeliverySource::Busy { busy, persistence } = out.job.delivery_source {
+    if out.joint.is_none() {
         w.f64_1d(
-            "/network/busy",
-            &[busy],
+            "/network/delivery",
+            &[pb.delivery],
             "1",
-            "busy probability p per loop (given); s = persistence (1 - p)",
-        )?;
-        w.f64_1d(
-            "/network/persistence",
-            &[persistence],
-            "1",
-            "persistence p_alpha per loop (given)",
+            "delivery probability s per loop (given)",
         )?;
     }
+    write_network_extras(w, out)?;
     w.f64_1d(
         "/network/reliability",
         &[out.idle.pi_idle[0]],
@@ -181,11 +173,30 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
 /// The human-readable table on stdout.
 pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Result<()> {
     let pb = &out.job.problem;
-    let src = match out.job.delivery_source {
-        DeliverySource::Delivery => "given".to_string(),
-        DeliverySource::Busy { busy, persistence } => {
-            format!("persistence {persistence} x (1 - busy {busy})")
+    let src = match &out.job.network {
+        NetworkChoice::Csma { csma, nodes } => {
+            let j = out
+                .joint
+                .as_ref()
+                .map(|j| {
+                    format!(
+                        "{} after {} iterations, residual {:.1e}",
+                        j.report.reason, j.report.iterations, j.report.residual
+                    )
+                })
+                .unwrap_or_default();
+            format!(
+                "network fixed point, M = {nodes}, R = {}, model {:?}: {j}",
+                csma.attempts(),
+                csma.model
+            )
         }
+        NetworkChoice::Fixed { source, .. } => match *source {
+            DeliverySource::Delivery => "given".to_string(),
+            DeliverySource::Busy { busy, persistence } => {
+                format!("persistence {persistence} x (1 - busy {busy})")
+            }
+        },
     };
     writeln!(
         to,
@@ -236,4 +247,34 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
         out.estimate.max_variance_relative(),
         r.mass_outside_bound.iter().copied().fold(0.0, f64::max)
     )
+}
+
+fn write_network_extras(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
+    match (&out.job.network, &out.joint) {
+        (
+            NetworkChoice::Fixed {
+                source: DeliverySource::Busy { busy, persistence },
+                ..
+            },
+            _,
+        ) => {
+            w.f64_1d(
+                "/network/busy",
+                &[*busy],
+                "1",
+                "busy probability p per loop (given); s = persistence (1 - p)",
+            )?;
+            w.f64_1d(
+                "/network/persistence",
+                &[*persistence],
+                "1",
+                "persistence p_alpha per loop (given)",
+            )?;
+        }
+        (NetworkChoice::Csma { csma, nodes }, Some(j)) => {
+            super::write_joint(w, "/network", csma, *nodes, j)?;
+        }
+        _ => {}
+    }
+    Ok(())
 }

@@ -2,6 +2,8 @@
 
 mod evolve_out;
 mod h5;
+mod network_out;
 
 pub use evolve_out::{print_evolve_table, write_evolve, EvolveOutput};
 pub use h5::H5Writer;
+pub use network_out::write_joint;

@@ -1,0 +1,201 @@
+//! Validation of a job for `etde thresholds`.
+
+use super::evolve::{int_in, numerics, scalar_plant};
+use super::job::{JobFile, PolicySpec, ScalarOrList};
+use super::network::{network_choice, NetworkChoice};
+use crate::error::{invalid, EtdeError};
+use crate::evolution::EvolutionParams;
+use crate::policy::Policy;
+
+/// One loop type of a `thresholds` job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThresholdLoop {
+    /// `A`.
+    pub a: f64,
+    /// `Σw`.
+    pub noise_var: f64,
+    /// The policy.
+    pub policy: Policy,
+    /// Its targets `p_γ,d`, `d = 1..=D`.
+    pub targets: Vec<f64>,
+}
+
+/// A validated `thresholds` job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThresholdsJob {
+    /// Loop types: one for `[system]` (`M` identical loops), or one per
+    /// `[[systems]]` table.
+    pub loops: Vec<ThresholdLoop>,
+    /// Whether the job used `[[systems]]` (outputs go under `/loop_k/`).
+    pub heterogeneous: bool,
+    /// The network.
+    pub network: NetworkChoice,
+    /// `D`.
+    pub delays: usize,
+    /// Numerics.
+    pub params: EvolutionParams,
+}
+
+fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
+    let scalar = |k: &str| -> Result<f64, EtdeError> {
+        match &spec.p_event {
+            Some(ScalarOrList::Scalar(p)) => Ok(*p),
+            Some(ScalarOrList::List(_)) => Err(invalid(
+                &format!("{key}.p_event"),
+                "a list",
+                &format!("one number for kind = \"{k}\""),
+            )),
+            None => Err(EtdeError::Missing {
+                key: format!("{key}.p_event"),
+                why: format!("kind = \"{k}\" needs p_event"),
+            }),
+        }
+    };
+    let unused = |name: &str, present: bool| -> Result<(), EtdeError> {
+        if present {
+            Err(invalid(
+                &format!("{key}.{name}"),
+                "given",
+                &format!("not used by kind = \"{}\"; remove it", spec.kind),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    match spec.kind.as_str() {
+        "constant" => {
+            unused("eta", spec.eta.is_some())?;
+            unused("mu", spec.mu.is_some())?;
+            Ok(Policy::Constant(scalar("constant")?))
+        }
+        "additive" => {
+            unused("mu", spec.mu.is_some())?;
+            let eta = spec.eta.ok_or_else(|| EtdeError::Missing {
+                key: format!("{key}.eta"),
+                why: "kind = \"additive\" needs eta".into(),
+            })?;
+            Ok(Policy::Additive {
+                first: scalar("additive")?,
+                eta,
+            })
+        }
+        "exponential" => {
+            unused("eta", spec.eta.is_some())?;
+            let mu = spec.mu.ok_or_else(|| EtdeError::Missing {
+                key: format!("{key}.mu"),
+                why: "kind = \"exponential\" needs mu".into(),
+            })?;
+            Ok(Policy::Exponential {
+                first: scalar("exponential")?,
+                mu,
+            })
+        }
+        "table" => {
+            unused("eta", spec.eta.is_some())?;
+            unused("mu", spec.mu.is_some())?;
+            match &spec.p_event {
+                Some(ScalarOrList::List(l)) => Ok(Policy::Table(l.clone())),
+                Some(ScalarOrList::Scalar(p)) => Ok(Policy::Table(vec![*p])),
+                None => Err(EtdeError::Missing {
+                    key: format!("{key}.p_event"),
+                    why: "kind = \"table\" needs p_event = [values]".into(),
+                }),
+            }
+        }
+        other => Err(invalid(
+            &format!("{key}.kind"),
+            format!("{other:?}"),
+            "one of \"constant\", \"additive\", \"exponential\", \"table\"",
+        )),
+    }
+}
+
+/// Validate a parsed job for `thresholds`.
+pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
+    if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
+        return Err(invalid(
+            "thresholds.values",
+            "given",
+            "not used by `thresholds`, which computes them from [policy]; keep only thresholds.delays",
+        ));
+    }
+    // D: thresholds.delays, policy.delays, a table's length, or 12.
+    let from_thr = job.thresholds.as_ref().and_then(|t| t.delays);
+    let from_pol = job.policy.as_ref().and_then(|p| p.delays);
+    let delays = match (from_thr, from_pol) {
+        (Some(a), Some(b)) if a != b => {
+            return Err(invalid(
+                "policy.delays",
+                b,
+                &format!("equal to thresholds.delays = {a}, or leave one out"),
+            ))
+        }
+        (Some(d), _) | (None, Some(d)) => int_in("thresholds.delays", d, 1, 100_000)?,
+        (None, None) => match job.policy.as_ref().map(|p| (&p.kind, &p.p_event)) {
+            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => l.len().max(1),
+            _ => 12,
+        },
+    };
+    let (specs, heterogeneous): (Vec<(&super::job::SystemSpec, String)>, bool) =
+        match (&job.system, &job.systems) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "systems",
+                    "given together with [system]",
+                    "either one [system] or [[systems]] tables",
+                ))
+            }
+            (Some(s), None) => (vec![(s, "system".to_string())], false),
+            (None, Some(v)) if !v.is_empty() => (
+                v.iter()
+                    .enumerate()
+                    .map(|(i, s)| (s, format!("systems[{i}]")))
+                    .collect(),
+                true,
+            ),
+            _ => {
+                return Err(EtdeError::Missing {
+                    key: "system".into(),
+                    why: "give the plant: [system] with A and noise_cov, or [[systems]] tables".into(),
+                })
+            }
+        };
+    let mut loops = Vec::new();
+    for (spec, table) in &specs {
+        let (a, noise_var) = scalar_plant(spec, table)?;
+        if spec.thresholds.is_some() {
+            return Err(invalid(
+                &format!("{table}.thresholds"),
+                "given",
+                "`thresholds` computes thresholds from a policy; remove it",
+            ));
+        }
+        let (pspec, key) = match (&spec.policy, &job.policy) {
+            (Some(p), _) => (p, format!("{table}.policy")),
+            (None, Some(p)) => (p, "policy".to_string()),
+            (None, None) => {
+                return Err(EtdeError::Missing {
+                    key: format!("{table}.policy"),
+                    why: "give [policy] (for all loops) or a policy per [[systems]] table".into(),
+                })
+            }
+        };
+        let policy = policy_of(pspec, &key)?;
+        let targets = policy.targets(delays, &key)?;
+        loops.push(ThresholdLoop {
+            a,
+            noise_var,
+            policy,
+            targets,
+        });
+    }
+    let network = network_choice(job.network.as_ref(), heterogeneous.then_some(loops.len()))?;
+    let params = numerics(job)?;
+    Ok(ThresholdsJob {
+        loops,
+        heterogeneous,
+        network,
+        delays,
+        params,
+    })
+}

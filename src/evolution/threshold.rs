@@ -1,0 +1,143 @@
+//! Threshold synthesis: root-find `Δ_d` so that `P_{φ_{d−1}}(|x| > Δ_d)`
+//! hits a target, then step with it.
+//!
+//! The mass inside `[−Δ, Δ]` of the trigonometric interpolant of
+//! `φ_{d−1}` is a closed-form sum over its modes,
+//! `q(Δ) = (1/2L) [2Δ F_0 + 4 Σ_m Re F_m sin(ν_m Δ)/ν_m]`, with derivative
+//! `q'(Δ) = φ(Δ) + φ(−Δ)`; a bracketed Newton iteration solves
+//! `1 − q(Δ) = p`.
+
+use super::params::EvolutionParams;
+use super::solve::{evolve_with_rule, EvolutionProblem, EvolutionResult};
+use super::step::Density1;
+use crate::error::{invalid, EtdeError};
+use etde_kernels::{normal, Complex64, SpectralPlanner};
+
+/// Tolerance on `|1 − q(Δ) − p|` of the root-find.
+pub const ROOT_TOL: f64 = 1e-15;
+
+/// `q(Δ)` and `q'(Δ)` of one density, from its transform.
+#[derive(Debug)]
+struct CutMass {
+    f: Vec<Complex64>,
+    nu: Vec<f64>,
+    half_width: f64,
+}
+
+impl CutMass {
+    fn new(den: &Density1, planner: &mut SpectralPlanner, omega_cut: f64) -> Result<Self, EtdeError> {
+        let grid = den.grid;
+        let mut work = den.values.clone();
+        let mut f = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+        planner.forward(grid).process(&mut work, &mut f)?;
+        let modes =
+            ((omega_cut * grid.half_width() / std::f64::consts::PI).ceil() as usize).min(grid.n() / 2 - 1);
+        f.truncate(modes + 1);
+        let nu = (0..=modes).map(|m| m as f64 * grid.frequency_step()).collect();
+        Ok(Self {
+            f,
+            nu,
+            half_width: grid.half_width(),
+        })
+    }
+
+    fn eval(&self, delta: f64) -> (f64, f64) {
+        let mut q = 2.0 * delta * self.f[0].re;
+        let mut dq = 2.0 * self.f[0].re;
+        for (fm, &nu) in self.f.iter().zip(&self.nu).skip(1) {
+            let (s, c) = (nu * delta).sin_cos();
+            q += 4.0 * fm.re * s / nu;
+            dq += 4.0 * fm.re * c;
+        }
+        let scale = 0.5 / self.half_width;
+        (q * scale, dq * scale)
+    }
+
+    /// Solve `1 − q(Δ) = p` for `Δ ∈ (0, L)`.
+    fn solve(&self, p: f64, guess: f64, d: usize) -> Result<f64, EtdeError> {
+        let l = self.half_width;
+        let outside_at_l = 1.0 - self.eval(l).0;
+        if p <= outside_at_l {
+            return Err(EtdeError::Numerics(format!(
+                "target p_event at d = {d} is {p:e}, below the mass outside the grid ({outside_at_l:e}); \
+                 it needs a threshold beyond the grid"
+            )));
+        }
+        let (mut lo, mut hi) = (0.0, l);
+        let mut x = guess.clamp(1e-12 * l, 0.999 * l);
+        for _ in 0..200 {
+            let (q, dq) = self.eval(x);
+            let g = 1.0 - q - p; // decreasing in Δ
+            if g.abs() <= ROOT_TOL {
+                return Ok(x);
+            }
+            if g > 0.0 {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            let newton = x + g / dq.max(1e-300);
+            let next = if dq > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if (next - x).abs() <= 1e-16 * x.max(1e-300) || hi - lo <= 4.0 * f64::EPSILON * hi {
+                return Ok(next);
+            }
+            x = next;
+        }
+        Ok(x)
+    }
+}
+
+/// Synthesize `Δ_d`, `d = 1..=D`, for target event probabilities
+/// `targets[d − 1] ∈ (0, 1)`, evolving the density along the way.
+/// `problem.thresholds` is ignored but for its length `D`.
+pub fn synthesize(
+    a: f64,
+    noise_var: f64,
+    targets: &[f64],
+    delivery: f64,
+    params: &EvolutionParams,
+) -> Result<EvolutionResult, EtdeError> {
+    for (i, &p) in targets.iter().enumerate() {
+        if !(p.is_finite() && p > 0.0 && p < 1.0) {
+            return Err(invalid(
+                &format!("policy target p_γ,{}", i + 1),
+                p,
+                "a probability in (0, 1)",
+            ));
+        }
+    }
+    let problem = EvolutionProblem {
+        a,
+        noise_var,
+        thresholds: vec![1.0; targets.len()],
+        delivery,
+    };
+    problem.validate()?;
+    let mut planner = SpectralPlanner::new();
+    evolve_with_rule(&problem, params, |d, prev, stepper| {
+        let cut = CutMass::new(prev, &mut planner, stepper.omega_cut())?;
+        // Gaussian guess from the variance: P(|x| > Δ) = p.
+        let sd = prev.variance().max(1e-300).sqrt();
+        let guess = gaussian_two_sided_quantile(targets[d - 1]) * sd;
+        cut.solve(targets[d - 1], guess, d)
+    })
+}
+
+/// `r` with `P(|Z| > r) = p` for standard normal `Z`, by bisection on erfc
+/// (a starting point only).
+fn gaussian_two_sided_quantile(p: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 40.0f64);
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if normal::two_sided_tail(mid, 1.0) > p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
