@@ -2,7 +2,10 @@
 
 use crate::config;
 use crate::error::EtdeError;
-use crate::io::{print_evolve_table, write_evolve, H5Writer};
+use crate::io::{
+    print_evolve_table, print_thresholds_table, write_evolve, write_thresholds, write_thresholds_csv,
+    H5Writer,
+};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
@@ -33,7 +36,7 @@ pub struct JobArgs {
 pub enum Command {
     /// Density evolution for given thresholds Δ_d and a fixed delivery or busy probability.
     Evolve(JobArgs),
-    /// Threshold synthesis from target event probabilities (planned).
+    /// Threshold synthesis from target event probabilities (policies), with the network fixed point.
     Thresholds(JobArgs),
     /// CDF majorization against the Gaussian bound (planned).
     Majorize(JobArgs),
@@ -99,7 +102,7 @@ fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
 pub fn run(cli: Cli) -> Result<(), EtdeError> {
     match cli.command {
         Command::Evolve(args) => evolve(&args, cli.quiet),
-        Command::Thresholds(_) => Err(planned("thresholds")),
+        Command::Thresholds(args) => thresholds(&args, cli.quiet),
         Command::Majorize(_) => Err(planned("majorize")),
         Command::Region(_) => Err(planned("region")),
         Command::Simulate(_) => Err(planned("simulate")),
@@ -138,6 +141,39 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
             msg: e.to_string(),
         })?;
         println!("wrote {}", display(&path));
+    }
+    Ok(())
+}
+
+fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
+    let (text, stem) = load(
+        args,
+        "threshold_example",
+        config::THRESHOLD_EXAMPLE,
+        "the paper's threshold example (A = 1.5, noise_cov = 1, constant p_event = 0.8, M = 5, R = 10, persistence 0.4, D = 12)",
+        quiet,
+    )?;
+    let job = config::thresholds_job(&config::parse(&text)?)?;
+    let out_path = output_path(args, &stem);
+    let csv_path = out_path.with_extension("csv");
+    let writer = H5Writer::create(&out_path, "thresholds", &text)?;
+    let out = crate::commands::run_thresholds(job)?;
+    write_thresholds(&writer, &out)?;
+    write_thresholds_csv(&csv_path, &out)?;
+    let path = match writer.finish() {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = std::fs::remove_file(&csv_path);
+            return Err(e);
+        }
+    };
+    if !quiet {
+        let stdout = std::io::stdout();
+        print_thresholds_table(&out, stdout.lock()).map_err(|e| EtdeError::Output {
+            path: "stdout".into(),
+            msg: e.to_string(),
+        })?;
+        println!("wrote {} and {}", display(&path), display(&csv_path));
     }
     Ok(())
 }

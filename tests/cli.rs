@@ -146,7 +146,8 @@ const BAD: &[(&str, &[&str])] = &[
     ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0, -2.0]\n", &["thresholds.values[1]"]),
     ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\ndelays = 0\n", &["thresholds.delays", "1..="]),
     ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0, 2.0, 3.0]\ndelays = 2\n", &["thresholds.values", "at most delays"]),
-    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nnodes = 5\nattempts = 10\npersistence = 0.4\n[thresholds]\nvalues = [1.0]\n", &["not yet supported", "fixed point"]),
+    ("[[systems]]\nA = 2.0\nnoise_cov = 1.0\n[network]\nnodes = 1\nattempts = 10\npersistence = 0.4\n[thresholds]\nvalues = [1.0]\n", &["not yet supported", "[[systems]]"]),
+    ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nattempts = 10\npersistence = 0.4\n[thresholds]\nvalues = [1.0]\n", &["network.nodes", "missing"]),
     ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n", &["thresholds", "missing"]),
     ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.4\n[thresholds]\nvalues = [1.0]\n[numerics]\npanel_nodes = 1\n", &["numerics.panel_nodes"]),
     ("[system]\nA = 2.0\nnoise_cov = 1.0\n[network\ndelivery = 0.4\n", &["not valid", "line"]),
@@ -195,7 +196,7 @@ fn unwritable_output_is_an_error_and_leaves_nothing() {
 #[test]
 fn planned_commands_say_so() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, _, stderr) = etde(dir.path(), &["thresholds"]);
+    let (code, _, stderr) = etde(dir.path(), &["majorize"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("not built yet"), "{stderr}");
 }

@@ -1,5 +1,7 @@
 //! The commands, as library functions (the CLI is a thin layer over these).
 
 mod evolve;
+mod thresholds;
 
 pub use evolve::{evolve_from_text, run_evolve};
+pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};

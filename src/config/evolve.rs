@@ -21,15 +21,14 @@ pub struct EvolveJob {
 pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
     if job.systems.is_some() {
         return Err(EtdeError::Unsupported(
-            "[[systems]] (heterogeneous networks) need the network fixed point, which `evolve` does not have yet; \
-             use one [system] with a fixed network.delivery or network.busy"
+            "[[systems]] (heterogeneous loops) in `evolve`; use one [system] (M identical loops via network.nodes), \
+             or `etde thresholds` for heterogeneous designs"
                 .into(),
         ));
     }
     if job.policy.is_some() {
         return Err(EtdeError::Unsupported(
-            "[policy] (target event probabilities) is for `etde thresholds`, which is not built yet; \
-             `evolve` takes [thresholds] values"
+            "[policy] (target event probabilities) in `evolve`; use `etde thresholds`, `evolve` takes [thresholds] values"
                 .into(),
         ));
     }

@@ -36,7 +36,7 @@ pub fn write_joint(
         &format!("{group}/busy"),
         &busy,
         "1",
-        "aggregate busy probability p_j = 1 - s_j / p_alpha,1 per loop",
+        "the paper's aggregate busy probability p_j = 1 - s_j / p_alpha,1 per loop (negative when retransmissions make s_j > p_alpha; steady state needs p_j < 1)",
     )?;
     w.f64_2d(
         &format!("{group}/busy_per_attempt"),

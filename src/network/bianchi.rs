@@ -17,20 +17,20 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
     let mut q = vec![0.0; m * r_max];
     let mut t = vec![0.0; m];
     for (r, &pa) in persistence.iter().enumerate() {
-        for i in 0..m {
-            t[i] = tau[i] * pa * still[i];
+        for ((ti, &taui), &st) in t.iter_mut().zip(tau).zip(&still) {
+            *ti = taui * pa * st;
         }
         for j in 0..m {
-            let mut free = 1.0;
-            for i in 0..m {
-                if i != j {
-                    free *= 1.0 - t[i];
-                }
-            }
+            let free: f64 = t
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != j)
+                .map(|(_, ti)| 1.0 - ti)
+                .product();
             q[j * r_max + r] = free;
         }
-        for i in 0..m {
-            still[i] *= 1.0 - pa * q[i * r_max + r];
+        for (i, st) in still.iter_mut().enumerate() {
+            *st *= 1.0 - pa * q[i * r_max + r];
         }
     }
     let delivery: Vec<f64> = still.iter().map(|f| 1.0 - f).collect();

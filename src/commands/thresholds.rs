@@ -1,0 +1,85 @@
+//! `etde thresholds`: solve the network for the policy's targets, then
+//! root-find each loop's thresholds `Δ_d`.
+
+use super::evolve::check_network;
+use crate::config::{self, NetworkChoice, ThresholdsJob};
+use crate::error::EtdeError;
+use crate::evolution::{synthesize, EvolutionResult};
+use crate::fixed_point::FixedPointParams;
+use crate::joint::{self, JointSolution, LoopType, Trigger};
+use crate::markov::{idle_distribution, IdleDistribution};
+use crate::par::Par;
+
+/// One loop type's thresholds.
+#[derive(Debug, Clone)]
+pub struct LoopThresholds {
+    /// The evolution along the synthesized thresholds (`result.thresholds`).
+    pub result: EvolutionResult,
+    /// `|Δ_d − Δ_d(refined run)|`, `d = 1..=D`.
+    pub delta_error: Vec<f64>,
+    /// `π(I, d)` at the achieved event probabilities.
+    pub idle: IdleDistribution,
+    /// `s_j`.
+    pub delivery: f64,
+}
+
+/// Everything `etde thresholds` produces.
+#[derive(Debug, Clone)]
+pub struct ThresholdsOutput {
+    /// The validated job.
+    pub job: ThresholdsJob,
+    /// Per loop type, in job-file order.
+    pub loops: Vec<LoopThresholds>,
+    /// The network fixed point (absent for a fixed delivery or busy).
+    pub joint: Option<JointSolution>,
+}
+
+/// Parse, validate and run a `thresholds` job given as TOML text.
+pub fn thresholds_from_text(text: &str) -> Result<ThresholdsOutput, EtdeError> {
+    run_thresholds(config::thresholds_job(&config::parse(text)?)?)
+}
+
+/// Run a validated `thresholds` job.
+pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError> {
+    let (deliveries, joint) = match &job.network {
+        NetworkChoice::Fixed { delivery, .. } => (vec![*delivery; job.loops.len()], None),
+        NetworkChoice::Csma { csma, nodes } => {
+            let types: Vec<LoopType> = job
+                .loops
+                .iter()
+                .map(|l| LoopType {
+                    a: l.a,
+                    noise_var: l.noise_var,
+                    trigger: Trigger::Targets(l.targets.clone()),
+                    count: if job.heterogeneous { 1 } else { *nodes },
+                })
+                .collect();
+            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
+            check_network(&sol)?;
+            (sol.delivery.clone(), Some(sol))
+        }
+    };
+    let refined = job.params.refined();
+    let mut loops = Vec::with_capacity(job.loops.len());
+    for (l, &s) in job.loops.iter().zip(&deliveries) {
+        let (base, fine) = Par::default().join(
+            || synthesize(l.a, l.noise_var, &l.targets, s, &job.params),
+            || synthesize(l.a, l.noise_var, &l.targets, s, &refined),
+        );
+        let (result, fine) = (base?, fine?);
+        let delta_error = result
+            .thresholds
+            .iter()
+            .zip(&fine.thresholds)
+            .map(|(a, b)| (a - b).abs())
+            .collect();
+        let idle = idle_distribution(&result.p_event, s);
+        loops.push(LoopThresholds {
+            result,
+            delta_error,
+            idle,
+            delivery: s,
+        });
+    }
+    Ok(ThresholdsOutput { job, loops, joint })
+}

@@ -1,0 +1,190 @@
+//! HDF5, CSV and stdout of `etde thresholds`.
+
+use super::{write_joint, H5Writer};
+use crate::commands::ThresholdsOutput;
+use crate::config::NetworkChoice;
+use crate::error::EtdeError;
+use std::io::Write;
+use std::path::Path;
+
+fn prefix(out: &ThresholdsOutput, k: usize) -> String {
+    if out.job.heterogeneous {
+        format!("/loop_{}", k + 1)
+    } else {
+        String::new()
+    }
+}
+
+/// Write the documented layout.
+pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), EtdeError> {
+    for (k, lt) in out.loops.iter().enumerate() {
+        let p = prefix(out, k);
+        let r = &lt.result;
+        let targets = &out.job.loops[k].targets;
+        w.f64_1d(
+            &format!("{p}/thresholds/delta"),
+            &r.thresholds,
+            "state",
+            "thresholds Delta_d; d = 1..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/thresholds/delta_error_estimate"),
+            &lt.delta_error,
+            "state",
+            "|Delta_d - Delta_d of a refined run|; d = 1..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/thresholds/p_event"),
+            &r.p_event,
+            "1",
+            "achieved p_gamma,d = P(|x| > Delta_d), x ~ phi_{d-1}; d = 1..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/thresholds/p_event_target"),
+            targets,
+            "1",
+            "policy targets p_gamma,d; d = 1..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/evolution/p_event"),
+            &r.p_event,
+            "1",
+            "p_gamma,d; d = 1..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/evolution/variance_predicted"),
+            &r.variance_predicted,
+            "state^2",
+            "tr Cov phi_d; d = 0..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/evolution/variance_bound"),
+            &r.variance_bound,
+            "state^2",
+            "tr P_hat_d; d = 0..D",
+        )?;
+        w.f64_1d(
+            &format!("{p}/markov/pi_idle"),
+            &lt.idle.pi_idle,
+            "1",
+            "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D; d = 0..D",
+        )?;
+        w.f64_scalar(
+            &format!("{p}/markov/tail_mass"),
+            lt.idle.tail_mass,
+            "1",
+            "sum of pi(I,d) over d > D",
+        )?;
+        if out.job.heterogeneous {
+            w.f64_1d(
+                &format!("{p}/network/delivery"),
+                &[lt.delivery],
+                "1",
+                "delivery probability s of this loop",
+            )?;
+            w.f64_1d(
+                &format!("{p}/network/reliability"),
+                &[lt.idle.pi_idle[0]],
+                "1",
+                "pi(I,0) of this loop",
+            )?;
+        }
+    }
+    let rel: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
+    w.f64_1d(
+        "/network/reliability",
+        &rel,
+        "1",
+        "reliability Pr(delta = 1) = pi_j(I,0) per loop",
+    )?;
+    match (&out.job.network, &out.joint) {
+        (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j)?,
+        _ => {
+            let s: Vec<f64> = out.loops.iter().map(|l| l.delivery).collect();
+            w.f64_1d(
+                "/network/delivery",
+                &s,
+                "1",
+                "delivery probability s_j per loop (given)",
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Write the Δ_d table as CSV (temporary name, then rename).
+pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), EtdeError> {
+    let err = |e: std::io::Error| EtdeError::Output {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    };
+    let mut text =
+        String::from("loop,d,delta,delta_error_estimate,p_event_target,p_event_achieved,pi_idle\n");
+    for (k, lt) in out.loops.iter().enumerate() {
+        for d in 1..=lt.result.thresholds.len() {
+            text.push_str(&format!(
+                "{},{},{:.17e},{:.3e},{:.17e},{:.17e},{:.17e}\n",
+                k + 1,
+                d,
+                lt.result.thresholds[d - 1],
+                lt.delta_error[d - 1],
+                out.job.loops[k].targets[d - 1],
+                lt.result.p_event[d - 1],
+                lt.idle.pi_idle[d]
+            ));
+        }
+    }
+    let mut tmp = path.as_os_str().to_os_string();
+    tmp.push(format!(".tmp-{}", std::process::id()));
+    std::fs::write(&tmp, text).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
+}
+
+/// The table on stdout.
+pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std::io::Result<()> {
+    match (&out.job.network, &out.joint) {
+        (NetworkChoice::Csma { csma, nodes }, Some(j)) => writeln!(
+            to,
+            "network: M = {nodes}, R = {}, persistence {:?}, model {:?}; fixed point {} after {} iterations (residual {:.1e})",
+            csma.attempts(),
+            csma.persistence.first().copied().unwrap_or(f64::NAN),
+            csma.model,
+            j.report.reason,
+            j.report.iterations,
+            j.report.residual
+        )?,
+        _ => writeln!(to, "network: fixed delivery probability")?,
+    }
+    for (k, lt) in out.loops.iter().enumerate() {
+        let l = &out.job.loops[k];
+        writeln!(
+            to,
+            "loop {}: A = {}, noise_cov = {}, policy {:?}; delivery s = {:.12}, busy p = {:.12}, reliability pi(I,0) = {:.12}",
+            k + 1,
+            l.a,
+            l.noise_var,
+            l.policy,
+            lt.delivery,
+            out.joint.as_ref().map(|j| j.network.busy[if out.job.heterogeneous { k } else { 0 }]).unwrap_or(f64::NAN),
+            lt.idle.pi_idle[0]
+        )?;
+        writeln!(
+            to,
+            "{:>3} {:>20} {:>9} {:>18} {:>10} {:>13}",
+            "d", "Delta_d", "+-", "p_event achieved", "|ach-tgt|", "pi_idle"
+        )?;
+        for d in 1..=lt.result.thresholds.len() {
+            writeln!(
+                to,
+                "{:>3} {:>20.15} {:>9.1e} {:>18.15} {:>10.1e} {:>13.6e}",
+                d,
+                lt.result.thresholds[d - 1],
+                lt.delta_error[d - 1],
+                lt.result.p_event[d - 1],
+                (lt.result.p_event[d - 1] - l.targets[d - 1]).abs(),
+                lt.idle.pi_idle[d]
+            )?;
+        }
+    }
+    Ok(())
+}
