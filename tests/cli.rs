@@ -227,10 +227,13 @@ fn every_example_job_in_data_runs() {
             continue;
         }
         let dir = tempfile::tempdir().unwrap();
-        let (code, _, stderr) = etde(
-            dir.path(),
-            &["evolve", path.to_str().unwrap(), "-o", "x.h5", "-q"],
-        );
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let cmd = if name.starts_with("threshold") {
+            "thresholds"
+        } else {
+            "evolve"
+        };
+        let (code, _, stderr) = etde(dir.path(), &[cmd, path.to_str().unwrap(), "-o", "x.h5", "-q"]);
         assert_eq!(code, 0, "{}: {stderr}", path.display());
         assert!(dir.path().join("x.h5").exists());
         n += 1;
