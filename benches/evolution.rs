@@ -77,5 +77,27 @@ fn default_job(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step_vs_fft_pair, default_job);
+fn network_jobs(c: &mut Criterion) {
+    let mut g = c.benchmark_group("network");
+    g.measurement_time(Duration::from_secs(4));
+    g.bench_function("thresholds_default", |b| {
+        let job =
+            etde::config::thresholds_job(&etde::config::parse(etde::config::THRESHOLD_EXAMPLE).unwrap())
+                .unwrap();
+        b.iter(|| black_box(etde::commands::run_thresholds(job.clone()).expect("run")))
+    });
+    // Joint fixed point: M = 10 identical loops (the paper's first example's
+    // plant, A = 1, Σw = 1, Δ = 0.25), R = 10, persistence 0.4, D = 60,
+    // including the refined run for the error estimate.
+    let text =
+        "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\nnodes = 10\npersistence = 0.4\nattempts = 10\n\
+                [thresholds]\nvalues = [0.25]\ndelays = 60\n";
+    g.bench_function("joint_fixed_point_M10_R10_D60", |b| {
+        let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
+        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs);
 criterion_main!(benches);

@@ -44,8 +44,16 @@ impl CutMass {
     fn eval(&self, delta: f64) -> (f64, f64) {
         let mut q = 2.0 * delta * self.f[0].re;
         let mut dq = 2.0 * self.f[0].re;
-        for (fm, &nu) in self.f.iter().zip(&self.nu).skip(1) {
-            let (s, c) = (nu * delta).sin_cos();
+        // e^{i m ν_1 Δ} by rotation, re-seeded exactly every RESYNC modes.
+        let step = self.nu.get(1).copied().unwrap_or(0.0) * delta;
+        let (s1, c1) = step.sin_cos();
+        let (mut s, mut c) = (0.0, 1.0);
+        for (m, (fm, &nu)) in self.f.iter().zip(&self.nu).enumerate().skip(1) {
+            if (m - 1) % etde_kernels::spectral::RESYNC == 0 {
+                (s, c) = (nu * delta).sin_cos();
+            } else {
+                (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+            }
             q += 4.0 * fm.re * s / nu;
             dq += 4.0 * fm.re * c;
         }
