@@ -95,10 +95,36 @@ impl H5Writer {
 
     /// A 1-D float64 dataset.
     pub fn f64_1d(&self, path: &str, data: &[f64], units: &str, description: &str) -> Result<(), EtdeError> {
+        self.array_1d(path, data, units, description)
+    }
+
+    /// A 1-D unsigned 64-bit integer dataset.
+    pub fn u64_1d(&self, path: &str, data: &[u64], units: &str, description: &str) -> Result<(), EtdeError> {
+        self.array_1d(path, data, units, description)
+    }
+
+    fn array_1d<T: hdf5::H5Type>(
+        &self,
+        path: &str,
+        data: &[T],
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
+        let view = ndarray::ArrayView1::from(data).into_dyn();
+        self.array(path, view, units, description)
+    }
+
+    fn array<T: hdf5::H5Type>(
+        &self,
+        path: &str,
+        view: ndarray::ArrayViewD<'_, T>,
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
         let (g, name) = self.group_of(path)?;
         let ds = g
             .new_dataset_builder()
-            .with_data(&ndarray::ArrayView1::from(data))
+            .with_data(&view)
             .create(name.as_str())
             .map_err(|e| out_err(&self.dest, e))?;
         self.annotate(&ds, units, description)
@@ -115,13 +141,7 @@ impl H5Writer {
         description: &str,
     ) -> Result<(), EtdeError> {
         let view = ndarray::ArrayView2::from_shape((rows, cols), data).map_err(|e| out_err(&self.dest, e))?;
-        let (g, name) = self.group_of(path)?;
-        let ds = g
-            .new_dataset_builder()
-            .with_data(&view)
-            .create(name.as_str())
-            .map_err(|e| out_err(&self.dest, e))?;
-        self.annotate(&ds, units, description)
+        self.array(path, view.into_dyn(), units, description)
     }
 
     /// A float64 scalar dataset.
@@ -139,17 +159,6 @@ impl H5Writer {
             .create(name.as_str())
             .map_err(|e| out_err(&self.dest, e))?;
         ds.write_scalar(&value).map_err(|e| out_err(&self.dest, e))?;
-        self.annotate(&ds, units, description)
-    }
-
-    /// A 1-D unsigned 64-bit integer dataset.
-    pub fn u64_1d(&self, path: &str, data: &[u64], units: &str, description: &str) -> Result<(), EtdeError> {
-        let (g, name) = self.group_of(path)?;
-        let ds = g
-            .new_dataset_builder()
-            .with_data(&ndarray::ArrayView1::from(data))
-            .create(name.as_str())
-            .map_err(|e| out_err(&self.dest, e))?;
         self.annotate(&ds, units, description)
     }
 
