@@ -18,26 +18,26 @@ fn majorization_example_matches_public_reference_to_1e_10() {
     let p_ref = common::floats(&r, "majorization_example", "p_event");
     let v_ref = common::floats(&r, "majorization_example", "variance_predicted");
     let out = etde::commands::evolve_from_text(config::MAJORIZATION_EXAMPLE).unwrap();
-    assert_eq!(out.result.p_event.len(), 6);
+    assert_eq!(out.loops[0].result.p_event.len(), 6);
     for (d, want) in p_ref.iter().enumerate() {
-        let got = out.result.p_event[d];
+        let got = out.loops[0].result.p_event[d];
         assert!((got - want).abs() <= TOL, "p_event d={}: {got} vs {want}", d + 1);
         // The engine's own estimate is honest: it covers the actual error
         // (the reference itself is good to ~1e-15).
         assert!(
-            (got - want).abs() <= out.estimate.p_event[d] + 2e-15,
+            (got - want).abs() <= out.loops[0].estimate.p_event[d] + 2e-15,
             "estimate too small at d={}",
             d + 1
         );
-        assert!(out.estimate.p_event[d] <= TOL);
+        assert!(out.loops[0].estimate.p_event[d] <= TOL);
     }
     for (d, want) in v_ref.iter().enumerate() {
-        let got = out.result.variance_predicted[d];
+        let got = out.loops[0].result.variance_predicted[d];
         assert!(
             ((got - want) / want).abs() <= TOL,
             "variance d={d}: {got} vs {want}"
         );
-        assert!(out.estimate.variance_relative[d] <= TOL);
+        assert!(out.loops[0].estimate.variance_relative[d] <= TOL);
     }
 }
 

@@ -131,8 +131,8 @@ fn network_coupled_evolve_is_a_consistent_fixed_point() {
         let out = evolve_from_text(&job).unwrap();
         let j = out.joint.as_ref().unwrap();
         assert_eq!(j.report.reason, etde::fixed_point::StopReason::Converged);
-        let s = out.job.problem.delivery;
-        let tau = out.idle.pi_idle[0] / s;
+        let s = out.loops[0].problem.delivery;
+        let tau = out.loops[0].idle.pi_idle[0] / s;
         let m = if model == "exact" {
             NetworkModel::Exact
         } else {
@@ -223,4 +223,43 @@ fn bad_network_and_policy_input_is_rejected_and_nothing_is_written() {
         let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(files.len(), 1, "case {i}: something was written");
     }
+}
+
+#[test]
+fn heterogeneous_network_coupled_evolve_is_a_consistent_fixed_point() {
+    let job = "[network]\npersistence = [0.3, 0.5, 0.7]\nmodel = \"bianchi\"\n\
+               [[systems]]\nA = 1.2\nnoise_cov = 1.0\nthresholds = { values = [0.5, 1.0], delays = 10 }\n\
+               [[systems]]\nA = -0.7\nnoise_cov = 2.0\nthresholds = { values = [2.0], delays = 6 }\n";
+    let out = evolve_from_text(job).unwrap();
+    assert_eq!(
+        out.joint.as_ref().unwrap().report.reason,
+        etde::fixed_point::StopReason::Converged
+    );
+    let tau: Vec<f64> = out
+        .loops
+        .iter()
+        .map(|l| l.idle.pi_idle[0] / l.problem.delivery)
+        .collect();
+    let st = Csma {
+        persistence: vec![0.3, 0.5, 0.7],
+        model: NetworkModel::Bianchi,
+    }
+    .state(&tau);
+    for k in 0..2 {
+        assert!(
+            (st.delivery[k] - out.loops[k].problem.delivery).abs() < 1e-12,
+            "loop {k}"
+        );
+    }
+    assert_eq!(out.loops[0].result.p_event.len(), 10);
+    assert_eq!(out.loops[1].result.p_event.len(), 6);
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("h.toml"), job).unwrap();
+    let (code, err) = etde(dir.path(), &["evolve", "h.toml", "-q"]);
+    assert_eq!(code, 0, "{err}");
+    let f = hdf5::File::open(dir.path().join("h.h5")).unwrap();
+    assert_eq!(f.dataset("loop_1/evolution/p_event").unwrap().shape(), vec![10]);
+    assert_eq!(f.dataset("loop_2/markov/pi_idle").unwrap().shape(), vec![7]);
+    assert_eq!(f.dataset("network/delivery").unwrap().shape(), vec![2]);
+    assert_eq!(f.dataset("network/busy_per_attempt").unwrap().shape(), vec![2, 3]);
 }

@@ -2,12 +2,35 @@
 
 use crate::config::{self, EvolveJob, NetworkChoice};
 use crate::error::EtdeError;
-use crate::evolution::evolve_with_estimate;
+use crate::evolution::{evolve_with_estimate, ErrorEstimate, EvolutionProblem, EvolutionResult};
 use crate::fixed_point::{FixedPointParams, StopReason};
-use crate::io::EvolveOutput;
 use crate::joint::{self, JointSolution, LoopType, Trigger};
-use crate::markov::idle_distribution;
+use crate::markov::{idle_distribution, IdleDistribution};
 use crate::par::Par;
+
+/// One loop type's evolution.
+#[derive(Debug, Clone)]
+pub struct LoopEvolution {
+    /// The problem, with the delivery probability that was used.
+    pub problem: EvolutionProblem,
+    /// The evolution.
+    pub result: EvolutionResult,
+    /// Its error estimate.
+    pub estimate: ErrorEstimate,
+    /// `π(I, d)`.
+    pub idle: IdleDistribution,
+}
+
+/// Everything `etde evolve` produces.
+#[derive(Debug, Clone)]
+pub struct EvolveOutput {
+    /// The validated job.
+    pub job: EvolveJob,
+    /// Per loop type, in job-file order.
+    pub loops: Vec<LoopEvolution>,
+    /// The network fixed point, when the job gave a CSMA network.
+    pub joint: Option<JointSolution>,
+}
 
 /// Parse, validate and run an `evolve` job given as TOML text.
 pub fn evolve_from_text(text: &str) -> Result<EvolveOutput, EtdeError> {
@@ -16,32 +39,41 @@ pub fn evolve_from_text(text: &str) -> Result<EvolveOutput, EtdeError> {
 }
 
 /// Run a validated `evolve` job: with a CSMA network, first the joint
-/// fixed point of the density evolution and the network.
-pub fn run_evolve(mut job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
+/// fixed point of the density evolutions and the network.
+pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
+    let mut problems = job.loops.clone();
     let joint = match &job.network {
         NetworkChoice::Fixed { .. } => None,
         NetworkChoice::Csma { csma, nodes } => {
-            let lt = LoopType {
-                a: job.problem.a,
-                noise_var: job.problem.noise_var,
-                trigger: Trigger::Thresholds(job.problem.thresholds.clone()),
-                count: *nodes,
-            };
-            let sol = joint::solve(&[lt], csma, &job.params, &FixedPointParams::default())?;
+            let types: Vec<LoopType> = problems
+                .iter()
+                .map(|p| LoopType {
+                    a: p.a,
+                    noise_var: p.noise_var,
+                    trigger: Trigger::Thresholds(p.thresholds.clone()),
+                    count: if job.heterogeneous { 1 } else { *nodes },
+                })
+                .collect();
+            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
             check_network(&sol)?;
-            job.problem.delivery = sol.delivery[0];
+            for (p, &s) in problems.iter_mut().zip(&sol.delivery) {
+                p.delivery = s;
+            }
             Some(sol)
         }
     };
-    let (result, estimate) = evolve_with_estimate(&job.problem, &job.params, Par::default())?;
-    let idle = idle_distribution(&result.p_event, job.problem.delivery);
-    Ok(EvolveOutput {
-        job,
-        result,
-        estimate,
-        idle,
-        joint,
-    })
+    let mut loops = Vec::with_capacity(problems.len());
+    for problem in problems {
+        let (result, estimate) = evolve_with_estimate(&problem, &job.params, Par::default())?;
+        let idle = idle_distribution(&result.p_event, problem.delivery);
+        loops.push(LoopEvolution {
+            problem,
+            result,
+            estimate,
+            idle,
+        });
+    }
+    Ok(EvolveOutput { job, loops, joint })
 }
 
 /// Turn a failed network fixed point into an error that says why.

@@ -3,5 +3,5 @@
 mod evolve;
 mod thresholds;
 
-pub use evolve::{evolve_from_text, run_evolve};
+pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
 pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};

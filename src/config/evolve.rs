@@ -1,6 +1,6 @@
 //! Validation of a job for `etde evolve`.
 
-use super::job::{JobFile, ScalarOrMatrix, SystemSpec};
+use super::job::{JobFile, ScalarOrMatrix, SystemSpec, ThresholdSpec};
 use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
 use crate::evolution::{EvolutionParams, EvolutionProblem};
@@ -8,9 +8,12 @@ use crate::evolution::{EvolutionParams, EvolutionProblem};
 /// A validated `evolve` job.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvolveJob {
-    /// The scalar problem (`delivery` is a placeholder `1` until the
-    /// network is solved, when `network` is not fixed).
-    pub problem: EvolutionProblem,
+    /// One scalar problem per loop type: one for `[system]` (`M` identical
+    /// loops), one per `[[systems]]` table. `delivery` is a placeholder `1`
+    /// until the network is solved, when `network` is not fixed.
+    pub loops: Vec<EvolutionProblem>,
+    /// Whether the job used `[[systems]]` (outputs go under `/loop_k/`).
+    pub heterogeneous: bool,
     /// The network.
     pub network: NetworkChoice,
     /// Numerics.
@@ -19,40 +22,73 @@ pub struct EvolveJob {
 
 /// Validate a parsed job for `evolve`.
 pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
-    if job.systems.is_some() {
-        return Err(EtdeError::Unsupported(
-            "[[systems]] (heterogeneous loops) in `evolve`; use one [system] (M identical loops via network.nodes), \
-             or `etde thresholds` for heterogeneous designs"
-                .into(),
-        ));
-    }
     if job.policy.is_some() {
         return Err(EtdeError::Unsupported(
             "[policy] (target event probabilities) in `evolve`; use `etde thresholds`, `evolve` takes [thresholds] values"
                 .into(),
         ));
     }
-    let system = job.system.as_ref().ok_or_else(|| EtdeError::Missing {
-        key: "system".into(),
-        why: "`evolve` needs the plant: [system] with A and noise_cov".into(),
-    })?;
-    let (a, noise_var) = scalar_plant(system, "system")?;
-    let thresholds = thresholds(job)?;
-    let network = network_choice(job.network.as_ref(), None)?;
+    let (specs, heterogeneous): (Vec<(&SystemSpec, String)>, bool) = match (&job.system, &job.systems) {
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                "systems",
+                "given together with [system]",
+                "either one [system] or [[systems]] tables",
+            ))
+        }
+        (Some(s), None) => (vec![(s, "system".to_string())], false),
+        (None, Some(v)) if !v.is_empty() => (
+            v.iter()
+                .enumerate()
+                .map(|(i, s)| (s, format!("systems[{i}]")))
+                .collect(),
+            true,
+        ),
+        _ => {
+            return Err(EtdeError::Missing {
+                key: "system".into(),
+                why: "`evolve` needs the plant: [system] with A and noise_cov, or [[systems]] tables".into(),
+            })
+        }
+    };
+    let network = network_choice(job.network.as_ref(), heterogeneous.then_some(specs.len()))?;
     let delivery = match &network {
         NetworkChoice::Fixed { delivery, .. } => *delivery,
         NetworkChoice::Csma { .. } => 1.0,
     };
+    let mut loops = Vec::with_capacity(specs.len());
+    for (spec, table) in &specs {
+        if spec.policy.is_some() {
+            return Err(invalid(
+                &format!("{table}.policy"),
+                "given",
+                "not used by `evolve` (use `etde thresholds`)",
+            ));
+        }
+        let (a, noise_var) = scalar_plant(spec, table)?;
+        let thresholds = match (&spec.thresholds, &job.thresholds) {
+            (Some(t), _) => thresholds(t, &format!("{table}.thresholds"))?,
+            (None, Some(t)) => thresholds(t, "thresholds")?,
+            (None, None) => {
+                return Err(EtdeError::Missing {
+                    key: "thresholds".into(),
+                    why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
+                })
+            }
+        };
+        let problem = EvolutionProblem {
+            a,
+            noise_var,
+            thresholds,
+            delivery,
+        };
+        problem.validate()?;
+        loops.push(problem);
+    }
     let params = numerics(job)?;
-    let problem = EvolutionProblem {
-        a,
-        noise_var,
-        thresholds,
-        delivery,
-    };
-    problem.validate()?;
     Ok(EvolveJob {
-        problem,
+        loops,
+        heterogeneous,
         network,
         params,
     })
@@ -118,39 +154,31 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
     Ok((a, q))
 }
 
-pub(crate) fn thresholds(job: &JobFile) -> Result<Vec<f64>, EtdeError> {
-    let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
-        key: "thresholds".into(),
-        why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
-    })?;
+pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<Vec<f64>, EtdeError> {
     let values = spec.values.as_ref().ok_or_else(|| EtdeError::Missing {
-        key: "thresholds.values".into(),
+        key: format!("{key}.values"),
         why: "give the thresholds Δ_1, Δ_2, … (the last value repeats up to delays)".into(),
     })?;
     if values.is_empty() {
         return Err(invalid(
-            "thresholds.values",
+            &format!("{key}.values"),
             "[]",
             "a non-empty list of numbers > 0",
         ));
     }
     for (i, &t) in values.iter().enumerate() {
         if !(t.is_finite() && t > 0.0) {
-            return Err(invalid(
-                &format!("thresholds.values[{i}]"),
-                t,
-                "a finite number > 0",
-            ));
+            return Err(invalid(&format!("{key}.values[{i}]"), t, "a finite number > 0"));
         }
     }
     let d = match spec.delays {
         None => values.len(),
         Some(d) if (1..=100_000).contains(&d) => d as usize,
-        Some(d) => return Err(invalid("thresholds.delays", d, "an integer in 1..=100000")),
+        Some(d) => return Err(invalid(&format!("{key}.delays"), d, "an integer in 1..=100000")),
     };
     if values.len() > d {
         return Err(invalid(
-            "thresholds.values",
+            &format!("{key}.values"),
             format!("{} values", values.len()),
             &format!("at most delays = {d} values (the last one repeats up to delays)"),
         ));

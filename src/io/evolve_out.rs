@@ -1,47 +1,90 @@
-//! The result of `etde evolve` as a value, its HDF5 layout and its table.
+//! The HDF5 layout and the stdout table of `etde evolve`.
 
-use super::H5Writer;
-use crate::config::{DeliverySource, EvolveJob, NetworkChoice};
+use super::{write_joint, H5Writer};
+use crate::commands::{EvolveOutput, LoopEvolution};
+use crate::config::{DeliverySource, NetworkChoice};
 use crate::error::EtdeError;
-use crate::evolution::{ErrorEstimate, EvolutionResult};
-use crate::joint::JointSolution;
-use crate::markov::IdleDistribution;
 use std::io::Write;
 
-/// Everything `etde evolve` produces.
-#[derive(Debug, Clone)]
-pub struct EvolveOutput {
-    /// The validated job.
-    pub job: EvolveJob,
-    /// The evolution.
-    pub result: EvolutionResult,
-    /// Its error estimate.
-    pub estimate: ErrorEstimate,
-    /// `π(I, d)`.
-    pub idle: IdleDistribution,
-    /// The network fixed point, when the job gave a CSMA network.
-    pub joint: Option<JointSolution>,
+/// Write the documented layout (README "HDF5 layout"). With `[[systems]]`
+/// the per-loop datasets go under `/loop_k/`.
+pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
+    for (k, lp) in out.loops.iter().enumerate() {
+        let p = if out.job.heterogeneous {
+            format!("/loop_{}", k + 1)
+        } else {
+            String::new()
+        };
+        write_loop(w, &p, lp)?;
+        if out.job.heterogeneous {
+            w.f64_1d(
+                &format!("{p}/network/delivery"),
+                &[lp.problem.delivery],
+                "1",
+                "delivery probability s of this loop",
+            )?;
+            w.f64_1d(
+                &format!("{p}/network/reliability"),
+                &[lp.idle.pi_idle[0]],
+                "1",
+                "pi(I,0) of this loop",
+            )?;
+        }
+    }
+    let rel: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
+    w.f64_1d(
+        "/network/reliability",
+        &rel,
+        "1",
+        "reliability Pr(delta = 1) = pi_j(I,0) per loop",
+    )?;
+    match (&out.job.network, &out.joint) {
+        (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j)?,
+        (NetworkChoice::Fixed { source, .. }, _) => {
+            let s: Vec<f64> = out.loops.iter().map(|l| l.problem.delivery).collect();
+            w.f64_1d(
+                "/network/delivery",
+                &s,
+                "1",
+                "delivery probability s per loop (given)",
+            )?;
+            if let DeliverySource::Busy { busy, persistence } = source {
+                let n = out.loops.len();
+                w.f64_1d(
+                    "/network/busy",
+                    &vec![*busy; n],
+                    "1",
+                    "busy probability p per loop (given); s = persistence (1 - p)",
+                )?;
+                w.f64_1d(
+                    "/network/persistence",
+                    &vec![*persistence; n],
+                    "1",
+                    "persistence p_alpha per loop (given)",
+                )?;
+            }
+        }
+        _ => {}
+    }
+    Ok(())
 }
 
-/// Write the documented layout (README "HDF5 layout").
-pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
-    let r = &out.result;
-    let e = &out.estimate;
-    let pb = &out.job.problem;
+fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {
+    let (r, e, pb) = (&lp.result, &lp.estimate, &lp.problem);
     w.f64_1d(
-        "/evolution/p_event",
+        &format!("{p}/evolution/p_event"),
         &r.p_event,
         "1",
         "p_gamma,d = P(|x| > Delta_d) for x ~ phi_{d-1}; index i holds d = i + 1, d = 1..D",
     )?;
     w.f64_1d(
-        "/evolution/p_event_error_estimate",
+        &format!("{p}/evolution/p_event_error_estimate"),
         &e.p_event,
         "1",
         "absolute error estimate of p_event: |base - refined run| + bound on mass outside the grid; d = 1..D",
     )?;
     w.f64_1d(
-        "/evolution/variance_predicted",
+        &format!("{p}/evolution/variance_predicted"),
         &r.variance_predicted,
         "state^2",
         "tr Cov phi_d, the predicted-error variance; d = 0..D",
@@ -53,76 +96,65 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         .map(|(rel, v)| rel * v)
         .collect();
     w.f64_1d(
-        "/evolution/variance_predicted_error_estimate",
+        &format!("{p}/evolution/variance_predicted_error_estimate"),
         &var_abs,
         "state^2",
         "absolute error estimate of variance_predicted (|base - refined run|); d = 0..D",
     )?;
     w.f64_1d(
-        "/evolution/variance_bound",
+        &format!("{p}/evolution/variance_bound"),
         &r.variance_bound,
         "state^2",
         "tr P_hat_d of the majorizing Gaussian, P_hat_d = rho(A)^2 P_hat_{d-1} + Sigma_w, P_hat_0 = Sigma_w; d = 0..D",
     )?;
-    w.f64_1d("/evolution/mean", &r.mean, "state", "mean of phi_d; d = 0..D")?;
     w.f64_1d(
-        "/evolution/mass_outside_grid_bound",
+        &format!("{p}/evolution/mean"),
+        &r.mean,
+        "state",
+        "mean of phi_d; d = 0..D",
+    )?;
+    w.f64_1d(
+        &format!("{p}/evolution/mass_outside_grid_bound"),
         &r.mass_outside_bound,
         "1",
         "upper bound on the mass of phi_d outside its grid cell [-L_d, L_d): erfc(L_d / sqrt(2 P_hat_d)) by majorization; d = 0..D",
     )?;
     let pts: Vec<u64> = r.densities.iter().map(|d| d.grid.n() as u64).collect();
     w.u64_1d(
-        "/evolution/grid_points",
+        &format!("{p}/evolution/grid_points"),
         &pts,
         "1",
         "grid points of phi_d; d = 0..D",
     )?;
     w.f64_1d(
-        "/thresholds/delta",
+        &format!("{p}/thresholds/delta"),
         &pb.thresholds,
         "state",
         "thresholds Delta_d used; d = 1..D",
     )?;
     w.f64_1d(
-        "/markov/pi_idle",
-        &out.idle.pi_idle,
+        &format!("{p}/markov/pi_idle"),
+        &lp.idle.pi_idle,
         "1",
         "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D (see tail_mass); d = 0..D",
     )?;
     w.f64_scalar(
-        "/markov/tail_mass",
-        out.idle.tail_mass,
+        &format!("{p}/markov/tail_mass"),
+        lp.idle.tail_mass,
         "1",
         "sum of pi(I,d) over d > D, geometric continuation with ratio 1 - p_gamma,D s",
     )?;
     w.f64_scalar(
-        "/markov/tail_ratio",
-        out.idle.tail_ratio,
+        &format!("{p}/markov/tail_ratio"),
+        lp.idle.tail_ratio,
         "1",
         "ratio 1 - p_gamma,D s of the geometric tail",
     )?;
-    if out.joint.is_none() {
-        w.f64_1d(
-            "/network/delivery",
-            &[pb.delivery],
-            "1",
-            "delivery probability s per loop (given)",
-        )?;
-    }
-    write_network_extras(w, out)?;
-    w.f64_1d(
-        "/network/reliability",
-        &[out.idle.pi_idle[0]],
-        "1",
-        "reliability Pr(delta = 1) = pi(I,0) per loop",
-    )?;
     for (d, den) in r.densities.iter().enumerate() {
-        let g = format!("/density/d_{d}");
-        let x = den.grid.points();
+        let g = format!("{p}/density/d_{d}");
         w.f64_1d(
             &format!("{g}/x"),
-            &x,
+            &den.grid.points(),
             "state",
             &format!("grid of phi_{d} (spacing {:e})", den.grid.h()),
         )?;
@@ -135,18 +167,20 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         if d >= 1 {
             let prev = &r.densities[d - 1];
             let delta = pb.thresholds[d - 1];
-            let p = r.p_event[d - 1];
+            let pe = r.p_event[d - 1];
             let xp = prev.grid.points();
-            let non: Vec<f64> = xp
-                .iter()
-                .zip(&prev.values)
-                .map(|(x, v)| if x.abs() <= delta { v / (1.0 - p) } else { 0.0 })
-                .collect();
-            let ev: Vec<f64> = xp
-                .iter()
-                .zip(&prev.values)
-                .map(|(x, v)| if x.abs() > delta && p > 0.0 { v / p } else { 0.0 })
-                .collect();
+            let piece = |inside: bool, mass: f64| -> Vec<f64> {
+                xp.iter()
+                    .zip(&prev.values)
+                    .map(|(x, v)| {
+                        if (x.abs() <= delta) == inside && mass > 0.0 {
+                            v / mass
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            };
             w.f64_1d(
                 &format!("{g}/x_cut"),
                 &xp,
@@ -155,13 +189,13 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
             )?;
             w.f64_1d(
                 &format!("{g}/phi_nonevent"),
-                &non,
+                &piece(true, 1.0 - pe),
                 "1/state",
                 &format!("phi(N,{d}) = phi_{} 1(|x| <= Delta_{d}) / q_gamma,{d}", d - 1),
             )?;
             w.f64_1d(
                 &format!("{g}/phi_event"),
-                &ev,
+                &piece(false, pe),
                 "1/state",
                 &format!("phi(E,{d}) = phi_{} 1(|x| > Delta_{d}) / p_gamma,{d}", d - 1),
             )?;
@@ -172,7 +206,6 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
 
 /// The human-readable table on stdout.
 pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Result<()> {
-    let pb = &out.job.problem;
     let src = match &out.job.network {
         NetworkChoice::Csma { csma, nodes } => {
             let j = out
@@ -191,90 +224,70 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
                 csma.model
             )
         }
-        NetworkChoice::Fixed { source, .. } => match *source {
-            DeliverySource::Delivery => "given".to_string(),
-            DeliverySource::Busy { busy, persistence } => {
-                format!("persistence {persistence} x (1 - busy {busy})")
-            }
-        },
+        NetworkChoice::Fixed {
+            source: DeliverySource::Delivery,
+            ..
+        } => "given".to_string(),
+        NetworkChoice::Fixed {
+            source: DeliverySource::Busy { busy, persistence },
+            ..
+        } => {
+            format!("persistence {persistence} x (1 - busy {busy})")
+        }
     };
-    writeln!(
-        to,
-        "A = {}, noise_cov = {}, delivery s = {} ({src}), D = {}",
-        pb.a,
-        pb.noise_var,
-        pb.delivery,
-        pb.delays()
-    )?;
-    writeln!(
-        to,
-        "{:>3} {:>10} {:>19} {:>9} {:>19} {:>9} {:>14} {:>12}",
-        "d", "Delta_d", "p_event", "+-", "variance_predicted", "rel +-", "variance_bound", "pi_idle"
-    )?;
-    let r = &out.result;
-    for d in 0..=pb.delays() {
-        let (delta, p, pe) = if d == 0 {
-            ("-".to_string(), "-".to_string(), "-".to_string())
-        } else {
-            (
-                format!("{:.6}", pb.thresholds[d - 1]),
-                format!("{:.15}", r.p_event[d - 1]),
-                format!("{:.1e}", out.estimate.p_event[d - 1]),
-            )
-        };
+    for (k, lp) in out.loops.iter().enumerate() {
+        let (pb, r, est) = (&lp.problem, &lp.result, &lp.estimate);
+        if out.job.heterogeneous {
+            write!(to, "loop {}: ", k + 1)?;
+        }
         writeln!(
             to,
-            "{:>3} {:>10} {:>19} {:>9} {:>19.12} {:>9.1e} {:>14.6} {:>12.6e}",
-            d,
-            delta,
-            p,
-            pe,
-            r.variance_predicted[d],
-            out.estimate.variance_relative[d],
-            r.variance_bound[d],
-            out.idle.pi_idle[d]
+            "A = {}, noise_cov = {}, delivery s = {} ({src}), D = {}",
+            pb.a,
+            pb.noise_var,
+            pb.delivery,
+            pb.delays()
         )?;
-    }
-    writeln!(
-        to,
-        "tail beyond D: sum pi(I,d>D) = {:.3e} (ratio {:.6}); reliability pi(I,0) = {:.12}",
-        out.idle.tail_mass, out.idle.tail_ratio, out.idle.pi_idle[0]
-    )?;
-    writeln!(
-        to,
-        "largest error estimates: p_event {:.1e}, relative variance {:.1e}; mass outside grids <= {:.1e}",
-        out.estimate.max_p_event(),
-        out.estimate.max_variance_relative(),
-        r.mass_outside_bound.iter().copied().fold(0.0, f64::max)
-    )
-}
-
-fn write_network_extras(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
-    match (&out.job.network, &out.joint) {
-        (
-            NetworkChoice::Fixed {
-                source: DeliverySource::Busy { busy, persistence },
-                ..
-            },
-            _,
-        ) => {
-            w.f64_1d(
-                "/network/busy",
-                &[*busy],
-                "1",
-                "busy probability p per loop (given); s = persistence (1 - p)",
-            )?;
-            w.f64_1d(
-                "/network/persistence",
-                &[*persistence],
-                "1",
-                "persistence p_alpha per loop (given)",
+        writeln!(
+            to,
+            "{:>3} {:>10} {:>19} {:>9} {:>19} {:>9} {:>14} {:>12}",
+            "d", "Delta_d", "p_event", "+-", "variance_predicted", "rel +-", "variance_bound", "pi_idle"
+        )?;
+        for d in 0..=pb.delays() {
+            let (delta, p, pe) = if d == 0 {
+                ("-".to_string(), "-".to_string(), "-".to_string())
+            } else {
+                (
+                    format!("{:.6}", pb.thresholds[d - 1]),
+                    format!("{:.15}", r.p_event[d - 1]),
+                    format!("{:.1e}", est.p_event[d - 1]),
+                )
+            };
+            writeln!(
+                to,
+                "{:>3} {:>10} {:>19} {:>9} {:>19.12} {:>9.1e} {:>14.6} {:>12.6e}",
+                d,
+                delta,
+                p,
+                pe,
+                r.variance_predicted[d],
+                est.variance_relative[d],
+                r.variance_bound[d],
+                lp.idle.pi_idle[d]
             )?;
         }
-        (NetworkChoice::Csma { csma, nodes }, Some(j)) => {
-            super::write_joint(w, "/network", csma, *nodes, j)?;
-        }
-        _ => {}
+        writeln!(
+            to,
+            "tail beyond D: sum pi(I,d>D) = {:.3e} (ratio {:.6}); reliability pi(I,0) = {:.12}",
+            lp.idle.tail_mass, lp.idle.tail_ratio, lp.idle.pi_idle[0]
+        )?;
+        writeln!(
+            to,
+            "largest error estimates: p_event {:.1e}, relative variance {:.1e}; mass outside grids <= {:.1e}",
+            est.max_p_event(),
+            est.max_variance_relative(),
+            r.mass_outside_bound.iter().copied().fold(0.0, f64::max)
+        )?;
     }
     Ok(())
 }
