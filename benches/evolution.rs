@@ -11,22 +11,13 @@ use std::time::Duration;
 
 fn step_vs_fft_pair(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
-    g.measurement_time(Duration::from_secs(3))
-        .warm_up_time(Duration::from_secs(1));
+    g.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1));
     for log2n in [12u32, 14, 16] {
         let n = 1usize << log2n;
         // The default example's step d = 2 (A = 2, Δ = 1, s = 0.4), with both
         // grids forced to n points.
-        let params = EvolutionParams {
-            min_points: n,
-            ..Default::default()
-        };
-        let pb = EvolutionProblem {
-            a: 2.0,
-            noise_var: 1.0,
-            thresholds: vec![1.0; 2],
-            delivery: 0.4,
-        };
+        let params = EvolutionParams { min_points: n, ..Default::default() };
+        let pb = EvolutionProblem { a: 2.0, noise_var: 1.0, thresholds: vec![1.0; 2], delivery: 0.4 };
         let res = evolve(&pb, &params).expect("evolve");
         let prev = res.densities[1].clone();
         assert_eq!(prev.grid.n(), n);
@@ -52,13 +43,11 @@ fn step_vs_fft_pair(c: &mut Criterion) {
         let mut scratch2 = c2r.make_scratch_vec();
         g.bench_with_input(BenchmarkId::new("fft_pair_r2c_c2r", n), &n, |b, _| {
             b.iter(|| {
-                r2c.process_with_scratch(&mut x, &mut spec_buf, &mut scratch)
-                    .expect("r2c");
+                r2c.process_with_scratch(&mut x, &mut spec_buf, &mut scratch).expect("r2c");
                 spec_buf[0].im = 0.0;
                 let last = spec_buf.len() - 1;
                 spec_buf[last].im = 0.0;
-                c2r.process_with_scratch(&mut spec_buf, &mut x, &mut scratch2)
-                    .expect("c2r");
+                c2r.process_with_scratch(&mut spec_buf, &mut x, &mut scratch2).expect("c2r");
                 black_box(&x);
             })
         });

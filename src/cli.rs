@@ -71,14 +71,10 @@ fn load(
 ) -> Result<(String, String), EtdeError> {
     match &args.job {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|source| EtdeError::ReadJob {
-                path: p.display().to_string(),
-                source,
-            })?;
-            let stem = p
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "etde".into());
+            let text = std::fs::read_to_string(p)
+                .map_err(|source| EtdeError::ReadJob { path: p.display().to_string(), source })?;
+            let stem =
+                p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
             Ok((text, stem))
         }
         None => {
@@ -93,9 +89,7 @@ fn load(
 }
 
 fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
-    args.output
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")))
+    args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")))
 }
 
 /// Run the CLI; returns the process exit code.
@@ -112,9 +106,7 @@ pub fn run(cli: Cli) -> Result<(), EtdeError> {
 }
 
 fn planned(cmd: &str) -> EtdeError {
-    EtdeError::Unsupported(format!(
-        "`etde {cmd}` is planned but not built yet; `etde evolve` works"
-    ))
+    EtdeError::Unsupported(format!("`etde {cmd}` is planned but not built yet; `etde evolve` works"))
 }
 
 fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
@@ -136,10 +128,8 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let path = writer.finish()?;
     if !quiet {
         let stdout = std::io::stdout();
-        print_evolve_table(&out, stdout.lock()).map_err(|e| EtdeError::Output {
-            path: "stdout".into(),
-            msg: e.to_string(),
-        })?;
+        print_evolve_table(&out, stdout.lock())
+            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
         println!("wrote {}", display(&path));
     }
     Ok(())
@@ -169,10 +159,8 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     };
     if !quiet {
         let stdout = std::io::stdout();
-        print_thresholds_table(&out, stdout.lock()).map_err(|e| EtdeError::Output {
-            path: "stdout".into(),
-            msg: e.to_string(),
-        })?;
+        print_thresholds_table(&out, stdout.lock())
+            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
         println!("wrote {} and {}", display(&path), display(&csv_path));
     }
     Ok(())

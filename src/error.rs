@@ -56,9 +56,5 @@ pub enum EtdeError {
 
 /// Shorthand for an out-of-range value.
 pub(crate) fn invalid(key: &str, value: impl std::fmt::Display, allowed: &str) -> EtdeError {
-    EtdeError::Invalid {
-        key: key.to_string(),
-        value: value.to_string(),
-        allowed: allowed.to_string(),
-    }
+    EtdeError::Invalid { key: key.to_string(), value: value.to_string(), allowed: allowed.to_string() }
 }

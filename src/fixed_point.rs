@@ -41,11 +41,7 @@ pub struct FixedPointParams {
 
 impl Default for FixedPointParams {
     fn default() -> Self {
-        Self {
-            tol: 1e-14,
-            max_iters: 2000,
-            damping: 1.0,
-        }
+        Self { tol: 1e-14, max_iters: 2000, damping: 1.0 }
     }
 }
 
@@ -75,12 +71,7 @@ pub struct FixedPointState {
 impl FixedPointState {
     /// Start at `x0`.
     pub fn new(x0: Vec<f64>) -> Self {
-        Self {
-            x: x0,
-            iterations: 0,
-            residual: f64::INFINITY,
-            growth: 0,
-        }
+        Self { x: x0, iterations: 0, residual: f64::INFINITY, growth: 0 }
     }
 
     /// One damped step `x ← (1 − θ) x + θ map(x)`.
@@ -90,17 +81,8 @@ impl FixedPointState {
         map: &mut impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
     ) -> Result<(), EtdeError> {
         let y = map(&self.x)?;
-        let res = self
-            .x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        let res = if y.iter().all(|v| v.is_finite()) {
-            res
-        } else {
-            f64::NAN
-        };
+        let res = self.x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let res = if y.iter().all(|v| v.is_finite()) { res } else { f64::NAN };
         if res > self.residual {
             self.growth += 1;
         } else {
@@ -138,11 +120,7 @@ pub fn solve(
             break StopReason::MaxIters;
         }
     };
-    let report = FixedPointReport {
-        iterations: st.iterations,
-        residual: st.residual,
-        reason,
-    };
+    let report = FixedPointReport { iterations: st.iterations, residual: st.residual, reason };
     Ok((st.x, report))
 }
 
@@ -152,29 +130,20 @@ mod tests {
 
     #[test]
     fn contraction_converges_and_reports() {
-        let (x, r) = solve(vec![0.0], &FixedPointParams::default(), |x| {
-            Ok(vec![0.5 * x[0].cos()])
-        })
-        .unwrap();
+        let (x, r) = solve(vec![0.0], &FixedPointParams::default(), |x| Ok(vec![0.5 * x[0].cos()])).unwrap();
         assert_eq!(r.reason, StopReason::Converged);
         assert!((x[0] - 0.5 * x[0].cos()).abs() < 1e-14);
     }
 
     #[test]
     fn expansion_is_reported_as_diverged() {
-        let (_, r) = solve(vec![1.0], &FixedPointParams::default(), |x| {
-            Ok(vec![3.0 * x[0] + 1.0])
-        })
-        .unwrap();
+        let (_, r) = solve(vec![1.0], &FixedPointParams::default(), |x| Ok(vec![3.0 * x[0] + 1.0])).unwrap();
         assert_eq!(r.reason, StopReason::Diverged);
     }
 
     #[test]
     fn slow_map_hits_the_limit() {
-        let p = FixedPointParams {
-            max_iters: 5,
-            ..Default::default()
-        };
+        let p = FixedPointParams { max_iters: 5, ..Default::default() };
         let (_, r) = solve(vec![1.0], &p, |x| Ok(vec![0.999 * x[0]])).unwrap();
         assert_eq!((r.reason, r.iterations), (StopReason::MaxIters, 5));
     }

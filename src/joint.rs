@@ -50,12 +50,8 @@ pub fn event_rate(lt: &LoopType, s: f64, params: &EvolutionParams) -> Result<f64
     let p_event = match &lt.trigger {
         Trigger::Targets(t) => t.clone(),
         Trigger::Thresholds(th) => {
-            let pb = EvolutionProblem {
-                a: lt.a,
-                noise_var: lt.noise_var,
-                thresholds: th.clone(),
-                delivery: s,
-            };
+            let pb =
+                EvolutionProblem { a: lt.a, noise_var: lt.noise_var, thresholds: th.clone(), delivery: s };
             evolve(&pb, params)?.p_event
         }
     };
@@ -64,11 +60,7 @@ pub fn event_rate(lt: &LoopType, s: f64, params: &EvolutionParams) -> Result<f64
 }
 
 fn expand(types: &[LoopType], per_type: &[f64]) -> Vec<f64> {
-    types
-        .iter()
-        .zip(per_type)
-        .flat_map(|(t, &v)| std::iter::repeat_n(v, t.count))
-        .collect()
+    types.iter().zip(per_type).flat_map(|(t, &v)| std::iter::repeat_n(v, t.count)).collect()
 }
 
 /// Solve `s = network(τ(s))` for all loop types.
@@ -102,10 +94,5 @@ pub fn solve(
         .map(|(t, &sj)| event_rate(t, sj.max(1e-300), evo))
         .collect::<Result<Vec<_>, _>>()?;
     let network = csma.state(&expand(types, &event_rate));
-    Ok(JointSolution {
-        delivery,
-        event_rate,
-        network,
-        report,
-    })
+    Ok(JointSolution { delivery, event_rate, network, report })
 }

@@ -39,6 +39,7 @@ pub mod markov;
 pub mod network;
 pub mod par;
 pub mod policy;
+pub mod stability;
 pub mod tolerances;
 
 pub use error::EtdeError;

@@ -26,11 +26,7 @@ pub fn idle_distribution(p_event: &[f64], delivery: f64) -> IdleDistribution {
     }
     let ratio = 1.0 - p_event.last().copied().unwrap_or(0.0) * delivery;
     if ratio >= 1.0 {
-        return IdleDistribution {
-            pi_idle: vec![0.0; u.len()],
-            tail_mass: 1.0,
-            tail_ratio: ratio,
-        };
+        return IdleDistribution { pi_idle: vec![0.0; u.len()], tail_mass: 1.0, tail_ratio: ratio };
     }
     let last = *u.last().unwrap_or(&1.0);
     let tail = last * ratio / (1.0 - ratio);

@@ -6,11 +6,8 @@ use std::path::Path;
 use std::process::Command;
 
 fn etde(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_etde"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run etde");
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_etde")).args(args).current_dir(dir).output().expect("run etde");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -29,10 +26,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 fn read_attr(loc: &hdf5::Location, name: &str) -> String {
     let a = loc.attr(name).unwrap_or_else(|_| panic!("attribute {name}"));
-    a.read_scalar::<hdf5::types::VarLenUnicode>()
-        .unwrap()
-        .as_str()
-        .to_string()
+    a.read_scalar::<hdf5::types::VarLenUnicode>().unwrap().as_str().to_string()
 }
 
 #[test]
@@ -40,14 +34,8 @@ fn default_run_writes_the_documented_layout() {
     let dir = tempfile::tempdir().unwrap();
     let (code, stdout, stderr) = etde(dir.path(), &["evolve"]);
     assert_eq!(code, 0, "stderr: {stderr}");
-    assert!(
-        stderr.contains("built-in default"),
-        "must say it runs the default: {stderr}"
-    );
-    assert!(
-        stdout.contains("p_event") && stdout.contains("0.317310507862914"),
-        "{stdout}"
-    );
+    assert!(stderr.contains("built-in default"), "must say it runs the default: {stderr}");
+    assert!(stdout.contains("p_event") && stdout.contains("0.317310507862914"), "{stdout}");
     assert_eq!(files_in(dir.path()), vec!["majorization_example.h5".to_string()]);
     let f = hdf5::File::open(dir.path().join("majorization_example.h5")).unwrap();
     assert!(read_attr(&f, "job_toml").contains("busy = 0.6"));
@@ -76,30 +64,15 @@ fn default_run_writes_the_documented_layout() {
     let tail: f64 = f.dataset("markov/tail_mass").unwrap().read_scalar().unwrap();
     assert!((pi.iter().sum::<f64>() + tail - 1.0).abs() < 1e-14);
     for d in 0..=6 {
-        let x: Vec<f64> = f
-            .dataset(&format!("density/d_{d}/x"))
-            .unwrap()
-            .read_raw()
-            .unwrap();
-        let phi: Vec<f64> = f
-            .dataset(&format!("density/d_{d}/phi"))
-            .unwrap()
-            .read_raw()
-            .unwrap();
+        let x: Vec<f64> = f.dataset(&format!("density/d_{d}/x")).unwrap().read_raw().unwrap();
+        let phi: Vec<f64> = f.dataset(&format!("density/d_{d}/phi")).unwrap().read_raw().unwrap();
         assert_eq!(x.len(), phi.len());
         let h = x[1] - x[0];
         let mass: f64 = phi.iter().sum::<f64>() * h;
         assert!((mass - 1.0).abs() < 1e-12, "d = {d}: mass {mass}");
         if d >= 1 {
-            let ev: Vec<f64> = f
-                .dataset(&format!("density/d_{d}/phi_event"))
-                .unwrap()
-                .read_raw()
-                .unwrap();
-            assert_eq!(
-                ev.len(),
-                f.dataset(&format!("density/d_{d}/x_cut")).unwrap().size()
-            );
+            let ev: Vec<f64> = f.dataset(&format!("density/d_{d}/phi_event")).unwrap().read_raw().unwrap();
+            assert_eq!(ev.len(), f.dataset(&format!("density/d_{d}/x_cut")).unwrap().size());
         }
     }
 }
@@ -119,10 +92,7 @@ fn job_file_with_output_path() {
     let f = hdf5::File::open(dir.path().join("res.h5")).unwrap();
     let delta: Vec<f64> = f.dataset("thresholds/delta").unwrap().read_raw().unwrap();
     assert_eq!(delta, vec![0.5, 1.0, 1.5, 1.5, 1.5]);
-    assert!(
-        f.dataset("network/busy").is_err(),
-        "no busy dataset when delivery is given"
-    );
+    assert!(f.dataset("network/busy").is_err(), "no busy dataset when delivery is given");
 }
 
 /// Each bad job: (file text, words the error must contain).
@@ -165,11 +135,7 @@ fn bad_input_is_rejected_with_the_key_and_nothing_is_written() {
         for w in *words {
             assert!(stderr.contains(w), "case {i}: error must mention {w:?}: {stderr}");
         }
-        assert_eq!(
-            files_in(dir.path()),
-            vec!["job.toml".to_string()],
-            "case {i}: something was written"
-        );
+        assert_eq!(files_in(dir.path()), vec!["job.toml".to_string()], "case {i}: something was written");
     }
 }
 
@@ -187,10 +153,7 @@ fn unwritable_output_is_an_error_and_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let (code, _, stderr) = etde(dir.path(), &["evolve", "-o", "no/such/folder/out.h5"]);
     assert_ne!(code, 0);
-    assert!(
-        stderr.contains("cannot write output") && stderr.contains("out.h5"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("cannot write output") && stderr.contains("out.h5"), "{stderr}");
     assert!(files_in(dir.path()).is_empty());
 }
 
@@ -229,11 +192,7 @@ fn every_example_job_in_data_runs() {
         }
         let dir = tempfile::tempdir().unwrap();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        let cmd = if name.starts_with("threshold") {
-            "thresholds"
-        } else {
-            "evolve"
-        };
+        let cmd = if name.starts_with("threshold") { "thresholds" } else { "evolve" };
         let (code, _, stderr) = etde(dir.path(), &[cmd, path.to_str().unwrap(), "-o", "x.h5", "-q"]);
         assert_eq!(code, 0, "{}: {stderr}", path.display());
         assert!(dir.path().join("x.h5").exists());

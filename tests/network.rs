@@ -12,10 +12,7 @@ fn bianchi_reproduces_the_papers_constant_policy_numbers() {
     // and reliability π(I,0) = pγ s. The paper prints 0.7056 / 0.2944.
     let r = common::reference();
     let t = &r["constant_policy_network"];
-    let net = Csma {
-        persistence: vec![0.4; 10],
-        model: NetworkModel::Bianchi,
-    };
+    let net = Csma { persistence: vec![0.4; 10], model: NetworkModel::Bianchi };
     let st = net.state(&[0.8; 5]);
     let want = t["delivery"].as_float().unwrap();
     for s in &st.delivery {
@@ -30,19 +27,10 @@ fn bianchi_reproduces_the_papers_constant_policy_numbers() {
 #[test]
 fn exact_model_matches_the_public_reference() {
     let r = common::reference();
-    let want = r["decoupling_check"]["exact_intra_period_reliability"]
-        .as_float()
-        .unwrap();
-    let net = Csma {
-        persistence: vec![0.4; 10],
-        model: NetworkModel::Exact,
-    };
+    let want = r["decoupling_check"]["exact_intra_period_reliability"].as_float().unwrap();
+    let net = Csma { persistence: vec![0.4; 10], model: NetworkModel::Exact };
     let st = net.state(&[0.8; 5]);
-    assert!(
-        (0.8 * st.delivery[0] - want).abs() < 1e-13,
-        "{}",
-        0.8 * st.delivery[0]
-    );
+    assert!((0.8 * st.delivery[0] - want).abs() < 1e-13, "{}", 0.8 * st.delivery[0]);
 }
 
 /// Brute force: enumerate every event pattern of the other nodes and every
@@ -86,11 +74,7 @@ fn brute_force_delivery(tau: &[f64], pa: &[f64], tagged: usize) -> f64 {
         let mut prob = 1.0;
         for i in 0..m {
             if i != tagged {
-                prob *= if pattern & (1 << i) != 0 {
-                    tau[i]
-                } else {
-                    1.0 - tau[i]
-                };
+                prob *= if pattern & (1 << i) != 0 { tau[i] } else { 1.0 - tau[i] };
             }
         }
         s += prob * attempt(pattern, 0, pa, tagged, m);
@@ -125,11 +109,7 @@ fn heterogeneous_bianchi_matches_an_independent_direct_iteration() {
     // q_{j,r} as a product over explicit other-node lists.
     let tau = [0.2, 0.55, 0.9, 0.35];
     let pa = [0.3, 0.5, 0.8];
-    let st = Csma {
-        persistence: pa.to_vec(),
-        model: NetworkModel::Bianchi,
-    }
-    .state(&tau);
+    let st = Csma { persistence: pa.to_vec(), model: NetworkModel::Bianchi }.state(&tau);
     let m = tau.len();
     let mut pend = tau.to_vec(); // P(event and not yet delivered) before attempt r
     let mut delivered = vec![0.0; m];
@@ -147,11 +127,7 @@ fn heterogeneous_bianchi_matches_an_independent_direct_iteration() {
     }
     for j in 0..m {
         let s = delivered[j] / tau[j];
-        assert!(
-            (st.delivery[j] - s).abs() < 1e-14,
-            "j={j}: {} vs {s}",
-            st.delivery[j]
-        );
+        assert!((st.delivery[j] - s).abs() < 1e-14, "j={j}: {} vs {s}", st.delivery[j]);
     }
 }
 

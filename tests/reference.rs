@@ -33,10 +33,7 @@ fn majorization_example_matches_public_reference_to_1e_10() {
     }
     for (d, want) in v_ref.iter().enumerate() {
         let got = out.loops[0].result.variance_predicted[d];
-        assert!(
-            ((got - want) / want).abs() <= TOL,
-            "variance d={d}: {got} vs {want}"
-        );
+        assert!(((got - want) / want).abs() <= TOL, "variance d={d}: {got} vs {want}");
         assert!(out.loops[0].estimate.variance_relative[d] <= TOL);
     }
 }
@@ -53,47 +50,24 @@ fn first_step_matches_closed_form_for_many_plants() {
         (-0.9, 1.0, 7.0, 0.25),
         (3.0, 0.5, 1.5, 0.05),
     ] {
-        let pb = EvolutionProblem {
-            a,
-            noise_var: var,
-            thresholds: vec![delta],
-            delivery: s,
-        };
+        let pb = EvolutionProblem { a, noise_var: var, thresholds: vec![delta], delivery: s };
         let res = evolve(&pb, &EvolutionParams::default()).unwrap();
         let p = normal::two_sided_tail(delta, var);
         let c_in = 1.0 / (1.0 - p * s);
         let c_out = (1.0 - s) * c_in;
         let v1 = a * a * (c_out * var + (c_in - c_out) * normal::central_second_moment(delta, var)) + var;
-        assert!(
-            (res.p_event[0] - p).abs() < 1e-13,
-            "A={a} Δ={delta}: {} vs {p}",
-            res.p_event[0]
-        );
-        assert!(
-            ((res.variance_predicted[1] - v1) / v1).abs() < 1e-13,
-            "A={a} Δ={delta}"
-        );
+        assert!((res.p_event[0] - p).abs() < 1e-13, "A={a} Δ={delta}: {} vs {p}", res.p_event[0]);
+        assert!(((res.variance_predicted[1] - v1) / v1).abs() < 1e-13, "A={a} Δ={delta}");
     }
 }
 
 fn check_against_nystrom(a: f64, var: f64, deltas: &[f64], s: f64) {
-    let pb = EvolutionProblem {
-        a,
-        noise_var: var,
-        thresholds: deltas.to_vec(),
-        delivery: s,
-    };
+    let pb = EvolutionProblem { a, noise_var: var, thresholds: deltas.to_vec(), delivery: s };
     let (res, est) = evolve_with_estimate(&pb, &EvolutionParams::default(), Par::Seq).unwrap();
     let (p_ref, v_ref) = common::nystrom(a, var, deltas, s, 16.0);
     for d in 0..deltas.len() {
         let err = (res.p_event[d] - p_ref[d]).abs();
-        assert!(
-            err <= TOL,
-            "A={a} d={}: p {} vs oracle {} (err {err:e})",
-            d + 1,
-            res.p_event[d],
-            p_ref[d]
-        );
+        assert!(err <= TOL, "A={a} d={}: p {} vs oracle {} (err {err:e})", d + 1, res.p_event[d], p_ref[d]);
         assert!(est.p_event[d] <= TOL, "estimate {:e}", est.p_event[d]);
     }
     for d in 0..=deltas.len() {
@@ -131,12 +105,7 @@ fn thresholds_far_inside_and_far_outside_the_bulk_match_nystrom_oracle() {
 fn marginal_and_singular_plants() {
     // |A| = 1 (the domain must grow by padding) and A = 0 (φ_d = N(0, Σw)).
     check_against_nystrom(1.0, 1.0, &[0.5, 1.0, 1.5, 2.0, 2.5, 3.0], 0.3);
-    let pb = EvolutionProblem {
-        a: 0.0,
-        noise_var: 2.0,
-        thresholds: vec![1.0, 0.5, 2.0],
-        delivery: 0.6,
-    };
+    let pb = EvolutionProblem { a: 0.0, noise_var: 2.0, thresholds: vec![1.0, 0.5, 2.0], delivery: 0.6 };
     let res = evolve(&pb, &EvolutionParams::default()).unwrap();
     for d in 1..=3 {
         assert!((res.variance_predicted[d] - 2.0).abs() < 1e-14);
@@ -153,12 +122,7 @@ fn nystrom_oracle_itself_reproduces_public_reference() {
     let v_ref = common::floats(&r, "majorization_example", "variance_predicted");
     let (p, v) = common::nystrom(2.0, 1.0, &[1.0, 1.0, 1.0], 0.4, 16.0);
     for d in 0..3 {
-        assert!(
-            (p[d] - p_ref[d]).abs() < 1e-12,
-            "d={} {:e}",
-            d + 1,
-            p[d] - p_ref[d]
-        );
+        assert!((p[d] - p_ref[d]).abs() < 1e-12, "d={} {:e}", d + 1, p[d] - p_ref[d]);
         assert!(((v[d] - v_ref[d]) / v_ref[d]).abs() < 1e-12);
     }
 }
@@ -169,12 +133,7 @@ fn first_density_pointwise_matches_closed_form() {
     // and the integral is N(y; A²σ² + σ²)·P(|X| ≤ Δ) for X ~ N(μ(y), τ²),
     // τ² = σ⁴/(σ² + A²σ²), μ = Aσ² y/(σ² + A²σ²): a closed form on every grid point.
     for &(a, v, delta, s) in &[(2.0, 1.0, 1.0, 0.4), (-0.7, 0.5, 0.3, 1.0), (1.4, 2.0, 2.5, 0.2)] {
-        let pb = EvolutionProblem {
-            a,
-            noise_var: v,
-            thresholds: vec![delta],
-            delivery: s,
-        };
+        let pb = EvolutionProblem { a, noise_var: v, thresholds: vec![delta], delivery: s };
         let res = evolve(&pb, &EvolutionParams::default()).unwrap();
         let p = normal::two_sided_tail(delta, v);
         let c_in = 1.0 / (1.0 - p * s);
@@ -204,12 +163,7 @@ fn uncut_step_matches_direct_quadratic_convolution() {
     // With Δ far outside, the step is a plain push-forward and Gaussian
     // convolution; compare the FFT step with the direct O(N²) sum
     // Σ_k h φ_0(x_k) N(y − A x_k) (spectrally accurate for smooth φ_0).
-    let pb = EvolutionProblem {
-        a: -1.3,
-        noise_var: 0.8,
-        thresholds: vec![1e3],
-        delivery: 0.5,
-    };
+    let pb = EvolutionProblem { a: -1.3, noise_var: 0.8, thresholds: vec![1e3], delivery: 0.5 };
     let res = evolve(&pb, &EvolutionParams::default()).unwrap();
     let (d0, d1) = (&res.densities[0], &res.densities[1]);
     let direct =

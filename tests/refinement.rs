@@ -10,16 +10,7 @@ fn example() -> (EvolutionProblem, Vec<f64>, Vec<f64>) {
     let r = common::reference();
     let p = common::floats(&r, "majorization_example", "p_event");
     let v = common::floats(&r, "majorization_example", "variance_predicted");
-    (
-        EvolutionProblem {
-            a: 2.0,
-            noise_var: 1.0,
-            thresholds: vec![1.0; 3],
-            delivery: 0.4,
-        },
-        p,
-        v,
-    )
+    (EvolutionProblem { a: 2.0, noise_var: 1.0, thresholds: vec![1.0; 3], delivery: 0.4 }, p, v)
 }
 
 fn error(params: &EvolutionParams) -> f64 {
@@ -55,11 +46,7 @@ fn error_falls_exponentially_with_gauss_legendre_nodes_per_panel() {
             assert!(e1 < e0 / 10.0, "no tenfold gain from {:?} to {:?}", w[0], w[1]);
         }
     }
-    assert!(
-        errs[0].1 > 1e-6,
-        "the coarsest rule should be visibly wrong: {:e}",
-        errs[0].1
-    );
+    assert!(errs[0].1 > 1e-6, "the coarsest rule should be visibly wrong: {:e}", errs[0].1);
     assert!(errs.last().unwrap().1 < 1e-14);
 }
 
@@ -74,10 +61,7 @@ fn error_falls_with_the_spectral_cut() {
     // (super-algebraic), where a plain grid sum over the cut is first order.
     let mut errs = Vec::new();
     for eps in [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
-        let params = EvolutionParams {
-            band_eps: eps,
-            ..Default::default()
-        };
+        let params = EvolutionParams { band_eps: eps, ..Default::default() };
         errs.push((eps, error(&params)));
     }
     println!("band eps -> max error: {errs:?}");
@@ -99,19 +83,13 @@ fn error_falls_with_the_domain_width() {
     // Gaussian tail (erfc(3/√2) = 2.7e-3, erfc(6/√2) = 2.0e-9).
     let mut errs = Vec::new();
     for c in [3.0, 4.0, 5.0, 6.0, 7.0, 8.0] {
-        let params = EvolutionParams {
-            domain_sigmas: c,
-            ..Default::default()
-        };
+        let params = EvolutionParams { domain_sigmas: c, ..Default::default() };
         errs.push((c, error(&params)));
     }
     println!("domain sigmas -> max error: {errs:?}");
     for (c, e) in &errs {
         let tail = libm::erfc(c / std::f64::consts::SQRT_2);
-        assert!(
-            *e < 10.0 * tail + 1e-14,
-            "c = {c}: error {e:e} above 10 × tail {tail:e}"
-        );
+        assert!(*e < 10.0 * tail + 1e-14, "c = {c}: error {e:e} above 10 × tail {tail:e}");
     }
     assert!(errs[0].1 > errs.last().unwrap().1 * 1e3);
 }

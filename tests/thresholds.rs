@@ -18,12 +18,7 @@ fn default_design_hits_targets_and_the_papers_reliability() {
     let lt = &out.loops[0];
     assert_eq!(lt.result.thresholds.len(), 12);
     for d in 0..12 {
-        assert!(
-            (lt.result.p_event[d] - 0.8).abs() <= 1e-10,
-            "d={}: {}",
-            d + 1,
-            lt.result.p_event[d]
-        );
+        assert!((lt.result.p_event[d] - 0.8).abs() <= 1e-10, "d={}: {}", d + 1, lt.result.p_event[d]);
         assert!(lt.delta_error[d] <= 1e-10);
     }
     let s = lt.delivery;
@@ -63,23 +58,19 @@ fn synthesized_thresholds_fed_back_into_evolve_reproduce_their_targets() {
 #[test]
 fn policies_give_their_targets_and_reject_values_outside_the_unit_interval() {
     let base = "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n[thresholds]\ndelays = 5\n";
-    let out = thresholds_from_text(&format!(
-        "{base}[policy]\nkind = \"exponential\"\np_event = 0.9\nmu = 0.5\n"
-    ))
-    .unwrap();
+    let out =
+        thresholds_from_text(&format!("{base}[policy]\nkind = \"exponential\"\np_event = 0.9\nmu = 0.5\n"))
+            .unwrap();
     for d in 0..5 {
         assert!((out.loops[0].result.p_event[d] - 0.9 * 0.5f64.powi(d as i32)).abs() < 1e-10);
     }
-    let out = thresholds_from_text(&format!(
-        "{base}[policy]\nkind = \"table\"\np_event = [0.2, 0.5, 0.7]\n"
-    ))
-    .unwrap();
+    let out = thresholds_from_text(&format!("{base}[policy]\nkind = \"table\"\np_event = [0.2, 0.5, 0.7]\n"))
+        .unwrap();
     assert!((out.loops[0].result.p_event[4] - 0.7).abs() < 1e-10);
-    let err = thresholds_from_text(&format!(
-        "{base}[policy]\nkind = \"additive\"\np_event = 0.6\neta = 0.5\n"
-    ))
-    .unwrap_err()
-    .to_string();
+    let err =
+        thresholds_from_text(&format!("{base}[policy]\nkind = \"additive\"\np_event = 0.6\neta = 0.5\n"))
+            .unwrap_err()
+            .to_string();
     assert!(err.contains("(0, 1)") && err.contains("d = 2"), "{err}");
     let err = thresholds_from_text(&format!("{base}[policy]\nkind = \"constant\"\np_event = 1.0\n"))
         .unwrap_err()
@@ -107,11 +98,7 @@ fn heterogeneous_exact_network_is_a_consistent_fixed_point() {
             idle.pi_idle[0] / l.delivery
         })
         .collect();
-    let st = Csma {
-        persistence: vec![0.5; 4],
-        model: NetworkModel::Exact,
-    }
-    .state(&tau);
+    let st = Csma { persistence: vec![0.5; 4], model: NetworkModel::Exact }.state(&tau);
     for k in 0..3 {
         assert!((st.delivery[k] - out.loops[k].delivery).abs() < 1e-12, "loop {k}");
         for d in 0..6 {
@@ -133,34 +120,15 @@ fn network_coupled_evolve_is_a_consistent_fixed_point() {
         assert_eq!(j.report.reason, etde::fixed_point::StopReason::Converged);
         let s = out.loops[0].problem.delivery;
         let tau = out.loops[0].idle.pi_idle[0] / s;
-        let m = if model == "exact" {
-            NetworkModel::Exact
-        } else {
-            NetworkModel::Bianchi
-        };
-        let st = Csma {
-            persistence: vec![0.4; 10],
-            model: m,
-        }
-        .state(&[tau; 6]);
-        assert!(
-            (st.delivery[0] - s).abs() < 1e-12,
-            "{model}: {} vs {s}",
-            st.delivery[0]
-        );
+        let m = if model == "exact" { NetworkModel::Exact } else { NetworkModel::Bianchi };
+        let st = Csma { persistence: vec![0.4; 10], model: m }.state(&[tau; 6]);
+        assert!((st.delivery[0] - s).abs() < 1e-12, "{model}: {} vs {s}", st.delivery[0]);
     }
 }
 
 fn etde(dir: &Path, args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_etde"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    let o = Command::new(env!("CARGO_BIN_EXE_etde")).args(args).current_dir(dir).output().unwrap();
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
 #[test]
@@ -179,10 +147,7 @@ fn cli_writes_hdf5_and_csv_and_loop_groups() {
     ] {
         assert!(f.dataset(name).is_ok(), "{name}");
     }
-    assert_eq!(
-        f.dataset("network/busy_per_attempt").unwrap().shape(),
-        vec![1, 10]
-    );
+    assert_eq!(f.dataset("network/busy_per_attempt").unwrap().shape(), vec![1, 10]);
     let csv = std::fs::read_to_string(dir.path().join("threshold_example.csv")).unwrap();
     assert_eq!(csv.lines().count(), 13);
     std::fs::write(
@@ -231,25 +196,11 @@ fn heterogeneous_network_coupled_evolve_is_a_consistent_fixed_point() {
                [[systems]]\nA = 1.2\nnoise_cov = 1.0\nthresholds = { values = [0.5, 1.0], delays = 10 }\n\
                [[systems]]\nA = -0.7\nnoise_cov = 2.0\nthresholds = { values = [2.0], delays = 6 }\n";
     let out = evolve_from_text(job).unwrap();
-    assert_eq!(
-        out.joint.as_ref().unwrap().report.reason,
-        etde::fixed_point::StopReason::Converged
-    );
-    let tau: Vec<f64> = out
-        .loops
-        .iter()
-        .map(|l| l.idle.pi_idle[0] / l.problem.delivery)
-        .collect();
-    let st = Csma {
-        persistence: vec![0.3, 0.5, 0.7],
-        model: NetworkModel::Bianchi,
-    }
-    .state(&tau);
+    assert_eq!(out.joint.as_ref().unwrap().report.reason, etde::fixed_point::StopReason::Converged);
+    let tau: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0] / l.problem.delivery).collect();
+    let st = Csma { persistence: vec![0.3, 0.5, 0.7], model: NetworkModel::Bianchi }.state(&tau);
     for k in 0..2 {
-        assert!(
-            (st.delivery[k] - out.loops[k].problem.delivery).abs() < 1e-12,
-            "loop {k}"
-        );
+        assert!((st.delivery[k] - out.loops[k].problem.delivery).abs() < 1e-12, "loop {k}");
     }
     assert_eq!(out.loops[0].result.p_event.len(), 10);
     assert_eq!(out.loops[1].result.p_event.len(), 6);

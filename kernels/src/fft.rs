@@ -33,25 +33,17 @@ impl std::fmt::Debug for SpectralPlanner {
 impl SpectralPlanner {
     /// An empty planner.
     pub fn new() -> Self {
-        Self {
-            planner: RealFftPlanner::new(),
-        }
+        Self { planner: RealFftPlanner::new() }
     }
 
     /// The forward transform for `grid` (cached by length).
     pub fn forward(&mut self, grid: Grid1) -> ForwardTransform {
-        ForwardTransform {
-            grid,
-            plan: self.planner.plan_fft_forward(grid.n()),
-        }
+        ForwardTransform { grid, plan: self.planner.plan_fft_forward(grid.n()) }
     }
 
     /// The inverse transform for `grid` (cached by length).
     pub fn inverse(&mut self, grid: Grid1) -> InverseTransform {
-        InverseTransform {
-            grid,
-            plan: self.planner.plan_fft_inverse(grid.n()),
-        }
+        InverseTransform { grid, plan: self.planner.plan_fft_inverse(grid.n()) }
     }
 }
 
@@ -96,13 +88,11 @@ impl ForwardTransform {
         check_len("forward input", self.grid.n(), input.len())?;
         check_len("forward output", self.grid.spectrum_len(), out.len())?;
         check_len("forward scratch", self.scratch_len(), scratch.len())?;
-        self.plan
-            .process_with_scratch(input, out, scratch)
-            .map_err(|_| KernelError::LengthMismatch {
-                what: "realfft forward",
-                expected: 0,
-                got: 0,
-            })?;
+        self.plan.process_with_scratch(input, out, scratch).map_err(|_| KernelError::LengthMismatch {
+            what: "realfft forward",
+            expected: 0,
+            got: 0,
+        })?;
         let h = self.grid.h();
         for (m, z) in out.iter_mut().enumerate() {
             *z *= if m % 2 == 0 { h } else { -h };
@@ -160,13 +150,11 @@ impl InverseTransform {
         let last = input.len() - 1;
         input[0].im = 0.0;
         input[last].im = 0.0;
-        self.plan
-            .process_with_scratch(input, out, scratch)
-            .map_err(|_| KernelError::LengthMismatch {
-                what: "realfft inverse",
-                expected: 0,
-                got: 0,
-            })?;
+        self.plan.process_with_scratch(input, out, scratch).map_err(|_| KernelError::LengthMismatch {
+            what: "realfft inverse",
+            expected: 0,
+            got: 0,
+        })?;
         Ok(())
     }
 }
@@ -182,10 +170,7 @@ mod tests {
         let grid = Grid1::with_half_width(256, 12.0 * var.sqrt()).unwrap();
         let mut f: Vec<f64> = grid.points().iter().map(|&x| normal::pdf(x, var)).collect();
         let mut out = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
-        SpectralPlanner::new()
-            .forward(grid)
-            .process(&mut f, &mut out)
-            .unwrap();
+        SpectralPlanner::new().forward(grid).process(&mut f, &mut out).unwrap();
         for (m, z) in out.iter().enumerate() {
             let nu = m as f64 * grid.frequency_step();
             assert!((z - normal::char_fn(nu, var)).norm() < 1e-14, "m = {m}: {z}");
@@ -195,11 +180,8 @@ mod tests {
     #[test]
     fn inverse_undoes_forward() {
         let grid = Grid1::with_half_width(96, 9.0).unwrap();
-        let orig: Vec<f64> = grid
-            .points()
-            .iter()
-            .map(|&x| (-(x - 0.3).powi(2)).exp() * (1.0 + x.sin()))
-            .collect();
+        let orig: Vec<f64> =
+            grid.points().iter().map(|&x| (-(x - 0.3).powi(2)).exp() * (1.0 + x.sin())).collect();
         let mut work = orig.clone();
         let mut planner = SpectralPlanner::new();
         let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
@@ -216,17 +198,7 @@ mod tests {
         let grid = Grid1::new(8, 1.0).unwrap();
         let mut f = vec![0.0; 7];
         let mut out = vec![Complex64::new(0.0, 0.0); 5];
-        let err = SpectralPlanner::new()
-            .forward(grid)
-            .process(&mut f, &mut out)
-            .unwrap_err();
-        assert_eq!(
-            err,
-            KernelError::LengthMismatch {
-                what: "forward input",
-                expected: 8,
-                got: 7
-            }
-        );
+        let err = SpectralPlanner::new().forward(grid).process(&mut f, &mut out).unwrap_err();
+        assert_eq!(err, KernelError::LengthMismatch { what: "forward input", expected: 8, got: 7 });
     }
 }

@@ -122,11 +122,7 @@ impl Panels {
 
     /// `Σ w_q f(x_q)`.
     pub fn integrate(&self, f: impl Fn(f64) -> f64) -> f64 {
-        self.nodes
-            .iter()
-            .zip(&self.weights)
-            .map(|(&x, &w)| w * f(x))
-            .sum()
+        self.nodes.iter().zip(&self.weights).map(|(&x, &w)| w * f(x)).sum()
     }
 }
 
@@ -139,17 +135,8 @@ mod tests {
         for n in 1..=40 {
             let gl = GaussLegendre::new(n).unwrap();
             for deg in 0..=(2 * n - 1) {
-                let got: f64 = gl
-                    .nodes()
-                    .iter()
-                    .zip(gl.weights())
-                    .map(|(x, w)| w * x.powi(deg as i32))
-                    .sum();
-                let exact = if deg % 2 == 1 {
-                    0.0
-                } else {
-                    2.0 / (deg as f64 + 1.0)
-                };
+                let got: f64 = gl.nodes().iter().zip(gl.weights()).map(|(x, w)| w * x.powi(deg as i32)).sum();
+                let exact = if deg % 2 == 1 { 0.0 } else { 2.0 / (deg as f64 + 1.0) };
                 assert!((got - exact).abs() < 2e-14, "n={n} deg={deg} got={got}");
             }
         }

@@ -36,11 +36,7 @@ impl Grid1 {
             });
         }
         if !(h.is_finite() && h > 0.0) {
-            return Err(KernelError::OutOfRange {
-                what: "grid spacing h",
-                value: h,
-                range: "(0, ∞)",
-            });
+            return Err(KernelError::OutOfRange { what: "grid spacing h", value: h, range: "(0, ∞)" });
         }
         Ok(Self { n, h })
     }

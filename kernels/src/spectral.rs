@@ -118,10 +118,7 @@ mod tests {
         let grid = Grid1::with_half_width(128, 10.0).unwrap();
         let mut f: Vec<f64> = grid.points().iter().map(|&x| normal::pdf(x, var)).collect();
         let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
-        SpectralPlanner::new()
-            .forward(grid)
-            .process(&mut f, &mut spec)
-            .unwrap();
+        SpectralPlanner::new().forward(grid).process(&mut f, &mut spec).unwrap();
         let xs: Vec<f64> = (0..57).map(|k| -3.1 + 0.1234 * k as f64).collect();
         let mut out = vec![0.0; xs.len()];
         interpolate(&spec, grid, 63, &xs, &mut out).unwrap();
@@ -141,11 +138,7 @@ mod tests {
         quadrature_transform(p.nodes(), p.weights(), dnu, &mut out).unwrap();
         for (m, z) in out.iter().enumerate() {
             let nu = m as f64 * dnu;
-            let exact = if m == 0 {
-                2.0 * delta
-            } else {
-                2.0 * (nu * delta).sin() / nu
-            };
+            let exact = if m == 0 { 2.0 * delta } else { 2.0 * (nu * delta).sin() / nu };
             assert!((z.re - exact).abs() < 1e-13, "m = {m}");
             assert!(z.im.abs() < 1e-13);
             let direct = oracle::direct_transform(p.nodes(), p.weights(), nu);

@@ -1,12 +1,13 @@
 //! `etde evolve`.
 
-use crate::config::{self, EvolveJob, NetworkChoice};
+use crate::config::{self, DeliverySource, EvolveJob, NetworkChoice};
 use crate::error::EtdeError;
 use crate::evolution::{evolve_with_estimate, ErrorEstimate, EvolutionProblem, EvolutionResult};
 use crate::fixed_point::{FixedPointParams, StopReason};
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
 use crate::par::Par;
+use crate::stability::{self, StabilityInput, StabilityReport};
 
 /// One loop type's evolution.
 #[derive(Debug, Clone)]
@@ -19,6 +20,8 @@ pub struct LoopEvolution {
     pub estimate: ErrorEstimate,
     /// `π(I, d)`.
     pub idle: IdleDistribution,
+    /// Stability conditions and the expected variance.
+    pub stability: StabilityReport,
 }
 
 /// Everything `etde evolve` produces.
@@ -63,17 +66,61 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
         }
     };
     let mut loops = Vec::with_capacity(problems.len());
-    for problem in problems {
+    for (k, problem) in problems.into_iter().enumerate() {
         let (result, estimate) = evolve_with_estimate(&problem, &job.params, Par::default())?;
         let idle = idle_distribution(&result.p_event, problem.delivery);
-        loops.push(LoopEvolution {
-            problem,
-            result,
-            estimate,
-            idle,
+        let busy = loop_busy(&job, joint.as_ref(), k);
+        let stability = stability::report(&StabilityInput {
+            rho: problem.a.abs(),
+            noise_trace: problem.noise_var,
+            p_event: &result.p_event,
+            delivery: problem.delivery,
+            variance_predicted: &result.variance_predicted,
+            variance_bound: &result.variance_bound,
+            idle: &idle,
+            constant_policy: None,
+            busy,
         });
+        loops.push(LoopEvolution { problem, result, estimate, idle, stability });
     }
     Ok(EvolveOutput { job, loops, joint })
+}
+
+/// The busy probability of loop type `k`, when the job has a network.
+pub(crate) fn loop_busy(job_net: &impl HasNetwork, joint: Option<&JointSolution>, k: usize) -> Option<f64> {
+    match (job_net.network(), joint) {
+        (NetworkChoice::Csma { nodes, .. }, Some(j)) => {
+            let types = j.delivery.len();
+            let node = if job_net.heterogeneous() { k } else { k * (*nodes / types.max(1)) };
+            j.network.busy.get(node).copied()
+        }
+        (NetworkChoice::Fixed { source: DeliverySource::Busy { busy, .. }, .. }, _) => Some(*busy),
+        _ => None,
+    }
+}
+
+/// Jobs with a network (`evolve`, `thresholds`).
+pub(crate) trait HasNetwork {
+    fn network(&self) -> &NetworkChoice;
+    fn heterogeneous(&self) -> bool;
+}
+
+impl HasNetwork for EvolveJob {
+    fn network(&self) -> &NetworkChoice {
+        &self.network
+    }
+    fn heterogeneous(&self) -> bool {
+        self.heterogeneous
+    }
+}
+
+impl HasNetwork for crate::config::ThresholdsJob {
+    fn network(&self) -> &NetworkChoice {
+        &self.network
+    }
+    fn heterogeneous(&self) -> bool {
+        self.heterogeneous
+    }
 }
 
 /// Turn a failed network fixed point into an error that says why.

@@ -1,7 +1,7 @@
 //! `etde thresholds`: solve the network for the policy's targets, then
 //! root-find each loop's thresholds `Δ_d`.
 
-use super::evolve::check_network;
+use super::evolve::{check_network, loop_busy};
 use crate::config::{self, NetworkChoice, ThresholdsJob};
 use crate::error::EtdeError;
 use crate::evolution::{synthesize, EvolutionResult};
@@ -9,6 +9,8 @@ use crate::fixed_point::FixedPointParams;
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
 use crate::par::Par;
+use crate::policy::Policy;
+use crate::stability::{self, StabilityInput, StabilityReport};
 
 /// One loop type's thresholds.
 #[derive(Debug, Clone)]
@@ -21,6 +23,8 @@ pub struct LoopThresholds {
     pub idle: IdleDistribution,
     /// `s_j`.
     pub delivery: f64,
+    /// Stability conditions and the expected variance.
+    pub stability: StabilityReport,
 }
 
 /// Everything `etde thresholds` produces.
@@ -61,25 +65,30 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
     };
     let refined = job.params.refined();
     let mut loops = Vec::with_capacity(job.loops.len());
-    for (l, &s) in job.loops.iter().zip(&deliveries) {
+    for (k, (l, &s)) in job.loops.iter().zip(&deliveries).enumerate() {
         let (base, fine) = Par::default().join(
             || synthesize(l.a, l.noise_var, &l.targets, s, &job.params),
             || synthesize(l.a, l.noise_var, &l.targets, s, &refined),
         );
         let (result, fine) = (base?, fine?);
-        let delta_error = result
-            .thresholds
-            .iter()
-            .zip(&fine.thresholds)
-            .map(|(a, b)| (a - b).abs())
-            .collect();
+        let delta_error =
+            result.thresholds.iter().zip(&fine.thresholds).map(|(a, b)| (a - b).abs()).collect();
         let idle = idle_distribution(&result.p_event, s);
-        loops.push(LoopThresholds {
-            result,
-            delta_error,
-            idle,
+        let stability = stability::report(&StabilityInput {
+            rho: l.a.abs(),
+            noise_trace: l.noise_var,
+            p_event: &result.p_event,
             delivery: s,
+            variance_predicted: &result.variance_predicted,
+            variance_bound: &result.variance_bound,
+            idle: &idle,
+            constant_policy: match l.policy {
+                Policy::Constant(p) => Some(p),
+                _ => None,
+            },
+            busy: loop_busy(&job, joint.as_ref(), k),
         });
+        loops.push(LoopThresholds { result, delta_error, idle, delivery: s, stability });
     }
     Ok(ThresholdsOutput { job, loops, joint })
 }

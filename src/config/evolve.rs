@@ -37,13 +37,9 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
             ))
         }
         (Some(s), None) => (vec![(s, "system".to_string())], false),
-        (None, Some(v)) if !v.is_empty() => (
-            v.iter()
-                .enumerate()
-                .map(|(i, s)| (s, format!("systems[{i}]")))
-                .collect(),
-            true,
-        ),
+        (None, Some(v)) if !v.is_empty() => {
+            (v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true)
+        }
         _ => {
             return Err(EtdeError::Missing {
                 key: "system".into(),
@@ -76,22 +72,12 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
                 })
             }
         };
-        let problem = EvolutionProblem {
-            a,
-            noise_var,
-            thresholds,
-            delivery,
-        };
+        let problem = EvolutionProblem { a, noise_var, thresholds, delivery };
         problem.validate()?;
         loops.push(problem);
     }
     let params = numerics(job)?;
-    Ok(EvolveJob {
-        loops,
-        heterogeneous,
-        network,
-        params,
-    })
+    Ok(EvolveJob { loops, heterogeneous, network, params })
 }
 
 fn scalar_of(v: &ScalarOrMatrix, key: &str) -> Result<(f64, usize), EtdeError> {
@@ -123,10 +109,10 @@ fn scalar_of(v: &ScalarOrMatrix, key: &str) -> Result<(f64, usize), EtdeError> {
 pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64), EtdeError> {
     let a_key = format!("{table}.A");
     let q_key = format!("{table}.noise_cov");
-    let a = system.a.as_ref().ok_or_else(|| EtdeError::Missing {
-        key: a_key.clone(),
-        why: "the plant matrix is needed".into(),
-    })?;
+    let a = system
+        .a
+        .as_ref()
+        .ok_or_else(|| EtdeError::Missing { key: a_key.clone(), why: "the plant matrix is needed".into() })?;
     let q = system.noise_cov.as_ref().ok_or_else(|| EtdeError::Missing {
         key: q_key.clone(),
         why: "the noise covariance Σw is needed".into(),
@@ -134,11 +120,7 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
     let (a, na) = scalar_of(a, &a_key)?;
     let (q, nq) = scalar_of(q, &q_key)?;
     if na != nq {
-        return Err(invalid(
-            &q_key,
-            format!("a {nq}×{nq} matrix"),
-            &format!("the size of A ({na}×{na})"),
-        ));
+        return Err(invalid(&q_key, format!("a {nq}×{nq} matrix"), &format!("the size of A ({na}×{na})")));
     }
     if na > 1 {
         return Err(EtdeError::Unsupported(format!(
@@ -160,11 +142,7 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<Vec<f64>, Et
         why: "give the thresholds Δ_1, Δ_2, … (the last value repeats up to delays)".into(),
     })?;
     if values.is_empty() {
-        return Err(invalid(
-            &format!("{key}.values"),
-            "[]",
-            "a non-empty list of numbers > 0",
-        ));
+        return Err(invalid(&format!("{key}.values"), "[]", "a non-empty list of numbers > 0"));
     }
     for (i, &t) in values.iter().enumerate() {
         if !(t.is_finite() && t > 0.0) {

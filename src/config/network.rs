@@ -96,10 +96,7 @@ pub(crate) fn network_choice(
                 ));
             }
             let delivery = unit_interval("network.delivery", s, true, false)?;
-            Ok(NetworkChoice::Fixed {
-                delivery,
-                source: DeliverySource::Delivery,
-            })
+            Ok(NetworkChoice::Fixed { delivery, source: DeliverySource::Delivery })
         }
         (Some(p), None) => {
             fixed_only("busy")?;
@@ -122,10 +119,7 @@ pub(crate) fn network_choice(
             };
             Ok(NetworkChoice::Fixed {
                 delivery: pa * (1.0 - p),
-                source: DeliverySource::Busy {
-                    busy: p,
-                    persistence: pa,
-                },
+                source: DeliverySource::Busy { busy: p, persistence: pa },
             })
         }
         (None, None) => {
@@ -159,11 +153,7 @@ pub(crate) fn network_choice(
                 }
             };
             if persistence.is_empty() {
-                return Err(invalid(
-                    "network.persistence",
-                    "[]",
-                    "at least one value in (0, 1]",
-                ));
+                return Err(invalid("network.persistence", "[]", "at least one value in (0, 1]"));
             }
             for (r, &p) in persistence.iter().enumerate() {
                 let key = if persistence.len() == 1 {
@@ -193,10 +183,7 @@ pub(crate) fn network_choice(
                 }
                 (_, Some(k)) => k,
             };
-            Ok(NetworkChoice::Csma {
-                csma: Csma { persistence, model },
-                nodes,
-            })
+            Ok(NetworkChoice::Csma { csma: Csma { persistence, model }, nodes })
         }
     }
 }

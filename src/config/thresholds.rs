@@ -40,11 +40,9 @@ fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
     let scalar = |k: &str| -> Result<f64, EtdeError> {
         match &spec.p_event {
             Some(ScalarOrList::Scalar(p)) => Ok(*p),
-            Some(ScalarOrList::List(_)) => Err(invalid(
-                &format!("{key}.p_event"),
-                "a list",
-                &format!("one number for kind = \"{k}\""),
-            )),
+            Some(ScalarOrList::List(_)) => {
+                Err(invalid(&format!("{key}.p_event"), "a list", &format!("one number for kind = \"{k}\"")))
+            }
             None => Err(EtdeError::Missing {
                 key: format!("{key}.p_event"),
                 why: format!("kind = \"{k}\" needs p_event"),
@@ -74,10 +72,7 @@ fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
                 key: format!("{key}.eta"),
                 why: "kind = \"additive\" needs eta".into(),
             })?;
-            Ok(Policy::Additive {
-                first: scalar("additive")?,
-                eta,
-            })
+            Ok(Policy::Additive { first: scalar("additive")?, eta })
         }
         "exponential" => {
             unused("eta", spec.eta.is_some())?;
@@ -85,10 +80,7 @@ fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
                 key: format!("{key}.mu"),
                 why: "kind = \"exponential\" needs mu".into(),
             })?;
-            Ok(Policy::Exponential {
-                first: scalar("exponential")?,
-                mu,
-            })
+            Ok(Policy::Exponential { first: scalar("exponential")?, mu })
         }
         "table" => {
             unused("eta", spec.eta.is_some())?;
@@ -146,13 +138,9 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
                 ))
             }
             (Some(s), None) => (vec![(s, "system".to_string())], false),
-            (None, Some(v)) if !v.is_empty() => (
-                v.iter()
-                    .enumerate()
-                    .map(|(i, s)| (s, format!("systems[{i}]")))
-                    .collect(),
-                true,
-            ),
+            (None, Some(v)) if !v.is_empty() => {
+                (v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true)
+            }
             _ => {
                 return Err(EtdeError::Missing {
                     key: "system".into(),
@@ -182,20 +170,9 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         };
         let policy = policy_of(pspec, &key)?;
         let targets = policy.targets(delays, &key)?;
-        loops.push(ThresholdLoop {
-            a,
-            noise_var,
-            policy,
-            targets,
-        });
+        loops.push(ThresholdLoop { a, noise_var, policy, targets });
     }
     let network = network_choice(job.network.as_ref(), heterogeneous.then_some(loops.len()))?;
     let params = numerics(job)?;
-    Ok(ThresholdsJob {
-        loops,
-        heterogeneous,
-        network,
-        delays,
-        params,
-    })
+    Ok(ThresholdsJob { loops, heterogeneous, network, delays, params })
 }

@@ -52,11 +52,5 @@ pub fn evolve_with_estimate(
         .zip(&fine.variance_predicted)
         .map(|(a, b)| ((a - b) / b).abs())
         .collect();
-    Ok((
-        base,
-        ErrorEstimate {
-            p_event,
-            variance_relative,
-        },
-    ))
+    Ok((base, ErrorEstimate { p_event, variance_relative }))
 }

@@ -56,53 +56,25 @@ impl EvolutionParams {
     /// Check ranges; errors name the `[numerics]` key.
     pub fn validate(&self) -> Result<(), EtdeError> {
         if !(2..=64).contains(&self.panel_nodes) {
-            return Err(invalid(
-                "numerics.panel_nodes",
-                self.panel_nodes,
-                "an integer in 2..=64",
-            ));
+            return Err(invalid("numerics.panel_nodes", self.panel_nodes, "an integer in 2..=64"));
         }
         if !(self.panel_phase.is_finite() && self.panel_phase > 0.1 && self.panel_phase <= 40.0) {
-            return Err(invalid(
-                "numerics.panel_phase",
-                self.panel_phase,
-                "a number in (0.1, 40]",
-            ));
+            return Err(invalid("numerics.panel_phase", self.panel_phase, "a number in (0.1, 40]"));
         }
         if !(self.domain_sigmas.is_finite() && (3.0..=40.0).contains(&self.domain_sigmas)) {
-            return Err(invalid(
-                "numerics.domain_sigmas",
-                self.domain_sigmas,
-                "a number in [3, 40]",
-            ));
+            return Err(invalid("numerics.domain_sigmas", self.domain_sigmas, "a number in [3, 40]"));
         }
         if !(self.band_eps.is_finite() && self.band_eps > 0.0 && self.band_eps <= 1e-3) {
-            return Err(invalid(
-                "numerics.band_eps",
-                self.band_eps,
-                "a number in (0, 1e-3]",
-            ));
+            return Err(invalid("numerics.band_eps", self.band_eps, "a number in (0, 1e-3]"));
         }
         if !(self.oversample.is_finite() && (1.0..=64.0).contains(&self.oversample)) {
-            return Err(invalid(
-                "numerics.oversample",
-                self.oversample,
-                "a number in [1, 64]",
-            ));
+            return Err(invalid("numerics.oversample", self.oversample, "a number in [1, 64]"));
         }
         if !(8..=(1 << 26)).contains(&self.min_points) {
-            return Err(invalid(
-                "numerics.min_points",
-                self.min_points,
-                "an integer in 8..=2^26",
-            ));
+            return Err(invalid("numerics.min_points", self.min_points, "an integer in 8..=2^26"));
         }
         if self.max_points < self.min_points || self.max_points > (1 << 27) {
-            return Err(invalid(
-                "numerics.max_points",
-                self.max_points,
-                "an integer in min_points..=2^27",
-            ));
+            return Err(invalid("numerics.max_points", self.max_points, "an integer in min_points..=2^27"));
         }
         Ok(())
     }

@@ -41,11 +41,7 @@ impl EvolutionProblem {
             }
         }
         if !(self.delivery.is_finite() && self.delivery > 0.0 && self.delivery <= 1.0) {
-            return Err(invalid(
-                "delivery probability s",
-                self.delivery,
-                "a number in (0, 1]",
-            ));
+            return Err(invalid("delivery probability s", self.delivery, "a number in (0, 1]"));
         }
         Ok(())
     }
@@ -110,10 +106,7 @@ pub(crate) fn evolve_with_rule(
     // With |A| > 1 the grid grows by |A| per step; start wide enough that
     // no padding is needed later.
     let l0 = if abs_a > 1.0 {
-        need.iter()
-            .enumerate()
-            .map(|(d, l)| l / abs_a.powi(d as i32))
-            .fold(need[0], f64::max)
+        need.iter().enumerate().map(|(d, l)| l / abs_a.powi(d as i32)).fold(need[0], f64::max)
     } else {
         need[0]
     };
@@ -125,20 +118,9 @@ pub(crate) fn evolve_with_rule(
     let mut steps = Vec::with_capacity(d_max);
     for d in 1..=d_max {
         let delta = rule(d, &densities[d - 1], &mut stepper)?;
-        let spec = StepSpec {
-            a: problem.a,
-            delta,
-            delivery: problem.delivery,
-            min_half_width: need[d],
-        };
+        let spec = StepSpec { a: problem.a, delta, delivery: problem.delivery, min_half_width: need[d] };
         let (next, report) = stepper.step(&densities[d - 1], &spec)?;
-        tracing::debug!(
-            d,
-            n = next.grid.n(),
-            modes = report.modes,
-            nodes = report.nodes,
-            "step"
-        );
+        tracing::debug!(d, n = next.grid.n(), modes = report.modes, nodes = report.nodes, "step");
         p_event.push(report.p_event);
         thresholds.push(delta);
         steps.push(report);

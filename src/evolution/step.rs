@@ -140,17 +140,8 @@ impl Stepper {
     /// `φ_0 = N(0, Σw)` on a grid of the given half-width.
     pub fn initial(&self, half_width: f64) -> Result<Density1, EtdeError> {
         let grid = self.grid_for(half_width)?;
-        let values = grid
-            .points()
-            .iter()
-            .map(|&x| normal::pdf(x, self.noise_var))
-            .collect();
-        Ok(Density1 {
-            grid,
-            values,
-            mean: 0.0,
-            second_moment: self.noise_var,
-        })
+        let values = grid.points().iter().map(|&x| normal::pdf(x, self.noise_var)).collect();
+        Ok(Density1 { grid, values, mean: 0.0, second_moment: self.noise_var })
     }
 
     /// Advance `prev = φ_{d−1}` to `φ_d`.
@@ -182,11 +173,7 @@ impl Stepper {
                 }
             }
         }
-        let new_l = if a == 0.0 {
-            spec.min_half_width
-        } else {
-            base * r as f64
-        };
+        let new_l = if a == 0.0 { spec.min_half_width } else { base * r as f64 };
         let new_grid = match plans {
             Some((_, inv)) => inv.grid(),
             None => self.grid_for(new_l)?,
@@ -200,8 +187,7 @@ impl Stepper {
         self.padded.resize(n * r, 0.0);
         let off = (n * r - n) / 2;
         self.padded[off..off + n].copy_from_slice(&prev.values);
-        self.spectrum
-            .resize(padded_grid.spectrum_len(), Complex64::new(0.0, 0.0));
+        self.spectrum.resize(padded_grid.spectrum_len(), Complex64::new(0.0, 0.0));
         let owned_fwd;
         let fwd = match plans {
             Some((f, _)) if f.grid() == padded_grid => f,
@@ -221,16 +207,9 @@ impl Stepper {
         let interp_modes =
             ((self.omega_cut * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
         self.phi_nodes.resize(quad.nodes().len(), 0.0);
-        spectral::interpolate(
-            &self.spectrum,
-            padded_grid,
-            interp_modes,
-            quad.nodes(),
-            &mut self.phi_nodes,
-        )?;
+        spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
         self.coeffs.clear();
-        self.coeffs
-            .extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
+        self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
         let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
         for (&x, &c) in quad.nodes().iter().zip(&self.coeffs) {
             q0 += c;
@@ -262,12 +241,7 @@ impl Stepper {
         } else {
             let f_len = padded_grid.n() / 2;
             for (m, (z, psi)) in out_spec.iter_mut().zip(&self.psi).enumerate() {
-                let f = self
-                    .spectrum
-                    .get(m)
-                    .filter(|_| m < f_len)
-                    .copied()
-                    .unwrap_or_default();
+                let f = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
                 let mut e = f * c_out + psi * c_diff;
                 if a < 0.0 {
                     e = e.conj();
@@ -290,18 +264,9 @@ impl Stepper {
         // Exact moment recursion.
         let m1e = c_out * prev.mean + c_diff * q1;
         let m2e = c_out * prev.second_moment + c_diff * q2;
-        let next = Density1 {
-            grid: new_grid,
-            values,
-            mean: a * m1e,
-            second_moment: a * a * m2e + self.noise_var,
-        };
-        let report = StepReport {
-            p_event,
-            nodes: quad.nodes().len(),
-            modes,
-            padding: r,
-        };
+        let next =
+            Density1 { grid: new_grid, values, mean: a * m1e, second_moment: a * a * m2e + self.noise_var };
+        let report = StepReport { p_event, nodes: quad.nodes().len(), modes, padding: r };
         Ok((next, report))
     }
 }

@@ -34,11 +34,7 @@ impl CutMass {
             ((omega_cut * grid.half_width() / std::f64::consts::PI).ceil() as usize).min(grid.n() / 2 - 1);
         f.truncate(modes + 1);
         let nu = (0..=modes).map(|m| m as f64 * grid.frequency_step()).collect();
-        Ok(Self {
-            f,
-            nu,
-            half_width: grid.half_width(),
-        })
+        Ok(Self { f, nu, half_width: grid.half_width() })
     }
 
     fn eval(&self, delta: f64) -> (f64, f64) {
@@ -85,11 +81,7 @@ impl CutMass {
                 hi = x;
             }
             let newton = x + g / dq.max(1e-300);
-            let next = if dq > 0.0 && newton > lo && newton < hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
+            let next = if dq > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
             if (next - x).abs() <= 1e-16 * x.max(1e-300) || hi - lo <= 4.0 * f64::EPSILON * hi {
                 return Ok(next);
             }
@@ -111,19 +103,10 @@ pub fn synthesize(
 ) -> Result<EvolutionResult, EtdeError> {
     for (i, &p) in targets.iter().enumerate() {
         if !(p.is_finite() && p > 0.0 && p < 1.0) {
-            return Err(invalid(
-                &format!("policy target p_γ,{}", i + 1),
-                p,
-                "a probability in (0, 1)",
-            ));
+            return Err(invalid(&format!("policy target p_γ,{}", i + 1), p, "a probability in (0, 1)"));
         }
     }
-    let problem = EvolutionProblem {
-        a,
-        noise_var,
-        thresholds: vec![1.0; targets.len()],
-        delivery,
-    };
+    let problem = EvolutionProblem { a, noise_var, thresholds: vec![1.0; targets.len()], delivery };
     problem.validate()?;
     let mut planner = SpectralPlanner::new();
     evolve_with_rule(&problem, params, |d, prev, stepper| {

@@ -10,12 +10,9 @@ use std::io::Write;
 /// the per-loop datasets go under `/loop_k/`.
 pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
     for (k, lp) in out.loops.iter().enumerate() {
-        let p = if out.job.heterogeneous {
-            format!("/loop_{}", k + 1)
-        } else {
-            String::new()
-        };
+        let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
         write_loop(w, &p, lp)?;
+        super::write_stability(w, &p, &lp.stability)?;
         if out.job.heterogeneous {
             w.f64_1d(
                 &format!("{p}/network/delivery"),
@@ -32,22 +29,12 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         }
     }
     let rel: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
-    w.f64_1d(
-        "/network/reliability",
-        &rel,
-        "1",
-        "reliability Pr(delta = 1) = pi_j(I,0) per loop",
-    )?;
+    w.f64_1d("/network/reliability", &rel, "1", "reliability Pr(delta = 1) = pi_j(I,0) per loop")?;
     match (&out.job.network, &out.joint) {
         (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j)?,
         (NetworkChoice::Fixed { source, .. }, _) => {
             let s: Vec<f64> = out.loops.iter().map(|l| l.problem.delivery).collect();
-            w.f64_1d(
-                "/network/delivery",
-                &s,
-                "1",
-                "delivery probability s per loop (given)",
-            )?;
+            w.f64_1d("/network/delivery", &s, "1", "delivery probability s per loop (given)")?;
             if let DeliverySource::Busy { busy, persistence } = source {
                 let n = out.loops.len();
                 w.f64_1d(
@@ -89,12 +76,8 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "state^2",
         "tr Cov phi_d, the predicted-error variance; d = 0..D",
     )?;
-    let var_abs: Vec<f64> = e
-        .variance_relative
-        .iter()
-        .zip(&r.variance_predicted)
-        .map(|(rel, v)| rel * v)
-        .collect();
+    let var_abs: Vec<f64> =
+        e.variance_relative.iter().zip(&r.variance_predicted).map(|(rel, v)| rel * v).collect();
     w.f64_1d(
         &format!("{p}/evolution/variance_predicted_error_estimate"),
         &var_abs,
@@ -107,12 +90,7 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "state^2",
         "tr P_hat_d of the majorizing Gaussian, P_hat_d = rho(A)^2 P_hat_{d-1} + Sigma_w, P_hat_0 = Sigma_w; d = 0..D",
     )?;
-    w.f64_1d(
-        &format!("{p}/evolution/mean"),
-        &r.mean,
-        "state",
-        "mean of phi_d; d = 0..D",
-    )?;
+    w.f64_1d(&format!("{p}/evolution/mean"), &r.mean, "state", "mean of phi_d; d = 0..D")?;
     w.f64_1d(
         &format!("{p}/evolution/mass_outside_grid_bound"),
         &r.mass_outside_bound,
@@ -120,18 +98,8 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "upper bound on the mass of phi_d outside its grid cell [-L_d, L_d): erfc(L_d / sqrt(2 P_hat_d)) by majorization; d = 0..D",
     )?;
     let pts: Vec<u64> = r.densities.iter().map(|d| d.grid.n() as u64).collect();
-    w.u64_1d(
-        &format!("{p}/evolution/grid_points"),
-        &pts,
-        "1",
-        "grid points of phi_d; d = 0..D",
-    )?;
-    w.f64_1d(
-        &format!("{p}/thresholds/delta"),
-        &pb.thresholds,
-        "state",
-        "thresholds Delta_d used; d = 1..D",
-    )?;
+    w.u64_1d(&format!("{p}/evolution/grid_points"), &pts, "1", "grid points of phi_d; d = 0..D")?;
+    w.f64_1d(&format!("{p}/thresholds/delta"), &pb.thresholds, "state", "thresholds Delta_d used; d = 1..D")?;
     w.f64_1d(
         &format!("{p}/markov/pi_idle"),
         &lp.idle.pi_idle,
@@ -172,13 +140,7 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
             let piece = |inside: bool, mass: f64| -> Vec<f64> {
                 xp.iter()
                     .zip(&prev.values)
-                    .map(|(x, v)| {
-                        if (x.abs() <= delta) == inside && mass > 0.0 {
-                            v / mass
-                        } else {
-                            0.0
-                        }
-                    })
+                    .map(|(x, v)| if (x.abs() <= delta) == inside && mass > 0.0 { v / mass } else { 0.0 })
                     .collect()
             };
             w.f64_1d(
@@ -218,20 +180,10 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
                     )
                 })
                 .unwrap_or_default();
-            format!(
-                "network fixed point, M = {nodes}, R = {}, model {:?}: {j}",
-                csma.attempts(),
-                csma.model
-            )
+            format!("network fixed point, M = {nodes}, R = {}, model {:?}: {j}", csma.attempts(), csma.model)
         }
-        NetworkChoice::Fixed {
-            source: DeliverySource::Delivery,
-            ..
-        } => "given".to_string(),
-        NetworkChoice::Fixed {
-            source: DeliverySource::Busy { busy, persistence },
-            ..
-        } => {
+        NetworkChoice::Fixed { source: DeliverySource::Delivery, .. } => "given".to_string(),
+        NetworkChoice::Fixed { source: DeliverySource::Busy { busy, persistence }, .. } => {
             format!("persistence {persistence} x (1 - busy {busy})")
         }
     };
@@ -288,6 +240,7 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
             est.max_variance_relative(),
             r.mass_outside_bound.iter().copied().fold(0.0, f64::max)
         )?;
+        super::print_stability(&lp.stability, &mut to)?;
     }
     Ok(())
 }

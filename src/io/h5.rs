@@ -16,10 +16,7 @@ pub struct H5Writer {
 }
 
 fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
-    EtdeError::Output {
-        path: path.display().to_string(),
-        msg: e.to_string(),
-    }
+    EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
 }
 
 fn vlu(s: &str, path: &Path) -> Result<VarLenUnicode, EtdeError> {
@@ -29,18 +26,11 @@ fn vlu(s: &str, path: &Path) -> Result<VarLenUnicode, EtdeError> {
 impl H5Writer {
     /// Start writing `dest` (through `dest.tmp-<pid>` in the same folder).
     pub fn create(dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
-        let mut tmp_name = dest
-            .file_name()
-            .ok_or_else(|| out_err(dest, "not a file name"))?
-            .to_os_string();
+        let mut tmp_name = dest.file_name().ok_or_else(|| out_err(dest, "not a file name"))?.to_os_string();
         tmp_name.push(format!(".tmp-{}", std::process::id()));
         let tmp = dest.with_file_name(tmp_name);
         let file = hdf5::File::create(&tmp).map_err(|e| out_err(dest, e))?;
-        let w = Self {
-            file: Some(file),
-            tmp,
-            dest: dest.to_path_buf(),
-        };
+        let w = Self { file: Some(file), tmp, dest: dest.to_path_buf() };
         w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
         w.root_attr("command", command)?;
         w.root_attr("job_toml", job_toml)?;
@@ -103,6 +93,51 @@ impl H5Writer {
         self.array_1d(path, data, units, description)
     }
 
+    /// A 1-D unsigned 8-bit dataset (booleans as 0/1).
+    pub fn u8_1d(&self, path: &str, data: &[u8], units: &str, description: &str) -> Result<(), EtdeError> {
+        self.array_1d(path, data, units, description)
+    }
+
+    /// A 2-D unsigned 8-bit dataset (row-major).
+    pub fn u8_2d(
+        &self,
+        path: &str,
+        data: &[u8],
+        shape: (usize, usize),
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
+        let view = ndarray::ArrayView2::from_shape(shape, data).map_err(|e| out_err(&self.dest, e))?;
+        self.array(path, view.into_dyn(), units, description)
+    }
+
+    /// A float64 dataset of any shape (row-major).
+    pub fn f64_nd(
+        &self,
+        path: &str,
+        data: &[f64],
+        shape: &[usize],
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
+        let view = ndarray::ArrayViewD::from_shape(ndarray::IxDyn(shape), data)
+            .map_err(|e| out_err(&self.dest, e))?;
+        self.array(path, view, units, description)
+    }
+
+    /// A string attribute on a group (created if needed).
+    pub fn group_attr(&self, group: &str, name: &str, value: &str) -> Result<(), EtdeError> {
+        let (parent, last) = self.group_of(&format!("{}/_", group.trim_end_matches('/')))?;
+        let _ = last;
+        let v = vlu(value, &self.dest)?;
+        parent
+            .new_attr::<VarLenUnicode>()
+            .shape(())
+            .create(name)
+            .and_then(|a| a.write_scalar(&v))
+            .map_err(|e| out_err(&self.dest, e))
+    }
+
     fn array_1d<T: hdf5::H5Type>(
         &self,
         path: &str,
@@ -153,11 +188,8 @@ impl H5Writer {
         description: &str,
     ) -> Result<(), EtdeError> {
         let (g, name) = self.group_of(path)?;
-        let ds = g
-            .new_dataset::<f64>()
-            .shape(())
-            .create(name.as_str())
-            .map_err(|e| out_err(&self.dest, e))?;
+        let ds =
+            g.new_dataset::<f64>().shape(()).create(name.as_str()).map_err(|e| out_err(&self.dest, e))?;
         ds.write_scalar(&value).map_err(|e| out_err(&self.dest, e))?;
         self.annotate(&ds, units, description)
     }

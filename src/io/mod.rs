@@ -3,9 +3,11 @@
 mod evolve_out;
 mod h5;
 mod network_out;
+mod stability_out;
 mod thresholds_out;
 
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use h5::H5Writer;
 pub use network_out::write_joint;
+pub use stability_out::{print_stability, write_stability};
 pub use thresholds_out::{print_thresholds_table, write_thresholds, write_thresholds_csv};

@@ -18,9 +18,7 @@ pub fn write_joint(
     // First node of each loop type.
     let n_types = j.delivery.len();
     let per_type = nodes / n_types.max(1);
-    let firsts: Vec<usize> = (0..n_types)
-        .map(|t| if n_types == nodes { t } else { t * per_type })
-        .collect();
+    let firsts: Vec<usize> = (0..n_types).map(|t| if n_types == nodes { t } else { t * per_type }).collect();
     let busy: Vec<f64> = firsts.iter().map(|&i| j.network.busy[i]).collect();
     let mut bpa = Vec::with_capacity(n_types * r);
     for &i in &firsts {
@@ -52,12 +50,7 @@ pub fn write_joint(
         "1",
         "event probability per period tau_j per loop",
     )?;
-    w.f64_1d(
-        &format!("{group}/persistence"),
-        &csma.persistence,
-        "1",
-        "persistence p_alpha,r, r = 1..R",
-    )?;
+    w.f64_1d(&format!("{group}/persistence"), &csma.persistence, "1", "persistence p_alpha,r, r = 1..R")?;
     w.f64_scalar(
         &format!("{group}/fixed_point_residual"),
         j.report.residual,
@@ -71,9 +64,6 @@ pub fn write_joint(
         &format!("{group}/fixed_point_iterations"),
         &[j.report.iterations as u64],
         "1",
-        &format!(
-            "network fixed-point iterations (stop reason: {})",
-            j.report.reason
-        ),
+        &format!("network fixed-point iterations (stop reason: {})", j.report.reason),
     )
 }

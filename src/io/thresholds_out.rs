@@ -21,12 +21,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         let p = prefix(out, k);
         let r = &lt.result;
         let targets = &out.job.loops[k].targets;
-        w.f64_1d(
-            &format!("{p}/thresholds/delta"),
-            &r.thresholds,
-            "state",
-            "thresholds Delta_d; d = 1..D",
-        )?;
+        w.f64_1d(&format!("{p}/thresholds/delta"), &r.thresholds, "state", "thresholds Delta_d; d = 1..D")?;
         w.f64_1d(
             &format!("{p}/thresholds/delta_error_estimate"),
             &lt.delta_error,
@@ -45,12 +40,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
             "1",
             "policy targets p_gamma,d; d = 1..D",
         )?;
-        w.f64_1d(
-            &format!("{p}/evolution/p_event"),
-            &r.p_event,
-            "1",
-            "p_gamma,d; d = 1..D",
-        )?;
+        w.f64_1d(&format!("{p}/evolution/p_event"), &r.p_event, "1", "p_gamma,d; d = 1..D")?;
         w.f64_1d(
             &format!("{p}/evolution/variance_predicted"),
             &r.variance_predicted,
@@ -69,12 +59,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
             "1",
             "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D; d = 0..D",
         )?;
-        w.f64_scalar(
-            &format!("{p}/markov/tail_mass"),
-            lt.idle.tail_mass,
-            "1",
-            "sum of pi(I,d) over d > D",
-        )?;
+        w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
         if out.job.heterogeneous {
             w.f64_1d(
                 &format!("{p}/network/delivery"),
@@ -91,22 +76,12 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         }
     }
     let rel: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
-    w.f64_1d(
-        "/network/reliability",
-        &rel,
-        "1",
-        "reliability Pr(delta = 1) = pi_j(I,0) per loop",
-    )?;
+    w.f64_1d("/network/reliability", &rel, "1", "reliability Pr(delta = 1) = pi_j(I,0) per loop")?;
     match (&out.job.network, &out.joint) {
         (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j)?,
         _ => {
             let s: Vec<f64> = out.loops.iter().map(|l| l.delivery).collect();
-            w.f64_1d(
-                "/network/delivery",
-                &s,
-                "1",
-                "delivery probability s_j per loop (given)",
-            )?;
+            w.f64_1d("/network/delivery", &s, "1", "delivery probability s_j per loop (given)")?;
         }
     }
     Ok(())
@@ -114,10 +89,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
 
 /// Write the Δ_d table as CSV (temporary name, then rename).
 pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), EtdeError> {
-    let err = |e: std::io::Error| EtdeError::Output {
-        path: path.display().to_string(),
-        msg: e.to_string(),
-    };
+    let err = |e: std::io::Error| EtdeError::Output { path: path.display().to_string(), msg: e.to_string() };
     let mut text =
         String::from("loop,d,delta,delta_error_estimate,p_event_target,p_event_achieved,pi_idle\n");
     for (k, lt) in out.loops.iter().enumerate() {
@@ -185,6 +157,7 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
                 lt.idle.pi_idle[d]
             )?;
         }
+        super::print_stability(&lt.stability, &mut to)?;
     }
     Ok(())
 }

@@ -21,12 +21,7 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
             *ti = taui * pa * st;
         }
         for j in 0..m {
-            let free: f64 = t
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != j)
-                .map(|(_, ti)| 1.0 - ti)
-                .product();
+            let free: f64 = t.iter().enumerate().filter(|(i, _)| *i != j).map(|(_, ti)| 1.0 - ti).product();
             q[j * r_max + r] = free;
         }
         for (i, st) in still.iter_mut().enumerate() {
@@ -36,9 +31,5 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
     let delivery: Vec<f64> = still.iter().map(|f| 1.0 - f).collect();
     let busy_per_attempt = q.iter().map(|v| 1.0 - v).collect();
     let busy = delivery.iter().map(|s| 1.0 - s / persistence[0]).collect();
-    NetworkState {
-        delivery,
-        busy_per_attempt,
-        busy,
-    }
+    NetworkState { delivery, busy_per_attempt, busy }
 }

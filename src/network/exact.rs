@@ -30,12 +30,7 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
     let mut delivery = vec![0.0; m];
     let mut busy_per_attempt = vec![0.0; m * r_max];
     for j in 0..m {
-        let others: Vec<f64> = tau
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != j)
-            .map(|(_, &t)| t)
-            .collect();
+        let others: Vec<f64> = tau.iter().enumerate().filter(|(i, _)| *i != j).map(|(_, &t)| t).collect();
         // dist[k] = P(tagged still pending, k others pending) before attempt r.
         let mut dist = poisson_binomial(&others);
         let mut s = 0.0;
@@ -48,11 +43,8 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
                 }
                 let idle_k = (1.0 - pa).powi(k as i32);
                 let tagged_wins = pa * idle_k;
-                let other_wins = if k > 0 {
-                    (1.0 - pa) * k as f64 * pa * (1.0 - pa).powi(k as i32 - 1)
-                } else {
-                    0.0
-                };
+                let other_wins =
+                    if k > 0 { (1.0 - pa) * k as f64 * pa * (1.0 - pa).powi(k as i32 - 1) } else { 0.0 };
                 tried += w * pa;
                 won += w * tagged_wins;
                 s += w * tagged_wins;
@@ -67,9 +59,5 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
         delivery[j] = s;
     }
     let busy = delivery.iter().map(|s| 1.0 - s / persistence[0]).collect();
-    NetworkState {
-        delivery,
-        busy_per_attempt,
-        busy,
-    }
+    NetworkState { delivery, busy_per_attempt, busy }
 }

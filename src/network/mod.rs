@@ -26,11 +26,7 @@ impl std::str::FromStr for NetworkModel {
         match s {
             "bianchi" => Ok(Self::Bianchi),
             "exact" => Ok(Self::Exact),
-            other => Err(invalid(
-                "network.model",
-                format!("{other:?}"),
-                "\"bianchi\" or \"exact\"",
-            )),
+            other => Err(invalid("network.model", format!("{other:?}"), "\"bianchi\" or \"exact\"")),
         }
     }
 }
@@ -66,11 +62,7 @@ impl Csma {
         }
         for (r, &p) in self.persistence.iter().enumerate() {
             if !(p.is_finite() && p > 0.0 && p <= 1.0) {
-                return Err(invalid(
-                    &format!("network.persistence[{r}]"),
-                    p,
-                    "a probability in (0, 1]",
-                ));
+                return Err(invalid(&format!("network.persistence[{r}]"), p, "a probability in (0, 1]"));
             }
         }
         Ok(())

@@ -12,12 +12,7 @@ pub fn reference() -> toml::Table {
 }
 
 pub fn floats(t: &toml::Table, section: &str, key: &str) -> Vec<f64> {
-    t[section][key]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_float().unwrap())
-        .collect()
+    t[section][key].as_array().unwrap().iter().map(|v| v.as_float().unwrap()).collect()
 }
 
 /// Slow, independent oracle: Nyström quadrature in real space. Each `φ_d` is
@@ -59,20 +54,9 @@ pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -
         let filt: Vec<f64> = xs
             .iter()
             .zip(&phi)
-            .map(|(x, f)| {
-                if x.abs() <= delta {
-                    f / norm
-                } else {
-                    f * (1.0 - s) / norm
-                }
-            })
+            .map(|(x, f)| if x.abs() <= delta { f / norm } else { f * (1.0 - s) / norm })
             .collect();
-        let m2: f64 = xs
-            .iter()
-            .zip(&ws)
-            .zip(&filt)
-            .map(|((x, w), f)| w * f * x * x)
-            .sum();
+        let m2: f64 = xs.iter().zip(&ws).zip(&filt).map(|((x, w), f)| w * f * x * x).sum();
         variance.push(a * a * m2 + var);
         bound = a * a * bound + var;
         let next_cut = deltas.get(d + 1).copied().unwrap_or(1.0);
@@ -80,11 +64,7 @@ pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -
         let next: Vec<f64> = nx
             .iter()
             .map(|&y| {
-                xs.iter()
-                    .zip(&ws)
-                    .zip(&filt)
-                    .map(|((x, w), f)| w * f * normal::pdf(y - a * x, var))
-                    .sum()
+                xs.iter().zip(&ws).zip(&filt).map(|((x, w), f)| w * f * normal::pdf(y - a * x, var)).sum()
             })
             .collect();
         xs = nx;

@@ -1,0 +1,115 @@
+//! HDF5 datasets and the stdout summary of a stability report.
+
+use super::H5Writer;
+use crate::error::EtdeError;
+use crate::stability::{SeriesSum, StabilityReport};
+use std::io::Write;
+
+fn b(v: bool) -> u8 {
+    u8::from(v)
+}
+
+fn write_sum(w: &H5Writer, path: &str, sum: &SeriesSum, what: &str) -> Result<(), EtdeError> {
+    w.f64_scalar(&format!("{path}_partial"), sum.partial, "state^2", &format!("{what}, terms d = 0..D"))?;
+    match sum.total() {
+        Some((lo, hi)) => w.f64_1d(
+            &format!("{path}_interval"),
+            &[lo, hi],
+            "state^2",
+            &format!("{what}, all d >= 0: [lower, upper] bound including the tail beyond D"),
+        ),
+        None => w.u8_1d(
+            &format!("{path}_diverges"),
+            &[1],
+            "1",
+            &format!("{what}: the tail beyond D diverges (no finite value)"),
+        ),
+    }
+}
+
+/// Write `/stability/…` under `prefix`.
+pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Result<(), EtdeError> {
+    let g = format!("{prefix}/stability");
+    w.f64_1d(&format!("{g}/ratios"), &r.ratios, "1", "pi(I,d+1)/pi(I,d) = 1 - p_gamma,d+1 s; d = 0..D-1")?;
+    w.f64_scalar(
+        &format!("{g}/ratio_limit_estimate"),
+        r.ratio_limit,
+        "1",
+        "estimate of limsup of the ratios (the last one)",
+    )?;
+    w.f64_scalar(&format!("{g}/theorem1_bound"), r.theorem1_bound, "1", "Theorem 1 bound 1/(1 + rho(A)^2)")?;
+    w.u8_1d(
+        &format!("{g}/theorem1_holds"),
+        &[b(r.theorem1_holds)],
+        "1",
+        "ratio limit estimate < 1/(1+rho^2)",
+    )?;
+    w.u8_1d(
+        &format!("{g}/theorem1_holds_for_all_d"),
+        &[b(r.theorem1_holds_for_all_d)],
+        "1",
+        "every computed ratio < 1/(1+rho^2)",
+    )?;
+    if let Some((lhs, holds)) = r.theorem2 {
+        w.f64_scalar(
+            &format!("{g}/theorem2_lhs"),
+            lhs,
+            "1",
+            "Theorem 2 (constant policy): (1 - p_gamma s) rho^2",
+        )?;
+        w.u8_1d(&format!("{g}/theorem2_holds"), &[b(holds)], "1", "(1 - p_gamma s) rho^2 < 1")?;
+    }
+    w.f64_scalar(&format!("{g}/reliability"), r.reliability, "1", "pi(I,0)")?;
+    w.f64_scalar(&format!("{g}/reliability_bound"), r.reliability_bound, "1", "Remark: rho^2/(1+rho^2)")?;
+    if let Some(ok) = r.network_steady_state {
+        w.u8_1d(&format!("{g}/network_steady_state"), &[b(ok)], "1", "busy probability < 1 (Definition 2)")?;
+    }
+    write_sum(
+        w,
+        &format!("{g}/variance_predicted_sum"),
+        &r.variance_predicted,
+        "sum_d pi(I,d) tr Cov phi_d",
+    )?;
+    write_sum(w, &format!("{g}/variance_bound_sum"), &r.variance_bound, "sum_d pi(I,d) tr P_hat_d")?;
+    w.group_attr(&g, "verdict", r.verdict.text())?;
+    w.group_attr(&g, "reason", &r.reason)
+}
+
+fn fmt_sum(s: &SeriesSum) -> String {
+    match s.total() {
+        Some((lo, hi)) if (hi - lo) <= 1e-12 * hi.abs() => format!("{lo:.10}"),
+        Some((lo, hi)) => format!("in [{lo:.10}, {hi:.10}]"),
+        None => format!("diverges (terms d <= D sum to {:.6})", s.partial),
+    }
+}
+
+/// The stdout summary.
+pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Result<()> {
+    writeln!(to, "stability: {} ({})", r.verdict.text(), r.reason)?;
+    writeln!(
+        to,
+        "  Theorem 1: ratio limit {:.6} vs 1/(1+rho^2) = {:.6} ({}; all d: {})",
+        r.ratio_limit,
+        r.theorem1_bound,
+        if r.theorem1_holds { "holds" } else { "fails" },
+        if r.theorem1_holds_for_all_d { "holds" } else { "fails" }
+    )?;
+    if let Some((lhs, holds)) = r.theorem2 {
+        writeln!(
+            to,
+            "  Theorem 2: (1 - p_gamma s) rho^2 = {lhs:.6} ({})",
+            if holds { "< 1, holds" } else { ">= 1, fails" }
+        )?;
+    }
+    writeln!(
+        to,
+        "  reliability pi(I,0) = {:.6} vs Remark bound rho^2/(1+rho^2) = {:.6}{}",
+        r.reliability,
+        r.reliability_bound,
+        r.network_steady_state
+            .map(|ok| if ok { "; network steady state: yes" } else { "; network steady state: NO" })
+            .unwrap_or("")
+    )?;
+    writeln!(to, "  E variance (predicted) = {}", fmt_sum(&r.variance_predicted))?;
+    writeln!(to, "  E variance (bound)     = {}", fmt_sum(&r.variance_bound))
+}

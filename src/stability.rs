@@ -1,0 +1,226 @@
+//! The paper's stability conditions and the expected estimation-error
+//! variance, with explicit tails (DESIGN.md §1).
+//!
+//! Beyond `D` the idle probabilities are continued geometrically with the
+//! ratio `r = 1 − p_γ,D s` (exact when `p_γ,d = p_γ,D` beyond `D`); every
+//! infinite sum below is split into the computed part `d ≤ D` and that tail.
+
+use crate::markov::IdleDistribution;
+
+/// The overall verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A sufficient condition for Lyapunov mean-square stability holds.
+    Stable,
+    /// No sufficient condition holds; stability is not guaranteed.
+    NotGuaranteed,
+    /// The expected variance diverges (terms `π(I,d) Var φ_d` do not decay).
+    Unstable,
+}
+
+impl Verdict {
+    /// The words used on stdout and in HDF5.
+    pub fn text(&self) -> &'static str {
+        match self {
+            Verdict::Stable => "stable: sufficient condition holds",
+            Verdict::NotGuaranteed => "not guaranteed",
+            Verdict::Unstable => "unstable: variance diverges",
+        }
+    }
+}
+
+/// What a stability report needs about one loop.
+#[derive(Debug, Clone)]
+pub struct StabilityInput<'a> {
+    /// Spectral radius `ρ(A)`.
+    pub rho: f64,
+    /// `tr Σw`.
+    pub noise_trace: f64,
+    /// `p_γ,d`, `d = 1..=D`.
+    pub p_event: &'a [f64],
+    /// `s`.
+    pub delivery: f64,
+    /// `tr Cov φ_d`, `d = 0..=D`.
+    pub variance_predicted: &'a [f64],
+    /// `tr P̂_d`, `d = 0..=D`.
+    pub variance_bound: &'a [f64],
+    /// `π(I,d)`.
+    pub idle: &'a IdleDistribution,
+    /// `Some(p)` for a constant policy `p_γ,d = p` (Theorem 2).
+    pub constant_policy: Option<f64>,
+    /// The network's busy probability, when there is one.
+    pub busy: Option<f64>,
+}
+
+/// An infinite sum: the part up to `D` and a tail.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeriesSum {
+    /// `Σ_{d ≤ D}`.
+    pub partial: f64,
+    /// Lower and upper bound on the tail `Σ_{d > D}`; `None` when the
+    /// tail diverges.
+    pub tail: Option<(f64, f64)>,
+}
+
+impl SeriesSum {
+    /// Lower and upper bound on the whole sum; `None` when it diverges.
+    pub fn total(&self) -> Option<(f64, f64)> {
+        self.tail.map(|(lo, hi)| (self.partial + lo, self.partial + hi))
+    }
+}
+
+/// The stability report of one loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityReport {
+    /// `π(I,d+1)/π(I,d) = 1 − p_γ,d+1 s`, `d = 0..D−1`.
+    pub ratios: Vec<f64>,
+    /// Estimate of `limsup` of the ratios: the last one (`d = D−1`), which the
+    /// geometric tail continues.
+    pub ratio_limit: f64,
+    /// Theorem 1's bound `1/(1 + ρ²)`.
+    pub theorem1_bound: f64,
+    /// Theorem 1 with the limit estimate: `ratio_limit < 1/(1+ρ²)`.
+    pub theorem1_holds: bool,
+    /// Whether every computed ratio is below the bound (the Remark's premise).
+    pub theorem1_holds_for_all_d: bool,
+    /// Theorem 2 (constant policy): `(1 − p_γ s) ρ²` and whether it is `< 1`.
+    pub theorem2: Option<(f64, bool)>,
+    /// `π(I,0)`.
+    pub reliability: f64,
+    /// The Remark's bound `ρ²/(1 + ρ²)` (reliability must exceed it when
+    /// Theorem 1 holds for all d).
+    pub reliability_bound: f64,
+    /// Network steady state (`busy < 1`), when there is a network.
+    pub network_steady_state: Option<bool>,
+    /// `Σ_d π(I,d) tr Cov φ_d`; its tail is bracketed by `tail_mass·tr Σw`
+    /// (every `φ_d` has variance `≥ tr Σw`) and the bound's tail.
+    pub variance_predicted: SeriesSum,
+    /// `Σ_d π(I,d) tr P̂_d` with its exact geometric tail.
+    pub variance_bound: SeriesSum,
+    /// Ratio of the last two terms `π(I,d) tr Cov φ_d` (divergence test).
+    pub predicted_term_ratio: f64,
+    /// The verdict and the condition that gave it.
+    pub verdict: Verdict,
+    /// Why.
+    pub reason: String,
+}
+
+/// `Σ_{k≥1} r^k P̂_{D+k}` with `P̂_{d+1} = ρ² P̂_d + q`, or `None` if infinite.
+fn bound_tail_factor(r: f64, rho2: f64, p_d: f64, q: f64) -> Option<f64> {
+    if !(r < 1.0 && r * rho2 < 1.0) {
+        return None;
+    }
+    if r <= 0.0 {
+        return Some(0.0);
+    }
+    // P̂_{D+k} = ρ^{2k} (P̂_D − c) + c with c = q/(1 − ρ²) (ρ ≠ 1); for ρ = 1,
+    // P̂_{D+k} = P̂_D + k q.
+    if (rho2 - 1.0).abs() < 1e-12 {
+        return Some(p_d * r / (1.0 - r) + q * r / ((1.0 - r) * (1.0 - r)));
+    }
+    let c = q / (1.0 - rho2);
+    Some((p_d - c) * (r * rho2) / (1.0 - r * rho2) + c * r / (1.0 - r))
+}
+
+/// Build the report.
+pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
+    let s = inp.delivery;
+    let rho2 = inp.rho * inp.rho;
+    let ratios: Vec<f64> = inp.p_event.iter().map(|p| 1.0 - p * s).collect();
+    let ratio_limit = *ratios.last().unwrap_or(&1.0);
+    let theorem1_bound = 1.0 / (1.0 + rho2);
+    let theorem1_holds = ratio_limit < theorem1_bound;
+    let theorem1_holds_for_all_d = ratios.iter().all(|&r| r < theorem1_bound);
+    let theorem2 = inp.constant_policy.map(|p| {
+        let lhs = (1.0 - p * s) * rho2;
+        (lhs, lhs < 1.0)
+    });
+    let pi = &inp.idle.pi_idle;
+    let d_max = pi.len() - 1;
+    let partial_pred: f64 = pi.iter().zip(inp.variance_predicted).map(|(p, v)| p * v).sum();
+    let partial_bound: f64 = pi.iter().zip(inp.variance_bound).map(|(p, v)| p * v).sum();
+    let r = inp.idle.tail_ratio;
+    let bound_tail =
+        bound_tail_factor(r, rho2, inp.variance_bound[d_max], inp.noise_trace).map(|f| pi[d_max] * f);
+    let variance_bound = SeriesSum { partial: partial_bound, tail: bound_tail.map(|t| (t, t)) };
+    let variance_predicted = SeriesSum {
+        partial: partial_pred,
+        tail: bound_tail.map(|t| (inp.idle.tail_mass * inp.noise_trace, t)),
+    };
+    let predicted_term_ratio = if d_max >= 1 && pi[d_max - 1] * inp.variance_predicted[d_max - 1] > 0.0 {
+        (pi[d_max] * inp.variance_predicted[d_max]) / (pi[d_max - 1] * inp.variance_predicted[d_max - 1])
+    } else {
+        f64::NAN
+    };
+    let network_steady_state = inp.busy.map(|p| p < 1.0);
+    let network_ok = network_steady_state.unwrap_or(true);
+    let (verdict, reason) = if !network_ok {
+        (Verdict::NotGuaranteed, "the network has no steady state (busy probability ≥ 1)".to_string())
+    } else if theorem1_holds {
+        (
+            Verdict::Stable,
+            format!("Theorem 1: ratio limit {ratio_limit:.6} < 1/(1+rho^2) = {theorem1_bound:.6}"),
+        )
+    } else if let Some((lhs, true)) = theorem2 {
+        (Verdict::Stable, format!("Theorem 2: (1 - p_gamma s) rho^2 = {lhs:.6} < 1"))
+    } else if bound_tail.is_some() {
+        (
+            Verdict::Stable,
+            format!("the majorizing variance sum converges: ratio {r:.6} x rho^2 = {:.6} < 1", r * rho2),
+        )
+    } else if predicted_term_ratio >= 1.0 {
+        (
+            Verdict::Unstable,
+            format!(
+                "terms pi(I,d) Var phi_d grow at d = D (ratio {predicted_term_ratio:.4} >= 1); \
+                 the expected variance diverges (estimated from the last terms)"
+            ),
+        )
+    } else {
+        (
+            Verdict::NotGuaranteed,
+            format!(
+                "the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1) and no sufficient condition holds",
+                r * rho2
+            ),
+        )
+    };
+    StabilityReport {
+        ratios,
+        ratio_limit,
+        theorem1_bound,
+        theorem1_holds,
+        theorem1_holds_for_all_d,
+        theorem2,
+        reliability: pi[0],
+        reliability_bound: rho2 / (1.0 + rho2),
+        network_steady_state,
+        variance_predicted,
+        variance_bound,
+        predicted_term_ratio,
+        verdict,
+        reason,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bound_tail_matches_brute_force_sum() {
+        for &(r, rho2, p, q) in &[(0.3, 2.25, 5.0, 1.0), (0.5, 1.0, 3.0, 0.5), (0.2, 0.49, 1.0, 1.0)] {
+            let mut acc = 0.0;
+            let mut ph = p;
+            let mut rk = 1.0;
+            for _ in 0..400 {
+                ph = rho2 * ph + q;
+                rk *= r;
+                acc += rk * ph;
+            }
+            let f = bound_tail_factor(r, rho2, p, q).unwrap();
+            assert!((f - acc).abs() < 1e-12 * acc, "r={r} rho2={rho2}: {f} vs {acc}");
+        }
+        assert!(bound_tail_factor(0.5, 2.0, 1.0, 1.0).is_none());
+    }
+}
