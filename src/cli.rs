@@ -38,7 +38,7 @@ pub enum Command {
     Evolve(JobArgs),
     /// Threshold synthesis from target event probabilities (policies), with the network fixed point.
     Thresholds(JobArgs),
-    /// CDF majorization against the Gaussian bound (planned).
+    /// CDF majorization of each density against its Gaussian bound, with the stability report.
     Majorize(JobArgs),
     /// Stability region sweep over (p_event, persistence) (planned).
     Region(JobArgs),
@@ -97,7 +97,7 @@ pub fn run(cli: Cli) -> Result<(), EtdeError> {
     match cli.command {
         Command::Evolve(args) => evolve(&args, cli.quiet),
         Command::Thresholds(args) => thresholds(&args, cli.quiet),
-        Command::Majorize(_) => Err(planned("majorize")),
+        Command::Majorize(args) => majorize(&args, cli.quiet),
         Command::Region(_) => Err(planned("region")),
         Command::Simulate(_) => Err(planned("simulate")),
         Command::Batch(_) => Err(planned("batch")),
@@ -162,6 +162,31 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         print_thresholds_table(&out, stdout.lock())
             .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
         println!("wrote {} and {}", display(&path), display(&csv_path));
+    }
+    Ok(())
+}
+
+fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
+    let (text, stem) = load(
+        args,
+        "majorize_example",
+        config::MAJORIZE_EXAMPLE,
+        "the paper's CDF majorization example (A = 2, noise_cov = 1, Delta = 1, persistence 1, busy 0.6, d = 1..5)",
+        quiet,
+    )?;
+    let parsed = config::parse(&text)?;
+    let job = config::evolve_job(&parsed)?;
+    let params = crate::commands::majorize_params(&parsed)?;
+    let out_path = output_path(args, &stem);
+    let writer = H5Writer::create(&out_path, "majorize", &text)?;
+    let out = crate::commands::run_majorize(job, params)?;
+    crate::io::write_majorize(&writer, &out)?;
+    let path = writer.finish()?;
+    if !quiet {
+        let stdout = std::io::stdout();
+        crate::io::print_majorize_table(&out, stdout.lock())
+            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
+        println!("wrote {}", display(&path));
     }
     Ok(())
 }

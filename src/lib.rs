@@ -35,6 +35,7 @@ pub mod evolution;
 pub mod fixed_point;
 pub mod io;
 pub mod joint;
+pub mod majorization;
 pub mod markov;
 pub mod network;
 pub mod par;

@@ -13,6 +13,17 @@ pub enum Par {
 }
 
 impl Par {
+    /// `f(0), f(1), …, f(n − 1)` in order, in parallel under [`Par::Rayon`].
+    pub fn map_indexed<T: Send>(self, n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+        match self {
+            Par::Seq => (0..n).map(f).collect(),
+            Par::Rayon => {
+                use rayon::prelude::*;
+                (0..n).into_par_iter().map(f).collect()
+            }
+        }
+    }
+
     /// Run `a` and `b`, in parallel under [`Par::Rayon`].
     pub fn join<A, B, RA, RB>(self, a: A, b: B) -> (RA, RB)
     where

@@ -24,6 +24,7 @@ pub mod gauss_legendre;
 pub mod grid;
 pub mod normal;
 pub mod oracle;
+pub mod rearrange;
 pub mod smooth;
 pub mod spectral;
 

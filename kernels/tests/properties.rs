@@ -86,3 +86,28 @@ proptest! {
         prop_assert!((s - (1.0 + 1e-3 * k as f64)).abs() < 1e-12);
     }
 }
+
+proptest! {
+    #[test]
+    fn rearrangement_preserves_mass_and_is_non_increasing(v in proptest::collection::vec(0.0f64..5.0, 1..60)) {
+        let mut v = v;
+        if v.len() % 2 == 1 { v.push(0.0); }
+        let r = etde_kernels::rearrange::symmetric_decreasing(&v);
+        let n = v.len();
+        prop_assert!((oracle::kahan_sum(&r) - oracle::kahan_sum(&v)).abs() < 1e-12);
+        let c = n / 2;
+        for j in 1..c {
+            prop_assert!(r[c + j] <= r[c + j - 1]);
+            prop_assert!(r[c - j] <= r[c - j + 1]);
+            prop_assert!(r[c + j] >= r[c - j]);
+        }
+        // The rearranged CDF dominates the CDF of the original, is monotone
+        // and reaches the total mass.
+        let radii: Vec<f64> = (0..=2 * n).map(|k| 0.25 * k as f64).collect();
+        let cdf = etde_kernels::rearrange::rearranged_cdf(&v, 0.5, &radii);
+        for w in cdf.windows(2) {
+            prop_assert!(w[1] >= w[0] - 1e-15);
+        }
+        prop_assert!((cdf.last().unwrap() - 0.5 * oracle::kahan_sum(&v)).abs() < 1e-12);
+    }
+}

@@ -1,7 +1,9 @@
 //! The commands, as library functions (the CLI is a thin layer over these).
 
 mod evolve;
+mod majorize;
 mod thresholds;
 
 pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
+pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
 pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};

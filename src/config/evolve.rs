@@ -167,6 +167,11 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<Vec<f64>, Et
     Ok(out)
 }
 
+/// An integer key in `lo..=hi`, as `usize`.
+pub fn int_in_range(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
+    int_in(key, v, lo, hi)
+}
+
 pub(crate) fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
     if (lo..=hi).contains(&v) {
         Ok(v as usize)

@@ -41,6 +41,36 @@ pub struct JobFile {
     pub simulate: Option<SimulateSpec>,
     /// Accuracy settings of the numerics.
     pub numerics: Option<NumericsSpec>,
+    /// `majorize` settings.
+    pub majorize: Option<MajorizeSpec>,
+    /// `region` settings.
+    pub region: Option<RegionSpec>,
+}
+
+/// `[majorize]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MajorizeSpec {
+    /// Radius points per delay.
+    pub radius_points: Option<i64>,
+    /// Radius grid reach in standard deviations of the bound.
+    pub radius_sigmas: Option<f64>,
+}
+
+/// `[region]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Points along p_event.
+    pub p_event_points: Option<i64>,
+    /// Points along persistence.
+    pub persistence_points: Option<i64>,
+    /// `[min, max]` of p_event.
+    pub p_event_range: Option<Vec<f64>>,
+    /// `[min, max]` of persistence.
+    pub persistence_range: Option<Vec<f64>>,
+    /// Further plant coefficients whose stable regions are compared.
+    pub compare_a: Option<Vec<f64>>,
 }
 
 /// `[system]` or one `[[systems]]` table.

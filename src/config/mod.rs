@@ -5,7 +5,7 @@ pub mod job;
 mod network;
 mod thresholds;
 
-pub use evolve::{evolve_job, EvolveJob};
+pub use evolve::{evolve_job, int_in_range, EvolveJob};
 pub use job::{parse, JobFile};
 pub use network::{DeliverySource, NetworkChoice};
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
@@ -13,6 +13,10 @@ pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
 /// The built-in default job of `etde evolve`: the paper's majorization
 /// example (also in `data/majorization_example.toml`).
 pub const MAJORIZATION_EXAMPLE: &str = include_str!("../../data/majorization_example.toml");
+
+/// The built-in default job of `etde majorize`: the paper's CDF example
+/// (also in `data/majorize_example.toml`).
+pub const MAJORIZE_EXAMPLE: &str = include_str!("../../data/majorize_example.toml");
 
 /// The built-in default job of `etde thresholds`: the paper's threshold
 /// example (also in `data/threshold_example.toml`).

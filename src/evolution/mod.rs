@@ -11,4 +11,4 @@ pub use estimate::{evolve_with_estimate, ErrorEstimate};
 pub use params::EvolutionParams;
 pub use solve::{evolve, EvolutionProblem, EvolutionResult};
 pub use step::{Density1, StepReport, StepSpec, Stepper};
-pub use threshold::{synthesize, ROOT_TOL};
+pub use threshold::{central_mass, synthesize, upsample, ROOT_TOL};

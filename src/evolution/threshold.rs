@@ -91,6 +91,38 @@ impl CutMass {
     }
 }
 
+/// `∫_{|x| ≤ r} φ` for each radius, from the trigonometric interpolant of
+/// the density (spectrally accurate; modes beyond `band_limit(noise_var,
+/// band_eps)` are dropped).
+pub fn central_mass(
+    den: &Density1,
+    noise_var: f64,
+    band_eps: f64,
+    radii: &[f64],
+) -> Result<Vec<f64>, EtdeError> {
+    let mut planner = SpectralPlanner::new();
+    let cut = CutMass::new(den, &mut planner, normal::band_limit(noise_var, band_eps))?;
+    let l = den.grid.half_width();
+    Ok(radii.iter().map(|&r| cut.eval(r.clamp(0.0, l)).0).collect())
+}
+
+/// `φ` upsampled `factor` times on the same cell, by zero-padding its
+/// transform (exact for the band-limited interpolant).
+pub fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, Vec<f64>), EtdeError> {
+    let grid = den.grid;
+    let mut planner = SpectralPlanner::new();
+    let mut work = den.values.clone();
+    let mut f = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+    planner.forward(grid).process(&mut work, &mut f)?;
+    let fine = etde_kernels::Grid1::with_half_width(grid.n() * factor, grid.half_width())?;
+    let mut spec = vec![Complex64::new(0.0, 0.0); fine.spectrum_len()];
+    let keep = grid.n() / 2; // drop the coarse Nyquist sample
+    spec[..keep].copy_from_slice(&f[..keep]);
+    let mut out = vec![0.0; fine.n()];
+    planner.inverse(fine).process(&mut spec, &mut out)?;
+    Ok((fine, out))
+}
+
 /// Synthesize `Δ_d`, `d = 1..=D`, for target event probabilities
 /// `targets[d − 1] ∈ (0, 1)`, evolving the density along the way.
 /// `problem.thresholds` is ignored but for its length `D`.

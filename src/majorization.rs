@@ -1,0 +1,112 @@
+//! CDF majorization of each `φ_d` against its Gaussian bound `N(0, P̂_d)`
+//! (the paper's Definition of majorization, Lemma 3).
+//!
+//! For each `d`, on radii `r_k = k·c√P̂_d/(R−1)`, `F_d(r) = ∫_{|x|≤r} φ_d*`
+//! (of the symmetric decreasing rearrangement `φ_d*`) is compared with
+//! `F̂_d(r) = erf(r/√(2P̂_d))`. When `φ_d` is symmetric and non-increasing
+//! in `|x|` (checked on an 8× spectrally upsampled grid) `φ_d* = φ_d` and
+//! `F_d` comes from the closed-form integral of the spectral interpolant;
+//! otherwise from the level sets of the upsampled samples
+//! (`etde_kernels::rearrange`), which is second-order accurate.
+
+use crate::error::EtdeError;
+use crate::evolution::{central_mass, upsample, Density1};
+use etde_kernels::{normal, rearrange};
+
+/// Settings of the comparison.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MajorizeParams {
+    /// Radius points per `d` (including `r = 0`).
+    pub radius_points: usize,
+    /// The radius grid reaches `radius_sigmas·√P̂_d`.
+    pub radius_sigmas: f64,
+    /// Upsampling factor for the shape check and numerical rearrangement.
+    pub upsample: usize,
+}
+
+impl Default for MajorizeParams {
+    fn default() -> Self {
+        Self { radius_points: 201, radius_sigmas: 6.0, upsample: 8 }
+    }
+}
+
+/// The comparison for one `d`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MajorizationRow {
+    /// Radii.
+    pub radius: Vec<f64>,
+    /// `F_d(r)` of the rearranged density.
+    pub cdf: Vec<f64>,
+    /// `F̂_d(r)` of `N(0, P̂_d)`.
+    pub cdf_bound: Vec<f64>,
+    /// `min_{r > 0} (F_d − F̂_d)` over the radius grid.
+    pub margin: f64,
+    /// Where the minimum is.
+    pub margin_radius: f64,
+    /// Whether `F_d ≥ F̂_d − tol` everywhere, `tol` the CDF error estimate.
+    pub holds: bool,
+    /// Whether `φ_d` needed a numerical rearrangement (not symmetric
+    /// non-increasing).
+    pub rearranged_numerically: bool,
+}
+
+/// Whether grid samples are symmetric and non-increasing in `|x|`.
+pub fn is_symmetric_decreasing(values: &[f64], rel_tol: f64) -> bool {
+    let n = values.len();
+    let c = n / 2;
+    let peak = values.iter().copied().fold(0.0, f64::max);
+    let tol = rel_tol * peak;
+    (1..c).all(|j| {
+        (values[c + j] - values[c - j]).abs() <= tol
+            && values[c + j] <= values[c + j - 1] + tol
+            && values[c - j] <= values[c - j + 1] + tol
+    })
+}
+
+/// Compare two CDFs on the same radii: `(margin, where, holds)`, with the
+/// margin taken over `r > 0`.
+pub fn compare(radius: &[f64], cdf: &[f64], cdf_bound: &[f64], tol: f64) -> (f64, f64, bool) {
+    let mut margin = f64::INFINITY;
+    let mut at = 0.0;
+    for ((&r, &f), &g) in radius.iter().zip(cdf).zip(cdf_bound).skip(1) {
+        let m = f - g;
+        if m < margin {
+            margin = m;
+            at = r;
+        }
+    }
+    (margin, at, margin >= -tol)
+}
+
+/// Compare `φ_d` (variance bound `p_hat`) with `N(0, p_hat)`.
+pub fn majorize_density(
+    den: &Density1,
+    p_hat: f64,
+    noise_var: f64,
+    band_eps: f64,
+    params: &MajorizeParams,
+    tol: f64,
+) -> Result<MajorizationRow, EtdeError> {
+    let rmax = params.radius_sigmas * p_hat.sqrt();
+    let k = params.radius_points.max(2);
+    let radius: Vec<f64> = (0..k).map(|i| rmax * i as f64 / (k - 1) as f64).collect();
+    let (fine, fine_values) = upsample(den, params.upsample)?;
+    let shape_ok = is_symmetric_decreasing(&fine_values, 1e-12);
+    let cdf = if shape_ok {
+        central_mass(den, noise_var, band_eps, &radius)?
+    } else {
+        rearrange::rearranged_cdf(&fine_values, fine.h(), &radius)
+    };
+    let cdf: Vec<f64> = cdf.into_iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    let cdf_bound: Vec<f64> = radius.iter().map(|&r| normal::central_mass(r, p_hat)).collect();
+    let (margin, margin_radius, holds) = compare(&radius, &cdf, &cdf_bound, tol);
+    Ok(MajorizationRow {
+        radius,
+        cdf,
+        cdf_bound,
+        margin,
+        margin_radius,
+        holds,
+        rearranged_numerically: !shape_ok,
+    })
+}
