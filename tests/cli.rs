@@ -160,7 +160,7 @@ fn unwritable_output_is_an_error_and_leaves_nothing() {
 #[test]
 fn planned_commands_say_so() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, _, stderr) = etde(dir.path(), &["majorize"]);
+    let (code, _, stderr) = etde(dir.path(), &["batch"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("not built yet"), "{stderr}");
 }

@@ -63,13 +63,15 @@ mod tests {
         let n = 8;
         let v = [0.0, 1.0, 3.0, 0.5, 0.2, 3.0, 1.0, 0.0];
         let r = symmetric_decreasing(&v);
-        assert_eq!(r[n / 2], 3.0);
-        assert_eq!(r.iter().sum::<f64>(), v.iter().sum::<f64>());
+        assert!((r[n / 2] - 3.0).abs() < 1e-15);
+        assert!((r.iter().sum::<f64>() - v.iter().sum::<f64>()).abs() < 1e-14);
         // Non-increasing in |x|.
         for j in 1..n / 2 {
             assert!(r[n / 2 + j] <= r[n / 2 + j - 1] && r[n / 2 - j] <= r[n / 2 - j + 1]);
         }
         let cdf = rearranged_cdf(&v, 1.0, &[0.5, 1.0, 100.0]);
-        assert_eq!(cdf, vec![3.0, 6.0, 8.7]);
+        for (a, b) in cdf.iter().zip([3.0, 6.0, 8.7]) {
+            assert!((a - b).abs() < 1e-14, "{a} vs {b}");
+        }
     }
 }
