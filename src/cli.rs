@@ -40,7 +40,7 @@ pub enum Command {
     Thresholds(JobArgs),
     /// CDF majorization of each density against its Gaussian bound, with the stability report.
     Majorize(JobArgs),
-    /// Stability region sweep over (p_event, persistence) (planned).
+    /// Constant-policy design region over (p_event, persistence): reliability, loss, busy, Theorem-2 mask.
     Region(JobArgs),
     /// Monte Carlo simulation of the real network (planned).
     Simulate(JobArgs),
@@ -98,7 +98,7 @@ pub fn run(cli: Cli) -> Result<(), EtdeError> {
         Command::Evolve(args) => evolve(&args, cli.quiet),
         Command::Thresholds(args) => thresholds(&args, cli.quiet),
         Command::Majorize(args) => majorize(&args, cli.quiet),
-        Command::Region(_) => Err(planned("region")),
+        Command::Region(args) => region(&args, cli.quiet),
         Command::Simulate(_) => Err(planned("simulate")),
         Command::Batch(_) => Err(planned("batch")),
         Command::Merge(_) => Err(planned("merge")),
@@ -185,6 +185,50 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     if !quiet {
         let stdout = std::io::stdout();
         crate::io::print_majorize_table(&out, stdout.lock())
+            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
+        println!("wrote {}", display(&path));
+    }
+    Ok(())
+}
+
+fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
+    use std::io::IsTerminal;
+    let (text, stem) = load(
+        args,
+        "region_example",
+        config::REGION_EXAMPLE,
+        "the paper's region example (M = 5, R = 10, A = 1.5 beside 1.25 and 2, noise_cov = 1)",
+        quiet,
+    )?;
+    let pb = config::region_job(&config::parse(&text)?)?;
+    let out_path = output_path(args, &stem);
+    let writer = H5Writer::create(&out_path, "region", &text)?;
+    let rows = pb.p_event.len() as u64;
+    let bar = if !quiet && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(rows);
+        b.set_message("region rows");
+        Some(b)
+    } else {
+        None
+    };
+    let step = (rows / 10).max(1);
+    let progress = |done: usize| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        } else if !quiet && (done as u64 % step == 0 || done as u64 == rows) {
+            tracing::info!(done, rows, "region progress");
+            eprintln!("region: {done}/{rows} rows");
+        }
+    };
+    let result = crate::region::sweep(&pb, crate::par::Par::default(), &progress);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    crate::io::write_region(&writer, &pb, &result)?;
+    let path = writer.finish()?;
+    if !quiet {
+        let stdout = std::io::stdout();
+        crate::io::print_region(&pb, &result, stdout.lock())
             .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
         println!("wrote {}", display(&path));
     }

@@ -40,6 +40,7 @@ pub mod markov;
 pub mod network;
 pub mod par;
 pub mod policy;
+pub mod region;
 pub mod stability;
 pub mod tolerances;
 

@@ -3,11 +3,13 @@
 mod evolve;
 pub mod job;
 mod network;
+mod region;
 mod thresholds;
 
 pub use evolve::{evolve_job, int_in_range, EvolveJob};
 pub use job::{parse, JobFile};
 pub use network::{DeliverySource, NetworkChoice};
+pub use region::region_job;
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
 
 /// The built-in default job of `etde evolve`: the paper's majorization
@@ -17,6 +19,10 @@ pub const MAJORIZATION_EXAMPLE: &str = include_str!("../../data/majorization_exa
 /// The built-in default job of `etde majorize`: the paper's CDF example
 /// (also in `data/majorize_example.toml`).
 pub const MAJORIZE_EXAMPLE: &str = include_str!("../../data/majorize_example.toml");
+
+/// The built-in default job of `etde region`: the paper's region example
+/// (also in `data/region_example.toml`).
+pub const REGION_EXAMPLE: &str = include_str!("../../data/region_example.toml");
 
 /// The built-in default job of `etde thresholds`: the paper's threshold
 /// example (also in `data/threshold_example.toml`).

@@ -4,6 +4,7 @@ mod evolve_out;
 mod h5;
 mod majorize_out;
 mod network_out;
+mod region_out;
 mod stability_out;
 mod thresholds_out;
 
@@ -11,5 +12,6 @@ pub use evolve_out::{print_evolve_table, write_evolve};
 pub use h5::H5Writer;
 pub use majorize_out::{print_majorize_table, write_majorize};
 pub use network_out::write_joint;
+pub use region_out::{print_region, write_region};
 pub use stability_out::{print_stability, write_stability};
 pub use thresholds_out::{print_thresholds_table, write_thresholds, write_thresholds_csv};

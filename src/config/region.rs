@@ -1,0 +1,90 @@
+//! Validation of a job for `etde region`.
+
+use super::evolve::{int_in, scalar_plant};
+use super::job::JobFile;
+use crate::error::{invalid, EtdeError};
+use crate::network::NetworkModel;
+use crate::region::RegionProblem;
+
+fn range(key: &str, v: Option<&Vec<f64>>, default: [f64; 2]) -> Result<[f64; 2], EtdeError> {
+    let r = match v {
+        None => return Ok(default),
+        Some(r) => r,
+    };
+    if r.len() != 2 || !r.iter().all(|x| x.is_finite()) || !(0.0 < r[0] && r[0] <= r[1] && r[1] <= 1.0) {
+        return Err(invalid(key, format!("{r:?}"), "[min, max] with 0 < min <= max <= 1"));
+    }
+    Ok([r[0], r[1]])
+}
+
+fn linspace(r: [f64; 2], n: usize) -> Vec<f64> {
+    if n == 1 {
+        return vec![r[0]];
+    }
+    (0..n).map(|k| r[0] + (r[1] - r[0]) * k as f64 / (n - 1) as f64).collect()
+}
+
+/// Validate a parsed job for `region`.
+pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
+    if job.systems.is_some() {
+        return Err(EtdeError::Unsupported(
+            "[[systems]] in `region`: the sweep is for M identical loops; compare plants with region.compare_a".into(),
+        ));
+    }
+    for (k, present) in [("policy", job.policy.is_some()), ("thresholds", job.thresholds.is_some())] {
+        if present {
+            return Err(invalid(
+                k,
+                "given",
+                "not used by `region` (it sweeps the constant policy's p_event); remove it",
+            ));
+        }
+    }
+    let system = job.system.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "system".into(),
+        why: "`region` needs the plant: [system] with A and noise_cov".into(),
+    })?;
+    let (a, _) = scalar_plant(system, "system")?;
+    let net = job.network.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "network".into(),
+        why: "`region` needs [network] with nodes and attempts".into(),
+    })?;
+    for (k, present) in [
+        ("persistence", net.persistence.is_some()),
+        ("busy", net.busy.is_some()),
+        ("delivery", net.delivery.is_some()),
+    ] {
+        if present {
+            return Err(invalid(
+                &format!("network.{k}"),
+                "given",
+                "not used by `region`, which sweeps the persistence (set region.persistence_range)",
+            ));
+        }
+    }
+    let nodes = int_in(
+        "network.nodes",
+        net.nodes
+            .ok_or_else(|| EtdeError::Missing { key: "network.nodes".into(), why: "M is needed".into() })?,
+        1,
+        100_000,
+    )?;
+    let attempts = int_in("network.attempts", net.attempts.unwrap_or(1), 1, 10_000)?;
+    let model = match &net.model {
+        None => NetworkModel::Bianchi,
+        Some(m) => m.parse()?,
+    };
+    let spec = job.region.clone().unwrap_or_default();
+    let p = int_in("region.p_event_points", spec.p_event_points.unwrap_or(101), 1, 100_000)?;
+    let q = int_in("region.persistence_points", spec.persistence_points.unwrap_or(101), 1, 100_000)?;
+    let pr = range("region.p_event_range", spec.p_event_range.as_ref(), [0.01, 1.0])?;
+    let qr = range("region.persistence_range", spec.persistence_range.as_ref(), [0.01, 1.0])?;
+    let mut rho = vec![a.abs()];
+    for (i, &x) in spec.compare_a.iter().flatten().enumerate() {
+        if !x.is_finite() {
+            return Err(invalid(&format!("region.compare_a[{i}]"), x, "a finite number"));
+        }
+        rho.push(x.abs());
+    }
+    Ok(RegionProblem { p_event: linspace(pr, p), persistence: linspace(qr, q), nodes, attempts, model, rho })
+}
