@@ -29,6 +29,23 @@ pub struct JobArgs {
     /// Output HDF5 file [default: <job stem>.h5 in the current folder].
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Also draw the command's figures (PNG and SVG, beside the output).
+    #[arg(long)]
+    pub plot: bool,
+}
+
+/// `<out stem>_<what>` beside the output file.
+fn plot_stem(out: &Path, what: &str) -> PathBuf {
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
+    out.with_file_name(format!("{stem}_{what}"))
+}
+
+fn report_plots(paths: &[PathBuf], quiet: bool) {
+    if !quiet {
+        for p in paths {
+            println!("wrote {}", p.display());
+        }
+    }
 }
 
 /// The commands.
@@ -126,6 +143,14 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     tracing::info!(elapsed_ms = t0.elapsed().as_secs_f64() * 1e3, "evolution done");
     write_evolve(&writer, &out)?;
     let path = writer.finish()?;
+    if args.plot {
+        for k in 0..out.loops.len() {
+            let what =
+                if out.loops.len() > 1 { format!("densities_loop_{}", k + 1) } else { "densities".into() };
+            let fig = crate::figures::evolve_figure(&out, k)?;
+            report_plots(&crate::plot::save(&fig, &plot_stem(&path, &what))?, quiet);
+        }
+    }
     if !quiet {
         let stdout = std::io::stdout();
         print_evolve_table(&out, stdout.lock())
@@ -157,6 +182,10 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
             return Err(e);
         }
     };
+    if args.plot {
+        let fig = crate::figures::thresholds_figure(&out);
+        report_plots(&crate::plot::save(&fig, &plot_stem(&path, "thresholds"))?, quiet);
+    }
     if !quiet {
         let stdout = std::io::stdout();
         print_thresholds_table(&out, stdout.lock())
@@ -182,6 +211,13 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let out = crate::commands::run_majorize(job, params)?;
     crate::io::write_majorize(&writer, &out)?;
     let path = writer.finish()?;
+    if args.plot {
+        for k in 0..out.rows.len() {
+            let what = if out.rows.len() > 1 { format!("cdf_loop_{}", k + 1) } else { "cdf".into() };
+            let fig = crate::figures::majorize_figure(&out, k);
+            report_plots(&crate::plot::save(&fig, &plot_stem(&path, &what))?, quiet);
+        }
+    }
     if !quiet {
         let stdout = std::io::stdout();
         crate::io::print_majorize_table(&out, stdout.lock())
@@ -226,6 +262,10 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     }
     crate::io::write_region(&writer, &pb, &result)?;
     let path = writer.finish()?;
+    if args.plot {
+        let fig = crate::figures::region_figure(&pb, &result);
+        report_plots(&crate::plot::save(&fig, &plot_stem(&path, "region"))?, quiet);
+    }
     if !quiet {
         let stdout = std::io::stdout();
         crate::io::print_region(&pb, &result, stdout.lock())

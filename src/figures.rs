@@ -1,0 +1,169 @@
+//! The figures of each command (built from its output value).
+
+use crate::commands::{EvolveOutput, MajorizeOutput, ThresholdsOutput};
+use crate::error::EtdeError;
+use crate::evolution::upsample;
+use crate::plot::{Figure, HeatPanel, LinePanel, Panel, Series};
+use crate::region::{RegionProblem, RegionResult};
+
+/// `evolve`: the densities `φ_d`, one panel per `d`, with the cut `±Δ_{d+1}`.
+pub fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, EtdeError> {
+    let lp = &out.loops[k];
+    let mut panels = Vec::new();
+    for (d, den) in lp.result.densities.iter().enumerate() {
+        let (grid, v) = upsample(den, 4)?;
+        let reach = 4.5 * den.variance().sqrt();
+        let points: Vec<(f64, f64)> =
+            grid.points().into_iter().zip(v).filter(|(x, _)| x.abs() <= reach).collect();
+        let vlines = lp.problem.thresholds.get(d).map(|&t| vec![-t, t]).unwrap_or_default();
+        panels.push(Panel::Lines(LinePanel {
+            title: format!("phi_{d} (Var {:.4})", lp.result.variance_predicted[d]),
+            x_label: "predicted error x [state units]".into(),
+            y_label: "density [1/state units]".into(),
+            series: vec![Series { label: String::new(), points, color: 0, dashed: false }],
+            vlines,
+            y_range: None,
+        }));
+    }
+    Ok(Figure { panels, cols: 3, panel_size: (420, 300) })
+}
+
+/// `majorize`: `F_d` (solid) and the Gaussian bound `F̂_d` (dashed) against
+/// the normalised radius, and their difference.
+pub fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
+    let rows = &out.rows[k];
+    let vb = &out.evolve.loops[k].result.variance_bound;
+    let mut cdfs = Vec::new();
+    let mut gaps = Vec::new();
+    for (d, r) in rows.iter().enumerate() {
+        let sd = vb[d].sqrt();
+        let x: Vec<f64> = r.radius.iter().map(|v| v / sd).collect();
+        cdfs.push(Series {
+            label: format!("d = {d}"),
+            points: x.iter().copied().zip(r.cdf.iter().copied()).collect(),
+            color: d,
+            dashed: false,
+        });
+        if d + 1 == rows.len() {
+            // In the normalised radius every bound is the same curve.
+            cdfs.push(Series {
+                label: "Gaussian bound (every d)".into(),
+                points: x.iter().copied().zip(r.cdf_bound.iter().copied()).collect(),
+                color: crate::plot::BLACK_INDEX,
+                dashed: true,
+            });
+        }
+        gaps.push(Series {
+            label: format!("d = {d}"),
+            points: x.iter().copied().zip(r.cdf.iter().zip(&r.cdf_bound).map(|(a, b)| a - b)).collect(),
+            color: d,
+            dashed: false,
+        });
+    }
+    Figure {
+        panels: vec![
+            Panel::Lines(LinePanel {
+                title: "CDF of |x| under phi_d vs its Gaussian bound N(0, P_hat_d)".into(),
+                x_label: "radius r / sqrt(P_hat_d) [1]".into(),
+                y_label: "P(|x| <= r) [1]".into(),
+                series: cdfs,
+                vlines: vec![],
+                y_range: Some((0.0, 1.02)),
+            }),
+            Panel::Lines(LinePanel {
+                title: "majorization margin F_d(r) - F_hat_d(r) (>= 0: holds)".into(),
+                x_label: "radius r / sqrt(P_hat_d) [1]".into(),
+                y_label: "probability difference [1]".into(),
+                series: gaps,
+                vlines: vec![],
+                y_range: None,
+            }),
+        ],
+        cols: 2,
+        panel_size: (620, 440),
+    }
+}
+
+/// `thresholds`: `Δ_d` and the achieved `p_γ,d` against `d`.
+pub fn thresholds_figure(out: &ThresholdsOutput) -> Figure {
+    let mut deltas = Vec::new();
+    let mut probs = Vec::new();
+    for (k, lt) in out.loops.iter().enumerate() {
+        let name = if out.loops.len() > 1 { format!("loop {}", k + 1) } else { "Delta_d".into() };
+        deltas.push(Series {
+            label: name,
+            points: lt.result.thresholds.iter().enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect(),
+            color: k,
+            dashed: false,
+        });
+        probs.push(Series {
+            label: if out.loops.len() > 1 { format!("loop {} achieved", k + 1) } else { "achieved".into() },
+            points: lt.result.p_event.iter().enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect(),
+            color: k,
+            dashed: false,
+        });
+        probs.push(Series {
+            label: if out.loops.len() > 1 { format!("loop {} target", k + 1) } else { "target".into() },
+            points: out.job.loops[k].targets.iter().enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect(),
+            color: k + 4,
+            dashed: true,
+        });
+    }
+    Figure {
+        panels: vec![
+            Panel::Lines(LinePanel {
+                title: "thresholds".into(),
+                x_label: "delay d [periods]".into(),
+                y_label: "Delta_d [state units]".into(),
+                series: deltas,
+                vlines: vec![],
+                y_range: None,
+            }),
+            Panel::Lines(LinePanel {
+                title: "event probability".into(),
+                x_label: "delay d [periods]".into(),
+                y_label: "p_gamma,d [1]".into(),
+                series: probs,
+                vlines: vec![],
+                y_range: Some((0.0, 1.0)),
+            }),
+        ],
+        cols: 2,
+        panel_size: (560, 400),
+    }
+}
+
+/// `region`: the nested stable regions, reliability and loss.
+pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
+    let n = r.reliability.len();
+    let count: Vec<f64> = (0..n).map(|i| r.stable.iter().filter(|m| m[i] == 1).count() as f64).collect();
+    let mut sorted = pb.rho.clone();
+    sorted.sort_by(f64::total_cmp);
+    let rhos: Vec<String> = sorted.iter().map(|v| format!("{v}")).collect();
+    let heat = |title: &str, values: Vec<f64>, range: (f64, f64), scale: String| {
+        Panel::Heat(HeatPanel {
+            title: title.into(),
+            x_label: "persistence p_alpha [1]".into(),
+            y_label: "event probability p_gamma [1]".into(),
+            x: pb.persistence.clone(),
+            y: pb.p_event.clone(),
+            values,
+            range,
+            scale_label: scale,
+        })
+    };
+    Figure {
+        panels: vec![
+            heat(
+                "stable region, Theorem 2",
+                count,
+                (0.0, pb.rho.len() as f64),
+                format!("colour: how many of rho = {} are stable", rhos.join(", ")),
+            ),
+            heat("reliability pi(I,0)", r.reliability.clone(), (0.0, 1.0), "probability, 1".into()),
+            heat("loss p_l = 1 - pi(I,0)", r.loss.clone(), (0.0, 1.0), "probability, 1".into()),
+        ],
+        cols: 3,
+        panel_size: (600, 480),
+    }
+}
