@@ -139,11 +139,11 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) 
             y1 = y1.max(y);
         }
     }
-    if !(x0 < x1) {
+    if x0.partial_cmp(&x1) != Some(std::cmp::Ordering::Less) {
         x1 = x0 + 1.0;
     }
     let scale = y0.abs().max(y1.abs());
-    if !(y1 - y0 > 1e-6 * scale) {
+    if (y1 - y0).partial_cmp(&(1e-6 * scale)) != Some(std::cmp::Ordering::Greater) {
         // Constant data (up to rounding): show ±10 % around it.
         let mid = 0.5 * (y0 + y1);
         let half = if scale > 0.0 { 0.1 * scale } else { 1.0 };
