@@ -60,6 +60,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
             "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D; d = 0..D",
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
+        super::write_stability(w, &p, &lt.stability)?;
         if out.job.heterogeneous {
             w.f64_1d(
                 &format!("{p}/network/delivery"),
