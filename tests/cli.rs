@@ -192,7 +192,15 @@ fn every_example_job_in_data_runs() {
         }
         let dir = tempfile::tempdir().unwrap();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        let cmd = if name.starts_with("threshold") { "thresholds" } else { "evolve" };
+        let cmd = if name.starts_with("threshold") {
+            "thresholds"
+        } else if name.starts_with("region") {
+            "region"
+        } else if name.starts_with("majorize") {
+            "majorize"
+        } else {
+            "evolve"
+        };
         let (code, _, stderr) = etde(dir.path(), &[cmd, path.to_str().unwrap(), "-o", "x.h5", "-q"]);
         assert_eq!(code, 0, "{}: {stderr}", path.display());
         assert!(dir.path().join("x.h5").exists());
