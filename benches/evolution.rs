@@ -88,5 +88,22 @@ fn network_jobs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs);
+fn design_jobs(c: &mut Criterion) {
+    let mut g = c.benchmark_group("design");
+    g.measurement_time(Duration::from_secs(4));
+    g.bench_function("region_default_101x101", |b| {
+        let pb =
+            etde::config::region_job(&etde::config::parse(etde::config::REGION_EXAMPLE).unwrap()).unwrap();
+        b.iter(|| black_box(etde::region::sweep(&pb, etde::par::Par::default(), &|_| {})))
+    });
+    g.bench_function("majorize_default", |b| {
+        let parsed = etde::config::parse(etde::config::MAJORIZE_EXAMPLE).unwrap();
+        let job = etde::config::evolve_job(&parsed).unwrap();
+        let params = etde::commands::majorize_params(&parsed).unwrap();
+        b.iter(|| black_box(etde::commands::run_majorize(job.clone(), params).expect("run")))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs, design_jobs);
 criterion_main!(benches);
