@@ -59,7 +59,7 @@ pub enum Command {
     Majorize(JobArgs),
     /// Constant-policy design region over (p_event, persistence): reliability, loss, busy, Theorem-2 mask.
     Region(JobArgs),
-    /// Monte Carlo simulation of the real network (planned).
+    /// Monte Carlo of the real networked control system (true collisions), with the analytic predictions.
     Simulate(JobArgs),
     /// Parameter sweeps (planned).
     Batch(JobArgs),
@@ -116,7 +116,7 @@ pub fn run(cli: Cli) -> Result<(), EtdeError> {
         Command::Thresholds(args) => thresholds(&args, cli.quiet),
         Command::Majorize(args) => majorize(&args, cli.quiet),
         Command::Region(args) => region(&args, cli.quiet),
-        Command::Simulate(_) => Err(planned("simulate")),
+        Command::Simulate(args) => simulate(&args, cli.quiet),
         Command::Batch(_) => Err(planned("batch")),
         Command::Merge(_) => Err(planned("merge")),
     }
@@ -269,6 +269,48 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     if !quiet {
         let stdout = std::io::stdout();
         crate::io::print_region(&pb, &result, stdout.lock())
+            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
+        println!("wrote {}", display(&path));
+    }
+    Ok(())
+}
+
+fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
+    use std::io::IsTerminal;
+    let (text, stem) = load(
+        args,
+        "simulate_example",
+        config::SIMULATE_EXAMPLE,
+        "the paper's constant-policy design (A = 1.5, p_event 0.8, M = 5, R = 10, persistence 0.4) on the real network",
+        quiet,
+    )?;
+    let parsed = config::parse(&text)?;
+    let job = config::simulate_job(&parsed)?;
+    let out_path = output_path(args, &stem);
+    let writer = H5Writer::create(&out_path, "simulate", &text)?;
+    let reps = job.replications as u64;
+    let bar = if !quiet && std::io::stderr().is_terminal() {
+        Some(indicatif::ProgressBar::new(reps))
+    } else {
+        None
+    };
+    let step = (reps / 10).max(1);
+    let progress = |done: usize| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        } else if !quiet && (done as u64 % step == 0 || done as u64 == reps) {
+            eprintln!("simulate: {done}/{reps} replications");
+        }
+    };
+    let out = crate::commands::run_simulate(&parsed, job, crate::par::Par::default(), &progress)?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    crate::io::write_simulate(&writer, &out)?;
+    let path = writer.finish()?;
+    if !quiet {
+        let stdout = std::io::stdout();
+        crate::io::print_simulate(&out, stdout.lock())
             .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
         println!("wrote {}", display(&path));
     }

@@ -43,6 +43,7 @@ pub mod par;
 pub mod plot;
 pub mod policy;
 pub mod region;
+pub mod simulate;
 pub mod stability;
 pub mod tolerances;
 

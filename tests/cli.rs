@@ -198,6 +198,8 @@ fn every_example_job_in_data_runs() {
             "region"
         } else if name.starts_with("majorize") {
             "majorize"
+        } else if name.starts_with("simulate") {
+            "simulate"
         } else {
             "evolve"
         };

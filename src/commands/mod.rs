@@ -2,8 +2,10 @@
 
 mod evolve;
 mod majorize;
+mod simulate;
 mod thresholds;
 
 pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
+pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};

@@ -89,6 +89,15 @@ pub struct SystemSpec {
     pub policy: Option<PolicySpec>,
     /// Per-loop thresholds (heterogeneous networks).
     pub thresholds: Option<ThresholdSpec>,
+    /// State cost of the LQ controller (simulate; default identity).
+    #[serde(rename = "Q")]
+    pub q_cost: Option<ScalarOrMatrix>,
+    /// Input cost of the LQ controller (simulate; default identity).
+    #[serde(rename = "R")]
+    pub r_cost: Option<ScalarOrMatrix>,
+    /// Controller gain `u = −L x̂` (simulate; default: the DARE's LQ gain).
+    #[serde(rename = "L")]
+    pub gain: Option<ScalarOrMatrix>,
 }
 
 /// `[network]`.
@@ -149,6 +158,13 @@ pub struct SimulateSpec {
     pub seed: Option<i64>,
     /// State traces kept.
     pub traces: Option<i64>,
+    /// `"threshold"` (default) or `"bernoulli"` (i.i.d. events with the
+    /// constant policy's p_event; a test mode).
+    pub trigger: Option<String>,
+    /// Read the thresholds from a `thresholds` output file.
+    pub thresholds_file: Option<String>,
+    /// Largest delay with its own statistics bin (later delays are pooled).
+    pub max_delay: Option<i64>,
 }
 
 /// `[numerics]`: accuracy settings (defaults in `etde::tolerances`).

@@ -4,12 +4,14 @@ mod evolve;
 pub mod job;
 mod network;
 mod region;
+mod simulate;
 mod thresholds;
 
 pub use evolve::{evolve_job, int_in_range, EvolveJob};
 pub use job::{parse, JobFile};
 pub use network::{DeliverySource, NetworkChoice};
 pub use region::region_job;
+pub use simulate::{simulate_job, SimLoop, SimTrigger, SimulateJob, ThresholdSource};
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
 
 /// The built-in default job of `etde evolve`: the paper's majorization
@@ -23,6 +25,10 @@ pub const MAJORIZE_EXAMPLE: &str = include_str!("../../data/majorize_example.tom
 /// The built-in default job of `etde region`: the paper's region example
 /// (also in `data/region_example.toml`).
 pub const REGION_EXAMPLE: &str = include_str!("../../data/region_example.toml");
+
+/// The built-in default job of `etde simulate`: the paper's constant-policy
+/// design on the real network (also in `data/simulate_example.toml`).
+pub const SIMULATE_EXAMPLE: &str = include_str!("../../data/simulate_example.toml");
 
 /// The built-in default job of `etde thresholds`: the paper's threshold
 /// example (also in `data/threshold_example.toml`).

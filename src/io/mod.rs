@@ -5,6 +5,7 @@ mod h5;
 mod majorize_out;
 mod network_out;
 mod region_out;
+mod simulate_out;
 mod stability_out;
 mod thresholds_out;
 
@@ -13,5 +14,6 @@ pub use h5::H5Writer;
 pub use majorize_out::{print_majorize_table, write_majorize};
 pub use network_out::write_joint;
 pub use region_out::{print_region, write_region};
+pub use simulate_out::{print_simulate, write_simulate};
 pub use stability_out::{print_stability, write_stability};
 pub use thresholds_out::{print_thresholds_table, write_thresholds, write_thresholds_csv};

@@ -1,0 +1,155 @@
+//! `etde simulate`: the Monte Carlo referee, with the analytic predictions
+//! of both network models beside it.
+
+use crate::config::{self, JobFile, SimTrigger, SimulateJob, ThresholdSource};
+use crate::error::EtdeError;
+use crate::evolution::{evolve, EvolutionParams, EvolutionProblem};
+use crate::fixed_point::FixedPointParams;
+use crate::joint::{self, LoopType, Trigger};
+use crate::network::{Csma, NetworkModel};
+use crate::par::Par;
+use crate::simulate::run::{simulate, SimResult};
+
+/// Analytic predictions for one loop type (scalar plants only).
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    /// Reliability `π(I,0)` under Bianchi's decoupling.
+    pub reliability_bianchi: f64,
+    /// Reliability under the exact intra-period model.
+    pub reliability_exact: f64,
+    /// `p_γ,d` from the density evolution at the Bianchi delivery (threshold trigger).
+    pub p_event_bianchi: Vec<f64>,
+    /// Expected predicted-error variance `Σ π(I,d) Var φ_d` over `d ≤ D` (Bianchi).
+    pub variance_bianchi: Option<f64>,
+}
+
+/// Everything `etde simulate` produces.
+#[derive(Debug, Clone)]
+pub struct SimulateOutput {
+    /// The validated job.
+    pub job: SimulateJob,
+    /// Thresholds per loop type (empty for the Bernoulli trigger).
+    pub thresholds: Vec<Vec<f64>>,
+    /// The simulation.
+    pub result: SimResult,
+    /// Predictions per loop type, when all plants are scalar.
+    pub predictions: Option<Vec<Prediction>>,
+    /// Seconds of simulation compute.
+    pub seconds: f64,
+}
+
+fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeError> {
+    let err = |e: String| EtdeError::Invalid {
+        key: "simulate.thresholds_file".into(),
+        value: path.into(),
+        allowed: format!("an etde thresholds output with /thresholds/delta ({e})"),
+    };
+    let f = hdf5::File::open(path).map_err(|e| err(e.to_string()))?;
+    let read = |name: &str| -> Result<Vec<f64>, EtdeError> {
+        f.dataset(name).and_then(|d| d.read_raw::<f64>()).map_err(|e| err(format!("{name}: {e}")))
+    };
+    if types == 1 {
+        if let Ok(v) = read("thresholds/delta") {
+            return Ok(vec![v]);
+        }
+    }
+    (1..=types).map(|k| read(&format!("loop_{k}/thresholds/delta"))).collect()
+}
+
+/// Parse, validate and run a `simulate` job given as TOML text.
+pub fn simulate_from_text(text: &str, par: Par) -> Result<SimulateOutput, EtdeError> {
+    let parsed = config::parse(text)?;
+    let job = config::simulate_job(&parsed)?;
+    run_simulate(&parsed, job, par, &|_| {})
+}
+
+/// Resolve the thresholds, simulate and predict.
+pub fn run_simulate(
+    parsed: &JobFile,
+    job: SimulateJob,
+    par: Par,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<SimulateOutput, EtdeError> {
+    let thresholds = match &job.thresholds {
+        ThresholdSource::Given(t) => t.clone(),
+        ThresholdSource::File(p) => read_thresholds_file(p, job.loops.len())?,
+        ThresholdSource::None => vec![],
+        ThresholdSource::Policy => {
+            let tj = config::thresholds_job(parsed)?;
+            let out = super::run_thresholds(tj)?;
+            out.loops.iter().map(|l| l.result.thresholds.clone()).collect()
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let result = simulate(&job, &thresholds, par, progress)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let scalar = job.loops.iter().all(|l| l.a.nrows() == 1 && l.b.ncols() == 1);
+    let predictions = if scalar { Some(predict(&job, &thresholds)?) } else { None };
+    Ok(SimulateOutput { job, thresholds, result, predictions, seconds })
+}
+
+fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>, EtdeError> {
+    let evo = EvolutionParams::default();
+    let fp = FixedPointParams::default();
+    let types: Vec<(f64, f64)> = job.loops.iter().map(|l| (l.a[(0, 0)], l.noise_cov[(0, 0)])).collect();
+    let per_model = |model: NetworkModel| -> Result<Vec<(f64, f64)>, EtdeError> {
+        let csma = Csma { persistence: job.persistence.clone(), model };
+        match job.trigger {
+            SimTrigger::Bernoulli(p) => {
+                let st = csma.state(&vec![p; job.nodes()]);
+                let mut first = 0;
+                Ok(job
+                    .loops
+                    .iter()
+                    .map(|l| {
+                        let s = st.delivery[first];
+                        first += l.count;
+                        (p * s, s)
+                    })
+                    .collect())
+            }
+            SimTrigger::Threshold => {
+                let lt: Vec<LoopType> = types
+                    .iter()
+                    .zip(&job.loops)
+                    .zip(thresholds)
+                    .map(|(((a, q), l), th)| LoopType {
+                        a: *a,
+                        noise_var: *q,
+                        trigger: Trigger::Thresholds(th.clone()),
+                        count: l.count,
+                    })
+                    .collect();
+                let sol = joint::solve(&lt, &csma, &evo, &fp)?;
+                Ok(sol.delivery.iter().zip(&sol.event_rate).map(|(s, t)| (s * t, *s)).collect())
+            }
+        }
+    };
+    let bianchi = per_model(NetworkModel::Bianchi)?;
+    let exact = per_model(NetworkModel::Exact)?;
+    let mut out = Vec::new();
+    for (k, ((a, q), (rb, sb))) in types.iter().zip(&bianchi).enumerate() {
+        let (p_event, variance) = match job.trigger {
+            SimTrigger::Threshold => {
+                let pb = EvolutionProblem {
+                    a: *a,
+                    noise_var: *q,
+                    thresholds: thresholds[k].clone(),
+                    delivery: *sb,
+                };
+                let r = evolve(&pb, &evo)?;
+                let idle = crate::markov::idle_distribution(&r.p_event, *sb);
+                let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
+                (r.p_event, Some(v))
+            }
+            SimTrigger::Bernoulli(p) => (vec![p; job.max_delay], None),
+        };
+        out.push(Prediction {
+            reliability_bianchi: *rb,
+            reliability_exact: exact[k].0,
+            p_event_bianchi: p_event,
+            variance_bianchi: variance,
+        });
+    }
+    Ok(out)
+}

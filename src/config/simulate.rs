@@ -1,0 +1,351 @@
+//! Validation of a job for `etde simulate`.
+
+use super::evolve::{int_in, thresholds as threshold_list};
+use super::job::{JobFile, ScalarOrList, ScalarOrMatrix, SystemSpec};
+use crate::error::{invalid, EtdeError};
+use nalgebra::DMatrix;
+
+/// How events are triggered in the simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimTrigger {
+    /// `‖x − x̂^s‖ > Δ_d` (the real scheduler).
+    Threshold,
+    /// Independent Bernoulli(`p`) events every period (test mode).
+    Bernoulli(f64),
+}
+
+/// Where the thresholds come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ThresholdSource {
+    /// Given in the job (per loop type).
+    Given(Vec<Vec<f64>>),
+    /// Designed from `[policy]` with the network model (like `etde thresholds`).
+    Policy,
+    /// Read from a `thresholds` output file.
+    File(String),
+    /// Not needed (Bernoulli trigger).
+    None,
+}
+
+/// One loop type of a simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimLoop {
+    /// `A` (n × n).
+    pub a: DMatrix<f64>,
+    /// `B` (n × m).
+    pub b: DMatrix<f64>,
+    /// `Σw` (n × n).
+    pub noise_cov: DMatrix<f64>,
+    /// `Q` (n × n).
+    pub q: DMatrix<f64>,
+    /// `R` (m × m).
+    pub r: DMatrix<f64>,
+    /// `L` (m × n) when given.
+    pub gain: Option<DMatrix<f64>>,
+    /// Identical loops of this type.
+    pub count: usize,
+}
+
+/// A validated `simulate` job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulateJob {
+    /// Loop types in job-file order.
+    pub loops: Vec<SimLoop>,
+    /// Whether `[[systems]]` was used.
+    pub heterogeneous: bool,
+    /// `pα,r`, `r = 1..=R`.
+    pub persistence: Vec<f64>,
+    /// Periods per replication.
+    pub periods: usize,
+    /// Periods discarded at the start.
+    pub warmup: usize,
+    /// Independent networks.
+    pub replications: usize,
+    /// Seed.
+    pub seed: u64,
+    /// State traces kept (first nodes of replication 0).
+    pub traces: usize,
+    /// Trigger.
+    pub trigger: SimTrigger,
+    /// Thresholds.
+    pub thresholds: ThresholdSource,
+    /// Largest delay with its own bin.
+    pub max_delay: usize,
+}
+
+impl SimulateJob {
+    /// Total number of nodes `M`.
+    pub fn nodes(&self) -> usize {
+        self.loops.iter().map(|l| l.count).sum()
+    }
+}
+
+fn matrix(
+    v: Option<&ScalarOrMatrix>,
+    key: &str,
+    rows: usize,
+    cols: usize,
+    default_identity: bool,
+) -> Result<Option<DMatrix<f64>>, EtdeError> {
+    let m = match v {
+        None if default_identity => return Ok(Some(DMatrix::identity(rows, cols))),
+        None => return Ok(None),
+        Some(ScalarOrMatrix::Scalar(x)) => {
+            if rows != 1 || cols != 1 {
+                if rows == cols {
+                    DMatrix::identity(rows, cols) * *x
+                } else {
+                    return Err(invalid(key, x, &format!("a {rows}×{cols} matrix")));
+                }
+            } else {
+                DMatrix::from_element(1, 1, *x)
+            }
+        }
+        Some(ScalarOrMatrix::Matrix(rws)) => {
+            if rws.len() != rows || rws.iter().any(|r| r.len() != cols) {
+                let shape = format!("{}×{}", rws.len(), rws.first().map(|r| r.len()).unwrap_or(0));
+                return Err(invalid(key, format!("a {shape} matrix"), &format!("a {rows}×{cols} matrix")));
+            }
+            DMatrix::from_fn(rows, cols, |i, j| rws[i][j])
+        }
+    };
+    if let Some(x) = m.iter().find(|x| !x.is_finite()) {
+        return Err(invalid(key, x, "finite entries"));
+    }
+    Ok(Some(m))
+}
+
+fn order_of(a: &ScalarOrMatrix, key: &str) -> Result<usize, EtdeError> {
+    match a {
+        ScalarOrMatrix::Scalar(_) => Ok(1),
+        ScalarOrMatrix::Matrix(r) => {
+            let n = r.len();
+            if n == 0 || r.iter().any(|row| row.len() != n) {
+                return Err(invalid(
+                    key,
+                    "a non-square matrix",
+                    "a square matrix (every row as long as the number of rows)",
+                ));
+            }
+            Ok(n)
+        }
+    }
+}
+
+fn sim_loop(spec: &SystemSpec, table: &str, count: usize) -> Result<SimLoop, EtdeError> {
+    let a_spec = spec
+        .a
+        .as_ref()
+        .ok_or_else(|| EtdeError::Missing { key: format!("{table}.A"), why: "the plant is needed".into() })?;
+    let n = order_of(a_spec, &format!("{table}.A"))?;
+    let a = matrix(Some(a_spec), &format!("{table}.A"), n, n, false)?.unwrap_or_else(|| DMatrix::zeros(n, n));
+    let noise_cov =
+        matrix(spec.noise_cov.as_ref(), &format!("{table}.noise_cov"), n, n, false)?.ok_or_else(|| {
+            EtdeError::Missing {
+                key: format!("{table}.noise_cov"),
+                why: "the noise covariance is needed".into(),
+            }
+        })?;
+    if (&noise_cov - noise_cov.transpose()).abs().max() > 1e-12 * noise_cov.abs().max()
+        || noise_cov.clone().cholesky().is_none()
+    {
+        return Err(invalid(
+            &format!("{table}.noise_cov"),
+            "not symmetric positive definite",
+            "a covariance: symmetric, positive definite (a number > 0 in 1-D)",
+        ));
+    }
+    let m_in = match &spec.b {
+        Some(ScalarOrMatrix::Matrix(r)) => r.first().map(|row| row.len()).unwrap_or(0).max(1),
+        _ => n,
+    };
+    let b = matrix(spec.b.as_ref(), &format!("{table}.B"), n, m_in, true)?
+        .unwrap_or_else(|| DMatrix::identity(n, m_in));
+    let q = matrix(spec.q_cost.as_ref(), &format!("{table}.Q"), n, n, true)?
+        .unwrap_or_else(|| DMatrix::identity(n, n));
+    let r = matrix(spec.r_cost.as_ref(), &format!("{table}.R"), m_in, m_in, true)?
+        .unwrap_or_else(|| DMatrix::identity(m_in, m_in));
+    let gain = matrix(spec.gain.as_ref(), &format!("{table}.L"), m_in, n, false)?;
+    Ok(SimLoop { a, b, noise_cov, q, r, gain, count })
+}
+
+/// Validate a parsed job for `simulate`.
+pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
+    let net = job.network.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "network".into(),
+        why: "`simulate` needs [network] with nodes, persistence and attempts".into(),
+    })?;
+    for (k, present) in [("busy", net.busy.is_some()), ("delivery", net.delivery.is_some())] {
+        if present {
+            return Err(invalid(
+                &format!("network.{k}"),
+                "given",
+                "not used by `simulate`, which simulates the real network; remove it",
+            ));
+        }
+    }
+    let (loops, heterogeneous) = match (&job.system, &job.systems) {
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                "systems",
+                "given together with [system]",
+                "either one [system] or [[systems]] tables",
+            ))
+        }
+        (Some(s), None) => {
+            let m = int_in(
+                "network.nodes",
+                net.nodes.ok_or_else(|| EtdeError::Missing {
+                    key: "network.nodes".into(),
+                    why: "M identical loops share the network".into(),
+                })?,
+                1,
+                100_000,
+            )?;
+            (vec![sim_loop(s, "system", m)?], false)
+        }
+        (None, Some(v)) if !v.is_empty() => {
+            if let Some(m) = net.nodes {
+                if m as usize != v.len() {
+                    return Err(invalid(
+                        "network.nodes",
+                        m,
+                        &format!("the number of [[systems]] tables ({}), or leave it out", v.len()),
+                    ));
+                }
+            }
+            (
+                v.iter()
+                    .enumerate()
+                    .map(|(i, s)| sim_loop(s, &format!("systems[{i}]"), 1))
+                    .collect::<Result<Vec<_>, _>>()?,
+                true,
+            )
+        }
+        _ => {
+            return Err(EtdeError::Missing {
+                key: "system".into(),
+                why: "give [system] or [[systems]]".into(),
+            })
+        }
+    };
+    let attempts = net.attempts.map(|r| int_in("network.attempts", r, 1, 10_000)).transpose()?;
+    let persistence = match (&net.persistence, attempts) {
+        (None, _) => {
+            return Err(EtdeError::Missing {
+                key: "network.persistence".into(),
+                why: "the CSMA persistence is needed".into(),
+            })
+        }
+        (Some(ScalarOrList::Scalar(p)), r) => vec![*p; r.unwrap_or(1)],
+        (Some(ScalarOrList::List(l)), r) => {
+            if r.is_some_and(|r| r != l.len()) {
+                return Err(invalid(
+                    "network.persistence",
+                    format!("{} values", l.len()),
+                    "one value per attempt",
+                ));
+            }
+            l.clone()
+        }
+    };
+    for (i, &p) in persistence.iter().enumerate() {
+        if !(p.is_finite() && p > 0.0 && p <= 1.0) {
+            return Err(invalid(&format!("network.persistence[{i}]"), p, "a probability in (0, 1]"));
+        }
+    }
+    if let Some(m) = &net.model {
+        let _: crate::network::NetworkModel = m.parse()?;
+    }
+    let sim = job.simulate.clone().ok_or_else(|| EtdeError::Missing {
+        key: "simulate".into(),
+        why: "give [simulate] with periods, warmup, replications and seed".into(),
+    })?;
+    let periods = int_in("simulate.periods", sim.periods.unwrap_or(20_000), 1, 1 << 40)?;
+    let warmup = sim.warmup.unwrap_or(200);
+    if warmup < 0 || warmup as usize >= periods {
+        return Err(invalid(
+            "simulate.warmup",
+            warmup,
+            &format!("an integer in 0..periods (periods = {periods})"),
+        ));
+    }
+    let replications = int_in("simulate.replications", sim.replications.unwrap_or(40), 1, 1 << 30)?;
+    let seed = sim.seed.unwrap_or(7);
+    if seed < 0 {
+        return Err(invalid("simulate.seed", seed, "an integer ≥ 0"));
+    }
+    let m_total: usize = loops.iter().map(|l| l.count).sum();
+    let traces = int_in("simulate.traces", sim.traces.unwrap_or(0), 0, m_total as i64)?;
+    let max_delay = int_in("simulate.max_delay", sim.max_delay.unwrap_or(60), 1, 100_000)?;
+    let trigger = match sim.trigger.as_deref() {
+        None | Some("threshold") => SimTrigger::Threshold,
+        Some("bernoulli") => {
+            let p = match job.policy.as_ref().map(|p| (p.kind.as_str(), &p.p_event)) {
+                Some(("constant", Some(ScalarOrList::Scalar(p)))) => *p,
+                _ => {
+                    return Err(EtdeError::Missing {
+                        key: "policy.p_event".into(),
+                        why: "trigger = \"bernoulli\" needs [policy] kind = \"constant\" with p_event".into(),
+                    })
+                }
+            };
+            if !(p.is_finite() && p > 0.0 && p < 1.0) {
+                return Err(invalid("policy.p_event", p, "a probability in (0, 1)"));
+            }
+            SimTrigger::Bernoulli(p)
+        }
+        Some(other) => {
+            return Err(invalid("simulate.trigger", format!("{other:?}"), "\"threshold\" or \"bernoulli\""))
+        }
+    };
+    let thresholds = if trigger != SimTrigger::Threshold {
+        ThresholdSource::None
+    } else if let Some(f) = &sim.thresholds_file {
+        ThresholdSource::File(f.clone())
+    } else {
+        let specs: Vec<(&SystemSpec, String)> = match (&job.system, &job.systems) {
+            (Some(s), _) => vec![(s, "system".into())],
+            (_, Some(v)) => v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(),
+            _ => vec![],
+        };
+        let given: Vec<Option<Vec<f64>>> = specs
+            .iter()
+            .map(|(s, t)| match (&s.thresholds, &job.thresholds) {
+                (Some(th), _) => threshold_list(th, &format!("{t}.thresholds")).map(Some),
+                (None, Some(th)) if th.values.is_some() => threshold_list(th, "thresholds").map(Some),
+                _ => Ok(None),
+            })
+            .collect::<Result<_, _>>()?;
+        if given.iter().all(Option::is_some) {
+            ThresholdSource::Given(given.into_iter().flatten().collect())
+        } else if job.policy.is_some() || specs.iter().all(|(s, _)| s.policy.is_some()) {
+            if loops.iter().any(|l| l.a.nrows() > 1) {
+                return Err(EtdeError::Unsupported(
+                    "designing thresholds from [policy] for plants of order n > 1; give thresholds values"
+                        .into(),
+                ));
+            }
+            ThresholdSource::Policy
+        } else {
+            return Err(EtdeError::Missing {
+                key: "thresholds".into(),
+                why: "give [thresholds] values, a [policy] to design them, or simulate.thresholds_file"
+                    .into(),
+            });
+        }
+    };
+    Ok(SimulateJob {
+        loops,
+        heterogeneous,
+        persistence,
+        periods,
+        warmup: warmup as usize,
+        replications,
+        seed: seed as u64,
+        traces,
+        trigger,
+        thresholds,
+        max_delay,
+    })
+}

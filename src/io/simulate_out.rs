@@ -1,0 +1,177 @@
+//! HDF5 and stdout of `etde simulate`.
+
+use super::H5Writer;
+use crate::commands::SimulateOutput;
+use crate::error::EtdeError;
+use crate::simulate::run::Estimate;
+use std::io::Write;
+
+fn split(v: &[Estimate]) -> (Vec<f64>, Vec<f64>) {
+    (v.iter().map(|e| e.value).collect(), v.iter().map(|e| e.se).collect())
+}
+
+/// Write `/simulation/…` (per-type statistics under `/loop_k/` for `[[systems]]`).
+pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeError> {
+    let r = &out.result;
+    let se_note = format!("standard error across {} {}", r.units, r.unit_kind);
+    let (rel, rel_se) = split(&r.node_reliability);
+    w.f64_1d(
+        "/simulation/reliability",
+        &rel,
+        "1",
+        "simulated reliability Pr(delta = 1) per loop (node), in job order",
+    )?;
+    w.f64_1d("/simulation/reliability_se", &rel_se, "1", &se_note)?;
+    for (k, ty) in r.types.iter().enumerate() {
+        let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
+        let g = format!("{p}/simulation");
+        let (pe, pe_se) = split(&ty.p_event);
+        let bins = format!(
+            "delay d = 1..{} (index d - 1; the last bin pools d >= {})",
+            ty.p_event.len(),
+            ty.p_event.len()
+        );
+        w.f64_1d(
+            &format!("{g}/p_event"),
+            &pe,
+            "1",
+            &format!("simulated event frequency at delay d; {bins}; NaN where never visited"),
+        )?;
+        w.f64_1d(&format!("{g}/p_event_se"), &pe_se, "1", &se_note)?;
+        w.u64_1d(&format!("{g}/count"), &ty.count, "1", &format!("periods counted at each delay; {bins}"))?;
+        w.f64_1d(
+            &format!("{g}/delay_distribution"),
+            &ty.delay_distribution,
+            "1",
+            &format!("fraction of periods at each delay; {bins}"),
+        )?;
+        for (name, e, what) in [
+            ("state_second_moment", ty.state2, "E ||x||^2"),
+            ("estimation_error_second_moment", ty.est2, "E ||x - x_hat^c_{k|k}||^2"),
+            (
+                "prediction_error_second_moment",
+                ty.pred2,
+                "E ||x - x_hat^s_k||^2 (the predicted error the density evolution describes)",
+            ),
+        ] {
+            w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", what)?;
+            w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &se_note)?;
+        }
+        if out.job.heterogeneous {
+            w.f64_1d(
+                &format!("{g}/reliability"),
+                &[ty.reliability.value],
+                "1",
+                "pooled simulated reliability of this loop",
+            )?;
+            w.f64_1d(&format!("{g}/reliability_se"), &[ty.reliability.se], "1", &se_note)?;
+        }
+        if let Some(th) = out.thresholds.get(k) {
+            w.f64_1d(
+                &format!("{p}/thresholds/delta"),
+                th,
+                "state",
+                "thresholds Delta_d used; d = 1..D, the last repeats",
+            )?;
+        }
+        if let Some(pr) = out.predictions.as_ref().and_then(|v| v.get(k)) {
+            w.f64_scalar(
+                &format!("{g}/analytic/reliability_bianchi"),
+                pr.reliability_bianchi,
+                "1",
+                "pi(I,0), Bianchi decoupling + density evolution",
+            )?;
+            w.f64_scalar(
+                &format!("{g}/analytic/reliability_exact"),
+                pr.reliability_exact,
+                "1",
+                "pi(I,0), exact intra-period model + density evolution",
+            )?;
+            w.f64_1d(
+                &format!("{g}/analytic/p_event_bianchi"),
+                &pr.p_event_bianchi,
+                "1",
+                "p_gamma,d from the density evolution at the Bianchi delivery; d = 1..D",
+            )?;
+        }
+    }
+    if !r.traces.is_empty() {
+        let n = r.traces[0].len();
+        let flat: Vec<f64> = r.traces.iter().flatten().copied().collect();
+        w.f64_2d(
+            "/simulation/traces",
+            &flat,
+            r.traces.len(),
+            n,
+            "state",
+            "first state component of the first loops, replication 0, every period (warm-up included)",
+        )?;
+    }
+    w.u64_1d("/simulation/node_periods", &[r.node_periods], "1", "node-periods simulated")?;
+    w.f64_scalar("/simulation/seconds", out.seconds, "s", "wall time of the simulation (not the design)")?;
+    Ok(())
+}
+
+fn pm(e: &Estimate) -> String {
+    if e.se.is_finite() {
+        format!("{:.5} ± {:.5}", e.value, e.se)
+    } else {
+        format!("{:.5}", e.value)
+    }
+}
+
+/// The stdout summary with the analytic predictions beside.
+pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Result<()> {
+    let j = &out.job;
+    let r = &out.result;
+    writeln!(
+        to,
+        "simulated M = {} loops, R = {} attempts, {} replications x {} periods (warm-up {}), seed {}: {:.3e} node-periods in {:.2} s ({:.3e}/s); ± is one standard error across {} {}",
+        j.nodes(), j.persistence.len(), j.replications, j.periods, j.warmup, j.seed, r.node_periods as f64, out.seconds,
+        r.node_periods as f64 / out.seconds.max(1e-12), r.units, r.unit_kind
+    )?;
+    for (k, ty) in r.types.iter().enumerate() {
+        if r.types.len() > 1 {
+            writeln!(to, "loop type {}:", k + 1)?;
+        }
+        match out.predictions.as_ref().and_then(|p| p.get(k)) {
+            Some(p) => writeln!(
+                to,
+                "  reliability: simulated {}, Bianchi {:.5}, exact intra-period {:.5}",
+                pm(&ty.reliability),
+                p.reliability_bianchi,
+                p.reliability_exact
+            )?,
+            None => writeln!(
+                to,
+                "  reliability: simulated {} (no analytic model for n > 1)",
+                pm(&ty.reliability)
+            )?,
+        }
+        writeln!(
+            to,
+            "  E||x||^2 = {}, E||x - x_hat||^2 = {}, E||x - x_hat^s||^2 = {}",
+            pm(&ty.state2),
+            pm(&ty.est2),
+            pm(&ty.pred2)
+        )?;
+        if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.variance_bianchi) {
+            writeln!(to, "  (analytic sum_d<=D pi(I,d) Var phi_d, Bianchi: {v:.5})")?;
+        }
+        writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", "d", "p_event simulated", "analytic", "count")?;
+        let analytic = out
+            .predictions
+            .as_ref()
+            .and_then(|p| p.get(k))
+            .map(|p| p.p_event_bianchi.clone())
+            .unwrap_or_default();
+        for d in 0..ty.p_event.len().min(12) {
+            if ty.count[d] == 0 {
+                break;
+            }
+            let an = analytic.get(d).map(|v| format!("{v:.5}")).unwrap_or_else(|| "-".into());
+            writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", d + 1, pm(&ty.p_event[d]), an, ty.count[d])?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,202 @@
+//! The simulation driver: plans, replications in parallel (one jump stream
+//! each, so results do not depend on the thread count), and statistics with
+//! standard errors.
+
+use super::dare::lq_gain;
+use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger};
+use super::rng::Stream;
+use crate::config::{SimTrigger, SimulateJob};
+use crate::error::EtdeError;
+use crate::par::Par;
+
+/// A ratio `Σ num / Σ den` over units with its standard error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The pooled ratio.
+    pub value: f64,
+    /// Its standard error across units (NaN with one unit).
+    pub se: f64,
+}
+
+/// Pooled ratio over units with the delta-method standard error.
+pub fn ratio(num: &[f64], den: &[f64]) -> Estimate {
+    let (sn, sd): (f64, f64) = (num.iter().sum(), den.iter().sum());
+    if sd <= 0.0 {
+        return Estimate { value: f64::NAN, se: f64::NAN };
+    }
+    let p = sn / sd;
+    let u = num.len() as f64;
+    if num.len() < 2 {
+        return Estimate { value: p, se: f64::NAN };
+    }
+    let mean_d = sd / u;
+    let ss: f64 = num.iter().zip(den).map(|(n, d)| (n - p * d).powi(2)).sum();
+    Estimate { value: p, se: (ss / (u * (u - 1.0))).sqrt() / mean_d }
+}
+
+/// Per loop type statistics.
+#[derive(Debug, Clone)]
+pub struct TypeStats {
+    /// Reliability (deliveries per period) pooled over the type's nodes.
+    pub reliability: Estimate,
+    /// `p_γ,d` per delay bin `d = 1..=max_delay` (last bin pools larger d).
+    pub p_event: Vec<Estimate>,
+    /// Periods counted at each delay.
+    pub count: Vec<u64>,
+    /// Fraction of periods at each delay.
+    pub delay_distribution: Vec<f64>,
+    /// `E‖x‖²`.
+    pub state2: Estimate,
+    /// `E‖x − x̂^c‖²`.
+    pub est2: Estimate,
+    /// `E‖x − x̂^s‖²`.
+    pub pred2: Estimate,
+}
+
+/// Everything `simulate` measures.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    /// Node plans (thresholds and gains used).
+    pub nodes: Vec<NodePlan>,
+    /// Per node reliability.
+    pub node_reliability: Vec<Estimate>,
+    /// Per loop type.
+    pub types: Vec<TypeStats>,
+    /// `[trace][period]` of replication 0.
+    pub traces: Vec<Vec<f64>>,
+    /// Node-periods simulated (all replications, warm-up included).
+    pub node_periods: u64,
+    /// Units used for standard errors and their kind.
+    pub units: usize,
+    /// `"replications"` or `"batches"`.
+    pub unit_kind: &'static str,
+}
+
+/// Build the node plans: gains from the DARE unless given.
+pub fn plans(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>, EtdeError> {
+    let mut out = Vec::new();
+    for (ty, lp) in job.loops.iter().enumerate() {
+        let l = match &lp.gain {
+            Some(l) => l.clone(),
+            None => lq_gain(&lp.a, &lp.b, &lp.q, &lp.r)?.1,
+        };
+        let chol = lp
+            .noise_cov
+            .clone()
+            .cholesky()
+            .ok_or_else(|| EtdeError::Numerics("noise_cov not positive definite".into()))?
+            .l();
+        let flat = |m: &nalgebra::DMatrix<f64>| -> Vec<f64> {
+            (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect()
+        };
+        let th = match job.trigger {
+            SimTrigger::Threshold => thresholds.get(ty).cloned().ok_or_else(|| EtdeError::Missing {
+                key: "thresholds".into(),
+                why: format!("no thresholds for loop type {}", ty + 1),
+            })?,
+            SimTrigger::Bernoulli(_) => vec![f64::INFINITY],
+        };
+        if th.is_empty() {
+            return Err(EtdeError::Missing { key: "thresholds".into(), why: "empty threshold list".into() });
+        }
+        for _ in 0..lp.count {
+            out.push(NodePlan {
+                ty,
+                n: lp.a.nrows(),
+                m: lp.b.ncols(),
+                a: flat(&lp.a),
+                b: flat(&lp.b),
+                chol: flat(&chol),
+                l: flat(&l),
+                thresholds: th.clone(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Run all replications and reduce.
+pub fn simulate(
+    job: &SimulateJob,
+    thresholds: &[Vec<f64>],
+    par: Par,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<SimResult, EtdeError> {
+    let nodes = plans(job, thresholds)?;
+    let batches = if job.replications >= 8 { 1 } else { 16.min(job.periods - job.warmup).max(1) };
+    let trigger = match job.trigger {
+        SimTrigger::Threshold => Trigger::Threshold,
+        SimTrigger::Bernoulli(p) => Trigger::Bernoulli(p),
+    };
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let streams = Stream::sequence(job.seed, job.replications);
+    let reps = par.map_indexed(job.replications, |rep| {
+        let plan = RunPlan {
+            nodes: &nodes,
+            persistence: &job.persistence,
+            periods: job.periods,
+            warmup: job.warmup,
+            batches,
+            max_delay: job.max_delay,
+            trigger,
+            traces: if rep == 0 { job.traces } else { 0 },
+            tables: Default::default(),
+        };
+        let mut rng = streams[rep].clone();
+        let out = run(&plan, &mut rng);
+        progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+        out
+    });
+    let mut traces = Vec::new();
+    let mut units: Vec<Vec<NodeStats>> = Vec::new();
+    for (i, r) in reps.into_iter().enumerate() {
+        if i == 0 {
+            traces = r.traces;
+        }
+        units.extend(r.units);
+    }
+    let m = nodes.len();
+    let node_reliability = (0..m)
+        .map(|i| {
+            let num: Vec<f64> = units.iter().map(|u| u[i].delivered as f64).collect();
+            let den: Vec<f64> = units.iter().map(|u| u[i].periods as f64).collect();
+            ratio(&num, &den)
+        })
+        .collect();
+    let mut types = Vec::new();
+    for ty in 0..job.loops.len() {
+        let members: Vec<usize> = (0..m).filter(|&i| nodes[i].ty == ty).collect();
+        let per_unit = |f: &dyn Fn(&NodeStats) -> f64| -> Vec<f64> {
+            units.iter().map(|u| members.iter().map(|&i| f(&u[i])).sum()).collect()
+        };
+        let periods = per_unit(&|s| s.periods as f64);
+        let reliability = ratio(&per_unit(&|s| s.delivered as f64), &periods);
+        let mut p_event = Vec::with_capacity(job.max_delay);
+        let mut count = Vec::with_capacity(job.max_delay);
+        for d in 0..job.max_delay {
+            let c = per_unit(&|s| s.count[d] as f64);
+            p_event.push(ratio(&per_unit(&|s| s.events[d] as f64), &c));
+            count.push(c.iter().sum::<f64>() as u64);
+        }
+        let total: u64 = count.iter().sum();
+        let delay_distribution = count.iter().map(|&c| c as f64 / total.max(1) as f64).collect();
+        types.push(TypeStats {
+            reliability,
+            p_event,
+            count,
+            delay_distribution,
+            state2: ratio(&per_unit(&|s| s.sum_state2), &periods),
+            est2: ratio(&per_unit(&|s| s.sum_est2), &periods),
+            pred2: ratio(&per_unit(&|s| s.sum_pred2), &periods),
+        });
+    }
+    Ok(SimResult {
+        nodes,
+        node_reliability,
+        types,
+        traces,
+        node_periods: (m * job.periods * job.replications) as u64,
+        units: units.len(),
+        unit_kind: if batches == 1 { "replications" } else { "batches" },
+    })
+}
