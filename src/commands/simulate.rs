@@ -21,6 +21,8 @@ pub struct Prediction {
     pub p_event_bianchi: Vec<f64>,
     /// Expected predicted-error variance `Σ π(I,d) Var φ_d` over `d ≤ D` (Bianchi).
     pub variance_bianchi: Option<f64>,
+    /// The same at the exact model's delivery probability.
+    pub variance_exact: Option<f64>,
 }
 
 /// Everything `etde simulate` produces.
@@ -127,28 +129,29 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
     };
     let bianchi = per_model(NetworkModel::Bianchi)?;
     let exact = per_model(NetworkModel::Exact)?;
+    let variance_at = |k: usize, a: f64, q: f64, s: f64| -> Result<(Vec<f64>, f64), EtdeError> {
+        let pb = EvolutionProblem { a, noise_var: q, thresholds: thresholds[k].clone(), delivery: s };
+        let r = evolve(&pb, &evo)?;
+        let idle = crate::markov::idle_distribution(&r.p_event, s);
+        let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
+        Ok((r.p_event, v))
+    };
     let mut out = Vec::new();
     for (k, ((a, q), (rb, sb))) in types.iter().zip(&bianchi).enumerate() {
-        let (p_event, variance) = match job.trigger {
+        let (p_event, variance, variance_exact) = match job.trigger {
             SimTrigger::Threshold => {
-                let pb = EvolutionProblem {
-                    a: *a,
-                    noise_var: *q,
-                    thresholds: thresholds[k].clone(),
-                    delivery: *sb,
-                };
-                let r = evolve(&pb, &evo)?;
-                let idle = crate::markov::idle_distribution(&r.p_event, *sb);
-                let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
-                (r.p_event, Some(v))
+                let (p, v) = variance_at(k, *a, *q, *sb)?;
+                let (_, ve) = variance_at(k, *a, *q, exact[k].1)?;
+                (p, Some(v), Some(ve))
             }
-            SimTrigger::Bernoulli(p) => (vec![p; job.max_delay], None),
+            SimTrigger::Bernoulli(p) => (vec![p; job.max_delay], None, None),
         };
         out.push(Prediction {
             reliability_bianchi: *rb,
             reliability_exact: exact[k].0,
             p_event_bianchi: p_event,
             variance_bianchi: variance,
+            variance_exact,
         });
     }
     Ok(out)
