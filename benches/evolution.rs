@@ -105,5 +105,33 @@ fn design_jobs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs, design_jobs);
+fn simulation(c: &mut Criterion) {
+    // M = 5, R = 10, scalar plants, the paper's design thresholds (designed
+    // once, outside the timing); 8 replications x 25000 periods per iteration.
+    let design = etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
+    let th: Vec<String> = design.loops[0].result.thresholds.iter().map(|v| format!("{v:e}")).collect();
+    let text = format!(
+        "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+         [thresholds]\nvalues = [{}]\n[simulate]\nperiods = 25000\nwarmup = 200\nreplications = 8\nseed = 1\n",
+        th.join(", ")
+    );
+    let parsed = etde::config::parse(&text).unwrap();
+    let job = etde::config::simulate_job(&parsed).unwrap();
+    let thresholds = vec![design.loops[0].result.thresholds.clone()];
+    let node_periods = (5 * 25000 * 8) as u64;
+    let mut g = c.benchmark_group("simulate");
+    g.measurement_time(Duration::from_secs(6)).sample_size(20);
+    g.throughput(criterion::Throughput::Elements(node_periods));
+    g.bench_function("M5_R10_scalar_node_periods", |b| {
+        b.iter(|| {
+            black_box(
+                etde::simulate::run::simulate(&job, &thresholds, etde::par::Par::default(), &|_| {})
+                    .expect("sim"),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs, design_jobs, simulation);
 criterion_main!(benches);

@@ -35,7 +35,9 @@ fn main() {
     let out = run(design);
     let ty = &out.result.types[0];
     let pr = &out.predictions.as_ref().expect("scalar")[0];
-    let bern = run(&design.replace("seed = 2014\n", "seed = 2014\ntrigger = \"bernoulli\"\n"));
+    let bern = run(&design
+        .replace("seed = 2014\n", "seed = 2014\ntrigger = \"bernoulli\"\n")
+        .replace("replications = 200", "replications = 800"));
     let bt = &bern.result.types[0];
     let bp = &bern.predictions.as_ref().expect("scalar")[0];
     println!("## 1. The paper's constant-policy design\n");
@@ -111,18 +113,33 @@ fn main() {
     println!("* **Reliability.** Bianchi's decoupling treats the other nodes' transmissions in each");
     println!("  attempt as independent of what already happened in the period. In the real protocol a");
     println!("  success removes a contender and the nodes still pending late in a period are those that");
-    println!("  collided. For the paper's design the decoupled model predicts π(I,0) = 0.7056; the real");
-    println!("  network gives about 0.637, 10 % lower (section 1). In the network-size example Bianchi");
+    println!(
+        "  collided. For the paper's design the decoupled model predicts π(I,0) = {:.4}; the real",
+        pr.reliability_bianchi
+    );
+    println!(
+        "  network gives {:.4}, {:.0} % lower (section 1). In the network-size example Bianchi",
+        ty.reliability.value,
+        100.0 * (1.0 - ty.reliability.value / pr.reliability_bianchi)
+    );
     println!("  is optimistic for M = 4 and 6 (by 0.03 and 0.08) and close for M = 2 and 8; only at");
     println!("  M = 10, where almost nothing gets through, is it slightly pessimistic.");
     println!("* **Variance.** In every case above the paper's model under-predicts the predicted-error");
-    println!("  variance (1.37 against 2.02 for the design): deliveries are rarer than designed, so the");
+    println!(
+        "  variance ({:.2} against {:.2} for the design): deliveries are rarer than designed, so the",
+        pr.variance_bianchi.unwrap_or(f64::NAN),
+        ty.pred2.value
+    );
     println!("  loops spend longer at high delays, and the real event probabilities at d ≥ 2 exceed the");
     println!("  design's 0.8 because the error has spread further than the model's φ_d.");
     println!("* **The exact intra-period model** (`network.model = \"exact\"`), which keeps the contention");
     println!("  within a period exact and assumes only independence across nodes, matches the simulation");
     println!("  to within the standard error for i.i.d. events and to within about 1e-3 in reliability");
-    println!("  with threshold events, and removes most of the variance gap (1.92 against 2.02). What is");
+    println!(
+        "  with threshold events, and removes most of the variance gap ({:.2} against {:.2}). What is",
+        pr.variance_exact.unwrap_or(f64::NAN),
+        ty.pred2.value
+    );
     println!("  left comes from the correlation between loops across periods, which neither model has.");
     println!("  Stability margins computed with the paper's model should be read with this bias in mind.");
 }

@@ -200,3 +200,19 @@ fn cli_default_writes_the_simulation_datasets() {
     }
     assert!(f.dataset("simulation/state_second_moment_se").is_ok());
 }
+
+#[test]
+fn large_networks_use_per_attempt_draws_with_the_same_law() {
+    // Above the subset-table limit (1024 nodes) each attempt is drawn on its
+    // own; the reliability must still match the exact model.
+    let m = 1100;
+    let job = format!(
+        "[system]\nA = 0.5\nnoise_cov = 1.0\n[network]\nnodes = {m}\npersistence = 0.5\nattempts = 3\n\
+         [policy]\nkind = \"constant\"\np_event = 0.002\n\
+         [simulate]\nperiods = 3000\nwarmup = 10\nreplications = 8\nseed = 4\ntrigger = \"bernoulli\"\n"
+    );
+    let out = simulate_from_text(&job, Par::default()).unwrap();
+    let rel = out.result.types[0].reliability;
+    let pr = &out.predictions.as_ref().unwrap()[0];
+    within(rel.value, rel.se, pr.reliability_exact, 4.0, "reliability (per-attempt path)");
+}

@@ -92,50 +92,146 @@ pub struct ReplicationOut {
     pub traces: Vec<Vec<f64>>,
 }
 
-/// Per attempt `r` and pending count `k`: `P(no sender)` and
-/// `P(at most one sender)`, so one uniform decides an attempt exactly
-/// (nobody / which single sender, uniformly among the pending / collision).
+/// The outcome of one CSMA period for `k` pending nodes. The persistence is
+/// common to all nodes, so the winner of each successful attempt is uniform
+/// among the pending nodes and the delivered set, given its size `S`, is a
+/// uniformly random subset of the pending ones. `P(S = j | k)` follows from
+/// a dynamic program over the attempts (an attempt with `c` pending succeeds
+/// with `c pα (1 − pα)^{c−1}` and removes one). One uniform then draws `S`
+/// and `S` more pick the subset: exactly the protocol's distribution.
+///
+/// The tables take `O(M²)` memory; above [`SUBSET_TABLE_MAX_NODES`] nodes
+/// each attempt is drawn on its own instead (one uniform decides nobody /
+/// which single sender / collision), which is the same distribution.
 #[derive(Debug, Clone, Default)]
 pub struct AttemptTables {
-    idle: Vec<Vec<f64>>,
-    at_most_one: Vec<Vec<f64>>,
-    /// `k / P(exactly one sender)`: maps the uniform to the sender's slot.
-    scale: Vec<Vec<f64>>,
+    /// `cdf[k][j] = P(S ≤ j | k pending)` (empty when per-attempt).
+    cdf: Vec<Vec<f64>>,
+    /// Per attempt `r` and `k`: `[P(no sender), P(≤ 1 sender), k / P(one sender)]`.
+    attempts: Vec<Vec<[f64; 3]>>,
 }
+
+/// Largest network that uses the subset tables.
+pub const SUBSET_TABLE_MAX_NODES: usize = 1024;
 
 impl AttemptTables {
     /// Tables for up to `nodes` pending nodes.
     pub fn new(persistence: &[f64], nodes: usize) -> Self {
-        let mut idle = Vec::with_capacity(persistence.len());
-        let mut at_most_one = Vec::with_capacity(persistence.len());
-        let mut scale = Vec::with_capacity(persistence.len());
-        for &pa in persistence {
-            let p0: Vec<f64> = (0..=nodes).map(|k| (1.0 - pa).powi(k as i32)).collect();
-            let p1: Vec<f64> = (0..=nodes)
-                .map(|k| if k == 0 { 0.0 } else { k as f64 * pa * (1.0 - pa).powi(k as i32 - 1) })
+        if nodes > SUBSET_TABLE_MAX_NODES {
+            let attempts = persistence
+                .iter()
+                .map(|&pa| {
+                    (0..=nodes)
+                        .map(|k| {
+                            let p0 = (1.0 - pa).powi(k as i32);
+                            let p1 = if k == 0 { 0.0 } else { k as f64 * pa * (1.0 - pa).powi(k as i32 - 1) };
+                            [p0, p0 + p1, if p1 > 0.0 { k as f64 / p1 } else { 0.0 }]
+                        })
+                        .collect()
+                })
                 .collect();
-            at_most_one.push(p0.iter().zip(&p1).map(|(a, b)| a + b).collect());
-            scale.push(
-                p1.iter().enumerate().map(|(k, &p)| if p > 0.0 { k as f64 / p } else { 0.0 }).collect(),
-            );
-            idle.push(p0);
+            return Self { cdf: Vec::new(), attempts };
         }
-        Self { idle, at_most_one, scale }
+        let cdf = (0..=nodes)
+            .map(|k| {
+                // dist[c] = P(c still pending) after the attempts so far.
+                let mut dist = vec![0.0; k + 1];
+                dist[k] = 1.0;
+                for &pa in persistence {
+                    let mut next = vec![0.0; k + 1];
+                    for (c, &w) in dist.iter().enumerate() {
+                        if w == 0.0 {
+                            continue;
+                        }
+                        let win = if c == 0 { 0.0 } else { c as f64 * pa * (1.0 - pa).powi(c as i32 - 1) };
+                        next[c] += w * (1.0 - win);
+                        if c > 0 {
+                            next[c - 1] += w * win;
+                        }
+                    }
+                    dist = next;
+                }
+                // S = k − c.
+                let mut acc = 0.0;
+                let mut out: Vec<f64> = (0..=k)
+                    .map(|j| {
+                        acc += dist[k - j];
+                        acc
+                    })
+                    .collect();
+                if let Some(last) = out.last_mut() {
+                    *last = f64::INFINITY; // guard against rounding
+                }
+                out
+            })
+            .collect();
+        Self { cdf, attempts: Vec::new() }
+    }
+
+    /// `P(S = j | k pending)`, `j = 0..=k` (subset tables only).
+    pub fn delivered_count_distribution(&self, k: usize) -> Option<Vec<f64>> {
+        let c = self.cdf.get(k)?;
+        let mut prev = 0.0;
+        Some(
+            c.iter()
+                .map(|&v| {
+                    let v = if v.is_finite() { v } else { 1.0 };
+                    let p = v - prev;
+                    prev = v;
+                    p
+                })
+                .collect(),
+        )
     }
 }
 
+/// Resolve one period: `pending[..len]` are the nodes with an event.
 #[inline]
-fn resolve(pending: &mut Vec<usize>, delivered: &mut [bool], tables: &AttemptTables, rng: &mut Stream) {
-    for ((p0, p01), sc) in tables.idle.iter().zip(&tables.at_most_one).zip(&tables.scale) {
-        let k = pending.len();
-        if k == 0 {
+fn resolve(
+    pending: &mut [usize],
+    len: usize,
+    delivered: &mut [bool],
+    tables: &AttemptTables,
+    rng: &mut Stream,
+) {
+    if len == 0 {
+        return;
+    }
+    if tables.cdf.is_empty() {
+        resolve_attempts(pending, len, delivered, tables, rng);
+        return;
+    }
+    let cdf = &tables.cdf[len];
+    let u = rng.uniform();
+    let mut count = 0;
+    while u >= cdf[count] {
+        count += 1;
+    }
+    for t in 0..count {
+        let pick = t + ((rng.uniform() * (len - t) as f64) as usize).min(len - t - 1);
+        pending.swap(t, pick);
+        delivered[pending[t]] = true;
+    }
+}
+
+fn resolve_attempts(
+    pending: &mut [usize],
+    mut len: usize,
+    delivered: &mut [bool],
+    tables: &AttemptTables,
+    rng: &mut Stream,
+) {
+    for row in &tables.attempts {
+        if len == 0 {
             break;
         }
+        let [p0, p01, scale] = row[len];
         let u = rng.uniform();
-        if u >= p0[k] && u < p01[k] {
-            let which = ((u - p0[k]) * sc[k]) as usize;
-            let node = pending.swap_remove(which.min(k - 1));
-            delivered[node] = true;
+        if u >= p0 && u < p01 {
+            let which = (((u - p0) * scale) as usize).min(len - 1);
+            delivered[pending[which]] = true;
+            pending[which] = pending[len - 1];
+            len -= 1;
         }
     }
 }
@@ -162,71 +258,137 @@ fn batch_of(plan: &RunPlan<'_>, k: usize) -> usize {
     ((k - plan.warmup) * plan.batches / counted).min(plan.batches - 1)
 }
 
+/// Hot state of one scalar node (array of structs: one cache line, no
+/// bounds checks in the period loop).
+#[derive(Debug, Clone, Copy)]
+struct Scalar<'a> {
+    a: f64,
+    b: f64,
+    sig: f64,
+    l: f64,
+    x: f64,
+    xc: f64,
+    xs: f64,
+    u: f64,
+    last: i64,
+    delivered: bool,
+    th: &'a [f64],
+    periods: u64,
+    deliveries: u64,
+    state2: f64,
+    est2: f64,
+    pred2: f64,
+}
+
 fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     let m = plan.nodes.len();
-    let a: Vec<f64> = plan.nodes.iter().map(|n| n.a[0]).collect();
-    let b: Vec<f64> = plan.nodes.iter().map(|n| n.b[0]).collect();
-    let sig: Vec<f64> = plan.nodes.iter().map(|n| n.chol[0]).collect();
-    let l: Vec<f64> = plan.nodes.iter().map(|n| n.l[0]).collect();
-    let th: Vec<&[f64]> = plan.nodes.iter().map(|n| n.thresholds.as_slice()).collect();
-    let mut x: Vec<f64> = sig.iter().map(|s| s * rng.normal()).collect();
-    let mut xc = vec![0.0; m];
-    let mut u = vec![0.0; m];
-    let mut xs = vec![0.0; m];
-    let mut last = vec![-1i64; m];
+    let mut nodes: Vec<Scalar<'_>> = plan
+        .nodes
+        .iter()
+        .map(|n| Scalar {
+            a: n.a[0],
+            b: n.b[0],
+            sig: n.chol[0],
+            l: n.l[0],
+            x: n.chol[0] * rng.normal(),
+            xc: 0.0,
+            xs: 0.0,
+            u: 0.0,
+            last: -1,
+            delivered: false,
+            th: n.thresholds.as_slice(),
+            periods: 0,
+            deliveries: 0,
+            state2: 0.0,
+            est2: 0.0,
+            pred2: 0.0,
+        })
+        .collect();
+    let mut pending = vec![0usize; m];
     let mut delivered = vec![false; m];
-    let mut pending = Vec::with_capacity(m);
     let mut units = new_units(plan);
     let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
-    let top = plan.max_delay - 1;
+    let bins = plan.max_delay;
+    let top = bins - 1;
+    let counted_total = plan.periods - plan.warmup;
+    let mut batch = 0usize;
+    let mut next_batch_at = plan.warmup + counted_total.div_ceil(plan.batches).max(1);
+    // Delay histograms in flat arrays (node-major), flushed per batch.
+    let mut cnt = vec![0u64; m * bins];
+    let mut evt = vec![0u64; m * bins];
+    let flush = |units: &mut [Vec<NodeStats>],
+                 batch: usize,
+                 nodes: &mut [Scalar<'_>],
+                 cnt: &mut [u64],
+                 evt: &mut [u64]| {
+        for (i, (st, nd)) in units[batch].iter_mut().zip(nodes.iter_mut()).enumerate() {
+            for d in 0..bins {
+                st.count[d] += cnt[i * bins + d];
+                st.events[d] += evt[i * bins + d];
+            }
+            st.periods += nd.periods;
+            st.delivered += nd.deliveries;
+            st.sum_state2 += nd.state2;
+            st.sum_est2 += nd.est2;
+            st.sum_pred2 += nd.pred2;
+            (nd.periods, nd.deliveries, nd.state2, nd.est2, nd.pred2) = (0, 0, 0.0, 0.0, 0.0);
+        }
+        cnt.iter_mut().for_each(|v| *v = 0);
+        evt.iter_mut().for_each(|v| *v = 0);
+    };
     for k in 0..plan.periods {
         let counted = k >= plan.warmup;
-        let batch = if counted { batch_of(plan, k) } else { 0 };
-        pending.clear();
-        for i in 0..m {
-            xs[i] = a[i] * xc[i] + b[i] * u[i];
-            let e = x[i] - xs[i];
-            let d = (k as i64 - last[i]) as usize;
+        if k == plan.warmup {
+            // Drop what the warm-up accumulated.
+            for nd in nodes.iter_mut() {
+                (nd.periods, nd.deliveries, nd.state2, nd.est2, nd.pred2) = (0, 0, 0.0, 0.0, 0.0);
+            }
+            cnt.iter_mut().for_each(|v| *v = 0);
+            evt.iter_mut().for_each(|v| *v = 0);
+        }
+        if counted && k >= next_batch_at && batch + 1 < plan.batches {
+            flush(&mut units, batch, &mut nodes, &mut cnt, &mut evt);
+            batch += 1;
+            next_batch_at = plan.warmup + ((batch + 1) * counted_total).div_ceil(plan.batches);
+        }
+        let mut len = 0;
+        for (i, ((nd, c), e_)) in
+            nodes.iter_mut().zip(cnt.chunks_exact_mut(bins)).zip(evt.chunks_exact_mut(bins)).enumerate()
+        {
+            nd.xs = nd.a * nd.xc + nd.b * nd.u;
+            let e = nd.x - nd.xs;
+            let d = (k as i64 - nd.last) as usize;
             let event = match plan.trigger {
-                Trigger::Threshold => {
-                    let t = th[i];
-                    e.abs() > t[(d - 1).min(t.len() - 1)]
-                }
+                Trigger::Threshold => e.abs() > nd.th[(d - 1).min(nd.th.len() - 1)],
                 Trigger::Bernoulli(p) => rng.uniform() < p,
             };
-            if event {
-                pending.push(i);
-            }
-            if counted {
-                let st = &mut units[batch][i];
-                let bin = (d - 1).min(top);
-                st.count[bin] += 1;
-                st.events[bin] += u64::from(event);
-                st.sum_pred2 += e * e;
-            }
-            delivered[i] = false;
+            pending[len] = i;
+            len += usize::from(event);
+            let bin = (d - 1).min(top);
+            c[bin] += 1;
+            e_[bin] += u64::from(event);
+            nd.pred2 += e * e;
         }
-        resolve(&mut pending, &mut delivered, &plan.tables, rng);
-        for i in 0..m {
-            let got = delivered[i];
+        delivered.iter_mut().for_each(|v| *v = false);
+        resolve(&mut pending, len, &mut delivered, &plan.tables, rng);
+        for (i, (nd, &got)) in nodes.iter_mut().zip(&delivered).enumerate() {
+            nd.delivered = got;
             // Branch-free selects: delivery is a coin flip for the predictor.
-            xc[i] = if got { x[i] } else { xs[i] };
-            last[i] = if got { k as i64 } else { last[i] };
-            u[i] = -l[i] * xc[i];
-            if counted {
-                let st = &mut units[batch][i];
-                st.periods += 1;
-                st.delivered += u64::from(got);
-                st.sum_state2 += x[i] * x[i];
-                let est = x[i] - xc[i];
-                st.sum_est2 += est * est;
-            }
+            nd.xc = if got { nd.x } else { nd.xs };
+            nd.last = if got { k as i64 } else { nd.last };
+            nd.u = -nd.l * nd.xc;
+            nd.periods += 1;
+            nd.deliveries += u64::from(got);
+            nd.state2 += nd.x * nd.x;
+            let est = nd.x - nd.xc;
+            nd.est2 += est * est;
             if i < plan.traces {
-                traces[i].push(x[i]);
+                traces[i].push(nd.x);
             }
-            x[i] = a[i] * x[i] + b[i] * u[i] + sig[i] * rng.normal();
+            nd.x = nd.a * nd.x + nd.b * nd.u + nd.sig * rng.normal();
         }
     }
+    flush(&mut units, batch, &mut nodes, &mut cnt, &mut evt);
     ReplicationOut { units, traces }
 }
 
@@ -255,13 +417,13 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     let mut tmp2: Vec<Vec<f64>> = nodes.iter().map(|nd| vec![0.0; nd.n]).collect();
     let mut last = vec![-1i64; m];
     let mut delivered = vec![false; m];
-    let mut pending = Vec::with_capacity(m);
+    let mut pending = vec![0usize; m];
     let mut units = new_units(plan);
     let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
     for k in 0..plan.periods {
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
-        pending.clear();
+        let mut len = 0;
         for i in 0..m {
             let nd = &nodes[i];
             matvec(&nd.a, nd.n, nd.n, &xc[i], &mut tmp2[i]);
@@ -279,9 +441,8 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
                 }
                 Trigger::Bernoulli(p) => rng.uniform() < p,
             };
-            if event {
-                pending.push(i);
-            }
+            pending[len] = i;
+            len += usize::from(event);
             if counted {
                 let st = &mut units[batch][i];
                 let bin = (d - 1).min(plan.max_delay - 1);
@@ -291,7 +452,7 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             }
             delivered[i] = false;
         }
-        resolve(&mut pending, &mut delivered, &plan.tables, rng);
+        resolve(&mut pending, len, &mut delivered, &plan.tables, rng);
         for i in 0..m {
             let nd = &nodes[i];
             if delivered[i] {
@@ -326,4 +487,26 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
         }
     }
     ReplicationOut { units, traces }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::network::exact;
+
+    #[test]
+    fn subset_tables_match_the_exact_intra_period_model() {
+        // With k pending nodes (all others certain to have an event), the
+        // tagged node's delivery probability is E[S]/k; the exact model's DP
+        // with τ = 1 for every node gives the same number.
+        let pa = [0.4, 0.55, 0.3, 0.4];
+        let t = AttemptTables::new(&pa, 8);
+        for k in 1..=8 {
+            let dist = t.delivered_count_distribution(k).unwrap();
+            assert!((dist.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+            let es: f64 = dist.iter().enumerate().map(|(j, p)| j as f64 * p).sum();
+            let s = exact::state(&pa, &vec![1.0; k]).delivery[0];
+            assert!((es / k as f64 - s).abs() < 1e-14, "k = {k}: {} vs {s}", es / k as f64);
+        }
+    }
 }
