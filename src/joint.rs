@@ -47,6 +47,15 @@ pub struct JointSolution {
 /// `τ = π(I,0)/s` for a loop at delivery `s` (flow balance:
 /// `π(I,0) = s Σ_d p_γ,d π(I,d−1) = s τ`).
 pub fn event_rate(lt: &LoopType, s: f64, params: &EvolutionParams) -> Result<f64, EtdeError> {
+    // Constant policy: π(I,d) = p s (1 − p s)^d, so τ = Σ_d p π(I,d−1) = p
+    // whatever s (the closed form; tests cross-check it with the general path).
+    if let Trigger::Targets(t) = &lt.trigger {
+        if let Some(&p) = t.first() {
+            if t.iter().all(|&v| v.to_bits() == p.to_bits()) {
+                return Ok(p);
+            }
+        }
+    }
     let p_event = match &lt.trigger {
         Trigger::Targets(t) => t.clone(),
         Trigger::Thresholds(th) => {

@@ -29,6 +29,16 @@ fn default_design_hits_targets_and_the_papers_reliability() {
         let closed = 0.8 * s * (1.0 - 0.8 * s).powi(d as i32);
         assert!((lt.idle.pi_idle[d] - closed).abs() < 1e-13, "d={d}");
     }
+    // The general path (π from the chain, τ = π(I,0)/s) gives the closed form τ = pγ.
+    let general = idle_distribution(&[0.8; 12], s).pi_idle[0] / s;
+    let constant = etde::joint::LoopType {
+        a: 1.5,
+        noise_var: 1.0,
+        trigger: etde::joint::Trigger::Targets(vec![0.8; 12]),
+        count: 5,
+    };
+    let closed = etde::joint::event_rate(&constant, s, &EvolutionParams::default()).unwrap();
+    assert!((general - closed).abs() < 1e-13 && (closed - 0.8).abs() < 1e-15, "{general} vs {closed}");
     // Thresholds are increasing towards a limit for this unstable plant.
     for d in 1..12 {
         assert!(lt.result.thresholds[d] > lt.result.thresholds[d - 1]);

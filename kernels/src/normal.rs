@@ -1,4 +1,9 @@
 //! The normal distribution in closed form (the oracle for everything Gaussian).
+//!
+//! `erf`/`erfc` come from `libm` (a port of the FreeBSD/musl routines,
+//! accurate to about one ulp). statrs's `erfc` was tried first and is off by
+//! 2.7e-11 at `1/√2` (0.3173105078901144 against 0.3173105078629141), too
+//! coarse for the 1e-10 targets.
 
 use libm::erfc;
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
