@@ -20,6 +20,29 @@ pub struct EvolveJob {
     pub params: EvolutionParams,
 }
 
+/// Loop tables with their key prefixes, and whether they came from `[[systems]]`.
+pub(crate) type SystemTables<'a> = (Vec<(&'a SystemSpec, String)>, bool);
+
+/// The loop tables of a job: one `[system]` (`false`) or the `[[systems]]`
+/// tables (`true`), each with its key prefix for error messages.
+pub(crate) fn system_tables<'a>(job: &'a JobFile, command: &str) -> Result<SystemTables<'a>, EtdeError> {
+    match (&job.system, &job.systems) {
+        (Some(_), Some(_)) => Err(invalid(
+            "systems",
+            "given together with [system]",
+            "either one [system] or [[systems]] tables",
+        )),
+        (Some(s), None) => Ok((vec![(s, "system".to_string())], false)),
+        (None, Some(v)) if !v.is_empty() => {
+            Ok((v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true))
+        }
+        _ => Err(EtdeError::Missing {
+            key: "system".into(),
+            why: format!("`{command}` needs the plant: [system] with A and noise_cov, or [[systems]] tables"),
+        }),
+    }
+}
+
 /// Validate a parsed job for `evolve`.
 pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
     if job.policy.is_some() {
@@ -28,25 +51,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
                 .into(),
         ));
     }
-    let (specs, heterogeneous): (Vec<(&SystemSpec, String)>, bool) = match (&job.system, &job.systems) {
-        (Some(_), Some(_)) => {
-            return Err(invalid(
-                "systems",
-                "given together with [system]",
-                "either one [system] or [[systems]] tables",
-            ))
-        }
-        (Some(s), None) => (vec![(s, "system".to_string())], false),
-        (None, Some(v)) if !v.is_empty() => {
-            (v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true)
-        }
-        _ => {
-            return Err(EtdeError::Missing {
-                key: "system".into(),
-                why: "`evolve` needs the plant: [system] with A and noise_cov, or [[systems]] tables".into(),
-            })
-        }
-    };
+    let (specs, heterogeneous) = system_tables(job, "evolve")?;
     let network = network_choice(job.network.as_ref(), heterogeneous.then_some(specs.len()))?;
     let delivery = match &network {
         NetworkChoice::Fixed { delivery, .. } => *delivery,

@@ -1,6 +1,6 @@
 //! Validation of a job for `etde thresholds`.
 
-use super::evolve::{int_in, numerics, scalar_plant};
+use super::evolve::{int_in, numerics, scalar_plant, system_tables};
 use super::job::{JobFile, PolicySpec, ScalarOrList};
 use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
@@ -128,26 +128,7 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
             _ => 12,
         },
     };
-    let (specs, heterogeneous): (Vec<(&super::job::SystemSpec, String)>, bool) =
-        match (&job.system, &job.systems) {
-            (Some(_), Some(_)) => {
-                return Err(invalid(
-                    "systems",
-                    "given together with [system]",
-                    "either one [system] or [[systems]] tables",
-                ))
-            }
-            (Some(s), None) => (vec![(s, "system".to_string())], false),
-            (None, Some(v)) if !v.is_empty() => {
-                (v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true)
-            }
-            _ => {
-                return Err(EtdeError::Missing {
-                    key: "system".into(),
-                    why: "give the plant: [system] with A and noise_cov, or [[systems]] tables".into(),
-                })
-            }
-        };
+    let (specs, heterogeneous) = system_tables(job, "thresholds")?;
     let mut loops = Vec::new();
     for (spec, table) in &specs {
         let (a, noise_var) = scalar_plant(spec, table)?;

@@ -1,6 +1,7 @@
 //! The HDF5 layout and the stdout table of `etde evolve`.
 
-use super::{write_joint, H5Writer};
+use super::network_out::write_network_summary;
+use super::H5Writer;
 use crate::commands::{EvolveOutput, LoopEvolution};
 use crate::config::{DeliverySource, NetworkChoice};
 use crate::error::EtdeError;
@@ -13,47 +14,17 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
         write_loop(w, &p, lp)?;
         super::write_stability(w, &p, &lp.stability)?;
-        if out.job.heterogeneous {
-            w.f64_1d(
-                &format!("{p}/network/delivery"),
-                &[lp.problem.delivery],
-                "1",
-                "delivery probability s of this loop",
-            )?;
-            w.f64_1d(
-                &format!("{p}/network/reliability"),
-                &[lp.idle.pi_idle[0]],
-                "1",
-                "pi(I,0) of this loop",
-            )?;
-        }
     }
-    let rel: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
-    w.f64_1d("/network/reliability", &rel, "1", "reliability Pr(delta = 1) = pi_j(I,0) per loop")?;
-    match (&out.job.network, &out.joint) {
-        (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j)?,
-        (NetworkChoice::Fixed { source, .. }, _) => {
-            let s: Vec<f64> = out.loops.iter().map(|l| l.problem.delivery).collect();
-            w.f64_1d("/network/delivery", &s, "1", "delivery probability s per loop (given)")?;
-            if let DeliverySource::Busy { busy, persistence } = source {
-                let n = out.loops.len();
-                w.f64_1d(
-                    "/network/busy",
-                    &vec![*busy; n],
-                    "1",
-                    "busy probability p per loop (given); s = persistence (1 - p)",
-                )?;
-                w.f64_1d(
-                    "/network/persistence",
-                    &vec![*persistence; n],
-                    "1",
-                    "persistence p_alpha per loop (given)",
-                )?;
-            }
-        }
-        _ => {}
-    }
-    Ok(())
+    let delivery: Vec<f64> = out.loops.iter().map(|l| l.problem.delivery).collect();
+    let reliability: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
+    write_network_summary(
+        w,
+        &out.job.network,
+        out.joint.as_ref(),
+        out.job.heterogeneous,
+        &delivery,
+        &reliability,
+    )
 }
 
 fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {

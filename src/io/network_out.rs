@@ -1,6 +1,7 @@
 //! HDF5 datasets of a solved network.
 
 use super::H5Writer;
+use crate::config::{DeliverySource, NetworkChoice};
 use crate::error::EtdeError;
 use crate::joint::JointSolution;
 use crate::network::Csma;
@@ -66,4 +67,47 @@ pub fn write_joint(
         "1",
         &format!("network fixed-point iterations (stop reason: {})", j.report.reason),
     )
+}
+
+/// The network datasets of a command's output: per loop (under `/loop_k/`
+/// when `heterogeneous`) and `/network/…` with one entry per loop type.
+pub(crate) fn write_network_summary(
+    w: &H5Writer,
+    network: &NetworkChoice,
+    joint: Option<&JointSolution>,
+    heterogeneous: bool,
+    delivery: &[f64],
+    reliability: &[f64],
+) -> Result<(), EtdeError> {
+    if heterogeneous {
+        for (k, (s, r)) in delivery.iter().zip(reliability).enumerate() {
+            let p = format!("/loop_{}/network", k + 1);
+            w.f64_1d(&format!("{p}/delivery"), &[*s], "1", "delivery probability s of this loop")?;
+            w.f64_1d(&format!("{p}/reliability"), &[*r], "1", "pi(I,0) of this loop")?;
+        }
+    }
+    w.f64_1d("/network/reliability", reliability, "1", "reliability Pr(delta = 1) = pi_j(I,0) per loop")?;
+    match (network, joint) {
+        (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j),
+        (NetworkChoice::Fixed { source, .. }, _) => {
+            w.f64_1d("/network/delivery", delivery, "1", "delivery probability s per loop (given)")?;
+            if let DeliverySource::Busy { busy, persistence } = source {
+                let n = delivery.len();
+                w.f64_1d(
+                    "/network/busy",
+                    &vec![*busy; n],
+                    "1",
+                    "busy probability p per loop (given); s = persistence (1 - p)",
+                )?;
+                w.f64_1d(
+                    "/network/persistence",
+                    &vec![*persistence; n],
+                    "1",
+                    "persistence p_alpha per loop (given)",
+                )?;
+            }
+            Ok(())
+        }
+        (NetworkChoice::Csma { .. }, None) => Ok(()),
+    }
 }

@@ -1,6 +1,7 @@
 //! HDF5, CSV and stdout of `etde thresholds`.
 
-use super::{write_joint, H5Writer};
+use super::network_out::write_network_summary;
+use super::H5Writer;
 use crate::commands::ThresholdsOutput;
 use crate::config::NetworkChoice;
 use crate::error::EtdeError;
@@ -61,31 +62,17 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
         super::write_stability(w, &p, &lt.stability)?;
-        if out.job.heterogeneous {
-            w.f64_1d(
-                &format!("{p}/network/delivery"),
-                &[lt.delivery],
-                "1",
-                "delivery probability s of this loop",
-            )?;
-            w.f64_1d(
-                &format!("{p}/network/reliability"),
-                &[lt.idle.pi_idle[0]],
-                "1",
-                "pi(I,0) of this loop",
-            )?;
-        }
     }
-    let rel: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
-    w.f64_1d("/network/reliability", &rel, "1", "reliability Pr(delta = 1) = pi_j(I,0) per loop")?;
-    match (&out.job.network, &out.joint) {
-        (NetworkChoice::Csma { csma, nodes }, Some(j)) => write_joint(w, "/network", csma, *nodes, j)?,
-        _ => {
-            let s: Vec<f64> = out.loops.iter().map(|l| l.delivery).collect();
-            w.f64_1d("/network/delivery", &s, "1", "delivery probability s_j per loop (given)")?;
-        }
-    }
-    Ok(())
+    let delivery: Vec<f64> = out.loops.iter().map(|l| l.delivery).collect();
+    let reliability: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
+    write_network_summary(
+        w,
+        &out.job.network,
+        out.joint.as_ref(),
+        out.job.heterogeneous,
+        &delivery,
+        &reliability,
+    )
 }
 
 /// Write the Δ_d table as CSV (temporary name, then rename).
