@@ -308,6 +308,10 @@ fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     }
     crate::io::write_simulate(&writer, &out)?;
     let path = writer.finish()?;
+    if args.plot {
+        let fig = crate::figures::simulate_figure(&out);
+        report_plots(&crate::plot::save(&fig, &plot_stem(&path, "simulation"))?, quiet);
+    }
     if !quiet {
         let stdout = std::io::stdout();
         crate::io::print_simulate(&out, stdout.lock())

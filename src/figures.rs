@@ -1,6 +1,6 @@
 //! The figures of each command (built from its output value).
 
-use crate::commands::{EvolveOutput, MajorizeOutput, ThresholdsOutput};
+use crate::commands::{EvolveOutput, MajorizeOutput, SimulateOutput, ThresholdsOutput};
 use crate::error::EtdeError;
 use crate::evolution::upsample;
 use crate::plot::{Figure, HeatPanel, LinePanel, Panel, Series};
@@ -166,4 +166,67 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
         cols: 3,
         panel_size: (600, 480),
     }
+}
+
+/// `simulate`: the kept state traces (first state component) of replication 0,
+/// over at most the first 400 periods, and the simulated event frequency
+/// per delay beside the analytic one.
+pub fn simulate_figure(out: &SimulateOutput) -> Figure {
+    let r = &out.result;
+    let mut panels = Vec::new();
+    if !r.traces.is_empty() {
+        let series = r
+            .traces
+            .iter()
+            .enumerate()
+            .map(|(i, t)| Series {
+                label: format!("loop {}", i + 1),
+                points: t.iter().take(400).enumerate().map(|(k, &v)| (k as f64, v)).collect(),
+                color: i,
+                dashed: false,
+            })
+            .collect();
+        panels.push(Panel::Lines(LinePanel {
+            title: format!("state traces, M = {}", out.job.nodes()),
+            x_label: "period k".into(),
+            y_label: "state x_k (first component) [state units]".into(),
+            series,
+            vlines: vec![],
+            y_range: None,
+        }));
+    }
+    let ty = &r.types[0];
+    let visited: Vec<(f64, f64)> = ty
+        .p_event
+        .iter()
+        .enumerate()
+        .filter(|(d, e)| ty.count[*d] >= 100 && e.value.is_finite())
+        .map(|(d, e)| ((d + 1) as f64, e.value))
+        .collect();
+    let mut series =
+        vec![Series { label: "simulated".into(), points: visited.clone(), color: 0, dashed: false }];
+    if let Some(p) = out.predictions.as_ref().and_then(|p| p.first()) {
+        let dmax = visited.last().map(|v| v.0 as usize).unwrap_or(1);
+        series.push(Series {
+            label: "density evolution (Bianchi s)".into(),
+            points: p
+                .p_event_bianchi
+                .iter()
+                .take(dmax)
+                .enumerate()
+                .map(|(d, &v)| ((d + 1) as f64, v))
+                .collect(),
+            color: 1,
+            dashed: true,
+        });
+    }
+    panels.push(Panel::Lines(LinePanel {
+        title: "event probability per delay (loop type 1)".into(),
+        x_label: "delay d [periods]".into(),
+        y_label: "p_gamma,d [1]".into(),
+        series,
+        vlines: vec![],
+        y_range: Some((0.0, 1.0)),
+    }));
+    Figure { cols: panels.len(), panels, panel_size: (620, 420) }
 }

@@ -172,6 +172,7 @@ fn commands_draw_png_and_svg() {
         ("region", "region_example_region"),
         ("thresholds", "threshold_example_thresholds"),
         ("evolve", "majorization_example_densities"),
+        ("simulate", "simulate_example_simulation"),
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_etde"))
             .args([cmd, "--plot", "-q"])
