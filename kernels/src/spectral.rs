@@ -9,7 +9,7 @@ use crate::error::check_len;
 use crate::{Complex64, Grid1, KernelError};
 
 /// Modes between exact re-seeds of the rotation recurrence.
-pub const RESYNC: usize = 32;
+pub const RESYNC: usize = 64;
 
 /// Evaluate the trigonometric interpolant of a real function from its
 /// transform samples `spectrum[m] = F(m·π/L)` (`L` the half-width of `grid`),
