@@ -5,9 +5,10 @@
 pub const PANEL_NODES: usize = 16;
 
 /// Default phase (radians) that the fastest integrand oscillation may turn
-/// through on one panel. Sixteen nodes integrate `e^{iθ}` over `2π` of phase
-/// to about machine precision.
-pub const PANEL_PHASE: f64 = 2.0 * std::f64::consts::PI;
+/// through on one panel. Sixteen nodes integrate `e^{iθ}` over `4π` of phase
+/// to about machine precision (tests/refinement.rs: twelve nodes over `12π`
+/// already reach 3e-16 on the majorization example).
+pub const PANEL_PHASE: f64 = 4.0 * std::f64::consts::PI;
 
 /// Default half-width of each grid in standard deviations of the majorizing
 /// Gaussian `N(0, P̂_d)`: in 1-D the mass of `φ_d` beyond `c·√P̂_d` is at
