@@ -2,6 +2,7 @@
 //! `cargo test --release --test sweep -- --ignored`): the engine at default
 //! settings against the independent Nyström oracle of `tests/common` on a
 //! grid of plants, thresholds and delivery probabilities.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
