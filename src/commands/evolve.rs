@@ -2,7 +2,7 @@
 
 use crate::config::{self, DeliverySource, EvolveJob, NetworkChoice};
 use crate::error::EtdeError;
-use crate::evolution::{evolve_with_estimate, ErrorEstimate, EvolutionProblem, EvolutionResult};
+use crate::evolution::{evolve_with_refined, ErrorEstimate, EvolutionProblem, EvolutionResult};
 use crate::fixed_point::{FixedPointParams, StopReason};
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
@@ -18,6 +18,8 @@ pub struct LoopEvolution {
     pub result: EvolutionResult,
     /// Its error estimate.
     pub estimate: ErrorEstimate,
+    /// The refined run behind the estimate.
+    pub refined: EvolutionResult,
     /// `π(I, d)`.
     pub idle: IdleDistribution,
     /// Stability conditions and the expected variance.
@@ -67,7 +69,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
     };
     let mut loops = Vec::with_capacity(problems.len());
     for (k, problem) in problems.into_iter().enumerate() {
-        let (result, estimate) = evolve_with_estimate(&problem, &job.params, Par::default())?;
+        let (result, refined, estimate) = evolve_with_refined(&problem, &job.params, Par::default())?;
         let idle = idle_distribution(&result.p_event, problem.delivery);
         let busy = loop_busy(&job, joint.as_ref(), k);
         let stability = stability::report(&StabilityInput {
@@ -81,7 +83,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
             constant_policy: None,
             busy,
         });
-        loops.push(LoopEvolution { problem, result, estimate, idle, stability });
+        loops.push(LoopEvolution { problem, result, estimate, refined, idle, stability });
     }
     Ok(EvolveOutput { job, loops, joint })
 }

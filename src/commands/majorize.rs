@@ -3,7 +3,6 @@
 use super::evolve::{run_evolve, EvolveOutput};
 use crate::config::{self, int_in_range, JobFile};
 use crate::error::{invalid, EtdeError};
-use crate::evolution::evolve;
 use crate::majorization::{majorize_density, MajorizationRow, MajorizeParams};
 use crate::par::Par;
 
@@ -53,7 +52,7 @@ pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<Ma
     let mut cdf_error = Vec::new();
     for lp in &out.loops {
         let refined = evo.refined();
-        let fine = evolve(&lp.problem, &refined)?;
+        let fine = &lp.refined;
         let pb = &lp.problem;
         let per_d: Vec<Result<(MajorizationRow, f64), EtdeError>> =
             Par::default().map_indexed(lp.result.densities.len(), |d| {

@@ -36,6 +36,16 @@ pub fn evolve_with_estimate(
     params: &EvolutionParams,
     par: Par,
 ) -> Result<(EvolutionResult, ErrorEstimate), EtdeError> {
+    evolve_with_refined(problem, params, par).map(|(base, _, est)| (base, est))
+}
+
+/// As [`evolve_with_estimate`], also returning the refined run (for callers
+/// that compare more than `p_event` and the variances, e.g. the CDFs).
+pub fn evolve_with_refined(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    par: Par,
+) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate), EtdeError> {
     let refined = params.refined();
     let (base, fine) = par.join(|| evolve(problem, params), || evolve(problem, &refined));
     let (base, fine) = (base?, fine?);
@@ -52,5 +62,5 @@ pub fn evolve_with_estimate(
         .zip(&fine.variance_predicted)
         .map(|(a, b)| ((a - b) / b).abs())
         .collect();
-    Ok((base, ErrorEstimate { p_event, variance_relative }))
+    Ok((base, fine, ErrorEstimate { p_event, variance_relative }))
 }

@@ -7,7 +7,7 @@ mod solve;
 mod step;
 mod threshold;
 
-pub use estimate::{evolve_with_estimate, ErrorEstimate};
+pub use estimate::{evolve_with_estimate, evolve_with_refined, ErrorEstimate};
 pub use params::EvolutionParams;
 pub use solve::{evolve, EvolutionProblem, EvolutionResult};
 pub use step::{Density1, StepReport, StepSpec, Stepper};

@@ -13,15 +13,6 @@ pub struct Stream {
 }
 
 impl Stream {
-    /// The stream of replication `index` for `seed` (`index` jumps of 2^128).
-    pub fn new(seed: u64, index: usize) -> Self {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-        for _ in 0..index {
-            rng.jump();
-        }
-        Self { rng }
-    }
-
     /// The streams of replications `0..count` (one pass of `count − 1` jumps).
     pub fn sequence(seed: u64, count: usize) -> Vec<Self> {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
