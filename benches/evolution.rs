@@ -26,6 +26,7 @@ fn step_vs_fft_pair(c: &mut Criterion) {
             delta: 1.0,
             delivery: 0.4,
             min_half_width: params.domain_sigmas * res.variance_bound[2].sqrt(),
+            window: None,
         };
         let mut stepper = Stepper::new(params, 1.0).expect("stepper");
         let (next, report) = stepper.step(&prev, &spec).expect("step");

@@ -4,7 +4,9 @@
 //! network maps all `τ` to all `s`.
 
 use crate::error::EtdeError;
-use crate::evolution::{evolve, EvolutionParams, EvolutionProblem};
+use crate::evolution::{
+    evolve_auto, evolve_keeping, DensitySelection, EvolutionParams, EvolutionProblem, HorizonMonitor,
+};
 use crate::fixed_point::{self, FixedPointParams, FixedPointReport};
 use crate::markov::idle_distribution;
 use crate::network::{Csma, NetworkState};
@@ -29,6 +31,10 @@ pub struct LoopType {
     pub trigger: Trigger,
     /// Identical loops of this type.
     pub count: usize,
+    /// `delays = "auto"`: the trigger's list is the start of a sequence
+    /// whose last value repeats, and the horizon follows
+    /// `numerics.horizon_tol`.
+    pub auto: bool,
 }
 
 /// The network's steady state with the loops.
@@ -42,30 +48,66 @@ pub struct JointSolution {
     pub network: NetworkState,
     /// How the fixed point ended.
     pub report: FixedPointReport,
+    /// Per loop type: estimated change of `s_j` from the horizon (each
+    /// loop's `τ` moved by its horizon error through the network model).
+    pub delivery_horizon_error: Vec<f64>,
+    /// Per loop type: the horizon error of `τ_j`.
+    pub event_rate_horizon_error: Vec<f64>,
 }
 
 /// `τ = π(I,0)/s` for a loop at delivery `s` (flow balance:
 /// `π(I,0) = s Σ_d p_γ,d π(I,d−1) = s τ`).
 pub fn event_rate(lt: &LoopType, s: f64, params: &EvolutionParams) -> Result<f64, EtdeError> {
+    event_rate_with_horizon(lt, s, params).map(|(t, _)| t)
+}
+
+/// As [`event_rate`], with the horizon error of `τ` (from the error of
+/// `π(I,0)`, `δτ = δπ(I,0)/s`).
+pub fn event_rate_with_horizon(
+    lt: &LoopType,
+    s: f64,
+    params: &EvolutionParams,
+) -> Result<(f64, f64), EtdeError> {
     // Constant policy: π(I,d) = p s (1 − p s)^d, so τ = Σ_d p π(I,d−1) = p
     // whatever s (the closed form; tests cross-check it with the general path).
     if let Trigger::Targets(t) = &lt.trigger {
         if let Some(&p) = t.first() {
             if t.iter().all(|&v| v.to_bits() == p.to_bits()) {
-                return Ok(p);
+                return Ok((p, crate::tolerances::ROUNDING_FLOOR * p));
             }
         }
     }
-    let p_event = match &lt.trigger {
-        Trigger::Targets(t) => t.clone(),
-        Trigger::Thresholds(th) => {
+    let (p_event, variance) = match (&lt.trigger, lt.auto) {
+        (Trigger::Targets(t), false) => (t.clone(), vec![1.0; t.len() + 1]),
+        (Trigger::Targets(t), true) => {
+            // The targets alone fix π(I,d): take them until the horizon settles.
+            let mut mon = HorizonMonitor::new(s, 1.0, None);
+            let mut used = Vec::new();
+            for (d, &p) in t.iter().enumerate() {
+                mon.push(p, 1.0);
+                used.push(p);
+                if d + 1 >= crate::evolution::MIN_AUTO_DELAYS && mon.settled(params.horizon_tol) {
+                    break;
+                }
+            }
+            let n = used.len();
+            (used, vec![1.0; n + 1])
+        }
+        (Trigger::Thresholds(th), auto) => {
             let pb =
                 EvolutionProblem { a: lt.a, noise_var: lt.noise_var, thresholds: th.clone(), delivery: s };
-            evolve(&pb, params)?.p_event
+            let r = if auto {
+                evolve_auto(&pb, params, &DensitySelection::None)?.0
+            } else {
+                evolve_keeping(&pb, params, &DensitySelection::None)?
+            };
+            (r.p_event, r.variance_predicted)
         }
     };
     let idle = idle_distribution(&p_event, s);
-    Ok(idle.pi_idle[0] / s)
+    let h = HorizonMonitor::replay(s, &p_event, &variance, None).estimate();
+    let err = if h.reliability.error.is_finite() { h.reliability.error } else { idle.tail_mass };
+    Ok((idle.pi_idle[0] / s, err / s))
 }
 
 fn expand(types: &[LoopType], per_type: &[f64]) -> Vec<f64> {
@@ -97,11 +139,34 @@ pub fn solve(
         Ok(first_node.iter().map(|&i| st.delivery[i]).collect())
     };
     let (delivery, report) = fixed_point::solve(vec![1.0; types.len()], fp, map)?;
-    let event_rate = types
+    let rates = types
         .iter()
         .zip(&delivery)
-        .map(|(t, &sj)| event_rate(t, sj.max(1e-300), evo))
+        .map(|(t, &sj)| event_rate_with_horizon(t, sj.max(1e-300), evo))
         .collect::<Result<Vec<_>, _>>()?;
+    let event_rate: Vec<f64> = rates.iter().map(|r| r.0).collect();
+    let event_rate_horizon_error: Vec<f64> = rates.iter().map(|r| r.1).collect();
     let network = csma.state(&expand(types, &event_rate));
-    Ok(JointSolution { delivery, event_rate, network, report })
+    // The horizon's effect on s: move every τ by its horizon error, both ways.
+    let mut delivery_horizon_error = vec![0.0f64; types.len()];
+    for sign in [1.0, -1.0] {
+        let moved: Vec<f64> = event_rate
+            .iter()
+            .zip(&event_rate_horizon_error)
+            .map(|(t, e)| (t + sign * e).clamp(0.0, 1.0))
+            .collect();
+        let st = csma.state(&expand(types, &moved));
+        for (k, &i) in first_node.iter().enumerate() {
+            let change = (st.delivery[i] - network.delivery[i]).abs();
+            delivery_horizon_error[k] = delivery_horizon_error[k].max(change);
+        }
+    }
+    Ok(JointSolution {
+        delivery,
+        event_rate,
+        network,
+        report,
+        delivery_horizon_error,
+        event_rate_horizon_error,
+    })
 }

@@ -42,6 +42,7 @@ pub mod network;
 pub mod par;
 pub mod plot;
 pub mod policy;
+pub mod reduce;
 pub mod region;
 pub mod simulate;
 pub mod stability;

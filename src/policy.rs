@@ -26,6 +26,17 @@ pub enum Policy {
 }
 
 impl Policy {
+    /// `lim_{d→∞} p_γ,d`: the constant, `p_γ,1 + η/(1 − η)` (additive),
+    /// `0` (exponential), the table's last value.
+    pub fn limit(&self) -> f64 {
+        match self {
+            Policy::Constant(p) => *p,
+            Policy::Additive { first, eta } => first + eta / (1.0 - eta),
+            Policy::Exponential { .. } => 0.0,
+            Policy::Table(t) => t.last().copied().unwrap_or(0.0),
+        }
+    }
+
     /// Targets `p_γ,d`, `d = 1..=D`; each must lie in `(0, 1)`. `key`
     /// names the policy table in errors.
     pub fn targets(&self, d_max: usize, key: &str) -> Result<Vec<f64>, EtdeError> {

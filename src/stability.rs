@@ -5,6 +5,7 @@
 //! ratio `r = 1 − p_γ,D s` (exact when `p_γ,d = p_γ,D` beyond `D`); every
 //! infinite sum below is split into the computed part `d ≤ D` and that tail.
 
+use crate::evolution::HorizonEstimate;
 use crate::markov::IdleDistribution;
 
 /// The overall verdict.
@@ -50,6 +51,9 @@ pub struct StabilityInput<'a> {
     pub constant_policy: Option<f64>,
     /// The network's busy probability, when there is one.
     pub busy: Option<f64>,
+    /// The horizon estimate, whose asymptotic `lim p_γ,d` gives Theorem 1's
+    /// limit ratio `1 − p_∞ s` (without it: the last ratio).
+    pub limit: Option<&'a HorizonEstimate>,
 }
 
 /// An infinite sum: the part up to `D` and a tail.
@@ -74,12 +78,18 @@ impl SeriesSum {
 pub struct StabilityReport {
     /// `π(I,d+1)/π(I,d) = 1 − p_γ,d+1 s`, `d = 0..D−1`.
     pub ratios: Vec<f64>,
-    /// Estimate of `limsup` of the ratios: the last one (`d = D−1`), which the
-    /// geometric tail continues.
+    /// Estimate of `lim` of the ratios, `1 − p_∞ s` with `p_∞` the
+    /// asymptotic event probability (policy limit, or extrapolated from the
+    /// computed `p_γ,d`); the last ratio when no horizon estimate is given.
     pub ratio_limit: f64,
+    /// Uncertainty of `ratio_limit` (`s` times that of `p_∞`).
+    pub ratio_limit_error: f64,
+    /// Where `ratio_limit` comes from, in words.
+    pub ratio_limit_source: String,
     /// Theorem 1's bound `1/(1 + ρ²)`.
     pub theorem1_bound: f64,
-    /// Theorem 1 with the limit estimate: `ratio_limit < 1/(1+ρ²)`.
+    /// Theorem 1 with the limit estimate: `ratio_limit + ratio_limit_error
+    /// < 1/(1+ρ²)` (the uncertainty counts against it).
     pub theorem1_holds: bool,
     /// Whether every computed ratio is below the bound (the Remark's premise).
     pub theorem1_holds_for_all_d: bool,
@@ -127,9 +137,16 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     let s = inp.delivery;
     let rho2 = inp.rho * inp.rho;
     let ratios: Vec<f64> = inp.p_event.iter().map(|p| 1.0 - p * s).collect();
-    let ratio_limit = *ratios.last().unwrap_or(&1.0);
+    let (ratio_limit, ratio_limit_error, ratio_limit_source) = match inp.limit {
+        Some(h) => (
+            1.0 - h.p_event_limit.value * s,
+            h.p_event_limit.error * s,
+            format!("1 - p_inf s with p_inf = {:.9} from {}", h.p_event_limit.value, h.limit_source.text()),
+        ),
+        None => (*ratios.last().unwrap_or(&1.0), 0.0, "the last ratio".to_string()),
+    };
     let theorem1_bound = 1.0 / (1.0 + rho2);
-    let theorem1_holds = ratio_limit < theorem1_bound;
+    let theorem1_holds = ratio_limit + ratio_limit_error.min(1.0) < theorem1_bound;
     let theorem1_holds_for_all_d = ratios.iter().all(|&r| r < theorem1_bound);
     let theorem2 = inp.constant_policy.map(|p| {
         let lhs = (1.0 - p * s) * rho2;
@@ -139,9 +156,16 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     let d_max = pi.len() - 1;
     let partial_pred: f64 = pi.iter().zip(inp.variance_predicted).map(|(p, v)| p * v).sum();
     let partial_bound: f64 = pi.iter().zip(inp.variance_bound).map(|(p, v)| p * v).sum();
-    let r = inp.idle.tail_ratio;
-    let bound_tail =
-        bound_tail_factor(r, rho2, inp.variance_bound[d_max], inp.noise_trace).map(|f| pi[d_max] * f);
+    // The tail's ratios tend to the limit: the bound's tail converges only if
+    // the limit ratio does; the tail is bracketed with the larger of the last
+    // and the limit ratio.
+    let r_lim = if inp.limit.is_some() { ratio_limit } else { inp.idle.tail_ratio };
+    let r = inp.idle.tail_ratio.max(r_lim);
+    let bound_tail = if r_lim * rho2 < 1.0 {
+        bound_tail_factor(r, rho2, inp.variance_bound[d_max], inp.noise_trace).map(|f| pi[d_max] * f)
+    } else {
+        None
+    };
     let variance_bound = SeriesSum { partial: partial_bound, tail: bound_tail.map(|t| (t, t)) };
     let variance_predicted = SeriesSum {
         partial: partial_pred,
@@ -188,6 +212,8 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     StabilityReport {
         ratios,
         ratio_limit,
+        ratio_limit_error,
+        ratio_limit_source,
         theorem1_bound,
         theorem1_holds,
         theorem1_holds_for_all_d,

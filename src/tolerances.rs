@@ -33,3 +33,39 @@ pub const MAX_POINTS: usize = 1 << 22;
 /// Accuracy the default settings are designed for (and tested at) on
 /// `p_event` and on the relative variance.
 pub const TARGET_ACCURACY: f64 = 1e-10;
+
+/// Default points of the resolved window for long horizons with `|A| > 1`
+/// (`evolution/window.rs`): grids stop growing there.
+pub const WINDOW_POINTS: usize = 8192;
+
+/// Default `numerics.horizon_tol`: `delays = "auto"` stops when the
+/// horizon's estimated effect on `π(I,0)`, `s` and the expected variance
+/// (relative) is below this.
+pub const HORIZON_TOL: f64 = 1e-12;
+
+/// Default longest horizon `delays = "auto"` tries.
+pub const MAX_DELAYS: usize = 10_000;
+
+/// Largest `delays` / `numerics.max_delays` accepted.
+pub const MAX_DELAYS_LIMIT: usize = 100_000;
+
+/// Relative rounding floor of every computed estimate: an estimate is never
+/// below this times the value (two runs that agree bit for bit still carry
+/// their rounding error).
+pub const ROUNDING_FLOOR: f64 = 4.0 * f64::EPSILON;
+
+/// Default `numerics.max_memory`: half the machine's memory (from
+/// `/proc/meminfo`), or 4 GiB where that cannot be read.
+pub fn default_max_memory() -> u64 {
+    static CACHE: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *CACHE.get_or_init(|| {
+        std::fs::read_to_string("/proc/meminfo")
+            .ok()
+            .and_then(|t| {
+                t.lines().find(|l| l.starts_with("MemTotal:")).and_then(|l| {
+                    l.split_whitespace().nth(1).and_then(|kb| kb.parse::<u64>().ok()).map(|kb| kb * 512)
+                })
+            })
+            .unwrap_or(4 << 30)
+    })
+}

@@ -41,7 +41,7 @@ fn majorization_holds_on_the_papers_example_with_valid_cdfs() {
 fn gaussian_density(var: f64) -> Density1 {
     let grid = Grid1::with_half_width(512, 12.0 * var.sqrt()).unwrap();
     let values = grid.points().iter().map(|&x| normal::pdf(x, var)).collect();
-    Density1 { grid, values, mean: 0.0, second_moment: var }
+    Density1::new(grid, values, 0.0, var, normal::band_limit(var, 1e-18))
 }
 
 #[test]
@@ -67,7 +67,7 @@ fn a_bimodal_density_is_rearranged_and_compared() {
         .iter()
         .map(|&x| 0.5 * normal::pdf(x - 2.0, 0.25) + 0.5 * normal::pdf(x + 2.0, 0.25))
         .collect();
-    let den = Density1 { grid, values, mean: 0.0, second_moment: 4.25 };
+    let den = Density1::new(grid, values, 0.0, 4.25, normal::band_limit(0.25, 1e-18));
     let r = majorize_density(&den, 4.25, 0.25, 1e-18, &MajorizeParams::default(), 1e-3).unwrap();
     assert!(r.rearranged_numerically);
     // The top level set of measure 2r takes r around each peak (height
@@ -98,6 +98,7 @@ fn stability_for(p: f64, s: f64, rho: f64) -> etde::stability::StabilityReport {
         idle: &idle,
         constant_policy: Some(p),
         busy: Some(0.3),
+        limit: None,
     })
 }
 

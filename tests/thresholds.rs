@@ -36,6 +36,7 @@ fn default_design_hits_targets_and_the_papers_reliability() {
         noise_var: 1.0,
         trigger: etde::joint::Trigger::Targets(vec![0.8; 12]),
         count: 5,
+        auto: false,
     };
     let closed = etde::joint::event_rate(&constant, s, &EvolutionParams::default()).unwrap();
     assert!((general - closed).abs() < 1e-13 && (closed - 0.8).abs() < 1e-15, "{general} vs {closed}");

@@ -5,8 +5,12 @@
 //! 2.7e-11 at `1/√2` (0.3173105078901144 against 0.3173105078629141), too
 //! coarse for the 1e-10 targets.
 
-use libm::erfc;
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
+
+/// The complementary error function (libm, about one ulp).
+pub fn erfc(x: f64) -> f64 {
+    libm::erfc(x)
+}
 
 /// Density of `N(0, var)` at `x`.
 pub fn pdf(x: f64, var: f64) -> f64 {

@@ -2,7 +2,10 @@
 
 use crate::config::{self, DeliverySource, EvolveJob, NetworkChoice};
 use crate::error::EtdeError;
-use crate::evolution::{evolve_with_refined, ErrorEstimate, EvolutionProblem, EvolutionResult};
+use crate::evolution::{
+    evolve_auto, evolve_keeping, evolve_with_refined_keeping, DensitySelection, ErrorEstimate,
+    EvolutionParams, EvolutionProblem, EvolutionResult, HorizonEstimate, HorizonMonitor,
+};
 use crate::fixed_point::{FixedPointParams, StopReason};
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
@@ -24,6 +27,51 @@ pub struct LoopEvolution {
     pub idle: IdleDistribution,
     /// Stability conditions and the expected variance.
     pub stability: StabilityReport,
+    /// The horizon: whether it was chosen (`delays = "auto"`), and the
+    /// horizon error estimates at `D`.
+    pub horizon: HorizonEstimate,
+    /// Whether `delays = "auto"` chose `D`.
+    pub auto: bool,
+    /// Error estimate of `π(I,0)`: base vs refined run, plus the horizon
+    /// error, plus the rounding floor.
+    pub reliability_error: f64,
+}
+
+/// One loop's evolution at its horizon: the base run, the refined run of
+/// the same `D`, their difference, and the horizon estimate. With
+/// `auto` the horizon is chosen first (`problem.thresholds` then grow to
+/// the chosen `D`).
+pub(crate) fn evolve_loop(
+    problem: &mut EvolutionProblem,
+    params: &EvolutionParams,
+    auto: bool,
+    keep: &DensitySelection,
+) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate, HorizonEstimate), EtdeError> {
+    if auto {
+        let (base, horizon) = evolve_auto(problem, params, keep)?;
+        problem.thresholds = base.thresholds.clone();
+        let fine = evolve_keeping(problem, &params.refined(), keep)?;
+        let est = ErrorEstimate::between(&base, &fine);
+        Ok((base, fine, est, horizon))
+    } else {
+        let (base, fine, est) = evolve_with_refined_keeping(problem, params, Par::default(), keep)?;
+        let horizon = HorizonMonitor::replay(problem.delivery, &base.p_event, &base.variance_predicted, None)
+            .estimate();
+        Ok((base, fine, est, horizon))
+    }
+}
+
+/// `π(I,0)`'s error estimate: the grid part (`|base − refined|`), the
+/// horizon part (the tail mass when the horizon estimate has not settled),
+/// and the rounding floor.
+pub(crate) fn reliability_error(
+    base: &IdleDistribution,
+    fine: &IdleDistribution,
+    h: &HorizonEstimate,
+) -> f64 {
+    let grid = (base.pi_idle[0] - fine.pi_idle[0]).abs();
+    let horizon = if h.reliability.error.is_finite() { h.reliability.error } else { base.tail_mass };
+    grid + horizon + crate::tolerances::ROUNDING_FLOOR * base.pi_idle[0]
 }
 
 /// Everything `etde evolve` produces.
@@ -57,7 +105,10 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
                     noise_var: p.noise_var,
                     trigger: Trigger::Thresholds(p.thresholds.clone()),
                     count: if job.heterogeneous { 1 } else { *nodes },
+                    auto: false,
                 })
+                .zip(&job.auto)
+                .map(|(t, &auto)| LoopType { auto, ..t })
                 .collect();
             let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
             check_network(&sol)?;
@@ -68,9 +119,13 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
         }
     };
     let mut loops = Vec::with_capacity(problems.len());
-    for (k, problem) in problems.into_iter().enumerate() {
-        let (result, refined, estimate) = evolve_with_refined(&problem, &job.params, Par::default())?;
+    for (k, mut problem) in problems.into_iter().enumerate() {
+        let auto = job.auto[k];
+        let (result, refined, estimate, horizon) =
+            evolve_loop(&mut problem, &job.params, auto, &job.densities)?;
         let idle = idle_distribution(&result.p_event, problem.delivery);
+        let fine_idle = idle_distribution(&refined.p_event, problem.delivery);
+        let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
         let busy = loop_busy(&job, joint.as_ref(), k);
         let stability = stability::report(&StabilityInput {
             rho: problem.a.abs(),
@@ -82,8 +137,19 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
             idle: &idle,
             constant_policy: None,
             busy,
+            limit: Some(&horizon),
         });
-        loops.push(LoopEvolution { problem, result, estimate, refined, idle, stability });
+        loops.push(LoopEvolution {
+            problem,
+            result,
+            estimate,
+            refined,
+            idle,
+            stability,
+            horizon,
+            auto,
+            reliability_error,
+        });
     }
     Ok(EvolveOutput { job, loops, joint })
 }

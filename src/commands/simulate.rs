@@ -116,6 +116,7 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
                     .zip(&job.loops)
                     .zip(thresholds)
                     .map(|(((a, q), l), th)| LoopType {
+                        auto: false,
                         a: *a,
                         noise_var: *q,
                         trigger: Trigger::Thresholds(th.clone()),

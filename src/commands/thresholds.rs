@@ -1,10 +1,13 @@
 //! `etde thresholds`: solve the network for the policy's targets, then
 //! root-find each loop's thresholds `Δ_d`.
 
+use super::evolve::reliability_error;
 use super::evolve::{check_network, loop_busy};
 use crate::config::{self, NetworkChoice, ThresholdsJob};
 use crate::error::EtdeError;
-use crate::evolution::{synthesize, EvolutionResult};
+use crate::evolution::{
+    synthesize_auto, synthesize_keeping, EvolutionResult, HorizonEstimate, HorizonMonitor,
+};
 use crate::fixed_point::FixedPointParams;
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
@@ -25,6 +28,12 @@ pub struct LoopThresholds {
     pub delivery: f64,
     /// Stability conditions and the expected variance.
     pub stability: StabilityReport,
+    /// The horizon estimate at `D`.
+    pub horizon: HorizonEstimate,
+    /// Error estimate of `π(I,0)` (grid, horizon, rounding).
+    pub reliability_error: f64,
+    /// The targets `p_γ,d`, `d = 1..=D`.
+    pub targets: Vec<f64>,
 }
 
 /// Everything `etde thresholds` produces.
@@ -56,6 +65,7 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
                     noise_var: l.noise_var,
                     trigger: Trigger::Targets(l.targets.clone()),
                     count: if job.heterogeneous { 1 } else { *nodes },
+                    auto: job.auto,
                 })
                 .collect();
             let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
@@ -66,14 +76,34 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
     let refined = job.params.refined();
     let mut loops = Vec::with_capacity(job.loops.len());
     for (k, (l, &s)) in job.loops.iter().zip(&deliveries).enumerate() {
-        let (base, fine) = Par::default().join(
-            || synthesize(l.a, l.noise_var, &l.targets, s, &job.params),
-            || synthesize(l.a, l.noise_var, &l.targets, s, &refined),
-        );
-        let (result, fine) = (base?, fine?);
-        let delta_error =
-            result.thresholds.iter().zip(&fine.thresholds).map(|(a, b)| (a - b).abs()).collect();
+        let keep = &job.densities;
+        let limit = l.policy.limit();
+        let (result, fine, horizon) = if job.auto {
+            let (base, h) = synthesize_auto(l.a, l.noise_var, &l.targets, s, &job.params, keep, limit)?;
+            let d = base.delays();
+            let fine = synthesize_keeping(l.a, l.noise_var, &l.targets[..d], s, &refined, keep)?;
+            (base, fine, h)
+        } else {
+            let (base, fine) = Par::default().join(
+                || synthesize_keeping(l.a, l.noise_var, &l.targets, s, &job.params, keep),
+                || synthesize_keeping(l.a, l.noise_var, &l.targets, s, &refined, keep),
+            );
+            let base = base?;
+            let h =
+                HorizonMonitor::replay(s, &base.p_event, &base.variance_predicted, Some(limit)).estimate();
+            (base, fine?, h)
+        };
+        let targets = l.targets[..result.delays()].to_vec();
+        let delta_error = result
+            .thresholds
+            .iter()
+            .zip(&fine.thresholds)
+            .enumerate()
+            .map(|(i, (a, b))| (a - b).abs() + crate::tolerances::ROUNDING_FLOOR * (1 + i) as f64 * a.abs())
+            .collect();
         let idle = idle_distribution(&result.p_event, s);
+        let fine_idle = idle_distribution(&fine.p_event, s);
+        let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
         let stability = stability::report(&StabilityInput {
             rho: l.a.abs(),
             noise_trace: l.noise_var,
@@ -87,8 +117,18 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
                 _ => None,
             },
             busy: loop_busy(&job, joint.as_ref(), k),
+            limit: Some(&horizon),
         });
-        loops.push(LoopThresholds { result, delta_error, idle, delivery: s, stability });
+        loops.push(LoopThresholds {
+            result,
+            delta_error,
+            idle,
+            delivery: s,
+            stability,
+            horizon,
+            reliability_error,
+            targets,
+        });
     }
     Ok(ThresholdsOutput { job, loops, joint })
 }

@@ -1,9 +1,13 @@
 //! Validation of a job for `etde evolve`.
 
-use super::job::{JobFile, ScalarOrMatrix, SystemSpec, ThresholdSpec};
+use super::job::{DelaysSpec, DensitiesSpec, JobFile, ScalarOrMatrix, SystemSpec, ThresholdSpec};
 use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
-use crate::evolution::{EvolutionParams, EvolutionProblem};
+use crate::evolution::{DensitySelection, EvolutionParams, EvolutionProblem};
+use crate::tolerances as tol;
+
+/// Densities written when `[output] densities` is not given: `d = 0..=64`.
+pub const DEFAULT_DENSITIES_UP_TO: usize = 64;
 
 /// A validated `evolve` job.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,6 +22,55 @@ pub struct EvolveJob {
     pub network: NetworkChoice,
     /// Numerics.
     pub params: EvolutionParams,
+    /// Per loop: whether `delays = "auto"` (then `loops[k].thresholds` are
+    /// the given values, the last one repeating, and the horizon is chosen
+    /// by `numerics.horizon_tol`).
+    pub auto: Vec<bool>,
+    /// Which densities are kept and written (`[output] densities`).
+    pub densities: DensitySelection,
+}
+
+/// A validated `delays` key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delays {
+    /// A fixed horizon `D`.
+    Count(usize),
+    /// `"auto"`.
+    Auto,
+}
+
+/// Validate a `delays` key.
+pub(crate) fn delays_of(spec: &DelaysSpec, key: &str) -> Result<Delays, EtdeError> {
+    match spec {
+        DelaysSpec::Count(d) => int_in(key, *d, 1, tol::MAX_DELAYS_LIMIT as i64).map(Delays::Count),
+        DelaysSpec::Word(w) if w == "auto" => Ok(Delays::Auto),
+        DelaysSpec::Word(w) => Err(invalid(key, format!("{w:?}"), "an integer in 1..=100000, or \"auto\"")),
+    }
+}
+
+/// `[output] densities`.
+pub(crate) fn densities_of(job: &JobFile) -> Result<DensitySelection, EtdeError> {
+    let key = "output.densities";
+    match job.output.as_ref().and_then(|o| o.densities.as_ref()) {
+        None => Ok(DensitySelection::UpTo(DEFAULT_DENSITIES_UP_TO)),
+        Some(DensitiesSpec::Word(w)) if w == "all" => Ok(DensitySelection::All),
+        Some(DensitiesSpec::Word(w)) if w == "none" => Ok(DensitySelection::None),
+        Some(DensitiesSpec::Word(w)) => {
+            Err(invalid(key, format!("{w:?}"), "\"all\", \"none\", or a list of delays [d, …]"))
+        }
+        Some(DensitiesSpec::List(l)) => {
+            if l.len() > tol::MAX_DELAYS_LIMIT {
+                return Err(invalid(key, format!("{} entries", l.len()), "at most 100000 delays"));
+            }
+            let mut v = Vec::with_capacity(l.len());
+            for (i, &d) in l.iter().enumerate() {
+                v.push(int_in(&format!("{key}[{i}]"), d, 0, tol::MAX_DELAYS_LIMIT as i64)?);
+            }
+            v.sort_unstable();
+            v.dedup();
+            Ok(DensitySelection::List(v))
+        }
+    }
 }
 
 /// Loop tables with their key prefixes, and whether they came from `[[systems]]`.
@@ -58,6 +111,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
         NetworkChoice::Csma { .. } => 1.0,
     };
     let mut loops = Vec::with_capacity(specs.len());
+    let mut auto = Vec::with_capacity(specs.len());
     for (spec, table) in &specs {
         if spec.policy.is_some() {
             return Err(invalid(
@@ -67,7 +121,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
             ));
         }
         let (a, noise_var) = scalar_plant(spec, table)?;
-        let thresholds = match (&spec.thresholds, &job.thresholds) {
+        let (thresholds, is_auto) = match (&spec.thresholds, &job.thresholds) {
             (Some(t), _) => thresholds(t, &format!("{table}.thresholds"))?,
             (None, Some(t)) => thresholds(t, "thresholds")?,
             (None, None) => {
@@ -80,9 +134,11 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
         let problem = EvolutionProblem { a, noise_var, thresholds, delivery };
         problem.validate()?;
         loops.push(problem);
+        auto.push(is_auto);
     }
     let params = numerics(job)?;
-    Ok(EvolveJob { loops, heterogeneous, network, params })
+    let densities = densities_of(job)?;
+    Ok(EvolveJob { loops, heterogeneous, network, params, auto, densities })
 }
 
 fn scalar_of(v: &ScalarOrMatrix, key: &str) -> Result<(f64, usize), EtdeError> {
@@ -141,7 +197,9 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
     Ok((a, q))
 }
 
-pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<Vec<f64>, EtdeError> {
+/// The thresholds `Δ_1..Δ_D` of a `[thresholds]` table, and whether
+/// `delays = "auto"` (then only the given values, the last repeating).
+pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<(Vec<f64>, bool), EtdeError> {
     let values = spec.values.as_ref().ok_or_else(|| EtdeError::Missing {
         key: format!("{key}.values"),
         why: "give the thresholds Δ_1, Δ_2, … (the last value repeats up to delays)".into(),
@@ -149,15 +207,22 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<Vec<f64>, Et
     if values.is_empty() {
         return Err(invalid(&format!("{key}.values"), "[]", "a non-empty list of numbers > 0"));
     }
+    if values.len() > tol::MAX_DELAYS_LIMIT {
+        return Err(invalid(
+            &format!("{key}.values"),
+            format!("{} values", values.len()),
+            "at most 100000 values (the longest horizon)",
+        ));
+    }
     for (i, &t) in values.iter().enumerate() {
         if !(t.is_finite() && t > 0.0) {
             return Err(invalid(&format!("{key}.values[{i}]"), t, "a finite number > 0"));
         }
     }
-    let d = match spec.delays {
+    let d = match spec.delays.as_ref().map(|d| delays_of(d, &format!("{key}.delays"))).transpose()? {
         None => values.len(),
-        Some(d) if (1..=100_000).contains(&d) => d as usize,
-        Some(d) => return Err(invalid(&format!("{key}.delays"), d, "an integer in 1..=100000")),
+        Some(Delays::Count(d)) => d,
+        Some(Delays::Auto) => return Ok((values.clone(), true)),
     };
     if values.len() > d {
         return Err(invalid(
@@ -169,7 +234,7 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<Vec<f64>, Et
     let last = values[values.len() - 1];
     let mut out = values.clone();
     out.resize(d, last);
-    Ok(out)
+    Ok((out, false))
 }
 
 /// An integer key in `lo..=hi`, as `usize`.
@@ -208,6 +273,21 @@ pub(crate) fn numerics(job: &JobFile) -> Result<EvolutionParams, EtdeError> {
         }
         if let Some(v) = n.max_points {
             p.max_points = int_in("numerics.max_points", v, 8, 1 << 27)?;
+        }
+        if let Some(v) = n.window_points {
+            p.window_points = int_in("numerics.window_points", v, 64, 1 << 22)?;
+        }
+        if let Some(v) = n.horizon_tol {
+            p.horizon_tol = v;
+        }
+        if let Some(v) = n.max_delays {
+            p.max_delays = int_in("numerics.max_delays", v, 1, tol::MAX_DELAYS_LIMIT as i64)?;
+        }
+        if let Some(v) = n.max_memory {
+            if !(v.is_finite() && v >= (1u64 << 20) as f64 && v <= 2f64.powi(60)) {
+                return Err(invalid("numerics.max_memory", v, "a number of bytes in [2^20, 2^60]"));
+            }
+            p.max_memory = v as u64;
         }
     }
     p.validate()?;

@@ -23,6 +23,34 @@ pub enum ScalarOrList {
     List(Vec<f64>),
 }
 
+/// `delays`: a number of delays, or `"auto"`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum DelaysSpec {
+    /// `D`.
+    Count(i64),
+    /// `"auto"` (anything else is an error naming the key).
+    Word(String),
+}
+
+/// `[output] densities`: `"all"`, `"none"`, or a list of delays.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum DensitiesSpec {
+    /// `"all"` or `"none"`.
+    Word(String),
+    /// Delays `d` whose densities are written.
+    List(Vec<i64>),
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Which densities `φ_d` are written (default: all up to d = 64).
+    pub densities: Option<DensitiesSpec>,
+}
+
 /// The whole job file.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -45,6 +73,8 @@ pub struct JobFile {
     pub majorize: Option<MajorizeSpec>,
     /// `region` settings.
     pub region: Option<RegionSpec>,
+    /// What is written.
+    pub output: Option<OutputSpec>,
 }
 
 /// `[majorize]`.
@@ -130,8 +160,8 @@ pub struct PolicySpec {
     pub eta: Option<f64>,
     /// Exponential factor.
     pub mu: Option<f64>,
-    /// `D` for the policy.
-    pub delays: Option<i64>,
+    /// `D` for the policy, or `"auto"`.
+    pub delays: Option<DelaysSpec>,
 }
 
 /// `[thresholds]`.
@@ -140,8 +170,8 @@ pub struct PolicySpec {
 pub struct ThresholdSpec {
     /// `Δ_1..`; the last value repeats up to `delays`.
     pub values: Option<Vec<f64>>,
-    /// `D`.
-    pub delays: Option<i64>,
+    /// `D`, or `"auto"`.
+    pub delays: Option<DelaysSpec>,
 }
 
 /// `[simulate]`.
@@ -185,6 +215,14 @@ pub struct NumericsSpec {
     pub min_points: Option<i64>,
     /// Largest grid.
     pub max_points: Option<i64>,
+    /// Points of the long-horizon window.
+    pub window_points: Option<i64>,
+    /// `delays = "auto"`: tolerance on the horizon's effect.
+    pub horizon_tol: Option<f64>,
+    /// `delays = "auto"`: longest horizon.
+    pub max_delays: Option<i64>,
+    /// Memory that kept densities may take (bytes).
+    pub max_memory: Option<f64>,
 }
 
 /// Parse TOML text into a [`JobFile`]; errors keep the parser's line and key.

@@ -7,7 +7,7 @@ mod region;
 mod simulate;
 mod thresholds;
 
-pub use evolve::{evolve_job, int_in_range, EvolveJob};
+pub use evolve::{evolve_job, int_in_range, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO};
 pub use job::{parse, JobFile};
 pub use network::{DeliverySource, NetworkChoice};
 pub use region::region_job;

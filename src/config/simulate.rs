@@ -312,8 +312,10 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
         let given: Vec<Option<Vec<f64>>> = specs
             .iter()
             .map(|(s, t)| match (&s.thresholds, &job.thresholds) {
-                (Some(th), _) => threshold_list(th, &format!("{t}.thresholds")).map(Some),
-                (None, Some(th)) if th.values.is_some() => threshold_list(th, "thresholds").map(Some),
+                (Some(th), _) => threshold_list(th, &format!("{t}.thresholds")).map(|(v, _)| Some(v)),
+                (None, Some(th)) if th.values.is_some() => {
+                    threshold_list(th, "thresholds").map(|(v, _)| Some(v))
+                }
                 _ => Ok(None),
             })
             .collect::<Result<_, _>>()?;

@@ -1,10 +1,10 @@
 //! Validation of a job for `etde thresholds`.
 
-use super::evolve::{int_in, numerics, scalar_plant, system_tables};
+use super::evolve::{delays_of, densities_of, numerics, scalar_plant, system_tables, Delays};
 use super::job::{JobFile, PolicySpec, ScalarOrList};
 use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
-use crate::evolution::EvolutionParams;
+use crate::evolution::{DensitySelection, EvolutionParams};
 use crate::policy::Policy;
 
 /// One loop type of a `thresholds` job.
@@ -30,10 +30,14 @@ pub struct ThresholdsJob {
     pub heterogeneous: bool,
     /// The network.
     pub network: NetworkChoice,
-    /// `D`.
+    /// `D` (with `auto`: the longest horizon tried, `numerics.max_delays`).
     pub delays: usize,
+    /// Whether `delays = "auto"`.
+    pub auto: bool,
     /// Numerics.
     pub params: EvolutionParams,
+    /// Which densities are kept and written (`[output] densities`).
+    pub densities: DensitySelection,
 }
 
 fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
@@ -112,21 +116,45 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         ));
     }
     // D: thresholds.delays, policy.delays, a table's length, or 12.
-    let from_thr = job.thresholds.as_ref().and_then(|t| t.delays);
-    let from_pol = job.policy.as_ref().and_then(|p| p.delays);
-    let delays = match (from_thr, from_pol) {
+    let params = numerics(job)?;
+    let from_thr = job
+        .thresholds
+        .as_ref()
+        .and_then(|t| t.delays.as_ref())
+        .map(|d| delays_of(d, "thresholds.delays"))
+        .transpose()?;
+    let from_pol = job
+        .policy
+        .as_ref()
+        .and_then(|p| p.delays.as_ref())
+        .map(|d| delays_of(d, "policy.delays"))
+        .transpose()?;
+    let choice = match (from_thr, from_pol) {
         (Some(a), Some(b)) if a != b => {
             return Err(invalid(
                 "policy.delays",
-                b,
-                &format!("equal to thresholds.delays = {a}, or leave one out"),
+                match b {
+                    Delays::Count(d) => d.to_string(),
+                    Delays::Auto => "\"auto\"".into(),
+                },
+                &format!(
+                    "equal to thresholds.delays = {}, or leave one out",
+                    match a {
+                        Delays::Count(d) => d.to_string(),
+                        Delays::Auto => "\"auto\"".into(),
+                    }
+                ),
             ))
         }
-        (Some(d), _) | (None, Some(d)) => int_in("thresholds.delays", d, 1, 100_000)?,
+        (Some(d), _) | (None, Some(d)) => d,
         (None, None) => match job.policy.as_ref().map(|p| (&p.kind, &p.p_event)) {
-            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => l.len().max(1),
-            _ => 12,
+            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => Delays::Count(l.len().max(1)),
+            _ => Delays::Count(12),
         },
+    };
+    let (delays, auto) = match choice {
+        Delays::Count(d) => (d, false),
+        Delays::Auto => (params.max_delays, true),
     };
     let (specs, heterogeneous) = system_tables(job, "thresholds")?;
     let mut loops = Vec::new();
@@ -150,10 +178,27 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
             }
         };
         let policy = policy_of(pspec, &key)?;
-        let targets = policy.targets(delays, &key)?;
+        if auto && policy.limit() <= 0.0 {
+            return Err(invalid(
+                &format!("{key}.kind"),
+                format!("{:?} with delays = \"auto\"", pspec.kind),
+                "a policy whose event probabilities do not vanish: p_gamma,d -> 0 geometrically makes \
+                 them summable, so the idle chain has no steady state and no horizon is long enough; \
+                 give a fixed delays",
+            ));
+        }
+        let targets = match (&policy, auto) {
+            (Policy::Table(t), true) => {
+                let mut v = policy.targets(t.len().max(1), &key)?;
+                let last = *v.last().unwrap_or(&0.5);
+                v.resize(delays.max(v.len()), last);
+                v
+            }
+            _ => policy.targets(delays, &key)?,
+        };
         loops.push(ThresholdLoop { a, noise_var, policy, targets });
     }
     let network = network_choice(job.network.as_ref(), heterogeneous.then_some(loops.len()))?;
-    let params = numerics(job)?;
-    Ok(ThresholdsJob { loops, heterogeneous, network, delays, params })
+    let densities = densities_of(job)?;
+    Ok(ThresholdsJob { loops, heterogeneous, network, delays, auto, params, densities })
 }

@@ -1,9 +1,10 @@
 //! A-posteriori error estimate: the same evolution with refined settings.
 
 use super::params::EvolutionParams;
-use super::solve::{evolve, EvolutionProblem, EvolutionResult};
+use super::solve::{evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult};
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::tolerances::ROUNDING_FLOOR;
 
 /// Estimated errors of an [`EvolutionResult`].
 #[derive(Debug, Clone)]
@@ -16,14 +17,38 @@ pub struct ErrorEstimate {
 }
 
 impl ErrorEstimate {
+    /// The estimate from a base run and a refined run of the same horizon:
+    /// `|base − refined|`, plus the bound on what the grid does not hold
+    /// (`p_event`), plus a rounding floor that grows with `d`
+    /// ([`ROUNDING_FLOOR`]` · (1 + d)`, absolute for `p_event`, relative for
+    /// the variance), so that no computed value has a zero estimate.
+    pub fn between(base: &EvolutionResult, fine: &EvolutionResult) -> Self {
+        let p_event = base
+            .p_event
+            .iter()
+            .zip(&fine.p_event)
+            .zip(&base.mass_outside_bound[1..])
+            .enumerate()
+            .map(|(i, ((a, b), tail))| (a - b).abs() + tail + ROUNDING_FLOOR * (2 + i) as f64)
+            .collect();
+        let variance_relative = base
+            .variance_predicted
+            .iter()
+            .zip(&fine.variance_predicted)
+            .enumerate()
+            .map(|(d, (a, b))| ((a - b) / b).abs() + ROUNDING_FLOOR * (1 + d) as f64)
+            .collect();
+        Self { p_event, variance_relative }
+    }
+
     /// Largest `p_event` estimate.
     pub fn max_p_event(&self) -> f64 {
-        self.p_event.iter().copied().fold(0.0, f64::max)
+        crate::reduce::max_nan(self.p_event.iter().copied())
     }
 
     /// Largest relative variance estimate.
     pub fn max_variance_relative(&self) -> f64 {
-        self.variance_relative.iter().copied().fold(0.0, f64::max)
+        crate::reduce::max_nan(self.variance_relative.iter().copied())
     }
 }
 
@@ -46,21 +71,20 @@ pub fn evolve_with_refined(
     params: &EvolutionParams,
     par: Par,
 ) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate), EtdeError> {
+    evolve_with_refined_keeping(problem, params, par, &DensitySelection::All)
+}
+
+/// As [`evolve_with_refined`], keeping only the selected densities.
+pub fn evolve_with_refined_keeping(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    par: Par,
+    keep: &DensitySelection,
+) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate), EtdeError> {
     let refined = params.refined();
-    let (base, fine) = par.join(|| evolve(problem, params), || evolve(problem, &refined));
+    let (base, fine) =
+        par.join(|| evolve_keeping(problem, params, keep), || evolve_keeping(problem, &refined, keep));
     let (base, fine) = (base?, fine?);
-    let p_event = base
-        .p_event
-        .iter()
-        .zip(&fine.p_event)
-        .zip(&base.mass_outside_bound)
-        .map(|((a, b), tail)| (a - b).abs() + tail)
-        .collect();
-    let variance_relative = base
-        .variance_predicted
-        .iter()
-        .zip(&fine.variance_predicted)
-        .map(|(a, b)| ((a - b) / b).abs())
-        .collect();
-    Ok((base, fine, ErrorEstimate { p_event, variance_relative }))
+    let est = ErrorEstimate::between(&base, &fine);
+    Ok((base, fine, est))
 }

@@ -2,13 +2,19 @@
 //! plants). Design notes: `README.md` beside this file.
 
 mod estimate;
+mod horizon;
 mod params;
 mod solve;
 mod step;
 mod threshold;
+mod window;
 
-pub use estimate::{evolve_with_estimate, evolve_with_refined, ErrorEstimate};
+pub use estimate::{evolve_with_estimate, evolve_with_refined, evolve_with_refined_keeping, ErrorEstimate};
+pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;
-pub use solve::{evolve, EvolutionProblem, EvolutionResult};
+pub use solve::{
+    evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
+};
 pub use step::{Density1, StepReport, StepSpec, Stepper};
-pub use threshold::{central_mass, synthesize, upsample, ROOT_TOL};
+pub use threshold::{central_mass, synthesize, synthesize_auto, synthesize_keeping, upsample, ROOT_TOL};
+pub use window::Window;

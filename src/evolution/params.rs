@@ -21,6 +21,16 @@ pub struct EvolutionParams {
     pub min_points: usize,
     /// Largest grid.
     pub max_points: usize,
+    /// Points of the resolved window that long horizons with `|A| > 1`
+    /// are cut down to (the grid stops growing there).
+    pub window_points: usize,
+    /// `delays = "auto"`: the horizon's effect on `π(I,0)`, `s` and the
+    /// expected variance must be below this.
+    pub horizon_tol: f64,
+    /// `delays = "auto"`: the longest horizon tried.
+    pub max_delays: usize,
+    /// Memory that kept densities may take (bytes).
+    pub max_memory: u64,
 }
 
 impl Default for EvolutionParams {
@@ -33,23 +43,34 @@ impl Default for EvolutionParams {
             oversample: tol::OVERSAMPLE,
             min_points: tol::MIN_POINTS,
             max_points: tol::MAX_POINTS,
+            window_points: tol::WINDOW_POINTS,
+            horizon_tol: tol::HORIZON_TOL,
+            max_delays: tol::MAX_DELAYS,
+            max_memory: tol::default_max_memory(),
         }
     }
 }
 
 impl EvolutionParams {
     /// The settings of the reference run used for the a-posteriori error
-    /// estimate: more nodes per panel, shorter panels, wider domain and a
-    /// tighter spectral cut.
+    /// estimate: more nodes per panel (1.5×), shorter panels (0.75×), a
+    /// wider domain (+2σ) and a tighter spectral cut (10⁻⁴×), each clamped
+    /// to the range [`Self::validate`] accepts, so the refined settings of
+    /// valid settings are always valid (at a limit the refinement of that
+    /// setting is simply smaller, down to none).
     pub fn refined(&self) -> Self {
         Self {
-            panel_nodes: self.panel_nodes + self.panel_nodes / 2,
-            panel_phase: self.panel_phase * 0.75,
-            domain_sigmas: self.domain_sigmas + 2.0,
+            panel_nodes: (self.panel_nodes + self.panel_nodes / 2).min(64),
+            panel_phase: (self.panel_phase * 0.75).max(self.panel_phase.min(0.1000001)),
+            domain_sigmas: (self.domain_sigmas + 2.0).min(40.0),
             band_eps: (self.band_eps * 1e-4).max(1e-300),
             oversample: self.oversample,
             min_points: self.min_points,
-            max_points: self.max_points.saturating_mul(2),
+            max_points: self.max_points.saturating_mul(2).min(1 << 27),
+            window_points: self.window_points,
+            horizon_tol: self.horizon_tol,
+            max_delays: self.max_delays,
+            max_memory: self.max_memory,
         }
     }
 
@@ -75,6 +96,18 @@ impl EvolutionParams {
         }
         if self.max_points < self.min_points || self.max_points > (1 << 27) {
             return Err(invalid("numerics.max_points", self.max_points, "an integer in min_points..=2^27"));
+        }
+        if !(64..=(1 << 22)).contains(&self.window_points) {
+            return Err(invalid("numerics.window_points", self.window_points, "an integer in 64..=2^22"));
+        }
+        if !(self.horizon_tol.is_finite() && self.horizon_tol >= 1e-15 && self.horizon_tol <= 1e-2) {
+            return Err(invalid("numerics.horizon_tol", self.horizon_tol, "a number in [1e-15, 1e-2]"));
+        }
+        if !(1..=tol::MAX_DELAYS_LIMIT).contains(&self.max_delays) {
+            return Err(invalid("numerics.max_delays", self.max_delays, "an integer in 1..=100000"));
+        }
+        if self.max_memory < (1 << 20) {
+            return Err(invalid("numerics.max_memory", self.max_memory, "at least 1048576 bytes (1 MiB)"));
         }
         Ok(())
     }

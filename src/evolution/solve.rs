@@ -1,5 +1,6 @@
 //! The evolution `φ_0 → φ_1 → … → φ_D` for a scalar plant.
 
+use super::horizon::{HorizonEstimate, HorizonMonitor};
 use super::params::EvolutionParams;
 use super::step::{Density1, StepReport, StepSpec, Stepper};
 use crate::error::{invalid, EtdeError};
@@ -50,15 +51,33 @@ impl EvolutionProblem {
     pub fn delays(&self) -> usize {
         self.thresholds.len()
     }
+}
 
-    /// The majorizing variances `P̂_d = A² P̂_{d−1} + Σw`, `P̂_0 = Σw`,
-    /// `d = 0..=D`.
-    pub fn variance_bound(&self) -> Vec<f64> {
-        let mut p = vec![self.noise_var; self.delays() + 1];
-        for d in 1..p.len() {
-            p[d] = self.a * self.a * p[d - 1] + self.noise_var;
+/// Which densities `φ_d` an evolution keeps (the others are stepped
+/// through and dropped, so long horizons stay within memory).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum DensitySelection {
+    /// Every `d = 0..=D`.
+    #[default]
+    All,
+    /// None.
+    None,
+    /// `d = 0..=k`.
+    UpTo(usize),
+    /// The listed delays.
+    List(Vec<usize>),
+}
+
+impl DensitySelection {
+    /// Whether `φ_d` is kept.
+    pub fn keeps(&self, d: usize) -> bool {
+        match self {
+            Self::All => true,
+            Self::None => false,
+            Self::UpTo(k) => d <= *k,
+            Self::List(l) => l.contains(&d),
         }
-        p
     }
 }
 
@@ -71,74 +90,263 @@ pub struct EvolutionResult {
     pub thresholds: Vec<f64>,
     /// `Var φ_d`, `d = 0..=D`.
     pub variance_predicted: Vec<f64>,
-    /// `P̂_d`, `d = 0..=D`.
+    /// `P̂_d`, `d = 0..=D` (`+∞` where it exceeds the range of f64: it is a
+    /// bound, and an infinite one is still true).
     pub variance_bound: Vec<f64>,
     /// `∫ x φ_d`, `d = 0..=D`.
     pub mean: Vec<f64>,
-    /// `φ_d` on its grid, `d = 0..=D`.
+    /// The kept densities `φ_d` on their grids, in increasing `d`
+    /// ([`Self::density_delays`] says which; all `d = 0..=D` by default).
     pub densities: Vec<Density1>,
-    /// Bound on the mass of `φ_d` outside its grid cell, `d = 0..=D`
-    /// (`erfc(L_d / √(2 P̂_d))`, by majorization, Lemma 3).
+    /// The delay `d` of each entry of `densities`.
+    pub density_delays: Vec<usize>,
+    /// Grid points of `φ_d`, `d = 0..=D`.
+    pub grid_points: Vec<usize>,
+    /// Radius up to which `φ_d`'s samples are the density, `d = 0..=D` (the
+    /// grid half-width, or the resolved window for long horizons).
+    pub resolved_radius: Vec<f64>,
+    /// Error bound from what the grid does not hold, `d = 0..=D`: on a full
+    /// grid the mass of `φ_d` outside its cell (`erfc(L_d / √(2 P̂_d))`, by
+    /// majorization, Lemma 3); on a windowed grid the accumulated bound on
+    /// what the far part leaks back into the window (`erfc(c/√2)` per step).
     pub mass_outside_bound: Vec<f64>,
     /// Per-step diagnostics, `d = 1..=D`.
     pub steps: Vec<StepReport>,
 }
 
+impl EvolutionResult {
+    /// Number of delays `D`.
+    pub fn delays(&self) -> usize {
+        self.p_event.len()
+    }
+
+    /// `φ_d`, when kept.
+    pub fn density(&self, d: usize) -> Option<&Density1> {
+        self.density_delays.iter().position(|&k| k == d).map(|i| &self.densities[i])
+    }
+}
+
 /// Run the evolution with the given thresholds.
 pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<EvolutionResult, EtdeError> {
+    evolve_keeping(problem, params, &DensitySelection::All)
+}
+
+/// As [`evolve`], keeping only the selected densities.
+pub fn evolve_keeping(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    keep: &DensitySelection,
+) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
-    let given = problem.thresholds.clone();
-    evolve_with_rule(problem, params, |d, _, _| Ok(given[d - 1]))
+    let given = &problem.thresholds;
+    let hint = given.iter().copied().fold(0.0, f64::max);
+    let mut never = |_: &EvolutionResult| false;
+    evolve_with_rule(
+        problem,
+        params,
+        keep,
+        hint,
+        |d, _, _| Ok(given[(d - 1).min(given.len() - 1)]),
+        &mut never,
+    )
+}
+
+/// Shortest horizon `delays = "auto"` picks (the successive-change
+/// estimate needs a few values).
+pub const MIN_AUTO_DELAYS: usize = 4;
+
+/// The stop rule of `delays = "auto"`: feed each step to a horizon monitor
+/// and stop once the horizon error is below `numerics.horizon_tol`, after
+/// at least `min_delays` steps.
+pub(crate) fn auto_stop(
+    delivery: f64,
+    noise_var: f64,
+    policy_limit: Option<f64>,
+    min_delays: usize,
+    tol: f64,
+) -> (HorizonMonitor, impl FnMut(&mut HorizonMonitor, &EvolutionResult) -> bool) {
+    let mon = HorizonMonitor::new(delivery, noise_var, policy_limit);
+    let rule = move |m: &mut HorizonMonitor, r: &EvolutionResult| {
+        let d = r.delays();
+        m.push(r.p_event[d - 1], r.variance_predicted[d]);
+        d >= min_delays && m.settled(tol)
+    };
+    (mon, rule)
+}
+
+/// Warn when `delays = "auto"` stopped at `numerics.max_delays` before the
+/// horizon tolerance was met.
+pub(crate) fn warn_unsettled(est: &HorizonEstimate, params: &EvolutionParams) {
+    let ev_err = est.expected_variance.map_or(0.0, |v| v.error / v.value.abs());
+    if est.reliability.error > params.horizon_tol || ev_err > params.horizon_tol {
+        tracing::warn!(
+            delays = est.delays,
+            reliability_error = est.reliability.error,
+            expected_variance_relative_error = ev_err,
+            "delays = \"auto\" reached numerics.max_delays = {} before numerics.horizon_tol = {:e}; \
+             the horizon error estimates say how far off the results are",
+            params.max_delays,
+            params.horizon_tol
+        );
+    }
+}
+
+/// `delays = "auto"` for given thresholds: `problem.thresholds` are
+/// `Δ_1, Δ_2, …` whose last value repeats; the horizon grows until the
+/// horizon error of `π(I,0)` and of the expected variance is below
+/// `params.horizon_tol` (or `params.max_delays` is reached, with a
+/// warning). Returns the evolution (its `D` is the chosen horizon) and the
+/// horizon estimate.
+pub fn evolve_auto(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    keep: &DensitySelection,
+) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
+    problem.validate()?;
+    let pattern = problem.thresholds.clone();
+    let d_max = params.max_delays.max(pattern.len());
+    let extended: Vec<f64> = (0..d_max).map(|i| pattern[i.min(pattern.len() - 1)]).collect();
+    let long = EvolutionProblem { thresholds: extended, ..problem.clone() };
+    let hint = pattern.iter().copied().fold(0.0, f64::max);
+    let min_d = pattern.len().max(MIN_AUTO_DELAYS);
+    let (mut mon, mut rule) = auto_stop(problem.delivery, problem.noise_var, None, min_d, params.horizon_tol);
+    let given = &long.thresholds;
+    let res =
+        evolve_with_rule(&long, params, keep, hint, |d, _, _| Ok(given[d - 1]), &mut |r| rule(&mut mon, r))?;
+    let est = mon.estimate();
+    warn_unsettled(&est, params);
+    Ok((res, est))
+}
+
+/// Bytes of one kept density of `n` points (values, plus the grid it
+/// implies when written).
+fn density_bytes(n: usize) -> u64 {
+    16 * n as u64
 }
 
 /// The evolution loop, with `rule(d, φ_{d−1}, stepper)` choosing `Δ_d`
-/// (given values, or a root-find for a target event probability). The
-/// thresholds in `problem` only fix `D` here.
+/// (given values, or a root-find for a target event probability), for
+/// `d = 1..=D` with `D = problem.delays()`, or fewer when `stop` (called
+/// after each step with the result so far, densities excepted) says so.
+/// `delta_hint` is the largest threshold known in advance (it sizes the
+/// long-horizon window; 0 when unknown).
 pub(crate) fn evolve_with_rule(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
+    keep: &DensitySelection,
+    delta_hint: f64,
     mut rule: impl FnMut(usize, &Density1, &mut Stepper) -> Result<f64, EtdeError>,
+    stop: &mut dyn FnMut(&EvolutionResult) -> bool,
 ) -> Result<EvolutionResult, EtdeError> {
     let d_max = problem.delays();
-    let bound = problem.variance_bound();
-    let need: Vec<f64> = bound.iter().map(|p| params.domain_sigmas * p.sqrt()).collect();
+    let a2 = problem.a * problem.a;
     let abs_a = problem.a.abs();
-    // With |A| > 1 the grid grows by |A| per step; start wide enough that
-    // no padding is needed later.
-    let l0 = if abs_a > 1.0 {
-        need.iter().enumerate().map(|(d, l)| l / abs_a.powi(d as i32)).fold(need[0], f64::max)
-    } else {
-        need[0]
-    };
+    let c = params.domain_sigmas;
     let mut stepper = Stepper::new(*params, problem.noise_var)?;
-    let mut densities = Vec::with_capacity(d_max + 1);
-    densities.push(stepper.initial(l0)?);
-    let mut p_event = Vec::with_capacity(d_max);
-    let mut thresholds = Vec::with_capacity(d_max);
-    let mut steps = Vec::with_capacity(d_max);
-    for d in 1..=d_max {
-        let delta = rule(d, &densities[d - 1], &mut stepper)?;
-        let spec = StepSpec { a: problem.a, delta, delivery: problem.delivery, min_half_width: need[d] };
-        let (next, report) = stepper.step(&densities[d - 1], &spec)?;
-        tracing::debug!(d, n = next.grid.n(), modes = report.modes, nodes = report.nodes, "step");
-        p_event.push(report.p_event);
-        thresholds.push(delta);
-        steps.push(report);
-        densities.push(next);
+    let window =
+        super::window::Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
+    let cap = window.map_or(f64::INFINITY, |w| w.half_width());
+    let need_of = |p_hat: f64| (c * p_hat.sqrt()).min(cap);
+    // With |A| > 1 the grid grows by |A| per step; start wide enough that
+    // no padding is needed later (up to the window, which stops the growth).
+    let mut l0 = need_of(problem.noise_var);
+    if abs_a > 1.0 {
+        let (mut p_hat, mut scale) = (problem.noise_var, 1.0);
+        for _ in 1..=d_max {
+            p_hat = a2 * p_hat + problem.noise_var;
+            scale *= abs_a;
+            let need = need_of(p_hat);
+            l0 = l0.max(need / scale);
+            if need >= cap || !scale.is_finite() {
+                break;
+            }
+        }
     }
-    let mass_outside_bound = densities
-        .iter()
-        .zip(&bound)
-        .map(|(den, &p)| normal::two_sided_tail(den.grid.half_width(), p))
-        .collect();
-    Ok(EvolutionResult {
-        p_event,
-        thresholds,
-        variance_predicted: densities.iter().map(Density1::variance).collect(),
-        variance_bound: bound,
-        mean: densities.iter().map(|d| d.mean).collect(),
-        densities,
-        mass_outside_bound,
-        steps,
-    })
+    let first = stepper.initial(l0)?;
+    let mut res = EvolutionResult {
+        p_event: Vec::with_capacity(d_max.min(1 << 16)),
+        thresholds: Vec::new(),
+        variance_predicted: vec![first.variance()],
+        variance_bound: vec![problem.noise_var],
+        mean: vec![first.mean],
+        densities: Vec::new(),
+        density_delays: Vec::new(),
+        grid_points: vec![first.grid.n()],
+        resolved_radius: vec![first.resolved_radius()],
+        mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), problem.noise_var)],
+        steps: Vec::new(),
+    };
+    let mut kept_bytes = 0u64;
+    let mut keep_density = |d: usize, den: &Density1, res: &mut EvolutionResult| -> Result<(), EtdeError> {
+        if keep.keeps(d) {
+            kept_bytes += density_bytes(den.grid.n());
+            if kept_bytes > params.max_memory {
+                return Err(EtdeError::Numerics(format!(
+                    "keeping the densities phi_0..phi_{d} needs more than numerics.max_memory = {} bytes; \
+                     choose fewer with [output] densities (e.g. \"none\" or [0, 1, 2]) or raise numerics.max_memory",
+                    params.max_memory
+                )));
+            }
+            res.densities.push(den.clone());
+            res.density_delays.push(d);
+        }
+        Ok(())
+    };
+    keep_density(0, &first, &mut res)?;
+    let mut current = first;
+    let mut p_hat = problem.noise_var;
+    let mut leak_acc = 0.0;
+    let mut full_bound = 0.0;
+    let mut clipped = 0usize;
+    for d in 1..=d_max {
+        let delta = rule(d, &current, &mut stepper)?;
+        p_hat = a2 * p_hat + problem.noise_var;
+        let spec = StepSpec {
+            a: problem.a,
+            delta,
+            delivery: problem.delivery,
+            min_half_width: need_of(p_hat),
+            window,
+        };
+        let (next, report) = stepper.step(&current, &spec)?;
+        tracing::debug!(d, n = next.grid.n(), modes = report.modes, nodes = report.nodes, "step");
+        if !report.p_event.is_finite() || !next.second_moment.is_finite() {
+            return Err(EtdeError::Numerics(format!("non-finite p_event or moment at d = {d}")));
+        }
+        clipped += usize::from(report.clipped);
+        let bound = match (next.resolved, window) {
+            (Some(_), Some(w)) => {
+                // The aliasing bound of the last full grid, plus what the far
+                // part can leak back in each windowed step.
+                leak_acc += w.leak_per_step();
+                full_bound + leak_acc
+            }
+            _ => {
+                full_bound = normal::two_sided_tail(next.grid.half_width(), p_hat);
+                full_bound
+            }
+        };
+        res.p_event.push(report.p_event);
+        res.thresholds.push(delta);
+        res.variance_predicted.push(next.variance());
+        res.variance_bound.push(p_hat);
+        res.mean.push(next.mean);
+        res.grid_points.push(next.grid.n());
+        res.resolved_radius.push(next.resolved_radius());
+        res.mass_outside_bound.push(bound);
+        res.steps.push(report);
+        keep_density(d, &next, &mut res)?;
+        current = next;
+        if stop(&res) {
+            break;
+        }
+    }
+    if clipped > 0 {
+        tracing::warn!(
+            steps = clipped,
+            "thresholds beyond the grid cell were clipped to it (p_event is then the mass outside the cell, \
+             within mass_outside_grid_bound)"
+        );
+    }
+    Ok(res)
 }

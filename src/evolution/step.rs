@@ -19,6 +19,7 @@
 //!   function, and one inverse real FFT gives `φ_d` on the new grid.
 
 use super::params::EvolutionParams;
+use super::window::Window;
 use crate::error::EtdeError;
 use etde_kernels::fft::{ForwardTransform, InverseTransform};
 use etde_kernels::{normal, spectral, Complex64, GaussLegendre, Grid1, Panels, SpectralPlanner};
@@ -36,9 +37,28 @@ pub struct Density1 {
     pub mean: f64,
     /// `∫ x² φ`.
     pub second_moment: f64,
+    /// Band limit of the samples: the trigonometric interpolant uses the
+    /// modes up to this frequency (the noise's band limit, widened by the
+    /// taper for a windowed density).
+    pub band: f64,
+    /// `Some(X₁)` for a windowed density (`|A| > 1`, long horizons): the
+    /// samples equal `φ` on `|x| ≤ X₁` and are tapered to zero beyond; the
+    /// far part is carried by `mean` and `second_moment` only.
+    pub resolved: Option<f64>,
 }
 
 impl Density1 {
+    /// A density resolved on its whole grid, with band limit `band`.
+    pub fn new(grid: Grid1, values: Vec<f64>, mean: f64, second_moment: f64, band: f64) -> Self {
+        Self { grid, values, mean, second_moment, band, resolved: None }
+    }
+
+    /// Radius up to which the samples are the density (the grid's
+    /// half-width when not windowed).
+    pub fn resolved_radius(&self) -> f64 {
+        self.resolved.unwrap_or(self.grid.half_width())
+    }
+
     /// Variance `∫ x² φ − (∫ x φ)²`.
     pub fn variance(&self) -> f64 {
         self.second_moment - self.mean * self.mean
@@ -56,7 +76,14 @@ pub struct StepSpec {
     pub delivery: f64,
     /// The new grid must reach at least this half-width.
     pub min_half_width: f64,
+    /// The resolved window, for `|A| > 1` on long horizons: a new grid
+    /// wider than the window is cut down to it with a smooth taper.
+    pub window: Option<Window>,
 }
+
+/// Zero padding beyond which the pushed transform is summed directly
+/// (small `|A|`) instead of read off a padded FFT.
+const MAX_PADDING: usize = 8;
 
 /// Diagnostics of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,8 +94,15 @@ pub struct StepReport {
     pub nodes: usize,
     /// Retained modes of `φ_d`.
     pub modes: usize,
-    /// Zero-padding factor `r` of the forward FFT.
+    /// Zero-padding factor `r` of the forward FFT (1 when the pushed
+    /// transform was summed directly).
     pub padding: usize,
+    /// Whether `Δ_d` lay beyond the grid cell and was clipped to it (then
+    /// `p_event` is the mass outside the cell, exact to the bound on the
+    /// mass outside the grid).
+    pub clipped: bool,
+    /// Whether the new density was cut down to the resolved window.
+    pub windowed: bool,
 }
 
 /// Reusable state for steps with one noise variance: plan cache, the
@@ -120,13 +154,26 @@ impl Stepper {
 
     /// The grid used for a density on `[−half_width, half_width)`.
     pub fn grid_for(&self, half_width: f64) -> Result<Grid1, EtdeError> {
-        let modes = self.modes_for(half_width);
-        let want = (self.params.oversample * 2.0 * (modes as f64 + 1.0)).ceil() as usize;
-        let n = etde_kernels::next_smooth(want.max(self.params.min_points));
+        self.grid_with(half_width, self.params.oversample)
+    }
+
+    fn grid_with(&self, half_width: f64, oversample: f64) -> Result<Grid1, EtdeError> {
+        let modes = self.omega_cut * half_width / PI;
+        let want = oversample * 2.0 * (modes.ceil() + 1.0);
+        // Checked before any allocation or size arithmetic: an overflowing
+        // variance gives an infinite half-width here, never a loop.
+        if !(want.is_finite() && want <= self.params.max_points as f64) {
+            return Err(EtdeError::Numerics(format!(
+                "a grid of half-width {half_width:.4e} needs {want:.3e} points, more than numerics.max_points = {}; \
+                 lower thresholds.delays, or raise numerics.max_points",
+                self.params.max_points
+            )));
+        }
+        let n = etde_kernels::next_smooth((want as usize).max(self.params.min_points));
         if n > self.params.max_points {
             return Err(EtdeError::Numerics(format!(
                 "a grid of half-width {half_width:.4e} needs {n} points, more than numerics.max_points = {}; \
-                 lower thresholds.delays or raise numerics.max_points",
+                 lower thresholds.delays, or raise numerics.max_points",
                 self.params.max_points
             )));
         }
@@ -141,7 +188,7 @@ impl Stepper {
     pub fn initial(&self, half_width: f64) -> Result<Density1, EtdeError> {
         let grid = self.grid_for(half_width)?;
         let values = grid.points().iter().map(|&x| normal::pdf(x, self.noise_var)).collect();
-        Ok(Density1 { grid, values, mean: 0.0, second_moment: self.noise_var })
+        Ok(Density1::new(grid, values, 0.0, self.noise_var, self.omega_cut))
     }
 
     /// Advance `prev = φ_{d−1}` to `φ_d`.
@@ -158,25 +205,34 @@ impl Stepper {
         plans: Option<(&ForwardTransform, &InverseTransform)>,
     ) -> Result<(Density1, StepReport), EtdeError> {
         let a = spec.a;
+        let abs_a = a.abs();
         let l = prev.grid.half_width();
         let n = prev.grid.n();
         let h = prev.grid.h();
 
-        // Domain of the new grid: |A|·L·r, r a power of two.
+        // Domain of the new grid: |A|·L·r, r a power of two; beyond
+        // MAX_PADDING (small |A|) the pushed transform is summed directly on a
+        // grid of the needed width instead of padding the FFT.
         let mut r = 1usize;
-        let base = a.abs() * l;
+        let base = abs_a * l;
+        let mut direct = false;
         if a != 0.0 {
             while base * (r as f64) < spec.min_half_width {
-                r *= 2;
-                if r > 1 << 20 {
-                    return Err(EtdeError::Numerics("domain padding factor above 2^20".into()));
+                if r >= MAX_PADDING {
+                    direct = true;
+                    r = 1;
+                    break;
                 }
+                r *= 2;
             }
         }
-        let new_l = if a == 0.0 { spec.min_half_width } else { base * r as f64 };
+        let windowed =
+            matches!(spec.window, Some(w) if a != 0.0 && !direct && base * r as f64 > w.half_width());
+        let oversample = if windowed { self.params.oversample.max(2.0) } else { self.params.oversample };
+        let new_l = if a == 0.0 || direct { spec.min_half_width } else { base * r as f64 };
         let new_grid = match plans {
             Some((_, inv)) => inv.grid(),
-            None => self.grid_for(new_l)?,
+            None => self.grid_with(new_l, oversample)?,
         };
         let new_l = new_grid.half_width();
         let modes = self.modes_for(new_l).min(new_grid.n() / 2 - 1);
@@ -199,13 +255,25 @@ impl Stepper {
         self.scratch.resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
         fwd.process_with_scratch(&mut self.padded, &mut self.spectrum, &mut self.scratch)?;
 
-        // φ_{d−1} at Gauss–Legendre nodes on [−Δ, Δ] (clipped to the cell).
+        // φ_{d−1} at Gauss–Legendre nodes on [−Δ, Δ]. A windowed density is
+        // exact only inside its resolved radius; a full grid is clipped to
+        // its cell (the mass beyond is within the outside-mass bound).
+        if let Some(x1) = prev.resolved {
+            if spec.delta > x1 {
+                return Err(EtdeError::Numerics(format!(
+                    "threshold {:e} lies beyond the resolved window |x| <= {x1:.4e} of the long-horizon grid; \
+                     raise numerics.window_points",
+                    spec.delta
+                )));
+            }
+        }
+        let clipped = spec.delta > l;
         let de = spec.delta.min(l);
-        let kappa = self.omega_cut * (1.0 + a.abs());
+        let kappa = prev.band + abs_a * self.omega_cut;
         let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
         let quad = Panels::new(-de, de, panels, &self.rule)?;
         let interp_modes =
-            ((self.omega_cut * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
+            ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
         self.phi_nodes.resize(quad.nodes().len(), 0.0);
         spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
         self.coeffs.clear();
@@ -225,21 +293,27 @@ impl Stepper {
         // New transform on the new grid.
         let psi_len = if a == 0.0 { 1 } else { modes + 1 };
         self.psi.resize(psi_len, Complex64::new(0.0, 0.0));
-        spectral::quadrature_transform(
-            quad.nodes(),
-            &self.coeffs,
-            padded_grid.frequency_step(),
-            &mut self.psi,
-        )?;
-        let mut out_spec = vec![Complex64::new(0.0, 0.0); new_grid.spectrum_len()];
         let dw = new_grid.frequency_step();
+        let push_step = if direct { abs_a * dw } else { padded_grid.frequency_step() };
+        spectral::quadrature_transform(quad.nodes(), &self.coeffs, push_step, &mut self.psi)?;
+        if direct {
+            // Φ_{d−1}(|A| ω_m) by the trapezoid sum over the samples (the
+            // same sum the FFT evaluates at its own frequencies).
+            let xs = prev.grid.points();
+            let cs: Vec<f64> = prev.values.iter().map(|v| v * h).collect();
+            let mut f = vec![Complex64::new(0.0, 0.0); psi_len];
+            spectral::quadrature_transform(&xs, &cs, push_step, &mut f)?;
+            self.spectrum.clear();
+            self.spectrum.extend_from_slice(&f);
+        }
+        let mut out_spec = vec![Complex64::new(0.0, 0.0); new_grid.spectrum_len()];
         if a == 0.0 {
             let total = c_out * self.spectrum[0].re + c_diff * self.psi[0].re;
             for (m, z) in out_spec.iter_mut().enumerate().take(modes + 1) {
                 *z = Complex64::new(total * normal::char_fn(m as f64 * dw, self.noise_var), 0.0);
             }
         } else {
-            let f_len = padded_grid.n() / 2;
+            let f_len = if direct { psi_len } else { padded_grid.n() / 2 };
             for (m, (z, psi)) in out_spec.iter_mut().zip(&self.psi).enumerate() {
                 let f = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
                 let mut e = f * c_out + psi * c_diff;
@@ -261,12 +335,42 @@ impl Stepper {
         self.scratch.resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
         inv.process_with_scratch(&mut out_spec, &mut values, &mut self.scratch)?;
 
+        // Long horizons: keep the central window, tapered.
+        let (mut new_grid, mut band, mut resolved) = (new_grid, self.omega_cut, None);
+        if let (true, Some(w)) = (windowed, spec.window) {
+            let hh = new_grid.h();
+            let want = etde_kernels::next_smooth((2.0 * w.half_width() / hh).ceil() as usize);
+            if want < new_grid.n() {
+                let cut = (new_grid.n() - want) / 2;
+                let sub = Grid1::new(want, hh)?;
+                values =
+                    values[cut..cut + want].iter().enumerate().map(|(k, v)| v * w.taper(sub.x(k))).collect();
+                new_grid = sub;
+                band = self.omega_cut * w.band_factor();
+                resolved = Some(w.resolved());
+            }
+        }
+
         // Exact moment recursion.
         let m1e = c_out * prev.mean + c_diff * q1;
         let m2e = c_out * prev.second_moment + c_diff * q2;
-        let next =
-            Density1 { grid: new_grid, values, mean: a * m1e, second_moment: a * a * m2e + self.noise_var };
-        let report = StepReport { p_event, nodes: quad.nodes().len(), modes, padding: r };
+        let second_moment = a * a * m2e + self.noise_var;
+        if !second_moment.is_finite() {
+            return Err(EtdeError::Numerics(format!(
+                "the second moment of the predicted error overflows f64 (A = {a:e}, previous {:e}); \
+                 the variance diverges faster than the horizon: lower thresholds.delays",
+                prev.second_moment
+            )));
+        }
+        let next = Density1 { grid: new_grid, values, mean: a * m1e, second_moment, band, resolved };
+        let report = StepReport {
+            p_event,
+            nodes: quad.nodes().len(),
+            modes,
+            padding: r,
+            clipped,
+            windowed: resolved.is_some(),
+        };
         Ok((next, report))
     }
 }

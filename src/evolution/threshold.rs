@@ -7,8 +7,12 @@
 //! `q'(Δ) = φ(Δ) + φ(−Δ)`; a bracketed Newton iteration solves
 //! `1 − q(Δ) = p`.
 
+use super::horizon::HorizonEstimate;
 use super::params::EvolutionParams;
-use super::solve::{evolve_with_rule, EvolutionProblem, EvolutionResult};
+use super::solve::{
+    auto_stop, evolve_with_rule, warn_unsettled, DensitySelection, EvolutionProblem, EvolutionResult,
+    MIN_AUTO_DELAYS,
+};
 use super::step::Density1;
 use crate::error::{invalid, EtdeError};
 use etde_kernels::{normal, Complex64, SpectralPlanner};
@@ -16,17 +20,22 @@ use etde_kernels::{normal, Complex64, SpectralPlanner};
 /// Tolerance on `|1 − q(Δ) − p|` of the root-find.
 pub const ROOT_TOL: f64 = 1e-15;
 
+/// Iterations of the bracketed Newton root-find before it reports failure.
+const ROOT_ITERS: usize = 200;
+
 /// `q(Δ)` and `q'(Δ)` of one density, from its transform.
 #[derive(Debug)]
 struct CutMass {
     f: Vec<Complex64>,
     nu: Vec<f64>,
     half_width: f64,
+    resolved: f64,
 }
 
 impl CutMass {
-    fn new(den: &Density1, planner: &mut SpectralPlanner, omega_cut: f64) -> Result<Self, EtdeError> {
+    fn new(den: &Density1, planner: &mut SpectralPlanner) -> Result<Self, EtdeError> {
         let grid = den.grid;
+        let omega_cut = den.band;
         let mut work = den.values.clone();
         let mut f = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
         planner.forward(grid).process(&mut work, &mut f)?;
@@ -34,7 +43,7 @@ impl CutMass {
             ((omega_cut * grid.half_width() / std::f64::consts::PI).ceil() as usize).min(grid.n() / 2 - 1);
         f.truncate(modes + 1);
         let nu = (0..=modes).map(|m| m as f64 * grid.frequency_step()).collect();
-        Ok(Self { f, nu, half_width: grid.half_width() })
+        Ok(Self { f, nu, half_width: grid.half_width(), resolved: den.resolved_radius() })
     }
 
     fn eval(&self, delta: f64) -> (f64, f64) {
@@ -57,19 +66,21 @@ impl CutMass {
         (q * scale, dq * scale)
     }
 
-    /// Solve `1 − q(Δ) = p` for `Δ ∈ (0, L)`.
+    /// Solve `1 − q(Δ) = p` for `Δ ∈ (0, X]`, `X` the resolved radius (the
+    /// grid cell, or the long-horizon window).
     fn solve(&self, p: f64, guess: f64, d: usize) -> Result<f64, EtdeError> {
-        let l = self.half_width;
+        let l = self.resolved;
         let outside_at_l = 1.0 - self.eval(l).0;
         if p <= outside_at_l {
             return Err(EtdeError::Numerics(format!(
-                "target p_event at d = {d} is {p:e}, below the mass outside the grid ({outside_at_l:e}); \
-                 it needs a threshold beyond the grid"
+                "target p_event at d = {d} is {p:e}, below the mass outside the resolved radius {l:.4e} \
+                 ({outside_at_l:e}): the threshold would lie beyond the grid{}",
+                if self.resolved < self.half_width { " (raise numerics.window_points)" } else { "" }
             )));
         }
         let (mut lo, mut hi) = (0.0, l);
         let mut x = guess.clamp(1e-12 * l, 0.999 * l);
-        for _ in 0..200 {
+        for _ in 0..ROOT_ITERS {
             let (q, dq) = self.eval(x);
             let g = 1.0 - q - p; // decreasing in Δ
             if g.abs() <= ROOT_TOL {
@@ -87,7 +98,11 @@ impl CutMass {
             }
             x = next;
         }
-        Ok(x)
+        let g = 1.0 - self.eval(x).0 - p;
+        Err(EtdeError::Numerics(format!(
+            "the threshold root-find at d = {d} did not converge in {ROOT_ITERS} iterations \
+             (target {p:e}, residual {g:e} at Delta = {x:e})"
+        )))
     }
 }
 
@@ -101,9 +116,10 @@ pub fn central_mass(
     radii: &[f64],
 ) -> Result<Vec<f64>, EtdeError> {
     let mut planner = SpectralPlanner::new();
-    let cut = CutMass::new(den, &mut planner, normal::band_limit(noise_var, band_eps))?;
-    let l = den.grid.half_width();
-    Ok(radii.iter().map(|&r| cut.eval(r.clamp(0.0, l)).0).collect())
+    let _ = (noise_var, band_eps); // the density carries its band limit
+    let cut = CutMass::new(den, &mut planner)?;
+    let l = den.resolved_radius();
+    Ok(radii.iter().map(|&r| if r > l { f64::NAN } else { cut.eval(r.max(0.0)).0 }).collect())
 }
 
 /// `φ` upsampled `factor` times on the same cell, by zero-padding its
@@ -125,13 +141,56 @@ pub fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, V
 
 /// Synthesize `Δ_d`, `d = 1..=D`, for target event probabilities
 /// `targets[d − 1] ∈ (0, 1)`, evolving the density along the way.
-/// `problem.thresholds` is ignored but for its length `D`.
 pub fn synthesize(
     a: f64,
     noise_var: f64,
     targets: &[f64],
     delivery: f64,
     params: &EvolutionParams,
+) -> Result<EvolutionResult, EtdeError> {
+    synthesize_keeping(a, noise_var, targets, delivery, params, &DensitySelection::All)
+}
+
+/// As [`synthesize`], keeping only the selected densities.
+pub fn synthesize_keeping(
+    a: f64,
+    noise_var: f64,
+    targets: &[f64],
+    delivery: f64,
+    params: &EvolutionParams,
+    keep: &DensitySelection,
+) -> Result<EvolutionResult, EtdeError> {
+    synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |_| false)
+}
+
+/// `delays = "auto"` for a policy: `targets` run up to the longest horizon
+/// (`numerics.max_delays`) and the horizon stops once its error is below
+/// `numerics.horizon_tol`; `policy_limit` is the targets' limit.
+pub fn synthesize_auto(
+    a: f64,
+    noise_var: f64,
+    targets: &[f64],
+    delivery: f64,
+    params: &EvolutionParams,
+    keep: &DensitySelection,
+    policy_limit: f64,
+) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
+    let (mut mon, mut rule) =
+        auto_stop(delivery, noise_var, Some(policy_limit), MIN_AUTO_DELAYS, params.horizon_tol);
+    let res = synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |r| rule(&mut mon, r))?;
+    let est = mon.estimate();
+    warn_unsettled(&est, params);
+    Ok((res, est))
+}
+
+fn synthesize_until(
+    a: f64,
+    noise_var: f64,
+    targets: &[f64],
+    delivery: f64,
+    params: &EvolutionParams,
+    keep: &DensitySelection,
+    stop: &mut dyn FnMut(&EvolutionResult) -> bool,
 ) -> Result<EvolutionResult, EtdeError> {
     for (i, &p) in targets.iter().enumerate() {
         if !(p.is_finite() && p > 0.0 && p < 1.0) {
@@ -141,13 +200,20 @@ pub fn synthesize(
     let problem = EvolutionProblem { a, noise_var, thresholds: vec![1.0; targets.len()], delivery };
     problem.validate()?;
     let mut planner = SpectralPlanner::new();
-    evolve_with_rule(&problem, params, |d, prev, stepper| {
-        let cut = CutMass::new(prev, &mut planner, stepper.omega_cut())?;
-        // Gaussian guess from the variance: P(|x| > Δ) = p.
-        let sd = prev.variance().max(1e-300).sqrt();
-        let guess = gaussian_two_sided_quantile(targets[d - 1]) * sd;
-        cut.solve(targets[d - 1], guess, d)
-    })
+    evolve_with_rule(
+        &problem,
+        params,
+        keep,
+        0.0,
+        |d, prev, _stepper| {
+            let cut = CutMass::new(prev, &mut planner)?;
+            // Gaussian guess from the variance: P(|x| > Δ) = p.
+            let sd = prev.variance().max(1e-300).sqrt();
+            let guess = gaussian_two_sided_quantile(targets[d - 1]) * sd;
+            cut.solve(targets[d - 1], guess, d)
+        },
+        stop,
+    )
 }
 
 /// `r` with `P(|Z| > r) = p` for standard normal `Z`, by bisection on erfc

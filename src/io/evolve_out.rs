@@ -68,8 +68,16 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "1",
         "upper bound on the mass of phi_d outside its grid cell [-L_d, L_d): erfc(L_d / sqrt(2 P_hat_d)) by majorization; d = 0..D",
     )?;
-    let pts: Vec<u64> = r.densities.iter().map(|d| d.grid.n() as u64).collect();
+    let pts: Vec<u64> = r.grid_points.iter().map(|&n| n as u64).collect();
     w.u64_1d(&format!("{p}/evolution/grid_points"), &pts, "1", "grid points of phi_d; d = 0..D")?;
+    w.f64_1d(
+        &format!("{p}/evolution/resolved_radius"),
+        &r.resolved_radius,
+        "state",
+        "radius up to which the stored samples are phi_d: the grid half-width, or the resolved window of \
+         long horizons with |A| > 1 (beyond it the samples are tapered; mean and variance stay exact); d = 0..D",
+    )?;
+    super::write_horizon(w, p, &lp.horizon, lp.auto, lp.reliability_error)?;
     w.f64_1d(&format!("{p}/thresholds/delta"), &pb.thresholds, "state", "thresholds Delta_d used; d = 1..D")?;
     w.f64_1d(
         &format!("{p}/markov/pi_idle"),
@@ -89,7 +97,7 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "1",
         "ratio 1 - p_gamma,D s of the geometric tail",
     )?;
-    for (d, den) in r.densities.iter().enumerate() {
+    for (&d, den) in r.density_delays.iter().zip(&r.densities) {
         let g = format!("{p}/density/d_{d}");
         w.f64_1d(
             &format!("{g}/x"),
@@ -103,8 +111,7 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
             "1/state",
             &format!("phi_{d}, the predicted-error density"),
         )?;
-        if d >= 1 {
-            let prev = &r.densities[d - 1];
+        if let Some(prev) = d.checked_sub(1).and_then(|k| r.density(k)) {
             let delta = pb.thresholds[d - 1];
             let pe = r.p_event[d - 1];
             let xp = prev.grid.points();
@@ -176,40 +183,45 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
             "{:>3} {:>10} {:>19} {:>9} {:>19} {:>9} {:>14} {:>12}",
             "d", "Delta_d", "p_event", "+-", "variance_predicted", "rel +-", "variance_bound", "pi_idle"
         )?;
-        for d in 0..=pb.delays() {
+        for d in super::table_rows(pb.delays()) {
+            let Some(d) = d else {
+                writeln!(to, "{:>3}", "...")?;
+                continue;
+            };
             let (delta, p, pe) = if d == 0 {
                 ("-".to_string(), "-".to_string(), "-".to_string())
             } else {
                 (
-                    format!("{:.6}", pb.thresholds[d - 1]),
+                    super::num(pb.thresholds[d - 1], 6),
                     format!("{:.15}", r.p_event[d - 1]),
                     format!("{:.1e}", est.p_event[d - 1]),
                 )
             };
             writeln!(
                 to,
-                "{:>3} {:>10} {:>19} {:>9} {:>19.12} {:>9.1e} {:>14.6} {:>12.6e}",
+                "{:>3} {:>10} {:>19} {:>9} {:>19} {:>9.1e} {:>14} {:>12.6e}",
                 d,
                 delta,
                 p,
                 pe,
-                r.variance_predicted[d],
+                super::num(r.variance_predicted[d], 12),
                 est.variance_relative[d],
-                r.variance_bound[d],
+                super::num(r.variance_bound[d], 6),
                 lp.idle.pi_idle[d]
             )?;
         }
         writeln!(
             to,
-            "tail beyond D: sum pi(I,d>D) = {:.3e} (ratio {:.6}); reliability pi(I,0) = {:.12}",
-            lp.idle.tail_mass, lp.idle.tail_ratio, lp.idle.pi_idle[0]
+            "tail beyond D: sum pi(I,d>D) = {:.3e} (ratio {:.6}); reliability pi(I,0) = {:.12} +- {:.1e}",
+            lp.idle.tail_mass, lp.idle.tail_ratio, lp.idle.pi_idle[0], lp.reliability_error
         )?;
+        super::print_horizon(&lp.horizon, lp.auto, &mut to)?;
         writeln!(
             to,
             "largest error estimates: p_event {:.1e}, relative variance {:.1e}; mass outside grids <= {:.1e}",
             est.max_p_event(),
             est.max_variance_relative(),
-            r.mass_outside_bound.iter().copied().fold(0.0, f64::max)
+            crate::reduce::max_nan(r.mass_outside_bound.iter().copied())
         )?;
         super::print_stability(&lp.stability, &mut to)?;
     }

@@ -2,6 +2,7 @@
 
 mod evolve_out;
 mod h5;
+mod horizon_out;
 mod majorize_out;
 mod network_out;
 mod region_out;
@@ -11,6 +12,8 @@ mod thresholds_out;
 
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use h5::H5Writer;
+pub(crate) use horizon_out::{num, table_rows};
+pub use horizon_out::{print_horizon, write_horizon};
 pub use majorize_out::{print_majorize_table, write_majorize};
 pub use network_out::write_joint;
 pub use region_out::{print_region, write_region};

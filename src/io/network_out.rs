@@ -51,6 +51,18 @@ pub fn write_joint(
         "1",
         "event probability per period tau_j per loop",
     )?;
+    w.f64_1d(
+        &format!("{group}/event_rate_horizon_error_estimate"),
+        &j.event_rate_horizon_error,
+        "1",
+        "horizon error estimate of tau_j (that of pi(I,0) divided by s_j) per loop type",
+    )?;
+    w.f64_1d(
+        &format!("{group}/delivery_horizon_error_estimate"),
+        &j.delivery_horizon_error,
+        "1",
+        "change of s_j when every tau moves by its horizon error (both ways), per loop type",
+    )?;
     w.f64_1d(&format!("{group}/persistence"), &csma.persistence, "1", "persistence p_alpha,r, r = 1..R")?;
     w.f64_scalar(
         &format!("{group}/fixed_point_residual"),

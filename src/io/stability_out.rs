@@ -35,8 +35,15 @@ pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Resul
         &format!("{g}/ratio_limit_estimate"),
         r.ratio_limit,
         "1",
-        "estimate of limsup of the ratios (the last one)",
+        "estimate of lim of the ratios, 1 - p_inf s (see ratio_limit_source)",
     )?;
+    w.f64_scalar(
+        &format!("{g}/ratio_limit_error_estimate"),
+        r.ratio_limit_error,
+        "1",
+        "uncertainty of ratio_limit_estimate (s times that of p_inf); counts against Theorem 1",
+    )?;
+    w.group_attr(&g, "ratio_limit_source", &r.ratio_limit_source)?;
     w.f64_scalar(&format!("{g}/theorem1_bound"), r.theorem1_bound, "1", "Theorem 1 bound 1/(1 + rho(A)^2)")?;
     w.u8_1d(
         &format!("{g}/theorem1_holds"),
@@ -77,9 +84,9 @@ pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Resul
 
 fn fmt_sum(s: &SeriesSum) -> String {
     match s.total() {
-        Some((lo, hi)) if (hi - lo) <= 1e-12 * hi.abs() => format!("{lo:.10}"),
-        Some((lo, hi)) => format!("in [{lo:.10}, {hi:.10}]"),
-        None => format!("diverges (terms d <= D sum to {:.6})", s.partial),
+        Some((lo, hi)) if (hi - lo) <= 1e-12 * hi.abs() => super::num(lo, 10),
+        Some((lo, hi)) => format!("in [{}, {}]", super::num(lo, 10), super::num(hi, 10)),
+        None => format!("diverges (terms d <= D sum to {})", super::num(s.partial, 6)),
     }
 }
 
@@ -88,11 +95,13 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
     writeln!(to, "stability: {} ({})", r.verdict.text(), r.reason)?;
     writeln!(
         to,
-        "  Theorem 1: ratio limit {:.6} vs 1/(1+rho^2) = {:.6} ({}; all d: {})",
+        "  Theorem 1: ratio limit {:.6} +- {:.1e} vs 1/(1+rho^2) = {:.6} ({}; all d: {}); limit: {}",
         r.ratio_limit,
+        r.ratio_limit_error,
         r.theorem1_bound,
         if r.theorem1_holds { "holds" } else { "fails" },
-        if r.theorem1_holds_for_all_d { "holds" } else { "fails" }
+        if r.theorem1_holds_for_all_d { "holds" } else { "fails" },
+        r.ratio_limit_source
     )?;
     if let Some((lhs, holds)) = r.theorem2 {
         writeln!(

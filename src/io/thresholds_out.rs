@@ -21,7 +21,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
     for (k, lt) in out.loops.iter().enumerate() {
         let p = prefix(out, k);
         let r = &lt.result;
-        let targets = &out.job.loops[k].targets;
+        let targets = &out.loops[k].targets;
         w.f64_1d(&format!("{p}/thresholds/delta"), &r.thresholds, "state", "thresholds Delta_d; d = 1..D")?;
         w.f64_1d(
             &format!("{p}/thresholds/delta_error_estimate"),
@@ -61,6 +61,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
             "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D; d = 0..D",
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
+        super::write_horizon(w, &p, &lt.horizon, out.job.auto, lt.reliability_error)?;
         super::write_stability(w, &p, &lt.stability)?;
     }
     let delivery: Vec<f64> = out.loops.iter().map(|l| l.delivery).collect();
@@ -88,7 +89,7 @@ pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), E
                 d,
                 lt.result.thresholds[d - 1],
                 lt.delta_error[d - 1],
-                out.job.loops[k].targets[d - 1],
+                out.loops[k].targets[d - 1],
                 lt.result.p_event[d - 1],
                 lt.idle.pi_idle[d]
             ));
@@ -128,12 +129,22 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
             out.joint.as_ref().map(|j| j.network.busy[if out.job.heterogeneous { k } else { 0 }]).unwrap_or(f64::NAN),
             lt.idle.pi_idle[0]
         )?;
+        writeln!(to, "  reliability error estimate {:.1e}", lt.reliability_error)?;
+        super::print_horizon(&lt.horizon, out.job.auto, &mut to)?;
         writeln!(
             to,
             "{:>3} {:>20} {:>9} {:>18} {:>10} {:>13}",
             "d", "Delta_d", "+-", "p_event achieved", "|ach-tgt|", "pi_idle"
         )?;
-        for d in 1..=lt.result.thresholds.len() {
+        for d in super::table_rows(lt.result.thresholds.len()) {
+            let d = match d {
+                Some(0) => continue,
+                Some(d) => d,
+                None => {
+                    writeln!(to, "{:>3}", "...")?;
+                    continue;
+                }
+            };
             writeln!(
                 to,
                 "{:>3} {:>20.15} {:>9.1e} {:>18.15} {:>10.1e} {:>13.6e}",
@@ -141,7 +152,7 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
                 lt.result.thresholds[d - 1],
                 lt.delta_error[d - 1],
                 lt.result.p_event[d - 1],
-                (lt.result.p_event[d - 1] - l.targets[d - 1]).abs(),
+                (lt.result.p_event[d - 1] - lt.targets[d - 1]).abs(),
                 lt.idle.pi_idle[d]
             )?;
         }
