@@ -98,6 +98,133 @@ impl FixedPointState {
     }
 }
 
+/// Lower end of the bracket of [`solve_bracketed`]: a delivery below this
+/// counts as none (the network is saturated).
+pub const SATURATION: f64 = 1e-12;
+
+/// One unknown in `[SATURATION, 1]`: Brent's method on `g(x) = map(x) − x`
+/// (bisection safeguarded inverse quadratic interpolation), which converges
+/// whatever the slope of `map` (plain iteration oscillates or diverges when
+/// the slope is below −1). `g(SATURATION) ≤ 0` is saturation (no fixed
+/// point with positive delivery); `map(1) = 1` is the fixed point 1.
+pub fn solve_bracketed(
+    params: &FixedPointParams,
+    mut map: impl FnMut(f64) -> Result<f64, EtdeError>,
+) -> Result<(f64, FixedPointReport), EtdeError> {
+    let mut evals = 0usize;
+    let mut g = |x: f64, evals: &mut usize| -> Result<f64, EtdeError> {
+        *evals += 1;
+        let y = map(x)?;
+        if y.is_finite() {
+            Ok(y - x)
+        } else {
+            Err(EtdeError::Numerics(format!("the network map returned {y} at delivery {x:e}")))
+        }
+    };
+    let report = |x: f64, res: f64, evals: usize, reason: StopReason| {
+        (x, FixedPointReport { iterations: evals, residual: res, reason })
+    };
+    let (mut a, mut b) = (SATURATION, 1.0);
+    let mut fb = g(b, &mut evals)?;
+    if fb >= 0.0 {
+        return Ok(report(b, fb.abs(), evals, StopReason::Converged));
+    }
+    let mut fa = g(a, &mut evals)?;
+    if fa <= 0.0 {
+        return Ok(report(a, fa.abs(), evals, StopReason::Saturated));
+    }
+    let (mut c, mut fc) = (a, fa);
+    let (mut d, mut e) = (b - a, b - a);
+    loop {
+        if fb.signum() == fc.signum() {
+            (c, fc) = (a, fa);
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            (a, fa) = (b, fb);
+            (b, fb) = (c, fc);
+            (c, fc) = (a, fa);
+        }
+        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * params.tol;
+        let xm = 0.5 * (c - b);
+        if fb.abs() <= params.tol || xm.abs() <= tol1 {
+            return Ok(report(b, fb.abs(), evals, StopReason::Converged));
+        }
+        if evals >= params.max_iters {
+            return Ok(report(b, fb.abs(), evals, StopReason::MaxIters));
+        }
+        if e.abs() >= tol1 && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q);
+            if (a - c).abs() < f64::MIN_POSITIVE {
+                p = 2.0 * xm * s;
+                q = 1.0 - s;
+            } else {
+                let qq = fa / fc;
+                let r = fb / fc;
+                p = s * (2.0 * xm * qq * (qq - r) - (b - a) * (r - 1.0));
+                q = (qq - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if p > 0.0 {
+                q = -q;
+            }
+            p = p.abs();
+            if 2.0 * p < (3.0 * xm * q - (tol1 * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = xm;
+                e = d;
+            }
+        } else {
+            d = xm;
+            e = d;
+        }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
+        fb = g(b, &mut evals)?;
+    }
+}
+
+/// Iterate to a fixed point of `map` from `x0`, damped adaptively: the
+/// step `θ` halves (down to 1/64) whenever the residual grows, and the
+/// iteration counts as diverged only when it keeps growing at the smallest
+/// step.
+pub fn solve_damped(
+    x0: Vec<f64>,
+    params: &FixedPointParams,
+    mut map: impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
+) -> Result<(Vec<f64>, FixedPointReport), EtdeError> {
+    let mut st = FixedPointState::new(x0);
+    let mut p = *params;
+    let reason = loop {
+        let before = st.residual;
+        st.step(&p, &mut map)?;
+        if !st.residual.is_finite() {
+            break StopReason::Diverged;
+        }
+        if st.residual >= before && p.damping > 1.0 / 64.0 {
+            p.damping *= 0.5;
+            st.growth = 0;
+        }
+        if st.growth >= 50 {
+            break StopReason::Diverged;
+        }
+        if st.x.iter().all(|&s| s < SATURATION) {
+            break StopReason::Saturated;
+        }
+        if st.residual <= params.tol {
+            break StopReason::Converged;
+        }
+        if st.iterations >= params.max_iters {
+            break StopReason::MaxIters;
+        }
+    };
+    let report = FixedPointReport { iterations: st.iterations, residual: st.residual, reason };
+    Ok((st.x, report))
+}
+
 /// Iterate to a fixed point of `map` from `x0`.
 pub fn solve(
     x0: Vec<f64>,
@@ -146,6 +273,27 @@ mod tests {
         let p = FixedPointParams { max_iters: 5, ..Default::default() };
         let (_, r) = solve(vec![1.0], &p, |x| Ok(vec![0.999 * x[0]])).unwrap();
         assert_eq!((r.reason, r.iterations), (StopReason::MaxIters, 5));
+    }
+
+    #[test]
+    fn bracketed_solve_converges_where_iteration_oscillates() {
+        // x = 1.5 (1 − x) + 0.2 has slope −1.5: plain iteration diverges.
+        let p = FixedPointParams::default();
+        let (_, r) = solve(vec![1.0], &p, |x| Ok(vec![(1.5 * (1.0 - x[0]) + 0.2).clamp(0.0, 1.0)])).unwrap();
+        assert_ne!(r.reason, StopReason::Converged);
+        let (x, r) = solve_bracketed(&p, |x| Ok((1.5 * (1.0 - x) + 0.2).clamp(0.0, 1.0))).unwrap();
+        assert_eq!(r.reason, StopReason::Converged);
+        assert!((x - 0.68).abs() < 1e-13, "{x}");
+        let (x, r) =
+            solve_damped(vec![1.0], &p, |x| Ok(vec![(1.5 * (1.0 - x[0]) + 0.2).clamp(0.0, 1.0)])).unwrap();
+        assert_eq!(r.reason, StopReason::Converged, "{r:?}");
+        assert!((x[0] - 0.68).abs() < 1e-13, "{x:?}");
+    }
+
+    #[test]
+    fn bracketed_solve_reports_saturation() {
+        let (_, r) = solve_bracketed(&FixedPointParams::default(), |x| Ok(0.01 * x)).unwrap();
+        assert_eq!(r.reason, StopReason::Saturated);
     }
 
     #[test]

@@ -46,6 +46,8 @@ pub struct JointSolution {
     pub event_rate: Vec<f64>,
     /// The network model's state, one entry per node (types expanded).
     pub network: NetworkState,
+    /// The network model's state, one entry per loop type.
+    pub by_type: NetworkState,
     /// How the fixed point ended.
     pub report: FixedPointReport,
     /// Per loop type: estimated change of `s_j` from the horizon (each
@@ -110,10 +112,6 @@ pub fn event_rate_with_horizon(
     Ok((idle.pi_idle[0] / s, err / s))
 }
 
-fn expand(types: &[LoopType], per_type: &[f64]) -> Vec<f64> {
-    types.iter().zip(per_type).flat_map(|(t, &v)| std::iter::repeat_n(v, t.count)).collect()
-}
-
 /// Solve `s = network(τ(s))` for all loop types.
 pub fn solve(
     types: &[LoopType],
@@ -121,24 +119,25 @@ pub fn solve(
     evo: &EvolutionParams,
     fp: &FixedPointParams,
 ) -> Result<JointSolution, EtdeError> {
-    let first_node: Vec<usize> = types
-        .iter()
-        .scan(0usize, |acc, t| {
-            let i = *acc;
-            *acc += t.count;
-            Some(i)
-        })
-        .collect();
+    let counts: Vec<usize> = types.iter().map(|t| t.count).collect();
+    let groups =
+        |tau: &[f64]| -> Vec<(f64, usize)> { tau.iter().copied().zip(counts.iter().copied()).collect() };
     let map = |s: &[f64]| -> Result<Vec<f64>, EtdeError> {
         let tau = types
             .iter()
             .zip(s)
             .map(|(t, &sj)| event_rate(t, sj.max(1e-300), evo))
             .collect::<Result<Vec<_>, _>>()?;
-        let st = csma.state(&expand(types, &tau));
-        Ok(first_node.iter().map(|&i| st.delivery[i]).collect())
+        Ok(csma.state_types(&groups(&tau)).delivery)
     };
-    let (delivery, report) = fixed_point::solve(vec![1.0; types.len()], fp, map)?;
+    // One loop type: a bracketed root-find (safe whatever the map's slope);
+    // several: adaptively damped iteration.
+    let (delivery, report) = if types.len() == 1 {
+        let (x, r) = fixed_point::solve_bracketed(fp, |s| Ok(map(&[s])?[0]))?;
+        (vec![x], r)
+    } else {
+        fixed_point::solve_damped(vec![1.0; types.len()], fp, map)?
+    };
     let rates = types
         .iter()
         .zip(&delivery)
@@ -146,7 +145,10 @@ pub fn solve(
         .collect::<Result<Vec<_>, _>>()?;
     let event_rate: Vec<f64> = rates.iter().map(|r| r.0).collect();
     let event_rate_horizon_error: Vec<f64> = rates.iter().map(|r| r.1).collect();
-    let network = csma.state(&expand(types, &event_rate));
+    let group: Vec<usize> =
+        types.iter().enumerate().flat_map(|(k, t)| std::iter::repeat_n(k, t.count)).collect();
+    let by_type = csma.state_types(&groups(&event_rate));
+    let network = by_type.expand(&group, csma.attempts());
     // The horizon's effect on s: move every τ by its horizon error, both ways.
     let mut delivery_horizon_error = vec![0.0f64; types.len()];
     for sign in [1.0, -1.0] {
@@ -155,16 +157,16 @@ pub fn solve(
             .zip(&event_rate_horizon_error)
             .map(|(t, e)| (t + sign * e).clamp(0.0, 1.0))
             .collect();
-        let st = csma.state(&expand(types, &moved));
-        for (k, &i) in first_node.iter().enumerate() {
-            let change = (st.delivery[i] - network.delivery[i]).abs();
-            delivery_horizon_error[k] = delivery_horizon_error[k].max(change);
+        let st = csma.state_types(&groups(&moved));
+        for (k, e) in delivery_horizon_error.iter_mut().enumerate() {
+            *e = e.max((st.delivery[k] - by_type.delivery[k]).abs());
         }
     }
     Ok(JointSolution {
         delivery,
         event_rate,
         network,
+        by_type,
         report,
         delivery_horizon_error,
         event_rate_horizon_error,

@@ -141,3 +141,52 @@ fn poisson_binomial_sums_to_one_and_matches_binomial() {
         c = c * (6 - k) as f64 / (k + 1) as f64;
     }
 }
+
+#[test]
+fn grouped_models_match_the_per_node_oracle() {
+    // Nodes in three groups (and one singleton), both models: the grouped
+    // state (what `state` uses) against the node-by-node computation.
+    let tau: Vec<f64> = [0.3; 4].iter().chain(&[0.75; 3]).chain(&[0.05; 5]).chain(&[0.9]).copied().collect();
+    for model in [NetworkModel::Bianchi, NetworkModel::Exact] {
+        for pa in [vec![0.4; 6], vec![1.0, 0.5, 0.25], vec![0.9]] {
+            let net = Csma { persistence: pa.clone(), model };
+            let fast = net.state(&tau);
+            let slow = net.state_per_node(&tau);
+            for (a, b) in fast.delivery.iter().zip(&slow.delivery) {
+                assert!((a - b).abs() < 1e-13, "{model:?} {pa:?}: {a} vs {b}");
+            }
+            for (a, b) in fast.busy_per_attempt.iter().zip(&slow.busy_per_attempt) {
+                assert!((a - b).abs() < 1e-13, "{model:?} {pa:?}: busy {a} vs {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn trimmed_binomial_matches_the_poisson_binomial_dp() {
+    for &(n, p) in &[(1usize, 0.3), (7, 0.5), (40, 0.05), (300, 0.8), (1000, 0.999)] {
+        let (off, pmf) = exact::binomial(n, p);
+        let full = exact::poisson_binomial(&vec![p; n]);
+        for (k, &f) in full.iter().enumerate() {
+            let v = if k >= off && k - off < pmf.len() { pmf[k - off] } else { 0.0 };
+            assert!((v - f).abs() < 1e-14, "n={n} p={p} k={k}: {v} vs {f}");
+        }
+    }
+}
+
+#[test]
+fn a_hundred_thousand_identical_loops_are_one_group() {
+    // M = 1e5 identical loops: the grouped models run on one group. Closed
+    // form for R = 1 (Bianchi = exact there): s = pα (1 − pα τ)^(M−1).
+    let (m, tau, pa) = (100_000usize, 2e-5, 0.5);
+    for model in [NetworkModel::Bianchi, NetworkModel::Exact] {
+        let net = Csma { persistence: vec![pa], model };
+        let st = net.state_types(&[(tau, m)]);
+        let closed = pa * ((m - 1) as f64 * (-pa * tau).ln_1p()).exp();
+        assert!(
+            (st.delivery[0] - closed).abs() < 1e-13 * closed,
+            "{model:?}: {} vs {closed}",
+            st.delivery[0]
+        );
+    }
+}

@@ -104,11 +104,12 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
                     a: p.a,
                     noise_var: p.noise_var,
                     trigger: Trigger::Thresholds(p.thresholds.clone()),
-                    count: if job.heterogeneous { 1 } else { *nodes },
+                    count: 0,
                     auto: false,
                 })
                 .zip(&job.auto)
-                .map(|(t, &auto)| LoopType { auto, ..t })
+                .zip(job.counts(*nodes))
+                .map(|((t, &auto), count)| LoopType { auto, count, ..t })
                 .collect();
             let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
             check_network(&sol)?;
@@ -157,11 +158,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
 /// The busy probability of loop type `k`, when the job has a network.
 pub(crate) fn loop_busy(job_net: &impl HasNetwork, joint: Option<&JointSolution>, k: usize) -> Option<f64> {
     match (job_net.network(), joint) {
-        (NetworkChoice::Csma { nodes, .. }, Some(j)) => {
-            let types = j.delivery.len();
-            let node = if job_net.heterogeneous() { k } else { k * (*nodes / types.max(1)) };
-            j.network.busy.get(node).copied()
-        }
+        (NetworkChoice::Csma { .. }, Some(j)) => j.by_type.busy.get(k).copied(),
         (NetworkChoice::Fixed { source: DeliverySource::Busy { busy, .. }, .. }, _) => Some(*busy),
         _ => None,
     }
@@ -170,24 +167,17 @@ pub(crate) fn loop_busy(job_net: &impl HasNetwork, joint: Option<&JointSolution>
 /// Jobs with a network (`evolve`, `thresholds`).
 pub(crate) trait HasNetwork {
     fn network(&self) -> &NetworkChoice;
-    fn heterogeneous(&self) -> bool;
 }
 
 impl HasNetwork for EvolveJob {
     fn network(&self) -> &NetworkChoice {
         &self.network
     }
-    fn heterogeneous(&self) -> bool {
-        self.heterogeneous
-    }
 }
 
 impl HasNetwork for crate::config::ThresholdsJob {
     fn network(&self) -> &NetworkChoice {
         &self.network
-    }
-    fn heterogeneous(&self) -> bool {
-        self.heterogeneous
     }
 }
 

@@ -64,9 +64,11 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
                     a: l.a,
                     noise_var: l.noise_var,
                     trigger: Trigger::Targets(l.targets.clone()),
-                    count: if job.heterogeneous { 1 } else { *nodes },
+                    count: 0,
                     auto: job.auto,
                 })
+                .zip(job.counts(*nodes))
+                .map(|(t, count)| LoopType { count, ..t })
                 .collect();
             let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
             check_network(&sol)?;

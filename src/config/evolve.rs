@@ -28,6 +28,40 @@ pub struct EvolveJob {
     pub auto: Vec<bool>,
     /// Which densities are kept and written (`[output] densities`).
     pub densities: DensitySelection,
+    /// Per loop type: how many identical loops (`[[systems]] count`, default
+    /// 1; unused with `[system]`, where `network.nodes` counts).
+    pub type_counts: Vec<usize>,
+}
+
+impl EvolveJob {
+    /// Loops per type on a network of `nodes` (`[system]`: all of them).
+    pub fn counts(&self, nodes: usize) -> Vec<usize> {
+        if self.heterogeneous {
+            self.type_counts.clone()
+        } else {
+            vec![nodes; self.loops.len()]
+        }
+    }
+}
+
+/// `[[systems]] count` of each table (1 when absent); an error for
+/// `[system]`, where `network.nodes` says how many.
+pub(crate) fn type_counts(
+    specs: &[(&SystemSpec, String)],
+    heterogeneous: bool,
+) -> Result<Vec<usize>, EtdeError> {
+    specs
+        .iter()
+        .map(|(s, table)| match (s.count, heterogeneous) {
+            (None, _) => Ok(1),
+            (Some(_), false) => Err(invalid(
+                &format!("{table}.count"),
+                "given",
+                "only for [[systems]] tables; with [system] network.nodes counts the identical loops",
+            )),
+            (Some(c), true) => int_in(&format!("{table}.count"), c, 1, 100_000),
+        })
+        .collect()
 }
 
 /// A validated `delays` key.
@@ -105,7 +139,8 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
         ));
     }
     let (specs, heterogeneous) = system_tables(job, "evolve")?;
-    let network = network_choice(job.network.as_ref(), heterogeneous.then_some(specs.len()))?;
+    let type_counts = type_counts(&specs, heterogeneous)?;
+    let network = network_choice(job.network.as_ref(), heterogeneous.then_some(type_counts.iter().sum()))?;
     let delivery = match &network {
         NetworkChoice::Fixed { delivery, .. } => *delivery,
         NetworkChoice::Csma { .. } => 1.0,
@@ -138,7 +173,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
     }
     let params = numerics(job)?;
     let densities = densities_of(job)?;
-    Ok(EvolveJob { loops, heterogeneous, network, params, auto, densities })
+    Ok(EvolveJob { loops, heterogeneous, network, params, auto, densities, type_counts })
 }
 
 fn scalar_of(v: &ScalarOrMatrix, key: &str) -> Result<(f64, usize), EtdeError> {

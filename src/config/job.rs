@@ -128,6 +128,8 @@ pub struct SystemSpec {
     /// Controller gain `u = −L x̂` (simulate; default: the DARE's LQ gain).
     #[serde(rename = "L")]
     pub gain: Option<ScalarOrMatrix>,
+    /// Identical loops of this type in a heterogeneous network (default 1).
+    pub count: Option<i64>,
 }
 
 /// `[network]`.

@@ -205,19 +205,26 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
             (vec![sim_loop(s, "system", m)?], false)
         }
         (None, Some(v)) if !v.is_empty() => {
+            let tables: Vec<(&SystemSpec, String)> =
+                v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect();
+            let counts = super::evolve::type_counts(&tables, true)?;
+            let total: usize = counts.iter().sum();
             if let Some(m) = net.nodes {
-                if m as usize != v.len() {
+                if m < 1 || m as usize != total {
                     return Err(invalid(
                         "network.nodes",
                         m,
-                        &format!("the number of [[systems]] tables ({}), or leave it out", v.len()),
+                        &format!(
+                            "the number of loops in [[systems]] ({total}, counts included), or leave it out"
+                        ),
                     ));
                 }
             }
             (
-                v.iter()
-                    .enumerate()
-                    .map(|(i, s)| sim_loop(s, &format!("systems[{i}]"), 1))
+                tables
+                    .iter()
+                    .zip(&counts)
+                    .map(|((s, t), &c)| sim_loop(s, t, c))
                     .collect::<Result<Vec<_>, _>>()?,
                 true,
             )

@@ -1,6 +1,6 @@
 //! Validation of a job for `etde thresholds`.
 
-use super::evolve::{delays_of, densities_of, numerics, scalar_plant, system_tables, Delays};
+use super::evolve::{delays_of, densities_of, numerics, scalar_plant, system_tables, type_counts, Delays};
 use super::job::{JobFile, PolicySpec, ScalarOrList};
 use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
@@ -38,6 +38,19 @@ pub struct ThresholdsJob {
     pub params: EvolutionParams,
     /// Which densities are kept and written (`[output] densities`).
     pub densities: DensitySelection,
+    /// Per loop type: `[[systems]] count` (default 1).
+    pub type_counts: Vec<usize>,
+}
+
+impl ThresholdsJob {
+    /// Loops per type on a network of `nodes` (`[system]`: all of them).
+    pub fn counts(&self, nodes: usize) -> Vec<usize> {
+        if self.heterogeneous {
+            self.type_counts.clone()
+        } else {
+            vec![nodes; self.loops.len()]
+        }
+    }
 }
 
 fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
@@ -157,6 +170,7 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         Delays::Auto => (params.max_delays, true),
     };
     let (specs, heterogeneous) = system_tables(job, "thresholds")?;
+    let type_counts = type_counts(&specs, heterogeneous)?;
     let mut loops = Vec::new();
     for (spec, table) in &specs {
         let (a, noise_var) = scalar_plant(spec, table)?;
@@ -198,7 +212,7 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         };
         loops.push(ThresholdLoop { a, noise_var, policy, targets });
     }
-    let network = network_choice(job.network.as_ref(), heterogeneous.then_some(loops.len()))?;
+    let network = network_choice(job.network.as_ref(), heterogeneous.then_some(type_counts.iter().sum()))?;
     let densities = densities_of(job)?;
-    Ok(ThresholdsJob { loops, heterogeneous, network, delays, auto, params, densities })
+    Ok(ThresholdsJob { loops, heterogeneous, network, delays, auto, params, densities, type_counts })
 }

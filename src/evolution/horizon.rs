@@ -82,6 +82,7 @@ pub struct HorizonMonitor {
     policy_limit: Option<f64>,
     pushed: usize,
     growing: usize,
+    last_rate: f64,
 }
 
 /// Consecutive steps of growing variance terms after which the expected
@@ -142,6 +143,7 @@ impl HorizonMonitor {
             policy_limit,
             pushed: 0,
             growing: 0,
+            last_rate: 1.0,
         }
     }
 
@@ -158,6 +160,7 @@ impl HorizonMonitor {
     /// Add delay `d` with `p_γ,d` and `Var φ_d`.
     pub fn push(&mut self, p_event: f64, variance: f64) {
         let r = 1.0 - p_event * self.delivery;
+        self.last_rate = p_event * self.delivery;
         self.u *= r;
         self.sum_u += self.u;
         let uv = self.u * variance;
@@ -188,12 +191,15 @@ impl HorizonMonitor {
     pub fn estimate(&self) -> HorizonEstimate {
         let delays = self.pushed;
         let pi0 = self.pi0.last().copied().unwrap_or(1.0);
-        let floor = tol::ROUNDING_FLOOR * pi0.abs() * (delays.max(1) as f64).sqrt();
+        // Rounding: the sums grow like √D, and the geometric tail divides by
+        // its rate p_γ,D s (small rates magnify rounding).
+        let conditioning = (delays.max(1) as f64).sqrt() + 1.0 / self.last_rate.max(f64::EPSILON);
+        let floor = tol::ROUNDING_FLOOR * pi0.abs() * conditioning;
         let reliability = HorizonValue { value: pi0, error: settle_error(&self.pi0, floor) };
         let ev = self.ev.last().copied().unwrap_or(f64::INFINITY);
         let expected_variance = (ev.is_finite() && self.last_ratio_uv < 1.0).then(|| HorizonValue {
             value: ev,
-            error: settle_error(&self.ev, tol::ROUNDING_FLOOR * ev * (delays.max(1) as f64).sqrt()),
+            error: settle_error(&self.ev, tol::ROUNDING_FLOOR * ev * conditioning),
         });
         let (p_event_limit, limit_source) = self.limit();
         HorizonEstimate { delays, reliability, expected_variance, p_event_limit, limit_source }

@@ -16,15 +16,10 @@ pub fn write_joint(
     j: &JointSolution,
 ) -> Result<(), EtdeError> {
     let r = csma.attempts();
-    // First node of each loop type.
     let n_types = j.delivery.len();
-    let per_type = nodes / n_types.max(1);
-    let firsts: Vec<usize> = (0..n_types).map(|t| if n_types == nodes { t } else { t * per_type }).collect();
-    let busy: Vec<f64> = firsts.iter().map(|&i| j.network.busy[i]).collect();
-    let mut bpa = Vec::with_capacity(n_types * r);
-    for &i in &firsts {
-        bpa.extend_from_slice(&j.network.busy_per_attempt[i * r..(i + 1) * r]);
-    }
+    let busy = j.by_type.busy.clone();
+    let bpa = j.by_type.busy_per_attempt.clone();
+    debug_assert_eq!(bpa.len(), n_types * r);
     w.f64_1d(
         &format!("{group}/delivery"),
         &j.delivery,

@@ -54,6 +54,20 @@ pub struct NetworkState {
     pub busy: Vec<f64>,
 }
 
+impl NetworkState {
+    /// Entry `group[i]` of a per-group state for each node `i`.
+    pub fn expand(&self, group: &[usize], attempts: usize) -> NetworkState {
+        NetworkState {
+            delivery: group.iter().map(|&g| self.delivery[g]).collect(),
+            busy_per_attempt: group
+                .iter()
+                .flat_map(|&g| self.busy_per_attempt[g * attempts..(g + 1) * attempts].iter().copied())
+                .collect(),
+            busy: group.iter().map(|&g| self.busy[g]).collect(),
+        }
+    }
+}
+
 impl Csma {
     /// Check the settings; `key` prefixes the error.
     pub fn validate(&self) -> Result<(), EtdeError> {
@@ -73,8 +87,39 @@ impl Csma {
         self.persistence.len()
     }
 
-    /// Apply the model to event probabilities `tau` (one per node).
+    /// Apply the model to event probabilities `tau` (one per node). Nodes
+    /// with the same `τ` (bit for bit) are grouped, so `M` identical loops
+    /// cost what one group does ([`Self::state_types`]).
     pub fn state(&self, tau: &[f64]) -> NetworkState {
+        let mut types: Vec<(f64, usize)> = Vec::new();
+        let mut group = Vec::with_capacity(tau.len());
+        for &t in tau {
+            match types.iter().position(|(u, _)| u.to_bits() == t.to_bits()) {
+                Some(g) => {
+                    types[g].1 += 1;
+                    group.push(g);
+                }
+                None => {
+                    types.push((t, 1));
+                    group.push(types.len() - 1);
+                }
+            }
+        }
+        self.state_types(&types).expand(&group, self.attempts())
+    }
+
+    /// Apply the model to groups of identical nodes `(τ_k, n_k)`; the state
+    /// has one entry per group.
+    pub fn state_types(&self, types: &[(f64, usize)]) -> NetworkState {
+        match self.model {
+            NetworkModel::Bianchi => bianchi::state_types(&self.persistence, types),
+            NetworkModel::Exact => exact::state_types(&self.persistence, types),
+        }
+    }
+
+    /// The per-node model, node by node (`O(M² R)` Bianchi, `O(M² R)` exact):
+    /// the slow, obvious form kept as the oracle of [`Self::state`].
+    pub fn state_per_node(&self, tau: &[f64]) -> NetworkState {
         match self.model {
             NetworkModel::Bianchi => bianchi::state(&self.persistence, tau),
             NetworkModel::Exact => exact::state(&self.persistence, tau),
