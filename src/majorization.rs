@@ -64,18 +64,39 @@ pub fn is_symmetric_decreasing(values: &[f64], rel_tol: f64) -> bool {
 }
 
 /// Compare two CDFs on the same radii: `(margin, where, holds)`, with the
-/// margin taken over `r > 0`.
+/// margin taken over `r > 0`. A NaN anywhere (or no radius `r > 0`) gives a
+/// NaN margin and `holds = false`: nothing undetermined reads as holding.
 pub fn compare(radius: &[f64], cdf: &[f64], cdf_bound: &[f64], tol: f64) -> (f64, f64, bool) {
     let mut margin = f64::INFINITY;
-    let mut at = 0.0;
+    let mut at = f64::NAN;
     for ((&r, &f), &g) in radius.iter().zip(cdf).zip(cdf_bound).skip(1) {
         let m = f - g;
+        if m.is_nan() {
+            return (f64::NAN, r, false);
+        }
         if m < margin {
             margin = m;
             at = r;
         }
     }
+    if margin.is_infinite() || tol.is_nan() {
+        return (f64::NAN, at, false);
+    }
     (margin, at, margin >= -tol)
+}
+
+/// The radius grid of the check: `0..c√P̂_d`, stopping at `cap` (the
+/// resolved radius of windowed long-horizon densities, whose rearranged CDF
+/// is then a lower bound of the true one: the taper only lowers a density).
+pub fn radius_grid(p_hat: f64, cap: f64, params: &MajorizeParams) -> Result<Vec<f64>, EtdeError> {
+    let rmax = (params.radius_sigmas * p_hat.sqrt()).min(cap);
+    if !(rmax.is_finite() && rmax > 0.0) {
+        return Err(EtdeError::Numerics(format!(
+            "the radius grid of the majorization check is not finite (variance bound {p_hat:e})"
+        )));
+    }
+    let k = params.radius_points.max(2);
+    Ok((0..k).map(|i| rmax * i as f64 / (k - 1) as f64).collect())
 }
 
 /// Compare `φ_d` (variance bound `p_hat`) with `N(0, p_hat)`.
@@ -87,9 +108,20 @@ pub fn majorize_density(
     params: &MajorizeParams,
     tol: f64,
 ) -> Result<MajorizationRow, EtdeError> {
-    let rmax = params.radius_sigmas * p_hat.sqrt();
-    let k = params.radius_points.max(2);
-    let radius: Vec<f64> = (0..k).map(|i| rmax * i as f64 / (k - 1) as f64).collect();
+    let radius = radius_grid(p_hat, den.resolved.unwrap_or(f64::INFINITY), params)?;
+    majorize_density_at(den, p_hat, noise_var, band_eps, params, tol, radius)
+}
+
+/// As [`majorize_density`] on given radii.
+pub fn majorize_density_at(
+    den: &Density1,
+    p_hat: f64,
+    noise_var: f64,
+    band_eps: f64,
+    params: &MajorizeParams,
+    tol: f64,
+    radius: Vec<f64>,
+) -> Result<MajorizationRow, EtdeError> {
     let (fine, fine_values) = upsample(den, params.upsample)?;
     let shape_ok = is_symmetric_decreasing(&fine_values, 1e-12);
     let cdf = if shape_ok {

@@ -3,7 +3,7 @@
 use super::evolve::{run_evolve, EvolveOutput};
 use crate::config::{self, int_in_range, JobFile};
 use crate::error::{invalid, EtdeError};
-use crate::majorization::{majorize_density, MajorizationRow, MajorizeParams};
+use crate::majorization::{majorize_density_at, radius_grid, MajorizationRow, MajorizeParams};
 use crate::par::Par;
 
 /// Everything `etde majorize` produces.
@@ -47,6 +47,8 @@ pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {
 /// Run a validated job.
 pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<MajorizeOutput, EtdeError> {
     let evo = job.params;
+    // Every d is compared, so every density is kept.
+    let job = config::EvolveJob { densities: crate::evolution::DensitySelection::All, ..job };
     let out = run_evolve(job)?;
     let mut rows = Vec::new();
     let mut cdf_error = Vec::new();
@@ -57,21 +59,29 @@ pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<Ma
         let per_d: Vec<Result<(MajorizationRow, f64), EtdeError>> =
             Par::default().map_indexed(lp.result.densities.len(), |d| {
                 let p_hat = lp.result.variance_bound[d];
-                let coarse = majorize_density(
-                    &lp.result.densities[d],
+                let (base_den, fine_den) = (&lp.result.densities[d], &fine.densities[d]);
+                let cap = base_den
+                    .resolved
+                    .unwrap_or(f64::INFINITY)
+                    .min(fine_den.resolved.unwrap_or(f64::INFINITY));
+                let radius = radius_grid(p_hat, cap, &params)?;
+                let coarse = majorize_density_at(
+                    base_den,
                     p_hat,
                     pb.noise_var,
                     evo.band_eps,
                     &params,
                     0.0,
+                    radius.clone(),
                 )?;
-                let finer = majorize_density(
-                    &fine.densities[d],
+                let finer = majorize_density_at(
+                    fine_den,
                     p_hat,
                     pb.noise_var,
                     refined.band_eps,
                     &params,
                     0.0,
+                    radius,
                 )?;
                 let err = coarse.cdf.iter().zip(&finer.cdf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
                 let tol = err + 1e-14;

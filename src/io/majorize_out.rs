@@ -22,7 +22,7 @@ pub fn write_majorize(w: &H5Writer, out: &MajorizeOutput) -> Result<(), EtdeErro
             nd,
             nr,
             "state",
-            "radius grid per d (d = 0..D rows), 0..c sqrt(P_hat_d)",
+            "radius grid per d (d = 0..D rows), 0..c sqrt(P_hat_d), stopping at evolution/resolved_radius for the windowed densities of long horizons",
         )?;
         w.f64_2d(
             &format!("{g}/cdf"),

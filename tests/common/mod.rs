@@ -73,3 +73,60 @@ pub fn nystrom(a: f64, var: f64, deltas: &[f64], s: f64, nodes_per_sigma: f64) -
     }
     (p_event, variance)
 }
+
+/// Windowed Nyström oracle for long horizons with `|A| > 1`: the same
+/// real-space quadrature as [`nystrom`], on a fixed window `[−X, X]` whose
+/// panel edges sit on `±Δ` (one threshold for all `d`). What lies beyond
+/// `X` is dropped: it is pushed to `|A x| ≥ |A| X` and contributes to the
+/// window at most `exp(−((|A| − 1) X)² / 2Σw)` (negligible for the `X`
+/// used). The second moment is carried by the exact recursion from the
+/// ball integrals, which are computed here independently. Returns
+/// `(p_event[d = 1..D], variance[d = 0..D])`.
+pub fn nystrom_window(
+    a: f64,
+    var: f64,
+    delta: f64,
+    s: f64,
+    d_max: usize,
+    x_max: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let gl = GaussLegendre::new(16).unwrap();
+    let width = var.sqrt() / a.abs().max(1.0);
+    let mut xs = Vec::new();
+    let mut ws = Vec::new();
+    for (lo, hi) in [(-x_max, -delta), (-delta, delta), (delta, x_max)] {
+        let panels = ((hi - lo) / width).ceil().max(1.0) as usize;
+        let p = Panels::new(lo, hi, panels, &gl).unwrap();
+        xs.extend_from_slice(p.nodes());
+        ws.extend_from_slice(p.weights());
+    }
+    // The kernel matrix N(x_i − A x_j; Σw) is the same every step.
+    let n = xs.len();
+    let kernel: Vec<f64> = (0..n * n).map(|k| normal::pdf(xs[k / n] - a * xs[k % n], var)).collect();
+    let mut phi: Vec<f64> = xs.iter().map(|&x| normal::pdf(x, var)).collect();
+    let (mut m2, mut p_event, mut variance) = (var, Vec::new(), vec![var]);
+    for _ in 0..d_max {
+        let (mut inside, mut inside_x2) = (0.0, 0.0);
+        for ((x, w), f) in xs.iter().zip(&ws).zip(&phi) {
+            if x.abs() <= delta {
+                inside += w * f;
+                inside_x2 += w * f * x * x;
+            }
+        }
+        let p = 1.0 - inside;
+        p_event.push(p);
+        let c_in = 1.0 / (1.0 - p * s);
+        let c_out = (1.0 - s) * c_in;
+        m2 = a * a * (c_out * m2 + (c_in - c_out) * inside_x2) + var;
+        variance.push(m2);
+        let filt: Vec<f64> = xs
+            .iter()
+            .zip(&ws)
+            .zip(&phi)
+            .map(|((x, w), f)| w * f * if x.abs() <= delta { c_in } else { c_out })
+            .collect();
+        phi =
+            (0..n).map(|i| kernel[i * n..(i + 1) * n].iter().zip(&filt).map(|(k, f)| k * f).sum()).collect();
+    }
+    (p_event, variance)
+}

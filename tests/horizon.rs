@@ -1,0 +1,316 @@
+//! Long horizons (issue: unlimited horizons and horizon-aware estimates):
+//! windowed grids against an independent windowed Nyström oracle and
+//! against full grids, horizons of 10⁴, `delays = "auto"` with horizon
+//! error estimates checked against much longer horizons, asymptotic
+//! Theorem 1 verdicts, bounded work and the network at scale.
+#![allow(clippy::needless_range_loop)]
+
+mod common;
+
+use etde::evolution::{
+    evolve_auto, evolve_keeping, DensitySelection, EvolutionParams, EvolutionProblem, HorizonMonitor,
+};
+use etde::markov::idle_distribution;
+
+fn problem(a: f64, delta: f64, s: f64, d: usize) -> EvolutionProblem {
+    EvolutionProblem { a, noise_var: 1.0, thresholds: vec![delta; d], delivery: s }
+}
+
+/// Small windows so that windowing starts after two or three steps.
+fn small_window() -> EvolutionParams {
+    EvolutionParams { window_points: 256, ..Default::default() }
+}
+
+#[test]
+fn windowed_grids_match_the_windowed_nystrom_oracle_over_60_delays() {
+    // (A, Δ, s): spreading with p -> 1, a negative plant, and s = 1 where the
+    // density stays concentrated.
+    for &(a, delta, s) in &[(2.0f64, 1.0, 0.4), (-1.5, 0.7, 0.9), (3.0, 0.5, 1.0), (1.3, 2.0, 0.6)] {
+        let d = 60;
+        let x_max: f64 = 14.0 / (a.abs() - 1.0).min(1.0) + delta;
+        let (p_ref, v_ref) = common::nystrom_window(a, 1.0, delta, s, d, x_max);
+        let res = evolve_keeping(&problem(a, delta, s, d), &small_window(), &DensitySelection::None).unwrap();
+        assert!(res.steps.iter().filter(|st| st.windowed).count() >= 40, "A = {a}: windowing used");
+        let mut worst: f64 = 0.0;
+        for k in 0..d {
+            let err = (res.p_event[k] - p_ref[k]).abs();
+            assert!(
+                err < 1e-12,
+                "A={a} Δ={delta} s={s} d={}: p {} vs {} ({err:e})",
+                k + 1,
+                res.p_event[k],
+                p_ref[k]
+            );
+            worst = worst.max(err);
+        }
+        for k in 0..=d {
+            let rel = ((res.variance_predicted[k] - v_ref[k]) / v_ref[k]).abs();
+            assert!(rel < 1e-11, "A={a} d={k}: variance rel {rel:e}");
+            worst = worst.max(rel);
+        }
+        println!("A = {a}, Δ = {delta}, s = {s}: worst difference to the oracle {worst:.1e}");
+    }
+}
+
+#[test]
+fn windowed_and_full_grids_agree_to_rounding() {
+    // A = 2, D = 12: the full grid reaches 5e5 points; the window holds 864.
+    let pb = problem(2.0, 1.0, 0.4, 12);
+    let full = EvolutionParams { window_points: 1 << 22, max_points: 1 << 27, ..Default::default() };
+    let f = evolve_keeping(&pb, &full, &DensitySelection::None).unwrap();
+    let w = evolve_keeping(&pb, &small_window(), &DensitySelection::None).unwrap();
+    assert!(f.steps.iter().all(|s| !s.windowed) && w.steps.iter().filter(|s| s.windowed).count() >= 9);
+    assert!(*f.grid_points.last().unwrap() > 100 * *w.grid_points.last().unwrap());
+    for k in 0..12 {
+        assert!((f.p_event[k] - w.p_event[k]).abs() < 1e-15, "d={}", k + 1);
+        let rel =
+            ((f.variance_predicted[k + 1] - w.variance_predicted[k + 1]) / f.variance_predicted[k + 1]).abs();
+        assert!(rel < 1e-15, "d={}: {rel:e}", k + 1);
+    }
+}
+
+#[test]
+fn a_horizon_of_ten_thousand_delays_stays_bounded() {
+    // |A| > 1 over D = 10⁴ delays: grids stop growing at the window, the
+    // densities are not kept, and the event probabilities settle.
+    let res =
+        evolve_keeping(&problem(-1.5, 1.0, 0.9, 10_000), &small_window(), &DensitySelection::None).unwrap();
+    assert!(*res.grid_points.iter().max().unwrap() <= 2048, "{:?}", res.grid_points.iter().max());
+    assert!(res.densities.is_empty());
+    let (p1, p2) = (res.p_event[9_998], res.p_event[9_999]);
+    assert!((p1 - p2).abs() < 1e-15 && p2 > 0.0 && p2 < 1.0, "{p1} {p2}");
+    assert!(res.variance_predicted.iter().all(|v| v.is_finite() && *v > 0.0));
+    // The same limit a much shorter run settles to (D = 200).
+    let short =
+        evolve_keeping(&problem(-1.5, 1.0, 0.9, 200), &small_window(), &DensitySelection::None).unwrap();
+    assert!((short.p_event[199] - p2).abs() < 1e-14);
+}
+
+fn reliability_at(pb: &EvolutionProblem, d: usize) -> (f64, f64) {
+    let mut p = pb.clone();
+    p.thresholds.resize(d, *pb.thresholds.last().unwrap());
+    let r = evolve_keeping(&p, &small_window(), &DensitySelection::None).unwrap();
+    let h = HorizonMonitor::replay(p.delivery, &r.p_event, &r.variance_predicted, None).estimate();
+    (idle_distribution(&r.p_event, p.delivery).pi_idle[0], h.reliability.error)
+}
+
+#[test]
+fn horizon_estimates_track_the_change_to_a_much_longer_horizon() {
+    // The estimate at D against the measured |π(I,0)(D) − π(I,0)(400)|, at
+    // horizons where that change is far above rounding: within 0.5×–20×.
+    let cases = [
+        (2.0, vec![1.0], 0.4),
+        (1.5, vec![1.0], 0.88),
+        (1.2, vec![2.0], 0.3),
+        (0.9, vec![0.5, 1.0, 2.0], 0.5),
+        (1.0, vec![1.0], 0.2),
+        (-1.3, vec![0.3, 2.0], 0.6),
+    ];
+    for (a, th, s) in cases {
+        let pb = EvolutionProblem { a, noise_var: 1.0, thresholds: th.clone(), delivery: s };
+        let (long, _) = reliability_at(&pb, 400);
+        for d in [8usize, 12, 20] {
+            let (v, est) = reliability_at(&pb, d);
+            let actual = (v - long).abs();
+            if actual < 1e-12 {
+                continue;
+            }
+            let ratio = est / actual;
+            assert!((0.5..=20.0).contains(&ratio), "A={a} s={s} D={d}: estimate {est:e}, actual {actual:e}");
+        }
+    }
+}
+
+#[test]
+fn auto_horizon_reaches_its_tolerance_and_the_estimate_covers_the_error() {
+    for &(a, delta, s) in &[(2.0, 1.0, 0.4), (0.9, 1.0, 0.5), (1.5, 1.0, 0.88)] {
+        for tol in [1e-6, 1e-9] {
+            let params = EvolutionParams { horizon_tol: tol, ..small_window() };
+            let pb = problem(a, delta, s, 1);
+            let (res, h) = evolve_auto(&pb, &params, &DensitySelection::None).unwrap();
+            assert!(h.reliability.error <= tol, "A={a}: {h:?}");
+            let pi0 = idle_distribution(&res.p_event, s).pi_idle[0];
+            let (long, _) = reliability_at(&pb, 400);
+            let actual = (pi0 - long).abs();
+            assert!(
+                actual <= 20.0 * h.reliability.error.max(1e-15),
+                "A={a} tol={tol}: {actual:e} vs {:e}",
+                h.reliability.error
+            );
+            assert!(
+                actual <= tol,
+                "A={a}: the chosen D = {} misses the tolerance ({actual:e})",
+                res.delays()
+            );
+        }
+    }
+}
+
+#[test]
+fn theorem1_verdict_uses_the_limit_and_does_not_change_with_the_horizon() {
+    // Exponential policy p_d = 0.99^d -> 0: the ratios tend to 1, so
+    // Theorem 1 fails at every horizon (a last-ratio rule read "holds" at
+    // short horizons).
+    let job = |d: usize| {
+        format!(
+            "[system]\nA = 1.1\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n\
+             [policy]\nkind = \"exponential\"\np_event = 0.99\nmu = 0.99\n[thresholds]\ndelays = {d}\n"
+        )
+    };
+    for d in [12, 40, 80] {
+        let out = etde::commands::thresholds_from_text(&job(d)).unwrap();
+        let st = &out.loops[0].stability;
+        assert!(!st.theorem1_holds, "D = {d}: {st:?}");
+        assert!((st.ratio_limit - 1.0).abs() < 1e-12, "D = {d}: {}", st.ratio_limit);
+    }
+    // Given thresholds: the verdict at the auto horizon and at 2x and 4x it.
+    for (a, delta, s) in [(1.5, 0.8, 0.95), (2.0, 1.0, 0.4), (0.7, 1.0, 0.5)] {
+        let text = |delays: String| {
+            format!(
+                "[system]\nA = {a}\nnoise_cov = 1.0\n[network]\ndelivery = {s}\n\
+                 [thresholds]\nvalues = [{delta}]\ndelays = {delays}\n[numerics]\nwindow_points = 256\n"
+            )
+        };
+        let auto = etde::commands::evolve_from_text(&text("\"auto\"".into())).unwrap();
+        let d_auto = auto.loops[0].result.delays();
+        let verdict = auto.loops[0].stability.theorem1_holds;
+        for k in [2, 4] {
+            let out = etde::commands::evolve_from_text(&text((k * d_auto).to_string())).unwrap();
+            assert_eq!(out.loops[0].stability.theorem1_holds, verdict, "A={a}: D = {}", k * d_auto);
+            assert_eq!(out.loops[0].stability.verdict, auto.loops[0].stability.verdict, "A={a}");
+        }
+    }
+}
+
+#[test]
+fn the_default_majorization_example_with_auto_reports_a_horizon_aware_reliability() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/majorization_example.toml"))
+            .unwrap()
+            .replace("delays = 6", "delays = \"auto\"");
+    let out = etde::commands::evolve_from_text(&text).unwrap();
+    let lp = &out.loops[0];
+    assert!(lp.auto && lp.result.delays() > 6);
+    assert!(lp.horizon.reliability.error <= 1e-12);
+    assert!(lp.reliability_error >= lp.horizon.reliability.error && lp.reliability_error < 1e-11);
+    // Against a much longer fixed horizon.
+    let long = etde::commands::evolve_from_text(&text.replace("\"auto\"", "300")).unwrap();
+    let diff = (long.loops[0].idle.pi_idle[0] - lp.idle.pi_idle[0]).abs();
+    assert!(diff <= lp.reliability_error, "{diff:e} vs {:e}", lp.reliability_error);
+    // D = 6 (the example as given) carries its much larger horizon error.
+    let six = etde::commands::evolve_from_text(&text.replace("\"auto\"", "6")).unwrap();
+    let err6 = (six.loops[0].idle.pi_idle[0] - long.loops[0].idle.pi_idle[0]).abs();
+    assert!(
+        err6 > 1e-4 && six.loops[0].reliability_error >= 0.5 * err6,
+        "{err6:e} vs {:e}",
+        six.loops[0].reliability_error
+    );
+}
+
+#[test]
+fn overflow_and_extreme_plants_are_errors_or_small_grids_never_loops() {
+    let quick = |a: f64, q: f64, d: usize| {
+        let pb = EvolutionProblem { a, noise_var: q, thresholds: vec![1.0; d], delivery: 0.4 };
+        evolve_keeping(&pb, &EvolutionParams::default(), &DensitySelection::None)
+    };
+    // The variance of an unstable loop overflows f64 before D = 520.
+    let e = quick(2.0, 1.0, 520).unwrap_err().to_string();
+    assert!(e.contains("overflows"), "{e}");
+    let e = quick(2.0, 1e305, 20).unwrap_err().to_string();
+    assert!(e.contains("overflows") || e.contains("max_points"), "{e}");
+    let e = quick(1e200, 1.0, 20).unwrap_err().to_string();
+    assert!(e.contains("max_points"), "{e}");
+    // Small |A|: a grid that fits, not unbounded padding.
+    for a in [1e-5, 3e-6, -1e-9] {
+        let r = quick(a, 1.0, 20).unwrap();
+        assert!(*r.grid_points.iter().max().unwrap() <= 256, "A = {a}: {:?}", r.grid_points);
+        // x ≈ w: p_event ≈ P(|N(0,1)| > 1).
+        assert!((r.p_event[19] - 0.3173105078629141).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn refined_settings_of_valid_settings_are_valid() {
+    let extremes = [
+        EvolutionParams { panel_nodes: 64, ..Default::default() },
+        EvolutionParams { domain_sigmas: 40.0, ..Default::default() },
+        EvolutionParams { panel_phase: 0.12, ..Default::default() },
+        EvolutionParams { max_points: 1 << 27, ..Default::default() },
+        EvolutionParams { band_eps: 1e-300, ..Default::default() },
+    ];
+    for p in extremes {
+        p.validate().unwrap();
+        p.refined().validate().unwrap_or_else(|e| panic!("{p:?}: {e}"));
+        let pb = problem(1.5, 1.0, 0.5, 3);
+        etde::evolution::evolve_with_estimate(&pb, &p, etde::par::Par::default()).unwrap();
+    }
+}
+
+#[test]
+fn kept_densities_are_bounded_by_max_memory() {
+    let params = EvolutionParams { max_memory: 1 << 20, ..Default::default() };
+    let e = evolve_keeping(&problem(1.0, 1.0, 0.5, 3000), &params, &DensitySelection::All)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("numerics.max_memory") && e.contains("[output] densities"), "{e}");
+    let r = evolve_keeping(&problem(1.0, 1.0, 0.5, 3000), &params, &DensitySelection::List(vec![0, 7, 3000]))
+        .unwrap();
+    assert_eq!(r.density_delays, vec![0, 7, 3000]);
+    assert!(r.density(7).is_some() && r.density(8).is_none());
+}
+
+#[test]
+fn error_estimates_have_a_rounding_floor() {
+    // A = 0: every φ_d is N(0, Σw) and the base and refined runs can agree bit
+    // for bit; the estimates must still be positive.
+    let pb = problem(0.0, 2.0, 0.5, 5);
+    let (_, est) =
+        etde::evolution::evolve_with_estimate(&pb, &EvolutionParams::default(), etde::par::Par::default())
+            .unwrap();
+    assert!(est.p_event.iter().all(|&e| e > 0.0) && est.variance_relative.iter().all(|&e| e > 0.0));
+}
+
+#[test]
+fn the_joint_fixed_point_is_found_where_plain_iteration_failed() {
+    // A = 0.5, M = 50, R = 2, pα = 0.5, Δ = [0.01, 0.01, 2]: plain iteration
+    // collapsed to s = 3e-15 ("no steady state"); the fixed point exists.
+    let text = "[system]\nA = 0.5\nnoise_cov = 1.0\n[network]\nnodes = 50\nattempts = 2\npersistence = 0.5\n\
+                model = \"bianchi\"\n[thresholds]\nvalues = [0.01, 0.01, 2.0]\ndelays = 3\n";
+    let out = etde::commands::evolve_from_text(text).unwrap();
+    let s = out.loops[0].problem.delivery;
+    assert!((s - 0.09217).abs() < 1e-5, "{s}");
+    // Independent check that it is a fixed point: τ(s) from a fresh
+    // evolution, then the network model.
+    let pb = EvolutionProblem { a: 0.5, noise_var: 1.0, thresholds: vec![0.01, 0.01, 2.0], delivery: s };
+    let r = etde::evolution::evolve(&pb, &EvolutionParams::default()).unwrap();
+    let tau = idle_distribution(&r.p_event, s).pi_idle[0] / s;
+    let net = etde::network::Csma { persistence: vec![0.5; 2], model: etde::network::NetworkModel::Bianchi };
+    let s2 = net.state_per_node(&vec![tau; 50]).delivery[0];
+    assert!((s2 - s).abs() < 1e-12, "{s2} vs {s}");
+}
+
+#[test]
+fn counted_system_tables_equal_repeated_tables() {
+    let table = |a: f64, q: f64| format!("[[systems]]\nA = {a}\nnoise_cov = {q}\n");
+    let tail = "[network]\npersistence = 0.4\nattempts = 10\nmodel = \"exact\"\n\
+                [policy]\nkind = \"constant\"\np_event = 0.8\n[thresholds]\ndelays = 8\n";
+    let counted = format!("{}count = 3\n{}count = 2\n{tail}", table(1.5, 1.0), table(0.8, 2.0));
+    let repeated = format!(
+        "{}{}{}{}{}{tail}",
+        table(1.5, 1.0),
+        table(1.5, 1.0),
+        table(1.5, 1.0),
+        table(0.8, 2.0),
+        table(0.8, 2.0)
+    );
+    let a = etde::commands::thresholds_from_text(&counted).unwrap();
+    let b = etde::commands::thresholds_from_text(&repeated).unwrap();
+    assert_eq!(a.loops.len(), 2);
+    assert_eq!(b.loops.len(), 5);
+    for (k, kb) in [(0usize, 0usize), (1, 3)] {
+        assert!((a.loops[k].delivery - b.loops[kb].delivery).abs() < 1e-13);
+        for d in 0..8 {
+            assert!((a.loops[k].result.thresholds[d] - b.loops[kb].result.thresholds[d]).abs() < 1e-13);
+        }
+    }
+}
