@@ -134,5 +134,56 @@ fn simulation(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs, design_jobs, simulation);
+/// D = 1000 with A = 2 (s = 1, Δ = 1): windowed grids.
+const LONG_HORIZON: &str = "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n\
+                            [thresholds]\nvalues = [1.0]\ndelays = 1000\n[output]\ndensities = \"none\"\n";
+
+fn horizons(c: &mut Criterion) {
+    let mut g = c.benchmark_group("horizon");
+    g.measurement_time(Duration::from_secs(10)).sample_size(10);
+    g.bench_function("evolve_D1000_A2_with_error_estimate", |b| {
+        let job = etde::config::evolve_job(&etde::config::parse(LONG_HORIZON).unwrap()).unwrap();
+        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+    });
+    // The same work as a user runs it: the whole CLI process, HDF5 included.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let job_path = dir.path().join("long.toml");
+    std::fs::write(&job_path, LONG_HORIZON).unwrap();
+    let out = dir.path().join("long.h5");
+    g.bench_function("cli_process_evolve_D1000_A2", |b| {
+        b.iter(|| {
+            let st = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+                .args(["evolve", job_path.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"])
+                .status()
+                .expect("etde");
+            assert!(st.success());
+        })
+    });
+    g.bench_function("evolve_auto_majorization_example", |b| {
+        let text = etde::config::MAJORIZATION_EXAMPLE.replace("delays = 6", "delays = \"auto\"");
+        let job = etde::config::evolve_job(&etde::config::parse(&text).unwrap()).unwrap();
+        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("network_scale");
+    g.measurement_time(Duration::from_secs(4));
+    for model in [etde::network::NetworkModel::Bianchi, etde::network::NetworkModel::Exact] {
+        let net = etde::network::Csma { persistence: vec![0.02; 10], model };
+        g.bench_function(format!("state_M100000_R10_{model:?}"), |b| {
+            b.iter(|| black_box(net.state_types(black_box(&[(0.4, 100_000)]))))
+        });
+    }
+    // The joint fixed point of 10⁵ identical loops with given thresholds
+    // (each map evaluation evolves D = 12 delays), with the error estimate.
+    let text = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 100000\npersistence = 0.00001\n\
+                attempts = 10\nmodel = \"exact\"\n[thresholds]\nvalues = [1.0]\ndelays = 12\n";
+    g.bench_function("joint_fixed_point_M100000_R10_D12_exact", |b| {
+        let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
+        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs, design_jobs, simulation, horizons);
 criterion_main!(benches);

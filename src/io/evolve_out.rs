@@ -78,6 +78,14 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
          long horizons with |A| > 1 (beyond it the samples are tapered; mean and variance stay exact); d = 0..D",
     )?;
     super::write_horizon(w, p, &lp.horizon, lp.auto, lp.reliability_error)?;
+    let clipped: Vec<u8> = r.steps.iter().map(|st| u8::from(st.clipped)).collect();
+    w.u8_1d(
+        &format!("{p}/evolution/threshold_clipped"),
+        &clipped,
+        "1",
+        "1 where Delta_d lay beyond the grid cell of phi_{d-1} and was clipped to it (p_event is then the mass \
+         outside the cell, exact to mass_outside_grid_bound; a warning is printed); d = 1..D",
+    )?;
     w.f64_1d(&format!("{p}/thresholds/delta"), &pb.thresholds, "state", "thresholds Delta_d used; d = 1..D")?;
     w.f64_1d(
         &format!("{p}/markov/pi_idle"),
