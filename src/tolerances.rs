@@ -36,7 +36,7 @@ pub const TARGET_ACCURACY: f64 = 1e-10;
 
 /// Default points of the resolved window for long horizons with `|A| > 1`
 /// (`evolution/window.rs`): grids stop growing there.
-pub const WINDOW_POINTS: usize = 4096;
+pub const WINDOW_POINTS: usize = 8192;
 
 /// Default `numerics.horizon_tol`: `delays = "auto"` stops when the
 /// horizon's estimated effect on `π(I,0)`, `s` and the expected variance
