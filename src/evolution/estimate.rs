@@ -23,13 +23,22 @@ impl ErrorEstimate {
     /// ([`ROUNDING_FLOOR`]` · (1 + d)`, absolute for `p_event`, relative for
     /// the variance), so that no computed value has a zero estimate.
     pub fn between(base: &EvolutionResult, fine: &EvolutionResult) -> Self {
+        // Mixture-tail probabilities (small ones) are relatively accurate: their
+        // floor is relative and the grid's outside mass does not enter them.
         let p_event = base
             .p_event
             .iter()
             .zip(&fine.p_event)
             .zip(&base.mass_outside_bound[1..])
             .enumerate()
-            .map(|(i, ((a, b), tail))| (a - b).abs() + tail + ROUNDING_FLOOR * (2 + i) as f64)
+            .map(|(i, ((a, b), tail))| {
+                let floor = ROUNDING_FLOOR * (2 + i) as f64;
+                if base.p_event_relative.get(i).copied().unwrap_or(false) {
+                    (a - b).abs() + floor * a
+                } else {
+                    (a - b).abs() + tail + floor
+                }
+            })
             .collect();
         let variance_relative = base
             .variance_predicted

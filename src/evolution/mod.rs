@@ -6,6 +6,7 @@ mod horizon;
 mod params;
 mod solve;
 mod step;
+mod tail;
 mod threshold;
 mod window;
 
@@ -16,5 +17,6 @@ pub use solve::{
     evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
 };
 pub use step::{Density1, StepReport, StepSpec, Stepper};
+pub use tail::{TailMixture, SMALL_P};
 pub use threshold::{central_mass, synthesize, synthesize_auto, synthesize_keeping, upsample, ROOT_TOL};
 pub use window::Window;

@@ -3,6 +3,7 @@
 use super::horizon::{HorizonEstimate, HorizonMonitor};
 use super::params::EvolutionParams;
 use super::step::{Density1, StepReport, StepSpec, Stepper};
+use super::tail::{TailMixture, SMALL_P};
 use crate::error::{invalid, EtdeError};
 use etde_kernels::normal;
 
@@ -112,6 +113,9 @@ pub struct EvolutionResult {
     pub mass_outside_bound: Vec<f64>,
     /// Per-step diagnostics, `d = 1..=D`.
     pub steps: Vec<StepReport>,
+    /// Whether `p_event[d − 1]` came from the Gaussian-mixture tail (relative
+    /// accuracy; used below [`super::tail::SMALL_P`]), `d = 1..=D`.
+    pub p_event_relative: Vec<bool>,
 }
 
 impl EvolutionResult {
@@ -146,7 +150,7 @@ pub fn evolve_keeping(
         params,
         keep,
         hint,
-        |d, _, _| Ok(given[(d - 1).min(given.len() - 1)]),
+        |d, _, _, _| Ok(given[(d - 1).min(given.len() - 1)]),
         &mut never,
     )
 }
@@ -211,8 +215,9 @@ pub fn evolve_auto(
     let min_d = pattern.len().max(MIN_AUTO_DELAYS);
     let (mut mon, mut rule) = auto_stop(problem.delivery, problem.noise_var, None, min_d, params.horizon_tol);
     let given = &long.thresholds;
-    let res =
-        evolve_with_rule(&long, params, keep, hint, |d, _, _| Ok(given[d - 1]), &mut |r| rule(&mut mon, r))?;
+    let res = evolve_with_rule(&long, params, keep, hint, |d, _, _, _| Ok(given[d - 1]), &mut |r| {
+        rule(&mut mon, r)
+    })?;
     let est = mon.estimate();
     warn_unsettled(&est, params);
     Ok((res, est))
@@ -224,7 +229,7 @@ fn density_bytes(n: usize) -> u64 {
     16 * n as u64
 }
 
-/// The evolution loop, with `rule(d, φ_{d−1}, stepper)` choosing `Δ_d`
+/// The evolution loop, with `rule(d, φ_{d−1}, stepper, mixture)` choosing `Δ_d`
 /// (given values, or a root-find for a target event probability), for
 /// `d = 1..=D` with `D = problem.delays()`, or fewer when `stop` (called
 /// after each step with the result so far, densities excepted) says so.
@@ -235,7 +240,7 @@ pub(crate) fn evolve_with_rule(
     params: &EvolutionParams,
     keep: &DensitySelection,
     delta_hint: f64,
-    mut rule: impl FnMut(usize, &Density1, &mut Stepper) -> Result<f64, EtdeError>,
+    mut rule: impl FnMut(usize, &Density1, &mut Stepper, &TailMixture) -> Result<f64, EtdeError>,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
 ) -> Result<EvolutionResult, EtdeError> {
     let d_max = problem.delays();
@@ -275,7 +280,9 @@ pub(crate) fn evolve_with_rule(
         resolved_radius: vec![first.resolved_radius()],
         mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), problem.noise_var)],
         steps: Vec::new(),
+        p_event_relative: Vec::new(),
     };
+    let mut mixture = TailMixture::new(problem.a, problem.noise_var);
     let mut kept_bytes = 0u64;
     let mut keep_density = |d: usize, den: &Density1, res: &mut EvolutionResult| -> Result<(), EtdeError> {
         if keep.keeps(d) {
@@ -299,7 +306,7 @@ pub(crate) fn evolve_with_rule(
     let mut full_bound = 0.0;
     let mut clipped = 0usize;
     for d in 1..=d_max {
-        let delta = rule(d, &current, &mut stepper)?;
+        let delta = rule(d, &current, &mut stepper, &mixture)?;
         p_hat = a2 * p_hat + problem.noise_var;
         let spec = StepSpec {
             a: problem.a,
@@ -314,6 +321,17 @@ pub(crate) fn evolve_with_rule(
             return Err(EtdeError::Numerics(format!("non-finite p_event or moment at d = {d}")));
         }
         clipped += usize::from(report.clipped);
+        // Small event probabilities from the mixture (relative accuracy),
+        // then the mixture moves on to φ_d.
+        let relative = report.p_event < SMALL_P && mixture.enabled();
+        let p_event = if relative { mixture.tail(delta) } else { report.p_event };
+        {
+            let (nodes, weights, phi) = stepper.last_cut();
+            let coefficients = mixture.cut_coefficients(nodes, weights, phi);
+            let c_in = 1.0 / (1.0 - report.p_event * problem.delivery);
+            let c_out = (1.0 - problem.delivery) * c_in;
+            mixture.advance(c_out, problem.delivery * c_in, nodes, coefficients);
+        }
         let bound = match (next.resolved, window) {
             (Some(_), Some(w)) => {
                 // The aliasing bound of the last full grid, plus what the far
@@ -326,7 +344,8 @@ pub(crate) fn evolve_with_rule(
                 full_bound
             }
         };
-        res.p_event.push(report.p_event);
+        res.p_event.push(p_event);
+        res.p_event_relative.push(relative);
         res.thresholds.push(delta);
         res.variance_predicted.push(next.variance());
         res.variance_bound.push(p_hat);

@@ -120,6 +120,8 @@ pub struct Stepper {
     scratch: Vec<Complex64>,
     phi_nodes: Vec<f64>,
     coeffs: Vec<f64>,
+    cut_nodes: Vec<f64>,
+    cut_weights: Vec<f64>,
 }
 
 impl Stepper {
@@ -138,7 +140,15 @@ impl Stepper {
             scratch: Vec::new(),
             phi_nodes: Vec::new(),
             coeffs: Vec::new(),
+            cut_nodes: Vec::new(),
+            cut_weights: Vec::new(),
         })
+    }
+
+    /// The cut quadrature of the last step: nodes `x_q` on `[−Δ, Δ]`, weights
+    /// `w_q` and the values `φ_{d−1}(x_q)` (from the interpolant).
+    pub fn last_cut(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.cut_nodes, &self.cut_weights, &self.phi_nodes)
     }
 
     /// The settings.
@@ -278,6 +288,10 @@ impl Stepper {
         spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
         self.coeffs.clear();
         self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
+        self.cut_nodes.clear();
+        self.cut_nodes.extend_from_slice(quad.nodes());
+        self.cut_weights.clear();
+        self.cut_weights.extend_from_slice(quad.weights());
         let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
         for (&x, &c) in quad.nodes().iter().zip(&self.coeffs) {
             q0 += c;

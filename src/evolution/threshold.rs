@@ -14,6 +14,7 @@ use super::solve::{
     MIN_AUTO_DELAYS,
 };
 use super::step::Density1;
+use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
 use etde_kernels::{normal, Complex64, SpectralPlanner};
 
@@ -205,12 +206,23 @@ fn synthesize_until(
         params,
         keep,
         0.0,
-        |d, prev, _stepper| {
-            let cut = CutMass::new(prev, &mut planner)?;
+        |d, prev, _stepper, mixture| {
+            let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.
             let sd = prev.variance().max(1e-300).sqrt();
-            let guess = gaussian_two_sided_quantile(targets[d - 1]) * sd;
-            cut.solve(targets[d - 1], guess, d)
+            let guess = gaussian_two_sided_quantile(p) * sd;
+            if p < SMALL_P && mixture.enabled() {
+                // Small targets: the mixture's tail, relatively accurate.
+                let hi = 2.0 * prev.resolved_radius().max(guess);
+                return mixture.solve(p, guess, hi).ok_or_else(|| {
+                    EtdeError::Numerics(format!(
+                        "target p_event at d = {d} is {p:e}: its threshold lies beyond {hi:.4e}, outside what the \
+                         grid resolves (raise numerics.window_points or numerics.domain_sigmas)"
+                    ))
+                });
+            }
+            let cut = CutMass::new(prev, &mut planner)?;
+            cut.solve(p, guess, d)
         },
         stop,
     )
@@ -220,6 +232,7 @@ fn synthesize_until(
 /// (a starting point only).
 fn gaussian_two_sided_quantile(p: f64) -> f64 {
     let (mut lo, mut hi) = (0.0f64, 40.0f64);
+    // erfc underflows near 38.5: the bisection stays in its range.
     for _ in 0..80 {
         let mid = 0.5 * (lo + hi);
         if normal::two_sided_tail(mid, 1.0) > p {

@@ -78,6 +78,14 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
          long horizons with |A| > 1 (beyond it the samples are tapered; mean and variance stay exact); d = 0..D",
     )?;
     super::write_horizon(w, p, &lp.horizon, lp.auto, lp.reliability_error)?;
+    let relative: Vec<u8> = r.p_event_relative.iter().map(|&b| u8::from(b)).collect();
+    w.u8_1d(
+        &format!("{p}/evolution/p_event_relative"),
+        &relative,
+        "1",
+        "1 where p_event (below 1e-4) came from the Gaussian-mixture tail, accurate in relative terms; \
+         0 where it came from the grid (absolute accuracy ~1e-16); d = 1..D",
+    )?;
     let clipped: Vec<u8> = r.steps.iter().map(|st| u8::from(st.clipped)).collect();
     w.u8_1d(
         &format!("{p}/evolution/threshold_clipped"),
@@ -201,7 +209,7 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
             } else {
                 (
                     super::num(pb.thresholds[d - 1], 6),
-                    format!("{:.15}", r.p_event[d - 1]),
+                    super::num(r.p_event[d - 1], 15),
                     format!("{:.1e}", est.p_event[d - 1]),
                 )
             };

@@ -130,3 +130,73 @@ pub fn nystrom_window(
     }
     (p_event, variance)
 }
+
+/// `P(|X| > Δ)`, `X ~ N(μ, v)`, from erfc (relatively accurate tails).
+pub fn gaussian_tail(mu: f64, v: f64, delta: f64) -> f64 {
+    let s = (2.0 * v).sqrt();
+    0.5 * (normal::erfc((delta - mu) / s) + normal::erfc((delta + mu) / s))
+}
+
+/// Nyström oracle for small event probabilities and threshold synthesis,
+/// in positive sums only: the filtered density of each step is a discrete
+/// measure `μ_j` at Gauss–Legendre nodes on `[−12√P̂, 12√P̂]` (panel edges
+/// on `±Δ`), `φ(y) = Σ_j μ_j N(y − A x_j; Σw)`, and every tail is
+/// `Σ_j μ_j P(|N(A x_j, Σw)| > Δ)`, each term an erfc: relative accuracy
+/// down to the smallest normal numbers, with no grid, FFT or mixture
+/// history. `targets` are solved for `Δ_d` by bisection on the log of the
+/// tail. Returns `(Δ_d, p_event_d)`, `d = 1..=D`.
+pub fn nystrom_targets(a: f64, var: f64, targets: &[f64], s: f64) -> (Vec<f64>, Vec<f64>) {
+    let gl = GaussLegendre::new(16).unwrap();
+    let width = var.sqrt() / a.abs().max(1.0);
+    // φ_0 = N(0, Σw): a measure at 0 pushed by A = 0 gives it; start from a
+    // point mass at the origin with the plant A = 0 for the first step.
+    let (mut xs, mut mu, mut a_step) = (vec![0.0], vec![1.0], 0.0);
+    let mut bound = var;
+    let (mut deltas, mut probs) = (Vec::new(), Vec::new());
+    for &p in targets {
+        let tail = |delta: f64| -> f64 {
+            xs.iter().zip(&mu).map(|(x, m)| m * gaussian_tail(a_step * x, var, delta)).sum()
+        };
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        while tail(hi) > p {
+            hi *= 2.0;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if tail(mid) > p {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let delta = 0.5 * (lo + hi);
+        let pe = tail(delta);
+        deltas.push(delta);
+        probs.push(pe);
+        // φ on new nodes with edges at ±Δ, then the filter.
+        let half = (12.0 * bound.sqrt()).max(1.5 * delta);
+        let mut ys = Vec::new();
+        let mut ws = Vec::new();
+        for (lo, hi) in [(-half, -delta), (-delta, delta), (delta, half)] {
+            let panels = ((hi - lo) / width).ceil().max(1.0) as usize;
+            let q = Panels::new(lo, hi, panels, &gl).unwrap();
+            ys.extend_from_slice(q.nodes());
+            ws.extend_from_slice(q.weights());
+        }
+        let c_in = 1.0 / (1.0 - pe * s);
+        let c_out = (1.0 - s) * c_in;
+        let new_mu: Vec<f64> = ys
+            .iter()
+            .zip(&ws)
+            .map(|(&y, &w)| {
+                let f: f64 = xs.iter().zip(&mu).map(|(x, m)| m * normal::pdf(y - a_step * x, var)).sum();
+                w * f * if y.abs() <= delta { c_in } else { c_out }
+            })
+            .collect();
+        xs = ys;
+        mu = new_mu;
+        a_step = a;
+        bound = a * a * bound + var;
+    }
+    (deltas, probs)
+}
