@@ -79,6 +79,10 @@ pub fn event_rate_with_horizon(
             }
         }
     }
+    // τ = π(I,0)/s: its horizon error is that of π(I,0) over s, so the horizon
+    // tolerance on π(I,0) is scaled by s (then τ, and s through the network
+    // model, meet numerics.horizon_tol).
+    let params = &EvolutionParams { horizon_tol: (params.horizon_tol * s).max(1e-15), ..*params };
     let (p_event, variance) = match (&lt.trigger, lt.auto) {
         (Trigger::Targets(t), false) => (t.clone(), vec![1.0; t.len() + 1]),
         (Trigger::Targets(t), true) => {

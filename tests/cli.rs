@@ -218,3 +218,46 @@ fn built_in_default_is_the_data_file() {
             .unwrap();
     assert_eq!(text, etde::config::MAJORIZATION_EXAMPLE);
 }
+
+#[test]
+fn auto_horizon_and_density_selection_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = 0.6\npersistence = 1.0\n\
+               [thresholds]\nvalues = [1.0]\ndelays = \"auto\"\n[output]\ndensities = [0, 3]\n";
+    std::fs::write(dir.path().join("auto.toml"), job).unwrap();
+    let (code, stdout, stderr) = etde(dir.path(), &["evolve", "auto.toml", "-o", "auto.h5"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("chosen by delays = \"auto\""), "{stdout}");
+    let f = hdf5::File::open(dir.path().join("auto.h5")).unwrap();
+    let auto: Vec<u8> = f.dataset("markov/delays_auto").unwrap().read_raw().unwrap();
+    assert_eq!(auto, vec![1]);
+    let h: f64 = f.dataset("markov/horizon_error_estimate").unwrap().read_scalar().unwrap();
+    let e: f64 = f.dataset("markov/reliability_error_estimate").unwrap().read_scalar().unwrap();
+    assert!(h > 0.0 && h <= 1e-12 && e >= h, "{h:e} {e:e}");
+    let d = f.dataset("evolution/p_event").unwrap().size();
+    assert!(d > 6, "D = {d}");
+    // Only the selected densities are written.
+    let group = f.group("density").unwrap();
+    let mut names = group.member_names().unwrap();
+    names.sort();
+    assert_eq!(names, vec!["d_0".to_string(), "d_3".to_string()]);
+
+    // "none", and bad values name the key.
+    let none = job.replace("densities = [0, 3]", "densities = \"none\"");
+    std::fs::write(dir.path().join("none.toml"), none).unwrap();
+    let (code, _, stderr) = etde(dir.path(), &["evolve", "none.toml", "-o", "none.h5"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(hdf5::File::open(dir.path().join("none.h5")).unwrap().group("density").is_err());
+    for (bad, key) in [
+        (job.replace("densities = [0, 3]", "densities = \"some\""), "output.densities"),
+        (job.replace("delays = \"auto\"", "delays = \"forever\""), "thresholds.delays"),
+        (format!("{job}[numerics]\nhorizon_tol = 0.5\n"), "numerics.horizon_tol"),
+        (format!("{job}[numerics]\nwindow_points = 8\n"), "numerics.window_points"),
+    ] {
+        std::fs::write(dir.path().join("bad.toml"), bad).unwrap();
+        let (code, _, stderr) = etde(dir.path(), &["evolve", "bad.toml", "-o", "bad.h5"]);
+        assert_eq!(code, 2, "{key}: {stderr}");
+        assert!(stderr.contains(key), "{key}: {stderr}");
+        assert!(!dir.path().join("bad.h5").exists());
+    }
+}

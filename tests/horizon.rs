@@ -314,3 +314,31 @@ fn counted_system_tables_equal_repeated_tables() {
         }
     }
 }
+
+#[test]
+fn near_saturation_the_delivery_horizon_error_tracks_the_change() {
+    // A = 1.2, M = 10, pα = 0.5, R = 1, Δ = 2: most idle mass sits beyond
+    // short horizons and s moved from 0.00132 (D = 20) to 0.00104 (D = 35)
+    // with "converged" reported. The horizon estimate of s at D must track
+    // the change to the auto horizon, and the auto horizon must meet 1e-12.
+    let job = |d: &str| {
+        format!(
+            "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\nnodes = 10\npersistence = 0.5\nattempts = 1\n\
+             model = \"bianchi\"\n[thresholds]\nvalues = [2.0]\ndelays = {d}\n[output]\ndensities = \"none\"\n"
+        )
+    };
+    let auto = etde::commands::evolve_from_text(&job("\"auto\"")).unwrap();
+    let ja = auto.joint.as_ref().unwrap();
+    assert!(ja.delivery_horizon_error[0] <= 1e-12, "{:e}", ja.delivery_horizon_error[0]);
+    for d in ["20", "35", "60"] {
+        let out = etde::commands::evolve_from_text(&job(d)).unwrap();
+        let j = out.joint.as_ref().unwrap();
+        let actual = (j.delivery[0] - ja.delivery[0]).abs();
+        let ratio = j.delivery_horizon_error[0] / actual;
+        assert!(
+            (0.5..=20.0).contains(&ratio),
+            "D = {d}: estimate {:e}, actual {actual:e}",
+            j.delivery_horizon_error[0]
+        );
+    }
+}
