@@ -4,7 +4,7 @@ use crate::config;
 use crate::error::EtdeError;
 use crate::io::{
     print_evolve_table, print_thresholds_table, write_evolve, write_thresholds, write_thresholds_csv,
-    H5Writer,
+    H5Writer, OutputSet,
 };
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -38,14 +38,6 @@ pub struct JobArgs {
 fn plot_stem(out: &Path, what: &str) -> PathBuf {
     let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
     out.with_file_name(format!("{stem}_{what}"))
-}
-
-fn report_plots(paths: &[PathBuf], quiet: bool) {
-    if !quiet {
-        for p in paths {
-            println!("wrote {}", p.display());
-        }
-    }
 }
 
 /// The commands.
@@ -88,8 +80,7 @@ fn load(
 ) -> Result<(String, String), EtdeError> {
     match &args.job {
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|source| EtdeError::ReadJob { path: p.display().to_string(), source })?;
+            let text = read_job(p)?;
             let stem =
                 p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
             Ok((text, stem))
@@ -103,6 +94,34 @@ fn load(
             Ok((default_text.to_string(), default_name.to_string()))
         }
     }
+}
+
+/// Largest job file read (a job is a few kilobytes; this keeps `/dev/zero`
+/// or a wrong file from being read into memory).
+pub const MAX_JOB_BYTES: u64 = 16 << 20;
+
+/// Read a job file: a regular file of at most [`MAX_JOB_BYTES`].
+fn read_job(p: &Path) -> Result<String, EtdeError> {
+    use std::io::Read;
+    let err = |source| EtdeError::ReadJob { path: p.display().to_string(), source };
+    let meta = std::fs::metadata(p).map_err(err)?;
+    if !meta.is_file() {
+        return Err(crate::error::invalid(
+            "job file",
+            p.display(),
+            "a regular file (not a folder, device or fifo)",
+        ));
+    }
+    let mut text = String::new();
+    std::fs::File::open(p).map_err(err)?.take(MAX_JOB_BYTES + 1).read_to_string(&mut text).map_err(err)?;
+    if text.len() as u64 > MAX_JOB_BYTES {
+        return Err(crate::error::invalid(
+            "job file",
+            format!("{} (over {} bytes)", p.display(), MAX_JOB_BYTES),
+            "a job file of at most 16 MiB",
+        ));
+    }
+    Ok(text)
 }
 
 fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
@@ -126,6 +145,77 @@ fn planned(cmd: &str) -> EtdeError {
     EtdeError::Unsupported(format!("`etde {cmd}` is planned but not built yet; `etde evolve` works"))
 }
 
+/// The planned outputs of one run: the HDF5 file, extra files (CSV) and
+/// the figures' PNG + SVG pairs, all written to temporary names and renamed
+/// together at the end (`OutputSet`).
+struct RunOutputs {
+    set: OutputSet,
+    h5: PathBuf,
+    extras: Vec<PathBuf>,
+    plots: Vec<(PathBuf, PathBuf)>,
+}
+
+impl RunOutputs {
+    /// The final HDF5 path (a symlink given as `-o` resolved).
+    fn h5_dest(&self) -> PathBuf {
+        self.set.dest(0).to_path_buf()
+    }
+}
+
+/// Plan the outputs: `-o` (checked: a regular file or none, not an input),
+/// then `extra_ext` files beside it, then the figures `plot_whats`.
+fn plan_outputs(
+    inputs: &[&Path],
+    out_path: &Path,
+    extra_ext: &[&str],
+    plot_whats: &[String],
+) -> Result<RunOutputs, EtdeError> {
+    let mut set = OutputSet::new(inputs);
+    let h5 = set.plan(out_path, "-o")?;
+    let dest = set.dest(0).to_path_buf();
+    let mut extras = Vec::new();
+    for ext in extra_ext {
+        extras.push(set.plan(&dest.with_extension(ext), &format!("the .{ext} file beside -o"))?);
+    }
+    let mut plots = Vec::new();
+    for w in plot_whats {
+        let stem = plot_stem(&dest, w);
+        let png = set.plan(&stem.with_extension("png"), "--plot (PNG)")?;
+        let svg = set.plan(&stem.with_extension("svg"), "--plot (SVG)")?;
+        plots.push((png, svg));
+    }
+    Ok(RunOutputs { set, h5, extras, plots })
+}
+
+/// Print the table (an error, e.g. a closed pipe, aborts before any output
+/// is committed), commit the outputs, then say what was written.
+fn finish_run(
+    outs: RunOutputs,
+    quiet: bool,
+    table: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<(), EtdeError> {
+    use std::io::Write;
+    let stdout = std::io::stdout();
+    if !quiet {
+        let mut lock = stdout.lock();
+        table(&mut lock).and_then(|_| lock.flush()).map_err(|e| EtdeError::Output {
+            path: "stdout".into(),
+            msg: format!("{e}; nothing was written"),
+        })?;
+    }
+    let paths = outs.set.commit()?;
+    if !quiet {
+        let names: Vec<String> = paths.iter().map(|p| display(p)).collect();
+        // The files are in place: a closed stdout no longer matters.
+        let _ = writeln!(stdout.lock(), "wrote {}", names.join(", "));
+    }
+    Ok(())
+}
+
+fn job_inputs(args: &JobArgs) -> Vec<&Path> {
+    args.job.iter().map(|p| p.as_path()).collect()
+}
+
 fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let (text, stem) = load(
         args,
@@ -136,28 +226,25 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     )?;
     // Validate everything before touching the output.
     let job = config::evolve_job(&config::parse(&text)?)?;
-    let out_path = output_path(args, &stem);
-    let writer = H5Writer::create(&out_path, "evolve", &text)?;
+    let n = job.loops.len();
+    let whats: Vec<String> = if !args.plot {
+        vec![]
+    } else if n > 1 {
+        (1..=n).map(|k| format!("densities_loop_{k}")).collect()
+    } else {
+        vec!["densities".into()]
+    };
+    let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "evolve", &text)?;
     let t0 = std::time::Instant::now();
     let out = crate::commands::run_evolve(job)?;
     tracing::info!(elapsed_ms = t0.elapsed().as_secs_f64() * 1e3, "evolution done");
     write_evolve(&writer, &out)?;
-    let path = writer.finish()?;
-    if args.plot {
-        for k in 0..out.loops.len() {
-            let what =
-                if out.loops.len() > 1 { format!("densities_loop_{}", k + 1) } else { "densities".into() };
-            let fig = crate::figures::evolve_figure(&out, k)?;
-            report_plots(&crate::plot::save(&fig, &plot_stem(&path, &what))?, quiet);
-        }
+    writer.close()?;
+    for (k, (png, svg)) in outs.plots.iter().enumerate() {
+        crate::plot::save_to(&crate::figures::evolve_figure(&out, k)?, png, svg)?;
     }
-    if !quiet {
-        let stdout = std::io::stdout();
-        print_evolve_table(&out, stdout.lock())
-            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
-        println!("wrote {}", display(&path));
-    }
-    Ok(())
+    finish_run(outs, quiet, |to| print_evolve_table(&out, to))
 }
 
 fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
@@ -169,30 +256,17 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         quiet,
     )?;
     let job = config::thresholds_job(&config::parse(&text)?)?;
-    let out_path = output_path(args, &stem);
-    let csv_path = out_path.with_extension("csv");
-    let writer = H5Writer::create(&out_path, "thresholds", &text)?;
+    let whats: Vec<String> = if args.plot { vec!["thresholds".into()] } else { vec![] };
+    let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &["csv"], &whats)?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "thresholds", &text)?;
     let out = crate::commands::run_thresholds(job)?;
     write_thresholds(&writer, &out)?;
-    write_thresholds_csv(&csv_path, &out)?;
-    let path = match writer.finish() {
-        Ok(p) => p,
-        Err(e) => {
-            let _ = std::fs::remove_file(&csv_path);
-            return Err(e);
-        }
-    };
-    if args.plot {
-        let fig = crate::figures::thresholds_figure(&out);
-        report_plots(&crate::plot::save(&fig, &plot_stem(&path, "thresholds"))?, quiet);
+    writer.close()?;
+    write_thresholds_csv(&outs.extras[0], &out)?;
+    if let Some((png, svg)) = outs.plots.first() {
+        crate::plot::save_to(&crate::figures::thresholds_figure(&out), png, svg)?;
     }
-    if !quiet {
-        let stdout = std::io::stdout();
-        print_thresholds_table(&out, stdout.lock())
-            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
-        println!("wrote {} and {}", display(&path), display(&csv_path));
-    }
-    Ok(())
+    finish_run(outs, quiet, |to| print_thresholds_table(&out, to))
 }
 
 fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
@@ -206,25 +280,23 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let parsed = config::parse(&text)?;
     let job = config::evolve_job(&parsed)?;
     let params = crate::commands::majorize_params(&parsed)?;
-    let out_path = output_path(args, &stem);
-    let writer = H5Writer::create(&out_path, "majorize", &text)?;
+    let n = job.loops.len();
+    let whats: Vec<String> = if !args.plot {
+        vec![]
+    } else if n > 1 {
+        (1..=n).map(|k| format!("cdf_loop_{k}")).collect()
+    } else {
+        vec!["cdf".into()]
+    };
+    let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "majorize", &text)?;
     let out = crate::commands::run_majorize(job, params)?;
     crate::io::write_majorize(&writer, &out)?;
-    let path = writer.finish()?;
-    if args.plot {
-        for k in 0..out.rows.len() {
-            let what = if out.rows.len() > 1 { format!("cdf_loop_{}", k + 1) } else { "cdf".into() };
-            let fig = crate::figures::majorize_figure(&out, k);
-            report_plots(&crate::plot::save(&fig, &plot_stem(&path, &what))?, quiet);
-        }
+    writer.close()?;
+    for (k, (png, svg)) in outs.plots.iter().enumerate() {
+        crate::plot::save_to(&crate::figures::majorize_figure(&out, k), png, svg)?;
     }
-    if !quiet {
-        let stdout = std::io::stdout();
-        crate::io::print_majorize_table(&out, stdout.lock())
-            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
-        println!("wrote {}", display(&path));
-    }
-    Ok(())
+    finish_run(outs, quiet, |to| crate::io::print_majorize_table(&out, to))
 }
 
 fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
@@ -237,8 +309,9 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         quiet,
     )?;
     let pb = config::region_job(&config::parse(&text)?)?;
-    let out_path = output_path(args, &stem);
-    let writer = H5Writer::create(&out_path, "region", &text)?;
+    let whats: Vec<String> = if args.plot { vec!["region".into()] } else { vec![] };
+    let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "region", &text)?;
     let rows = pb.p_event.len() as u64;
     let bar = if !quiet && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(rows);
@@ -261,18 +334,11 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         b.finish_and_clear();
     }
     crate::io::write_region(&writer, &pb, &result)?;
-    let path = writer.finish()?;
-    if args.plot {
-        let fig = crate::figures::region_figure(&pb, &result);
-        report_plots(&crate::plot::save(&fig, &plot_stem(&path, "region"))?, quiet);
+    writer.close()?;
+    if let Some((png, svg)) = outs.plots.first() {
+        crate::plot::save_to(&crate::figures::region_figure(&pb, &result), png, svg)?;
     }
-    if !quiet {
-        let stdout = std::io::stdout();
-        crate::io::print_region(&pb, &result, stdout.lock())
-            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
-        println!("wrote {}", display(&path));
-    }
-    Ok(())
+    finish_run(outs, quiet, |to| crate::io::print_region(&pb, &result, to))
 }
 
 fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
@@ -286,8 +352,14 @@ fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     )?;
     let parsed = config::parse(&text)?;
     let job = config::simulate_job(&parsed)?;
-    let out_path = output_path(args, &stem);
-    let writer = H5Writer::create(&out_path, "simulate", &text)?;
+    let whats: Vec<String> = if args.plot { vec!["simulation".into()] } else { vec![] };
+    let design = parsed.simulate.as_ref().and_then(|s| s.thresholds_file.as_ref()).map(PathBuf::from);
+    let mut inputs = job_inputs(args);
+    if let Some(d) = &design {
+        inputs.push(d.as_path());
+    }
+    let outs = plan_outputs(&inputs, &output_path(args, &stem), &[], &whats)?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "simulate", &text)?;
     let reps = job.replications as u64;
     let bar = if !quiet && std::io::stderr().is_terminal() {
         Some(indicatif::ProgressBar::new(reps))
@@ -307,18 +379,11 @@ fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         b.finish_and_clear();
     }
     crate::io::write_simulate(&writer, &out)?;
-    let path = writer.finish()?;
-    if args.plot {
-        let fig = crate::figures::simulate_figure(&out);
-        report_plots(&crate::plot::save(&fig, &plot_stem(&path, "simulation"))?, quiet);
+    writer.close()?;
+    if let Some((png, svg)) = outs.plots.first() {
+        crate::plot::save_to(&crate::figures::simulate_figure(&out), png, svg)?;
     }
-    if !quiet {
-        let stdout = std::io::stdout();
-        crate::io::print_simulate(&out, stdout.lock())
-            .map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
-        println!("wrote {}", display(&path));
-    }
-    Ok(())
+    finish_run(outs, quiet, |to| crate::io::print_simulate(&out, to))
 }
 
 fn display(p: &Path) -> String {

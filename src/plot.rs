@@ -311,6 +311,18 @@ fn tmp_for(path: &Path) -> PathBuf {
     path.with_extension(format!("tmp-{}.{ext}", std::process::id()))
 }
 
+/// Draw the figure into `png` and `svg` (written in place: the run's
+/// output set gives these temporary names and renames them).
+pub fn save_to(fig: &Figure, png: &Path, svg: &Path) -> Result<(), EtdeError> {
+    ensure_font();
+    let cols = fig.cols.max(1) as u32;
+    let rows = fig.panels.len().div_ceil(fig.cols.max(1)) as u32;
+    let size = (fig.panel_size.0 * cols, fig.panel_size.1 * rows);
+    let err = |p: &Path, e: String| EtdeError::Output { path: p.display().to_string(), msg: e };
+    draw(BitMapBackend::new(png, size).into_drawing_area(), fig).map_err(|e| err(png, e))?;
+    draw(SVGBackend::new(svg, size).into_drawing_area(), fig).map_err(|e| err(svg, e))
+}
+
 /// Write `stem.png` and `stem.svg`; returns their paths.
 pub fn save(fig: &Figure, stem: &Path) -> Result<Vec<PathBuf>, EtdeError> {
     ensure_font();

@@ -28,7 +28,7 @@ pub struct Grid1 {
 impl Grid1 {
     /// A grid of `n` points (even, ≥ 2) with spacing `h > 0`.
     pub fn new(n: usize, h: f64) -> Result<Self, KernelError> {
-        if n < 2 || n % 2 != 0 {
+        if n < 2 || !n.is_multiple_of(2) {
             return Err(KernelError::OutOfRange {
                 what: "grid points n",
                 value: n as f64,

@@ -26,13 +26,13 @@ mod tests {
     use super::next_smooth;
 
     fn is_smooth_even(mut v: usize) -> bool {
-        if v % 2 != 0 {
+        if !v.is_multiple_of(2) {
             return false;
         }
-        while v % 2 == 0 {
+        while v.is_multiple_of(2) {
             v /= 2;
         }
-        while v % 3 == 0 {
+        while v.is_multiple_of(3) {
             v /= 3;
         }
         v == 1

@@ -24,11 +24,19 @@ fn vlu(s: &str, path: &Path) -> Result<VarLenUnicode, EtdeError> {
 }
 
 impl H5Writer {
-    /// Start writing `dest` (through `dest.tmp-<pid>` in the same folder).
+    /// Start writing `dest` (through `dest.tmp-<pid>` in the same folder;
+    /// [`Self::finish`] renames it).
     pub fn create(dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
         let mut tmp_name = dest.file_name().ok_or_else(|| out_err(dest, "not a file name"))?.to_os_string();
         tmp_name.push(format!(".tmp-{}", std::process::id()));
         let tmp = dest.with_file_name(tmp_name);
+        Self::create_at(&tmp, dest, command, job_toml)
+    }
+
+    /// Start writing the temporary file `tmp` of the output `dest` (an
+    /// [`super::OutputSet`] renames it; [`Self::close`] only closes it).
+    pub fn create_at(tmp: &Path, dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
+        let tmp = tmp.to_path_buf();
         let file = hdf5::File::create(&tmp).map_err(|e| out_err(dest, e))?;
         let w = Self { file: Some(file), tmp, dest: dest.to_path_buf() };
         w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
@@ -192,6 +200,14 @@ impl H5Writer {
             g.new_dataset::<f64>().shape(()).create(name.as_str()).map_err(|e| out_err(&self.dest, e))?;
         ds.write_scalar(&value).map_err(|e| out_err(&self.dest, e))?;
         self.annotate(&ds, units, description)
+    }
+
+    /// Close the file, leaving it under its temporary name.
+    pub fn close(mut self) -> Result<(), EtdeError> {
+        if let Some(f) = self.file.take() {
+            f.close().map_err(|e| out_err(&self.dest, e))?;
+        }
+        Ok(())
     }
 
     /// Close the file and move it to its final name.

@@ -76,7 +76,8 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
     )
 }
 
-/// Write the Δ_d table as CSV (temporary name, then rename).
+/// Write the Δ_d table as CSV to `path` (the run's [`super::OutputSet`]
+/// gives a temporary name and renames it with the other outputs).
 pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), EtdeError> {
     let err = |e: std::io::Error| EtdeError::Output { path: path.display().to_string(), msg: e.to_string() };
     let mut text =
@@ -95,10 +96,7 @@ pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), E
             ));
         }
     }
-    let mut tmp = path.as_os_str().to_os_string();
-    tmp.push(format!(".tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
+    std::fs::write(path, text).map_err(err)
 }
 
 /// The table on stdout.

@@ -1,0 +1,233 @@
+//! The files of one run, written safely: all of them under temporary names
+//! first, then renamed together under a folder lock, or none at all.
+//!
+//! * A destination that exists and is not a regular file (a folder, a
+//!   device, a fifo, a socket) is refused, and so is a destination that is
+//!   one of the run's inputs or another file of the same run.
+//! * A symlink is written through: the file lands beside the link's target,
+//!   replacing the target, and the link stays.
+//! * An existing file keeps its permission bits (a rename replaces the
+//!   inode, so hard links to the old file keep the old contents).
+//! * Temporary names are `<stem>.tmp-<pid>.<ext>` in the destination's
+//!   folder; they are removed when the run fails, on SIGINT, SIGTERM and
+//!   SIGHUP (see [`install_signal_cleanup`]), and, if a run was killed with
+//!   SIGKILL, by the next run that writes the same destination (a temp whose
+//!   process no longer exists is stale).
+//! * Renames happen under an exclusive lock on the destination folder, so
+//!   concurrent runs to one output leave one run's complete set, never a
+//!   mix.
+
+use crate::error::{invalid, EtdeError};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Temporary files of this process, removed on a terminating signal.
+static TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn register(p: &Path) {
+    if let Ok(mut v) = TEMPS.lock() {
+        v.push(p.to_path_buf());
+    }
+}
+
+fn unregister(p: &Path) {
+    if let Ok(mut v) = TEMPS.lock() {
+        v.retain(|q| q != p);
+    }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove this process's temporary files and
+/// exit with `128 + signal` (130, 143, 129).
+pub fn install_signal_cleanup() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            if let Ok(v) = TEMPS.lock() {
+                for p in v.iter() {
+                    let _ = fs::remove_file(p);
+                }
+            }
+            eprintln!("etde: stopped by signal {sig}; temporary files removed, no output written");
+            std::process::exit(128 + sig);
+        }
+    });
+}
+
+/// `<stem>.tmp-<pid>.<ext>` beside `dest`.
+fn tmp_name(dest: &Path, pid: u32) -> PathBuf {
+    let stem = dest.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
+    match dest.extension() {
+        Some(ext) => dest.with_file_name(format!("{stem}.tmp-{pid}.{}", ext.to_string_lossy())),
+        None => dest.with_file_name(format!("{stem}.tmp-{pid}")),
+    }
+}
+
+/// Remove `<stem>.tmp-<pid>.<ext>` beside `dest` whose process is gone.
+fn remove_stale(dest: &Path) {
+    let Some(dir) = dest.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d }) else {
+        return;
+    };
+    let stem = dest.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = dest.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    let prefix = format!("{stem}.tmp-");
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix(&prefix).and_then(|r| r.strip_suffix(&ext)) else { continue };
+        let Ok(pid) = rest.parse::<u32>() else { continue };
+        let alive = Path::new(&format!("/proc/{pid}")).exists();
+        let regular = e.file_type().map(|t| t.is_file()).unwrap_or(false);
+        if !alive && regular && pid != std::process::id() {
+            tracing::info!(file = %name, "removing a stale temporary file of a killed run");
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Identity of an existing file (device, inode).
+fn identity(p: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    fs::metadata(p).ok().map(|m| (m.dev(), m.ino()))
+}
+
+#[derive(Debug)]
+struct Planned {
+    dest: PathBuf,
+    tmp: PathBuf,
+    mode: Option<fs::Permissions>,
+}
+
+/// The output files of one run.
+#[derive(Debug)]
+pub struct OutputSet {
+    files: Vec<Planned>,
+    inputs: Vec<PathBuf>,
+    committed: bool,
+}
+
+impl OutputSet {
+    /// A set whose files must differ from `inputs`.
+    pub fn new(inputs: &[&Path]) -> Self {
+        Self { files: Vec::new(), inputs: inputs.iter().map(|p| p.to_path_buf()).collect(), committed: false }
+    }
+
+    /// Plan the output `dest` (`key` names it in errors: `-o`, or what the
+    /// file is); returns the temporary path to write.
+    pub fn plan(&mut self, dest: &Path, key: &str) -> Result<PathBuf, EtdeError> {
+        let mut dest = dest.to_path_buf();
+        // Write through symlinks (a chain of them), to the final target.
+        for _ in 0..40 {
+            match fs::symlink_metadata(&dest) {
+                Ok(m) if m.file_type().is_symlink() => {
+                    let target = fs::read_link(&dest).map_err(|e| self.out_err(&dest, e))?;
+                    dest = match dest.parent() {
+                        Some(dir) if target.is_relative() => dir.join(target),
+                        _ => target,
+                    };
+                }
+                _ => break,
+            }
+        }
+        let shown = dest.display().to_string();
+        let mut mode = None;
+        match fs::symlink_metadata(&dest) {
+            Ok(m) if m.file_type().is_file() => mode = Some(m.permissions()),
+            Ok(m) => {
+                let what =
+                    if m.is_dir() { "a folder" } else { "not a regular file (a device, fifo or socket)" };
+                return Err(invalid(key, &shown, &format!("a path to a regular file; {shown} is {what}")));
+            }
+            Err(_) => {}
+        }
+        if let Some(id) = identity(&dest) {
+            if self.inputs.iter().any(|i| identity(i) == Some(id)) {
+                return Err(invalid(
+                    key,
+                    &shown,
+                    "a file other than the job's inputs (it would overwrite an input)",
+                ));
+            }
+        }
+        let same_as_planned = |p: &Planned| {
+            p.dest == dest
+                || (identity(&p.dest).is_some() && identity(&p.dest) == identity(&dest))
+                || (p.dest.canonicalize().ok().is_some()
+                    && p.dest.canonicalize().ok() == dest.canonicalize().ok())
+        };
+        if let Some(p) = self.files.iter().find(|p| same_as_planned(p)) {
+            return Err(invalid(
+                key,
+                &shown,
+                &format!(
+                    "a path different from the run's other output {} (choose another -o name)",
+                    p.dest.display()
+                ),
+            ));
+        }
+        remove_stale(&dest);
+        let tmp = tmp_name(&dest, std::process::id());
+        register(&tmp);
+        self.files.push(Planned { dest, tmp: tmp.clone(), mode });
+        Ok(tmp)
+    }
+
+    fn out_err(&self, p: &Path, e: impl std::fmt::Display) -> EtdeError {
+        EtdeError::Output { path: p.display().to_string(), msg: e.to_string() }
+    }
+
+    /// The final path of the `k`-th planned file.
+    pub fn dest(&self, k: usize) -> &Path {
+        &self.files[k].dest
+    }
+
+    /// Move every file to its final name, together, under a lock on each
+    /// destination folder; returns the final paths.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, EtdeError> {
+        let mut dirs: Vec<PathBuf> = self
+            .files
+            .iter()
+            .map(|f| match f.dest.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+                _ => PathBuf::from("."),
+            })
+            .collect();
+        dirs.sort();
+        dirs.dedup();
+        let mut locks = Vec::new();
+        for d in &dirs {
+            let f = fs::File::open(d).map_err(|e| self.out_err(d, e))?;
+            f.lock().map_err(|e| self.out_err(d, format!("cannot lock the output folder: {e}")))?;
+            locks.push(f);
+        }
+        for f in &self.files {
+            if !f.tmp.exists() {
+                return Err(self.out_err(&f.dest, "its temporary file was not written"));
+            }
+            if let Some(m) = &f.mode {
+                fs::set_permissions(&f.tmp, m.clone()).map_err(|e| self.out_err(&f.dest, e))?;
+            }
+        }
+        for f in &self.files {
+            fs::rename(&f.tmp, &f.dest).map_err(|e| self.out_err(&f.dest, e))?;
+            unregister(&f.tmp);
+        }
+        self.committed = true;
+        drop(locks);
+        Ok(self.files.iter().map(|f| f.dest.clone()).collect())
+    }
+}
+
+impl Drop for OutputSet {
+    fn drop(&mut self) {
+        if !self.committed {
+            for f in &self.files {
+                let _ = fs::remove_file(&f.tmp);
+                unregister(&f.tmp);
+            }
+        }
+    }
+}
