@@ -324,7 +324,7 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let progress = |done: usize| {
         if let Some(b) = &bar {
             b.set_position(done as u64);
-        } else if !quiet && (done as u64 % step == 0 || done as u64 == rows) {
+        } else if !quiet && ((done as u64).is_multiple_of(step) || done as u64 == rows) {
             tracing::info!(done, rows, "region progress");
             eprintln!("region: {done}/{rows} rows");
         }
@@ -370,7 +370,7 @@ fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let progress = |done: usize| {
         if let Some(b) = &bar {
             b.set_position(done as u64);
-        } else if !quiet && (done as u64 % step == 0 || done as u64 == reps) {
+        } else if !quiet && ((done as u64).is_multiple_of(step) || done as u64 == reps) {
             eprintln!("simulate: {done}/{reps} replications");
         }
     };
