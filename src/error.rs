@@ -54,7 +54,39 @@ pub enum EtdeError {
     },
 }
 
-/// Shorthand for an out-of-range value.
+/// Shorthand for an out-of-range value. A number is shown in its shortest
+/// exact form, in `e` notation outside `[1e-4, 1e6)` (`1e300`, not 301
+/// digits).
 pub(crate) fn invalid(key: &str, value: impl std::fmt::Display, allowed: &str) -> EtdeError {
-    EtdeError::Invalid { key: key.to_string(), value: value.to_string(), allowed: allowed.to_string() }
+    EtdeError::Invalid {
+        key: key.to_string(),
+        value: shortest(&value.to_string()),
+        allowed: allowed.to_string(),
+    }
+}
+
+/// `text` unchanged unless it is a plain decimal number that reads better in
+/// `e` notation.
+fn shortest(text: &str) -> String {
+    let plain = !text.is_empty() && text.chars().all(|c| c.is_ascii_digit() || c == '.' || c == '-');
+    match text.parse::<f64>() {
+        Ok(x) if plain && x.is_finite() && x != 0.0 && !(1e-4..1e6).contains(&x.abs()) => format!("{x:e}"),
+        _ => text.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shortest;
+
+    #[test]
+    fn numbers_read_in_their_shortest_form() {
+        let big = format!("{}", 1e300);
+        assert_eq!(shortest(&big), "1e300");
+        assert_eq!(shortest(&format!("{}", -2.5e-7)), "-2.5e-7");
+        assert_eq!(shortest("0.75"), "0.75");
+        assert_eq!(shortest("12"), "12");
+        assert_eq!(shortest("\"auto\""), "\"auto\"");
+        assert_eq!(shortest("1e-320"), "1e-320");
+    }
 }

@@ -36,6 +36,7 @@ pub mod figures;
 pub mod fixed_point;
 pub mod io;
 pub mod joint;
+pub mod limits;
 pub mod majorization;
 pub mod markov;
 pub mod network;

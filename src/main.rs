@@ -5,7 +5,12 @@ use clap::Parser;
 fn main() {
     let cli = etde::cli::Cli::parse();
     let filter = tracing_subscriber::EnvFilter::try_from_env("ETDE_LOG").unwrap_or_else(|_| "warn".into());
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    use std::io::IsTerminal;
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .init();
     etde::io::install_signal_cleanup();
     if let Err(e) = etde::cli::run(cli) {
         eprintln!("error: {e}");

@@ -74,6 +74,20 @@ pub(crate) fn reliability_error(
     grid + horizon + crate::tolerances::ROUNDING_FLOOR * base.pi_idle[0]
 }
 
+/// A loop whose events stop firing (`p_γ,D s = 0`) has no steady state:
+/// its idle chain never returns, `π(I,·) = 0`. An error, not a result.
+pub(crate) fn check_steady_state(idle: &IdleDistribution, k: usize) -> Result<(), EtdeError> {
+    if idle.tail_ratio >= 1.0 || !idle.pi_idle[0].is_finite() || idle.pi_idle[0] <= 0.0 {
+        return Err(EtdeError::Numerics(format!(
+            "loop {} has no steady state: its event probability at the horizon is {:e}, so events stop firing \
+             and the idle chain never returns (pi(I,0) = 0); lower the thresholds",
+            k + 1,
+            1.0 - idle.tail_ratio
+        )));
+    }
+    Ok(())
+}
+
 /// Everything `etde evolve` produces.
 #[derive(Debug, Clone)]
 pub struct EvolveOutput {
@@ -125,6 +139,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
         let (result, refined, estimate, horizon) =
             evolve_loop(&mut problem, &job.params, auto, &job.densities)?;
         let idle = idle_distribution(&result.p_event, problem.delivery);
+        check_steady_state(&idle, k)?;
         let fine_idle = idle_distribution(&refined.p_event, problem.delivery);
         let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
         let busy = loop_busy(&job, joint.as_ref(), k);

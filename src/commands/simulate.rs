@@ -85,8 +85,39 @@ pub fn run_simulate(
     let t0 = std::time::Instant::now();
     let result = simulate(&job, &thresholds, par, progress)?;
     let seconds = t0.elapsed().as_secs_f64();
+    for (k, t) in result.types.iter().enumerate() {
+        for (what, v) in [
+            ("reliability", t.reliability.value),
+            ("E|x|^2", t.state2.value),
+            ("E|x - x_hat|^2", t.est2.value),
+            ("E|x - x_hat_s|^2", t.pred2.value),
+        ] {
+            if !v.is_finite() {
+                return Err(EtdeError::Numerics(format!(
+                    "the simulated loop {} gives {what} = {v}: the closed loop diverges (check the controller \
+                     gain L, Q and R, and the thresholds); nothing was written",
+                    k + 1
+                )));
+            }
+        }
+    }
     let scalar = job.loops.iter().all(|l| l.a.nrows() == 1 && l.b.ncols() == 1);
-    let predictions = if scalar { Some(predict(&job, &thresholds)?) } else { None };
+    // The analytic side-prediction must not throw the finished Monte Carlo
+    // away: a failure there is a warning, and the file says it is absent.
+    let predictions = if scalar {
+        match predict(&job, &thresholds) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                tracing::warn!("the analytic prediction beside the simulation failed and is left out: {e}");
+                eprintln!(
+                    "warning: the analytic prediction beside the simulation failed and is left out: {e}"
+                );
+                None
+            }
+        }
+    } else {
+        None
+    };
     Ok(SimulateOutput { job, thresholds, result, predictions, seconds })
 }
 

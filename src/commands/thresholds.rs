@@ -1,8 +1,8 @@
 //! `etde thresholds`: solve the network for the policy's targets, then
 //! root-find each loop's thresholds `Δ_d`.
 
-use super::evolve::reliability_error;
 use super::evolve::{check_network, loop_busy};
+use super::evolve::{check_steady_state, reliability_error};
 use crate::config::{self, NetworkChoice, ThresholdsJob};
 use crate::error::EtdeError;
 use crate::evolution::{
@@ -104,6 +104,7 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
             .map(|(i, (a, b))| (a - b).abs() + crate::tolerances::ROUNDING_FLOOR * (1 + i) as f64 * a.abs())
             .collect();
         let idle = idle_distribution(&result.p_event, s);
+        check_steady_state(&idle, k)?;
         let fine_idle = idle_distribution(&fine.p_event, s);
         let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
         let stability = stability::report(&StabilityInput {

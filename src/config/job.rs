@@ -229,5 +229,28 @@ pub struct NumericsSpec {
 
 /// Parse TOML text into a [`JobFile`]; errors keep the parser's line and key.
 pub fn parse(text: &str) -> Result<JobFile, crate::EtdeError> {
-    toml::from_str(text).map_err(|e| crate::EtdeError::Parse(e.to_string()))
+    toml::from_str(text).map_err(|e| crate::EtdeError::Parse(readable(&e.to_string())))
+}
+
+/// The parser's words for our value shapes, in the job file's terms.
+fn readable(msg: &str) -> String {
+    let mut m = msg.to_string();
+    for (raw, says) in [
+        (
+            "untagged enum ScalarOrMatrix",
+            "the expected shape: a number, or a matrix as rows like [[1.0, 0.5], [0.0, 0.9]]",
+        ),
+        ("untagged enum ScalarOrList", "the expected shape: a number, or a list of numbers"),
+        ("untagged enum DelaysSpec", "the expected shape: an integer number of delays, or \"auto\""),
+        (
+            "untagged enum DensitiesSpec",
+            "the expected shape: \"all\", \"none\", or a list of delays [d, ...]",
+        ),
+    ] {
+        m = m.replace(
+            &format!("data did not match any variant of {raw}"),
+            &format!("the value does not have {says}"),
+        );
+    }
+    m
 }

@@ -77,6 +77,16 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
     let spec = job.region.clone().unwrap_or_default();
     let p = int_in("region.p_event_points", spec.p_event_points.unwrap_or(101), 1, 100_000)?;
     let q = int_in("region.persistence_points", spec.persistence_points.unwrap_or(101), 1, 100_000)?;
+    // P × Q cells of seven float arrays each, plus the compared masks, held
+    // in memory and written: checked before anything is allocated.
+    let planes = 7.0 + 2.0 * (1.0 + spec.compare_a.as_ref().map_or(0, |v| v.len()) as f64);
+    let bytes = 8.0 * planes * p as f64 * q as f64;
+    crate::limits::check_memory(
+        "region.p_event_points",
+        format!("{p} (x persistence_points {q})"),
+        bytes,
+        crate::limits::max_memory(job),
+    )?;
     let pr = range("region.p_event_range", spec.p_event_range.as_ref(), [0.01, 1.0])?;
     let qr = range("region.persistence_range", spec.persistence_range.as_ref(), [0.01, 1.0])?;
     let mut rho = vec![a.abs()];

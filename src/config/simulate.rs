@@ -285,6 +285,14 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
     let m_total: usize = loops.iter().map(|l| l.count).sum();
     let traces = int_in("simulate.traces", sim.traces.unwrap_or(0), 0, m_total as i64)?;
     let max_delay = int_in("simulate.max_delay", sim.max_delay.unwrap_or(60), 1, 100_000)?;
+    // Sizes the input drives, checked before anything is allocated: traces
+    // (traces × periods), per-replication statistics (replications × nodes ×
+    // delay bins), and the work itself.
+    let limit = crate::limits::max_memory(job);
+    crate::limits::check_memory("simulate.traces", traces, 8.0 * traces as f64 * periods as f64, limit)?;
+    let stats = 40.0 * replications as f64 * m_total as f64 * max_delay as f64;
+    crate::limits::check_memory("simulate.replications", replications, stats, limit)?;
+    crate::limits::check_node_periods(m_total, periods, replications)?;
     let trigger = match sim.trigger.as_deref() {
         None | Some("threshold") => SimTrigger::Threshold,
         Some("bernoulli") => {

@@ -180,6 +180,17 @@ impl Stepper {
             )));
         }
         let n = etde_kernels::next_smooth((want as usize).max(self.params.min_points));
+        // A step holds about eight buffers of this length (samples, padded
+        // samples, spectra, scratch), complex ones counting twice.
+        let bytes = 96.0 * n as f64;
+        if bytes > self.params.max_memory as f64 {
+            return Err(EtdeError::Numerics(format!(
+                "a grid of {n} points needs about {} for one step, more than numerics.max_memory = {}; \
+                 lower numerics.max_points (or numerics.window_points)",
+                crate::limits::human_bytes(bytes),
+                crate::limits::human_bytes(self.params.max_memory as f64)
+            )));
+        }
         if n > self.params.max_points {
             return Err(EtdeError::Numerics(format!(
                 "a grid of half-width {half_width:.4e} needs {n} points, more than numerics.max_points = {}; \
