@@ -166,6 +166,37 @@ fn sim_loop(spec: &SystemSpec, table: &str, count: usize) -> Result<SimLoop, Etd
     let r = matrix(spec.r_cost.as_ref(), &format!("{table}.R"), m_in, m_in, true)?
         .unwrap_or_else(|| DMatrix::identity(m_in, m_in));
     let gain = matrix(spec.gain.as_ref(), &format!("{table}.L"), m_in, n, false)?;
+    // LQ costs: Q symmetric positive semidefinite, R symmetric positive
+    // definite (else the Riccati equation has no meaning).
+    let symmetric = |m: &DMatrix<f64>| (m - m.transpose()).abs().max() <= 1e-12 * m.abs().max().max(1.0);
+    if !symmetric(&q)
+        || q.clone().symmetric_eigenvalues().iter().any(|&e| e < -1e-12 * q.abs().max().max(1.0))
+    {
+        return Err(invalid(
+            &format!("{table}.Q"),
+            "not symmetric positive semidefinite",
+            "a state cost: symmetric with eigenvalues >= 0 (a number >= 0 in 1-D)",
+        ));
+    }
+    if !symmetric(&r) || r.clone().cholesky().is_none() {
+        return Err(invalid(
+            &format!("{table}.R"),
+            "not symmetric positive definite",
+            "an input cost: symmetric positive definite (a number > 0 in 1-D)",
+        ));
+    }
+    if gain.is_none()
+        && b.iter().all(|&x| x == 0.0)
+        && a.clone().complex_eigenvalues().iter().any(|e| e.norm() >= 1.0)
+    {
+        return Err(invalid(
+            &format!("{table}.B"),
+            "0",
+            &format!(
+                "an input matrix that can stabilise the plant (ρ(A) >= 1 needs control), or give {table}.L"
+            ),
+        ));
+    }
     Ok(SimLoop { a, b, noise_cov, q, r, gain, count })
 }
 

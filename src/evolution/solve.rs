@@ -325,6 +325,9 @@ pub(crate) fn evolve_with_rule(
         // then the mixture moves on to φ_d.
         let relative = report.p_event < SMALL_P && mixture.enabled();
         let p_event = if relative { mixture.tail(delta) } else { report.p_event };
+        if report.clipped {
+            mixture.disable("a threshold beyond the grid was clipped");
+        }
         {
             let (nodes, weights, phi) = stepper.last_cut();
             let coefficients = mixture.cut_coefficients(nodes, weights, phi);

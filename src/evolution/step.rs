@@ -289,27 +289,52 @@ impl Stepper {
             }
         }
         let clipped = spec.delta > l;
-        let de = spec.delta.min(l);
-        let kappa = prev.band + abs_a * self.omega_cut;
-        let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
-        let quad = Panels::new(-de, de, panels, &self.rule)?;
-        let interp_modes =
-            ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
-        self.phi_nodes.resize(quad.nodes().len(), 0.0);
-        spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
-        self.coeffs.clear();
-        self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
-        self.cut_nodes.clear();
-        self.cut_nodes.extend_from_slice(quad.nodes());
-        self.cut_weights.clear();
-        self.cut_weights.extend_from_slice(quad.weights());
         let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
-        for (&x, &c) in quad.nodes().iter().zip(&self.coeffs) {
-            q0 += c;
-            q1 += c * x;
-            q2 += c * x * x;
+        if clipped {
+            // The cut covers the whole cell: its piece is the whole density
+            // (up to the mass outside the cell), so Ψ = Φ_{d−1} and the
+            // integrals are grid sums, O(n) instead of a quadrature of the
+            // whole cell.
+            for (k, &v) in prev.values.iter().enumerate() {
+                let x = prev.grid.x(k);
+                q0 += h * v;
+                q1 += h * v * x;
+                q2 += h * v * x * x;
+            }
+            self.cut_nodes.clear();
+            self.cut_weights.clear();
+            self.phi_nodes.clear();
+            self.coeffs.clear();
+        } else {
+            let de = spec.delta;
+            let kappa = prev.band + abs_a * self.omega_cut;
+            let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
+            let quad = Panels::new(-de, de, panels, &self.rule)?;
+            let interp_modes =
+                ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
+            self.phi_nodes.resize(quad.nodes().len(), 0.0);
+            spectral::interpolate(
+                &self.spectrum,
+                padded_grid,
+                interp_modes,
+                quad.nodes(),
+                &mut self.phi_nodes,
+            )?;
+            self.coeffs.clear();
+            self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
+            self.cut_nodes.clear();
+            self.cut_nodes.extend_from_slice(quad.nodes());
+            self.cut_weights.clear();
+            self.cut_weights.extend_from_slice(quad.weights());
+            for (&x, &c) in self.cut_nodes.iter().zip(&self.coeffs) {
+                q0 += c;
+                q1 += c * x;
+                q2 += c * x * x;
+            }
         }
-        let p_event = (1.0 - q0).clamp(0.0, 1.0);
+        // Clipped: the mass beyond Δ is below the mass outside the cell (its
+        // bound is in the error estimate), so p_γ,d = 0 to that accuracy.
+        let p_event = if clipped { 0.0 } else { (1.0 - q0).clamp(0.0, 1.0) };
         let s = spec.delivery;
         let c_in = 1.0 / (1.0 - p_event * s);
         let c_out = (1.0 - s) * c_in;
@@ -317,10 +342,8 @@ impl Stepper {
 
         // New transform on the new grid.
         let psi_len = if a == 0.0 { 1 } else { modes + 1 };
-        self.psi.resize(psi_len, Complex64::new(0.0, 0.0));
         let dw = new_grid.frequency_step();
         let push_step = if direct { abs_a * dw } else { padded_grid.frequency_step() };
-        spectral::quadrature_transform(quad.nodes(), &self.coeffs, push_step, &mut self.psi)?;
         if direct {
             // Φ_{d−1}(|A| ω_m) by the trapezoid sum over the samples (the
             // same sum the FFT evaluates at its own frequencies).
@@ -330,6 +353,15 @@ impl Stepper {
             spectral::quadrature_transform(&xs, &cs, push_step, &mut f)?;
             self.spectrum.clear();
             self.spectrum.extend_from_slice(&f);
+        }
+        self.psi.resize(psi_len, Complex64::new(0.0, 0.0));
+        if clipped {
+            let f_len = if direct { psi_len } else { padded_grid.n() / 2 };
+            for (m, z) in self.psi.iter_mut().enumerate() {
+                *z = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
+            }
+        } else {
+            spectral::quadrature_transform(&self.cut_nodes, &self.coeffs, push_step, &mut self.psi)?;
         }
         let mut out_spec = vec![Complex64::new(0.0, 0.0); new_grid.spectrum_len()];
         if a == 0.0 {
@@ -390,7 +422,7 @@ impl Stepper {
         let next = Density1 { grid: new_grid, values, mean: a * m1e, second_moment, band, resolved };
         let report = StepReport {
             p_event,
-            nodes: quad.nodes().len(),
+            nodes: self.cut_nodes.len(),
             modes,
             padding: r,
             clipped,

@@ -37,7 +37,12 @@ pub const SMALL_P: f64 = 1e-4;
 pub(crate) const SMALL_VALUE: f64 = 1e-6;
 
 /// Largest number of history nodes kept.
-pub(crate) const MAX_ENTRIES: usize = 1 << 22;
+pub(crate) const MAX_ENTRIES: usize = 1 << 20;
+
+/// Gaussian terms the mixture may evaluate in one evolution (about a
+/// second); beyond, it is switched off with a warning and small
+/// probabilities are accurate in absolute terms only (flagged).
+pub(crate) const WORK_BUDGET: u64 = 300_000_000;
 
 #[derive(Debug, Clone)]
 struct Component {
@@ -60,6 +65,7 @@ pub struct TailMixture {
     /// `A^m` and `Q_m` by age `m` (index `m`).
     pow_a: Vec<f64>,
     q: Vec<f64>,
+    work: std::cell::Cell<u64>,
 }
 
 /// `P(|X| > Δ)` for `X ~ N(μ, v)`, relatively accurate in the far tail.
@@ -84,7 +90,29 @@ impl TailMixture {
             enabled: true,
             pow_a: vec![1.0],
             q: vec![0.0],
+            work: std::cell::Cell::new(0),
         }
+    }
+
+    /// Stop keeping the history (too large, over budget, or a cut that the
+    /// grid clipped); small probabilities are then absolute only.
+    pub fn disable(&mut self, why: &str) {
+        if self.enabled {
+            tracing::warn!(
+                "small event probabilities are accurate in absolute terms only from here on: {why}"
+            );
+            self.enabled = false;
+            self.comps.clear();
+        }
+    }
+
+    fn charge(&self) {
+        self.work.set(self.work.get() + self.entries as u64 + 1);
+    }
+
+    /// Whether the evaluation budget is spent.
+    fn over_budget(&self) -> bool {
+        self.work.get() > WORK_BUDGET
     }
 
     /// Whether the history is complete (not dropped for size).
@@ -104,6 +132,7 @@ impl TailMixture {
 
     /// `P(|x| > Δ)` under the current density.
     pub fn tail(&self, delta: f64) -> f64 {
+        self.charge();
         let mut acc = self.alpha * gaussian_tail(0.0, self.p_hat, delta);
         for c in &self.comps {
             let (pa, q) = (self.pow_a[c.age], self.q[c.age]);
@@ -118,6 +147,7 @@ impl TailMixture {
 
     /// The density at `x` (`+∞`-safe: spread components count as 0).
     pub fn pdf(&self, x: f64) -> f64 {
+        self.charge();
         let mut acc = if self.p_hat.is_finite() { self.alpha * normal::pdf(x, self.p_hat) } else { 0.0 };
         for c in &self.comps {
             let (pa, q) = (self.pow_a[c.age], self.q[c.age]);
@@ -157,6 +187,9 @@ impl TailMixture {
     /// `c_out`, and the cut piece `(nodes, coefficients)` enters with weight
     /// `s c_in`.
     pub fn advance(&mut self, c_out: f64, s_c_in: f64, nodes: &[f64], coefficients: Vec<f64>) {
+        if self.enabled && self.over_budget() {
+            self.disable("the Gaussian-mixture history exceeded its evaluation budget");
+        }
         if !self.enabled {
             return;
         }
@@ -169,8 +202,7 @@ impl TailMixture {
         }
         self.entries += nodes.len();
         if self.entries > MAX_ENTRIES {
-            self.enabled = false;
-            self.comps.clear();
+            self.disable("the Gaussian-mixture history exceeded 2^20 nodes");
             return;
         }
         self.comps.push(Component { weight: s_c_in, age: 1, xs: nodes.to_vec(), cs: coefficients });

@@ -39,7 +39,8 @@ pub fn lq_gain(
         }
     }
     Err(EtdeError::Numerics(
-        "the Riccati iteration did not converge: (A, B) may not be stabilizable; give simulate L explicitly"
+        "the Riccati iteration for the LQ gain did not converge: (system.A, system.B) may not be stabilizable; \
+         give the gain as system.L"
             .into(),
     ))
 }

@@ -1,0 +1,284 @@
+//! A bounded fuzzer of the CLI (runs in CI, about a minute): job files made
+//! from the example jobs by random structural and value mutations (extreme
+//! numbers, NaN/inf, wrong types, unknown and missing keys, tables replaced
+//! by scalars), each run through `etde` with a time limit and a memory
+//! limit. For every case: no panic or abort, exit code in {0, 1, 2}, no
+//! temporary file left, and an output file if and only if the exit code is
+//! 0. The corpus at the end replays inputs that once failed.
+
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const EXAMPLES: [(&str, &str); 6] = [
+    ("evolve", "majorization_example.toml"),
+    ("evolve", "stable_plant.toml"),
+    ("thresholds", "threshold_example.toml"),
+    ("majorize", "majorize_example.toml"),
+    ("region", "region_example.toml"),
+    ("simulate", "simulate_example.toml"),
+];
+
+/// Replacement values: extremes, non-finite, wrong types.
+fn values() -> Vec<toml::Value> {
+    use toml::Value as V;
+    vec![
+        V::Float(0.0),
+        V::Float(-1.0),
+        V::Float(1e300),
+        V::Float(-1e300),
+        V::Float(1e-300),
+        V::Float(5e-324),
+        V::Float(f64::NAN),
+        V::Float(f64::INFINITY),
+        V::Float(f64::NEG_INFINITY),
+        V::Float(0.5),
+        V::Float(1.0),
+        V::Float(2.0),
+        V::Integer(0),
+        V::Integer(-7),
+        V::Integer(1 << 40),
+        V::Integer(i64::MAX),
+        V::Integer(3),
+        V::String("auto".into()),
+        V::String("x".into()),
+        V::Boolean(true),
+        V::Array(vec![]),
+        V::Array(vec![V::Float(1.0), V::Float(-2.0)]),
+        V::Array(vec![V::Array(vec![V::Float(1.0), V::Float(0.5)]), V::Array(vec![V::Float(0.0)])]),
+        V::Array(vec![
+            V::Array(vec![V::Float(1.1), V::Float(0.4)]),
+            V::Array(vec![V::Float(-0.2), V::Float(0.9)]),
+        ]),
+    ]
+}
+
+/// Every (table, key) path of a job's leaves, and its tables.
+fn paths(t: &toml::Table) -> (Vec<(String, String)>, Vec<String>) {
+    let (mut leaves, mut tables) = (Vec::new(), Vec::new());
+    for (k, v) in t {
+        match v {
+            toml::Value::Table(inner) => {
+                tables.push(k.clone());
+                for kk in inner.keys() {
+                    leaves.push((k.clone(), kk.clone()));
+                }
+            }
+            _ => leaves.push((String::new(), k.clone())),
+        }
+    }
+    (leaves, tables)
+}
+
+#[derive(Debug, Clone)]
+enum Mutation {
+    Replace(usize, usize),
+    Remove(usize),
+    Unknown(usize),
+    TableToScalar(usize, usize),
+    Delays(usize),
+}
+
+fn mutate(base: &toml::Table, muts: &[Mutation]) -> String {
+    let vals = values();
+    let mut t = base.clone();
+    for m in muts {
+        let (leaves, tables) = paths(&t);
+        match *m {
+            Mutation::Replace(i, v) if !leaves.is_empty() => {
+                let (tab, key) = &leaves[i % leaves.len()];
+                let val = vals[v % vals.len()].clone();
+                if tab.is_empty() {
+                    t.insert(key.clone(), val);
+                } else if let Some(toml::Value::Table(inner)) = t.get_mut(tab) {
+                    inner.insert(key.clone(), val);
+                }
+            }
+            Mutation::Remove(i) if !leaves.is_empty() => {
+                let (tab, key) = &leaves[i % leaves.len()];
+                if tab.is_empty() {
+                    t.remove(key);
+                } else if let Some(toml::Value::Table(inner)) = t.get_mut(tab) {
+                    inner.remove(key);
+                }
+            }
+            Mutation::Unknown(i) => {
+                let name = ["bogus", "Delta", "nodes", "seed", "densities"][i % 5].to_string();
+                match tables.get(i % tables.len().max(1)) {
+                    Some(tab) => {
+                        if let Some(toml::Value::Table(inner)) = t.get_mut(tab) {
+                            inner.insert(name, toml::Value::Integer(1));
+                        }
+                    }
+                    None => {
+                        t.insert(name, toml::Value::Integer(1));
+                    }
+                }
+            }
+            Mutation::TableToScalar(i, v) if !tables.is_empty() => {
+                t.insert(tables[i % tables.len()].clone(), vals[v % vals.len()].clone());
+            }
+            Mutation::Delays(i) => {
+                let d =
+                    [toml::Value::String("auto".into()), toml::Value::Integer(1), toml::Value::Integer(40)];
+                if let Some(toml::Value::Table(inner)) = t.get_mut("thresholds") {
+                    inner.insert("delays".into(), d[i % 3].clone());
+                }
+            }
+            _ => {}
+        }
+    }
+    toml::to_string(&t).unwrap_or_default()
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        4 => (any::<usize>(), any::<usize>()).prop_map(|(i, v)| Mutation::Replace(i, v)),
+        1 => any::<usize>().prop_map(Mutation::Remove),
+        1 => any::<usize>().prop_map(Mutation::Unknown),
+        1 => (any::<usize>(), any::<usize>()).prop_map(|(i, v)| Mutation::TableToScalar(i, v)),
+        1 => any::<usize>().prop_map(Mutation::Delays),
+    ]
+}
+
+/// Run one job; `Err` describes a broken guarantee.
+fn check(dir: &Path, command: &str, text: &str) -> Result<i32, String> {
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let _ = std::fs::remove_file(e.path());
+    }
+    std::fs::write(dir.join("job.toml"), text).unwrap();
+    // 4 GiB of address space and 60 s: a run past either is a failure.
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 4194304; exec \"{}\" {command} job.toml -o out.h5 -q",
+            env!("CARGO_BIN_EXE_etde")
+        ))
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(format!("no answer within 60 s for\n{text}"));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let mut stderr = String::new();
+    use std::io::Read;
+    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+    let code =
+        status.code().ok_or_else(|| format!("killed by a signal ({status:?}) for\n{text}\n{stderr}"))?;
+    if !matches!(code, 0..=2) || stderr.contains("panicked") {
+        return Err(format!("exit {code} for\n{text}\n{stderr}"));
+    }
+    let names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if names.iter().any(|n| n.contains(".tmp-")) {
+        return Err(format!("temporary file left ({names:?}) for\n{text}"));
+    }
+    let wrote = names.iter().any(|n| n == "out.h5");
+    if wrote != (code == 0) {
+        return Err(format!("exit {code} but output written = {wrote} for\n{text}\n{stderr}"));
+    }
+    Ok(code)
+}
+
+fn config_algorithm() -> proptest::test_runner::RngAlgorithm {
+    proptest::test_runner::RngAlgorithm::ChaCha
+}
+
+#[test]
+fn fuzzed_job_files_keep_the_cli_guarantees() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let bases: Vec<(&str, toml::Table)> = EXAMPLES
+        .iter()
+        .map(|(c, f)| (*c, std::fs::read_to_string(format!("{root}/data/{f}")).unwrap().parse().unwrap()))
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let budget = Instant::now();
+    // Deterministic in CI; ETDE_FUZZ_CASES=N ETDE_FUZZ_RANDOM=1 explores further.
+    let cases = std::env::var("ETDE_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(400);
+    let config = Config { cases, failure_persistence: None, max_shrink_iters: 0, ..Config::default() };
+    let mut runner = if std::env::var_os("ETDE_FUZZ_RANDOM").is_some() {
+        TestRunner::new(config)
+    } else {
+        TestRunner::new_with_rng(
+            config,
+            proptest::test_runner::TestRng::deterministic_rng(config_algorithm()),
+        )
+    };
+    let codes = std::cell::RefCell::new([0usize; 3]);
+    let strategy = (0..bases.len(), proptest::collection::vec(mutation(), 1..4));
+    let result = runner.run(&strategy, |(b, muts)| {
+        let (command, base) = &bases[b];
+        let text = mutate(base, &muts);
+        let code = check(dir.path(), command, &text).map_err(TestCaseError::fail)?;
+        codes.borrow_mut()[code as usize] += 1;
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    let codes = codes.into_inner();
+    println!("exit codes 0/1/2: {codes:?} in {:.1} s", budget.elapsed().as_secs_f64());
+    assert!(codes[2] > 0 && codes[0] > 0, "the mutations reach both valid and invalid jobs: {codes:?}");
+}
+
+#[test]
+fn corpus_of_inputs_that_once_failed() {
+    // (command, job text, expected exit code).
+    let sim =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/simulate_example.toml")).unwrap();
+    let ev = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/majorization_example.toml"))
+        .unwrap();
+    let region =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/region_example.toml")).unwrap();
+    let cases: Vec<(&str, String, i32)> = vec![
+        ("simulate", sim.replace("periods = 20000", "periods = 1000000000000"), 2),
+        ("simulate", sim.replace("replications = 40", "replications = 1073741824"), 2),
+        ("simulate", sim.replace("periods = 20000", "periods = 100000000000"), 2),
+        (
+            "region",
+            region
+                .replace("p_event_points = 101", "p_event_points = 100000")
+                .replace("persistence_points = 101", "persistence_points = 100000"),
+            2,
+        ),
+        (
+            "evolve",
+            ev.replace("delays = 6", "delays = 22")
+                + "\n[numerics]\nmax_points = 134217728\nwindow_points = 4194304\nmax_memory = 1e9\n",
+            0,
+        ),
+        ("evolve", ev.replace("values = [1.0]", "values = [1e300]"), 1),
+        ("evolve", ev.replace("noise_cov = 1.0", "noise_cov = 1e-300"), 1),
+        ("evolve", ev.replace("A = 2.0", "A = 5e-324"), 0),
+        ("evolve", ev.replace("A = 2.0", "A = 1e-5"), 0),
+        ("evolve", ev.replace("delays = 6", "delays = 520"), 1),
+        ("evolve", ev.replace("A = 2.0", "A = 1e200"), 1),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (command, text, want) in cases {
+        assert!(text.len() > 20);
+        let code = check(dir.path(), command, &text).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            code,
+            want,
+            "{command} (got {code}, want {want}):\n{}",
+            &text[text.len().saturating_sub(300)..]
+        );
+    }
+}
