@@ -3,7 +3,7 @@
 
 use crate::config::{self, JobFile, SimTrigger, SimulateJob, ThresholdSource};
 use crate::error::EtdeError;
-use crate::evolution::{evolve, EvolutionParams, EvolutionProblem};
+use crate::evolution::{EvolutionParams, EvolutionProblem};
 use crate::fixed_point::FixedPointParams;
 use crate::joint::{self, LoopType, Trigger};
 use crate::network::{Csma, NetworkModel};
@@ -54,6 +54,17 @@ fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeE
         if let Ok(v) = read("thresholds/delta") {
             return Ok(vec![v]);
         }
+    }
+    // The design must be for as many loop types as the job has.
+    let mut in_file = 0;
+    while f.dataset(&format!("loop_{}/thresholds/delta", in_file + 1)).is_ok() {
+        in_file += 1;
+    }
+    if in_file != types {
+        return Err(err(format!(
+            "it holds a design for {} loop type(s), the job has {types}",
+            if in_file == 0 { 1 } else { in_file }
+        )));
     }
     (1..=types).map(|k| read(&format!("loop_{k}/thresholds/delta"))).collect()
 }
@@ -147,7 +158,9 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
                     .zip(&job.loops)
                     .zip(thresholds)
                     .map(|(((a, q), l), th)| LoopType {
-                        auto: false,
+                        // The simulation repeats the last threshold for ever:
+                        // so does the prediction (horizon by horizon_tol).
+                        auto: true,
                         a: *a,
                         noise_var: *q,
                         trigger: Trigger::Thresholds(th.clone()),
@@ -163,7 +176,8 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
     let exact = per_model(NetworkModel::Exact)?;
     let variance_at = |k: usize, a: f64, q: f64, s: f64| -> Result<(Vec<f64>, f64), EtdeError> {
         let pb = EvolutionProblem { a, noise_var: q, thresholds: thresholds[k].clone(), delivery: s };
-        let r = evolve(&pb, &evo)?;
+        let keep = crate::evolution::DensitySelection::None;
+        let r = crate::evolution::evolve_auto(&pb, &evo, &keep)?.0;
         let idle = crate::markov::idle_distribution(&r.p_event, s);
         let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
         Ok((r.p_event, v))

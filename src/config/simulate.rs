@@ -348,6 +348,17 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
     let thresholds = if trigger != SimTrigger::Threshold {
         ThresholdSource::None
     } else if let Some(f) = &sim.thresholds_file {
+        // One source of thresholds: a design file excludes the others.
+        let given = job.thresholds.as_ref().is_some_and(|t| t.values.is_some())
+            || job.systems.iter().flatten().any(|s| s.thresholds.is_some() || s.policy.is_some())
+            || job.system.as_ref().is_some_and(|s| s.thresholds.is_some() || s.policy.is_some());
+        if job.policy.is_some() || given {
+            return Err(invalid(
+                "simulate.thresholds_file",
+                f,
+                "the only source of thresholds: remove [policy] / thresholds values, or the file",
+            ));
+        }
         ThresholdSource::File(f.clone())
     } else {
         let specs: Vec<(&SystemSpec, String)> = match (&job.system, &job.systems) {
