@@ -62,7 +62,7 @@ fn main() {
         pm(bt.reliability.value, bt.reliability.se)
     );
     println!(
-        "| predicted-error variance E‖x − x̂^s‖² (Σ_d≤12 π(I,d) Var φ_d) | {:.5} | {:.5} | {} |",
+        "| predicted-error variance E‖x − x̂^s‖² (Σ_d π(I,d) Var φ_d, thresholds repeating beyond D, auto horizon) | {:.5} | {:.5} | {} |",
         pr.variance_bianchi.unwrap_or(f64::NAN),
         pr.variance_exact.unwrap_or(f64::NAN),
         pm(ty.pred2.value, ty.pred2.se)
@@ -124,14 +124,19 @@ fn main() {
     );
     println!("  is optimistic for M = 4 and 6 (by 0.03 and 0.08) and close for M = 2 and 8; only at");
     println!("  M = 10, where almost nothing gets through, is it slightly pessimistic.");
-    println!("* **Variance.** In every case above the paper's model under-predicts the predicted-error");
+    println!(
+        "* **Variance.** For the design and for M ≤ 8 the paper's model under-predicts the predicted-error"
+    );
     println!(
         "  variance ({:.2} against {:.2} for the design): deliveries are rarer than designed, so the",
         pr.variance_bianchi.unwrap_or(f64::NAN),
         ty.pred2.value
     );
     println!("  loops spend longer at high delays, and the real event probabilities at d ≥ 2 exceed the");
-    println!("  design's 0.8 because the error has spread further than the model's φ_d.");
+    println!("  design's 0.8 because the error has spread further than the model's φ_d. At M = 10, where");
+    println!("  idle runs are long, the prediction depends on the horizon: with the thresholds repeating");
+    println!("  beyond D (as simulated) and the horizon chosen by numerics.horizon_tol, Bianchi's 13.78");
+    println!("  is close to the simulated 13.67 (a 60-delay truncation had given 12.95).");
     println!("* **The exact intra-period model** (`network.model = \"exact\"`), which keeps the contention");
     println!("  within a period exact and assumes only independence across nodes, matches the simulation");
     println!("  to within the standard error for i.i.d. events and to within about 1e-3 in reliability");
