@@ -46,9 +46,15 @@ fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeE
         value: path.into(),
         allowed: format!("an etde thresholds output with /thresholds/delta ({e})"),
     };
-    let f = hdf5::File::open(path).map_err(|e| err(e.to_string()))?;
+    if !std::path::Path::new(path).is_file() {
+        return Err(err("no such regular file".into()));
+    }
+    // HDF5's own error stack is long and internal: say what failed.
+    let f = hdf5::File::open(path).map_err(|_| err("it cannot be opened as an HDF5 file".into()))?;
     let read = |name: &str| -> Result<Vec<f64>, EtdeError> {
-        f.dataset(name).and_then(|d| d.read_raw::<f64>()).map_err(|e| err(format!("{name}: {e}")))
+        f.dataset(name)
+            .and_then(|d| d.read_raw::<f64>())
+            .map_err(|_| err(format!("it has no dataset /{name}")))
     };
     if types == 1 {
         if let Ok(v) = read("thresholds/delta") {
