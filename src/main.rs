@@ -13,7 +13,9 @@ fn main() {
         .init();
     etde::io::install_signal_cleanup();
     if let Err(e) = etde::cli::run(cli) {
-        eprintln!("error: {e}");
-        std::process::exit(etde::cli::exit_code(&e));
+        let code = etde::cli::exit_code(&e);
+        let class = if code == 2 { "bad input" } else { "failed" };
+        eprintln!("error ({class}, exit {code}): {e}");
+        std::process::exit(code);
     }
 }

@@ -44,6 +44,9 @@ impl EvolveJob {
     }
 }
 
+/// Most `[[systems]]` tables (loop types) a job may list.
+pub(crate) const MAX_LOOP_TYPES: usize = 1000;
+
 /// `[[systems]] count` of each table (1 when absent); an error for
 /// `[system]`, where `network.nodes` says how many.
 pub(crate) fn type_counts(
@@ -61,7 +64,15 @@ pub(crate) fn type_counts(
             )),
             (Some(c), true) => int_in(&format!("{table}.count"), c, 1, 100_000),
         })
-        .collect()
+        .collect::<Result<Vec<usize>, EtdeError>>()
+        .and_then(|counts| {
+            let total: usize = counts.iter().sum();
+            if total > 100_000 {
+                Err(invalid("systems[].count", format!("{total} loops in all"), "at most 100000 loops (M)"))
+            } else {
+                Ok(counts)
+            }
+        })
 }
 
 /// A validated `delays` key.
@@ -120,6 +131,11 @@ pub(crate) fn system_tables<'a>(job: &'a JobFile, command: &str) -> Result<Syste
             "either one [system] or [[systems]] tables",
         )),
         (Some(s), None) => Ok((vec![(s, "system".to_string())], false)),
+        (None, Some(v)) if v.len() > MAX_LOOP_TYPES => Err(invalid(
+            "systems",
+            format!("{} tables", v.len()),
+            "at most 1000 loop types (use count = n for identical loops)",
+        )),
         (None, Some(v)) if !v.is_empty() => {
             Ok((v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true))
         }

@@ -161,7 +161,16 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         }
         (Some(d), _) | (None, Some(d)) => d,
         (None, None) => match job.policy.as_ref().map(|p| (&p.kind, &p.p_event)) {
-            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => Delays::Count(l.len().max(1)),
+            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => {
+                if l.len() > crate::tolerances::MAX_DELAYS_LIMIT {
+                    return Err(invalid(
+                        "policy.p_event",
+                        format!("{} values", l.len()),
+                        "at most 100000 values (the longest horizon)",
+                    ));
+                }
+                Delays::Count(l.len().max(1))
+            }
             _ => Delays::Count(12),
         },
     };
