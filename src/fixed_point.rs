@@ -188,12 +188,31 @@ pub fn solve_bracketed(
 }
 
 /// Iterate to a fixed point of `map` from `x0`, damped adaptively: the
-/// step `θ` halves (down to 1/64) whenever the residual grows, and the
-/// iteration counts as diverged only when it keeps growing at the smallest
-/// step.
+/// step `θ` halves (down to 1/64) whenever the residual does not fall, and
+/// the iteration counts as diverged only when it keeps growing at the
+/// smallest step.
 pub fn solve_damped(
     x0: Vec<f64>,
     params: &FixedPointParams,
+    map: impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
+) -> Result<(Vec<f64>, FixedPointReport), EtdeError> {
+    iterate(x0, params, true, map)
+}
+
+/// Iterate to a fixed point of `map` from `x0` with the fixed damping of
+/// `params`.
+pub fn solve(
+    x0: Vec<f64>,
+    params: &FixedPointParams,
+    map: impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
+) -> Result<(Vec<f64>, FixedPointReport), EtdeError> {
+    iterate(x0, params, false, map)
+}
+
+fn iterate(
+    x0: Vec<f64>,
+    params: &FixedPointParams,
+    adaptive: bool,
     mut map: impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
 ) -> Result<(Vec<f64>, FixedPointReport), EtdeError> {
     let mut st = FixedPointState::new(x0);
@@ -204,7 +223,7 @@ pub fn solve_damped(
         if !st.residual.is_finite() {
             break StopReason::Diverged;
         }
-        if st.residual >= before && p.damping > 1.0 / 64.0 {
+        if adaptive && st.residual >= before && p.damping > 1.0 / 64.0 {
             p.damping *= 0.5;
             st.growth = 0;
         }
@@ -212,32 +231,6 @@ pub fn solve_damped(
             break StopReason::Diverged;
         }
         if st.x.iter().all(|&s| s < SATURATION) {
-            break StopReason::Saturated;
-        }
-        if st.residual <= params.tol {
-            break StopReason::Converged;
-        }
-        if st.iterations >= params.max_iters {
-            break StopReason::MaxIters;
-        }
-    };
-    let report = FixedPointReport { iterations: st.iterations, residual: st.residual, reason };
-    Ok((st.x, report))
-}
-
-/// Iterate to a fixed point of `map` from `x0`.
-pub fn solve(
-    x0: Vec<f64>,
-    params: &FixedPointParams,
-    mut map: impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
-) -> Result<(Vec<f64>, FixedPointReport), EtdeError> {
-    let mut st = FixedPointState::new(x0);
-    let reason = loop {
-        st.step(params, &mut map)?;
-        if !st.residual.is_finite() || st.growth >= 50 {
-            break StopReason::Diverged;
-        }
-        if st.x.iter().all(|&s| s < 1e-12) {
             break StopReason::Saturated;
         }
         if st.residual <= params.tol {

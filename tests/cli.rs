@@ -2,27 +2,10 @@
 //! and bad input (clear error naming the key, non-zero exit, no output).
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+
+use common::{etde, files_in};
 use std::path::Path;
-use std::process::Command;
-
-fn etde(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out =
-        Command::new(env!("CARGO_BIN_EXE_etde")).args(args).current_dir(dir).output().expect("run etde");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
 
 fn read_attr(loc: &hdf5::Location, name: &str) -> String {
     let a = loc.attr(name).unwrap_or_else(|_| panic!("attribute {name}"));

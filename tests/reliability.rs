@@ -5,30 +5,14 @@
 //! stale ones of killed runs cleaned, concurrent runs never mixed. Only
 //! processes started here are signalled, by PID.
 
+mod common;
+
+use common::{etde, files_in};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-fn etde(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out =
-        Command::new(env!("CARGO_BIN_EXE_etde")).args(args).current_dir(dir).output().expect("run etde");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
 fn no_temps(dir: &Path) {
-    let left: Vec<String> = names(dir).into_iter().filter(|n| n.contains(".tmp-")).collect();
+    let left: Vec<String> = files_in(dir).into_iter().filter(|n| n.contains(".tmp-")).collect();
     assert!(left.is_empty(), "temporary files left: {left:?}");
 }
 
@@ -57,7 +41,7 @@ fn non_regular_and_input_outputs_are_refused() {
         assert!(stderr.contains(says), "{args:?}: {stderr}");
     }
     assert_eq!(std::fs::read_to_string(d.join("job.toml")).unwrap(), JOB);
-    assert_eq!(names(d), vec!["fifo", "folder", "job.toml", "p_densities.png"]);
+    assert_eq!(files_in(d), vec!["fifo", "folder", "job.toml", "p_densities.png"]);
 }
 
 #[test]
@@ -117,7 +101,7 @@ fn signals_remove_temporary_files_with_the_conventional_exit_codes() {
             .unwrap();
         // Wait for the temporary HDF5 file, then signal our own child by PID.
         let t0 = std::time::Instant::now();
-        while !names(d).iter().any(|n| n.contains(".tmp-")) {
+        while !files_in(d).iter().any(|n| n.contains(".tmp-")) {
             assert!(t0.elapsed().as_secs() < 20, "no temporary file appeared");
             std::thread::sleep(std::time::Duration::from_millis(20));
         }

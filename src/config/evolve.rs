@@ -36,11 +36,16 @@ pub struct EvolveJob {
 impl EvolveJob {
     /// Loops per type on a network of `nodes` (`[system]`: all of them).
     pub fn counts(&self, nodes: usize) -> Vec<usize> {
-        if self.heterogeneous {
-            self.type_counts.clone()
-        } else {
-            vec![nodes; self.loops.len()]
-        }
+        counts_of(self.heterogeneous, &self.type_counts, nodes)
+    }
+}
+
+/// Loops per type: the `[[systems]]` counts, or `nodes` for `[system]`.
+pub(crate) fn counts_of(heterogeneous: bool, type_counts: &[usize], nodes: usize) -> Vec<usize> {
+    if heterogeneous {
+        type_counts.to_vec()
+    } else {
+        vec![nodes; type_counts.len().max(1)]
     }
 }
 

@@ -45,11 +45,7 @@ pub struct ThresholdsJob {
 impl ThresholdsJob {
     /// Loops per type on a network of `nodes` (`[system]`: all of them).
     pub fn counts(&self, nodes: usize) -> Vec<usize> {
-        if self.heterogeneous {
-            self.type_counts.clone()
-        } else {
-            vec![nodes; self.loops.len()]
-        }
+        super::evolve::counts_of(self.heterogeneous, &self.type_counts, nodes)
     }
 }
 

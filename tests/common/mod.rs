@@ -4,6 +4,30 @@
 
 use etde_kernels::{normal, GaussLegendre, Panels};
 
+/// Run the `etde` binary in `dir`: `(exit code, stdout, stderr)`.
+pub fn etde(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run etde");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The sorted file names in `dir`.
+pub fn files_in(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
 /// The public reference table (`data/reference/public.toml`).
 pub fn reference() -> toml::Table {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/reference/public.toml"))
