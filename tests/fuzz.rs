@@ -260,7 +260,7 @@ fn corpus_of_inputs_that_once_failed() {
         (
             "evolve",
             ev.replace("delays = 6", "delays = 22")
-                + "\n[numerics]\nmax_points = 134217728\nwindow_points = 4194304\nmax_memory = 1e9\n",
+                + "\n[numerics]\nmax_points = 134217728\nmax_memory = 1e9\n",
             0,
         ),
         ("evolve", ev.replace("values = [1.0]", "values = [1e300]"), 1),
