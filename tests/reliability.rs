@@ -168,3 +168,68 @@ fn concurrent_runs_to_one_output_never_mix() {
         no_temps(d);
     }
 }
+
+/// A small simulate job (quick), with `extra` lines appended to `[system]`
+/// and `tail` after everything.
+fn sim_job(system_extra: &str, tail: &str) -> String {
+    format!(
+        "[system]\nA = 1.5\nnoise_cov = 1.0\nB = 1.0\n{system_extra}\n[network]\nnodes = 5\npersistence = 0.4\n\
+         attempts = 10\n[policy]\nkind = \"constant\"\np_event = 0.8\n[thresholds]\ndelays = 12\n\
+         [simulate]\nperiods = 2000\nwarmup = 100\nreplications = 8\nseed = 3\n{tail}"
+    )
+}
+
+#[test]
+fn misapplied_settings_and_bad_results_are_errors_naming_the_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A two-loop design file.
+    let design = "[[systems]]\nA = 1.5\nnoise_cov = 1.0\n[[systems]]\nA = 0.5\nnoise_cov = 1.0\n[network]\n\
+                  persistence = 0.4\nattempts = 10\n[policy]\nkind = \"constant\"\np_event = 0.8\n[thresholds]\ndelays = 4\n";
+    std::fs::write(d.join("design.toml"), design).unwrap();
+    assert_eq!(etde(d, &["thresholds", "design.toml", "-o", "design.h5", "-q"]).0, 0);
+    let cases: Vec<(String, i32, &str)> = vec![
+        // A gain that destabilises the loop: E|x|^2 = inf is a failure, not a result.
+        (sim_job("L = -5.0", ""), 1, "diverges"),
+        // Cost matrices out of range name their key.
+        (sim_job("Q = -1.0", ""), 2, "system.Q"),
+        (sim_job("R = 0.0", ""), 2, "system.R"),
+        // One source of thresholds.
+        (sim_job("", "thresholds_file = \"design.h5\"\n"), 2, "simulate.thresholds_file"),
+        // A two-loop design for a one-type job.
+        (
+            sim_job("", "thresholds_file = \"design.h5\"\n")
+                .replace("[policy]\nkind = \"constant\"\np_event = 0.8\n", ""),
+            2,
+            "loop type",
+        ),
+        // A folder as the design file: a clear message, no HDF5 error stack.
+        (
+            sim_job("", "thresholds_file = \".\"\n")
+                .replace("[policy]\nkind = \"constant\"\np_event = 0.8\n", ""),
+            2,
+            "no such regular file",
+        ),
+    ];
+    for (text, want, says) in cases {
+        std::fs::write(d.join("sim.toml"), &text).unwrap();
+        let (code, _, stderr) = etde(d, &["simulate", "sim.toml", "-o", "sim.h5", "-q"]);
+        assert_eq!(code, want, "{text}\n{stderr}");
+        assert!(stderr.contains(says), "{says}: {stderr}");
+        assert!(stderr.contains(&format!("exit {want}")), "{stderr}");
+        assert!(!d.join("sim.h5").exists());
+        no_temps(d);
+    }
+    // Parser shapes in words, and numbers in their shortest form.
+    std::fs::write(d.join("bad.toml"), "[system]\nA = \"x\"\nnoise_cov = 1.0\n").unwrap();
+    let (code, _, stderr) = etde(d, &["evolve", "bad.toml", "-o", "bad.h5"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("a number, or a matrix as rows") && !stderr.contains("untagged"), "{stderr}");
+    std::fs::write(
+        d.join("big.toml"),
+        "[system]\nA = 1.0\nnoise_cov = -1e300\n[network]\ndelivery = 0.5\n[thresholds]\nvalues = [1.0]\n",
+    )
+    .unwrap();
+    let (_, _, stderr) = etde(d, &["evolve", "big.toml", "-o", "big.h5"]);
+    assert!(stderr.contains("-1e300") && !stderr.contains("00000000000"), "{stderr}");
+}
