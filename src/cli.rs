@@ -130,6 +130,7 @@ fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
 
 /// Run the CLI; returns the process exit code.
 pub fn run(cli: Cli) -> Result<(), EtdeError> {
+    crate::progress::enable(!cli.quiet);
     match cli.command {
         Command::Evolve(args) => evolve(&args, cli.quiet),
         Command::Thresholds(args) => thresholds(&args, cli.quiet),

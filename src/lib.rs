@@ -43,6 +43,7 @@ pub mod network;
 pub mod par;
 pub mod plot;
 pub mod policy;
+pub mod progress;
 pub mod reduce;
 pub mod region;
 pub mod simulate;

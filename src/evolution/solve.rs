@@ -359,6 +359,7 @@ pub(crate) fn evolve_with_rule(
         res.steps.push(report);
         keep_density(d, &next, &mut res)?;
         current = next;
+        crate::progress::report("evolution (base and refined runs side by side): delay", d, Some(d_max));
         if stop(&res) {
             break;
         }
