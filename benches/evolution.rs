@@ -182,6 +182,20 @@ fn horizons(c: &mut Criterion) {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
         b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
     });
+    // The same job as a user runs it: the whole CLI process, HDF5 included.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let job_path = dir.path().join("m1e5.toml");
+    std::fs::write(&job_path, text).unwrap();
+    let out = dir.path().join("m1e5.h5");
+    g.bench_function("cli_process_joint_fixed_point_M100000", |b| {
+        b.iter(|| {
+            let st = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+                .args(["evolve", job_path.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"])
+                .status()
+                .expect("etde");
+            assert!(st.success());
+        })
+    });
     g.finish();
 }
 

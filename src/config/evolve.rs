@@ -89,6 +89,15 @@ pub enum Delays {
     Auto,
 }
 
+impl std::fmt::Display for Delays {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Delays::Count(d) => write!(f, "{d}"),
+            Delays::Auto => f.write_str("\"auto\""),
+        }
+    }
+}
+
 /// Validate a `delays` key.
 pub(crate) fn delays_of(spec: &DelaysSpec, key: &str) -> Result<Delays, EtdeError> {
     match spec {

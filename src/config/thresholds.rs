@@ -142,17 +142,8 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         (Some(a), Some(b)) if a != b => {
             return Err(invalid(
                 "policy.delays",
-                match b {
-                    Delays::Count(d) => d.to_string(),
-                    Delays::Auto => "\"auto\"".into(),
-                },
-                &format!(
-                    "equal to thresholds.delays = {}, or leave one out",
-                    match a {
-                        Delays::Count(d) => d.to_string(),
-                        Delays::Auto => "\"auto\"".into(),
-                    }
-                ),
+                b,
+                &format!("equal to thresholds.delays = {a}, or leave one out"),
             ))
         }
         (Some(d), _) | (None, Some(d)) => d,
