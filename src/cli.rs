@@ -53,10 +53,63 @@ pub enum Command {
     Region(JobArgs),
     /// Monte Carlo of the real networked control system (true collisions), with the analytic predictions.
     Simulate(JobArgs),
-    /// Parameter sweeps (planned).
-    Batch(JobArgs),
-    /// Merge sweep shards (planned).
-    Merge(JobArgs),
+    /// Parameter sweeps: run a sweep file's points (in parallel, in shards, resumable) into a folder.
+    Batch(BatchArgs),
+    /// Stack a batch folder's results along the sweep axes into one HDF5 file.
+    Merge(MergeArgs),
+}
+
+/// `etde batch` arguments.
+#[derive(Debug, Args)]
+pub struct BatchArgs {
+    /// Sweep file (TOML: `command`, `base` or `[job]`, `[sweep]`, `[batch]`).
+    pub sweep: PathBuf,
+    /// Batch folder for the results [default: <sweep stem>_batch].
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Print the points and their count; run nothing.
+    #[arg(long)]
+    pub list: bool,
+    /// Worker threads [default: SLURM_CPUS_PER_TASK, else all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run shard i of n (0-based) [default: from SLURM_ARRAY_TASK_ID / _COUNT / _MIN, else all].
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Rerun the points recorded as failed.
+    #[arg(long)]
+    pub retry_failed: bool,
+    /// Seconds between progress lines when stderr is not a terminal.
+    #[arg(long, default_value_t = 10.0)]
+    pub progress_every: f64,
+    /// Submit to Slurm: an array of shards plus a dependent merge job.
+    #[arg(long)]
+    pub slurm: bool,
+    /// With --slurm: print the scripts and sbatch commands, submit nothing.
+    #[arg(long, requires = "slurm")]
+    pub dry_run: bool,
+    /// With --slurm: number of array tasks (shards) [default: one per 256 points].
+    #[arg(long, requires = "slurm")]
+    pub tasks: Option<usize>,
+    /// With --slurm: at most T tasks running at once (`--array=…%T`).
+    #[arg(long, requires = "slurm")]
+    pub array_limit: Option<usize>,
+    /// With --slurm: seconds before the time limit at which tasks are told to stop and requeue.
+    #[arg(long, requires = "slurm", default_value_t = 120)]
+    pub signal_margin: u64,
+    /// With --slurm: an extra sbatch argument (repeatable), e.g. --sbatch-arg=--time=01:00:00.
+    #[arg(long, requires = "slurm", allow_hyphen_values = true)]
+    pub sbatch_arg: Vec<String>,
+}
+
+/// `etde merge` arguments.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Batch folder (written by `etde batch -o DIR`).
+    pub dir: PathBuf,
+    /// Merged HDF5 file [default: DIR/merged.h5].
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
 }
 
 /// Exit status for an error: 2 for bad input, 1 for anything else.
@@ -101,7 +154,7 @@ fn load(
 pub const MAX_JOB_BYTES: u64 = 16 << 20;
 
 /// Read a job file: a regular file of at most [`MAX_JOB_BYTES`].
-fn read_job(p: &Path) -> Result<String, EtdeError> {
+pub(crate) fn read_job(p: &Path) -> Result<String, EtdeError> {
     use std::io::Read;
     let err = |source| EtdeError::ReadJob { path: p.display().to_string(), source };
     let meta = std::fs::metadata(p).map_err(err)?;
@@ -128,44 +181,46 @@ fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
     args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")))
 }
 
-/// Run the CLI; returns the process exit code.
-pub fn run(cli: Cli) -> Result<(), EtdeError> {
+/// Run the CLI; returns the process exit code (0, or a batch's
+/// [`crate::batch::EXIT_SOME_FAILED`] / [`crate::batch::EXIT_STOPPED`]).
+pub fn run(cli: Cli) -> Result<i32, EtdeError> {
     crate::progress::enable(!cli.quiet);
-    match cli.command {
-        Command::Evolve(args) => evolve(&args, cli.quiet),
-        Command::Thresholds(args) => thresholds(&args, cli.quiet),
-        Command::Majorize(args) => majorize(&args, cli.quiet),
-        Command::Region(args) => region(&args, cli.quiet),
-        Command::Simulate(args) => simulate(&args, cli.quiet),
-        Command::Batch(_) => Err(planned("batch")),
-        Command::Merge(_) => Err(planned("merge")),
+    // A batch handles its own signals (stop cleanly, keep what is done).
+    if !matches!(cli.command, Command::Batch(_)) {
+        crate::io::install_signal_cleanup();
     }
-}
-
-fn planned(cmd: &str) -> EtdeError {
-    EtdeError::Unsupported(format!("`etde {cmd}` is planned but not built yet; `etde evolve` works"))
+    let done = |r: Result<(), EtdeError>| r.map(|_| 0);
+    match cli.command {
+        Command::Evolve(args) => done(evolve(&args, cli.quiet)),
+        Command::Thresholds(args) => done(thresholds(&args, cli.quiet)),
+        Command::Majorize(args) => done(majorize(&args, cli.quiet)),
+        Command::Region(args) => done(region(&args, cli.quiet)),
+        Command::Simulate(args) => done(simulate(&args, cli.quiet)),
+        Command::Batch(args) => crate::commands::batch_cli(&args, cli.quiet),
+        Command::Merge(args) => crate::commands::merge_cli(&args, cli.quiet).map(|_| 0),
+    }
 }
 
 /// The planned outputs of one run: the HDF5 file, extra files (CSV) and
 /// the figures' PNG + SVG pairs, all written to temporary names and renamed
 /// together at the end (`OutputSet`).
-struct RunOutputs {
-    set: OutputSet,
-    h5: PathBuf,
+pub(crate) struct RunOutputs {
+    pub(crate) set: OutputSet,
+    pub(crate) h5: PathBuf,
     extras: Vec<PathBuf>,
     plots: Vec<(PathBuf, PathBuf)>,
 }
 
 impl RunOutputs {
     /// The final HDF5 path (a symlink given as `-o` resolved).
-    fn h5_dest(&self) -> PathBuf {
+    pub(crate) fn h5_dest(&self) -> PathBuf {
         self.set.dest(0).to_path_buf()
     }
 }
 
 /// Plan the outputs: `-o` (checked: a regular file or none, not an input),
 /// then `extra_ext` files beside it, then the figures `plot_whats`.
-fn plan_outputs(
+pub(crate) fn plan_outputs(
     inputs: &[&Path],
     out_path: &Path,
     extra_ext: &[&str],
@@ -190,7 +245,7 @@ fn plan_outputs(
 
 /// Print the table (an error, e.g. a closed pipe, aborts before any output
 /// is committed), commit the outputs, then say what was written.
-fn finish_run(
+pub(crate) fn finish_run(
     outs: RunOutputs,
     quiet: bool,
     table: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,

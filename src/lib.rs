@@ -27,6 +27,7 @@
 //! [`cli`] the commands. Numerical primitives live in the `etde-kernels`
 //! crate. Tolerances are in [`tolerances`].
 
+pub mod batch;
 pub mod cli;
 pub mod commands;
 pub mod config;

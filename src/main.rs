@@ -11,11 +11,14 @@ fn main() {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
         .init();
-    etde::io::install_signal_cleanup();
-    if let Err(e) = etde::cli::run(cli) {
-        let code = etde::cli::exit_code(&e);
-        let class = if code == 2 { "bad input" } else { "failed" };
-        eprintln!("error ({class}, exit {code}): {e}");
-        std::process::exit(code);
+    match etde::cli::run(cli) {
+        Ok(0) => {}
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            let code = etde::cli::exit_code(&e);
+            let class = if code == 2 { "bad input" } else { "failed" };
+            eprintln!("error ({class}, exit {code}): {e}");
+            std::process::exit(code);
+        }
     }
 }

@@ -9,3 +9,5 @@ pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
 pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};
+mod batch;
+pub use batch::{batch_cli, merge_cli};

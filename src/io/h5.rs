@@ -1,6 +1,11 @@
 //! The one HDF5 writer: every dataset gets `units` and `description`
 //! attributes, the root gets the job text and the etde version, and the
 //! file is written under a temporary name and renamed when complete.
+//!
+//! The same writer can record into memory instead ([`H5Writer::memory`]):
+//! `etde batch` runs each point's command through the very writer functions
+//! that `etde <command>` uses, so a point's stored values are the bits a
+//! lone run writes.
 
 use crate::error::EtdeError;
 use hdf5::types::VarLenUnicode;
@@ -13,6 +18,37 @@ pub struct H5Writer {
     file: Option<hdf5::File>,
     tmp: PathBuf,
     dest: PathBuf,
+    /// `Some` for a writer that records into memory.
+    memory: Option<std::sync::Mutex<Vec<Item>>>,
+}
+
+/// One dataset (or group attribute) recorded by [`H5Writer::memory`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Item {
+    /// Path without the leading `/`, e.g. `thresholds/delta`; a group
+    /// attribute is `group/name`.
+    pub path: String,
+    /// The value.
+    pub value: ItemValue,
+    /// `units` attribute.
+    pub units: String,
+    /// `description` attribute.
+    pub description: String,
+}
+
+/// A recorded value: numbers (integers and booleans widened to float64,
+/// exact below 2⁵³) of a shape (row-major; `[]` for a scalar), or text.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ItemValue {
+    /// Numbers with their shape.
+    Numbers {
+        /// Shape (row-major).
+        shape: Vec<usize>,
+        /// Values.
+        data: Vec<f64>,
+    },
+    /// Text (a group attribute).
+    Text(String),
 }
 
 fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
@@ -38,7 +74,7 @@ impl H5Writer {
     pub fn create_at(tmp: &Path, dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
         let tmp = tmp.to_path_buf();
         let file = hdf5::File::create(&tmp).map_err(|e| out_err(dest, e))?;
-        let w = Self { file: Some(file), tmp, dest: dest.to_path_buf() };
+        let w = Self { file: Some(file), tmp, dest: dest.to_path_buf(), memory: None };
         w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
         w.root_attr("command", command)?;
         w.root_attr("job_toml", job_toml)?;
@@ -50,12 +86,48 @@ impl H5Writer {
         Ok(w)
     }
 
+    /// A writer that records datasets and group attributes into memory
+    /// (root attributes are dropped); take them with [`Self::into_items`].
+    pub fn memory() -> Self {
+        Self {
+            file: None,
+            tmp: PathBuf::new(),
+            dest: PathBuf::from("(memory)"),
+            memory: Some(std::sync::Mutex::new(Vec::new())),
+        }
+    }
+
+    /// The items recorded by a [`Self::memory`] writer, in writing order
+    /// (empty for a file writer).
+    pub fn into_items(mut self) -> Vec<Item> {
+        match self.memory.take() {
+            Some(m) => m.into_inner().unwrap_or_else(|p| p.into_inner()),
+            None => Vec::new(),
+        }
+    }
+
+    /// Record an item; `true` if this writer records into memory.
+    fn record(&self, path: &str, value: impl FnOnce() -> ItemValue, units: &str, description: &str) -> bool {
+        let Some(m) = &self.memory else { return false };
+        let item = Item {
+            path: path.trim_start_matches('/').to_string(),
+            value: value(),
+            units: units.to_string(),
+            description: description.to_string(),
+        };
+        m.lock().unwrap_or_else(|p| p.into_inner()).push(item);
+        true
+    }
+
     fn file(&self) -> &hdf5::File {
         self.file.as_ref().expect("writer is open until finish")
     }
 
     /// A string attribute on the root.
     pub fn root_attr(&self, name: &str, value: &str) -> Result<(), EtdeError> {
+        if self.memory.is_some() {
+            return Ok(());
+        }
         let v = vlu(value, &self.dest)?;
         self.file()
             .new_attr::<VarLenUnicode>()
@@ -135,6 +207,10 @@ impl H5Writer {
 
     /// A string attribute on a group (created if needed).
     pub fn group_attr(&self, group: &str, name: &str, value: &str) -> Result<(), EtdeError> {
+        let path = format!("{}/{name}", group.trim_end_matches('/'));
+        if self.record(&path, || ItemValue::Text(value.to_string()), "", "group attribute") {
+            return Ok(());
+        }
         let (parent, last) = self.group_of(&format!("{}/_", group.trim_end_matches('/')))?;
         let _ = last;
         let v = vlu(value, &self.dest)?;
@@ -146,7 +222,7 @@ impl H5Writer {
             .map_err(|e| out_err(&self.dest, e))
     }
 
-    fn array_1d<T: hdf5::H5Type>(
+    fn array_1d<T: hdf5::H5Type + Widen>(
         &self,
         path: &str,
         data: &[T],
@@ -157,13 +233,20 @@ impl H5Writer {
         self.array(path, view, units, description)
     }
 
-    fn array<T: hdf5::H5Type>(
+    fn array<T: hdf5::H5Type + Widen>(
         &self,
         path: &str,
         view: ndarray::ArrayViewD<'_, T>,
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
+        let numbers = || ItemValue::Numbers {
+            shape: view.shape().to_vec(),
+            data: view.iter().map(|x| x.widen()).collect(),
+        };
+        if self.record(path, numbers, units, description) {
+            return Ok(());
+        }
         let (g, name) = self.group_of(path)?;
         let ds = g
             .new_dataset_builder()
@@ -195,6 +278,10 @@ impl H5Writer {
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
+        let scalar = || ItemValue::Numbers { shape: vec![], data: vec![value] };
+        if self.record(path, scalar, units, description) {
+            return Ok(());
+        }
         let (g, name) = self.group_of(path)?;
         let ds =
             g.new_dataset::<f64>().shape(()).create(name.as_str()).map_err(|e| out_err(&self.dest, e))?;
@@ -217,6 +304,29 @@ impl H5Writer {
         }
         std::fs::rename(&self.tmp, &self.dest).map_err(|e| out_err(&self.dest, e))?;
         Ok(self.dest.clone())
+    }
+}
+
+/// Element types the writer stores, widened to float64 when recorded.
+trait Widen: Copy {
+    fn widen(self) -> f64;
+}
+
+impl Widen for f64 {
+    fn widen(self) -> f64 {
+        self
+    }
+}
+
+impl Widen for u64 {
+    fn widen(self) -> f64 {
+        self as f64
+    }
+}
+
+impl Widen for u8 {
+    fn widen(self) -> f64 {
+        f64::from(self)
     }
 }
 

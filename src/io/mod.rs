@@ -12,7 +12,7 @@ mod stability_out;
 mod thresholds_out;
 
 pub use evolve_out::{print_evolve_table, write_evolve};
-pub use h5::H5Writer;
+pub use h5::{H5Writer, Item, ItemValue};
 pub(crate) use horizon_out::{num, table_rows};
 pub use horizon_out::{print_horizon, write_horizon};
 pub use majorize_out::{print_majorize_table, write_majorize};

@@ -1,0 +1,57 @@
+//! One point of a sweep: validate its job, run its command and record
+//! what the command would write, through the same functions as
+//! `etde <command>` (so the values are the bits a lone run writes).
+
+use super::sweep::BatchCommand;
+use crate::config;
+use crate::error::EtdeError;
+use crate::io::{self, H5Writer, Item};
+use crate::par::Par;
+
+/// Check a point's job as its command would before running (every key,
+/// every range).
+pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
+    let parsed = config::parse(text)?;
+    match command {
+        BatchCommand::Evolve => config::evolve_job(&parsed).map(drop),
+        BatchCommand::Thresholds => config::thresholds_job(&parsed).map(drop),
+        BatchCommand::Majorize => {
+            config::evolve_job(&parsed)?;
+            crate::commands::majorize_params(&parsed).map(drop)
+        }
+        BatchCommand::Region => config::region_job(&parsed).map(drop),
+        BatchCommand::Simulate => config::simulate_job(&parsed).map(drop),
+    }
+}
+
+/// Run a point's job and record its output datasets.
+pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
+    let w = H5Writer::memory();
+    let parsed = config::parse(text)?;
+    match command {
+        BatchCommand::Evolve => {
+            let out = crate::commands::run_evolve(config::evolve_job(&parsed)?)?;
+            io::write_evolve(&w, &out)?;
+        }
+        BatchCommand::Thresholds => {
+            let out = crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?;
+            io::write_thresholds(&w, &out)?;
+        }
+        BatchCommand::Majorize => {
+            let job = config::evolve_job(&parsed)?;
+            let params = crate::commands::majorize_params(&parsed)?;
+            io::write_majorize(&w, &crate::commands::run_majorize(job, params)?)?;
+        }
+        BatchCommand::Region => {
+            let pb = config::region_job(&parsed)?;
+            let result = crate::region::sweep(&pb, Par::default(), &|_| {});
+            io::write_region(&w, &pb, &result)?;
+        }
+        BatchCommand::Simulate => {
+            let job = config::simulate_job(&parsed)?;
+            let out = crate::commands::run_simulate(&parsed, job, Par::default(), &|_| {})?;
+            io::write_simulate(&w, &out)?;
+        }
+    }
+    Ok(w.into_items())
+}

@@ -1,0 +1,207 @@
+//! `etde batch --slurm`: write a Slurm array script (one shard per task,
+//! requeued on preemption or time limit) and a dependent merge script, and
+//! submit them with `sbatch --parsable` (no libslurm: the scheduler's own
+//! command-line tools).
+
+use crate::error::{invalid, EtdeError};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Points per array task when `--tasks` is not given (array tasks cost
+/// about 0.8 s each to start: pack many points per task).
+pub const DEFAULT_POINTS_PER_TASK: usize = 256;
+/// `MaxArraySize` when `scontrol show config` does not tell (Slurm's
+/// default).
+pub const DEFAULT_MAX_ARRAY_SIZE: usize = 1001;
+
+/// What to submit.
+#[derive(Debug, Clone)]
+pub struct SlurmPlan {
+    /// The `etde` binary the tasks run.
+    pub etde: PathBuf,
+    /// The batch folder (absolute).
+    pub dir: PathBuf,
+    /// The merged output (absolute).
+    pub merged: PathBuf,
+    /// Number of shards (array tasks in all).
+    pub tasks: usize,
+    /// Largest array task id + 1 the cluster accepts.
+    pub max_array_size: usize,
+    /// At most this many tasks at once (`%T`).
+    pub array_limit: Option<usize>,
+    /// Seconds before the time limit at which Slurm signals the batch
+    /// shell (`--signal=B:USR1@margin`).
+    pub signal_margin_s: u64,
+    /// Extra arguments for every `sbatch` call.
+    pub sbatch_args: Vec<String>,
+    /// Job name.
+    pub name: String,
+    /// Worker threads per task (`--threads`; default: the task's CPUs).
+    pub threads: Option<usize>,
+}
+
+/// Single-quote `s` for bash.
+pub fn quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
+/// `MaxArraySize` from `scontrol show config` (None when scontrol is not
+/// there or does not say).
+pub fn max_array_size() -> Option<usize> {
+    let out = Command::new("scontrol").args(["show", "config"]).output().ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines().find_map(|l| {
+        let (k, v) = l.split_once('=')?;
+        (k.trim() == "MaxArraySize").then(|| v.trim().parse().ok()).flatten()
+    })
+}
+
+/// The arrays: `(offset, len)` pairs covering `0..tasks`, each with task
+/// ids `0..len` below `max_array_size`.
+pub fn arrays(tasks: usize, max_array_size: usize) -> Vec<(usize, usize)> {
+    let per = max_array_size.max(1);
+    (0..tasks).step_by(per).map(|o| (o, per.min(tasks - o))).collect()
+}
+
+impl SlurmPlan {
+    /// Check the numbers.
+    pub fn check(&self, points: usize) -> Result<(), EtdeError> {
+        if self.tasks == 0 || self.tasks > points.max(1) {
+            return Err(invalid(
+                "--tasks",
+                self.tasks,
+                &format!("an integer in [1, {}] (the number of points)", points.max(1)),
+            ));
+        }
+        if self.array_limit == Some(0) {
+            return Err(invalid("--array-limit", 0, "an integer ≥ 1"));
+        }
+        if !(10..=86_400).contains(&self.signal_margin_s) {
+            return Err(invalid("--signal-margin", self.signal_margin_s, "seconds in [10, 86400]"));
+        }
+        Ok(())
+    }
+
+    fn logs(&self) -> PathBuf {
+        self.dir.join("slurm").join("logs")
+    }
+
+    /// The array script for the shards `offset..offset+len`.
+    pub fn array_script(&self, offset: usize, len: usize) -> String {
+        let limit = self.array_limit.map(|t| format!("%{t}")).unwrap_or_default();
+        let logs = self.logs();
+        let threads = self.threads.map(|t| format!(" --threads {t}")).unwrap_or_default();
+        format!(
+            r#"#!/bin/bash
+#SBATCH --job-name={name}
+#SBATCH --array=0-{last}{limit}
+#SBATCH --requeue
+#SBATCH --open-mode=append
+#SBATCH --signal=B:USR1@{margin}
+#SBATCH --output={logs}/task-%A_%a.out
+# etde batch: shards {offset}..{end} of {tasks} (task id + {offset}).
+# USR1 (time limit near) or TERM (preemption) is passed to etde, which
+# writes what is complete and exits 75; the task is then requeued and the
+# rerun resumes (completed points are skipped).
+set -u
+shard=$(( SLURM_ARRAY_TASK_ID + {offset} ))
+echo "etde: shard $shard/{tasks} on $(hostname) (restart ${{SLURM_RESTART_COUNT:-0}})"
+{etde} -q batch {manifest} -o {dir} --shard "$shard/{tasks}"{threads} --progress-every 30 &
+pid=$!
+trap 'kill -USR1 "$pid" 2>/dev/null' USR1 TERM
+rc=0
+while :; do
+    wait "$pid"; rc=$?
+    kill -0 "$pid" 2>/dev/null || break
+done
+if [ "$rc" -gt 128 ]; then wait "$pid"; rc=$?; fi
+if [ "$rc" -eq 75 ]; then
+    echo "etde: shard $shard stopped before its end; requeueing job $SLURM_JOB_ID"
+    scontrol requeue "$SLURM_JOB_ID"
+fi
+exit "$rc"
+"#,
+            name = self.name,
+            last = len - 1,
+            margin = self.signal_margin_s,
+            logs = logs.display(),
+            end = offset + len - 1,
+            tasks = self.tasks,
+            etde = quote(&self.etde.to_string_lossy()),
+            manifest = quote(&self.dir.join(super::run::MANIFEST).to_string_lossy()),
+            dir = quote(&self.dir.to_string_lossy()),
+        )
+    }
+
+    /// The merge script (run after every array task ended, `afterany`).
+    pub fn merge_script(&self) -> String {
+        format!(
+            "#!/bin/bash\n#SBATCH --job-name={name}-merge\n#SBATCH --output={logs}/merge-%j.out\n\
+             # etde merge: stack every shard's results (missing or failed points are listed).\n\
+             set -u\n{etde} merge {dir} -o {out}\n",
+            name = self.name,
+            logs = self.logs().display(),
+            etde = quote(&self.etde.to_string_lossy()),
+            dir = quote(&self.dir.to_string_lossy()),
+            out = quote(&self.merged.to_string_lossy()),
+        )
+    }
+
+    /// The `sbatch` argument lists, in order: the arrays, then the merge
+    /// (its dependency filled in at submission).
+    pub fn sbatch_lines(&self) -> Vec<(String, String)> {
+        let mut v: Vec<(String, String)> = arrays(self.tasks, self.max_array_size)
+            .into_iter()
+            .enumerate()
+            .map(|(k, (o, l))| (format!("array-{k}.sh"), self.array_script(o, l)))
+            .collect();
+        v.push(("merge.sh".into(), self.merge_script()));
+        v
+    }
+}
+
+fn sbatch(args: &[String], script: &Path) -> Result<String, EtdeError> {
+    let out = Command::new("sbatch").arg("--parsable").args(args).arg(script).output().map_err(|e| {
+        EtdeError::Unsupported(format!(
+            "cannot run sbatch ({e}): is Slurm installed here? (--dry-run prints the scripts)"
+        ))
+    })?;
+    if !out.status.success() {
+        return Err(EtdeError::Output {
+            path: script.display().to_string(),
+            msg: format!("sbatch refused it: {}", String::from_utf8_lossy(&out.stderr).trim()),
+        });
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let id = text.trim().split(';').next().unwrap_or("").to_string();
+    if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
+        return Err(EtdeError::Output {
+            path: script.display().to_string(),
+            msg: format!("sbatch printed no job id: {text:?}"),
+        });
+    }
+    Ok(id)
+}
+
+/// Write the scripts into `<dir>/slurm/` and submit them; returns the
+/// array job ids and the merge job id.
+pub fn submit(plan: &SlurmPlan) -> Result<(Vec<String>, String), EtdeError> {
+    let sdir = plan.dir.join("slurm");
+    std::fs::create_dir_all(plan.logs())
+        .map_err(|e| EtdeError::Output { path: sdir.display().to_string(), msg: e.to_string() })?;
+    let mut paths = Vec::new();
+    for (name, text) in plan.sbatch_lines() {
+        let p = sdir.join(name);
+        super::store::write_atomic(&p, &text)?;
+        paths.push(p);
+    }
+    let merge = paths.pop().unwrap_or_default();
+    let mut ids = Vec::new();
+    for p in &paths {
+        ids.push(sbatch(&plan.sbatch_args, p)?);
+    }
+    let mut margs = plan.sbatch_args.clone();
+    margs.push(format!("--dependency=afterany:{}", ids.join(":")));
+    let mid = sbatch(&margs, &merge)?;
+    Ok((ids, mid))
+}

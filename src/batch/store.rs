@@ -1,0 +1,329 @@
+//! Result files of a batch folder: each holds the results of up to
+//! `points_per_file` points, written under a temporary name and renamed
+//! when complete (a killed run leaves whole files or none).
+//!
+//! Layout of one `part-*.h5`: `/points/{id, status, error, wall_s, job}`
+//! (one row per point), `/data_index` (the recorded dataset paths, in
+//! first-written order) and per path `/data/<path>/{present, shape, values}`
+//! (numbers, concatenated in row order) or `/data/<path>/{present, text}`.
+
+use crate::error::EtdeError;
+use crate::io::{Item, ItemValue};
+use hdf5::types::VarLenUnicode;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// How a point ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// Ran and stored its results.
+    Done = 0,
+    /// Failed; its error text is stored.
+    Failed = 1,
+}
+
+/// One point's stored outcome.
+#[derive(Debug, Clone)]
+pub struct PointResult {
+    /// The point's id.
+    pub id: String,
+    /// Done or failed.
+    pub status: Status,
+    /// The error text of a failed point (empty when done).
+    pub error: String,
+    /// Wall-clock seconds the point took.
+    pub wall_s: f64,
+    /// The resolved job text.
+    pub job: String,
+    /// The datasets the command wrote.
+    pub items: Vec<Item>,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
+    EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
+}
+
+fn vlu(s: &str, path: &Path) -> Result<VarLenUnicode, EtdeError> {
+    s.replace('\0', "\u{fffd}").parse::<VarLenUnicode>().map_err(|e| err(path, e))
+}
+
+/// This machine's short host name (letters, digits and `-` only).
+pub fn host() -> String {
+    let raw = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "host".into());
+    let short = raw.trim().split('.').next().unwrap_or("host").to_string();
+    let clean: String =
+        short.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).collect();
+    if clean.is_empty() {
+        "host".into()
+    } else {
+        clean
+    }
+}
+
+fn tmp_suffix() -> String {
+    format!(".tmp-{}-{}", host(), std::process::id())
+}
+
+/// Remove temporaries left in `dir` by killed runs of this host (their
+/// process is gone); other hosts' temporaries are left alone.
+pub fn remove_stale_temps(dir: &Path) {
+    let mine = format!(".tmp-{}-", host());
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pos) = name.rfind(&mine) else { continue };
+        let Ok(pid) = name[pos + mine.len()..].parse::<u32>() else { continue };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Write `text` to `dest` through a temporary beside it.
+pub fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
+    let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dest.with_file_name(format!(".{name}{}", tmp_suffix()));
+    let res = std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::File::open(&tmp).and_then(|f| f.sync_all()))
+        .and_then(|_| std::fs::rename(&tmp, dest));
+    if let Err(e) = res {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err(dest, e));
+    }
+    Ok(())
+}
+
+/// Write the results of `points` as the part file `dest` (through a
+/// temporary; the rename makes it visible whole).
+pub fn write_part(dest: &Path, points: &[PointResult]) -> Result<(), EtdeError> {
+    let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dest.with_file_name(format!(".{name}{}", tmp_suffix()));
+    let res = write_part_file(&tmp, dest, points)
+        .and_then(|_| std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| err(dest, e)))
+        .and_then(|_| std::fs::rename(&tmp, dest).map_err(|e| err(dest, e)));
+    if res.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    res
+}
+
+fn write_part_file(tmp: &Path, dest: &Path, points: &[PointResult]) -> Result<(), EtdeError> {
+    let e = |x: hdf5::Error| err(dest, x);
+    let f = hdf5::File::create(tmp).map_err(e)?;
+    let strings = |name: &str, v: Vec<VarLenUnicode>| -> Result<(), EtdeError> {
+        f.new_dataset_builder().with_data(&v).create(name).map(drop).map_err(|x| err(dest, x))
+    };
+    let texts = |get: &dyn Fn(&PointResult) -> &str| -> Result<Vec<VarLenUnicode>, EtdeError> {
+        points.iter().map(|p| vlu(get(p), dest)).collect()
+    };
+    f.create_group("points").map_err(e)?;
+    strings("points/id", texts(&|p| &p.id)?)?;
+    strings("points/error", texts(&|p| &p.error)?)?;
+    strings("points/job", texts(&|p| &p.job)?)?;
+    let status: Vec<u8> = points.iter().map(|p| p.status as u8).collect();
+    f.new_dataset_builder().with_data(&status).create("points/status").map_err(e)?;
+    let wall: Vec<f64> = points.iter().map(|p| p.wall_s).collect();
+    f.new_dataset_builder().with_data(&wall).create("points/wall_s").map_err(e)?;
+    // Paths in first-written order.
+    let mut order: Vec<&str> = Vec::new();
+    let mut first: HashMap<&str, &Item> = HashMap::new();
+    for p in points {
+        for it in &p.items {
+            if !first.contains_key(it.path.as_str()) {
+                first.insert(&it.path, it);
+                order.push(&it.path);
+            }
+        }
+    }
+    strings("data_index", order.iter().map(|s| vlu(s, dest)).collect::<Result<_, _>>()?)?;
+    for path in &order {
+        let g = f.create_group(&format!("data/{path}")).map_err(e)?;
+        let proto = first[path];
+        for (k, v) in [("units", proto.units.as_str()), ("description", proto.description.as_str())] {
+            let v = vlu(v, dest)?;
+            g.new_attr::<VarLenUnicode>().shape(()).create(k).and_then(|a| a.write_scalar(&v)).map_err(e)?;
+        }
+        let found: Vec<Option<&Item>> =
+            points.iter().map(|p| p.items.iter().find(|i| i.path == *path)).collect();
+        let present: Vec<u8> = found.iter().map(|i| u8::from(i.is_some())).collect();
+        g.new_dataset_builder().with_data(&present).create("present").map_err(e)?;
+        match &proto.value {
+            ItemValue::Text(_) => {
+                let t: Vec<VarLenUnicode> = found
+                    .iter()
+                    .map(|i| match i.map(|i| &i.value) {
+                        Some(ItemValue::Text(s)) => vlu(s, dest),
+                        _ => vlu("", dest),
+                    })
+                    .collect::<Result<_, _>>()?;
+                g.new_dataset_builder().with_data(&t).create("text").map_err(e)?;
+            }
+            ItemValue::Numbers { shape, .. } => {
+                let ndim = shape.len();
+                let mut shapes: Vec<u64> = Vec::with_capacity(points.len() * ndim.max(1));
+                let mut values: Vec<f64> = Vec::new();
+                for i in &found {
+                    match i.map(|i| &i.value) {
+                        Some(ItemValue::Numbers { shape, data }) => {
+                            if shape.len() != ndim {
+                                return Err(err(
+                                    dest,
+                                    format!(
+                                        "`{path}` has {} axes in one point and {ndim} in another",
+                                        shape.len()
+                                    ),
+                                ));
+                            }
+                            shapes.extend(shape.iter().map(|&s| s as u64));
+                            values.extend_from_slice(data);
+                        }
+                        _ => shapes.extend(std::iter::repeat_n(0, ndim)),
+                    }
+                }
+                g.new_attr::<u64>()
+                    .shape(())
+                    .create("ndim")
+                    .and_then(|a| a.write_scalar(&(ndim as u64)))
+                    .map_err(e)?;
+                if ndim > 0 {
+                    let arr = ndarray::Array2::from_shape_vec((points.len(), ndim), shapes)
+                        .map_err(|x| err(dest, x))?;
+                    g.new_dataset_builder().with_data(&arr).create("shape").map_err(e)?;
+                }
+                g.new_dataset_builder().with_data(&values).create("values").map_err(e)?;
+            }
+        }
+    }
+    f.close().map_err(e)
+}
+
+/// Read one part file (`with_items`: also the datasets, else only the
+/// points table).
+pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, EtdeError> {
+    let e = |x: hdf5::Error| err(path, x);
+    let f = hdf5::File::open(path).map_err(e)?;
+    let strings = |name: &str| -> Result<Vec<String>, EtdeError> {
+        Ok(f.dataset(name)
+            .and_then(|d| d.read_raw::<VarLenUnicode>())
+            .map_err(|x| err(path, x))?
+            .iter()
+            .map(|s| s.as_str().to_string())
+            .collect())
+    };
+    let ids = strings("points/id")?;
+    let errors = strings("points/error")?;
+    let jobs = strings("points/job")?;
+    let status: Vec<u8> = f.dataset("points/status").and_then(|d| d.read_raw()).map_err(e)?;
+    let wall: Vec<f64> = f.dataset("points/wall_s").and_then(|d| d.read_raw()).map_err(e)?;
+    let n = ids.len();
+    if [errors.len(), jobs.len(), status.len(), wall.len()].iter().any(|&l| l != n) {
+        return Err(err(path, "the /points columns differ in length"));
+    }
+    let mut out: Vec<PointResult> = (0..n)
+        .map(|k| PointResult {
+            id: ids[k].clone(),
+            status: if status[k] == 0 { Status::Done } else { Status::Failed },
+            error: errors[k].clone(),
+            wall_s: wall[k],
+            job: jobs[k].clone(),
+            items: Vec::new(),
+        })
+        .collect();
+    if !with_items {
+        return Ok(out);
+    }
+    for p in strings("data_index")? {
+        let g = f.group(&format!("data/{p}")).map_err(e)?;
+        let attr = |k: &str| -> String {
+            g.attr(k)
+                .and_then(|a| a.read_scalar::<VarLenUnicode>())
+                .map(|s| s.as_str().to_string())
+                .unwrap_or_default()
+        };
+        let (units, description) = (attr("units"), attr("description"));
+        let present: Vec<u8> = g.dataset("present").and_then(|d| d.read_raw()).map_err(e)?;
+        if present.len() != n {
+            return Err(err(path, format!("`{p}`: {} rows for {n} points", present.len())));
+        }
+        if let Ok(t) = g.dataset("text") {
+            let t: Vec<VarLenUnicode> = t.read_raw().map_err(e)?;
+            for k in (0..n).filter(|&k| present[k] == 1) {
+                let value = ItemValue::Text(t.get(k).map(|s| s.as_str().to_string()).unwrap_or_default());
+                out[k].items.push(Item {
+                    path: p.clone(),
+                    value,
+                    units: units.clone(),
+                    description: description.clone(),
+                });
+            }
+            continue;
+        }
+        let ndim = g.attr("ndim").and_then(|a| a.read_scalar::<u64>()).map_err(e)? as usize;
+        let shapes: Vec<u64> =
+            if ndim > 0 { g.dataset("shape").and_then(|d| d.read_raw()).map_err(e)? } else { vec![] };
+        let values: Vec<f64> = g.dataset("values").and_then(|d| d.read_raw()).map_err(e)?;
+        let mut at = 0usize;
+        for k in 0..n {
+            let shape: Vec<usize> =
+                shapes.get(k * ndim..(k + 1) * ndim).unwrap_or(&[]).iter().map(|&s| s as usize).collect();
+            if present[k] != 1 {
+                continue;
+            }
+            let len: usize = shape.iter().product();
+            let data = values
+                .get(at..at + len)
+                .ok_or_else(|| err(path, format!("`{p}`: values end early")))?
+                .to_vec();
+            at += len;
+            out[k].items.push(Item {
+                path: p.clone(),
+                value: ItemValue::Numbers { shape, data },
+                units: units.clone(),
+                description: description.clone(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The part files of a batch folder, sorted by name.
+pub fn part_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    let n = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                    n.starts_with("part-") && n.ends_with(".h5")
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// What a folder holds: per id, the point's outcome (a done record wins
+/// over a failed one; among failed ones the last file's), plus the part
+/// files that could not be read, with why.
+pub fn read_folder(dir: &Path, with_items: bool) -> (HashMap<String, PointResult>, Vec<(PathBuf, String)>) {
+    let mut map: HashMap<String, PointResult> = HashMap::new();
+    let mut bad = Vec::new();
+    for p in part_files(dir) {
+        match read_part(&p, with_items) {
+            Ok(points) => {
+                for r in points {
+                    let keep_old = matches!(map.get(&r.id), Some(old) if old.status == Status::Done);
+                    if !keep_old {
+                        map.insert(r.id.clone(), r);
+                    }
+                }
+            }
+            Err(e) => bad.push((p, e.to_string())),
+        }
+    }
+    (map, bad)
+}
