@@ -224,3 +224,41 @@ pub fn nystrom_targets(a: f64, var: f64, targets: &[f64], s: f64) -> (Vec<f64>, 
     }
     (deltas, probs)
 }
+
+/// Every dataset under `group` of an HDF5 file, as exact text (floats by
+/// their bits, integers, strings), keyed by path: two files agree bit for
+/// bit where their dumps are equal.
+pub fn h5_dump(path: &std::path::Path, group: &str) -> std::collections::BTreeMap<String, String> {
+    use hdf5::types::{TypeDescriptor, VarLenUnicode};
+    fn walk(g: &hdf5::Group, at: &str, out: &mut std::collections::BTreeMap<String, String>) {
+        for name in g.member_names().unwrap() {
+            let p = format!("{at}/{name}");
+            if let Ok(sub) = g.group(&name) {
+                walk(&sub, &p, out);
+                continue;
+            }
+            let ds = g.dataset(&name).unwrap();
+            let shape = ds.shape();
+            let text = match ds.dtype().unwrap().to_descriptor().unwrap() {
+                TypeDescriptor::Float(_) => {
+                    let v: Vec<f64> = ds.read_raw().unwrap();
+                    format!("{:?}", v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                }
+                TypeDescriptor::Integer(_) => format!("{:?}", ds.read_raw::<i64>().unwrap()),
+                TypeDescriptor::Unsigned(_) => format!("{:?}", ds.read_raw::<u64>().unwrap()),
+                TypeDescriptor::VarLenUnicode => {
+                    let v: Vec<VarLenUnicode> = ds.read_raw().unwrap();
+                    format!("{:?}", v.iter().map(|s| s.as_str().to_string()).collect::<Vec<_>>())
+                }
+                other => format!("(type {other:?})"),
+            };
+            out.insert(p, format!("{shape:?} {text}"));
+        }
+    }
+    let f = hdf5::File::open(path).unwrap();
+    let mut out = std::collections::BTreeMap::new();
+    if let Ok(g) = f.group(group) {
+        walk(&g, group, &mut out);
+    }
+    out
+}
