@@ -3,6 +3,8 @@
 #   ./dev.sh run    build etde and run `etde evolve` on its built-in default
 #   ./dev.sh test   build and run the whole test suite
 #   ./dev.sh deps   only install the system libraries (HDF5, pkg-config)
+#   ./dev.sh cluster-deps   Slurm + munge (for the Slurm test) and xarray +
+#                   h5netcdf (for the merged-file reading test); optional
 # Extra arguments after `run` go to `etde evolve` (e.g. ./dev.sh run data/x.toml -o x.h5).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -22,8 +24,26 @@ deps() {
     fi
 }
 
+cluster_deps() {
+    if ! command -v slurmctld >/dev/null 2>&1 || ! command -v munged >/dev/null 2>&1; then
+        if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+            echo "dev.sh: installing slurm-wlm and munge with apt-get" >&2
+            apt-get update -qq
+            DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
+        else
+            echo "dev.sh: the Slurm test needs root and Debian's slurm-wlm and munge" >&2
+            exit 1
+        fi
+    fi
+    if ! python3 -c "import xarray, h5netcdf" >/dev/null 2>&1; then
+        echo "dev.sh: installing xarray and h5netcdf with pip (optional: the xarray test skips without them)" >&2
+        python3 -m pip install -q xarray h5netcdf >/dev/null 2>&1 || echo "dev.sh: pip could not install xarray/h5netcdf" >&2
+    fi
+}
+
 case "${1:-}" in
     deps) deps ;;
+    cluster-deps) cluster_deps ;;
     run)
         shift
         deps
@@ -35,7 +55,7 @@ case "${1:-}" in
         cargo test --release --workspace "$@"
         ;;
     *)
-        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh deps" >&2
+        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh deps | ./dev.sh cluster-deps" >&2
         exit 2
         ;;
 esac

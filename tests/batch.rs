@@ -428,3 +428,50 @@ print("ok")
         std::process::Command::new("python3").args(["-c", script]).current_dir(t.path()).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// A small tmpfs mounted in the test's own folder; unmounted when dropped.
+struct Tmpfs(PathBuf);
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_is_a_clear_error_and_leaves_whole_files_only() {
+    let t = tempfile::tempdir().unwrap();
+    let mnt = t.path().join("small");
+    std::fs::create_dir(&mnt).unwrap();
+    let ok = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+        .arg(&mnt)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root); a full disk is not simulated");
+        return;
+    }
+    let _guard = Tmpfs(mnt.clone());
+    thresholds_sweep(t.path());
+    std::fs::write(
+        t.path().join("sweep.toml"),
+        std::fs::read_to_string(t.path().join("sweep.toml"))
+            .unwrap()
+            .replace("points_per_file = 5", "points_per_file = 2"),
+    )
+    .unwrap();
+    let out = mnt.join("out");
+    let (code, _, err) =
+        etde(t.path(), &["batch", "sweep.toml", "-o", out.to_str().unwrap(), "--threads", "1"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    let names = files_in(&out);
+    assert!(names.iter().all(|n| !n.contains(".tmp-")), "{names:?}");
+    let parts: Vec<&String> = names.iter().filter(|n| n.starts_with("part-")).collect();
+    for p in &parts {
+        let f = hdf5::File::open(out.join(p)).expect("every part file is whole");
+        assert_eq!(f.dataset("points/id").unwrap().shape(), vec![2]);
+    }
+}
