@@ -141,11 +141,15 @@ fn unwritable_output_is_an_error_and_leaves_nothing() {
 }
 
 #[test]
-fn planned_commands_say_so() {
+fn batch_and_merge_need_their_inputs() {
     let dir = tempfile::tempdir().unwrap();
     let (code, _, stderr) = etde(dir.path(), &["batch"]);
     assert_eq!(code, 2);
-    assert!(stderr.contains("not built yet"), "{stderr}");
+    assert!(stderr.contains("<SWEEP>"), "{stderr}");
+    let (code, _, stderr) = etde(dir.path(), &["merge"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("<DIR>"), "{stderr}");
+    assert!(files_in(dir.path()).is_empty());
 }
 
 #[test]
@@ -175,6 +179,15 @@ fn every_example_job_in_data_runs() {
         }
         let dir = tempfile::tempdir().unwrap();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if name.starts_with("sweep") {
+            let (code, _, stderr) = etde(dir.path(), &["batch", path.to_str().unwrap(), "-o", "x", "-q"]);
+            assert_eq!(code, 0, "{}: {stderr}", path.display());
+            let (code, _, stderr) = etde(dir.path(), &["merge", "x", "-o", "x.h5", "-q"]);
+            assert_eq!(code, 0, "{}: {stderr}", path.display());
+            assert!(dir.path().join("x.h5").exists());
+            n += 1;
+            continue;
+        }
         let cmd = if name.starts_with("threshold") {
             "thresholds"
         } else if name.starts_with("region") {

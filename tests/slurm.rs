@@ -135,8 +135,10 @@ fn slurm_array_merge_and_requeue() {
     let (code, out, err) =
         etde_slurm(&c, &work, &["batch", "sweep.toml", "-o", "arr", "--slurm", "--tasks", "4", "--dry-run"]);
     assert_eq!(code, 0, "{err}");
+    // The test cluster's MaxArraySize is 3: two arrays, shards 0-2 and 3.
+    assert!(out.contains("#SBATCH --array=0-2") && out.contains("#SBATCH --array=0-0"), "{out}");
     assert!(
-        out.contains("#SBATCH --array=0-3") && out.contains("--requeue") && out.contains("afterany"),
+        out.contains("SLURM_ARRAY_TASK_ID + 3") && out.contains("--requeue") && out.contains("afterany"),
         "{out}"
     );
     assert!(!work.join("arr").exists(), "a dry run writes nothing");
@@ -146,7 +148,7 @@ fn slurm_array_merge_and_requeue() {
         &["batch", "sweep.toml", "-o", "arr", "--slurm", "--tasks", "4", "--array-limit", "2"],
     );
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("submitted 12 points as 4 array task(s)"), "{out}");
+    assert!(out.contains("submitted 12 points as 4 array task(s): job(s) ") && out.contains(", "), "{out}");
     wait_for(&work.join("arr/merged.h5"), 90, &c);
     // The merge job writes through a temporary: once the name exists the file is whole.
     let (code, _, err) = etde(&work, &["batch", "-q", "sweep.toml", "-o", "local"]);

@@ -280,6 +280,14 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
             }
         }
     }
+    // Each done point's items by path.
+    let by_path: Vec<HashMap<&str, &Item>> = recs
+        .iter()
+        .map(|r| match r {
+            Some(r) if r.status == Status::Done => r.items.iter().map(|i| (i.path.as_str(), i)).collect(),
+            _ => HashMap::new(),
+        })
+        .collect();
     let file = hdf5::File::create(tmp).map_err(|e| err(dest, e))?;
     let mut w = Writer { file, dest, sweep: &sweep, scales: HashMap::new() };
     let root: hdf5::Location = (**w.file).clone();
@@ -363,15 +371,13 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
         let g = w.group(&gpath)?;
         let ds = match &proto.value {
             ItemValue::Text(_) => {
-                let v: Vec<VarLenUnicode> = recs
+                let v: Vec<VarLenUnicode> = by_path
                     .iter()
-                    .map(|r| {
-                        r.filter(|r| r.status == Status::Done)
-                            .and_then(|r| r.items.iter().find(|i| &i.path == path))
-                            .map_or_else(VarLenUnicode::default, |i| match &i.value {
-                                ItemValue::Text(s) => vlu(s),
-                                ItemValue::Numbers { .. } => VarLenUnicode::default(),
-                            })
+                    .map(|m| {
+                        m.get(path.as_str()).map_or_else(VarLenUnicode::default, |i| match &i.value {
+                            ItemValue::Text(s) => vlu(s),
+                            ItemValue::Numbers { .. } => VarLenUnicode::default(),
+                        })
                     })
                     .collect();
                 let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), v).map_err(|x| w.e(x))?;

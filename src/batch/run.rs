@@ -120,8 +120,17 @@ pub fn prepare_folder(sweep: &Sweep, dir: &Path) -> Result<(), EtdeError> {
         .map_err(|e| EtdeError::Output { path: dir.display().to_string(), msg: e.to_string() })?;
     let text = sweep.self_contained_text();
     let path = dir.join(MANIFEST);
-    if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
-        store::write_atomic(&path, &text)?;
+    match std::fs::read_to_string(&path) {
+        Ok(old) if old == text => {}
+        Ok(_) => {
+            eprintln!(
+                "batch: {} held another sweep; its {MANIFEST} is replaced (stored results of points that are \
+                 still in the sweep are kept and skipped)",
+                dir.display()
+            );
+            store::write_atomic(&path, &text)?;
+        }
+        Err(_) => store::write_atomic(&path, &text)?,
     }
     store::remove_stale_temps(dir);
     Ok(())

@@ -106,7 +106,7 @@ impl SlurmPlan {
 set -u
 shard=$(( SLURM_ARRAY_TASK_ID + {offset} ))
 echo "etde: shard $shard/{tasks} on $(hostname) (restart ${{SLURM_RESTART_COUNT:-0}})"
-{etde} -q batch {manifest} -o {dir} --shard "$shard/{tasks}"{threads} --progress-every 30 &
+{etde} batch {manifest} -o {dir} --shard "$shard/{tasks}"{threads} --progress-every 30 &
 pid=$!
 trap 'kill -USR1 "$pid" 2>/dev/null' USR1 TERM
 rc=0
@@ -204,4 +204,41 @@ pub fn submit(plan: &SlurmPlan) -> Result<(Vec<String>, String), EtdeError> {
     margs.push(format!("--dependency=afterany:{}", ids.join(":")));
     let mid = sbatch(&margs, &merge)?;
     Ok((ids, mid))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(tasks: usize, max: usize) -> SlurmPlan {
+        SlurmPlan {
+            etde: PathBuf::from("/opt/etde it's/etde"),
+            dir: PathBuf::from("/scratch/run"),
+            merged: PathBuf::from("/scratch/run/merged.h5"),
+            tasks,
+            max_array_size: max,
+            array_limit: Some(8),
+            signal_margin_s: 120,
+            sbatch_args: vec![],
+            name: "etde-x".into(),
+            threads: None,
+        }
+    }
+
+    #[test]
+    fn large_arrays_split_below_max_array_size() {
+        assert_eq!(arrays(2500, 1001), vec![(0, 1001), (1001, 1001), (2002, 498)]);
+        assert_eq!(arrays(4, 1001), vec![(0, 4)]);
+        assert_eq!(arrays(4, 3), vec![(0, 3), (3, 1)]);
+        let p = plan(2500, 1001);
+        let lines = p.sbatch_lines();
+        assert_eq!(lines.len(), 4);
+        assert!(lines[2].1.contains("#SBATCH --array=0-497%8"), "{}", lines[2].1);
+        assert!(lines[2].1.contains("shard=$(( SLURM_ARRAY_TASK_ID + 2002 ))"));
+        assert!(lines[2].1.contains("--shard \"$shard/2500\""));
+        assert!(lines[3].1.contains("merge '/scratch/run' -o '/scratch/run/merged.h5'"));
+        assert!(lines[0].1.contains("'/opt/etde it'\\''s/etde' batch"), "{}", lines[0].1);
+        assert!(p.check(2500).is_ok());
+        assert!(p.check(100).is_err(), "more tasks than points");
+    }
 }

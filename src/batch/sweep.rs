@@ -593,3 +593,99 @@ fn set_in(cur: &mut Value, key: &str, parts: &[&str], i: usize, value: Value) ->
     };
     set_in(next, key, parts, i + 1, value)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sweep(text: &str) -> Result<Sweep, EtdeError> {
+        Sweep::parse(text, None)
+    }
+
+    #[test]
+    fn ranges_hit_their_ends_exactly() {
+        let r = range(0.5, 0.9, 5, false);
+        assert_eq!((r[0], r[4]), (0.5, 0.9));
+        assert!(r.windows(2).all(|w| (w[1] - w[0] - 0.1).abs() < 1e-15));
+        let g = range(1e-3, 1e3, 7, true);
+        assert_eq!((g[0], g[6]), (1e-3, 1e3));
+        for (k, x) in g.iter().enumerate() {
+            assert!((x.log10() - (k as f64 - 3.0)).abs() < 1e-12, "{x}");
+        }
+        assert_eq!(range(2.0, 5.0, 1, false), vec![2.0]);
+    }
+
+    #[test]
+    fn dotted_keys_reach_tables_and_list_entries() {
+        let mut job: Table =
+            "[system]\nA = 1.0\n[[systems]]\nA = 1.0\n[[systems]]\nA = 2.0\n".parse().unwrap();
+        set_dotted(&mut job, "system.A", Value::Float(3.0)).unwrap();
+        set_dotted(&mut job, "systems.2.A", Value::Float(4.0)).unwrap();
+        set_dotted(&mut job, "numerics.grid.points", Value::Integer(64)).unwrap();
+        assert_eq!(job["system"]["A"].as_float(), Some(3.0));
+        assert_eq!(job["systems"][1]["A"].as_float(), Some(4.0));
+        assert_eq!(job["systems"][0]["A"].as_float(), Some(1.0));
+        assert_eq!(job["numerics"]["grid"]["points"].as_integer(), Some(64));
+        let e = set_dotted(&mut job, "systems.3.A", Value::Float(1.0)).unwrap_err().to_string();
+        assert!(e.contains("systems.3.A") && e.contains("[1, 2]"), "{e}");
+        let e = set_dotted(&mut job, "systems.x.A", Value::Float(1.0)).unwrap_err().to_string();
+        assert!(e.contains("1-based index"), "{e}");
+        let e = set_dotted(&mut job, "system.A.x", Value::Float(1.0)).unwrap_err().to_string();
+        assert!(e.contains("a table or a list at `system.A`"), "{e}");
+    }
+
+    #[test]
+    fn points_are_row_major_and_zip_groups_share_a_dimension() {
+        let s = sweep(
+            "command = \"evolve\"\n[job]\n[sweep]\na = [1, 2]\nb = [10, 20, 30]\nc = [\"x\", \"y\", \"z\"]\nzip = [[\"b\", \"c\"]]\n",
+        )
+        .unwrap();
+        assert_eq!(s.shape(), vec![2, 3]);
+        assert_eq!(s.dim_name(1), "b");
+        assert_eq!(s.coords_of(4), vec![1, 1]);
+        let p = s.point(4).unwrap();
+        assert!(
+            p.text.contains("a = 2") && p.text.contains("b = 20") && p.text.contains("c = \"y\""),
+            "{}",
+            p.text
+        );
+        assert_eq!(s.describe(&p.coords), "a = 2, b = 20, c = \"y\"");
+    }
+
+    #[test]
+    fn ids_ignore_key_order_and_depend_on_command_and_values() {
+        let a = sweep("command = \"evolve\"\n[job.system]\nA = 1.0\nnoise_cov = 1.0\n")
+            .unwrap()
+            .point(0)
+            .unwrap();
+        let b = sweep("command = \"evolve\"\n[job.system]\nnoise_cov = 1.0\nA = 1.0\n")
+            .unwrap()
+            .point(0)
+            .unwrap();
+        let c = sweep("command = \"thresholds\"\n[job.system]\nA = 1.0\nnoise_cov = 1.0\n")
+            .unwrap()
+            .point(0)
+            .unwrap();
+        let d = sweep("command = \"evolve\"\n[job.system]\nA = 1.5\nnoise_cov = 1.0\n")
+            .unwrap()
+            .point(0)
+            .unwrap();
+        assert_eq!(a.id, b.id);
+        assert_eq!(a.text, b.text);
+        assert_ne!(a.id, c.id);
+        assert_ne!(a.id, d.id);
+        assert_eq!(a.id.len(), 32);
+    }
+
+    #[test]
+    fn the_stored_sweep_reads_back_to_the_same_points() {
+        let s = sweep(
+            "command = \"evolve\"\n[job.system]\nA = 1.0\n[sweep]\n\"system.A\" = { start = 0.1, stop = 0.7, num = 7 }\nb = [1, 2]\nc = [3, 4]\nzip = [[\"b\", \"c\"]]\n[batch]\npoints_per_file = 3\n",
+        )
+        .unwrap();
+        let back = sweep(&s.self_contained_text()).unwrap();
+        assert_eq!(back.self_contained_text(), s.self_contained_text());
+        assert_eq!(back.points().unwrap(), s.points().unwrap());
+        assert_eq!(back.points_per_file(), 3);
+    }
+}

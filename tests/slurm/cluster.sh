@@ -67,6 +67,8 @@ SlurmctldLogFile=$dir/log/slurmctld.log
 SlurmdLogFile=$dir/log/slurmd.log
 MailProg=/bin/true
 MinJobAge=600
+# Small, so that a 4-task sweep is split into two arrays (ids 0-2 and 0).
+MaxArraySize=3
 ReturnToService=2
 KillWait=5
 NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
