@@ -374,17 +374,27 @@ fn sigkill_and_sigterm_lose_at_most_the_points_in_flight() {
     child.wait().unwrap();
     let done = part_count(&t.path().join("out"));
     assert!((2..8).contains(&done), "{done} parts");
-    // SIGTERM: a clean stop within seconds, exit 75.
-    let mut child = start_slow(t.path(), done + 1);
-    let t0 = Instant::now();
-    let st = std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
-    assert!(st.success());
-    let status = child.wait().unwrap();
-    assert!(t0.elapsed() < Duration::from_secs(5), "stopped in {:?}", t0.elapsed());
-    let mut err = String::new();
-    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
-    assert_eq!(status.code(), Some(75), "{err}");
-    assert!(err.contains("stopped by signal 15"), "{err}");
+    // SIGTERM (preemption, a time limit) and SIGUSR1 (Slurm's warning before
+    // the limit): a clean stop within seconds, exit 75, completed points kept.
+    let mut done = done;
+    for (sig, num) in [("-TERM", 15), ("-USR1", 10)] {
+        let mut child = start_slow(t.path(), done + 1);
+        let t0 = Instant::now();
+        let st = std::process::Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap();
+        assert!(st.success());
+        let status = child.wait().unwrap();
+        assert!(t0.elapsed() < Duration::from_secs(5), "stopped in {:?}", t0.elapsed());
+        let mut err = String::new();
+        std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(75), "{err}");
+        assert!(err.contains(&format!("stopped by signal {num}")), "{err}");
+        let now = part_count(&t.path().join("out"));
+        assert!(now > done, "completed points are written");
+        done = now;
+        if done >= 7 {
+            break;
+        }
+    }
     // Resume: the rest runs; no point is stored twice; the merge equals the
     // uninterrupted run's.
     let (code, _, err) = etde(t.path(), &["batch", "slow.toml", "-o", "out", "--threads", "1"]);
