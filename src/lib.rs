@@ -50,5 +50,6 @@ pub mod region;
 pub mod simulate;
 pub mod stability;
 pub mod tolerances;
+pub mod vector;
 
 pub use error::EtdeError;

@@ -1,0 +1,24 @@
+//! Plants of order n: the density evolution of the paper's model for
+//! x ∈ Rⁿ (truncation at the ellipsoid `xᵀWx ≤ Δ_d²`, push-forward by a
+//! general A, Gaussian noise with full covariance), on two engines:
+//!
+//! * **quadrature** (n = 1, 2, 3): `φ_d` as an exact Gaussian mixture plus
+//!   high-order quadrature on the balls (polar / spherical Gauss–Legendre ×
+//!   trapezoid); nothing leaves a domain, the error estimate comes from a
+//!   refined rule. See `src/vector/README.md`.
+//! * **particles** (any n): weighted particles with resampling; standard
+//!   errors from independent replications.
+//!
+//! Conventions as in 1-D: `p_event[d−1] = p_γ,d` for `d = 1..=D`; moments
+//! and bounds for `d = 0..=D`.
+
+pub mod ball;
+pub mod mixture;
+pub mod particles;
+pub mod plant;
+pub mod solve;
+
+pub use mixture::Mixture;
+pub use particles::{evolve_particles, ParticleEvolution, ParticleParams};
+pub use plant::{spectral_radius, VectorPlant};
+pub use solve::{evolve_quadrature, QuadratureParams, VectorEvolution};

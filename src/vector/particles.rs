@@ -1,0 +1,196 @@
+//! Weighted-particle density evolution for any order n: the filter's
+//! reweighting (1 inside the ball, 1 − s outside), systematic resampling
+//! when the effective sample size falls below half, the push x ↦ Ax + w.
+//! Independent replications (one xoshiro256++ jump stream each) give every
+//! figure its standard error; results depend on (seed, replications,
+//! particles) only, never on the thread count.
+
+use super::plant::VectorPlant;
+use crate::error::{invalid, EtdeError};
+use crate::par::Par;
+use crate::simulate::rng::Stream;
+
+/// Tuning of the particle engine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParticleParams {
+    /// Particles per replication.
+    pub particles: usize,
+    /// Independent replications (standard errors from their spread).
+    pub replications: usize,
+    /// Seed of the streams.
+    pub seed: u64,
+}
+
+impl Default for ParticleParams {
+    fn default() -> Self {
+        Self { particles: 20_000, replications: 16, seed: 1 }
+    }
+}
+
+/// Particle estimates with standard errors.
+#[derive(Debug, Clone)]
+pub struct ParticleEvolution {
+    /// `p_γ,d`, `d = 1..=D`.
+    pub p_event: Vec<f64>,
+    /// Its standard error.
+    pub p_event_se: Vec<f64>,
+    /// `tr Cov φ_d`, `d = 0..=D`.
+    pub cov_trace: Vec<f64>,
+    /// Its standard error.
+    pub cov_trace_se: Vec<f64>,
+    /// `tr P̂_d`, `d = 0..=D`.
+    pub bound_trace: Vec<f64>,
+    /// Particle-steps done (all replications).
+    pub particle_steps: u64,
+}
+
+struct Rep {
+    p: Vec<f64>,
+    tr: Vec<f64>,
+}
+
+fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
+    let mut mean = vec![0.0; n];
+    let mut sq = 0.0;
+    for (x, &wi) in xs.chunks_exact(n).zip(w) {
+        for i in 0..n {
+            mean[i] += wi * x[i];
+            sq += wi * x[i] * x[i];
+        }
+    }
+    sq - mean.iter().map(|m| m * m).sum::<f64>()
+}
+
+fn one(plant: &VectorPlant, thresholds: &[f64], s: f64, np: usize, mut rng: Stream) -> Rep {
+    let n = plant.n();
+    let a = plant.a();
+    let l = plant
+        .noise_cov()
+        .clone()
+        .cholesky()
+        .map(|c| c.l())
+        .unwrap_or_else(|| nalgebra::DMatrix::identity(n, n));
+    let wt = plant.weight();
+    let mut xs = vec![0.0; np * n];
+    let mut z = vec![0.0; n];
+    for x in xs.chunks_exact_mut(n) {
+        z.iter_mut().for_each(|v| *v = rng.normal());
+        for i in 0..n {
+            x[i] = (0..=i).map(|j| l[(i, j)] * z[j]).sum();
+        }
+    }
+    let mut w = vec![1.0 / np as f64; np];
+    let mut p = Vec::with_capacity(thresholds.len());
+    let mut tr = vec![weighted_trace(&xs, &w, n)];
+    let mut next = vec![0.0; np * n];
+    for &delta in thresholds {
+        let d2 = delta * delta;
+        let mut outside = 0.0;
+        let mut total = 0.0;
+        for (x, wi) in xs.chunks_exact(n).zip(w.iter_mut()) {
+            let mut q = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    q += x[i] * wt[(i, j)] * x[j];
+                }
+            }
+            total += *wi;
+            if q > d2 {
+                outside += *wi;
+                *wi *= 1.0 - s;
+            }
+        }
+        p.push(outside / total);
+        let sum: f64 = w.iter().sum();
+        if sum > 0.0 {
+            w.iter_mut().for_each(|v| *v /= sum);
+        }
+        // Systematic resampling below half the sample size.
+        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+        if ess < 0.5 * np as f64 {
+            let u0 = rng.uniform() / np as f64;
+            let mut c = w[0];
+            let mut j = 0;
+            for k in 0..np {
+                let u = u0 + k as f64 / np as f64;
+                while u > c && j + 1 < np {
+                    j += 1;
+                    c += w[j];
+                }
+                next[k * n..(k + 1) * n].copy_from_slice(&xs[j * n..(j + 1) * n]);
+            }
+            std::mem::swap(&mut xs, &mut next);
+            w.iter_mut().for_each(|v| *v = 1.0 / np as f64);
+        }
+        // Push: x ↦ A x + L ξ.
+        for x in xs.chunks_exact_mut(n) {
+            z.iter_mut().for_each(|v| *v = rng.normal());
+            let old: Vec<f64> = x.to_vec();
+            for i in 0..n {
+                let mut v = 0.0;
+                for j in 0..n {
+                    v += a[(i, j)] * old[j];
+                }
+                for j in 0..=i {
+                    v += l[(i, j)] * z[j];
+                }
+                x[i] = v;
+            }
+        }
+        tr.push(weighted_trace(&xs, &w, n));
+    }
+    Rep { p, tr }
+}
+
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let r = v.len() as f64;
+    let m = v.iter().sum::<f64>() / r;
+    let var =
+        if v.len() > 1 { v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (r - 1.0) } else { f64::NAN };
+    (m, (var / r).sqrt())
+}
+
+/// Evolve along `Δ_1..Δ_D` with delivery probability `s` by particles.
+pub fn evolve_particles(
+    plant: &VectorPlant,
+    thresholds: &[f64],
+    s: f64,
+    params: &ParticleParams,
+    par: Par,
+) -> Result<ParticleEvolution, EtdeError> {
+    if params.particles < 100 || params.particles > 100_000_000 {
+        return Err(invalid("numerics.particles", params.particles, "an integer in [100, 1e8]"));
+    }
+    if params.replications < 2 || params.replications > 100_000 {
+        return Err(invalid(
+            "numerics.replications",
+            params.replications,
+            "an integer in [2, 100000] (standard errors need two)",
+        ));
+    }
+    let streams = Stream::sequence(params.seed, params.replications);
+    let reps = par.map_indexed(params.replications, |r| {
+        one(plant, thresholds, s, params.particles, streams[r].clone())
+    });
+    let d = thresholds.len();
+    let col = |f: &dyn Fn(&Rep) -> f64| -> (f64, f64) { mean_se(&reps.iter().map(f).collect::<Vec<_>>()) };
+    let (mut p, mut pse, mut t, mut tse) = (vec![], vec![], vec![], vec![]);
+    for k in 0..d {
+        let (m, e) = col(&|r| r.p[k]);
+        p.push(m);
+        pse.push(e);
+    }
+    for k in 0..=d {
+        let (m, e) = col(&|r| r.tr[k]);
+        t.push(m);
+        tse.push(e);
+    }
+    Ok(ParticleEvolution {
+        p_event: p,
+        p_event_se: pse,
+        cov_trace: t,
+        cov_trace_se: tse,
+        bound_trace: plant.bound_traces(d),
+        particle_steps: (params.particles * params.replications * d) as u64,
+    })
+}

@@ -1,0 +1,164 @@
+//! Evolve an order-n plant along given thresholds on the quadrature
+//! engine, with the error estimate of a refined rule.
+
+use super::ball::BallRule;
+use super::mixture::Mixture;
+use super::plant::VectorPlant;
+use crate::error::EtdeError;
+use crate::par::Par;
+use nalgebra::DMatrix;
+
+/// Tuning of the ball quadrature.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuadratureParams {
+    /// Radial Gauss–Legendre nodes for a ball much smaller than the noise.
+    pub radial: usize,
+    /// Extra radial nodes per noise standard deviation of the ball's
+    /// largest semi-axis; the angular rules take twice the radial count
+    /// (around the circle; in 3-D also the azimuth, with the radial count
+    /// in cos θ).
+    pub per_sigma: f64,
+    /// Node counts of the refined run (error estimate), relative.
+    pub refine: f64,
+}
+
+impl Default for QuadratureParams {
+    fn default() -> Self {
+        // Measured on a sheared, correlated 2-D plant with an elliptic
+        // trigger (semi-axis / σ = 2.8, D = 6): 8 × 16 nodes give 9e-10,
+        // 10 × 20 1e-11, 12 × 24 3e-14 against 60 × 120.
+        Self { radial: 6, per_sigma: 2.0, refine: 1.5 }
+    }
+}
+
+/// What the quadrature engine computes along the thresholds.
+#[derive(Debug, Clone)]
+pub struct VectorEvolution {
+    /// `p_γ,d`, `d = 1..=D` (refined rule).
+    pub p_event: Vec<f64>,
+    /// `|p_γ,d(rule) − p_γ,d(refined rule)|` plus rounding.
+    pub p_event_error: Vec<f64>,
+    /// `Cov φ_d`, `d = 0..=D`.
+    pub covariance: Vec<DMatrix<f64>>,
+    /// `E φ_d`, `d = 0..=D`.
+    pub mean: Vec<Vec<f64>>,
+    /// `tr Cov φ_d`, `d = 0..=D`.
+    pub cov_trace: Vec<f64>,
+    /// Its error estimate (as for `p_event`).
+    pub cov_trace_error: Vec<f64>,
+    /// `tr P̂_d`, `d = 0..=D` (Lemma 4's bound).
+    pub bound_trace: Vec<f64>,
+    /// Nodes per ball of the reported (refined) rule and of the base rule.
+    pub nodes: (usize, usize),
+    /// `φ_d` for the kept delays (`d`, mixture), for densities and CDFs.
+    pub kept: Vec<(usize, Mixture)>,
+}
+
+/// The rule for a plant and the largest threshold, scaled by `scale`.
+pub fn rule_for(
+    plant: &VectorPlant,
+    max_delta: f64,
+    p: &QuadratureParams,
+    scale: f64,
+) -> Result<BallRule, EtdeError> {
+    let sig = plant
+        .noise_cov()
+        .clone()
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .sqrt();
+    let wmin = plant.weight().clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min);
+    let semi = max_delta / wmin.sqrt();
+    let ratio = (semi / sig).min(1e4);
+    let radial = ((p.radial as f64 + p.per_sigma * ratio) * scale).ceil() as usize;
+    let angular = 2 * radial;
+    if radial > 2000 || angular > 8000 {
+        return Err(EtdeError::Numerics(format!(
+            "the ball (largest semi-axis {semi:e}) is {ratio:.0} noise standard deviations wide: too many quadrature nodes; \
+             use numerics.method = \"particles\""
+        )));
+    }
+    BallRule::new(plant.n(), radial.max(4), angular.max(8))
+}
+
+/// One run: event probabilities, covariances, means, kept mixtures.
+struct Run {
+    p: Vec<f64>,
+    covs: Vec<DMatrix<f64>>,
+    means: Vec<Vec<f64>>,
+    kept: Vec<(usize, Mixture)>,
+}
+
+fn run(
+    plant: &VectorPlant,
+    thresholds: &[f64],
+    s: f64,
+    rule: &BallRule,
+    keep: &[usize],
+) -> Result<Run, EtdeError> {
+    let mut m = Mixture::new(plant)?;
+    let (mean, cov) = m.moments();
+    let (mut means, mut covs) = (vec![mean], vec![cov]);
+    let mut kept = Vec::new();
+    if keep.contains(&0) {
+        kept.push((0, m.clone()));
+    }
+    let mut p = Vec::with_capacity(thresholds.len());
+    for (k, &delta) in thresholds.iter().enumerate() {
+        p.push(m.step(delta, s, rule)?);
+        let (mean, cov) = m.moments();
+        means.push(mean);
+        covs.push(cov);
+        if keep.contains(&(k + 1)) {
+            kept.push((k + 1, m.clone()));
+        }
+        crate::progress::report("order-n evolution: delay", k + 1, Some(thresholds.len()));
+    }
+    Ok(Run { p, covs, means, kept })
+}
+
+/// Evolve along `Δ_1..Δ_D` with delivery probability `s`; `keep`: the
+/// delays whose densities are kept.
+pub fn evolve_quadrature(
+    plant: &VectorPlant,
+    thresholds: &[f64],
+    s: f64,
+    params: &QuadratureParams,
+    keep: &[usize],
+    par: Par,
+) -> Result<VectorEvolution, EtdeError> {
+    let max_delta = thresholds.iter().copied().fold(0.0, f64::max);
+    let base = rule_for(plant, max_delta, params, 1.0)?;
+    let fine = rule_for(plant, max_delta, params, params.refine)?;
+    let (coarse, refined) =
+        par.join(|| run(plant, thresholds, s, &base, &[]), || run(plant, thresholds, s, &fine, keep));
+    let Run { p: pc, covs: cc, .. } = coarse?;
+    let Run { p, covs, means, kept } = refined?;
+    let eps = f64::EPSILON;
+    let p_event_error = p
+        .iter()
+        .zip(&pc)
+        .enumerate()
+        .map(|(d, (a, b))| (a - b).abs() + 8.0 * eps * (2.0 + d as f64))
+        .collect();
+    let cov_trace: Vec<f64> = covs.iter().map(|c| c.trace()).collect();
+    let cov_trace_error = cov_trace
+        .iter()
+        .zip(&cc)
+        .enumerate()
+        .map(|(d, (a, b))| (a - b.trace()).abs() + 8.0 * eps * (1.0 + d as f64) * a.abs())
+        .collect();
+    Ok(VectorEvolution {
+        bound_trace: plant.bound_traces(thresholds.len()),
+        p_event: p,
+        p_event_error,
+        covariance: covs,
+        mean: means,
+        cov_trace,
+        cov_trace_error,
+        nodes: (fine.len(), base.len()),
+        kept,
+    })
+}

@@ -1,0 +1,339 @@
+//! Plants of order n against independent references: closed forms (A = 0,
+//! s = 0), a radial (Hankel) reduction of rotation-invariant plants, the
+//! scalar engine for 1×1 plants, converged runs of the same engine for its
+//! error estimate, and the particle engine within its standard errors.
+#![allow(clippy::needless_range_loop)]
+
+use etde::par::Par;
+use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
+use nalgebra::DMatrix;
+
+fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> VectorPlant {
+    VectorPlant::new(
+        DMatrix::from_row_slice(n, n, a),
+        DMatrix::from_row_slice(n, n, q),
+        w.map(|w| DMatrix::from_row_slice(n, n, w)),
+        "system",
+    )
+    .unwrap()
+}
+
+fn rot(a: f64, t: f64) -> [f64; 4] {
+    [a * t.cos(), -a * t.sin(), a * t.sin(), a * t.cos()]
+}
+
+#[test]
+fn a_zero_gives_the_gaussian_closed_form() {
+    // A = 0: φ_d = N(0, σ²I) for every d, whatever the cut.
+    let s2 = 0.7f64;
+    let p2 = plant(2, &[0.0; 4], &[s2, 0.0, 0.0, s2], None);
+    let th = [1.1, 0.6, 1.9, 1.3];
+    let r = evolve_quadrature(&p2, &th, 0.45, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    for (d, &delta) in th.iter().enumerate() {
+        let exact = (-delta * delta / (2.0 * s2)).exp();
+        assert!((r.p_event[d] - exact).abs() < 2e-14, "d = {}: {} vs {exact}", d + 1, r.p_event[d]);
+        assert!(r.p_event_error[d] < 1e-12);
+    }
+    for t in &r.cov_trace {
+        assert!((t - 2.0 * s2).abs() < 1e-13 * 2.0 * s2, "{t}");
+    }
+    // n = 3: P(|X| > Δ) = erfc(Δ/√2σ) + √(2/π) (Δ/σ) exp(−Δ²/2σ²).
+    let p3 = plant(3, &[0.0; 9], &[s2, 0.0, 0.0, 0.0, s2, 0.0, 0.0, 0.0, s2], None);
+    let r = evolve_quadrature(&p3, &th, 0.45, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let sig = s2.sqrt();
+    for (d, &delta) in th.iter().enumerate() {
+        let x = delta / sig;
+        let exact =
+            libm::erfc(x / 2f64.sqrt()) + (2.0 / std::f64::consts::PI).sqrt() * x * (-x * x / 2.0).exp();
+        assert!((r.p_event[d] - exact).abs() < 1e-12, "n = 3, d = {}: {} vs {exact}", d + 1, r.p_event[d]);
+    }
+}
+
+#[test]
+fn s_zero_gives_the_unconditioned_gaussian() {
+    // s = 0: φ_d = N(0, Q_{d+1}), Q_{m} = Σ_{j<m} A^j Σw A^jᵀ; with A = aR(θ)
+    // and Σw = σ²I, Q_m = σ² Σ_{j<m} a^{2j} I.
+    let (a, s2) = (1.2f64, 0.5f64);
+    let p = plant(2, &rot(a, 0.9), &[s2, 0.0, 0.0, s2], None);
+    let th = [1.0, 1.5, 2.0, 2.5, 3.0];
+    let r = evolve_quadrature(&p, &th, 0.0, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    let q = |m: usize| s2 * (0..m).map(|j| a.powi(2 * j as i32)).sum::<f64>();
+    for (k, &delta) in th.iter().enumerate() {
+        let exact = (-delta * delta / (2.0 * q(k + 1))).exp();
+        assert!((r.p_event[k] / exact - 1.0).abs() < 1e-12, "d = {}: {} vs {exact}", k + 1, r.p_event[k]);
+    }
+    for (d, t) in r.cov_trace.iter().enumerate() {
+        assert!((t / (2.0 * q(d + 1)) - 1.0).abs() < 1e-13, "d = {d}");
+    }
+    // A general (sheared, singular) plant: tr Cov φ_d = tr Q_{d+1} exactly.
+    let am = DMatrix::from_row_slice(2, 2, &[1.1, 0.8, 0.0, 0.0]);
+    let qm = DMatrix::from_row_slice(2, 2, &[1.0, 0.3, 0.3, 0.5]);
+    let p = VectorPlant::new(am.clone(), qm.clone(), None, "system").unwrap();
+    let r = evolve_quadrature(&p, &th, 0.0, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    let mut qd = qm.clone();
+    let mut ap = am.clone();
+    for d in 1..=th.len() {
+        qd += &ap * &qm * ap.transpose();
+        ap = &ap * &am;
+        assert!((r.cov_trace[d] / qd.trace() - 1.0).abs() < 1e-13, "d = {d}");
+    }
+}
+
+/// e^{−x} I₀(x): the power series below 15, the asymptotic series above
+/// (its smallest term there is below 1e-13 of the sum).
+fn i0e(x: f64) -> f64 {
+    if x < 15.0 {
+        let (mut term, mut sum) = (1.0f64, 1.0f64);
+        let q = x * x / 4.0;
+        for k in 1..80 {
+            term *= q / (k * k) as f64;
+            sum += term;
+            if term < 1e-17 * sum {
+                break;
+            }
+        }
+        sum * (-x).exp()
+    } else {
+        let (mut term, mut sum) = (1.0f64, 1.0f64);
+        for k in 1..30 {
+            let j = (2 * k - 1) as f64;
+            term *= j * j / (8.0 * k as f64 * x);
+            sum += term;
+        }
+        sum / (std::f64::consts::TAU * x).sqrt()
+    }
+}
+
+/// Radial reduction of a rotation-invariant plant (A = aR(θ), Σw = σ²I,
+/// W = I): φ_d(y) = f_d(|y|) with
+/// f_d(ρ) = ∫ f^e_{d−1}(u) u du σ⁻² exp(−(ρ − |a|u)²/2σ²) e^{−ρ|a|u/σ²} I₀(ρ|a|u/σ²),
+/// by Gauss–Legendre panels in u with a break at Δ_d (a different method:
+/// 1-D Nyström in the radius, Bessel kernel by its own quadrature).
+fn radial_oracle(a: f64, s2: f64, th: &[f64], s: f64) -> (Vec<f64>, Vec<f64>) {
+    use etde_kernels::{GaussLegendre, Panels};
+    let gl = GaussLegendre::new(20).unwrap();
+    let gauss = |r: f64, var: f64| (-r * r / (2.0 * var)).exp() / (std::f64::consts::TAU * var);
+    // f_0 = N(0, σ²I) radially; evaluate f_{d−1} at nodes via the previous step's nodes.
+    let mut prev: Option<(Vec<f64>, Vec<f64>, Vec<f64>)> = None; // (nodes, weights·u, f^e values)
+    let mut var = s2;
+    let mut p_event = Vec::new();
+    let mut tr = vec![2.0 * s2];
+    let f_at = |rho: f64, prev: &Option<(Vec<f64>, Vec<f64>, Vec<f64>)>| -> f64 {
+        match prev {
+            None => gauss(rho, s2),
+            Some((u, wu, fe)) => u
+                .iter()
+                .zip(wu)
+                .zip(fe)
+                .map(|((&u, &wu), &f)| {
+                    let x = rho * a.abs() * u / s2;
+                    wu * f / s2 * (-(rho - a.abs() * u).powi(2) / (2.0 * s2)).exp() * i0e(x)
+                })
+                .sum(),
+        }
+    };
+    for &delta in th {
+        let hi = delta + 14.0 * var.sqrt();
+        let mut nodes = Vec::new();
+        let mut weights = Vec::new();
+        for (lo, up, k) in [(0.0, delta, 6usize), (delta, hi, 24)] {
+            let pn = Panels::new(lo, up, k, &gl).unwrap();
+            nodes.extend_from_slice(pn.nodes());
+            weights.extend_from_slice(pn.weights());
+        }
+        let f: Vec<f64> = nodes.iter().map(|&u| f_at(u, &prev)).collect();
+        let mass: f64 =
+            nodes.iter().zip(&weights).zip(&f).map(|((u, w), f)| std::f64::consts::TAU * u * w * f).sum();
+        let inside: f64 = nodes
+            .iter()
+            .zip(&weights)
+            .zip(&f)
+            .filter(|((u, _), _)| **u < delta)
+            .map(|((u, w), f)| std::f64::consts::TAU * u * w * f)
+            .sum();
+        let p = (mass - inside) / mass;
+        p_event.push(p);
+        let c = 1.0 / (mass - p * mass * s);
+        let fe: Vec<f64> =
+            nodes.iter().zip(&f).map(|(&u, &f)| f * c * if u < delta { 1.0 } else { 1.0 - s }).collect();
+        let wu: Vec<f64> = nodes.iter().zip(&weights).map(|(u, w)| u * w).collect();
+        // tr Cov of the next density: a² E|x|² (under f^e) + 2σ².
+        let m2: f64 =
+            nodes.iter().zip(&wu).zip(&fe).map(|((u, wu), f)| std::f64::consts::TAU * wu * f * u * u).sum();
+        tr.push(a * a * m2 + 2.0 * s2);
+        var = a * a * var + s2;
+        prev = Some((nodes, wu, fe));
+    }
+    (p_event, tr)
+}
+
+#[test]
+fn rotation_invariant_plants_match_a_radial_reduction() {
+    for (a, theta, s2, s) in [(1.3f64, 0.7f64, 1.0f64, 0.45f64), (0.8, 2.1, 0.6, 0.9), (-1.1, 0.3, 1.4, 0.2)]
+    {
+        let th = [1.0, 1.3, 0.9, 1.6, 1.2, 1.4];
+        let p = plant(2, &rot(a, theta), &[s2, 0.0, 0.0, s2], None);
+        let r = evolve_quadrature(&p, &th, s, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+        let (po, to) = radial_oracle(a, s2, &th, s);
+        for d in 0..th.len() {
+            let err = (r.p_event[d] - po[d]).abs();
+            assert!(err < 1e-10, "a = {a}, d = {}: {} vs {} ({err:e})", d + 1, r.p_event[d], po[d]);
+            assert!(
+                err <= r.p_event_error[d].max(1e-13) * 10.0,
+                "estimate {:e} vs {err:e}",
+                r.p_event_error[d]
+            );
+        }
+        for d in 0..=th.len() {
+            let rel = (r.cov_trace[d] / to[d] - 1.0).abs();
+            assert!(rel < 1e-10, "a = {a}, d = {d}: {} vs {} ({rel:e})", r.cov_trace[d], to[d]);
+        }
+    }
+}
+
+#[test]
+fn one_by_one_plants_match_the_scalar_engine() {
+    use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
+    for (a, q, s) in [(1.7f64, 0.8f64, 0.4f64), (-0.6, 1.3, 0.85), (2.0, 1.0, 0.4)] {
+        let th = vec![1.0, 1.4, 0.8, 1.2, 1.1, 1.5];
+        let p = plant(1, &[a], &[q], None);
+        let r = evolve_quadrature(&p, &th, s, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+        let pb = EvolutionProblem { a, noise_var: q, thresholds: th.clone(), delivery: s };
+        let e = evolve(&pb, &EvolutionParams::default()).unwrap();
+        for d in 0..th.len() {
+            assert!(
+                (r.p_event[d] - e.p_event[d]).abs() < 1e-12,
+                "a = {a}, d = {}: {} vs {}",
+                d + 1,
+                r.p_event[d],
+                e.p_event[d]
+            );
+        }
+        for d in 0..=th.len() {
+            assert!((r.cov_trace[d] / e.variance_predicted[d] - 1.0).abs() < 1e-12, "a = {a}, d = {d}");
+        }
+    }
+}
+
+/// A sheared, rotated plant with correlated noise and an elliptic trigger.
+fn sheared() -> VectorPlant {
+    plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], Some(&[1.0, 0.2, 0.2, 1.5]))
+}
+
+#[test]
+fn the_error_estimate_covers_the_actual_error_at_1e_9() {
+    let p = sheared();
+    let th = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3];
+    let r = evolve_quadrature(&p, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let fine = QuadratureParams { radial: 30, per_sigma: 6.0, refine: 1.25 };
+    let f = evolve_quadrature(&p, &th, 0.5, &fine, &[], Par::Rayon).unwrap();
+    for d in 0..th.len() {
+        let err = (r.p_event[d] - f.p_event[d]).abs();
+        assert!(r.p_event_error[d] < 1e-9, "d = {}: estimate {:e}", d + 1, r.p_event_error[d]);
+        assert!(
+            err <= r.p_event_error[d] + 1e-15,
+            "d = {}: error {err:e} > estimate {:e}",
+            d + 1,
+            r.p_event_error[d]
+        );
+    }
+    for d in 0..=th.len() {
+        let err = (r.cov_trace[d] - f.cov_trace[d]).abs();
+        assert!(r.cov_trace_error[d] < 1e-9 * r.cov_trace[d]);
+        assert!(
+            err <= r.cov_trace_error[d] + 1e-15 * f.cov_trace[d],
+            "d = {d}: {err:e} vs {:e}",
+            r.cov_trace_error[d]
+        );
+    }
+    // Lemma 4: tr Cov φ_d ≤ tr P̂_d.
+    for d in 0..=th.len() {
+        assert!(r.cov_trace[d] <= r.bound_trace[d], "d = {d}");
+    }
+}
+
+#[test]
+fn particles_agree_with_quadrature_within_their_standard_errors() {
+    let p = sheared();
+    let th = [1.2, 1.0, 1.4, 1.1, 1.6];
+    let q = evolve_quadrature(&p, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let pp = ParticleParams { particles: 20_000, replications: 16, seed: 7 };
+    let m = evolve_particles(&p, &th, 0.5, &pp, Par::Rayon).unwrap();
+    for d in 0..th.len() {
+        let z = (m.p_event[d] - q.p_event[d]) / m.p_event_se[d];
+        assert!(z.abs() < 4.0, "d = {}: {} ± {} vs {}", d + 1, m.p_event[d], m.p_event_se[d], q.p_event[d]);
+        assert!(m.p_event_se[d] < 2e-3);
+    }
+    for d in 0..=th.len() {
+        let z = (m.cov_trace[d] - q.cov_trace[d]) / m.cov_trace_se[d];
+        assert!(z.abs() < 4.0, "d = {d}: {} ± {} vs {}", m.cov_trace[d], m.cov_trace_se[d], q.cov_trace[d]);
+    }
+    // The same bits on one thread.
+    let seq = evolve_particles(&p, &th, 0.5, &pp, Par::Seq).unwrap();
+    assert_eq!(
+        seq.p_event.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        m.p_event.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    );
+    // Any n: a 4-D plant runs and respects Lemma 4 within its errors.
+    let a4 = [0.9, 0.3, 0.0, 0.0, 0.0, 0.8, 0.2, 0.0, 0.0, 0.0, 1.1, 0.1, 0.1, 0.0, 0.0, 0.7];
+    let mut q4 = [0.0; 16];
+    for i in 0..4 {
+        q4[i * 5] = 1.0;
+    }
+    let p4 = plant(4, &a4, &q4, None);
+    let m4 = evolve_particles(
+        &p4,
+        &[2.0, 2.2, 2.4],
+        0.6,
+        &ParticleParams { particles: 5000, replications: 8, seed: 3 },
+        Par::Rayon,
+    )
+    .unwrap();
+    for d in 0..=3 {
+        assert!(m4.cov_trace[d] <= m4.bound_trace[d] + 4.0 * m4.cov_trace_se[d]);
+    }
+}
+
+#[test]
+fn bad_matrices_are_refused_naming_the_key() {
+    type Case = (DMatrix<f64>, DMatrix<f64>, Option<DMatrix<f64>>, &'static str);
+    let cases: Vec<Case> = vec![
+        (DMatrix::zeros(2, 3), DMatrix::identity(2, 2), None, "system.A"),
+        (
+            DMatrix::identity(2, 2),
+            DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.0, 1.0]),
+            None,
+            "system.noise_cov",
+        ),
+        (
+            DMatrix::identity(2, 2),
+            DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]),
+            None,
+            "system.noise_cov",
+        ),
+        (DMatrix::identity(2, 2), DMatrix::identity(3, 3), None, "system.noise_cov"),
+        (
+            DMatrix::identity(2, 2),
+            DMatrix::identity(2, 2),
+            Some(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0])),
+            "system.trigger_weight",
+        ),
+        (
+            DMatrix::from_row_slice(2, 2, &[1.0, f64::NAN, 0.0, 1.0]),
+            DMatrix::identity(2, 2),
+            None,
+            "system.A",
+        ),
+    ];
+    for (a, q, w, key) in cases {
+        let e = VectorPlant::new(a, q, w, "system").unwrap_err().to_string();
+        assert!(e.contains(key), "{key}: {e}");
+    }
+    // Jordan blocks, rotations, singular A: accepted, ρ(A) right.
+    let j = plant(2, &[1.0, 1.0, 0.0, 1.0], &[1.0, 0.0, 0.0, 1.0], None);
+    assert!((j.spectral_radius() - 1.0).abs() < 1e-12);
+    let r = plant(2, &rot(1.5, 0.4), &[1.0, 0.0, 0.0, 1.0], None);
+    assert!((r.spectral_radius() - 1.5).abs() < 1e-12);
+    let z = plant(2, &[0.0; 4], &[1.0, 0.0, 0.0, 1.0], None);
+    assert!(z.spectral_radius().abs() < 1e-300);
+}
