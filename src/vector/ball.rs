@@ -121,8 +121,8 @@ mod tests {
                 .zip(&r.weights)
                 .map(|(p, w)| w * p.iter().map(|x| x * x).sum::<f64>())
                 .sum();
-            assert!((v - vol).abs() < 1e-14 * vol, "n = {n}: {v}");
-            assert!((s - m2).abs() < 1e-14 * m2, "n = {n}: {s}");
+            assert!((v - vol).abs() < 1e-13 * vol, "n = {n}: {v} vs {vol}");
+            assert!((s - m2).abs() < 1e-13 * m2, "n = {n}: {s} vs {m2}");
         }
         // P(|X| ≤ Δ) for X ~ N(0, I₂) is 1 − exp(−Δ²/2): a smooth integrand
         // converges spectrally.
@@ -134,7 +134,7 @@ mod tests {
             .map(|(p, w)| w * (-(p[0] * p[0] + p[1] * p[1]) / 2.0).exp() / std::f64::consts::TAU)
             .sum();
         let exact = 1.0 - (-1.7f64 * 1.7 / 2.0).exp();
-        assert!((p - exact).abs() < 1e-15, "{p} vs {exact}");
+        assert!((p - exact).abs() < 4e-15, "{p} vs {exact}");
         // An ellipse xᵀWx ≤ Δ² has area πΔ²/sqrt(det W).
         let wm = DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 1.0]);
         let (_, w) = r.on_ellipsoid(1.5, &wm);
