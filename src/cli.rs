@@ -281,7 +281,11 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         quiet,
     )?;
     // Validate everything before touching the output.
-    let job = config::evolve_job(&config::parse(&text)?)?;
+    let parsed = config::parse(&text)?;
+    if let Some(vj) = config::vector_job(&parsed, "evolve")? {
+        return evolve_vector(args, quiet, &text, &stem, vj);
+    }
+    let job = config::evolve_job(&parsed)?;
     let n = job.loops.len();
     let whats: Vec<String> = if !args.plot {
         vec![]
@@ -301,6 +305,26 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         crate::plot::save_to(&crate::figures::evolve_figure(&out, k)?, png, svg)?;
     }
     finish_run(outs, quiet, |to| print_evolve_table(&out, to))
+}
+
+fn evolve_vector(
+    args: &JobArgs,
+    quiet: bool,
+    text: &str,
+    stem: &str,
+    job: config::VectorJob,
+) -> Result<(), EtdeError> {
+    if args.plot {
+        return Err(EtdeError::Unsupported(
+            "--plot for order-n plants (density heat maps, radial CDFs) is planned; the HDF5 file has the data".into(),
+        ));
+    }
+    let outs = plan_outputs(&job_inputs(args), &output_path(args, stem), &[], &[])?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "evolve", text)?;
+    let out = crate::commands::run_vector_evolve(job, crate::par::Par::default())?;
+    crate::io::write_vector(&writer, &out)?;
+    writer.close()?;
+    finish_run(outs, quiet, |to| crate::io::print_vector(&out, to))
 }
 
 fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {

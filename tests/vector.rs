@@ -337,3 +337,90 @@ fn bad_matrices_are_refused_naming_the_key() {
     let z = plant(2, &[0.0; 4], &[1.0, 0.0, 0.0, 1.0], None);
     assert!(z.spectral_radius().abs() < 1e-300);
 }
+
+fn etde(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let out =
+        std::process::Command::new(env!("CARGO_BIN_EXE_etde")).args(args).current_dir(dir).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const ORDER2: &str = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n\
+    trigger_weight = [[1.0, 0.2], [0.2, 1.5]]\n[network]\npersistence = 1.0\nbusy = 0.5\n\
+    [thresholds]\nvalues = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3]\n";
+
+#[test]
+fn evolve_runs_order_n_jobs_end_to_end() {
+    let t = tempfile::tempdir().unwrap();
+    std::fs::write(t.path().join("q.toml"), ORDER2).unwrap();
+    let (code, out, err) = etde(t.path(), &["evolve", "q.toml", "-o", "q.h5"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("n = 2") && out.contains("method quadrature"), "{out}");
+    let f = hdf5::File::open(t.path().join("q.h5")).unwrap();
+    let p: Vec<f64> = f.dataset("evolution/p_event").unwrap().read_raw().unwrap();
+    let e: Vec<f64> = f.dataset("evolution/p_event_error_estimate").unwrap().read_raw().unwrap();
+    assert_eq!(p.len(), 6);
+    assert!(e.iter().all(|&x| x < 1e-9));
+    assert_eq!(f.dataset("density/d_2/phi").unwrap().shape(), vec![81, 81]);
+    assert_eq!(f.dataset("evolution/covariance").unwrap().shape(), vec![7, 2, 2]);
+    let pi: Vec<f64> = f.dataset("markov/pi_idle").unwrap().read_raw().unwrap();
+    let tail: f64 = f.dataset("markov/tail_mass").unwrap().read_scalar().unwrap();
+    assert!((pi.iter().sum::<f64>() + tail - 1.0).abs() < 1e-12);
+    // The same job by particles: within 4 standard errors, `_se` datasets.
+    std::fs::write(
+        t.path().join("p.toml"),
+        format!(
+            "{ORDER2}[numerics]\nmethod = \"particles\"\nparticles = 20000\nreplications = 8\nseed = 5\n"
+        ),
+    )
+    .unwrap();
+    let (code, out, err) = etde(t.path(), &["evolve", "p.toml", "-o", "p.h5"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("± SE"), "{out}");
+    let g = hdf5::File::open(t.path().join("p.h5")).unwrap();
+    let pp: Vec<f64> = g.dataset("evolution/p_event").unwrap().read_raw().unwrap();
+    let se: Vec<f64> = g.dataset("evolution/p_event_se").unwrap().read_raw().unwrap();
+    for d in 0..6 {
+        assert!(((pp[d] - p[d]) / se[d]).abs() < 4.0, "d = {}: {} ± {} vs {}", d + 1, pp[d], se[d], p[d]);
+    }
+    // A 3-D plant: 2-D marginals.
+    std::fs::write(
+        t.path().join("c.toml"),
+        "[system]\nA = [[0.9, 0.2, 0.0], [0.0, 1.05, 0.3], [0.1, 0.0, 0.8]]\nnoise_cov = [[1.0, 0.0, 0.0], [0.0, 0.8, 0.1], [0.0, 0.1, 0.9]]\n\
+         [network]\npersistence = 1.0\nbusy = 0.4\n[thresholds]\nvalues = [1.5, 1.7, 1.6]\n[output]\ndensities = [2]\n",
+    )
+    .unwrap();
+    let (code, _, err) = etde(t.path(), &["evolve", "-q", "c.toml", "-o", "c.h5"]);
+    assert_eq!(code, 0, "{err}");
+    let c = hdf5::File::open(t.path().join("c.h5")).unwrap();
+    for name in ["phi_x1x2", "phi_x1x3", "phi_x2x3"] {
+        assert_eq!(c.dataset(&format!("density/d_2/{name}")).unwrap().shape(), vec![81, 81]);
+    }
+    let e: Vec<f64> = c.dataset("evolution/p_event_error_estimate").unwrap().read_raw().unwrap();
+    assert!(e.iter().all(|&x| x < 1e-6), "{e:?}");
+}
+
+#[test]
+fn order_n_input_errors_name_their_keys() {
+    let t = tempfile::tempdir().unwrap();
+    let net = "[network]\npersistence = 1.0\nbusy = 0.5\n[thresholds]\nvalues = [1.0]\n";
+    let cases = [
+        ("[system]\nA = [[1.0, 0.0], [0.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n", "system.A"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.5], [0.0, 1.0]]\n", "system.noise_cov"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 2.0], [2.0, 1.0]]\n", "system.noise_cov"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\ntrigger_weight = [[1.0, 0.0], [0.0, 0.0]]\n", "system.trigger_weight"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"grid\"\n", "numerics.method"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"fast\"\n", "numerics.method"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"particles\"\nreplications = 1\n", "numerics.replications"),
+    ];
+    for (k, (sys, key)) in cases.iter().enumerate() {
+        std::fs::write(t.path().join("j.toml"), format!("{sys}{net}")).unwrap();
+        let (code, _, err) = etde(t.path(), &["evolve", "j.toml", "-o", "j.h5"]);
+        assert_eq!(code, 2, "case {k}: {err}");
+        assert!(err.contains(key), "case {k}: {key} not in {err}");
+        assert!(!t.path().join("j.h5").exists());
+    }
+}

@@ -13,7 +13,10 @@ use crate::par::Par;
 pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
     let parsed = config::parse(text)?;
     match command {
-        BatchCommand::Evolve => config::evolve_job(&parsed).map(drop),
+        BatchCommand::Evolve => match config::vector_job(&parsed, "evolve")? {
+            Some(_) => Ok(()),
+            None => config::evolve_job(&parsed).map(drop),
+        },
         BatchCommand::Thresholds => config::thresholds_job(&parsed).map(drop),
         BatchCommand::Majorize => {
             config::evolve_job(&parsed)?;
@@ -29,10 +32,10 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
     let w = H5Writer::memory();
     let parsed = config::parse(text)?;
     match command {
-        BatchCommand::Evolve => {
-            let out = crate::commands::run_evolve(config::evolve_job(&parsed)?)?;
-            io::write_evolve(&w, &out)?;
-        }
+        BatchCommand::Evolve => match config::vector_job(&parsed, "evolve")? {
+            Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
+            None => io::write_evolve(&w, &crate::commands::run_evolve(config::evolve_job(&parsed)?)?)?,
+        },
         BatchCommand::Thresholds => {
             let out = crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?;
             io::write_thresholds(&w, &out)?;

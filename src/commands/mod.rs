@@ -11,3 +11,5 @@ pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput}
 pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};
 mod batch;
 pub use batch::{batch_cli, merge_cli};
+mod vector;
+pub use vector::{run_vector_evolve, DelayOutput, Plane, VectorOutput, CDF_RADII, DENSITY_GRID_POINTS};

@@ -130,6 +130,9 @@ pub struct SystemSpec {
     pub gain: Option<ScalarOrMatrix>,
     /// Identical loops of this type in a heterogeneous network (default 1).
     pub count: Option<i64>,
+    /// Trigger weight `W` (order-n plants): the event fires when
+    /// `xᵀWx > Δ²` (default I).
+    pub trigger_weight: Option<ScalarOrMatrix>,
 }
 
 /// `[network]`.
@@ -225,6 +228,14 @@ pub struct NumericsSpec {
     pub max_delays: Option<i64>,
     /// Memory that kept densities may take (bytes).
     pub max_memory: Option<f64>,
+    /// Engine: "grid" (n = 1), "quadrature" (n ≤ 3), "particles" (any n).
+    pub method: Option<String>,
+    /// Particles per replication (`method = "particles"`).
+    pub particles: Option<i64>,
+    /// Independent particle replications (standard errors).
+    pub replications: Option<i64>,
+    /// Seed of the particle streams.
+    pub seed: Option<i64>,
 }
 
 /// Parse TOML text into a [`JobFile`]; errors keep the parser's line and key.

@@ -2,10 +2,12 @@
 
 mod evolve;
 pub mod job;
+mod matrix;
 mod network;
 mod region;
 mod simulate;
 mod thresholds;
+mod vector;
 
 pub use evolve::{evolve_job, int_in_range, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO};
 pub use job::{parse, JobFile};
@@ -13,6 +15,7 @@ pub use network::{DeliverySource, NetworkChoice};
 pub use region::region_job;
 pub use simulate::{simulate_job, SimLoop, SimTrigger, SimulateJob, ThresholdSource};
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
+pub use vector::{vector_job, VectorJob, VectorMethod, MAX_PARTICLE_WORK};
 
 /// The built-in default job of `etde evolve`: the paper's majorization
 /// example (also in `data/majorization_example.toml`).

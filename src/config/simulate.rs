@@ -2,6 +2,7 @@
 
 use super::evolve::{int_in, thresholds as threshold_list};
 use super::job::{JobFile, ScalarOrList, ScalarOrMatrix, SystemSpec};
+use super::matrix::{matrix, order_of};
 use crate::error::{invalid, EtdeError};
 use nalgebra::DMatrix;
 
@@ -77,58 +78,6 @@ impl SimulateJob {
     /// Total number of nodes `M`.
     pub fn nodes(&self) -> usize {
         self.loops.iter().map(|l| l.count).sum()
-    }
-}
-
-fn matrix(
-    v: Option<&ScalarOrMatrix>,
-    key: &str,
-    rows: usize,
-    cols: usize,
-    default_identity: bool,
-) -> Result<Option<DMatrix<f64>>, EtdeError> {
-    let m = match v {
-        None if default_identity => return Ok(Some(DMatrix::identity(rows, cols))),
-        None => return Ok(None),
-        Some(ScalarOrMatrix::Scalar(x)) => {
-            if rows != 1 || cols != 1 {
-                if rows == cols {
-                    DMatrix::identity(rows, cols) * *x
-                } else {
-                    return Err(invalid(key, x, &format!("a {rows}×{cols} matrix")));
-                }
-            } else {
-                DMatrix::from_element(1, 1, *x)
-            }
-        }
-        Some(ScalarOrMatrix::Matrix(rws)) => {
-            if rws.len() != rows || rws.iter().any(|r| r.len() != cols) {
-                let shape = format!("{}×{}", rws.len(), rws.first().map(|r| r.len()).unwrap_or(0));
-                return Err(invalid(key, format!("a {shape} matrix"), &format!("a {rows}×{cols} matrix")));
-            }
-            DMatrix::from_fn(rows, cols, |i, j| rws[i][j])
-        }
-    };
-    if let Some(x) = m.iter().find(|x| !x.is_finite()) {
-        return Err(invalid(key, x, "finite entries"));
-    }
-    Ok(Some(m))
-}
-
-fn order_of(a: &ScalarOrMatrix, key: &str) -> Result<usize, EtdeError> {
-    match a {
-        ScalarOrMatrix::Scalar(_) => Ok(1),
-        ScalarOrMatrix::Matrix(r) => {
-            let n = r.len();
-            if n == 0 || r.iter().any(|row| row.len() != n) {
-                return Err(invalid(
-                    key,
-                    "a non-square matrix",
-                    "a square matrix (every row as long as the number of rows)",
-                ));
-            }
-            Ok(n)
-        }
     }
 }
 

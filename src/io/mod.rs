@@ -10,6 +10,7 @@ mod region_out;
 mod simulate_out;
 mod stability_out;
 mod thresholds_out;
+mod vector_out;
 
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use h5::{H5Writer, Item, ItemValue};
@@ -22,3 +23,4 @@ pub use region_out::{print_region, write_region};
 pub use simulate_out::{print_simulate, write_simulate};
 pub use stability_out::{print_stability, write_stability};
 pub use thresholds_out::{print_thresholds_table, write_thresholds, write_thresholds_csv};
+pub use vector_out::{print_vector, write_vector};

@@ -101,6 +101,61 @@ impl BallRule {
     }
 }
 
+/// Points (n per point), weights and each point's panel.
+pub type Shells = (Vec<f64>, Vec<f64>, Vec<usize>);
+
+/// A rule on the ball of radius `edges.last()` (W = I) with radial panels
+/// between the `edges` (Gauss–Legendre, `per_panel` nodes each), so that
+/// the masses inside every edge radius are partial sums: points, weights
+/// and each point's panel.
+pub fn shells(n: usize, edges: &[f64], per_panel: usize, angular: usize) -> Result<Shells, EtdeError> {
+    let gl = GaussLegendre::new(per_panel)?;
+    // Directions on the unit sphere and their weights.
+    let mut dirs = Vec::new();
+    let mut dw = Vec::new();
+    let h = std::f64::consts::TAU / angular as f64;
+    match n {
+        1 => {
+            dirs.extend_from_slice(&[1.0, -1.0]);
+            dw.extend_from_slice(&[1.0, 1.0]);
+        }
+        2 => {
+            for j in 0..angular {
+                let t = h * j as f64;
+                dirs.extend_from_slice(&[t.cos(), t.sin()]);
+                dw.push(h);
+            }
+        }
+        3 => {
+            let gc = GaussLegendre::new((angular / 2).max(2))?;
+            let pc = Panels::new(-1.0, 1.0, 1, &gc)?;
+            for (c, wc) in pc.nodes().iter().zip(pc.weights()) {
+                let sn = (1.0 - c * c).max(0.0).sqrt();
+                for j in 0..angular {
+                    let t = h * j as f64;
+                    dirs.extend_from_slice(&[sn * t.cos(), sn * t.sin(), *c]);
+                    dw.push(wc * h);
+                }
+            }
+        }
+        _ => return Err(EtdeError::Unsupported(format!("radial CDFs by quadrature in {n} dimensions"))),
+    }
+    let (mut pts, mut wts, mut panel) = (Vec::new(), Vec::new(), Vec::new());
+    let mut lo = 0.0;
+    for (k, &hi) in edges.iter().enumerate() {
+        let p = Panels::new(lo, hi, 1, &gl)?;
+        for (r, wr) in p.nodes().iter().zip(p.weights()) {
+            for (u, w) in dirs.chunks_exact(n).zip(&dw) {
+                pts.extend(u.iter().map(|x| x * r));
+                wts.push(w * wr * r.powi(n as i32 - 1));
+                panel.push(k);
+            }
+        }
+        lo = hi;
+    }
+    Ok((pts, wts, panel))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,185 @@
+//! `etde evolve` for a plant of order n: the quadrature or particle
+//! engine, π(I,d), densities on grids (2-D marginals for n = 3) and radial
+//! CDFs against the Gaussian bound.
+
+use crate::config::{VectorJob, VectorMethod};
+use crate::error::EtdeError;
+use crate::markov::{idle_distribution, IdleDistribution};
+use crate::par::Par;
+use crate::vector::{ball, evolve_particles, evolve_quadrature, Mixture, ParticleEvolution, VectorEvolution};
+use nalgebra::DMatrix;
+
+/// Points per axis of the density grids.
+pub const DENSITY_GRID_POINTS: usize = 81;
+/// Radii of the radial CDFs (half as many for n = 3).
+pub const CDF_RADII: usize = 32;
+
+/// A density on a grid (or its 2-D marginal on axes `a`, `b`).
+#[derive(Debug, Clone)]
+pub struct Plane {
+    /// Dataset name (`phi`, or `phi_x1x2` … for n = 3).
+    pub name: String,
+    /// The axes (0-based).
+    pub axes: (usize, usize),
+    /// Values, row-major over (axis a, axis b).
+    pub values: Vec<f64>,
+}
+
+/// The kept outputs of one delay.
+#[derive(Debug, Clone)]
+pub struct DelayOutput {
+    /// `d`.
+    pub d: usize,
+    /// Grid coordinates per state axis.
+    pub coords: Vec<Vec<f64>>,
+    /// Densities / marginals.
+    pub planes: Vec<Plane>,
+    /// Radii of the CDF.
+    pub radius: Vec<f64>,
+    /// `F_d(r) = P_{φ_d}(‖x‖ ≤ r)`.
+    pub cdf: Vec<f64>,
+    /// The same for the bound `N(0, P̂_d)`.
+    pub cdf_bound: Vec<f64>,
+}
+
+/// Everything `evolve` produces for an order-n plant.
+#[derive(Debug, Clone)]
+pub struct VectorOutput {
+    /// The job.
+    pub job: VectorJob,
+    /// The quadrature engine's results.
+    pub quadrature: Option<VectorEvolution>,
+    /// The particle engine's results.
+    pub particles: Option<ParticleEvolution>,
+    /// `π(I, d)` at the computed event probabilities.
+    pub idle: IdleDistribution,
+    /// Kept densities and CDFs (quadrature).
+    pub delays: Vec<DelayOutput>,
+}
+
+impl VectorOutput {
+    /// `p_γ,d`, `d = 1..=D`.
+    pub fn p_event(&self) -> &[f64] {
+        match (&self.quadrature, &self.particles) {
+            (Some(q), _) => &q.p_event,
+            (None, Some(p)) => &p.p_event,
+            _ => &[],
+        }
+    }
+}
+
+fn gaussian_at(points: &[f64], cov: &DMatrix<f64>) -> Vec<f64> {
+    let n = cov.nrows();
+    let Some(l) = cov.clone().cholesky().map(|c| c.l()) else { return vec![f64::NAN; points.len() / n] };
+    let det: f64 = (0..n).map(|i| l[(i, i)]).product();
+    let norm = 1.0 / (std::f64::consts::TAU.powf(n as f64 / 2.0) * det);
+    let linv = l.try_inverse().unwrap_or_else(|| DMatrix::identity(n, n));
+    points
+        .chunks_exact(n)
+        .map(|x| {
+            let mut r2 = 0.0;
+            for i in 0..n {
+                let z: f64 = (0..n).map(|j| linv[(i, j)] * x[j]).sum();
+                r2 += z * z;
+            }
+            norm * (-0.5 * r2).exp()
+        })
+        .collect()
+}
+
+fn delay_output(m: &Mixture, d: usize, bound: &DMatrix<f64>) -> Result<DelayOutput, EtdeError> {
+    let n = m.plant().n();
+    let (mean, cov) = m.moments();
+    let coords: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let half = 6.0 * cov[(i, i)].sqrt();
+            let k = DENSITY_GRID_POINTS;
+            (0..k).map(|j| mean[i] - half + 2.0 * half * j as f64 / (k - 1) as f64).collect()
+        })
+        .collect();
+    let mut planes = Vec::new();
+    match n {
+        1 => {}
+        2 => planes.push(Plane {
+            name: "phi".into(),
+            axes: (0, 1),
+            values: m.marginal2(0, 1, &coords[0], &coords[1]),
+        }),
+        _ => {
+            for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+                planes.push(Plane {
+                    name: format!("phi_x{}x{}", a + 1, b + 1),
+                    axes: (a, b),
+                    values: m.marginal2(a, b, &coords[a], &coords[b]),
+                });
+            }
+        }
+    }
+    // Radial CDFs out to 6 standard deviations of the wider of φ_d and
+    // its bound.
+    let spread = (cov.trace() + mean.iter().map(|x| x * x).sum::<f64>()).max(bound.trace()).sqrt();
+    let rmax = 6.0 * spread;
+    // 3-D shells are costly (directions² × radii × mixture components):
+    // fewer radii and directions there.
+    let (radii, per_panel, angular) = match n {
+        1 => (CDF_RADII, 4, 2),
+        2 => (CDF_RADII, 4, 64),
+        _ => (CDF_RADII / 2, 3, 24),
+    };
+    let radius: Vec<f64> = (1..=radii).map(|k| rmax * k as f64 / radii as f64).collect();
+    let (pts, w, panel) = ball::shells(n, &radius, per_panel, angular)?;
+    let f = m.density(&pts);
+    let g = gaussian_at(&pts, bound);
+    let mut cdf = vec![0.0; radii];
+    let mut cdf_bound = vec![0.0; radii];
+    for ((fi, gi), (wi, &k)) in f.iter().zip(&g).zip(w.iter().zip(&panel)) {
+        cdf[k] += fi * wi;
+        cdf_bound[k] += gi * wi;
+    }
+    for k in 1..radii {
+        cdf[k] += cdf[k - 1];
+        cdf_bound[k] += cdf_bound[k - 1];
+    }
+    Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound })
+}
+
+/// The majorizing covariances `P̂_d = ρ² P̂_{d−1} + Σw`, `d = 0..=D`.
+fn bound_covariances(job: &VectorJob) -> Vec<DMatrix<f64>> {
+    let r2 = job.plant.spectral_radius().powi(2);
+    let mut v = vec![job.plant.noise_cov().clone()];
+    for _ in 0..job.thresholds.len() {
+        let next = v[v.len() - 1].clone() * r2 + job.plant.noise_cov();
+        v.push(next);
+    }
+    v
+}
+
+/// Run a validated order-n `evolve` job.
+pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeError> {
+    let d_max = job.thresholds.len();
+    let keep: Vec<usize> = (0..=d_max).filter(|&d| job.densities.keeps(d)).collect();
+    let (quadrature, particles) = match job.method {
+        VectorMethod::Quadrature => {
+            let q =
+                evolve_quadrature(&job.plant, &job.thresholds, job.delivery, &job.quadrature, &keep, par)?;
+            (Some(q), None)
+        }
+        VectorMethod::Particles => {
+            (None, Some(evolve_particles(&job.plant, &job.thresholds, job.delivery, &job.particles, par)?))
+        }
+    };
+    let p = match (&quadrature, &particles) {
+        (Some(q), _) => q.p_event.clone(),
+        (_, Some(p)) => p.p_event.clone(),
+        _ => vec![],
+    };
+    let idle = idle_distribution(&p, job.delivery);
+    let bounds = bound_covariances(&job);
+    let delays = match &quadrature {
+        Some(q) => {
+            q.kept.iter().map(|(d, m)| delay_output(m, *d, &bounds[*d])).collect::<Result<Vec<_>, _>>()?
+        }
+        None => vec![],
+    };
+    Ok(VectorOutput { job, quadrature, particles, idle, delays })
+}

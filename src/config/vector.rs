@@ -1,0 +1,188 @@
+//! Jobs with a plant of order n (`A` and `noise_cov` as n×n rows, an
+//! optional `trigger_weight`, `numerics.method`): validated into a
+//! [`VectorJob`] for the order-n engines.
+
+use super::evolve::{densities_of, thresholds};
+use super::job::{JobFile, ScalarOrMatrix};
+use super::matrix::{matrix, order_of};
+use super::network::{network_choice, NetworkChoice};
+use crate::error::{invalid, EtdeError};
+use crate::evolution::DensitySelection;
+use crate::vector::{ParticleParams, QuadratureParams, VectorPlant};
+
+/// The order-n engine of a job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum VectorMethod {
+    /// Gaussian mixture + ball quadrature (n ≤ 3).
+    Quadrature,
+    /// Weighted particles (any n).
+    Particles,
+}
+
+impl VectorMethod {
+    /// The `numerics.method` word.
+    pub fn name(self) -> &'static str {
+        match self {
+            VectorMethod::Quadrature => "quadrature",
+            VectorMethod::Particles => "particles",
+        }
+    }
+}
+
+/// A validated order-n `evolve` job (one loop, a fixed delivery
+/// probability).
+#[derive(Debug, Clone)]
+pub struct VectorJob {
+    /// The plant.
+    pub plant: VectorPlant,
+    /// `Δ_1..Δ_D`.
+    pub thresholds: Vec<f64>,
+    /// `s`.
+    pub delivery: f64,
+    /// The engine.
+    pub method: VectorMethod,
+    /// Quadrature tuning.
+    pub quadrature: QuadratureParams,
+    /// Particle tuning.
+    pub particles: ParticleParams,
+    /// Which densities to keep.
+    pub densities: DensitySelection,
+}
+
+/// Largest particle work (particles × replications × delays × n²).
+pub const MAX_PARTICLE_WORK: f64 = 1e12;
+
+fn is_matrix(m: &Option<ScalarOrMatrix>) -> bool {
+    matches!(m, Some(ScalarOrMatrix::Matrix(r)) if r.len() >= 2)
+}
+
+/// `Some` when the job is for the order-n path: an `A` of order n ≥ 2, a
+/// `trigger_weight`, or `numerics.method = "quadrature" | "particles"`;
+/// `None` for the scalar engine.
+pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, EtdeError> {
+    let method_word = job.numerics.as_ref().and_then(|n| n.method.clone());
+    if let Some(w) = &method_word {
+        if !["grid", "quadrature", "particles"].contains(&w.as_str()) {
+            return Err(invalid(
+                "numerics.method",
+                format!("{w:?}"),
+                "\"grid\", \"quadrature\" or \"particles\"",
+            ));
+        }
+    }
+    if let Some(list) = &job.systems {
+        if list.iter().any(|s| is_matrix(&s.a) || s.trigger_weight.is_some())
+            || matches!(method_word.as_deref(), Some("quadrature" | "particles"))
+        {
+            return Err(EtdeError::Unsupported(
+                "[[systems]] with order-n plants (several loop types on a network) is planned; give one [system]".into(),
+            ));
+        }
+        return Ok(None);
+    }
+    let Some(sys) = &job.system else { return Ok(None) };
+    let wants = is_matrix(&sys.a)
+        || sys.trigger_weight.is_some()
+        || matches!(method_word.as_deref(), Some("quadrature" | "particles"));
+    if !wants {
+        return Ok(None);
+    }
+    let a_spec = sys.a.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "system.A".into(),
+        why: "the plant matrix is needed".into(),
+    })?;
+    let n = order_of(a_spec, "system.A")?;
+    let a = matrix(Some(a_spec), "system.A", n, n, false)?.unwrap_or_default();
+    let q = matrix(sys.noise_cov.as_ref(), "system.noise_cov", n, n, false)?.ok_or_else(|| {
+        EtdeError::Missing {
+            key: "system.noise_cov".into(), why: "the noise covariance Σw is needed".into()
+        }
+    })?;
+    let w = matrix(sys.trigger_weight.as_ref(), "system.trigger_weight", n, n, false)?;
+    let plant = VectorPlant::new(a, q, w, "system")?;
+    let method = match method_word.as_deref() {
+        None if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
+        None => VectorMethod::Particles,
+        Some("quadrature") if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
+        Some("quadrature") => {
+            return Err(invalid("numerics.method", "\"quadrature\"", &format!("\"particles\" for n = {n} (quadrature takes n ≤ 3)")))
+        }
+        Some("particles") => VectorMethod::Particles,
+        _ => {
+            return Err(EtdeError::Unsupported(format!(
+                "numerics.method = \"grid\" for a plant of order {n}: FFT grids are built for n = 1; \
+                 order-n plants use \"quadrature\" (the default for n ≤ 3: exact Gaussian mixture + ball quadrature) or \"particles\""
+            )))
+        }
+    };
+    if job.policy.is_some() && command == "evolve" {
+        return Err(EtdeError::Unsupported(
+            "[policy] (target event probabilities) in `evolve`; `evolve` takes [thresholds] values".into(),
+        ));
+    }
+    let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "thresholds".into(),
+        why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
+    })?;
+    let (th, auto) = thresholds(spec, "thresholds")?;
+    if auto {
+        return Err(EtdeError::Unsupported(
+            "thresholds.delays = \"auto\" for order-n plants is planned; give delays = D".into(),
+        ));
+    }
+    let delivery = match network_choice(job.network.as_ref(), None)? {
+        NetworkChoice::Fixed { delivery, .. } => delivery,
+        NetworkChoice::Csma { .. } => return Err(EtdeError::Unsupported(
+            "the network fixed point for order-n plants is planned; give network.busy or network.delivery"
+                .into(),
+        )),
+    };
+    let num = job.numerics.as_ref();
+    let int = |v: Option<i64>, key: &str, lo: i64, hi: i64, def: i64| -> Result<usize, EtdeError> {
+        v.map_or(Ok(def as usize), |x| super::evolve::int_in(key, x, lo, hi))
+    };
+    let defaults = ParticleParams::default();
+    let particles = ParticleParams {
+        particles: int(
+            num.and_then(|n| n.particles),
+            "numerics.particles",
+            100,
+            100_000_000,
+            defaults.particles as i64,
+        )?,
+        replications: int(
+            num.and_then(|n| n.replications),
+            "numerics.replications",
+            2,
+            100_000,
+            defaults.replications as i64,
+        )?,
+        seed: int(num.and_then(|n| n.seed), "numerics.seed", 0, i64::MAX, defaults.seed as i64)? as u64,
+    };
+    if method == VectorMethod::Particles {
+        let work =
+            particles.particles as f64 * particles.replications as f64 * th.len() as f64 * (n * n) as f64;
+        if work > MAX_PARTICLE_WORK {
+            return Err(invalid(
+                "numerics.particles",
+                format!(
+                    "{} × {} replications × {} delays at n = {n}",
+                    particles.particles,
+                    particles.replications,
+                    th.len()
+                ),
+                "at most 1e12 particle-steps × n² of work",
+            ));
+        }
+    }
+    Ok(Some(VectorJob {
+        plant,
+        thresholds: th,
+        delivery,
+        method,
+        quadrature: QuadratureParams::default(),
+        particles,
+        densities: densities_of(job)?,
+    }))
+}

@@ -1,0 +1,181 @@
+//! The HDF5 layout and the table of an order-n `evolve` run.
+
+use super::H5Writer;
+use crate::commands::VectorOutput;
+use crate::error::EtdeError;
+use nalgebra::DMatrix;
+
+fn rows(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect()
+}
+
+/// Write an order-n `evolve` result.
+pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let job = &out.job;
+    let n = job.plant.n();
+    let d = job.thresholds.len();
+    w.f64_2d("system/A", &rows(job.plant.a()), n, n, "1", "plant matrix A (rows)")?;
+    w.f64_2d("system/noise_cov", &rows(job.plant.noise_cov()), n, n, "state^2", "noise covariance Σw")?;
+    w.f64_2d(
+        "system/trigger_weight",
+        &rows(job.plant.weight()),
+        n,
+        n,
+        "1/state^2·state^2",
+        "trigger weight W: event when xᵀWx > Δ²",
+    )?;
+    w.f64_scalar("system/spectral_radius", job.plant.spectral_radius(), "1", "ρ(A)")?;
+    w.group_attr("evolution", "method", job.method.name())?;
+    w.f64_1d("evolution/thresholds", &job.thresholds, "state", "Δ_d, d = 1..D")?;
+    w.f64_scalar("evolution/delivery", job.delivery, "1", "delivery probability s (fixed)")?;
+    if let Some(q) = &out.quadrature {
+        w.f64_1d(
+            "evolution/p_event",
+            &q.p_event,
+            "1",
+            "p_γ,d = P_{φ_{d−1}}(xᵀWx > Δ_d²), d = 1..D (refined rule)",
+        )?;
+        w.f64_1d(
+            "evolution/p_event_error_estimate",
+            &q.p_event_error,
+            "1",
+            "|p_γ,d(rule) − p_γ,d(refined rule)| + rounding",
+        )?;
+        w.f64_1d("evolution/variance_predicted", &q.cov_trace, "state^2", "tr Cov φ_d, d = 0..D")?;
+        w.f64_1d(
+            "evolution/variance_predicted_error_estimate",
+            &q.cov_trace_error,
+            "state^2",
+            "error estimate of tr Cov φ_d (refined rule)",
+        )?;
+        let cov: Vec<f64> = q.covariance.iter().flat_map(rows).collect();
+        w.f64_nd("evolution/covariance", &cov, &[d + 1, n, n], "state^2", "Cov φ_d, d = 0..D")?;
+        let mean: Vec<f64> = q.mean.iter().flatten().copied().collect();
+        w.f64_2d("evolution/mean", &mean, d + 1, n, "state", "E φ_d, d = 0..D")?;
+        w.u64_1d(
+            "evolution/nodes_per_ball",
+            &[q.nodes.0 as u64, q.nodes.1 as u64],
+            "1",
+            "quadrature nodes per ball: reported (refined) rule, base rule",
+        )?;
+    }
+    if let Some(p) = &out.particles {
+        w.f64_1d(
+            "evolution/p_event",
+            &p.p_event,
+            "1",
+            "p_γ,d, d = 1..D (particles: mean over replications)",
+        )?;
+        w.f64_1d("evolution/p_event_se", &p.p_event_se, "1", "standard error of p_γ,d (replications)")?;
+        w.f64_1d(
+            "evolution/variance_predicted",
+            &p.cov_trace,
+            "state^2",
+            "tr Cov φ_d, d = 0..D (particles)",
+        )?;
+        w.f64_1d(
+            "evolution/variance_predicted_se",
+            &p.cov_trace_se,
+            "state^2",
+            "standard error of tr Cov φ_d",
+        )?;
+        w.u64_1d(
+            "evolution/particle_steps",
+            &[p.particle_steps],
+            "1",
+            "particle-steps done (all replications)",
+        )?;
+        w.u64_1d(
+            "evolution/particles",
+            &[job.particles.particles as u64, job.particles.replications as u64, job.particles.seed],
+            "1",
+            "particles per replication, replications, seed",
+        )?;
+    }
+    w.f64_1d(
+        "evolution/variance_bound",
+        &job.plant.bound_traces(d),
+        "state^2",
+        "tr P̂_d, P̂_d = ρ(A)² P̂_{d−1} + Σw (Lemma 4)",
+    )?;
+    w.f64_1d("markov/pi_idle", &out.idle.pi_idle, "1", "π(I,d), d = 0..D")?;
+    w.f64_scalar("markov/tail_mass", out.idle.tail_mass, "1", "Σ_{d>D} π(I,d) (geometric continuation)")?;
+    for k in &out.delays {
+        let g = format!("density/d_{}", k.d);
+        for (i, c) in k.coords.iter().enumerate() {
+            w.f64_1d(&format!("{g}/x{}", i + 1), c, "state", &format!("grid along state axis {}", i + 1))?;
+        }
+        for p in &k.planes {
+            let (a, b) = p.axes;
+            let what = if n == 2 {
+                format!("φ_{} on x1 × x2 (row-major, x1 first)", k.d)
+            } else {
+                format!("2-D marginal of φ_{} on x{} × x{}", k.d, a + 1, b + 1)
+            };
+            w.f64_2d(
+                &format!("{g}/{}", p.name),
+                &p.values,
+                k.coords[a].len(),
+                k.coords[b].len(),
+                "1/state^2",
+                &what,
+            )?;
+        }
+        let m = format!("majorization/d_{}", k.d);
+        w.f64_1d(&format!("{m}/radius"), &k.radius, "state", "radius r")?;
+        w.f64_1d(&format!("{m}/cdf"), &k.cdf, "1", "F_d(r) = P_{φ_d}(‖x‖ ≤ r) (Euclidean ball)")?;
+        w.f64_1d(&format!("{m}/cdf_bound"), &k.cdf_bound, "1", "P(‖x‖ ≤ r) under the bound N(0, P̂_d)")?;
+    }
+    Ok(())
+}
+
+/// The table of an order-n run.
+pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let job = &out.job;
+    let bound = job.plant.bound_traces(job.thresholds.len());
+    writeln!(
+        to,
+        "order-n plant: n = {}, ρ(A) = {:.6}, s = {}, method {}",
+        job.plant.n(),
+        job.plant.spectral_radius(),
+        job.delivery,
+        job.method.name()
+    )?;
+    let (p, pe, t, te, what) = match (&out.quadrature, &out.particles) {
+        (Some(q), _) => {
+            writeln!(to, "quadrature nodes per ball: {} (error estimate from {})", q.nodes.0, q.nodes.1)?;
+            (&q.p_event, &q.p_event_error, &q.cov_trace, &q.cov_trace_error, "±")
+        }
+        (_, Some(pp)) => {
+            writeln!(
+                to,
+                "particles: {} × {} replications (seed {}); ± is one standard error",
+                job.particles.particles, job.particles.replications, job.particles.seed
+            )?;
+            (&pp.p_event, &pp.p_event_se, &pp.cov_trace, &pp.cov_trace_se, "± SE")
+        }
+        _ => return Ok(()),
+    };
+    writeln!(
+        to,
+        "{:>4} {:>10} {:>20} {:>10} {:>18} {:>10} {:>14} {:>12}",
+        "d", "Δ_d", "p_event", what, "tr Cov φ_d", what, "tr P̂_d", "π(I,d)"
+    )?;
+    for d in 0..=job.thresholds.len() {
+        let (delta, pd, ped) = if d == 0 {
+            ("-".to_string(), "-".to_string(), "-".to_string())
+        } else {
+            (
+                format!("{:.6}", job.thresholds[d - 1]),
+                format!("{:.15}", p[d - 1]),
+                format!("{:.1e}", pe[d - 1]),
+            )
+        };
+        writeln!(
+            to,
+            "{d:>4} {delta:>10} {pd:>20} {ped:>10} {:>18.12} {:>10.1e} {:>14.6} {:>12.9}",
+            t[d], te[d], bound[d], out.idle.pi_idle[d]
+        )?;
+    }
+    Ok(())
+}
