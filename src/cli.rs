@@ -283,7 +283,7 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     // Validate everything before touching the output.
     let parsed = config::parse(&text)?;
     if let Some(vj) = config::vector_job(&parsed, "evolve")? {
-        return evolve_vector(args, quiet, &text, &stem, vj);
+        return evolve_vector(args, quiet, &text, &stem, vj, "evolve");
     }
     let job = config::evolve_job(&parsed)?;
     let n = job.loops.len();
@@ -313,6 +313,7 @@ fn evolve_vector(
     text: &str,
     stem: &str,
     job: config::VectorJob,
+    command: &str,
 ) -> Result<(), EtdeError> {
     if args.plot {
         return Err(EtdeError::Unsupported(
@@ -320,7 +321,7 @@ fn evolve_vector(
         ));
     }
     let outs = plan_outputs(&job_inputs(args), &output_path(args, stem), &[], &[])?;
-    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "evolve", text)?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), command, text)?;
     let out = crate::commands::run_vector_evolve(job, crate::par::Par::default())?;
     crate::io::write_vector(&writer, &out)?;
     writer.close()?;
@@ -335,7 +336,11 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         "the paper's threshold example (A = 1.5, noise_cov = 1, constant p_event = 0.8, M = 5, R = 10, persistence 0.4, D = 12)",
         quiet,
     )?;
-    let job = config::thresholds_job(&config::parse(&text)?)?;
+    let parsed = config::parse(&text)?;
+    if let Some(vj) = config::vector_job(&parsed, "thresholds")? {
+        return evolve_vector(args, quiet, &text, &stem, vj, "thresholds");
+    }
+    let job = config::thresholds_job(&parsed)?;
     let whats: Vec<String> = if args.plot { vec!["thresholds".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &["csv"], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "thresholds", &text)?;

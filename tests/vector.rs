@@ -424,3 +424,87 @@ fn order_n_input_errors_name_their_keys() {
         assert!(!t.path().join("j.h5").exists());
     }
 }
+
+#[test]
+fn thresholds_hit_their_targets_and_agree_with_closed_forms_and_particles() {
+    use etde::vector::{synthesize_particles, synthesize_quadrature};
+    // A = 0, Σw = σ²I₂: Δ_d = σ √(−2 ln p_γ,d) exactly.
+    let s2 = 0.8f64;
+    let p0 = plant(2, &[0.0; 4], &[s2, 0.0, 0.0, s2], None);
+    let targets = [0.8, 0.5, 0.3, 0.9];
+    let r = synthesize_quadrature(&p0, &targets, 0.4, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    for (d, &t) in targets.iter().enumerate() {
+        let exact = (s2 * -2.0 * t.ln()).sqrt();
+        assert!(
+            (r.thresholds[d] - exact).abs() < 1e-12 * exact,
+            "d = {}: {} vs {exact}",
+            d + 1,
+            r.thresholds[d]
+        );
+        assert!((r.p_event[d] - t).abs() < 1e-13);
+        assert!(r.threshold_error[d] < 1e-12);
+    }
+    // A sheared plant: targets met to rounding, particles' quantiles within 4 SE.
+    let p = sheared();
+    let targets = [0.8; 6];
+    let q = synthesize_quadrature(&p, &targets, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let m = synthesize_particles(
+        &p,
+        &targets,
+        0.5,
+        &ParticleParams { particles: 20_000, replications: 16, seed: 11 },
+        Par::Rayon,
+    )
+    .unwrap();
+    for d in 0..6 {
+        assert!((q.p_event[d] - 0.8).abs() < 1e-12, "d = {}: {}", d + 1, q.p_event[d]);
+        assert!(q.threshold_error[d] < 1e-9);
+        let z = (m.thresholds[d] - q.thresholds[d]) / m.thresholds_se[d];
+        assert!(
+            z.abs() < 4.0,
+            "d = {}: {} ± {} vs {}",
+            d + 1,
+            m.thresholds[d],
+            m.thresholds_se[d],
+            q.thresholds[d]
+        );
+    }
+    // Fed back as given thresholds, they give the targets again.
+    let back =
+        evolve_quadrature(&p, &q.thresholds, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    for d in 0..6 {
+        assert!((back.p_event[d] - 0.8).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn lemma_4_with_the_spectral_radius_fails_for_a_non_normal_plant() {
+    // A = [[1.1, 0.6], [−0.3, 0.9]] (ρ = 1.0817, ‖A‖₂ = 1.2769), Σw =
+    // [[1, 0.4], [0.4, 0.6]], W = I, constant p_γ = 0.8, s = 0.5:
+    // tr Cov φ_1 = 3.5586 > tr P̂_1 = (ρ² + 1) tr Σw = 3.472, on both engines;
+    // the ‖A‖₂ recursion bounds it.
+    use etde::vector::{synthesize_particles, synthesize_quadrature};
+    let p = plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None);
+    let targets = [0.8; 4];
+    let q = synthesize_quadrature(&p, &targets, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    assert!(q.cov_trace[1] > q.bound_trace[1] + 0.05, "{} vs {}", q.cov_trace[1], q.bound_trace[1]);
+    let m = synthesize_particles(
+        &p,
+        &targets,
+        0.5,
+        &ParticleParams { particles: 20_000, replications: 16, seed: 2 },
+        Par::Rayon,
+    )
+    .unwrap();
+    assert!(
+        m.cov_trace[1] - 4.0 * m.cov_trace_se[1] > m.bound_trace[1],
+        "{} ± {}",
+        m.cov_trace[1],
+        m.cov_trace_se[1]
+    );
+    let norm = p.norm_bound_traces(4);
+    for d in 0..=4 {
+        let second = q.cov_trace[d] + q.mean[d].iter().map(|x| x * x).sum::<f64>();
+        assert!(second <= norm[d], "d = {d}: {second} vs {}", norm[d]);
+    }
+}

@@ -17,7 +17,10 @@ pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
             Some(_) => Ok(()),
             None => config::evolve_job(&parsed).map(drop),
         },
-        BatchCommand::Thresholds => config::thresholds_job(&parsed).map(drop),
+        BatchCommand::Thresholds => match config::vector_job(&parsed, "thresholds")? {
+            Some(_) => Ok(()),
+            None => config::thresholds_job(&parsed).map(drop),
+        },
         BatchCommand::Majorize => {
             config::evolve_job(&parsed)?;
             crate::commands::majorize_params(&parsed).map(drop)
@@ -36,10 +39,12 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
             Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
             None => io::write_evolve(&w, &crate::commands::run_evolve(config::evolve_job(&parsed)?)?)?,
         },
-        BatchCommand::Thresholds => {
-            let out = crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?;
-            io::write_thresholds(&w, &out)?;
-        }
+        BatchCommand::Thresholds => match config::vector_job(&parsed, "thresholds")? {
+            Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
+            None => {
+                io::write_thresholds(&w, &crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?)?
+            }
+        },
         BatchCommand::Majorize => {
             let job = config::evolve_job(&parsed)?;
             let params = crate::commands::majorize_params(&parsed)?;

@@ -6,7 +6,10 @@ use crate::config::{VectorJob, VectorMethod};
 use crate::error::EtdeError;
 use crate::markov::{idle_distribution, IdleDistribution};
 use crate::par::Par;
-use crate::vector::{ball, evolve_particles, evolve_quadrature, Mixture, ParticleEvolution, VectorEvolution};
+use crate::vector::{
+    ball, evolve_particles, evolve_quadrature, synthesize_particles, synthesize_quadrature, Mixture,
+    ParticleEvolution, VectorEvolution,
+};
 use nalgebra::DMatrix;
 
 /// Points per axis of the density grids.
@@ -58,6 +61,15 @@ pub struct VectorOutput {
 }
 
 impl VectorOutput {
+    /// `Δ_d`, `d = 1..=D` (given or synthesized).
+    pub fn thresholds(&self) -> &[f64] {
+        match (&self.quadrature, &self.particles) {
+            (Some(q), _) => &q.thresholds,
+            (None, Some(p)) => &p.thresholds,
+            _ => &[],
+        }
+    }
+
     /// `p_γ,d`, `d = 1..=D`.
     pub fn p_event(&self) -> &[f64] {
         match (&self.quadrature, &self.particles) {
@@ -144,28 +156,34 @@ fn delay_output(m: &Mixture, d: usize, bound: &DMatrix<f64>) -> Result<DelayOutp
 }
 
 /// The majorizing covariances `P̂_d = ρ² P̂_{d−1} + Σw`, `d = 0..=D`.
-fn bound_covariances(job: &VectorJob) -> Vec<DMatrix<f64>> {
+fn bound_covariances(job: &VectorJob, d_max: usize) -> Vec<DMatrix<f64>> {
     let r2 = job.plant.spectral_radius().powi(2);
     let mut v = vec![job.plant.noise_cov().clone()];
-    for _ in 0..job.thresholds.len() {
+    for _ in 0..d_max {
         let next = v[v.len() - 1].clone() * r2 + job.plant.noise_cov();
         v.push(next);
     }
     v
 }
 
-/// Run a validated order-n `evolve` job.
+/// Run a validated order-n job: `evolve` along given thresholds, or
+/// `thresholds` (synthesis for the policy's targets, then the evolution).
 pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeError> {
-    let d_max = job.thresholds.len();
+    let d_max = job.targets.as_ref().map_or(job.thresholds.len(), |t| t.len());
     let keep: Vec<usize> = (0..=d_max).filter(|&d| job.densities.keeps(d)).collect();
-    let (quadrature, particles) = match job.method {
-        VectorMethod::Quadrature => {
-            let q =
-                evolve_quadrature(&job.plant, &job.thresholds, job.delivery, &job.quadrature, &keep, par)?;
-            (Some(q), None)
+    let (plant, s) = (&job.plant, job.delivery);
+    let (quadrature, particles) = match (job.method, &job.targets) {
+        (VectorMethod::Quadrature, None) => {
+            (Some(evolve_quadrature(plant, &job.thresholds, s, &job.quadrature, &keep, par)?), None)
         }
-        VectorMethod::Particles => {
-            (None, Some(evolve_particles(&job.plant, &job.thresholds, job.delivery, &job.particles, par)?))
+        (VectorMethod::Quadrature, Some(t)) => {
+            (Some(synthesize_quadrature(plant, t, s, &job.quadrature, &keep, par)?), None)
+        }
+        (VectorMethod::Particles, None) => {
+            (None, Some(evolve_particles(plant, &job.thresholds, s, &job.particles, par)?))
+        }
+        (VectorMethod::Particles, Some(t)) => {
+            (None, Some(synthesize_particles(plant, t, s, &job.particles, par)?))
         }
     };
     let p = match (&quadrature, &particles) {
@@ -174,7 +192,7 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
         _ => vec![],
     };
     let idle = idle_distribution(&p, job.delivery);
-    let bounds = bound_covariances(&job);
+    let bounds = bound_covariances(&job, d_max);
     let delays = match &quadrature {
         Some(q) => {
             q.kept.iter().map(|(d, m)| delay_output(m, *d, &bounds[*d])).collect::<Result<Vec<_>, _>>()?

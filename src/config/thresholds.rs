@@ -49,7 +49,7 @@ impl ThresholdsJob {
     }
 }
 
-fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
+pub(super) fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
     let scalar = |k: &str| -> Result<f64, EtdeError> {
         match &spec.p_event {
             Some(ScalarOrList::Scalar(p)) => Ok(*p),

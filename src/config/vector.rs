@@ -36,8 +36,10 @@ impl VectorMethod {
 pub struct VectorJob {
     /// The plant.
     pub plant: VectorPlant,
-    /// `Δ_1..Δ_D`.
+    /// `Δ_1..Δ_D` (`evolve`; empty for `thresholds`).
     pub thresholds: Vec<f64>,
+    /// Target event probabilities `p_γ,1..p_γ,D` (`thresholds`).
+    pub targets: Option<Vec<f64>>,
     /// `s`.
     pub delivery: f64,
     /// The engine.
@@ -116,21 +118,56 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             )))
         }
     };
-    if job.policy.is_some() && command == "evolve" {
-        return Err(EtdeError::Unsupported(
-            "[policy] (target event probabilities) in `evolve`; `evolve` takes [thresholds] values".into(),
-        ));
-    }
-    let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
-        key: "thresholds".into(),
-        why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
-    })?;
-    let (th, auto) = thresholds(spec, "thresholds")?;
-    if auto {
-        return Err(EtdeError::Unsupported(
-            "thresholds.delays = \"auto\" for order-n plants is planned; give delays = D".into(),
-        ));
-    }
+    let (th, targets) = if command == "thresholds" {
+        let pspec = job.policy.as_ref().ok_or_else(|| EtdeError::Missing {
+            key: "policy".into(),
+            why: "`thresholds` computes Δ_d from a policy's target event probabilities".into(),
+        })?;
+        if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
+            return Err(invalid(
+                "thresholds.values",
+                "given",
+                "`thresholds` computes thresholds from a policy; remove it",
+            ));
+        }
+        let mut delays = 12usize;
+        for (given, key) in [
+            (job.thresholds.as_ref().and_then(|t| t.delays.as_ref()), "thresholds.delays"),
+            (pspec.delays.as_ref(), "policy.delays"),
+        ] {
+            if let Some(d) = given {
+                match super::evolve::delays_of(d, key)? {
+                    super::evolve::Delays::Count(c) => delays = c,
+                    super::evolve::Delays::Auto => {
+                        return Err(EtdeError::Unsupported(format!(
+                            "{key} = \"auto\" for order-n plants is planned; give a number"
+                        )))
+                    }
+                }
+            }
+        }
+        let policy = super::thresholds::policy_of(pspec, "policy")?;
+        (Vec::new(), Some(policy.targets(delays, "policy")?))
+    } else {
+        if job.policy.is_some() {
+            return Err(EtdeError::Unsupported(
+                "[policy] (target event probabilities) in `evolve`; `evolve` takes [thresholds] values"
+                    .into(),
+            ));
+        }
+        let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
+            key: "thresholds".into(),
+            why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
+        })?;
+        let (th, auto) = thresholds(spec, "thresholds")?;
+        if auto {
+            return Err(EtdeError::Unsupported(
+                "thresholds.delays = \"auto\" for order-n plants is planned; give delays = D".into(),
+            ));
+        }
+        (th, None)
+    };
+    let horizon = targets.as_ref().map_or(th.len(), |t| t.len());
     let delivery = match network_choice(job.network.as_ref(), None)? {
         NetworkChoice::Fixed { delivery, .. } => delivery,
         NetworkChoice::Csma { .. } => return Err(EtdeError::Unsupported(
@@ -162,15 +199,13 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
     };
     if method == VectorMethod::Particles {
         let work =
-            particles.particles as f64 * particles.replications as f64 * th.len() as f64 * (n * n) as f64;
+            particles.particles as f64 * particles.replications as f64 * horizon as f64 * (n * n) as f64;
         if work > MAX_PARTICLE_WORK {
             return Err(invalid(
                 "numerics.particles",
                 format!(
                     "{} × {} replications × {} delays at n = {n}",
-                    particles.particles,
-                    particles.replications,
-                    th.len()
+                    particles.particles, particles.replications, horizon
                 ),
                 "at most 1e12 particle-steps × n² of work",
             ));
@@ -179,6 +214,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
     Ok(Some(VectorJob {
         plant,
         thresholds: th,
+        targets,
         delivery,
         method,
         quadrature: QuadratureParams::default(),

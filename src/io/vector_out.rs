@@ -13,7 +13,7 @@ fn rows(m: &DMatrix<f64>) -> Vec<f64> {
 pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
     let job = &out.job;
     let n = job.plant.n();
-    let d = job.thresholds.len();
+    let d = out.thresholds().len();
     w.f64_2d("system/A", &rows(job.plant.a()), n, n, "1", "plant matrix A (rows)")?;
     w.f64_2d("system/noise_cov", &rows(job.plant.noise_cov()), n, n, "state^2", "noise covariance Σw")?;
     w.f64_2d(
@@ -26,7 +26,28 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
     )?;
     w.f64_scalar("system/spectral_radius", job.plant.spectral_radius(), "1", "ρ(A)")?;
     w.group_attr("evolution", "method", job.method.name())?;
-    w.f64_1d("evolution/thresholds", &job.thresholds, "state", "Δ_d, d = 1..D")?;
+    w.f64_1d("evolution/thresholds", out.thresholds(), "state", "Δ_d, d = 1..D")?;
+    if let Some(t) = &job.targets {
+        w.f64_1d("thresholds/delta", out.thresholds(), "state", "Δ_d for the targets, d = 1..D")?;
+        w.f64_1d("thresholds/p_event_target", t, "1", "target p_γ,d of the policy, d = 1..D")?;
+        w.f64_1d("thresholds/p_event", out.p_event(), "1", "achieved p_γ,d, d = 1..D")?;
+        if let Some(q) = &out.quadrature {
+            w.f64_1d(
+                "thresholds/delta_error_estimate",
+                &q.threshold_error,
+                "state",
+                "|Δ_d(rule) − Δ_d(refined rule)| + rounding",
+            )?;
+        }
+        if let Some(p) = &out.particles {
+            w.f64_1d(
+                "thresholds/delta_se",
+                &p.thresholds_se,
+                "state",
+                "standard error of Δ_d (replications' particle quantiles)",
+            )?;
+        }
+    }
     w.f64_scalar("evolution/delivery", job.delivery, "1", "delivery probability s (fixed)")?;
     if let Some(q) = &out.quadrature {
         w.f64_1d(
@@ -129,15 +150,26 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
     Ok(())
 }
 
+fn t_of(out: &VectorOutput, d: usize) -> f64 {
+    match (&out.quadrature, &out.particles) {
+        (Some(q), _) => q.cov_trace[d],
+        (_, Some(p)) => p.cov_trace[d] - 4.0 * p.cov_trace_se[d],
+        _ => f64::NAN,
+    }
+}
+
 /// The table of an order-n run.
 pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io::Result<()> {
     let job = &out.job;
-    let bound = job.plant.bound_traces(job.thresholds.len());
+    let th = out.thresholds();
+    let bound = job.plant.bound_traces(th.len());
+    let over: Vec<usize> = (0..=th.len()).filter(|&d| t_of(out, d) > bound[d]).collect();
     writeln!(
         to,
-        "order-n plant: n = {}, ρ(A) = {:.6}, s = {}, method {}",
+        "order-n plant: n = {}, ρ(A) = {:.6}, ‖A‖₂ = {:.6}, s = {}, method {}",
         job.plant.n(),
         job.plant.spectral_radius(),
+        job.plant.norm2(),
         job.delivery,
         job.method.name()
     )?;
@@ -161,20 +193,25 @@ pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io:
         "{:>4} {:>10} {:>20} {:>10} {:>18} {:>10} {:>14} {:>12}",
         "d", "Δ_d", "p_event", what, "tr Cov φ_d", what, "tr P̂_d", "π(I,d)"
     )?;
-    for d in 0..=job.thresholds.len() {
+    for d in 0..=th.len() {
         let (delta, pd, ped) = if d == 0 {
             ("-".to_string(), "-".to_string(), "-".to_string())
         } else {
-            (
-                format!("{:.6}", job.thresholds[d - 1]),
-                format!("{:.15}", p[d - 1]),
-                format!("{:.1e}", pe[d - 1]),
-            )
+            (format!("{:.6}", th[d - 1]), format!("{:.15}", p[d - 1]), format!("{:.1e}", pe[d - 1]))
         };
         writeln!(
             to,
             "{d:>4} {delta:>10} {pd:>20} {ped:>10} {:>18.12} {:>10.1e} {:>14.6} {:>12.9}",
             t[d], te[d], bound[d], out.idle.pi_idle[d]
+        )?;
+    }
+    if !over.is_empty() {
+        writeln!(
+            to,
+            "note: tr Cov φ_d exceeds Lemma 4's tr P̂_d (ρ(A)) at d = {:?}: A is not normal (‖A‖₂ = {:.6} > ρ(A)); \
+             /evolution/variance_bound_norm (‖A‖₂) is a bound for any A",
+            over,
+            job.plant.norm2()
         )?;
     }
     Ok(())

@@ -17,8 +17,9 @@ pub mod mixture;
 pub mod particles;
 pub mod plant;
 pub mod solve;
+pub mod threshold;
 
 pub use mixture::Mixture;
-pub use particles::{evolve_particles, ParticleEvolution, ParticleParams};
+pub use particles::{evolve_particles, synthesize_particles, ParticleEvolution, ParticleParams};
 pub use plant::{spectral_radius, VectorPlant};
-pub use solve::{evolve_quadrature, QuadratureParams, VectorEvolution};
+pub use solve::{evolve_quadrature, synthesize_quadrature, QuadratureParams, VectorEvolution};

@@ -30,6 +30,10 @@ impl Default for ParticleParams {
 /// Particle estimates with standard errors.
 #[derive(Debug, Clone)]
 pub struct ParticleEvolution {
+    /// `Δ_d`, `d = 1..=D` (given, or the mean of the replications' particle quantiles).
+    pub thresholds: Vec<f64>,
+    /// Its standard error (0 when given).
+    pub thresholds_se: Vec<f64>,
     /// `p_γ,d`, `d = 1..=D`.
     pub p_event: Vec<f64>,
     /// Its standard error.
@@ -45,8 +49,34 @@ pub struct ParticleEvolution {
 }
 
 struct Rep {
+    th: Vec<f64>,
     p: Vec<f64>,
     tr: Vec<f64>,
+}
+
+/// Where a step's threshold comes from: given, or the particle quantile
+/// for a target event probability.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    Given(&'a [f64]),
+    Targets(&'a [f64]),
+}
+
+/// `Δ²` with the weight outside `xᵀWx > Δ²` equal to `target` of the total
+/// (midway between the particles on either side of the crossing).
+fn quantile2(q: &[f64], w: &[f64], target: f64) -> f64 {
+    let mut idx: Vec<usize> = (0..q.len()).collect();
+    idx.sort_by(|&a, &b| q[b].total_cmp(&q[a]));
+    let total: f64 = w.iter().sum();
+    let mut acc = 0.0;
+    for (k, &i) in idx.iter().enumerate() {
+        acc += w[i];
+        if acc >= target * total {
+            let next = idx.get(k + 1).map_or(0.0, |&j| q[j]);
+            return 0.5 * (q[i] + next);
+        }
+    }
+    0.0
 }
 
 fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
@@ -61,7 +91,10 @@ fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
     sq - mean.iter().map(|m| m * m).sum::<f64>()
 }
 
-fn one(plant: &VectorPlant, thresholds: &[f64], s: f64, np: usize, mut rng: Stream) -> Rep {
+fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream) -> Rep {
+    let len = match src {
+        Source::Given(t) | Source::Targets(t) => t.len(),
+    };
     let n = plant.n();
     let a = plant.a();
     let l = plant
@@ -80,20 +113,29 @@ fn one(plant: &VectorPlant, thresholds: &[f64], s: f64, np: usize, mut rng: Stre
         }
     }
     let mut w = vec![1.0 / np as f64; np];
-    let mut p = Vec::with_capacity(thresholds.len());
+    let mut p = Vec::with_capacity(len);
+    let mut th = Vec::with_capacity(len);
     let mut tr = vec![weighted_trace(&xs, &w, n)];
     let mut next = vec![0.0; np * n];
-    for &delta in thresholds {
-        let d2 = delta * delta;
-        let mut outside = 0.0;
-        let mut total = 0.0;
-        for (x, wi) in xs.chunks_exact(n).zip(w.iter_mut()) {
-            let mut q = 0.0;
+    let mut q2 = vec![0.0; np];
+    for step in 0..len {
+        for (x, q) in xs.chunks_exact(n).zip(q2.iter_mut()) {
+            let mut v = 0.0;
             for i in 0..n {
                 for j in 0..n {
-                    q += x[i] * wt[(i, j)] * x[j];
+                    v += x[i] * wt[(i, j)] * x[j];
                 }
             }
+            *q = v;
+        }
+        let d2 = match src {
+            Source::Given(t) => t[step] * t[step],
+            Source::Targets(t) => quantile2(&q2, &w, t[step]),
+        };
+        th.push(d2.sqrt());
+        let mut outside = 0.0;
+        let mut total = 0.0;
+        for (&q, wi) in q2.iter().zip(w.iter_mut()) {
             total += *wi;
             if q > d2 {
                 outside += *wi;
@@ -139,7 +181,7 @@ fn one(plant: &VectorPlant, thresholds: &[f64], s: f64, np: usize, mut rng: Stre
         }
         tr.push(weighted_trace(&xs, &w, n));
     }
-    Rep { p, tr }
+    Rep { th, p, tr }
 }
 
 fn mean_se(v: &[f64]) -> (f64, f64) {
@@ -158,6 +200,31 @@ pub fn evolve_particles(
     params: &ParticleParams,
     par: Par,
 ) -> Result<ParticleEvolution, EtdeError> {
+    run_particles(plant, Source::Given(thresholds), s, params, par)
+}
+
+/// Thresholds for the targets `p_γ,d` on each replication's particle CDF,
+/// then the evolution along them.
+pub fn synthesize_particles(
+    plant: &VectorPlant,
+    targets: &[f64],
+    s: f64,
+    params: &ParticleParams,
+    par: Par,
+) -> Result<ParticleEvolution, EtdeError> {
+    if let Some(t) = targets.iter().find(|t| !(**t > 0.0 && **t < 1.0)) {
+        return Err(EtdeError::Numerics(format!("target event probability {t} outside (0, 1)")));
+    }
+    run_particles(plant, Source::Targets(targets), s, params, par)
+}
+
+fn run_particles(
+    plant: &VectorPlant,
+    src: Source<'_>,
+    s: f64,
+    params: &ParticleParams,
+    par: Par,
+) -> Result<ParticleEvolution, EtdeError> {
     if params.particles < 100 || params.particles > 100_000_000 {
         return Err(invalid("numerics.particles", params.particles, "an integer in [100, 1e8]"));
     }
@@ -169,13 +236,18 @@ pub fn evolve_particles(
         ));
     }
     let streams = Stream::sequence(params.seed, params.replications);
-    let reps = par.map_indexed(params.replications, |r| {
-        one(plant, thresholds, s, params.particles, streams[r].clone())
-    });
-    let d = thresholds.len();
+    let reps =
+        par.map_indexed(params.replications, |r| one(plant, src, s, params.particles, streams[r].clone()));
+    let d = match src {
+        Source::Given(t) | Source::Targets(t) => t.len(),
+    };
     let col = |f: &dyn Fn(&Rep) -> f64| -> (f64, f64) { mean_se(&reps.iter().map(f).collect::<Vec<_>>()) };
     let (mut p, mut pse, mut t, mut tse) = (vec![], vec![], vec![], vec![]);
+    let (mut th, mut thse) = (vec![], vec![]);
     for k in 0..d {
+        let (m, e) = col(&|r| r.th[k]);
+        th.push(m);
+        thse.push(if matches!(src, Source::Given(_)) { 0.0 } else { e });
         let (m, e) = col(&|r| r.p[k]);
         p.push(m);
         pse.push(e);
@@ -186,6 +258,8 @@ pub fn evolve_particles(
         tse.push(e);
     }
     Ok(ParticleEvolution {
+        thresholds: th,
+        thresholds_se: thse,
         p_event: p,
         p_event_se: pse,
         cov_trace: t,

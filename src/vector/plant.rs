@@ -121,9 +121,32 @@ impl VectorPlant {
         self.rho
     }
 
+    /// `‖A‖₂`, the largest singular value (`= ρ(A)` for normal A).
+    pub fn norm2(&self) -> f64 {
+        self.a.clone().singular_values().iter().copied().fold(0.0, f64::max)
+    }
+
+    /// `m_d = ‖A‖₂² m_{d−1} + tr Σw`, `m_0 = tr Σw`, `d = 0..=horizon`: a
+    /// bound on `E‖x‖²` under `φ_d` (hence on `tr Cov φ_d`) for any A. The
+    /// filter only lowers the weight outside a centred ball, so it never
+    /// raises `E‖x‖²`; the push raises it by at most `‖A‖₂²`. With ρ(A) in
+    /// place of ‖A‖₂ (Lemma 4, [`Self::bound_traces`]) the bound can fail
+    /// for non-normal A.
+    pub fn norm_bound_traces(&self, horizon: usize) -> Vec<f64> {
+        let t = self.noise_cov.trace();
+        let r2 = self.norm2().powi(2);
+        let mut v = vec![t];
+        for _ in 0..horizon {
+            let next = r2 * v[v.len() - 1] + t;
+            v.push(next);
+        }
+        v
+    }
+
     /// `tr P̂_d`, `d = 0..=horizon`, of the majorizing system
     /// `P̂_d = ρ(A)² P̂_{d−1} + Σw`, `P̂_0 = Σw` (Lemma 4's bound on
-    /// `tr Cov φ_d`).
+    /// `tr Cov φ_d`; it holds for normal A, not always otherwise: see
+    /// [`Self::norm_bound_traces`]).
     pub fn bound_traces(&self, horizon: usize) -> Vec<f64> {
         let t = self.noise_cov.trace();
         let r2 = self.rho * self.rho;

@@ -34,6 +34,10 @@ impl Default for QuadratureParams {
 /// What the quadrature engine computes along the thresholds.
 #[derive(Debug, Clone)]
 pub struct VectorEvolution {
+    /// `Δ_d`, `d = 1..=D` (given, or synthesized with the refined rule).
+    pub thresholds: Vec<f64>,
+    /// `|Δ_d(rule) − Δ_d(refined rule)|` plus rounding (rounding only when given).
+    pub threshold_error: Vec<f64>,
     /// `p_γ,d`, `d = 1..=D` (refined rule).
     pub p_event: Vec<f64>,
     /// `|p_γ,d(rule) − p_γ,d(refined rule)|` plus rounding.
@@ -83,21 +87,26 @@ pub fn rule_for(
     BallRule::new(plant.n(), radial.max(4), angular.max(8))
 }
 
-/// One run: event probabilities, covariances, means, kept mixtures.
+/// One run: thresholds, event probabilities, covariances, means, kept mixtures.
 struct Run {
+    th: Vec<f64>,
     p: Vec<f64>,
     covs: Vec<DMatrix<f64>>,
     means: Vec<Vec<f64>>,
     kept: Vec<(usize, Mixture)>,
 }
 
-fn run(
-    plant: &VectorPlant,
-    thresholds: &[f64],
-    s: f64,
-    rule: &BallRule,
-    keep: &[usize],
-) -> Result<Run, EtdeError> {
+/// Where the thresholds come from.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    Given(&'a [f64], &'a BallRule),
+    Targets(&'a [f64], &'a QuadratureParams, f64),
+}
+
+fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<Run, EtdeError> {
+    let len = match src {
+        Source::Given(t, _) | Source::Targets(t, _, _) => t.len(),
+    };
     let mut m = Mixture::new(plant)?;
     let (mean, cov) = m.moments();
     let (mut means, mut covs) = (vec![mean], vec![cov]);
@@ -105,18 +114,30 @@ fn run(
     if keep.contains(&0) {
         kept.push((0, m.clone()));
     }
-    let mut p = Vec::with_capacity(thresholds.len());
-    for (k, &delta) in thresholds.iter().enumerate() {
-        p.push(m.step(delta, s, rule)?);
+    let mut p = Vec::with_capacity(len);
+    let mut th = Vec::with_capacity(len);
+    for k in 0..len {
+        let pk = match src {
+            Source::Given(t, rule) => {
+                th.push(t[k]);
+                m.step(t[k], s, rule)?
+            }
+            Source::Targets(t, params, scale) => {
+                let delta = super::threshold::threshold_for(&m, t[k], params, scale)?;
+                th.push(delta);
+                m.step(delta, s, &rule_for(plant, delta, params, scale)?)?
+            }
+        };
+        p.push(pk);
         let (mean, cov) = m.moments();
         means.push(mean);
         covs.push(cov);
         if keep.contains(&(k + 1)) {
             kept.push((k + 1, m.clone()));
         }
-        crate::progress::report("order-n evolution: delay", k + 1, Some(thresholds.len()));
+        crate::progress::report("order-n evolution: delay", k + 1, Some(len));
     }
-    Ok(Run { p, covs, means, kept })
+    Ok(Run { th, p, covs, means, kept })
 }
 
 /// Evolve along `Δ_1..Δ_D` with delivery probability `s`; `keep`: the
@@ -132,10 +153,45 @@ pub fn evolve_quadrature(
     let max_delta = thresholds.iter().copied().fold(0.0, f64::max);
     let base = rule_for(plant, max_delta, params, 1.0)?;
     let fine = rule_for(plant, max_delta, params, params.refine)?;
-    let (coarse, refined) =
-        par.join(|| run(plant, thresholds, s, &base, &[]), || run(plant, thresholds, s, &fine, keep));
-    let Run { p: pc, covs: cc, .. } = coarse?;
-    let Run { p, covs, means, kept } = refined?;
+    let (coarse, refined) = par.join(
+        || run(plant, Source::Given(thresholds, &base), s, &[]),
+        || run(plant, Source::Given(thresholds, &fine), s, keep),
+    );
+    finish(plant, coarse?, refined?, (fine.len(), base.len()))
+}
+
+/// Synthesize `Δ_d` for the targets `p_γ,d`, `d = 1..=D`, and evolve.
+pub fn synthesize_quadrature(
+    plant: &VectorPlant,
+    targets: &[f64],
+    s: f64,
+    params: &QuadratureParams,
+    keep: &[usize],
+    par: Par,
+) -> Result<VectorEvolution, EtdeError> {
+    let (coarse, refined) = par.join(
+        || run(plant, Source::Targets(targets, params, 1.0), s, &[]),
+        || run(plant, Source::Targets(targets, params, params.refine), s, keep),
+    );
+    let (coarse, refined) = (coarse?, refined?);
+    let max_delta = refined.th.iter().copied().fold(0.0, f64::max);
+    let nodes = (
+        rule_for(plant, max_delta, params, params.refine)?.len(),
+        rule_for(plant, max_delta, params, 1.0)?.len(),
+    );
+    finish(plant, coarse, refined, nodes)
+}
+
+fn finish(
+    plant: &VectorPlant,
+    coarse: Run,
+    refined: Run,
+    nodes: (usize, usize),
+) -> Result<VectorEvolution, EtdeError> {
+    let Run { th: tc, p: pc, covs: cc, .. } = coarse;
+    let Run { th, p, covs, means, kept } = refined;
+    let threshold_error =
+        th.iter().zip(&tc).map(|(a, b)| (a - b).abs() + 4.0 * f64::EPSILON * a.abs()).collect();
     let eps = f64::EPSILON;
     let p_event_error = p
         .iter()
@@ -151,14 +207,16 @@ pub fn evolve_quadrature(
         .map(|(d, (a, b))| (a - b.trace()).abs() + 8.0 * eps * (1.0 + d as f64) * a.abs())
         .collect();
     Ok(VectorEvolution {
-        bound_trace: plant.bound_traces(thresholds.len()),
+        bound_trace: plant.bound_traces(th.len()),
+        thresholds: th,
+        threshold_error,
         p_event: p,
         p_event_error,
         covariance: covs,
         mean: means,
         cov_trace,
         cov_trace_error,
-        nodes: (fine.len(), base.len()),
+        nodes,
         kept,
     })
 }
