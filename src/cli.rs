@@ -315,16 +315,15 @@ fn evolve_vector(
     job: config::VectorJob,
     command: &str,
 ) -> Result<(), EtdeError> {
-    if args.plot {
-        return Err(EtdeError::Unsupported(
-            "--plot for order-n plants (density heat maps, radial CDFs) is planned; the HDF5 file has the data".into(),
-        ));
-    }
-    let outs = plan_outputs(&job_inputs(args), &output_path(args, stem), &[], &[])?;
+    let whats: Vec<String> = if args.plot { vec!["densities".into()] } else { vec![] };
+    let outs = plan_outputs(&job_inputs(args), &output_path(args, stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), command, text)?;
     let out = crate::commands::run_vector_evolve(job, crate::par::Par::default())?;
     crate::io::write_vector(&writer, &out)?;
     writer.close()?;
+    if let Some((png, svg)) = outs.plots.first() {
+        crate::plot::save_to(&crate::figures::vector_figure(&out), png, svg)?;
+    }
     finish_run(outs, quiet, |to| crate::io::print_vector(&out, to))
 }
 

@@ -150,6 +150,7 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
             values,
             range,
             scale_label: scale,
+            overlay: vec![],
         })
     };
     Figure {
@@ -229,4 +230,88 @@ pub fn simulate_figure(out: &SimulateOutput) -> Figure {
         y_range: Some((0.0, 1.0)),
     }));
     Figure { cols: panels.len(), panels, panel_size: (620, 420) }
+}
+
+/// Order-n `evolve` / `thresholds`: φ_d on the grid (n = 2; the x1–x2
+/// marginal for n = 3) with the trigger ellipse `xᵀWx = Δ_{d+1}²` of the
+/// next event, per kept delay (at most six), and the radial CDFs against
+/// the Gaussian bound.
+pub fn vector_figure(out: &crate::commands::VectorOutput) -> Figure {
+    let th = out.thresholds();
+    let w = out.job.plant.weight();
+    let mut panels = Vec::new();
+    let shown: Vec<&crate::commands::DelayOutput> =
+        out.delays.iter().filter(|k| !k.planes.is_empty()).take(6).collect();
+    for k in &shown {
+        let p = &k.planes[0];
+        let (a, b) = p.axes;
+        let (x, y) = (&k.coords[a], &k.coords[b]);
+        // values are row-major over (axis a, axis b): rows of the heat map run along y = axis b.
+        let mut values = vec![0.0; x.len() * y.len()];
+        for i in 0..x.len() {
+            for j in 0..y.len() {
+                values[j * x.len() + i] = p.values[i * y.len() + j];
+            }
+        }
+        let max = values.iter().copied().fold(0.0, f64::max);
+        let mut overlay = vec![];
+        if let (Some(&delta), 2) = (th.get(k.d), out.job.plant.n()) {
+            // xᵀWx = Δ²: x = Δ L⁻ᵀ (cos t, sin t).
+            if let Some(l) = w.clone().cholesky().map(|c| c.l()) {
+                if let Some(li) = l.transpose().try_inverse() {
+                    overlay.push(
+                        (0..=120)
+                            .map(|s| {
+                                let t = std::f64::consts::TAU * s as f64 / 120.0;
+                                let (u, v) = (t.cos(), t.sin());
+                                (
+                                    delta * (li[(0, 0)] * u + li[(0, 1)] * v),
+                                    delta * (li[(1, 0)] * u + li[(1, 1)] * v),
+                                )
+                            })
+                            .collect(),
+                    );
+                }
+            }
+        }
+        panels.push(Panel::Heat(HeatPanel {
+            title: format!(
+                "phi_{}{}",
+                k.d,
+                if overlay.is_empty() { String::new() } else { format!(", trigger Delta_{}", k.d + 1) }
+            ),
+            x_label: format!("x{} [state]", a + 1),
+            y_label: format!("x{} [state]", b + 1),
+            x: x.clone(),
+            y: y.clone(),
+            values,
+            range: (0.0, max),
+            scale_label: "density, 1/state^2".into(),
+            overlay,
+        }));
+    }
+    let mut series = Vec::new();
+    for (c, k) in out.delays.iter().take(6).enumerate() {
+        series.push(Series {
+            label: format!("F_{}(r)", k.d),
+            points: k.radius.iter().copied().zip(k.cdf.iter().copied()).collect(),
+            color: c,
+            dashed: false,
+        });
+        series.push(Series {
+            label: format!("bound N(0, P_{})", k.d),
+            points: k.radius.iter().copied().zip(k.cdf_bound.iter().copied()).collect(),
+            color: c,
+            dashed: true,
+        });
+    }
+    panels.push(Panel::Lines(LinePanel {
+        title: "radial CDF P(|x| <= r) against the Gaussian bound".into(),
+        x_label: "radius r [state]".into(),
+        y_label: "probability [1]".into(),
+        series,
+        vlines: vec![],
+        y_range: Some((0.0, 1.0)),
+    }));
+    Figure { cols: 4.min(panels.len()).max(1), panels, panel_size: (480, 420) }
 }

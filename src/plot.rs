@@ -67,6 +67,8 @@ pub struct HeatPanel {
     pub range: (f64, f64),
     /// Name of the colour-scale quantity (shown in the title).
     pub scale_label: String,
+    /// Closed curves drawn over the map (e.g. the trigger ellipse).
+    pub overlay: Vec<Vec<(f64, f64)>>,
 }
 
 /// A panel.
@@ -268,6 +270,11 @@ fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &HeatPanel) -
             })
         }))
         .map_err(|e| e.to_string())?;
+    for curve in &p.overlay {
+        chart
+            .draw_series(LineSeries::new(curve.iter().copied(), WHITE.stroke_width(2)))
+            .map_err(|e| e.to_string())?;
+    }
     // Colour bar.
     let mut bar = ChartBuilder::on(&bar_area)
         .margin_top(30)

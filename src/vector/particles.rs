@@ -118,13 +118,22 @@ fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream)
     let mut tr = vec![weighted_trace(&xs, &w, n)];
     let mut next = vec![0.0; np * n];
     let mut q2 = vec![0.0; np];
+    let mut old = vec![0.0; n];
+    // Row-major copies for the inner loops.
+    let flat = |m: &nalgebra::DMatrix<f64>| -> Vec<f64> {
+        (0..n).flat_map(|i| (0..n).map(move |j| m[(i, j)])).collect()
+    };
+    let (af, lf, wf) = (flat(a), flat(&l), flat(wt));
     for step in 0..len {
         for (x, q) in xs.chunks_exact(n).zip(q2.iter_mut()) {
             let mut v = 0.0;
             for i in 0..n {
+                let row = &wf[i * n..(i + 1) * n];
+                let mut r = 0.0;
                 for j in 0..n {
-                    v += x[i] * wt[(i, j)] * x[j];
+                    r += row[j] * x[j];
                 }
+                v += x[i] * r;
             }
             *q = v;
         }
@@ -167,14 +176,14 @@ fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream)
         // Push: x ↦ A x + L ξ.
         for x in xs.chunks_exact_mut(n) {
             z.iter_mut().for_each(|v| *v = rng.normal());
-            let old: Vec<f64> = x.to_vec();
+            old.copy_from_slice(x);
             for i in 0..n {
                 let mut v = 0.0;
                 for j in 0..n {
-                    v += a[(i, j)] * old[j];
+                    v += af[i * n + j] * old[j];
                 }
                 for j in 0..=i {
-                    v += l[(i, j)] * z[j];
+                    v += lf[i * n + j] * z[j];
                 }
                 x[i] = v;
             }

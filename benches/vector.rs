@@ -1,0 +1,73 @@
+#![allow(missing_docs)]
+//! Order-n benchmarks: particle-steps per second on one core at n = 4, the
+//! quadrature engine on the order-2 example (D = 6, with its refined-rule
+//! error estimate) in process beside the whole `etde evolve` process on the
+//! same job, and a 3-D run.
+//! Run: `cargo bench --bench vector`; numbers in `benches/README.md`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use etde::par::Par;
+use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
+use nalgebra::DMatrix;
+use std::time::Duration;
+
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+
+fn vector(c: &mut Criterion) {
+    let mut g = c.benchmark_group("vector");
+    g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(5));
+    // n = 4 particles, one thread: 2 replications × 100,000 particles × 5
+    // delays = 1e6 particle-steps per iteration.
+    let a4 = DMatrix::from_row_slice(
+        4,
+        4,
+        &[0.9, 0.3, 0.0, 0.0, 0.0, 0.8, 0.2, 0.0, 0.0, 0.0, 1.1, 0.1, 0.1, 0.0, 0.0, 0.7],
+    );
+    let p4 = VectorPlant::new(a4, DMatrix::identity(4, 4), None, "system").unwrap();
+    let pp = ParticleParams { particles: 100_000, replications: 2, seed: 1 };
+    g.bench_function("particles_n4_1e6_particle_steps_1thread", |b| {
+        b.iter(|| evolve_particles(&p4, &[2.0, 2.2, 2.4, 2.3, 2.5], 0.6, &pp, Par::Seq).unwrap())
+    });
+    // The order-2 example (data/order2_example.toml), D = 6.
+    let p2 = VectorPlant::new(
+        DMatrix::from_row_slice(2, 2, &[1.1, 0.6, -0.3, 0.9]),
+        DMatrix::from_row_slice(2, 2, &[1.0, 0.4, 0.4, 0.6]),
+        Some(DMatrix::from_row_slice(2, 2, &[1.0, 0.2, 0.2, 1.5])),
+        "system",
+    )
+    .unwrap();
+    let th = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3];
+    g.bench_function("quadrature_order2_D6_with_estimate", |b| {
+        b.iter(|| evolve_quadrature(&p2, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap())
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let job = format!("{DATA}/order2_example.toml");
+    g.bench_function("cli_evolve_order2_example", |b| {
+        b.iter(|| {
+            let st = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+                .args(["-q", "evolve", &job, "-o", "o.h5"])
+                .current_dir(dir.path())
+                .status()
+                .unwrap();
+            assert!(st.success());
+        })
+    });
+    // A 3-D plant, D = 3.
+    let p3 = VectorPlant::new(
+        DMatrix::from_row_slice(3, 3, &[0.9, 0.2, 0.0, 0.0, 1.05, 0.3, 0.1, 0.0, 0.8]),
+        DMatrix::from_row_slice(3, 3, &[1.0, 0.0, 0.0, 0.0, 0.8, 0.1, 0.0, 0.1, 0.9]),
+        None,
+        "system",
+    )
+    .unwrap();
+    g.bench_function("quadrature_3d_D3_with_estimate", |b| {
+        b.iter(|| {
+            evolve_quadrature(&p3, &[1.5, 1.7, 1.6], 0.6, &QuadratureParams::default(), &[], Par::Rayon)
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, vector);
+criterion_main!(benches);
