@@ -508,3 +508,34 @@ fn lemma_4_with_the_spectral_radius_fails_for_a_non_normal_plant() {
         assert!(second <= norm[d], "d = {d}: {second} vs {}", norm[d]);
     }
 }
+
+#[test]
+fn order_n_loops_on_a_csma_network_reach_a_consistent_fixed_point() {
+    use etde::network::{Csma, NetworkModel};
+    let t = tempfile::tempdir().unwrap();
+    let job = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n\
+               [network]\nnodes = 5\npersistence = 0.4\nattempts = 10\nmodel = \"bianchi\"\n\
+               [thresholds]\nvalues = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3]\n";
+    std::fs::write(t.path().join("j.toml"), job).unwrap();
+    let (code, _, err) = etde(t.path(), &["evolve", "-q", "j.toml", "-o", "j.h5"]);
+    assert_eq!(code, 0, "{err}");
+    let f = hdf5::File::open(t.path().join("j.h5")).unwrap();
+    let s: Vec<f64> = f.dataset("network/delivery").unwrap().read_raw().unwrap();
+    // Independently: the evolution at that fixed delivery, its τ = π(I,0)/s,
+    // and the Bianchi model for five such loops give s back.
+    let p = plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None);
+    let r = evolve_quadrature(
+        &p,
+        &[1.2, 1.0, 1.4, 1.1, 1.6, 1.3],
+        s[0],
+        &QuadratureParams::default(),
+        &[],
+        Par::Seq,
+    )
+    .unwrap();
+    let pi0 = etde::markov::idle_distribution(&r.p_event, s[0]).pi_idle[0];
+    let csma = Csma { persistence: vec![0.4; 10], model: NetworkModel::Bianchi };
+    let back = csma.state_types(&[(pi0 / s[0], 5)]).delivery[0];
+    assert!((back - s[0]).abs() < 1e-10, "{back} vs {}", s[0]);
+    assert!(s[0] > 0.5 && s[0] < 1.0);
+}

@@ -2,9 +2,13 @@
 //! engine, π(I,d), densities on grids (2-D marginals for n = 3) and radial
 //! CDFs against the Gaussian bound.
 
-use crate::config::{VectorJob, VectorMethod};
+use crate::config::{NetworkChoice, VectorJob, VectorMethod};
 use crate::error::EtdeError;
+use crate::evolution::EvolutionParams;
+use crate::fixed_point::{self, FixedPointParams};
+use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
+use crate::network::Csma;
 use crate::par::Par;
 use crate::vector::{
     ball, evolve_particles, evolve_quadrature, synthesize_particles, synthesize_quadrature, Mixture,
@@ -58,6 +62,10 @@ pub struct VectorOutput {
     pub idle: IdleDistribution,
     /// Kept densities and CDFs (quadrature).
     pub delays: Vec<DelayOutput>,
+    /// The delivery probability used (given, or the fixed point's).
+    pub delivery: f64,
+    /// The joint fixed point with the CSMA network, when the job gave one.
+    pub joint: Option<crate::joint::JointSolution>,
 }
 
 impl VectorOutput {
@@ -155,6 +163,52 @@ fn delay_output(m: &Mixture, d: usize, bound: &DMatrix<f64>) -> Result<DelayOutp
     Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound })
 }
 
+/// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.
+fn event_rate(job: &VectorJob, s: f64, par: Par) -> Result<f64, EtdeError> {
+    let p = match job.method {
+        VectorMethod::Quadrature => {
+            evolve_quadrature(&job.plant, &job.thresholds, s, &job.quadrature, &[], par)?.p_event
+        }
+        VectorMethod::Particles => {
+            evolve_particles(&job.plant, &job.thresholds, s, &job.particles, par)?.p_event
+        }
+    };
+    Ok(idle_distribution(&p, s).pi_idle[0] / s)
+}
+
+/// The joint fixed point of M identical order-n loops and the network:
+/// with targets the event rate follows from them alone (the 1-D solver's
+/// path); with thresholds a bracketed root-find on `s = network(τ(s))`,
+/// each evaluation a full order-n evolution.
+fn joint_solution(job: &VectorJob, csma: &Csma, nodes: usize, par: Par) -> Result<JointSolution, EtdeError> {
+    let fp = FixedPointParams::default();
+    if let Some(t) = &job.targets {
+        let lt = LoopType {
+            a: 0.0,
+            noise_var: 1.0,
+            trigger: Trigger::Targets(t.clone()),
+            count: nodes,
+            auto: false,
+        };
+        return joint::solve(&[lt], csma, &EvolutionParams::default(), &fp);
+    }
+    let (s, report) = fixed_point::solve_bracketed(&fp, |s| {
+        Ok(csma.state_types(&[(event_rate(job, s, par)?, nodes)]).delivery[0])
+    })?;
+    let tau = event_rate(job, s, par)?;
+    let by_type = csma.state_types(&[(tau, nodes)]);
+    let network = by_type.expand(&vec![0; nodes], csma.attempts());
+    Ok(JointSolution {
+        delivery: vec![s],
+        event_rate: vec![tau],
+        network,
+        by_type,
+        report,
+        delivery_horizon_error: vec![0.0],
+        event_rate_horizon_error: vec![0.0],
+    })
+}
+
 /// The majorizing covariances `P̂_d = ρ² P̂_{d−1} + Σw`, `d = 0..=D`.
 fn bound_covariances(job: &VectorJob, d_max: usize) -> Vec<DMatrix<f64>> {
     let r2 = job.plant.spectral_radius().powi(2);
@@ -171,7 +225,14 @@ fn bound_covariances(job: &VectorJob, d_max: usize) -> Vec<DMatrix<f64>> {
 pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeError> {
     let d_max = job.targets.as_ref().map_or(job.thresholds.len(), |t| t.len());
     let keep: Vec<usize> = (0..=d_max).filter(|&d| job.densities.keeps(d)).collect();
-    let (plant, s) = (&job.plant, job.delivery);
+    let (s, joint) = match &job.network {
+        NetworkChoice::Fixed { delivery, .. } => (*delivery, None),
+        NetworkChoice::Csma { csma, nodes } => {
+            let j = joint_solution(&job, csma, *nodes, par)?;
+            (j.delivery[0], Some(j))
+        }
+    };
+    let plant = &job.plant;
     let (quadrature, particles) = match (job.method, &job.targets) {
         (VectorMethod::Quadrature, None) => {
             (Some(evolve_quadrature(plant, &job.thresholds, s, &job.quadrature, &keep, par)?), None)
@@ -191,7 +252,7 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
         (_, Some(p)) => p.p_event.clone(),
         _ => vec![],
     };
-    let idle = idle_distribution(&p, job.delivery);
+    let idle = idle_distribution(&p, s);
     let bounds = bound_covariances(&job, d_max);
     let delays = match &quadrature {
         Some(q) => {
@@ -199,5 +260,5 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
         }
         None => vec![],
     };
-    Ok(VectorOutput { job, quadrature, particles, idle, delays })
+    Ok(VectorOutput { job, quadrature, particles, idle, delays, delivery: s, joint })
 }

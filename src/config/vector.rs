@@ -40,8 +40,11 @@ pub struct VectorJob {
     pub thresholds: Vec<f64>,
     /// Target event probabilities `p_γ,1..p_γ,D` (`thresholds`).
     pub targets: Option<Vec<f64>>,
-    /// `s`.
+    /// `s` for a fixed delivery or busy probability (NaN with a CSMA
+    /// network: the fixed point gives it).
     pub delivery: f64,
+    /// The network: fixed, or CSMA with M identical loops (joint fixed point).
+    pub network: NetworkChoice,
     /// The engine.
     pub method: VectorMethod,
     /// Quadrature tuning.
@@ -168,12 +171,10 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         (th, None)
     };
     let horizon = targets.as_ref().map_or(th.len(), |t| t.len());
-    let delivery = match network_choice(job.network.as_ref(), None)? {
-        NetworkChoice::Fixed { delivery, .. } => delivery,
-        NetworkChoice::Csma { .. } => return Err(EtdeError::Unsupported(
-            "the network fixed point for order-n plants is planned; give network.busy or network.delivery"
-                .into(),
-        )),
+    let network = network_choice(job.network.as_ref(), None)?;
+    let delivery = match &network {
+        NetworkChoice::Fixed { delivery, .. } => *delivery,
+        NetworkChoice::Csma { .. } => f64::NAN,
     };
     let num = job.numerics.as_ref();
     let int = |v: Option<i64>, key: &str, lo: i64, hi: i64, def: i64| -> Result<usize, EtdeError> {
@@ -216,6 +217,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         thresholds: th,
         targets,
         delivery,
+        network,
         method,
         quadrature: QuadratureParams::default(),
         particles,

@@ -48,7 +48,15 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
             )?;
         }
     }
-    w.f64_scalar("evolution/delivery", job.delivery, "1", "delivery probability s (fixed)")?;
+    w.f64_scalar(
+        "evolution/delivery",
+        out.delivery,
+        "1",
+        "delivery probability s (given, or the joint fixed point's)",
+    )?;
+    if let (Some(j), crate::config::NetworkChoice::Csma { csma, nodes }) = (&out.joint, &job.network) {
+        super::write_joint(w, "network", csma, *nodes, j)?;
+    }
     if let Some(q) = &out.quadrature {
         w.f64_1d(
             "evolution/p_event",
@@ -170,7 +178,7 @@ pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io:
         job.plant.n(),
         job.plant.spectral_radius(),
         job.plant.norm2(),
-        job.delivery,
+        out.delivery,
         job.method.name()
     )?;
     let (p, pe, t, te, what) = match (&out.quadrature, &out.particles) {
