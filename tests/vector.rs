@@ -539,3 +539,23 @@ fn order_n_loops_on_a_csma_network_reach_a_consistent_fixed_point() {
     assert!((back - s[0]).abs() < 1e-10, "{back} vs {}", s[0]);
     assert!(s[0] > 0.5 && s[0] < 1.0);
 }
+
+#[test]
+fn the_stability_report_uses_rho_and_for_non_normal_a_also_the_norm() {
+    let t = tempfile::tempdir().unwrap();
+    let job = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n\
+               [network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+               [policy]\nkind = \"constant\"\np_event = 0.8\n[thresholds]\ndelays = 8\n";
+    std::fs::write(t.path().join("j.toml"), job).unwrap();
+    let (code, out, err) = etde(t.path(), &["thresholds", "j.toml", "-o", "j.h5"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("Theorem 2") && out.contains("A is not normal"), "{out}");
+    let f = hdf5::File::open(t.path().join("j.h5")).unwrap();
+    let s: Vec<f64> = f.dataset("network/delivery").unwrap().read_raw().unwrap();
+    let rho = 1.17f64.sqrt(); // eigenvalues 1 ± 0.3 i·√(…): |λ|² = det A = 0.99 + 0.18 = 1.17
+    let lhs: f64 = f.dataset("stability/theorem2_lhs").unwrap().read_scalar().unwrap();
+    assert!((lhs - (1.0 - 0.8 * s[0]) * rho * rho).abs() < 1e-12, "{lhs}");
+    let norm2: f64 = f.dataset("system/norm2").unwrap().read_scalar().unwrap();
+    let lhs_n: f64 = f.dataset("norm/stability/theorem2_lhs").unwrap().read_scalar().unwrap();
+    assert!((lhs_n - (1.0 - 0.8 * s[0]) * norm2 * norm2).abs() < 1e-12, "{lhs_n}");
+}

@@ -10,6 +10,7 @@ use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
 use crate::network::Csma;
 use crate::par::Par;
+use crate::stability::{self, StabilityInput, StabilityReport};
 use crate::vector::{
     ball, evolve_particles, evolve_quadrature, synthesize_particles, synthesize_quadrature, Mixture,
     ParticleEvolution, VectorEvolution,
@@ -66,6 +67,11 @@ pub struct VectorOutput {
     pub delivery: f64,
     /// The joint fixed point with the CSMA network, when the job gave one.
     pub joint: Option<crate::joint::JointSolution>,
+    /// The paper's stability conditions with ρ(A) and Lemma 4's bound.
+    pub stability: StabilityReport,
+    /// The same with ‖A‖₂ and the norm bound (only for non-normal A,
+    /// where ρ(A) < ‖A‖₂ and Lemma 4 can fail).
+    pub stability_norm: Option<StabilityReport>,
 }
 
 impl VectorOutput {
@@ -260,5 +266,43 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
         }
         None => vec![],
     };
-    Ok(VectorOutput { job, quadrature, particles, idle, delays, delivery: s, joint })
+    let trace: Vec<f64> = match (&quadrature, &particles) {
+        (Some(q), _) => q.cov_trace.clone(),
+        (_, Some(p)) => p.cov_trace.clone(),
+        _ => vec![],
+    };
+    let constant = job.targets.as_ref().and_then(|t| {
+        let first = *t.first()?;
+        t.iter().all(|v| v.to_bits() == first.to_bits()).then_some(first)
+    });
+    let busy = joint.as_ref().map(|j| j.by_type.busy[0]);
+    let report_with = |rho: f64, bound: &[f64]| {
+        stability::report(&StabilityInput {
+            rho,
+            noise_trace: job.plant.noise_cov().trace(),
+            p_event: &p,
+            delivery: s,
+            variance_predicted: &trace,
+            variance_bound: bound,
+            idle: &idle,
+            constant_policy: constant,
+            busy,
+            limit: None,
+        })
+    };
+    let stability = report_with(job.plant.spectral_radius(), &job.plant.bound_traces(d_max));
+    let normal = job.plant.norm2() <= job.plant.spectral_radius() * (1.0 + 1e-12);
+    let stability_norm =
+        (!normal).then(|| report_with(job.plant.norm2(), &job.plant.norm_bound_traces(d_max)));
+    Ok(VectorOutput {
+        job,
+        quadrature,
+        particles,
+        idle,
+        delays,
+        delivery: s,
+        joint,
+        stability,
+        stability_norm,
+    })
 }

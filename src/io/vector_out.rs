@@ -125,8 +125,24 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
         "evolution/variance_bound",
         &job.plant.bound_traces(d),
         "state^2",
-        "tr P̂_d, P̂_d = ρ(A)² P̂_{d−1} + Σw (Lemma 4)",
+        "tr P̂_d, P̂_d = ρ(A)² P̂_{d−1} + Σw (Lemma 4; may fail for non-normal A)",
     )?;
+    w.f64_1d(
+        "evolution/variance_bound_norm",
+        &job.plant.norm_bound_traces(d),
+        "state^2",
+        "m_d = ‖A‖₂² m_{d−1} + tr Σw: a bound on E‖x‖² ≥ tr Cov φ_d for any A",
+    )?;
+    w.f64_scalar("system/norm2", job.plant.norm2(), "1", "‖A‖₂ (largest singular value)")?;
+    super::write_stability(w, "", &out.stability)?;
+    if let Some(r) = &out.stability_norm {
+        super::write_stability(w, "norm", r)?;
+        w.group_attr(
+            "norm/stability",
+            "note",
+            "the conditions with ‖A‖₂ in place of ρ(A) and the norm bound on E‖x‖² (A is not normal)",
+        )?;
+    }
     w.f64_1d("markov/pi_idle", &out.idle.pi_idle, "1", "π(I,d), d = 0..D")?;
     w.f64_scalar("markov/tail_mass", out.idle.tail_mass, "1", "Σ_{d>D} π(I,d) (geometric continuation)")?;
     for k in &out.delays {
@@ -212,6 +228,11 @@ pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io:
             "{d:>4} {delta:>10} {pd:>20} {ped:>10} {:>18.12} {:>10.1e} {:>14.6} {:>12.9}",
             t[d], te[d], bound[d], out.idle.pi_idle[d]
         )?;
+    }
+    super::print_stability(&out.stability, &mut *to)?;
+    if let Some(r) = &out.stability_norm {
+        writeln!(to, "with ‖A‖₂ = {:.6} in place of ρ(A) (A is not normal):", job.plant.norm2())?;
+        super::print_stability(r, &mut *to)?;
     }
     if !over.is_empty() {
         writeln!(
