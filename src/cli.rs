@@ -362,6 +362,9 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         quiet,
     )?;
     let parsed = config::parse(&text)?;
+    if let Some(vj) = config::vector_job(&parsed, "evolve")? {
+        return evolve_vector(args, quiet, &text, &stem, vj, "majorize");
+    }
     let job = config::evolve_job(&parsed)?;
     let params = crate::commands::majorize_params(&parsed)?;
     let n = job.loops.len();

@@ -559,3 +559,42 @@ fn the_stability_report_uses_rho_and_for_non_normal_a_also_the_norm() {
     let lhs_n: f64 = f.dataset("norm/stability/theorem2_lhs").unwrap().read_scalar().unwrap();
     assert!((lhs_n - (1.0 - 0.8 * s[0]) * norm2 * norm2).abs() < 1e-12, "{lhs_n}");
 }
+
+#[test]
+fn majorize_writes_rearranged_cdfs_that_majorize_the_plain_ones() {
+    let t = tempfile::tempdir().unwrap();
+    // Isotropic and centred at d = 0: the rearrangement is φ_0 itself.
+    let job = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[0.8, 0.0], [0.0, 0.8]]\n\
+               [network]\npersistence = 1.0\nbusy = 0.5\n[thresholds]\nvalues = [1.2, 1.0, 1.4]\n";
+    std::fs::write(t.path().join("j.toml"), job).unwrap();
+    let (code, _, err) = etde(t.path(), &["majorize", "-q", "j.toml", "-o", "j.h5"]);
+    assert_eq!(code, 0, "{err}");
+    let f = hdf5::File::open(t.path().join("j.h5")).unwrap();
+    let get = |p: &str| -> Vec<f64> { f.dataset(p).unwrap().read_raw().unwrap() };
+    let (r, c0, e0) = (
+        get("majorization/d_0/radius"),
+        get("majorization/d_0/cdf_rearranged"),
+        get("majorization/d_0/cdf_rearranged_error_estimate"),
+    );
+    for k in 0..r.len() {
+        let exact = 1.0 - (-r[k] * r[k] / 1.6).exp();
+        assert!((c0[k] - exact).abs() < 1e-3, "r = {}: {} vs {exact}", r[k], c0[k]);
+        assert!((c0[k] - exact).abs() <= 10.0 * e0[k] + 1e-6, "estimate {:e}", e0[k]);
+    }
+    for d in 1..=3 {
+        let plain = get(&format!("majorization/d_{d}/cdf"));
+        let rearr = get(&format!("majorization/d_{d}/cdf_rearranged"));
+        let err = get(&format!("majorization/d_{d}/cdf_rearranged_error_estimate"));
+        for k in 0..plain.len() {
+            assert!(
+                rearr[k] >= plain[k] - 10.0 * err[k] - 1e-6,
+                "d = {d}, k = {k}: {} < {}",
+                rearr[k],
+                plain[k]
+            );
+            if k > 0 {
+                assert!(rearr[k] >= rearr[k - 1]);
+            }
+        }
+    }
+}

@@ -21,10 +21,13 @@ pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
             Some(_) => Ok(()),
             None => config::thresholds_job(&parsed).map(drop),
         },
-        BatchCommand::Majorize => {
-            config::evolve_job(&parsed)?;
-            crate::commands::majorize_params(&parsed).map(drop)
-        }
+        BatchCommand::Majorize => match config::vector_job(&parsed, "evolve")? {
+            Some(_) => Ok(()),
+            None => {
+                config::evolve_job(&parsed)?;
+                crate::commands::majorize_params(&parsed).map(drop)
+            }
+        },
         BatchCommand::Region => config::region_job(&parsed).map(drop),
         BatchCommand::Simulate => config::simulate_job(&parsed).map(drop),
     }
@@ -45,11 +48,14 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
                 io::write_thresholds(&w, &crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?)?
             }
         },
-        BatchCommand::Majorize => {
-            let job = config::evolve_job(&parsed)?;
-            let params = crate::commands::majorize_params(&parsed)?;
-            io::write_majorize(&w, &crate::commands::run_majorize(job, params)?)?;
-        }
+        BatchCommand::Majorize => match config::vector_job(&parsed, "evolve")? {
+            Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
+            None => {
+                let job = config::evolve_job(&parsed)?;
+                let params = crate::commands::majorize_params(&parsed)?;
+                io::write_majorize(&w, &crate::commands::run_majorize(job, params)?)?;
+            }
+        },
         BatchCommand::Region => {
             let pb = config::region_job(&parsed)?;
             let result = crate::region::sweep(&pb, Par::default(), &|_| {});

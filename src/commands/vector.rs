@@ -48,6 +48,11 @@ pub struct DelayOutput {
     pub cdf: Vec<f64>,
     /// The same for the bound `N(0, P̂_d)`.
     pub cdf_bound: Vec<f64>,
+    /// n = 2: `F*_d(r)`, the CDF of the symmetric decreasing rearrangement
+    /// (the mass of the level set of φ_d whose area is πr²), from a grid.
+    pub cdf_rearranged: Option<Vec<f64>>,
+    /// Its error estimate: the change from a grid of half the resolution.
+    pub cdf_rearranged_error: Option<Vec<f64>>,
 }
 
 /// Everything `evolve` produces for an order-n plant.
@@ -166,7 +171,42 @@ fn delay_output(m: &Mixture, d: usize, bound: &DMatrix<f64>) -> Result<DelayOutp
         cdf[k] += cdf[k - 1];
         cdf_bound[k] += cdf_bound[k - 1];
     }
-    Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound })
+    let (cdf_rearranged, cdf_rearranged_error) = if n == 2 {
+        let fine = rearranged_cdf(m, &mean, &cov, &radius, 241);
+        let coarse = rearranged_cdf(m, &mean, &cov, &radius, 121);
+        let err = fine.iter().zip(&coarse).map(|(a, b)| (a - b).abs()).collect();
+        (Some(fine), Some(err))
+    } else {
+        (None, None)
+    };
+    Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error })
+}
+
+/// `F*(r)` of the symmetric decreasing rearrangement of a 2-D φ: the
+/// density on a `k × k` grid over mean ± 7σ per axis, cells sorted by
+/// value, cumulative mass against cumulative area πr² (linear in between).
+fn rearranged_cdf(m: &Mixture, mean: &[f64], cov: &DMatrix<f64>, radius: &[f64], k: usize) -> Vec<f64> {
+    let axis = |i: usize| -> Vec<f64> {
+        let half = 7.0 * cov[(i, i)].sqrt();
+        (0..k).map(|j| mean[i] - half + 2.0 * half * j as f64 / (k - 1) as f64).collect()
+    };
+    let (x, y) = (axis(0), axis(1));
+    let cell = (x[1] - x[0]) * (y[1] - y[0]);
+    let mut v = m.marginal2(0, 1, &x, &y);
+    v.sort_by(|a, b| b.total_cmp(a));
+    let mut out = Vec::with_capacity(radius.len());
+    let (mut mass, mut area, mut i) = (0.0, 0.0, 0usize);
+    for &r in radius {
+        let target = std::f64::consts::PI * r * r;
+        while i < v.len() && area + cell <= target {
+            mass += v[i] * cell;
+            area += cell;
+            i += 1;
+        }
+        let part = if i < v.len() { v[i] * (target - area).max(0.0) } else { 0.0 };
+        out.push((mass + part).min(1.0));
+    }
+    out
 }
 
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.

@@ -250,7 +250,8 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
     }
     if na > 1 {
         return Err(EtdeError::Unsupported(format!(
-            "{table}.A is {na}×{na}; density evolution on grids is built for scalar plants (n = 1) so far, n = 2 is planned"
+            "{table}.A is {na}×{na} here: this command takes scalar plants; plants of order n run in `evolve`, \
+             `thresholds` and `majorize` (one [system]) and in `simulate`"
         )));
     }
     if !a.is_finite() {

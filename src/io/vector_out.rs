@@ -170,6 +170,20 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
         w.f64_1d(&format!("{m}/radius"), &k.radius, "state", "radius r")?;
         w.f64_1d(&format!("{m}/cdf"), &k.cdf, "1", "F_d(r) = P_{φ_d}(‖x‖ ≤ r) (Euclidean ball)")?;
         w.f64_1d(&format!("{m}/cdf_bound"), &k.cdf_bound, "1", "P(‖x‖ ≤ r) under the bound N(0, P̂_d)")?;
+        if let (Some(c), Some(e)) = (&k.cdf_rearranged, &k.cdf_rearranged_error) {
+            w.f64_1d(
+                &format!("{m}/cdf_rearranged"),
+                c,
+                "1",
+                "F*_d(r): CDF of the symmetric decreasing rearrangement (level set of area πr²), 241² grid",
+            )?;
+            w.f64_1d(
+                &format!("{m}/cdf_rearranged_error_estimate"),
+                e,
+                "1",
+                "|F*_d(r) on 241² − on 121²| (grid-limited, first order)",
+            )?;
+        }
     }
     Ok(())
 }
