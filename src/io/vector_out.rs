@@ -131,7 +131,7 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
         "evolution/variance_bound_norm",
         &job.plant.norm_bound_traces(d),
         "state^2",
-        "m_d = ‖A‖₂² m_{d−1} + tr Σw: a bound on E‖x‖² ≥ tr Cov φ_d for any A",
+        "m_d = ‖A‖₂² m_{d−1} + tr Σw: a bound on E‖x‖² ≥ tr Cov φ_d for any A (W = I; for W ≠ I not proved)",
     )?;
     w.f64_scalar("system/norm2", job.plant.norm2(), "1", "‖A‖₂ (largest singular value)")?;
     super::write_stability(w, "", &out.stability)?;
@@ -252,7 +252,7 @@ pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io:
         writeln!(
             to,
             "note: tr Cov φ_d exceeds Lemma 4's tr P̂_d (ρ(A)) at d = {:?}: A is not normal (‖A‖₂ = {:.6} > ρ(A)); \
-             /evolution/variance_bound_norm (‖A‖₂) is a bound for any A",
+             /evolution/variance_bound_norm (‖A‖₂) is a bound for any A with W = I",
             over,
             job.plant.norm2()
         )?;

@@ -127,7 +127,7 @@ impl VectorPlant {
     }
 
     /// `m_d = ‖A‖₂² m_{d−1} + tr Σw`, `m_0 = tr Σw`, `d = 0..=horizon`: a
-    /// bound on `E‖x‖²` under `φ_d` (hence on `tr Cov φ_d`) for any A. The
+    /// bound on `E‖x‖²` under `φ_d` (hence on `tr Cov φ_d`) for any A when W = I. The
     /// filter only lowers the weight outside a centred ball, so it never
     /// raises `E‖x‖²`; the push raises it by at most `‖A‖₂²`. With ρ(A) in
     /// place of ‖A‖₂ (Lemma 4, [`Self::bound_traces`]) the bound can fail
