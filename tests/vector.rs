@@ -598,3 +598,38 @@ fn majorize_writes_rearranged_cdfs_that_majorize_the_plain_ones() {
         }
     }
 }
+
+#[test]
+fn the_simulator_in_fixed_delivery_check_mode_agrees_with_the_quadrature() {
+    // `simulate` (a separate implementation: plant, controller, sensor copy
+    // of the predictor, trigger) with network.delivery = s delivers each
+    // event with probability s independently: the density evolution's
+    // model exactly, so the simulated event frequency per delay must match.
+    let t = tempfile::tempdir().unwrap();
+    let sys = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n";
+    let th = "[thresholds]\nvalues = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3]\n";
+    std::fs::write(
+        t.path().join("s.toml"),
+        format!("{sys}[network]\nnodes = 1\ndelivery = 0.5\n{th}[simulate]\nperiods = 100000\nreplications = 32\nseed = 9\nmax_delay = 20\n"),
+    )
+    .unwrap();
+    let (code, _, err) = etde(t.path(), &["simulate", "-q", "s.toml", "-o", "s.h5"]);
+    assert_eq!(code, 0, "{err}");
+    let f = hdf5::File::open(t.path().join("s.h5")).unwrap();
+    let p: Vec<f64> = f.dataset("simulation/p_event").unwrap().read_raw().unwrap();
+    let se: Vec<f64> = f.dataset("simulation/p_event_se").unwrap().read_raw().unwrap();
+    let q = evolve_quadrature(
+        &plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None),
+        &[1.2, 1.0, 1.4, 1.1, 1.6, 1.3],
+        0.5,
+        &QuadratureParams::default(),
+        &[],
+        Par::Rayon,
+    )
+    .unwrap();
+    for d in 0..6 {
+        let z = (p[d] - q.p_event[d]) / se[d];
+        assert!(z.abs() < 4.0, "d = {}: simulated {} ± {} vs {}", d + 1, p[d], se[d], q.p_event[d]);
+        assert!(se[d] < 3e-3);
+    }
+}

@@ -121,7 +121,7 @@ pub fn run_simulate(
     let scalar = job.loops.iter().all(|l| l.a.nrows() == 1 && l.b.ncols() == 1);
     // The analytic side-prediction must not throw the finished Monte Carlo
     // away: a failure there is a warning, and the file says it is absent.
-    let predictions = if scalar {
+    let predictions = if scalar && job.fixed_delivery.is_none() {
         match predict(&job, &thresholds) {
             Ok(p) => Some(p),
             Err(e) => {

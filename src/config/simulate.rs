@@ -52,6 +52,9 @@ pub struct SimLoop {
 pub struct SimulateJob {
     /// Loop types in job-file order.
     pub loops: Vec<SimLoop>,
+    /// Check mode (`network.delivery = s`): events delivered with
+    /// probability `s` independently, no contention.
+    pub fixed_delivery: Option<f64>,
     /// Whether `[[systems]]` was used.
     pub heterogeneous: bool,
     /// `pα,r`, `r = 1..=R`.
@@ -155,15 +158,20 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
         key: "network".into(),
         why: "`simulate` needs [network] with nodes, persistence and attempts".into(),
     })?;
-    for (k, present) in [("busy", net.busy.is_some()), ("delivery", net.delivery.is_some())] {
-        if present {
-            return Err(invalid(
-                &format!("network.{k}"),
-                "given",
-                "not used by `simulate`, which simulates the real network; remove it",
-            ));
-        }
+    if net.busy.is_some() {
+        return Err(invalid(
+            "network.busy",
+            "given",
+            "not used by `simulate`, which simulates the real network; remove it (network.delivery = s is the check mode)",
+        ));
     }
+    // Check mode: each event delivered with probability s, independently
+    // (the density evolution's assumption), instead of CSMA contention.
+    let fixed_delivery = match net.delivery {
+        None => None,
+        Some(s) if s.is_finite() && s > 0.0 && s <= 1.0 => Some(s),
+        Some(s) => return Err(invalid("network.delivery", s, "a probability in (0, 1]")),
+    };
     let (loops, heterogeneous) = match (&job.system, &job.systems) {
         (Some(_), Some(_)) => {
             return Err(invalid(
@@ -218,6 +226,7 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
     };
     let attempts = net.attempts.map(|r| int_in("network.attempts", r, 1, 10_000)).transpose()?;
     let persistence = match (&net.persistence, attempts) {
+        (None, _) if fixed_delivery.is_some() => vec![1.0],
         (None, _) => {
             return Err(EtdeError::Missing {
                 key: "network.persistence".into(),
@@ -355,5 +364,6 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
         trigger,
         thresholds,
         max_delay,
+        fixed_delivery,
     })
 }

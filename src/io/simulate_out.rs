@@ -22,6 +22,14 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
         "simulated reliability Pr(delta = 1) per loop (node), in job order",
     )?;
     w.f64_1d("/simulation/reliability_se", &rel_se, "1", &se_note)?;
+    if let Some(sd) = out.job.fixed_delivery {
+        w.f64_scalar(
+            "/simulation/fixed_delivery",
+            sd,
+            "1",
+            "check mode: each event delivered with this probability, independently (no CSMA contention)",
+        )?;
+    }
     for (k, ty) in r.types.iter().enumerate() {
         let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
         let g = format!("{p}/simulation");

@@ -81,6 +81,9 @@ pub struct RunPlan<'a> {
     pub traces: usize,
     /// Attempt outcome tables (filled by [`run`]).
     pub tables: AttemptTables,
+    /// Check mode: each event delivered with this probability,
+    /// independently (no contention).
+    pub fixed_delivery: Option<f64>,
 }
 
 /// What one replication returns.
@@ -192,9 +195,18 @@ fn resolve(
     len: usize,
     delivered: &mut [bool],
     tables: &AttemptTables,
+    fixed: Option<f64>,
     rng: &mut Stream,
 ) {
     if len == 0 {
+        return;
+    }
+    if let Some(s) = fixed {
+        for &i in &pending[..len] {
+            if rng.uniform() < s {
+                delivered[i] = true;
+            }
+        }
         return;
     }
     if tables.cdf.is_empty() {
@@ -370,7 +382,7 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             nd.pred2 += e * e;
         }
         delivered.iter_mut().for_each(|v| *v = false);
-        resolve(&mut pending, len, &mut delivered, &plan.tables, rng);
+        resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
         for (i, (nd, &got)) in nodes.iter_mut().zip(&delivered).enumerate() {
             nd.delivered = got;
             // Branch-free selects: delivery is a coin flip for the predictor.
@@ -452,7 +464,7 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             }
             delivered[i] = false;
         }
-        resolve(&mut pending, len, &mut delivered, &plan.tables, rng);
+        resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
         for i in 0..m {
             let nd = &nodes[i];
             if delivered[i] {

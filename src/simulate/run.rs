@@ -141,6 +141,7 @@ pub fn simulate(
             trigger,
             traces: if rep == 0 { job.traces } else { 0 },
             tables: Default::default(),
+            fixed_delivery: job.fixed_delivery,
         };
         let mut rng = streams[rep].clone();
         let out = run(&plan, &mut rng);
