@@ -485,3 +485,19 @@ fn a_full_disk_is_a_clear_error_and_leaves_whole_files_only() {
         assert_eq!(f.dataset("points/id").unwrap().shape(), vec![2]);
     }
 }
+
+#[test]
+fn a_second_process_on_the_same_shard_is_refused() {
+    let t = tempfile::tempdir().unwrap();
+    slow_sweep(t.path());
+    let mut first = start_slow(t.path(), 1);
+    let (code, _, err) = etde(t.path(), &["batch", "slow.toml", "-o", "out", "--threads", "1"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("shard 0/1 is already running"), "{err}");
+    // Another shard of the same folder is fine meanwhile.
+    let (code, _, err) =
+        etde(t.path(), &["batch", "-q", "slow.toml", "-o", "out", "--threads", "1", "--shard", "1/4"]);
+    assert_eq!(code, 0, "{err}");
+    first.kill().unwrap();
+    first.wait().unwrap();
+}
