@@ -414,6 +414,7 @@ fn order_n_input_errors_name_their_keys() {
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\ntrigger_weight = [[1.0, 0.0], [0.0, 0.0]]\n", "system.trigger_weight"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"grid\"\n", "numerics.method"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"fast\"\n", "numerics.method"),
+        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[majorize]\nradius_points = 10\n", "[majorize]"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"particles\"\nreplications = 1\n", "numerics.replications"),
     ];
     for (k, (sys, key)) in cases.iter().enumerate() {

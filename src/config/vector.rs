@@ -121,6 +121,13 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             )))
         }
     };
+    if job.majorize.is_some() {
+        return Err(EtdeError::Unsupported(
+            "[majorize] options for plants of order n are planned; the radial CDFs (and, for n = 2, the rearranged ones) \
+             are written for the kept densities ([output] densities)"
+                .into(),
+        ));
+    }
     let (th, targets) = if command == "thresholds" {
         let pspec = job.policy.as_ref().ok_or_else(|| EtdeError::Missing {
             key: "policy".into(),
