@@ -572,20 +572,26 @@ fn majorize_writes_rearranged_cdfs_that_majorize_the_plain_ones() {
     assert_eq!(code, 0, "{err}");
     let f = hdf5::File::open(t.path().join("j.h5")).unwrap();
     let get = |p: &str| -> Vec<f64> { f.dataset(p).unwrap().read_raw().unwrap() };
-    let (r, c0, e0) = (
-        get("majorization/d_0/radius"),
-        get("majorization/d_0/cdf_rearranged"),
-        get("majorization/d_0/cdf_rearranged_error_estimate"),
+    // Rows d = 0..3 of R radii each, as in 1-D.
+    assert_eq!(get("majorization/delays"), vec![0.0, 1.0, 2.0, 3.0]);
+    let (radius, cdf, cdf_err, ball) = (
+        get("majorization/radius"),
+        get("majorization/cdf"),
+        get("majorization/cdf_error_estimate"),
+        get("majorization/cdf_ball"),
     );
+    let nr = radius.len() / 4;
+    let row = |v: &[f64], d: usize| v[d * nr..(d + 1) * nr].to_vec();
+    let (r, c0, e0) = (row(&radius, 0), row(&cdf, 0), row(&cdf_err, 0));
     for k in 0..r.len() {
         let exact = 1.0 - (-r[k] * r[k] / 1.6).exp();
         assert!((c0[k] - exact).abs() < 1e-3, "r = {}: {} vs {exact}", r[k], c0[k]);
         assert!((c0[k] - exact).abs() <= 10.0 * e0[k] + 1e-6, "estimate {:e}", e0[k]);
     }
     for d in 1..=3 {
-        let plain = get(&format!("majorization/d_{d}/cdf"));
-        let rearr = get(&format!("majorization/d_{d}/cdf_rearranged"));
-        let err = get(&format!("majorization/d_{d}/cdf_rearranged_error_estimate"));
+        let plain = row(&ball, d);
+        let rearr = row(&cdf, d);
+        let err = row(&cdf_err, d);
         for k in 0..plain.len() {
             assert!(
                 rearr[k] >= plain[k] - 10.0 * err[k] - 1e-6,

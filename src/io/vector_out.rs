@@ -166,25 +166,8 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
                 &what,
             )?;
         }
-        let m = format!("majorization/d_{}", k.d);
-        w.f64_1d(&format!("{m}/radius"), &k.radius, "state", "radius r")?;
-        w.f64_1d(&format!("{m}/cdf"), &k.cdf, "1", "F_d(r) = P_{φ_d}(‖x‖ ≤ r) (Euclidean ball)")?;
-        w.f64_1d(&format!("{m}/cdf_bound"), &k.cdf_bound, "1", "P(‖x‖ ≤ r) under the bound N(0, P̂_d)")?;
-        if let (Some(c), Some(e)) = (&k.cdf_rearranged, &k.cdf_rearranged_error) {
-            w.f64_1d(
-                &format!("{m}/cdf_rearranged"),
-                c,
-                "1",
-                "F*_d(r): CDF of the symmetric decreasing rearrangement (level set of area πr²), 241² grid",
-            )?;
-            w.f64_1d(
-                &format!("{m}/cdf_rearranged_error_estimate"),
-                e,
-                "1",
-                "|F*_d(r) on 241² − on 121²| (grid-limited, first order)",
-            )?;
-        }
     }
+    write_cdfs(w, out)?;
     Ok(())
 }
 
@@ -194,6 +177,57 @@ fn t_of(out: &VectorOutput, d: usize) -> f64 {
         (_, Some(p)) => p.cov_trace[d] - 4.0 * p.cov_trace_se[d],
         _ => f64::NAN,
     }
+}
+
+/// Radial CDFs as in 1-D (`/majorization/radius`, `cdf`, `cdf_bound`, one
+/// row per kept delay, listed in `delays`): `cdf` is the rearranged CDF
+/// (n = 2), `cdf_ball` the plain `P(‖x‖ ≤ r)`.
+fn write_cdfs(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let rows = &out.delays;
+    let Some(first) = rows.first() else { return Ok(()) };
+    let (nd, nr) = (rows.len(), first.radius.len());
+    let flat = |f: &dyn Fn(&crate::commands::DelayOutput) -> &[f64]| -> Vec<f64> {
+        rows.iter().flat_map(|r| f(r).iter().copied()).collect()
+    };
+    let delays: Vec<u64> = rows.iter().map(|r| r.d as u64).collect();
+    w.u64_1d("majorization/delays", &delays, "1", "the delay d of each row")?;
+    w.f64_2d("majorization/radius", &flat(&|r| &r.radius), nd, nr, "state", "radius grid per kept d (rows)")?;
+    w.f64_2d(
+        "majorization/cdf_ball",
+        &flat(&|r| &r.cdf),
+        nd,
+        nr,
+        "1",
+        "P_{φ_d}(‖x‖ ≤ r), the mass in the Euclidean ball (not rearranged); rows as delays",
+    )?;
+    w.f64_2d(
+        "majorization/cdf_bound",
+        &flat(&|r| &r.cdf_bound),
+        nd,
+        nr,
+        "1",
+        "P(‖x‖ ≤ r), x ~ N(0, P̂_d); rows as delays",
+    )?;
+    if rows.iter().all(|r| r.cdf_rearranged.is_some()) {
+        let empty: &[f64] = &[];
+        w.f64_2d(
+            "majorization/cdf",
+            &flat(&|r| r.cdf_rearranged.as_deref().unwrap_or(empty)),
+            nd,
+            nr,
+            "1",
+            "F_d(r): mass of the symmetric decreasing rearrangement of φ_d within ‖x‖ ≤ r (level set of area πr², 241² grid); rows as delays",
+        )?;
+        w.f64_2d(
+            "majorization/cdf_error_estimate",
+            &flat(&|r| r.cdf_rearranged_error.as_deref().unwrap_or(empty)),
+            nd,
+            nr,
+            "1",
+            "|F_d(r) on 241² − on 121²| (grid-limited, first order)",
+        )?;
+    }
+    Ok(())
 }
 
 /// The table of an order-n run.
