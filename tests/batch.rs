@@ -3,7 +3,7 @@
 //! after SIGKILL and SIGTERM, failed points, partial merges, bad sweeps.
 
 mod common;
-use common::{etde, files_in, h5_dump};
+use common::{etde, files_in, h5_dump, ids_in_parts, merged_results as results_of};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -55,32 +55,11 @@ points_per_file = 1
     )
 }
 
-fn results_of(path: &Path) -> std::collections::BTreeMap<String, String> {
-    let mut m = h5_dump(path, "results");
-    m.extend(h5_dump(path, "sweep"));
-    let pts = h5_dump(path, "points");
-    for k in ["id", "status", "job", "error", "index", "done"] {
-        let key = format!("points/{k}");
-        m.insert(key.clone(), pts.get(&key).cloned().unwrap_or_default());
-    }
-    m
-}
-
 fn part_count(dir: &Path) -> usize {
     if !dir.is_dir() {
         return 0;
     }
     files_in(dir).iter().filter(|n| n.starts_with("part-") && n.ends_with(".h5")).count()
-}
-
-fn ids_in_parts(dir: &Path) -> Vec<String> {
-    let mut ids = Vec::new();
-    for n in files_in(dir).iter().filter(|n| n.starts_with("part-")) {
-        let f = hdf5::File::open(dir.join(n)).unwrap();
-        let v: Vec<hdf5::types::VarLenUnicode> = f.dataset("points/id").unwrap().read_raw().unwrap();
-        ids.extend(v.iter().map(|s| s.as_str().to_string()));
-    }
-    ids
 }
 
 fn merged_status(path: &Path) -> Vec<u8> {

@@ -5,7 +5,7 @@
 //! a skip is a failure.
 
 mod common;
-use common::{etde, files_in, h5_dump};
+use common::{etde, files_in, ids_in_parts, merged_results as results_of};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -87,27 +87,6 @@ fn wait_for(path: &Path, secs: u64, c: &Cluster) {
         }
         std::thread::sleep(Duration::from_millis(200));
     }
-}
-
-fn results_of(path: &Path) -> std::collections::BTreeMap<String, String> {
-    let mut m = h5_dump(path, "results");
-    m.extend(h5_dump(path, "sweep"));
-    let pts = h5_dump(path, "points");
-    for k in ["id", "status", "job", "error"] {
-        let key = format!("points/{k}");
-        m.insert(key.clone(), pts[&key].clone());
-    }
-    m
-}
-
-fn ids_in_parts(dir: &Path) -> Vec<String> {
-    let mut ids = Vec::new();
-    for n in files_in(dir).iter().filter(|n| n.starts_with("part-")) {
-        let f = hdf5::File::open(dir.join(n)).unwrap();
-        let v: Vec<hdf5::types::VarLenUnicode> = f.dataset("points/id").unwrap().read_raw().unwrap();
-        ids.extend(v.iter().map(|s| s.as_str().to_string()));
-    }
-    ids
 }
 
 #[test]

@@ -4,6 +4,8 @@
 //! error estimate, and the particle engine within its standard errors.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+use common::etde;
 use etde::par::Par;
 use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
 use nalgebra::DMatrix;
@@ -336,16 +338,6 @@ fn bad_matrices_are_refused_naming_the_key() {
     assert!((r.spectral_radius() - 1.5).abs() < 1e-12);
     let z = plant(2, &[0.0; 4], &[1.0, 0.0, 0.0, 1.0], None);
     assert!(z.spectral_radius().abs() < 1e-300);
-}
-
-fn etde(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let out =
-        std::process::Command::new(env!("CARGO_BIN_EXE_etde")).args(args).current_dir(dir).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 const ORDER2: &str = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n\

@@ -262,3 +262,28 @@ pub fn h5_dump(path: &std::path::Path, group: &str) -> std::collections::BTreeMa
     }
     out
 }
+
+/// The comparable content of a merged batch file: every result, the sweep
+/// coordinates and the points' ids, status, jobs, errors, index and mask
+/// (not their wall-clock times).
+pub fn merged_results(path: &std::path::Path) -> std::collections::BTreeMap<String, String> {
+    let mut m = h5_dump(path, "results");
+    m.extend(h5_dump(path, "sweep"));
+    let pts = h5_dump(path, "points");
+    for k in ["id", "status", "job", "error", "index", "done"] {
+        let key = format!("points/{k}");
+        m.insert(key.clone(), pts.get(&key).cloned().unwrap_or_default());
+    }
+    m
+}
+
+/// The point ids stored in a batch folder's part files (with repeats).
+pub fn ids_in_parts(dir: &std::path::Path) -> Vec<String> {
+    let mut ids = Vec::new();
+    for n in files_in(dir).iter().filter(|n| n.starts_with("part-")) {
+        let f = hdf5::File::open(dir.join(n)).unwrap();
+        let v: Vec<hdf5::types::VarLenUnicode> = f.dataset("points/id").unwrap().read_raw().unwrap();
+        ids.extend(v.iter().map(|s| s.as_str().to_string()));
+    }
+    ids
+}
