@@ -28,6 +28,29 @@ fn vector(c: &mut Criterion) {
     g.bench_function("particles_n4_1e6_particle_steps_1thread", |b| {
         b.iter(|| evolve_particles(&p4, &[2.0, 2.2, 2.4, 2.3, 2.5], 0.6, &pp, Par::Seq).unwrap())
     });
+    let dir = tempfile::tempdir().unwrap();
+    let cli = |name: &str, job: &str| {
+        std::fs::write(dir.path().join(name), job).unwrap();
+        let dir = dir.path().to_path_buf();
+        let name = name.to_string();
+        move || {
+            let st = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+                .args(["-q", "evolve", &name, "-o", "o.h5"])
+                .current_dir(&dir)
+                .status()
+                .unwrap();
+            assert!(st.success());
+        }
+    };
+    // The same particle work as a whole CLI process (its default threads).
+    let run = cli(
+        "p4.toml",
+        "[system]\nA = [[0.9, 0.3, 0.0, 0.0], [0.0, 0.8, 0.2, 0.0], [0.0, 0.0, 1.1, 0.1], [0.1, 0.0, 0.0, 0.7]]\n\
+         noise_cov = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]\n\
+         [network]\ndelivery = 0.6\n[thresholds]\nvalues = [2.0, 2.2, 2.4, 2.3, 2.5]\n\
+         [numerics]\nmethod = \"particles\"\nparticles = 100000\nreplications = 2\nseed = 1\n",
+    );
+    g.bench_function("cli_evolve_particles_n4_same_work", |b| b.iter(&run));
     // The order-2 example (data/order2_example.toml), D = 6.
     let p2 = VectorPlant::new(
         DMatrix::from_row_slice(2, 2, &[1.1, 0.6, -0.3, 0.9]),
@@ -40,7 +63,6 @@ fn vector(c: &mut Criterion) {
     g.bench_function("quadrature_order2_D6_with_estimate", |b| {
         b.iter(|| evolve_quadrature(&p2, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap())
     });
-    let dir = tempfile::tempdir().unwrap();
     let job = format!("{DATA}/order2_example.toml");
     g.bench_function("cli_evolve_order2_example", |b| {
         b.iter(|| {

@@ -362,7 +362,7 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         quiet,
     )?;
     let parsed = config::parse(&text)?;
-    if let Some(vj) = config::vector_job(&parsed, "evolve")? {
+    if let Some(vj) = config::vector_job(&parsed, "majorize")? {
         return evolve_vector(args, quiet, &text, &stem, vj, "majorize");
     }
     let job = config::evolve_job(&parsed)?;

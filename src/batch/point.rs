@@ -21,7 +21,7 @@ pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
             Some(_) => Ok(()),
             None => config::thresholds_job(&parsed).map(drop),
         },
-        BatchCommand::Majorize => match config::vector_job(&parsed, "evolve")? {
+        BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
             Some(_) => Ok(()),
             None => {
                 config::evolve_job(&parsed)?;
@@ -48,7 +48,7 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
                 io::write_thresholds(&w, &crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?)?
             }
         },
-        BatchCommand::Majorize => match config::vector_job(&parsed, "evolve")? {
+        BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
             Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
             None => {
                 let job = config::evolve_job(&parsed)?;

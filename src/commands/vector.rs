@@ -118,7 +118,12 @@ fn gaussian_at(points: &[f64], cov: &DMatrix<f64>) -> Vec<f64> {
         .collect()
 }
 
-fn delay_output(m: &Mixture, d: usize, bound: &DMatrix<f64>) -> Result<DelayOutput, EtdeError> {
+fn delay_output(
+    m: &Mixture,
+    d: usize,
+    bound: &DMatrix<f64>,
+    rearranged: bool,
+) -> Result<DelayOutput, EtdeError> {
     let n = m.plant().n();
     let (mean, cov) = m.moments();
     let coords: Vec<Vec<f64>> = (0..n)
@@ -171,7 +176,7 @@ fn delay_output(m: &Mixture, d: usize, bound: &DMatrix<f64>) -> Result<DelayOutp
         cdf[k] += cdf[k - 1];
         cdf_bound[k] += cdf_bound[k - 1];
     }
-    let (cdf_rearranged, cdf_rearranged_error) = if n == 2 {
+    let (cdf_rearranged, cdf_rearranged_error) = if n == 2 && rearranged {
         let fine = rearranged_cdf(m, &mean, &cov, &radius, 241);
         let coarse = rearranged_cdf(m, &mean, &cov, &radius, 121);
         let err = fine.iter().zip(&coarse).map(|(a, b)| (a - b).abs()).collect();
@@ -301,9 +306,11 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
     let idle = idle_distribution(&p, s);
     let bounds = bound_covariances(&job, d_max);
     let delays = match &quadrature {
-        Some(q) => {
-            q.kept.iter().map(|(d, m)| delay_output(m, *d, &bounds[*d])).collect::<Result<Vec<_>, _>>()?
-        }
+        Some(q) => q
+            .kept
+            .iter()
+            .map(|(d, m)| delay_output(m, *d, &bounds[*d], job.rearranged))
+            .collect::<Result<Vec<_>, _>>()?,
         None => vec![],
     };
     let trace: Vec<f64> = match (&quadrature, &particles) {

@@ -53,6 +53,9 @@ pub struct VectorJob {
     pub particles: ParticleParams,
     /// Which densities to keep.
     pub densities: DensitySelection,
+    /// Also the rearranged (symmetric decreasing) radial CDFs of the kept
+    /// densities (`majorize`; n = 2, costly: a fine grid per delay).
+    pub rearranged: bool,
 }
 
 /// Largest particle work (particles × replications × delays × n²).
@@ -62,7 +65,7 @@ fn is_matrix(m: &Option<ScalarOrMatrix>) -> bool {
     matches!(m, Some(ScalarOrMatrix::Matrix(r)) if r.len() >= 2)
 }
 
-/// `Some` when the job is for the order-n path: an `A` of order n ≥ 2, a
+/// `command` is "evolve", "thresholds" or "majorize". `Some` when the job is for the order-n path: an `A` of order n ≥ 2, a
 /// `trigger_weight`, or `numerics.method = "quadrature" | "particles"`;
 /// `None` for the scalar engine.
 pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, EtdeError> {
@@ -229,5 +232,6 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         quadrature: QuadratureParams::default(),
         particles,
         densities: densities_of(job)?,
+        rearranged: command == "majorize",
     }))
 }
