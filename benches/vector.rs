@@ -88,6 +88,19 @@ fn vector(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    // The same two quadrature runs as whole CLI processes, no densities kept.
+    let run = cli(
+        "o2none.toml",
+        &format!("{}\n[output]\ndensities = \"none\"\n", std::fs::read_to_string(&job).unwrap()),
+    );
+    g.bench_function("cli_evolve_order2_example_no_densities", |b| b.iter(&run));
+    let run = cli(
+        "q3.toml",
+        "[system]\nA = [[0.9, 0.2, 0.0], [0.0, 1.05, 0.3], [0.1, 0.0, 0.8]]\n\
+         noise_cov = [[1.0, 0.0, 0.0], [0.0, 0.8, 0.1], [0.0, 0.1, 0.9]]\n\
+         [network]\ndelivery = 0.6\n[thresholds]\nvalues = [1.5, 1.7, 1.6]\n[output]\ndensities = \"none\"\n",
+    );
+    g.bench_function("cli_evolve_3d_D3_no_densities", |b| b.iter(&run));
     g.finish();
 }
 
