@@ -20,6 +20,7 @@
 
 mod error;
 pub mod fft;
+pub mod fftn;
 pub mod gauss_legendre;
 pub mod grid;
 pub mod normal;
@@ -30,6 +31,7 @@ pub mod spectral;
 
 pub use error::KernelError;
 pub use fft::SpectralPlanner;
+pub use fftn::{FftnPlanner, RealFftN};
 pub use gauss_legendre::{GaussLegendre, Panels};
 pub use grid::{Grid, Grid1};
 pub use num_complex::Complex64;

@@ -12,8 +12,8 @@ use crate::network::Csma;
 use crate::par::Par;
 use crate::stability::{self, StabilityInput, StabilityReport};
 use crate::vector::{
-    ball, evolve_particles, evolve_quadrature, synthesize_particles, synthesize_quadrature, Mixture,
-    ParticleEvolution, VectorEvolution,
+    ball, evolve_grid, evolve_particles, evolve_quadrature, synthesize_grid, synthesize_particles,
+    synthesize_quadrature, KeptDensity, ParticleEvolution, VectorEvolution,
 };
 use nalgebra::DMatrix;
 
@@ -60,7 +60,7 @@ pub struct DelayOutput {
 pub struct VectorOutput {
     /// The job.
     pub job: VectorJob,
-    /// The quadrature engine's results.
+    /// The quadrature or grid engine's results.
     pub quadrature: Option<VectorEvolution>,
     /// The particle engine's results.
     pub particles: Option<ParticleEvolution>,
@@ -119,7 +119,7 @@ fn gaussian_at(points: &[f64], cov: &DMatrix<f64>) -> Vec<f64> {
 }
 
 fn delay_output(
-    m: &Mixture,
+    m: &KeptDensity,
     d: usize,
     bound: &DMatrix<f64>,
     rearranged: bool,
@@ -176,42 +176,11 @@ fn delay_output(
         cdf[k] += cdf[k - 1];
         cdf_bound[k] += cdf_bound[k - 1];
     }
-    let (cdf_rearranged, cdf_rearranged_error) = if n == 2 && rearranged {
-        let fine = rearranged_cdf(m, &mean, &cov, &radius, 241);
-        let coarse = rearranged_cdf(m, &mean, &cov, &radius, 121);
-        let err = fine.iter().zip(&coarse).map(|(a, b)| (a - b).abs()).collect();
-        (Some(fine), Some(err))
-    } else {
-        (None, None)
+    let (cdf_rearranged, cdf_rearranged_error) = match rearranged.then(|| m.rearranged_cdf(&radius)).transpose()? {
+        Some(Some((f, e))) => (Some(f), Some(e)),
+        _ => (None, None),
     };
     Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error })
-}
-
-/// `F*(r)` of the symmetric decreasing rearrangement of a 2-D φ: the
-/// density on a `k × k` grid over mean ± 7σ per axis, cells sorted by
-/// value, cumulative mass against cumulative area πr² (linear in between).
-fn rearranged_cdf(m: &Mixture, mean: &[f64], cov: &DMatrix<f64>, radius: &[f64], k: usize) -> Vec<f64> {
-    let axis = |i: usize| -> Vec<f64> {
-        let half = 7.0 * cov[(i, i)].sqrt();
-        (0..k).map(|j| mean[i] - half + 2.0 * half * j as f64 / (k - 1) as f64).collect()
-    };
-    let (x, y) = (axis(0), axis(1));
-    let cell = (x[1] - x[0]) * (y[1] - y[0]);
-    let mut v = m.marginal2(0, 1, &x, &y);
-    v.sort_by(|a, b| b.total_cmp(a));
-    let mut out = Vec::with_capacity(radius.len());
-    let (mut mass, mut area, mut i) = (0.0, 0.0, 0usize);
-    for &r in radius {
-        let target = std::f64::consts::PI * r * r;
-        while i < v.len() && area + cell <= target {
-            mass += v[i] * cell;
-            area += cell;
-            i += 1;
-        }
-        let part = if i < v.len() { v[i] * (target - area).max(0.0) } else { 0.0 };
-        out.push((mass + part).min(1.0));
-    }
-    out
 }
 
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.
@@ -220,6 +189,7 @@ fn event_rate(job: &VectorJob, s: f64, par: Par) -> Result<f64, EtdeError> {
         VectorMethod::Quadrature => {
             evolve_quadrature(&job.plant, &job.thresholds, s, &job.quadrature, &[], par)?.p_event
         }
+        VectorMethod::Grid => evolve_grid(&job.plant, &job.thresholds, s, &job.grid, &[], par)?.p_event,
         VectorMethod::Particles => {
             evolve_particles(&job.plant, &job.thresholds, s, &job.particles, par)?.p_event
         }
@@ -291,6 +261,8 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
         (VectorMethod::Quadrature, Some(t)) => {
             (Some(synthesize_quadrature(plant, t, s, &job.quadrature, &keep, par)?), None)
         }
+        (VectorMethod::Grid, None) => (Some(evolve_grid(plant, &job.thresholds, s, &job.grid, &keep, par)?), None),
+        (VectorMethod::Grid, Some(t)) => (Some(synthesize_grid(plant, t, s, &job.grid, &keep, par)?), None),
         (VectorMethod::Particles, None) => {
             (None, Some(evolve_particles(plant, &job.thresholds, s, &job.particles, par)?))
         }

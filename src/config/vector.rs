@@ -8,7 +8,7 @@ use super::matrix::{matrix, order_of};
 use super::network::{network_choice, NetworkChoice};
 use crate::error::{invalid, EtdeError};
 use crate::evolution::DensitySelection;
-use crate::vector::{ParticleParams, QuadratureParams, VectorPlant};
+use crate::vector::{GridParams, ParticleParams, QuadratureParams, VectorPlant};
 
 /// The order-n engine of a job.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -16,6 +16,8 @@ use crate::vector::{ParticleParams, QuadratureParams, VectorPlant};
 pub enum VectorMethod {
     /// Gaussian mixture + ball quadrature (n ≤ 3).
     Quadrature,
+    /// Lattice in a frame that moves with A + ball quadrature (n = 2, 3).
+    Grid,
     /// Weighted particles (any n).
     Particles,
 }
@@ -25,6 +27,7 @@ impl VectorMethod {
     pub fn name(self) -> &'static str {
         match self {
             VectorMethod::Quadrature => "quadrature",
+            VectorMethod::Grid => "grid",
             VectorMethod::Particles => "particles",
         }
     }
@@ -49,6 +52,8 @@ pub struct VectorJob {
     pub method: VectorMethod,
     /// Quadrature tuning.
     pub quadrature: QuadratureParams,
+    /// Grid tuning.
+    pub grid: GridParams,
     /// Particle tuning.
     pub particles: ParticleParams,
     /// Which densities to keep.
@@ -117,11 +122,13 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             return Err(invalid("numerics.method", "\"quadrature\"", &format!("\"particles\" for n = {n} (quadrature takes n ≤ 3)")))
         }
         Some("particles") => VectorMethod::Particles,
+        Some("grid") if (2..=3).contains(&n) => VectorMethod::Grid,
         _ => {
-            return Err(EtdeError::Unsupported(format!(
-                "numerics.method = \"grid\" for a plant of order {n}: FFT grids are built for n = 1; \
-                 order-n plants use \"quadrature\" (the default for n ≤ 3: exact Gaussian mixture + ball quadrature) or \"particles\""
-            )))
+            return Err(invalid(
+                "numerics.method",
+                "\"grid\"",
+                &format!("\"quadrature\" or \"particles\" for n = {n} (order-n grids take n = 2, 3)"),
+            ))
         }
     };
     if job.majorize.is_some() {
@@ -230,6 +237,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         network,
         method,
         quadrature: QuadratureParams::default(),
+        grid: GridParams::for_order(n),
         particles,
         densities: densities_of(job)?,
         rearranged: command == "majorize",

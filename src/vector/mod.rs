@@ -6,6 +6,10 @@
 //!   high-order quadrature on the balls (polar / spherical Gauss–Legendre ×
 //!   trapezoid); nothing leaves a domain, the error estimate comes from a
 //!   refined rule. See `src/vector/README.md`.
+//! * **grid** (n = 2, 3; invertible A): `φ_d` on a lattice whose frame
+//!   moves with A, the noise in Fourier space, the cut by the same ball
+//!   quadrature; error estimate from a refined lattice. See
+//!   `src/vector/grid/README.md`.
 //! * **particles** (any n): weighted particles with resampling; standard
 //!   errors from independent replications.
 //!
@@ -13,13 +17,17 @@
 //! and bounds for `d = 0..=D`.
 
 pub mod ball;
+pub mod grid;
+pub mod kept;
 pub mod mixture;
 pub mod particles;
 pub mod plant;
 pub mod solve;
 pub mod threshold;
 
+pub use grid::{evolve_grid, synthesize_grid, GridDensity, GridParams};
+pub use kept::KeptDensity;
 pub use mixture::Mixture;
 pub use particles::{evolve_particles, synthesize_particles, ParticleEvolution, ParticleParams};
 pub use plant::{spectral_radius, VectorPlant};
-pub use solve::{evolve_quadrature, synthesize_quadrature, QuadratureParams, VectorEvolution};
+pub use solve::{evolve_quadrature, synthesize_quadrature, GridInfo, QuadratureParams, VectorEvolution};

@@ -2,6 +2,7 @@
 //! engine, with the error estimate of a refined rule.
 
 use super::ball::BallRule;
+use super::kept::KeptDensity;
 use super::mixture::Mixture;
 use super::plant::VectorPlant;
 use crate::error::EtdeError;
@@ -54,8 +55,24 @@ pub struct VectorEvolution {
     pub bound_trace: Vec<f64>,
     /// Nodes per ball of the reported (refined) rule and of the base rule.
     pub nodes: (usize, usize),
-    /// `φ_d` for the kept delays (`d`, mixture), for densities and CDFs.
-    pub kept: Vec<(usize, Mixture)>,
+    /// `φ_d` for the kept delays (`d`, density), for densities and CDFs.
+    pub kept: Vec<(usize, KeptDensity)>,
+    /// The grid engine's lattice facts (`None` on the quadrature engine).
+    pub grid: Option<GridInfo>,
+}
+
+/// What the grid engine's lattices were.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridInfo {
+    /// Lattice points of the refined and of the base run at the end.
+    pub points: (usize, usize),
+    /// The refined run's last lattice shape.
+    pub shape: Vec<usize>,
+    /// Frames refitted along the way (refined run).
+    pub regrids: usize,
+    /// The largest mass in the box's edge layer up to each d (both runs),
+    /// `d = 0..=D`: what the periodic lattice may have wrapped.
+    pub edge_mass: Vec<f64>,
 }
 
 /// The rule for a plant and the largest threshold, scaled by `scale`.
@@ -87,13 +104,15 @@ pub fn rule_for(
     BallRule::new(plant.n(), radial.max(4), angular.max(8))
 }
 
-/// One run: thresholds, event probabilities, covariances, means, kept mixtures.
-struct Run {
-    th: Vec<f64>,
-    p: Vec<f64>,
-    covs: Vec<DMatrix<f64>>,
-    means: Vec<Vec<f64>>,
-    kept: Vec<(usize, Mixture)>,
+/// One run: thresholds, event probabilities, covariances, means, kept
+/// densities, and (grid) the edge mass up to each d.
+pub(crate) struct Run {
+    pub(crate) th: Vec<f64>,
+    pub(crate) p: Vec<f64>,
+    pub(crate) covs: Vec<DMatrix<f64>>,
+    pub(crate) means: Vec<Vec<f64>>,
+    pub(crate) kept: Vec<(usize, KeptDensity)>,
+    pub(crate) edge: Vec<f64>,
 }
 
 /// Where the thresholds come from.
@@ -112,7 +131,7 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
     let (mut means, mut covs) = (vec![mean], vec![cov]);
     let mut kept = Vec::new();
     if keep.contains(&0) {
-        kept.push((0, m.clone()));
+        kept.push((0, KeptDensity::Mixture(m.clone())));
     }
     let mut p = Vec::with_capacity(len);
     let mut th = Vec::with_capacity(len);
@@ -133,11 +152,11 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
         means.push(mean);
         covs.push(cov);
         if keep.contains(&(k + 1)) {
-            kept.push((k + 1, m.clone()));
+            kept.push((k + 1, KeptDensity::Mixture(m.clone())));
         }
         crate::progress::report("order-n evolution: delay", k + 1, Some(len));
     }
-    Ok(Run { th, p, covs, means, kept })
+    Ok(Run { th, p, covs, means, kept, edge: vec![0.0; len + 1] })
 }
 
 /// Evolve along `Δ_1..Δ_D` with delivery probability `s`; `keep`: the
@@ -157,7 +176,7 @@ pub fn evolve_quadrature(
         || run(plant, Source::Given(thresholds, &base), s, &[]),
         || run(plant, Source::Given(thresholds, &fine), s, keep),
     );
-    finish(plant, coarse?, refined?, (fine.len(), base.len()))
+    finish(plant, coarse?, refined?, (fine.len(), base.len()), None)
 }
 
 /// Synthesize `Δ_d` for the targets `p_γ,d`, `d = 1..=D`, and evolve.
@@ -179,17 +198,21 @@ pub fn synthesize_quadrature(
         rule_for(plant, max_delta, params, params.refine)?.len(),
         rule_for(plant, max_delta, params, 1.0)?.len(),
     );
-    finish(plant, coarse, refined, nodes)
+    finish(plant, coarse, refined, nodes, None)
 }
 
-fn finish(
+/// The refined run's figures with `|base − refined|` (plus rounding, plus
+/// the edge mass on grids) as their error estimates.
+pub(crate) fn finish(
     plant: &VectorPlant,
     coarse: Run,
     refined: Run,
     nodes: (usize, usize),
+    grid: Option<GridInfo>,
 ) -> Result<VectorEvolution, EtdeError> {
-    let Run { th: tc, p: pc, covs: cc, .. } = coarse;
-    let Run { th, p, covs, means, kept } = refined;
+    let Run { th: tc, p: pc, covs: cc, edge: ec, .. } = coarse;
+    let Run { th, p, covs, means, kept, edge } = refined;
+    let edge: Vec<f64> = edge.iter().zip(&ec).map(|(a, b)| a.max(*b)).collect();
     let threshold_error =
         th.iter().zip(&tc).map(|(a, b)| (a - b).abs() + 4.0 * f64::EPSILON * a.abs()).collect();
     let eps = f64::EPSILON;
@@ -197,14 +220,14 @@ fn finish(
         .iter()
         .zip(&pc)
         .enumerate()
-        .map(|(d, (a, b))| (a - b).abs() + 8.0 * eps * (2.0 + d as f64))
+        .map(|(d, (a, b))| (a - b).abs() + 8.0 * eps * (2.0 + d as f64) + edge[d])
         .collect();
     let cov_trace: Vec<f64> = covs.iter().map(|c| c.trace()).collect();
     let cov_trace_error = cov_trace
         .iter()
         .zip(&cc)
         .enumerate()
-        .map(|(d, (a, b))| (a - b.trace()).abs() + 8.0 * eps * (1.0 + d as f64) * a.abs())
+        .map(|(d, (a, b))| (a - b.trace()).abs() + (8.0 * eps * (1.0 + d as f64) + 100.0 * edge[d]) * a.abs())
         .collect();
     Ok(VectorEvolution {
         bound_trace: plant.bound_traces(th.len()),
@@ -218,5 +241,6 @@ fn finish(
         cov_trace_error,
         nodes,
         kept,
+        grid: grid.map(|g| GridInfo { edge_mass: edge, ..g }),
     })
 }

@@ -1,0 +1,547 @@
+//! `φ_d` of an order-n plant (n = 2, 3) on a lattice in a fitted frame,
+//! one step at a time.
+//!
+//! State: the spectrum `H` of lattice values `h` with `f = G_a ∗ h`, where
+//! `f(u) = |det L| φ(L u)` is the density in lattice units and `G_a` the
+//! gridding Gaussian. A step from frame `L` to `A L`:
+//!
+//! 1. `Δ`'s ellipse carries Gauss–Legendre × trapezoid nodes `y_p` (the cut
+//!    is exact: the integrand on the ellipse is smooth); `φ(y_p)` is
+//!    interpolated from `h` with `G_a` (spectrally accurate), masses
+//!    `μ_p = w_p φ(y_p)`, `p_γ = 1 − Σ μ_p`.
+//! 2. The push is free: in the frame `A L` the samples keep their values
+//!    and the nodes their lattice coordinates.
+//! 3. The masses are spread with `G_a` and transformed; with the noise in
+//!    lattice units `C = (AL)⁻¹ Σw (AL)⁻ᵀ` (full covariance),
+//!    `H' = [(1 − s) H e^{−νᵀCν/2} + s Ŝ e^{−νᵀ(C − 2a²I)ν/2}] / (1 − s p_γ)`
+//!    (`Ŝ ≈ Ĝ_a P̂` for the point masses P, and `H = F / Ĝ_a`). Both
+//!    multipliers are ≤ 1 (`C ≥ c² I ≥ 2a² I`), so rounding is never
+//!    amplified.
+//! 4. `h` and `f` come back by two inverse transforms: `h` for the next
+//!    step's interpolation, `f` for moments and the mass at the box's edge.
+//!
+//! When the pushed frame no longer resolves the noise or its box no longer
+//! holds the density (`Frame::serves`), `f` is interpolated onto a new
+//! fitted frame (`Frame::fit`) first.
+
+use super::frame::{Frame, Hold};
+use super::params::GridParams;
+use super::stencil::Stencil;
+use crate::error::EtdeError;
+use crate::vector::ball::BallRule;
+use crate::vector::VectorPlant;
+use etde_kernels::{Complex64, FftnPlanner, RealFftN};
+use nalgebra::DMatrix;
+
+/// Cells of the box's edge layer whose mass is reported as left behind.
+const EDGE: usize = 2;
+
+/// `φ_d` on a lattice.
+#[derive(Debug, Clone)]
+pub struct GridDensity {
+    plant: VectorPlant,
+    ainv: DMatrix<f64>,
+    params: GridParams,
+    stencil: Stencil,
+    frame: Frame,
+    plan: RealFftN,
+    spec: Vec<Complex64>,
+    h: Vec<f64>,
+    f: Vec<f64>,
+    mean: Vec<f64>,
+    cov: DMatrix<f64>,
+    g: f64,
+    q: DMatrix<f64>,
+    d: usize,
+    regrids: usize,
+    edge_mass: f64,
+}
+
+fn err(e: etde_kernels::KernelError) -> EtdeError {
+    EtdeError::Numerics(format!("order-n grid FFT: {e}"))
+}
+
+/// Lattice coordinate of index `j` on an axis of `n` cells.
+fn coord(j: usize, n: usize) -> f64 {
+    j as f64 - (n / 2) as f64
+}
+
+/// Angular frequencies per axis of a spectrum of `shape` (the last axis
+/// holds `0..=N/2`).
+fn freqs(shape: &[usize]) -> Vec<Vec<f64>> {
+    let k = shape.len();
+    (0..k)
+        .map(|a| {
+            let n = shape[a];
+            let len = if a + 1 == k { n / 2 + 1 } else { n };
+            (0..len)
+                .map(|m| {
+                    let mm = if a + 1 < k && m >= n / 2 { m as f64 - n as f64 } else { m as f64 };
+                    std::f64::consts::TAU * mm / n as f64
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Call `f(index, ν)` for every spectrum sample, in storage order.
+fn for_each_freq(shape: &[usize], mut f: impl FnMut(usize, &[f64; 3])) {
+    let nu = freqs(shape);
+    let mut idx = 0;
+    match shape.len() {
+        2 => {
+            for &a in &nu[0] {
+                for &b in &nu[1] {
+                    f(idx, &[a, b, 0.0]);
+                    idx += 1;
+                }
+            }
+        }
+        _ => {
+            for &a in &nu[0] {
+                for &b in &nu[1] {
+                    for &c in &nu[2] {
+                        f(idx, &[a, b, c]);
+                        idx += 1;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Lattice points' coordinates, in storage order.
+fn for_each_cell(shape: &[usize], mut f: impl FnMut(usize, &[f64; 3])) {
+    let mut idx = 0;
+    match shape.len() {
+        2 => {
+            for i in 0..shape[0] {
+                for j in 0..shape[1] {
+                    f(idx, &[coord(i, shape[0]), coord(j, shape[1]), 0.0]);
+                    idx += 1;
+                }
+            }
+        }
+        _ => {
+            for i in 0..shape[0] {
+                for j in 0..shape[1] {
+                    for k in 0..shape[2] {
+                        f(idx, &[coord(i, shape[0]), coord(j, shape[1]), coord(k, shape[2])]);
+                        idx += 1;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn quad(c: &DMatrix<f64>, nu: &[f64; 3], n: usize) -> f64 {
+    let mut q = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            q += c[(i, j)] * nu[i] * nu[j];
+        }
+    }
+    q
+}
+
+fn gaussian_cells(shape: &[usize], cov: &DMatrix<f64>, n: usize) -> Result<Vec<f64>, EtdeError> {
+    let chol = cov
+        .clone()
+        .cholesky()
+        .ok_or_else(|| EtdeError::Numerics("order-n grid: a lattice covariance is not positive definite".into()))?;
+    let l = chol.l();
+    let det: f64 = (0..n).map(|i| l[(i, i)]).product();
+    let inv = chol.inverse();
+    let norm = 1.0 / (std::f64::consts::TAU.powf(n as f64 / 2.0) * det);
+    let mut out = vec![0.0; shape.iter().product()];
+    for_each_cell(shape, |i, u| out[i] = norm * (-0.5 * quad(&inv, u, n)).exp());
+    Ok(out)
+}
+
+impl GridDensity {
+    /// `φ_0 = N(0, Σw)` on a fitted lattice. A must be invertible (the
+    /// push moves the frame); n = 2 or 3.
+    pub fn new(plant: &VectorPlant, params: &GridParams) -> Result<Self, EtdeError> {
+        params.validate()?;
+        let n = plant.n();
+        if !(2..=3).contains(&n) {
+            return Err(EtdeError::Unsupported(format!(
+                "numerics.method = \"grid\" for a plant of order {n}: grids are built for n = 2, 3 (and the scalar engine \
+                 for n = 1); use \"quadrature\" or \"particles\""
+            )));
+        }
+        let det = plant.a().determinant();
+        let scale = plant.a().abs().max().max(f64::MIN_POSITIVE).powi(n as i32);
+        let ainv = plant.a().clone().try_inverse().filter(|_| det.abs() > 1e-10 * scale).ok_or_else(|| {
+            EtdeError::Unsupported(format!(
+                "numerics.method = \"grid\" needs an invertible A (det A = {det:e}): the lattice moves with A; \
+                 the quadrature engine (numerics.method = \"quadrature\") takes any A"
+            ))
+        })?;
+        let stencil = Stencil::new(params.gridding, params.stencil);
+        let hold = Hold { cov: plant.noise_cov().clone(), weight: 1.0, gauss: plant.noise_cov().clone() };
+        let frame = Frame::fit(plant, &ainv, &hold, params, stencil.reach())?;
+        let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
+        // h_0 = N(0, L⁻¹ Σw L⁻ᵀ − a² I) in lattice units, sampled exactly.
+        let c0 = frame.in_cells(plant.noise_cov()) - DMatrix::identity(n, n) * stencil.var();
+        let mut h = gaussian_cells(frame.shape(), &c0, n)?;
+        let mut spec = vec![Complex64::new(0.0, 0.0); plan.spectrum_len()];
+        plan.forward(&mut h, &mut spec).map_err(err)?;
+        let mut me = Self {
+            plant: plant.clone(),
+            ainv,
+            params: *params,
+            stencil,
+            frame,
+            plan,
+            spec,
+            h,
+            f: Vec::new(),
+            mean: vec![0.0; n],
+            cov: plant.noise_cov().clone(),
+            g: 1.0,
+            q: plant.noise_cov().clone(),
+            d: 0,
+            regrids: 0,
+            edge_mass: 0.0,
+        };
+        me.refresh()?;
+        Ok(me)
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &VectorPlant {
+        &self.plant
+    }
+
+    /// The current delay d.
+    pub fn delay(&self) -> usize {
+        self.d
+    }
+
+    /// The current frame.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// New frames made so far (not counting the first).
+    pub fn regrids(&self) -> usize {
+        self.regrids
+    }
+
+    /// The largest mass found in the box's edge layer (two cells) over the
+    /// steps so far: what the periodic lattice may have wrapped around.
+    pub fn edge_mass(&self) -> f64 {
+        self.edge_mass
+    }
+
+    /// Total mass (1 up to rounding).
+    fn mass(&self) -> f64 {
+        self.spec[0].re
+    }
+
+    /// `h` and `f` from the spectrum; moments and the edge mass from `f`.
+    fn refresh(&mut self) -> Result<(), EtdeError> {
+        let n = self.plant.n();
+        let shape = self.frame.shape().to_vec();
+        let a2 = self.stencil.var();
+        let mut work = self.spec.clone();
+        let mut gwork = self.spec.clone();
+        for_each_freq(&shape, |i, nu| {
+            let r2 = nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2];
+            gwork[i] *= (-0.5 * a2 * r2).exp();
+        });
+        self.h.resize(self.plan.real_len(), 0.0);
+        self.f.resize(self.plan.real_len(), 0.0);
+        self.plan.inverse(&mut work, &mut self.h).map_err(err)?;
+        self.plan.inverse(&mut gwork, &mut self.f).map_err(err)?;
+        // Moments in lattice units (trapezoid sums: spectral for smooth f).
+        let mut m0 = 0.0;
+        let mut m1 = [0.0; 3];
+        let mut m2 = [[0.0; 3]; 3];
+        let mut edge = 0.0;
+        let f = &self.f;
+        for_each_cell(&shape, |i, u| {
+            let v = f[i];
+            m0 += v;
+            for a in 0..n {
+                m1[a] += v * u[a];
+                for b in 0..=a {
+                    m2[a][b] += v * u[a] * u[b];
+                }
+            }
+            // Edge layer: any index within EDGE of either face.
+            let mut rest = i;
+            let mut on_edge = false;
+            for a in (0..n).rev() {
+                let j = rest % shape[a];
+                rest /= shape[a];
+                on_edge |= j < EDGE || j + EDGE >= shape[a];
+            }
+            if on_edge {
+                edge += v.abs();
+            }
+        });
+        let mean_u: Vec<f64> = (0..n).map(|a| m1[a] / m0).collect();
+        let mut cu = DMatrix::zeros(n, n);
+        for a in 0..n {
+            for b in 0..=a {
+                let c = m2[a][b] / m0 - mean_u[a] * mean_u[b];
+                cu[(a, b)] = c;
+                cu[(b, a)] = c;
+            }
+        }
+        let l = self.frame.l();
+        self.cov = l * cu * l.transpose();
+        self.mean = (0..n).map(|i| (0..n).map(|j| l[(i, j)] * mean_u[j]).sum()).collect();
+        self.edge_mass = self.edge_mass.max(edge);
+        Ok(())
+    }
+
+    /// Mean and covariance of `φ_d` (trapezoid sums on the lattice).
+    pub fn moments(&self) -> (Vec<f64>, DMatrix<f64>) {
+        (self.mean.clone(), self.cov.clone())
+    }
+
+    /// `φ_d` at x-space points (n per point).
+    pub fn density(&self, xs: &[f64]) -> Vec<f64> {
+        use rayon::prelude::*;
+        let n = self.plant.n();
+        let linv = self.frame.linv();
+        let shape = self.frame.shape();
+        let cell = self.frame.cell();
+        xs.par_chunks(n)
+            .map(|x| {
+                let mut u = [0.0; 3];
+                for i in 0..n {
+                    u[i] = (0..n).map(|j| linv[(i, j)] * x[j]).sum();
+                }
+                self.stencil.interp(&self.h, shape, &u[..n]) / cell
+            })
+            .collect()
+    }
+
+    /// `∫_{xᵀWx ≤ Δ²} φ_d` by the ball rule.
+    pub fn inside(&self, delta: f64, weight: &DMatrix<f64>, rule: &BallRule) -> f64 {
+        let (x, w) = rule.on_ellipsoid(delta, weight);
+        self.density(&x).iter().zip(&w).map(|(f, w)| f * w).sum()
+    }
+
+    /// Interpolate `f` onto a fitted frame.
+    fn regrid(&mut self) -> Result<(), EtdeError> {
+        let n = self.plant.n();
+        let hold = Hold { cov: self.cov.clone(), weight: self.g, gauss: self.q.clone() };
+        let frame = Frame::fit(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach())?;
+        let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
+        // x = L̃ ũ, old u = L⁻¹ L̃ ũ; f̃ = f_old(u) |det L̃| / |det L|.
+        let map = self.frame.linv() * frame.l();
+        let ratio = frame.cell() / self.frame.cell();
+        let shape = frame.shape().to_vec();
+        let old_shape = self.frame.shape().to_vec();
+        let mut cells = Vec::with_capacity(plan.real_len());
+        for_each_cell(&shape, |_, u| cells.push(*u));
+        use rayon::prelude::*;
+        let (h, st) = (&self.h, &self.stencil);
+        let mut samples: Vec<f64> = cells
+            .par_iter()
+            .map(|u| {
+                let mut v = [0.0; 3];
+                for i in 0..n {
+                    v[i] = (0..n).map(|j| map[(i, j)] * u[j]).sum();
+                }
+                st.interp(h, &old_shape, &v[..n]) * ratio
+            })
+            .collect();
+        let mut spec = vec![Complex64::new(0.0, 0.0); plan.spectrum_len()];
+        plan.forward(&mut samples, &mut spec).map_err(err)?;
+        // H = F / Ĝ_a (the amplified rounding at high frequencies is damped
+        // by the next step's noise multiplier, and by the stencil in
+        // interpolation; moments come from f, never from this h).
+        let a2 = self.stencil.var();
+        for_each_freq(&shape, |i, nu| {
+            let r2 = nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2];
+            spec[i] *= (0.5 * a2 * r2).exp();
+        });
+        self.frame = frame;
+        self.plan = plan;
+        self.spec = spec;
+        self.regrids += 1;
+        let keep_edge = self.edge_mass;
+        self.refresh()?;
+        self.edge_mass = keep_edge.max(self.edge_mass);
+        Ok(())
+    }
+
+    /// One step: `p_{d+1} = P_{φ_d}(xᵀWx > Δ²)`, then `φ_{d+1}` for the
+    /// delivery probability `s`. Returns the event probability.
+    pub fn step(&mut self, delta: f64, s: f64, rule: &BallRule) -> Result<f64, EtdeError> {
+        let n = self.plant.n();
+        let hold = Hold { cov: self.cov.clone(), weight: self.g, gauss: self.q.clone() };
+        if !self.frame.serves(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach()) {
+            self.regrid()?;
+        }
+        let (x, w) = rule.on_ellipsoid(delta, self.plant.weight());
+        let linv = self.frame.linv().clone();
+        let cell = self.frame.cell();
+        let shape = self.frame.shape().to_vec();
+        let us: Vec<[f64; 3]> = x
+            .chunks_exact(n)
+            .map(|y| {
+                let mut u = [0.0; 3];
+                for i in 0..n {
+                    u[i] = (0..n).map(|j| linv[(i, j)] * y[j]).sum();
+                }
+                u
+            })
+            .collect();
+        let mu: Vec<f64> = us.iter().zip(&w).map(|(u, w)| w * self.stencil.interp(&self.h, &shape, &u[..n]) / cell).collect();
+        let inside: f64 = mu.iter().sum();
+        let mass = self.mass();
+        let p = ((mass - inside) / mass).clamp(0.0, 1.0);
+        let denom = (1.0 - s) * mass + s * inside.min(mass);
+        if !(denom > 0.0 && denom.is_finite()) {
+            return Err(EtdeError::Numerics(format!(
+                "step d = {}: every event is delivered (s = {s}) and no mass is inside the ball: the filtered density vanishes",
+                self.d + 1
+            )));
+        }
+        let mut spread = vec![0.0; self.plan.real_len()];
+        for (u, &m) in us.iter().zip(&mu) {
+            self.stencil.spread(&mut spread, &shape, &u[..n], m);
+        }
+        let mut sh = vec![Complex64::new(0.0, 0.0); self.plan.spectrum_len()];
+        self.plan.forward(&mut spread, &mut sh).map_err(err)?;
+        let next = self.frame.pushed(self.plant.a(), &self.ainv)?;
+        let c = next.in_cells(self.plant.noise_cov());
+        let a2 = self.stencil.var();
+        let (keep, add) = ((1.0 - s) / denom, s / denom);
+        let spec = &mut self.spec;
+        for_each_freq(&shape, |i, nu| {
+            let e = -0.5 * quad(&c, nu, n);
+            let r2 = nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2];
+            spec[i] = spec[i] * (keep * e.exp()) + sh[i] * (add * (e + a2 * r2).exp());
+        });
+        self.frame = next;
+        self.g *= keep;
+        self.q = self.plant.a() * &self.q * self.plant.a().transpose() + self.plant.noise_cov();
+        self.d += 1;
+        self.refresh()?;
+        Ok(p)
+    }
+
+    /// The 2-D marginal of `φ_d` on axes `(a, b)` at `xs × ys` (row-major):
+    /// the density itself for n = 2; for n = 3 the trapezoid rule along the
+    /// third axis (spacing half the noise's smallest standard deviation,
+    /// out to `cover` standard deviations of that axis).
+    pub fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+        let n = self.plant.n();
+        let mut pts = Vec::with_capacity(xs.len() * ys.len() * n);
+        if n == 2 {
+            for &u in xs {
+                for &v in ys {
+                    let mut p = [0.0; 2];
+                    p[a] = u;
+                    p[b] = v;
+                    pts.extend_from_slice(&p);
+                }
+            }
+            return self.density(&pts);
+        }
+        let c = 3 - a - b;
+        let sig = self.plant.noise_cov().clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min).sqrt();
+        let dz = 0.5 * sig;
+        let half = self.params.cover * self.cov[(c, c)].sqrt();
+        let k = (half / dz).ceil() as i64;
+        for &u in xs {
+            for &v in ys {
+                for j in -k..=k {
+                    let mut p = [0.0; 3];
+                    p[a] = u;
+                    p[b] = v;
+                    p[c] = self.mean[c] + j as f64 * dz;
+                    pts.extend_from_slice(&p);
+                }
+            }
+        }
+        let vals = self.density(&pts);
+        vals.chunks_exact((2 * k + 1) as usize).map(|z| z.iter().sum::<f64>() * dz).collect()
+    }
+
+    /// `F*(r)` of the symmetric decreasing rearrangement at `radius`, from
+    /// the lattice refined `up` times per axis by spectral interpolation
+    /// (zero-padded spectrum): cells sorted by value, cumulative mass
+    /// against cumulative volume `ω_n rⁿ` (linear within a cell).
+    pub fn rearranged_cdf(&self, radius: &[f64], up: usize) -> Result<Vec<f64>, EtdeError> {
+        let n = self.plant.n();
+        let shape = self.frame.shape();
+        let fine: Vec<usize> = shape.iter().map(|&k| k * up).collect();
+        let plan = FftnPlanner::new().plan(&fine).map_err(err)?;
+        let fs = plan.spectrum_shape();
+        let ss = self.plan.spectrum_shape();
+        let a2 = self.stencil.var();
+        let mut big = vec![Complex64::new(0.0, 0.0); plan.spectrum_len()];
+        let gain = (up as f64).powi(n as i32);
+        // Copy each coarse frequency to its place in the fine spectrum
+        // (negative frequencies wrap to the top), dropping Nyquist rows.
+        let mut idx = 0;
+        let nu = freqs(shape);
+        let place = |m: usize, a: usize| -> Option<usize> {
+            let k = shape[a];
+            if a + 1 == n {
+                (m < k / 2).then_some(m)
+            } else if m < k / 2 {
+                Some(m)
+            } else if m > k / 2 {
+                Some(m + fine[a] - k)
+            } else {
+                None
+            }
+        };
+        let total: usize = ss.iter().product();
+        while idx < total {
+            let mut rest = idx;
+            let mut ms = [0usize; 3];
+            for a in (0..n).rev() {
+                ms[a] = rest % ss[a];
+                rest /= ss[a];
+            }
+            let mut pos = Some(0usize);
+            let mut r2 = 0.0;
+            for a in 0..n {
+                r2 += nu[a][ms[a]] * nu[a][ms[a]];
+                pos = match (pos, place(ms[a], a)) {
+                    (Some(p), Some(q)) => Some(p * fs[a] + q),
+                    _ => None,
+                };
+            }
+            if let Some(p) = pos {
+                big[p] = self.spec[idx] * ((-0.5 * a2 * r2).exp() * gain);
+            }
+            idx += 1;
+        }
+        let mut vals = vec![0.0; plan.real_len()];
+        plan.inverse(&mut big, &mut vals).map_err(err)?;
+        // Values are f in coarse lattice units; a fine cell holds f / upⁿ of mass.
+        let cell_mass = 1.0 / gain;
+        let cell_vol = self.frame.cell() / gain;
+        vals.sort_by(|x, y| y.total_cmp(x));
+        let omega = match n {
+            2 => std::f64::consts::PI,
+            _ => 4.0 / 3.0 * std::f64::consts::PI,
+        };
+        let mut out = Vec::with_capacity(radius.len());
+        let (mut mass, mut vol, mut i) = (0.0, 0.0, 0usize);
+        for &r in radius {
+            let target = omega * r.powi(n as i32);
+            while i < vals.len() && vol + cell_vol <= target {
+                mass += vals[i].max(0.0) * cell_mass;
+                vol += cell_vol;
+                i += 1;
+            }
+            let part = if i < vals.len() { vals[i].max(0.0) * cell_mass * ((target - vol) / cell_vol).max(0.0) } else { 0.0 };
+            out.push((mass + part).min(1.0));
+        }
+        Ok(out)
+    }
+}
