@@ -131,6 +131,13 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             ))
         }
     };
+    if method == VectorMethod::Grid && plant.a().determinant().abs() <= 1e-10 * plant.a().abs().max().powi(n as i32) {
+        return Err(invalid(
+            "system.A",
+            format!("a singular matrix (det A = {:e})", plant.a().determinant()),
+            "an invertible A for numerics.method = \"grid\" (its lattice moves with A); \"quadrature\" takes any A",
+        ));
+    }
     if job.majorize.is_some() {
         return Err(EtdeError::Unsupported(
             "[majorize] options for plants of order n are planned; the radial CDFs (and, for n = 2, the rearranged ones) \

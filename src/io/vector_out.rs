@@ -87,6 +87,24 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
             "1",
             "quadrature nodes per ball: reported (refined) rule, base rule",
         )?;
+        if let Some(g) = &q.grid {
+            w.u64_1d(
+                "evolution/grid_points",
+                &[g.points.0 as u64, g.points.1 as u64],
+                "1",
+                "lattice points at D: reported (refined) run, base run",
+            )?;
+            let shape: Vec<u64> = g.shape.iter().map(|&k| k as u64).collect();
+            w.u64_1d("evolution/grid_shape", &shape, "1", "the refined run's lattice cells per axis at D")?;
+            w.u64_1d("evolution/grid_refits", &[g.regrids as u64], "1", "frames refitted along the way (refined run)")?;
+            w.f64_1d(
+                "evolution/mass_outside_grid_estimate",
+                &g.edge_mass,
+                "1",
+                "largest mass in the lattice box's two-cell edge layer up to d (both runs): what the periodic lattice \
+                 may have wrapped; included in the error estimates; d = 0..D",
+            )?;
+        }
     }
     if let Some(p) = &out.particles {
         w.f64_1d(
@@ -248,6 +266,17 @@ pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io:
     let (p, pe, t, te, what) = match (&out.quadrature, &out.particles) {
         (Some(q), _) => {
             writeln!(to, "quadrature nodes per ball: {} (error estimate from {})", q.nodes.0, q.nodes.1)?;
+            if let Some(g) = &q.grid {
+                writeln!(
+                    to,
+                    "grid: {:?} = {} points at D (error estimate from {}), {} frame refits, edge-layer mass <= {:.1e}",
+                    g.shape,
+                    g.points.0,
+                    g.points.1,
+                    g.regrids,
+                    g.edge_mass.iter().copied().fold(0.0, f64::max)
+                )?;
+            }
             (&q.p_event, &q.p_event_error, &q.cov_trace, &q.cov_trace_error, "±")
         }
         (_, Some(pp)) => {

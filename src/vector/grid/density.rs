@@ -53,6 +53,7 @@ pub struct GridDensity {
     g: f64,
     q: DMatrix<f64>,
     d: usize,
+    horizon: usize,
     regrids: usize,
     edge_mass: f64,
 }
@@ -160,9 +161,9 @@ fn gaussian_cells(shape: &[usize], cov: &DMatrix<f64>, n: usize) -> Result<Vec<f
 }
 
 impl GridDensity {
-    /// `φ_0 = N(0, Σw)` on a fitted lattice. A must be invertible (the
-    /// push moves the frame); n = 2 or 3.
-    pub fn new(plant: &VectorPlant, params: &GridParams) -> Result<Self, EtdeError> {
+    /// `φ_0 = N(0, Σw)` on a fitted lattice for `horizon` steps. A must be
+    /// invertible (the push moves the frame); n = 2 or 3.
+    pub fn new(plant: &VectorPlant, params: &GridParams, horizon: usize) -> Result<Self, EtdeError> {
         params.validate()?;
         let n = plant.n();
         if !(2..=3).contains(&n) {
@@ -181,7 +182,7 @@ impl GridDensity {
         })?;
         let stencil = Stencil::new(params.gridding, params.stencil);
         let hold = Hold { cov: plant.noise_cov().clone(), weight: 1.0, gauss: plant.noise_cov().clone() };
-        let frame = Frame::fit(plant, &ainv, &hold, params, stencil.reach())?;
+        let frame = Frame::fit(plant, &ainv, &hold, params, stencil.reach(), horizon, &|v| v)?;
         let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
         // h_0 = N(0, L⁻¹ Σw L⁻ᵀ − a² I) in lattice units, sampled exactly.
         let c0 = frame.in_cells(plant.noise_cov()) - DMatrix::identity(n, n) * stencil.var();
@@ -203,6 +204,7 @@ impl GridDensity {
             g: 1.0,
             q: plant.noise_cov().clone(),
             d: 0,
+            horizon,
             regrids: 0,
             edge_mass: 0.0,
         };
@@ -332,27 +334,30 @@ impl GridDensity {
     fn regrid(&mut self) -> Result<(), EtdeError> {
         let n = self.plant.n();
         let hold = Hold { cov: self.cov.clone(), weight: self.g, gauss: self.q.clone() };
-        let frame = Frame::fit(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach())?;
+        let ahead = self.horizon.saturating_sub(self.d).max(1);
+        let old_l = self.frame.l().clone();
+        let old_linv = self.frame.linv().clone();
+        // Turn the new axes so that old cells per new cell, L⁻¹ L̃, are upper
+        // triangular: the resampling then runs as 1-D passes.
+        let orient = |v: DMatrix<f64>| -> DMatrix<f64> {
+            let (_, q) = super::frame::rq(&(&old_linv * &v));
+            v * q.transpose()
+        };
+        let frame = Frame::fit(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach(), ahead, &orient)?;
         let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
         // x = L̃ ũ, old u = L⁻¹ L̃ ũ; f̃ = f_old(u) |det L̃| / |det L|.
-        let map = self.frame.linv() * frame.l();
+        let mut map = &old_linv * frame.l();
+        for i in 0..n {
+            for j in 0..i {
+                debug_assert!(map[(i, j)].abs() < 1e-9 * (1.0 + map.abs().max()), "not triangular: {map}");
+                map[(i, j)] = 0.0;
+            }
+        }
+        let _ = old_l;
         let ratio = frame.cell() / self.frame.cell();
         let shape = frame.shape().to_vec();
-        let old_shape = self.frame.shape().to_vec();
-        let mut cells = Vec::with_capacity(plan.real_len());
-        for_each_cell(&shape, |_, u| cells.push(*u));
-        use rayon::prelude::*;
-        let (h, st) = (&self.h, &self.stencil);
-        let mut samples: Vec<f64> = cells
-            .par_iter()
-            .map(|u| {
-                let mut v = [0.0; 3];
-                for i in 0..n {
-                    v[i] = (0..n).map(|j| map[(i, j)] * u[j]).sum();
-                }
-                st.interp(h, &old_shape, &v[..n]) * ratio
-            })
-            .collect();
+        let mut samples =
+            super::stencil::resample(&self.stencil, &self.h, self.frame.shape(), &shape, &map, ratio);
         let mut spec = vec![Complex64::new(0.0, 0.0); plan.spectrum_len()];
         plan.forward(&mut samples, &mut spec).map_err(err)?;
         // H = F / Ĝ_a (the amplified rounding at high frequencies is damped

@@ -87,40 +87,82 @@ impl Frame {
         half.iter().zip(&self.shape).all(|(&h, &k)| h <= (k / 2) as f64)
     }
 
-    /// A frame for the density `hold` describes: spacing so that the noise
-    /// spans `resolution / slack` cells now and after the push, axes along
-    /// the principal axes of `cov + A⁻¹ Σw A⁻ᵀ` (the box fits rotated and
-    /// correlated densities), half-widths `1/slack` times what
-    /// [`Hold::half_widths`] asks.
-    pub fn fit(plant: &VectorPlant, ainv: &DMatrix<f64>, hold: &Hold, p: &GridParams, reach: i64) -> Result<Self, EtdeError> {
+    /// A frame for the density `hold` describes, made to serve up to
+    /// `ahead` steps: for k = 1, 2, … the spacing resolves the noise as
+    /// pushed k times (`resolution / slack` cells) and the box holds the
+    /// density's growth over k steps (`cov + Σ_{j≤k} A⁻ʲ Σw A⁻ʲᵀ` in the
+    /// frame's own cells); the largest k whose lattice stays within
+    /// `lookahead` times the one-step lattice wins (a refit costs a
+    /// stencil per point, far more than a step). Axes along the principal
+    /// axes of what the box holds (it fits rotated and correlated
+    /// densities) and then turned by `orient` (a refit turns them so that
+    /// old cells per new cell are upper triangular, which makes the
+    /// resampling separable), half-widths `1/slack` times
+    /// [`Hold::half_widths`].
+    pub fn fit(
+        plant: &VectorPlant,
+        ainv: &DMatrix<f64>,
+        hold: &Hold,
+        p: &GridParams,
+        reach: i64,
+        ahead: usize,
+        orient: &dyn Fn(DMatrix<f64>) -> DMatrix<f64>,
+    ) -> Result<Self, EtdeError> {
         let n = plant.n();
-        let pulled = ainv * plant.noise_cov() * ainv.transpose();
-        let sig = eig_min(plant.noise_cov()).min(eig_min(&pulled)).sqrt();
-        let ell = p.slack * sig / p.resolution;
-        let m = &hold.cov + &pulled;
-        let m = (&m + m.transpose()) * 0.5;
-        let v = m.symmetric_eigen().eigenvectors * ell;
-        let linv = v.clone().try_inverse().ok_or_else(|| EtdeError::Numerics("singular grid frame".into()))?;
-        let half = hold.half_widths(&linv, ainv, plant, p, reach);
-        let mut shape = Vec::with_capacity(n);
-        for h in half {
-            let h = h / p.slack + 1.0;
-            if !(h.is_finite() && h < 1e6) {
-                return Err(EtdeError::Numerics(format!(
-                    "the order-n grid would need {h:e} cells per half-axis: the density is too wide against the noise \
-                     (use numerics.method = \"quadrature\")"
-                )));
+        let pulled1 = ainv * plant.noise_cov() * ainv.transpose();
+        let mut sig2 = eig_min(plant.noise_cov());
+        let mut apow = DMatrix::identity(n, n);
+        let mut extra = DMatrix::zeros(n, n);
+        let mut best: Option<(Vec<usize>, DMatrix<f64>)> = None;
+        let mut first = 0.0;
+        for k in 1..=ahead.max(1) {
+            apow = &apow * ainv;
+            let pk = &apow * plant.noise_cov() * apow.transpose();
+            sig2 = sig2.min(eig_min(&pk));
+            if k >= 2 {
+                extra += &pk;
             }
-            shape.push(etde_kernels::next_smooth(2 * h.ceil() as usize));
+            let ell = p.slack * sig2.sqrt() / p.resolution;
+            let held = Hold { cov: &hold.cov + &extra, weight: hold.weight, gauss: &hold.gauss + &extra };
+            let m = &held.cov + &pulled1;
+            let m = (&m + m.transpose()) * 0.5;
+            let v = orient(m.symmetric_eigen().eigenvectors * ell);
+            let Some(linv) = v.clone().try_inverse() else { break };
+            let half = held.half_widths(&linv, ainv, plant, p, reach);
+            let mut shape = Vec::with_capacity(n);
+            for h in half {
+                let h = h / p.slack + 1.0;
+                if !(h.is_finite() && h < 1e6) {
+                    shape.clear();
+                    break;
+                }
+                shape.push(etde_kernels::next_smooth(2 * h.ceil() as usize));
+            }
+            if shape.len() != n {
+                break;
+            }
+            let total: f64 = shape.iter().map(|&k| k as f64).product();
+            if k == 1 {
+                first = total;
+                if total > p.max_points as f64 {
+                    return Err(EtdeError::Numerics(format!(
+                        "the order-n grid would need {shape:?} = {total:e} points (more than {}): the density is too wide \
+                         or too stretched against the noise; use numerics.method = \"quadrature\" or \"particles\"",
+                        p.max_points
+                    )));
+                }
+            } else if total > p.lookahead * first || total > p.max_points as f64 {
+                break;
+            }
+            best = Some((shape, v));
         }
-        let total: f64 = shape.iter().map(|&k| k as f64).product();
-        if total > p.max_points as f64 {
-            return Err(EtdeError::Numerics(format!(
-                "the order-n grid would need {shape:?} = {total:e} points (more than {}): the density is too wide or too \
-                 stretched against the noise; use numerics.method = \"quadrature\" or \"particles\"",
-                p.max_points
-            )));
-        }
+        let (shape, v) = best.ok_or_else(|| {
+            EtdeError::Numerics(
+                "the order-n grid cannot fit the density (its frame would be singular or unbounded): \
+                 use numerics.method = \"quadrature\""
+                    .into(),
+            )
+        })?;
         Self::new(v, shape)
     }
 }
@@ -164,4 +206,15 @@ impl Hold {
             })
             .collect()
     }
+}
+
+/// `M = R Q` with `R` upper triangular and `Q` orthogonal (via QR of the
+/// flipped transpose).
+pub(super) fn rq(m: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = m.nrows();
+    let p = DMatrix::from_fn(n, n, |i, j| if i + j == n - 1 { 1.0 } else { 0.0 });
+    let x = &p * m.transpose() * &p;
+    let qr = x.qr();
+    let (q1, r1) = (qr.q(), qr.r());
+    (&p * r1.transpose() * &p, &p * q1.transpose() * &p)
 }

@@ -21,8 +21,12 @@ pub struct GridParams {
     /// A new frame is made `slack` times finer than needed and its box
     /// `1/slack` times wider, so that it serves several steps.
     pub slack: f64,
-    /// Resolution of the refined run (error estimate), relative.
+    /// Resolution, gridding width and stencil radius of the refined run
+    /// (error estimate), relative.
     pub refine: f64,
+    /// A new frame serves as many steps ahead as fit in `lookahead` times
+    /// the points of a one-step frame.
+    pub lookahead: f64,
     /// Largest grid (points).
     pub max_points: usize,
     /// The ball quadrature (nodes on the ellipse: the cut is exact).
@@ -38,9 +42,10 @@ impl GridParams {
                 resolution: 2.2,
                 gridding: 1.1,
                 stencil: 6.2,
-                cover: 7.5,
-                slack: 0.85,
+                cover: 6.0,
+                slack: 0.9,
                 refine: 1.25,
+                lookahead: 4.0,
                 max_points: 1 << 23,
                 nodes: QuadratureParams { radial: 5, per_sigma: 1.5, refine: 1.4 },
             }
@@ -52,6 +57,7 @@ impl GridParams {
                 cover: 10.0,
                 slack: 0.8,
                 refine: 1.25,
+                lookahead: 2.5,
                 max_points: 1 << 24,
                 nodes: QuadratureParams::default(),
             }
@@ -60,7 +66,12 @@ impl GridParams {
 
     /// The refined run's parameters.
     pub fn refined(&self) -> Self {
-        Self { resolution: self.resolution * self.refine, ..*self }
+        Self {
+            resolution: self.resolution * self.refine,
+            gridding: self.gridding * self.refine,
+            stencil: self.stencil * self.refine,
+            ..*self
+        }
     }
 
     /// Check the relations the engine relies on.
@@ -78,6 +89,9 @@ impl GridParams {
         pos(self.cover, "grid.cover")?;
         if !(self.gridding * std::f64::consts::SQRT_2 < 0.95 * self.resolution) {
             return Err(invalid("grid.gridding", self.gridding, "below 0.67 × grid.resolution (C ≥ 2a² with margin)"));
+        }
+        if !(self.lookahead >= 1.0) {
+            return Err(invalid("grid.lookahead", self.lookahead, "≥ 1"));
         }
         if !(self.slack > 0.1 && self.slack <= 1.0) {
             return Err(invalid("grid.slack", self.slack, "(0.1, 1]"));

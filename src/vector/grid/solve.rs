@@ -29,7 +29,7 @@ fn run(
     let len = match src {
         Source::Given(t) | Source::Targets(t) => t.len(),
     };
-    let mut g = GridDensity::new(plant, params)?;
+    let mut g = GridDensity::new(plant, params, len)?;
     let (mean, cov) = g.moments();
     let (mut means, mut covs) = (vec![mean], vec![cov]);
     let mut kept = Vec::new();

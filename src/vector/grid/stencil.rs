@@ -10,6 +10,9 @@
 pub(crate) struct Stencil {
     a: f64,
     r: i64,
+    /// `exp(−(2i+1)/(2a²))`, `i = 0..2r`: the weights' ratios follow
+    /// `w_{i+1} = w_i · exp(−z_0/a²) · g_i` (two exponentials per axis).
+    g: [f64; 64],
 }
 
 /// First (unwrapped) index and the weights along one axis.
@@ -23,7 +26,11 @@ impl Stencil {
     /// Gaussian of standard deviation `a` cells, cut at `radius · a`.
     pub(crate) fn new(a: f64, radius: f64) -> Self {
         let r = ((a * radius).ceil() as i64).clamp(1, 31);
-        Self { a, r }
+        let mut g = [0.0; 64];
+        for (i, gi) in g.iter_mut().enumerate() {
+            *gi = (-(2.0 * i as f64 + 1.0) / (2.0 * a * a)).exp();
+        }
+        Self { a, r, g }
     }
 
     /// Cells from the centre to the stencil's edge.
@@ -44,9 +51,13 @@ impl Stencil {
         let mut w = [0.0; 64];
         let k = 1.0 / ((std::f64::consts::TAU).sqrt() * self.a);
         let inv = 0.5 / (self.a * self.a);
+        // z_i = z_0 + i; exp(−z_i²/2a²) by the ratio recurrence.
+        let z0 = start as f64 - t;
+        let f = (-z0 / (self.a * self.a)).exp();
+        let mut v = k * (-z0 * z0 * inv).exp();
         for (i, wi) in w.iter_mut().enumerate().take(len) {
-            let z = (start + i as i64) as f64 - t;
-            *wi = k * (-z * z * inv).exp();
+            *wi = v;
+            v *= f * self.g[i];
         }
         Axis { start, w, len }
     }
@@ -124,4 +135,72 @@ impl Stencil {
         }
         true
     }
+}
+
+/// `f̃(ũ) = ratio · f(M ũ)` on a whole lattice of `new` cells, `f = G_a ∗ h`
+/// from the lattice `h` of `old` cells, for an upper-triangular `M` (old
+/// cells per new cell): the stencil sum in three (n = 3) or two 1-D passes
+/// along the old axes, last axis first — the same sum as point by point,
+/// at `(2r+1)` instead of `(2r+1)ⁿ` operations per point. Old indices
+/// outside the lattice contribute nothing.
+pub(crate) fn resample(
+    st: &Stencil,
+    h: &[f64],
+    old: &[usize],
+    new: &[usize],
+    m: &nalgebra::DMatrix<f64>,
+    ratio: f64,
+) -> Vec<f64> {
+    use rayon::prelude::*;
+    let n = old.len();
+    let c = |j: usize, k: usize| j as f64 - (k / 2) as f64;
+    // One 1-D pass: out[o][q][i] = Σ_j src[o][j][i'] w_j(t(q, i)), where the
+    // pass axis (length `len_in`) becomes `len_out`; `inner` is the stride
+    // block after it; `t` gives the old coordinate for output index q and
+    // the trailing (already new) index block.
+    fn pass(
+        st: &Stencil,
+        src: &[f64],
+        outer: usize,
+        len_in: usize,
+        len_out: usize,
+        inner: usize,
+        t: &(dyn Fn(usize, usize) -> f64 + Sync),
+    ) -> Vec<f64> {
+        let mut out = vec![0.0; outer * len_out * inner];
+        out.par_chunks_mut(len_out * inner).enumerate().for_each(|(o, dst)| {
+            let s = &src[o * len_in * inner..(o + 1) * len_in * inner];
+            for q in 0..len_out {
+                for i in 0..inner {
+                    let ax = st.axis(t(q, i), len_in);
+                    let mut acc = 0.0;
+                    for (k, w) in ax.w[..ax.len].iter().enumerate() {
+                        let j = ax.start + k as i64;
+                        if j >= 0 && (j as usize) < len_in {
+                            acc += s[j as usize * inner + i] * w;
+                        }
+                    }
+                    dst[q * inner + i] = acc;
+                }
+            }
+        });
+        out
+    }
+    if n == 2 {
+        let (m11, m12, m22) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+        // Axis 1: (j1, j2) → (j1, k2).
+        let g1 = pass(st, h, old[0], old[1], new[1], 1, &|q, _| m22 * c(q, new[1]));
+        // Axis 0: (j1, k2) → (k1, k2).
+        let mut f = pass(st, &g1, 1, old[0], new[0], new[1], &|q, i| m11 * c(q, new[0]) + m12 * c(i, new[1]));
+        f.iter_mut().for_each(|v| *v *= ratio);
+        return f;
+    }
+    let (m11, m12, m13, m22, m23, m33) = (m[(0, 0)], m[(0, 1)], m[(0, 2)], m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    let g1 = pass(st, h, old[0] * old[1], old[2], new[2], 1, &|q, _| m33 * c(q, new[2]));
+    let g2 = pass(st, &g1, old[0], old[1], new[1], new[2], &|q, i| m22 * c(q, new[1]) + m23 * c(i, new[2]));
+    let mut f = pass(st, &g2, 1, old[0], new[0], new[1] * new[2], &|q, i| {
+        m11 * c(q, new[0]) + m12 * c(i / new[2], new[1]) + m13 * c(i % new[2], new[2])
+    });
+    f.iter_mut().for_each(|v| *v *= ratio);
+    f
 }
