@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
-use common::etde;
+use common::{etde, radial_oracle};
 use etde::par::Par;
 use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
 use nalgebra::DMatrix;
@@ -79,94 +79,6 @@ fn s_zero_gives_the_unconditioned_gaussian() {
         ap = &ap * &am;
         assert!((r.cov_trace[d] / qd.trace() - 1.0).abs() < 1e-13, "d = {d}");
     }
-}
-
-/// e^{−x} I₀(x): the power series below 15, the asymptotic series above
-/// (its smallest term there is below 1e-13 of the sum).
-fn i0e(x: f64) -> f64 {
-    if x < 15.0 {
-        let (mut term, mut sum) = (1.0f64, 1.0f64);
-        let q = x * x / 4.0;
-        for k in 1..80 {
-            term *= q / (k * k) as f64;
-            sum += term;
-            if term < 1e-17 * sum {
-                break;
-            }
-        }
-        sum * (-x).exp()
-    } else {
-        let (mut term, mut sum) = (1.0f64, 1.0f64);
-        for k in 1..30 {
-            let j = (2 * k - 1) as f64;
-            term *= j * j / (8.0 * k as f64 * x);
-            sum += term;
-        }
-        sum / (std::f64::consts::TAU * x).sqrt()
-    }
-}
-
-/// Radial reduction of a rotation-invariant plant (A = aR(θ), Σw = σ²I,
-/// W = I): φ_d(y) = f_d(|y|) with
-/// f_d(ρ) = ∫ f^e_{d−1}(u) u du σ⁻² exp(−(ρ − |a|u)²/2σ²) e^{−ρ|a|u/σ²} I₀(ρ|a|u/σ²),
-/// by Gauss–Legendre panels in u with a break at Δ_d (a different method:
-/// 1-D Nyström in the radius, Bessel kernel by its own quadrature).
-fn radial_oracle(a: f64, s2: f64, th: &[f64], s: f64) -> (Vec<f64>, Vec<f64>) {
-    use etde_kernels::{GaussLegendre, Panels};
-    let gl = GaussLegendre::new(20).unwrap();
-    let gauss = |r: f64, var: f64| (-r * r / (2.0 * var)).exp() / (std::f64::consts::TAU * var);
-    // f_0 = N(0, σ²I) radially; evaluate f_{d−1} at nodes via the previous step's nodes.
-    let mut prev: Option<(Vec<f64>, Vec<f64>, Vec<f64>)> = None; // (nodes, weights·u, f^e values)
-    let mut var = s2;
-    let mut p_event = Vec::new();
-    let mut tr = vec![2.0 * s2];
-    let f_at = |rho: f64, prev: &Option<(Vec<f64>, Vec<f64>, Vec<f64>)>| -> f64 {
-        match prev {
-            None => gauss(rho, s2),
-            Some((u, wu, fe)) => u
-                .iter()
-                .zip(wu)
-                .zip(fe)
-                .map(|((&u, &wu), &f)| {
-                    let x = rho * a.abs() * u / s2;
-                    wu * f / s2 * (-(rho - a.abs() * u).powi(2) / (2.0 * s2)).exp() * i0e(x)
-                })
-                .sum(),
-        }
-    };
-    for &delta in th {
-        let hi = delta + 14.0 * var.sqrt();
-        let mut nodes = Vec::new();
-        let mut weights = Vec::new();
-        for (lo, up, k) in [(0.0, delta, 6usize), (delta, hi, 24)] {
-            let pn = Panels::new(lo, up, k, &gl).unwrap();
-            nodes.extend_from_slice(pn.nodes());
-            weights.extend_from_slice(pn.weights());
-        }
-        let f: Vec<f64> = nodes.iter().map(|&u| f_at(u, &prev)).collect();
-        let mass: f64 =
-            nodes.iter().zip(&weights).zip(&f).map(|((u, w), f)| std::f64::consts::TAU * u * w * f).sum();
-        let inside: f64 = nodes
-            .iter()
-            .zip(&weights)
-            .zip(&f)
-            .filter(|((u, _), _)| **u < delta)
-            .map(|((u, w), f)| std::f64::consts::TAU * u * w * f)
-            .sum();
-        let p = (mass - inside) / mass;
-        p_event.push(p);
-        let c = 1.0 / (mass - p * mass * s);
-        let fe: Vec<f64> =
-            nodes.iter().zip(&f).map(|(&u, &f)| f * c * if u < delta { 1.0 } else { 1.0 - s }).collect();
-        let wu: Vec<f64> = nodes.iter().zip(&weights).map(|(u, w)| u * w).collect();
-        // tr Cov of the next density: a² E|x|² (under f^e) + 2σ².
-        let m2: f64 =
-            nodes.iter().zip(&wu).zip(&fe).map(|((u, wu), f)| std::f64::consts::TAU * wu * f * u * u).sum();
-        tr.push(a * a * m2 + 2.0 * s2);
-        var = a * a * var + s2;
-        prev = Some((nodes, wu, fe));
-    }
-    (p_event, tr)
 }
 
 #[test]
@@ -404,7 +316,6 @@ fn order_n_input_errors_name_their_keys() {
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.5], [0.0, 1.0]]\n", "system.noise_cov"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 2.0], [2.0, 1.0]]\n", "system.noise_cov"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\ntrigger_weight = [[1.0, 0.0], [0.0, 0.0]]\n", "system.trigger_weight"),
-        ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"grid\"\n", "numerics.method"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"fast\"\n", "numerics.method"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[majorize]\nradius_points = 10\n", "[majorize]"),
         ("[system]\nA = [[1.0, 0.0], [0.0, 1.0]]\nnoise_cov = [[1.0, 0.0], [0.0, 1.0]]\n[numerics]\nmethod = \"particles\"\nreplications = 1\n", "numerics.replications"),

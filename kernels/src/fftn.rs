@@ -48,10 +48,18 @@ impl FftnPlanner {
     /// cached by shape.
     pub fn plan(&mut self, shape: &[usize]) -> Result<RealFftN, KernelError> {
         if !(2..=3).contains(&shape.len()) {
-            return Err(KernelError::LengthMismatch { what: "fftn axes (2 or 3)", expected: 2, got: shape.len() });
+            return Err(KernelError::LengthMismatch {
+                what: "fftn axes (2 or 3)",
+                expected: 2,
+                got: shape.len(),
+            });
         }
         if let Some(&bad) = shape.iter().find(|&&n| n < 2 || n % 2 != 0) {
-            return Err(KernelError::LengthMismatch { what: "fftn axis length (even, ≥ 2)", expected: 2, got: bad });
+            return Err(KernelError::LengthMismatch {
+                what: "fftn axis length (even, ≥ 2)",
+                expected: 2,
+                got: bad,
+            });
         }
         if let Some(p) = self.cache.get(shape) {
             return Ok(p.clone());
@@ -138,7 +146,11 @@ impl RealFftN {
         check_len("fftn real array", self.real_len(), real)?;
         check_len("fftn spectrum", self.spectrum_len(), spec)?;
         if scratch < self.scratch_len() {
-            return Err(KernelError::LengthMismatch { what: "fftn scratch", expected: self.scratch_len(), got: scratch });
+            return Err(KernelError::LengthMismatch {
+                what: "fftn scratch",
+                expected: self.scratch_len(),
+                got: scratch,
+            });
         }
         Ok(())
     }
@@ -156,10 +168,8 @@ impl RealFftN {
         let (nl, ml) = (self.shape[k - 1], self.shape[k - 1] / 2 + 1);
         let s1 = self.fwd.get_scratch_len();
         for (row, o) in input.chunks_exact_mut(nl).zip(out.chunks_exact_mut(ml)) {
-            self.fwd.process_with_scratch(row, o, &mut scratch[..s1]).map_err(|_| KernelError::LengthMismatch {
-                what: "realfft forward",
-                expected: nl,
-                got: row.len(),
+            self.fwd.process_with_scratch(row, o, &mut scratch[..s1]).map_err(|_| {
+                KernelError::LengthMismatch { what: "realfft forward", expected: nl, got: row.len() }
             })?;
         }
         for axis in (0..k - 1).rev() {
@@ -186,10 +196,8 @@ impl RealFftN {
         for (row, o) in input.chunks_exact_mut(ml).zip(out.chunks_exact_mut(nl)) {
             row[0].im = 0.0;
             row[ml - 1].im = 0.0;
-            self.inv.process_with_scratch(row, o, &mut scratch[..s1]).map_err(|_| KernelError::LengthMismatch {
-                what: "realfft inverse",
-                expected: ml,
-                got: row.len(),
+            self.inv.process_with_scratch(row, o, &mut scratch[..s1]).map_err(|_| {
+                KernelError::LengthMismatch { what: "realfft inverse", expected: ml, got: row.len() }
             })?;
             o.iter_mut().for_each(|v| *v *= scale);
         }
@@ -197,7 +205,13 @@ impl RealFftN {
     }
 
     /// Complex FFTs along `axis` of the spectrum array (in place).
-    fn strided(&self, data: &mut [Complex64], axis: usize, plan: &Arc<dyn Fft<f64>>, scratch: &mut [Complex64]) {
+    fn strided(
+        &self,
+        data: &mut [Complex64],
+        axis: usize,
+        plan: &Arc<dyn Fft<f64>>,
+        scratch: &mut [Complex64],
+    ) {
         let sshape = self.spectrum_shape();
         let n = sshape[axis];
         let inner: usize = sshape[axis + 1..].iter().product();
@@ -253,9 +267,7 @@ mod tests {
                 let mut acc = Complex64::new(0.0, 0.0);
                 for (p, &v) in f.iter().enumerate() {
                     let j = idx(p, shape);
-                    let ph: f64 = (0..k)
-                        .map(|a| (kk[a] * j[a]) as f64 / shape[a] as f64)
-                        .sum::<f64>()
+                    let ph: f64 = (0..k).map(|a| (kk[a] * j[a]) as f64 / shape[a] as f64).sum::<f64>()
                         * -std::f64::consts::TAU;
                     acc += Complex64::new(ph.cos(), ph.sin()) * v;
                 }

@@ -176,10 +176,11 @@ fn delay_output(
         cdf[k] += cdf[k - 1];
         cdf_bound[k] += cdf_bound[k - 1];
     }
-    let (cdf_rearranged, cdf_rearranged_error) = match rearranged.then(|| m.rearranged_cdf(&radius)).transpose()? {
-        Some(Some((f, e))) => (Some(f), Some(e)),
-        _ => (None, None),
-    };
+    let (cdf_rearranged, cdf_rearranged_error) =
+        match rearranged.then(|| m.rearranged_cdf(&radius)).transpose()? {
+            Some(Some((f, e))) => (Some(f), Some(e)),
+            _ => (None, None),
+        };
     Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error })
 }
 
@@ -261,7 +262,9 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
         (VectorMethod::Quadrature, Some(t)) => {
             (Some(synthesize_quadrature(plant, t, s, &job.quadrature, &keep, par)?), None)
         }
-        (VectorMethod::Grid, None) => (Some(evolve_grid(plant, &job.thresholds, s, &job.grid, &keep, par)?), None),
+        (VectorMethod::Grid, None) => {
+            (Some(evolve_grid(plant, &job.thresholds, s, &job.grid, &keep, par)?), None)
+        }
         (VectorMethod::Grid, Some(t)) => (Some(synthesize_grid(plant, t, s, &job.grid, &keep, par)?), None),
         (VectorMethod::Particles, None) => {
             (None, Some(evolve_particles(plant, &job.thresholds, s, &job.particles, par)?))

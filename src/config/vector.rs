@@ -119,7 +119,11 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         None => VectorMethod::Particles,
         Some("quadrature") if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
         Some("quadrature") => {
-            return Err(invalid("numerics.method", "\"quadrature\"", &format!("\"particles\" for n = {n} (quadrature takes n ≤ 3)")))
+            return Err(invalid(
+                "numerics.method",
+                "\"quadrature\"",
+                &format!("\"particles\" for n = {n} (quadrature takes n ≤ 3)"),
+            ))
         }
         Some("particles") => VectorMethod::Particles,
         Some("grid") if (2..=3).contains(&n) => VectorMethod::Grid,
@@ -131,7 +135,9 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             ))
         }
     };
-    if method == VectorMethod::Grid && plant.a().determinant().abs() <= 1e-10 * plant.a().abs().max().powi(n as i32) {
+    if method == VectorMethod::Grid
+        && plant.a().determinant().abs() <= 1e-10 * plant.a().abs().max().powi(n as i32)
+    {
         return Err(invalid(
             "system.A",
             format!("a singular matrix (det A = {:e})", plant.a().determinant()),

@@ -96,7 +96,12 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
             )?;
             let shape: Vec<u64> = g.shape.iter().map(|&k| k as u64).collect();
             w.u64_1d("evolution/grid_shape", &shape, "1", "the refined run's lattice cells per axis at D")?;
-            w.u64_1d("evolution/grid_refits", &[g.regrids as u64], "1", "frames refitted along the way (refined run)")?;
+            w.u64_1d(
+                "evolution/grid_refits",
+                &[g.regrids as u64],
+                "1",
+                "frames refitted along the way (refined run)",
+            )?;
             w.f64_1d(
                 "evolution/mass_outside_grid_estimate",
                 &g.edge_mass,

@@ -8,14 +8,17 @@ use super::plant::VectorPlant;
 use crate::error::EtdeError;
 use nalgebra::DMatrix;
 
+/// A CDF and its error estimate.
+pub type CdfWithError = (Vec<f64>, Vec<f64>);
+
 /// `φ_d` as the quadrature engine's mixture or the grid engine's lattice.
 #[derive(Debug, Clone)]
 #[non_exhaustive]
 pub enum KeptDensity {
     /// Exact Gaussian mixture (quadrature engine).
-    Mixture(Mixture),
+    Mixture(Box<Mixture>),
     /// Lattice in a fitted frame (grid engine).
-    Grid(GridDensity),
+    Grid(Box<GridDensity>),
 }
 
 impl KeptDensity {
@@ -52,19 +55,34 @@ impl KeptDensity {
     }
 
     /// `F*(r)` of the symmetric decreasing rearrangement at `radius` and
-    /// its error estimate (the change from a lattice half as fine), or
+    /// its error estimate (the change from a lattice half as fine per axis), or
     /// `None` where not available (the mixture for n = 3: it has no
     /// lattice, and one fine enough costs D × nodes per point).
-    pub fn rearranged_cdf(&self, radius: &[f64]) -> Result<Option<(Vec<f64>, Vec<f64>)>, EtdeError> {
+    pub fn rearranged_cdf(&self, radius: &[f64]) -> Result<Option<CdfWithError>, EtdeError> {
         let (fine, coarse) = match self {
             Self::Mixture(m) if m.plant().n() == 2 => {
                 let (mean, cov) = m.moments();
-                (mixture_rearranged(m, &mean, &cov, radius, 241), mixture_rearranged(m, &mean, &cov, radius, 121))
+                (
+                    mixture_rearranged(m, &mean, &cov, radius, 241),
+                    mixture_rearranged(m, &mean, &cov, radius, 121),
+                )
             }
             Self::Mixture(_) => return Ok(None),
+            // Lattices 4× (2-D) or 2× (3-D) finer than the frame's against
+            // half that; the sorted-cell error oscillates with r, so the
+            // estimate takes the largest change over neighbouring radii.
             Self::Grid(g) => {
-                let up = if g.plant().n() == 2 { 4 } else { 2 };
-                (g.rearranged_cdf(radius, up)?, g.rearranged_cdf(radius, up / 2)?)
+                let up = if g.plant().n() == 2 { 4.0 } else { 2.0 };
+                let (fine, coarse) = (g.rearranged_cdf(radius, up), g.rearranged_cdf(radius, up / 2.0));
+                let diff: Vec<f64> = fine.iter().zip(&coarse).map(|(a, b)| (a - b).abs()).collect();
+                let tail = (1.0 - fine.last().copied().unwrap_or(1.0)).abs();
+                let err = (0..diff.len())
+                    .map(|k| {
+                        diff[k.saturating_sub(1)..(k + 2).min(diff.len())].iter().copied().fold(0.0, f64::max)
+                            + tail
+                    })
+                    .collect();
+                return Ok(Some((fine, err)));
             }
         };
         let err = fine.iter().zip(&coarse).map(|(a, b)| (a - b).abs()).collect();

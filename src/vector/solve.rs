@@ -113,6 +113,7 @@ pub(crate) struct Run {
     pub(crate) means: Vec<Vec<f64>>,
     pub(crate) kept: Vec<(usize, KeptDensity)>,
     pub(crate) edge: Vec<f64>,
+    pub(crate) trace_noise: Vec<f64>,
 }
 
 /// Where the thresholds come from.
@@ -131,7 +132,7 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
     let (mut means, mut covs) = (vec![mean], vec![cov]);
     let mut kept = Vec::new();
     if keep.contains(&0) {
-        kept.push((0, KeptDensity::Mixture(m.clone())));
+        kept.push((0, KeptDensity::Mixture(Box::new(m.clone()))));
     }
     let mut p = Vec::with_capacity(len);
     let mut th = Vec::with_capacity(len);
@@ -152,11 +153,11 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
         means.push(mean);
         covs.push(cov);
         if keep.contains(&(k + 1)) {
-            kept.push((k + 1, KeptDensity::Mixture(m.clone())));
+            kept.push((k + 1, KeptDensity::Mixture(Box::new(m.clone()))));
         }
         crate::progress::report("order-n evolution: delay", k + 1, Some(len));
     }
-    Ok(Run { th, p, covs, means, kept, edge: vec![0.0; len + 1] })
+    Ok(Run { th, p, covs, means, kept, edge: vec![0.0; len + 1], trace_noise: vec![0.0; len + 1] })
 }
 
 /// Evolve along `Δ_1..Δ_D` with delivery probability `s`; `keep`: the
@@ -210,8 +211,8 @@ pub(crate) fn finish(
     nodes: (usize, usize),
     grid: Option<GridInfo>,
 ) -> Result<VectorEvolution, EtdeError> {
-    let Run { th: tc, p: pc, covs: cc, edge: ec, .. } = coarse;
-    let Run { th, p, covs, means, kept, edge } = refined;
+    let Run { th: tc, p: pc, covs: cc, edge: ec, trace_noise: nc, .. } = coarse;
+    let Run { th, p, covs, means, kept, edge, trace_noise } = refined;
     let edge: Vec<f64> = edge.iter().zip(&ec).map(|(a, b)| a.max(*b)).collect();
     let threshold_error =
         th.iter().zip(&tc).map(|(a, b)| (a - b).abs() + 4.0 * f64::EPSILON * a.abs()).collect();
@@ -227,7 +228,11 @@ pub(crate) fn finish(
         .iter()
         .zip(&cc)
         .enumerate()
-        .map(|(d, (a, b))| (a - b.trace()).abs() + (8.0 * eps * (1.0 + d as f64) + 100.0 * edge[d]) * a.abs())
+        .map(|(d, (a, b))| {
+            (a - b.trace()).abs()
+                + (8.0 * eps * (1.0 + d as f64) + 100.0 * edge[d]) * a.abs()
+                + trace_noise[d].max(nc[d])
+        })
         .collect();
     Ok(VectorEvolution {
         bound_trace: plant.bound_traces(th.len()),

@@ -56,6 +56,7 @@ pub struct GridDensity {
     horizon: usize,
     regrids: usize,
     edge_mass: f64,
+    trace_noise: f64,
 }
 
 fn err(e: etde_kernels::KernelError) -> EtdeError {
@@ -136,6 +137,25 @@ fn for_each_cell(shape: &[usize], mut f: impl FnMut(usize, &[f64; 3])) {
     }
 }
 
+/// Neumaier's compensated sum.
+#[derive(Debug, Clone, Copy, Default)]
+struct Kbn {
+    s: f64,
+    c: f64,
+}
+
+impl Kbn {
+    fn add(&mut self, x: f64) {
+        let t = self.s + x;
+        self.c += if self.s.abs() >= x.abs() { (self.s - t) + x } else { (x - t) + self.s };
+        self.s = t;
+    }
+
+    fn sum(&self) -> f64 {
+        self.s + self.c
+    }
+}
+
 fn quad(c: &DMatrix<f64>, nu: &[f64; 3], n: usize) -> f64 {
     let mut q = 0.0;
     for i in 0..n {
@@ -147,10 +167,9 @@ fn quad(c: &DMatrix<f64>, nu: &[f64; 3], n: usize) -> f64 {
 }
 
 fn gaussian_cells(shape: &[usize], cov: &DMatrix<f64>, n: usize) -> Result<Vec<f64>, EtdeError> {
-    let chol = cov
-        .clone()
-        .cholesky()
-        .ok_or_else(|| EtdeError::Numerics("order-n grid: a lattice covariance is not positive definite".into()))?;
+    let chol = cov.clone().cholesky().ok_or_else(|| {
+        EtdeError::Numerics("order-n grid: a lattice covariance is not positive definite".into())
+    })?;
     let l = chol.l();
     let det: f64 = (0..n).map(|i| l[(i, i)]).product();
     let inv = chol.inverse();
@@ -207,6 +226,7 @@ impl GridDensity {
             horizon,
             regrids: 0,
             edge_mass: 0.0,
+            trace_noise: 0.0,
         };
         me.refresh()?;
         Ok(me)
@@ -259,37 +279,41 @@ impl GridDensity {
         self.plan.inverse(&mut work, &mut self.h).map_err(err)?;
         self.plan.inverse(&mut gwork, &mut self.f).map_err(err)?;
         // Moments in lattice units (trapezoid sums: spectral for smooth f).
-        let mut m0 = 0.0;
-        let mut m1 = [0.0; 3];
-        let mut m2 = [[0.0; 3]; 3];
+        // Neumaier-compensated sums: lattices reach 10⁶ cells.
+        let mut m0 = Kbn::default();
+        let mut m1 = [Kbn::default(); 3];
+        let mut m2 = [[Kbn::default(); 3]; 3];
         let mut edge = 0.0;
+        let mut edge_cells = 0usize;
+        let mut r4 = 0.0; // Σ |x_j|²
+        let gram = self.frame.l().transpose() * self.frame.l();
         let f = &self.f;
         for_each_cell(&shape, |i, u| {
             let v = f[i];
-            m0 += v;
+            m0.add(v);
             for a in 0..n {
-                m1[a] += v * u[a];
+                m1[a].add(v * u[a]);
                 for b in 0..=a {
-                    m2[a][b] += v * u[a] * u[b];
+                    m2[a][b].add(v * u[a] * u[b]);
                 }
             }
-            // Edge layer: any index within EDGE of either face.
-            let mut rest = i;
-            let mut on_edge = false;
-            for a in (0..n).rev() {
-                let j = rest % shape[a];
-                rest /= shape[a];
-                on_edge |= j < EDGE || j + EDGE >= shape[a];
-            }
+            // Edge layer: any index within EDGE of either face (u = j − N/2).
+            let on_edge = (0..n).any(|a| {
+                let half = (shape[a] / 2) as f64;
+                u[a] < EDGE as f64 - half || u[a] >= half - EDGE as f64
+            });
             if on_edge {
                 edge += v.abs();
+                edge_cells += 1;
             }
+            r4 += quad(&gram, u, n);
         });
-        let mean_u: Vec<f64> = (0..n).map(|a| m1[a] / m0).collect();
+        let m0 = m0.sum();
+        let mean_u: Vec<f64> = (0..n).map(|a| m1[a].sum() / m0).collect();
         let mut cu = DMatrix::zeros(n, n);
         for a in 0..n {
             for b in 0..=a {
-                let c = m2[a][b] / m0 - mean_u[a] * mean_u[b];
+                let c = m2[a][b].sum() / m0 - mean_u[a] * mean_u[b];
                 cu[(a, b)] = c;
                 cu[(b, a)] = c;
             }
@@ -298,7 +322,17 @@ impl GridDensity {
         self.cov = l * cu * l.transpose();
         self.mean = (0..n).map(|i| (0..n).map(|j| l[(i, j)] * mean_u[j]).sum()).collect();
         self.edge_mass = self.edge_mass.max(edge);
+        // Rounding noise per cell (the edge layer holds nothing else) times
+        // Σ |x|²: a bound on what it adds to Σ f |x|² by the triangle
+        // inequality, and a floor of a few ulps per cell-sum of the lattice.
+        self.trace_noise = edge / edge_cells.max(1) as f64 * r4
+            + 4.0 * f64::EPSILON * (shape.iter().product::<usize>() as f64).sqrt() * self.cov.trace();
         Ok(())
+    }
+
+    /// Rounding estimate of `tr Cov φ_d` from the lattice's noise floor.
+    pub fn trace_noise(&self) -> f64 {
+        self.trace_noise
     }
 
     /// Mean and covariance of `φ_d` (trapezoid sums on the lattice).
@@ -343,7 +377,8 @@ impl GridDensity {
             let (_, q) = super::frame::rq(&(&old_linv * &v));
             v * q.transpose()
         };
-        let frame = Frame::fit(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach(), ahead, &orient)?;
+        let frame =
+            Frame::fit(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach(), ahead, &orient)?;
         let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
         // x = L̃ ũ, old u = L⁻¹ L̃ ũ; f̃ = f_old(u) |det L̃| / |det L|.
         let mut map = &old_linv * frame.l();
@@ -400,7 +435,11 @@ impl GridDensity {
                 u
             })
             .collect();
-        let mu: Vec<f64> = us.iter().zip(&w).map(|(u, w)| w * self.stencil.interp(&self.h, &shape, &u[..n]) / cell).collect();
+        let mu: Vec<f64> = us
+            .iter()
+            .zip(&w)
+            .map(|(u, w)| w * self.stencil.interp(&self.h, &shape, &u[..n]) / cell)
+            .collect();
         let inside: f64 = mu.iter().sum();
         let mass = self.mass();
         let p = ((mass - inside) / mass).clamp(0.0, 1.0);
@@ -437,8 +476,8 @@ impl GridDensity {
 
     /// The 2-D marginal of `φ_d` on axes `(a, b)` at `xs × ys` (row-major):
     /// the density itself for n = 2; for n = 3 the trapezoid rule along the
-    /// third axis (spacing half the noise's smallest standard deviation,
-    /// out to `cover` standard deviations of that axis).
+    /// third axis (spacing the noise's smallest standard deviation, relative
+    /// error ~ exp(−2π²) = 3e-9; out to `cover` standard deviations).
     pub fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
         let n = self.plant.n();
         let mut pts = Vec::with_capacity(xs.len() * ys.len() * n);
@@ -454,8 +493,16 @@ impl GridDensity {
             return self.density(&pts);
         }
         let c = 3 - a - b;
-        let sig = self.plant.noise_cov().clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min).sqrt();
-        let dz = 0.5 * sig;
+        let sig = self
+            .plant
+            .noise_cov()
+            .clone()
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        let dz = sig; // trapezoid error ~ exp(−2π²) relative for a density smooth at the noise scale
         let half = self.params.cover * self.cov[(c, c)].sqrt();
         let k = (half / dz).ceil() as i64;
         for &u in xs {
@@ -474,79 +521,47 @@ impl GridDensity {
     }
 
     /// `F*(r)` of the symmetric decreasing rearrangement at `radius`, from
-    /// the lattice refined `up` times per axis by spectral interpolation
-    /// (zero-padded spectrum): cells sorted by value, cumulative mass
-    /// against cumulative volume `ω_n rⁿ` (linear within a cell).
-    pub fn rearranged_cdf(&self, radius: &[f64], up: usize) -> Result<Vec<f64>, EtdeError> {
+    /// a lattice `up` times finer per axis than the frame's, cropped to
+    /// `cover` standard deviations of φ_d (the rearrangement needs cells of
+    /// equal volume, not a particular orientation, so the resampling is
+    /// separable): cells sorted by value, cumulative mass against
+    /// cumulative volume `ω_n rⁿ` (linear within a cell).
+    pub fn rearranged_cdf(&self, radius: &[f64], up: f64) -> Vec<f64> {
         let n = self.plant.n();
-        let shape = self.frame.shape();
-        let fine: Vec<usize> = shape.iter().map(|&k| k * up).collect();
-        let plan = FftnPlanner::new().plan(&fine).map_err(err)?;
-        let fs = plan.spectrum_shape();
-        let ss = self.plan.spectrum_shape();
-        let a2 = self.stencil.var();
-        let mut big = vec![Complex64::new(0.0, 0.0); plan.spectrum_len()];
-        let gain = (up as f64).powi(n as i32);
-        // Copy each coarse frequency to its place in the fine spectrum
-        // (negative frequencies wrap to the top), dropping Nyquist rows.
-        let mut idx = 0;
-        let nu = freqs(shape);
-        let place = |m: usize, a: usize| -> Option<usize> {
-            let k = shape[a];
-            if a + 1 == n {
-                (m < k / 2).then_some(m)
-            } else if m < k / 2 {
-                Some(m)
-            } else if m > k / 2 {
-                Some(m + fine[a] - k)
-            } else {
-                None
-            }
-        };
-        let total: usize = ss.iter().product();
-        while idx < total {
-            let mut rest = idx;
-            let mut ms = [0usize; 3];
-            for a in (0..n).rev() {
-                ms[a] = rest % ss[a];
-                rest /= ss[a];
-            }
-            let mut pos = Some(0usize);
-            let mut r2 = 0.0;
-            for a in 0..n {
-                r2 += nu[a][ms[a]] * nu[a][ms[a]];
-                pos = match (pos, place(ms[a], a)) {
-                    (Some(p), Some(q)) => Some(p * fs[a] + q),
-                    _ => None,
-                };
-            }
-            if let Some(p) = pos {
-                big[p] = self.spec[idx] * ((-0.5 * a2 * r2).exp() * gain);
-            }
-            idx += 1;
-        }
-        let mut vals = vec![0.0; plan.real_len()];
-        plan.inverse(&mut big, &mut vals).map_err(err)?;
-        // Values are f in coarse lattice units; a fine cell holds f / upⁿ of mass.
-        let cell_mass = 1.0 / gain;
-        let cell_vol = self.frame.cell() / gain;
-        vals.sort_by(|x, y| y.total_cmp(x));
-        let omega = match n {
-            2 => std::f64::consts::PI,
-            _ => 4.0 / 3.0 * std::f64::consts::PI,
-        };
-        let mut out = Vec::with_capacity(radius.len());
-        let (mut mass, mut vol, mut i) = (0.0, 0.0, 0usize);
-        for &r in radius {
-            let target = omega * r.powi(n as i32);
-            while i < vals.len() && vol + cell_vol <= target {
-                mass += vals[i].max(0.0) * cell_mass;
-                vol += cell_vol;
-                i += 1;
-            }
-            let part = if i < vals.len() { vals[i].max(0.0) * cell_mass * ((target - vol) / cell_vol).max(0.0) } else { 0.0 };
-            out.push((mass + part).min(1.0));
-        }
-        Ok(out)
+        let cc = self.frame.in_cells(&self.cov);
+        let shape: Vec<usize> = (0..n)
+            .map(|i| 2 * ((self.params.cover * cc[(i, i)].max(0.0).sqrt() * up).ceil() as usize + 2))
+            .collect();
+        let m = DMatrix::identity(n, n) / up;
+        let k = up.powi(n as i32);
+        let vals = super::stencil::resample(&self.stencil, &self.h, self.frame.shape(), &shape, &m, 1.0 / k);
+        rearranged(vals, 1.0, self.frame.cell() / k, radius, n)
     }
+}
+
+/// `F*(r)`: values sorted decreasing, cumulative mass (`value × cell_mass`)
+/// against cumulative volume `ω_n rⁿ` (linear within a cell).
+fn rearranged(mut vals: Vec<f64>, cell_mass: f64, cell_vol: f64, radius: &[f64], n: usize) -> Vec<f64> {
+    vals.sort_by(|x, y| y.total_cmp(x));
+    let omega = match n {
+        2 => std::f64::consts::PI,
+        _ => 4.0 / 3.0 * std::f64::consts::PI,
+    };
+    let mut out = Vec::with_capacity(radius.len());
+    let (mut mass, mut vol, mut i) = (0.0, 0.0, 0usize);
+    for &r in radius {
+        let target = omega * r.powi(n as i32);
+        while i < vals.len() && vol + cell_vol <= target {
+            mass += vals[i].max(0.0) * cell_mass;
+            vol += cell_vol;
+            i += 1;
+        }
+        let part = if i < vals.len() {
+            vals[i].max(0.0) * cell_mass * ((target - vol) / cell_vol).max(0.0)
+        } else {
+            0.0
+        };
+        out.push((mass + part).min(1.0));
+    }
+    out
 }

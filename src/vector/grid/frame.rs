@@ -61,8 +61,13 @@ impl Frame {
     /// The frame after the push: `A L`.
     pub fn pushed(&self, a: &DMatrix<f64>, ainv: &DMatrix<f64>) -> Result<Self, EtdeError> {
         let det = self.det * a.determinant().abs();
-        Ok(Self { l: a * &self.l, linv: &self.linv * ainv, det, shape: self.shape.clone() })
-            .and_then(|f| if det > 0.0 && det.is_finite() { Ok(f) } else { Err(EtdeError::Numerics("the pushed grid frame is singular".into())) })
+        Ok(Self { l: a * &self.l, linv: &self.linv * ainv, det, shape: self.shape.clone() }).and_then(|f| {
+            if det > 0.0 && det.is_finite() {
+                Ok(f)
+            } else {
+                Err(EtdeError::Numerics("the pushed grid frame is singular".into()))
+            }
+        })
     }
 
     /// `L⁻¹ M L⁻ᵀ`: a covariance in lattice units.
@@ -74,13 +79,20 @@ impl Frame {
     /// describes: after the push `A L` the noise spans at least
     /// `resolution` cells in every direction, and the box holds what
     /// [`Hold::half_widths`] asks.
-    pub fn serves(&self, plant: &VectorPlant, ainv: &DMatrix<f64>, hold: &Hold, p: &GridParams, reach: i64) -> bool {
+    pub fn serves(
+        &self,
+        plant: &VectorPlant,
+        ainv: &DMatrix<f64>,
+        hold: &Hold,
+        p: &GridParams,
+        reach: i64,
+    ) -> bool {
         let next = match self.pushed(plant.a(), ainv) {
             Ok(f) => f,
             Err(_) => return false,
         };
         let lmin = eig_min(&next.in_cells(plant.noise_cov()));
-        if !(lmin >= p.resolution * p.resolution) {
+        if lmin.is_nan() || lmin < p.resolution * p.resolution {
             return false;
         }
         let half = hold.half_widths(&self.linv, ainv, plant, p, reach);

@@ -87,10 +87,14 @@ impl GridParams {
         pos(self.gridding, "grid.gridding")?;
         pos(self.stencil, "grid.stencil")?;
         pos(self.cover, "grid.cover")?;
-        if !(self.gridding * std::f64::consts::SQRT_2 < 0.95 * self.resolution) {
-            return Err(invalid("grid.gridding", self.gridding, "below 0.67 × grid.resolution (C ≥ 2a² with margin)"));
+        if self.gridding * std::f64::consts::SQRT_2 >= 0.95 * self.resolution {
+            return Err(invalid(
+                "grid.gridding",
+                self.gridding,
+                "below 0.67 × grid.resolution (C ≥ 2a² with margin)",
+            ));
         }
-        if !(self.lookahead >= 1.0) {
+        if self.lookahead.is_nan() || self.lookahead < 1.0 {
             return Err(invalid("grid.lookahead", self.lookahead, "≥ 1"));
         }
         if !(self.slack > 0.1 && self.slack <= 1.0) {

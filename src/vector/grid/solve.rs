@@ -34,8 +34,9 @@ fn run(
     let (mut means, mut covs) = (vec![mean], vec![cov]);
     let mut kept = Vec::new();
     let mut edge = vec![g.edge_mass()];
+    let mut noise = vec![g.trace_noise()];
     if keep.contains(&0) {
-        kept.push((0, KeptDensity::Grid(g.clone())));
+        kept.push((0, KeptDensity::Grid(Box::new(g.clone()))));
     }
     let (mut p, mut th) = (Vec::with_capacity(len), Vec::with_capacity(len));
     for k in 0..len {
@@ -59,12 +60,13 @@ fn run(
         means.push(mean);
         covs.push(cov);
         edge.push(g.edge_mass());
+        noise.push(g.trace_noise());
         if keep.contains(&(k + 1)) {
-            kept.push((k + 1, KeptDensity::Grid(g.clone())));
+            kept.push((k + 1, KeptDensity::Grid(Box::new(g.clone()))));
         }
         crate::progress::report("order-n grid evolution: delay", k + 1, Some(len));
     }
-    Ok((Run { th, p, covs, means, kept, edge }, g))
+    Ok((Run { th, p, covs, means, kept, edge, trace_noise: noise }, g))
 }
 
 fn both(
@@ -76,11 +78,15 @@ fn both(
     par: Par,
 ) -> Result<VectorEvolution, EtdeError> {
     let fine = params.refined();
+    // Kept densities come from the base run: |base − refined| estimates
+    // its error, and its narrower stencil makes the density outputs (81²
+    // grids, 3-D marginals) several times cheaper.
     let (coarse, refined) = par.join(
-        || run(plant, src, s, params, 1.0, &[]),
-        || run(plant, src, s, &fine, params.nodes.refine, keep),
+        || run(plant, src, s, params, 1.0, keep),
+        || run(plant, src, s, &fine, params.nodes.refine, &[]),
     );
-    let ((coarse, gc), (refined, gf)) = (coarse?, refined?);
+    let ((mut coarse, gc), (mut refined, gf)) = (coarse?, refined?);
+    refined.kept = std::mem::take(&mut coarse.kept);
     let max_delta = refined.th.iter().copied().fold(0.0, f64::max);
     let nodes = (
         rule_for(plant, max_delta, &params.nodes, params.nodes.refine)?.len(),

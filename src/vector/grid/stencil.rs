@@ -89,12 +89,14 @@ impl Stencil {
                 acc
             }
             _ => {
-                let (x, y, z) = (self.axis(u[0], shape[0]), self.axis(u[1], shape[1]), self.axis(u[2], shape[2]));
+                let (x, y, z) =
+                    (self.axis(u[0], shape[0]), self.axis(u[1], shape[1]), self.axis(u[2], shape[2]));
                 let mut acc = 0.0;
                 for i in 0..x.len {
                     let mut si = 0.0;
                     for j in 0..y.len {
-                        let off = ((x.start as usize + i) * shape[1] + y.start as usize + j) * shape[2] + z.start as usize;
+                        let off = ((x.start as usize + i) * shape[1] + y.start as usize + j) * shape[2]
+                            + z.start as usize;
                         let row = &h[off..][..z.len];
                         let s: f64 = row.iter().zip(&z.w[..z.len]).map(|(a, b)| a * b).sum();
                         si += y.w[j] * s;
@@ -122,11 +124,13 @@ impl Stencil {
                 }
             }
             _ => {
-                let (x, y, z) = (self.axis(u[0], shape[0]), self.axis(u[1], shape[1]), self.axis(u[2], shape[2]));
+                let (x, y, z) =
+                    (self.axis(u[0], shape[0]), self.axis(u[1], shape[1]), self.axis(u[2], shape[2]));
                 for i in 0..x.len {
                     for j in 0..y.len {
                         let c = m * x.w[i] * y.w[j];
-                        let off = ((x.start as usize + i) * shape[1] + y.start as usize + j) * shape[2] + z.start as usize;
+                        let off = ((x.start as usize + i) * shape[1] + y.start as usize + j) * shape[2]
+                            + z.start as usize;
                         let row = &mut s[off..][..z.len];
                         row.iter_mut().zip(&z.w[..z.len]).for_each(|(v, w)| *v += c * w);
                     }
