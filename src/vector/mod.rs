@@ -30,4 +30,6 @@ pub use kept::KeptDensity;
 pub use mixture::Mixture;
 pub use particles::{evolve_particles, synthesize_particles, ParticleEvolution, ParticleParams};
 pub use plant::{spectral_radius, VectorPlant};
-pub use solve::{evolve_quadrature, synthesize_quadrature, GridInfo, QuadratureParams, VectorEvolution};
+pub use solve::{
+    evolve_quadrature, rule_for, synthesize_quadrature, GridInfo, QuadratureParams, VectorEvolution,
+};

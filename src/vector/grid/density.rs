@@ -57,6 +57,27 @@ pub struct GridDensity {
     regrids: usize,
     edge_mass: f64,
     trace_noise: f64,
+    /// Work buffers (a real lattice, two spectra, FFT scratch), kept
+    /// between steps.
+    buf: Buffers,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Buffers {
+    real: Vec<f64>,
+    spec_a: Vec<Complex64>,
+    spec_b: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+}
+
+impl Buffers {
+    fn fit(&mut self, plan: &RealFftN) {
+        let z = Complex64::new(0.0, 0.0);
+        self.real.resize(plan.real_len(), 0.0);
+        self.spec_a.resize(plan.spectrum_len(), z);
+        self.spec_b.resize(plan.spectrum_len(), z);
+        self.scratch.resize(plan.scratch_len(), z);
+    }
 }
 
 fn err(e: etde_kernels::KernelError) -> EtdeError {
@@ -86,29 +107,42 @@ fn freqs(shape: &[usize]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Call `f(index, ν)` for every spectrum sample, in storage order.
-fn for_each_freq(shape: &[usize], mut f: impl FnMut(usize, &[f64; 3])) {
+/// Call `f(index, k, ν)` for every spectrum sample, in storage order (`k`
+/// the per-axis indices, `ν` the angular frequencies).
+fn for_each_freq(shape: &[usize], mut f: impl FnMut(usize, &[usize; 3], &[f64; 3])) {
     let nu = freqs(shape);
     let mut idx = 0;
     match shape.len() {
         2 => {
-            for &a in &nu[0] {
-                for &b in &nu[1] {
-                    f(idx, &[a, b, 0.0]);
+            for (i, &a) in nu[0].iter().enumerate() {
+                for (j, &b) in nu[1].iter().enumerate() {
+                    f(idx, &[i, j, 0], &[a, b, 0.0]);
                     idx += 1;
                 }
             }
         }
         _ => {
-            for &a in &nu[0] {
-                for &b in &nu[1] {
-                    for &c in &nu[2] {
-                        f(idx, &[a, b, c]);
+            for (i, &a) in nu[0].iter().enumerate() {
+                for (j, &b) in nu[1].iter().enumerate() {
+                    for (k, &c) in nu[2].iter().enumerate() {
+                        f(idx, &[i, j, k], &[a, b, c]);
                         idx += 1;
                     }
                 }
             }
         }
+    }
+}
+
+/// Per-axis tables `exp(t ν²)` of a spectrum of `shape`.
+fn gauss_tables(shape: &[usize], t: f64) -> Vec<Vec<f64>> {
+    freqs(shape).iter().map(|v| v.iter().map(|nu| (t * nu * nu).exp()).collect()).collect()
+}
+
+fn table_product(t: &[Vec<f64>], k: &[usize; 3]) -> f64 {
+    match t.len() {
+        2 => t[0][k[0]] * t[1][k[1]],
+        _ => t[0][k[0]] * t[1][k[1]] * t[2][k[2]],
     }
 }
 
@@ -227,6 +261,7 @@ impl GridDensity {
             regrids: 0,
             edge_mass: 0.0,
             trace_noise: 0.0,
+            buf: Buffers::default(),
         };
         me.refresh()?;
         Ok(me)
@@ -268,46 +303,76 @@ impl GridDensity {
         let n = self.plant.n();
         let shape = self.frame.shape().to_vec();
         let a2 = self.stencil.var();
-        let mut work = self.spec.clone();
-        let mut gwork = self.spec.clone();
-        for_each_freq(&shape, |i, nu| {
-            let r2 = nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2];
-            gwork[i] *= (-0.5 * a2 * r2).exp();
-        });
+        self.buf.fit(&self.plan);
+        let Buffers { spec_a: work, spec_b: gwork, scratch, .. } = &mut self.buf;
+        work.copy_from_slice(&self.spec);
+        let tables = gauss_tables(&shape, -0.5 * a2);
+        let spec = &self.spec;
+        for_each_freq(&shape, |i, k, _| gwork[i] = spec[i] * table_product(&tables, k));
         self.h.resize(self.plan.real_len(), 0.0);
         self.f.resize(self.plan.real_len(), 0.0);
-        self.plan.inverse(&mut work, &mut self.h).map_err(err)?;
-        self.plan.inverse(&mut gwork, &mut self.f).map_err(err)?;
-        // Moments in lattice units (trapezoid sums: spectral for smooth f).
-        // Neumaier-compensated sums: lattices reach 10⁶ cells.
+        self.plan.inverse_with_scratch(work, &mut self.h, scratch).map_err(err)?;
+        self.plan.inverse_with_scratch(gwork, &mut self.f, scratch).map_err(err)?;
+        // Moments in lattice units (trapezoid sums: spectral for smooth f),
+        // a row at a time along the last axis; rows go into Neumaier sums
+        // (lattices reach 10⁶ cells).
         let mut m0 = Kbn::default();
         let mut m1 = [Kbn::default(); 3];
         let mut m2 = [[Kbn::default(); 3]; 3];
         let mut edge = 0.0;
         let mut edge_cells = 0usize;
-        let mut r4 = 0.0; // Σ |x_j|²
-        let gram = self.frame.l().transpose() * self.frame.l();
-        let f = &self.f;
-        for_each_cell(&shape, |i, u| {
-            let v = f[i];
-            m0.add(v);
-            for a in 0..n {
-                m1[a].add(v * u[a]);
+        let last = shape[n - 1];
+        let ul: Vec<f64> = (0..last).map(|j| coord(j, last)).collect();
+        let rows = self.f.len() / last;
+        for r in 0..rows {
+            let row = &self.f[r * last..(r + 1) * last];
+            let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+            for (v, u) in row.iter().zip(&ul) {
+                s0 += v;
+                s1 += v * u;
+                s2 += v * u * u;
+            }
+            // Leading coordinates of the row.
+            let (lead, lead_idx): ([f64; 2], [usize; 2]) = if n == 2 {
+                ([coord(r, shape[0]), 0.0], [r, EDGE])
+            } else {
+                let (i, j) = (r / shape[1], r % shape[1]);
+                ([coord(i, shape[0]), coord(j, shape[1])], [i, j])
+            };
+            let k = n - 1;
+            m0.add(s0);
+            m1[k].add(s1);
+            m2[k][k].add(s2);
+            for a in 0..k {
+                m1[a].add(lead[a] * s0);
+                m2[k][a].add(lead[a] * s1);
                 for b in 0..=a {
-                    m2[a][b].add(v * u[a] * u[b]);
+                    m2[a][b].add(lead[a] * lead[b] * s0);
                 }
             }
-            // Edge layer: any index within EDGE of either face (u = j − N/2).
-            let on_edge = (0..n).any(|a| {
-                let half = (shape[a] / 2) as f64;
-                u[a] < EDGE as f64 - half || u[a] >= half - EDGE as f64
-            });
-            if on_edge {
-                edge += v.abs();
-                edge_cells += 1;
+            let edge_row = (0..k).any(|a| lead_idx[a] < EDGE || lead_idx[a] + EDGE >= shape[a]);
+            if edge_row {
+                edge += row.iter().map(|v| v.abs()).sum::<f64>();
+                edge_cells += last;
+            } else {
+                edge += row[..EDGE].iter().chain(&row[last - EDGE..]).map(|v| v.abs()).sum::<f64>();
+                edge_cells += 2 * EDGE;
             }
-            r4 += quad(&gram, u, n);
-        });
+        }
+        // Σ_cells |x|² = Σ_cells uᵀ(LᵀL)u in closed form over the box.
+        let gram = self.frame.l().transpose() * self.frame.l();
+        let total: f64 = shape.iter().map(|&k| k as f64).product();
+        let s1: Vec<f64> = shape.iter().map(|&k| (0..k).map(|j| coord(j, k)).sum()).collect();
+        let s2: Vec<f64> = shape.iter().map(|&k| (0..k).map(|j| coord(j, k).powi(2)).sum()).collect();
+        let mut r4 = 0.0;
+        for a in 0..n {
+            r4 += gram[(a, a)] * s2[a] * total / shape[a] as f64;
+            for b in 0..n {
+                if a != b {
+                    r4 += gram[(a, b)] * s1[a] * s1[b] * total / (shape[a] * shape[b]) as f64;
+                }
+            }
+        }
         let m0 = m0.sum();
         let mean_u: Vec<f64> = (0..n).map(|a| m1[a].sum() / m0).collect();
         let mut cu = DMatrix::zeros(n, n);
@@ -399,10 +464,8 @@ impl GridDensity {
         // by the next step's noise multiplier, and by the stencil in
         // interpolation; moments come from f, never from this h).
         let a2 = self.stencil.var();
-        for_each_freq(&shape, |i, nu| {
-            let r2 = nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2];
-            spec[i] *= (0.5 * a2 * r2).exp();
-        });
+        let lift = gauss_tables(&shape, 0.5 * a2);
+        for_each_freq(&shape, |i, k, _| spec[i] *= table_product(&lift, k));
         self.frame = frame;
         self.plan = plan;
         self.spec = spec;
@@ -450,22 +513,63 @@ impl GridDensity {
                 self.d + 1
             )));
         }
-        let mut spread = vec![0.0; self.plan.real_len()];
+        self.buf.fit(&self.plan);
+        let Buffers { real: spread, spec_a: sh, scratch, .. } = &mut self.buf;
+        spread.iter_mut().for_each(|v| *v = 0.0);
         for (u, &m) in us.iter().zip(&mu) {
-            self.stencil.spread(&mut spread, &shape, &u[..n], m);
+            self.stencil.spread(spread, &shape, &u[..n], m);
         }
-        let mut sh = vec![Complex64::new(0.0, 0.0); self.plan.spectrum_len()];
-        self.plan.forward(&mut spread, &mut sh).map_err(err)?;
+        self.plan.forward_with_scratch(spread, sh, scratch).map_err(err)?;
         let next = self.frame.pushed(self.plant.a(), &self.ainv)?;
         let c = next.in_cells(self.plant.noise_cov());
         let a2 = self.stencil.var();
         let (keep, add) = ((1.0 - s) / denom, s / denom);
         let spec = &mut self.spec;
-        for_each_freq(&shape, |i, nu| {
-            let e = -0.5 * quad(&c, nu, n);
-            let r2 = nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2];
-            spec[i] = spec[i] * (keep * e.exp()) + sh[i] * (add * (e + a2 * r2).exp());
-        });
+        // e^{−νᵀCν/2} along each row of the last axis by the recurrence
+        // e_{k+1} = e_k · B · T_k (two exponentials per row), e^{a²|ν|²} by
+        // tables; a row whose first factor underflows is done directly.
+        let lift = gauss_tables(&shape, a2);
+        let nu = freqs(&shape);
+        let l = n - 1;
+        let last = nu[l].len();
+        let dl = std::f64::consts::TAU / shape[l] as f64;
+        let cll = c[(l, l)];
+        let t: Vec<f64> = (0..last).map(|k| (-0.5 * cll * dl * dl * (2 * k + 1) as f64).exp()).collect();
+        let rows = spec.len() / last;
+        for r in 0..rows {
+            let (lead, lk): ([f64; 2], [usize; 2]) = if n == 2 {
+                ([nu[0][r], 0.0], [r, 0])
+            } else {
+                let (i, j) = (r / nu[1].len(), r % nu[1].len());
+                ([nu[0][i], nu[1][j]], [i, j])
+            };
+            let mut qa = 0.0;
+            let mut bl = 0.0;
+            let mut lift_lead = 1.0;
+            for a in 0..l {
+                bl += c[(a, l)] * lead[a];
+                lift_lead *= lift[a][lk[a]];
+                for b in 0..l {
+                    qa += c[(a, b)] * lead[a] * lead[b];
+                }
+            }
+            let first = (-0.5 * qa).exp();
+            let bmul = (-bl * dl).exp();
+            let row = &mut spec[r * last..(r + 1) * last];
+            let srow = &sh[r * last..(r + 1) * last];
+            let direct = !(first.is_normal() && bmul.is_normal());
+            let mut e = first;
+            for k in 0..last {
+                let ek = if direct {
+                    let nl = nu[l][k];
+                    (-0.5 * (qa + 2.0 * bl * nl + cll * nl * nl)).exp()
+                } else {
+                    e
+                };
+                row[k] = row[k] * (keep * ek) + srow[k] * (add * ek * lift_lead * lift[l][k]);
+                e *= bmul * t[k];
+            }
+        }
         self.frame = next;
         self.g *= keep;
         self.q = self.plant.a() * &self.q * self.plant.a().transpose() + self.plant.noise_cov();
