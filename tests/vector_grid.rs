@@ -36,6 +36,9 @@ fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {
         let p = plant(2, &rot(a, theta), &[s2, 0.0, 0.0, s2], None);
         let r = evolve_grid(&p, &th, s, &GridParams::for_order(2), &[], Par::Rayon).unwrap();
         let (po, to) = radial_oracle(a, s2, &th, s);
+        let worst = (0..th.len()).map(|d| (r.p_event[d] - po[d]).abs()).fold(0.0, f64::max);
+        let worst_t = (0..=th.len()).map(|d| (r.cov_trace[d] / to[d] - 1.0).abs()).fold(0.0, f64::max);
+        eprintln!("a = {a}: grid vs radial reduction: p_event {worst:.1e}, tr Cov {worst_t:.1e} relative");
         for d in 0..th.len() {
             let err = (r.p_event[d] - po[d]).abs();
             assert!(err < 1e-12, "a = {a}, d = {}: {} vs {} ({err:e})", d + 1, r.p_event[d], po[d]);
@@ -50,6 +53,13 @@ fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {
 
 /// `|grid − quadrature| ≤ both estimates (+ slack)`, and each below `tol`.
 fn agree(g: &etde::vector::VectorEvolution, q: &etde::vector::VectorEvolution, tol: f64, what: &str) {
+    let wp = (0..g.p_event.len()).map(|d| (g.p_event[d] - q.p_event[d]).abs()).fold(0.0, f64::max);
+    let we = g.p_event_error.iter().copied().fold(0.0, f64::max);
+    let wt =
+        (0..g.cov_trace.len()).map(|d| (g.cov_trace[d] / q.cov_trace[d] - 1.0).abs()).fold(0.0, f64::max);
+    eprintln!(
+        "{what}: grid vs quadrature: p_event {wp:.1e} (grid estimate ≤ {we:.1e}), tr Cov {wt:.1e} relative"
+    );
     for d in 0..g.p_event.len() {
         let err = (g.p_event[d] - q.p_event[d]).abs();
         assert!(err < tol, "{what}, d = {}: {} vs {} ({err:e})", d + 1, g.p_event[d], q.p_event[d]);
