@@ -51,12 +51,25 @@ pub enum Command {
     Majorize(JobArgs),
     /// Constant-policy design region over (p_event, persistence): reliability, loss, busy, Theorem-2 mask.
     Region(JobArgs),
+    /// Choose policies, persistence (and attempts) together: scan, Nelder–Mead, sensitivity, --verify by simulation.
+    Design(DesignArgs),
     /// Monte Carlo of the real networked control system (true collisions), with the analytic predictions.
     Simulate(JobArgs),
     /// Parameter sweeps: run a sweep file's points (in parallel, in shards, resumable) into a folder.
     Batch(BatchArgs),
     /// Stack a batch folder's results along the sweep axes into one HDF5 file.
     Merge(MergeArgs),
+}
+
+/// `etde design` arguments.
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// Job file, output, plot.
+    #[command(flatten)]
+    pub job: JobArgs,
+    /// Also simulate the designed and the reference design (the job's own values) by Monte Carlo.
+    #[arg(long)]
+    pub verify: bool,
 }
 
 /// `etde batch` arguments.
@@ -195,6 +208,7 @@ pub fn run(cli: Cli) -> Result<i32, EtdeError> {
         Command::Thresholds(args) => done(thresholds(&args, cli.quiet)),
         Command::Majorize(args) => done(majorize(&args, cli.quiet)),
         Command::Region(args) => done(region(&args, cli.quiet)),
+        Command::Design(args) => done(design(&args, cli.quiet)),
         Command::Simulate(args) => done(simulate(&args, cli.quiet)),
         Command::Batch(args) => crate::commands::batch_cli(&args, cli.quiet),
         Command::Merge(args) => crate::commands::merge_cli(&args, cli.quiet).map(|_| 0),
@@ -384,6 +398,26 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         crate::plot::save_to(&crate::figures::majorize_figure(&out, k), png, svg)?;
     }
     finish_run(outs, quiet, |to| crate::io::print_majorize_table(&out, to))
+}
+
+fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
+    let (text, stem) = load(
+        &args.job,
+        "design_example",
+        config::DESIGN_EXAMPLE,
+        "the paper's network (M = 5, A = 1.5, R = 10) with p_event and persistence chosen together, exact model",
+        quiet,
+    )?;
+    // Validate before creating anything.
+    let table: toml::Table = config::parse(&text)
+        .and_then(|_| text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}"))))?;
+    crate::design::DesignProblem::new(&table)?;
+    let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &[])?;
+    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "design", &text)?;
+    let out = crate::commands::run_design(&text, args.verify, crate::par::Par::default())?;
+    crate::io::write_design(&writer, &out)?;
+    writer.close()?;
+    finish_run(outs, quiet, |to| crate::io::print_design(&out, to))
 }
 
 fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {

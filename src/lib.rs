@@ -31,6 +31,7 @@ pub mod batch;
 pub mod cli;
 pub mod commands;
 pub mod config;
+pub mod design;
 pub mod error;
 pub mod evolution;
 pub mod figures;

@@ -75,6 +75,26 @@ pub struct JobFile {
     pub region: Option<RegionSpec>,
     /// What is written.
     pub output: Option<OutputSpec>,
+    /// `design` settings.
+    pub design: Option<DesignSpec>,
+}
+
+/// `[design]` (`etde design`).
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSpec {
+    /// `total_variance` | `worst_variance` | `worst_reliability` | `event_rate`.
+    pub objective: Option<String>,
+    /// Decision variables: dotted job key → `[lower, upper]`.
+    pub variables: Option<toml::Table>,
+    /// Largest expected variance per loop (`event_rate`; optional otherwise).
+    pub variance_cap: Option<f64>,
+    /// Coarse scan points per variable (≤ 2 variables: a full grid).
+    pub scan: Option<i64>,
+    /// Nelder–Mead starts (the best scan points).
+    pub starts: Option<i64>,
+    /// Nelder–Mead iterations per start.
+    pub max_iters: Option<i64>,
 }
 
 /// `[majorize]`.

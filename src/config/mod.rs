@@ -36,3 +36,5 @@ pub const SIMULATE_EXAMPLE: &str = include_str!("../../data/simulate_example.tom
 /// The built-in default job of `etde thresholds`: the paper's threshold
 /// example (also in `data/threshold_example.toml`).
 pub const THRESHOLD_EXAMPLE: &str = include_str!("../../data/threshold_example.toml");
+/// `etde design` with no job file.
+pub const DESIGN_EXAMPLE: &str = include_str!("../../data/design_example.toml");

@@ -1,5 +1,6 @@
 //! Output: HDF5 (one writer) and the evolve result layout.
 
+mod design_out;
 mod evolve_out;
 mod h5;
 mod horizon_out;
@@ -12,6 +13,7 @@ mod stability_out;
 mod thresholds_out;
 mod vector_out;
 
+pub use design_out::{print_design, write_design};
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use h5::{H5Writer, Item, ItemValue};
 pub(crate) use horizon_out::{num, table_rows};

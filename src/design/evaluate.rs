@@ -1,0 +1,133 @@
+//! One design point: the job at the point's values, the joint fixed point
+//! (exact intra-period model by default), each loop's thresholds for its
+//! targets with `delays = "auto"`, and the objective. The fast path of
+//! `etde thresholds` (one grid, no refined run); the chosen design is then
+//! rerun by `etde thresholds` itself for its table and error estimates.
+
+use super::problem::{DesignProblem, Objective};
+use crate::config::{self, NetworkChoice};
+use crate::error::EtdeError;
+use crate::evolution::{synthesize_auto, DensitySelection};
+use crate::fixed_point::FixedPointParams;
+use crate::joint::{self, LoopType, Trigger};
+use crate::markov::idle_distribution;
+
+/// `numerics.horizon_tol` during the search (at least).
+pub const SEARCH_HORIZON_TOL: f64 = 1e-10;
+
+/// What one design point gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Per loop type: `Σ_d π(I,d) tr Cov φ_d` (∞ where the sum diverges).
+    pub variance: Vec<f64>,
+    /// Per loop type: `π(I,0)`.
+    pub reliability: Vec<f64>,
+    /// Per loop type: `τ = π(I,0)/s`.
+    pub event_rate: Vec<f64>,
+    /// Per loop type: `s`.
+    pub delivery: Vec<f64>,
+    /// Loops per type.
+    pub counts: Vec<usize>,
+    /// The objective (as reported: reliability is a reliability).
+    pub value: f64,
+    /// `None` when feasible, else the constraint that fails.
+    pub violation: Option<String>,
+    /// `Σ_j max(0, V_j / cap − 1)`: how far over the variance cap (0 when
+    /// within it or without a cap).
+    pub excess: f64,
+}
+
+/// Relative excess over the variance cap still counted as meeting it.
+pub const CAP_TOL: f64 = 1e-6;
+
+impl Evaluation {
+    /// The minimised figure: the objective (negated when maximised), plus a
+    /// penalty above any feasible value where a constraint fails.
+    ///
+    /// Over the variance cap the penalty is exact and continuous,
+    /// `1e3 (1 + |objective|) × excess`, so that the search can settle on
+    /// the cap from either side; a diverging variance costs 1e9.
+    pub fn cost(&self, obj: Objective) -> f64 {
+        let base = if obj.maximise() { -self.value } else { self.value };
+        if self.variance.iter().any(|v| !v.is_finite()) {
+            return 1e9;
+        }
+        base + 1e3 * (1.0 + self.value.abs()) * self.excess
+    }
+}
+
+/// Evaluate the design at `x`.
+pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> {
+    let table = pb.job_at(x)?;
+    let text = toml::to_string(&table).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
+    let job = config::thresholds_job(&config::parse(&text)?)?;
+    let NetworkChoice::Csma { csma, nodes } = &job.network else {
+        return Err(EtdeError::Unsupported("`design` needs a CSMA network".into()));
+    };
+    let counts = job.counts(*nodes);
+    // The search needs the objective to ~1e-10, not to rounding: a looser
+    // horizon keeps slowly decaying designs cheap (the chosen design is
+    // rerun by `etde thresholds` at the job's own tolerance).
+    let mut params = job.params;
+    params.horizon_tol = params.horizon_tol.max(SEARCH_HORIZON_TOL);
+    let types: Vec<LoopType> = job
+        .loops
+        .iter()
+        .zip(&counts)
+        .map(|(l, &count)| LoopType {
+            a: l.a,
+            noise_var: l.noise_var,
+            trigger: Trigger::Targets(l.targets.clone()),
+            count,
+            auto: true,
+        })
+        .collect();
+    let sol = joint::solve(&types, csma, &params, &FixedPointParams::default())?;
+    let (mut variance, mut reliability) = (Vec::new(), Vec::new());
+    let mut violation = None;
+    let mut excess = 0.0;
+    for (k, (l, &s)) in job.loops.iter().zip(&sol.delivery).enumerate() {
+        let (res, h) = synthesize_auto(
+            l.a,
+            l.noise_var,
+            &l.targets,
+            s,
+            &params,
+            &DensitySelection::None,
+            l.policy.limit(),
+        )?;
+        let idle = idle_distribution(&res.p_event, s);
+        let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
+        if !v.is_finite() && violation.is_none() {
+            violation = Some(format!("loop {}: the expected variance diverges (unstable)", k + 1));
+        }
+        if let (Some(cap), true) = (pb.variance_cap, v.is_finite()) {
+            excess += (v / cap - 1.0).max(0.0);
+            if v > cap * (1.0 + CAP_TOL) && violation.is_none() {
+                violation = Some(format!(
+                    "loop {}: expected variance {v:.6} above design.variance_cap = {cap}",
+                    k + 1
+                ));
+            }
+        }
+        variance.push(v);
+        reliability.push(idle.pi_idle[0]);
+    }
+    let total = |v: &[f64]| v.iter().zip(&counts).map(|(a, &c)| a * c as f64).sum::<f64>();
+    let value = match pb.objective {
+        Objective::TotalVariance => total(&variance),
+        Objective::WorstVariance => variance.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        Objective::WorstReliability => reliability.iter().copied().fold(f64::INFINITY, f64::min),
+        Objective::EventRate => total(&sol.event_rate),
+    };
+    Ok(Evaluation {
+        variance,
+        reliability,
+        event_rate: sol.event_rate.clone(),
+        delivery: sol.delivery.clone(),
+        counts,
+        value,
+        violation,
+        excess,
+    })
+}

@@ -1,0 +1,14 @@
+//! `etde design`: choosing the loops' event-probability policies, the
+//! persistence (and optionally the attempts R) together, the paper's
+//! future work. A design point is a `thresholds` job on a CSMA network
+//! (exact intra-period model by default); its figures come from the joint
+//! fixed point and the density evolution with `delays = "auto"`. See
+//! `src/design/README.md`.
+
+pub mod evaluate;
+pub mod optimize;
+pub mod problem;
+
+pub use evaluate::{evaluate, Evaluation};
+pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
+pub use problem::{DesignProblem, Objective, Variable};

@@ -1,0 +1,127 @@
+//! `etde design`: the optimum against the function it minimises (a local
+//! grid around it and the scanned landscape), the constant policy's closed
+//! form for the reliability (the region's `s(τ = p_γ)`), constraints and
+//! refusals, and `--verify` by the Monte Carlo.
+
+mod common;
+use common::etde;
+use etde::design::{evaluate, optimize, DesignProblem};
+use etde::network::NetworkModel;
+use etde::par::Par;
+
+fn problem(text: &str) -> DesignProblem {
+    DesignProblem::new(&text.parse().unwrap()).unwrap()
+}
+
+const PAPER: &str =
+    "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+                     [policy]\nkind = \"constant\"\np_event = 0.8\n";
+
+#[test]
+fn the_optimum_is_a_minimum_of_the_objective_and_beats_the_papers_design() {
+    let pb = problem(PAPER);
+    let r = optimize(&pb, Par::Rayon).unwrap();
+    let best = r.eval.value;
+    // Every scanned point and a local grid of ±2 % around the optimum are
+    // no better (the function the optimiser minimised, evaluated directly).
+    for v in r.landscape.value.iter().filter(|v| v.is_finite()) {
+        assert!(*v >= best - 1e-9, "scan point {v} below the optimum {best}");
+    }
+    for i in -2..=2 {
+        for j in -2..=2 {
+            let x = [r.x[0] * (1.0 + 0.01 * i as f64), r.x[1] * (1.0 + 0.01 * j as f64)];
+            let e = evaluate(&pb, &x).unwrap();
+            assert!(e.value >= best - 1e-8, "({i}, {j}): {} < {best}", e.value);
+        }
+    }
+    assert_eq!(r.binding, vec!["interior", "interior"]);
+    assert!(r.sensitivity.iter().all(|&(m, p)| m > 0.0 && p > 0.0), "{:?}", r.sensitivity);
+    let (xr, er) = r.reference.as_ref().unwrap();
+    assert_eq!(xr, &vec![0.8, 0.4]);
+    assert!(best < er.value - 0.5, "designed {best} vs the paper's {}", er.value);
+    // Constant policy: τ = p_γ, so π(I,0) = p_γ s(τ = p_γ) in closed form.
+    for (x, e) in [(&r.x, &r.eval), (xr, er)] {
+        let (s, rel, _) = etde::region::point(x[0], x[1], 5, 10, NetworkModel::Exact);
+        assert!((e.delivery[0] - s).abs() < 1e-9, "s {} vs {s}", e.delivery[0]);
+        assert!((e.reliability[0] - rel).abs() < 1e-9, "π(I,0) {} vs {rel}", e.reliability[0]);
+    }
+}
+
+#[test]
+fn the_event_rate_objective_meets_its_variance_cap() {
+    let pb = problem(&format!(
+        "{PAPER}[design]\nobjective = \"event_rate\"\nvariance_cap = 1.5\n\
+         variables = {{ \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }}\n"
+    ));
+    let r = optimize(&pb, Par::Rayon).unwrap();
+    assert!(r.eval.violation.is_none());
+    assert!(r.eval.variance[0] <= 1.5 * (1.0 + 1e-6), "{:?}", r.eval.variance);
+    // Fewer events cost variance (the least variance, 1.437, is at
+    // p_γ ≈ 0.566; p_γ = 0.45 gives 1.535 at best): the cap binds.
+    assert!(r.eval.variance[0] > 1.5 * (1.0 - 1e-4), "cap not binding: {:?}", r.eval.variance);
+    assert_eq!(r.binding[0], "interior");
+    assert!(r.x[0] > 0.45 && r.x[0] < 0.566, "{:?}", r.x);
+    assert!((r.eval.value - 5.0 * r.eval.event_rate[0]).abs() < 1e-12);
+}
+
+#[test]
+fn bad_design_input_names_the_field_and_writes_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let cases = [
+        ("[design]\nobjective = \"speed\"\n", "design.objective"),
+        ("[design]\nvariables = { \"policy.p_event\" = [0.9, 0.2] }\n", "design.variables"),
+        ("[design]\nvariables = { \"system.A\" = [1.0, 2.0] }\n", "design.variables"),
+        ("[design]\nobjective = \"event_rate\"\n", "design.variance_cap"),
+        ("[design]\nscan = 1\n", "design.scan"),
+        ("[design]\nbogus = 1\n", "bogus"),
+        ("[design]\nvariance_cap = 0.5\nobjective = \"event_rate\"\n", "variance_cap"),
+    ];
+    for (k, (extra, key)) in cases.iter().enumerate() {
+        std::fs::write(t.path().join("d.toml"), format!("{PAPER}{extra}")).unwrap();
+        let (code, _, err) = etde(t.path(), &["design", "d.toml", "-o", "d.h5"]);
+        assert_ne!(code, 0, "case {k}");
+        assert!(err.contains(key), "case {k}: {key} not in {err}");
+        assert!(!t.path().join("d.h5").exists(), "case {k}");
+    }
+    // A fixed delivery has no network to design.
+    std::fs::write(
+        t.path().join("f.toml"),
+        "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\ndelivery = 0.5\n[policy]\nkind = \"constant\"\np_event = 0.8\n",
+    )
+    .unwrap();
+    let (code, _, err) = etde(t.path(), &["design", "f.toml", "-o", "f.h5"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("network"), "{err}");
+}
+
+#[test]
+fn verify_simulates_both_designs_and_the_file_holds_the_design_and_its_thresholds() {
+    let t = tempfile::tempdir().unwrap();
+    let job = format!(
+        "{PAPER}[design]\nscan = 5\nstarts = 1\n[simulate]\nperiods = 4000\nwarmup = 200\nreplications = 8\nseed = 3\n"
+    );
+    std::fs::write(t.path().join("d.toml"), job).unwrap();
+    let (code, out, err) = etde(t.path(), &["design", "d.toml", "-o", "d.h5", "--verify"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("verify"), "{out}");
+    let f = hdf5::File::open(t.path().join("d.h5")).unwrap();
+    let get = |p: &str| -> Vec<f64> { f.dataset(p).unwrap().read_raw().unwrap() };
+    let x = get("design/values");
+    assert_eq!(x.len(), 2);
+    let (dv, dse) =
+        (get("design/verify/designed/total_variance")[0], get("design/verify/designed/total_variance_se")[0]);
+    let (rv, rse) = (
+        get("design/verify/reference/total_variance")[0],
+        get("design/verify/reference/total_variance_se")[0],
+    );
+    assert!(dse > 0.0 && rse > 0.0);
+    // The designed network is better in the simulation too (by many SE).
+    assert!(
+        rv - dv > 4.0 * (dse * dse + rse * rse).sqrt(),
+        "designed {dv} ± {dse} vs reference {rv} ± {rse}"
+    );
+    // The thresholds table as `etde thresholds` writes it.
+    let delta = get("thresholds/delta");
+    assert!(delta.len() > 5 && delta.windows(2).all(|w| w[1] > w[0]));
+    assert_eq!(get("design/landscape/objective").len(), 25);
+}
