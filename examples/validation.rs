@@ -147,4 +147,84 @@ fn main() {
     );
     println!("  left comes from the correlation between loops across periods, which neither model has.");
     println!("  Stability margins computed with the paper's model should be read with this bias in mind.");
+
+    design_section();
+}
+
+/// 3. `etde design`: the paper's network and a heterogeneous one.
+fn design_section() {
+    use etde::commands::run_design;
+    println!("\n## 3. Choosing p_γ and pα together (`etde design`)\n");
+    println!("The objective is the total expected predicted-error variance Σ_j Σ_d π_j(I,d) tr Cov φ_j,d");
+    println!("under the exact intra-period model (the design's default); the chosen design's thresholds");
+    println!("come from `etde thresholds` at the design, and both it and the job's own (hand-picked)");
+    println!("design are simulated the same way (40 replications × 20000 periods, seed 11).\n");
+    let paper = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+                 [policy]\nkind = \"constant\"\np_event = 0.8\n\
+                 [design]\nvariables = { \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }\n\
+                 [simulate]\nperiods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n";
+    let hetero = "[[systems]]\nA = 1.2\nnoise_cov = 1.0\npolicy = { kind = \"constant\", p_event = 0.8 }\n\
+                  [[systems]]\nA = 1.5\nnoise_cov = 1.0\npolicy = { kind = \"constant\", p_event = 0.8 }\n\
+                  [[systems]]\nA = 1.8\nnoise_cov = 0.5\npolicy = { kind = \"constant\", p_event = 0.8 }\n\
+                  [network]\nnodes = 3\npersistence = 0.4\nattempts = 10\n\
+                  [design]\nvariables = { \"systems.1.policy.p_event\" = [0.3, 0.99], \"systems.2.policy.p_event\" = [0.3, 0.99], \
+                  \"systems.3.policy.p_event\" = [0.3, 0.99], \"network.persistence\" = [0.05, 1.0] }\n\
+                  [simulate]\nperiods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n";
+    for (title, text) in [
+        ("The paper's network (M = 5, A = 1.5, Σw = 1, R = 10)", paper),
+        ("A heterogeneous network (A = 1.2, 1.5, 1.8; Σw = 1, 1, 0.5; R = 10), one p_γ per loop", hetero),
+    ] {
+        let out = run_design(text, true, Par::default()).expect("design");
+        let r = &out.result;
+        let (xr, er) = r.reference.as_ref().expect("reference");
+        let (vd, vr) = out.verify.as_ref().expect("verify");
+        let vr = vr.as_ref().expect("reference simulated");
+        println!("### {title}\n");
+        let keys: Vec<String> = out.problem.variables.iter().map(|v| format!("`{}`", v.key)).collect();
+        println!(
+            "Variables {} (search: {}, {} Nelder–Mead iterations, {} evaluations).\n",
+            keys.join(", "),
+            r.stop.name(),
+            r.iterations,
+            r.evaluations
+        );
+        println!("| design | values | predicted total variance | simulated total variance | predicted worst reliability | simulated worst reliability |");
+        println!("|---|---|---|---|---|---|");
+        let fmt = |x: &[f64]| x.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", ");
+        let worst =
+            |e: &etde::design::Evaluation| e.reliability.iter().copied().fold(f64::INFINITY, f64::min);
+        println!(
+            "| hand-picked (the job's own) | {} | {:.5} | {} | {:.5} | {} |",
+            fmt(xr),
+            er.value,
+            pm(vr.total_variance.0, vr.total_variance.1),
+            worst(er),
+            pm(vr.worst_reliability.0, vr.worst_reliability.1)
+        );
+        println!(
+            "| designed | {} | {:.5} | {} | {:.5} | {} |\n",
+            fmt(&r.x),
+            r.eval.value,
+            pm(vd.total_variance.0, vd.total_variance.1),
+            worst(&r.eval),
+            pm(vd.worst_reliability.0, vd.worst_reliability.1)
+        );
+        println!(
+            "Sensitivity of the optimum (objective change for −1 % / +1 % in each variable): {}.\n",
+            r.sensitivity.iter().map(|(m, p)| format!("{m:+.2e} / {p:+.2e}")).collect::<Vec<_>>().join("; ")
+        );
+        let diff = vr.total_variance.0 - vd.total_variance.0;
+        let se = (vr.total_variance.1.powi(2) + vd.total_variance.1.powi(2)).sqrt();
+        println!(
+            "Total variance, designed against hand-picked: predicted {:+.1} %, simulated {:+.1} % ({:.1} standard errors).",
+            100.0 * (r.eval.value / er.value - 1.0),
+            100.0 * (vd.total_variance.0 / vr.total_variance.0 - 1.0),
+            diff / se
+        );
+        println!(
+            "The design's worst reliability is {} than the hand-picked one's: the objective is the variance, and a\n\
+             loop can be better off with rarer but less contended events.\n",
+            if worst(&r.eval) < worst(er) { "lower" } else { "higher" }
+        );
+    }
 }
