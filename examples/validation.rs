@@ -174,7 +174,7 @@ fn design_section() {
         ("The paper's network (M = 5, A = 1.5, Σw = 1, R = 10)", paper),
         ("A heterogeneous network (A = 1.2, 1.5, 1.8; Σw = 1, 1, 0.5; R = 10), one p_γ per loop", hetero),
     ] {
-        let out = run_design(text, true, Par::default()).expect("design");
+        let out = run_design(text, true, false, Par::default()).expect("design");
         let r = &out.result;
         let (xr, er) = r.reference.as_ref().expect("reference");
         let (vd, vr) = out.verify.as_ref().expect("verify");

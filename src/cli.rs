@@ -70,6 +70,10 @@ pub struct DesignArgs {
     /// Also simulate the designed and the reference design (the job's own values) by Monte Carlo.
     #[arg(long)]
     pub verify: bool,
+    /// Correct the designed thresholds with the Monte Carlo (common random numbers) until the
+    /// simulated event probability per delay meets its target within 2 SE.
+    #[arg(long)]
+    pub calibrate: bool,
 }
 
 /// `etde batch` arguments.
@@ -414,7 +418,7 @@ fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
     crate::design::DesignProblem::new(&table)?;
     let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &[])?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "design", &text)?;
-    let out = crate::commands::run_design(&text, args.verify, crate::par::Par::default())?;
+    let out = crate::commands::run_design(&text, args.verify, args.calibrate, crate::par::Par::default())?;
     crate::io::write_design(&writer, &out)?;
     writer.close()?;
     finish_run(outs, quiet, |to| crate::io::print_design(&out, to))

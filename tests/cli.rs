@@ -196,6 +196,8 @@ fn every_example_job_in_data_runs() {
             "majorize"
         } else if name.starts_with("simulate") {
             "simulate"
+        } else if name.starts_with("design") {
+            "design"
         } else {
             "evolve"
         };

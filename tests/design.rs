@@ -125,3 +125,42 @@ fn verify_simulates_both_designs_and_the_file_holds_the_design_and_its_threshold
     assert!(delta.len() > 5 && delta.windows(2).all(|w| w[1] > w[0]));
     assert_eq!(get("design/landscape/objective").len(), 25);
 }
+
+#[test]
+fn calibrate_brings_the_simulated_event_probabilities_to_their_targets() {
+    // The paper's hand-picked design with Bianchi thresholds (no search:
+    // an empty variables table): the simulated p_γ,d drift above 0.8 with
+    // d (docs/validation.md §1); calibration by the Monte Carlo brings
+    // every well-visited delay within 2 SE.
+    let t = tempfile::tempdir().unwrap();
+    let job = PAPER.replace("attempts = 10\n", "attempts = 10\nmodel = \"bianchi\"\n")
+        + "[design]\nvariables = {}\n[simulate]\nperiods = 5000\nwarmup = 200\nreplications = 8\nseed = 5\n";
+    std::fs::write(t.path().join("c.toml"), job).unwrap();
+    let (code, out, err) = etde(t.path(), &["design", "c.toml", "-o", "c.h5", "--calibrate"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("within 2 SE"), "{out}");
+    let f = hdf5::File::open(t.path().join("c.h5")).unwrap();
+    let get = |p: &str| -> Vec<f64> { f.dataset(p).unwrap().read_raw().unwrap() };
+    let z = get("design/calibrate/max_abs_z");
+    assert!(z[0] > 4.0, "the designed thresholds should miss their targets: |z| = {}", z[0]);
+    assert!(z[1] <= 2.0, "calibrated |z| = {}", z[1]);
+    let (target, p, se) =
+        (get("design/calibrate/target"), get("design/calibrate/p_event"), get("design/calibrate/p_event_se"));
+    let steered: Vec<u8> = f.dataset("design/calibrate/steered").unwrap().read_raw().unwrap();
+    assert!(steered.iter().filter(|&&s| s == 1).count() >= 4);
+    for d in 0..target.len() {
+        if steered[d] == 1 {
+            assert!(
+                (p[d] - target[d]).abs() <= 2.0 * se[d],
+                "d = {}: {} ± {} vs {}",
+                d + 1,
+                p[d],
+                se[d],
+                target[d]
+            );
+        }
+    }
+    // Later delays need larger thresholds than the model gave them.
+    let (designed, calibrated) = (get("design/calibrate/delta_designed"), get("design/calibrate/delta"));
+    assert!(calibrated[3] > designed[3]);
+}

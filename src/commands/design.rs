@@ -5,7 +5,7 @@
 
 use crate::commands::{run_simulate, run_thresholds, SimulateOutput, ThresholdsOutput};
 use crate::config;
-use crate::design::{optimize, DesignProblem, DesignResult};
+use crate::design::{optimize, Calibration, DesignProblem, DesignResult};
 use crate::error::EtdeError;
 use crate::par::Par;
 use toml::{Table, Value};
@@ -32,18 +32,20 @@ pub struct DesignOutput {
     pub thresholds: ThresholdsOutput,
     /// `--verify`: (designed, reference).
     pub verify: Option<(Verified, Option<Verified>)>,
+    /// `--calibrate`: the thresholds corrected by the Monte Carlo, and the
+    /// calibrated design simulated.
+    pub calibration: Option<(Calibration, Verified)>,
 }
 
 /// The `simulate` job of a design: its thresholds (from `etde thresholds`
 /// at the design) given as values, the policy removed, `[simulate]` from
 /// the job (or defaults).
-fn simulate_job(problem: &DesignProblem, table: &Table, th: &ThresholdsOutput) -> Result<Table, EtdeError> {
+fn simulate_job(table: &Table, th: &[Vec<f64>]) -> Result<Table, EtdeError> {
     let mut t = table.clone();
     t.remove("policy");
     t.remove("output");
     t.remove("numerics");
-    let values =
-        |k: usize| Value::Array(th.loops[k].result.thresholds.iter().map(|&d| Value::Float(d)).collect());
+    let values = |k: usize| Value::Array(th[k].iter().map(|&d| Value::Float(d)).collect());
     if let Some(list) = t.get_mut("systems").and_then(|s| s.as_array_mut()) {
         for (k, s) in list.iter_mut().enumerate() {
             if let Some(s) = s.as_table_mut() {
@@ -60,7 +62,6 @@ fn simulate_job(problem: &DesignProblem, table: &Table, th: &ThresholdsOutput) -
         t.insert("thresholds".into(), Value::Table(th_t));
     }
     if !t.contains_key("simulate") {
-        let _ = problem;
         let s: Table = toml::from_str("periods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n")
             .map_err(|e| EtdeError::Numerics(e.to_string()))?;
         t.insert("simulate".into(), Value::Table(s));
@@ -73,17 +74,19 @@ fn thresholds_at(table: &Table) -> Result<ThresholdsOutput, EtdeError> {
     run_thresholds(config::thresholds_job(&config::parse(&text)?)?)
 }
 
-fn verify_one(
-    problem: &DesignProblem,
-    table: &Table,
-    th: &ThresholdsOutput,
-    par: Par,
-) -> Result<Verified, EtdeError> {
-    let t = simulate_job(problem, table, th)?;
+fn simulate_at(table: &Table, th: &[Vec<f64>], par: Par) -> Result<SimulateOutput, EtdeError> {
+    let t = simulate_job(table, th)?;
     let text = toml::to_string(&t).map_err(|e| EtdeError::Numerics(e.to_string()))?;
     let parsed = config::parse(&text)?;
     let job = config::simulate_job(&parsed)?;
-    let sim = run_simulate(&parsed, job, par, &|_| {})?;
+    run_simulate(&parsed, job, par, &|_| {})
+}
+
+fn thresholds_of(th: &ThresholdsOutput) -> Vec<Vec<f64>> {
+    th.loops.iter().map(|l| l.result.thresholds.clone()).collect()
+}
+
+fn verified(sim: SimulateOutput) -> Verified {
     let counts: Vec<f64> = sim.job.loops.iter().map(|l| l.count as f64).collect();
     let types = &sim.result.types;
     let tv = types.iter().zip(&counts).map(|(ty, c)| c * ty.pred2.value).sum();
@@ -93,11 +96,11 @@ fn verify_one(
         .map(|ty| (ty.reliability.value, ty.reliability.se))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .unwrap_or((f64::NAN, f64::NAN));
-    Ok(Verified { sim, total_variance: (tv, tse), worst_reliability: worst })
+    Verified { sim, total_variance: (tv, tse), worst_reliability: worst }
 }
 
 /// Parse, validate and run a design job given as TOML text.
-pub fn run_design(text: &str, verify: bool, par: Par) -> Result<DesignOutput, EtdeError> {
+pub fn run_design(text: &str, verify: bool, calibrate: bool, par: Par) -> Result<DesignOutput, EtdeError> {
     config::parse(text)?; // unknown keys and types, with the usual messages
     let table: Table = text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}")))?;
     let problem = DesignProblem::new(&table)?;
@@ -105,12 +108,12 @@ pub fn run_design(text: &str, verify: bool, par: Par) -> Result<DesignOutput, Et
     let chosen = problem.job_at(&result.x)?;
     let thresholds = thresholds_at(&chosen)?;
     let verify = if verify {
-        let designed = verify_one(&problem, &chosen, &thresholds, par)?;
+        let designed = verified(simulate_at(&chosen, &thresholds_of(&thresholds), par)?);
         let reference = match &result.reference {
             Some((x, _)) => {
                 let t = problem.job_at(x)?;
                 let th = thresholds_at(&t)?;
-                Some(verify_one(&problem, &t, &th, par)?)
+                Some(verified(simulate_at(&t, &thresholds_of(&th), par)?))
             }
             None => None,
         };
@@ -118,5 +121,17 @@ pub fn run_design(text: &str, verify: bool, par: Par) -> Result<DesignOutput, Et
     } else {
         None
     };
-    Ok(DesignOutput { problem, result, thresholds, verify })
+    let calibration = if calibrate {
+        let targets: Vec<Vec<f64>> = thresholds.loops.iter().map(|l| l.targets.clone()).collect();
+        let variance: Vec<Vec<f64>> =
+            thresholds.loops.iter().map(|l| l.result.variance_predicted.clone()).collect();
+        let (cal, last) =
+            crate::design::calibrate(&thresholds_of(&thresholds), &targets, &variance, &|th| {
+                simulate_at(&chosen, th, par)
+            })?;
+        Some((cal, verified(last)))
+    } else {
+        None
+    };
+    Ok(DesignOutput { problem, result, thresholds, verify, calibration })
 }

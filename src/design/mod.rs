@@ -5,10 +5,12 @@
 //! fixed point and the density evolution with `delays = "auto"`. See
 //! `src/design/README.md`.
 
+pub mod calibrate;
 pub mod evaluate;
 pub mod optimize;
 pub mod problem;
 
+pub use calibrate::{calibrate, CalibratedDelay, Calibration};
 pub use evaluate::{evaluate, Evaluation};
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};

@@ -113,8 +113,32 @@ fn value_at(t: &toml::Table, key: &str) -> Option<f64> {
     cur.as_float().or(cur.as_integer().map(|i| i as f64)).or_else(|| cur.as_array()?.first()?.as_float())
 }
 
-/// Run the design.
+/// Run the design. With no variables, the job's own design is evaluated
+/// (stop reason "fixed"), e.g. to verify or calibrate it.
 pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError> {
+    if pb.variables.is_empty() {
+        let e = evaluate(pb, &[])?;
+        if let Some(v) = &e.violation {
+            return Err(EtdeError::Numerics(format!("the job's own design is infeasible: {v}")));
+        }
+        return Ok(DesignResult {
+            x: vec![],
+            eval: e.clone(),
+            stop: DesignStop::Other("fixed".into()),
+            iterations: 0,
+            evaluations: 1,
+            sensitivity: vec![],
+            binding: vec![],
+            landscape: Landscape {
+                points: vec![],
+                value: vec![],
+                feasible: vec![],
+                grid: None,
+                integers: vec![],
+            },
+            reference: Some((vec![], e)),
+        });
+    }
     let count = AtomicUsize::new(0);
     let cont: Vec<usize> = (0..pb.variables.len()).filter(|&i| !pb.variables[i].integer).collect();
     let ints: Vec<usize> = (0..pb.variables.len()).filter(|&i| pb.variables[i].integer).collect();

@@ -184,11 +184,12 @@ impl DesignProblem {
             }
             variables.push(Variable { key: key.clone(), lower, upper, integer });
         }
-        if variables.iter().all(|v| v.integer) {
+        if !variables.is_empty() && variables.iter().all(|v| v.integer) {
             return Err(invalid(
                 "design.variables",
                 "no continuous variable",
-                "at least one of p_event, eta, mu, persistence",
+                "at least one of p_event, eta, mu, persistence (or an empty table: the job's own design, e.g. to \
+                 --calibrate it)",
             ));
         }
         let int = |v: Option<i64>, key: &str, lo: i64, hi: i64, def: i64| -> Result<usize, EtdeError> {

@@ -132,6 +132,58 @@ pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
             write_verified(w, "design/verify/reference", rf)?;
         }
     }
+    if let Some((cal, v)) = &out.calibration {
+        for (k, rows) in cal.delays.iter().enumerate() {
+            let g = if cal.delays.len() > 1 {
+                format!("design/calibrate/loop_{}", k + 1)
+            } else {
+                "design/calibrate".into()
+            };
+            let col =
+                |f: &dyn Fn(&crate::design::CalibratedDelay) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+            w.f64_1d(&format!("{g}/target"), &col(&|r| r.target), "1", "target p_γ,d; d = 1..D")?;
+            w.f64_1d(
+                &format!("{g}/delta_designed"),
+                &col(&|r| r.delta.0),
+                "state",
+                "designed Δ_d (exact model)",
+            )?;
+            w.f64_1d(&format!("{g}/delta"), &col(&|r| r.delta.1), "state", "calibrated Δ_d")?;
+            w.f64_1d(
+                &format!("{g}/p_event_designed"),
+                &col(&|r| r.before.0),
+                "1",
+                "simulated p_γ,d with the designed Δ_d",
+            )?;
+            w.f64_1d(&format!("{g}/p_event_designed_se"), &col(&|r| r.before.1), "1", "its standard error")?;
+            w.f64_1d(
+                &format!("{g}/p_event"),
+                &col(&|r| r.after.0),
+                "1",
+                "simulated p_γ,d with the calibrated Δ_d",
+            )?;
+            w.f64_1d(&format!("{g}/p_event_se"), &col(&|r| r.after.1), "1", "its standard error")?;
+            w.u8_1d(
+                &format!("{g}/steered"),
+                &rows.iter().map(|r| u8::from(r.steered)).collect::<Vec<_>>(),
+                "1",
+                "1 where the delay had enough visits to be calibrated",
+            )?;
+        }
+        w.u64_1d(
+            "design/calibrate/rounds",
+            &[cal.rounds as u64],
+            "1",
+            "simulations run (common random numbers)",
+        )?;
+        w.f64_1d(
+            "design/calibrate/max_abs_z",
+            &[cal.max_z.0, cal.max_z.1],
+            "1",
+            "largest |p̂_d − p_d| / SE over steered delays: designed, calibrated",
+        )?;
+        write_verified(w, "design/calibrate/simulated", v)?;
+    }
     super::write_thresholds(w, &out.thresholds)
 }
 
@@ -187,6 +239,48 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
         if let Some(rf) = rf {
             show(to, "reference", rf)?;
         }
+    }
+    if let Some((cal, v)) = &out.calibration {
+        writeln!(
+            to,
+            "calibrate: {} simulations, largest |z| over steered delays {:.2} → {:.2} ({})",
+            cal.rounds,
+            cal.max_z.0,
+            cal.max_z.1,
+            if cal.converged { "within 2 SE" } else { "NOT within 2 SE" }
+        )?;
+        for (k, rows) in cal.delays.iter().enumerate() {
+            writeln!(
+                to,
+                "  loop type {}: {:>3} {:>9} {:>11} {:>11} {:>20} {:>20}",
+                k + 1,
+                "d",
+                "target",
+                "Δ designed",
+                "Δ calibr.",
+                "p̂ designed",
+                "p̂ calibrated"
+            )?;
+            for (d, r) in rows.iter().enumerate().filter(|(_, r)| r.steered) {
+                writeln!(
+                    to,
+                    "               {:>3} {:>9.5} {:>11.6} {:>11.6} {:>11.5} ± {:.5} {:>11.5} ± {:.5}",
+                    d + 1,
+                    r.target,
+                    r.delta.0,
+                    r.delta.1,
+                    r.before.0,
+                    r.before.1,
+                    r.after.0,
+                    r.after.1
+                )?;
+            }
+        }
+        writeln!(
+            to,
+            "  calibrated, simulated: total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
+            v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
+        )?;
     }
     Ok(())
 }
