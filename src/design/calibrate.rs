@@ -23,6 +23,9 @@ pub const MAX_ROUNDS: usize = 25;
 /// The goal: every calibrated delay within this many standard errors.
 pub const Z_GOAL: f64 = 2.0;
 
+/// A simulation of the design at given thresholds (per loop type).
+pub type SimulateFn<'a> = dyn Fn(&[Vec<f64>]) -> Result<SimulateOutput, EtdeError> + 'a;
+
 /// One delay of one loop type.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibratedDelay {
@@ -67,7 +70,7 @@ pub fn calibrate(
     thresholds: &[Vec<f64>],
     targets: &[Vec<f64>],
     variance: &[Vec<f64>],
-    simulate: &dyn Fn(&[Vec<f64>]) -> Result<SimulateOutput, EtdeError>,
+    simulate: &SimulateFn<'_>,
 ) -> Result<(Calibration, SimulateOutput), EtdeError> {
     let types = thresholds.len();
     let mut th: Vec<Vec<f64>> = thresholds.to_vec();
@@ -84,10 +87,10 @@ pub fn calibrate(
     let z_of = |out: &SimulateOutput| -> f64 {
         let mut m: f64 = 0.0;
         for k in 0..types {
-            for d in 0..lens[k] {
+            for (d, target) in targets[k].iter().enumerate().take(lens[k]) {
                 let (p, se, c) = read(out, k, d);
                 if c >= MIN_COUNT && se > 0.0 {
-                    m = m.max(((p - targets[k][d]) / se).abs());
+                    m = m.max(((p - target) / se).abs());
                 }
             }
         }
