@@ -149,6 +149,47 @@ fn main() {
     println!("  Stability margins computed with the paper's model should be read with this bias in mind.");
 
     design_section();
+    calibrate_section();
+}
+
+/// 3.3 `--calibrate` on the paper's hand-picked design (Bianchi thresholds).
+fn calibrate_section() {
+    use etde::commands::run_design;
+    println!("### Calibrating the thresholds by the Monte Carlo (`--calibrate`)\n");
+    println!("The paper's design (p_γ = 0.8, pα = 0.4, thresholds by Bianchi's model as in section 1;");
+    println!("`[design] variables = {{}}` evaluates the job's own design) with its thresholds corrected by");
+    println!("stochastic root-finding on the simulation itself (common random numbers: the same seed every");
+    println!("round; Newton steps with the model's slope, then secants), 40 replications × 20000 periods:\n");
+    let job = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\nmodel = \"bianchi\"\n\
+               [policy]\nkind = \"constant\"\np_event = 0.8\n[design]\nvariables = {}\n\
+               [simulate]\nperiods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n";
+    let out = run_design(job, false, true, Par::default()).expect("calibrate");
+    let (cal, sim) = out.calibration.as_ref().expect("calibration");
+    println!("| d | target | Δ_d (Bianchi) | simulated p_γ,d | Δ_d (calibrated) | simulated p_γ,d |");
+    println!("|---|---|---|---|---|---|");
+    for (d, r) in cal.delays[0].iter().enumerate().filter(|(_, r)| r.steered) {
+        println!(
+            "| {} | {:.2} | {:.5} | {} | {:.5} | {} |",
+            d + 1,
+            r.target,
+            r.delta.0,
+            pm(r.before.0, r.before.1),
+            r.delta.1,
+            pm(r.after.0, r.after.1)
+        );
+    }
+    println!(
+        "\n{} simulations; the largest |p̂_d − p_γ| / SE over the delays visited at least {} times went from {:.1} to {:.2}.",
+        cal.rounds,
+        etde::design::calibrate::MIN_COUNT,
+        cal.max_z.0,
+        cal.max_z.1
+    );
+    println!(
+        "With the calibrated thresholds the simulated total variance is {} and the reliability {}.\n",
+        pm(sim.total_variance.0, sim.total_variance.1),
+        pm(sim.worst_reliability.0, sim.worst_reliability.1)
+    );
 }
 
 /// 3. `etde design`: the paper's network and a heterogeneous one.
