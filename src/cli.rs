@@ -416,11 +416,15 @@ fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
     let table: toml::Table = config::parse(&text)
         .and_then(|_| text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}"))))?;
     crate::design::DesignProblem::new(&table)?;
-    let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &[])?;
+    let whats: Vec<String> = if args.job.plot { vec!["landscape".into()] } else { vec![] };
+    let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "design", &text)?;
     let out = crate::commands::run_design(&text, args.verify, args.calibrate, crate::par::Par::default())?;
     crate::io::write_design(&writer, &out)?;
     writer.close()?;
+    if let Some((png, svg)) = outs.plots.first() {
+        crate::plot::save_to(&crate::figures::design_figure(&out), png, svg)?;
+    }
     finish_run(outs, quiet, |to| crate::io::print_design(&out, to))
 }
 

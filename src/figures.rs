@@ -315,3 +315,95 @@ pub fn vector_figure(out: &crate::commands::VectorOutput) -> Figure {
     }));
     Figure { cols: 4.min(panels.len()).max(1), panels, panel_size: (480, 420) }
 }
+
+/// `design`: the scanned landscape — for two variables a heat map of the
+/// objective with the optimum and the reference design marked, for one a
+/// line, beyond that the scanned objective values in increasing order with
+/// the optimum's level.
+pub fn design_figure(out: &crate::commands::DesignOutput) -> Figure {
+    let pb = &out.problem;
+    let r = &out.result;
+    let l = &r.landscape;
+    let cont: Vec<usize> = (0..pb.variables.len()).filter(|&i| !pb.variables[i].integer).collect();
+    let title = format!("{} at the design: {:.5}", pb.objective.name(), r.eval.value);
+    let finite: Vec<f64> = l.value.iter().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) =
+        if lo.is_finite() && hi > lo { (lo, hi) } else { (r.eval.value - 1.0, r.eval.value + 1.0) };
+    let marker = |x: f64, y: f64, dx: f64, dy: f64| -> Vec<(f64, f64)> {
+        (0..=24)
+            .map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / 24.0;
+                (x + dx * t.cos(), y + dy * t.sin())
+            })
+            .collect()
+    };
+    let panel = match (l.grid.as_deref(), cont.len()) {
+        (Some([ny, nx]), 2) => {
+            let ys: Vec<f64> = (0..*ny).map(|i| l.points[i * nx][0]).collect();
+            let xs: Vec<f64> = (0..*nx).map(|j| l.points[j][1]).collect();
+            let (vy, vx) = (&pb.variables[cont[0]], &pb.variables[cont[1]]);
+            let (dx, dy) = (0.02 * (vx.upper - vx.lower), 0.02 * (vy.upper - vy.lower));
+            let mut overlay = vec![marker(r.x[cont[1]], r.x[cont[0]], dx, dy)];
+            if let Some((xr, _)) = &r.reference {
+                overlay.push(marker(xr[cont[1]], xr[cont[0]], 2.0 * dx, 2.0 * dy));
+            }
+            Panel::Heat(HeatPanel {
+                title: format!("{title}; rings: design, reference (larger)"),
+                x_label: format!("{} [1]", vx.key),
+                y_label: format!("{} [1]", vy.key),
+                x: xs,
+                y: ys,
+                values: l.value.iter().map(|v| if v.is_finite() { *v } else { hi }).collect(),
+                range: (lo, hi),
+                scale_label: "infeasible: top colour".into(),
+                overlay,
+            })
+        }
+        (_, 1) => Panel::Lines(LinePanel {
+            title,
+            x_label: format!("{} [1]", pb.variables[cont[0]].key),
+            y_label: "objective".into(),
+            series: vec![Series {
+                label: "scan".into(),
+                points: l
+                    .points
+                    .iter()
+                    .zip(&l.value)
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(p, v)| (p[0], *v))
+                    .collect(),
+                color: 0,
+                dashed: false,
+            }],
+            vlines: vec![r.x[cont[0]]],
+            y_range: None,
+        }),
+        _ => {
+            let mut sorted = finite.clone();
+            sorted.sort_by(f64::total_cmp);
+            Panel::Lines(LinePanel {
+                title,
+                x_label: "scan point, by objective [1]".into(),
+                y_label: "objective".into(),
+                series: vec![
+                    Series {
+                        label: "scanned points".into(),
+                        points: sorted.iter().enumerate().map(|(i, v)| (i as f64, *v)).collect(),
+                        color: 0,
+                        dashed: false,
+                    },
+                    Series {
+                        label: "design".into(),
+                        points: vec![(0.0, r.eval.value), (sorted.len().max(1) as f64, r.eval.value)],
+                        color: 1,
+                        dashed: true,
+                    },
+                ],
+                vlines: vec![],
+                y_range: None,
+            })
+        }
+    };
+    Figure { panels: vec![panel], cols: 1, panel_size: (720, 560) }
+}

@@ -101,8 +101,9 @@ fn verify_simulates_both_designs_and_the_file_holds_the_design_and_its_threshold
         "{PAPER}[design]\nscan = 5\nstarts = 1\n[simulate]\nperiods = 4000\nwarmup = 200\nreplications = 8\nseed = 3\n"
     );
     std::fs::write(t.path().join("d.toml"), job).unwrap();
-    let (code, out, err) = etde(t.path(), &["design", "d.toml", "-o", "d.h5", "--verify"]);
+    let (code, out, err) = etde(t.path(), &["design", "d.toml", "-o", "d.h5", "--verify", "--plot"]);
     assert_eq!(code, 0, "{err}");
+    assert!(t.path().join("d_landscape.png").exists() && t.path().join("d_landscape.svg").exists());
     assert!(out.contains("verify"), "{out}");
     let f = hdf5::File::open(t.path().join("d.h5")).unwrap();
     let get = |p: &str| -> Vec<f64> { f.dataset(p).unwrap().read_raw().unwrap() };
