@@ -91,7 +91,156 @@ fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
     sq - mean.iter().map(|m| m * m).sum::<f64>()
 }
 
-fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream) -> Rep {
+/// One replication: fixed-size state vectors for n ≤ 8 (the compiler
+/// unrolls the small products), the dynamic loop beyond.
+fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, rng: Stream) -> Rep {
+    match plant.n() {
+        1 => one_fixed::<1>(plant, src, s, np, rng),
+        2 => one_fixed::<2>(plant, src, s, np, rng),
+        3 => one_fixed::<3>(plant, src, s, np, rng),
+        4 => one_fixed::<4>(plant, src, s, np, rng),
+        5 => one_fixed::<5>(plant, src, s, np, rng),
+        6 => one_fixed::<6>(plant, src, s, np, rng),
+        7 => one_fixed::<7>(plant, src, s, np, rng),
+        8 => one_fixed::<8>(plant, src, s, np, rng),
+        _ => one_dyn(plant, src, s, np, rng),
+    }
+}
+
+/// `one` for a fixed order `N`: the same arithmetic in the same order as
+/// [`one_dyn`], with the push, the next step's `xᵀWx` and the trace sums
+/// fused into one pass over the particles.
+fn one_fixed<const N: usize>(
+    plant: &VectorPlant,
+    src: Source<'_>,
+    s: f64,
+    np: usize,
+    mut rng: Stream,
+) -> Rep {
+    let len = match src {
+        Source::Given(t) | Source::Targets(t) => t.len(),
+    };
+    let mat = |m: &nalgebra::DMatrix<f64>| -> [[f64; N]; N] {
+        let mut out = [[0.0; N]; N];
+        for (i, row) in out.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = m[(i, j)];
+            }
+        }
+        out
+    };
+    let l = plant
+        .noise_cov()
+        .clone()
+        .cholesky()
+        .map(|c| c.l())
+        .unwrap_or_else(|| nalgebra::DMatrix::identity(N, N));
+    let (af, lf, wf) = (mat(plant.a()), mat(&l), mat(plant.weight()));
+    let quad = |x: &[f64; N]| -> f64 {
+        let mut v = 0.0;
+        for i in 0..N {
+            let mut r = 0.0;
+            for j in 0..N {
+                r += wf[i][j] * x[j];
+            }
+            v += x[i] * r;
+        }
+        v
+    };
+    let mut xs: Vec<[f64; N]> = Vec::with_capacity(np);
+    for _ in 0..np {
+        let mut z = [0.0; N];
+        z.iter_mut().for_each(|v| *v = rng.normal());
+        let mut x = [0.0; N];
+        for i in 0..N {
+            x[i] = (0..=i).map(|j| lf[i][j] * z[j]).sum();
+        }
+        xs.push(x);
+    }
+    let mut w = vec![1.0 / np as f64; np];
+    let trace_of = |xs: &[[f64; N]], w: &[f64]| -> f64 {
+        let mut mean = [0.0; N];
+        let mut sq = 0.0;
+        for (x, &wi) in xs.iter().zip(w) {
+            for i in 0..N {
+                mean[i] += wi * x[i];
+                sq += wi * x[i] * x[i];
+            }
+        }
+        sq - mean.iter().map(|m| m * m).sum::<f64>()
+    };
+    let mut q2: Vec<f64> = xs.iter().map(quad).collect();
+    let mut p = Vec::with_capacity(len);
+    let mut th = Vec::with_capacity(len);
+    let mut tr = vec![trace_of(&xs, &w)];
+    let mut next: Vec<[f64; N]> = vec![[0.0; N]; np];
+    let mut next_q: Vec<f64> = vec![0.0; np];
+    for step in 0..len {
+        let d2 = match src {
+            Source::Given(t) => t[step] * t[step],
+            Source::Targets(t) => quantile2(&q2, &w, t[step]),
+        };
+        th.push(d2.sqrt());
+        let mut outside = 0.0;
+        let mut total = 0.0;
+        for (&q, wi) in q2.iter().zip(w.iter_mut()) {
+            total += *wi;
+            if q > d2 {
+                outside += *wi;
+                *wi *= 1.0 - s;
+            }
+        }
+        p.push(outside / total);
+        let sum: f64 = w.iter().sum();
+        if sum > 0.0 {
+            w.iter_mut().for_each(|v| *v /= sum);
+        }
+        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+        if ess < 0.5 * np as f64 {
+            let u0 = rng.uniform() / np as f64;
+            let mut c = w[0];
+            let mut j = 0;
+            for (k, slot) in next.iter_mut().enumerate() {
+                let u = u0 + k as f64 / np as f64;
+                while u > c && j + 1 < np {
+                    j += 1;
+                    c += w[j];
+                }
+                *slot = xs[j];
+            }
+            std::mem::swap(&mut xs, &mut next);
+            w.iter_mut().for_each(|v| *v = 1.0 / np as f64);
+        }
+        // Push x ↦ A x + L ξ, the next xᵀWx and the trace sums in one pass.
+        let mut mean = [0.0; N];
+        let mut sq = 0.0;
+        for ((x, q), &wi) in xs.iter_mut().zip(next_q.iter_mut()).zip(&w) {
+            let mut z = [0.0; N];
+            z.iter_mut().for_each(|v| *v = rng.normal());
+            let old = *x;
+            for i in 0..N {
+                let mut v = 0.0;
+                for j in 0..N {
+                    v += af[i][j] * old[j];
+                }
+                for j in 0..=i {
+                    v += lf[i][j] * z[j];
+                }
+                x[i] = v;
+            }
+            for i in 0..N {
+                mean[i] += wi * x[i];
+                sq += wi * x[i] * x[i];
+            }
+            *q = quad(x);
+        }
+        std::mem::swap(&mut q2, &mut next_q);
+        tr.push(sq - mean.iter().map(|m| m * m).sum::<f64>());
+    }
+    Rep { th, p, tr }
+}
+
+fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream) -> Rep {
     let len = match src {
         Source::Given(t) | Source::Targets(t) => t.len(),
     };
@@ -276,4 +425,33 @@ fn run_particles(
         bound_trace: plant.bound_traces(d),
         particle_steps: (params.particles * params.replications * d) as u64,
     })
+}
+
+#[cfg(test)]
+mod fused_tests {
+    use super::*;
+
+    #[test]
+    fn the_fixed_size_fused_loop_gives_the_dynamic_loops_bits() {
+        let a = nalgebra::DMatrix::from_row_slice(
+            4,
+            4,
+            &[0.9, 0.3, 0.0, 0.0, 0.0, 0.8, 0.2, 0.0, 0.0, 0.0, 1.1, 0.1, 0.1, 0.0, 0.0, 0.7],
+        );
+        let q = nalgebra::DMatrix::from_row_slice(
+            4,
+            4,
+            &[1.0, 0.2, 0.0, 0.0, 0.2, 0.9, 0.1, 0.0, 0.0, 0.1, 1.1, 0.0, 0.0, 0.0, 0.0, 0.8],
+        );
+        let p = VectorPlant::new(a, q, None, "system").unwrap();
+        for src in [Source::Given(&[2.0, 1.5, 2.5, 2.2][..]), Source::Targets(&[0.6, 0.7, 0.5][..])] {
+            let s = Stream::sequence(9, 1).remove(0);
+            let f = one_fixed::<4>(&p, src, 0.6, 3000, s.clone());
+            let d = one_dyn(&p, src, 0.6, 3000, s);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&f.p), bits(&d.p));
+            assert_eq!(bits(&f.tr), bits(&d.tr));
+            assert_eq!(bits(&f.th), bits(&d.th));
+        }
+    }
 }
