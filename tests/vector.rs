@@ -5,24 +5,10 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
-use common::{etde, radial_oracle};
+use common::{etde, plant, radial_oracle, rot};
 use etde::par::Par;
 use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
 use nalgebra::DMatrix;
-
-fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> VectorPlant {
-    VectorPlant::new(
-        DMatrix::from_row_slice(n, n, a),
-        DMatrix::from_row_slice(n, n, q),
-        w.map(|w| DMatrix::from_row_slice(n, n, w)),
-        "system",
-    )
-    .unwrap()
-}
-
-fn rot(a: f64, t: f64) -> [f64; 4] {
-    [a * t.cos(), -a * t.sin(), a * t.sin(), a * t.cos()]
-}
 
 #[test]
 fn a_zero_gives_the_gaussian_closed_form() {

@@ -6,27 +6,11 @@
 #![allow(clippy::needless_range_loop)]
 
 mod common;
-use common::{etde, radial_oracle};
+use common::{etde, plant, radial_oracle, rot};
 use etde::par::Par;
 use etde::vector::{
     evolve_grid, evolve_quadrature, synthesize_grid, synthesize_quadrature, GridParams, QuadratureParams,
-    VectorPlant,
 };
-use nalgebra::DMatrix;
-
-fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> VectorPlant {
-    VectorPlant::new(
-        DMatrix::from_row_slice(n, n, a),
-        DMatrix::from_row_slice(n, n, q),
-        w.map(|w| DMatrix::from_row_slice(n, n, w)),
-        "system",
-    )
-    .unwrap()
-}
-
-fn rot(a: f64, t: f64) -> [f64; 4] {
-    [a * t.cos(), -a * t.sin(), a * t.sin(), a * t.cos()]
-}
 
 #[test]
 fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {

@@ -73,6 +73,21 @@ impl Ages {
     }
 }
 
+/// The filter of one step with total mass `mass` and `inside` of it in the
+/// ball: the event probability and the normaliser `(1 − s) mass + s inside`
+/// of `(1 − s) T φ + s T(1_ball φ)`; `d` (the new delay) names the step in
+/// the error when nothing is left.
+pub(crate) fn filter(mass: f64, inside: f64, s: f64, d: usize) -> Result<(f64, f64), EtdeError> {
+    let p = ((mass - inside) / mass).clamp(0.0, 1.0);
+    let denom = (1.0 - s) * mass + s * inside.min(mass);
+    if !(denom > 0.0 && denom.is_finite()) {
+        return Err(EtdeError::Numerics(format!(
+            "step d = {d}: every event is delivered (s = {s}) and no mass is inside the ball: the filtered density vanishes"
+        )));
+    }
+    Ok((p, denom))
+}
+
 /// The nodes of one ball and their masses.
 #[derive(Debug, Clone)]
 struct Part {
@@ -228,14 +243,7 @@ impl Mixture {
         let mu: Vec<f64> = f.iter().zip(&w).map(|(f, w)| f * w).collect();
         let inside: f64 = mu.iter().sum();
         let mass = self.mass();
-        let p = ((mass - inside) / mass).clamp(0.0, 1.0);
-        let denom = (1.0 - s) * mass + s * inside.min(mass);
-        if !(denom > 0.0 && denom.is_finite()) {
-            return Err(EtdeError::Numerics(format!(
-                "step d = {}: every event is delivered (s = {s}) and no mass is inside the ball: the filtered density vanishes",
-                self.d + 1
-            )));
-        }
+        let (p, denom) = filter(mass, inside, s, self.d + 1)?;
         let keep = (1.0 - s) / denom;
         self.g *= keep;
         for p in &mut self.parts {

@@ -79,6 +79,51 @@ fn quantile2(q: &[f64], w: &[f64], target: f64) -> f64 {
     0.0
 }
 
+/// The filter on the weights: particles with `xᵀWx > Δ²` (`q > d2`) keep
+/// `1 − s` of their weight; returns the event probability, then the weights
+/// are normalised.
+fn reweight(q2: &[f64], w: &mut [f64], d2: f64, s: f64) -> f64 {
+    let mut outside = 0.0;
+    let mut total = 0.0;
+    for (&q, wi) in q2.iter().zip(w.iter_mut()) {
+        total += *wi;
+        if q > d2 {
+            outside += *wi;
+            *wi *= 1.0 - s;
+        }
+    }
+    let sum: f64 = w.iter().sum();
+    if sum > 0.0 {
+        w.iter_mut().for_each(|v| *v /= sum);
+    }
+    outside / total
+}
+
+/// Systematic resampling below half the sample size: each new particle's
+/// ancestor into `ancestors` (weights reset to equal) and true, or false
+/// when the weights are kept.
+fn resample(w: &mut [f64], rng: &mut Stream, ancestors: &mut Vec<usize>) -> bool {
+    let np = w.len();
+    let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+    if ess >= 0.5 * np as f64 {
+        return false;
+    }
+    let u0 = rng.uniform() / np as f64;
+    let mut c = w[0];
+    let mut j = 0;
+    ancestors.clear();
+    for k in 0..np {
+        let u = u0 + k as f64 / np as f64;
+        while u > c && j + 1 < np {
+            j += 1;
+            c += w[j];
+        }
+        ancestors.push(j);
+    }
+    w.iter_mut().for_each(|v| *v = 1.0 / np as f64);
+    true
+}
+
 fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
     let mut mean = vec![0.0; n];
     let mut sq = 0.0;
@@ -175,41 +220,19 @@ fn one_fixed<const N: usize>(
     let mut tr = vec![trace_of(&xs, &w)];
     let mut next: Vec<[f64; N]> = vec![[0.0; N]; np];
     let mut next_q: Vec<f64> = vec![0.0; np];
+    let mut ancestors = Vec::with_capacity(np);
     for step in 0..len {
         let d2 = match src {
             Source::Given(t) => t[step] * t[step],
             Source::Targets(t) => quantile2(&q2, &w, t[step]),
         };
         th.push(d2.sqrt());
-        let mut outside = 0.0;
-        let mut total = 0.0;
-        for (&q, wi) in q2.iter().zip(w.iter_mut()) {
-            total += *wi;
-            if q > d2 {
-                outside += *wi;
-                *wi *= 1.0 - s;
-            }
-        }
-        p.push(outside / total);
-        let sum: f64 = w.iter().sum();
-        if sum > 0.0 {
-            w.iter_mut().for_each(|v| *v /= sum);
-        }
-        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
-        if ess < 0.5 * np as f64 {
-            let u0 = rng.uniform() / np as f64;
-            let mut c = w[0];
-            let mut j = 0;
-            for (k, slot) in next.iter_mut().enumerate() {
-                let u = u0 + k as f64 / np as f64;
-                while u > c && j + 1 < np {
-                    j += 1;
-                    c += w[j];
-                }
+        p.push(reweight(&q2, &mut w, d2, s));
+        if resample(&mut w, &mut rng, &mut ancestors) {
+            for (slot, &j) in next.iter_mut().zip(&ancestors) {
                 *slot = xs[j];
             }
             std::mem::swap(&mut xs, &mut next);
-            w.iter_mut().for_each(|v| *v = 1.0 / np as f64);
         }
         // Push x ↦ A x + L ξ, the next xᵀWx and the trace sums in one pass.
         let mut mean = [0.0; N];
@@ -266,6 +289,7 @@ fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Str
     let mut th = Vec::with_capacity(len);
     let mut tr = vec![weighted_trace(&xs, &w, n)];
     let mut next = vec![0.0; np * n];
+    let mut ancestors = Vec::with_capacity(np);
     let mut q2 = vec![0.0; np];
     let mut old = vec![0.0; n];
     // Row-major copies for the inner loops.
@@ -291,36 +315,12 @@ fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Str
             Source::Targets(t) => quantile2(&q2, &w, t[step]),
         };
         th.push(d2.sqrt());
-        let mut outside = 0.0;
-        let mut total = 0.0;
-        for (&q, wi) in q2.iter().zip(w.iter_mut()) {
-            total += *wi;
-            if q > d2 {
-                outside += *wi;
-                *wi *= 1.0 - s;
-            }
-        }
-        p.push(outside / total);
-        let sum: f64 = w.iter().sum();
-        if sum > 0.0 {
-            w.iter_mut().for_each(|v| *v /= sum);
-        }
-        // Systematic resampling below half the sample size.
-        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
-        if ess < 0.5 * np as f64 {
-            let u0 = rng.uniform() / np as f64;
-            let mut c = w[0];
-            let mut j = 0;
-            for k in 0..np {
-                let u = u0 + k as f64 / np as f64;
-                while u > c && j + 1 < np {
-                    j += 1;
-                    c += w[j];
-                }
+        p.push(reweight(&q2, &mut w, d2, s));
+        if resample(&mut w, &mut rng, &mut ancestors) {
+            for (k, &j) in ancestors.iter().enumerate() {
                 next[k * n..(k + 1) * n].copy_from_slice(&xs[j * n..(j + 1) * n]);
             }
             std::mem::swap(&mut xs, &mut next);
-            w.iter_mut().for_each(|v| *v = 1.0 / np as f64);
         }
         // Push: x ↦ A x + L ξ.
         for x in xs.chunks_exact_mut(n) {

@@ -116,6 +116,11 @@ impl VectorPlant {
         &self.weight
     }
 
+    /// The noise's smallest standard deviation, `√λ_min(Σw)`.
+    pub fn noise_sigma_min(&self) -> f64 {
+        self.noise_cov.clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min).sqrt()
+    }
+
     /// `ρ(A)`, the spectral radius.
     pub fn spectral_radius(&self) -> f64 {
         self.rho

@@ -82,14 +82,7 @@ pub fn rule_for(
     p: &QuadratureParams,
     scale: f64,
 ) -> Result<BallRule, EtdeError> {
-    let sig = plant
-        .noise_cov()
-        .clone()
-        .symmetric_eigenvalues()
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .sqrt();
+    let sig = plant.noise_sigma_min();
     let wmin = plant.weight().clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min);
     let semi = max_delta / wmin.sqrt();
     let ratio = (semi / sig).min(1e4);

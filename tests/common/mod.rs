@@ -374,3 +374,20 @@ pub fn radial_oracle(a: f64, s2: f64, th: &[f64], s: f64) -> (Vec<f64>, Vec<f64>
     }
     (p_event, tr)
 }
+
+/// An order-n plant from row-major `A`, `Σw` and optional `W`.
+pub fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> etde::vector::VectorPlant {
+    use nalgebra::DMatrix;
+    etde::vector::VectorPlant::new(
+        DMatrix::from_row_slice(n, n, a),
+        DMatrix::from_row_slice(n, n, q),
+        w.map(|w| DMatrix::from_row_slice(n, n, w)),
+        "system",
+    )
+    .unwrap()
+}
+
+/// `a R(θ)`, row-major.
+pub fn rot(a: f64, t: f64) -> [f64; 4] {
+    [a * t.cos(), -a * t.sin(), a * t.sin(), a * t.cos()]
+}

@@ -505,14 +505,7 @@ impl GridDensity {
             .collect();
         let inside: f64 = mu.iter().sum();
         let mass = self.mass();
-        let p = ((mass - inside) / mass).clamp(0.0, 1.0);
-        let denom = (1.0 - s) * mass + s * inside.min(mass);
-        if !(denom > 0.0 && denom.is_finite()) {
-            return Err(EtdeError::Numerics(format!(
-                "step d = {}: every event is delivered (s = {s}) and no mass is inside the ball: the filtered density vanishes",
-                self.d + 1
-            )));
-        }
+        let (p, denom) = crate::vector::mixture::filter(mass, inside, s, self.d + 1)?;
         self.buf.fit(&self.plan);
         let Buffers { real: spread, spec_a: sh, scratch, .. } = &mut self.buf;
         spread.iter_mut().for_each(|v| *v = 0.0);
@@ -597,15 +590,7 @@ impl GridDensity {
             return self.density(&pts);
         }
         let c = 3 - a - b;
-        let sig = self
-            .plant
-            .noise_cov()
-            .clone()
-            .symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
-            .sqrt();
+        let sig = self.plant.noise_sigma_min();
         let dz = sig; // trapezoid error ~ exp(−2π²) relative for a density smooth at the noise scale
         let half = self.params.cover * self.cov[(c, c)].sqrt();
         let k = (half / dz).ceil() as i64;
