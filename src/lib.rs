@@ -28,6 +28,7 @@
 //! crate. Tolerances are in [`tolerances`].
 
 pub mod batch;
+pub mod certificate;
 pub mod cli;
 pub mod commands;
 pub mod config;

@@ -1,5 +1,6 @@
 //! Event-probability policies (DESIGN.md §1): the targets `p_γ,d`.
 
+use crate::certificate::ThresholdBound;
 use crate::error::{invalid, EtdeError};
 
 /// A policy for the target event probabilities.
@@ -34,6 +35,21 @@ impl Policy {
             Policy::Additive { first, eta } => first + eta / (1.0 - eta),
             Policy::Exponential { .. } => 0.0,
             Policy::Table(t) => t.last().copied().unwrap_or(0.0),
+        }
+    }
+
+    /// Whether the thresholds that meet these targets stay bounded (the
+    /// real-network certificate's premise): targets tending to 0 need
+    /// thresholds without bound.
+    pub fn threshold_bound(&self) -> ThresholdBound {
+        match self {
+            Policy::Exponential { mu, .. } => ThresholdBound::Unbounded(format!(
+                "the exponential policy's targets tend to 0 (mu = {mu}), so its thresholds grow without bound"
+            )),
+            _ if self.limit() <= 0.0 => ThresholdBound::Unbounded(
+                "the policy's targets tend to 0, so its thresholds grow without bound".into(),
+            ),
+            _ => ThresholdBound::Bounded,
         }
     }
 

@@ -5,10 +5,11 @@
 //! ratio `r = 1 − p_γ,D s` (exact when `p_γ,d = p_γ,D` beyond `D`); every
 //! infinite sum below is split into the computed part `d ≤ D` and that tail.
 
+use crate::certificate::{certify, Certificate, CertificateStatus, ThresholdBound, WorstContention};
 use crate::evolution::HorizonEstimate;
 use crate::markov::IdleDistribution;
 
-/// The overall verdict.
+/// The paper's model's verdict (its theorems and the variance sum).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Verdict {
     /// A sufficient condition for Lyapunov mean-square stability holds.
@@ -26,6 +27,33 @@ impl Verdict {
             Verdict::Stable => "stable: sufficient condition holds",
             Verdict::NotGuaranteed => "not guaranteed",
             Verdict::Unstable => "unstable: variance diverges",
+        }
+    }
+}
+
+/// The report's answer: the real-network certificate first, then the
+/// paper's model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Answer {
+    /// Certified in the real network (`r < 1`, bounded thresholds).
+    Certified,
+    /// Stable in the paper's model, not certified for the real network.
+    ModelOnly,
+    /// No sufficient condition holds (or the network has no steady state).
+    NotGuaranteed,
+    /// The expected variance diverges in the model.
+    Unstable,
+}
+
+impl Answer {
+    /// The short code (`certified`, `model_only`, `not_guaranteed`, `unstable`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            Answer::Certified => "certified",
+            Answer::ModelOnly => "model_only",
+            Answer::NotGuaranteed => "not_guaranteed",
+            Answer::Unstable => "unstable",
         }
     }
 }
@@ -54,6 +82,10 @@ pub struct StabilityInput<'a> {
     /// The horizon estimate, whose asymptotic `lim p_γ,d` gives Theorem 1's
     /// limit ratio `1 − p_∞ s` (without it: the last ratio).
     pub limit: Option<&'a HorizonEstimate>,
+    /// The loop's worst-contention delivery (real-network certificate).
+    pub worst: WorstContention,
+    /// Whether the policy's thresholds are bounded (the certificate's premise).
+    pub bound: ThresholdBound,
 }
 
 /// An infinite sum: the part up to `D` and a tail.
@@ -109,10 +141,39 @@ pub struct StabilityReport {
     pub variance_bound: SeriesSum,
     /// Ratio of the last two terms `π(I,d) tr Cov φ_d` (divergence test).
     pub predicted_term_ratio: f64,
-    /// The verdict and the condition that gave it.
+    /// The paper's model's verdict and the condition that gave it.
     pub verdict: Verdict,
     /// Why.
     pub reason: String,
+    /// The real-network certificate.
+    pub certificate: Certificate,
+    /// The answer (certificate first, then the model's verdict).
+    pub answer: Answer,
+}
+
+impl StabilityReport {
+    /// The answer in words, as printed and stored in the `verdict` attribute.
+    pub fn answer_text(&self) -> String {
+        let r = self.certificate.ratio;
+        match (self.answer, &self.certificate.bound) {
+            (Answer::Certified, _) => {
+                format!("certified in the real network (worst-contention ratio r = {r:.6} < 1)")
+            }
+            (Answer::ModelOnly, ThresholdBound::Unbounded(why)) => format!(
+                "stable in the paper's model only (not covered by the real-network certificate: {why}; \
+                 verify with etde simulate)"
+            ),
+            (Answer::ModelOnly, _) => format!(
+                "stable in the paper's model only (not certified: r = {r:.6} >= 1; verify with etde simulate)"
+            ),
+            (Answer::NotGuaranteed, ThresholdBound::Unbounded(_)) | (Answer::Unstable, ThresholdBound::Unbounded(_)) => {
+                format!("{} (not covered by the real-network certificate)", self.verdict.text())
+            }
+            (Answer::NotGuaranteed, _) | (Answer::Unstable, _) => {
+                format!("{} (not certified in the real network: r = {r:.6} >= 1)", self.verdict.text())
+            }
+        }
+    }
 }
 
 /// `Σ_{k≥1} r^k P̂_{D+k}` with `P̂_{d+1} = ρ² P̂_d + q`, or `None` if infinite.
@@ -209,6 +270,13 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
             ),
         )
     };
+    let certificate = certify(inp.worst.clone(), inp.rho, inp.bound.clone());
+    let answer = match (certificate.status, verdict) {
+        (CertificateStatus::Certified, _) => Answer::Certified,
+        (_, Verdict::Stable) => Answer::ModelOnly,
+        (_, Verdict::NotGuaranteed) => Answer::NotGuaranteed,
+        (_, Verdict::Unstable) => Answer::Unstable,
+    };
     StabilityReport {
         ratios,
         ratio_limit,
@@ -226,6 +294,8 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
         predicted_term_ratio,
         verdict,
         reason,
+        certificate,
+        answer,
     }
 }
 

@@ -10,6 +10,7 @@ use crate::fixed_point::{FixedPointParams, StopReason};
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
 use crate::par::Par;
+use crate::certificate::ThresholdBound;
 use crate::stability::{self, StabilityInput, StabilityReport};
 
 /// One loop type's evolution.
@@ -154,6 +155,8 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
             constant_policy: None,
             busy,
             limit: Some(&horizon),
+            worst: job.network.worst_contention(),
+            bound: ThresholdBound::Bounded,
         });
         loops.push(LoopEvolution {
             problem,

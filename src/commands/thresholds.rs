@@ -121,6 +121,8 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
             },
             busy: loop_busy(&job, joint.as_ref(), k),
             limit: Some(&horizon),
+            worst: job.network.worst_contention(),
+            bound: l.policy.threshold_bound(),
         });
         loops.push(LoopThresholds {
             result,

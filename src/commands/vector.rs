@@ -310,6 +310,8 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
             constant_policy: constant,
             busy,
             limit: None,
+            worst: job.network.worst_contention(),
+            bound: job.threshold_bound.clone(),
         })
     };
     let stability = report_with(job.plant.spectral_radius(), &job.plant.bound_traces(d_max));

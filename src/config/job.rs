@@ -95,6 +95,11 @@ pub struct DesignSpec {
     pub starts: Option<i64>,
     /// Nelder–Mead iterations per start.
     pub max_iters: Option<i64>,
+    /// Stay inside the real-network certified region (default true).
+    pub certified: Option<bool>,
+    /// Margin on the worst-contention ratio: require `r ≤ 1 − margin`
+    /// (default 0, in `[0, 1)`).
+    pub certified_margin: Option<f64>,
 }
 
 /// `[majorize]`.

@@ -1,6 +1,7 @@
 //! Validation of `[network]`, shared by the commands.
 
 use super::job::{NetworkSpec, ScalarOrList};
+use crate::certificate::WorstContention;
 use crate::error::{invalid, EtdeError};
 use crate::network::{Csma, NetworkModel};
 
@@ -35,6 +36,18 @@ pub enum NetworkChoice {
         /// `M`.
         nodes: usize,
     },
+}
+
+impl NetworkChoice {
+    /// The worst-contention delivery `s_worst` of a loop of this network
+    /// (the real-network certificate's lower bound on every period's
+    /// delivery).
+    pub fn worst_contention(&self) -> WorstContention {
+        match self {
+            NetworkChoice::Fixed { delivery, .. } => WorstContention::fixed(*delivery),
+            NetworkChoice::Csma { csma, nodes } => WorstContention::csma(csma, *nodes),
+        }
+    }
 }
 
 pub(crate) fn unit_interval(key: &str, v: f64, open_low: bool, open_high: bool) -> Result<f64, EtdeError> {

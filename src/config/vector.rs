@@ -6,6 +6,7 @@ use super::evolve::{densities_of, thresholds};
 use super::job::{JobFile, ScalarOrMatrix};
 use super::matrix::{matrix, order_of};
 use super::network::{network_choice, NetworkChoice};
+use crate::certificate::ThresholdBound;
 use crate::error::{invalid, EtdeError};
 use crate::evolution::DensitySelection;
 use crate::vector::{GridParams, ParticleParams, QuadratureParams, VectorPlant};
@@ -48,6 +49,9 @@ pub struct VectorJob {
     pub delivery: f64,
     /// The network: fixed, or CSMA with M identical loops (joint fixed point).
     pub network: NetworkChoice,
+    /// Whether the policy's thresholds are bounded (the real-network
+    /// certificate's premise).
+    pub threshold_bound: ThresholdBound,
     /// The engine.
     pub method: VectorMethod,
     /// Quadrature tuning.
@@ -151,7 +155,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
                 .into(),
         ));
     }
-    let (th, targets) = if command == "thresholds" {
+    let (th, targets, threshold_bound) = if command == "thresholds" {
         let pspec = job.policy.as_ref().ok_or_else(|| EtdeError::Missing {
             key: "policy".into(),
             why: "`thresholds` computes Δ_d from a policy's target event probabilities".into(),
@@ -180,7 +184,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             }
         }
         let policy = super::thresholds::policy_of(pspec, "policy")?;
-        (Vec::new(), Some(policy.targets(delays, "policy")?))
+        (Vec::new(), Some(policy.targets(delays, "policy")?), policy.threshold_bound())
     } else {
         if job.policy.is_some() {
             return Err(EtdeError::Unsupported(
@@ -198,7 +202,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
                 "thresholds.delays = \"auto\" for order-n plants is planned; give delays = D".into(),
             ));
         }
-        (th, None)
+        (th, None, ThresholdBound::Bounded)
     };
     let horizon = targets.as_ref().map_or(th.len(), |t| t.len());
     let network = network_choice(job.network.as_ref(), None)?;
@@ -248,6 +252,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         targets,
         delivery,
         network,
+        threshold_bound,
         method,
         quadrature: QuadratureParams::default(),
         grid: GridParams::for_order(n),

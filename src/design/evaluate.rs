@@ -5,6 +5,7 @@
 //! rerun by `etde thresholds` itself for its table and error estimates.
 
 use super::problem::{DesignProblem, Objective};
+use crate::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
 use crate::config::{self, NetworkChoice};
 use crate::error::EtdeError;
 use crate::evolution::{synthesize_auto, DensitySelection};
@@ -33,8 +34,13 @@ pub struct Evaluation {
     /// `None` when feasible, else the constraint that fails.
     pub violation: Option<String>,
     /// `Σ_j max(0, V_j / cap − 1)`: how far over the variance cap (0 when
-    /// within it or without a cap).
+    /// within it or without a cap), plus `Σ_j max(0, r_j − (1 − margin))`
+    /// over the certificate's limit with `design.certified`.
     pub excess: f64,
+    /// Per loop type: the worst-contention ratio `r = (1 − s_worst) ρ²`.
+    pub worst_contention_ratio: Vec<f64>,
+    /// Per loop type: the real-network certificate's answer.
+    pub certificate: Vec<CertificateStatus>,
 }
 
 /// Relative excess over the variance cap still counted as meeting it.
@@ -86,6 +92,32 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
     let (mut variance, mut reliability) = (Vec::new(), Vec::new());
     let mut violation = None;
     let mut excess = 0.0;
+    let worst = job.network.worst_contention();
+    let certs: Vec<Certificate> =
+        job.loops.iter().map(|l| certify(worst.clone(), l.a.abs(), l.policy.threshold_bound())).collect();
+    if pb.certified {
+        let limit = 1.0 - pb.certified_margin;
+        for (k, c) in certs.iter().enumerate() {
+            excess += (c.ratio - limit).max(0.0);
+            if violation.is_none() {
+                if let ThresholdBound::Unbounded(why) = &c.bound {
+                    excess += 1.0;
+                    violation = Some(format!(
+                        "loop {}: not covered by the real-network certificate ({why}); \
+                         set design.certified = false to design for the paper's model only",
+                        k + 1
+                    ));
+                } else if c.ratio > limit {
+                    violation = Some(format!(
+                        "loop {}: not certified in the real network: worst-contention ratio r = {:.6} > \
+                         1 - design.certified_margin = {limit} (design.certified = true)",
+                        k + 1,
+                        c.ratio
+                    ));
+                }
+            }
+        }
+    }
     for (k, (l, &s)) in job.loops.iter().zip(&sol.delivery).enumerate() {
         let (res, h) = synthesize_auto(
             l.a,
@@ -129,5 +161,7 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
         value,
         violation,
         excess,
+        worst_contention_ratio: certs.iter().map(|c| c.ratio).collect(),
+        certificate: certs.iter().map(|c| c.status).collect(),
     })
 }

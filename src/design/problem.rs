@@ -70,6 +70,11 @@ pub struct DesignProblem {
     pub starts: usize,
     /// Nelder–Mead iterations per start.
     pub max_iters: u64,
+    /// `design.certified`: every loop must be certified in the real network
+    /// (`r ≤ 1 − certified_margin`, bounded thresholds).
+    pub certified: bool,
+    /// `design.certified_margin`.
+    pub certified_margin: f64,
 }
 
 /// Bounds a key may take.
@@ -215,7 +220,29 @@ impl DesignProblem {
                 why: "the event-rate objective minimises energy subject to a cap on each loop's expected variance".into(),
             });
         }
-        let me = Self { base, variables, objective, variance_cap, scan, starts, max_iters };
+        let certified = spec.certified.unwrap_or(true);
+        let certified_margin = spec.certified_margin.unwrap_or(0.0);
+        if !(certified_margin.is_finite() && (0.0..1.0).contains(&certified_margin)) {
+            return Err(invalid("design.certified_margin", certified_margin, "a number in [0, 1)"));
+        }
+        if spec.certified_margin.is_some() && !certified {
+            return Err(invalid(
+                "design.certified_margin",
+                certified_margin,
+                "only with design.certified = true (remove it, or certify)",
+            ));
+        }
+        let me = Self {
+            base,
+            variables,
+            objective,
+            variance_cap,
+            scan,
+            starts,
+            max_iters,
+            certified,
+            certified_margin,
+        };
         // Every variable must land on the job: try the bounds' midpoint.
         let mid: Vec<f64> = me
             .variables

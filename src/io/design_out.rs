@@ -1,6 +1,7 @@
 //! HDF5 and stdout of `etde design`.
 
 use super::H5Writer;
+use crate::certificate::CertificateStatus;
 use crate::commands::{DesignOutput, Verified};
 use crate::error::EtdeError;
 use std::io::Write;
@@ -89,7 +90,10 @@ pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
     w.f64_1d("design/reliability", &r.eval.reliability, "1", "predicted π(I,0) per loop type")?;
     w.f64_1d("design/event_rate", &r.eval.event_rate, "1/period", "predicted τ per loop type")?;
     w.f64_1d("design/delivery", &r.eval.delivery, "1", "predicted s per loop type")?;
+    write_certificate(w, "design", &r.eval)?;
+    w.group_attr("design", "certified_required", if pb.certified { "true" } else { "false" })?;
     if let Some((x, e)) = &r.reference {
+        write_certificate(w, "design/reference", e)?;
         w.f64_1d(
             "design/reference/values",
             x,
@@ -219,7 +223,8 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
             e.value,
             e.variance.iter().map(|v| format!("{v:.5}")).collect::<Vec<_>>(),
             e.reliability.iter().map(|v| format!("{v:.5}")).collect::<Vec<_>>()
-        )
+        )?;
+        writeln!(to, "{:<10} real network: {}", "", certificate_words(e))
     };
     line(to, "designed", &r.eval)?;
     if let Some((x, e)) = &r.reference {
@@ -283,4 +288,35 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
         )?;
     }
     Ok(())
+}
+
+/// The designed (or reference) point's certificate in words.
+fn certificate_words(e: &crate::design::Evaluation) -> String {
+    let all = e.certificate.iter().all(|c| *c == CertificateStatus::Certified);
+    let r: Vec<String> = e.worst_contention_ratio.iter().map(|r| format!("{r:.6}")).collect();
+    if all {
+        format!("certified (worst-contention ratio r = {} < 1)", r.join(", "))
+    } else {
+        format!(
+            "NOT certified (r = {}; stable in the paper's model only at best; verify with etde simulate)",
+            r.join(", ")
+        )
+    }
+}
+
+fn write_certificate(w: &H5Writer, g: &str, e: &crate::design::Evaluation) -> Result<(), EtdeError> {
+    w.f64_1d(
+        &format!("{g}/worst_contention_ratio"),
+        &e.worst_contention_ratio,
+        "1",
+        "r = (1 - s_worst) rho(A)^2 per loop type (r < 1: certified in the real network)",
+    )?;
+    w.u8_1d(
+        &format!("{g}/certified"),
+        &e.certificate.iter().map(|c| u8::from(*c == CertificateStatus::Certified)).collect::<Vec<_>>(),
+        "1",
+        "1 where the loop type is certified in the real network",
+    )?;
+    let codes: Vec<&str> = e.certificate.iter().map(|c| c.code()).collect();
+    w.group_attr(g, "certificate", &codes.join(","))
 }

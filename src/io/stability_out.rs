@@ -2,6 +2,7 @@
 
 use super::H5Writer;
 use crate::error::EtdeError;
+use crate::certificate::{CertificateStatus, ThresholdBound, WorstSource};
 use crate::stability::{SeriesSum, StabilityReport};
 use std::io::Write;
 
@@ -78,8 +79,47 @@ pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Resul
         "sum_d pi(I,d) tr Cov phi_d",
     )?;
     write_sum(w, &format!("{g}/variance_bound_sum"), &r.variance_bound, "sum_d pi(I,d) tr P_hat_d")?;
-    w.group_attr(&g, "verdict", r.verdict.text())?;
+    write_certificate(w, &g, r)?;
+    w.group_attr(&g, "verdict", &r.answer_text())?;
+    w.group_attr(&g, "model_verdict", r.verdict.text())?;
     w.group_attr(&g, "reason", &r.reason)
+}
+
+fn write_certificate(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), EtdeError> {
+    let c = &r.certificate;
+    w.f64_1d(
+        &format!("{g}/worst_contention_delivery"),
+        &[c.worst.delivery],
+        "1",
+        "s_worst: delivery probability of a pending loop in a period in which every other loop contends \
+         from the first attempt (a lower bound on every period's delivery in the real network)",
+    )?;
+    if let WorstSource::Csma { bianchi, .. } = c.worst.source {
+        w.f64_1d(
+            &format!("{g}/worst_contention_delivery_bianchi"),
+            &[bianchi],
+            "1",
+            "Bianchi's analogue of s_worst (every other tau = 1 in the decoupled model); not used by the certificate",
+        )?;
+    }
+    w.f64_1d(
+        &format!("{g}/worst_contention_ratio"),
+        &[c.ratio],
+        "1",
+        "r = (1 - s_worst) rho(A)^2; r < 1 with bounded thresholds certifies mean-square stability in the real network",
+    )?;
+    w.u8_1d(
+        &format!("{g}/certified"),
+        &[b(c.status == CertificateStatus::Certified)],
+        "1",
+        "1 when the real-network certificate holds (see the certificate attribute)",
+    )?;
+    w.group_attr(g, "certificate", c.status.code())?;
+    w.group_attr(g, "worst_contention_source", &c.worst.describe())?;
+    if let ThresholdBound::Unbounded(why) = &c.bound {
+        w.group_attr(g, "certificate_not_covered", why)?;
+    }
+    Ok(())
 }
 
 fn fmt_sum(s: &SeriesSum) -> String {
@@ -92,7 +132,21 @@ fn fmt_sum(s: &SeriesSum) -> String {
 
 /// The stdout summary.
 pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Result<()> {
-    writeln!(to, "stability: {} ({})", r.verdict.text(), r.reason)?;
+    writeln!(to, "stability: {}", r.answer_text())?;
+    let c = &r.certificate;
+    writeln!(
+        to,
+        "  real network: s_worst = {:.6} ({}), r = (1 - s_worst) rho^2 = {:.6}: {}",
+        c.worst.delivery,
+        c.worst.describe(),
+        c.ratio,
+        match (&c.bound, c.status) {
+            (ThresholdBound::Unbounded(why), _) => format!("not covered ({why})"),
+            (_, CertificateStatus::Certified) => "certified".to_string(),
+            _ => "not certified".to_string(),
+        }
+    )?;
+    writeln!(to, "  paper's model: {} ({})", r.verdict.text(), r.reason)?;
     writeln!(
         to,
         "  Theorem 1: ratio limit {:.6} +- {:.1e} vs 1/(1+rho^2) = {:.6} ({}; all d: {}); limit: {}",
