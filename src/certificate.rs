@@ -139,6 +139,65 @@ pub fn certify(worst: WorstContention, rho: f64, bound: ThresholdBound) -> Certi
     Certificate { worst, ratio, status, bound }
 }
 
+/// Largest `R · min(R, M)` for which [`certified_persistence_range`] scans
+/// (each evaluation of `s_worst` costs about that many operations).
+pub const RANGE_MAX_WORK: usize = 400_000;
+
+/// The persistences `pα ∈ (0, 1]` (one value for every attempt) at which a
+/// network of `nodes` loops with `attempts` attempts certifies a loop of
+/// spectral radius `rho`: intervals `(lo, hi)` where
+/// `(1 − s_worst(pα)) ρ² < 1`, found by a scan of 400 points and edges
+/// refined by bisection to 1e-12. `None` when the network is too large to
+/// scan ([`RANGE_MAX_WORK`]).
+pub fn certified_persistence_range(nodes: usize, attempts: usize, rho: f64) -> Option<Vec<(f64, f64)>> {
+    if attempts.saturating_mul(attempts.min(nodes.max(1))) > RANGE_MAX_WORK {
+        return None;
+    }
+    let ok = |pa: f64| {
+        let csma = Csma { persistence: vec![pa; attempts], model: crate::network::NetworkModel::Exact };
+        worst_contention_ratio(WorstContention::csma(&csma, nodes).delivery, rho) < 1.0
+    };
+    let edge = |mut a: f64, mut b: f64, fa: bool| {
+        // ok(a) == fa, ok(b) != fa: the crossing.
+        while b - a > 1e-12 {
+            let m = 0.5 * (a + b);
+            if ok(m) == fa {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let n = 400;
+    let grid: Vec<f64> = (0..=n).map(|j| if j == 0 { 1e-9 } else { j as f64 / n as f64 }).collect();
+    let flags: Vec<bool> = grid.iter().map(|&p| ok(p)).collect();
+    let mut out = Vec::new();
+    let mut start = if flags[0] { Some(grid[0]) } else { None };
+    for j in 1..grid.len() {
+        match (flags[j - 1], flags[j]) {
+            (false, true) => start = Some(edge(grid[j - 1], grid[j], false)),
+            (true, false) => {
+                out.push((start.unwrap_or(grid[0]), edge(grid[j - 1], grid[j], true)));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(lo) = start {
+        out.push((lo, 1.0));
+    }
+    Some(out)
+}
+
+/// Intervals in words: `[0.01, 0.46]` or `none`.
+pub fn describe_ranges(r: &[(f64, f64)]) -> String {
+    if r.is_empty() {
+        return "none".into();
+    }
+    r.iter().map(|(a, b)| format!("[{a:.6}, {b:.6}]")).collect::<Vec<_>>().join(" and ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,5 +219,21 @@ mod tests {
         assert_eq!(c.status, CertificateStatus::ModelOnly);
         let c = certify(WorstContention::fixed(0.9), 1.0, ThresholdBound::Unbounded("x".into()));
         assert_eq!(c.status, CertificateStatus::NotCovered);
+    }
+
+    #[test]
+    fn the_certified_range_has_the_ratio_at_one_on_its_edges() {
+        let (m, r, rho) = (5, 10, 1.5);
+        let ranges = certified_persistence_range(m, r, rho).unwrap();
+        assert_eq!(ranges.len(), 1, "{ranges:?}");
+        let at = |pa: f64| {
+            let csma = Csma { persistence: vec![pa; r], model: NetworkModel::Exact };
+            worst_contention_ratio(WorstContention::csma(&csma, m).delivery, rho)
+        };
+        let (lo, hi) = ranges[0];
+        for e in [lo, hi] {
+            assert!((at(e) - 1.0).abs() < 1e-9, "edge {e}: r = {}", at(e));
+        }
+        assert!(at(0.5 * (lo + hi)) < 1.0 && at(lo * 0.9) > 1.0 && at(hi * 1.05) > 1.0);
     }
 }

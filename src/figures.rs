@@ -161,10 +161,16 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
                 (0.0, pb.rho.len() as f64),
                 format!("colour: how many of rho = {} are stable", rhos.join(", ")),
             ),
+            heat(
+                &format!("real network vs paper's model, rho = {}", pb.rho[0]),
+                (0..n).map(|i| f64::from(r.stable[0][i]) + 2.0 * f64::from(r.certified[0][i])).collect(),
+                (0.0, 3.0),
+                "0 neither, 1 Theorem 2 only, 2 certified only, 3 both".into(),
+            ),
             heat("reliability pi(I,0)", r.reliability.clone(), (0.0, 1.0), "probability, 1".into()),
             heat("loss p_l = 1 - pi(I,0)", r.loss.clone(), (0.0, 1.0), "probability, 1".into()),
         ],
-        cols: 3,
+        cols: 2,
         panel_size: (600, 480),
     }
 }

@@ -4,6 +4,7 @@
 //! model at `τ = p_γ`, reliability `π(I,0) = p_γ s`, loss `1 − π(I,0)`,
 //! busy `1 − s/pα`, and Theorem 2's mask `(1 − p_γ s) ρ(A)² < 1`.
 
+use crate::certificate::{worst_contention_ratio, WorstContention};
 use crate::network::Csma;
 use crate::network::NetworkModel;
 use crate::par::Par;
@@ -39,6 +40,12 @@ pub struct RegionResult {
     pub busy: Vec<f64>,
     /// Theorem 2's mask per `ρ` (`rho.len()` maps of `P × Q`), 1 = stable.
     pub stable: Vec<Vec<u8>>,
+    /// `s_worst` per persistence (columns): the delivery of a pending loop
+    /// when every other loop contends from the first attempt.
+    pub worst_contention_delivery: Vec<f64>,
+    /// The real-network certificate's mask per `ρ` (`P × Q`), 1 where
+    /// `(1 − s_worst) ρ² < 1`.
+    pub certified: Vec<Vec<u8>>,
 }
 
 /// One grid point: `(s, reliability, busy)`.
@@ -67,7 +74,17 @@ pub fn sweep(pb: &RegionProblem, par: Par, progress: &(dyn Fn(usize) + Sync)) ->
         progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
         row
     });
+    let worst: Vec<f64> = pb
+        .persistence
+        .iter()
+        .map(|&pa| {
+            let csma = Csma { persistence: vec![pa; pb.attempts], model: pb.model };
+            WorstContention::csma(&csma, pb.nodes).delivery
+        })
+        .collect();
     let mut out = RegionResult {
+        worst_contention_delivery: worst.clone(),
+        certified: vec![Vec::with_capacity(rows.len() * q); pb.rho.len()],
         delivery: Vec::with_capacity(rows.len() * q),
         reliability: Vec::with_capacity(rows.len() * q),
         loss: Vec::with_capacity(rows.len() * q),
@@ -75,7 +92,7 @@ pub fn sweep(pb: &RegionProblem, par: Par, progress: &(dyn Fn(usize) + Sync)) ->
         stable: vec![Vec::with_capacity(rows.len() * q); pb.rho.len()],
     };
     for (i, row) in rows.iter().enumerate() {
-        for &(s, rel, busy) in row {
+        for (j, &(s, rel, busy)) in row.iter().enumerate() {
             out.delivery.push(s);
             out.reliability.push(rel);
             out.loss.push(1.0 - rel);
@@ -83,6 +100,7 @@ pub fn sweep(pb: &RegionProblem, par: Par, progress: &(dyn Fn(usize) + Sync)) ->
             for (k, rho) in pb.rho.iter().enumerate() {
                 let lhs = (1.0 - pb.p_event[i] * s) * rho * rho;
                 out.stable[k].push(u8::from(lhs < 1.0 && busy < 1.0));
+                out.certified[k].push(u8::from(worst_contention_ratio(worst[j], *rho) < 1.0));
             }
         }
     }

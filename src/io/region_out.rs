@@ -29,7 +29,44 @@ pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Resul
         "1",
         &format!("1 where Theorem 2 holds, (1 - p_gamma s) rho^2 < 1 with rho = {}, and busy < 1", pb.rho[0]),
     )?;
+    w.f64_1d(
+        "/region/worst_contention_delivery",
+        &r.worst_contention_delivery,
+        "1",
+        "s_worst per persistence (columns): delivery of a pending loop when every other loop contends from the \
+         first attempt (exact protocol)",
+    )?;
+    let ratio: Vec<f64> = r
+        .worst_contention_delivery
+        .iter()
+        .map(|&s| crate::certificate::worst_contention_ratio(s, pb.rho[0]))
+        .collect();
+    w.f64_1d(
+        "/region/worst_contention_ratio",
+        &ratio,
+        "1",
+        &format!("r = (1 - s_worst) rho^2 per persistence (columns), rho = {}", pb.rho[0]),
+    )?;
+    w.u8_2d(
+        "/region/certified",
+        &r.certified[0],
+        shape,
+        "1",
+        &format!(
+            "1 where the real-network certificate holds, (1 - s_worst) rho^2 < 1 with rho = {} (bounded thresholds)",
+            pb.rho[0]
+        ),
+    )?;
     if pb.rho.len() > 1 {
+        let flat: Vec<u8> = r.certified[1..].iter().flatten().copied().collect();
+        let as_f: Vec<f64> = flat.iter().map(|&v| f64::from(v)).collect();
+        w.f64_nd(
+            "/region/compare/certified",
+            &as_f,
+            &[pb.rho.len() - 1, shape.0, shape.1],
+            "1",
+            "real-network certified masks (1/0) per compared rho, p_gamma rows, p_alpha columns",
+        )?;
         let flat: Vec<u8> = r.stable[1..].iter().flatten().copied().collect();
         let as_f: Vec<f64> = flat.iter().map(|&v| f64::from(v)).collect();
         w.f64_1d("/region/compare/rho", &pb.rho[1..], "1", "spectral radii compared (region.compare_a)")?;
@@ -78,6 +115,22 @@ pub fn print_region(pb: &RegionProblem, r: &RegionResult, mut to: impl Write) ->
             )?,
             None => writeln!(to, "  rho = {rho}: no stable point on the grid")?,
         }
+        let cols: Vec<f64> = (0..q)
+            .filter(|&j| r.certified[k].get(j).copied() == Some(1))
+            .map(|j| pb.persistence[j])
+            .collect();
+        let exact = crate::certificate::certified_persistence_range(pb.nodes, pb.attempts, *rho)
+            .map(|v| format!("; exactly {}", crate::certificate::describe_ranges(&v)))
+            .unwrap_or_default();
+        writeln!(
+            to,
+            "  rho = {rho}: certified in the real network at {} of {q} persistence columns{}{exact}",
+            cols.len(),
+            match (cols.first(), cols.last()) {
+                (Some(a), Some(b)) => format!(" ({a:.4}..{b:.4} on the grid)"),
+                _ => String::new(),
+            }
+        )?;
     }
     Ok(())
 }

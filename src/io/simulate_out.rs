@@ -4,6 +4,7 @@ use super::H5Writer;
 use crate::commands::SimulateOutput;
 use crate::error::EtdeError;
 use crate::simulate::run::Estimate;
+use crate::simulate::settling::MomentSettling;
 use std::io::Write;
 
 fn split(v: &[Estimate]) -> (Vec<f64>, Vec<f64>) {
@@ -53,17 +54,36 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
             "1",
             &format!("fraction of periods at each delay; {bins}"),
         )?;
-        for (name, e, what) in [
-            ("state_second_moment", ty.state2, "E ||x||^2"),
-            ("estimation_error_second_moment", ty.est2, "E ||x - x_hat^c_{k|k}||^2"),
+        let st = &ty.settling;
+        for (name, e, what, settle) in [
+            ("state_second_moment", ty.state2, "E ||x||^2", &st.state2),
+            ("estimation_error_second_moment", ty.est2, "E ||x - x_hat^c_{k|k}||^2", &st.est2),
             (
                 "prediction_error_second_moment",
                 ty.pred2,
                 "E ||x - x_hat^s_k||^2 (the predicted error the density evolution describes)",
+                &st.pred2,
             ),
         ] {
-            w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", what)?;
-            w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &se_note)?;
+            let caveat = if settle.settled { "" } else { "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)" };
+            w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", &format!("{what}{caveat}"))?;
+            w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &format!("{se_note}{caveat}"))?;
+            write_settling(w, &g, name, settle)?;
+        }
+        if let Some(t) = &st.tail {
+            w.f64_scalar(
+                &format!("{g}/settling/tail_index"),
+                t.value,
+                "1",
+                "Hill estimate of the tail index of ||x - x_hat^s|| (second moments finite when > 2)",
+            )?;
+            w.f64_scalar(
+                &format!("{g}/settling/tail_index_se"),
+                t.se,
+                "1",
+                "its standard error (jackknife over replication groups; alpha/sqrt(k) with < 8 replications)",
+            )?;
+            w.u64_1d(&format!("{g}/settling/tail_k"), &[t.k as u64], "1", "order statistics used by the Hill estimate")?;
         }
         if out.job.heterogeneous {
             w.f64_1d(
@@ -120,6 +140,38 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
     Ok(())
 }
 
+fn write_settling(w: &H5Writer, g: &str, name: &str, m: &MomentSettling) -> Result<(), EtdeError> {
+    w.u8_1d(
+        &format!("{g}/{name}_settled"),
+        &[u8::from(m.settled)],
+        "1",
+        "1 when the moment settled (no drift between halves, no dominant unit, tail index not below 2)",
+    )?;
+    let s = format!("{g}/settling/{name}");
+    w.f64_1d(
+        &format!("{s}_running_mean"),
+        &m.running_mean,
+        "state^2",
+        "pooled mean over the first 1/8, 1/4, 1/2 and all of the counted periods (doubling run lengths)",
+    )?;
+    w.f64_scalar(&format!("{s}_half_ratio"), m.half_ratio, "1", "mean over the second half / first half of the counted periods")?;
+    w.f64_scalar(&format!("{s}_half_ratio_se"), m.half_ratio_se, "1", "its standard error")?;
+    w.f64_scalar(&format!("{s}_largest_share"), m.largest_share, "1", "share of the largest unit (replication or batch) in the sum")?;
+    if !m.settled {
+        w.group_attr(&format!("{g}/settling"), &format!("{name}_reason"), &m.reason)?;
+    }
+    Ok(())
+}
+
+/// `value ± se`, or "does not settle: why" in words.
+fn moment_text(e: &Estimate, m: &MomentSettling) -> String {
+    if m.settled {
+        pm(e)
+    } else {
+        format!("does not settle: {} (sample mean of this run {:.4})", m.reason, e.value)
+    }
+}
+
 fn pm(e: &Estimate) -> String {
     if e.se.is_finite() {
         format!("{:.5} ± {:.5}", e.value, e.se)
@@ -156,13 +208,27 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
                 pm(&ty.reliability)
             )?,
         }
-        writeln!(
-            to,
-            "  E||x||^2 = {}, E||x - x_hat||^2 = {}, E||x - x_hat^s||^2 = {}",
-            pm(&ty.state2),
-            pm(&ty.est2),
-            pm(&ty.pred2)
-        )?;
+        let st = &ty.settling;
+        if st.all_settled() {
+            writeln!(
+                to,
+                "  E||x||^2 = {}, E||x - x_hat||^2 = {}, E||x - x_hat^s||^2 = {}",
+                pm(&ty.state2),
+                pm(&ty.est2),
+                pm(&ty.pred2)
+            )?;
+        } else {
+            writeln!(to, "  E||x||^2: {}", moment_text(&ty.state2, &st.state2))?;
+            writeln!(to, "  E||x - x_hat||^2: {}", moment_text(&ty.est2, &st.est2))?;
+            writeln!(to, "  E||x - x_hat^s||^2: {}", moment_text(&ty.pred2, &st.pred2))?;
+        }
+        if let Some(t) = &st.tail {
+            writeln!(
+                to,
+                "  settling: tail index of ||x - x_hat^s|| {:.2} ± {:.2} (Hill, k = {}; second moments need > 2), second/first half of E||x - x_hat^s||^2 {:.3} ± {:.3}",
+                t.value, t.se, t.k, st.pred2.half_ratio, st.pred2.half_ratio_se
+            )?;
+        }
         if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.variance_bianchi) {
             writeln!(to, "  (analytic sum_d<=D pi(I,d) Var phi_d, Bianchi: {v:.5})")?;
         }

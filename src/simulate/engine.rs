@@ -84,6 +84,56 @@ pub struct RunPlan<'a> {
     /// Check mode: each event delivered with this probability,
     /// independently (no contention).
     pub fixed_delivery: Option<f64>,
+    /// How many of the largest `‖x − x̂^s‖²` per loop type the replication
+    /// keeps (the tail-index estimate of the settling diagnostics).
+    pub top_k: usize,
+}
+
+/// Equal time segments of the counted periods of every replication (the
+/// settling diagnostics compare their means).
+pub const SEGMENTS: usize = 8;
+
+/// First counted period (offset from the warm-up) of segment `j` of
+/// `counted` periods, `j = 0..=SEGMENTS`.
+pub fn segment_start(counted: usize, j: usize) -> usize {
+    (j * counted).div_ceil(SEGMENTS)
+}
+
+/// The `k` largest values seen (a min-heap on the bits of non-negative
+/// floats, which order as the floats do).
+#[derive(Debug, Clone, Default)]
+pub struct TopK {
+    heap: std::collections::BinaryHeap<std::cmp::Reverse<u64>>,
+    k: usize,
+    /// Values must exceed this to enter (−1 until the heap is full).
+    pub floor: f64,
+}
+
+impl TopK {
+    /// Keep the `k` largest.
+    pub fn new(k: usize) -> Self {
+        Self { heap: std::collections::BinaryHeap::with_capacity(k + 1), k, floor: if k == 0 { f64::INFINITY } else { -1.0 } }
+    }
+
+    /// Offer a value `v ≥ 0` (call only when `v > self.floor`).
+    #[inline(never)]
+    pub fn push(&mut self, v: f64) {
+        if !(v >= 0.0) {
+            return;
+        }
+        self.heap.push(std::cmp::Reverse(v.to_bits()));
+        if self.heap.len() > self.k {
+            self.heap.pop();
+        }
+        if self.heap.len() == self.k {
+            self.floor = self.heap.peek().map_or(-1.0, |r| f64::from_bits(r.0));
+        }
+    }
+
+    /// The kept values, unordered.
+    pub fn values(&self) -> Vec<f64> {
+        self.heap.iter().map(|r| f64::from_bits(r.0)).collect()
+    }
 }
 
 /// What one replication returns.
@@ -93,6 +143,15 @@ pub struct ReplicationOut {
     pub units: Vec<Vec<NodeStats>>,
     /// `[trace][period]`, first state component.
     pub traces: Vec<Vec<f64>>,
+    /// `[segment * M + node]`: `[Σ‖x‖², Σ‖x − x̂^c‖², Σ‖x − x̂^s‖²]` over
+    /// each of the [`SEGMENTS`] time segments.
+    pub segments: Vec<[f64; 3]>,
+    /// Per loop type, the largest `‖x − x̂^s‖²` of the counted periods.
+    pub tops: Vec<Vec<f64>>,
+}
+
+fn type_count(plan: &RunPlan<'_>) -> usize {
+    plan.nodes.iter().map(|n| n.ty + 1).max().unwrap_or(0)
 }
 
 /// The outcome of one CSMA period for `k` pending nodes. The persistence is
@@ -323,16 +382,27 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     let bins = plan.max_delay;
     let top = bins - 1;
     let counted_total = plan.periods - plan.warmup;
+    let types: Vec<usize> = plan.nodes.iter().map(|n| n.ty).collect();
+    let mut tops: Vec<TopK> = (0..type_count(plan)).map(|_| TopK::new(plan.top_k)).collect();
+    let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let mut batch = 0usize;
+    let mut segment = 0usize;
     let mut next_batch_at = plan.warmup + counted_total.div_ceil(plan.batches).max(1);
+    let mut next_segment_at = plan.warmup + segment_start(counted_total, 1).max(1);
     // Delay histograms in flat arrays (node-major), flushed per batch.
     let mut cnt = vec![0u64; m * bins];
     let mut evt = vec![0u64; m * bins];
     let flush = |units: &mut [Vec<NodeStats>],
                  batch: usize,
+                 segs: &mut [[f64; 3]],
                  nodes: &mut [Scalar<'_>],
                  cnt: &mut [u64],
                  evt: &mut [u64]| {
+        for (seg, nd) in segs.iter_mut().zip(nodes.iter()) {
+            seg[0] += nd.state2;
+            seg[1] += nd.est2;
+            seg[2] += nd.pred2;
+        }
         for (i, (st, nd)) in units[batch].iter_mut().zip(nodes.iter_mut()).enumerate() {
             for d in 0..bins {
                 st.count[d] += cnt[i * bins + d];
@@ -358,10 +428,25 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             cnt.iter_mut().for_each(|v| *v = 0);
             evt.iter_mut().for_each(|v| *v = 0);
         }
-        if counted && k >= next_batch_at && batch + 1 < plan.batches {
-            flush(&mut units, batch, &mut nodes, &mut cnt, &mut evt);
-            batch += 1;
-            next_batch_at = plan.warmup + ((batch + 1) * counted_total).div_ceil(plan.batches);
+        if counted && k >= next_batch_at.min(next_segment_at) {
+            let segs = &mut segments[segment * m..(segment + 1) * m];
+            flush(&mut units, batch, segs, &mut nodes, &mut cnt, &mut evt);
+            if k >= next_batch_at {
+                batch += 1;
+                next_batch_at = if batch + 1 < plan.batches {
+                    plan.warmup + ((batch + 1) * counted_total).div_ceil(plan.batches)
+                } else {
+                    usize::MAX
+                };
+            }
+            if k >= next_segment_at {
+                segment += 1;
+                next_segment_at = if segment + 1 < SEGMENTS {
+                    plan.warmup + segment_start(counted_total, segment + 1)
+                } else {
+                    usize::MAX
+                };
+            }
         }
         let mut len = 0;
         for (i, ((nd, c), e_)) in
@@ -379,7 +464,12 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             let bin = (d - 1).min(top);
             c[bin] += 1;
             e_[bin] += u64::from(event);
-            nd.pred2 += e * e;
+            let e2 = e * e;
+            nd.pred2 += e2;
+            let t = &mut tops[types[i]];
+            if e2 > t.floor && counted {
+                t.push(e2);
+            }
         }
         delivered.iter_mut().for_each(|v| *v = false);
         resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
@@ -400,8 +490,9 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             nd.x = nd.a * nd.x + nd.b * nd.u + nd.sig * rng.normal();
         }
     }
-    flush(&mut units, batch, &mut nodes, &mut cnt, &mut evt);
-    ReplicationOut { units, traces }
+    let segs = &mut segments[segment * m..(segment + 1) * m];
+    flush(&mut units, batch, segs, &mut nodes, &mut cnt, &mut evt);
+    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
 }
 
 fn matvec(mat: &[f64], rows: usize, cols: usize, v: &[f64], out: &mut [f64]) {
@@ -432,9 +523,16 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     let mut pending = vec![0usize; m];
     let mut units = new_units(plan);
     let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
+    let mut tops: Vec<TopK> = (0..type_count(plan)).map(|_| TopK::new(plan.top_k)).collect();
+    let mut segments = vec![[0.0; 3]; SEGMENTS * m];
+    let counted_total = plan.periods - plan.warmup;
+    let mut segment = 0usize;
     for k in 0..plan.periods {
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
+        while counted && segment + 1 < SEGMENTS && k - plan.warmup >= segment_start(counted_total, segment + 1) {
+            segment += 1;
+        }
         let mut len = 0;
         for i in 0..m {
             let nd = &nodes[i];
@@ -461,6 +559,10 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
                 st.count[bin] += 1;
                 st.events[bin] += u64::from(event);
                 st.sum_pred2 += e2;
+                segments[segment * m + i][2] += e2;
+                if e2 > tops[nd.ty].floor {
+                    tops[nd.ty].push(e2);
+                }
             }
             delivered[i] = false;
         }
@@ -480,8 +582,12 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
                 let st = &mut units[batch][i];
                 st.periods += 1;
                 st.delivered += u64::from(delivered[i]);
-                st.sum_state2 += x[i].iter().map(|v| v * v).sum::<f64>();
-                st.sum_est2 += x[i].iter().zip(&xc[i]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
+                let s2 = x[i].iter().map(|v| v * v).sum::<f64>();
+                let e2 = x[i].iter().zip(&xc[i]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
+                st.sum_state2 += s2;
+                st.sum_est2 += e2;
+                segments[segment * m + i][0] += s2;
+                segments[segment * m + i][1] += e2;
             }
             if i < plan.traces {
                 traces[i].push(x[i][0]);
@@ -498,7 +604,7 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             }
         }
     }
-    ReplicationOut { units, traces }
+    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
 }
 
 #[cfg(test)]

@@ -6,3 +6,4 @@ pub mod dare;
 pub mod engine;
 pub mod rng;
 pub mod run;
+pub mod settling;

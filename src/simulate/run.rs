@@ -3,7 +3,8 @@
 //! standard errors.
 
 use super::dare::lq_gain;
-use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger};
+use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
+use super::settling::{self, MomentSettling, TailIndex};
 use super::rng::Stream;
 use crate::config::{SimTrigger, SimulateJob};
 use crate::error::EtdeError;
@@ -51,6 +52,29 @@ pub struct TypeStats {
     pub est2: Estimate,
     /// `E‖x − x̂^s‖²`.
     pub pred2: Estimate,
+    /// Whether the three moments settled, with the diagnostics.
+    pub settling: TypeSettling,
+}
+
+/// The settling diagnostics of a loop type's moments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TypeSettling {
+    /// Tail index of `‖x − x̂^s‖` (shared by the three moments: the state
+    /// and the estimation error inherit the predicted error's tail).
+    pub tail: Option<TailIndex>,
+    /// `E‖x‖²`.
+    pub state2: MomentSettling,
+    /// `E‖x − x̂^c‖²`.
+    pub est2: MomentSettling,
+    /// `E‖x − x̂^s‖²`.
+    pub pred2: MomentSettling,
+}
+
+impl TypeSettling {
+    /// Whether all three moments settled.
+    pub fn all_settled(&self) -> bool {
+        self.state2.settled && self.est2.settled && self.pred2.settled
+    }
 }
 
 /// Everything `simulate` measures.
@@ -142,6 +166,7 @@ pub fn simulate(
             traces: if rep == 0 { job.traces } else { 0 },
             tables: Default::default(),
             fixed_delivery: job.fixed_delivery,
+            top_k: settling::TOP_K,
         };
         let mut rng = streams[rep].clone();
         let out = run(&plan, &mut rng);
@@ -150,13 +175,18 @@ pub fn simulate(
     });
     let mut traces = Vec::new();
     let mut units: Vec<Vec<NodeStats>> = Vec::new();
+    let mut segments: Vec<Vec<[f64; 3]>> = Vec::with_capacity(reps.len());
+    let mut tops: Vec<Vec<Vec<f64>>> = Vec::with_capacity(reps.len());
     for (i, r) in reps.into_iter().enumerate() {
         if i == 0 {
             traces = r.traces;
         }
         units.extend(r.units);
+        segments.push(r.segments);
+        tops.push(r.tops);
     }
     let m = nodes.len();
+    let counted = job.periods - job.warmup;
     let node_reliability = (0..m)
         .map(|i| {
             let num: Vec<f64> = units.iter().map(|u| u[i].delivered as f64).collect();
@@ -181,7 +211,25 @@ pub fn simulate(
         }
         let total: u64 = count.iter().sum();
         let delay_distribution = count.iter().map(|&c| c as f64 / total.max(1) as f64).collect();
+        let type_tops: Vec<Vec<f64>> = tops.iter().map(|t| t.get(ty).cloned().unwrap_or_default()).collect();
+        let tail = settling::tail_index(&type_tops, (counted * members.len() * job.replications) as u64);
+        let seg_of = |q: usize| -> Vec<[f64; SEGMENTS]> {
+            segments
+                .iter()
+                .map(|seg| std::array::from_fn(|j| members.iter().map(|&i| seg[j * m + i][q]).sum()))
+                .collect()
+        };
+        let settle = |q: usize, f: &dyn Fn(&NodeStats) -> f64| {
+            settling::moment(&seg_of(q), members.len(), counted, &per_unit(f), tail.as_ref())
+        };
+        let settling = TypeSettling {
+            state2: settle(0, &|s| s.sum_state2),
+            est2: settle(1, &|s| s.sum_est2),
+            pred2: settle(2, &|s| s.sum_pred2),
+            tail,
+        };
         types.push(TypeStats {
+            settling,
             reliability,
             p_event,
             count,
