@@ -19,6 +19,11 @@ pub struct Verified {
     pub total_variance: (f64, f64),
     /// Simulated worst reliability (min_j) and its SE.
     pub worst_reliability: (f64, f64),
+    /// Whether every loop type's predicted-error second moment settled
+    /// (a moment that does not settle fails the verification).
+    pub settled: bool,
+    /// Why not, per loop type that did not settle.
+    pub unsettled: String,
 }
 
 /// Everything `design` produces.
@@ -96,7 +101,19 @@ fn verified(sim: SimulateOutput) -> Verified {
         .map(|ty| (ty.reliability.value, ty.reliability.se))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .unwrap_or((f64::NAN, f64::NAN));
-    Verified { sim, total_variance: (tv, tse), worst_reliability: worst }
+    let unsettled: Vec<String> = types
+        .iter()
+        .enumerate()
+        .filter(|(_, ty)| !ty.settling.pred2.settled)
+        .map(|(k, ty)| format!("loop type {}: {}", k + 1, ty.settling.pred2.reason))
+        .collect();
+    Verified {
+        sim,
+        total_variance: (tv, tse),
+        worst_reliability: worst,
+        settled: unsettled.is_empty(),
+        unsettled: unsettled.join("; "),
+    }
 }
 
 /// Parse, validate and run a design job given as TOML text.
@@ -129,7 +146,9 @@ pub fn run_design(text: &str, verify: bool, calibrate: bool, par: Par) -> Result
             crate::design::calibrate(&thresholds_of(&thresholds), &targets, &variance, &|th| {
                 simulate_at(&chosen, th, par)
             })?;
-        Some((cal, verified(last)))
+        let last = verified(last);
+        let cal = crate::design::Calibration { converged: cal.converged && last.settled, ..cal };
+        Some((cal, last))
     } else {
         None
     };

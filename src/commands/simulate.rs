@@ -19,10 +19,23 @@ pub struct Prediction {
     pub reliability_exact: f64,
     /// `p_γ,d` from the density evolution at the Bianchi delivery (threshold trigger).
     pub p_event_bianchi: Vec<f64>,
+    /// `p_γ,d` at the exact model's delivery.
+    pub p_event_exact: Vec<f64>,
     /// Expected predicted-error variance `Σ π(I,d) Var φ_d` over `d ≤ D` (Bianchi).
     pub variance_bianchi: Option<f64>,
     /// The same at the exact model's delivery probability.
     pub variance_exact: Option<f64>,
+}
+
+impl Prediction {
+    /// `(reliability, p_event, variance)` of `model` (the job's, for the
+    /// printed columns).
+    pub fn of(&self, model: NetworkModel) -> (f64, &[f64], Option<f64>) {
+        match model {
+            NetworkModel::Bianchi => (self.reliability_bianchi, &self.p_event_bianchi, self.variance_bianchi),
+            NetworkModel::Exact => (self.reliability_exact, &self.p_event_exact, self.variance_exact),
+        }
+    }
 }
 
 /// Everything `etde simulate` produces.
@@ -126,9 +139,6 @@ pub fn run_simulate(
             Ok(p) => Some(p),
             Err(e) => {
                 tracing::warn!("the analytic prediction beside the simulation failed and is left out: {e}");
-                eprintln!(
-                    "warning: the analytic prediction beside the simulation failed and is left out: {e}"
-                );
                 None
             }
         }
@@ -190,18 +200,19 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
     };
     let mut out = Vec::new();
     for (k, ((a, q), (rb, sb))) in types.iter().zip(&bianchi).enumerate() {
-        let (p_event, variance, variance_exact) = match job.trigger {
+        let (p_event, p_event_exact, variance, variance_exact) = match job.trigger {
             SimTrigger::Threshold => {
                 let (p, v) = variance_at(k, *a, *q, *sb)?;
-                let (_, ve) = variance_at(k, *a, *q, exact[k].1)?;
-                (p, Some(v), Some(ve))
+                let (pe, ve) = variance_at(k, *a, *q, exact[k].1)?;
+                (p, pe, Some(v), Some(ve))
             }
-            SimTrigger::Bernoulli(p) => (vec![p; job.max_delay], None, None),
+            SimTrigger::Bernoulli(p) => (vec![p; job.max_delay], vec![p; job.max_delay], None, None),
         };
         out.push(Prediction {
             reliability_bianchi: *rb,
             reliability_exact: exact[k].0,
             p_event_bianchi: p_event,
+            p_event_exact,
             variance_bianchi: variance,
             variance_exact,
         });

@@ -75,6 +75,9 @@ pub struct SimulateJob {
     pub thresholds: ThresholdSource,
     /// Largest delay with its own bin.
     pub max_delay: usize,
+    /// `network.model`: the model of the analytic columns beside the
+    /// simulation (both are computed and stored).
+    pub model: crate::network::NetworkModel,
 }
 
 impl SimulateJob {
@@ -250,9 +253,10 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
             return Err(invalid(&format!("network.persistence[{i}]"), p, "a probability in (0, 1]"));
         }
     }
-    if let Some(m) = &net.model {
-        let _: crate::network::NetworkModel = m.parse()?;
-    }
+    let model: crate::network::NetworkModel = match &net.model {
+        Some(m) => m.parse()?,
+        None => Default::default(),
+    };
     let sim = job.simulate.clone().ok_or_else(|| EtdeError::Missing {
         key: "simulate".into(),
         why: "give [simulate] with periods, warmup, replications and seed".into(),
@@ -365,5 +369,6 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
         thresholds,
         max_delay,
         fixed_delivery,
+        model,
     })
 }

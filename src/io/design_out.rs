@@ -19,6 +19,15 @@ fn write_verified(w: &H5Writer, g: &str, v: &Verified) -> Result<(), EtdeError> 
         "state^2",
         "its standard error (types independent)",
     )?;
+    w.u8_1d(
+        &format!("{g}/settled"),
+        &[u8::from(v.settled)],
+        "1",
+        "1 when every loop type's simulated predicted-error second moment settled (0: verification failed)",
+    )?;
+    if !v.settled {
+        w.group_attr(g, "unsettled", &v.unsettled)?;
+    }
     w.f64_scalar(&format!("{g}/worst_reliability"), v.worst_reliability.0, "1", "simulated min_j π_j(I,0)")?;
     w.f64_scalar(&format!("{g}/worst_reliability_se"), v.worst_reliability.1, "1", "its standard error")?;
     let t = &v.sim.result.types;
@@ -234,11 +243,19 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
     if let Some((d, rf)) = &out.verify {
         writeln!(to, "verify (Monte Carlo of the real network, ± one SE):")?;
         let show = |to: &mut dyn Write, what: &str, v: &Verified| {
-            writeln!(
-                to,
-                "  {what:<10} total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
-                v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
-            )
+            if v.settled {
+                writeln!(
+                    to,
+                    "  {what:<10} total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
+                    v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
+                )
+            } else {
+                writeln!(
+                    to,
+                    "  {what:<10} verification FAILED: the variance does not settle ({}); worst reliability {:.5} ± {:.5}",
+                    v.unsettled, v.worst_reliability.0, v.worst_reliability.1
+                )
+            }
         };
         show(to, "designed", d)?;
         if let Some(rf) = rf {
@@ -281,11 +298,19 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
                 )?;
             }
         }
-        writeln!(
-            to,
-            "  calibrated, simulated: total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
-            v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
-        )?;
+        if v.settled {
+            writeln!(
+                to,
+                "  calibrated, simulated: total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
+                v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
+            )?;
+        } else {
+            writeln!(
+                to,
+                "  calibrated, simulated: verification FAILED: the variance does not settle ({})",
+                v.unsettled
+            )?;
+        }
     }
     Ok(())
 }

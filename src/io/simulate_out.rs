@@ -3,6 +3,7 @@
 use super::H5Writer;
 use crate::commands::SimulateOutput;
 use crate::error::EtdeError;
+use crate::network::NetworkModel;
 use crate::simulate::run::Estimate;
 use crate::simulate::settling::MomentSettling;
 use std::io::Write;
@@ -121,6 +122,26 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
                 "1",
                 "p_gamma,d from the density evolution at the Bianchi delivery; d = 1..D",
             )?;
+            w.f64_1d(
+                &format!("{g}/analytic/p_event_exact"),
+                &pr.p_event_exact,
+                "1",
+                "p_gamma,d from the density evolution at the exact intra-period model's delivery; d = 1..D",
+            )?;
+            for (name, v, what) in [
+                ("variance_bianchi", pr.variance_bianchi, "Bianchi"),
+                ("variance_exact", pr.variance_exact, "exact intra-period model"),
+            ] {
+                if let Some(v) = v {
+                    w.f64_scalar(
+                        &format!("{g}/analytic/{name}"),
+                        v,
+                        "state^2",
+                        &format!("sum_d pi(I,d) Var phi_d at the {what}'s delivery (the paper's model; compare prediction_error_second_moment)"),
+                    )?;
+                }
+            }
+            w.group_attr(&format!("{g}/analytic"), "model", model_name(out.job.model))?;
         }
     }
     if !r.traces.is_empty() {
@@ -138,6 +159,13 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
     w.u64_1d("/simulation/node_periods", &[r.node_periods], "1", "node-periods simulated")?;
     w.f64_scalar("/simulation/seconds", out.seconds, "s", "wall time of the simulation (not the design)")?;
     Ok(())
+}
+
+fn model_name(m: NetworkModel) -> &'static str {
+    match m {
+        NetworkModel::Bianchi => "Bianchi",
+        NetworkModel::Exact => "exact intra-period",
+    }
 }
 
 fn write_settling(w: &H5Writer, g: &str, name: &str, m: &MomentSettling) -> Result<(), EtdeError> {
@@ -194,14 +222,22 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
         if r.types.len() > 1 {
             writeln!(to, "loop type {}:", k + 1)?;
         }
+        let model = out.job.model;
         match out.predictions.as_ref().and_then(|p| p.get(k)) {
-            Some(p) => writeln!(
-                to,
-                "  reliability: simulated {}, Bianchi {:.5}, exact intra-period {:.5}",
-                pm(&ty.reliability),
-                p.reliability_bianchi,
-                p.reliability_exact
-            )?,
+            Some(p) => {
+                let (other, other_value) = match model {
+                    NetworkModel::Bianchi => ("exact intra-period", p.reliability_exact),
+                    NetworkModel::Exact => ("Bianchi", p.reliability_bianchi),
+                };
+                writeln!(
+                    to,
+                    "  reliability: simulated {}, {} (the job's model) {:.5}, {other} {:.5}",
+                    pm(&ty.reliability),
+                    model_name(model),
+                    p.of(model).0,
+                    other_value
+                )?
+            }
             None => writeln!(
                 to,
                 "  reliability: simulated {} (no analytic model for n > 1)",
@@ -229,15 +265,19 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
                 t.value, t.se, t.k, st.pred2.half_ratio, st.pred2.half_ratio_se
             )?;
         }
-        if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.variance_bianchi) {
-            writeln!(to, "  (analytic sum_d<=D pi(I,d) Var phi_d, Bianchi: {v:.5})")?;
+        if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.of(model).2) {
+            writeln!(
+                to,
+                "  (analytic sum_d pi(I,d) Var phi_d, {}: {v:.5}; compare E||x - x_hat^s||^2)",
+                model_name(model)
+            )?;
         }
         writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", "d", "p_event simulated", "analytic", "count")?;
         let analytic = out
             .predictions
             .as_ref()
             .and_then(|p| p.get(k))
-            .map(|p| p.p_event_bianchi.clone())
+            .map(|p| p.of(model).1.to_vec())
             .unwrap_or_default();
         for d in 0..ty.p_event.len().min(12) {
             if ty.count[d] == 0 {

@@ -81,26 +81,25 @@ pub fn hill(sorted_desc: &[f64], k: usize) -> Option<f64> {
     (sum > 0.0).then(|| 2.0 * k as f64 / sum)
 }
 
-fn sorted_desc(mut v: Vec<f64>) -> Vec<f64> {
-    v.sort_by(|a, b| b.total_cmp(a));
-    v
-}
-
 /// The tail index from the per-replication top values (`tops[rep]`) of
-/// `samples` counted values in all.
+/// `samples` counted values in all. The pooled values are sorted once;
+/// each jackknife group's estimate walks that order skipping the group.
 pub fn tail_index(tops: &[Vec<f64>], samples: u64) -> Option<TailIndex> {
     let k = ((samples / 3000) as usize).clamp(25, TOP_K);
-    let all = sorted_desc(tops.iter().flatten().copied().collect());
-    let value = hill(&all, k)?;
+    let mut all: Vec<(f64, usize)> =
+        tops.iter().enumerate().flat_map(|(r, t)| t.iter().map(move |&v| (v, r))).collect();
+    all.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let values: Vec<f64> = all.iter().take(k + 1).map(|v| v.0).collect();
+    let value = hill(&values, k)?;
     let reps = tops.len();
     let se = if reps >= 8 {
         let g = JACKKNIFE_GROUPS.min(reps);
+        // The left-out group removes about 1/g of the sample: scale k.
+        let kg = (k * (g - 1)).div_ceil(g).max(2);
         let est: Vec<f64> = (0..g)
             .filter_map(|grp| {
-                let rest: Vec<f64> =
-                    tops.iter().enumerate().filter(|(r, _)| r % g != grp).flat_map(|(_, t)| t.iter().copied()).collect();
-                // The left-out group removes about 1/g of the sample: scale k.
-                hill(&sorted_desc(rest), (k * (g - 1)).div_ceil(g).max(2))
+                let rest: Vec<f64> = all.iter().filter(|(_, r)| r % g != grp).take(kg + 1).map(|v| v.0).collect();
+                hill(&rest, kg)
             })
             .collect();
         let n = est.len() as f64;
