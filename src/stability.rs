@@ -166,7 +166,8 @@ impl StabilityReport {
             (Answer::ModelOnly, _) => format!(
                 "stable in the paper's model only (not certified: r = {r:.6} >= 1; verify with etde simulate)"
             ),
-            (Answer::NotGuaranteed, ThresholdBound::Unbounded(_)) | (Answer::Unstable, ThresholdBound::Unbounded(_)) => {
+            (Answer::NotGuaranteed, ThresholdBound::Unbounded(_))
+            | (Answer::Unstable, ThresholdBound::Unbounded(_)) => {
                 format!("{} (not covered by the real-network certificate)", self.verdict.text())
             }
             (Answer::NotGuaranteed, _) | (Answer::Unstable, _) => {

@@ -2,6 +2,7 @@
 //! and constructed cases.
 #![allow(clippy::needless_range_loop)]
 
+use etde::certificate::{ThresholdBound, WorstContention};
 use etde::evolution::{Density1, EvolutionParams};
 use etde::majorization::{majorize_density, MajorizeParams};
 use etde::markov::idle_distribution;
@@ -99,6 +100,8 @@ fn stability_for(p: f64, s: f64, rho: f64) -> etde::stability::StabilityReport {
         constant_policy: Some(p),
         busy: Some(0.3),
         limit: None,
+        worst: WorstContention::fixed(s),
+        bound: ThresholdBound::Bounded,
     })
 }
 
@@ -204,19 +207,32 @@ fn stability_is_reported_in_the_outputs() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("stability: stable: sufficient condition holds"), "{stdout}");
+    // The paper's design: certified in the real network, and Theorem 1 holds in its model.
+    assert!(
+        stdout.contains("stability: certified in the real network (worst-contention ratio r = 0.761881 < 1)"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("paper's model: stable: sufficient condition holds"), "{stdout}");
     let f = hdf5::File::open(dir.path().join("threshold_example.h5")).unwrap();
     let g = f.group("stability").unwrap();
-    let verdict: hdf5::types::VarLenUnicode = g.attr("verdict").unwrap().read_scalar().unwrap();
-    assert_eq!(verdict.as_str(), "stable: sufficient condition holds");
+    let attr = |name: &str| -> String {
+        let v: hdf5::types::VarLenUnicode = g.attr(name).unwrap().read_scalar().unwrap();
+        v.as_str().to_string()
+    };
+    assert!(attr("verdict").starts_with("certified in the real network"), "{}", attr("verdict"));
+    assert_eq!(attr("model_verdict"), "stable: sufficient condition holds");
+    assert_eq!(attr("certificate"), "certified");
     let t2: Vec<u8> = f.dataset("stability/theorem2_holds").unwrap().read_raw().unwrap();
     assert_eq!(t2, vec![1]);
     let o =
         Command::new(env!("CARGO_BIN_EXE_etde")).args(["evolve"]).current_dir(dir.path()).output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    // The majorization example (A = 2, s = 0.4) is not stable: its variance diverges.
+    // The majorization example (A = 2, s = 0.4) is not stable: its variance
+    // diverges, and (1 − 0.4)·4 ≥ 1 is not certified either.
     assert!(
-        stdout.contains("unstable: variance diverges") && stdout.contains("diverges (terms d <= D"),
+        stdout.contains(
+            "stability: unstable: variance diverges (not certified in the real network: r = 2.400000 >= 1)"
+        ) && stdout.contains("diverges (terms d <= D"),
         "{stdout}"
     );
     let f = hdf5::File::open(dir.path().join("majorization_example.h5")).unwrap();

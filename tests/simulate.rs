@@ -185,7 +185,13 @@ fn cli_default_writes_the_simulation_datasets() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("Bianchi 0.70563") && stdout.contains("exact intra-period"), "{stdout}");
+    // The job's model (Bianchi, the default) first, the other beside it.
+    assert!(
+        stdout.contains("Bianchi (the job's model) 0.70563") && stdout.contains("exact intra-period 0.63"),
+        "{stdout}"
+    );
+    // The paper's design is certified: its moments settle, and are printed as numbers.
+    assert!(!stdout.contains("does not settle"), "{stdout}");
     let f = hdf5::File::open(dir.path().join("simulate_example.h5")).unwrap();
     for (name, shape) in [
         ("simulation/reliability", vec![5]),
@@ -195,6 +201,8 @@ fn cli_default_writes_the_simulation_datasets() {
         ("simulation/count", vec![60]),
         ("simulation/traces", vec![5, 20000]),
         ("thresholds/delta", vec![12]),
+        ("simulation/prediction_error_second_moment_settled", vec![1]),
+        ("simulation/settling/prediction_error_second_moment_running_mean", vec![4]),
     ] {
         assert_eq!(f.dataset(name).unwrap_or_else(|_| panic!("{name}")).shape(), shape, "{name}");
     }

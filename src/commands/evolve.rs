@@ -1,5 +1,6 @@
 //! `etde evolve`.
 
+use crate::certificate::ThresholdBound;
 use crate::config::{self, DeliverySource, EvolveJob, NetworkChoice};
 use crate::error::EtdeError;
 use crate::evolution::{
@@ -10,7 +11,6 @@ use crate::fixed_point::{FixedPointParams, StopReason};
 use crate::joint::{self, JointSolution, LoopType, Trigger};
 use crate::markov::{idle_distribution, IdleDistribution};
 use crate::par::Par;
-use crate::certificate::ThresholdBound;
 use crate::stability::{self, StabilityInput, StabilityReport};
 
 /// One loop type's evolution.

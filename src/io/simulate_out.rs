@@ -66,7 +66,11 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
                 &st.pred2,
             ),
         ] {
-            let caveat = if settle.settled { "" } else { "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)" };
+            let caveat = if settle.settled {
+                ""
+            } else {
+                "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)"
+            };
             w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", &format!("{what}{caveat}"))?;
             w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &format!("{se_note}{caveat}"))?;
             write_settling(w, &g, name, settle)?;
@@ -84,7 +88,12 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
                 "1",
                 "its standard error (jackknife over replication groups; alpha/sqrt(k) with < 8 replications)",
             )?;
-            w.u64_1d(&format!("{g}/settling/tail_k"), &[t.k as u64], "1", "order statistics used by the Hill estimate")?;
+            w.u64_1d(
+                &format!("{g}/settling/tail_k"),
+                &[t.k as u64],
+                "1",
+                "order statistics used by the Hill estimate",
+            )?;
         }
         if out.job.heterogeneous {
             w.f64_1d(
@@ -182,9 +191,19 @@ fn write_settling(w: &H5Writer, g: &str, name: &str, m: &MomentSettling) -> Resu
         "state^2",
         "pooled mean over the first 1/8, 1/4, 1/2 and all of the counted periods (doubling run lengths)",
     )?;
-    w.f64_scalar(&format!("{s}_half_ratio"), m.half_ratio, "1", "mean over the second half / first half of the counted periods")?;
+    w.f64_scalar(
+        &format!("{s}_half_ratio"),
+        m.half_ratio,
+        "1",
+        "mean over the second half / first half of the counted periods",
+    )?;
     w.f64_scalar(&format!("{s}_half_ratio_se"), m.half_ratio_se, "1", "its standard error")?;
-    w.f64_scalar(&format!("{s}_largest_share"), m.largest_share, "1", "share of the largest unit (replication or batch) in the sum")?;
+    w.f64_scalar(
+        &format!("{s}_largest_share"),
+        m.largest_share,
+        "1",
+        "share of the largest unit (replication or batch) in the sum",
+    )?;
     if !m.settled {
         w.group_attr(&format!("{g}/settling"), &format!("{name}_reason"), &m.reason)?;
     }
@@ -196,7 +215,7 @@ fn moment_text(e: &Estimate, m: &MomentSettling) -> String {
     if m.settled {
         pm(e)
     } else {
-        format!("does not settle: {} (sample mean of this run {:.4})", m.reason, e.value)
+        format!("does not settle: {} (sample mean of this run {})", m.reason, super::num(e.value, 4))
     }
 }
 

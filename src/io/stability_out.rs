@@ -1,8 +1,8 @@
 //! HDF5 datasets and the stdout summary of a stability report.
 
 use super::H5Writer;
-use crate::error::EtdeError;
 use crate::certificate::{CertificateStatus, ThresholdBound, WorstSource};
+use crate::error::EtdeError;
 use crate::stability::{SeriesSum, StabilityReport};
 use std::io::Write;
 

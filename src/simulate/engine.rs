@@ -112,7 +112,11 @@ pub struct TopK {
 impl TopK {
     /// Keep the `k` largest.
     pub fn new(k: usize) -> Self {
-        Self { heap: std::collections::BinaryHeap::with_capacity(k + 1), k, floor: if k == 0 { f64::INFINITY } else { -1.0 } }
+        Self {
+            heap: std::collections::BinaryHeap::with_capacity(k + 1),
+            k,
+            floor: if k == 0 { f64::INFINITY } else { -1.0 },
+        }
     }
 
     /// Offer a value `v ≥ 0` (call only when `v > self.floor`).
@@ -530,7 +534,10 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     for k in 0..plan.periods {
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
-        while counted && segment + 1 < SEGMENTS && k - plan.warmup >= segment_start(counted_total, segment + 1) {
+        while counted
+            && segment + 1 < SEGMENTS
+            && k - plan.warmup >= segment_start(counted_total, segment + 1)
+        {
             segment += 1;
         }
         let mut len = 0;

@@ -4,8 +4,8 @@
 
 use super::dare::lq_gain;
 use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
-use super::settling::{self, MomentSettling, TailIndex};
 use super::rng::Stream;
+use super::settling::{self, MomentSettling, TailIndex};
 use crate::config::{SimTrigger, SimulateJob};
 use crate::error::EtdeError;
 use crate::par::Par;

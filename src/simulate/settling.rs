@@ -98,7 +98,8 @@ pub fn tail_index(tops: &[Vec<f64>], samples: u64) -> Option<TailIndex> {
         let kg = (k * (g - 1)).div_ceil(g).max(2);
         let est: Vec<f64> = (0..g)
             .filter_map(|grp| {
-                let rest: Vec<f64> = all.iter().filter(|(_, r)| r % g != grp).take(kg + 1).map(|v| v.0).collect();
+                let rest: Vec<f64> =
+                    all.iter().filter(|(_, r)| r % g != grp).take(kg + 1).map(|v| v.0).collect();
                 hill(&rest, kg)
             })
             .collect();
@@ -128,7 +129,8 @@ pub fn moment(
 ) -> MomentSettling {
     let len = |a: usize, b: usize| (segment_start(counted, b) - segment_start(counted, a)) as f64;
     let reps = segments.len();
-    let per = |a: usize, b: usize| -> Vec<f64> { segments.iter().map(|s| s[a..b].iter().sum::<f64>()).collect() };
+    let per =
+        |a: usize, b: usize| -> Vec<f64> { segments.iter().map(|s| s[a..b].iter().sum::<f64>()).collect() };
     let pooled_mean = |a: usize, b: usize| -> f64 {
         per(a, b).iter().sum::<f64>() / (len(a, b) * (members * reps) as f64).max(1.0)
     };
