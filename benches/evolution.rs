@@ -131,6 +131,42 @@ fn simulation(c: &mut Criterion) {
             )
         })
     });
+    // The same without the settling diagnostics (top values, tail index,
+    // halves, dominance): their cost is the difference.
+    g.bench_function("M5_R10_scalar_node_periods_no_diagnostics", |b| {
+        b.iter(|| {
+            black_box(
+                etde::simulate::run::simulate_with_diagnostics(
+                    &job,
+                    &thresholds,
+                    etde::par::Par::default(),
+                    &|_| {},
+                    false,
+                )
+                .expect("sim"),
+            )
+        })
+    });
+    g.finish();
+}
+
+/// The real-network certificate beside the thresholds run it is part of:
+/// `s_worst` for the paper's network and the certificate, against a whole
+/// `etde thresholds` run of the paper's example (which includes it).
+fn certificate(c: &mut Criterion) {
+    let mut g = c.benchmark_group("certificate");
+    let csma = etde::network::Csma { persistence: vec![0.4; 10], model: etde::network::NetworkModel::Exact };
+    g.bench_function("s_worst_and_certificate_M5_R10", |b| {
+        b.iter(|| {
+            let w = etde::certificate::WorstContention::csma(black_box(&csma), 5);
+            black_box(etde::certificate::certify(w, 1.5, etde::certificate::ThresholdBound::Bounded))
+        })
+    });
+    g.bench_function("thresholds_default", |b| {
+        b.iter(|| {
+            black_box(etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("run"))
+        })
+    });
     g.finish();
 }
 
@@ -199,5 +235,14 @@ fn horizons(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step_vs_fft_pair, default_job, network_jobs, design_jobs, simulation, horizons);
+criterion_group!(
+    benches,
+    step_vs_fft_pair,
+    default_job,
+    network_jobs,
+    design_jobs,
+    simulation,
+    certificate,
+    horizons
+);
 criterion_main!(benches);

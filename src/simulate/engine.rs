@@ -89,6 +89,12 @@ pub struct RunPlan<'a> {
     pub top_k: usize,
 }
 
+/// Periods per block: the tail-index estimate keeps the largest *block
+/// maxima* of `‖x − x̂^s‖²` per node (one running maximum per node, pushed
+/// every `BLOCK` periods), which costs one `max` per node-period and
+/// de-clusters the bursts Hill's estimator would otherwise count many times.
+pub const BLOCK: usize = 16;
+
 /// Equal time segments of the counted periods of every replication (the
 /// settling diagnostics compare their means).
 pub const SEGMENTS: usize = 8;
@@ -99,44 +105,49 @@ pub fn segment_start(counted: usize, j: usize) -> usize {
     (j * counted).div_ceil(SEGMENTS)
 }
 
-/// The `k` largest values seen (a min-heap on the bits of non-negative
-/// floats, which order as the floats do).
+/// The `k` largest values seen: a buffer compacted to its `k` largest
+/// (by selection) whenever it reaches `2k`, so each offered value costs
+/// amortised O(1).
 #[derive(Debug, Clone, Default)]
 pub struct TopK {
-    heap: std::collections::BinaryHeap<std::cmp::Reverse<u64>>,
+    buf: Vec<f64>,
     k: usize,
-    /// Values must exceed this to enter (−1 until the heap is full).
+    /// Values must exceed this to enter (−1 until the first compaction).
     pub floor: f64,
 }
 
 impl TopK {
     /// Keep the `k` largest.
     pub fn new(k: usize) -> Self {
-        Self {
-            heap: std::collections::BinaryHeap::with_capacity(k + 1),
-            k,
-            floor: if k == 0 { f64::INFINITY } else { -1.0 },
-        }
+        Self { buf: Vec::with_capacity(2 * k), k, floor: if k == 0 { f64::INFINITY } else { -1.0 } }
     }
 
     /// Offer a value `v ≥ 0` (call only when `v > self.floor`).
     #[inline(never)]
     pub fn push(&mut self, v: f64) {
-        if !(v >= 0.0) {
+        if v.is_nan() || v < 0.0 {
             return;
         }
-        self.heap.push(std::cmp::Reverse(v.to_bits()));
-        if self.heap.len() > self.k {
-            self.heap.pop();
-        }
-        if self.heap.len() == self.k {
-            self.floor = self.heap.peek().map_or(-1.0, |r| f64::from_bits(r.0));
+        self.buf.push(v);
+        if self.buf.len() >= 2 * self.k {
+            self.compact();
+            self.floor = self.buf[self.k - 1];
         }
     }
 
-    /// The kept values, unordered.
+    fn compact(&mut self) {
+        if self.buf.len() > self.k {
+            self.buf.select_nth_unstable_by(self.k - 1, |a, b| b.total_cmp(a));
+            self.buf.truncate(self.k);
+            // The k-th largest last (select leaves it at index k − 1).
+        }
+    }
+
+    /// The kept values (the `k` largest), unordered.
     pub fn values(&self) -> Vec<f64> {
-        self.heap.iter().map(|r| f64::from_bits(r.0)).collect()
+        let mut t = self.clone();
+        t.compact();
+        t.buf
     }
 }
 
@@ -353,6 +364,7 @@ struct Scalar<'a> {
     state2: f64,
     est2: f64,
     pred2: f64,
+    bmax: f64,
 }
 
 fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
@@ -377,6 +389,7 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             state2: 0.0,
             est2: 0.0,
             pred2: 0.0,
+            bmax: 0.0,
         })
         .collect();
     let mut pending = vec![0usize; m];
@@ -427,7 +440,8 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
         if k == plan.warmup {
             // Drop what the warm-up accumulated.
             for nd in nodes.iter_mut() {
-                (nd.periods, nd.deliveries, nd.state2, nd.est2, nd.pred2) = (0, 0, 0.0, 0.0, 0.0);
+                (nd.periods, nd.deliveries, nd.state2, nd.est2, nd.pred2, nd.bmax) =
+                    (0, 0, 0.0, 0.0, 0.0, 0.0);
             }
             cnt.iter_mut().for_each(|v| *v = 0);
             evt.iter_mut().for_each(|v| *v = 0);
@@ -470,9 +484,15 @@ fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             e_[bin] += u64::from(event);
             let e2 = e * e;
             nd.pred2 += e2;
-            let t = &mut tops[types[i]];
-            if e2 > t.floor && counted {
-                t.push(e2);
+            nd.bmax = nd.bmax.max(e2);
+        }
+        if (k + 1 - plan.warmup.min(k + 1)).is_multiple_of(BLOCK) || k + 1 == plan.periods {
+            for (nd, &ty) in nodes.iter_mut().zip(&types) {
+                let t = &mut tops[ty];
+                if counted && nd.bmax > t.floor {
+                    t.push(nd.bmax);
+                }
+                nd.bmax = 0.0;
             }
         }
         delivered.iter_mut().for_each(|v| *v = false);
@@ -531,9 +551,19 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let counted_total = plan.periods - plan.warmup;
     let mut segment = 0usize;
+    let mut bmax = vec![0.0f64; m];
     for k in 0..plan.periods {
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
+        if counted && (k - plan.warmup).is_multiple_of(BLOCK) && k > plan.warmup {
+            for (i, b) in bmax.iter_mut().enumerate() {
+                let t = &mut tops[nodes[i].ty];
+                if *b > t.floor {
+                    t.push(*b);
+                }
+                *b = 0.0;
+            }
+        }
         while counted
             && segment + 1 < SEGMENTS
             && k - plan.warmup >= segment_start(counted_total, segment + 1)
@@ -567,9 +597,7 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
                 st.events[bin] += u64::from(event);
                 st.sum_pred2 += e2;
                 segments[segment * m + i][2] += e2;
-                if e2 > tops[nd.ty].floor {
-                    tops[nd.ty].push(e2);
-                }
+                bmax[i] = bmax[i].max(e2);
             }
             delivered[i] = false;
         }
@@ -609,6 +637,12 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
             for r in 0..nd.n {
                 x[i][r] = tmp2[i][r] + bu[r] + w[r];
             }
+        }
+    }
+    for (i, b) in bmax.iter().enumerate() {
+        let t = &mut tops[nodes[i].ty];
+        if *b > t.floor {
+            t.push(*b);
         }
     }
     ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }

@@ -139,12 +139,26 @@ pub fn plans(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>
     Ok(out)
 }
 
-/// Run all replications and reduce.
+/// Run all replications and reduce, with the settling diagnostics.
 pub fn simulate(
     job: &SimulateJob,
     thresholds: &[Vec<f64>],
     par: Par,
     progress: &(dyn Fn(usize) + Sync),
+) -> Result<SimResult, EtdeError> {
+    simulate_with_diagnostics(job, thresholds, par, progress, true)
+}
+
+/// [`simulate`], with the settling diagnostics switched off when
+/// `diagnostics` is false (no top values kept, no tail index: every moment
+/// is then reported as settled). For measuring the diagnostics' cost;
+/// every command runs them.
+pub fn simulate_with_diagnostics(
+    job: &SimulateJob,
+    thresholds: &[Vec<f64>],
+    par: Par,
+    progress: &(dyn Fn(usize) + Sync),
+    diagnostics: bool,
 ) -> Result<SimResult, EtdeError> {
     let nodes = plans(job, thresholds)?;
     let batches = if job.replications >= 8 { 1 } else { 16.min(job.periods - job.warmup).max(1) };
@@ -166,7 +180,7 @@ pub fn simulate(
             traces: if rep == 0 { job.traces } else { 0 },
             tables: Default::default(),
             fixed_delivery: job.fixed_delivery,
-            top_k: settling::TOP_K,
+            top_k: if diagnostics { settling::TOP_K } else { 0 },
         };
         let mut rng = streams[rep].clone();
         let out = run(&plan, &mut rng);
@@ -212,7 +226,14 @@ pub fn simulate(
         let total: u64 = count.iter().sum();
         let delay_distribution = count.iter().map(|&c| c as f64 / total.max(1) as f64).collect();
         let type_tops: Vec<Vec<f64>> = tops.iter().map(|t| t.get(ty).cloned().unwrap_or_default()).collect();
-        let tail = settling::tail_index(&type_tops, (counted * members.len() * job.replications) as u64);
+        let tail = if diagnostics {
+            settling::tail_index(
+                &type_tops,
+                (counted.div_ceil(super::engine::BLOCK) * members.len() * job.replications) as u64,
+            )
+        } else {
+            None
+        };
         let seg_of = |q: usize| -> Vec<[f64; SEGMENTS]> {
             segments
                 .iter()
@@ -220,7 +241,11 @@ pub fn simulate(
                 .collect()
         };
         let settle = |q: usize, f: &dyn Fn(&NodeStats) -> f64| {
-            settling::moment(&seg_of(q), members.len(), counted, &per_unit(f), tail.as_ref())
+            if diagnostics {
+                settling::moment(&seg_of(q), members.len(), counted, &per_unit(f), tail.as_ref())
+            } else {
+                MomentSettling::not_judged()
+            }
         };
         let settling = TypeSettling {
             state2: settle(0, &|s| s.sum_state2),

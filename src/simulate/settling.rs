@@ -70,6 +70,20 @@ pub struct MomentSettling {
     pub largest_share: f64,
 }
 
+impl MomentSettling {
+    /// Diagnostics switched off: reported as settled, every figure NaN.
+    pub fn not_judged() -> Self {
+        Self {
+            settled: true,
+            reason: String::new(),
+            running_mean: [f64::NAN; 4],
+            half_ratio: f64::NAN,
+            half_ratio_se: f64::NAN,
+            largest_share: f64::NAN,
+        }
+    }
+}
+
 /// Hill's estimator on the `k` largest of `x` (squared norms): the tail
 /// index of the norm, `2k / Σ_{i<k} ln(x_(i)/x_(k))`.
 pub fn hill(sorted_desc: &[f64], k: usize) -> Option<f64> {
@@ -82,13 +96,23 @@ pub fn hill(sorted_desc: &[f64], k: usize) -> Option<f64> {
 }
 
 /// The tail index from the per-replication top values (`tops[rep]`) of
-/// `samples` counted values in all. The pooled values are sorted once;
+/// `samples` counted values (block maxima) in all. The pooled values are sorted once;
 /// each jackknife group's estimate walks that order skipping the group.
 pub fn tail_index(tops: &[Vec<f64>], samples: u64) -> Option<TailIndex> {
-    let k = ((samples / 3000) as usize).clamp(25, TOP_K);
+    let k = ((samples / 200) as usize).clamp(25, TOP_K);
     let mut all: Vec<(f64, usize)> =
         tops.iter().enumerate().flat_map(|(r, t)| t.iter().map(move |&v| (v, r))).collect();
-    all.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let order = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    // Only the largest values matter: the top k + 1 of the pool, and of the
+    // pool without one jackknife group (at most a group's values more).
+    let g = JACKKNIFE_GROUPS.min(tops.len()).max(1);
+    let group_values = tops.len().div_ceil(g) * tops.iter().map(Vec::len).max().unwrap_or(0);
+    let keep = (k + 1 + group_values).min(all.len());
+    if keep < all.len() {
+        all.select_nth_unstable_by(keep, order);
+        all.truncate(keep);
+    }
+    all.sort_by(order);
     let values: Vec<f64> = all.iter().take(k + 1).map(|v| v.0).collect();
     let value = hill(&values, k)?;
     let reps = tops.len();
