@@ -157,21 +157,22 @@ impl StabilityReport {
         let r = self.certificate.ratio;
         match (self.answer, &self.certificate.bound) {
             (Answer::Certified, _) => {
-                format!("certified in the real network (worst-contention ratio r = {r:.6} < 1)")
+                "certified in the real network (worst-contention ratio r < 1)".to_string()
             }
             (Answer::ModelOnly, ThresholdBound::Unbounded(why)) => format!(
                 "stable in the paper's model only (not covered by the real-network certificate: {why}; \
                  verify with etde simulate)"
             ),
-            (Answer::ModelOnly, _) => format!(
-                "stable in the paper's model only (not certified: r = {r:.6} >= 1; verify with etde simulate)"
-            ),
+            (Answer::ModelOnly, _) => {
+                "stable in the paper's model only (not certified: r ≥ 1; verify with etde simulate)"
+                    .to_string()
+            }
             (Answer::NotGuaranteed, ThresholdBound::Unbounded(_))
             | (Answer::Unstable, ThresholdBound::Unbounded(_)) => {
                 format!("{} (not covered by the real-network certificate)", self.verdict.text())
             }
             (Answer::NotGuaranteed, _) | (Answer::Unstable, _) => {
-                format!("{} (not certified in the real network: r = {r:.6} >= 1)", self.verdict.text())
+                format!("{} (not certified in the real network: r = {r:.6} ≥ 1)", self.verdict.text())
             }
         }
     }

@@ -190,13 +190,13 @@ fn the_three_answers_are_printed_and_stored() {
     };
     // (job, printed answer, certificate attribute)
     let cases = [
-        (job(0.4, 0.8, "bianchi"), "stability: certified in the real network (worst-contention ratio r = 0.761881 < 1)", "certified"),
+        (job(0.4, 0.8, "bianchi"), "stability: certified in the real network (worst-contention ratio r < 1)\n  real network: s_worst = 0.661386", "certified"),
         (
             job(0.5, 0.95, "bianchi"),
-            "stability: stable in the paper's model only (not certified: r = 1.202945 >= 1; verify with etde simulate)",
+            "stability: stable in the paper's model only (not certified: r ≥ 1; verify with etde simulate)",
             "model_only",
         ),
-        (job(0.55, 0.99, "exact"), "(not certified in the real network: r = 1.472732 >= 1)", "model_only"),
+        (job(0.55, 0.99, "exact"), "(not certified in the real network: r = 1.472732 ≥ 1)", "model_only"),
     ];
     for (k, (text, answer, code)) in cases.iter().enumerate() {
         let path = dir.path().join(format!("j{k}.toml"));
