@@ -145,6 +145,12 @@ fn mutation() -> impl Strategy<Value = Mutation> {
 
 /// Run one job; `Err` describes a broken guarantee.
 fn check(dir: &Path, command: &str, text: &str) -> Result<i32, String> {
+    check_with(dir, command, &[], text).map(|(code, _)| code)
+}
+
+/// Run one job with extra arguments; the exit code and stderr, or `Err`
+/// describing a broken guarantee.
+fn check_with(dir: &Path, command: &str, args: &[&str], text: &str) -> Result<(i32, String), String> {
     for e in std::fs::read_dir(dir).unwrap().flatten() {
         let _ = std::fs::remove_file(e.path());
     }
@@ -153,8 +159,9 @@ fn check(dir: &Path, command: &str, text: &str) -> Result<i32, String> {
     let mut child = Command::new("sh")
         .arg("-c")
         .arg(format!(
-            "ulimit -v 4194304; exec \"{}\" {command} job.toml -o out.h5 -q",
-            env!("CARGO_BIN_EXE_etde")
+            "ulimit -v 4194304; exec \"{}\" {command} job.toml -o out.h5 -q {}",
+            env!("CARGO_BIN_EXE_etde"),
+            args.join(" ")
         ))
         .current_dir(dir)
         .stdout(Stdio::null())
@@ -193,7 +200,7 @@ fn check(dir: &Path, command: &str, text: &str) -> Result<i32, String> {
     if wrote != (code == 0) {
         return Err(format!("exit {code} but output written = {wrote} for\n{text}\n{stderr}"));
     }
-    Ok(code)
+    Ok((code, stderr))
 }
 
 fn config_algorithm() -> proptest::test_runner::RngAlgorithm {
@@ -237,48 +244,83 @@ fn fuzzed_job_files_keep_the_cli_guarantees() {
     assert!(codes[2] > 0 && codes[0] > 0, "the mutations reach both valid and invalid jobs: {codes:?}");
 }
 
+/// One corpus case: a job file in `tests/corpus/` whose first lines say how
+/// to run it and what must happen:
+///
+/// ```text
+/// # command: evolve
+/// # args: --plot            (optional; extra CLI arguments)
+/// # exit: 2
+/// # stderr: max_memory      (optional; a phrase the message must contain)
+/// # why: issue 18.1 — …     (where the case came from)
+/// ```
+struct Case {
+    name: String,
+    command: String,
+    args: Vec<String>,
+    exit: i32,
+    stderr: Vec<String>,
+    text: String,
+}
+
+fn corpus() -> Vec<Case> {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/corpus");
+    let mut names: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .map(|path| {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            let field = |key: &str| -> Vec<String> {
+                text.lines()
+                    .take_while(|l| l.starts_with('#'))
+                    .filter_map(|l| l.trim_start_matches('#').trim().strip_prefix(key))
+                    .filter_map(|rest| rest.strip_prefix(':'))
+                    .map(|v| v.trim().to_string())
+                    .collect()
+            };
+            let one = |key: &str| {
+                field(key).pop().unwrap_or_else(|| panic!("{name}: the header has no `# {key}:` line"))
+            };
+            Case {
+                command: one("command"),
+                args: field("args").iter().flat_map(|a| a.split_whitespace().map(String::from)).collect(),
+                exit: one("exit").parse().unwrap_or_else(|_| panic!("{name}: `# exit:` is not a number")),
+                stderr: field("stderr"),
+                name,
+                text,
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn corpus_of_inputs_that_once_failed() {
-    // (command, job text, expected exit code).
-    let sim =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/simulate_example.toml")).unwrap();
-    let ev = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/majorization_example.toml"))
-        .unwrap();
-    let region =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/region_example.toml")).unwrap();
-    let cases: Vec<(&str, String, i32)> = vec![
-        ("simulate", sim.replace("periods = 20000", "periods = 1000000000000"), 2),
-        ("simulate", sim.replace("replications = 40", "replications = 1073741824"), 2),
-        ("simulate", sim.replace("periods = 20000", "periods = 100000000000"), 2),
-        (
-            "region",
-            region
-                .replace("p_event_points = 101", "p_event_points = 100000")
-                .replace("persistence_points = 101", "persistence_points = 100000"),
-            2,
-        ),
-        (
-            "evolve",
-            ev.replace("delays = 6", "delays = 22")
-                + "\n[numerics]\nmax_points = 134217728\nmax_memory = 1e9\n",
-            0,
-        ),
-        ("evolve", ev.replace("values = [1.0]", "values = [1e300]"), 1),
-        ("evolve", ev.replace("noise_cov = 1.0", "noise_cov = 1e-300"), 1),
-        ("evolve", ev.replace("A = 2.0", "A = 5e-324"), 0),
-        ("evolve", ev.replace("A = 2.0", "A = 1e-5"), 0),
-        ("evolve", ev.replace("delays = 6", "delays = 520"), 1),
-        ("evolve", ev.replace("A = 2.0", "A = 1e200"), 1),
-    ];
+    let cases = corpus();
+    assert!(cases.len() >= 11, "the corpus is read ({} cases)", cases.len());
     let dir = tempfile::tempdir().unwrap();
-    for (command, text, want) in cases {
-        assert!(text.len() > 20);
-        let code = check(dir.path(), command, &text).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(
-            code,
-            want,
-            "{command} (got {code}, want {want}):\n{}",
-            &text[text.len().saturating_sub(300)..]
-        );
+    let mut failures = Vec::new();
+    for case in cases {
+        let args: Vec<&str> = case.args.iter().map(String::as_str).collect();
+        match check_with(dir.path(), &case.command, &args, &case.text) {
+            Err(e) => failures.push(format!("{}: {e}", case.name)),
+            Ok((code, stderr)) => {
+                if code != case.exit {
+                    failures.push(format!("{} (got exit {code}, want {}):\n{stderr}", case.name, case.exit));
+                }
+                for phrase in &case.stderr {
+                    if !stderr.contains(phrase.as_str()) {
+                        failures.push(format!("{}: stderr lacks {phrase:?}:\n{stderr}", case.name));
+                    }
+                }
+            }
+        }
     }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }
