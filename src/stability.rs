@@ -6,7 +6,7 @@
 //! infinite sum below is split into the computed part `d ≤ D` and that tail.
 
 use crate::certificate::{certify, Certificate, CertificateStatus, ThresholdBound, WorstContention};
-use crate::evolution::HorizonEstimate;
+use crate::evolution::{HorizonEstimate, VarianceTail};
 use crate::markov::IdleDistribution;
 
 /// The paper's model's verdict (its theorems and the variance sum).
@@ -195,6 +195,37 @@ fn bound_tail_factor(r: f64, rho2: f64, p_d: f64, q: f64) -> Option<f64> {
     Some((p_d - c) * (r * rho2) / (1.0 - r * rho2) + c * r / (1.0 - r))
 }
 
+/// The predicted sum `Σ_d π(I,d) tr Cov φ_d`: the tail beyond `D` is
+/// bracketed rigorously below by `tail_mass · tr Σw` (every `φ_d` has
+/// variance `≥ tr Σw`) and above by the bound's tail (1-D majorization,
+/// when it converges), and estimated from the terms' own asymptotics (the
+/// horizon estimate, value ± error). The estimate narrows the bracket; where
+/// it falls outside, the rigorous bracket stands. `tail = None` only when
+/// the bound's tail diverges and the terms' asymptotics do not give a
+/// converging tail.
+fn predicted_sum(inp: &StabilityInput<'_>, partial: f64, bound_tail: Option<f64>) -> SeriesSum {
+    let lo_rigorous = inp.idle.tail_mass * inp.noise_trace;
+    let estimate = inp.limit.and_then(|h| h.expected_variance).filter(|v| v.error.is_finite());
+    let tail = match (estimate, bound_tail) {
+        (Some(v), hi) => {
+            let hi_rigorous = hi.unwrap_or(f64::INFINITY);
+            let (lo, up) = (
+                (v.value - v.error - partial).max(lo_rigorous),
+                (v.value + v.error - partial).min(hi_rigorous),
+            );
+            if lo <= up {
+                Some((lo, up))
+            } else {
+                // The estimate falls outside the rigorous bracket: the bracket stands.
+                Some((lo_rigorous, hi.unwrap_or(lo_rigorous.max(v.value + v.error - partial))))
+            }
+        }
+        (None, Some(h)) => Some((lo_rigorous, h)),
+        (None, None) => None,
+    };
+    SeriesSum { partial, tail }
+}
+
 /// Build the report.
 pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     let s = inp.delivery;
@@ -230,14 +261,17 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
         None
     };
     let variance_bound = SeriesSum { partial: partial_bound, tail: bound_tail.map(|t| (t, t)) };
-    let variance_predicted = SeriesSum {
-        partial: partial_pred,
-        tail: bound_tail.map(|t| (inp.idle.tail_mass * inp.noise_trace, t)),
+    let variance_predicted = predicted_sum(inp, partial_pred, bound_tail);
+    let predicted_term_ratio = match inp.limit.and_then(|h| h.variance_tail.term_ratio()) {
+        Some(q) => q,
+        None if d_max >= 1 && pi[d_max - 1] * inp.variance_predicted[d_max - 1] > 0.0 => {
+            (pi[d_max] * inp.variance_predicted[d_max]) / (pi[d_max - 1] * inp.variance_predicted[d_max - 1])
+        }
+        None => f64::NAN,
     };
-    let predicted_term_ratio = if d_max >= 1 && pi[d_max - 1] * inp.variance_predicted[d_max - 1] > 0.0 {
-        (pi[d_max] * inp.variance_predicted[d_max]) / (pi[d_max - 1] * inp.variance_predicted[d_max - 1])
-    } else {
-        f64::NAN
+    let predicted_diverges = match inp.limit {
+        Some(h) => matches!(h.variance_tail, VarianceTail::Diverges { .. }),
+        None => predicted_term_ratio >= 1.0,
     };
     let network_steady_state = inp.busy.map(|p| p < 1.0);
     let network_ok = network_steady_state.unwrap_or(true);
@@ -255,12 +289,22 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
             Verdict::Stable,
             format!("the majorizing variance sum converges: ratio {r:.6} x rho^2 = {:.6} < 1", r * rho2),
         )
-    } else if predicted_term_ratio >= 1.0 {
+    } else if predicted_diverges {
         (
             Verdict::Unstable,
             format!(
-                "terms pi(I,d) Var phi_d grow at d = D (ratio {predicted_term_ratio:.4} >= 1); \
-                 the expected variance diverges (estimated from the last terms)"
+                "terms pi(I,d) Var phi_d do not decay (asymptotic ratio {predicted_term_ratio:.4} >= 1); \
+                 the expected variance diverges (from the terms' asymptotics)"
+            ),
+        )
+    } else if variance_predicted.tail.is_some() {
+        (
+            Verdict::NotGuaranteed,
+            format!(
+                "the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1) and no sufficient condition holds; \
+                 the terms pi(I,d) Var phi_d decay (asymptotic ratio {predicted_term_ratio:.6}), so the model's \
+                 expected variance is finite",
+                r * rho2
             ),
         )
     } else {

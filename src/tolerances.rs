@@ -49,6 +49,12 @@ pub const MAX_DELAYS: usize = 10_000;
 /// Largest `delays` / `numerics.max_delays` accepted.
 pub const MAX_DELAYS_LIMIT: usize = 100_000;
 
+/// Safety factor on geometric settling estimates of the horizon error
+/// (`δ_D ρ/(1 − ρ)` underestimates when the ratio `ρ` still creeps up, as
+/// it does while a second, slower mode takes over; ×2 covers the examples
+/// in tests/horizon.rs against long horizons).
+pub const HORIZON_SAFETY: f64 = 2.0;
+
 /// Relative rounding floor of every computed estimate: an estimate is never
 /// below this times the value (two runs that agree bit for bit still carry
 /// their rounding error).

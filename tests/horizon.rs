@@ -342,3 +342,103 @@ fn near_saturation_the_delivery_horizon_error_tracks_the_change() {
         );
     }
 }
+
+/// The threshold example at A = 0.9 and p_γ = 0.01 (issue 18.7): the idle
+/// chain decays like 0.99^d, so a short horizon leaves most of the idle
+/// mass beyond it.
+fn slow_tail_job(delays: &str) -> String {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/threshold_example.toml")).unwrap();
+    text.replace("A = 1.5", "A = 0.9")
+        .replace("p_event = 0.8", "p_event = 0.01")
+        .replace("delays = 12", &format!("delays = {delays}"))
+}
+
+/// The rigorous bracket of the expected variance at a horizon long enough
+/// that it is tight: partial sum + [tail mass · Σw, the majorizing bound's
+/// tail] (independent of the tail extrapolation under test).
+fn rigorous(total: Option<(f64, f64)>, rel: f64) -> f64 {
+    let (lo, hi) = total.expect("a converging bracket");
+    assert!(hi - lo <= rel * hi, "the long horizon's bracket [{lo}, {hi}] is tight");
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn auto_horizon_meets_its_tolerance_on_the_expected_variance() {
+    let long = etde::commands::thresholds_from_text(&slow_tail_job("3000")).unwrap();
+    let truth = rigorous(long.loops[0].stability.variance_predicted.total(), 1e-12);
+    let auto = etde::commands::thresholds_from_text(&slow_tail_job("\"auto\"")).unwrap();
+    let l = &auto.loops[0];
+    let ev = l.horizon.expected_variance.expect("auto reports an expected variance");
+    assert!(l.result.delays() > 20, "auto goes past the transient: D = {}", l.result.delays());
+    assert!((ev.value - truth).abs() <= ev.error, "auto: {} +- {:e} vs {truth}", ev.value, ev.error);
+    assert!(ev.error <= 1e-9 * truth, "auto meets its tolerance: error {:e}", ev.error);
+    let (lo, hi) = l.stability.variance_predicted.total().unwrap();
+    assert!(lo <= truth && truth <= hi && hi - lo <= 1e-8 * truth, "printed bracket [{lo}, {hi}] vs {truth}");
+    // Fixed horizons: every estimate and bracket contains the truth.
+    for d in [6, 9, 10, 12, 20, 30, 60] {
+        let out = etde::commands::thresholds_from_text(&slow_tail_job(&d.to_string())).unwrap();
+        let l = &out.loops[0];
+        if let Some(ev) = l.horizon.expected_variance {
+            assert!(
+                (ev.value - truth).abs() <= ev.error,
+                "D = {d}: {} +- {:e} vs {truth}",
+                ev.value,
+                ev.error
+            );
+        }
+        let (lo, hi) = l.stability.variance_predicted.total().unwrap();
+        assert!(lo <= truth && truth <= hi, "D = {d}: bracket [{lo}, {hi}] vs {truth}");
+    }
+}
+
+#[test]
+fn stored_expected_variance_lies_inside_its_bracket() {
+    // data/stable_plant.toml with its horizon varied (18.7: D = 6 stored
+    // 0.768 outside [0.7817, 0.9123]); the truth from D = 400.
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/stable_plant.toml")).unwrap();
+    let job = |d: usize| base.replace("delays = 10", &format!("delays = {d}"));
+    let truth = rigorous(
+        etde::commands::evolve_from_text(&job(400)).unwrap().loops[0].stability.variance_predicted.total(),
+        1e-12,
+    );
+    for d in [6, 8, 10, 12, 16, 25, 40] {
+        let out = etde::commands::evolve_from_text(&job(d)).unwrap();
+        let l = &out.loops[0];
+        let (lo, hi) = l.stability.variance_predicted.total().unwrap();
+        assert!(lo <= truth && truth <= hi, "D = {d}: bracket [{lo}, {hi}] vs {truth}");
+        if let Some(ev) = l.horizon.expected_variance {
+            assert!(lo <= ev.value && ev.value <= hi, "D = {d}: stored {} outside [{lo}, {hi}]", ev.value);
+            assert!(
+                (ev.value - truth).abs() <= ev.error,
+                "D = {d}: {} +- {:e} vs {truth}",
+                ev.value,
+                ev.error
+            );
+        }
+    }
+}
+
+#[test]
+fn a_converging_variance_sum_is_not_called_divergent() {
+    // 18.8: A = 2, s = 0.9, Δ = 1, D = 60: the bound's sum diverges but the
+    // terms π(I,d) Var φ_d decay with ratio 0.468; the sum is finite.
+    let text = "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n[thresholds]\nvalues = [1.0]\ndelays = 60\n";
+    let out = etde::commands::evolve_from_text(text).unwrap();
+    let l = &out.loops[0];
+    assert!(l.stability.variance_bound.total().is_none(), "the majorizing sum diverges");
+    let (lo, hi) = l.stability.variance_predicted.total().expect("the predicted sum converges");
+    let ev = l.horizon.expected_variance.unwrap();
+    assert!(lo <= ev.value && ev.value <= hi && hi - lo <= 1e-12 * hi, "[{lo}, {hi}] vs {}", ev.value);
+    // π(I,60) ≈ 1e-20: the partial sum is the value to rounding.
+    let partial = l.stability.variance_predicted.partial;
+    assert!((ev.value - partial).abs() <= 1e-13 * partial, "{} vs partial {partial}", ev.value);
+    assert_ne!(l.stability.verdict, etde::stability::Verdict::Unstable);
+    assert!(!l.stability.reason.contains("diverges (from the terms"), "{}", l.stability.reason);
+    assert!(
+        (l.stability.predicted_term_ratio - 0.468272).abs() < 1e-6,
+        "{}",
+        l.stability.predicted_term_ratio
+    );
+}

@@ -137,7 +137,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
     let mut loops = Vec::with_capacity(problems.len());
     for (k, mut problem) in problems.into_iter().enumerate() {
         let auto = job.auto[k];
-        let (result, refined, estimate, horizon) =
+        let (result, refined, estimate, mut horizon) =
             evolve_loop(&mut problem, &job.params, auto, &job.densities)?;
         let idle = idle_distribution(&result.p_event, problem.delivery);
         check_steady_state(&idle, k)?;
@@ -158,6 +158,9 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
             worst: job.network.worst_contention(),
             bound: ThresholdBound::Bounded,
         });
+        if let Some((lo, hi)) = stability.variance_predicted.total() {
+            horizon.clamp_expected_variance(lo, hi);
+        }
         loops.push(LoopEvolution {
             problem,
             result,

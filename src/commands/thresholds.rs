@@ -80,7 +80,7 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
     for (k, (l, &s)) in job.loops.iter().zip(&deliveries).enumerate() {
         let keep = &job.densities;
         let limit = l.policy.limit();
-        let (result, fine, horizon) = if job.auto {
+        let (result, fine, mut horizon) = if job.auto {
             let (base, h) = synthesize_auto(l.a, l.noise_var, &l.targets, s, &job.params, keep, limit)?;
             let d = base.delays();
             let fine = synthesize_keeping(l.a, l.noise_var, &l.targets[..d], s, &refined, keep)?;
@@ -124,6 +124,9 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
             worst: job.network.worst_contention(),
             bound: l.policy.threshold_bound(),
         });
+        if let Some((lo, hi)) = stability.variance_predicted.total() {
+            horizon.clamp_expected_variance(lo, hi);
+        }
         loops.push(LoopThresholds {
             result,
             delta_error,

@@ -12,6 +12,7 @@
 //! the rounding level count as converged, and every estimate carries the
 //! rounding floor [`tol::ROUNDING_FLOOR`] so it is never zero.
 
+use super::series::{variance_tail, VarianceTail};
 use crate::tolerances as tol;
 
 /// A value with its horizon error estimate.
@@ -31,12 +32,29 @@ pub struct HorizonEstimate {
     /// `π(I,0)` and its horizon error.
     pub reliability: HorizonValue,
     /// The expected predicted-error variance `Σ_d π(I,d) Var φ_d` and its
-    /// horizon error; `None` when its terms do not decay (it diverges).
+    /// horizon error; `None` when its tail is not decided or diverges (see
+    /// `variance_tail`).
     pub expected_variance: Option<HorizonValue>,
+    /// What the terms `π(I,d) Var φ_d` do beyond `D` (their asymptotics).
+    pub variance_tail: VarianceTail,
     /// The asymptotic event probability `lim p_γ,d` and its uncertainty.
     pub p_event_limit: HorizonValue,
     /// How that limit was obtained.
     pub limit_source: LimitSource,
+}
+
+impl HorizonEstimate {
+    /// Keep the expected variance inside a rigorous bracket `[lo, hi]` of
+    /// the same sum (the stability report's): an estimate outside it is
+    /// moved to the nearest end with the bracket's width as its error.
+    pub fn clamp_expected_variance(&mut self, lo: f64, hi: f64) {
+        if let Some(v) = self.expected_variance.as_mut() {
+            if v.value < lo || v.value > hi {
+                v.value = v.value.clamp(lo, hi);
+                v.error = v.error.max(hi - lo);
+            }
+        }
+    }
 }
 
 /// Where the asymptotic event probability comes from.
@@ -74,19 +92,20 @@ pub struct HorizonMonitor {
     u: f64,
     sum_u: f64,
     sum_uv: f64,
-    last_uv: f64,
-    last_ratio_uv: f64,
     pi0: Vec<f64>,
     ev: Vec<f64>,
+    ev_model_error: f64,
+    v: Vec<f64>,
+    tail: VarianceTail,
     p: Vec<f64>,
     policy_limit: Option<f64>,
     pushed: usize,
-    growing: usize,
+    diverging: usize,
     last_rate: f64,
 }
 
-/// Consecutive steps of growing variance terms after which the expected
-/// variance counts as diverging for the horizon choice.
+/// Consecutive steps classified [`VarianceTail::Diverges`] after which the
+/// expected variance counts as diverging for the horizon choice.
 pub const DIVERGING_STEPS: usize = 8;
 
 /// Keep this many of the latest values.
@@ -120,7 +139,7 @@ fn settle_error(hist: &[f64], floor: f64) -> f64 {
         }
     }
     if rho < 0.99 {
-        d[k - 1] * rho / (1.0 - rho) + floor
+        tol::HORIZON_SAFETY * d[k - 1] * rho / (1.0 - rho) + floor
     } else {
         f64::INFINITY
     }
@@ -135,14 +154,15 @@ impl HorizonMonitor {
             u: 1.0,
             sum_u: 1.0,
             sum_uv: v0,
-            last_uv: v0,
-            last_ratio_uv: f64::NAN,
             pi0: Vec::new(),
             ev: Vec::new(),
+            ev_model_error: f64::INFINITY,
+            v: vec![v0],
+            tail: VarianceTail::Unsettled,
             p: Vec::new(),
             policy_limit,
             pushed: 0,
-            growing: 0,
+            diverging: 0,
             last_rate: 1.0,
         }
     }
@@ -163,23 +183,29 @@ impl HorizonMonitor {
         self.last_rate = p_event * self.delivery;
         self.u *= r;
         self.sum_u += self.u;
-        let uv = self.u * variance;
-        self.last_ratio_uv = if self.last_uv > 0.0 { uv / self.last_uv } else { 0.0 };
         self.pushed += 1;
-        self.growing = if self.last_ratio_uv >= 1.0 { self.growing + 1 } else { 0 };
-        self.sum_uv += uv;
-        self.last_uv = uv;
+        self.sum_uv += self.u * variance;
+        push_hist(&mut self.p, p_event);
+        push_hist(&mut self.v, variance);
         let tail_u = if r < 1.0 { self.u * r / (1.0 - r) } else { f64::INFINITY };
         let total = self.sum_u + tail_u;
         push_hist(&mut self.pi0, 1.0 / total);
-        let ev = if self.last_ratio_uv < 1.0 {
-            let tail_uv = uv * self.last_ratio_uv / (1.0 - self.last_ratio_uv);
-            (self.sum_uv + tail_uv) / total
-        } else {
-            f64::INFINITY
+        // The variance terms continue with the same ratio as the idle chain
+        // (the stored π(I,·) tail); the limit's uncertainty counts.
+        let (limit, _) = self.limit();
+        let r_error =
+            if limit.error.is_finite() { (limit.value * self.delivery - self.last_rate).abs() } else { 0.0 };
+        self.tail = variance_tail(&self.v, r, r_error);
+        self.diverging =
+            if matches!(self.tail, VarianceTail::Diverges { .. }) { self.diverging + 1 } else { 0 };
+        let (ev, model_error) = match self.tail {
+            VarianceTail::Converges { tail, error, .. } => {
+                ((self.sum_uv + self.u * tail) / total, self.u * error / total)
+            }
+            _ => (f64::INFINITY, f64::INFINITY),
         };
+        self.ev_model_error = model_error;
         push_hist(&mut self.ev, ev);
-        push_hist(&mut self.p, p_event);
     }
 
     /// Delays pushed so far (`D`).
@@ -197,12 +223,19 @@ impl HorizonMonitor {
         let floor = tol::ROUNDING_FLOOR * pi0.abs() * conditioning;
         let reliability = HorizonValue { value: pi0, error: settle_error(&self.pi0, floor) };
         let ev = self.ev.last().copied().unwrap_or(f64::INFINITY);
-        let expected_variance = (ev.is_finite() && self.last_ratio_uv < 1.0).then(|| HorizonValue {
+        let expected_variance = ev.is_finite().then(|| HorizonValue {
             value: ev,
-            error: settle_error(&self.ev, tol::ROUNDING_FLOOR * ev * conditioning),
+            error: settle_error(&self.ev, tol::ROUNDING_FLOOR * ev * conditioning).max(self.ev_model_error),
         });
         let (p_event_limit, limit_source) = self.limit();
-        HorizonEstimate { delays, reliability, expected_variance, p_event_limit, limit_source }
+        HorizonEstimate {
+            delays,
+            reliability,
+            expected_variance,
+            variance_tail: self.tail,
+            p_event_limit,
+            limit_source,
+        }
     }
 
     fn limit(&self) -> (HorizonValue, LimitSource) {
@@ -234,14 +267,14 @@ impl HorizonMonitor {
 
     /// Whether the horizon's effect on `π(I,0)` (absolute) and on the
     /// expected variance (relative) is below `tol`. A diverging expected
-    /// variance (terms growing for [`DIVERGING_STEPS`] steps in a row) does
-    /// not hold the horizon back.
+    /// variance (classified diverging for [`DIVERGING_STEPS`] steps in a
+    /// row) does not hold the horizon back; an undecided one does.
     pub fn settled(&self, tol: f64) -> bool {
         let e = self.estimate();
         let rel_ok = e.reliability.error <= tol;
         let ev_ok = match e.expected_variance {
             Some(v) => v.error <= tol * v.value.abs(),
-            None => self.growing >= DIVERGING_STEPS,
+            None => self.diverging >= DIVERGING_STEPS,
         };
         rel_ok && ev_ok
     }

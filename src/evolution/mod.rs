@@ -4,6 +4,7 @@
 mod estimate;
 mod horizon;
 mod params;
+mod series;
 mod solve;
 mod step;
 mod tail;
@@ -13,6 +14,7 @@ mod window;
 pub use estimate::{evolve_with_estimate, evolve_with_refined, evolve_with_refined_keeping, ErrorEstimate};
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;
+pub use series::{variance_tail, VarianceTail};
 pub use solve::{
     evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
 };

@@ -3,7 +3,7 @@
 
 use super::H5Writer;
 use crate::error::EtdeError;
-use crate::evolution::HorizonEstimate;
+use crate::evolution::{HorizonEstimate, VarianceTail};
 use std::io::Write;
 
 /// A number for a table: fixed with `prec` decimals inside `[1e-4, 1e6)`
@@ -54,7 +54,8 @@ pub fn write_horizon(
             &format!("{g}/expected_variance"),
             ev.value,
             "state^2",
-            "sum_d pi(I,d) tr Cov phi_d with the terms beyond D continued by their last ratio",
+            "sum_d pi(I,d) tr Cov phi_d with the terms beyond D continued from their asymptotics \
+             (Var phi_d settling geometrically, or growing geometrically; see variance_tail attribute)",
         )?;
         w.f64_scalar(
             &format!("{g}/expected_variance_horizon_error_estimate"),
@@ -75,8 +76,22 @@ pub fn write_horizon(
         "1",
         "uncertainty of p_event_limit",
     )?;
+    w.group_attr(&g, "variance_tail", &tail_text(&h.variance_tail))?;
     w.u8_1d(&format!("{g}/delays_auto"), &[u8::from(auto)], "1", "1 when delays = \"auto\" chose D")?;
     w.group_attr(&g, "p_event_limit_source", h.limit_source.text())
+}
+
+/// The terms' asymptotics in words (the `variance_tail` attribute).
+fn tail_text(t: &VarianceTail) -> String {
+    match *t {
+        VarianceTail::Converges { term_ratio, .. } => {
+            format!("converges (terms' asymptotic ratio {term_ratio:.6})")
+        }
+        VarianceTail::Diverges { term_ratio } => {
+            format!("diverges (terms' asymptotic ratio {term_ratio:.6} >= 1)")
+        }
+        _ => "not settled at this horizon".to_string(),
+    }
 }
 
 /// One line about the horizon.
@@ -84,7 +99,12 @@ pub fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std
     let how = if auto { "chosen by delays = \"auto\"" } else { "given" };
     let ev = match h.expected_variance {
         Some(v) => format!("expected variance {:.10} +- {:.1e} (horizon)", v.value, v.error),
-        None => "expected variance diverges".to_string(),
+        None => match h.variance_tail {
+            VarianceTail::Diverges { term_ratio } => {
+                format!("expected variance diverges (terms' asymptotic ratio {term_ratio:.6} >= 1)")
+            }
+            _ => "expected variance not settled at this horizon (a longer horizon decides)".to_string(),
+        },
     };
     writeln!(
         to,
