@@ -442,3 +442,27 @@ fn a_converging_variance_sum_is_not_called_divergent() {
         l.stability.predicted_term_ratio
     );
 }
+
+#[test]
+fn horizons_beyond_the_bounds_f64_range_are_refused() {
+    // P̂_d = (4^{d+1} − 1)/3 for A = 2, Σw = 1: finite up to d = 511.
+    assert_eq!(etde::evolution::bound_horizon(2.0, 1.0), 511);
+    // A = 1.5, Σw = 2: P̂_d = c (1.5^{2(d+1)} − 1) with c = 2/1.25, in logs.
+    let want = ((f64::MAX / 1.6).ln() / 2.25f64.ln()).floor() as usize - 1;
+    assert_eq!(etde::evolution::bound_horizon(1.5, 2.0), want);
+    assert_eq!(etde::evolution::bound_horizon(1.0, 1.0), usize::MAX);
+    let job = |d: usize| {
+        format!("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n[thresholds]\nvalues = [1.0]\ndelays = {d}\n")
+    };
+    let ok = etde::commands::evolve_from_text(&job(511)).unwrap();
+    let r = &ok.loops[0].result;
+    assert!(
+        r.variance_bound.iter().chain(&r.mass_outside_bound).all(|v| v.is_finite()),
+        "D = 511 stays finite"
+    );
+    assert!(ok.loops[0].stability.variance_bound.partial.is_finite());
+    match etde::commands::evolve_from_text(&job(512)) {
+        Err(etde::error::EtdeError::Invalid { key, .. }) => assert_eq!(key, "thresholds.delays"),
+        other => panic!("D = 512 must be refused: {:?}", other.map(|_| ())),
+    }
+}

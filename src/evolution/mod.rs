@@ -16,7 +16,8 @@ pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DI
 pub use params::EvolutionParams;
 pub use series::{variance_tail, VarianceTail};
 pub use solve::{
-    evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
+    bound_horizon, evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult,
+    MIN_AUTO_DELAYS,
 };
 pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};

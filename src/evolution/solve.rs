@@ -208,7 +208,7 @@ pub fn evolve_auto(
 ) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
     problem.validate()?;
     let pattern = problem.thresholds.clone();
-    let d_max = params.max_delays.max(pattern.len());
+    let d_max = params.max_delays.max(pattern.len()).min(bound_horizon(problem.a, problem.noise_var));
     let extended: Vec<f64> = (0..d_max).map(|i| pattern[i.min(pattern.len() - 1)]).collect();
     let long = EvolutionProblem { thresholds: extended, ..problem.clone() };
     let hint = pattern.iter().copied().fold(0.0, f64::max);
@@ -221,6 +221,44 @@ pub fn evolve_auto(
     let est = mon.estimate();
     warn_unsettled(&est, params);
     Ok((res, est))
+}
+
+/// The longest horizon `D` whose majorizing variance `P̂_d = A² P̂_{d−1} +
+/// Σw` (`P̂_0 = Σw`) stays finite in f64 (`/evolution/variance_bound`, the
+/// grid cells and their tail bounds all use it): `usize::MAX` for `|A| ≤ 1`
+/// or beyond [`crate::tolerances::MAX_DELAYS_LIMIT`]. About `308/log10(A²)` delays: 511
+/// at `|A| = 2`.
+pub fn bound_horizon(a: f64, noise_var: f64) -> usize {
+    if a.abs() <= 1.0 {
+        return usize::MAX;
+    }
+    let mut p_hat = noise_var;
+    for d in 1..=crate::tolerances::MAX_DELAYS_LIMIT {
+        p_hat = a * a * p_hat + noise_var;
+        if !p_hat.is_finite() {
+            return d - 1;
+        }
+    }
+    usize::MAX
+}
+
+/// Refuse a horizon beyond [`bound_horizon`] (bad input, before anything
+/// is allocated).
+pub(crate) fn check_bound_horizon(a: f64, noise_var: f64, delays: usize) -> Result<(), EtdeError> {
+    let limit = bound_horizon(a, noise_var);
+    if delays > limit {
+        return Err(invalid(
+            "thresholds.delays",
+            delays,
+            &format!(
+                "at most {limit} for rho(A) = {}: beyond, the majorizing Gaussian's variance P_hat_d \
+                 (~ rho^(2d)) exceeds the largest f64 and the bound, the grids and their tail bounds cannot be \
+                 represented; lower thresholds.delays or use delays = \"auto\"",
+                if a.abs() < 1e6 { format!("{}", a.abs()) } else { format!("{:e}", a.abs()) }
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Bytes of one kept density of `n` points (values, plus the grid it
@@ -244,6 +282,7 @@ pub(crate) fn evolve_with_rule(
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
 ) -> Result<EvolutionResult, EtdeError> {
     let d_max = problem.delays();
+    check_bound_horizon(problem.a, problem.noise_var, d_max)?;
     let a2 = problem.a * problem.a;
     let abs_a = problem.a.abs();
     let c = params.domain_sigmas;
