@@ -178,21 +178,40 @@ impl StabilityReport {
     }
 }
 
-/// `Σ_{k≥1} r^k P̂_{D+k}` with `P̂_{d+1} = ρ² P̂_d + q`, or `None` if infinite.
-fn bound_tail_factor(r: f64, rho2: f64, p_d: f64, q: f64) -> Option<f64> {
-    if !(r < 1.0 && r * rho2 < 1.0) {
+/// `Σ_{k≥1} r^k P̂_{D+k}` with `P̂_{d+1} = ρ² P̂_d + q` and `r = 1 − rate`,
+/// or `None` if infinite. The rate is passed, not `r`, so that rates below
+/// `1e-16` (where `r` rounds to 1) keep their accuracy.
+fn bound_tail_factor(rate: f64, rho2: f64, p_d: f64, q: f64) -> Option<f64> {
+    let r = 1.0 - rate;
+    if !(rate > 0.0 && r * rho2 < 1.0) {
         return None;
     }
     if r <= 0.0 {
         return Some(0.0);
     }
     // P̂_{D+k} = ρ^{2k} (P̂_D − c) + c with c = q/(1 − ρ²) (ρ ≠ 1); for ρ = 1,
-    // P̂_{D+k} = P̂_D + k q.
+    // P̂_{D+k} = P̂_D + k q. Σ r^k = r/rate.
     if (rho2 - 1.0).abs() < 1e-12 {
-        return Some(p_d * r / (1.0 - r) + q * r / ((1.0 - r) * (1.0 - r)));
+        return Some(p_d * r / rate + q * r / (rate * rate));
     }
     let c = q / (1.0 - rho2);
-    Some((p_d - c) * (r * rho2) / (1.0 - r * rho2) + c * r / (1.0 - r))
+    Some((p_d - c) * (r * rho2) / (1.0 - r * rho2) + c * r / rate)
+}
+
+/// `Σ_{d ≤ D} π(I,d) tr P̂_d`, saturated at `f64::MAX`. Entries of
+/// `variance_bound` saturated at `f64::MAX` (beyond f64) are recomputed in
+/// logs from the scalar recursion, so that tiny `π(I,d)` times huge `P̂_d`
+/// still counts.
+fn bound_partial(pi: &[f64], bound: &[f64], rho2: f64, noise_trace: f64) -> f64 {
+    let mut ln_p = noise_trace.ln();
+    let mut sum = 0.0;
+    for (d, (&p, &v)) in pi.iter().zip(bound).enumerate() {
+        if d > 0 {
+            ln_p = crate::evolution::ln_bound_next(ln_p, rho2, noise_trace);
+        }
+        sum += if v >= f64::MAX { (p.ln() + ln_p).exp() } else { p * v };
+    }
+    sum.min(f64::MAX)
 }
 
 /// The predicted sum `Σ_d π(I,d) tr Cov φ_d`: the tail beyond `D` is
@@ -249,14 +268,18 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     let pi = &inp.idle.pi_idle;
     let d_max = pi.len() - 1;
     let partial_pred: f64 = pi.iter().zip(inp.variance_predicted).map(|(p, v)| p * v).sum();
-    let partial_bound: f64 = pi.iter().zip(inp.variance_bound).map(|(p, v)| p * v).sum();
+    let partial_bound = bound_partial(pi, inp.variance_bound, rho2, inp.noise_trace);
     // The tail's ratios tend to the limit: the bound's tail converges only if
     // the limit ratio does; the tail is bracketed with the larger of the last
     // and the limit ratio.
-    let r_lim = if inp.limit.is_some() { ratio_limit } else { inp.idle.tail_ratio };
-    let r = inp.idle.tail_ratio.max(r_lim);
+    let rate_lim = match inp.limit {
+        Some(h) => h.p_event_limit.value * s,
+        None => inp.idle.tail_rate,
+    };
+    let (r_lim, rate) = (1.0 - rate_lim, inp.idle.tail_rate.min(rate_lim));
+    let r = 1.0 - rate;
     let bound_tail = if r_lim * rho2 < 1.0 {
-        bound_tail_factor(r, rho2, inp.variance_bound[d_max], inp.noise_trace).map(|f| pi[d_max] * f)
+        bound_tail_factor(rate, rho2, inp.variance_bound[d_max], inp.noise_trace).map(|f| pi[d_max] * f)
     } else {
         None
     };
@@ -360,9 +383,12 @@ mod tests {
                 rk *= r;
                 acc += rk * ph;
             }
-            let f = bound_tail_factor(r, rho2, p, q).unwrap();
+            let f = bound_tail_factor(1.0 - r, rho2, p, q).unwrap();
             assert!((f - acc).abs() < 1e-12 * acc, "r={r} rho2={rho2}: {f} vs {acc}");
         }
         assert!(bound_tail_factor(0.5, 2.0, 1.0, 1.0).is_none());
+        // A rate below rounding: the tail ≈ c r/ε for ρ < 1, not infinite.
+        let f = bound_tail_factor(1e-20, 0.25, 1.0, 1.0).unwrap();
+        assert!((f - (1.0 / 0.75) * 1e20).abs() < 1e-12 * f, "{f:e}");
     }
 }

@@ -444,25 +444,30 @@ fn a_converging_variance_sum_is_not_called_divergent() {
 }
 
 #[test]
-fn horizons_beyond_the_bounds_f64_range_are_refused() {
-    // P̂_d = (4^{d+1} − 1)/3 for A = 2, Σw = 1: finite up to d = 511.
-    assert_eq!(etde::evolution::bound_horizon(2.0, 1.0), 511);
-    // A = 1.5, Σw = 2: P̂_d = c (1.5^{2(d+1)} − 1) with c = 2/1.25, in logs.
-    let want = ((f64::MAX / 1.6).ln() / 2.25f64.ln()).floor() as usize - 1;
-    assert_eq!(etde::evolution::bound_horizon(1.5, 2.0), want);
-    assert_eq!(etde::evolution::bound_horizon(1.0, 1.0), usize::MAX);
+fn bounds_beyond_f64_are_saturated_with_their_logarithm_beside() {
+    // 18.9: A = 2, Σw = 1, s = 0.9 at D = 5000 stored variance_bound = inf
+    // (NaN at 5000). P̂_d = (4^{d+1} − 1)/3: finite up to d = 511.
     let job = |d: usize| {
         format!("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n[thresholds]\nvalues = [1.0]\ndelays = {d}\n")
     };
-    let ok = etde::commands::evolve_from_text(&job(511)).unwrap();
-    let r = &ok.loops[0].result;
-    assert!(
-        r.variance_bound.iter().chain(&r.mass_outside_bound).all(|v| v.is_finite()),
-        "D = 511 stays finite"
-    );
-    assert!(ok.loops[0].stability.variance_bound.partial.is_finite());
-    match etde::commands::evolve_from_text(&job(512)) {
-        Err(etde::error::EtdeError::Invalid { key, .. }) => assert_eq!(key, "thresholds.delays"),
-        other => panic!("D = 512 must be refused: {:?}", other.map(|_| ())),
+    let out = etde::commands::evolve_from_text(&job(2000)).unwrap();
+    let r = &out.loops[0].result;
+    assert!(r
+        .variance_bound
+        .iter()
+        .chain(&r.variance_bound_log10)
+        .chain(&r.mass_outside_bound)
+        .all(|v| v.is_finite()));
+    assert!(r.variance_bound[511] < f64::MAX && r.variance_bound[512] >= f64::MAX, "saturated from d = 512");
+    for d in [0usize, 10, 511, 512, 1999, 2000] {
+        // log10((4^{d+1} − 1)/3) = (d+1) log10 4 − log10 3 (+ a negligible term).
+        let want =
+            (d as f64 + 1.0) * 4f64.log10() - 3f64.log10() + (1.0 - 4f64.powi(-(d as i32) - 1)).log10();
+        let got = r.variance_bound_log10[d];
+        assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "d = {d}: {got} vs {want}");
     }
+    let st = &out.loops[0].stability;
+    assert!(st.variance_bound.partial.is_finite() && st.variance_bound.total().is_none());
+    let (lo, hi) = st.variance_predicted.total().unwrap();
+    assert!((hi - lo) <= 1e-12 * hi && (lo - 2.6562279180).abs() < 1e-9, "[{lo}, {hi}]");
 }

@@ -78,12 +78,12 @@ pub(crate) fn reliability_error(
 /// A loop whose events stop firing (`p_γ,D s = 0`) has no steady state:
 /// its idle chain never returns, `π(I,·) = 0`. An error, not a result.
 pub(crate) fn check_steady_state(idle: &IdleDistribution, k: usize) -> Result<(), EtdeError> {
-    if idle.tail_ratio >= 1.0 || !idle.pi_idle[0].is_finite() || idle.pi_idle[0] <= 0.0 {
+    if !idle.returns() {
         return Err(EtdeError::Numerics(format!(
-            "loop {} has no steady state: its event probability at the horizon is {:e}, so events stop firing \
+            "loop {} has no steady state: its event rate p_gamma,D s at the horizon is {:e}, so events stop firing \
              and the idle chain never returns (pi(I,0) = 0); lower the thresholds",
             k + 1,
-            1.0 - idle.tail_ratio
+            idle.tail_rate
         )));
     }
     Ok(())

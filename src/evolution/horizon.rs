@@ -187,15 +187,18 @@ impl HorizonMonitor {
         self.sum_uv += self.u * variance;
         push_hist(&mut self.p, p_event);
         push_hist(&mut self.v, variance);
-        let tail_u = if r < 1.0 { self.u * r / (1.0 - r) } else { f64::INFINITY };
+        // Σ_{k≥1} r^k = (1 − ε)/ε from the rate ε = p s itself (r rounds to
+        // 1 for ε < 1e-16).
+        let rate = self.last_rate;
+        let tail_u = if rate > 0.0 { self.u * (1.0 - rate) / rate } else { f64::INFINITY };
         let total = self.sum_u + tail_u;
         push_hist(&mut self.pi0, 1.0 / total);
         // The variance terms continue with the same ratio as the idle chain
         // (the stored π(I,·) tail); the limit's uncertainty counts.
         let (limit, _) = self.limit();
-        let r_error =
+        let rate_error =
             if limit.error.is_finite() { (limit.value * self.delivery - self.last_rate).abs() } else { 0.0 };
-        self.tail = variance_tail(&self.v, r, r_error);
+        self.tail = variance_tail(&self.v, rate, rate_error);
         self.diverging =
             if matches!(self.tail, VarianceTail::Diverges { .. }) { self.diverging + 1 } else { 0 };
         let (ev, model_error) = match self.tail {

@@ -15,9 +15,9 @@ pub use estimate::{evolve_with_estimate, evolve_with_refined, evolve_with_refine
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;
 pub use series::{variance_tail, VarianceTail};
+pub(crate) use solve::ln_bound_next;
 pub use solve::{
-    bound_horizon, evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult,
-    MIN_AUTO_DELAYS,
+    evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
 };
 pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};

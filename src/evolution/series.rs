@@ -62,27 +62,35 @@ fn geometric(x: f64) -> f64 {
     x / (1.0 - x)
 }
 
+/// `Σ_{k≥1} (1 − ε)^k = (1 − ε)/ε`, from the rate `ε` itself.
+fn geometric_rate(rate: f64) -> f64 {
+    (1.0 - rate) / rate
+}
+
 /// The settling model's tail per unit `π(I,D)`.
-fn settling_tail(v_d: f64, delta: f64, lambda: f64, r: f64) -> f64 {
+fn settling_tail(v_d: f64, delta: f64, lambda: f64, rate: f64) -> f64 {
     let v_inf = v_d + delta * geometric(lambda);
-    v_inf * geometric(r) - (v_inf - v_d) * geometric(r * lambda)
+    v_inf * geometric_rate(rate) - (v_inf - v_d) * geometric((1.0 - rate) * lambda)
 }
 
 /// The tail beyond `D` from the latest `V_d` (`v`, oldest first, at most a
-/// few) and the idle chain's ratio `r` with its uncertainty `r_error`.
-pub fn variance_tail(v: &[f64], r: f64, r_error: f64) -> VarianceTail {
+/// few) and the idle chain's rate `ε = p_γ s` (its ratio is `r = 1 − ε`;
+/// the rate is passed so that rates below `1e-16` keep their accuracy)
+/// with its uncertainty `rate_error`.
+pub fn variance_tail(v: &[f64], rate: f64, rate_error: f64) -> VarianceTail {
     let n = v.len();
-    if n == 0 || !v.iter().all(|x| x.is_finite() && *x >= 0.0) || r.is_nan() {
+    if n == 0 || !v.iter().all(|x| x.is_finite() && *x >= 0.0) || rate.is_nan() {
         return VarianceTail::Unsettled;
     }
-    if r >= 1.0 {
-        return VarianceTail::Diverges { term_ratio: r };
+    if rate <= 0.0 {
+        return VarianceTail::Diverges { term_ratio: 1.0 - rate };
     }
-    let r = r.max(0.0);
+    let rate = rate.min(1.0);
+    let r = 1.0 - rate;
     let v_d = v[n - 1];
     let floor = tol::ROUNDING_FLOOR * v_d * 4.0;
-    // Sensitivity of the leading part V_∞ r/(1−r) to r.
-    let r_part = |v_inf: f64| v_inf * r_error / ((1.0 - r) * (1.0 - r)).max(f64::MIN_POSITIVE);
+    // Sensitivity of the leading part V_∞ (1−ε)/ε to ε.
+    let r_part = |v_inf: f64| v_inf * rate_error / (rate * rate);
     if n < 3 {
         return VarianceTail::Unsettled;
     }
@@ -90,8 +98,8 @@ pub fn variance_tail(v: &[f64], r: f64, r_error: f64) -> VarianceTail {
     let k = delta.len();
     let (d1, d0) = (delta[k - 1], delta[k - 2]);
     if d1.abs() <= floor && d0.abs() <= floor {
-        let tail = v_d * geometric(r);
-        let error = (d1.abs() + floor) * geometric(r) + r_part(v_d);
+        let tail = v_d * geometric_rate(rate);
+        let error = (d1.abs() + floor) * geometric_rate(rate) + r_part(v_d);
         return VarianceTail::Converges { tail, error, term_ratio: r };
     }
     // The observed ratios of successive changes (the last two at most).
@@ -102,12 +110,15 @@ pub fn variance_tail(v: &[f64], r: f64, r_error: f64) -> VarianceTail {
         .collect();
     if lambdas.iter().all(|l| l.abs() < 0.99) {
         let lambda = lambdas[0];
-        let tail = settling_tail(v_d, d1, lambda, r);
+        let tail = settling_tail(v_d, d1, lambda, rate);
         // Spread over the observed λs; with one λ, the whole correction.
-        let other =
-            if lambdas.len() > 1 { settling_tail(v_d, d1, lambdas[1], r) } else { v_d * geometric(r) };
+        let other = if lambdas.len() > 1 {
+            settling_tail(v_d, d1, lambdas[1], rate)
+        } else {
+            v_d * geometric_rate(rate)
+        };
         let v_inf = v_d + d1 * geometric(lambda);
-        let error = (tail - other).abs() + floor * geometric(r) + r_part(v_inf.max(v_d));
+        let error = (tail - other).abs() + floor * geometric_rate(rate) + r_part(v_inf.max(v_d));
         return VarianceTail::Converges { tail, error, term_ratio: r };
     }
     // Geometric growth: g from the last two values, and whether it slows.
@@ -156,13 +167,14 @@ mod tests {
             let v = |d: usize| v_inf - c * f64::powi(lambda, d as i32);
             let d = 9;
             let hist: Vec<f64> = (d - 3..=d).map(v).collect();
-            let VarianceTail::Converges { tail, error, term_ratio } = variance_tail(&hist, r, 0.0) else {
+            let VarianceTail::Converges { tail, error, term_ratio } = variance_tail(&hist, 1.0 - r, 0.0)
+            else {
                 panic!("not converging for {v_inf} {lambda} {r}")
             };
             let want = brute(v, d, r, 20_000);
             assert!((tail - want).abs() <= 1e-12 * want, "{tail} vs {want}");
             assert!(error < 1e-9 * want + 1e-12, "error {error}");
-            assert!((term_ratio - r).abs() < 1e-15);
+            assert!((term_ratio - r).abs() < 1e-14);
         }
     }
 
@@ -170,6 +182,7 @@ mod tests {
     fn geometric_growth_is_classified_by_the_terms_ratio() {
         let grow = |g: f64| (0..4).map(|d| 3.0 * g.powi(d)).collect::<Vec<f64>>();
         match variance_tail(&grow(1.5), 0.5, 0.0) {
+            // rate 0.5: r = 0.5
             VarianceTail::Converges { tail, term_ratio, .. } => {
                 assert!((term_ratio - 0.75).abs() < 1e-12);
                 let want = brute(|d| 3.0 * 1.5f64.powi(d as i32), 3, 0.5, 1_000);
@@ -180,14 +193,23 @@ mod tests {
         assert!(matches!(variance_tail(&grow(2.5), 0.5, 0.0), VarianceTail::Diverges { .. }));
         // Growth that slows down is not called divergent.
         assert_eq!(
-            variance_tail(&[4.0, 4.4, 4.7, 4.95], 0.99, 0.0).term_ratio().map(|q| q < 1.0),
+            variance_tail(&[4.0, 4.4, 4.7, 4.95], 0.01, 0.0).term_ratio().map(|q| q < 1.0),
             Some(true)
         );
-        assert_eq!(variance_tail(&[1.0, 2.0, 3.9, 7.5], 0.9, 0.0), VarianceTail::Unsettled);
+        assert_eq!(variance_tail(&[1.0, 2.0, 3.9, 7.5], 0.1, 0.0), VarianceTail::Unsettled);
     }
 
     #[test]
     fn idle_chain_that_does_not_decay_diverges() {
-        assert!(matches!(variance_tail(&[1.0, 1.0, 1.0], 1.0, 0.0), VarianceTail::Diverges { .. }));
+        assert!(matches!(variance_tail(&[1.0, 1.0, 1.0], 0.0, 0.0), VarianceTail::Diverges { .. }));
+    }
+
+    #[test]
+    fn rates_below_rounding_keep_the_tail() {
+        // ε = 1e-20: r rounds to 1, the tail V (1 − ε)/ε does not.
+        let VarianceTail::Converges { tail, .. } = variance_tail(&[2.0, 2.0, 2.0, 2.0], 1e-20, 0.0) else {
+            panic!("converges")
+        };
+        assert!((tail - 2e20).abs() < 1e6, "{tail:e}");
     }
 }

@@ -91,9 +91,12 @@ pub struct EvolutionResult {
     pub thresholds: Vec<f64>,
     /// `Var φ_d`, `d = 0..=D`.
     pub variance_predicted: Vec<f64>,
-    /// `P̂_d`, `d = 0..=D` (`+∞` where it exceeds the range of f64: it is a
-    /// bound, and an infinite one is still true).
+    /// `P̂_d`, `d = 0..=D`, saturated at `f64::MAX` where it exceeds the
+    /// range of f64 (`variance_bound_log10` holds the exact values).
     pub variance_bound: Vec<f64>,
+    /// `log10 tr P̂_d`, `d = 0..=D`: finite where `P̂_d` exceeds f64 (there
+    /// `variance_bound` holds `f64::MAX`, saturated).
+    pub variance_bound_log10: Vec<f64>,
     /// `∫ x φ_d`, `d = 0..=D`.
     pub mean: Vec<f64>,
     /// The kept densities `φ_d` on their grids, in increasing `d`
@@ -208,7 +211,7 @@ pub fn evolve_auto(
 ) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
     problem.validate()?;
     let pattern = problem.thresholds.clone();
-    let d_max = params.max_delays.max(pattern.len()).min(bound_horizon(problem.a, problem.noise_var));
+    let d_max = params.max_delays.max(pattern.len());
     let extended: Vec<f64> = (0..d_max).map(|i| pattern[i.min(pattern.len() - 1)]).collect();
     let long = EvolutionProblem { thresholds: extended, ..problem.clone() };
     let hint = pattern.iter().copied().fold(0.0, f64::max);
@@ -223,42 +226,20 @@ pub fn evolve_auto(
     Ok((res, est))
 }
 
-/// The longest horizon `D` whose majorizing variance `P̂_d = A² P̂_{d−1} +
-/// Σw` (`P̂_0 = Σw`) stays finite in f64 (`/evolution/variance_bound`, the
-/// grid cells and their tail bounds all use it): `usize::MAX` for `|A| ≤ 1`
-/// or beyond [`crate::tolerances::MAX_DELAYS_LIMIT`]. About `308/log10(A²)` delays: 511
-/// at `|A| = 2`.
-pub fn bound_horizon(a: f64, noise_var: f64) -> usize {
-    if a.abs() <= 1.0 {
-        return usize::MAX;
+/// `ln P̂_d` from `ln P̂_{d−1}` for `P̂_d = A² P̂_{d−1} + Σw`, in logs so
+/// that it stays finite where `P̂_d` itself exceeds f64 (`|A| = 2` beyond
+/// `d = 511`, windowed horizons of 10⁴ delays).
+pub(crate) fn ln_bound_next(ln_prev: f64, a2: f64, noise_var: f64) -> f64 {
+    if a2 == 0.0 {
+        return noise_var.ln();
     }
-    let mut p_hat = noise_var;
-    for d in 1..=crate::tolerances::MAX_DELAYS_LIMIT {
-        p_hat = a * a * p_hat + noise_var;
-        if !p_hat.is_finite() {
-            return d - 1;
-        }
+    // ln(A² e^L + q) = ln A² + L + ln(1 + q e^{−L}/A²).
+    let rest = (noise_var.ln() - ln_prev - a2.ln()).exp();
+    if rest.is_finite() {
+        a2.ln() + ln_prev + rest.ln_1p()
+    } else {
+        noise_var.ln() + (a2.ln() + ln_prev - noise_var.ln()).exp().ln_1p()
     }
-    usize::MAX
-}
-
-/// Refuse a horizon beyond [`bound_horizon`] (bad input, before anything
-/// is allocated).
-pub(crate) fn check_bound_horizon(a: f64, noise_var: f64, delays: usize) -> Result<(), EtdeError> {
-    let limit = bound_horizon(a, noise_var);
-    if delays > limit {
-        return Err(invalid(
-            "thresholds.delays",
-            delays,
-            &format!(
-                "at most {limit} for rho(A) = {}: beyond, the majorizing Gaussian's variance P_hat_d \
-                 (~ rho^(2d)) exceeds the largest f64 and the bound, the grids and their tail bounds cannot be \
-                 represented; lower thresholds.delays or use delays = \"auto\"",
-                if a.abs() < 1e6 { format!("{}", a.abs()) } else { format!("{:e}", a.abs()) }
-            ),
-        ));
-    }
-    Ok(())
 }
 
 /// Bytes of one kept density of `n` points (values, plus the grid it
@@ -282,7 +263,6 @@ pub(crate) fn evolve_with_rule(
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
 ) -> Result<EvolutionResult, EtdeError> {
     let d_max = problem.delays();
-    check_bound_horizon(problem.a, problem.noise_var, d_max)?;
     let a2 = problem.a * problem.a;
     let abs_a = problem.a.abs();
     let c = params.domain_sigmas;
@@ -312,6 +292,7 @@ pub(crate) fn evolve_with_rule(
         thresholds: Vec::new(),
         variance_predicted: vec![first.variance()],
         variance_bound: vec![problem.noise_var],
+        variance_bound_log10: vec![problem.noise_var.log10()],
         mean: vec![first.mean],
         densities: Vec::new(),
         density_delays: Vec::new(),
@@ -341,12 +322,14 @@ pub(crate) fn evolve_with_rule(
     keep_density(0, &first, &mut res)?;
     let mut current = first;
     let mut p_hat = problem.noise_var;
+    let mut ln_p_hat = problem.noise_var.ln();
     let mut leak_acc = 0.0;
     let mut full_bound = 0.0;
     let mut clipped = 0usize;
     for d in 1..=d_max {
         let delta = rule(d, &current, &mut stepper, &mixture)?;
         p_hat = a2 * p_hat + problem.noise_var;
+        ln_p_hat = ln_bound_next(ln_p_hat, a2, problem.noise_var);
         let spec = StepSpec {
             a: problem.a,
             delta,
@@ -390,7 +373,8 @@ pub(crate) fn evolve_with_rule(
         res.p_event_relative.push(relative);
         res.thresholds.push(delta);
         res.variance_predicted.push(next.variance());
-        res.variance_bound.push(p_hat);
+        res.variance_bound.push(p_hat.min(f64::MAX));
+        res.variance_bound_log10.push(ln_p_hat * std::f64::consts::LOG10_E);
         res.mean.push(next.mean);
         res.grid_points.push(next.grid.n());
         res.resolved_radius.push(next.resolved_radius());

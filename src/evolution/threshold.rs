@@ -178,7 +178,6 @@ pub fn synthesize_auto(
 ) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
     let (mut mon, mut rule) =
         auto_stop(delivery, noise_var, Some(policy_limit), MIN_AUTO_DELAYS, params.horizon_tol);
-    let targets = &targets[..targets.len().min(super::solve::bound_horizon(a, noise_var))];
     let res = synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |r| rule(&mut mon, r))?;
     let est = mon.estimate();
     warn_unsettled(&est, params);

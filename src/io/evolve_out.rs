@@ -5,6 +5,7 @@ use super::H5Writer;
 use crate::commands::{EvolveOutput, LoopEvolution};
 use crate::config::{DeliverySource, NetworkChoice};
 use crate::error::EtdeError;
+use crate::evolution::EvolutionResult;
 use std::io::Write;
 
 /// Write the documented layout (README "HDF5 layout"). With `[[systems]]`
@@ -55,12 +56,7 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "state^2",
         "absolute error estimate of variance_predicted (|base - refined run|); d = 0..D",
     )?;
-    w.f64_1d(
-        &format!("{p}/evolution/variance_bound"),
-        &r.variance_bound,
-        "state^2",
-        "tr P_hat_d of the majorizing Gaussian, P_hat_d = rho(A)^2 P_hat_{d-1} + Sigma_w, P_hat_0 = Sigma_w; d = 0..D",
-    )?;
+    write_variance_bound(w, p, r)?;
     w.f64_1d(&format!("{p}/evolution/mean"), &r.mean, "state", "mean of phi_d; d = 0..D")?;
     w.f64_1d(
         &format!("{p}/evolution/mass_outside_grid_bound"),
@@ -111,7 +107,13 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         &format!("{p}/markov/tail_ratio"),
         lp.idle.tail_ratio,
         "1",
-        "ratio 1 - p_gamma,D s of the geometric tail",
+        "ratio 1 - p_gamma,D s of the geometric tail (rounds to 1 below 1e-16: see tail_rate)",
+    )?;
+    w.f64_scalar(
+        &format!("{p}/markov/tail_rate"),
+        lp.idle.tail_rate,
+        "1",
+        "rate p_gamma,D s of the geometric tail (the exact complement of tail_ratio)",
     )?;
     for (&d, den) in r.density_delays.iter().zip(&r.densities) {
         let g = format!("{p}/density/d_{d}");
@@ -242,4 +244,32 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
         super::print_stability(&lp.stability, &mut to)?;
     }
     Ok(())
+}
+
+/// `/evolution/variance_bound` (saturated at f64::MAX where P̂_d exceeds
+/// f64, as its description then says) and `/evolution/variance_bound_log10`
+/// (always finite); `evolve` and `thresholds` both write them.
+pub(crate) fn write_variance_bound(w: &H5Writer, p: &str, r: &EvolutionResult) -> Result<(), EtdeError> {
+    let saturated = match r.variance_bound.iter().position(|v| *v >= f64::MAX) {
+        Some(d) => format!(
+            "; entries d >= {d} exceed f64 and are stored saturated as f64::MAX = 1.7976931348623157e308 \
+             (exact values in variance_bound_log10)"
+        ),
+        None => String::new(),
+    };
+    w.f64_1d(
+        &format!("{p}/evolution/variance_bound"),
+        &r.variance_bound,
+        "state^2",
+        &format!(
+            "tr P_hat_d of the majorizing Gaussian, P_hat_d = rho(A)^2 P_hat_{{d-1}} + Sigma_w, P_hat_0 = Sigma_w; \
+             d = 0..D{saturated}"
+        ),
+    )?;
+    w.f64_1d(
+        &format!("{p}/evolution/variance_bound_log10"),
+        &r.variance_bound_log10,
+        "log10(state^2)",
+        "log10 tr P_hat_d (finite where P_hat_d exceeds f64); d = 0..D",
+    )
 }

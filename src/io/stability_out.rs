@@ -11,7 +11,14 @@ fn b(v: bool) -> u8 {
 }
 
 fn write_sum(w: &H5Writer, path: &str, sum: &SeriesSum, what: &str) -> Result<(), EtdeError> {
-    w.f64_scalar(&format!("{path}_partial"), sum.partial, "state^2", &format!("{what}, terms d = 0..D"))?;
+    let saturated =
+        if sum.partial >= f64::MAX { " (saturated at f64::MAX: the sum exceeds f64)" } else { "" };
+    w.f64_scalar(
+        &format!("{path}_partial"),
+        sum.partial,
+        "state^2",
+        &format!("{what}, terms d = 0..D{saturated}"),
+    )?;
     match sum.total() {
         Some((lo, hi)) => w.f64_1d(
             &format!("{path}_interval"),

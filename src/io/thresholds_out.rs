@@ -48,12 +48,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
             "state^2",
             "tr Cov phi_d; d = 0..D",
         )?;
-        w.f64_1d(
-            &format!("{p}/evolution/variance_bound"),
-            &r.variance_bound,
-            "state^2",
-            "tr P_hat_d; d = 0..D",
-        )?;
+        super::evolve_out::write_variance_bound(w, &p, r)?;
         w.f64_1d(
             &format!("{p}/markov/pi_idle"),
             &lt.idle.pi_idle,
