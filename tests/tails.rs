@@ -111,3 +111,62 @@ fn the_mixture_and_the_grid_agree_where_both_are_accurate() {
     }
     assert!(seen[0] && seen[1], "both paths exercised: {seen:?}");
 }
+
+fn constant_target_job(p: f64, delays: usize) -> String {
+    format!(
+        "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n[policy]\nkind = \"constant\"\n\
+         p_event = {p:e}\n[thresholds]\ndelays = {delays}\n"
+    )
+}
+
+#[test]
+fn targets_down_to_1e_300_meet_their_target_and_the_idle_chain_keeps_them() {
+    // 18.6: the tail ratio 1 − p s rounds to 1 below 1e-16 ("no steady
+    // state" at 1e-18), and a target of 1e-30 was met with 1.3e-15.
+    for (p, d) in [(1e-18, 2), (1e-30, 3), (1e-100, 3), (1e-300, 2)] {
+        let out = etde::commands::thresholds_from_text(&constant_target_job(p, d)).unwrap();
+        let l = &out.loops[0];
+        for (k, &pe) in l.result.p_event.iter().enumerate() {
+            assert!(((pe - p) / p).abs() < 1e-9, "p = {p:e}, d = {}: p_event {pe:e}", k + 1);
+        }
+        let s = 0.9;
+        // Constant p: π(I,0) = ε/(1 − Σ…) ≈ ε = p_γ,D s to rounding for ε ≪ 1
+        // (1 − ε rounds to 1); ε within 1e-9 of p s by the target check.
+        let eps = l.result.p_event.last().unwrap() * s;
+        let rel = (l.idle.pi_idle[0] - eps).abs() / eps;
+        assert!(rel < 1e-14, "p = {p:e}: pi(I,0) = {:e} vs {eps:e} ({rel:e})", l.idle.pi_idle[0]);
+        assert!(((l.idle.pi_idle[0] - p * s) / (p * s)).abs() < 1e-9);
+        // The thresholds against the Nyström oracle (positive erfc sums).
+        let (deltas, probs) = common::nystrom_targets(1.5, 1.0, &vec![p; d], s);
+        for k in 0..d {
+            assert!(((probs[k] - p) / p).abs() < 1e-9, "oracle meets its own target");
+            let rel = ((l.result.thresholds[k] - deltas[k]) / deltas[k]).abs();
+            assert!(
+                rel < 1e-9,
+                "p = {p:e}, d = {}: Δ {} vs oracle {} ({rel:e})",
+                k + 1,
+                l.result.thresholds[k],
+                deltas[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn targets_the_engine_cannot_resolve_are_refused_with_the_reason() {
+    // 1e-300 over 40 delays: the mixture's budget runs out after a few
+    // delays; the run must say so, not return a threshold that misses.
+    match etde::commands::thresholds_from_text(&constant_target_job(1e-300, 40)) {
+        Err(etde::error::EtdeError::Numerics(msg)) => {
+            assert!(msg.contains("relative accuracy") && msg.contains("thresholds.delays"), "{msg}")
+        }
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(out) => {
+            let pe = &out.loops[0].result.p_event;
+            assert!(
+                pe.iter().all(|q| ((q - 1e-300) / 1e-300).abs() < 1e-9),
+                "a result must meet every target"
+            );
+        }
+    }
+}

@@ -62,6 +62,7 @@ pub struct TailMixture {
     comps: Vec<Component>,
     entries: usize,
     enabled: bool,
+    why_disabled: Option<String>,
     /// `A^m` and `Q_m` by age `m` (index `m`).
     pow_a: Vec<f64>,
     q: Vec<f64>,
@@ -88,6 +89,7 @@ impl TailMixture {
             comps: Vec::new(),
             entries: 0,
             enabled: true,
+            why_disabled: None,
             pow_a: vec![1.0],
             q: vec![0.0],
             work: std::cell::Cell::new(0),
@@ -102,6 +104,7 @@ impl TailMixture {
                 "small event probabilities are accurate in absolute terms only from here on: {why}"
             );
             self.enabled = false;
+            self.why_disabled = Some(why.to_string());
             self.comps.clear();
         }
     }
@@ -118,6 +121,11 @@ impl TailMixture {
     /// Whether the history is complete (not dropped for size).
     pub fn enabled(&self) -> bool {
         self.enabled
+    }
+
+    /// Why the history was dropped, once it was.
+    pub fn disabled_because(&self) -> Option<&str> {
+        self.why_disabled.as_deref()
     }
 
     fn grow_ages(&mut self, m: usize) {

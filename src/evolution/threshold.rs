@@ -200,8 +200,18 @@ fn synthesize_until(
     }
     let problem = EvolutionProblem { a, noise_var, thresholds: vec![1.0; targets.len()], delivery };
     problem.validate()?;
+    // Every threshold inside the grid cell: φ_{d−1} is majorized by
+    // N(0, P̂_{d−1}), so Δ_d ≤ z(p) √P̂_{d−1} with z the two-sided Gaussian
+    // quantile of the target, and the cell's half-width c √P̂ covers it once
+    // c ≥ z(p_min) (+ a margin). Small targets (z = 11.4 at 1e-30, 37 at
+    // 1e-300) widen the grid instead of clipping their thresholds.
+    let p_min = targets.iter().copied().fold(1.0, f64::min);
+    let params = &EvolutionParams {
+        domain_sigmas: params.domain_sigmas.max(1.05 * gaussian_two_sided_quantile(p_min) + 0.5),
+        ..*params
+    };
     let mut planner = SpectralPlanner::new();
-    evolve_with_rule(
+    let res = evolve_with_rule(
         &problem,
         params,
         keep,
@@ -221,12 +231,51 @@ fn synthesize_until(
                     ))
                 });
             }
+            if p < GRID_RELATIVE_P {
+                // The grid alone holds p to ~1e-16 absolute: no relative
+                // accuracy for such a target.
+                return Err(EtdeError::Numerics(format!(
+                    "target p_event at d = {d} is {p:e}: below {GRID_RELATIVE_P:e} only the Gaussian-mixture tail \
+                     meets a target to relative accuracy, and it is off ({}); shorten the horizon \
+                     (thresholds.delays <= {}) or use targets >= {GRID_RELATIVE_P:e}",
+                    mixture.disabled_because().unwrap_or("not available"),
+                    d.saturating_sub(1).max(1)
+                )));
+            }
             let cut = CutMass::new(prev, &mut planner)?;
             cut.solve(p, guess, d)
         },
         stop,
-    )
+    )?;
+    check_targets_met(&res, targets)?;
+    Ok(res)
 }
+
+/// Relative distance between a computed `p_γ,d` and its target beyond which
+/// the target counts as missed (a clipped threshold, a grid that lost the
+/// tail); root-finds meet targets to [`ROOT_TOL`]-level accuracy.
+const TARGET_MISS: f64 = 1e-6;
+
+/// Every `d` must meet its target to relative accuracy: an error naming the
+/// first that does not.
+fn check_targets_met(res: &EvolutionResult, targets: &[f64]) -> Result<(), EtdeError> {
+    for (k, (&p, &t)) in res.p_event.iter().zip(targets).enumerate() {
+        if !((p - t).abs() <= TARGET_MISS * t) {
+            return Err(EtdeError::Numerics(format!(
+                "target p_event at d = {} is {t:e} but the threshold {:.6e} gives {p:e} (the threshold was clipped \
+                 to the grid or the tail is unresolved); raise numerics.domain_sigmas or numerics.window_points, \
+                 or shorten the horizon",
+                k + 1,
+                res.thresholds[k]
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Smallest target the grid alone meets to a relative accuracy of about
+/// 1e-4 (its absolute accuracy is ~1e-16); smaller ones need the mixture.
+const GRID_RELATIVE_P: f64 = 1e-12;
 
 /// `r` with `P(|Z| > r) = p` for standard normal `Z`, by bisection on erfc
 /// (a starting point only).
