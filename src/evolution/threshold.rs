@@ -260,7 +260,7 @@ const TARGET_MISS: f64 = 1e-6;
 /// first that does not.
 fn check_targets_met(res: &EvolutionResult, targets: &[f64]) -> Result<(), EtdeError> {
     for (k, (&p, &t)) in res.p_event.iter().zip(targets).enumerate() {
-        if !((p - t).abs() <= TARGET_MISS * t) {
+        if (p - t).is_nan() || (p - t).abs() > TARGET_MISS * t {
             return Err(EtdeError::Numerics(format!(
                 "target p_event at d = {} is {t:e} but the threshold {:.6e} gives {p:e} (the threshold was clipped \
                  to the grid or the tail is unresolved); raise numerics.domain_sigmas or numerics.window_points, \
