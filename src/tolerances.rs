@@ -49,6 +49,13 @@ pub const MAX_DELAYS: usize = 10_000;
 /// Largest `delays` / `numerics.max_delays` accepted.
 pub const MAX_DELAYS_LIMIT: usize = 100_000;
 
+/// Most multiply-adds one step's cut transforms may need in one run (the
+/// refined twin run needs about twice the base's), estimated before the
+/// first step: beyond, `system.A` is refused (|A| in the hundreds with
+/// D ≥ 2). On the 2-core development machine the whole `evolve` (both runs)
+/// of A = 200, D = 2 took 6.3 s, A = 300 12.5 s, A = 1000 74 s.
+pub const MAX_CUT_WORK: f64 = 5e9;
+
 /// Safety factor on geometric settling estimates of the horizon error
 /// (`δ_D ρ/(1 − ρ)` underestimates when the ratio `ρ` still creeps up, as
 /// it does while a second, slower mode takes over; ×2 covers the examples

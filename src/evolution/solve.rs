@@ -242,6 +242,72 @@ pub(crate) fn ln_bound_next(ln_prev: f64, a2: f64, noise_var: f64) -> f64 {
     }
 }
 
+/// Estimated multiply-adds of the costliest cut transform over `d = 1..=D` (each
+/// step evaluates `Ψ` at every retained mode from every Gauss–Legendre node
+/// on `[−Δ, Δ]`, whose count grows like `(1 + |A|) Δ ω_cut`; the modes grow
+/// like `L_d ω_cut` with `L_d ∝ |A|^d`): the cost that makes large `|A|`
+/// slow. `delta_hint` is the largest given threshold (0 for targets: then a
+/// Gaussian-quantile guess of 8σ of the bound).
+fn cut_work(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    omega_cut: f64,
+    cap: f64,
+    delta_hint: f64,
+) -> f64 {
+    let (a2, abs_a) = (problem.a * problem.a, problem.a.abs());
+    let mut p_hat = problem.noise_var;
+    let mut work = 0.0;
+    for _ in 1..=problem.delays() {
+        let half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap);
+        let delta = if delta_hint > 0.0 { delta_hint } else { 8.0 * p_hat.sqrt() }.min(half_width);
+        p_hat = a2 * p_hat + problem.noise_var;
+        let next_half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap).max(abs_a * half_width.min(cap));
+        let nodes =
+            (2.0 * delta * (1.0 + abs_a) * omega_cut / params.panel_phase).ceil() * params.panel_nodes as f64;
+        let modes = omega_cut * next_half_width / std::f64::consts::PI;
+        work = f64::max(work, nodes * modes);
+        if !work.is_finite() || work > 1e30 {
+            break;
+        }
+    }
+    work
+}
+
+/// Refuse, before the first step, an evolution whose cut transforms (with
+/// the refined twin run's) would take more than about ten seconds
+/// ([`crate::tolerances::MAX_CUT_WORK`] multiply-adds): `|A| ≳ 250` with
+/// `D = 2`, `|A| ≳ 40` with `D = 3`.
+fn check_cut_work(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    omega_cut: f64,
+    cap: f64,
+    delta_hint: f64,
+) -> Result<(), EtdeError> {
+    let work = cut_work(problem, params, omega_cut, cap, delta_hint);
+    tracing::debug!(work, "estimated cut-transform work");
+    // An infinite estimate is a grid beyond numerics.max_points: refused there.
+    if work.is_finite() && work > crate::tolerances::MAX_CUT_WORK {
+        let a = problem.a.abs();
+        return Err(invalid(
+            "system.A",
+            problem.a,
+            &format!(
+                "with thresholds.delays = {} the grid engine needs about {work:.1e} operations for one step's cut \
+                 transforms (the work grows like |A|^(D+1); at most {:.0e}, about ten seconds): |A| = {} per \
+                 period spreads the error {}-fold per step. Sample faster (a smaller |A| per period), or shorten \
+                 thresholds.delays",
+                problem.delays(),
+                crate::tolerances::MAX_CUT_WORK,
+                if a < 1e6 { format!("{a}") } else { format!("{a:e}") },
+                if a < 1e6 { format!("{a}") } else { format!("{a:e}") },
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Bytes of one kept density of `n` points (values, plus the grid it
 /// implies when written).
 fn density_bytes(n: usize) -> u64 {
@@ -270,6 +336,7 @@ pub(crate) fn evolve_with_rule(
     let window =
         super::window::Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
     let cap = window.map_or(f64::INFINITY, |w| w.half_width());
+    check_cut_work(problem, params, stepper.omega_cut(), cap, delta_hint)?;
     let need_of = |p_hat: f64| (c * p_hat.sqrt()).min(cap);
     // With |A| > 1 the grid grows by |A| per step; start wide enough that
     // no padding is needed later (up to the window, which stops the growth).
