@@ -59,6 +59,23 @@ pub enum Command {
     Batch(BatchArgs),
     /// Stack a batch folder's results along the sweep axes into one HDF5 file.
     Merge(MergeArgs),
+    /// (internal) One point of a batch with `[batch] point_timeout`, in its own process.
+    #[command(name = "batch-point", hide = true)]
+    BatchPoint(BatchPointArgs),
+}
+
+/// `etde batch-point` arguments (internal: the resolved job comes on stdin).
+#[derive(Debug, Args)]
+pub struct BatchPointArgs {
+    /// The point's command.
+    #[arg(long)]
+    pub command: String,
+    /// The point's id.
+    #[arg(long)]
+    pub id: String,
+    /// The one-point part file to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `etde design` arguments.
@@ -216,6 +233,7 @@ pub fn run(cli: Cli) -> Result<i32, EtdeError> {
         Command::Simulate(args) => done(simulate(&args, cli.quiet)),
         Command::Batch(args) => crate::commands::batch_cli(&args, cli.quiet),
         Command::Merge(args) => crate::commands::merge_cli(&args, cli.quiet).map(|_| 0),
+        Command::BatchPoint(args) => crate::commands::batch_point_cli(&args).map(|_| 0),
     }
 }
 

@@ -473,10 +473,12 @@ fn a_second_process_on_the_same_shard_is_refused() {
     let (code, _, err) = etde(t.path(), &["batch", "slow.toml", "-o", "out", "--threads", "1"]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("shard 0/1 is already running"), "{err}");
-    // Another shard of the same folder is fine meanwhile.
+    // A shard that overlaps the running one (the whole sweep) is refused
+    // too (issue 18.18: no point computed twice); see tests/batch_reliability.rs.
     let (code, _, err) =
         etde(t.path(), &["batch", "-q", "slow.toml", "-o", "out", "--threads", "1", "--shard", "1/4"]);
-    assert_eq!(code, 0, "{err}");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("shard 0/1"), "{err}");
     first.kill().unwrap();
     first.wait().unwrap();
 }

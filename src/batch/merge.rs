@@ -238,7 +238,7 @@ fn place(out: &mut [f64], full: &[usize], data: &[f64], shape: &[usize]) {
 pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeError> {
     let (manifest, sweep) = read_manifest(dir)?;
     let points = sweep.points()?;
-    let (held, unreadable) = store::read_folder(dir, true);
+    let (held, unreadable) = store::read_folder(dir, true, &|| false)?.unwrap_or_default();
     let mut report = MergeReport { total: points.len(), unreadable, ..Default::default() };
     let ids: std::collections::HashSet<&str> = points.iter().map(|p| p.id.as_str()).collect();
     report.extra = held.keys().filter(|k| !ids.contains(k.as_str())).count();
@@ -300,7 +300,9 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
         "conventions",
         "results stacked along the sweep's dimensions (in /sweep, as HDF5 dimension scales, copied into each group), \
          then each result's own axes; float64 (integers and booleans widened, exact below 2^53); \
-         NaN (text: empty) where a point failed, is missing (/points/status 1, 2) or is shorter than the longest point",
+         NaN (text: empty) where a point failed, is missing (/points/status 1, 2), did not record the result or is \
+         shorter than the longest point; a result that some done points did not record has a mask \
+         <name>_present beside it (1: the point recorded it), named in its `present` attribute",
     )?;
     w.scales_in("sweep")?;
     let dims = sweep.shape();
@@ -403,6 +405,31 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
             }
         };
         w.annotate(&ds, &proto.units, &proto.description)?;
+        // Which points recorded it: /points/done, or its own mask where
+        // some done points did not (a result written only in some cases).
+        let present: Vec<u8> = by_path.iter().map(|m| u8::from(m.contains_key(path.as_str()))).collect();
+        let done_mask: Vec<u8> =
+            recs.iter().map(|r| u8::from(matches!(r, Some(r) if r.status == Status::Done))).collect();
+        if present == done_mask {
+            w.str_attr(&ds, "present", "where /points/done = 1 (every done point recorded it)")?;
+        } else {
+            let mut mname = format!("{name}_present");
+            while order.iter().any(|o| o.rsplit('/').next() == Some(mname.as_str())) {
+                mname.push('_');
+            }
+            let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), present).map_err(|x| w.e(x))?;
+            let m = g.new_dataset_builder().with_data(&arr).create(mname.as_str()).map_err(|x| w.e(x))?;
+            w.annotate(
+                &m,
+                "1",
+                &format!(
+                    "mask: 1 where the point recorded `{name}` (done points record it only in some cases; \
+                     elsewhere `{name}` is NaN or empty)"
+                ),
+            )?;
+            w.attach_sweep(&gpath, &m)?;
+            w.str_attr(&ds, "present", &format!("where {mname} = 1 (not every done point records it)"))?;
+        }
         if *ragged {
             w.str_attr(
                 &ds,

@@ -15,6 +15,6 @@ pub mod store;
 pub mod sweep;
 
 pub use merge::{merge, MergeReport};
-pub use run::{run_batch, validated_points, BatchOutcome, BatchParams, EXIT_SOME_FAILED, EXIT_STOPPED};
+pub use run::{run_batch, validate_points, BatchOutcome, BatchParams, Checked, Stop, EXIT_SOME_FAILED, EXIT_STOPPED};
 pub use shard::Shard;
 pub use sweep::{BatchCommand, Point, Sweep};

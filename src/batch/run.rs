@@ -4,10 +4,10 @@
 use super::point;
 use super::shard::Shard;
 use super::store::{self, PointResult, Status};
-use super::sweep::{point_error, Point, Sweep};
+use super::sweep::{point_error, BatchCommand, Point, Sweep};
 use crate::error::EtdeError;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
@@ -81,22 +81,99 @@ impl BatchOutcome {
     }
 }
 
-/// Expand and validate every point; the first bad one (lowest index) is
-/// an error naming its coordinates and the key.
-pub fn validated_points(sweep: &Sweep, threads: usize) -> Result<Vec<Point>, EtdeError> {
+/// The signals that stop a batch cleanly (SIGINT, SIGTERM, SIGHUP,
+/// SIGUSR1): installed once, at the start of `etde batch`, so a signal at
+/// any moment (reading the sweep, validating its points, reading the
+/// folder, running) ends the run with [`EXIT_STOPPED`].
+#[derive(Debug, Clone, Default)]
+pub struct Stop(Arc<AtomicI32>);
+
+impl Stop {
+    /// A stop flag no signal sets (library use, tests).
+    pub fn never() -> Self {
+        Self::default()
+    }
+
+    /// Catch SIGINT, SIGTERM, SIGHUP and SIGUSR1 from now on: the first one
+    /// sets the flag (the process no longer dies of them).
+    pub fn install() -> Self {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
+        let stop = Self::default();
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP, SIGUSR1]) else {
+            return stop;
+        };
+        let flag = stop.0.clone();
+        let _ = std::thread::Builder::new().name("etde-batch-signals".into()).spawn(move || {
+            for sig in signals.forever() {
+                let _ = flag.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst);
+            }
+        });
+        stop
+    }
+
+    /// The signal that arrived, if any.
+    pub fn signal(&self) -> Option<i32> {
+        match self.0.load(Ordering::SeqCst) {
+            0 => None,
+            s => Some(s),
+        }
+    }
+
+    /// Set the flag as if `sig` had arrived.
+    pub fn raise(&self, sig: i32) {
+        let _ = self.0.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst);
+    }
+}
+
+/// How a validation ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Checked {
+    /// Every point is valid; this many.
+    Points(usize),
+    /// A signal arrived first.
+    Stopped(i32),
+}
+
+/// Points validated (or resolved) per step: memory is this many jobs at a
+/// time, and a signal is seen within one step.
+const CHUNK: usize = 2048;
+
+/// Validate every point without keeping them (each resolved job is
+/// checked and dropped: memory does not grow with the sweep); the first
+/// bad one (lowest index) is an error naming its coordinates and the key.
+pub fn validate_points(sweep: &Sweep, threads: usize, stop: &Stop) -> Result<Checked, EtdeError> {
     use rayon::prelude::*;
     let pool = pool(threads)?;
     let cmd = sweep.command();
-    pool.install(|| {
-        (0..sweep.len())
-            .into_par_iter()
-            .map(|i| {
-                let p = sweep.point(i)?;
-                point::validate(cmd, &p.text).map_err(|e| point_error(sweep, &p.coords, e))?;
-                Ok(p)
-            })
-            .collect()
-    })
+    let n = sweep.len();
+    let mut lo = 0;
+    while lo < n {
+        if let Some(sig) = stop.signal() {
+            return Ok(Checked::Stopped(sig));
+        }
+        let hi = n.min(lo + CHUNK);
+        let bad = pool.install(|| {
+            (lo..hi)
+                .into_par_iter()
+                .map(|i| -> Result<(), EtdeError> {
+                    if stop.signal().is_some() {
+                        return Ok(());
+                    }
+                    let p = sweep.point(i)?;
+                    point::validate(cmd, &p.text).map_err(|e| point_error(sweep, &p.coords, e))
+                })
+                .find_first(|r| r.is_err())
+        });
+        if let Some(sig) = stop.signal() {
+            return Ok(Checked::Stopped(sig));
+        }
+        if let Some(Err(e)) = bad {
+            return Err(e);
+        }
+        lo = hi;
+    }
+    Ok(Checked::Points(n))
 }
 
 fn pool(threads: usize) -> Result<rayon::ThreadPool, EtdeError> {
@@ -139,7 +216,6 @@ pub fn prepare_folder(sweep: &Sweep, dir: &Path) -> Result<(), EtdeError> {
 enum Msg {
     Done(Box<PointResult>),
     Finished,
-    Stop(i32),
 }
 
 /// A unique part-file name for this process.
@@ -154,22 +230,22 @@ fn part_name(shard: Shard, seq: usize) -> String {
     )
 }
 
-/// Run one point, catching a panic as a failure.
-pub fn run_point(sweep: &Sweep, p: &Point) -> PointResult {
+fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Run one point in this process, catching a panic as a failure.
+pub fn run_point(cmd: BatchCommand, p: &Point) -> PointResult {
     let t0 = Instant::now();
-    let cmd = sweep.command();
     let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| point::run(cmd, &p.text)));
     let (status, error, items) = match res {
         Ok(Ok(items)) => (Status::Done, String::new(), items),
         Ok(Err(e)) => (Status::Failed, e.to_string(), Vec::new()),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown".into());
-            (Status::Failed, format!("internal error (panic): {what}"), Vec::new())
-        }
+        Err(panic) => (Status::Failed, format!("internal error (panic): {}", panic_text(&*panic)), Vec::new()),
     };
     PointResult {
         id: p.id.clone(),
@@ -178,6 +254,118 @@ pub fn run_point(sweep: &Sweep, p: &Point) -> PointResult {
         wall_s: t0.elapsed().as_secs_f64(),
         job: p.text.clone(),
         items,
+    }
+}
+
+/// The hidden `etde batch-point` child of a sweep with
+/// `[batch] point_timeout`: read the resolved job on stdin, run it as
+/// [`run_point`] does, write the one-point part file `out`. The child ends
+/// itself when its parent is gone.
+pub fn point_child(command: &str, id: &str, out: &Path) -> Result<(), EtdeError> {
+    use std::io::Read;
+    let parent = std::os::unix::process::parent_id();
+    let _ = std::thread::Builder::new().name("etde-point-parent".into()).spawn(move || loop {
+        std::thread::sleep(Duration::from_millis(200));
+        if std::os::unix::process::parent_id() != parent {
+            std::process::exit(EXIT_STOPPED);
+        }
+    });
+    let cmd = BatchCommand::parse(command)?;
+    let mut text = String::new();
+    std::io::stdin()
+        .take(crate::cli::MAX_JOB_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| EtdeError::ReadJob { path: "stdin".into(), source: e })?;
+    let p = Point { index: 0, coords: Vec::new(), text, id: id.to_string() };
+    store::write_part(out, &[run_point(cmd, &p)])
+}
+
+fn failed(p: &Point, wall_s: f64, error: String) -> PointResult {
+    PointResult { id: p.id.clone(), status: Status::Failed, error, wall_s, job: p.text.clone(), items: Vec::new() }
+}
+
+/// Run one point in a child process (`etde batch-point`), killed when it
+/// runs past `timeout_s` (recorded as failed: "timed out after … s") or
+/// when the batch stops (`None`: abandoned, it reruns on resume).
+fn run_point_child(cmd: BatchCommand, p: &Point, dir: &Path, timeout_s: f64, stop: &Stop) -> Option<PointResult> {
+    use std::io::{Read, Write};
+    use std::process::{Command, Stdio};
+    static SEQ: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let t0 = Instant::now();
+    let seq = SEQ.fetch_add(1, Ordering::Relaxed);
+    let out = dir.join(format!(".point-{}-{seq}.h5{}", p.id, store::tmp_suffix()));
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => return Some(failed(p, 0.0, format!("cannot find the etde binary to run the point: {e}"))),
+    };
+    let spawned = Command::new(exe)
+        .args(["-q", "batch-point", "--command", cmd.name(), "--id", &p.id, "--out"])
+        .arg(&out)
+        .env("RAYON_NUM_THREADS", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn();
+    let mut child = match spawned {
+        Ok(c) => c,
+        Err(e) => return Some(failed(p, 0.0, format!("cannot start the point's process: {e}"))),
+    };
+    if let Some(mut stdin) = child.stdin.take() {
+        let _ = stdin.write_all(p.text.as_bytes());
+    }
+    // The last few kilobytes of its stderr, for an abnormal end.
+    let tail = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut all = Vec::new();
+            let _ = e.read_to_end(&mut all);
+            let from = all.len().saturating_sub(2000);
+            String::from_utf8_lossy(&all[from..]).trim().to_string()
+        })
+    });
+    let limit = Duration::from_secs_f64(timeout_s);
+    let mut nap = Duration::from_millis(1);
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break Ok(st),
+            Ok(None) => {}
+            Err(e) => break Err(e.to_string()),
+        }
+        if stop.signal().is_some() {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(&out);
+            return None;
+        }
+        if t0.elapsed() >= limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(&out);
+            return Some(failed(
+                p,
+                t0.elapsed().as_secs_f64(),
+                format!("timed out after {timeout_s} s (batch.point_timeout); the point was stopped"),
+            ));
+        }
+        std::thread::sleep(nap);
+        nap = (nap * 2).min(Duration::from_millis(20));
+    };
+    let tail = tail.and_then(|t| t.join().ok()).unwrap_or_default();
+    let wall = t0.elapsed().as_secs_f64();
+    let read = store::read_part(&out, true);
+    let _ = std::fs::remove_file(&out);
+    match (status, read) {
+        (_, Ok(mut v)) if v.len() == 1 && v[0].id == p.id => v.pop(),
+        (Ok(st), _) => {
+            use std::os::unix::process::ExitStatusExt;
+            let how = match (st.code(), st.signal()) {
+                (_, Some(sig)) => format!("was killed by signal {sig}"),
+                (Some(c), _) => format!("exited with code {c}"),
+                _ => "ended".to_string(),
+            };
+            let tail = if tail.is_empty() { String::new() } else { format!(": {tail}") };
+            Some(failed(p, wall, format!("the point's process {how} without a result{tail}")))
+        }
+        (Err(e), _) => Some(failed(p, wall, format!("cannot wait for the point's process: {e}"))),
     }
 }
 
@@ -190,23 +378,35 @@ fn fmt_secs(s: f64) -> String {
     }
 }
 
-/// Run the shard's points of `sweep` into `dir` (already prepared).
-pub fn run_batch(
-    sweep: &Sweep,
-    points: Vec<Point>,
-    dir: &Path,
-    params: &BatchParams,
-) -> Result<BatchOutcome, EtdeError> {
-    use std::io::IsTerminal;
-    let shard = params.shard;
-    // One process per shard and folder at a time.
-    let lock_path = dir.join(format!(".lock-shard-{}of{}", shard.index(), shard.count()));
-    let lock = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&lock_path)
-        .map_err(|e| EtdeError::Output { path: lock_path.display().to_string(), msg: e.to_string() })?;
+/// Whether shards `a` and `b` share a point among the first `n`.
+fn overlap(a: Shard, b: Shard, n: usize) -> bool {
+    let (big, small) = if a.count() >= b.count() { (a, b) } else { (b, a) };
+    // A common point, if any, is among the first `small.count()` of `big`'s.
+    (big.index()..n).step_by(big.count()).take(small.count()).any(|k| small.owns(k))
+}
+
+const LOCK_PREFIX: &str = ".lock-shard-";
+
+fn lock_name(shard: Shard) -> String {
+    format!("{LOCK_PREFIX}{}of{}", shard.index(), shard.count())
+}
+
+/// Take this shard's lock in `dir` (one process per shard and folder), then
+/// refuse to run beside a process holding the lock of an overlapping shard
+/// (a whole run and `--shard 0/2` at once would compute points twice).
+/// Both take their own lock before looking at the others', so of two
+/// overlapping runs started together at least one sees the other.
+fn claim(dir: &Path, shard: Shard, n: usize) -> Result<std::fs::File, EtdeError> {
+    let open = |p: &Path| {
+        std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(p)
+            .map_err(|e| EtdeError::Output { path: p.display().to_string(), msg: e.to_string() })
+    };
+    let lock_path = dir.join(lock_name(shard));
+    let lock = open(&lock_path)?;
     match lock.try_lock() {
         Ok(()) => {}
         Err(std::fs::TryLockError::WouldBlock) => {
@@ -222,25 +422,103 @@ pub fn run_batch(
             return Err(EtdeError::Output { path: lock_path.display().to_string(), msg: e.to_string() })
         }
     }
-    let (held, unreadable) = store::read_folder(dir, false);
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(lock) };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix(LOCK_PREFIX) else { continue };
+        let Some((i, c)) = rest.split_once("of") else { continue };
+        let (Ok(i), Ok(c)) = (i.parse::<usize>(), c.parse::<usize>()) else { continue };
+        let Ok(other) = Shard::new(i, c) else { continue };
+        if other == shard || !overlap(shard, other, n) {
+            continue;
+        }
+        let Ok(f) = std::fs::File::open(e.path()) else { continue };
+        if let Err(std::fs::TryLockError::WouldBlock) = f.try_lock_shared() {
+            return Err(crate::error::invalid(
+                "--shard",
+                shard,
+                &format!(
+                    "a shard that shares no point with shard {other}, which another process is running on {} \
+                     now (it holds {}): run the same shards as that run (e.g. --shard i/{c}), or wait for it",
+                    dir.display(),
+                    e.path().display()
+                ),
+            ));
+        }
+    }
+    Ok(lock)
+}
+
+/// The shard's points that the folder does not hold yet (indices, in
+/// order), resolved a chunk at a time; `None` when a signal came first.
+fn todo_of(
+    sweep: &Sweep,
+    shard: Shard,
+    held: &std::collections::HashMap<String, PointResult>,
+    retry_failed: bool,
+    threads: usize,
+    stop: &Stop,
+) -> Result<Option<(Vec<usize>, usize, usize, usize)>, EtdeError> {
+    use rayon::prelude::*;
+    let pool = pool(threads)?;
+    let n = sweep.len();
+    let owned: usize = if shard.index() < n { (n - shard.index()).div_ceil(shard.count()) } else { 0 };
+    let (mut todo, mut skipped, mut failed_before) = (Vec::new(), 0usize, 0usize);
+    let mut lo = 0;
+    while lo < owned {
+        if stop.signal().is_some() {
+            return Ok(None);
+        }
+        let hi = owned.min(lo + CHUNK);
+        let states: Vec<(usize, Option<Status>)> = pool.install(|| {
+            (lo..hi)
+                .into_par_iter()
+                .map(|k| {
+                    let i = shard.index() + k * shard.count();
+                    let st = sweep.point(i).ok().and_then(|p| held.get(&p.id).map(|r| r.status));
+                    (i, st)
+                })
+                .collect()
+        });
+        for (i, st) in states {
+            match st {
+                Some(Status::Done) => skipped += 1,
+                Some(Status::Failed) if !retry_failed => {
+                    skipped += 1;
+                    failed_before += 1;
+                }
+                _ => todo.push(i),
+            }
+        }
+        lo = hi;
+    }
+    Ok(Some((todo, owned, skipped, failed_before)))
+}
+
+/// Run the shard's points of `sweep` into `dir` (already prepared);
+/// `stop` is the flag of [`Stop::install`].
+pub fn run_batch(sweep: &Sweep, dir: &Path, params: &BatchParams, stop: &Stop) -> Result<BatchOutcome, EtdeError> {
+    use std::io::IsTerminal;
+    let shard = params.shard;
+    let stopped = |signal: i32, written: usize| {
+        eprintln!(
+            "batch: stopped by signal {signal}: {written} points written this run (rerun the same command to resume)"
+        );
+        Ok(BatchOutcome::Stopped { signal, written })
+    };
+    let _lock = claim(dir, shard, sweep.len())?;
+    let Some((held, unreadable)) = store::read_folder(dir, false, &|| stop.signal().is_some())? else {
+        return stopped(stop.signal().unwrap_or(0), 0);
+    };
     for (p, why) in &unreadable {
         eprintln!("batch: ignoring unreadable result file {}: {why}", p.display());
     }
-    let mine: Vec<Point> = points.into_iter().filter(|p| shard.owns(p.index)).collect();
-    let total = mine.len();
-    let mut skipped = 0;
-    let mut failed_before = 0;
-    let mut todo = Vec::new();
-    for p in mine {
-        match held.get(&p.id).map(|r| r.status) {
-            Some(Status::Done) => skipped += 1,
-            Some(Status::Failed) if !params.retry_failed => {
-                skipped += 1;
-                failed_before += 1;
-            }
-            _ => todo.push(p),
-        }
-    }
+    let Some((todo, total, skipped, failed_before)) =
+        todo_of(sweep, shard, &held, params.retry_failed, params.threads, stop)?
+    else {
+        return stopped(stop.signal().unwrap_or(0), 0);
+    };
+    drop(held);
     if !params.quiet {
         let mut line = format!(
             "batch: shard {shard}: {total} points, {} to run on {} threads",
@@ -260,24 +538,44 @@ pub fn run_batch(
     }
     let n_todo = todo.len();
     let (tx, rx) = mpsc::channel::<Msg>();
-    let stop = Arc::new(AtomicBool::new(false));
-    install_stop(tx.clone(), stop.clone());
     let pool = pool(params.threads)?;
     let sweep_w = Arc::new(sweep.clone());
     let todo = Arc::new(todo);
+    // Points in flight in child processes (killed before this returns).
+    let live = Arc::new(AtomicUsize::new(0));
     {
-        let (tx, stop, sweep, todo) = (tx.clone(), stop.clone(), sweep_w.clone(), todo.clone());
+        let (tx, stop, sweep, todo, live) = (tx.clone(), stop.clone(), sweep_w.clone(), todo.clone(), live.clone());
+        let dir = dir.to_path_buf();
         std::thread::Builder::new()
             .name("etde-batch-driver".into())
             .spawn(move || {
                 use rayon::prelude::*;
+                let cmd = sweep.command();
                 pool.install(|| {
-                    todo.par_iter().with_max_len(1).for_each(|p| {
-                        if stop.load(Ordering::Relaxed) {
+                    todo.par_iter().with_max_len(1).for_each(|&i| {
+                        if stop.signal().is_some() {
                             return;
                         }
-                        let r = run_point(&sweep, p);
-                        let _ = tx.send(Msg::Done(Box::new(r)));
+                        let p = match sweep.point(i) {
+                            Ok(p) => p,
+                            Err(e) => {
+                                let p = Point { index: i, coords: Vec::new(), text: String::new(), id: String::new() };
+                                let _ = tx.send(Msg::Done(Box::new(failed(&p, 0.0, e.to_string()))));
+                                return;
+                            }
+                        };
+                        let r = match sweep.point_timeout_s() {
+                            None => Some(run_point(cmd, &p)),
+                            Some(t) => {
+                                live.fetch_add(1, Ordering::SeqCst);
+                                let r = run_point_child(cmd, &p, &dir, t, &stop);
+                                live.fetch_sub(1, Ordering::SeqCst);
+                                r
+                            }
+                        };
+                        if let Some(r) = r {
+                            let _ = tx.send(Msg::Done(Box::new(r)));
+                        }
                     })
                 });
                 let _ = tx.send(Msg::Finished);
@@ -314,7 +612,27 @@ pub fn run_batch(
         Ok(())
     };
     let outcome = loop {
-        let msg = rx.recv_timeout(Duration::from_millis(250));
+        if let Some(sig) = stop.signal() {
+            // Take what arrived, write it, then end the children.
+            while let Ok(Msg::Done(r)) = rx.try_recv() {
+                done += 1;
+                pending.push(*r);
+            }
+            flush(&mut pending, &mut written)?;
+            if let Some(b) = &bar {
+                b.abandon();
+            }
+            let t = Instant::now();
+            while live.load(Ordering::SeqCst) > 0 && t.elapsed() < Duration::from_secs(5) {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            eprintln!(
+                "batch: stopped by signal {sig}: {written} points written this run, {} not run or in flight (rerun the same command to resume)",
+                n_todo - done
+            );
+            return Ok(BatchOutcome::Stopped { signal: sig, written });
+        }
+        let msg = rx.recv_timeout(Duration::from_millis(100));
         match msg {
             Ok(Msg::Done(r)) => {
                 done += 1;
@@ -338,19 +656,11 @@ pub fn run_batch(
                 }
             }
             Ok(Msg::Finished) | Err(mpsc::RecvTimeoutError::Disconnected) => {
+                if stop.signal().is_some() {
+                    continue;
+                }
                 flush(&mut pending, &mut written)?;
                 break BatchOutcome::Complete { ran: done, failed: failed + failed_before, skipped };
-            }
-            Ok(Msg::Stop(sig)) => {
-                flush(&mut pending, &mut written)?;
-                if let Some(b) = &bar {
-                    b.abandon();
-                }
-                eprintln!(
-                    "batch: stopped by signal {sig}: {written} points written this run, {} not run or in flight (rerun the same command to resume)",
-                    n_todo - done
-                );
-                return Ok(BatchOutcome::Stopped { signal: sig, written });
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
@@ -375,17 +685,19 @@ pub fn run_batch(
     Ok(outcome)
 }
 
-/// SIGINT, SIGTERM, SIGHUP, SIGUSR1: stop starting points, write what is
-/// complete, exit [`EXIT_STOPPED`].
-fn install_stop(tx: mpsc::Sender<Msg>, stop: Arc<AtomicBool>) {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
-    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP, SIGUSR1]) else {
-        return;
-    };
-    let _ = std::thread::Builder::new().name("etde-batch-signals".into()).spawn(move || {
-        if let Some(sig) = signals.forever().next() {
-            stop.store(true, Ordering::Relaxed);
-            let _ = tx.send(Msg::Stop(sig));
-        }
-    });
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_overlap_when_they_share_a_point() {
+        let s = |i, n| Shard::new(i, n).unwrap();
+        assert!(overlap(Shard::ALL, s(1, 4), 100));
+        assert!(!overlap(s(0, 2), s(1, 4), 100));
+        assert!(overlap(s(0, 2), s(2, 4), 100));
+        assert!(overlap(s(1, 3), s(1, 2), 100), "point 1");
+        assert!(overlap(s(2, 3), s(1, 2), 100), "point 5");
+        assert!(!overlap(s(2, 3), s(1, 2), 5), "point 5 is not in a 5-point sweep");
+        assert!(!overlap(s(3, 4), s(0, 1), 3), "shard 3/4 of 3 points is empty");
+    }
 }

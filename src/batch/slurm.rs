@@ -45,6 +45,30 @@ pub fn quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', "'\\''"))
 }
 
+/// Quote `s` for an `#SBATCH` line: sbatch splits those lines itself (not
+/// bash), grouping characters in double quotes and taking a backslash as
+/// escaping the next character, so `"` and `\` are escaped; `#` inside
+/// the quotes is kept (outside it would start a comment).
+pub fn sbatch_quote(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        if c == '"' || c == '\\' {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out.push('"');
+    out
+}
+
+/// A literal folder in a Slurm file name pattern (`--output`): `%` is
+/// doubled (`%%` is a `%`), so only the pattern's own `%A`, `%a`, `%j`
+/// are replaced.
+fn pattern_literal(s: &str) -> String {
+    s.replace('%', "%%")
+}
+
 /// `MaxArraySize` from `scontrol show config` (None when scontrol is not
 /// there or does not say).
 pub fn max_array_size() -> Option<usize> {
@@ -79,6 +103,22 @@ impl SlurmPlan {
         if !(10..=86_400).contains(&self.signal_margin_s) {
             return Err(invalid("--signal-margin", self.signal_margin_s, "seconds in [10, 86400]"));
         }
+        // An #SBATCH line is one line: a line break cannot be quoted there.
+        let dir = self.dir.to_string_lossy();
+        if dir.contains(['\n', '\r']) {
+            return Err(invalid(
+                "-o",
+                format!("{dir:?}"),
+                "a folder path without line breaks (Slurm reads each #SBATCH option from one line)",
+            ));
+        }
+        if self.name.contains(['\n', '\r']) {
+            return Err(invalid(
+                "sweep file name",
+                format!("{:?}", self.name),
+                "a name without line breaks (it is the Slurm job name)",
+            ));
+        }
         Ok(())
     }
 
@@ -93,12 +133,12 @@ impl SlurmPlan {
         let threads = self.threads.map(|t| format!(" --threads {t}")).unwrap_or_default();
         format!(
             r#"#!/bin/bash
-#SBATCH --job-name={name}
+#SBATCH --job-name={job_name}
 #SBATCH --array=0-{last}{limit}
 #SBATCH --requeue
 #SBATCH --open-mode=append
 #SBATCH --signal=B:USR1@{margin}
-#SBATCH --output={logs}/task-%A_%a.out
+#SBATCH --output={output}
 # etde batch: shards {offset}..{end} of {tasks} (task id + {offset}).
 # USR1 (time limit near) or TERM (preemption) is passed to etde, which
 # writes what is complete and exits 75; the task is then requeued and the
@@ -121,10 +161,10 @@ if [ "$rc" -eq 75 ]; then
 fi
 exit "$rc"
 "#,
-            name = self.name,
+            job_name = sbatch_quote(&self.name),
             last = len - 1,
             margin = self.signal_margin_s,
-            logs = logs.display(),
+            output = sbatch_quote(&format!("{}/task-%A_%a.out", pattern_literal(&logs.to_string_lossy()))),
             end = offset + len - 1,
             tasks = self.tasks,
             etde = quote(&self.etde.to_string_lossy()),
@@ -136,11 +176,11 @@ exit "$rc"
     /// The merge script (run after every array task ended, `afterany`).
     pub fn merge_script(&self) -> String {
         format!(
-            "#!/bin/bash\n#SBATCH --job-name={name}-merge\n#SBATCH --output={logs}/merge-%j.out\n\
+            "#!/bin/bash\n#SBATCH --job-name={job_name}\n#SBATCH --output={output}\n\
              # etde merge: stack every shard's results (missing or failed points are listed).\n\
              set -u\n{etde} merge {dir} -o {out}\n",
-            name = self.name,
-            logs = self.logs().display(),
+            job_name = sbatch_quote(&format!("{}-merge", self.name)),
+            output = sbatch_quote(&format!("{}/merge-%j.out", pattern_literal(&self.logs().to_string_lossy()))),
             etde = quote(&self.etde.to_string_lossy()),
             dir = quote(&self.dir.to_string_lossy()),
             out = quote(&self.merged.to_string_lossy()),
@@ -240,5 +280,53 @@ mod tests {
         assert!(lines[0].1.contains("'/opt/etde it'\\''s/etde' batch"), "{}", lines[0].1);
         assert!(p.check(2500).is_ok());
         assert!(p.check(100).is_err(), "more tasks than points");
+    }
+
+    /// What sbatch's own `#SBATCH` line splitter makes of a line (quotes
+    /// group, a backslash escapes the next character, an unquoted `#`
+    /// starts a comment), as in Slurm's `src/sbatch/opt.c`.
+    fn sbatch_words(line: &str) -> Vec<String> {
+        let mut words = Vec::new();
+        let mut cur: Option<String> = None;
+        let (mut quote, mut escape) = (None::<char>, false);
+        for c in line.chars() {
+            if escape {
+                escape = false;
+                cur.get_or_insert_with(String::new).push(c);
+                continue;
+            }
+            match (c, quote) {
+                ('\\', _) => escape = true,
+                (q, Some(open)) if q == open => quote = None,
+                (c, Some(_)) => cur.get_or_insert_with(String::new).push(c),
+                ('"' | '\'', None) => {
+                    quote = Some(c);
+                    cur.get_or_insert_with(String::new);
+                }
+                ('#', None) => break,
+                (c, None) if c.is_whitespace() => words.extend(cur.take()),
+                (c, None) => cur.get_or_insert_with(String::new).push(c),
+            }
+        }
+        words.extend(cur.take());
+        words
+    }
+
+    #[test]
+    fn sbatch_lines_quote_folders_with_spaces_quotes_and_percent_signs() {
+        let mut p = plan(4, 1001);
+        p.dir = PathBuf::from("/scratch/my run \"2\" #1 50%");
+        p.name = "etde-my sweep".into();
+        for (name, text) in p.sbatch_lines() {
+            let line = text.lines().find(|l| l.starts_with("#SBATCH --output=")).unwrap();
+            let words = sbatch_words(&line["#SBATCH".len()..]);
+            let file = if name == "merge.sh" { "merge-%j.out" } else { "task-%A_%a.out" };
+            assert_eq!(words, vec![format!("--output=/scratch/my run \"2\" #1 50%%/slurm/logs/{file}")], "{line}");
+            let line = text.lines().find(|l| l.starts_with("#SBATCH --job-name=")).unwrap();
+            let words = sbatch_words(&line["#SBATCH".len()..]);
+            assert!(words.len() == 1 && words[0].starts_with("--job-name=etde-my sweep"), "{line}");
+        }
+        p.dir = PathBuf::from("/scratch/a\nb");
+        assert!(p.check(4).unwrap_err().to_string().contains("line breaks"));
     }
 }

@@ -6,6 +6,14 @@
 //! (one row per point), `/data_index` (the recorded dataset paths, in
 //! first-written order) and per path `/data/<path>/{present, shape, values}`
 //! (numbers, concatenated in row order) or `/data/<path>/{present, text}`.
+//!
+//! `/points/digest` holds one SHA-256 per point over its row of `/points`
+//! (id, status, error, job, wall_s) and every dataset it recorded (path,
+//! shape, the values' bits, texts), in path order: a part file whose bytes
+//! changed after it was written (a bad disk, a stray write) is refused by
+//! `etde merge` and by a resuming `etde batch`, naming the file and the
+//! point ([`read_part`]). Part files of earlier versions have no digest and
+//! are read unchecked.
 
 use crate::error::EtdeError;
 use crate::io::{Item, ItemValue};
@@ -63,7 +71,8 @@ pub fn host() -> String {
     }
 }
 
-fn tmp_suffix() -> String {
+/// The suffix of this process's temporaries (`.tmp-<host>-<pid>`).
+pub(crate) fn tmp_suffix() -> String {
     format!(".tmp-{}-{}", host(), std::process::id())
 }
 
@@ -94,6 +103,75 @@ pub fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
         return Err(err(dest, e));
     }
     Ok(())
+}
+
+fn clean(s: &str) -> String {
+    s.replace('\0', "\u{fffd}")
+}
+
+/// The digest of one point's record: its row of `/points` (with the
+/// status byte as stored) and its datasets in path order, each field
+/// length-prefixed. Texts as stored (NUL bytes replaced).
+fn digest(id: &str, status: u8, error: &str, job: &str, wall_s: f64, items: &[Item]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    let mut put = |b: &[u8]| {
+        h.update((b.len() as u64).to_le_bytes());
+        h.update(b);
+    };
+    put(b"etde-part-point-v1");
+    put(clean(id).as_bytes());
+    put(&[status]);
+    put(clean(error).as_bytes());
+    put(clean(job).as_bytes());
+    put(&wall_s.to_bits().to_le_bytes());
+    let mut sorted: Vec<&Item> = items.iter().collect();
+    sorted.sort_by(|a, b| a.path.cmp(&b.path));
+    for it in sorted {
+        put(clean(&it.path).as_bytes());
+        match &it.value {
+            ItemValue::Text(t) => {
+                put(b"text");
+                put(clean(t).as_bytes());
+            }
+            ItemValue::Numbers { shape, data } => {
+                put(b"numbers");
+                let dims: Vec<u8> = shape.iter().flat_map(|&d| (d as u64).to_le_bytes()).collect();
+                put(&dims);
+                let bits: Vec<u8> = data.iter().flat_map(|x| x.to_bits().to_le_bytes()).collect();
+                put(&bits);
+            }
+        }
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Why a part file could not be used.
+#[derive(Debug)]
+pub enum PartError {
+    /// HDF5 cannot read it (truncated, not a part file): its points count
+    /// as missing.
+    Unreadable(EtdeError),
+    /// It reads, but a point's digest does not match its stored data: the
+    /// file was changed or damaged after it was written.
+    Corrupt(EtdeError),
+}
+
+impl PartError {
+    /// The error inside.
+    pub fn into_error(self) -> EtdeError {
+        match self {
+            PartError::Unreadable(e) | PartError::Corrupt(e) => e,
+        }
+    }
+}
+
+impl std::fmt::Display for PartError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PartError::Unreadable(e) | PartError::Corrupt(e) => write!(f, "{e}"),
+        }
+    }
 }
 
 /// Write the results of `points` as the part file `dest` (through a
@@ -127,6 +205,13 @@ fn write_part_file(tmp: &Path, dest: &Path, points: &[PointResult]) -> Result<()
     f.new_dataset_builder().with_data(&status).create("points/status").map_err(e)?;
     let wall: Vec<f64> = points.iter().map(|p| p.wall_s).collect();
     f.new_dataset_builder().with_data(&wall).create("points/wall_s").map_err(e)?;
+    strings(
+        "points/digest",
+        points
+            .iter()
+            .map(|p| vlu(&digest(&p.id, p.status as u8, &p.error, &p.job, p.wall_s, &p.items), dest))
+            .collect::<Result<_, _>>()?,
+    )?;
     // Paths in first-written order.
     let mut order: Vec<&str> = Vec::new();
     let mut first: HashMap<&str, &Item> = HashMap::new();
@@ -201,8 +286,31 @@ fn write_part_file(tmp: &Path, dest: &Path, points: &[PointResult]) -> Result<()
 }
 
 /// Read one part file (`with_items`: also the datasets, else only the
-/// points table).
-pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, EtdeError> {
+/// points table) and check every point's digest (the datasets are read
+/// for that either way; without `with_items` they are dropped after).
+pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, PartError> {
+    let (mut out, status, digests) = read_part_unchecked(path).map_err(PartError::Unreadable)?;
+    if let Some(stored) = digests {
+        for (k, p) in out.iter().enumerate() {
+            if digest(&p.id, status[k], &p.error, &p.job, p.wall_s, &p.items) != stored[k] {
+                return Err(PartError::Corrupt(corrupt(path, k, &p.id)));
+            }
+        }
+    }
+    if !with_items {
+        for p in &mut out {
+            p.items = Vec::new();
+            p.job = String::new();
+        }
+    }
+    Ok(out)
+}
+
+/// The points (with their datasets), the status bytes as stored, and the
+/// stored digests (`None`: a part file without them).
+type Unchecked = (Vec<PointResult>, Vec<u8>, Option<Vec<String>>);
+
+fn read_part_unchecked(path: &Path) -> Result<Unchecked, EtdeError> {
     let e = |x: hdf5::Error| err(path, x);
     let f = hdf5::File::open(path).map_err(e)?;
     let strings = |name: &str| -> Result<Vec<String>, EtdeError> {
@@ -232,9 +340,6 @@ pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, Etde
             items: Vec::new(),
         })
         .collect();
-    if !with_items {
-        return Ok(out);
-    }
     for p in strings("data_index")? {
         let g = f.group(&format!("data/{p}")).map_err(e)?;
         let attr = |k: &str| -> String {
@@ -250,7 +355,7 @@ pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, Etde
         }
         if let Ok(t) = g.dataset("text") {
             let t: Vec<VarLenUnicode> = t.read_raw().map_err(e)?;
-            for k in (0..n).filter(|&k| present[k] == 1) {
+            for k in (0..n).filter(|&k| present[k] != 0) {
                 let value = ItemValue::Text(t.get(k).map(|s| s.as_str().to_string()).unwrap_or_default());
                 out[k].items.push(Item {
                     path: p.clone(),
@@ -269,7 +374,7 @@ pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, Etde
         for k in 0..n {
             let shape: Vec<usize> =
                 shapes.get(k * ndim..(k + 1) * ndim).unwrap_or(&[]).iter().map(|&s| s as usize).collect();
-            if present[k] != 1 {
+            if present[k] == 0 {
                 continue;
             }
             let len: usize = shape.iter().product();
@@ -286,9 +391,34 @@ pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, Etde
             });
         }
     }
-    Ok(out)
+    let digests = match f.dataset("points/digest") {
+        Ok(d) => {
+            let stored: Vec<VarLenUnicode> = d.read_raw().map_err(e)?;
+            if stored.len() != n {
+                return Err(err(path, "the /points columns differ in length"));
+            }
+            Some(stored.iter().map(|s| s.as_str().to_string()).collect())
+        }
+        Err(_) => None,
+    };
+    Ok((out, status, digests))
 }
 
+/// Marker in the message of a digest mismatch (see [`read_part`]).
+const CORRUPT: &str = "fails its checksum";
+
+fn corrupt(path: &Path, row: usize, id: &str) -> EtdeError {
+    let folder = path.parent().unwrap_or(path);
+    EtdeError::Output {
+        path: folder.display().to_string(),
+        msg: format!(
+            "part file {}: point {id} (row {row}) {CORRUPT}: its stored data changed after they were \
+             written (a damaged disk or file); move this part file out of the folder and rerun `etde batch` \
+             to compute its points again",
+            path.display()
+        ),
+    }
+}
 /// The part files of a batch folder, sorted by name.
 pub fn part_files(dir: &Path) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -308,11 +438,20 @@ pub fn part_files(dir: &Path) -> Vec<PathBuf> {
 
 /// What a folder holds: per id, the point's outcome (a done record wins
 /// over a failed one; among failed ones the last file's), plus the part
-/// files that could not be read, with why.
-pub fn read_folder(dir: &Path, with_items: bool) -> (HashMap<String, PointResult>, Vec<(PathBuf, String)>) {
+/// files that could not be read, with why. A part file that fails its
+/// digests is an error (see [`read_part`]). `stop` is asked between files
+/// (`Some(signal)`: the read is abandoned, `Ok(None)`).
+pub fn read_folder(
+    dir: &Path,
+    with_items: bool,
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<Folder>, EtdeError> {
     let mut map: HashMap<String, PointResult> = HashMap::new();
     let mut bad = Vec::new();
     for p in part_files(dir) {
+        if stop() {
+            return Ok(None);
+        }
         match read_part(&p, with_items) {
             Ok(points) => {
                 for r in points {
@@ -322,8 +461,12 @@ pub fn read_folder(dir: &Path, with_items: bool) -> (HashMap<String, PointResult
                     }
                 }
             }
-            Err(e) => bad.push((p, e.to_string())),
+            Err(PartError::Unreadable(e)) => bad.push((p, e.to_string())),
+            Err(PartError::Corrupt(e)) => return Err(e),
         }
     }
-    (map, bad)
+    Ok(Some((map, bad)))
 }
+
+/// A folder's records by id, and its unreadable part files with why.
+pub type Folder = (HashMap<String, PointResult>, Vec<(PathBuf, String)>);

@@ -11,6 +11,8 @@ pub const MAX_POINTS: usize = 10_000_000;
 pub const MAX_POINTS_PER_FILE: usize = 100_000;
 /// Default `[batch] points_per_file`.
 pub const DEFAULT_POINTS_PER_FILE: usize = 64;
+/// Largest `[batch] point_timeout`, seconds (a year).
+pub const MAX_POINT_TIMEOUT_S: f64 = 31_536_000.0;
 
 /// The single-job commands a sweep can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,7 +51,8 @@ impl BatchCommand {
         }
     }
 
-    fn parse(s: &str) -> Result<Self, EtdeError> {
+    /// The command named `s` (`"evolve"`, …).
+    pub fn parse(s: &str) -> Result<Self, EtdeError> {
         Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| {
             invalid(
                 "command",
@@ -87,6 +90,7 @@ pub struct Sweep {
     axes: Vec<Axis>,
     dims: Vec<Dim>,
     points_per_file: usize,
+    point_timeout_s: Option<f64>,
 }
 
 /// One point of a sweep.
@@ -166,8 +170,8 @@ impl Sweep {
             axes.push(Axis { key: k.clone(), values: axis_values(k, v)? });
         }
         let dims = make_dims(&axes, &zip)?;
-        let points_per_file = match top.get("batch") {
-            None => DEFAULT_POINTS_PER_FILE,
+        let (points_per_file, point_timeout_s) = match top.get("batch") {
+            None => (DEFAULT_POINTS_PER_FILE, None),
             Some(Value::Table(t)) => parse_batch(t)?,
             Some(v) => return Err(bad("batch", v, "a table, [batch]")),
         };
@@ -177,7 +181,7 @@ impl Sweep {
                 bad("sweep", "(the product of the axes)", &format!("at most {MAX_POINTS} points"))
             })?;
         }
-        Ok(Self { command, base, axes, dims, points_per_file })
+        Ok(Self { command, base, axes, dims, points_per_file, point_timeout_s })
     }
 
     /// The command each point runs.
@@ -219,6 +223,12 @@ impl Sweep {
     /// Points per result file.
     pub fn points_per_file(&self) -> usize {
         self.points_per_file
+    }
+
+    /// `[batch] point_timeout`: seconds a point may run before it is
+    /// stopped and recorded as failed (`None`: no limit).
+    pub fn point_timeout_s(&self) -> Option<f64> {
+        self.point_timeout_s
     }
 
     /// The index along each dimension of the point with row-major `index`.
@@ -289,6 +299,9 @@ impl Sweep {
         top.insert("sweep".into(), Value::Table(sw));
         let mut b = Table::new();
         b.insert("points_per_file".into(), Value::Integer(self.points_per_file as i64));
+        if let Some(t) = self.point_timeout_s {
+            b.insert("point_timeout".into(), Value::Float(t));
+        }
         top.insert("batch".into(), Value::Table(b));
         format!(
             "# etde batch: the sweep as run (base job inline). Written by etde {}.\n{}",
@@ -513,8 +526,9 @@ fn make_dims(axes: &[Axis], zip: &[Vec<String>]) -> Result<Vec<Dim>, EtdeError> 
     Ok(dims)
 }
 
-fn parse_batch(t: &Table) -> Result<usize, EtdeError> {
+fn parse_batch(t: &Table) -> Result<(usize, Option<f64>), EtdeError> {
     let mut ppf = DEFAULT_POINTS_PER_FILE;
+    let mut timeout = None;
     for (k, v) in t {
         match (k.as_str(), v) {
             ("points_per_file", Value::Integer(n))
@@ -529,10 +543,31 @@ fn parse_batch(t: &Table) -> Result<usize, EtdeError> {
                     &format!("an integer in [1, {MAX_POINTS_PER_FILE}]"),
                 ))
             }
-            (k, _) => return Err(bad(&format!("batch.{k}"), "(unknown key)", "[batch] has points_per_file")),
+            ("point_timeout", v) => {
+                let x = match v {
+                    Value::Float(x) => *x,
+                    Value::Integer(i) => *i as f64,
+                    _ => f64::NAN,
+                };
+                if !(x.is_finite() && x > 0.0 && x <= MAX_POINT_TIMEOUT_S) {
+                    return Err(bad(
+                        "batch.point_timeout",
+                        v,
+                        &format!("seconds in (0, {MAX_POINT_TIMEOUT_S}] (a finite number > 0, at most a year)"),
+                    ));
+                }
+                timeout = Some(x);
+            }
+            (k, _) => {
+                return Err(bad(
+                    &format!("batch.{k}"),
+                    "(unknown key)",
+                    "[batch] has points_per_file and point_timeout",
+                ))
+            }
         }
     }
-    Ok(ppf)
+    Ok((ppf, timeout))
 }
 
 /// Set the dotted key `key` of `job` to `value`: a numeric part is a

@@ -14,38 +14,60 @@ fn stem(p: &Path) -> String {
     p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "sweep".into())
 }
 
+/// Largest `--progress-every`, seconds (a day).
+const MAX_PROGRESS_EVERY_S: f64 = 86_400.0;
+
+fn stopped_early(sig: i32, when: &str) -> i32 {
+    eprintln!("batch: stopped by signal {sig} {when}; nothing was run (rerun the same command to start)");
+    batch::EXIT_STOPPED
+}
+
 /// `etde batch`: returns the exit code (0, 3: some points failed, 75:
 /// stopped by a signal, resumable).
 pub fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError> {
+    // From here on SIGINT, SIGTERM, SIGHUP and SIGUSR1 end the run with 75
+    // (Slurm requeues), whatever it is doing.
+    let stop = batch::Stop::install();
+    // Points run quietly: the batch prints its own progress.
+    crate::progress::enable(false);
+    let pe = args.progress_every;
+    if !(pe.is_finite() && pe > 0.0 && pe <= MAX_PROGRESS_EVERY_S) {
+        return Err(invalid("--progress-every", pe, &format!("seconds in (0, {MAX_PROGRESS_EVERY_S}] (a day)")));
+    }
     let text = crate::cli::read_job(&args.sweep)?;
     let origin = args.sweep.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
     let sweep = Sweep::parse(&text, origin)?;
-    if !(args.progress_every.is_finite() && args.progress_every > 0.0) {
-        return Err(invalid("--progress-every", args.progress_every, "seconds > 0"));
-    }
     let threads = shard::thread_budget(args.threads)?;
-    let points = batch::validated_points(&sweep, threads)?;
+    if let Some(sig) = stop.signal() {
+        return Ok(stopped_early(sig, "while reading the sweep"));
+    }
+    let n = match batch::validate_points(&sweep, threads, &stop)? {
+        batch::Checked::Points(n) => n,
+        batch::Checked::Stopped(sig) => return Ok(stopped_early(sig, "while validating the sweep's points")),
+    };
     if args.list {
-        print_list(&sweep, &points)?;
-        return Ok(0);
+        return print_list(&sweep, &stop);
     }
     let dir = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{}_batch", stem(&args.sweep))));
     if args.slurm {
-        return submit(args, &sweep, &dir, points.len(), quiet);
+        return submit(args, &sweep, &dir, n, quiet);
     }
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::from_env()?.unwrap_or(Shard::ALL),
     };
+    if let Some(sig) = stop.signal() {
+        return Ok(stopped_early(sig, "before the folder was prepared"));
+    }
     batch::run::prepare_folder(&sweep, &dir)?;
     let params = BatchParams {
         threads,
         shard,
         retry_failed: args.retry_failed,
         quiet,
-        progress_every: std::time::Duration::from_secs_f64(args.progress_every),
+        progress_every: std::time::Duration::from_secs_f64(pe),
     };
-    let outcome = batch::run_batch(&sweep, points, &dir, &params)?;
+    let outcome = batch::run_batch(&sweep, &dir, &params, &stop)?;
     if let batch::BatchOutcome::Complete { failed, .. } = outcome {
         if failed > 0 && !quiet {
             eprintln!(
@@ -57,19 +79,35 @@ pub fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError> {
     Ok(outcome.exit_code())
 }
 
-fn print_list(sweep: &Sweep, points: &[batch::Point]) -> Result<(), EtdeError> {
+/// The hidden `etde batch-point` (a point of a sweep with
+/// `[batch] point_timeout`, run in its own process).
+pub fn batch_point_cli(args: &crate::cli::BatchPointArgs) -> Result<(), EtdeError> {
+    crate::progress::enable(false);
+    batch::run::point_child(&args.command, &args.id, &args.out)
+}
+
+fn print_list(sweep: &Sweep, stop: &batch::Stop) -> Result<i32, EtdeError> {
     let out = std::io::stdout();
-    let mut o = out.lock();
+    let mut o = std::io::BufWriter::new(out.lock());
+    let n = sweep.len();
     let dims: Vec<String> =
         (0..sweep.dims().len()).map(|k| format!("{} ({})", sweep.dim_name(k), sweep.dims()[k].len)).collect();
     let shape = if dims.is_empty() { "no axes: the base job".to_string() } else { dims.join(" × ") };
     let werr = |e: std::io::Error| EtdeError::Output { path: "stdout".into(), msg: e.to_string() };
-    writeln!(o, "# {} points of `etde {}`: {shape}", points.len(), sweep.command().name()).map_err(werr)?;
+    writeln!(o, "# {n} points of `etde {}`: {shape}", sweep.command().name()).map_err(werr)?;
     writeln!(o, "# index  id                                coordinates").map_err(werr)?;
-    for p in points {
+    for i in 0..n {
+        if let Some(sig) = stop.signal() {
+            let _ = o.flush();
+            eprintln!("batch: stopped by signal {sig} while listing the points");
+            return Ok(batch::EXIT_STOPPED);
+        }
+        let p = sweep.point(i)?;
         writeln!(o, "{:7}  {}  {}", p.index, p.id, sweep.describe(&p.coords)).map_err(werr)?;
     }
-    writeln!(o, "{} points", points.len()).map_err(werr)
+    writeln!(o, "{n} points").map_err(werr)?;
+    o.flush().map_err(werr)?;
+    Ok(0)
 }
 
 fn submit(args: &BatchArgs, sweep: &Sweep, dir: &Path, n: usize, quiet: bool) -> Result<i32, EtdeError> {
@@ -140,9 +178,39 @@ fn submit(args: &BatchArgs, sweep: &Sweep, dir: &Path, n: usize, quiet: bool) ->
 pub fn merge_cli(args: &MergeArgs, quiet: bool) -> Result<(), EtdeError> {
     let out = args.output.clone().unwrap_or_else(|| args.dir.join("merged.h5"));
     let manifest = args.dir.join(batch::run::MANIFEST);
-    let outs = crate::cli::plan_outputs(&[manifest.as_path()], &out, &[], &[])?;
+    // Every file the merge reads is an input the output must not replace.
+    let parts = batch::store::part_files(&args.dir);
+    let mut inputs: Vec<&Path> = vec![manifest.as_path()];
+    inputs.extend(parts.iter().map(|p| p.as_path()));
+    refuse_part_name(&args.dir, &out)?;
+    let outs = crate::cli::plan_outputs(&inputs, &out, &[], &[])?;
     let report = batch::merge(&args.dir, &outs.h5, &outs.h5_dest())?;
     crate::cli::finish_run(outs, quiet, |to| print_report(&report, to))
+}
+
+/// A merged file named like a part file inside the folder would be read as
+/// one by the next merge or resume.
+fn refuse_part_name(dir: &Path, out: &Path) -> Result<(), EtdeError> {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    if !(name.starts_with("part-") && name.ends_with(".h5")) {
+        return Ok(());
+    }
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let same = match (parent.canonicalize(), dir.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        return Err(invalid(
+            "-o",
+            out.display(),
+            "a file that is not a part file of the folder being merged (part-*.h5 inside it are the merge's inputs)",
+        ));
+    }
+    Ok(())
 }
 
 fn print_report(r: &batch::MergeReport, to: &mut dyn Write) -> std::io::Result<()> {

@@ -12,6 +12,6 @@ pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOu
 pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};
 mod batch;
-pub use batch::{batch_cli, merge_cli};
+pub use batch::{batch_cli, batch_point_cli, merge_cli};
 mod vector;
 pub use vector::{run_vector_evolve, DelayOutput, Plane, VectorOutput, CDF_RADII, DENSITY_GRID_POINTS};
