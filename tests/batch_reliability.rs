@@ -38,7 +38,11 @@ fn part_files(dir: &Path) -> Vec<PathBuf> {
     if !dir.is_dir() {
         return Vec::new();
     }
-    files_in(dir).iter().filter(|n| n.starts_with("part-") && n.ends_with(".h5")).map(|n| dir.join(n)).collect()
+    files_in(dir)
+        .iter()
+        .filter(|n| n.starts_with("part-") && n.ends_with(".h5"))
+        .map(|n| dir.join(n))
+        .collect()
 }
 
 /// A 2 × 3 × 2 thresholds sweep (12 quick points, 5 per file).
@@ -94,7 +98,8 @@ fn progress_every_out_of_range_is_refused_before_the_folder_exists() {
         assert!(!err.contains("panicked"), "{err}");
         assert!(!t.path().join(&out).exists(), "{v}: no folder is created");
     }
-    let (code, _, err) = etde(t.path(), &["batch", "-q", "sweep.toml", "-o", "ok", "--progress-every", "86400"]);
+    let (code, _, err) =
+        etde(t.path(), &["batch", "-q", "sweep.toml", "-o", "ok", "--progress-every", "86400"]);
     assert_eq!(code, 0, "{err}");
 }
 
@@ -120,14 +125,20 @@ fn merged_results_say_which_points_recorded_them() {
         let div_v: Vec<f64> = div.read_raw().unwrap();
         let div_p: Vec<u8> =
             f.dataset(&format!("results/stability/{what}_diverges_present")).unwrap().read_raw().unwrap();
-        let int_v: Vec<f64> = f.dataset(&format!("results/stability/{what}_interval")).unwrap().read_raw().unwrap();
+        let int_v: Vec<f64> =
+            f.dataset(&format!("results/stability/{what}_interval")).unwrap().read_raw().unwrap();
         let int_p: Vec<u8> =
             f.dataset(&format!("results/stability/{what}_interval_present")).unwrap().read_raw().unwrap();
         assert_eq!((div_p.len(), int_p.len(), int_v.len()), (45, 45, 90));
         for k in 0..45 {
             // Each point states either a divergence or an interval, never both.
             assert_eq!(div_p[k] + int_p[k], 1, "{what}, point {k}");
-            assert_eq!(div_p[k] == 1, div_v[k] == 1.0, "{what}, point {k}: {}", div_v[k]);
+            assert_eq!(
+                div_p[k] == 1,
+                div_v[k].to_bits() == 1f64.to_bits(),
+                "{what}, point {k}: {}",
+                div_v[k]
+            );
             assert_eq!(div_p[k] == 0, div_v[k].is_nan());
             assert_eq!(int_p[k] == 1, int_v[2 * k].is_finite() && int_v[2 * k + 1].is_finite());
         }
@@ -161,7 +172,8 @@ base = "{EXAMPLES}/majorization_example.toml"
 "#
         ),
     );
-    let (code, _, err) = etde(t.path(), &["batch", "s.toml", "-o", "out", "--threads", "1", "--progress-every", "1"]);
+    let (code, _, err) =
+        etde(t.path(), &["batch", "s.toml", "-o", "out", "--threads", "1", "--progress-every", "1"]);
     assert_eq!(code, 0, "{err}");
     for line in err.lines() {
         assert!(line.starts_with("batch:"), "a line that is not the batch's own: {line:?}\n{err}");
@@ -272,7 +284,8 @@ fn overlapping_shards_in_one_folder_are_refused() {
         assert!(err.contains("shard 0/2") && err.contains("`--shard`"), "{err}");
     }
     // Shard 1/2 shares no point with 0/2: it runs meanwhile.
-    let (code, _, err) = etde(t.path(), &["batch", "-q", "slow.toml", "-o", "out", "--threads", "1", "--shard", "1/2"]);
+    let (code, _, err) =
+        etde(t.path(), &["batch", "-q", "slow.toml", "-o", "out", "--threads", "1", "--shard", "1/2"]);
     assert_eq!(code, 0, "{err}");
     let status = first.wait().unwrap();
     assert!(status.success(), "{}", stderr_of(&mut first));
@@ -324,8 +337,10 @@ fn sbatch_output_paths_with_spaces_are_quoted() {
     let t = tempfile::tempdir().unwrap();
     thresholds_sweep(t.path());
     std::fs::create_dir(t.path().join("my runs")).unwrap();
-    let (code, out, err) =
-        etde(t.path(), &["batch", "sweep.toml", "-o", "my runs/out #1", "--slurm", "--dry-run", "--tasks", "2"]);
+    let (code, out, err) = etde(
+        t.path(),
+        &["batch", "sweep.toml", "-o", "my runs/out #1", "--slurm", "--dry-run", "--tasks", "2"],
+    );
     assert_eq!(code, 0, "{err}");
     let dir = std::path::absolute(t.path().join("my runs/out #1")).unwrap();
     let logs = dir.join("slurm/logs");

@@ -417,7 +417,8 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
             while order.iter().any(|o| o.rsplit('/').next() == Some(mname.as_str())) {
                 mname.push('_');
             }
-            let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), present).map_err(|x| w.e(x))?;
+            let arr =
+                ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), present).map_err(|x| w.e(x))?;
             let m = g.new_dataset_builder().with_data(&arr).create(mname.as_str()).map_err(|x| w.e(x))?;
             w.annotate(
                 &m,

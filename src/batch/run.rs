@@ -142,7 +142,13 @@ const CHUNK: usize = 2048;
 /// Validate every point without keeping them (each resolved job is
 /// checked and dropped: memory does not grow with the sweep); the first
 /// bad one (lowest index) is an error naming its coordinates and the key.
-pub fn validate_points(sweep: &Sweep, threads: usize, stop: &Stop) -> Result<Checked, EtdeError> {
+/// `progress(k, n)` is called after each step (`k` of `n` points checked).
+pub fn validate_points(
+    sweep: &Sweep,
+    threads: usize,
+    stop: &Stop,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Checked, EtdeError> {
     use rayon::prelude::*;
     let pool = pool(threads)?;
     let cmd = sweep.command();
@@ -172,6 +178,7 @@ pub fn validate_points(sweep: &Sweep, threads: usize, stop: &Stop) -> Result<Che
             return Err(e);
         }
         lo = hi;
+        progress(lo, n);
     }
     Ok(Checked::Points(n))
 }
@@ -245,7 +252,9 @@ pub fn run_point(cmd: BatchCommand, p: &Point) -> PointResult {
     let (status, error, items) = match res {
         Ok(Ok(items)) => (Status::Done, String::new(), items),
         Ok(Err(e)) => (Status::Failed, e.to_string(), Vec::new()),
-        Err(panic) => (Status::Failed, format!("internal error (panic): {}", panic_text(&*panic)), Vec::new()),
+        Err(panic) => {
+            (Status::Failed, format!("internal error (panic): {}", panic_text(&*panic)), Vec::new())
+        }
     };
     PointResult {
         id: p.id.clone(),
@@ -281,13 +290,26 @@ pub fn point_child(command: &str, id: &str, out: &Path) -> Result<(), EtdeError>
 }
 
 fn failed(p: &Point, wall_s: f64, error: String) -> PointResult {
-    PointResult { id: p.id.clone(), status: Status::Failed, error, wall_s, job: p.text.clone(), items: Vec::new() }
+    PointResult {
+        id: p.id.clone(),
+        status: Status::Failed,
+        error,
+        wall_s,
+        job: p.text.clone(),
+        items: Vec::new(),
+    }
 }
 
 /// Run one point in a child process (`etde batch-point`), killed when it
 /// runs past `timeout_s` (recorded as failed: "timed out after … s") or
 /// when the batch stops (`None`: abandoned, it reruns on resume).
-fn run_point_child(cmd: BatchCommand, p: &Point, dir: &Path, timeout_s: f64, stop: &Stop) -> Option<PointResult> {
+fn run_point_child(
+    cmd: BatchCommand,
+    p: &Point,
+    dir: &Path,
+    timeout_s: f64,
+    stop: &Stop,
+) -> Option<PointResult> {
     use std::io::{Read, Write};
     use std::process::{Command, Stdio};
     static SEQ: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
@@ -353,8 +375,22 @@ fn run_point_child(cmd: BatchCommand, p: &Point, dir: &Path, timeout_s: f64, sto
     let wall = t0.elapsed().as_secs_f64();
     let read = store::read_part(&out, true);
     let _ = std::fs::remove_file(&out);
+    if read.is_err() {
+        use std::os::unix::process::ExitStatusExt;
+        // A child ended by SIGINT/SIGTERM/SIGHUP (its own handler exits
+        // 128 + signal): give this process's signal thread a moment to see
+        // the same signal, so the point counts as abandoned, not failed.
+        let by_signal = matches!(&status, Ok(st) if matches!(st.code(), Some(129 | 130 | 143))
+            || matches!(st.signal(), Some(1 | 2 | 15)));
+        if by_signal {
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
     match (status, read) {
         (_, Ok(mut v)) if v.len() == 1 && v[0].id == p.id => v.pop(),
+        // Ended by the same signal that stops the batch (Ctrl-C reaches the
+        // whole process group): abandoned, not failed.
+        _ if stop.signal().is_some() => None,
         (Ok(st), _) => {
             use std::os::unix::process::ExitStatusExt;
             let how = match (st.code(), st.signal()) {
@@ -449,6 +485,10 @@ fn claim(dir: &Path, shard: Shard, n: usize) -> Result<std::fs::File, EtdeError>
     Ok(lock)
 }
 
+/// The shard's points to run (indices), its number of points, how many
+/// the folder holds, and how many of those failed earlier.
+type Todo = (Vec<usize>, usize, usize, usize);
+
 /// The shard's points that the folder does not hold yet (indices, in
 /// order), resolved a chunk at a time; `None` when a signal came first.
 fn todo_of(
@@ -458,7 +498,7 @@ fn todo_of(
     retry_failed: bool,
     threads: usize,
     stop: &Stop,
-) -> Result<Option<(Vec<usize>, usize, usize, usize)>, EtdeError> {
+) -> Result<Option<Todo>, EtdeError> {
     use rayon::prelude::*;
     let pool = pool(threads)?;
     let n = sweep.len();
@@ -497,7 +537,12 @@ fn todo_of(
 
 /// Run the shard's points of `sweep` into `dir` (already prepared);
 /// `stop` is the flag of [`Stop::install`].
-pub fn run_batch(sweep: &Sweep, dir: &Path, params: &BatchParams, stop: &Stop) -> Result<BatchOutcome, EtdeError> {
+pub fn run_batch(
+    sweep: &Sweep,
+    dir: &Path,
+    params: &BatchParams,
+    stop: &Stop,
+) -> Result<BatchOutcome, EtdeError> {
     use std::io::IsTerminal;
     let shard = params.shard;
     let stopped = |signal: i32, written: usize| {
@@ -544,7 +589,8 @@ pub fn run_batch(sweep: &Sweep, dir: &Path, params: &BatchParams, stop: &Stop) -
     // Points in flight in child processes (killed before this returns).
     let live = Arc::new(AtomicUsize::new(0));
     {
-        let (tx, stop, sweep, todo, live) = (tx.clone(), stop.clone(), sweep_w.clone(), todo.clone(), live.clone());
+        let (tx, stop, sweep, todo, live) =
+            (tx.clone(), stop.clone(), sweep_w.clone(), todo.clone(), live.clone());
         let dir = dir.to_path_buf();
         std::thread::Builder::new()
             .name("etde-batch-driver".into())
@@ -559,7 +605,12 @@ pub fn run_batch(sweep: &Sweep, dir: &Path, params: &BatchParams, stop: &Stop) -
                         let p = match sweep.point(i) {
                             Ok(p) => p,
                             Err(e) => {
-                                let p = Point { index: i, coords: Vec::new(), text: String::new(), id: String::new() };
+                                let p = Point {
+                                    index: i,
+                                    coords: Vec::new(),
+                                    text: String::new(),
+                                    id: String::new(),
+                                };
                                 let _ = tx.send(Msg::Done(Box::new(failed(&p, 0.0, e.to_string()))));
                                 return;
                             }

@@ -180,7 +180,8 @@ exit "$rc"
              # etde merge: stack every shard's results (missing or failed points are listed).\n\
              set -u\n{etde} merge {dir} -o {out}\n",
             job_name = sbatch_quote(&format!("{}-merge", self.name)),
-            output = sbatch_quote(&format!("{}/merge-%j.out", pattern_literal(&self.logs().to_string_lossy()))),
+            output =
+                sbatch_quote(&format!("{}/merge-%j.out", pattern_literal(&self.logs().to_string_lossy()))),
             etde = quote(&self.etde.to_string_lossy()),
             dir = quote(&self.dir.to_string_lossy()),
             out = quote(&self.merged.to_string_lossy()),
@@ -321,7 +322,11 @@ mod tests {
             let line = text.lines().find(|l| l.starts_with("#SBATCH --output=")).unwrap();
             let words = sbatch_words(&line["#SBATCH".len()..]);
             let file = if name == "merge.sh" { "merge-%j.out" } else { "task-%A_%a.out" };
-            assert_eq!(words, vec![format!("--output=/scratch/my run \"2\" #1 50%%/slurm/logs/{file}")], "{line}");
+            assert_eq!(
+                words,
+                vec![format!("--output=/scratch/my run \"2\" #1 50%%/slurm/logs/{file}")],
+                "{line}"
+            );
             let line = text.lines().find(|l| l.starts_with("#SBATCH --job-name=")).unwrap();
             let words = sbatch_words(&line["#SBATCH".len()..]);
             assert!(words.len() == 1 && words[0].starts_with("--job-name=etde-my sweep"), "{line}");

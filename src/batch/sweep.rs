@@ -553,7 +553,9 @@ fn parse_batch(t: &Table) -> Result<(usize, Option<f64>), EtdeError> {
                     return Err(bad(
                         "batch.point_timeout",
                         v,
-                        &format!("seconds in (0, {MAX_POINT_TIMEOUT_S}] (a finite number > 0, at most a year)"),
+                        &format!(
+                            "seconds in (0, {MAX_POINT_TIMEOUT_S}] (a finite number > 0, at most a year)"
+                        ),
                     ));
                 }
                 timeout = Some(x);

@@ -32,7 +32,11 @@ pub fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError> {
     crate::progress::enable(false);
     let pe = args.progress_every;
     if !(pe.is_finite() && pe > 0.0 && pe <= MAX_PROGRESS_EVERY_S) {
-        return Err(invalid("--progress-every", pe, &format!("seconds in (0, {MAX_PROGRESS_EVERY_S}] (a day)")));
+        return Err(invalid(
+            "--progress-every",
+            pe,
+            &format!("seconds in (0, {MAX_PROGRESS_EVERY_S}] (a day)"),
+        ));
     }
     let text = crate::cli::read_job(&args.sweep)?;
     let origin = args.sweep.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
@@ -41,7 +45,17 @@ pub fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError> {
     if let Some(sig) = stop.signal() {
         return Ok(stopped_early(sig, "while reading the sweep"));
     }
-    let n = match batch::validate_points(&sweep, threads, &stop)? {
+    // A long validation (millions of points) says how far it is.
+    let t0 = std::time::Instant::now();
+    let last = std::cell::Cell::new(0.0f64);
+    let progress = |k: usize, n: usize| {
+        let el = t0.elapsed().as_secs_f64();
+        if !quiet && k < n && el - last.get() >= pe.max(2.0) {
+            last.set(el);
+            eprintln!("batch: validating the sweep: {k}/{n} points checked, elapsed {el:.0}s");
+        }
+    };
+    let n = match batch::validate_points(&sweep, threads, &stop, &progress)? {
         batch::Checked::Points(n) => n,
         batch::Checked::Stopped(sig) => return Ok(stopped_early(sig, "while validating the sweep's points")),
     };
