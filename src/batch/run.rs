@@ -286,7 +286,7 @@ pub fn point_child(command: &str, id: &str, out: &Path) -> Result<(), EtdeError>
         .read_to_string(&mut text)
         .map_err(|e| EtdeError::ReadJob { path: "stdin".into(), source: e })?;
     let p = Point { index: 0, coords: Vec::new(), text, id: id.to_string() };
-    store::write_part(out, &[run_point(cmd, &p)])
+    store::write_part_transient(out, &[run_point(cmd, &p)])
 }
 
 fn failed(p: &Point, wall_s: f64, error: String) -> PointResult {
@@ -369,7 +369,7 @@ fn run_point_child(
             ));
         }
         std::thread::sleep(nap);
-        nap = (nap * 2).min(Duration::from_millis(20));
+        nap = (nap * 2).min(Duration::from_millis(5));
     };
     let tail = tail.and_then(|t| t.join().ok()).unwrap_or_default();
     let wall = t0.elapsed().as_secs_f64();

@@ -177,10 +177,26 @@ impl std::fmt::Display for PartError {
 /// Write the results of `points` as the part file `dest` (through a
 /// temporary; the rename makes it visible whole).
 pub fn write_part(dest: &Path, points: &[PointResult]) -> Result<(), EtdeError> {
+    write_part_as(dest, points, true)
+}
+
+/// [`write_part`] without `fsync`: for a point process's result, which its
+/// parent reads at once and deletes (a crash loses only a point in flight).
+pub(crate) fn write_part_transient(dest: &Path, points: &[PointResult]) -> Result<(), EtdeError> {
+    write_part_as(dest, points, false)
+}
+
+fn write_part_as(dest: &Path, points: &[PointResult], sync: bool) -> Result<(), EtdeError> {
     let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dest.with_file_name(format!(".{name}{}", tmp_suffix()));
     let res = write_part_file(&tmp, dest, points)
-        .and_then(|_| std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| err(dest, e)))
+        .and_then(|_| {
+            if sync {
+                std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| err(dest, e))
+            } else {
+                Ok(())
+            }
+        })
         .and_then(|_| std::fs::rename(&tmp, dest).map_err(|e| err(dest, e)));
     if res.is_err() {
         let _ = std::fs::remove_file(&tmp);
