@@ -290,6 +290,19 @@ fn job_inputs(args: &JobArgs) -> Vec<&Path> {
     args.job.iter().map(|p| p.as_path()).collect()
 }
 
+/// The job's sections against `command`'s rule (`config::SECTIONS`): an
+/// error for a section it neither reads nor tolerates, a note on stderr for
+/// each tolerated one (none with `-q`).
+fn check_sections(parsed: &config::JobFile, command: &str, quiet: bool) -> Result<(), EtdeError> {
+    let notes = config::check_sections(parsed, command)?;
+    if !quiet {
+        for n in notes {
+            eprintln!("{n}");
+        }
+    }
+    Ok(())
+}
+
 fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let (text, stem) = load(
         args,
@@ -301,9 +314,16 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     // Validate everything before touching the output.
     let parsed = config::parse(&text)?;
     if let Some(vj) = config::vector_job(&parsed, "evolve")? {
+        check_sections(&parsed, "evolve", quiet)?;
         return evolve_vector(args, quiet, &text, &stem, vj, "evolve");
     }
     let job = config::evolve_job(&parsed)?;
+    check_sections(&parsed, "evolve", quiet)?;
+    if args.plot {
+        for (lp, &auto) in job.loops.iter().zip(&job.auto) {
+            config::plot_needs_densities(&job.densities, (!auto).then_some(lp.thresholds.len()))?;
+        }
+    }
     let n = job.loops.len();
     let whats: Vec<String> = if !args.plot {
         vec![]
@@ -333,6 +353,10 @@ fn evolve_vector(
     job: config::VectorJob,
     command: &str,
 ) -> Result<(), EtdeError> {
+    if args.plot {
+        let horizon = job.targets.as_ref().map_or(job.thresholds.len(), |t| t.len());
+        config::plot_needs_densities(&job.densities, Some(horizon))?;
+    }
     let whats: Vec<String> = if args.plot { vec!["densities".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), command, text)?;
@@ -355,9 +379,11 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     )?;
     let parsed = config::parse(&text)?;
     if let Some(vj) = config::vector_job(&parsed, "thresholds")? {
+        check_sections(&parsed, "thresholds", quiet)?;
         return evolve_vector(args, quiet, &text, &stem, vj, "thresholds");
     }
     let job = config::thresholds_job(&parsed)?;
+    check_sections(&parsed, "thresholds", quiet)?;
     let whats: Vec<String> = if args.plot { vec!["thresholds".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &["csv"], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "thresholds", &text)?;
@@ -381,10 +407,12 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     )?;
     let parsed = config::parse(&text)?;
     if let Some(vj) = config::vector_job(&parsed, "majorize")? {
+        check_sections(&parsed, "majorize", quiet)?;
         return evolve_vector(args, quiet, &text, &stem, vj, "majorize");
     }
-    let job = config::evolve_job(&parsed)?;
+    let job = config::evolve_job_for(&parsed, "majorize")?;
     let params = crate::commands::majorize_params(&parsed)?;
+    check_sections(&parsed, "majorize", quiet)?;
     let n = job.loops.len();
     let whats: Vec<String> = if !args.plot {
         vec![]
@@ -413,9 +441,13 @@ fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
         quiet,
     )?;
     // Validate before creating anything.
-    let table: toml::Table = config::parse(&text)
-        .and_then(|_| text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}"))))?;
-    crate::design::DesignProblem::new(&table)?;
+    let parsed = config::parse(&text)?;
+    let table: toml::Table = text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}")))?;
+    let problem = crate::design::DesignProblem::new(&table)?;
+    if args.verify || args.calibrate {
+        crate::commands::check_verify(&problem)?;
+    }
+    check_sections(&parsed, "design", quiet)?;
     let whats: Vec<String> = if args.job.plot { vec!["landscape".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "design", &text)?;
@@ -437,7 +469,9 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
         "the paper's region example (M = 5, R = 10, A = 1.5 beside 1.25 and 2, noise_cov = 1)",
         quiet,
     )?;
-    let pb = config::region_job(&config::parse(&text)?)?;
+    let parsed = config::parse(&text)?;
+    let pb = config::region_job(&parsed)?;
+    check_sections(&parsed, "region", quiet)?;
     let whats: Vec<String> = if args.plot { vec!["region".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "region", &text)?;
@@ -481,6 +515,7 @@ fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     )?;
     let parsed = config::parse(&text)?;
     let job = config::simulate_job(&parsed)?;
+    check_sections(&parsed, "simulate", quiet)?;
     let whats: Vec<String> = if args.plot { vec!["simulation".into()] } else { vec![] };
     let design = parsed.simulate.as_ref().and_then(|s| s.thresholds_file.as_ref()).map(PathBuf::from);
     let mut inputs = job_inputs(args);

@@ -65,6 +65,12 @@ pub(crate) fn invalid(key: &str, value: impl std::fmt::Display, allowed: &str) -
     }
 }
 
+/// A number in its shortest exact form, in `e` notation outside
+/// `[1e-4, 1e6)` (for tables: `1e290`, not 291 digits).
+pub(crate) fn short(x: f64) -> String {
+    shortest(&x.to_string())
+}
+
 /// `text` unchanged unless it is a plain decimal number that reads better in
 /// `e` notation.
 fn shortest(text: &str) -> String {

@@ -4,7 +4,10 @@ use clap::Parser;
 
 fn main() {
     let cli = etde::cli::Cli::parse();
-    let filter = tracing_subscriber::EnvFilter::try_from_env("ETDE_LOG").unwrap_or_else(|_| "warn".into());
+    // `-q`: errors only (warnings stay in the output file where a command
+    // stores them); ETDE_LOG, when set, decides.
+    let default = if cli.quiet { "error" } else { "warn" };
+    let filter = tracing_subscriber::EnvFilter::try_from_env("ETDE_LOG").unwrap_or_else(|_| default.into());
     use std::io::IsTerminal;
     tracing_subscriber::fmt()
         .with_env_filter(filter)

@@ -116,11 +116,25 @@ fn verified(sim: SimulateOutput) -> Verified {
     }
 }
 
+/// Validate what `--verify` and `--calibrate` simulate (the job's
+/// `[simulate]` and plant, at the job's own design) before any search, so
+/// that bad input there is reported in the job's keys up front.
+pub fn check_verify(problem: &DesignProblem) -> Result<(), EtdeError> {
+    let t = problem.reference_job()?;
+    let loops = t.get("systems").and_then(|s| s.as_array()).map_or(1, |a| a.len().max(1));
+    let job = simulate_job(&t, &vec![vec![1.0]; loops])?;
+    let text = toml::to_string(&job).map_err(|e| EtdeError::Numerics(e.to_string()))?;
+    config::simulate_job(&config::parse(&text)?).map(drop)
+}
+
 /// Parse, validate and run a design job given as TOML text.
 pub fn run_design(text: &str, verify: bool, calibrate: bool, par: Par) -> Result<DesignOutput, EtdeError> {
     config::parse(text)?; // unknown keys and types, with the usual messages
     let table: Table = text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}")))?;
     let problem = DesignProblem::new(&table)?;
+    if verify || calibrate {
+        check_verify(&problem)?;
+    }
     let result = optimize(&problem, par)?;
     let chosen = problem.job_at(&result.x)?;
     let thresholds = thresholds_at(&chosen)?;

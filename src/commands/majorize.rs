@@ -40,7 +40,7 @@ pub fn majorize_params(job: &JobFile) -> Result<MajorizeParams, EtdeError> {
 pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {
     let parsed = config::parse(text)?;
     let params = majorize_params(&parsed)?;
-    let job = config::evolve_job(&parsed)?;
+    let job = config::evolve_job_for(&parsed, "majorize")?;
     run_majorize(job, params)
 }
 

@@ -6,7 +6,7 @@ mod majorize;
 mod simulate;
 mod thresholds;
 
-pub use design::{run_design, DesignOutput, Verified};
+pub use design::{check_verify, run_design, DesignOutput, Verified};
 pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
 pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};

@@ -162,13 +162,19 @@ pub(crate) fn system_tables<'a>(job: &'a JobFile, command: &str) -> Result<Syste
 
 /// Validate a parsed job for `evolve`.
 pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
+    evolve_job_for(job, "evolve")
+}
+
+/// Validate a parsed job for `command` (`evolve` or `majorize`, which
+/// evolves the same job); errors name the command actually run.
+pub fn evolve_job_for(job: &JobFile, command: &str) -> Result<EvolveJob, EtdeError> {
     if job.policy.is_some() {
-        return Err(EtdeError::Unsupported(
-            "[policy] (target event probabilities) in `evolve`; use `etde thresholds`, `evolve` takes [thresholds] values"
-                .into(),
-        ));
+        return Err(EtdeError::Unsupported(format!(
+            "[policy] (target event probabilities) in `{command}`; use `etde thresholds`, `{command}` takes \
+             [thresholds] values"
+        )));
     }
-    let (specs, heterogeneous) = system_tables(job, "evolve")?;
+    let (specs, heterogeneous) = system_tables(job, command)?;
     let type_counts = type_counts(&specs, heterogeneous)?;
     let network = network_choice(job.network.as_ref(), heterogeneous.then_some(type_counts.iter().sum()))?;
     let delivery = match &network {
@@ -182,7 +188,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
             return Err(invalid(
                 &format!("{table}.policy"),
                 "given",
-                "not used by `evolve` (use `etde thresholds`)",
+                &format!("not used by `{command}` (use `etde thresholds`)"),
             ));
         }
         let (a, noise_var) = scalar_plant(spec, table)?;
@@ -192,7 +198,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
             (None, None) => {
                 return Err(EtdeError::Missing {
                     key: "thresholds".into(),
-                    why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
+                    why: format!("`{command}` needs [thresholds] with values = [Δ_1, …] (and delays = D)"),
                 })
             }
         };
@@ -358,4 +364,28 @@ pub(crate) fn numerics(job: &JobFile) -> Result<EvolutionParams, EtdeError> {
     }
     p.validate()?;
     Ok(p)
+}
+
+/// `--plot` draws the kept densities `φ_d`: refuse, before anything runs, a
+/// selection that keeps none of `d = 0..=D` (`horizon` = `D`, `None` when
+/// `delays = "auto"` decides it).
+pub fn plot_needs_densities(sel: &DensitySelection, horizon: Option<usize>) -> Result<(), EtdeError> {
+    let shown = match sel {
+        DensitySelection::None => Some("\"none\"".to_string()),
+        DensitySelection::List(l) if l.is_empty() => Some("[]".to_string()),
+        DensitySelection::List(l) => match horizon {
+            Some(d) if l.iter().all(|&k| k > d) => Some(format!("{l:?} (all beyond delays = {d})")),
+            _ => None,
+        },
+        _ => None,
+    };
+    match shown {
+        Some(v) => Err(invalid(
+            "output.densities",
+            v,
+            "densities to draw with --plot (its figure shows the kept φ_d): \"all\" or a list of delays \
+             within the horizon, or run without --plot",
+        )),
+        None => Ok(()),
+    }
 }

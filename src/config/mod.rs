@@ -5,14 +5,16 @@ pub mod job;
 mod matrix;
 mod network;
 mod region;
+mod sections;
 mod simulate;
 mod thresholds;
 mod vector;
 
-pub use evolve::{evolve_job, int_in_range, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO};
+pub use evolve::{evolve_job, evolve_job_for, int_in_range, plot_needs_densities, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO};
 pub use job::{parse, JobFile};
 pub use network::{DeliverySource, NetworkChoice};
 pub use region::region_job;
+pub use sections::{check_sections, sections_of, CommandSections, SECTIONS};
 pub use simulate::{simulate_job, SimLoop, SimTrigger, SimulateJob, ThresholdSource};
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
 pub use vector::{vector_job, VectorJob, VectorMethod, MAX_PARTICLE_WORK};

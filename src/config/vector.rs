@@ -187,14 +187,13 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         (Vec::new(), Some(policy.targets(delays, "policy")?), policy.threshold_bound())
     } else {
         if job.policy.is_some() {
-            return Err(EtdeError::Unsupported(
-                "[policy] (target event probabilities) in `evolve`; `evolve` takes [thresholds] values"
-                    .into(),
-            ));
+            return Err(EtdeError::Unsupported(format!(
+                "[policy] (target event probabilities) in `{command}`; `{command}` takes [thresholds] values"
+            )));
         }
         let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
             key: "thresholds".into(),
-            why: "`evolve` needs [thresholds] with values = [Δ_1, …] (and delays = D)".into(),
+            why: format!("`{command}` needs [thresholds] with values = [Δ_1, …] (and delays = D)"),
         })?;
         let (th, auto) = thresholds(spec, "thresholds")?;
         if auto {

@@ -77,16 +77,111 @@ pub struct DesignProblem {
     pub certified_margin: f64,
 }
 
-/// Bounds a key may take.
+/// The keys `design.variables` takes, in words.
+const VARIABLE_KEYS: &str = "policy.p_event | policy.eta | policy.mu | systems.K.policy.(p_event|eta|mu) \
+                             (K = 1.. or *) | network.persistence | network.attempts";
+
+/// Bounds a key may take (the key's shape only; see [`check_variable`]).
 fn allowed(key: &str) -> Option<(f64, f64, bool)> {
-    let leaf = key.rsplit('.').next().unwrap_or(key);
-    match (key.starts_with("network.") || !key.contains("network"), leaf) {
-        (_, "persistence") if key == "network.persistence" => Some((1e-6, 1.0, false)),
-        (_, "attempts") if key == "network.attempts" => Some((1.0, 64.0, true)),
-        (_, "p_event") => Some((1e-6, 1.0 - 1e-9, false)),
-        (_, "eta") | (_, "mu") => Some((-1e6, 1e6, false)),
+    let policy_leaf = |leaf: &str| match leaf {
+        "p_event" => Some((1e-6, 1.0 - 1e-9, false)),
+        "eta" | "mu" => Some((-1e6, 1e6, false)),
+        _ => None,
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    match parts.as_slice() {
+        ["network", "persistence"] => Some((1e-6, 1.0, false)),
+        ["network", "attempts"] => Some((1.0, 64.0, true)),
+        ["policy", leaf] => policy_leaf(leaf),
+        ["systems", k, "policy", leaf] if *k == "*" || k.parse::<usize>().is_ok() => policy_leaf(leaf),
         _ => None,
     }
+}
+
+/// A variable's key against the job: `systems.K` within the job's
+/// `[[systems]]` tables, the policy it sets present, and its parameter one
+/// of that policy's kind.
+fn check_variable(job: &Table, key: &str) -> Result<(), EtdeError> {
+    let field = format!("design.variables.\"{key}\"");
+    let parts: Vec<&str> = key.split('.').collect();
+    let systems = job.get("systems").and_then(|s| s.as_array());
+    let n_sys = systems.map_or(0, |a| a.len());
+    // The policy tables the key sets, with their names in the job.
+    let policies: Vec<(Option<&Table>, String)> = match parts.as_slice() {
+        ["policy", _] => vec![(job.get("policy").and_then(|p| p.as_table()), "[policy]".into())],
+        ["systems", k, "policy", _] => {
+            let ks: Vec<usize> = if *k == "*" {
+                (1..=n_sys).collect()
+            } else {
+                vec![k.parse::<usize>().unwrap_or(0)]
+            };
+            if n_sys == 0 {
+                return Err(invalid(&field, format!("systems.{k}"), "a job with [[systems]] tables (this job has none)"));
+            }
+            let mut v = Vec::new();
+            for i in ks {
+                if i == 0 || i > n_sys {
+                    return Err(invalid(
+                        &field,
+                        format!("systems.{k}"),
+                        &format!(
+                            "a loop table systems.K with K in 1..={n_sys} (the job has {n_sys} [[systems]] tables), or systems.*"
+                        ),
+                    ));
+                }
+                let t = systems.and_then(|a| a[i - 1].as_table()).and_then(|s| s.get("policy")).and_then(|p| p.as_table());
+                v.push((t, format!("systems.{i}.policy (the [[systems]] table {i})")));
+            }
+            v
+        }
+        _ => return Ok(()),
+    };
+    let leaf = parts.last().copied().unwrap_or_default();
+    for (table, name) in policies {
+        let Some(t) = table else {
+            return Err(invalid(
+                &field,
+                "this key",
+                &format!("a key of a policy the job gives: {name} is not in the job (give its kind)"),
+            ));
+        };
+        let kind = t.get("kind").and_then(|k| k.as_str()).unwrap_or("");
+        let takes: &[&str] = match kind {
+            "constant" | "table" => &["p_event"],
+            "additive" => &["p_event", "eta"],
+            "exponential" => &["p_event", "mu"],
+            // An unknown kind is reported by the job's own validation.
+            _ => continue,
+        };
+        if !takes.contains(&leaf) {
+            return Err(invalid(
+                &field,
+                "this key",
+                &format!("a parameter of {name}'s kind = {kind:?}, which takes {}", takes.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether a dotted key (1-based list indices) is present in `t`.
+fn has_dotted(t: &Table, key: &str) -> bool {
+    let mut cur = Some(t);
+    let mut parts = key.split('.').peekable();
+    let mut list: Option<&Vec<Value>> = None;
+    while let Some(p) = parts.next() {
+        let v = match (cur, list) {
+            (Some(t), _) => t.get(p),
+            (None, Some(a)) => p.parse::<usize>().ok().and_then(|i| i.checked_sub(1)).and_then(|i| a.get(i)),
+            _ => None,
+        };
+        let Some(v) = v else { return false };
+        if parts.peek().is_none() {
+            return true;
+        }
+        (cur, list) = (v.as_table(), v.as_array());
+    }
+    false
 }
 
 impl DesignProblem {
@@ -158,14 +253,9 @@ impl DesignProblem {
         });
         for (key, v) in &given {
             let field = format!("design.variables.\"{key}\"");
-            let (lo_ok, hi_ok, integer) = allowed(key).ok_or_else(|| {
-                invalid(
-                    &field,
-                    "this key",
-                    "policy.p_event | policy.eta | policy.mu | systems.K.policy.(p_event|eta|mu) (K = 1.. or *) | \
-                     network.persistence | network.attempts",
-                )
-            })?;
+            let (lo_ok, hi_ok, integer) =
+                allowed(key).ok_or_else(|| invalid(&field, "this key", VARIABLE_KEYS))?;
+            check_variable(&base, key)?;
             let pair: Vec<f64> = v
                 .as_array()
                 .filter(|a| a.len() == 2)
@@ -243,14 +333,43 @@ impl DesignProblem {
             certified,
             certified_margin,
         };
+        // The user's job, as `etde thresholds` validates it (its own values:
+        // the reference design; a variable it does not give at the bounds'
+        // midpoint), so that bad input is reported in the job's own keys
+        // before any search.
+        let reference = me.reference_job()?;
+        let text = toml::to_string(&reference).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
+        crate::config::thresholds_job(&crate::config::parse(&text)?)?;
         // Every variable must land on the job: try the bounds' midpoint.
-        let mid: Vec<f64> = me
-            .variables
-            .iter()
-            .map(|v| if v.integer { v.lower } else { 0.5 * (v.lower + v.upper) })
-            .collect();
-        me.job_at(&mid)?;
+        me.job_at(&me.midpoint())?;
         Ok(me)
+    }
+
+    /// The bounds' midpoint (integers: the lower bound).
+    fn midpoint(&self) -> Vec<f64> {
+        self.variables.iter().map(|v| if v.integer { v.lower } else { 0.5 * (v.lower + v.upper) }).collect()
+    }
+
+    /// The job's own design: the base job with each variable the job does
+    /// not give set to its bounds' midpoint.
+    pub fn reference_job(&self) -> Result<Table, EtdeError> {
+        let mut t = self.base.clone();
+        for (v, m) in self.variables.iter().zip(self.midpoint()) {
+            let keys: Vec<String> = match v.key.strip_prefix("systems.*.") {
+                Some(rest) => {
+                    let n = t.get("systems").and_then(|s| s.as_array()).map_or(0, |a| a.len());
+                    (1..=n).map(|k| format!("systems.{k}.{rest}")).collect()
+                }
+                None => vec![v.key.clone()],
+            };
+            for key in keys {
+                if !has_dotted(&t, &key) {
+                    let value = if v.integer { Value::Integer(m as i64) } else { Value::Float(m) };
+                    crate::batch::sweep::set_dotted(&mut t, &key, value)?;
+                }
+            }
+        }
+        Ok(t)
     }
 
     /// The job table at the variable values `x` (one per variable).

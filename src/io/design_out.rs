@@ -228,9 +228,9 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
     let line = |to: &mut dyn Write, what: &str, e: &crate::design::Evaluation| -> std::io::Result<()> {
         writeln!(
             to,
-            "{what:<10} objective {:.6}; per loop type: variance {:?}, reliability {:?}",
-            e.value,
-            e.variance.iter().map(|v| format!("{v:.5}")).collect::<Vec<_>>(),
+            "{what:<10} objective {}; per loop type: variance {:?}, reliability {:?}",
+            super::num(e.value, 6),
+            e.variance.iter().map(|&v| super::num(v, 5)).collect::<Vec<_>>(),
             e.reliability.iter().map(|v| format!("{v:.5}")).collect::<Vec<_>>()
         )?;
         writeln!(to, "{:<10} real network: {}", "", certificate_words(e))
@@ -246,8 +246,10 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
             if v.settled {
                 writeln!(
                     to,
-                    "  {what:<10} total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
-                    v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
+                    "  {what:<10} total variance {}, worst reliability {:.5} ± {:.5}",
+                    super::simulate_out::pm_of(v.total_variance.0, v.total_variance.1),
+                    v.worst_reliability.0,
+                    v.worst_reliability.1
                 )
             } else {
                 writeln!(
@@ -301,8 +303,10 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
         if v.settled {
             writeln!(
                 to,
-                "  calibrated, simulated: total variance {:.5} ± {:.5}, worst reliability {:.5} ± {:.5}",
-                v.total_variance.0, v.total_variance.1, v.worst_reliability.0, v.worst_reliability.1
+                "  calibrated, simulated: total variance {}, worst reliability {:.5} ± {:.5}",
+                super::simulate_out::pm_of(v.total_variance.0, v.total_variance.1),
+                v.worst_reliability.0,
+                v.worst_reliability.1
             )?;
         } else {
             writeln!(

@@ -83,7 +83,7 @@ pub fn write_horizon(
 pub fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std::io::Result<()> {
     let how = if auto { "chosen by delays = \"auto\"" } else { "given" };
     let ev = match h.expected_variance {
-        Some(v) => format!("expected variance {:.10} +- {:.1e} (horizon)", v.value, v.error),
+        Some(v) => format!("expected variance {} +- {:.1e} (horizon)", num(v.value, 10), v.error),
         None => "expected variance diverges".to_string(),
     };
     writeln!(

@@ -88,6 +88,52 @@ fn remove_stale(dest: &Path) {
     }
 }
 
+/// The destination's folder exists, is a folder, and takes a new file (a
+/// probe at the temporary name, removed at once): otherwise bad input, in
+/// words, before anything runs.
+fn check_folder(dest: &Path, tmp: &Path, key: &str) -> Result<(), EtdeError> {
+    let dir = match dest.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let shown = dest.display().to_string();
+    let folder = dir.display().to_string();
+    match fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => {
+            return Err(invalid(key, &shown, &format!("a path in a folder; {folder} is not a folder")));
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(invalid(
+                key,
+                &shown,
+                &format!("a path in an existing folder; output folder {folder} does not exist (create it first)"),
+            ));
+        }
+        Err(e) => {
+            return Err(invalid(key, &shown, &format!("a path in a folder this run can use; {folder}: {e}")));
+        }
+    }
+    match fs::OpenOptions::new().write(true).create_new(true).open(tmp) {
+        Ok(f) => {
+            drop(f);
+            let _ = fs::remove_file(tmp);
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Err(e) => {
+            use std::io::ErrorKind as K;
+            let why = match e.kind() {
+                K::PermissionDenied => format!("output folder {folder} is not writable (permission denied)"),
+                K::ReadOnlyFilesystem => format!("output folder {folder} is on a read-only file system"),
+                K::NotFound => format!("output folder {folder} does not take new files"),
+                _ => return Err(EtdeError::Output { path: shown, msg: format!("cannot create a file in {folder}: {e}") }),
+            };
+            Err(invalid(key, &shown, &format!("a path in a writable folder; {why}")))
+        }
+    }
+}
+
 /// Identity of an existing file (device, inode).
 fn identity(p: &Path) -> Option<(u64, u64)> {
     use std::os::unix::fs::MetadataExt;
@@ -170,6 +216,7 @@ impl OutputSet {
         }
         remove_stale(&dest);
         let tmp = tmp_name(&dest, std::process::id());
+        check_folder(&dest, &tmp, key)?;
         register(&tmp);
         self.files.push(Planned { dest, tmp: tmp.clone(), mode });
         Ok(tmp)

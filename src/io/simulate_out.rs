@@ -220,10 +220,18 @@ fn moment_text(e: &Estimate, m: &MomentSettling) -> String {
 }
 
 fn pm(e: &Estimate) -> String {
-    if e.se.is_finite() {
-        format!("{:.5} ± {:.5}", e.value, e.se)
-    } else {
-        format!("{:.5}", e.value)
+    pm_of(e.value, e.se)
+}
+
+/// `value ± se` with five decimals, or in `e` notation (significant digits)
+/// beyond `[1e-4, 1e6)`: never 300 digits, never `0.00000` for a tiny value.
+pub(crate) fn pm_of(value: f64, se: f64) -> String {
+    let plain = value == 0.0 || (1e-4..1e6).contains(&value.abs());
+    let v = super::num(value, 5);
+    match (se.is_finite(), plain) {
+        (false, _) => v,
+        (true, true) => format!("{v} ± {se:.5}"),
+        (true, false) => format!("{v} ± {se:.1e}"),
     }
 }
 
@@ -287,8 +295,9 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
         if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.of(model).2) {
             writeln!(
                 to,
-                "  (analytic sum_d pi(I,d) Var phi_d, {}: {v:.5}; compare E||x - x_hat^s||^2)",
-                model_name(model)
+                "  (analytic sum_d pi(I,d) Var phi_d, {}: {}; compare E||x - x_hat^s||^2)",
+                model_name(model),
+                super::num(v, 5)
             )?;
         }
         writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", "d", "p_event simulated", "analytic", "count")?;

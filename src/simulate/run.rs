@@ -96,6 +96,39 @@ pub struct SimResult {
     pub unit_kind: &'static str,
 }
 
+/// The moments and their standard errors must be numbers: a state (or a
+/// sum of its squares) beyond the f64 range is an error, not an `inf` or a
+/// `NaN` stored with exit 0.
+fn check_finite(types: &[TypeStats], traces: &[Vec<f64>], units: usize) -> Result<(), EtdeError> {
+    let fail = |what: String| {
+        EtdeError::Numerics(format!(
+            "the simulation overflowed: {what} is not a finite number (the state or the sums of its squares \
+             exceed the f64 range, about 1.8e308); rescale the job's units (a smaller noise_cov, e.g. 1), \
+             or check that the closed loop is stable"
+        ))
+    };
+    for (k, ty) in types.iter().enumerate() {
+        for (name, e) in [("E||x||^2", &ty.state2), ("E||x - x_hat||^2", &ty.est2), ("E||x - x_hat^s||^2", &ty.pred2)]
+        {
+            if !e.value.is_finite() {
+                return Err(fail(format!("{name} of loop type {}", k + 1)));
+            }
+            if units >= 2 && !e.se.is_finite() {
+                return Err(fail(format!("the standard error of {name} of loop type {}", k + 1)));
+            }
+        }
+        for (name, m) in [("E||x||^2", &ty.settling.state2), ("E||x - x_hat||^2", &ty.settling.est2), ("E||x - x_hat^s||^2", &ty.settling.pred2)] {
+            if m.running_mean.iter().chain([&m.half_ratio_se]).any(|x| x.is_infinite()) {
+                return Err(fail(format!("the settling check of {name} of loop type {}", k + 1)));
+            }
+        }
+    }
+    if traces.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(fail("a stored state trace".into()));
+    }
+    Ok(())
+}
+
 /// Build the node plans: gains from the DARE unless given.
 pub fn plans(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>, EtdeError> {
     let mut out = Vec::new();
@@ -264,6 +297,7 @@ pub fn simulate_with_diagnostics(
             pred2: ratio(&per_unit(&|s| s.sum_pred2), &periods),
         });
     }
+    check_finite(&types, &traces, units.len())?;
     Ok(SimResult {
         nodes,
         node_reliability,
