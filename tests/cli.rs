@@ -135,8 +135,9 @@ fn missing_job_file_is_an_error() {
 fn unwritable_output_is_an_error_and_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let (code, _, stderr) = etde(dir.path(), &["evolve", "-o", "no/such/folder/out.h5"]);
-    assert_ne!(code, 0);
-    assert!(stderr.contains("cannot write output") && stderr.contains("out.h5"), "{stderr}");
+    // A missing output folder is bad input, said in words (issue 18.13).
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("output folder no/such/folder does not exist") && stderr.contains("out.h5"), "{stderr}");
     assert!(files_in(dir.path()).is_empty());
 }
 

@@ -131,6 +131,7 @@ pub fn run_simulate(
             }
         }
     }
+    crate::simulate::run::check_finite(&result)?;
     let scalar = job.loops.iter().all(|l| l.a.nrows() == 1 && l.b.ncols() == 1);
     // The analytic side-prediction must not throw the finished Monte Carlo
     // away: a failure there is a warning, and the file says it is absent.

@@ -96,10 +96,12 @@ pub struct SimResult {
     pub unit_kind: &'static str,
 }
 
-/// The moments and their standard errors must be numbers: a state (or a
-/// sum of its squares) beyond the f64 range is an error, not an `inf` or a
-/// `NaN` stored with exit 0.
-fn check_finite(types: &[TypeStats], traces: &[Vec<f64>], units: usize) -> Result<(), EtdeError> {
+/// The moments, their standard errors, the settling figures and the traces
+/// must be numbers: a state (or a sum of its squares) beyond the f64 range
+/// is an error, not an `inf` or a `NaN` stored with exit 0. (Run after the
+/// caller's check of the moments' values, which says "diverges".)
+pub fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
+    let (types, traces, units) = (&result.types, &result.traces, result.units);
     let fail = |what: String| {
         EtdeError::Numerics(format!(
             "the simulation overflowed: {what} is not a finite number (the state or the sums of its squares \
@@ -297,7 +299,6 @@ pub fn simulate_with_diagnostics(
             pred2: ratio(&per_unit(&|s| s.sum_pred2), &periods),
         });
     }
-    check_finite(&types, &traces, units.len())?;
     Ok(SimResult {
         nodes,
         node_reliability,
