@@ -137,7 +137,10 @@ fn unwritable_output_is_an_error_and_leaves_nothing() {
     let (code, _, stderr) = etde(dir.path(), &["evolve", "-o", "no/such/folder/out.h5"]);
     // A missing output folder is bad input, said in words (issue 18.13).
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("output folder no/such/folder does not exist") && stderr.contains("out.h5"), "{stderr}");
+    assert!(
+        stderr.contains("output folder no/such/folder does not exist") && stderr.contains("out.h5"),
+        "{stderr}"
+    );
     assert!(files_in(dir.path()).is_empty());
 }
 

@@ -97,7 +97,11 @@ fn quiet_prints_no_warnings() {
 /// The documented rule (README): per command, the sections it reads and the
 /// ones it tolerates (a note); anything else is refused.
 const RULE: &[(&str, &[&str], &[&str])] = &[
-    ("evolve", &["system", "systems", "network", "thresholds", "numerics", "output"], &["simulate", "majorize"]),
+    (
+        "evolve",
+        &["system", "systems", "network", "thresholds", "numerics", "output"],
+        &["simulate", "majorize"],
+    ),
     (
         "majorize",
         &["system", "systems", "network", "thresholds", "numerics", "output", "majorize"],

@@ -10,7 +10,10 @@ mod simulate;
 mod thresholds;
 mod vector;
 
-pub use evolve::{evolve_job, evolve_job_for, int_in_range, plot_needs_densities, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO};
+pub use evolve::{
+    evolve_job, evolve_job_for, int_in_range, plot_needs_densities, Delays, EvolveJob,
+    DEFAULT_DENSITIES_UP_TO,
+};
 pub use job::{parse, JobFile};
 pub use network::{DeliverySource, NetworkChoice};
 pub use region::region_job;

@@ -25,7 +25,8 @@ pub struct CommandSections {
 }
 
 /// The simulation's plant keys (`B`, the LQ costs, the gain).
-const SIM_KEYS: &[(&str, &str)] = &[("B", "simulate"), ("Q", "simulate"), ("R", "simulate"), ("L", "simulate")];
+const SIM_KEYS: &[(&str, &str)] =
+    &[("B", "simulate"), ("Q", "simulate"), ("R", "simulate"), ("L", "simulate")];
 
 /// Every command's sections. `batch` and `merge` read sweep files and
 /// batch folders, not job files.

@@ -110,13 +110,14 @@ fn check_variable(job: &Table, key: &str) -> Result<(), EtdeError> {
     let policies: Vec<(Option<&Table>, String)> = match parts.as_slice() {
         ["policy", _] => vec![(job.get("policy").and_then(|p| p.as_table()), "[policy]".into())],
         ["systems", k, "policy", _] => {
-            let ks: Vec<usize> = if *k == "*" {
-                (1..=n_sys).collect()
-            } else {
-                vec![k.parse::<usize>().unwrap_or(0)]
-            };
+            let ks: Vec<usize> =
+                if *k == "*" { (1..=n_sys).collect() } else { vec![k.parse::<usize>().unwrap_or(0)] };
             if n_sys == 0 {
-                return Err(invalid(&field, format!("systems.{k}"), "a job with [[systems]] tables (this job has none)"));
+                return Err(invalid(
+                    &field,
+                    format!("systems.{k}"),
+                    "a job with [[systems]] tables (this job has none)",
+                ));
             }
             let mut v = Vec::new();
             for i in ks {
@@ -129,7 +130,10 @@ fn check_variable(job: &Table, key: &str) -> Result<(), EtdeError> {
                         ),
                     ));
                 }
-                let t = systems.and_then(|a| a[i - 1].as_table()).and_then(|s| s.get("policy")).and_then(|p| p.as_table());
+                let t = systems
+                    .and_then(|a| a[i - 1].as_table())
+                    .and_then(|s| s.get("policy"))
+                    .and_then(|p| p.as_table());
                 v.push((t, format!("systems.{i}.policy (the [[systems]] table {i})")));
             }
             v
@@ -338,7 +342,8 @@ impl DesignProblem {
         // midpoint), so that bad input is reported in the job's own keys
         // before any search.
         let reference = me.reference_job()?;
-        let text = toml::to_string(&reference).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
+        let text =
+            toml::to_string(&reference).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
         crate::config::thresholds_job(&crate::config::parse(&text)?)?;
         // Every variable must land on the job: try the bounds' midpoint.
         me.job_at(&me.midpoint())?;

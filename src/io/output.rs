@@ -107,7 +107,9 @@ fn check_folder(dest: &Path, tmp: &Path, key: &str) -> Result<(), EtdeError> {
             return Err(invalid(
                 key,
                 &shown,
-                &format!("a path in an existing folder; output folder {folder} does not exist (create it first)"),
+                &format!(
+                    "a path in an existing folder; output folder {folder} does not exist (create it first)"
+                ),
             ));
         }
         Err(e) => {
@@ -127,7 +129,12 @@ fn check_folder(dest: &Path, tmp: &Path, key: &str) -> Result<(), EtdeError> {
                 K::PermissionDenied => format!("output folder {folder} is not writable (permission denied)"),
                 K::ReadOnlyFilesystem => format!("output folder {folder} is on a read-only file system"),
                 K::NotFound => format!("output folder {folder} does not take new files"),
-                _ => return Err(EtdeError::Output { path: shown, msg: format!("cannot create a file in {folder}: {e}") }),
+                _ => {
+                    return Err(EtdeError::Output {
+                        path: shown,
+                        msg: format!("cannot create a file in {folder}: {e}"),
+                    })
+                }
             };
             Err(invalid(key, &shown, &format!("a path in a writable folder; {why}")))
         }

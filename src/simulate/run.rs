@@ -110,7 +110,8 @@ pub fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
         ))
     };
     for (k, ty) in types.iter().enumerate() {
-        for (name, e) in [("E||x||^2", &ty.state2), ("E||x - x_hat||^2", &ty.est2), ("E||x - x_hat^s||^2", &ty.pred2)]
+        for (name, e) in
+            [("E||x||^2", &ty.state2), ("E||x - x_hat||^2", &ty.est2), ("E||x - x_hat^s||^2", &ty.pred2)]
         {
             if !e.value.is_finite() {
                 return Err(fail(format!("{name} of loop type {}", k + 1)));
@@ -119,7 +120,11 @@ pub fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
                 return Err(fail(format!("the standard error of {name} of loop type {}", k + 1)));
             }
         }
-        for (name, m) in [("E||x||^2", &ty.settling.state2), ("E||x - x_hat||^2", &ty.settling.est2), ("E||x - x_hat^s||^2", &ty.settling.pred2)] {
+        for (name, m) in [
+            ("E||x||^2", &ty.settling.state2),
+            ("E||x - x_hat||^2", &ty.settling.est2),
+            ("E||x - x_hat^s||^2", &ty.settling.pred2),
+        ] {
             if m.running_mean.iter().chain([&m.half_ratio_se]).any(|x| x.is_infinite()) {
                 return Err(fail(format!("the settling check of {name} of loop type {}", k + 1)));
             }
