@@ -138,6 +138,11 @@ fn submit(args: &BatchArgs, sweep: &Sweep, dir: &Path, n: usize, quiet: bool) ->
 
 /// `etde merge`.
 pub fn merge_cli(args: &MergeArgs, quiet: bool) -> Result<(), EtdeError> {
+    // The folder before the output planned inside it (`merge FILE`).
+    if !args.dir.is_dir() {
+        let allowed = "a batch folder (written by `etde batch -o DIR`)";
+        return Err(crate::error::invalid("DIR", args.dir.display(), allowed));
+    }
     let out = args.output.clone().unwrap_or_else(|| args.dir.join("merged.h5"));
     let manifest = args.dir.join(batch::run::MANIFEST);
     let outs = crate::cli::plan_outputs(&[manifest.as_path()], &out, &[], &[])?;
