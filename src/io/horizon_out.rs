@@ -98,7 +98,7 @@ fn tail_text(t: &VarianceTail) -> String {
 pub fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std::io::Result<()> {
     let how = if auto { "chosen by delays = \"auto\"" } else { "given" };
     let ev = match h.expected_variance {
-        Some(v) => format!("expected variance {:.10} +- {:.1e} (horizon)", v.value, v.error),
+        Some(v) => format!("expected variance {} +- {:.1e} (horizon)", num(v.value, 10), v.error),
         None => match h.variance_tail {
             VarianceTail::Diverges { term_ratio } => {
                 format!("expected variance diverges (terms' asymptotic ratio {term_ratio:.6} >= 1)")

@@ -96,6 +96,46 @@ pub struct SimResult {
     pub unit_kind: &'static str,
 }
 
+/// The moments, their standard errors, the settling figures and the traces
+/// must be numbers: a state (or a sum of its squares) beyond the f64 range
+/// is an error, not an `inf` or a `NaN` stored with exit 0. (Run after the
+/// caller's check of the moments' values, which says "diverges".)
+pub fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
+    let (types, traces, units) = (&result.types, &result.traces, result.units);
+    let fail = |what: String| {
+        EtdeError::Numerics(format!(
+            "the simulation overflowed: {what} is not a finite number (the state or the sums of its squares \
+             exceed the f64 range, about 1.8e308); rescale the job's units (a smaller noise_cov, e.g. 1), \
+             or check that the closed loop is stable"
+        ))
+    };
+    for (k, ty) in types.iter().enumerate() {
+        for (name, e) in
+            [("E||x||^2", &ty.state2), ("E||x - x_hat||^2", &ty.est2), ("E||x - x_hat^s||^2", &ty.pred2)]
+        {
+            if !e.value.is_finite() {
+                return Err(fail(format!("{name} of loop type {}", k + 1)));
+            }
+            if units >= 2 && !e.se.is_finite() {
+                return Err(fail(format!("the standard error of {name} of loop type {}", k + 1)));
+            }
+        }
+        for (name, m) in [
+            ("E||x||^2", &ty.settling.state2),
+            ("E||x - x_hat||^2", &ty.settling.est2),
+            ("E||x - x_hat^s||^2", &ty.settling.pred2),
+        ] {
+            if m.running_mean.iter().chain([&m.half_ratio_se]).any(|x| x.is_infinite()) {
+                return Err(fail(format!("the settling check of {name} of loop type {}", k + 1)));
+            }
+        }
+    }
+    if traces.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(fail("a stored state trace".into()));
+    }
+    Ok(())
+}
+
 /// Build the node plans: gains from the DARE unless given.
 pub fn plans(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>, EtdeError> {
     let mut out = Vec::new();
