@@ -151,6 +151,7 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
             range,
             scale_label: scale,
             overlay: vec![],
+            equal_aspect: false,
         })
     };
     Figure {
@@ -167,8 +168,8 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
                 (0.0, 3.0),
                 "0 neither, 1 Theorem 2 only, 2 certified only, 3 both".into(),
             ),
-            heat("reliability pi(I,0)", r.reliability.clone(), (0.0, 1.0), "probability, 1".into()),
-            heat("loss p_l = 1 - pi(I,0)", r.loss.clone(), (0.0, 1.0), "probability, 1".into()),
+            heat("reliability pi(I,0)", r.reliability.clone(), (0.0, 1.0), "probability [1]".into()),
+            heat("loss p_l = 1 - pi(I,0)", r.loss.clone(), (0.0, 1.0), "probability [1]".into()),
         ],
         cols: 2,
         panel_size: (600, 480),
@@ -238,10 +239,16 @@ pub fn simulate_figure(out: &SimulateOutput) -> Figure {
     Figure { cols: panels.len(), panels, panel_size: (620, 420) }
 }
 
+/// The colour bar of an order-n density map: `φ_d` (or a 2-D marginal) is
+/// a probability per unit area of the state plane.
+pub const DENSITY_BAR_LABEL: &str = "density [1/state^2]";
+
 /// Order-n `evolve` / `thresholds`: φ_d on the grid (n = 2; the x1–x2
 /// marginal for n = 3) with the trigger ellipse `xᵀWx = Δ_{d+1}²` of the
-/// next event, per kept delay (at most six), and the radial CDFs against
-/// the Gaussian bound.
+/// next event, per kept delay (at most six), with equal units per pixel on
+/// both axes and a labelled colour bar; the radial CDFs against the
+/// Gaussian bound; and `tr Cov φ_d` by delay against `tr P̂_d` (the only
+/// panel when no density is kept, e.g. particles for n ≥ 4).
 pub fn vector_figure(out: &crate::commands::VectorOutput) -> Figure {
     let th = out.thresholds();
     let w = out.job.plant.weight();
@@ -292,12 +299,22 @@ pub fn vector_figure(out: &crate::commands::VectorOutput) -> Figure {
             y: y.clone(),
             values,
             range: (0.0, max),
-            scale_label: "density, 1/state^2".into(),
+            scale_label: DENSITY_BAR_LABEL.into(),
             overlay,
+            equal_aspect: true,
         }));
     }
+    if !out.delays.is_empty() {
+        panels.push(cdf_panel(&out.delays));
+    }
+    panels.push(variance_panel(out));
+    Figure { cols: 4.min(panels.len()).max(1), panels, panel_size: (480, 420) }
+}
+
+/// The radial CDFs of the kept delays (at most six) against the Gaussian bound.
+fn cdf_panel(delays: &[crate::commands::DelayOutput]) -> Panel {
     let mut series = Vec::new();
-    for (c, k) in out.delays.iter().take(6).enumerate() {
+    for (c, k) in delays.iter().take(6).enumerate() {
         series.push(Series {
             label: format!("F_{}(r)", k.d),
             points: k.radius.iter().copied().zip(k.cdf.iter().copied()).collect(),
@@ -311,15 +328,49 @@ pub fn vector_figure(out: &crate::commands::VectorOutput) -> Figure {
             dashed: true,
         });
     }
-    panels.push(Panel::Lines(LinePanel {
+    Panel::Lines(LinePanel {
         title: "radial CDF P(|x| <= r) against the Gaussian bound".into(),
         x_label: "radius r [state]".into(),
         y_label: "probability [1]".into(),
         series,
         vlines: vec![],
         y_range: Some((0.0, 1.0)),
-    }));
-    Figure { cols: 4.min(panels.len()).max(1), panels, panel_size: (480, 420) }
+    })
+}
+
+/// `tr Cov φ_d` by delay against Lemma 4's `tr P̂_d` (every engine; the
+/// particle engine's ± one standard error dashed): what an order-n run
+/// shows when it keeps no densities (particles, any n).
+fn variance_panel(out: &crate::commands::VectorOutput) -> Panel {
+    let (trace, se): (&[f64], Option<&[f64]>) = match (&out.quadrature, &out.particles) {
+        (Some(q), _) => (&q.cov_trace, None),
+        (_, Some(p)) => (&p.cov_trace, Some(&p.cov_trace_se)),
+        _ => (&[], None),
+    };
+    let bound = out.job.plant.bound_traces(trace.len().saturating_sub(1));
+    let by_d = |v: &[f64]| -> Vec<(f64, f64)> { v.iter().enumerate().map(|(d, &y)| (d as f64, y)).collect() };
+    let mut series = vec![
+        Series { label: "tr Cov phi_d".into(), points: by_d(trace), color: 0, dashed: false },
+        Series { label: "tr P_d (Lemma 4)".into(), points: by_d(&bound), color: 1, dashed: true },
+    ];
+    if let Some(se) = se {
+        for sign in [-1.0, 1.0] {
+            let band: Vec<f64> = trace.iter().zip(se).map(|(t, e)| t + sign * e).collect();
+            series.push(Series { label: String::new(), points: by_d(&band), color: 0, dashed: true });
+        }
+    }
+    Panel::Lines(LinePanel {
+        title: format!(
+            "order-{} plant: tr Cov phi_d by delay ({})",
+            out.job.plant.n(),
+            out.job.method.name()
+        ),
+        x_label: "delay d [steps]".into(),
+        y_label: "tr Cov phi_d [state^2]".into(),
+        series,
+        vlines: vec![],
+        y_range: None,
+    })
 }
 
 /// `design`: the scanned landscape — for two variables a heat map of the
@@ -362,8 +413,9 @@ pub fn design_figure(out: &crate::commands::DesignOutput) -> Figure {
                 y: ys,
                 values: l.value.iter().map(|v| if v.is_finite() { *v } else { hi }).collect(),
                 range: (lo, hi),
-                scale_label: "infeasible: top colour".into(),
+                scale_label: "objective (infeasible: top colour)".into(),
                 overlay,
+                equal_aspect: false,
             })
         }
         (_, 1) => Panel::Lines(LinePanel {

@@ -65,10 +65,14 @@ pub struct HeatPanel {
     pub values: Vec<f64>,
     /// Colour-scale range.
     pub range: (f64, f64),
-    /// Name of the colour-scale quantity (shown in the title).
+    /// The colour scale's quantity with its units, drawn beside the colour
+    /// bar (e.g. `density [1/state^2]`).
     pub scale_label: String,
     /// Closed curves drawn over the map (e.g. the trigger ellipse).
     pub overlay: Vec<Vec<(f64, f64)>>,
+    /// Both axes in the same units (a density over the state plane): the
+    /// same units per pixel on both, so ellipses keep their shape.
+    pub equal_aspect: bool,
 }
 
 /// A panel.
@@ -130,6 +134,22 @@ fn heat_color(t: f64) -> RGBColor {
     RGBColor((a.0 + f * (b.0 - a.0)) as u8, (a.1 + f * (b.1 - a.1)) as u8, (a.2 + f * (b.2 - a.2)) as u8)
 }
 
+/// A drawable range around `[lo, hi]`: finite, ordered, wide against its
+/// magnitude (plotters' tick search does not end on an infinite, empty
+/// or rounding-thin range); constant data gets ±10 % around it.
+fn drawable(lo: f64, hi: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite() && (hi - lo).is_finite()) {
+        return (0.0, 1.0);
+    }
+    let scale = lo.abs().max(hi.abs());
+    if hi - lo > 1e-6 * scale && hi > lo {
+        return (lo, hi);
+    }
+    let mid = 0.5 * (lo + hi);
+    let half = if scale > 0.0 { 0.1 * scale } else { 1.0 };
+    (mid - half, mid + half)
+}
+
 fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) {
     let (mut x0, mut x1, mut y0, mut y1) =
         (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -141,23 +161,20 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) 
             y1 = y1.max(y);
         }
     }
-    if x0.partial_cmp(&x1) != Some(std::cmp::Ordering::Less) {
-        x1 = x0 + 1.0;
-    }
-    let scale = y0.abs().max(y1.abs());
-    if (y1 - y0).partial_cmp(&(1e-6 * scale)) != Some(std::cmp::Ordering::Greater) {
-        // Constant data (up to rounding): show ±10 % around it.
-        let mid = 0.5 * (y0 + y1);
-        let half = if scale > 0.0 { 0.1 * scale } else { 1.0 };
-        (y0, y1) = (mid - half, mid + half);
-    }
+    // No finite point at all (an empty panel) gives a unit box.
+    let (x0, x1) = drawable(x0, x1);
+    let (y0, y1) = drawable(y0, y1);
     let pad = 0.05 * (y1 - y0);
-    ((x0, x1), (y0 - pad, y1 + pad))
+    if (y1 + pad).is_finite() && (y0 - pad).is_finite() {
+        ((x0, x1), (y0 - pad, y1 + pad))
+    } else {
+        ((x0, x1), (y0, y1))
+    }
 }
 
 fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &LinePanel) -> Result<(), String> {
     let ((x0, x1), (y0, y1)) = bounds(p.series.iter().flat_map(|s| s.points.iter().copied()));
-    let (y0, y1) = p.y_range.unwrap_or((y0, y1));
+    let (y0, y1) = p.y_range.map_or((y0, y1), |(a, b)| drawable(a, b));
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, ("sans-serif", 18))
         .margin(8)
@@ -222,30 +239,92 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &LinePanel) 
     Ok(())
 }
 
-fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &HeatPanel) -> Result<(), String> {
-    let (plot_area, bar_area) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(95));
-    let half = |v: &[f64], i: usize| -> (f64, f64) {
-        let n = v.len();
-        let lo = if i == 0 {
-            v[0] - 0.5 * (v.get(1).copied().unwrap_or(v[0] + 1.0) - v[0])
-        } else {
-            0.5 * (v[i - 1] + v[i])
-        };
-        let hi = if i + 1 == n {
-            v[n - 1] + 0.5 * (v[n - 1] - v[n.saturating_sub(2)])
-        } else {
-            0.5 * (v[i] + v[i + 1])
-        };
-        (lo, hi)
+/// Width of a heat panel's colour-bar column (bar, ticks, label), pixels.
+const BAR_WIDTH: u32 = 120;
+
+/// Labels longer than this also go into the title (the bar's side holds
+/// about this many characters).
+const BAR_LABEL_FITS: usize = 40;
+
+/// Cell edges of coordinate `i` of `v` (midpoints between neighbours).
+fn cell(v: &[f64], i: usize) -> (f64, f64) {
+    let n = v.len();
+    let lo = if i == 0 {
+        v[0] - 0.5 * (v.get(1).copied().unwrap_or(v[0] + 1.0) - v[0])
+    } else {
+        0.5 * (v[i - 1] + v[i])
     };
-    let (xa, xb) = (half(&p.x, 0).0, half(&p.x, p.x.len() - 1).1);
-    let (ya, yb) = (half(&p.y, 0).0, half(&p.y, p.y.len() - 1).1);
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(format!("{} [{}]", p.title, p.scale_label), ("sans-serif", 15))
+    let hi = if i + 1 == n {
+        v[n - 1] + 0.5 * (v[n - 1] - v[n.saturating_sub(2)])
+    } else {
+        0.5 * (v[i] + v[i + 1])
+    };
+    (lo, hi)
+}
+
+/// Ranges holding `x` and `y` with the same data units per pixel on a
+/// plotting area of `px` pixels: the axis that would be drawn at the
+/// finer scale is widened about its centre.
+pub fn equal_aspect(x: (f64, f64), y: (f64, f64), px: (u32, u32)) -> ((f64, f64), (f64, f64)) {
+    let (w, h) = (f64::from(px.0.max(1)), f64::from(px.1.max(1)));
+    let (sx, sy) = ((x.1 - x.0) / w, (y.1 - y.0) / h);
+    if !(sx.is_finite() && sy.is_finite() && sx > 0.0 && sy > 0.0) {
+        return (x, y);
+    }
+    let s = sx.max(sy);
+    let widen = |r: (f64, f64), len: f64| {
+        let (mid, half) = (0.5 * (r.0 + r.1), 0.5 * s * len);
+        (mid - half, mid + half)
+    };
+    (widen(x, w), widen(y, h))
+}
+
+/// What a heat panel drew: the plotting area's size in pixels, the data
+/// ranges of its axes, the title and the colour bar's label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeatLayout {
+    /// Plotting area (inside the axes), pixels.
+    pub plot_px: (u32, u32),
+    /// x range drawn.
+    pub x_range: (f64, f64),
+    /// y range drawn.
+    pub y_range: (f64, f64),
+    /// The title drawn above the map.
+    pub title: String,
+    /// The label drawn beside the colour bar.
+    pub bar_label: String,
+}
+
+fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &HeatPanel) -> Result<HeatLayout, String> {
+    if p.x.is_empty() || p.y.is_empty() || p.values.len() < p.x.len() * p.y.len() {
+        return Err(format!("heat map {:?} has no values to draw", p.title));
+    }
+    let (plot_area, bar_area) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(BAR_WIDTH));
+    let data_x = drawable(cell(&p.x, 0).0, cell(&p.x, p.x.len() - 1).1);
+    let data_y = drawable(cell(&p.y, 0).0, cell(&p.y, p.y.len() - 1).1);
+    let title = if p.scale_label.chars().count() > BAR_LABEL_FITS {
+        format!("{} [{}]", p.title, p.scale_label)
+    } else {
+        p.title.clone()
+    };
+    let titled = plot_area.titled(&title, ("sans-serif", 15)).map_err(|e| e.to_string())?;
+    // The plotting area's pixels once the title, margins and label areas
+    // are taken: measured on a chart that draws nothing.
+    let px = {
+        let probe = ChartBuilder::on(&titled)
+            .margin(8)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(data_x.0..data_x.1, data_y.0..data_y.1)
+            .map_err(|e| e.to_string())?;
+        probe.plotting_area().dim_in_pixel()
+    };
+    let (xr, yr) = if p.equal_aspect { equal_aspect(data_x, data_y, px) } else { (data_x, data_y) };
+    let mut chart = ChartBuilder::on(&titled)
         .margin(8)
         .x_label_area_size(40)
         .y_label_area_size(55)
-        .build_cartesian_2d(xa..xb, ya..yb)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
@@ -262,8 +341,8 @@ fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &HeatPanel) -
     chart
         .draw_series((0..p.y.len()).flat_map(|i| {
             (0..q).map(move |j| {
-                let (x0, x1) = half(&p.x, j);
-                let (y0, y1) = half(&p.y, i);
+                let (x0, x1) = cell(&p.x, j);
+                let (y0, y1) = cell(&p.y, i);
                 let v = p.values[i * q + j];
                 let c = if v.is_finite() { heat_color((v - lo) / span) } else { RGBColor(200, 200, 200) };
                 Rectangle::new([(x0, y0), (x1, y1)], c.filled())
@@ -275,18 +354,20 @@ fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &HeatPanel) -
             .draw_series(LineSeries::new(curve.iter().copied(), WHITE.stroke_width(2)))
             .map_err(|e| e.to_string())?;
     }
-    // Colour bar.
+    // Colour bar with its quantity and units beside it.
     let mut bar = ChartBuilder::on(&bar_area)
         .margin_top(30)
         .margin_bottom(48)
         .margin_right(5)
-        .y_label_area_size(55)
+        .y_label_area_size(80)
         .build_cartesian_2d(0.0..1.0, lo..(lo + span))
         .map_err(|e| e.to_string())?;
     bar.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
+        .y_desc(p.scale_label.as_str())
         .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
         .draw()
         .map_err(|e| e.to_string())?;
     let steps = 64;
@@ -296,7 +377,28 @@ fn draw_heat<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &HeatPanel) -
         Rectangle::new([(0.0, a), (1.0, b)], heat_color((k as f64 + 0.5) / steps as f64).filled())
     }))
     .map_err(|e| e.to_string())?;
-    Ok(())
+    Ok(HeatLayout {
+        plot_px: chart.plotting_area().dim_in_pixel(),
+        x_range: xr,
+        y_range: yr,
+        title,
+        bar_label: p.scale_label.clone(),
+    })
+}
+
+/// Draw one heat panel alone as SVG text of `size` pixels, with its layout
+/// (for checks of what a figure shows without comparing images).
+pub fn heat_svg(p: &HeatPanel, size: (u32, u32)) -> Result<(String, HeatLayout), EtdeError> {
+    ensure_font();
+    let mut text = String::new();
+    let layout = {
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| EtdeError::Output { path: "svg".into(), msg: e.to_string() })?;
+        let l = draw_heat(&root, p).map_err(|e| EtdeError::Output { path: "svg".into(), msg: e })?;
+        root.present().map_err(|e| EtdeError::Output { path: "svg".into(), msg: e.to_string() })?;
+        l
+    };
+    Ok((text, layout))
 }
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
@@ -307,7 +409,9 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
     for (panel, area) in fig.panels.iter().zip(&areas) {
         match panel {
             Panel::Lines(p) => draw_lines(area, p)?,
-            Panel::Heat(p) => draw_heat(area, p)?,
+            Panel::Heat(p) => {
+                draw_heat(area, p)?;
+            }
         }
     }
     root.present().map_err(|e| e.to_string())
