@@ -181,7 +181,31 @@ fn delay_output(
             Some(Some((f, e))) => (Some(f), Some(e)),
             _ => (None, None),
         };
-    Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error })
+    let out = DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error };
+    finite_outputs(&out)?;
+    Ok(out)
+}
+
+/// Refuse to store a kept density, marginal or CDF that is not finite
+/// (an overflow in its evaluation): a numerical failure, exit 1.
+fn finite_outputs(o: &DelayOutput) -> Result<(), EtdeError> {
+    let mut named: Vec<(&str, &[f64])> =
+        vec![("the radial CDF", &o.cdf), ("the bound's radial CDF", &o.cdf_bound)];
+    named.extend(o.coords.iter().map(|c| ("the density grid's coordinates", c.as_slice())));
+    named.extend(o.planes.iter().map(|p| (p.name.as_str(), p.values.as_slice())));
+    if let Some(c) = &o.cdf_rearranged {
+        named.push(("the rearranged CDF", c));
+    }
+    for (what, v) in named {
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(EtdeError::Numerics(format!(
+                "{what} of φ_{} came out as {x} (overflow in its evaluation); nothing was written. \
+                 Rescale the state (smaller noise_cov and thresholds), or keep fewer densities with [output] densities",
+                o.d
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.

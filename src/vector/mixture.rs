@@ -88,6 +88,17 @@ pub(crate) fn filter(mass: f64, inside: f64, s: f64, d: usize) -> Result<(f64, f
     Ok((p, denom))
 }
 
+/// The inverse entries `(C⁻¹_aa, C⁻¹_ab, C⁻¹_bb)` and the normalisation
+/// `1 / (2π √det C)` of a 2×2 covariance `[p, r; r, t]`, through the
+/// correlation so that nothing overflows for variances up to the largest
+/// double (`p t` itself overflows from 1e154 on).
+fn block_inverse([p, r, t]: [f64; 3]) -> (f64, f64, f64, f64) {
+    let (sp, st) = (p.sqrt(), t.sqrt());
+    let rho = r / sp / st;
+    let one = 1.0 - rho * rho;
+    (1.0 / p / one, -rho / sp / st / one, 1.0 / t / one, 1.0 / (std::f64::consts::TAU * sp * st * one.sqrt()))
+}
+
 /// The nodes of one ball and their masses.
 #[derive(Debug, Clone)]
 struct Part {
@@ -267,11 +278,7 @@ impl Mixture {
         let d = self.d;
         let sub = |q: &DMatrix<f64>| [q[(a, a)], q[(a, b)], q[(b, b)]];
         // Per age: the 2×2 block's inverse entries and normalisation.
-        let block = |age: usize| -> (f64, f64, f64, f64) {
-            let [p, r, t] = sub(&self.ages.q[age]);
-            let det = p * t - r * r;
-            (t / det, -r / det, p / det, 1.0 / (std::f64::consts::TAU * det.sqrt()))
-        };
+        let block = |age: usize| block_inverse(sub(&self.ages.q[age]));
         // (mean along a, mean along b, mass, block of its age)
         type Comp = (f64, f64, f64, (f64, f64, f64, f64));
         let mut comps: Vec<Comp> = vec![(0.0, 0.0, self.g, block(d + 1))];
@@ -300,5 +307,24 @@ impl Mixture {
                 })
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::block_inverse;
+
+    #[test]
+    fn block_inverse_stays_finite_for_huge_variances() {
+        // C = s [1, ρ; ρ, 1]: C⁻¹ = [1, −ρ; −ρ, 1] / (s (1 − ρ²)), √det C = s √(1 − ρ²).
+        for s in [1.0, 1e200, 1e300, 1e-300] {
+            let (aa, ab, bb, nrm) = block_inverse([s, 0.5 * s, s]);
+            let want = 1.0 / (s * 0.75);
+            for (got, w) in [(aa, want), (ab, -0.5 * want), (bb, want)] {
+                assert!((got / w - 1.0).abs() < 1e-14, "s = {s}: {got} vs {w}");
+            }
+            let wn = 1.0 / (std::f64::consts::TAU * s * 0.75f64.sqrt());
+            assert!((nrm / wn - 1.0).abs() < 1e-14, "s = {s}: {nrm} vs {wn}");
+        }
     }
 }
