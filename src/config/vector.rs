@@ -232,6 +232,11 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         )?,
         seed: int(num.and_then(|n| n.seed), "numerics.seed", 0, i64::MAX, defaults.seed as i64)? as u64,
     };
+    let max_memory = match num.and_then(|n| n.max_memory) {
+        None => crate::tolerances::default_max_memory(),
+        Some(v) if v.is_finite() && v >= (1u64 << 20) as f64 && v <= 2f64.powi(60) => v as u64,
+        Some(v) => return Err(invalid("numerics.max_memory", v, "a number of bytes in [2^20, 2^60]")),
+    };
     if method == VectorMethod::Particles {
         let work =
             particles.particles as f64 * particles.replications as f64 * horizon as f64 * (n * n) as f64;
@@ -255,7 +260,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         threshold_bound,
         method,
         quadrature: QuadratureParams::default(),
-        grid: GridParams::for_order(n),
+        grid: GridParams { max_memory, ..GridParams::for_order(n) },
         particles,
         densities: densities_of(job)?,
         rearranged: command == "majorize",

@@ -25,6 +25,7 @@
 //! fitted frame (`Frame::fit`) first.
 
 use super::frame::{Frame, Hold};
+use super::memory::{Budget, KEPT_BYTES};
 use super::params::GridParams;
 use super::stencil::Stencil;
 use crate::error::EtdeError;
@@ -60,6 +61,8 @@ pub struct GridDensity {
     /// Work buffers (a real lattice, two spectra, FFT scratch), kept
     /// between steps.
     buf: Buffers,
+    /// What this run may hold (checked before each lattice is allocated).
+    budget: Budget,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -217,6 +220,18 @@ impl GridDensity {
     /// `φ_0 = N(0, Σw)` on a fitted lattice for `horizon` steps. A must be
     /// invertible (the push moves the frame); n = 2 or 3.
     pub fn new(plant: &VectorPlant, params: &GridParams, horizon: usize) -> Result<Self, EtdeError> {
+        Self::within(plant, params, horizon, Budget::alone(params.max_memory))
+    }
+
+    /// As [`Self::new`], holding at most what `budget` allows (with the
+    /// other run beside it); a lattice over it is refused before it is
+    /// allocated.
+    pub fn within(
+        plant: &VectorPlant,
+        params: &GridParams,
+        horizon: usize,
+        budget: Budget,
+    ) -> Result<Self, EtdeError> {
         params.validate()?;
         let n = plant.n();
         if !(2..=3).contains(&n) {
@@ -236,6 +251,7 @@ impl GridDensity {
         let stencil = Stencil::new(params.gridding, params.stencil);
         let hold = Hold { cov: plant.noise_cov().clone(), weight: 1.0, gauss: plant.noise_cov().clone() };
         let frame = Frame::fit(plant, &ainv, &hold, params, stencil.reach(), horizon, &|v| v)?;
+        budget.check(frame.shape(), 0, 0)?;
         let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
         // h_0 = N(0, L⁻¹ Σw L⁻ᵀ − a² I) in lattice units, sampled exactly.
         let c0 = frame.in_cells(plant.noise_cov()) - DMatrix::identity(n, n) * stencil.var();
@@ -262,6 +278,7 @@ impl GridDensity {
             edge_mass: 0.0,
             trace_noise: 0.0,
             buf: Buffers::default(),
+            budget,
         };
         me.refresh()?;
         Ok(me)
@@ -285,6 +302,27 @@ impl GridDensity {
     /// New frames made so far (not counting the first).
     pub fn regrids(&self) -> usize {
         self.regrids
+    }
+
+    /// A copy to keep for outputs: the lattice values and moments, without
+    /// the spectrum, `f` and the work buffers (an eighth of the memory);
+    /// its bytes count against this run's budget from now on.
+    pub fn keep(&mut self) -> Self {
+        self.budget.kept += KEPT_BYTES * self.h.len() as f64;
+        Self {
+            spec: Vec::new(),
+            f: Vec::new(),
+            buf: Buffers::default(),
+            plant: self.plant.clone(),
+            ainv: self.ainv.clone(),
+            frame: self.frame.clone(),
+            plan: self.plan.clone(),
+            h: self.h.clone(),
+            mean: self.mean.clone(),
+            cov: self.cov.clone(),
+            q: self.q.clone(),
+            ..*self
+        }
     }
 
     /// The largest mass found in the box's edge layer (two cells) over the
@@ -444,6 +482,7 @@ impl GridDensity {
         };
         let frame =
             Frame::fit(&self.plant, &self.ainv, &hold, &self.params, self.stencil.reach(), ahead, &orient)?;
+        self.budget.check(frame.shape(), self.frame.points(), self.d + 1)?;
         let plan = FftnPlanner::new().plan(frame.shape()).map_err(err)?;
         // x = L̃ ũ, old u = L⁻¹ L̃ ũ; f̃ = f_old(u) |det L̃| / |det L|.
         let mut map = &old_linv * frame.l();

@@ -6,11 +6,13 @@
 
 mod density;
 mod frame;
+mod memory;
 mod params;
 mod solve;
 mod stencil;
 
 pub use density::GridDensity;
 pub use frame::{Frame, Hold};
+pub use memory::Budget;
 pub use params::GridParams;
 pub use solve::{evolve_grid, synthesize_grid};

@@ -31,6 +31,9 @@ pub struct GridParams {
     pub max_points: usize,
     /// The ball quadrature (nodes on the ellipse: the cut is exact).
     pub nodes: QuadratureParams,
+    /// Memory the whole evolution may take (both runs' lattices and the
+    /// kept densities), bytes: `numerics.max_memory`.
+    pub max_memory: u64,
 }
 
 impl GridParams {
@@ -48,6 +51,7 @@ impl GridParams {
                 lookahead: 4.0,
                 max_points: 1 << 23,
                 nodes: QuadratureParams { radial: 5, per_sigma: 1.5, refine: 1.4 },
+                max_memory: crate::tolerances::default_max_memory(),
             }
         } else {
             Self {
@@ -60,6 +64,7 @@ impl GridParams {
                 lookahead: 2.5,
                 max_points: 1 << 24,
                 nodes: QuadratureParams::default(),
+                max_memory: crate::tolerances::default_max_memory(),
             }
         }
     }

@@ -3,6 +3,7 @@
 //! their difference plus the edge mass is the error estimate.
 
 use super::density::GridDensity;
+use super::memory::Budget;
 use super::params::GridParams;
 use crate::error::EtdeError;
 use crate::par::Par;
@@ -25,18 +26,20 @@ fn run(
     params: &GridParams,
     node_scale: f64,
     keep: &[usize],
+    others: f64,
 ) -> Result<(Run, GridDensity), EtdeError> {
     let len = match src {
         Source::Given(t) | Source::Targets(t) => t.len(),
     };
-    let mut g = GridDensity::new(plant, params, len)?;
+    let budget = Budget { others, ..Budget::alone(params.max_memory) };
+    let mut g = GridDensity::within(plant, params, len, budget)?;
     let (mean, cov) = g.moments();
     let (mut means, mut covs) = (vec![mean], vec![cov]);
     let mut kept = Vec::new();
     let mut edge = vec![g.edge_mass()];
     let mut noise = vec![g.trace_noise()];
     if keep.contains(&0) {
-        kept.push((0, KeptDensity::Grid(Box::new(g.clone()))));
+        kept.push((0, KeptDensity::Grid(Box::new(g.keep()))));
     }
     let (mut p, mut th) = (Vec::with_capacity(len), Vec::with_capacity(len));
     for k in 0..len {
@@ -62,7 +65,7 @@ fn run(
         edge.push(g.edge_mass());
         noise.push(g.trace_noise());
         if keep.contains(&(k + 1)) {
-            kept.push((k + 1, KeptDensity::Grid(Box::new(g.clone()))));
+            kept.push((k + 1, KeptDensity::Grid(Box::new(g.keep()))));
         }
         crate::progress::report("order-n grid evolution: delay", k + 1, Some(len));
     }
@@ -81,9 +84,12 @@ fn both(
     // Kept densities come from the base run: |base − refined| estimates
     // its error, and its narrower stencil makes the density outputs (81²
     // grids, 3-D marginals) several times cheaper.
+    // Both runs' lattices live at once: each counts the other's as its own
+    // scaled by the refined run's points per base point.
+    let ratio = params.refine.powi(plant.n() as i32);
     let (coarse, refined) = par.join(
-        || run(plant, src, s, params, 1.0, keep),
-        || run(plant, src, s, &fine, params.nodes.refine, &[]),
+        || run(plant, src, s, params, 1.0, keep, ratio),
+        || run(plant, src, s, &fine, params.nodes.refine, &[], 1.0 / ratio),
     );
     let ((mut coarse, gc), (mut refined, gf)) = (coarse?, refined?);
     refined.kept = std::mem::take(&mut coarse.kept);
