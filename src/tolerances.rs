@@ -69,3 +69,10 @@ pub fn default_max_memory() -> u64 {
             .unwrap_or(4 << 30)
     })
 }
+
+/// Order-n threshold synthesis: `p(Δ) = 1 − ∫_ball φ` carries an absolute
+/// rounding error of a few dozen ulps of 1 (the rule's weights sum the
+/// inside mass), so the root-find for `p(Δ) = p_γ` stops once
+/// `|p(Δ) − p_γ|` is at this floor (for tiny targets it never reaches
+/// `1e-16 · p_γ`; before, it ran all its iterations).
+pub const ORDER_N_P_FLOOR: f64 = 64.0 * f64::EPSILON;

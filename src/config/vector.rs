@@ -67,6 +67,15 @@ pub struct VectorJob {
     pub rearranged: bool,
 }
 
+/// `numerics.max_memory` in bytes (default: half the machine).
+fn memory_of(job: &JobFile) -> Result<u64, EtdeError> {
+    match job.numerics.as_ref().and_then(|n| n.max_memory) {
+        None => Ok(crate::tolerances::default_max_memory()),
+        Some(v) if v.is_finite() && v >= (1u64 << 20) as f64 && v <= 2f64.powi(60) => Ok(v as u64),
+        Some(v) => Err(invalid("numerics.max_memory", v, "a number of bytes in [2^20, 2^60]")),
+    }
+}
+
 /// Largest particle work (particles × replications × delays × n²).
 pub const MAX_PARTICLE_WORK: f64 = 1e12;
 
@@ -118,7 +127,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
     })?;
     let w = matrix(sys.trigger_weight.as_ref(), "system.trigger_weight", n, n, false)?;
     let plant = VectorPlant::new(a, q, w, "system")?;
-    let method = match method_word.as_deref() {
+    let mut method = match method_word.as_deref() {
         None if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
         None => VectorMethod::Particles,
         Some("quadrature") if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
@@ -205,6 +214,18 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         (th, None, ThresholdBound::Bounded)
     };
     let horizon = targets.as_ref().map_or(th.len(), |t| t.len());
+    let grid = GridParams { max_memory: memory_of(job)?, ..GridParams::for_order(n) };
+    let quadrature = QuadratureParams::default();
+    if method_word.is_none()
+        && method == VectorMethod::Quadrature
+        && crate::vector::choose::prefer_grid(&plant, &th, targets.as_deref(), &quadrature, &grid)
+    {
+        tracing::info!(
+            "numerics.method not given: the grid engine runs this job (the quadrature engine's work grows as D² × nodes²; \
+             numerics.method = \"quadrature\" asks for it)"
+        );
+        method = VectorMethod::Grid;
+    }
     let network = network_choice(job.network.as_ref(), None)?;
     let delivery = match &network {
         NetworkChoice::Fixed { delivery, .. } => *delivery,
@@ -232,11 +253,6 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         )?,
         seed: int(num.and_then(|n| n.seed), "numerics.seed", 0, i64::MAX, defaults.seed as i64)? as u64,
     };
-    let max_memory = match num.and_then(|n| n.max_memory) {
-        None => crate::tolerances::default_max_memory(),
-        Some(v) if v.is_finite() && v >= (1u64 << 20) as f64 && v <= 2f64.powi(60) => v as u64,
-        Some(v) => return Err(invalid("numerics.max_memory", v, "a number of bytes in [2^20, 2^60]")),
-    };
     if method == VectorMethod::Particles {
         let work =
             particles.particles as f64 * particles.replications as f64 * horizon as f64 * (n * n) as f64;
@@ -259,8 +275,8 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         network,
         threshold_bound,
         method,
-        quadrature: QuadratureParams::default(),
-        grid: GridParams { max_memory, ..GridParams::for_order(n) },
+        quadrature,
+        grid,
         particles,
         densities: densities_of(job)?,
         rearranged: command == "majorize",

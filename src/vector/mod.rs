@@ -17,6 +17,7 @@
 //! and bounds for `d = 0..=D`.
 
 pub mod ball;
+pub mod choose;
 pub mod grid;
 pub mod kept;
 pub mod mixture;

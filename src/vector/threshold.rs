@@ -40,47 +40,63 @@ pub(crate) fn solve_target(
     }
     let wmax = plant.weight().clone().symmetric_eigenvalues().iter().copied().fold(0.0, f64::max);
     let spread = (cov.trace() + mean.iter().map(|x| x * x).sum::<f64>()).sqrt() * wmax.sqrt();
-    let (mut a, mut fa) = (0.0, 1.0 - target);
+    // The root of g = ln p − ln p_γ on x = Δ²: for Gaussian-like tails g is
+    // close to linear there, so the regula falsi needs a handful of steps
+    // even for tiny targets (on p itself it needed dozens, each a full
+    // density evaluation on a rule that grows with Δ). Done once p is
+    // within its rounding floor of the target.
+    let lt = target.ln();
+    let g = |p: f64| p.max(f64::MIN_POSITIVE).ln() - lt;
+    let close = |p: f64| (p - target).abs() <= crate::tolerances::ORDER_N_P_FLOOR.max(1e-16 * target);
+    let (mut a, mut fa) = (0.0, -lt);
     let mut b = 2.0 * spread;
-    let mut fb = p_of(b)? - target;
+    let pb = p_of(b)?;
+    if close(pb) {
+        return Ok(b);
+    }
+    let mut fb = g(pb);
     let mut grow = 0;
     while fb > 0.0 {
         a = b;
         fa = fb;
         b *= 2.0;
-        fb = p_of(b)? - target;
+        let pb = p_of(b)?;
+        if close(pb) {
+            return Ok(b);
+        }
+        fb = g(pb);
         grow += 1;
         if grow > 60 {
             return Err(EtdeError::Numerics(format!("no threshold reaches p_event = {target:e}")));
         }
     }
     // Illinois: regula falsi that halves the stale end's value.
+    let (mut xa, mut xb) = (a * a, b * b);
     let mut side = 0;
     for _ in 0..200 {
-        let c = if (fa - fb).abs() > 0.0 { b - fb * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
-        let c = if c > a.min(b) && c < a.max(b) { c } else { 0.5 * (a + b) };
-        let fc = p_of(c)? - target;
-        if fc == 0.0 || (b - a).abs() <= 4.0 * f64::EPSILON * c.abs() {
+        let xc = if (fa - fb).abs() > 0.0 { xb - fb * (xb - xa) / (fb - fa) } else { 0.5 * (xa + xb) };
+        let xc = if xc > xa.min(xb) && xc < xa.max(xb) { xc } else { 0.5 * (xa + xb) };
+        let c = xc.sqrt();
+        let pc = p_of(c)?;
+        let fc = g(pc);
+        if close(pc) || fc == 0.0 || (xb - xa).abs() <= 8.0 * f64::EPSILON * xc {
             return Ok(c);
         }
         if (fc > 0.0) == (fa > 0.0) {
-            a = c;
+            xa = xc;
             fa = fc;
             if side == -1 {
                 fb *= 0.5;
             }
             side = -1;
         } else {
-            b = c;
+            xb = xc;
             fb = fc;
             if side == 1 {
                 fa *= 0.5;
             }
             side = 1;
         }
-        if fa.abs() < 1e-16 * target || fb.abs() < 1e-16 * target {
-            return Ok(if fa.abs() < fb.abs() { a } else { b });
-        }
     }
-    Ok(0.5 * (a + b))
+    Ok((0.5 * (xa + xb)).sqrt())
 }

@@ -5,6 +5,7 @@
 //! `src/vector/grid/README.md`.
 
 mod density;
+mod fits;
 mod frame;
 mod memory;
 mod params;
@@ -12,6 +13,7 @@ mod solve;
 mod stencil;
 
 pub use density::GridDensity;
+pub use fits::serves;
 pub use frame::{Frame, Hold};
 pub use memory::Budget;
 pub use params::GridParams;
