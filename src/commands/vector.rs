@@ -208,6 +208,53 @@ fn finite_outputs(o: &DelayOutput) -> Result<(), EtdeError> {
     Ok(())
 }
 
+/// Evaluation work (density evaluations × mixture components) that the
+/// default `[output] densities` may spend on the kept densities' grids and
+/// CDFs of an order-n run: about two seconds on two cores. The mixture of
+/// `φ_d` has `d × nodes` components, so at long horizons the default
+/// grids would otherwise cost far more than the evolution.
+pub(crate) const DEFAULT_OUTPUT_WORK: f64 = 2e8;
+
+/// Points at which a kept density is evaluated (grids and CDF shells).
+fn output_points(n: usize) -> usize {
+    let grid = DENSITY_GRID_POINTS * DENSITY_GRID_POINTS;
+    match n {
+        1 => CDF_RADII * 8,
+        2 => grid + CDF_RADII * 4 * 64,
+        _ => 3 * grid + CDF_RADII / 2 * 3 * 12 * 24,
+    }
+}
+
+/// The kept densities whose outputs are written: all when `[output]
+/// densities` was given; by default those of the first delays whose
+/// evaluation work fits [`DEFAULT_OUTPUT_WORK`] (always `d = 0`), with a
+/// note naming the key when some are left out.
+fn outputs_kept(kept: &[(usize, KeptDensity)], given: bool, n: usize) -> &[(usize, KeptDensity)] {
+    if given {
+        return kept;
+    }
+    let points = output_points(n);
+    let mut work = 0.0;
+    let take = kept
+        .iter()
+        .position(|(_, m)| {
+            work += m.evaluation_work(points);
+            work > DEFAULT_OUTPUT_WORK
+        })
+        .unwrap_or(kept.len())
+        .max(1)
+        .min(kept.len());
+    if take < kept.len() {
+        tracing::warn!(
+            "densities written for d = 0..={} of the {} kept by default (each later one costs more: its mixture has \
+             d × nodes components); [output] densities = \"all\" or a list of delays writes others",
+            kept[take - 1].0,
+            kept.len()
+        );
+    }
+    &kept[..take]
+}
+
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.
 fn event_rate(job: &VectorJob, s: f64, par: Par) -> Result<f64, EtdeError> {
     let p = match job.method {
@@ -305,11 +352,16 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
     let idle = idle_distribution(&p, s);
     let bounds = bound_covariances(&job, d_max);
     let delays = match &quadrature {
-        Some(q) => q
-            .kept
-            .iter()
-            .map(|(d, m)| delay_output(m, *d, &bounds[*d], job.rearranged))
-            .collect::<Result<Vec<_>, _>>()?,
+        Some(q) => {
+            let kept = outputs_kept(&q.kept, job.densities_given, job.plant.n());
+            kept.iter()
+                .enumerate()
+                .map(|(i, (d, m))| {
+                    crate::progress::report("order-n outputs: kept density", i + 1, Some(kept.len()));
+                    delay_output(m, *d, &bounds[*d], job.rearranged)
+                })
+                .collect::<Result<Vec<_>, _>>()?
+        }
         None => vec![],
     };
     let trace: Vec<f64> = match (&quadrature, &particles) {

@@ -62,6 +62,9 @@ pub struct VectorJob {
     pub particles: ParticleParams,
     /// Which densities to keep.
     pub densities: DensitySelection,
+    /// Whether `[output] densities` was given (else the default, which
+    /// order-n runs trim to what their output work allows).
+    pub densities_given: bool,
     /// Also the rearranged (symmetric decreasing) radial CDFs of the kept
     /// densities (`majorize`; n = 2, costly: a fine grid per delay).
     pub rearranged: bool,
@@ -279,6 +282,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         grid,
         particles,
         densities: densities_of(job)?,
+        densities_given: job.output.as_ref().is_some_and(|o| o.densities.is_some()),
         rearranged: command == "majorize",
     }))
 }

@@ -30,6 +30,15 @@ impl KeptDensity {
         }
     }
 
+    /// Work of evaluating this density at `points` points (mixture
+    /// components per point; a lattice's interpolation stencil).
+    pub fn evaluation_work(&self, points: usize) -> f64 {
+        match self {
+            Self::Mixture(m) => m.components() as f64 * points as f64,
+            Self::Grid(g) => g.stencil_points() as f64 * points as f64,
+        }
+    }
+
     /// Mean and covariance.
     pub fn moments(&self) -> (Vec<f64>, DMatrix<f64>) {
         match self {

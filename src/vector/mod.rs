@@ -18,6 +18,7 @@
 
 pub mod ball;
 pub mod choose;
+mod eta;
 pub mod grid;
 pub mod kept;
 pub mod mixture;

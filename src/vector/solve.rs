@@ -129,6 +129,7 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
     }
     let mut p = Vec::with_capacity(len);
     let mut th = Vec::with_capacity(len);
+    let mut eta = super::eta::Eta::new(super::eta::mixture_work(len));
     for k in 0..len {
         let pk = match src {
             Source::Given(t, rule) => {
@@ -148,7 +149,7 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
         if keep.contains(&(k + 1)) {
             kept.push((k + 1, KeptDensity::Mixture(Box::new(m.clone()))));
         }
-        crate::progress::report("order-n evolution: delay", k + 1, Some(len));
+        eta.step("order-n evolution", (k + 1) as f64, k + 1, len);
     }
     Ok(Run { th, p, covs, means, kept, edge: vec![0.0; len + 1], trace_noise: vec![0.0; len + 1] })
 }

@@ -294,6 +294,12 @@ impl GridDensity {
         self.d
     }
 
+    /// Lattice points one interpolation reads (the stencil's cube).
+    pub fn stencil_points(&self) -> usize {
+        let side = 2 * self.stencil.reach().max(0) as usize + 1;
+        side.pow(self.plant.n() as u32)
+    }
+
     /// The current frame.
     pub fn frame(&self) -> &Frame {
         &self.frame

@@ -42,6 +42,7 @@ fn run(
         kept.push((0, KeptDensity::Grid(Box::new(g.keep()))));
     }
     let (mut p, mut th) = (Vec::with_capacity(len), Vec::with_capacity(len));
+    let mut eta = crate::vector::eta::Eta::new(len as f64);
     for k in 0..len {
         let delta = match src {
             Source::Given(t) => t[k],
@@ -67,7 +68,7 @@ fn run(
         if keep.contains(&(k + 1)) {
             kept.push((k + 1, KeptDensity::Grid(Box::new(g.keep()))));
         }
-        crate::progress::report("order-n grid evolution: delay", k + 1, Some(len));
+        eta.step("order-n grid evolution", 1.0, k + 1, len);
     }
     Ok((Run { th, p, covs, means, kept, edge, trace_noise: noise }, g))
 }
