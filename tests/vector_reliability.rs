@@ -58,7 +58,9 @@ fn grid_engine_refuses_a_lattice_over_numerics_max_memory() {
     assert!(err.contains("numerics.max_memory") && err.contains("needs about"), "{err}");
     assert!(!t.path().join("g.h5").exists());
     // Within the default limit the same job runs.
-    let job = format!("{ORDER2}[thresholds]\nvalues = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3]\n[numerics]\nmethod = \"grid\"\n");
+    let job = format!(
+        "{ORDER2}[thresholds]\nvalues = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3]\n[numerics]\nmethod = \"grid\"\n"
+    );
     std::fs::write(t.path().join("h.toml"), job).unwrap();
     let (code, _, err) = etde(t.path(), &["evolve", "h.toml", "-o", "h.h5", "-q"]);
     assert_eq!(code, 0, "{err}");
@@ -73,7 +75,8 @@ fn plot_of_an_order_4_plant_ends_with_a_figure() {
         noise_cov = [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]\n[network]\ndelivery = 0.8\n\
         [thresholds]\nvalues = [2.0]\ndelays = 3\n";
     std::fs::write(t.path().join("p.toml"), job).unwrap();
-    let got = etde_within(t.path(), &["evolve", "p.toml", "-o", "p.h5", "-q", "--plot"], Duration::from_secs(60));
+    let got =
+        etde_within(t.path(), &["evolve", "p.toml", "-o", "p.h5", "-q", "--plot"], Duration::from_secs(60));
     let (code, _, err) = got.expect("evolve --plot of an order-4 plant ran past 60 s");
     assert_eq!(code, 0, "{err}");
     let svg = std::fs::read_to_string(t.path().join("p_densities.svg")).unwrap();
@@ -188,9 +191,15 @@ fn density_maps_draw_equal_units_per_pixel_and_label_the_colour_bar() {
     let sx = (layout.x_range.1 - layout.x_range.0) / w;
     let sy = (layout.y_range.1 - layout.y_range.0) / h;
     assert!((sx / sy - 1.0).abs() < 1e-12, "units per pixel: x {sx}, y {sy}");
-    assert!(layout.x_range.0 <= -0.5 && layout.x_range.1 >= 20.5 && layout.y_range.0 <= -0.5 && layout.y_range.1 >= 5.5);
+    assert!(
+        layout.x_range.0 <= -0.5
+            && layout.x_range.1 >= 20.5
+            && layout.y_range.0 <= -0.5
+            && layout.y_range.1 >= 5.5
+    );
     // The drawn cells: as wide as high, up to a pixel of rounding.
-    let cells: Vec<(f64, f64)> = rects(&svg).into_iter().filter(|(a, b)| *a > 3.0 && *a < 60.0 && *b > 3.0).collect();
+    let cells: Vec<(f64, f64)> =
+        rects(&svg).into_iter().filter(|(a, b)| *a > 3.0 && *a < 60.0 && *b > 3.0).collect();
     assert!(cells.len() >= (nx * ny) as usize, "{} cells", cells.len());
     let square = cells.iter().filter(|(a, b)| (a - b).abs() <= 1.5).count();
     assert!(square >= (nx * ny) as usize, "only {square} of {} cells are square", cells.len());

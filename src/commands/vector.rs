@@ -226,11 +226,12 @@ fn output_points(n: usize) -> usize {
 }
 
 /// The kept densities whose outputs are written: all when `[output]
-/// densities` was given; by default those of the first delays whose
-/// evaluation work fits [`DEFAULT_OUTPUT_WORK`] (always `d = 0`), with a
-/// note naming the key when some are left out.
+/// densities` was given or the engine is the grid; by default those of the
+/// first delays whose evaluation work fits [`DEFAULT_OUTPUT_WORK`] (always
+/// `d = 0`), with a note naming the key when some are left out.
 fn outputs_kept(kept: &[(usize, KeptDensity)], given: bool, n: usize) -> &[(usize, KeptDensity)] {
-    if given {
+    // A lattice's outputs cost the same at every d: only mixtures grow.
+    if given || kept.iter().all(|(_, m)| !matches!(m, KeptDensity::Mixture(_))) {
         return kept;
     }
     let points = output_points(n);

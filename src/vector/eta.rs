@@ -22,7 +22,8 @@ impl Eta {
     pub(crate) fn step(&mut self, what: &str, work: f64, d: usize, len: usize) {
         self.done += work;
         let elapsed = self.start.elapsed().as_secs_f64();
-        let left = if self.done > 0.0 { elapsed * (self.total - self.done).max(0.0) / self.done } else { 0.0 };
+        let left =
+            if self.done > 0.0 { elapsed * (self.total - self.done).max(0.0) / self.done } else { 0.0 };
         crate::progress::report(&format!("{what} (about {left:.0} s left): delay"), d, Some(len));
     }
 }
