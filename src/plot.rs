@@ -450,3 +450,31 @@ pub fn save(fig: &Figure, stem: &Path) -> Result<Vec<PathBuf>, EtdeError> {
     std::fs::rename(&ts, &svg).map_err(|e| err(&svg, e.to_string()))?;
     Ok(vec![png, svg])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_aspect_gives_both_axes_one_scale_and_holds_the_data() {
+        // 20 × 5 units on 300 × 330 pixels: x is the coarser (0.0667/px), y is widened.
+        let ((x0, x1), (y0, y1)) = equal_aspect((0.0, 20.0), (0.0, 5.0), (300, 330));
+        assert!((((x1 - x0) / 300.0) / ((y1 - y0) / 330.0) - 1.0).abs() < 1e-14);
+        assert_eq!((x0, x1), (0.0, 20.0));
+        assert!(y0 < 0.0 && y1 > 5.0 && ((y0 + y1) / 2.0 - 2.5).abs() < 1e-14);
+        // The other way round widens x.
+        let ((x0, x1), (y0, y1)) = equal_aspect((0.0, 1.0), (-10.0, 10.0), (400, 200));
+        assert_eq!((y0, y1), (-10.0, 10.0));
+        assert!(((x1 - x0) / 400.0 - 20.0 / 200.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn ranges_without_finite_data_are_drawable() {
+        // An empty line panel (the order-4 --plot hang): a unit box (y padded by 5 %).
+        assert_eq!(bounds(std::iter::empty()), ((0.0, 1.0), (-0.05, 1.05)));
+        assert_eq!(drawable(f64::INFINITY, f64::INFINITY), (0.0, 1.0));
+        assert_eq!(drawable(-1e308, 1e308), (0.0, 1.0));
+        let (a, b) = drawable(3.0, 3.0);
+        assert!(a < 3.0 && b > 3.0);
+    }
+}

@@ -64,3 +64,33 @@ pub fn prefer_grid(
     let horizon = targets.map_or(thresholds.len(), <[f64]>::len);
     quadrature_work(plant, thresholds, targets, qp) > QUADRATURE_WORK_BUDGET && serves(plant, gp, horizon)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    fn order2(a: &[f64]) -> VectorPlant {
+        let m = |v: &[f64]| DMatrix::from_row_slice(2, 2, v);
+        VectorPlant::new(m(a), m(&[1.0, 0.4, 0.4, 0.6]), Some(m(&[1.0, 0.2, 0.2, 1.5])), "system").unwrap()
+    }
+
+    #[test]
+    fn the_grid_takes_large_quadrature_work_where_it_serves() {
+        let p = order2(&[1.1, 0.6, -0.3, 0.9]);
+        let (qp, gp) = (QuadratureParams::default(), GridParams::for_order(2));
+        // The example: small work, quadrature.
+        let th = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3];
+        assert!(quadrature_work(&p, &th, None, &qp) < QUADRATURE_WORK_BUDGET);
+        assert!(!prefer_grid(&p, &th, None, &qp, &gp));
+        // A tiny target: the ball is ~15 σ wide, thousands of nodes; D = 3 fits a lattice.
+        let t = [1e-10; 3];
+        assert!(quadrature_work(&p, &[], Some(&t), &qp) > QUADRATURE_WORK_BUDGET);
+        assert!(prefer_grid(&p, &[], Some(&t), &qp, &gp));
+        // Singular A: the grid cannot move with it.
+        let s = order2(&[1.0, 1.0, 1.0, 1.0]);
+        assert!(!prefer_grid(&s, &[], Some(&t), &qp, &gp));
+        // Within a 1 MiB budget no lattice fits.
+        assert!(!prefer_grid(&p, &[], Some(&t), &qp, &GridParams { max_memory: 1 << 20, ..gp }));
+    }
+}
