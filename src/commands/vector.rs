@@ -181,7 +181,79 @@ fn delay_output(
             Some(Some((f, e))) => (Some(f), Some(e)),
             _ => (None, None),
         };
-    Ok(DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error })
+    let out = DelayOutput { d, coords, planes, radius, cdf, cdf_bound, cdf_rearranged, cdf_rearranged_error };
+    finite_outputs(&out)?;
+    Ok(out)
+}
+
+/// Refuse to store a kept density, marginal or CDF that is not finite
+/// (an overflow in its evaluation): a numerical failure, exit 1.
+fn finite_outputs(o: &DelayOutput) -> Result<(), EtdeError> {
+    let mut named: Vec<(&str, &[f64])> =
+        vec![("the radial CDF", &o.cdf), ("the bound's radial CDF", &o.cdf_bound)];
+    named.extend(o.coords.iter().map(|c| ("the density grid's coordinates", c.as_slice())));
+    named.extend(o.planes.iter().map(|p| (p.name.as_str(), p.values.as_slice())));
+    if let Some(c) = &o.cdf_rearranged {
+        named.push(("the rearranged CDF", c));
+    }
+    for (what, v) in named {
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(EtdeError::Numerics(format!(
+                "{what} of φ_{} came out as {x} (overflow in its evaluation); nothing was written. \
+                 Rescale the state (smaller noise_cov and thresholds), or keep fewer densities with [output] densities",
+                o.d
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Evaluation work (density evaluations × mixture components) that the
+/// default `[output] densities` may spend on the kept densities' grids and
+/// CDFs of an order-n run: about two seconds on two cores. The mixture of
+/// `φ_d` has `d × nodes` components, so at long horizons the default
+/// grids would otherwise cost far more than the evolution.
+pub(crate) const DEFAULT_OUTPUT_WORK: f64 = 2e8;
+
+/// Points at which a kept density is evaluated (grids and CDF shells).
+fn output_points(n: usize) -> usize {
+    let grid = DENSITY_GRID_POINTS * DENSITY_GRID_POINTS;
+    match n {
+        1 => CDF_RADII * 8,
+        2 => grid + CDF_RADII * 4 * 64,
+        _ => 3 * grid + CDF_RADII / 2 * 3 * 12 * 24,
+    }
+}
+
+/// The kept densities whose outputs are written: all when `[output]
+/// densities` was given or the engine is the grid; by default those of the
+/// first delays whose evaluation work fits [`DEFAULT_OUTPUT_WORK`] (always
+/// `d = 0`), with a note naming the key when some are left out.
+fn outputs_kept(kept: &[(usize, KeptDensity)], given: bool, n: usize) -> &[(usize, KeptDensity)] {
+    // A lattice's outputs cost the same at every d: only mixtures grow.
+    if given || kept.iter().all(|(_, m)| !matches!(m, KeptDensity::Mixture(_))) {
+        return kept;
+    }
+    let points = output_points(n);
+    let mut work = 0.0;
+    let take = kept
+        .iter()
+        .position(|(_, m)| {
+            work += m.evaluation_work(points);
+            work > DEFAULT_OUTPUT_WORK
+        })
+        .unwrap_or(kept.len())
+        .max(1)
+        .min(kept.len());
+    if take < kept.len() {
+        tracing::warn!(
+            "densities written for d = 0..={} of the {} kept by default (each later one costs more: its mixture has \
+             d × nodes components); [output] densities = \"all\" or a list of delays writes others",
+            kept[take - 1].0,
+            kept.len()
+        );
+    }
+    &kept[..take]
 }
 
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.
@@ -281,11 +353,16 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
     let idle = idle_distribution(&p, s);
     let bounds = bound_covariances(&job, d_max);
     let delays = match &quadrature {
-        Some(q) => q
-            .kept
-            .iter()
-            .map(|(d, m)| delay_output(m, *d, &bounds[*d], job.rearranged))
-            .collect::<Result<Vec<_>, _>>()?,
+        Some(q) => {
+            let kept = outputs_kept(&q.kept, job.densities_given, job.plant.n());
+            kept.iter()
+                .enumerate()
+                .map(|(i, (d, m))| {
+                    crate::progress::report("order-n outputs: kept density", i + 1, Some(kept.len()));
+                    delay_output(m, *d, &bounds[*d], job.rearranged)
+                })
+                .collect::<Result<Vec<_>, _>>()?
+        }
         None => vec![],
     };
     let trace: Vec<f64> = match (&quadrature, &particles) {

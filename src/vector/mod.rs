@@ -17,6 +17,8 @@
 //! and bounds for `d = 0..=D`.
 
 pub mod ball;
+pub mod choose;
+mod eta;
 pub mod grid;
 pub mod kept;
 pub mod mixture;

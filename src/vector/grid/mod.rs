@@ -5,12 +5,16 @@
 //! `src/vector/grid/README.md`.
 
 mod density;
+mod fits;
 mod frame;
+mod memory;
 mod params;
 mod solve;
 mod stencil;
 
 pub use density::GridDensity;
+pub use fits::serves;
 pub use frame::{Frame, Hold};
+pub use memory::Budget;
 pub use params::GridParams;
 pub use solve::{evolve_grid, synthesize_grid};
