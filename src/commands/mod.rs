@@ -7,6 +7,7 @@ mod simulate;
 mod thresholds;
 
 pub use design::{check_verify, run_design, DesignOutput, Verified};
+pub(crate) use evolve::loop_busy;
 pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
 pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};

@@ -191,8 +191,8 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
         writeln!(
             to,
             "A = {}, noise_cov = {}, delivery s = {} ({src}), D = {}",
-            pb.a,
-            pb.noise_var,
+            crate::error::short(pb.a),
+            crate::error::short(pb.noise_var),
             pb.delivery,
             pb.delays()
         )?;

@@ -108,10 +108,10 @@ pub fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std
     };
     writeln!(
         to,
-        "horizon D = {} ({how}): pi(I,0) horizon error {:.1e}; {ev}; lim p_event = {:.9} ({})",
+        "horizon D = {} ({how}): pi(I,0) horizon error {:.1e}; {ev}; lim p_event = {} ({})",
         h.delays,
         h.reliability.error,
-        h.p_event_limit.value,
+        num(h.p_event_limit.value, 9),
         h.limit_source.text()
     )
 }

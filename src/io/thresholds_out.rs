@@ -119,7 +119,7 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
             crate::error::short(l.noise_var),
             l.policy,
             lt.delivery,
-            out.joint.as_ref().map(|j| j.network.busy[if out.job.heterogeneous { k } else { 0 }]).unwrap_or(f64::NAN),
+            crate::commands::loop_busy(&out.job, out.joint.as_ref(), k).unwrap_or(f64::NAN),
             lt.idle.pi_idle[0]
         )?;
         writeln!(to, "  reliability error estimate {:.1e}", lt.reliability_error)?;
