@@ -471,3 +471,42 @@ fn bounds_beyond_f64_are_saturated_with_their_logarithm_beside() {
     let (lo, hi) = st.variance_predicted.total().unwrap();
     assert!((hi - lo) <= 1e-12 * hi && (lo - 2.6562279180).abs() < 1e-9, "[{lo}, {hi}]");
 }
+
+#[test]
+fn stationary_loops_repeat_their_last_step_to_rounding() {
+    // 18.5: D = 1e5 with |A| >= 1 took minutes, stepping a loop whose
+    // density stopped changing. The fill must agree with stepping every
+    // delay: thresholds alternating between 1 and the next double (the
+    // inputs never constant, so every step is computed) give the same
+    // p_event to rounding.
+    let d = 1500;
+    for a in [1.0f64, 1.5, 2.0] {
+        let filled =
+            evolve_keeping(&problem(a, 1.0, 0.9, d), &EvolutionParams::default(), &DensitySelection::None)
+                .unwrap();
+        let from = filled.stationary_from.expect("a settled loop is filled");
+        assert!(from < d / 2, "A = {a}: stationary from {from}");
+        let wobble: Vec<f64> =
+            (0..d).map(|k| if k % 2 == 0 { 1.0 } else { f64::from_bits(1.0f64.to_bits() + 1) }).collect();
+        let pb = EvolutionProblem { a, noise_var: 1.0, thresholds: wobble, delivery: 0.9 };
+        let stepped = evolve_keeping(&pb, &EvolutionParams::default(), &DensitySelection::None).unwrap();
+        assert!(stepped.stationary_from.is_none());
+        for k in 0..d {
+            let rel = ((filled.p_event[k] - stepped.p_event[k]) / stepped.p_event[k]).abs();
+            assert!(rel < 1e-13, "A = {a}, d = {}: {rel:e}", k + 1);
+            let rv = ((filled.variance_predicted[k + 1] - stepped.variance_predicted[k + 1])
+                / stepped.variance_predicted[k + 1])
+                .abs();
+            assert!(rv < 1e-13, "A = {a}, d = {}: variance {rv:e}", k + 1);
+        }
+    }
+    // And a horizon of 1e5 stays bounded (it is filled).
+    let long = evolve_keeping(
+        &problem(1.5, 1.0, 0.9, 100_000),
+        &EvolutionParams::default(),
+        &DensitySelection::None,
+    )
+    .unwrap();
+    assert_eq!(long.p_event.len(), 100_000);
+    assert!(long.stationary_from.is_some() && long.variance_bound_log10.iter().all(|v| v.is_finite()));
+}

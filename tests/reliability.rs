@@ -86,9 +86,15 @@ fn a_closed_stdout_writes_nothing_and_fails() {
 
 #[test]
 fn signals_remove_temporary_files_with_the_conventional_exit_codes() {
-    // A job that runs a few seconds: A = 1 over 3000 delays with every density kept.
-    let long = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n\
-                [thresholds]\nvalues = [1.0]\ndelays = 20000\n[output]\ndensities = \"none\"\n";
+    // A job that runs a few seconds: A = 1 over 20000 delays whose
+    // thresholds alternate (so no stationary fill shortens it).
+    let values: Vec<&str> = (0..20000).map(|k| if k % 2 == 0 { "1.0" } else { "1.1" }).collect();
+    let long = format!(
+        "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n\
+         [thresholds]\nvalues = [{}]\ndelays = 20000\n[output]\ndensities = \"none\"\n",
+        values.join(", ")
+    );
+    let long = long.as_str();
     for (sig, code) in [("INT", 130), ("TERM", 143), ("HUP", 129)] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();

@@ -17,7 +17,8 @@ pub use params::EvolutionParams;
 pub use series::{variance_tail, VarianceTail};
 pub(crate) use solve::ln_bound_next;
 pub use solve::{
-    evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
+    evolve, evolve_auto, evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult,
+    MIN_AUTO_DELAYS, STATIONARY_REL, STATIONARY_STEPS,
 };
 pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};

@@ -119,6 +119,48 @@ pub struct EvolutionResult {
     /// Whether `p_event[d − 1]` came from the Gaussian-mixture tail (relative
     /// accuracy; used below [`super::tail::SMALL_P`]), `d = 1..=D`.
     pub p_event_relative: Vec<bool>,
+    /// The delay from which the evolution was stationary and the remaining
+    /// delays were filled with its last step (`None`: every step computed).
+    /// Stationary: the inputs (thresholds or targets) constant from there
+    /// on, the grid fixed, and `p_γ,d`, `Var φ_d` and the mean unchanged to
+    /// [`STATIONARY_REL`] over [`STATIONARY_STEPS`] steps in a row.
+    pub stationary_from: Option<usize>,
+}
+
+/// Steps in a row without change after which an evolution counts as
+/// stationary.
+pub const STATIONARY_STEPS: usize = 8;
+
+/// Relative change per step below which a quantity counts as unchanged
+/// (16 ε: rounding of one FFT step).
+pub const STATIONARY_REL: f64 = 16.0 * f64::EPSILON;
+
+/// The first delay `d` (1-based) from which `inputs[d − 1..]` are all equal,
+/// bit for bit (the last value repeats beyond the list).
+pub(crate) fn constant_from(inputs: &[f64]) -> usize {
+    let Some(&last) = inputs.last() else { return 1 };
+    let same = inputs.iter().rev().take_while(|v| v.to_bits() == last.to_bits()).count();
+    inputs.len() - same + 1
+}
+
+/// Whether the last [`STATIONARY_STEPS`] steps of `res` changed nothing
+/// (to rounding) and ran on one grid with one threshold.
+fn is_stationary(res: &EvolutionResult) -> bool {
+    let d = res.p_event.len();
+    if d < STATIONARY_STEPS + 1 {
+        return false;
+    }
+    let same = |x: f64, y: f64, scale: f64| (x - y).abs() <= STATIONARY_REL * scale;
+    (d - STATIONARY_STEPS..d).all(|k| {
+        let v = res.variance_predicted[k + 1];
+        res.thresholds[k].to_bits() == res.thresholds[k - 1].to_bits()
+            && res.grid_points[k + 1] == res.grid_points[k]
+            && same(res.p_event[k], res.p_event[k - 1], res.p_event[k])
+            && same(v, res.variance_predicted[k], v)
+            && same(res.mean[k + 1], res.mean[k], v.sqrt())
+            && res.steps[k].windowed == res.steps[k - 1].windowed
+            && res.p_event_relative[k] == res.p_event_relative[k - 1]
+    })
 }
 
 impl EvolutionResult {
@@ -153,6 +195,7 @@ pub fn evolve_keeping(
         params,
         keep,
         hint,
+        constant_from(given),
         |d, _, _, _| Ok(given[(d - 1).min(given.len() - 1)]),
         &mut never,
     )
@@ -218,9 +261,15 @@ pub fn evolve_auto(
     let min_d = pattern.len().max(MIN_AUTO_DELAYS);
     let (mut mon, mut rule) = auto_stop(problem.delivery, problem.noise_var, None, min_d, params.horizon_tol);
     let given = &long.thresholds;
-    let res = evolve_with_rule(&long, params, keep, hint, |d, _, _, _| Ok(given[d - 1]), &mut |r| {
-        rule(&mut mon, r)
-    })?;
+    let res = evolve_with_rule(
+        &long,
+        params,
+        keep,
+        hint,
+        constant_from(given),
+        |d, _, _, _| Ok(given[d - 1]),
+        &mut |r| rule(&mut mon, r),
+    )?;
     let est = mon.estimate();
     warn_unsettled(&est, params);
     Ok((res, est))
@@ -319,12 +368,17 @@ fn density_bytes(n: usize) -> u64 {
 /// `d = 1..=D` with `D = problem.delays()`, or fewer when `stop` (called
 /// after each step with the result so far, densities excepted) says so.
 /// `delta_hint` is the largest threshold known in advance (it sizes the
-/// long-horizon window; 0 when unknown).
+/// long-horizon window; 0 when unknown). From delay `constant_from` on the
+/// rule's inputs do not change: once the evolution is stationary there
+/// ([`is_stationary`]) the remaining delays repeat its last step (recorded
+/// in `stationary_from`), so long horizons of settled loops cost what their
+/// transient costs.
 pub(crate) fn evolve_with_rule(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     keep: &DensitySelection,
     delta_hint: f64,
+    constant_from: usize,
     mut rule: impl FnMut(usize, &Density1, &mut Stepper, &TailMixture) -> Result<f64, EtdeError>,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
 ) -> Result<EvolutionResult, EtdeError> {
@@ -368,6 +422,7 @@ pub(crate) fn evolve_with_rule(
         mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), problem.noise_var)],
         steps: Vec::new(),
         p_event_relative: Vec::new(),
+        stationary_from: None,
     };
     let mut mixture = TailMixture::new(problem.a, problem.noise_var);
     let mut kept_bytes = 0u64;
@@ -451,6 +506,46 @@ pub(crate) fn evolve_with_rule(
         current = next;
         crate::progress::report("evolution (base and refined runs side by side): delay", d, Some(d_max));
         if stop(&res) {
+            break;
+        }
+        if d < d_max && d >= constant_from && is_stationary(&res) {
+            // Repeat the last step for d + 1..=D (the bound and the leak
+            // bookkeeping go on by their recursions).
+            res.stationary_from = Some(d + 1);
+            let last = d;
+            for dd in d + 1..=d_max {
+                p_hat = a2 * p_hat + problem.noise_var;
+                ln_p_hat = ln_bound_next(ln_p_hat, a2, problem.noise_var);
+                let bound = match (current.resolved, window) {
+                    (Some(_), Some(w)) => {
+                        leak_acc += w.leak_per_step();
+                        full_bound + leak_acc
+                    }
+                    _ => normal::two_sided_tail(current.grid.half_width(), p_hat),
+                };
+                res.p_event.push(res.p_event[last - 1]);
+                res.p_event_relative.push(res.p_event_relative[last - 1]);
+                res.thresholds.push(res.thresholds[last - 1]);
+                res.variance_predicted.push(res.variance_predicted[last]);
+                res.variance_bound.push(p_hat.min(f64::MAX));
+                res.variance_bound_log10.push(ln_p_hat * std::f64::consts::LOG10_E);
+                res.mean.push(res.mean[last]);
+                res.grid_points.push(res.grid_points[last]);
+                res.resolved_radius.push(res.resolved_radius[last]);
+                res.mass_outside_bound.push(bound);
+                res.steps.push(res.steps[last - 1]);
+                keep_density(dd, &current, &mut res)?;
+                if dd.is_multiple_of(4096) {
+                    crate::progress::report(
+                        "evolution (stationary: repeating the last step): delay",
+                        dd,
+                        Some(d_max),
+                    );
+                }
+                if stop(&res) {
+                    break;
+                }
+            }
             break;
         }
     }

@@ -216,6 +216,7 @@ fn synthesize_until(
         params,
         keep,
         0.0,
+        super::solve::constant_from(targets),
         |d, prev, _stepper, mixture| {
             let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.

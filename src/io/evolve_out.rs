@@ -271,5 +271,15 @@ pub(crate) fn write_variance_bound(w: &H5Writer, p: &str, r: &EvolutionResult) -
         &r.variance_bound_log10,
         "log10(state^2)",
         "log10 tr P_hat_d (finite where P_hat_d exceeds f64); d = 0..D",
-    )
+    )?;
+    if let Some(d) = r.stationary_from {
+        w.u64_1d(
+            &format!("{p}/evolution/stationary_from"),
+            &[d as u64],
+            "delay",
+            "the evolution was stationary (inputs constant, grid fixed, p_event, variance and mean unchanged to \
+             16 eps for 8 steps) and delays d >= this value repeat its last step",
+        )?;
+    }
+    Ok(())
 }
