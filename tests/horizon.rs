@@ -479,8 +479,9 @@ fn stationary_loops_repeat_their_last_step_to_rounding() {
     // delay: thresholds alternating between 1 and the next double (the
     // inputs never constant, so every step is computed) give the same
     // p_event to rounding.
+    // A = ±1.3: windowed grids alternating between two sizes (period 2).
     let d = 1500;
-    for a in [1.0f64, 1.5, 2.0] {
+    for a in [1.0f64, 1.5, 2.0, 1.3, -1.3] {
         let filled =
             evolve_keeping(&problem(a, 1.0, 0.9, d), &EvolutionParams::default(), &DensitySelection::None)
                 .unwrap();
@@ -499,6 +500,18 @@ fn stationary_loops_repeat_their_last_step_to_rounding() {
                 .abs();
             assert!(rv < 1e-13, "A = {a}, d = {}: variance {rv:e}", k + 1);
         }
+    }
+    // Kept densities of a filled period-2 cycle match their grids.
+    let kept =
+        evolve_keeping(&problem(1.3, 1.0, 0.9, 200), &EvolutionParams::default(), &DensitySelection::All)
+            .unwrap();
+    assert!(kept.stationary_from.is_some() && kept.densities.len() == 201);
+    for (k, den) in kept.densities.iter().enumerate() {
+        assert_eq!(den.grid.n(), kept.grid_points[k], "d = {k}");
+        assert!(
+            (den.variance() - kept.variance_predicted[k]).abs() <= 1e-12 * kept.variance_predicted[k],
+            "d = {k}"
+        );
     }
     // And a horizon of 1e5 stays bounded (it is filled).
     let long = evolve_keeping(

@@ -122,8 +122,10 @@ pub struct EvolutionResult {
     /// The delay from which the evolution was stationary and the remaining
     /// delays were filled with its last step (`None`: every step computed).
     /// Stationary: the inputs (thresholds or targets) constant from there
-    /// on, the grid fixed, and `p_γ,d`, `Var φ_d` and the mean unchanged to
-    /// [`STATIONARY_REL`] over [`STATIONARY_STEPS`] steps in a row.
+    /// on, and the grid size, `p_γ,d`, `Var φ_d` and the mean equal to
+    /// [`STATIONARY_REL`] to their values one step (or two, for windowed
+    /// grids alternating between two sizes) before, over
+    /// [`STATIONARY_STEPS`] steps in a row.
     pub stationary_from: Option<usize>,
 }
 
@@ -143,23 +145,25 @@ pub(crate) fn constant_from(inputs: &[f64]) -> usize {
     inputs.len() - same + 1
 }
 
-/// Whether the last [`STATIONARY_STEPS`] steps of `res` changed nothing
-/// (to rounding) and ran on one grid with one threshold.
-fn is_stationary(res: &EvolutionResult) -> bool {
+/// Whether the last [`STATIONARY_STEPS`] steps of `res` repeat with period
+/// `period` (1: a fixed point; 2: windowed grids that alternate between two
+/// sizes): every quantity equal, to rounding, to its value `period` steps
+/// before, on the same grid size with the same threshold.
+fn is_stationary(res: &EvolutionResult, period: usize) -> bool {
     let d = res.p_event.len();
-    if d < STATIONARY_STEPS + 1 {
+    if d < STATIONARY_STEPS + period {
         return false;
     }
     let same = |x: f64, y: f64, scale: f64| (x - y).abs() <= STATIONARY_REL * scale;
     (d - STATIONARY_STEPS..d).all(|k| {
-        let v = res.variance_predicted[k + 1];
-        res.thresholds[k].to_bits() == res.thresholds[k - 1].to_bits()
-            && res.grid_points[k + 1] == res.grid_points[k]
-            && same(res.p_event[k], res.p_event[k - 1], res.p_event[k])
-            && same(v, res.variance_predicted[k], v)
-            && same(res.mean[k + 1], res.mean[k], v.sqrt())
-            && res.steps[k].windowed == res.steps[k - 1].windowed
-            && res.p_event_relative[k] == res.p_event_relative[k - 1]
+        let (v, j) = (res.variance_predicted[k + 1], k - period);
+        res.thresholds[k].to_bits() == res.thresholds[j].to_bits()
+            && res.grid_points[k + 1] == res.grid_points[j + 1]
+            && same(res.p_event[k], res.p_event[j], res.p_event[k])
+            && same(v, res.variance_predicted[j + 1], v)
+            && same(res.mean[k + 1], res.mean[j + 1], v.sqrt())
+            && res.steps[k].windowed == res.steps[j].windowed
+            && res.p_event_relative[k] == res.p_event_relative[j]
     })
 }
 
@@ -443,6 +447,7 @@ pub(crate) fn evolve_with_rule(
     };
     keep_density(0, &first, &mut res)?;
     let mut current = first;
+    let mut previous: Option<Density1> = None;
     let mut p_hat = problem.noise_var;
     let mut ln_p_hat = problem.noise_var.ln();
     let mut leak_acc = 0.0;
@@ -503,17 +508,25 @@ pub(crate) fn evolve_with_rule(
         res.mass_outside_bound.push(bound);
         res.steps.push(report);
         keep_density(d, &next, &mut res)?;
-        current = next;
+        previous.replace(std::mem::replace(&mut current, next));
         crate::progress::report("evolution (base and refined runs side by side): delay", d, Some(d_max));
         if stop(&res) {
             break;
         }
-        if d < d_max && d >= constant_from && is_stationary(&res) {
-            // Repeat the last step for d + 1..=D (the bound and the leak
-            // bookkeeping go on by their recursions).
+        let period = if is_stationary(&res, 1) {
+            Some(1)
+        } else if is_stationary(&res, 2) {
+            Some(2)
+        } else {
+            None
+        };
+        if let (true, Some(period)) = (d < d_max && d >= constant_from, period) {
+            // Repeat the last `period` steps for d + 1..=D (the bound and
+            // the leak bookkeeping go on by their recursions).
             res.stationary_from = Some(d + 1);
-            let last = d;
+            let radius = res.resolved_radius[d + 1 - period..].iter().copied().fold(f64::INFINITY, f64::min);
             for dd in d + 1..=d_max {
+                let (k, j) = (dd - period, dd - period - 1);
                 p_hat = a2 * p_hat + problem.noise_var;
                 ln_p_hat = ln_bound_next(ln_p_hat, a2, problem.noise_var);
                 let bound = match (current.resolved, window) {
@@ -521,20 +534,24 @@ pub(crate) fn evolve_with_rule(
                         leak_acc += w.leak_per_step();
                         full_bound + leak_acc
                     }
-                    _ => normal::two_sided_tail(current.grid.half_width(), p_hat),
+                    // The smaller cell of the cycle: the larger (safe) bound.
+                    _ => normal::two_sided_tail(radius, p_hat),
                 };
-                res.p_event.push(res.p_event[last - 1]);
-                res.p_event_relative.push(res.p_event_relative[last - 1]);
-                res.thresholds.push(res.thresholds[last - 1]);
-                res.variance_predicted.push(res.variance_predicted[last]);
+                res.p_event.push(res.p_event[j]);
+                res.p_event_relative.push(res.p_event_relative[j]);
+                res.thresholds.push(res.thresholds[j]);
+                res.variance_predicted.push(res.variance_predicted[k]);
                 res.variance_bound.push(p_hat.min(f64::MAX));
                 res.variance_bound_log10.push(ln_p_hat * std::f64::consts::LOG10_E);
-                res.mean.push(res.mean[last]);
-                res.grid_points.push(res.grid_points[last]);
-                res.resolved_radius.push(res.resolved_radius[last]);
+                res.mean.push(res.mean[k]);
+                res.grid_points.push(res.grid_points[k]);
+                res.resolved_radius.push(res.resolved_radius[k]);
                 res.mass_outside_bound.push(bound);
-                res.steps.push(res.steps[last - 1]);
-                keep_density(dd, &current, &mut res)?;
+                res.steps.push(res.steps[j]);
+                let density = if (dd - d) % period == 0 { Some(&current) } else { previous.as_ref() };
+                if let Some(den) = density {
+                    keep_density(dd, den, &mut res)?;
+                }
                 if dd.is_multiple_of(4096) {
                     crate::progress::report(
                         "evolution (stationary: repeating the last step): delay",
