@@ -506,3 +506,40 @@ fn corrupted_part_files_are_refused_by_merge_and_resume() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("12 points: 12 done"), "{out}");
 }
+
+#[test]
+fn batch_points_follow_their_commands_sections_rule_and_name_it() {
+    // A point job must pass the same sections rule as `etde <command>`:
+    // `[region]` in an evolve base is refused before anything runs, and a
+    // majorize point's errors name `majorize`, not `evolve`.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "base.toml",
+        "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nbusy = 0.6\npersistence = 1.0\n\
+         [thresholds]\nvalues = [1.0]\ndelays = 6\n[region]\np_event_points = 3\n",
+    );
+    write(
+        d,
+        "sweep.toml",
+        "command = \"evolve\"\nbase = \"base.toml\"\n[sweep]\n\"system.A\" = [1.5, 2.0]\n",
+    );
+    let (code, _, stderr) = etde(d, &["batch", "sweep.toml", "-o", "out"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("[region]") || stderr.contains("region"), "{stderr}");
+    assert!(!d.join("out").exists(), "nothing created");
+    write(
+        d,
+        "plantless.toml",
+        "[network]\nbusy = 0.6\npersistence = 1.0\n[thresholds]\nvalues = [1.0]\ndelays = 6\n",
+    );
+    write(
+        d,
+        "sweep2.toml",
+        "command = \"majorize\"\nbase = \"plantless.toml\"\n[sweep]\n\"thresholds.delays\" = [4, 6]\n",
+    );
+    let (code, _, stderr) = etde(d, &["batch", "sweep2.toml", "-o", "out2"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("majorize") && !stderr.contains("`evolve`"), "{stderr}");
+}

@@ -9,9 +9,11 @@ use crate::io::{self, H5Writer, Item};
 use crate::par::Par;
 
 /// Check a point's job as its command would before running (every key,
-/// every range).
+/// every range, and the command's sections rule; tolerated sections pass
+/// without their notes).
 pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
     let parsed = config::parse(text)?;
+    config::check_sections(&parsed, command.name())?;
     match command {
         BatchCommand::Evolve => match config::vector_job(&parsed, "evolve")? {
             Some(_) => Ok(()),
@@ -24,7 +26,7 @@ pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
         BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
             Some(_) => Ok(()),
             None => {
-                config::evolve_job(&parsed)?;
+                config::evolve_job_for(&parsed, "majorize")?;
                 crate::commands::majorize_params(&parsed).map(drop)
             }
         },
@@ -51,7 +53,7 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
         BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
             Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
             None => {
-                let job = config::evolve_job(&parsed)?;
+                let job = config::evolve_job_for(&parsed, "majorize")?;
                 let params = crate::commands::majorize_params(&parsed)?;
                 io::write_majorize(&w, &crate::commands::run_majorize(job, params)?)?;
             }
