@@ -29,6 +29,12 @@ impl IdleDistribution {
     }
 }
 
+/// `Σ_{k≥1} (1 − ε)^k = (1 − ε)/ε` from the rate `ε` itself (the ratio
+/// `1 − ε` rounds to 1 below 1e-16; `ε` does not). `ε > 0`.
+pub fn geometric_tail(rate: f64) -> f64 {
+    (1.0 - rate) / rate
+}
+
 /// `π(I, d) = (1 − p_γ,d s) π(I, d−1)` with `Σ_d π(I, d) = 1`.
 /// `p_event[d−1] = p_γ,d`, `d = 1..=D`; needs `D ≥ 1` and `s·p_γ,D > 0`
 /// for the tail to be finite (otherwise the tail is infinite and the
@@ -52,7 +58,7 @@ pub fn idle_distribution(p_event: &[f64], delivery: f64) -> IdleDistribution {
     }
     let last = *u.last().unwrap_or(&1.0);
     // Σ_{k≥1} (1 − ε)^k = (1 − ε)/ε, from ε itself.
-    let tail = last * (1.0 - rate) / rate;
+    let tail = last * geometric_tail(rate);
     let total: f64 = u.iter().sum::<f64>() + tail;
     IdleDistribution {
         pi_idle: u.iter().map(|v| v / total).collect(),

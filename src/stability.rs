@@ -7,7 +7,7 @@
 
 use crate::certificate::{certify, Certificate, CertificateStatus, ThresholdBound, WorstContention};
 use crate::evolution::{HorizonEstimate, VarianceTail};
-use crate::markov::IdleDistribution;
+use crate::markov::{geometric_tail, IdleDistribution};
 
 /// The paper's model's verdict (its theorems and the variance sum).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -192,10 +192,10 @@ fn bound_tail_factor(rate: f64, rho2: f64, p_d: f64, q: f64) -> Option<f64> {
     // P̂_{D+k} = ρ^{2k} (P̂_D − c) + c with c = q/(1 − ρ²) (ρ ≠ 1); for ρ = 1,
     // P̂_{D+k} = P̂_D + k q. Σ r^k = r/rate.
     if (rho2 - 1.0).abs() < 1e-12 {
-        return Some(p_d * r / rate + q * r / (rate * rate));
+        return Some(p_d * geometric_tail(rate) + q * geometric_tail(rate) / rate);
     }
     let c = q / (1.0 - rho2);
-    Some((p_d - c) * (r * rho2) / (1.0 - r * rho2) + c * r / rate)
+    Some((p_d - c) * (r * rho2) / (1.0 - r * rho2) + c * geometric_tail(rate))
 }
 
 /// `Σ_{d ≤ D} π(I,d) tr P̂_d`, saturated at `f64::MAX`. Entries of

@@ -3,17 +3,11 @@
 //! after SIGKILL and SIGTERM, failed points, partial merges, bad sweeps.
 
 mod common;
-use common::{etde, files_in, h5_dump, ids_in_parts, merged_results as results_of};
+use common::{etde, files_in, h5_dump, ids_in_parts, merged_results as results_of, write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 /// A 2 × 3 thresholds sweep with a zip group (12 points in all).
 fn thresholds_sweep(dir: &Path) -> PathBuf {

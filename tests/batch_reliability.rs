@@ -5,18 +5,12 @@
 //! shards, `#SBATCH` quoting, per-point time limits, part-file checksums.
 
 mod common;
-use common::{etde, files_in, ids_in_parts, merged_results};
+use common::{etde, files_in, ids_in_parts, merged_results, write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 fn spawn(dir: &Path, args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_etde"))

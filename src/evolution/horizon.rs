@@ -190,7 +190,7 @@ impl HorizonMonitor {
         // Σ_{k≥1} r^k = (1 − ε)/ε from the rate ε = p s itself (r rounds to
         // 1 for ε < 1e-16).
         let rate = self.last_rate;
-        let tail_u = if rate > 0.0 { self.u * (1.0 - rate) / rate } else { f64::INFINITY };
+        let tail_u = if rate > 0.0 { self.u * crate::markov::geometric_tail(rate) } else { f64::INFINITY };
         let total = self.sum_u + tail_u;
         push_hist(&mut self.pi0, 1.0 / total);
         // The variance terms continue with the same ratio as the idle chain

@@ -21,6 +21,7 @@
 //! uncertainty; the horizon monitor adds the settling of the whole estimate
 //! over `D`.
 
+use crate::markov::geometric_tail as geometric_rate;
 use crate::tolerances as tol;
 
 /// What the terms `π(I,d) V_d` do beyond `D`.
@@ -60,11 +61,6 @@ impl VarianceTail {
 /// `Σ_{k≥1} x^k` for `|x| < 1`.
 fn geometric(x: f64) -> f64 {
     x / (1.0 - x)
-}
-
-/// `Σ_{k≥1} (1 − ε)^k = (1 − ε)/ε`, from the rate `ε` itself.
-fn geometric_rate(rate: f64) -> f64 {
-    (1.0 - rate) / rate
 }
 
 /// The settling model's tail per unit `π(I,D)`.

@@ -342,19 +342,17 @@ fn check_cut_work(
     tracing::debug!(work, "estimated cut-transform work");
     // An infinite estimate is a grid beyond numerics.max_points: refused there.
     if work.is_finite() && work > crate::tolerances::MAX_CUT_WORK {
-        let a = problem.a.abs();
+        let a = crate::error::short(problem.a.abs());
         return Err(invalid(
             "system.A",
             problem.a,
             &format!(
                 "with thresholds.delays = {} the grid engine needs about {work:.1e} operations for one step's cut \
-                 transforms (the work grows like |A|^(D+1); at most {:.0e}, about ten seconds): |A| = {} per \
-                 period spreads the error {}-fold per step. Sample faster (a smaller |A| per period), or shorten \
+                 transforms (the work grows like |A|^(D+1); at most {:.0e}, about ten seconds): |A| = {a} per \
+                 period spreads the error {a}-fold per step. Sample faster (a smaller |A| per period), or shorten \
                  thresholds.delays",
                 problem.delays(),
                 crate::tolerances::MAX_CUT_WORK,
-                if a < 1e6 { format!("{a}") } else { format!("{a:e}") },
-                if a < 1e6 { format!("{a}") } else { format!("{a:e}") },
             ),
         ));
     }

@@ -4,6 +4,13 @@
 
 use etde_kernels::{normal, GaussLegendre, Panels};
 
+/// Write `text` to `dir/name` and return the path.
+pub fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
 /// Run the `etde` binary in `dir`: `(exit code, stdout, stderr)`.
 pub fn etde(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
