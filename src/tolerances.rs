@@ -53,7 +53,7 @@ pub const MAX_DELAYS_LIMIT: usize = 100_000;
 /// refined twin run needs about twice the base's), estimated before the
 /// first step: beyond, `system.A` is refused (|A| in the hundreds with
 /// D ≥ 2). On the 2-core development machine the whole `evolve` (both runs)
-/// of A = 200, D = 2 took 6.3 s, A = 300 12.5 s, A = 1000 74 s.
+/// of A = 200, D = 2 took 6.3 s, A = 300 12–25 s, A = 1000 more than 100 s.
 pub const MAX_CUT_WORK: f64 = 5e9;
 
 /// Safety factor on geometric settling estimates of the horizon error
