@@ -4,7 +4,7 @@
 //! Run: `cargo bench --bench evolution`; numbers in `benches/README.md`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use etde::evolution::{evolve, EvolutionParams, EvolutionProblem, StepSpec, Stepper};
+use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem, StepSpec, Stepper};
 use realfft::RealFftPlanner;
 use std::hint::black_box;
 use std::time::Duration;
@@ -62,7 +62,7 @@ fn default_job(c: &mut Criterion) {
     g.bench_function("evolve_default_with_error_estimate", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(etde::config::MAJORIZATION_EXAMPLE).unwrap())
             .unwrap();
-        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
     });
     g.finish();
 }
@@ -74,7 +74,7 @@ fn network_jobs(c: &mut Criterion) {
         let job =
             etde::config::thresholds_job(&etde::config::parse(etde::config::THRESHOLD_EXAMPLE).unwrap())
                 .unwrap();
-        b.iter(|| black_box(etde::commands::run_thresholds(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_thresholds(job.clone()).expect("run")))
     });
     // Joint fixed point: M = 10 identical loops (the paper's first example's
     // plant, A = 1, Σw = 1, Δ = 0.25), R = 10, persistence 0.4, D = 60,
@@ -84,7 +84,7 @@ fn network_jobs(c: &mut Criterion) {
                 [thresholds]\nvalues = [0.25]\ndelays = 60\n";
     g.bench_function("joint_fixed_point_M10_R10_D60", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
     });
     g.finish();
 }
@@ -95,13 +95,13 @@ fn design_jobs(c: &mut Criterion) {
     g.bench_function("region_default_101x101", |b| {
         let pb =
             etde::config::region_job(&etde::config::parse(etde::config::REGION_EXAMPLE).unwrap()).unwrap();
-        b.iter(|| black_box(etde::region::sweep(&pb, etde::par::Par::default(), &|_| {})))
+        b.iter(|| black_box(etde::model::region::sweep(&pb, etde::par::Par::default(), &|_| {})))
     });
     g.bench_function("majorize_default", |b| {
         let parsed = etde::config::parse(etde::config::MAJORIZE_EXAMPLE).unwrap();
         let job = etde::config::evolve_job(&parsed).unwrap();
-        let params = etde::commands::majorize_params(&parsed).unwrap();
-        b.iter(|| black_box(etde::commands::run_majorize(job.clone(), params).expect("run")))
+        let params = etde::runs::majorize_params(&parsed).unwrap();
+        b.iter(|| black_box(etde::runs::run_majorize(job.clone(), params).expect("run")))
     });
     g.finish();
 }
@@ -109,7 +109,7 @@ fn design_jobs(c: &mut Criterion) {
 fn simulation(c: &mut Criterion) {
     // M = 5, R = 10, scalar plants, the paper's design thresholds (designed
     // once, outside the timing); 8 replications x 25000 periods per iteration.
-    let design = etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
+    let design = etde::runs::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
     let th: Vec<String> = design.loops[0].result.thresholds.iter().map(|v| format!("{v:e}")).collect();
     let text = format!(
         "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
@@ -155,17 +155,22 @@ fn simulation(c: &mut Criterion) {
 /// `etde thresholds` run of the paper's example (which includes it).
 fn certificate(c: &mut Criterion) {
     let mut g = c.benchmark_group("certificate");
-    let csma = etde::network::Csma { persistence: vec![0.4; 10], model: etde::network::NetworkModel::Exact };
+    let csma = etde::model::network::Csma {
+        persistence: vec![0.4; 10],
+        model: etde::model::network::NetworkModel::Exact,
+    };
     g.bench_function("s_worst_and_certificate_M5_R10", |b| {
         b.iter(|| {
-            let w = etde::certificate::WorstContention::csma(black_box(&csma), 5);
-            black_box(etde::certificate::certify(w, 1.5, etde::certificate::ThresholdBound::Bounded))
+            let w = etde::model::certificate::WorstContention::csma(black_box(&csma), 5);
+            black_box(etde::model::certificate::certify(
+                w,
+                1.5,
+                etde::model::certificate::ThresholdBound::Bounded,
+            ))
         })
     });
     g.bench_function("thresholds_default", |b| {
-        b.iter(|| {
-            black_box(etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("run"))
-        })
+        b.iter(|| black_box(etde::runs::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("run")))
     });
     g.finish();
 }
@@ -179,7 +184,7 @@ fn horizons(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(10)).sample_size(10);
     g.bench_function("evolve_D1000_A2_with_error_estimate", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(LONG_HORIZON).unwrap()).unwrap();
-        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
     });
     // The same work as a user runs it: the whole CLI process, HDF5 included.
     let dir = tempfile::tempdir().expect("tempdir");
@@ -198,14 +203,14 @@ fn horizons(c: &mut Criterion) {
     g.bench_function("evolve_auto_majorization_example", |b| {
         let text = etde::config::MAJORIZATION_EXAMPLE.replace("delays = 6", "delays = \"auto\"");
         let job = etde::config::evolve_job(&etde::config::parse(&text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
     });
     g.finish();
 
     let mut g = c.benchmark_group("network_scale");
     g.measurement_time(Duration::from_secs(4));
-    for model in [etde::network::NetworkModel::Bianchi, etde::network::NetworkModel::Exact] {
-        let net = etde::network::Csma { persistence: vec![0.02; 10], model };
+    for model in [etde::model::network::NetworkModel::Bianchi, etde::model::network::NetworkModel::Exact] {
+        let net = etde::model::network::Csma { persistence: vec![0.02; 10], model };
         g.bench_function(format!("state_M100000_R10_{model:?}"), |b| {
             b.iter(|| black_box(net.state_types(black_box(&[(0.4, 100_000)]))))
         });
@@ -216,7 +221,7 @@ fn horizons(c: &mut Criterion) {
                 attempts = 10\nmodel = \"exact\"\n[thresholds]\nvalues = [1.0]\ndelays = 12\n";
     g.bench_function("joint_fixed_point_M100000_R10_D12_exact", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::commands::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
     });
     // The same job as a user runs it: the whole CLI process, HDF5 included.
     let dir = tempfile::tempdir().expect("tempdir");

@@ -8,8 +8,8 @@
 //! Run: `cargo bench --bench grid`; numbers in `benches/README.md`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use etde::engine::vector::{evolve_grid, rule_for, GridDensity, GridParams, VectorPlant};
 use etde::par::Par;
-use etde::vector::{evolve_grid, rule_for, GridDensity, GridParams, VectorPlant};
 use etde_kernels::{Complex64, FftnPlanner};
 use nalgebra::DMatrix;
 use std::time::Duration;

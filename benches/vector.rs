@@ -6,8 +6,10 @@
 //! Run: `cargo bench --bench vector`; numbers in `benches/README.md`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use etde::engine::vector::{
+    evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant,
+};
 use etde::par::Par;
-use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
 use nalgebra::DMatrix;
 use std::time::Duration;
 

@@ -4,8 +4,8 @@
 //! Rerun: `cargo run --release --example validation > docs/validation.md`
 //! (about a minute on two cores).
 
-use etde::commands::{simulate_from_text, SimulateOutput};
 use etde::par::Par;
+use etde::runs::{simulate_from_text, SimulateOutput};
 
 fn pm(v: f64, se: f64) -> String {
     format!("{v:.5} ± {se:.5}")
@@ -155,7 +155,7 @@ fn main() {
 
 /// 3.3 `--calibrate` on the paper's hand-picked design (Bianchi thresholds).
 fn calibrate_section() {
-    use etde::commands::run_design;
+    use etde::design::run_design;
     println!("### Calibrating the thresholds by the Monte Carlo (`--calibrate`)\n");
     println!("The paper's design (p_γ = 0.8, pα = 0.4, thresholds by Bianchi's model as in section 1;");
     println!("`[design] variables = {{}}` evaluates the job's own design) with its thresholds corrected by");
@@ -195,7 +195,7 @@ fn calibrate_section() {
 
 /// 3. `etde design`: the paper's network and a heterogeneous one.
 fn design_section() {
-    use etde::commands::run_design;
+    use etde::design::run_design;
     println!("\n## 3. Choosing p_γ and pα together (`etde design`)\n");
     println!("The objective is the total expected predicted-error variance Σ_j Σ_d π_j(I,d) tr Cov φ_j,d");
     println!("under the exact intra-period model (the design's default); the chosen design's thresholds");
@@ -274,7 +274,7 @@ fn design_section() {
 /// Section 4: the paper's network swept over the persistence, with the model's
 /// prediction, the Monte Carlo with its settled flag, the certificate.
 fn certificate_section() {
-    use etde::commands::thresholds_from_text;
+    use etde::runs::thresholds_from_text;
     println!("## 4. Where the paper's model holds: the persistence swept\n");
     println!(
         "The paper's network (M = 5, R = 10, A = 1.5, Σw = 1, B = 1) with the constant policy p_γ = 0.566,"
@@ -294,8 +294,8 @@ fn certificate_section() {
     println!(
         "real network. A simulated moment that does not settle is reported in words, not as a number.\n"
     );
-    let range = etde::certificate::certified_persistence_range(5, 10, 1.5).expect("small network");
-    println!("Certified persistences: {}.\n", etde::certificate::describe_ranges(&range));
+    let range = etde::model::certificate::certified_persistence_range(5, 10, 1.5).expect("small network");
+    println!("Certified persistences: {}.\n", etde::model::certificate::describe_ranges(&range));
     println!("| pα | s_worst | r | certificate | model's answer | predicted total variance | simulated total variance | tail index of ‖x − x̂^s‖ |");
     println!("|---|---|---|---|---|---|---|---|");
     for pa in [0.1, 0.2, 0.3, 0.368, 0.4, 0.45, 0.5, 0.55, 0.6] {

@@ -28,30 +28,19 @@
 //! crate. Tolerances are in [`tolerances`].
 
 pub mod batch;
-pub mod certificate;
 pub mod cli;
-pub mod commands;
 pub mod config;
 pub mod design;
+pub mod engine;
 pub mod error;
-pub mod evolution;
-pub mod figures;
-pub mod fixed_point;
-pub mod io;
-pub mod joint;
 pub mod limits;
-pub mod majorization;
-pub mod markov;
-pub mod network;
+pub mod model;
+pub mod output;
 pub mod par;
-pub mod plot;
-pub mod policy;
 pub mod progress;
 pub mod reduce;
-pub mod region;
+pub mod runs;
 pub mod simulate;
-pub mod stability;
 pub mod tolerances;
-pub mod vector;
 
 pub use error::EtdeError;

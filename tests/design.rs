@@ -6,7 +6,7 @@
 mod common;
 use common::etde;
 use etde::design::{evaluate, optimize, DesignProblem};
-use etde::network::NetworkModel;
+use etde::model::network::NetworkModel;
 use etde::par::Par;
 
 fn problem(text: &str) -> DesignProblem {
@@ -41,7 +41,7 @@ fn the_optimum_is_a_minimum_of_the_objective_and_beats_the_papers_design() {
     assert!(best < er.value - 0.5, "designed {best} vs the paper's {}", er.value);
     // Constant policy: τ = p_γ, so π(I,0) = p_γ s(τ = p_γ) in closed form.
     for (x, e) in [(&r.x, &r.eval), (xr, er)] {
-        let (s, rel, _) = etde::region::point(x[0], x[1], 5, 10, NetworkModel::Exact);
+        let (s, rel, _) = etde::model::region::point(x[0], x[1], 5, 10, NetworkModel::Exact);
         assert!((e.delivery[0] - s).abs() < 1e-9, "s {} vs {s}", e.delivery[0]);
         assert!((e.reliability[0] - rel).abs() < 1e-9, "π(I,0) {} vs {rel}", e.reliability[0]);
     }

@@ -1,6 +1,6 @@
 //! Same job, same bits, whatever the threads.
 
-use etde::evolution::{evolve_with_estimate, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::{evolve_with_estimate, EvolutionParams, EvolutionProblem};
 use etde::par::Par;
 
 #[test]

@@ -2,20 +2,20 @@
 //! and constructed cases.
 #![allow(clippy::needless_range_loop)]
 
-use etde::certificate::{ThresholdBound, WorstContention};
-use etde::evolution::{Density1, EvolutionParams};
-use etde::majorization::{majorize_density, MajorizeParams};
-use etde::markov::idle_distribution;
-use etde::network::NetworkModel;
-use etde::region;
-use etde::stability::{report, StabilityInput, Verdict};
+use etde::engine::markov::idle_distribution;
+use etde::engine::scalar::{Density1, EvolutionParams};
+use etde::model::certificate::{ThresholdBound, WorstContention};
+use etde::model::majorization::{majorize_density, MajorizeParams};
+use etde::model::network::NetworkModel;
+use etde::model::region;
+use etde::model::stability::{report, StabilityInput, Verdict};
 use etde_kernels::{normal, Grid1};
 use std::path::Path;
 use std::process::Command;
 
 #[test]
 fn majorization_holds_on_the_papers_example_with_valid_cdfs() {
-    let out = etde::commands::majorize_from_text(etde::config::MAJORIZE_EXAMPLE).unwrap();
+    let out = etde::runs::majorize_from_text(etde::config::MAJORIZE_EXAMPLE).unwrap();
     let rows = &out.rows[0];
     assert_eq!(rows.len(), 6, "d = 0..5");
     for (d, r) in rows.iter().enumerate() {
@@ -81,7 +81,7 @@ fn a_bimodal_density_is_rearranged_and_compared() {
     assert!((r.cdf.last().unwrap() - 1.0).abs() < 1e-6);
 }
 
-fn stability_for(p: f64, s: f64, rho: f64) -> etde::stability::StabilityReport {
+fn stability_for(p: f64, s: f64, rho: f64) -> etde::model::stability::StabilityReport {
     let d = 40;
     let p_event = vec![p; d];
     let idle = idle_distribution(&p_event, s);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use etde::network::{exact, Csma, NetworkModel};
+use etde::model::network::{exact, Csma, NetworkModel};
 
 #[test]
 fn bianchi_reproduces_the_papers_constant_policy_numbers() {

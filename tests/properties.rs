@@ -3,7 +3,7 @@
 //! bound on the variance.
 #![allow(clippy::needless_range_loop)]
 
-use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
 use proptest::prelude::*;
 
 proptest! {

@@ -4,7 +4,7 @@
 
 mod common;
 
-use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
 
 fn example() -> (EvolutionProblem, Vec<f64>, Vec<f64>) {
     let r = common::reference();

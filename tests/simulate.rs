@@ -4,9 +4,9 @@
 
 mod common;
 
-use etde::commands::simulate_from_text;
-use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
 use etde::par::Par;
+use etde::runs::simulate_from_text;
 use nalgebra::DMatrix;
 
 fn within(sim: f64, se: f64, want: f64, k: f64, what: &str) {
@@ -36,7 +36,7 @@ fn one_loop_without_contention_matches_the_density_evolution() {
         within(ty.p_event[d].value, ty.p_event[d].se, res.p_event[d], 4.0, &format!("p_event d = {}", d + 1));
     }
     // Reliability = π(I,0) of the evolution's chain.
-    let idle = etde::markov::idle_distribution(&res.p_event, 0.5);
+    let idle = etde::engine::markov::idle_distribution(&res.p_event, 0.5);
     within(ty.reliability.value, ty.reliability.se, idle.pi_idle[0], 4.0, "reliability");
     // And the analytic prediction printed beside it agrees (M = 1: both models exact).
     let pr = &out.predictions.as_ref().unwrap()[0];

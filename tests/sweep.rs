@@ -6,7 +6,7 @@
 
 mod common;
 
-use etde::evolution::{evolve_with_estimate, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::{evolve_with_estimate, EvolutionParams, EvolutionProblem};
 use etde::par::Par;
 
 #[test]

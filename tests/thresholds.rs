@@ -3,10 +3,10 @@
 
 mod common;
 
-use etde::commands::{evolve_from_text, thresholds_from_text};
-use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
-use etde::markov::idle_distribution;
-use etde::network::{Csma, NetworkModel};
+use etde::engine::markov::idle_distribution;
+use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
+use etde::model::network::{Csma, NetworkModel};
+use etde::runs::{evolve_from_text, thresholds_from_text};
 use std::path::Path;
 use std::process::Command;
 
@@ -31,14 +31,14 @@ fn default_design_hits_targets_and_the_papers_reliability() {
     }
     // The general path (π from the chain, τ = π(I,0)/s) gives the closed form τ = pγ.
     let general = idle_distribution(&[0.8; 12], s).pi_idle[0] / s;
-    let constant = etde::joint::LoopType {
+    let constant = etde::model::joint::LoopType {
         a: 1.5,
         noise_var: 1.0,
-        trigger: etde::joint::Trigger::Targets(vec![0.8; 12]),
+        trigger: etde::model::joint::Trigger::Targets(vec![0.8; 12]),
         count: 5,
         auto: false,
     };
-    let closed = etde::joint::event_rate(&constant, s, &EvolutionParams::default()).unwrap();
+    let closed = etde::model::joint::event_rate(&constant, s, &EvolutionParams::default()).unwrap();
     assert!((general - closed).abs() < 1e-13 && (closed - 0.8).abs() < 1e-15, "{general} vs {closed}");
     // Thresholds are increasing towards a limit for this unstable plant.
     for d in 1..12 {
@@ -98,7 +98,7 @@ fn heterogeneous_exact_network_is_a_consistent_fixed_point() {
                [thresholds]\ndelays = 6\n";
     let out = thresholds_from_text(job).unwrap();
     let j = out.joint.as_ref().unwrap();
-    assert_eq!(j.report.reason, etde::fixed_point::StopReason::Converged);
+    assert_eq!(j.report.reason, etde::model::fixed_point::StopReason::Converged);
     // Independent check: τ_j from π(I,·) at the solved s_j, then the exact model.
     let tau: Vec<f64> = out
         .loops
@@ -128,7 +128,7 @@ fn network_coupled_evolve_is_a_consistent_fixed_point() {
         );
         let out = evolve_from_text(&job).unwrap();
         let j = out.joint.as_ref().unwrap();
-        assert_eq!(j.report.reason, etde::fixed_point::StopReason::Converged);
+        assert_eq!(j.report.reason, etde::model::fixed_point::StopReason::Converged);
         let s = out.loops[0].problem.delivery;
         let tau = out.loops[0].idle.pi_idle[0] / s;
         let m = if model == "exact" { NetworkModel::Exact } else { NetworkModel::Bianchi };
@@ -207,7 +207,7 @@ fn heterogeneous_network_coupled_evolve_is_a_consistent_fixed_point() {
                [[systems]]\nA = 1.2\nnoise_cov = 1.0\nthresholds = { values = [0.5, 1.0], delays = 10 }\n\
                [[systems]]\nA = -0.7\nnoise_cov = 2.0\nthresholds = { values = [2.0], delays = 6 }\n";
     let out = evolve_from_text(job).unwrap();
-    assert_eq!(out.joint.as_ref().unwrap().report.reason, etde::fixed_point::StopReason::Converged);
+    assert_eq!(out.joint.as_ref().unwrap().report.reason, etde::model::fixed_point::StopReason::Converged);
     let tau: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0] / l.problem.delivery).collect();
     let st = Csma { persistence: vec![0.3, 0.5, 0.7], model: NetworkModel::Bianchi }.state(&tau);
     for k in 0..2 {

@@ -6,8 +6,10 @@
 
 mod common;
 use common::{etde, plant, radial_oracle, rot};
+use etde::engine::vector::{
+    evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant,
+};
 use etde::par::Par;
-use etde::vector::{evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant};
 use nalgebra::DMatrix;
 
 #[test]
@@ -93,7 +95,7 @@ fn rotation_invariant_plants_match_a_radial_reduction() {
 
 #[test]
 fn one_by_one_plants_match_the_scalar_engine() {
-    use etde::evolution::{evolve, EvolutionParams, EvolutionProblem};
+    use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
     for (a, q, s) in [(1.7f64, 0.8f64, 0.4f64), (-0.6, 1.3, 0.85), (2.0, 1.0, 0.4)] {
         let th = vec![1.0, 1.4, 0.8, 1.2, 1.1, 1.5];
         let p = plant(1, &[a], &[q], None);
@@ -317,7 +319,7 @@ fn order_n_input_errors_name_their_keys() {
 
 #[test]
 fn thresholds_hit_their_targets_and_agree_with_closed_forms_and_particles() {
-    use etde::vector::{synthesize_particles, synthesize_quadrature};
+    use etde::engine::vector::{synthesize_particles, synthesize_quadrature};
     // A = 0, Σw = σ²I₂: Δ_d = σ √(−2 ln p_γ,d) exactly.
     let s2 = 0.8f64;
     let p0 = plant(2, &[0.0; 4], &[s2, 0.0, 0.0, s2], None);
@@ -373,7 +375,7 @@ fn lemma_4_with_the_spectral_radius_fails_for_a_non_normal_plant() {
     // [[1, 0.4], [0.4, 0.6]], W = I, constant p_γ = 0.8, s = 0.5:
     // tr Cov φ_1 = 3.5586 > tr P̂_1 = (ρ² + 1) tr Σw = 3.472, on both engines;
     // the ‖A‖₂ recursion bounds it.
-    use etde::vector::{synthesize_particles, synthesize_quadrature};
+    use etde::engine::vector::{synthesize_particles, synthesize_quadrature};
     let p = plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None);
     let targets = [0.8; 4];
     let q = synthesize_quadrature(&p, &targets, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
@@ -401,7 +403,7 @@ fn lemma_4_with_the_spectral_radius_fails_for_a_non_normal_plant() {
 
 #[test]
 fn order_n_loops_on_a_csma_network_reach_a_consistent_fixed_point() {
-    use etde::network::{Csma, NetworkModel};
+    use etde::model::network::{Csma, NetworkModel};
     let t = tempfile::tempdir().unwrap();
     let job = "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n\
                [network]\nnodes = 5\npersistence = 0.4\nattempts = 10\nmodel = \"bianchi\"\n\
@@ -423,7 +425,7 @@ fn order_n_loops_on_a_csma_network_reach_a_consistent_fixed_point() {
         Par::Seq,
     )
     .unwrap();
-    let pi0 = etde::markov::idle_distribution(&r.p_event, s[0]).pi_idle[0];
+    let pi0 = etde::engine::markov::idle_distribution(&r.p_event, s[0]).pi_idle[0];
     let csma = Csma { persistence: vec![0.4; 10], model: NetworkModel::Bianchi };
     let back = csma.state_types(&[(pi0 / s[0], 5)]).delivery[0];
     assert!((back - s[0]).abs() < 1e-10, "{back} vs {}", s[0]);

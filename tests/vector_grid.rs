@@ -7,10 +7,10 @@
 
 mod common;
 use common::{etde, plant, radial_oracle, rot};
-use etde::par::Par;
-use etde::vector::{
+use etde::engine::vector::{
     evolve_grid, evolve_quadrature, synthesize_grid, synthesize_quadrature, GridParams, QuadratureParams,
 };
+use etde::par::Par;
 
 #[test]
 fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {
@@ -36,7 +36,12 @@ fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {
 }
 
 /// `|grid − quadrature| ≤ both estimates (+ slack)`, and each below `tol`.
-fn agree(g: &etde::vector::VectorEvolution, q: &etde::vector::VectorEvolution, tol: f64, what: &str) {
+fn agree(
+    g: &etde::engine::vector::VectorEvolution,
+    q: &etde::engine::vector::VectorEvolution,
+    tol: f64,
+    what: &str,
+) {
     let wp = (0..g.p_event.len()).map(|d| (g.p_event[d] - q.p_event[d]).abs()).fold(0.0, f64::max);
     let we = g.p_event_error.iter().copied().fold(0.0, f64::max);
     let wt =

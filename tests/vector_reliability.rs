@@ -172,7 +172,7 @@ fn density_maps_draw_equal_units_per_pixel_and_label_the_colour_bar() {
     // 18.22: a 21 × 6 map of unit cells was drawn 21 cells wide and 6 high
     // over the same panel (cells 4× taller than wide); the colour bar had
     // no label.
-    use etde::plot::{heat_svg, HeatPanel};
+    use etde::output::plot::{heat_svg, HeatPanel};
     let (nx, ny) = (21, 6);
     let panel = HeatPanel {
         title: "unit cells".into(),
@@ -182,7 +182,7 @@ fn density_maps_draw_equal_units_per_pixel_and_label_the_colour_bar() {
         y: (0..ny).map(f64::from).collect(),
         values: (0..nx * ny).map(f64::from).collect(),
         range: (0.0, f64::from(nx * ny)),
-        scale_label: etde::figures::DENSITY_BAR_LABEL.into(),
+        scale_label: etde::output::figures::DENSITY_BAR_LABEL.into(),
         overlay: vec![],
         equal_aspect: true,
     };

@@ -9,7 +9,7 @@ use super::run::MANIFEST;
 use super::store::{self, PointResult, Status};
 use super::sweep::Sweep;
 use crate::error::EtdeError;
-use crate::io::{Item, ItemValue};
+use crate::output::{Item, ItemValue};
 use hdf5::types::VarLenUnicode;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

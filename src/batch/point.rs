@@ -5,7 +5,7 @@
 use super::sweep::BatchCommand;
 use crate::config;
 use crate::error::EtdeError;
-use crate::io::{self, H5Writer, Item};
+use crate::output::{self, H5Writer, Item};
 use crate::par::Par;
 
 /// Check a point's job as its command would before running (every key,
@@ -27,7 +27,7 @@ pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
             Some(_) => Ok(()),
             None => {
                 config::evolve_job_for(&parsed, "majorize")?;
-                crate::commands::majorize_params(&parsed).map(drop)
+                crate::runs::majorize_params(&parsed).map(drop)
             }
         },
         BatchCommand::Region => config::region_job(&parsed).map(drop),
@@ -41,32 +41,32 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
     let parsed = config::parse(text)?;
     match command {
         BatchCommand::Evolve => match config::vector_job(&parsed, "evolve")? {
-            Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
-            None => io::write_evolve(&w, &crate::commands::run_evolve(config::evolve_job(&parsed)?)?)?,
+            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default())?)?,
+            None => output::write_evolve(&w, &crate::runs::run_evolve(config::evolve_job(&parsed)?)?)?,
         },
         BatchCommand::Thresholds => match config::vector_job(&parsed, "thresholds")? {
-            Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
+            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default())?)?,
             None => {
-                io::write_thresholds(&w, &crate::commands::run_thresholds(config::thresholds_job(&parsed)?)?)?
+                output::write_thresholds(&w, &crate::runs::run_thresholds(config::thresholds_job(&parsed)?)?)?
             }
         },
         BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
-            Some(vj) => io::write_vector(&w, &crate::commands::run_vector_evolve(vj, Par::default())?)?,
+            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default())?)?,
             None => {
                 let job = config::evolve_job_for(&parsed, "majorize")?;
-                let params = crate::commands::majorize_params(&parsed)?;
-                io::write_majorize(&w, &crate::commands::run_majorize(job, params)?)?;
+                let params = crate::runs::majorize_params(&parsed)?;
+                output::write_majorize(&w, &crate::runs::run_majorize(job, params)?)?;
             }
         },
         BatchCommand::Region => {
             let pb = config::region_job(&parsed)?;
-            let result = crate::region::sweep(&pb, Par::default(), &|_| {});
-            io::write_region(&w, &pb, &result)?;
+            let result = crate::model::region::sweep(&pb, Par::default(), &|_| {});
+            output::write_region(&w, &pb, &result)?;
         }
         BatchCommand::Simulate => {
             let job = config::simulate_job(&parsed)?;
-            let out = crate::commands::run_simulate(&parsed, job, Par::default(), &|_| {})?;
-            io::write_simulate(&w, &out)?;
+            let out = crate::runs::run_simulate(&parsed, job, Par::default(), &|_| {})?;
+            output::write_simulate(&w, &out)?;
         }
     }
     Ok(w.into_items())

@@ -16,7 +16,7 @@
 //! are read unchecked.
 
 use crate::error::EtdeError;
-use crate::io::{Item, ItemValue};
+use crate::output::{Item, ItemValue};
 use hdf5::types::VarLenUnicode;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -2,8 +2,8 @@
 
 use super::job::{DelaysSpec, DensitiesSpec, JobFile, ScalarOrMatrix, SystemSpec, ThresholdSpec};
 use super::network::{network_choice, NetworkChoice};
+use crate::engine::scalar::{DensitySelection, EvolutionParams, EvolutionProblem};
 use crate::error::{invalid, EtdeError};
-use crate::evolution::{DensitySelection, EvolutionParams, EvolutionProblem};
 use crate::tolerances as tol;
 
 /// Densities written when `[output] densities` is not given: `d = 0..=64`.

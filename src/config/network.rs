@@ -1,9 +1,9 @@
 //! Validation of `[network]`, shared by the commands.
 
 use super::job::{NetworkSpec, ScalarOrList};
-use crate::certificate::WorstContention;
 use crate::error::{invalid, EtdeError};
-use crate::network::{Csma, NetworkModel};
+use crate::model::certificate::WorstContention;
+use crate::model::network::{Csma, NetworkModel};
 
 /// How the delivery probability was given.
 #[derive(Debug, Clone, Copy, PartialEq)]

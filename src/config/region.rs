@@ -3,8 +3,8 @@
 use super::evolve::{int_in, scalar_plant};
 use super::job::JobFile;
 use crate::error::{invalid, EtdeError};
-use crate::network::NetworkModel;
-use crate::region::RegionProblem;
+use crate::model::network::NetworkModel;
+use crate::model::region::RegionProblem;
 
 fn range(key: &str, v: Option<&Vec<f64>>, default: [f64; 2]) -> Result<[f64; 2], EtdeError> {
     let r = match v {

@@ -77,7 +77,7 @@ pub struct SimulateJob {
     pub max_delay: usize,
     /// `network.model`: the model of the analytic columns beside the
     /// simulation (both are computed and stored).
-    pub model: crate::network::NetworkModel,
+    pub model: crate::model::network::NetworkModel,
 }
 
 impl SimulateJob {
@@ -253,7 +253,7 @@ pub fn simulate_job(job: &JobFile) -> Result<SimulateJob, EtdeError> {
             return Err(invalid(&format!("network.persistence[{i}]"), p, "a probability in (0, 1]"));
         }
     }
-    let model: crate::network::NetworkModel = match &net.model {
+    let model: crate::model::network::NetworkModel = match &net.model {
         Some(m) => m.parse()?,
         None => Default::default(),
     };

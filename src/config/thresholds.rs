@@ -3,9 +3,9 @@
 use super::evolve::{delays_of, densities_of, numerics, scalar_plant, system_tables, type_counts, Delays};
 use super::job::{JobFile, PolicySpec, ScalarOrList};
 use super::network::{network_choice, NetworkChoice};
+use crate::engine::scalar::{DensitySelection, EvolutionParams};
 use crate::error::{invalid, EtdeError};
-use crate::evolution::{DensitySelection, EvolutionParams};
-use crate::policy::Policy;
+use crate::model::policy::Policy;
 
 /// One loop type of a `thresholds` job.
 #[derive(Debug, Clone, PartialEq)]

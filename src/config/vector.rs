@@ -6,10 +6,10 @@ use super::evolve::{densities_of, thresholds};
 use super::job::{JobFile, ScalarOrMatrix};
 use super::matrix::{matrix, order_of};
 use super::network::{network_choice, NetworkChoice};
-use crate::certificate::ThresholdBound;
+use crate::engine::scalar::DensitySelection;
+use crate::engine::vector::{GridParams, ParticleParams, QuadratureParams, VectorPlant};
 use crate::error::{invalid, EtdeError};
-use crate::evolution::DensitySelection;
-use crate::vector::{GridParams, ParticleParams, QuadratureParams, VectorPlant};
+use crate::model::certificate::ThresholdBound;
 
 /// The order-n engine of a job.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -131,9 +131,11 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
     let w = matrix(sys.trigger_weight.as_ref(), "system.trigger_weight", n, n, false)?;
     let plant = VectorPlant::new(a, q, w, "system")?;
     let mut method = match method_word.as_deref() {
-        None if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
+        None if n <= crate::engine::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
         None => VectorMethod::Particles,
-        Some("quadrature") if n <= crate::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
+        Some("quadrature") if n <= crate::engine::vector::plant::MAX_QUADRATURE_ORDER => {
+            VectorMethod::Quadrature
+        }
         Some("quadrature") => {
             return Err(invalid(
                 "numerics.method",
@@ -220,7 +222,7 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
     let quadrature = QuadratureParams::default();
     if method_word.is_none()
         && method == VectorMethod::Quadrature
-        && crate::vector::choose::prefer_grid(&plant, &th, targets.as_deref(), &quadrature, &grid)
+        && crate::engine::vector::choose::prefer_grid(&plant, &th, targets.as_deref(), &quadrature, &grid)
     {
         tracing::info!(
             "numerics.method not given: the grid engine runs this job (the quadrature engine's work grows as D² × nodes²; \

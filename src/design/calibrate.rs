@@ -12,8 +12,8 @@
 //! then by secants between rounds; steps are capped at 20 % of `Δ_d`.
 //! Delays seen fewer than `MIN_COUNT` times keep their thresholds.
 
-use crate::commands::SimulateOutput;
 use crate::error::EtdeError;
+use crate::runs::SimulateOutput;
 
 /// Delays visited fewer times than this (over all replications) are not
 /// calibrated: their SE is too large to steer by.

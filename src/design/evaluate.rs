@@ -5,13 +5,13 @@
 //! rerun by `etde thresholds` itself for its table and error estimates.
 
 use super::problem::{DesignProblem, Objective};
-use crate::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
 use crate::config::{self, NetworkChoice};
+use crate::engine::markov::idle_distribution;
+use crate::engine::scalar::{synthesize_auto, DensitySelection};
 use crate::error::EtdeError;
-use crate::evolution::{synthesize_auto, DensitySelection};
-use crate::fixed_point::FixedPointParams;
-use crate::joint::{self, LoopType, Trigger};
-use crate::markov::idle_distribution;
+use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
+use crate::model::fixed_point::FixedPointParams;
+use crate::model::joint::{self, LoopType, Trigger};
 
 /// `numerics.horizon_tol` during the search (at least).
 pub const SEARCH_HORIZON_TOL: f64 = 1e-10;

@@ -9,8 +9,10 @@ pub mod calibrate;
 pub mod evaluate;
 pub mod optimize;
 pub mod problem;
+mod run;
 
 pub use calibrate::{calibrate, CalibratedDelay, Calibration};
 pub use evaluate::{evaluate, Evaluation};
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};
+pub use run::{check_verify, run_design, DesignOutput, Verified};

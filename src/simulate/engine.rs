@@ -651,7 +651,7 @@ fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::network::exact;
+    use crate::model::network::exact;
 
     #[test]
     fn subset_tables_match_the_exact_intra_period_model() {

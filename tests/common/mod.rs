@@ -383,9 +383,9 @@ pub fn radial_oracle(a: f64, s2: f64, th: &[f64], s: f64) -> (Vec<f64>, Vec<f64>
 }
 
 /// An order-n plant from row-major `A`, `Σw` and optional `W`.
-pub fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> etde::vector::VectorPlant {
+pub fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> etde::engine::vector::VectorPlant {
     use nalgebra::DMatrix;
-    etde::vector::VectorPlant::new(
+    etde::engine::vector::VectorPlant::new(
         DMatrix::from_row_slice(n, n, a),
         DMatrix::from_row_slice(n, n, q),
         w.map(|w| DMatrix::from_row_slice(n, n, w)),

@@ -1,0 +1,107 @@
+//! Event-probability policies (DESIGN.md §1): the targets `p_γ,d`.
+
+use crate::error::{invalid, EtdeError};
+use crate::model::certificate::ThresholdBound;
+
+/// A policy for the target event probabilities.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Policy {
+    /// `p_γ,d = p`.
+    Constant(f64),
+    /// `p_γ,d = p_γ,1 + η + … + η^{d−1}`, `|η| < 1`.
+    Additive {
+        /// `p_γ,1`.
+        first: f64,
+        /// `η`.
+        eta: f64,
+    },
+    /// `p_γ,d = μ p_γ,d−1`, `0 < μ < 1`.
+    Exponential {
+        /// `p_γ,1`.
+        first: f64,
+        /// `μ`.
+        mu: f64,
+    },
+    /// Explicit values; the last repeats.
+    Table(Vec<f64>),
+}
+
+impl Policy {
+    /// `lim_{d→∞} p_γ,d`: the constant, `p_γ,1 + η/(1 − η)` (additive),
+    /// `0` (exponential), the table's last value.
+    pub fn limit(&self) -> f64 {
+        match self {
+            Policy::Constant(p) => *p,
+            Policy::Additive { first, eta } => first + eta / (1.0 - eta),
+            Policy::Exponential { .. } => 0.0,
+            Policy::Table(t) => t.last().copied().unwrap_or(0.0),
+        }
+    }
+
+    /// Whether the thresholds that meet these targets stay bounded (the
+    /// real-network certificate's premise): targets tending to 0 need
+    /// thresholds without bound.
+    pub fn threshold_bound(&self) -> ThresholdBound {
+        match self {
+            Policy::Exponential { mu, .. } => ThresholdBound::Unbounded(format!(
+                "the exponential policy's targets tend to 0 (mu = {mu}), so its thresholds grow without bound"
+            )),
+            _ if self.limit() <= 0.0 => ThresholdBound::Unbounded(
+                "the policy's targets tend to 0, so its thresholds grow without bound".into(),
+            ),
+            _ => ThresholdBound::Bounded,
+        }
+    }
+
+    /// Targets `p_γ,d`, `d = 1..=D`; each must lie in `(0, 1)`. `key`
+    /// names the policy table in errors.
+    pub fn targets(&self, d_max: usize, key: &str) -> Result<Vec<f64>, EtdeError> {
+        let v: Vec<f64> = match self {
+            Policy::Constant(p) => vec![*p; d_max],
+            Policy::Additive { first, eta } => {
+                if !(eta.is_finite() && eta.abs() < 1.0) {
+                    return Err(invalid(&format!("{key}.eta"), eta, "a number with |eta| < 1"));
+                }
+                let mut out = Vec::with_capacity(d_max);
+                let (mut acc, mut pow) = (*first, *eta);
+                for _ in 0..d_max {
+                    out.push(acc);
+                    acc += pow;
+                    pow *= eta;
+                }
+                out
+            }
+            Policy::Exponential { first, mu } => {
+                if !(mu.is_finite() && *mu > 0.0 && *mu < 1.0) {
+                    return Err(invalid(&format!("{key}.mu"), mu, "a number in (0, 1)"));
+                }
+                (0..d_max).map(|d| first * mu.powi(d as i32)).collect()
+            }
+            Policy::Table(t) => {
+                if t.is_empty() {
+                    return Err(invalid(&format!("{key}.p_event"), "[]", "a non-empty list"));
+                }
+                if t.len() > d_max {
+                    return Err(invalid(
+                        &format!("{key}.p_event"),
+                        format!("{} values", t.len()),
+                        &format!("at most delays = {d_max} values"),
+                    ));
+                }
+                let mut v = t.clone();
+                v.resize(d_max, *t.last().unwrap_or(&0.5));
+                v
+            }
+        };
+        for (i, p) in v.iter().enumerate() {
+            if !(p.is_finite() && *p > 0.0 && *p < 1.0) {
+                return Err(invalid(
+                    &format!("{key} (p_event at d = {})", i + 1),
+                    p,
+                    "every target event probability must lie in (0, 1)",
+                ));
+            }
+        }
+        Ok(v)
+    }
+}

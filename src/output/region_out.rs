@@ -1,0 +1,136 @@
+//! HDF5 and stdout of `etde region`.
+
+use super::H5Writer;
+use crate::error::EtdeError;
+use crate::model::region::{RegionProblem, RegionResult};
+use std::io::Write;
+
+/// Write `/region/…`.
+pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Result<(), EtdeError> {
+    let shape = (pb.p_event.len(), pb.persistence.len());
+    w.f64_1d("/region/p_event", &pb.p_event, "1", "constant-policy event probability p_gamma (rows)")?;
+    w.f64_1d("/region/persistence", &pb.persistence, "1", "persistence p_alpha (columns)")?;
+    let m = format!("M = {}, R = {}, model {:?}", pb.nodes, pb.attempts, pb.model);
+    w.f64_2d(
+        "/region/reliability",
+        &r.reliability,
+        shape.0,
+        shape.1,
+        "1",
+        &format!("pi(I,0) = p_gamma s; {m}"),
+    )?;
+    w.f64_2d("/region/loss", &r.loss, shape.0, shape.1, "1", "p_l = 1 - pi(I,0)")?;
+    w.f64_2d("/region/busy", &r.busy, shape.0, shape.1, "1", "aggregate busy probability 1 - s/p_alpha")?;
+    w.f64_2d("/region/delivery", &r.delivery, shape.0, shape.1, "1", "delivery probability s")?;
+    w.u8_2d(
+        "/region/stable",
+        &r.stable[0],
+        shape,
+        "1",
+        &format!("1 where Theorem 2 holds, (1 - p_gamma s) rho^2 < 1 with rho = {}, and busy < 1", pb.rho[0]),
+    )?;
+    w.f64_1d(
+        "/region/worst_contention_delivery",
+        &r.worst_contention_delivery,
+        "1",
+        "s_worst per persistence (columns): delivery of a pending loop when every other loop contends from the \
+         first attempt (exact protocol)",
+    )?;
+    let ratio: Vec<f64> = r
+        .worst_contention_delivery
+        .iter()
+        .map(|&s| crate::model::certificate::worst_contention_ratio(s, pb.rho[0]))
+        .collect();
+    w.f64_1d(
+        "/region/worst_contention_ratio",
+        &ratio,
+        "1",
+        &format!("r = (1 - s_worst) rho^2 per persistence (columns), rho = {}", pb.rho[0]),
+    )?;
+    w.u8_2d(
+        "/region/certified",
+        &r.certified[0],
+        shape,
+        "1",
+        &format!(
+            "1 where the real-network certificate holds, (1 - s_worst) rho^2 < 1 with rho = {} (bounded thresholds)",
+            pb.rho[0]
+        ),
+    )?;
+    if pb.rho.len() > 1 {
+        let flat: Vec<u8> = r.certified[1..].iter().flatten().copied().collect();
+        let as_f: Vec<f64> = flat.iter().map(|&v| f64::from(v)).collect();
+        w.f64_nd(
+            "/region/compare/certified",
+            &as_f,
+            &[pb.rho.len() - 1, shape.0, shape.1],
+            "1",
+            "real-network certified masks (1/0) per compared rho, p_gamma rows, p_alpha columns",
+        )?;
+        let flat: Vec<u8> = r.stable[1..].iter().flatten().copied().collect();
+        let as_f: Vec<f64> = flat.iter().map(|&v| f64::from(v)).collect();
+        w.f64_1d("/region/compare/rho", &pb.rho[1..], "1", "spectral radii compared (region.compare_a)")?;
+        w.f64_nd(
+            "/region/compare/stable",
+            &as_f,
+            &[pb.rho.len() - 1, shape.0, shape.1],
+            "1",
+            "Theorem-2 stable masks (1/0) per compared rho, p_gamma rows, p_alpha columns",
+        )?;
+    }
+    Ok(())
+}
+
+/// The stdout summary.
+pub fn print_region(pb: &RegionProblem, r: &RegionResult, mut to: impl Write) -> std::io::Result<()> {
+    writeln!(
+        to,
+        "constant-policy region: M = {}, R = {}, model {:?}, {} x {} grid (p_event {:.3}..{:.3}, persistence {:.3}..{:.3})",
+        pb.nodes,
+        pb.attempts,
+        pb.model,
+        pb.p_event.len(),
+        pb.persistence.len(),
+        pb.p_event[0],
+        pb.p_event[pb.p_event.len() - 1],
+        pb.persistence[0],
+        pb.persistence[pb.persistence.len() - 1]
+    )?;
+    let q = pb.persistence.len();
+    for (k, rho) in pb.rho.iter().enumerate() {
+        let n_stable = r.stable[k].iter().filter(|&&v| v == 1).count();
+        let best = r.stable[k]
+            .iter()
+            .enumerate()
+            .filter(|(_, &v)| v == 1)
+            .max_by(|a, b| r.reliability[a.0].total_cmp(&r.reliability[b.0]));
+        match best {
+            Some((i, _)) => writeln!(
+                to,
+                "  rho = {rho}: {n_stable} of {} points stable (Theorem 2); best reliability {:.6} at p_event = {:.4}, persistence = {:.4}",
+                r.stable[k].len(),
+                r.reliability[i],
+                pb.p_event[i / q],
+                pb.persistence[i % q]
+            )?,
+            None => writeln!(to, "  rho = {rho}: no stable point on the grid")?,
+        }
+        let cols: Vec<f64> = (0..q)
+            .filter(|&j| r.certified[k].get(j).copied() == Some(1))
+            .map(|j| pb.persistence[j])
+            .collect();
+        let exact = crate::model::certificate::certified_persistence_range(pb.nodes, pb.attempts, *rho)
+            .map(|v| format!("; exactly {}", crate::model::certificate::describe_ranges(&v)))
+            .unwrap_or_default();
+        writeln!(
+            to,
+            "  rho = {rho}: certified in the real network at {} of {q} persistence columns{}{exact}",
+            cols.len(),
+            match (cols.first(), cols.last()) {
+                (Some(a), Some(b)) => format!(" ({a:.4}..{b:.4} on the grid)"),
+                _ => String::new(),
+            }
+        )?;
+    }
+    Ok(())
+}

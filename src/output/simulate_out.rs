@@ -1,0 +1,319 @@
+//! HDF5 and stdout of `etde simulate`.
+
+use super::H5Writer;
+use crate::error::EtdeError;
+use crate::model::network::NetworkModel;
+use crate::runs::SimulateOutput;
+use crate::simulate::run::Estimate;
+use crate::simulate::settling::MomentSettling;
+use std::io::Write;
+
+fn split(v: &[Estimate]) -> (Vec<f64>, Vec<f64>) {
+    (v.iter().map(|e| e.value).collect(), v.iter().map(|e| e.se).collect())
+}
+
+/// Write `/simulation/…` (per-type statistics under `/loop_k/` for `[[systems]]`).
+pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeError> {
+    let r = &out.result;
+    let se_note = format!("standard error across {} {}", r.units, r.unit_kind);
+    let (rel, rel_se) = split(&r.node_reliability);
+    w.f64_1d(
+        "/simulation/reliability",
+        &rel,
+        "1",
+        "simulated reliability Pr(delta = 1) per loop (node), in job order",
+    )?;
+    w.f64_1d("/simulation/reliability_se", &rel_se, "1", &se_note)?;
+    if let Some(sd) = out.job.fixed_delivery {
+        w.f64_scalar(
+            "/simulation/fixed_delivery",
+            sd,
+            "1",
+            "check mode: each event delivered with this probability, independently (no CSMA contention)",
+        )?;
+    }
+    for (k, ty) in r.types.iter().enumerate() {
+        let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
+        let g = format!("{p}/simulation");
+        let (pe, pe_se) = split(&ty.p_event);
+        let bins = format!(
+            "delay d = 1..{} (index d - 1; the last bin pools d >= {})",
+            ty.p_event.len(),
+            ty.p_event.len()
+        );
+        w.f64_1d(
+            &format!("{g}/p_event"),
+            &pe,
+            "1",
+            &format!("simulated event frequency at delay d; {bins}; NaN where never visited"),
+        )?;
+        w.f64_1d(&format!("{g}/p_event_se"), &pe_se, "1", &se_note)?;
+        w.u64_1d(&format!("{g}/count"), &ty.count, "1", &format!("periods counted at each delay; {bins}"))?;
+        w.f64_1d(
+            &format!("{g}/delay_distribution"),
+            &ty.delay_distribution,
+            "1",
+            &format!("fraction of periods at each delay; {bins}"),
+        )?;
+        let st = &ty.settling;
+        for (name, e, what, settle) in [
+            ("state_second_moment", ty.state2, "E ||x||^2", &st.state2),
+            ("estimation_error_second_moment", ty.est2, "E ||x - x_hat^c_{k|k}||^2", &st.est2),
+            (
+                "prediction_error_second_moment",
+                ty.pred2,
+                "E ||x - x_hat^s_k||^2 (the predicted error the density evolution describes)",
+                &st.pred2,
+            ),
+        ] {
+            let caveat = if settle.settled {
+                ""
+            } else {
+                "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)"
+            };
+            w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", &format!("{what}{caveat}"))?;
+            w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &format!("{se_note}{caveat}"))?;
+            write_settling(w, &g, name, settle)?;
+        }
+        if let Some(t) = &st.tail {
+            w.f64_scalar(
+                &format!("{g}/settling/tail_index"),
+                t.value,
+                "1",
+                "Hill estimate of the tail index of ||x - x_hat^s|| (second moments finite when > 2)",
+            )?;
+            w.f64_scalar(
+                &format!("{g}/settling/tail_index_se"),
+                t.se,
+                "1",
+                "its standard error (jackknife over replication groups; alpha/sqrt(k) with < 8 replications)",
+            )?;
+            w.u64_1d(
+                &format!("{g}/settling/tail_k"),
+                &[t.k as u64],
+                "1",
+                "order statistics used by the Hill estimate",
+            )?;
+        }
+        if out.job.heterogeneous {
+            w.f64_1d(
+                &format!("{g}/reliability"),
+                &[ty.reliability.value],
+                "1",
+                "pooled simulated reliability of this loop",
+            )?;
+            w.f64_1d(&format!("{g}/reliability_se"), &[ty.reliability.se], "1", &se_note)?;
+        }
+        if let Some(th) = out.thresholds.get(k) {
+            w.f64_1d(
+                &format!("{p}/thresholds/delta"),
+                th,
+                "state",
+                "thresholds Delta_d used; d = 1..D, the last repeats",
+            )?;
+        }
+        if let Some(pr) = out.predictions.as_ref().and_then(|v| v.get(k)) {
+            w.f64_scalar(
+                &format!("{g}/analytic/reliability_bianchi"),
+                pr.reliability_bianchi,
+                "1",
+                "pi(I,0), Bianchi decoupling + density evolution",
+            )?;
+            w.f64_scalar(
+                &format!("{g}/analytic/reliability_exact"),
+                pr.reliability_exact,
+                "1",
+                "pi(I,0), exact intra-period model + density evolution",
+            )?;
+            w.f64_1d(
+                &format!("{g}/analytic/p_event_bianchi"),
+                &pr.p_event_bianchi,
+                "1",
+                "p_gamma,d from the density evolution at the Bianchi delivery; d = 1..D",
+            )?;
+            w.f64_1d(
+                &format!("{g}/analytic/p_event_exact"),
+                &pr.p_event_exact,
+                "1",
+                "p_gamma,d from the density evolution at the exact intra-period model's delivery; d = 1..D",
+            )?;
+            for (name, v, what) in [
+                ("variance_bianchi", pr.variance_bianchi, "Bianchi"),
+                ("variance_exact", pr.variance_exact, "exact intra-period model"),
+            ] {
+                if let Some(v) = v {
+                    w.f64_scalar(
+                        &format!("{g}/analytic/{name}"),
+                        v,
+                        "state^2",
+                        &format!("sum_d pi(I,d) Var phi_d at the {what}'s delivery (the paper's model; compare prediction_error_second_moment)"),
+                    )?;
+                }
+            }
+            w.group_attr(&format!("{g}/analytic"), "model", model_name(out.job.model))?;
+        }
+    }
+    if !r.traces.is_empty() {
+        let n = r.traces[0].len();
+        let flat: Vec<f64> = r.traces.iter().flatten().copied().collect();
+        w.f64_2d(
+            "/simulation/traces",
+            &flat,
+            r.traces.len(),
+            n,
+            "state",
+            "first state component of the first loops, replication 0, every period (warm-up included)",
+        )?;
+    }
+    w.u64_1d("/simulation/node_periods", &[r.node_periods], "1", "node-periods simulated")?;
+    w.f64_scalar("/simulation/seconds", out.seconds, "s", "wall time of the simulation (not the design)")?;
+    Ok(())
+}
+
+fn model_name(m: NetworkModel) -> &'static str {
+    match m {
+        NetworkModel::Bianchi => "Bianchi",
+        NetworkModel::Exact => "exact intra-period",
+    }
+}
+
+fn write_settling(w: &H5Writer, g: &str, name: &str, m: &MomentSettling) -> Result<(), EtdeError> {
+    w.u8_1d(
+        &format!("{g}/{name}_settled"),
+        &[u8::from(m.settled)],
+        "1",
+        "1 when the moment settled (no drift between halves, no dominant unit, tail index not below 2)",
+    )?;
+    let s = format!("{g}/settling/{name}");
+    w.f64_1d(
+        &format!("{s}_running_mean"),
+        &m.running_mean,
+        "state^2",
+        "pooled mean over the first 1/8, 1/4, 1/2 and all of the counted periods (doubling run lengths)",
+    )?;
+    w.f64_scalar(
+        &format!("{s}_half_ratio"),
+        m.half_ratio,
+        "1",
+        "mean over the second half / first half of the counted periods",
+    )?;
+    w.f64_scalar(&format!("{s}_half_ratio_se"), m.half_ratio_se, "1", "its standard error")?;
+    w.f64_scalar(
+        &format!("{s}_largest_share"),
+        m.largest_share,
+        "1",
+        "share of the largest unit (replication or batch) in the sum",
+    )?;
+    if !m.settled {
+        w.group_attr(&format!("{g}/settling"), &format!("{name}_reason"), &m.reason)?;
+    }
+    Ok(())
+}
+
+/// `value ± se`, or "does not settle: why" in words.
+fn moment_text(e: &Estimate, m: &MomentSettling) -> String {
+    if m.settled {
+        pm(e)
+    } else {
+        format!("does not settle: {} (sample mean of this run {})", m.reason, super::num(e.value, 4))
+    }
+}
+
+fn pm(e: &Estimate) -> String {
+    pm_of(e.value, e.se)
+}
+
+/// `value ± se` with five decimals, or in `e` notation (significant digits)
+/// beyond `[1e-4, 1e6)`: never 300 digits, never `0.00000` for a tiny value.
+pub(crate) fn pm_of(value: f64, se: f64) -> String {
+    let plain = value == 0.0 || (1e-4..1e6).contains(&value.abs());
+    let v = super::num(value, 5);
+    match (se.is_finite(), plain) {
+        (false, _) => v,
+        (true, true) => format!("{v} ± {se:.5}"),
+        (true, false) => format!("{v} ± {se:.1e}"),
+    }
+}
+
+/// The stdout summary with the analytic predictions beside.
+pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Result<()> {
+    let j = &out.job;
+    let r = &out.result;
+    writeln!(
+        to,
+        "simulated M = {} loops, R = {} attempts, {} replications x {} periods (warm-up {}), seed {}: {:.3e} node-periods in {:.2} s ({:.3e}/s); ± is one standard error across {} {}",
+        j.nodes(), j.persistence.len(), j.replications, j.periods, j.warmup, j.seed, r.node_periods as f64, out.seconds,
+        r.node_periods as f64 / out.seconds.max(1e-12), r.units, r.unit_kind
+    )?;
+    for (k, ty) in r.types.iter().enumerate() {
+        if r.types.len() > 1 {
+            writeln!(to, "loop type {}:", k + 1)?;
+        }
+        let model = out.job.model;
+        match out.predictions.as_ref().and_then(|p| p.get(k)) {
+            Some(p) => {
+                let (other, other_value) = match model {
+                    NetworkModel::Bianchi => ("exact intra-period", p.reliability_exact),
+                    NetworkModel::Exact => ("Bianchi", p.reliability_bianchi),
+                };
+                writeln!(
+                    to,
+                    "  reliability: simulated {}, {} (the job's model) {:.5}, {other} {:.5}",
+                    pm(&ty.reliability),
+                    model_name(model),
+                    p.of(model).0,
+                    other_value
+                )?
+            }
+            None => writeln!(
+                to,
+                "  reliability: simulated {} (no analytic model for n > 1)",
+                pm(&ty.reliability)
+            )?,
+        }
+        let st = &ty.settling;
+        if st.all_settled() {
+            writeln!(
+                to,
+                "  E||x||^2 = {}, E||x - x_hat||^2 = {}, E||x - x_hat^s||^2 = {}",
+                pm(&ty.state2),
+                pm(&ty.est2),
+                pm(&ty.pred2)
+            )?;
+        } else {
+            writeln!(to, "  E||x||^2: {}", moment_text(&ty.state2, &st.state2))?;
+            writeln!(to, "  E||x - x_hat||^2: {}", moment_text(&ty.est2, &st.est2))?;
+            writeln!(to, "  E||x - x_hat^s||^2: {}", moment_text(&ty.pred2, &st.pred2))?;
+        }
+        if let Some(t) = &st.tail {
+            writeln!(
+                to,
+                "  settling: tail index of ||x - x_hat^s|| {:.2} ± {:.2} (Hill, k = {}; second moments need > 2), second/first half of E||x - x_hat^s||^2 {:.3} ± {:.3}",
+                t.value, t.se, t.k, st.pred2.half_ratio, st.pred2.half_ratio_se
+            )?;
+        }
+        if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.of(model).2) {
+            writeln!(
+                to,
+                "  (analytic sum_d pi(I,d) Var phi_d, {}: {}; compare E||x - x_hat^s||^2)",
+                model_name(model),
+                super::num(v, 5)
+            )?;
+        }
+        writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", "d", "p_event simulated", "analytic", "count")?;
+        let analytic = out
+            .predictions
+            .as_ref()
+            .and_then(|p| p.get(k))
+            .map(|p| p.of(model).1.to_vec())
+            .unwrap_or_default();
+        for d in 0..ty.p_event.len().min(12) {
+            if ty.count[d] == 0 {
+                break;
+            }
+            let an = analytic.get(d).map(|v| format!("{v:.5}")).unwrap_or_else(|| "-".into());
+            writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", d + 1, pm(&ty.p_event[d]), an, ty.count[d])?;
+        }
+    }
+    Ok(())
+}

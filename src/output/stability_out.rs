@@ -1,0 +1,188 @@
+//! HDF5 datasets and the stdout summary of a stability report.
+
+use super::H5Writer;
+use crate::error::EtdeError;
+use crate::model::certificate::{CertificateStatus, ThresholdBound, WorstSource};
+use crate::model::stability::{SeriesSum, StabilityReport};
+use std::io::Write;
+
+fn b(v: bool) -> u8 {
+    u8::from(v)
+}
+
+fn write_sum(w: &H5Writer, path: &str, sum: &SeriesSum, what: &str) -> Result<(), EtdeError> {
+    let saturated =
+        if sum.partial >= f64::MAX { " (saturated at f64::MAX: the sum exceeds f64)" } else { "" };
+    w.f64_scalar(
+        &format!("{path}_partial"),
+        sum.partial,
+        "state^2",
+        &format!("{what}, terms d = 0..D{saturated}"),
+    )?;
+    match sum.total() {
+        Some((lo, hi)) => w.f64_1d(
+            &format!("{path}_interval"),
+            &[lo, hi],
+            "state^2",
+            &format!("{what}, all d >= 0: [lower, upper] bound including the tail beyond D"),
+        ),
+        None => w.u8_1d(
+            &format!("{path}_diverges"),
+            &[1],
+            "1",
+            &format!("{what}: the tail beyond D diverges (no finite value)"),
+        ),
+    }
+}
+
+/// Write `/stability/…` under `prefix`.
+pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Result<(), EtdeError> {
+    let g = format!("{prefix}/stability");
+    w.f64_1d(&format!("{g}/ratios"), &r.ratios, "1", "pi(I,d+1)/pi(I,d) = 1 - p_gamma,d+1 s; d = 0..D-1")?;
+    w.f64_scalar(
+        &format!("{g}/ratio_limit_estimate"),
+        r.ratio_limit,
+        "1",
+        "estimate of lim of the ratios, 1 - p_inf s (see ratio_limit_source)",
+    )?;
+    w.f64_scalar(
+        &format!("{g}/ratio_limit_error_estimate"),
+        r.ratio_limit_error,
+        "1",
+        "uncertainty of ratio_limit_estimate (s times that of p_inf); counts against Theorem 1",
+    )?;
+    w.group_attr(&g, "ratio_limit_source", &r.ratio_limit_source)?;
+    w.f64_scalar(&format!("{g}/theorem1_bound"), r.theorem1_bound, "1", "Theorem 1 bound 1/(1 + rho(A)^2)")?;
+    w.u8_1d(
+        &format!("{g}/theorem1_holds"),
+        &[b(r.theorem1_holds)],
+        "1",
+        "ratio limit estimate < 1/(1+rho^2)",
+    )?;
+    w.u8_1d(
+        &format!("{g}/theorem1_holds_for_all_d"),
+        &[b(r.theorem1_holds_for_all_d)],
+        "1",
+        "every computed ratio < 1/(1+rho^2)",
+    )?;
+    if let Some((lhs, holds)) = r.theorem2 {
+        w.f64_scalar(
+            &format!("{g}/theorem2_lhs"),
+            lhs,
+            "1",
+            "Theorem 2 (constant policy): (1 - p_gamma s) rho^2",
+        )?;
+        w.u8_1d(&format!("{g}/theorem2_holds"), &[b(holds)], "1", "(1 - p_gamma s) rho^2 < 1")?;
+    }
+    w.f64_scalar(&format!("{g}/reliability"), r.reliability, "1", "pi(I,0)")?;
+    w.f64_scalar(&format!("{g}/reliability_bound"), r.reliability_bound, "1", "Remark: rho^2/(1+rho^2)")?;
+    if let Some(ok) = r.network_steady_state {
+        w.u8_1d(&format!("{g}/network_steady_state"), &[b(ok)], "1", "busy probability < 1 (Definition 2)")?;
+    }
+    write_sum(
+        w,
+        &format!("{g}/variance_predicted_sum"),
+        &r.variance_predicted,
+        "sum_d pi(I,d) tr Cov phi_d",
+    )?;
+    write_sum(w, &format!("{g}/variance_bound_sum"), &r.variance_bound, "sum_d pi(I,d) tr P_hat_d")?;
+    write_certificate(w, &g, r)?;
+    w.group_attr(&g, "verdict", &r.answer_text())?;
+    w.group_attr(&g, "model_verdict", r.verdict.text())?;
+    w.group_attr(&g, "reason", &r.reason)
+}
+
+fn write_certificate(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), EtdeError> {
+    let c = &r.certificate;
+    w.f64_1d(
+        &format!("{g}/worst_contention_delivery"),
+        &[c.worst.delivery],
+        "1",
+        "s_worst: delivery probability of a pending loop in a period in which every other loop contends \
+         from the first attempt (a lower bound on every period's delivery in the real network)",
+    )?;
+    if let WorstSource::Csma { bianchi, .. } = c.worst.source {
+        w.f64_1d(
+            &format!("{g}/worst_contention_delivery_bianchi"),
+            &[bianchi],
+            "1",
+            "Bianchi's analogue of s_worst (every other tau = 1 in the decoupled model); not used by the certificate",
+        )?;
+    }
+    w.f64_1d(
+        &format!("{g}/worst_contention_ratio"),
+        &[c.ratio],
+        "1",
+        "r = (1 - s_worst) rho(A)^2; r < 1 with bounded thresholds certifies mean-square stability in the real network",
+    )?;
+    w.u8_1d(
+        &format!("{g}/certified"),
+        &[b(c.status == CertificateStatus::Certified)],
+        "1",
+        "1 when the real-network certificate holds (see the certificate attribute)",
+    )?;
+    w.group_attr(g, "certificate", c.status.code())?;
+    w.group_attr(g, "worst_contention_source", &c.worst.describe())?;
+    if let ThresholdBound::Unbounded(why) = &c.bound {
+        w.group_attr(g, "certificate_not_covered", why)?;
+    }
+    Ok(())
+}
+
+fn fmt_sum(s: &SeriesSum) -> String {
+    match s.total() {
+        Some((lo, hi)) if (hi - lo) <= 1e-12 * hi.abs() => super::num(lo, 10),
+        Some((lo, hi)) if (hi - lo) <= 1e-6 * hi.abs() => {
+            format!("{} +- {:.1e}", super::num(0.5 * (lo + hi), 10), 0.5 * (hi - lo))
+        }
+        Some((lo, hi)) => format!("in [{}, {}]", super::num(lo, 10), super::num(hi, 10)),
+        None => format!("diverges (terms d <= D sum to {})", super::num(s.partial, 6)),
+    }
+}
+
+/// The stdout summary.
+pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Result<()> {
+    writeln!(to, "stability: {}", r.answer_text())?;
+    let c = &r.certificate;
+    writeln!(
+        to,
+        "  real network: s_worst = {:.6} ({}), r = (1 - s_worst) rho^2 = {:.6}: {}",
+        c.worst.delivery,
+        c.worst.describe(),
+        c.ratio,
+        match (&c.bound, c.status) {
+            (ThresholdBound::Unbounded(why), _) => format!("not covered ({why})"),
+            (_, CertificateStatus::Certified) => "certified".to_string(),
+            _ => "not certified".to_string(),
+        }
+    )?;
+    writeln!(to, "  paper's model: {} ({})", r.verdict.text(), r.reason)?;
+    writeln!(
+        to,
+        "  Theorem 1: ratio limit {:.6} +- {:.1e} vs 1/(1+rho^2) = {:.6} ({}; all d: {}); limit: {}",
+        r.ratio_limit,
+        r.ratio_limit_error,
+        r.theorem1_bound,
+        if r.theorem1_holds { "holds" } else { "fails" },
+        if r.theorem1_holds_for_all_d { "holds" } else { "fails" },
+        r.ratio_limit_source
+    )?;
+    if let Some((lhs, holds)) = r.theorem2 {
+        writeln!(
+            to,
+            "  Theorem 2: (1 - p_gamma s) rho^2 = {lhs:.6} ({})",
+            if holds { "< 1, holds" } else { ">= 1, fails" }
+        )?;
+    }
+    writeln!(
+        to,
+        "  reliability pi(I,0) = {:.6} vs Remark bound rho^2/(1+rho^2) = {:.6}{}",
+        r.reliability,
+        r.reliability_bound,
+        r.network_steady_state
+            .map(|ok| if ok { "; network steady state: yes" } else { "; network steady state: NO" })
+            .unwrap_or("")
+    )?;
+    writeln!(to, "  E variance (predicted) = {}", fmt_sum(&r.variance_predicted))?;
+    writeln!(to, "  E variance (bound)     = {}", fmt_sum(&r.variance_bound))
+}

@@ -1,0 +1,103 @@
+//! `etde majorize`: the evolution, then each `φ_d` against its Gaussian bound.
+
+use super::evolve::{run_evolve, EvolveOutput};
+use crate::config::{self, int_in_range, JobFile};
+use crate::error::{invalid, EtdeError};
+use crate::model::majorization::{majorize_density_at, radius_grid, MajorizationRow, MajorizeParams};
+use crate::par::Par;
+
+/// Everything `etde majorize` produces.
+#[derive(Debug, Clone)]
+pub struct MajorizeOutput {
+    /// The evolution (as `etde evolve`).
+    pub evolve: EvolveOutput,
+    /// Per loop type, per `d = 0..=D`.
+    pub rows: Vec<Vec<MajorizationRow>>,
+    /// Per loop type, per `d`: the CDF error estimate (max |F(base) − F(refined)|).
+    pub cdf_error: Vec<Vec<f64>>,
+    /// Settings used.
+    pub params: MajorizeParams,
+}
+
+/// The `[majorize]` settings of a job.
+pub fn majorize_params(job: &JobFile) -> Result<MajorizeParams, EtdeError> {
+    let mut p = MajorizeParams::default();
+    if let Some(m) = &job.majorize {
+        if let Some(v) = m.radius_points {
+            p.radius_points = int_in_range("majorize.radius_points", v, 3, 100_000)?;
+        }
+        if let Some(v) = m.radius_sigmas {
+            if !(v.is_finite() && (1.0..=40.0).contains(&v)) {
+                return Err(invalid("majorize.radius_sigmas", v, "a number in [1, 40]"));
+            }
+            p.radius_sigmas = v;
+        }
+    }
+    Ok(p)
+}
+
+/// Parse, validate and run a `majorize` job given as TOML text.
+pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {
+    let parsed = config::parse(text)?;
+    let params = majorize_params(&parsed)?;
+    let job = config::evolve_job_for(&parsed, "majorize")?;
+    run_majorize(job, params)
+}
+
+/// Run a validated job.
+pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<MajorizeOutput, EtdeError> {
+    let evo = job.params;
+    // Every d is compared, so every density is kept.
+    let job = config::EvolveJob { densities: crate::engine::scalar::DensitySelection::All, ..job };
+    let out = run_evolve(job)?;
+    let mut rows = Vec::new();
+    let mut cdf_error = Vec::new();
+    for lp in &out.loops {
+        let refined = evo.refined();
+        let fine = &lp.refined;
+        let pb = &lp.problem;
+        let per_d: Vec<Result<(MajorizationRow, f64), EtdeError>> =
+            Par::default().map_indexed(lp.result.densities.len(), |d| {
+                let p_hat = lp.result.variance_bound[d];
+                let (base_den, fine_den) = (&lp.result.densities[d], &fine.densities[d]);
+                let cap = base_den
+                    .resolved
+                    .unwrap_or(f64::INFINITY)
+                    .min(fine_den.resolved.unwrap_or(f64::INFINITY));
+                let radius = radius_grid(p_hat, cap, &params)?;
+                let coarse = majorize_density_at(
+                    base_den,
+                    p_hat,
+                    pb.noise_var,
+                    evo.band_eps,
+                    &params,
+                    0.0,
+                    radius.clone(),
+                )?;
+                let finer = majorize_density_at(
+                    fine_den,
+                    p_hat,
+                    pb.noise_var,
+                    refined.band_eps,
+                    &params,
+                    0.0,
+                    radius,
+                )?;
+                let err = coarse.cdf.iter().zip(&finer.cdf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let tol = err + 1e-14;
+                let (margin, at, holds) =
+                    crate::model::majorization::compare(&coarse.radius, &coarse.cdf, &coarse.cdf_bound, tol);
+                Ok((MajorizationRow { margin, margin_radius: at, holds, ..coarse }, err))
+            });
+        let mut r = Vec::new();
+        let mut e = Vec::new();
+        for item in per_d {
+            let (row, err) = item?;
+            r.push(row);
+            e.push(err);
+        }
+        rows.push(r);
+        cdf_error.push(e);
+    }
+    Ok(MajorizeOutput { evolve: out, rows, cdf_error, params })
+}

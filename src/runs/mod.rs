@@ -1,0 +1,17 @@
+//! One run per command: a validated job in, the command's output type out
+//! (no files, no printing). `crate::commands` registers each run with its
+//! writer, table and figures; the CLI, batch points and the library's
+//! `*_from_text` entry points all go through these functions.
+
+mod evolve;
+mod majorize;
+mod simulate;
+mod thresholds;
+
+pub(crate) use evolve::loop_busy;
+pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
+pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
+pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};
+pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};
+mod vector;
+pub use vector::{run_vector_evolve, DelayOutput, Plane, VectorOutput, CDF_RADII, DENSITY_GRID_POINTS};

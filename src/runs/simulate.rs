@@ -1,0 +1,222 @@
+//! `etde simulate`: the Monte Carlo referee, with the analytic predictions
+//! of both network models beside it.
+
+use crate::config::{self, JobFile, SimTrigger, SimulateJob, ThresholdSource};
+use crate::engine::scalar::{EvolutionParams, EvolutionProblem};
+use crate::error::EtdeError;
+use crate::model::fixed_point::FixedPointParams;
+use crate::model::joint::{self, LoopType, Trigger};
+use crate::model::network::{Csma, NetworkModel};
+use crate::par::Par;
+use crate::simulate::run::{simulate, SimResult};
+
+/// Analytic predictions for one loop type (scalar plants only).
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    /// Reliability `π(I,0)` under Bianchi's decoupling.
+    pub reliability_bianchi: f64,
+    /// Reliability under the exact intra-period model.
+    pub reliability_exact: f64,
+    /// `p_γ,d` from the density evolution at the Bianchi delivery (threshold trigger).
+    pub p_event_bianchi: Vec<f64>,
+    /// `p_γ,d` at the exact model's delivery.
+    pub p_event_exact: Vec<f64>,
+    /// Expected predicted-error variance `Σ π(I,d) Var φ_d` over `d ≤ D` (Bianchi).
+    pub variance_bianchi: Option<f64>,
+    /// The same at the exact model's delivery probability.
+    pub variance_exact: Option<f64>,
+}
+
+impl Prediction {
+    /// `(reliability, p_event, variance)` of `model` (the job's, for the
+    /// printed columns).
+    pub fn of(&self, model: NetworkModel) -> (f64, &[f64], Option<f64>) {
+        match model {
+            NetworkModel::Bianchi => (self.reliability_bianchi, &self.p_event_bianchi, self.variance_bianchi),
+            NetworkModel::Exact => (self.reliability_exact, &self.p_event_exact, self.variance_exact),
+        }
+    }
+}
+
+/// Everything `etde simulate` produces.
+#[derive(Debug, Clone)]
+pub struct SimulateOutput {
+    /// The validated job.
+    pub job: SimulateJob,
+    /// Thresholds per loop type (empty for the Bernoulli trigger).
+    pub thresholds: Vec<Vec<f64>>,
+    /// The simulation.
+    pub result: SimResult,
+    /// Predictions per loop type, when all plants are scalar.
+    pub predictions: Option<Vec<Prediction>>,
+    /// Seconds of simulation compute.
+    pub seconds: f64,
+}
+
+fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeError> {
+    let err = |e: String| EtdeError::Invalid {
+        key: "simulate.thresholds_file".into(),
+        value: path.into(),
+        allowed: format!("an etde thresholds output with /thresholds/delta ({e})"),
+    };
+    if !std::path::Path::new(path).is_file() {
+        return Err(err("no such regular file".into()));
+    }
+    // HDF5's own error stack is long and internal: say what failed.
+    let f = hdf5::File::open(path).map_err(|_| err("it cannot be opened as an HDF5 file".into()))?;
+    let read = |name: &str| -> Result<Vec<f64>, EtdeError> {
+        f.dataset(name)
+            .and_then(|d| d.read_raw::<f64>())
+            .map_err(|_| err(format!("it has no dataset /{name}")))
+    };
+    if types == 1 {
+        if let Ok(v) = read("thresholds/delta") {
+            return Ok(vec![v]);
+        }
+    }
+    // The design must be for as many loop types as the job has.
+    let mut in_file = 0;
+    while f.dataset(&format!("loop_{}/thresholds/delta", in_file + 1)).is_ok() {
+        in_file += 1;
+    }
+    if in_file != types {
+        return Err(err(format!(
+            "it holds a design for {} loop type(s), the job has {types}",
+            if in_file == 0 { 1 } else { in_file }
+        )));
+    }
+    (1..=types).map(|k| read(&format!("loop_{k}/thresholds/delta"))).collect()
+}
+
+/// Parse, validate and run a `simulate` job given as TOML text.
+pub fn simulate_from_text(text: &str, par: Par) -> Result<SimulateOutput, EtdeError> {
+    let parsed = config::parse(text)?;
+    let job = config::simulate_job(&parsed)?;
+    run_simulate(&parsed, job, par, &|_| {})
+}
+
+/// Resolve the thresholds, simulate and predict.
+pub fn run_simulate(
+    parsed: &JobFile,
+    job: SimulateJob,
+    par: Par,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<SimulateOutput, EtdeError> {
+    let thresholds = match &job.thresholds {
+        ThresholdSource::Given(t) => t.clone(),
+        ThresholdSource::File(p) => read_thresholds_file(p, job.loops.len())?,
+        ThresholdSource::None => vec![],
+        ThresholdSource::Policy => {
+            let tj = config::thresholds_job(parsed)?;
+            let out = super::run_thresholds(tj)?;
+            out.loops.iter().map(|l| l.result.thresholds.clone()).collect()
+        }
+    };
+    let t0 = std::time::Instant::now();
+    let result = simulate(&job, &thresholds, par, progress)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    for (k, t) in result.types.iter().enumerate() {
+        for (what, v) in [
+            ("reliability", t.reliability.value),
+            ("E|x|^2", t.state2.value),
+            ("E|x - x_hat|^2", t.est2.value),
+            ("E|x - x_hat_s|^2", t.pred2.value),
+        ] {
+            if !v.is_finite() {
+                return Err(EtdeError::Numerics(format!(
+                    "the simulated loop {} gives {what} = {v}: the closed loop diverges (check the controller \
+                     gain L, Q and R, and the thresholds); nothing was written",
+                    k + 1
+                )));
+            }
+        }
+    }
+    crate::simulate::run::check_finite(&result)?;
+    let scalar = job.loops.iter().all(|l| l.a.nrows() == 1 && l.b.ncols() == 1);
+    // The analytic side-prediction must not throw the finished Monte Carlo
+    // away: a failure there is a warning, and the file says it is absent.
+    let predictions = if scalar && job.fixed_delivery.is_none() {
+        match predict(&job, &thresholds) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                tracing::warn!("the analytic prediction beside the simulation failed and is left out: {e}");
+                None
+            }
+        }
+    } else {
+        None
+    };
+    Ok(SimulateOutput { job, thresholds, result, predictions, seconds })
+}
+
+fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>, EtdeError> {
+    let evo = EvolutionParams::default();
+    let fp = FixedPointParams::default();
+    let types: Vec<(f64, f64)> = job.loops.iter().map(|l| (l.a[(0, 0)], l.noise_cov[(0, 0)])).collect();
+    let per_model = |model: NetworkModel| -> Result<Vec<(f64, f64)>, EtdeError> {
+        let csma = Csma { persistence: job.persistence.clone(), model };
+        match job.trigger {
+            SimTrigger::Bernoulli(p) => {
+                let st = csma.state(&vec![p; job.nodes()]);
+                let mut first = 0;
+                Ok(job
+                    .loops
+                    .iter()
+                    .map(|l| {
+                        let s = st.delivery[first];
+                        first += l.count;
+                        (p * s, s)
+                    })
+                    .collect())
+            }
+            SimTrigger::Threshold => {
+                let lt: Vec<LoopType> = types
+                    .iter()
+                    .zip(&job.loops)
+                    .zip(thresholds)
+                    .map(|(((a, q), l), th)| LoopType {
+                        // The simulation repeats the last threshold for ever:
+                        // so does the prediction (horizon by horizon_tol).
+                        auto: true,
+                        a: *a,
+                        noise_var: *q,
+                        trigger: Trigger::Thresholds(th.clone()),
+                        count: l.count,
+                    })
+                    .collect();
+                let sol = joint::solve(&lt, &csma, &evo, &fp)?;
+                Ok(sol.delivery.iter().zip(&sol.event_rate).map(|(s, t)| (s * t, *s)).collect())
+            }
+        }
+    };
+    let bianchi = per_model(NetworkModel::Bianchi)?;
+    let exact = per_model(NetworkModel::Exact)?;
+    let variance_at = |k: usize, a: f64, q: f64, s: f64| -> Result<(Vec<f64>, f64), EtdeError> {
+        let pb = EvolutionProblem { a, noise_var: q, thresholds: thresholds[k].clone(), delivery: s };
+        let keep = crate::engine::scalar::DensitySelection::None;
+        let r = crate::engine::scalar::evolve_auto(&pb, &evo, &keep)?.0;
+        let idle = crate::engine::markov::idle_distribution(&r.p_event, s);
+        let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
+        Ok((r.p_event, v))
+    };
+    let mut out = Vec::new();
+    for (k, ((a, q), (rb, sb))) in types.iter().zip(&bianchi).enumerate() {
+        let (p_event, p_event_exact, variance, variance_exact) = match job.trigger {
+            SimTrigger::Threshold => {
+                let (p, v) = variance_at(k, *a, *q, *sb)?;
+                let (pe, ve) = variance_at(k, *a, *q, exact[k].1)?;
+                (p, pe, Some(v), Some(ve))
+            }
+            SimTrigger::Bernoulli(p) => (vec![p; job.max_delay], vec![p; job.max_delay], None, None),
+        };
+        out.push(Prediction {
+            reliability_bianchi: *rb,
+            reliability_exact: exact[k].0,
+            p_event_bianchi: p_event,
+            p_event_exact,
+            variance_bianchi: variance,
+            variance_exact,
+        });
+    }
+    Ok(out)
+}
