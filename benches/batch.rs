@@ -59,7 +59,7 @@ fn batch(c: &mut Criterion) {
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let text = std::fs::read_to_string(format!("{DATA}/threshold_example.toml")).unwrap();
     g.bench_function("point_thresholds_D12_1thread", |b| {
-        b.iter(|| one.install(|| point::run(BatchCommand::Thresholds, &text).unwrap()))
+        b.iter(|| one.install(|| point::run(BatchCommand::parse("thresholds").unwrap(), &text).unwrap()))
     });
     // The same 2,000-point sweep's single-point rate: every 20th point
     // (100, spread over the whole sweep), alone, one after the other on one
@@ -70,7 +70,7 @@ fn batch(c: &mut Criterion) {
         b.iter(|| {
             one.install(|| {
                 for t in &sample {
-                    point::run(BatchCommand::Thresholds, t).unwrap();
+                    point::run(BatchCommand::parse("thresholds").unwrap(), t).unwrap();
                 }
             })
         })
@@ -80,12 +80,12 @@ fn batch(c: &mut Criterion) {
         b.iter(|| {
             for i in 0..100 {
                 let p = sweep.point(i).unwrap();
-                point::validate(BatchCommand::Thresholds, &p.text).unwrap();
+                point::validate(BatchCommand::parse("thresholds").unwrap(), &p.text).unwrap();
             }
         })
     });
     // Part-file writing, 64 points per file.
-    let items = point::run(BatchCommand::Thresholds, &text).unwrap();
+    let items = point::run(BatchCommand::parse("thresholds").unwrap(), &text).unwrap();
     let results: Vec<PointResult> = (0..64)
         .map(|k| PointResult {
             id: format!("{k:032x}"),

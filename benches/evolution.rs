@@ -109,7 +109,7 @@ fn design_jobs(c: &mut Criterion) {
 fn simulation(c: &mut Criterion) {
     // M = 5, R = 10, scalar plants, the paper's design thresholds (designed
     // once, outside the timing); 8 replications x 25000 periods per iteration.
-    let design = etde::runs::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
+    let design = etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
     let th: Vec<String> = design.loops[0].result.thresholds.iter().map(|v| format!("{v:e}")).collect();
     let text = format!(
         "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
@@ -170,7 +170,9 @@ fn certificate(c: &mut Criterion) {
         })
     });
     g.bench_function("thresholds_default", |b| {
-        b.iter(|| black_box(etde::runs::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("run")))
+        b.iter(|| {
+            black_box(etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("run"))
+        })
     });
     g.finish();
 }

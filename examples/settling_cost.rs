@@ -12,7 +12,7 @@
 
 fn main() {
     let on = std::env::args().nth(1).as_deref() != Some("off");
-    let design = etde::runs::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
+    let design = etde::commands::thresholds_from_text(etde::config::THRESHOLD_EXAMPLE).expect("design");
     let th: Vec<String> = design.loops[0].result.thresholds.iter().map(|v| format!("{v:e}")).collect();
     let text = format!(
         "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\

@@ -4,8 +4,9 @@
 //! Rerun: `cargo run --release --example validation > docs/validation.md`
 //! (about a minute on two cores).
 
+use etde::commands::simulate_from_text;
 use etde::par::Par;
-use etde::runs::{simulate_from_text, SimulateOutput};
+use etde::runs::SimulateOutput;
 
 fn pm(v: f64, se: f64) -> String {
     format!("{v:.5} ± {se:.5}")
@@ -155,7 +156,7 @@ fn main() {
 
 /// 3.3 `--calibrate` on the paper's hand-picked design (Bianchi thresholds).
 fn calibrate_section() {
-    use etde::design::run_design;
+    use etde::commands::{Context, Design, JobCommand, Options};
     println!("### Calibrating the thresholds by the Monte Carlo (`--calibrate`)\n");
     println!("The paper's design (p_γ = 0.8, pα = 0.4, thresholds by Bianchi's model as in section 1;");
     println!("`[design] variables = {{}}` evaluates the job's own design) with its thresholds corrected by");
@@ -164,7 +165,8 @@ fn calibrate_section() {
     let job = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\nmodel = \"bianchi\"\n\
                [policy]\nkind = \"constant\"\np_event = 0.8\n[design]\nvariables = {}\n\
                [simulate]\nperiods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n";
-    let out = run_design(job, false, true, Par::default()).expect("calibrate");
+    let calibrate = Options { flags: vec!["calibrate"], ..Options::default() };
+    let out = Design.run_text(job, &calibrate, Context::quiet()).expect("calibrate");
     let (cal, sim) = out.calibration.as_ref().expect("calibration");
     println!("| d | target | Δ_d (Bianchi) | simulated p_γ,d | Δ_d (calibrated) | simulated p_γ,d |");
     println!("|---|---|---|---|---|---|");
@@ -195,7 +197,7 @@ fn calibrate_section() {
 
 /// 3. `etde design`: the paper's network and a heterogeneous one.
 fn design_section() {
-    use etde::design::run_design;
+    use etde::commands::{Context, Design, JobCommand, Options};
     println!("\n## 3. Choosing p_γ and pα together (`etde design`)\n");
     println!("The objective is the total expected predicted-error variance Σ_j Σ_d π_j(I,d) tr Cov φ_j,d");
     println!("under the exact intra-period model (the design's default); the chosen design's thresholds");
@@ -216,7 +218,8 @@ fn design_section() {
         ("The paper's network (M = 5, A = 1.5, Σw = 1, R = 10)", paper),
         ("A heterogeneous network (A = 1.2, 1.5, 1.8; Σw = 1, 1, 0.5; R = 10), one p_γ per loop", hetero),
     ] {
-        let out = run_design(text, true, false, Par::default()).expect("design");
+        let verify = Options { flags: vec!["verify"], ..Options::default() };
+        let out = Design.run_text(text, &verify, Context::quiet()).expect("design");
         let r = &out.result;
         let (xr, er) = r.reference.as_ref().expect("reference");
         let (vd, vr) = out.verify.as_ref().expect("verify");
@@ -274,7 +277,7 @@ fn design_section() {
 /// Section 4: the paper's network swept over the persistence, with the model's
 /// prediction, the Monte Carlo with its settled flag, the certificate.
 fn certificate_section() {
-    use etde::runs::thresholds_from_text;
+    use etde::commands::thresholds_from_text;
     println!("## 4. Where the paper's model holds: the persistence swept\n");
     println!(
         "The paper's network (M = 5, R = 10, A = 1.5, Σw = 1, B = 1) with the constant policy p_γ = 0.566,"

@@ -22,13 +22,27 @@
 //!
 //! ## Layout
 //!
-//! [`config`] parses and validates job files; [`evolution`] is the engine;
-//! [`markov`] the idle-state chain; [`io`] the HDF5 writer; [`commands`] and
-//! [`cli`] the commands. Numerical primitives live in the `etde-kernels`
-//! crate. Tolerances are in [`tolerances`].
+//! Layers, lowest first (a module uses only its own layer and those below;
+//! `ARCHITECTURE.md` draws them and `tests/architecture.rs` checks them):
+//!
+//! 0. [`error`], [`tolerances`], [`par`], [`progress`], [`reduce`], [`limits`]
+//!    (numerical primitives: the `etde-kernels` crate);
+//! 1. [`engine`]: the density-evolution engines (scalar, order n) and the
+//!    idle-state chain;
+//! 2. [`model`]: policies, network models, the fixed point, stability,
+//!    certificates, majorization, the design region;
+//! 3. [`simulate`]: the Monte Carlo of the real network;
+//! 4. [`config`]: job files → validated jobs;
+//! 5. [`runs`]: one run per command, validated job → output type;
+//! 6. [`design`]: joint design;
+//! 7. [`output`]: HDF5, tables, figures, temporary-then-rename outputs;
+//! 8. [`commands`]: the command registry the CLI, batch and library share;
+//! 9. [`batch`]: sweeps, shards, merge, Slurm;
+//! 10. [`cli`]: the command line.
 
 pub mod batch;
 pub mod cli;
+pub mod commands;
 pub mod config;
 pub mod design;
 pub mod engine;

@@ -1,7 +1,5 @@
 //! The `etde` command-line tool.
 
-use clap::Parser;
-
 fn main() {
     let cli = etde::cli::Cli::parse();
     // `-q`: errors only (warnings stay in the output file where a command

@@ -3,10 +3,10 @@
 //! Monte Carlo, the referee's settling flags, and the three answers in the
 //! reports.
 
+use etde::commands::simulate_from_text;
 use etde::model::certificate::{certified_persistence_range, WorstContention};
 use etde::model::network::{Csma, NetworkModel};
 use etde::par::Par;
-use etde::runs::simulate_from_text;
 
 /// The tagged node's (node 0's) delivery probability with `pending`
 /// (a bit mask over nodes, node 0 included) by brute-force enumeration of

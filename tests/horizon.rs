@@ -158,7 +158,7 @@ fn theorem1_verdict_uses_the_limit_and_does_not_change_with_the_horizon() {
         )
     };
     for d in [12, 40, 80] {
-        let out = etde::runs::thresholds_from_text(&job(d)).unwrap();
+        let out = etde::commands::thresholds_from_text(&job(d)).unwrap();
         let st = &out.loops[0].stability;
         assert!(!st.theorem1_holds, "D = {d}: {st:?}");
         assert!((st.ratio_limit - 1.0).abs() < 1e-12, "D = {d}: {}", st.ratio_limit);
@@ -171,11 +171,11 @@ fn theorem1_verdict_uses_the_limit_and_does_not_change_with_the_horizon() {
                  [thresholds]\nvalues = [{delta}]\ndelays = {delays}\n[numerics]\nwindow_points = 256\n"
             )
         };
-        let auto = etde::runs::evolve_from_text(&text("\"auto\"".into())).unwrap();
+        let auto = etde::commands::evolve_from_text(&text("\"auto\"".into())).unwrap();
         let d_auto = auto.loops[0].result.delays();
         let verdict = auto.loops[0].stability.theorem1_holds;
         for k in [2, 4] {
-            let out = etde::runs::evolve_from_text(&text((k * d_auto).to_string())).unwrap();
+            let out = etde::commands::evolve_from_text(&text((k * d_auto).to_string())).unwrap();
             assert_eq!(out.loops[0].stability.theorem1_holds, verdict, "A={a}: D = {}", k * d_auto);
             assert_eq!(out.loops[0].stability.verdict, auto.loops[0].stability.verdict, "A={a}");
         }
@@ -188,17 +188,17 @@ fn the_default_majorization_example_with_auto_reports_a_horizon_aware_reliabilit
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/majorization_example.toml"))
             .unwrap()
             .replace("delays = 6", "delays = \"auto\"");
-    let out = etde::runs::evolve_from_text(&text).unwrap();
+    let out = etde::commands::evolve_from_text(&text).unwrap();
     let lp = &out.loops[0];
     assert!(lp.auto && lp.result.delays() > 6);
     assert!(lp.horizon.reliability.error <= 1e-12);
     assert!(lp.reliability_error >= lp.horizon.reliability.error && lp.reliability_error < 1e-11);
     // Against a much longer fixed horizon.
-    let long = etde::runs::evolve_from_text(&text.replace("\"auto\"", "300")).unwrap();
+    let long = etde::commands::evolve_from_text(&text.replace("\"auto\"", "300")).unwrap();
     let diff = (long.loops[0].idle.pi_idle[0] - lp.idle.pi_idle[0]).abs();
     assert!(diff <= lp.reliability_error, "{diff:e} vs {:e}", lp.reliability_error);
     // D = 6 (the example as given) carries its much larger horizon error.
-    let six = etde::runs::evolve_from_text(&text.replace("\"auto\"", "6")).unwrap();
+    let six = etde::commands::evolve_from_text(&text.replace("\"auto\"", "6")).unwrap();
     let err6 = (six.loops[0].idle.pi_idle[0] - long.loops[0].idle.pi_idle[0]).abs();
     assert!(
         err6 > 1e-4 && six.loops[0].reliability_error >= 0.5 * err6,
@@ -279,7 +279,7 @@ fn the_joint_fixed_point_is_found_where_plain_iteration_failed() {
     // collapsed to s = 3e-15 ("no steady state"); the fixed point exists.
     let text = "[system]\nA = 0.5\nnoise_cov = 1.0\n[network]\nnodes = 50\nattempts = 2\npersistence = 0.5\n\
                 model = \"bianchi\"\n[thresholds]\nvalues = [0.01, 0.01, 2.0]\ndelays = 3\n";
-    let out = etde::runs::evolve_from_text(text).unwrap();
+    let out = etde::commands::evolve_from_text(text).unwrap();
     let s = out.loops[0].problem.delivery;
     assert!((s - 0.09217).abs() < 1e-5, "{s}");
     // Independent check that it is a fixed point: τ(s) from a fresh
@@ -309,8 +309,8 @@ fn counted_system_tables_equal_repeated_tables() {
         table(0.8, 2.0),
         table(0.8, 2.0)
     );
-    let a = etde::runs::thresholds_from_text(&counted).unwrap();
-    let b = etde::runs::thresholds_from_text(&repeated).unwrap();
+    let a = etde::commands::thresholds_from_text(&counted).unwrap();
+    let b = etde::commands::thresholds_from_text(&repeated).unwrap();
     assert_eq!(a.loops.len(), 2);
     assert_eq!(b.loops.len(), 5);
     for (k, kb) in [(0usize, 0usize), (1, 3)] {
@@ -333,11 +333,11 @@ fn near_saturation_the_delivery_horizon_error_tracks_the_change() {
              model = \"bianchi\"\n[thresholds]\nvalues = [2.0]\ndelays = {d}\n[output]\ndensities = \"none\"\n"
         )
     };
-    let auto = etde::runs::evolve_from_text(&job("\"auto\"")).unwrap();
+    let auto = etde::commands::evolve_from_text(&job("\"auto\"")).unwrap();
     let ja = auto.joint.as_ref().unwrap();
     assert!(ja.delivery_horizon_error[0] <= 1e-12, "{:e}", ja.delivery_horizon_error[0]);
     for d in ["20", "35", "60"] {
-        let out = etde::runs::evolve_from_text(&job(d)).unwrap();
+        let out = etde::commands::evolve_from_text(&job(d)).unwrap();
         let j = out.joint.as_ref().unwrap();
         let actual = (j.delivery[0] - ja.delivery[0]).abs();
         let ratio = j.delivery_horizon_error[0] / actual;
@@ -371,9 +371,9 @@ fn rigorous(total: Option<(f64, f64)>, rel: f64) -> f64 {
 
 #[test]
 fn auto_horizon_meets_its_tolerance_on_the_expected_variance() {
-    let long = etde::runs::thresholds_from_text(&slow_tail_job("3000")).unwrap();
+    let long = etde::commands::thresholds_from_text(&slow_tail_job("3000")).unwrap();
     let truth = rigorous(long.loops[0].stability.variance_predicted.total(), 1e-12);
-    let auto = etde::runs::thresholds_from_text(&slow_tail_job("\"auto\"")).unwrap();
+    let auto = etde::commands::thresholds_from_text(&slow_tail_job("\"auto\"")).unwrap();
     let l = &auto.loops[0];
     let ev = l.horizon.expected_variance.expect("auto reports an expected variance");
     assert!(l.result.delays() > 20, "auto goes past the transient: D = {}", l.result.delays());
@@ -383,7 +383,7 @@ fn auto_horizon_meets_its_tolerance_on_the_expected_variance() {
     assert!(lo <= truth && truth <= hi && hi - lo <= 1e-8 * truth, "printed bracket [{lo}, {hi}] vs {truth}");
     // Fixed horizons: every estimate and bracket contains the truth.
     for d in [6, 9, 10, 12, 20, 30, 60] {
-        let out = etde::runs::thresholds_from_text(&slow_tail_job(&d.to_string())).unwrap();
+        let out = etde::commands::thresholds_from_text(&slow_tail_job(&d.to_string())).unwrap();
         let l = &out.loops[0];
         if let Some(ev) = l.horizon.expected_variance {
             assert!(
@@ -406,11 +406,11 @@ fn stored_expected_variance_lies_inside_its_bracket() {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/stable_plant.toml")).unwrap();
     let job = |d: usize| base.replace("delays = 10", &format!("delays = {d}"));
     let truth = rigorous(
-        etde::runs::evolve_from_text(&job(400)).unwrap().loops[0].stability.variance_predicted.total(),
+        etde::commands::evolve_from_text(&job(400)).unwrap().loops[0].stability.variance_predicted.total(),
         1e-12,
     );
     for d in [6, 8, 10, 12, 16, 25, 40] {
-        let out = etde::runs::evolve_from_text(&job(d)).unwrap();
+        let out = etde::commands::evolve_from_text(&job(d)).unwrap();
         let l = &out.loops[0];
         let (lo, hi) = l.stability.variance_predicted.total().unwrap();
         assert!(lo <= truth && truth <= hi, "D = {d}: bracket [{lo}, {hi}] vs {truth}");
@@ -431,7 +431,7 @@ fn a_converging_variance_sum_is_not_called_divergent() {
     // 18.8: A = 2, s = 0.9, Δ = 1, D = 60: the bound's sum diverges but the
     // terms π(I,d) Var φ_d decay with ratio 0.468; the sum is finite.
     let text = "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n[thresholds]\nvalues = [1.0]\ndelays = 60\n";
-    let out = etde::runs::evolve_from_text(text).unwrap();
+    let out = etde::commands::evolve_from_text(text).unwrap();
     let l = &out.loops[0];
     assert!(l.stability.variance_bound.total().is_none(), "the majorizing sum diverges");
     let (lo, hi) = l.stability.variance_predicted.total().expect("the predicted sum converges");
@@ -456,7 +456,7 @@ fn bounds_beyond_f64_are_saturated_with_their_logarithm_beside() {
     let job = |d: usize| {
         format!("[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.9\n[thresholds]\nvalues = [1.0]\ndelays = {d}\n")
     };
-    let out = etde::runs::evolve_from_text(&job(2000)).unwrap();
+    let out = etde::commands::evolve_from_text(&job(2000)).unwrap();
     let r = &out.loops[0].result;
     assert!(r
         .variance_bound

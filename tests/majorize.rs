@@ -15,7 +15,7 @@ use std::process::Command;
 
 #[test]
 fn majorization_holds_on_the_papers_example_with_valid_cdfs() {
-    let out = etde::runs::majorize_from_text(etde::config::MAJORIZE_EXAMPLE).unwrap();
+    let out = etde::commands::majorize_from_text(etde::config::MAJORIZE_EXAMPLE).unwrap();
     let rows = &out.rows[0];
     assert_eq!(rows.len(), 6, "d = 0..5");
     for (d, r) in rows.iter().enumerate() {

@@ -17,7 +17,7 @@ fn majorization_example_matches_public_reference_to_1e_10() {
     let r = common::reference();
     let p_ref = common::floats(&r, "majorization_example", "p_event");
     let v_ref = common::floats(&r, "majorization_example", "variance_predicted");
-    let out = etde::runs::evolve_from_text(config::MAJORIZATION_EXAMPLE).unwrap();
+    let out = etde::commands::evolve_from_text(config::MAJORIZATION_EXAMPLE).unwrap();
     assert_eq!(out.loops[0].result.p_event.len(), 6);
     for (d, want) in p_ref.iter().enumerate() {
         let got = out.loops[0].result.p_event[d];

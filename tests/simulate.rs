@@ -4,9 +4,9 @@
 
 mod common;
 
+use etde::commands::simulate_from_text;
 use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
 use etde::par::Par;
-use etde::runs::simulate_from_text;
 use nalgebra::DMatrix;
 
 fn within(sim: f64, se: f64, want: f64, k: f64, what: &str) {

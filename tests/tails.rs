@@ -124,7 +124,7 @@ fn targets_down_to_1e_300_meet_their_target_and_the_idle_chain_keeps_them() {
     // 18.6: the tail ratio 1 − p s rounds to 1 below 1e-16 ("no steady
     // state" at 1e-18), and a target of 1e-30 was met with 1.3e-15.
     for (p, d) in [(1e-18, 2), (1e-30, 3), (1e-100, 3), (1e-300, 2)] {
-        let out = etde::runs::thresholds_from_text(&constant_target_job(p, d)).unwrap();
+        let out = etde::commands::thresholds_from_text(&constant_target_job(p, d)).unwrap();
         let l = &out.loops[0];
         for (k, &pe) in l.result.p_event.iter().enumerate() {
             assert!(((pe - p) / p).abs() < 1e-9, "p = {p:e}, d = {}: p_event {pe:e}", k + 1);
@@ -156,7 +156,7 @@ fn targets_down_to_1e_300_meet_their_target_and_the_idle_chain_keeps_them() {
 fn targets_the_engine_cannot_resolve_are_refused_with_the_reason() {
     // 1e-300 over 40 delays: the mixture's budget runs out after a few
     // delays; the run must say so, not return a threshold that misses.
-    match etde::runs::thresholds_from_text(&constant_target_job(1e-300, 40)) {
+    match etde::commands::thresholds_from_text(&constant_target_job(1e-300, 40)) {
         Err(etde::error::EtdeError::Numerics(msg)) => {
             assert!(msg.contains("relative accuracy") && msg.contains("thresholds.delays"), "{msg}")
         }

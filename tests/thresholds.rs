@@ -3,10 +3,10 @@
 
 mod common;
 
+use etde::commands::{evolve_from_text, thresholds_from_text};
 use etde::engine::markov::idle_distribution;
 use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
 use etde::model::network::{Csma, NetworkModel};
-use etde::runs::{evolve_from_text, thresholds_from_text};
 use std::path::Path;
 use std::process::Command;
 

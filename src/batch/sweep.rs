@@ -1,6 +1,7 @@
 //! Sweep files: a base job, axes over dotted job keys, zip groups; the
 //! points of the product with their resolved job texts and stable ids.
 
+use crate::commands::{self, Registered};
 use crate::error::{invalid, EtdeError};
 use std::path::Path;
 use toml::{Table, Value};
@@ -14,54 +15,49 @@ pub const DEFAULT_POINTS_PER_FILE: usize = 64;
 /// Largest `[batch] point_timeout`, seconds (a year).
 pub const MAX_POINT_TIMEOUT_S: f64 = 31_536_000.0;
 
-/// The single-job commands a sweep can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum BatchCommand {
-    /// `etde evolve`.
-    Evolve,
-    /// `etde thresholds`.
-    Thresholds,
-    /// `etde majorize`.
-    Majorize,
-    /// `etde region`.
-    Region,
-    /// `etde simulate`.
-    Simulate,
-}
+/// A single-job command a sweep can run: a registered command
+/// ([`crate::commands::REGISTRY`]) whose spec allows batches.
+#[derive(Clone, Copy)]
+pub struct BatchCommand(&'static dyn Registered);
 
 impl BatchCommand {
-    /// All commands, in the order the docs list them.
-    pub const ALL: [BatchCommand; 5] = [
-        BatchCommand::Evolve,
-        BatchCommand::Thresholds,
-        BatchCommand::Majorize,
-        BatchCommand::Region,
-        BatchCommand::Simulate,
-    ];
+    /// The commands a sweep may name, in the registry's order.
+    pub fn all() -> impl Iterator<Item = BatchCommand> {
+        commands::REGISTRY.iter().copied().filter(|c| c.spec().batch).map(BatchCommand)
+    }
 
     /// The command's name on the command line.
     pub fn name(self) -> &'static str {
-        match self {
-            BatchCommand::Evolve => "evolve",
-            BatchCommand::Thresholds => "thresholds",
-            BatchCommand::Majorize => "majorize",
-            BatchCommand::Region => "region",
-            BatchCommand::Simulate => "simulate",
-        }
+        self.0.spec().name
+    }
+
+    /// The registered command.
+    pub fn registered(self) -> &'static dyn Registered {
+        self.0
     }
 
     /// The command named `s` (`"evolve"`, …).
     pub fn parse(s: &str) -> Result<Self, EtdeError> {
-        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| {
-            invalid(
-                "command",
-                format!("{s:?}"),
-                "one of \"evolve\", \"thresholds\", \"majorize\", \"region\", \"simulate\"",
-            )
+        Self::all().find(|c| c.name() == s).ok_or_else(|| {
+            let names: Vec<String> = Self::all().map(|c| format!("{:?}", c.name())).collect();
+            invalid("command", format!("{s:?}"), &format!("one of {}", names.join(", ")))
         })
     }
 }
+
+impl std::fmt::Debug for BatchCommand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "BatchCommand({})", self.name())
+    }
+}
+
+impl PartialEq for BatchCommand {
+    fn eq(&self, other: &Self) -> bool {
+        self.name() == other.name()
+    }
+}
+
+impl Eq for BatchCommand {}
 
 /// One swept job key and its values.
 #[derive(Debug, Clone, PartialEq)]

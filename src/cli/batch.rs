@@ -202,9 +202,9 @@ pub(crate) fn merge_cli(args: &MergeArgs, quiet: bool) -> Result<(), EtdeError> 
     let mut inputs: Vec<&Path> = vec![manifest.as_path()];
     inputs.extend(parts.iter().map(|p| p.as_path()));
     refuse_part_name(&args.dir, &out)?;
-    let outs = crate::cli::plan_outputs(&inputs, &out, &[], &[])?;
+    let outs = super::job::plan_outputs(&inputs, &out, &[], &[])?;
     let report = batch::merge(&args.dir, &outs.h5, &outs.h5_dest())?;
-    crate::cli::finish_run(outs, quiet, |to| print_report(&report, to))
+    super::job::finish_run(outs, quiet, |to| print_report(&report, to))
 }
 
 /// A merged file named like a part file inside the folder would be read as

@@ -1,6 +1,6 @@
 //! `etde evolve`.
 
-use crate::config::{self, DeliverySource, EvolveJob, NetworkChoice};
+use crate::config::{DeliverySource, EvolveJob, NetworkChoice};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::{
     evolve_auto, evolve_keeping, evolve_with_refined_keeping, DensitySelection, ErrorEstimate,
@@ -98,12 +98,6 @@ pub struct EvolveOutput {
     pub loops: Vec<LoopEvolution>,
     /// The network fixed point, when the job gave a CSMA network.
     pub joint: Option<JointSolution>,
-}
-
-/// Parse, validate and run an `evolve` job given as TOML text.
-pub fn evolve_from_text(text: &str) -> Result<EvolveOutput, EtdeError> {
-    let job = config::evolve_job(&config::parse(text)?)?;
-    run_evolve(job)
 }
 
 /// Run a validated `evolve` job: with a CSMA network, first the joint

@@ -36,14 +36,6 @@ pub fn majorize_params(job: &JobFile) -> Result<MajorizeParams, EtdeError> {
     Ok(p)
 }
 
-/// Parse, validate and run a `majorize` job given as TOML text.
-pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {
-    let parsed = config::parse(text)?;
-    let params = majorize_params(&parsed)?;
-    let job = config::evolve_job_for(&parsed, "majorize")?;
-    run_majorize(job, params)
-}
-
 /// Run a validated job.
 pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<MajorizeOutput, EtdeError> {
     let evo = job.params;

@@ -9,9 +9,9 @@ mod simulate;
 mod thresholds;
 
 pub(crate) use evolve::loop_busy;
-pub use evolve::{evolve_from_text, run_evolve, EvolveOutput, LoopEvolution};
-pub use majorize::{majorize_from_text, majorize_params, run_majorize, MajorizeOutput};
-pub use simulate::{run_simulate, simulate_from_text, Prediction, SimulateOutput};
-pub use thresholds::{run_thresholds, thresholds_from_text, LoopThresholds, ThresholdsOutput};
+pub use evolve::{run_evolve, EvolveOutput, LoopEvolution};
+pub use majorize::{majorize_params, run_majorize, MajorizeOutput};
+pub use simulate::{run_simulate, Prediction, SimulateOutput};
+pub use thresholds::{run_thresholds, LoopThresholds, ThresholdsOutput};
 mod vector;
 pub use vector::{run_vector_evolve, DelayOutput, Plane, VectorOutput, CDF_RADII, DENSITY_GRID_POINTS};

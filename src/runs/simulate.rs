@@ -88,13 +88,6 @@ fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeE
     (1..=types).map(|k| read(&format!("loop_{k}/thresholds/delta"))).collect()
 }
 
-/// Parse, validate and run a `simulate` job given as TOML text.
-pub fn simulate_from_text(text: &str, par: Par) -> Result<SimulateOutput, EtdeError> {
-    let parsed = config::parse(text)?;
-    let job = config::simulate_job(&parsed)?;
-    run_simulate(&parsed, job, par, &|_| {})
-}
-
 /// Resolve the thresholds, simulate and predict.
 pub fn run_simulate(
     parsed: &JobFile,

@@ -3,7 +3,7 @@
 
 use super::evolve::{check_network, loop_busy};
 use super::evolve::{check_steady_state, reliability_error};
-use crate::config::{self, NetworkChoice, ThresholdsJob};
+use crate::config::{NetworkChoice, ThresholdsJob};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::{
     synthesize_auto, synthesize_keeping, EvolutionResult, HorizonEstimate, HorizonMonitor,
@@ -45,11 +45,6 @@ pub struct ThresholdsOutput {
     pub loops: Vec<LoopThresholds>,
     /// The network fixed point (absent for a fixed delivery or busy).
     pub joint: Option<JointSolution>,
-}
-
-/// Parse, validate and run a `thresholds` job given as TOML text.
-pub fn thresholds_from_text(text: &str) -> Result<ThresholdsOutput, EtdeError> {
-    run_thresholds(config::thresholds_job(&config::parse(text)?)?)
 }
 
 /// Run a validated `thresholds` job.
