@@ -13,7 +13,9 @@
 //!   hold `d = 0..=D` (densities, variances, `π(I,d)`) or `d = 1..=D`
 //!   (thresholds `Δ_d`, event probabilities `p_γ,d`), as each field says.
 //! * The event at delay `d` is `|x̃| > Δ_d` with `x̃ ~ φ_{d−1}`
-//!   (the mass *outside* the ball; DESIGN erratum b).
+//!   (the mass *outside* the ball: the paper's threshold recipe in §4
+//!   writes the mass inside, `∫_{|x|≤Δ_d} φ = p_γ`, which is the
+//!   complement).
 //! * `s` is the probability that an event is delivered within its period;
 //!   with a fixed busy probability `p` and persistence `pα`, `s = pα(1 − p)`.
 //! * Densities have unit mass; units are those of the plant state (`x` in

@@ -1,5 +1,6 @@
 //! Memory and time estimates that every command checks before it
-//! allocates what an input drives (DESIGN.md §4): over the limit is a
+//! allocates what an input drives (README, "Reliability": limits before
+//! allocation): over the limit is a
 //! bad-input error (exit 2) naming the key and the estimate.
 
 use crate::config::JobFile;

@@ -8,10 +8,23 @@
 //! Both come as `process` (allocates its scratch) and
 //! `process_with_scratch` twins; the input buffer is used as work space.
 
-use crate::error::check_len;
+use crate::error::{check_len, from_realfft, Buffers};
 use crate::{Complex64, Grid1, KernelError};
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use std::sync::Arc;
+
+/// The forward transform's buffers, as errors name them.
+pub(crate) const FORWARD: Buffers = Buffers {
+    input: "realfft forward input",
+    output: "realfft forward output",
+    scratch: "realfft forward scratch",
+};
+/// The inverse transform's buffers, as errors name them.
+pub(crate) const INVERSE: Buffers = Buffers {
+    input: "realfft inverse input",
+    output: "realfft inverse output",
+    scratch: "realfft inverse scratch",
+};
 
 /// Plan cache for forward and inverse grid transforms.
 pub struct SpectralPlanner {
@@ -88,11 +101,7 @@ impl ForwardTransform {
         check_len("forward input", self.grid.n(), input.len())?;
         check_len("forward output", self.grid.spectrum_len(), out.len())?;
         check_len("forward scratch", self.scratch_len(), scratch.len())?;
-        self.plan.process_with_scratch(input, out, scratch).map_err(|_| KernelError::LengthMismatch {
-            what: "realfft forward",
-            expected: 0,
-            got: 0,
-        })?;
+        self.plan.process_with_scratch(input, out, scratch).map_err(|e| from_realfft(&FORWARD, e))?;
         let h = self.grid.h();
         for (m, z) in out.iter_mut().enumerate() {
             *z *= if m % 2 == 0 { h } else { -h };
@@ -150,11 +159,7 @@ impl InverseTransform {
         let last = input.len() - 1;
         input[0].im = 0.0;
         input[last].im = 0.0;
-        self.plan.process_with_scratch(input, out, scratch).map_err(|_| KernelError::LengthMismatch {
-            what: "realfft inverse",
-            expected: 0,
-            got: 0,
-        })?;
+        self.plan.process_with_scratch(input, out, scratch).map_err(|e| from_realfft(&INVERSE, e))?;
         Ok(())
     }
 }

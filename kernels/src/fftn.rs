@@ -9,7 +9,8 @@
 //! so the strided copies stay in cache). Both come as `process` (allocates
 //! its scratch) and `process_with_scratch` twins.
 
-use crate::error::check_len;
+use crate::error::{check_len, from_realfft};
+use crate::fft::{FORWARD, INVERSE};
 use crate::{Complex64, KernelError};
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
@@ -168,9 +169,9 @@ impl RealFftN {
         let (nl, ml) = (self.shape[k - 1], self.shape[k - 1] / 2 + 1);
         let s1 = self.fwd.get_scratch_len();
         for (row, o) in input.chunks_exact_mut(nl).zip(out.chunks_exact_mut(ml)) {
-            self.fwd.process_with_scratch(row, o, &mut scratch[..s1]).map_err(|_| {
-                KernelError::LengthMismatch { what: "realfft forward", expected: nl, got: row.len() }
-            })?;
+            self.fwd
+                .process_with_scratch(row, o, &mut scratch[..s1])
+                .map_err(|e| from_realfft(&FORWARD, e))?;
         }
         for axis in (0..k - 1).rev() {
             self.strided(out, axis, &self.axes_f[axis], scratch);
@@ -196,9 +197,9 @@ impl RealFftN {
         for (row, o) in input.chunks_exact_mut(ml).zip(out.chunks_exact_mut(nl)) {
             row[0].im = 0.0;
             row[ml - 1].im = 0.0;
-            self.inv.process_with_scratch(row, o, &mut scratch[..s1]).map_err(|_| {
-                KernelError::LengthMismatch { what: "realfft inverse", expected: ml, got: row.len() }
-            })?;
+            self.inv
+                .process_with_scratch(row, o, &mut scratch[..s1])
+                .map_err(|e| from_realfft(&INVERSE, e))?;
             o.iter_mut().for_each(|v| *v *= scale);
         }
         Ok(())

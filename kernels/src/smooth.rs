@@ -2,7 +2,9 @@
 
 /// The smallest even number `≥ n` of the form `2^a·3^b` (`a ≥ 1`).
 ///
-/// Such lengths keep real FFTs fast (DESIGN.md §3).
+/// Such lengths keep real FFTs fast: rustfft (under realfft) has radix-2
+/// and radix-3 butterflies, and larger prime factors fall back to slower
+/// algorithms (Rader, Bluestein).
 pub fn next_smooth(n: usize) -> usize {
     let n = n.max(2);
     let mut best = usize::MAX;

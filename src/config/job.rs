@@ -1,5 +1,6 @@
 //! The job file as written (TOML), before validation. Unknown keys are
-//! errors. Key names follow the interface contract (DESIGN.md §5).
+//! errors. Key names are the ones README documents ("Job file (`evolve`)"
+//! and each command's section); extend them, do not rename.
 
 use serde::Deserialize;
 

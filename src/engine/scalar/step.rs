@@ -14,7 +14,8 @@
 //! * `Ψ` (the only non-smooth piece) is integrated by composite
 //!   Gauss–Legendre panels on `[−Δ, Δ]`, with `φ_{d−1}` at the nodes from its
 //!   trigonometric interpolant. This keeps spectral accuracy at the cut,
-//!   where a plain grid sum is first order (DESIGN.md §3).
+//!   where a plain grid sum is first order (src/engine/scalar/README.md,
+//!   "Why not a plain grid").
 //! * The Gaussian convolution is a product with the analytic characteristic
 //!   function, and one inverse real FFT gives `φ_d` on the new grid.
 

@@ -1,6 +1,7 @@
 //! The density evolution of an order-n plant as an exact Gaussian mixture
-//! plus quadrature on the balls (DESIGN §3: only the part inside the ball
-//! needs discretising).
+//! plus quadrature on the balls (src/engine/vector/README.md, "Two
+//! deterministic engines": only the part inside the ball needs
+//! discretising).
 //!
 //! Write `T` for "push by A, add N(0, Σw)": `T N(μ, C) = N(Aμ, ACAᵀ + Σw)`
 //! exactly. With `Q_m = Σ_{j<m} A^j Σw A^jᵀ`,

@@ -1,6 +1,8 @@
 //! The network: p-persistent CSMA with `R` attempts per period
-//! (DESIGN.md §2). [`bianchi`] is the paper's decoupled model (with the
-//! corrected product over *earlier* attempts, erratum a); [`exact`] is the
+//! (the paper's §2.2 and its remark on multiple retransmissions; README,
+//! "`evolve` on a network"). [`bianchi`] is the paper's decoupled model
+//! (with the product over *earlier* attempts `u < r`, where the paper's
+//! busy probability `p_r` of §4.1 runs it up to `r` itself); [`exact`] is the
 //! exact intra-period model (Poisson-binomial contenders, dynamic program
 //! over the pending count). Both map the per-period event probabilities
 //! `τ_i` of the nodes to each node's delivery probability `s_j`.
