@@ -67,6 +67,17 @@ pub const HORIZON_SAFETY: f64 = 2.0;
 /// their rounding error).
 pub const ROUNDING_FLOOR: f64 = 4.0 * f64::EPSILON;
 
+/// `etde design`: the cost of a point whose expected variance diverges
+/// (above every feasible cost; the Nelder–Mead starts are the scan points
+/// below it).
+pub const DESIGN_DIVERGING_COST: f64 = 1e9;
+
+/// `etde design`: the cost of a point that has no evaluation because the
+/// design is infeasible there (`design::Point::Infeasible`: no network
+/// steady state, or a loop failing Theorem 2's condition whose thresholds
+/// cannot be synthesised), above a diverging one.
+pub const DESIGN_INFEASIBLE_COST: f64 = 2e9;
+
 /// Default `numerics.max_memory`: half the machine's memory (from
 /// `/proc/meminfo`), or 4 GiB where that cannot be read.
 pub fn default_max_memory() -> u64 {

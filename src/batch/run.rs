@@ -202,7 +202,7 @@ pub fn prepare_folder(sweep: &Sweep, dir: &Path) -> Result<(), EtdeError> {
     }
     std::fs::create_dir_all(dir)
         .map_err(|e| EtdeError::Output { path: dir.display().to_string(), msg: e.to_string() })?;
-    let text = sweep.self_contained_text();
+    let text = sweep.self_contained_text()?;
     let path = dir.join(MANIFEST);
     match std::fs::read_to_string(&path) {
         Ok(old) if old == text => {}

@@ -267,7 +267,7 @@ impl Sweep {
                     .map_err(|e| point_error(self, &coords, e))?;
             }
         }
-        let text = canonical_text(&job);
+        let text = canonical_text(&job).map_err(|e| point_error(self, &coords, e))?;
         let id = point_id(self.command, &text);
         Ok(Point { index, coords, text, id })
     }
@@ -279,7 +279,7 @@ impl Sweep {
 
     /// The sweep as one self-contained file (the base inline as `[job]`),
     /// as stored in a batch folder.
-    pub fn self_contained_text(&self) -> String {
+    pub fn self_contained_text(&self) -> Result<String, EtdeError> {
         let mut top = Table::new();
         top.insert("command".into(), Value::String(self.command.name().into()));
         top.insert("job".into(), Value::Table(self.base.clone()));
@@ -303,11 +303,11 @@ impl Sweep {
             b.insert("point_timeout".into(), Value::Float(t));
         }
         top.insert("batch".into(), Value::Table(b));
-        format!(
+        Ok(format!(
             "# etde batch: the sweep as run (base job inline). Written by etde {}.\n{}",
             env!("CARGO_PKG_VERSION"),
-            toml::to_string(&top).unwrap_or_default()
-        )
+            to_toml(&top, "the sweep")?
+        ))
     }
 }
 
@@ -339,9 +339,16 @@ pub fn point_id(command: BatchCommand, text: &str) -> String {
 }
 
 /// The job text with keys sorted at every level (one text per job, so the
-/// order of axes or of keys in the base does not change a point's id).
-pub fn canonical_text(job: &Table) -> String {
-    toml::to_string(&sorted_table(job)).unwrap_or_default()
+/// order of axes or of keys in the base does not change a point's id). A
+/// job that TOML cannot write is an error (its id would otherwise be the
+/// empty text's, shared with every other such job).
+pub fn canonical_text(job: &Table) -> Result<String, EtdeError> {
+    to_toml(&sorted_table(job), "the point's job")
+}
+
+/// `t` as TOML text; `what` names it in the error.
+fn to_toml(t: &Table, what: &str) -> Result<String, EtdeError> {
+    toml::to_string(t).map_err(|e| EtdeError::Parse(format!("{what} cannot be written as TOML: {e}")))
 }
 
 fn sorted_table(t: &Table) -> Table {
@@ -720,8 +727,8 @@ mod tests {
             "command = \"evolve\"\n[job.system]\nA = 1.0\n[sweep]\n\"system.A\" = { start = 0.1, stop = 0.7, num = 7 }\nb = [1, 2]\nc = [3, 4]\nzip = [[\"b\", \"c\"]]\n[batch]\npoints_per_file = 3\n",
         )
         .unwrap();
-        let back = sweep(&s.self_contained_text()).unwrap();
-        assert_eq!(back.self_contained_text(), s.self_contained_text());
+        let back = sweep(&s.self_contained_text().unwrap()).unwrap();
+        assert_eq!(back.self_contained_text().unwrap(), s.self_contained_text().unwrap());
         assert_eq!(back.points().unwrap(), s.points().unwrap());
         assert_eq!(back.points_per_file(), 3);
     }

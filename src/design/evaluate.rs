@@ -10,7 +10,7 @@ use crate::engine::markov::idle_distribution;
 use crate::engine::scalar::{synthesize_auto, DensitySelection};
 use crate::error::EtdeError;
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
-use crate::model::fixed_point::FixedPointParams;
+use crate::model::fixed_point::{FixedPointParams, StopReason};
 use crate::model::joint::{self, LoopType, Trigger};
 
 /// `numerics.horizon_tol` during the search (at least).
@@ -56,14 +56,44 @@ impl Evaluation {
     pub fn cost(&self, obj: Objective) -> f64 {
         let base = if obj.maximise() { -self.value } else { self.value };
         if self.variance.iter().any(|v| !v.is_finite()) {
-            return 1e9;
+            return crate::tolerances::DESIGN_DIVERGING_COST;
         }
         base + 1e3 * (1.0 + self.value.abs()) * self.excess
     }
 }
 
-/// Evaluate the design at `x`.
+/// A design point as the search sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Point {
+    /// Evaluated (feasible or not: see [`Evaluation::violation`]).
+    Evaluated(Evaluation),
+    /// Infeasible before any figure exists, for one of the reasons of
+    /// [`evaluate_point`] (in words).
+    Infeasible(String),
+}
+
+/// Theorem 2's condition on a loop's limiting target fails,
+/// `(1 − p_∞ s) A² ≥ 1`: the error density spreads without bound there.
+fn unstable_limit(a: f64, p_limit: f64, s: f64) -> bool {
+    (1.0 - p_limit * s) * a * a >= 1.0
+}
+
+/// Evaluate the design at `x`: an infeasible point is an error saying why.
 pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> {
+    match evaluate_point(pb, x)? {
+        Point::Evaluated(e) => Ok(e),
+        Point::Infeasible(why) => Err(EtdeError::Numerics(format!("the design is infeasible: {why}"))),
+    }
+}
+
+/// Evaluate the design at `x`. Two kinds of point have no evaluation and
+/// are [`Point::Infeasible`]: the network has no steady state there (the
+/// joint fixed point saturates, delivery → 0), or a loop's thresholds
+/// cannot be synthesised where its limiting target fails Theorem 2's
+/// condition `(1 − p_∞ s) A² ≥ 1` (the density outgrows the grid). Every
+/// other error (bad input, a numerical failure at a stable point) is an
+/// error.
+pub fn evaluate_point(pb: &DesignProblem, x: &[f64]) -> Result<Point, EtdeError> {
     let table = pb.job_at(x)?;
     let text = toml::to_string(&table).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
     let job = config::thresholds_job(&config::parse(&text)?)?;
@@ -89,6 +119,12 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
         })
         .collect();
     let sol = joint::solve(&types, csma, &params, &FixedPointParams::default())?;
+    if sol.report.reason == StopReason::Saturated {
+        return Ok(Point::Infeasible(format!(
+            "the network has no steady state (delivery {:.1e}: busy -> 1)",
+            crate::reduce::max_nan(sol.delivery.iter().copied())
+        )));
+    }
     let (mut variance, mut reliability) = (Vec::new(), Vec::new());
     let mut violation = None;
     let mut excess = 0.0;
@@ -96,30 +132,10 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
     let certs: Vec<Certificate> =
         job.loops.iter().map(|l| certify(worst.clone(), l.a.abs(), l.policy.threshold_bound())).collect();
     if pb.certified {
-        let limit = 1.0 - pb.certified_margin;
-        for (k, c) in certs.iter().enumerate() {
-            excess += (c.ratio - limit).max(0.0);
-            if violation.is_none() {
-                if let ThresholdBound::Unbounded(why) = &c.bound {
-                    excess += 1.0;
-                    violation = Some(format!(
-                        "loop {}: not covered by the real-network certificate ({why}); \
-                         set design.certified = false to design for the paper's model only",
-                        k + 1
-                    ));
-                } else if c.ratio > limit {
-                    violation = Some(format!(
-                        "loop {}: not certified in the real network: worst-contention ratio r = {:.6} > \
-                         1 - design.certified_margin = {limit} (design.certified = true)",
-                        k + 1,
-                        c.ratio
-                    ));
-                }
-            }
-        }
+        (excess, violation) = certified_excess(&certs, pb.certified_margin);
     }
     for (k, (l, &s)) in job.loops.iter().zip(&sol.delivery).enumerate() {
-        let (res, h) = synthesize_auto(
+        let synthesized = synthesize_auto(
             l.a,
             l.noise_var,
             &l.targets,
@@ -127,7 +143,18 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
             &params,
             &DensitySelection::None,
             l.policy.limit(),
-        )?;
+        );
+        let (res, h) = match synthesized {
+            Ok(r) => r,
+            Err(e) if unstable_limit(l.a, l.policy.limit(), s) => {
+                return Ok(Point::Infeasible(format!(
+                    "loop {}: (1 - p s) A^2 = {:.4} >= 1 at delivery s = {s:.4}, and its thresholds fail ({e})",
+                    k + 1,
+                    (1.0 - l.policy.limit() * s) * l.a * l.a
+                )));
+            }
+            Err(e) => return Err(e),
+        };
         let idle = idle_distribution(&res.p_event, s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {
@@ -148,11 +175,11 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
     let total = |v: &[f64]| v.iter().zip(&counts).map(|(a, &c)| a * c as f64).sum::<f64>();
     let value = match pb.objective {
         Objective::TotalVariance => total(&variance),
-        Objective::WorstVariance => variance.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        Objective::WorstReliability => reliability.iter().copied().fold(f64::INFINITY, f64::min),
+        Objective::WorstVariance => crate::reduce::max_nan(variance.iter().copied()),
+        Objective::WorstReliability => crate::reduce::min_nan(reliability.iter().copied()),
         Objective::EventRate => total(&sol.event_rate),
     };
-    Ok(Evaluation {
+    Ok(Point::Evaluated(Evaluation {
         variance,
         reliability,
         event_rate: sol.event_rate.clone(),
@@ -163,5 +190,34 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
         excess,
         worst_contention_ratio: certs.iter().map(|c| c.ratio).collect(),
         certificate: certs.iter().map(|c| c.status).collect(),
-    })
+    }))
+}
+
+/// With `design.certified`: how far the loops are over the certificate's
+/// limit `1 − margin` (plus 1 for a loop it does not cover) and the first
+/// loop that fails it.
+fn certified_excess(certs: &[Certificate], margin: f64) -> (f64, Option<String>) {
+    let limit = 1.0 - margin;
+    let (mut excess, mut violation) = (0.0, None);
+    for (k, c) in certs.iter().enumerate() {
+        excess += (c.ratio - limit).max(0.0);
+        if violation.is_none() {
+            if let ThresholdBound::Unbounded(why) = &c.bound {
+                excess += 1.0;
+                violation = Some(format!(
+                    "loop {}: not covered by the real-network certificate ({why}); \
+                     set design.certified = false to design for the paper's model only",
+                    k + 1
+                ));
+            } else if c.ratio > limit {
+                violation = Some(format!(
+                    "loop {}: not certified in the real network: worst-contention ratio r = {:.6} > \
+                     1 - design.certified_margin = {limit} (design.certified = true)",
+                    k + 1,
+                    c.ratio
+                ));
+            }
+        }
+    }
+    (excess, violation)
 }

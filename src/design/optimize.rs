@@ -4,13 +4,17 @@
 //! enumerated; the result carries why it stopped, the sensitivity of the
 //! optimum and the scanned landscape.
 
-use super::evaluate::{evaluate, Evaluation};
-use super::problem::DesignProblem;
+use super::evaluate::{evaluate, evaluate_point, Evaluation, Point};
+use super::problem::{DesignProblem, Variable};
 use crate::error::EtdeError;
 use crate::par::Par;
-use argmin::core::{CostFunction, Error as ArgminError, Executor, State, TerminationStatus};
+use crate::tolerances::{DESIGN_DIVERGING_COST, DESIGN_INFEASIBLE_COST};
+use argmin::core::{
+    CostFunction, Error as ArgminError, Executor, State, TerminationReason, TerminationStatus,
+};
 use argmin::solver::neldermead::NelderMead;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// Why the search stopped.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +26,35 @@ pub enum DesignStop {
     MaxIters,
     /// Any other reason argmin gives (text).
     Other(String),
+}
+
+impl DesignStop {
+    /// The stop reason of an argmin run, from its termination status.
+    pub fn from_status(status: &TerminationStatus) -> Self {
+        match status {
+            TerminationStatus::Terminated(TerminationReason::MaxItersReached) => Self::MaxIters,
+            TerminationStatus::Terminated(TerminationReason::SolverConverged) => Self::Converged,
+            TerminationStatus::Terminated(TerminationReason::TargetCostReached) => {
+                Self::Other("target_cost".into())
+            }
+            TerminationStatus::Terminated(TerminationReason::Interrupt) => Self::Other("interrupted".into()),
+            TerminationStatus::Terminated(TerminationReason::Timeout) => Self::Other("timeout".into()),
+            TerminationStatus::Terminated(TerminationReason::SolverExit(why)) => Self::Other(why.clone()),
+            TerminationStatus::NotTerminated => Self::Other("not terminated".into()),
+        }
+    }
+}
+
+/// The centre of a variable's box: the midpoint, rounded to the nearest
+/// integer (within the bounds) for an integer variable such as
+/// `network.attempts`.
+fn box_centre(v: &Variable) -> f64 {
+    let mid = 0.5 * (v.lower + v.upper);
+    if v.integer {
+        mid.round().clamp(v.lower, v.upper)
+    } else {
+        mid
+    }
 }
 
 impl DesignStop {
@@ -88,15 +121,24 @@ type StartResult = (Vec<f64>, f64, DesignStop, u64);
 
 const PRIMES: [usize; 12] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37];
 
+/// The search's cost; an evaluation error stops the run and is kept (as
+/// itself, not as argmin's text) for the caller.
 struct Cost<'a> {
-    f: &'a (dyn Fn(&[f64]) -> f64 + Sync),
+    f: &'a (dyn Fn(&[f64]) -> Result<f64, EtdeError> + Sync),
+    failed: &'a Mutex<Option<EtdeError>>,
 }
 
 impl CostFunction for Cost<'_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, z: &Self::Param) -> Result<f64, ArgminError> {
-        Ok((self.f)(z))
+        (self.f)(z).map_err(|e| {
+            let text = e.to_string();
+            if let Ok(mut slot) = self.failed.lock() {
+                slot.get_or_insert(e);
+            }
+            ArgminError::msg(text)
+        })
     }
 }
 
@@ -163,12 +205,16 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
         }
         x
     };
-    let eval = |x: &[f64]| -> Option<Evaluation> {
+    // Infeasible points have no evaluation (None); errors propagate.
+    let eval = |x: &[f64]| -> Result<Option<Evaluation>, EtdeError> {
         count.fetch_add(1, Ordering::Relaxed);
-        evaluate(pb, x).ok()
+        Ok(match evaluate_point(pb, x)? {
+            Point::Evaluated(e) => Some(e),
+            Point::Infeasible(_) => None,
+        })
     };
     let obj = pb.objective;
-    let cost_of = |e: &Option<Evaluation>| e.as_ref().map_or(2e9, |e| e.cost(obj));
+    let cost_of = |e: &Option<Evaluation>| e.as_ref().map_or(DESIGN_INFEASIBLE_COST, |e| e.cost(obj));
     // Scan points of the continuous variables.
     let nc = cont.len();
     let (scan_pts, grid): (Vec<Vec<f64>>, Option<Vec<usize>>) = if nc <= 2 {
@@ -201,8 +247,10 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
     let mut best: Option<(f64, Vec<f64>, Evaluation, DesignStop, u64)> = None;
     let mut landscape = None;
     for xi in &combos {
-        let evals: Vec<Option<Evaluation>> =
-            par.map_indexed(scan_pts.len(), |j| eval(&full(&scan_pts[j], xi)));
+        let evals: Vec<Option<Evaluation>> = par
+            .map_indexed(scan_pts.len(), |j| eval(&full(&scan_pts[j], xi)))
+            .into_iter()
+            .collect::<Result<_, _>>()?;
         crate::progress::report("design: scan", scan_pts.len(), Some(scan_pts.len()));
         let mut order: Vec<usize> = (0..scan_pts.len()).collect();
         order.sort_by(|&a, &b| cost_of(&evals[a]).total_cmp(&cost_of(&evals[b])));
@@ -222,8 +270,12 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
                 })
                 .collect()
         };
-        let starts: Vec<usize> =
-            order.iter().copied().filter(|&j| cost_of(&evals[j]) < 1e9).take(pb.starts).collect();
+        let starts: Vec<usize> = order
+            .iter()
+            .copied()
+            .filter(|&j| cost_of(&evals[j]) < DESIGN_DIVERGING_COST)
+            .take(pb.starts)
+            .collect();
         let runs: Vec<Result<StartResult, EtdeError>> = par.map_indexed(starts.len(), |s| {
             let z0 = to_z(&scan_pts[starts[s]]);
             let mut simplex = vec![z0.clone()];
@@ -232,36 +284,28 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
                 z[k] += if z0[k] > 0.0 { -0.6 } else { 0.6 };
                 simplex.push(z);
             }
-            let f = |z: &[f64]| cost_of(&eval(&full(&to_x(z), xi)));
+            let f = |z: &[f64]| eval(&full(&to_x(z), xi)).map(|e| cost_of(&e));
+            let failed = Mutex::new(None);
             let solver = NelderMead::new(simplex)
                 .with_sd_tolerance(1e-9)
                 .map_err(|e| EtdeError::Numerics(format!("Nelder–Mead: {e}")))?;
-            let res = Executor::new(Cost { f: &f }, solver)
+            let res = Executor::new(Cost { f: &f, failed: &failed }, solver)
                 .configure(|s| s.max_iters(pb.max_iters))
                 .run()
-                .map_err(|e| EtdeError::Numerics(format!("Nelder–Mead: {e}")))?;
+                .map_err(|e| match failed.lock().ok().and_then(|mut slot| slot.take()) {
+                    Some(err) => err,
+                    None => EtdeError::Numerics(format!("Nelder–Mead: {e}")),
+                })?;
             let st = res.state();
             let z = st.get_best_param().cloned().unwrap_or(z0);
-            let stop = match st.get_termination_status() {
-                TerminationStatus::Terminated(r) => {
-                    let w = format!("{r:?}");
-                    if w.contains("MaxIters") {
-                        DesignStop::MaxIters
-                    } else if w.contains("Converged") {
-                        DesignStop::Converged
-                    } else {
-                        DesignStop::Other(w)
-                    }
-                }
-                TerminationStatus::NotTerminated => DesignStop::Other("not terminated".into()),
-            };
+            let stop = DesignStop::from_status(st.get_termination_status());
             Ok((to_x(&z), st.get_best_cost(), stop, st.get_iter()))
         });
         for r in runs {
             let (xc, c, stop, it) = r?;
             let x = full(&xc, xi);
             if best.as_ref().is_none_or(|b| c < b.0) {
-                if let Some(e) = eval(&x) {
+                if let Some(e) = eval(&x)? {
                     best = Some((c, x, e, stop, it));
                 }
             }
@@ -288,8 +332,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
     let Some((_, x, e, stop, iterations)) = best else {
         // Infeasible everywhere: say which constraint binds at the least
         // bad scan point.
-        let mid: Vec<f64> =
-            pb.variables.iter().map(|v| 0.5 * (v.lower + v.upper).round().max(v.lower)).collect();
+        let mid: Vec<f64> = pb.variables.iter().map(box_centre).collect();
         let why = match evaluate(pb, &mid) {
             Ok(e) => e.violation.unwrap_or_else(|| "no scan point was feasible".into()),
             Err(err) => err.to_string(),
@@ -305,15 +348,15 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
     let mut sensitivity = Vec::new();
     let mut binding = Vec::new();
     for (i, v) in pb.variables.iter().enumerate() {
-        let at = |t: f64| -> f64 {
+        let at = |t: f64| -> Result<f64, EtdeError> {
             let mut y = x.clone();
             y[i] = t.clamp(v.lower, v.upper);
-            eval(&y).filter(|e| e.violation.is_none()).map_or(f64::NAN, |f| f.value - e.value)
+            Ok(eval(&y)?.filter(|e| e.violation.is_none()).map_or(f64::NAN, |f| f.value - e.value))
         };
         sensitivity.push(if v.integer {
-            (at(x[i] - 1.0), at(x[i] + 1.0))
+            (at(x[i] - 1.0)?, at(x[i] + 1.0)?)
         } else {
-            (at(x[i] * 0.99), at(x[i] * 1.01))
+            (at(x[i] * 0.99)?, at(x[i] * 1.01)?)
         });
         let span = v.upper - v.lower;
         binding.push(if v.integer {
@@ -332,12 +375,19 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
             "interior"
         });
     }
-    let reference = pb
+    let own = pb
         .variables
         .iter()
         .map(|v| value_at(&pb.base, &v.key.replace("systems.*.", "systems.1.")))
-        .collect::<Option<Vec<f64>>>()
-        .and_then(|r| evaluate(pb, &r).ok().map(|e| (r, e)));
+        .collect::<Option<Vec<f64>>>();
+    // The job's own design, unless it is infeasible (errors propagate).
+    let reference = match own {
+        Some(r) => match evaluate_point(pb, &r)? {
+            Point::Evaluated(e) => Some((r, e)),
+            Point::Infeasible(_) => None,
+        },
+        None => None,
+    };
     Ok(DesignResult {
         x,
         eval: e,
@@ -346,7 +396,39 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
         evaluations: count.load(Ordering::Relaxed),
         sensitivity,
         binding,
-        landscape: landscape.expect("scanned"),
+        landscape: landscape.ok_or_else(|| EtdeError::Numerics("the design scanned no point".into()))?,
         reference,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn var(lower: f64, upper: f64, integer: bool) -> Variable {
+        Variable { key: "policy.p_event".into(), lower, upper, integer }
+    }
+
+    #[test]
+    fn the_box_centre_lies_in_the_box() {
+        // Continuous: the midpoint, not rounded (it used to be 0.005 here).
+        let c = box_centre(&var(0.01, 0.2, false));
+        assert!((c - 0.105).abs() < 1e-15, "{c}");
+        // Integer (attempts R): the midpoint rounded, within the bounds.
+        assert_eq!(box_centre(&var(1.0, 4.0, true)).to_bits(), 3.0f64.to_bits());
+        assert_eq!(box_centre(&var(2.0, 2.0, true)).to_bits(), 2.0f64.to_bits());
+        assert_eq!(box_centre(&var(3.0, 8.0, true)).to_bits(), 6.0f64.to_bits());
+    }
+
+    #[test]
+    fn the_stop_reason_is_argmins_reason_not_its_debug_text() {
+        let t = |r: TerminationReason| DesignStop::from_status(&TerminationStatus::Terminated(r));
+        assert_eq!(t(TerminationReason::MaxItersReached), DesignStop::MaxIters);
+        assert_eq!(t(TerminationReason::SolverConverged), DesignStop::Converged);
+        // A solver's own words are not searched for "MaxIters"/"Converged".
+        let why = "inner MaxIters exceeded";
+        assert_eq!(t(TerminationReason::SolverExit(why.into())), DesignStop::Other(why.into()));
+        assert_eq!(t(TerminationReason::Interrupt).name(), "interrupted");
+        assert_eq!(DesignStop::from_status(&TerminationStatus::NotTerminated).name(), "not terminated");
+    }
 }

@@ -81,7 +81,7 @@ impl FixedPointState {
         map: &mut impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,
     ) -> Result<(), EtdeError> {
         let y = map(&self.x)?;
-        let res = self.x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let res = crate::reduce::max_nan(self.x.iter().zip(&y).map(|(a, b)| (a - b).abs()));
         let res = if y.iter().all(|v| v.is_finite()) { res } else { f64::NAN };
         if res > self.residual {
             self.growth += 1;

@@ -163,7 +163,7 @@ pub fn solve(
             .collect();
         let st = csma.state_types(&groups(&moved));
         for (k, e) in delivery_horizon_error.iter_mut().enumerate() {
-            *e = e.max((st.delivery[k] - by_type.delivery[k]).abs());
+            *e = crate::reduce::max_nan([*e, (st.delivery[k] - by_type.delivery[k]).abs()]);
         }
     }
     Ok(JointSolution {

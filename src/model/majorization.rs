@@ -54,7 +54,7 @@ pub struct MajorizationRow {
 pub fn is_symmetric_decreasing(values: &[f64], rel_tol: f64) -> bool {
     let n = values.len();
     let c = n / 2;
-    let peak = values.iter().copied().fold(0.0, f64::max);
+    let peak = crate::reduce::max_nan(values.iter().copied());
     let tol = rel_tol * peak;
     (1..c).all(|j| {
         (values[c + j] - values[c - j]).abs() <= tol
@@ -103,21 +103,17 @@ pub fn radius_grid(p_hat: f64, cap: f64, params: &MajorizeParams) -> Result<Vec<
 pub fn majorize_density(
     den: &Density1,
     p_hat: f64,
-    noise_var: f64,
-    band_eps: f64,
     params: &MajorizeParams,
     tol: f64,
 ) -> Result<MajorizationRow, EtdeError> {
     let radius = radius_grid(p_hat, den.resolved.unwrap_or(f64::INFINITY), params)?;
-    majorize_density_at(den, p_hat, noise_var, band_eps, params, tol, radius)
+    majorize_density_at(den, p_hat, params, tol, radius)
 }
 
 /// As [`majorize_density`] on given radii.
 pub fn majorize_density_at(
     den: &Density1,
     p_hat: f64,
-    noise_var: f64,
-    band_eps: f64,
     params: &MajorizeParams,
     tol: f64,
     radius: Vec<f64>,
@@ -125,7 +121,7 @@ pub fn majorize_density_at(
     let (fine, fine_values) = upsample(den, params.upsample)?;
     let shape_ok = is_symmetric_decreasing(&fine_values, 1e-12);
     let cdf = if shape_ok {
-        central_mass(den, noise_var, band_eps, &radius)?
+        central_mass(den, &radius)?
     } else {
         rearrange::rearranged_cdf(&fine_values, fine.h(), &radius)
     };

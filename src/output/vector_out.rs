@@ -279,7 +279,7 @@ pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io:
                     g.points.0,
                     g.points.1,
                     g.regrids,
-                    g.edge_mass.iter().copied().fold(0.0, f64::max)
+                    crate::reduce::max_nan(g.edge_mass.iter().copied())
                 )?;
             }
             (&q.p_event, &q.p_event_error, &q.cov_trace, &q.cov_trace_error, "±")

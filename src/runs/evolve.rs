@@ -216,7 +216,7 @@ pub(crate) fn check_network(sol: &JointSolution) -> Result<(), EtdeError> {
         }
         StopReason::Saturated => Err(EtdeError::Numerics(format!(
             "the network has no steady state: delivery probabilities fell to {:.1e} (busy -> 1, nothing gets through)",
-            sol.delivery.iter().copied().fold(0.0, f64::max)
+            crate::reduce::max_nan(sol.delivery.iter().copied())
         ))),
         StopReason::Diverged => Err(EtdeError::Numerics(format!(
             "the network fixed point diverged after {} iterations (residual {:e})",

@@ -46,16 +46,13 @@ pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {
 
 /// Run a validated job.
 pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<MajorizeOutput, EtdeError> {
-    let evo = job.params;
     // Every d is compared, so every density is kept.
     let job = config::EvolveJob { densities: crate::engine::scalar::DensitySelection::All, ..job };
     let out = run_evolve(job)?;
     let mut rows = Vec::new();
     let mut cdf_error = Vec::new();
     for lp in &out.loops {
-        let refined = evo.refined();
         let fine = &lp.refined;
-        let pb = &lp.problem;
         let per_d: Vec<Result<(MajorizationRow, f64), EtdeError>> =
             Par::default().map_indexed(lp.result.densities.len(), |d| {
                 let p_hat = lp.result.variance_bound[d];
@@ -65,25 +62,10 @@ pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<Ma
                     .unwrap_or(f64::INFINITY)
                     .min(fine_den.resolved.unwrap_or(f64::INFINITY));
                 let radius = radius_grid(p_hat, cap, &params)?;
-                let coarse = majorize_density_at(
-                    base_den,
-                    p_hat,
-                    pb.noise_var,
-                    evo.band_eps,
-                    &params,
-                    0.0,
-                    radius.clone(),
-                )?;
-                let finer = majorize_density_at(
-                    fine_den,
-                    p_hat,
-                    pb.noise_var,
-                    refined.band_eps,
-                    &params,
-                    0.0,
-                    radius,
-                )?;
-                let err = coarse.cdf.iter().zip(&finer.cdf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let coarse = majorize_density_at(base_den, p_hat, &params, 0.0, radius.clone())?;
+                let finer = majorize_density_at(fine_den, p_hat, &params, 0.0, radius)?;
+                let err =
+                    crate::reduce::max_nan(coarse.cdf.iter().zip(&finer.cdf).map(|(a, b)| (a - b).abs()));
                 let tol = err + 1e-14;
                 let (margin, at, holds) =
                     crate::model::majorization::compare(&coarse.radius, &coarse.cdf, &coarse.cdf_bound, tol);

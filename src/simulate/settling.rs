@@ -177,7 +177,7 @@ pub fn moment(
     };
     let half_ratio_se = ratio_se(&first, &second, half_ratio);
     let total: f64 = units.iter().sum();
-    let largest_share = units.iter().copied().fold(0.0, f64::max) / total;
+    let largest_share = crate::reduce::max_nan(units.iter().copied()) / total;
     let mut why = Vec::new();
     if half_ratio - 1.0 > DRIFT_MIN && half_ratio - 1.0 > DRIFT_SIGMAS * half_ratio_se {
         why.push(format!(

@@ -265,7 +265,7 @@ impl HorizonMonitor {
             let err = (lim - p2).abs() + floor;
             return (HorizonValue { value: lim, error: err }, LimitSource::Extrapolated);
         }
-        let spread = self.p.iter().map(|p| (p - p2).abs()).fold(0.0, f64::max);
+        let spread = crate::reduce::max_nan(self.p.iter().map(|p| (p - p2).abs()));
         (HorizonValue { value: p2, error: spread + floor }, LimitSource::LastValue)
     }
 

@@ -192,7 +192,7 @@ pub fn evolve_keeping(
 ) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
     let given = &problem.thresholds;
-    let hint = given.iter().copied().fold(0.0, f64::max);
+    let hint = crate::reduce::max_nan(given.iter().copied());
     let mut never = |_: &EvolutionResult| false;
     evolve_with_rule(
         problem,
@@ -261,7 +261,7 @@ pub fn evolve_auto(
     let d_max = params.max_delays.max(pattern.len());
     let extended: Vec<f64> = (0..d_max).map(|i| pattern[i.min(pattern.len() - 1)]).collect();
     let long = EvolutionProblem { thresholds: extended, ..problem.clone() };
-    let hint = pattern.iter().copied().fold(0.0, f64::max);
+    let hint = crate::reduce::max_nan(pattern.iter().copied());
     let min_d = pattern.len().max(MIN_AUTO_DELAYS);
     let (mut mon, mut rule) = auto_stop(problem.delivery, problem.noise_var, None, min_d, params.horizon_tol);
     let given = &long.thresholds;

@@ -180,7 +180,7 @@ impl TailMixture {
     /// `phi_nodes` from the grid are replaced by the mixture's where they are
     /// below [`SMALL_VALUE`] of their largest.
     pub fn cut_coefficients(&self, nodes: &[f64], weights: &[f64], phi_nodes: &[f64]) -> Vec<f64> {
-        let peak = phi_nodes.iter().copied().fold(0.0, f64::max);
+        let peak = crate::reduce::max_nan(phi_nodes.iter().copied());
         nodes
             .iter()
             .zip(weights)

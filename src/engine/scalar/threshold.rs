@@ -108,16 +108,10 @@ impl CutMass {
 }
 
 /// `∫_{|x| ≤ r} φ` for each radius, from the trigonometric interpolant of
-/// the density (spectrally accurate; modes beyond `band_limit(noise_var,
-/// band_eps)` are dropped).
-pub fn central_mass(
-    den: &Density1,
-    noise_var: f64,
-    band_eps: f64,
-    radii: &[f64],
-) -> Result<Vec<f64>, EtdeError> {
+/// the density (spectrally accurate; modes beyond the density's own band
+/// limit `den.band` are dropped); NaN beyond the resolved radius.
+pub fn central_mass(den: &Density1, radii: &[f64]) -> Result<Vec<f64>, EtdeError> {
     let mut planner = SpectralPlanner::new();
-    let _ = (noise_var, band_eps); // the density carries its band limit
     let cut = CutMass::new(den, &mut planner)?;
     let l = den.resolved_radius();
     Ok(radii.iter().map(|&r| if r > l { f64::NAN } else { cut.eval(r.max(0.0)).0 }).collect())

@@ -20,7 +20,7 @@ const SYNTHESIS_EVALUATIONS: f64 = 8.0;
 /// trigger's metric.
 fn weighted_spread(plant: &VectorPlant, c: &nalgebra::DMatrix<f64>) -> f64 {
     let Some(l) = plant.weight().clone().cholesky().map(|ch| ch.l()) else { return f64::INFINITY };
-    (l.transpose() * c * l).symmetric_eigenvalues().iter().copied().fold(0.0, f64::max)
+    crate::reduce::max_nan((l.transpose() * c * l).symmetric_eigenvalues().iter().copied())
 }
 
 /// The quadrature engine's work along given thresholds, or (targets) for
@@ -33,7 +33,7 @@ pub fn quadrature_work(
 ) -> f64 {
     let horizon = targets.map_or(thresholds.len(), <[f64]>::len);
     let (max_delta, evals) = match targets {
-        None => (thresholds.iter().copied().fold(0.0, f64::max), 1.0),
+        None => (crate::reduce::max_nan(thresholds.iter().copied()), 1.0),
         Some(t) => {
             let n = plant.n();
             let mut q = nalgebra::DMatrix::zeros(n, n);

@@ -87,8 +87,9 @@ impl KeptDensity {
                 let tail = (1.0 - fine.last().copied().unwrap_or(1.0)).abs();
                 let err = (0..diff.len())
                     .map(|k| {
-                        diff[k.saturating_sub(1)..(k + 2).min(diff.len())].iter().copied().fold(0.0, f64::max)
-                            + tail
+                        crate::reduce::max_nan(
+                            diff[k.saturating_sub(1)..(k + 2).min(diff.len())].iter().copied(),
+                        ) + tail
                     })
                     .collect();
                 return Ok(Some((fine, err)));

@@ -9,6 +9,7 @@ use super::plant::VectorPlant;
 use crate::error::{invalid, EtdeError};
 use crate::par::Par;
 use crate::simulate::rng::Stream;
+use nalgebra::DMatrix;
 
 /// Tuning of the particle engine.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -138,17 +139,17 @@ fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
 
 /// One replication: fixed-size state vectors for n ≤ 8 (the compiler
 /// unrolls the small products), the dynamic loop beyond.
-fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, rng: Stream) -> Rep {
+fn one(plant: &VectorPlant, l: &DMatrix<f64>, src: Source<'_>, s: f64, np: usize, rng: Stream) -> Rep {
     match plant.n() {
-        1 => one_fixed::<1>(plant, src, s, np, rng),
-        2 => one_fixed::<2>(plant, src, s, np, rng),
-        3 => one_fixed::<3>(plant, src, s, np, rng),
-        4 => one_fixed::<4>(plant, src, s, np, rng),
-        5 => one_fixed::<5>(plant, src, s, np, rng),
-        6 => one_fixed::<6>(plant, src, s, np, rng),
-        7 => one_fixed::<7>(plant, src, s, np, rng),
-        8 => one_fixed::<8>(plant, src, s, np, rng),
-        _ => one_dyn(plant, src, s, np, rng),
+        1 => one_fixed::<1>(plant, l, src, s, np, rng),
+        2 => one_fixed::<2>(plant, l, src, s, np, rng),
+        3 => one_fixed::<3>(plant, l, src, s, np, rng),
+        4 => one_fixed::<4>(plant, l, src, s, np, rng),
+        5 => one_fixed::<5>(plant, l, src, s, np, rng),
+        6 => one_fixed::<6>(plant, l, src, s, np, rng),
+        7 => one_fixed::<7>(plant, l, src, s, np, rng),
+        8 => one_fixed::<8>(plant, l, src, s, np, rng),
+        _ => one_dyn(plant, l, src, s, np, rng),
     }
 }
 
@@ -157,6 +158,7 @@ fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, rng: Stream) -> 
 /// fused into one pass over the particles.
 fn one_fixed<const N: usize>(
     plant: &VectorPlant,
+    l: &DMatrix<f64>,
     src: Source<'_>,
     s: f64,
     np: usize,
@@ -174,13 +176,7 @@ fn one_fixed<const N: usize>(
         }
         out
     };
-    let l = plant
-        .noise_cov()
-        .clone()
-        .cholesky()
-        .map(|c| c.l())
-        .unwrap_or_else(|| nalgebra::DMatrix::identity(N, N));
-    let (af, lf, wf) = (mat(plant.a()), mat(&l), mat(plant.weight()));
+    let (af, lf, wf) = (mat(plant.a()), mat(l), mat(plant.weight()));
     let quad = |x: &[f64; N]| -> f64 {
         let mut v = 0.0;
         for i in 0..N {
@@ -263,18 +259,19 @@ fn one_fixed<const N: usize>(
     Rep { th, p, tr }
 }
 
-fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream) -> Rep {
+fn one_dyn(
+    plant: &VectorPlant,
+    l: &DMatrix<f64>,
+    src: Source<'_>,
+    s: f64,
+    np: usize,
+    mut rng: Stream,
+) -> Rep {
     let len = match src {
         Source::Given(t) | Source::Targets(t) => t.len(),
     };
     let n = plant.n();
     let a = plant.a();
-    let l = plant
-        .noise_cov()
-        .clone()
-        .cholesky()
-        .map(|c| c.l())
-        .unwrap_or_else(|| nalgebra::DMatrix::identity(n, n));
     let wt = plant.weight();
     let mut xs = vec![0.0; np * n];
     let mut z = vec![0.0; n];
@@ -296,7 +293,7 @@ fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Str
     let flat = |m: &nalgebra::DMatrix<f64>| -> Vec<f64> {
         (0..n).flat_map(|i| (0..n).map(move |j| m[(i, j)])).collect()
     };
-    let (af, lf, wf) = (flat(a), flat(&l), flat(wt));
+    let (af, lf, wf) = (flat(a), flat(l), flat(wt));
     for step in 0..len {
         for (x, q) in xs.chunks_exact(n).zip(q2.iter_mut()) {
             let mut v = 0.0;
@@ -340,6 +337,19 @@ fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Str
         tr.push(weighted_trace(&xs, &w, n));
     }
     Rep { th, p, tr }
+}
+
+/// The lower Cholesky factor `L` of the noise covariance (`Σw = L Lᵀ`), the
+/// push's noise `L ξ`. A validated plant's `Σw` is positive definite; a
+/// matrix without a factor is an error naming it, never a stand-in.
+fn noise_factor(cov: &DMatrix<f64>) -> Result<DMatrix<f64>, EtdeError> {
+    cov.clone().cholesky().map(|c| c.l()).ok_or_else(|| {
+        EtdeError::Numerics(format!(
+            "the noise covariance noise_cov (Σw, {n}×{n}) has no Cholesky factor (not positive definite): \
+             the particles cannot draw its noise",
+            n = cov.nrows()
+        ))
+    })
 }
 
 fn mean_se(v: &[f64]) -> (f64, f64) {
@@ -393,9 +403,10 @@ fn run_particles(
             "an integer in [2, 100000] (standard errors need two)",
         ));
     }
+    let l = noise_factor(plant.noise_cov())?;
     let streams = Stream::sequence(params.seed, params.replications);
-    let reps =
-        par.map_indexed(params.replications, |r| one(plant, src, s, params.particles, streams[r].clone()));
+    let reps = par
+        .map_indexed(params.replications, |r| one(plant, &l, src, s, params.particles, streams[r].clone()));
     let d = match src {
         Source::Given(t) | Source::Targets(t) => t.len(),
     };
@@ -446,12 +457,31 @@ mod fused_tests {
         let p = VectorPlant::new(a, q, None, "system").unwrap();
         for src in [Source::Given(&[2.0, 1.5, 2.5, 2.2][..]), Source::Targets(&[0.6, 0.7, 0.5][..])] {
             let s = Stream::sequence(9, 1).remove(0);
-            let f = one_fixed::<4>(&p, src, 0.6, 3000, s.clone());
-            let d = one_dyn(&p, src, 0.6, 3000, s);
+            let l = noise_factor(p.noise_cov()).unwrap();
+            let f = one_fixed::<4>(&p, &l, src, 0.6, 3000, s.clone());
+            let d = one_dyn(&p, &l, src, 0.6, 3000, s);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&f.p), bits(&d.p));
             assert_eq!(bits(&f.tr), bits(&d.tr));
             assert_eq!(bits(&f.th), bits(&d.th));
         }
+    }
+}
+
+#[cfg(test)]
+mod factor_tests {
+    use super::*;
+
+    #[test]
+    fn a_covariance_without_a_cholesky_factor_is_an_error_naming_it() {
+        // Singular (rank 1) and indefinite: neither has a Cholesky factor.
+        for m in [[1.0, 1.0, 1.0, 1.0], [1.0, 2.0, 2.0, 1.0]] {
+            let cov = DMatrix::from_row_slice(2, 2, &m);
+            let err = noise_factor(&cov).unwrap_err().to_string();
+            assert!(err.contains("noise_cov"), "{err}");
+        }
+        let cov = DMatrix::from_row_slice(2, 2, &[4.0, 2.0, 2.0, 2.0]);
+        let l = noise_factor(&cov).unwrap();
+        assert!((&l * l.transpose() - &cov).abs().max() < 1e-15);
     }
 }

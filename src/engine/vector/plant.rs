@@ -34,7 +34,7 @@ pub fn check_spd(m: &DMatrix<f64>, key: &str) -> Result<(), EtdeError> {
     }
     let eig = m.clone().symmetric_eigenvalues();
     let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = eig.iter().copied().fold(0.0_f64, f64::max);
+    let max = crate::reduce::max_nan(eig.iter().copied());
     if !(min > 0.0 && min > 1e-14 * max) || m.clone().cholesky().is_none() {
         return Err(invalid(
             key,
@@ -128,7 +128,7 @@ impl VectorPlant {
 
     /// `‖A‖₂`, the largest singular value (`= ρ(A)` for normal A).
     pub fn norm2(&self) -> f64 {
-        self.a.clone().singular_values().iter().copied().fold(0.0, f64::max)
+        crate::reduce::max_nan(self.a.clone().singular_values().iter().copied())
     }
 
     /// `m_d = ‖A‖₂² m_{d−1} + tr Σw`, `m_0 = tr Σw`, `d = 0..=horizon`: a
@@ -171,5 +171,5 @@ pub fn spectral_radius(a: &DMatrix<f64>) -> f64 {
     if a.nrows() == 1 {
         return a[(0, 0)].abs();
     }
-    a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+    crate::reduce::max_nan(a.complex_eigenvalues().iter().map(|z| z.norm()))
 }

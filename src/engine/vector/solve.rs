@@ -164,7 +164,7 @@ pub fn evolve_quadrature(
     keep: &[usize],
     par: Par,
 ) -> Result<VectorEvolution, EtdeError> {
-    let max_delta = thresholds.iter().copied().fold(0.0, f64::max);
+    let max_delta = crate::reduce::max_nan(thresholds.iter().copied());
     let base = rule_for(plant, max_delta, params, 1.0)?;
     let fine = rule_for(plant, max_delta, params, params.refine)?;
     let (coarse, refined) = par.join(
@@ -188,7 +188,7 @@ pub fn synthesize_quadrature(
         || run(plant, Source::Targets(targets, params, params.refine), s, keep),
     );
     let (coarse, refined) = (coarse?, refined?);
-    let max_delta = refined.th.iter().copied().fold(0.0, f64::max);
+    let max_delta = crate::reduce::max_nan(refined.th.iter().copied());
     let nodes = (
         rule_for(plant, max_delta, params, params.refine)?.len(),
         rule_for(plant, max_delta, params, 1.0)?.len(),

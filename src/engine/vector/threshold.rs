@@ -38,7 +38,7 @@ pub(crate) fn solve_target(
     if !(target > 0.0 && target < 1.0) {
         return Err(EtdeError::Numerics(format!("target event probability {target} outside (0, 1)")));
     }
-    let wmax = plant.weight().clone().symmetric_eigenvalues().iter().copied().fold(0.0, f64::max);
+    let wmax = crate::reduce::max_nan(plant.weight().clone().symmetric_eigenvalues().iter().copied());
     let spread = (cov.trace() + mean.iter().map(|x| x * x).sum::<f64>()).sqrt() * wmax.sqrt();
     // The root of g = ln p − ln p_γ on x = Δ²: for Gaussian-like tails g is
     // close to linear there, so the regula falsi needs a handful of steps

@@ -94,7 +94,7 @@ fn both(
     );
     let ((mut coarse, gc), (mut refined, gf)) = (coarse?, refined?);
     refined.kept = std::mem::take(&mut coarse.kept);
-    let max_delta = refined.th.iter().copied().fold(0.0, f64::max);
+    let max_delta = crate::reduce::max_nan(refined.th.iter().copied());
     let nodes = (
         rule_for(plant, max_delta, &params.nodes, params.nodes.refine)?.len(),
         rule_for(plant, max_delta, &params.nodes, 1.0)?.len(),

@@ -1,0 +1,101 @@
+//! Regression tests of the quiet defects of issue 19 (each failed before
+//! its fix): serialisation failures behind point ids, NaN hidden by
+//! `fold(0.0, f64::max)`, `central_mass`'s ignored arguments, citations of
+//! a file that is not in the repository.
+
+use etde::batch::sweep::{canonical_text, point_id};
+use etde::batch::BatchCommand;
+use etde::engine::scalar::{central_mass, Density1};
+use etde::model::fixed_point::{FixedPointParams, FixedPointState};
+use etde_kernels::{normal, Grid1};
+use toml::value::Datetime;
+use toml::{Table, Value};
+
+#[test]
+fn a_job_toml_cannot_write_has_no_point_id() {
+    // A datetime with no date, time or offset prints as "", which TOML
+    // cannot read back: the writer refuses it. Its point id used to be the
+    // hash of the empty text (shared by every such job).
+    let mut job = Table::new();
+    job.insert("when".into(), Value::Datetime(Datetime { date: None, time: None, offset: None }));
+    let err = canonical_text(&job).unwrap_err().to_string();
+    assert!(err.contains("cannot be written as TOML"), "{err}");
+}
+
+#[test]
+fn point_ids_of_ordinary_jobs_are_unchanged() {
+    // The id is SHA-256 over the command and the key-sorted text, as before
+    // (the merged file's points/id depends on it).
+    let job: Table = toml::from_str("[system]\nnoise_cov = 1.0\nA = 1.5\n").unwrap();
+    let text = canonical_text(&job).unwrap();
+    assert_eq!(text, "[system]\nA = 1.5\nnoise_cov = 1.0\n");
+    let id = point_id(BatchCommand::Evolve, &text);
+    assert_eq!(id.len(), 32);
+    assert_eq!(id, point_id(BatchCommand::Evolve, "[system]\nA = 1.5\nnoise_cov = 1.0\n"));
+}
+
+#[test]
+fn a_fixed_point_residual_with_a_nan_component_is_nan() {
+    // The residual max |x' − x| is the iteration's error estimate: a NaN
+    // component must not leave the finite one as "the" residual.
+    let mut st = FixedPointState::new(vec![f64::NAN, 0.5]);
+    st.step(&FixedPointParams::default(), &mut |_| Ok(vec![0.3, 0.3])).unwrap();
+    assert!(st.residual.is_nan(), "residual {}", st.residual);
+}
+
+#[test]
+fn central_mass_of_a_gaussian_is_the_normal_central_mass() {
+    // `central_mass(den, radii)`: the density carries its band limit (the
+    // noise variance and spectral cut it used to take were ignored).
+    let var = 1.7;
+    let grid = Grid1::with_half_width(512, 12.0 * f64::sqrt(var)).unwrap();
+    let values = grid.points().iter().map(|&x| normal::pdf(x, var)).collect();
+    let den = Density1::new(grid, values, 0.0, var, normal::band_limit(var, 1e-18));
+    let radii = [0.0, 0.3, 1.0, 2.5, 4.0];
+    let got = central_mass(&den, &radii).unwrap();
+    for (r, g) in radii.iter().zip(&got) {
+        let want = normal::central_mass(*r, var);
+        assert!((g - want).abs() < 1e-14, "r = {r}: {g} vs {want}");
+    }
+}
+
+/// Every file under `dir` (recursively) with its text.
+fn sources(dir: &std::path::Path, out: &mut Vec<(String, String)>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            sources(&p, out);
+        } else if let Ok(t) = std::fs::read_to_string(&p) {
+            out.push((p.display().to_string(), t));
+        }
+    }
+}
+
+#[test]
+fn the_code_cites_no_design_file_outside_the_repository() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for d in ["src", "tests", "benches", "examples", "kernels/src", "kernels/tests"] {
+        sources(&root.join(d), &mut files);
+    }
+    assert!(files.len() > 50, "found {} files", files.len());
+    // Spelled in pieces so that this file does not cite it either.
+    let name = ["DESIGN", ".md"].concat();
+    let section = ["DESIGN", " §"].concat();
+    let erratum = ["DESIGN", " erratum"].concat();
+    let shared = ["..", "/shared"].concat();
+    let mut hits = Vec::new();
+    for (path, text) in &files {
+        for (k, line) in text.lines().enumerate() {
+            if [&name, &section, &erratum, &shared].iter().any(|s| line.contains(s.as_str())) {
+                hits.push(format!("{path}:{}: {line}", k + 1));
+            }
+        }
+    }
+    assert!(
+        root.join(&name).exists() || hits.is_empty(),
+        "citations of a file not in the repository:\n{}",
+        hits.join("\n")
+    );
+}
