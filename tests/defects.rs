@@ -99,3 +99,38 @@ fn the_code_cites_no_design_file_outside_the_repository() {
         hits.join("\n")
     );
 }
+
+const PAPER: &str = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n";
+
+fn design_problem(text: &str) -> etde::design::DesignProblem {
+    etde::design::DesignProblem::new(&text.parse().unwrap()).unwrap()
+}
+
+#[test]
+fn an_unstable_design_point_is_infeasible_not_an_error() {
+    // p_γ = 0.45, pα = 0.05: (1 − p s) A² = 1.87 ≥ 1, the density outgrows
+    // the grid and the thresholds cannot be synthesised: infeasible (the
+    // search ranks it DESIGN_INFEASIBLE_COST), not an error.
+    let pb = design_problem(&format!(
+        "{PAPER}[policy]\nkind = \"constant\"\np_event = 0.8\n[design]\n\
+         variables = {{ \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }}\n"
+    ));
+    match etde::design::evaluate_point(&pb, &[0.45, 0.05]).unwrap() {
+        etde::design::Point::Infeasible(why) => assert!(why.contains("(1 - p s) A^2"), "{why}"),
+        etde::design::Point::Evaluated(e) => panic!("evaluated: {e:?}"),
+    }
+    assert!(etde::design::evaluate(&pb, &[0.45, 0.05]).unwrap_err().to_string().contains("infeasible"));
+}
+
+#[test]
+fn a_design_box_with_invalid_jobs_is_an_error_not_infeasible_points() {
+    // Additive policy p_γ,d = 0.5 + η + … : η ≥ 0.5 makes targets ≥ 1, a bad
+    // job (Invalid), which must reach the user instead of being scored as
+    // an infeasible point (the search used to return a design regardless).
+    let pb = design_problem(&format!(
+        "{PAPER}[policy]\nkind = \"additive\"\np_event = 0.5\neta = 0.1\n[design]\nscan = 5\n\
+         variables = {{ \"policy.eta\" = [-0.5, 0.9] }}\n"
+    ));
+    let err = etde::design::optimize(&pb, etde::par::Par::Seq).map(|r| r.x).unwrap_err();
+    assert!(matches!(err, etde::EtdeError::Invalid { .. }), "{err}");
+}

@@ -12,7 +12,7 @@ pub mod problem;
 mod run;
 
 pub use calibrate::{calibrate, CalibratedDelay, Calibration};
-pub use evaluate::{evaluate, Evaluation};
+pub use evaluate::{evaluate, evaluate_point, Evaluation, Point};
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};
 pub use run::{check_verify, run_design, DesignOutput, Verified};
