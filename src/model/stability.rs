@@ -245,26 +245,32 @@ fn predicted_sum(inp: &StabilityInput<'_>, partial: f64, bound_tail: Option<f64>
     SeriesSum { partial, tail }
 }
 
-/// Build the report.
-pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
+/// Theorem 1's limit ratio `1 − p_∞ s`: its value, its uncertainty and
+/// where it comes from (the horizon estimate, or the last ratio).
+fn ratio_limit(inp: &StabilityInput<'_>, ratios: &[f64]) -> (f64, f64, String) {
     let s = inp.delivery;
-    let rho2 = inp.rho * inp.rho;
-    let ratios: Vec<f64> = inp.p_event.iter().map(|p| 1.0 - p * s).collect();
-    let (ratio_limit, ratio_limit_error, ratio_limit_source) = match inp.limit {
+    match inp.limit {
         Some(h) => (
             1.0 - h.p_event_limit.value * s,
             h.p_event_limit.error * s,
             format!("1 - p_inf s with p_inf = {:.9} from {}", h.p_event_limit.value, h.limit_source.text()),
         ),
         None => (*ratios.last().unwrap_or(&1.0), 0.0, "the last ratio".to_string()),
-    };
-    let theorem1_bound = 1.0 / (1.0 + rho2);
-    let theorem1_holds = ratio_limit + ratio_limit_error.min(1.0) < theorem1_bound;
-    let theorem1_holds_for_all_d = ratios.iter().all(|&r| r < theorem1_bound);
-    let theorem2 = inp.constant_policy.map(|p| {
-        let lhs = (1.0 - p * s) * rho2;
-        (lhs, lhs < 1.0)
-    });
+    }
+}
+
+/// The two variance sums and the ratio their tails were bracketed with.
+struct VarianceSums {
+    /// `Σ_d π(I,d) tr P̂_d`.
+    bound: SeriesSum,
+    /// `Σ_d π(I,d) tr Cov φ_d`.
+    predicted: SeriesSum,
+    /// The tail's ratio `r` (the larger of the last and the limit ratio).
+    tail_ratio: f64,
+}
+
+/// Sum both variance series, each with its tail beyond `D`.
+fn variance_sums(inp: &StabilityInput<'_>, rho2: f64) -> VarianceSums {
     let pi = &inp.idle.pi_idle;
     let d_max = pi.len() - 1;
     let partial_pred: f64 = pi.iter().zip(inp.variance_predicted).map(|(p, v)| p * v).sum();
@@ -273,59 +279,82 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     // the limit ratio does; the tail is bracketed with the larger of the last
     // and the limit ratio.
     let rate_lim = match inp.limit {
-        Some(h) => h.p_event_limit.value * s,
+        Some(h) => h.p_event_limit.value * inp.delivery,
         None => inp.idle.tail_rate,
     };
     let (r_lim, rate) = (1.0 - rate_lim, inp.idle.tail_rate.min(rate_lim));
-    let r = 1.0 - rate;
     let bound_tail = if r_lim * rho2 < 1.0 {
         bound_tail_factor(rate, rho2, inp.variance_bound[d_max], inp.noise_trace).map(|f| pi[d_max] * f)
     } else {
         None
     };
-    let variance_bound = SeriesSum { partial: partial_bound, tail: bound_tail.map(|t| (t, t)) };
-    let variance_predicted = predicted_sum(inp, partial_pred, bound_tail);
-    let predicted_term_ratio = match inp.limit.and_then(|h| h.variance_tail.term_ratio()) {
+    VarianceSums {
+        bound: SeriesSum { partial: partial_bound, tail: bound_tail.map(|t| (t, t)) },
+        predicted: predicted_sum(inp, partial_pred, bound_tail),
+        tail_ratio: 1.0 - rate,
+    }
+}
+
+/// Ratio of the last two terms `π(I,d) tr Cov φ_d` (from the horizon
+/// estimate's tail when there is one); NaN when undetermined.
+fn predicted_term_ratio(inp: &StabilityInput<'_>) -> f64 {
+    let (pi, var) = (&inp.idle.pi_idle, inp.variance_predicted);
+    let d_max = pi.len() - 1;
+    match inp.limit.and_then(|h| h.variance_tail.term_ratio()) {
         Some(q) => q,
-        None if d_max >= 1 && pi[d_max - 1] * inp.variance_predicted[d_max - 1] > 0.0 => {
-            (pi[d_max] * inp.variance_predicted[d_max]) / (pi[d_max - 1] * inp.variance_predicted[d_max - 1])
+        None if d_max >= 1 && pi[d_max - 1] * var[d_max - 1] > 0.0 => {
+            (pi[d_max] * var[d_max]) / (pi[d_max - 1] * var[d_max - 1])
         }
         None => f64::NAN,
-    };
-    let predicted_diverges = match inp.limit {
-        Some(h) => matches!(h.variance_tail, VarianceTail::Diverges { .. }),
-        None => predicted_term_ratio >= 1.0,
-    };
-    let network_steady_state = inp.busy.map(|p| p < 1.0);
-    let network_ok = network_steady_state.unwrap_or(true);
-    let (verdict, reason) = if !network_ok {
+    }
+}
+
+/// What the paper's model's verdict is decided from.
+struct Evidence {
+    network_ok: bool,
+    theorem1_holds: bool,
+    ratio_limit: f64,
+    theorem1_bound: f64,
+    theorem2: Option<(f64, bool)>,
+    bound_converges: bool,
+    tail_ratio: f64,
+    rho2: f64,
+    predicted_diverges: bool,
+    predicted_term_ratio: f64,
+    predicted_converges: bool,
+}
+
+/// The paper's model's verdict and why, the first condition that decides.
+fn verdict(ev: &Evidence) -> (Verdict, String) {
+    let (r, rho2, q) = (ev.tail_ratio, ev.rho2, ev.predicted_term_ratio);
+    if !ev.network_ok {
         (Verdict::NotGuaranteed, "the network has no steady state (busy probability ≥ 1)".to_string())
-    } else if theorem1_holds {
+    } else if ev.theorem1_holds {
         (
             Verdict::Stable,
-            format!("Theorem 1: ratio limit {ratio_limit:.6} < 1/(1+rho^2) = {theorem1_bound:.6}"),
+            format!("Theorem 1: ratio limit {:.6} < 1/(1+rho^2) = {:.6}", ev.ratio_limit, ev.theorem1_bound),
         )
-    } else if let Some((lhs, true)) = theorem2 {
+    } else if let Some((lhs, true)) = ev.theorem2 {
         (Verdict::Stable, format!("Theorem 2: (1 - p_gamma s) rho^2 = {lhs:.6} < 1"))
-    } else if bound_tail.is_some() {
+    } else if ev.bound_converges {
         (
             Verdict::Stable,
             format!("the majorizing variance sum converges: ratio {r:.6} x rho^2 = {:.6} < 1", r * rho2),
         )
-    } else if predicted_diverges {
+    } else if ev.predicted_diverges {
         (
             Verdict::Unstable,
             format!(
-                "terms pi(I,d) Var phi_d do not decay (asymptotic ratio {predicted_term_ratio:.4} >= 1); \
+                "terms pi(I,d) Var phi_d do not decay (asymptotic ratio {q:.4} >= 1); \
                  the expected variance diverges (from the terms' asymptotics)"
             ),
         )
-    } else if variance_predicted.tail.is_some() {
+    } else if ev.predicted_converges {
         (
             Verdict::NotGuaranteed,
             format!(
                 "the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1) and no sufficient condition holds; \
-                 the terms pi(I,d) Var phi_d decay (asymptotic ratio {predicted_term_ratio:.6}), so the model's \
+                 the terms pi(I,d) Var phi_d decay (asymptotic ratio {q:.6}), so the model's \
                  expected variance is finite",
                 r * rho2
             ),
@@ -338,33 +367,71 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
                 r * rho2
             ),
         )
-    };
-    let certificate = certify(inp.worst.clone(), inp.rho, inp.bound.clone());
-    let answer = match (certificate.status, verdict) {
+    }
+}
+
+/// The answer: the real-network certificate first, then the model's verdict.
+fn answer(status: CertificateStatus, verdict: Verdict) -> Answer {
+    match (status, verdict) {
         (CertificateStatus::Certified, _) => Answer::Certified,
         (_, Verdict::Stable) => Answer::ModelOnly,
         (_, Verdict::NotGuaranteed) => Answer::NotGuaranteed,
         (_, Verdict::Unstable) => Answer::Unstable,
+    }
+}
+
+/// Build the report.
+pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
+    let s = inp.delivery;
+    let rho2 = inp.rho * inp.rho;
+    let ratios: Vec<f64> = inp.p_event.iter().map(|p| 1.0 - p * s).collect();
+    let (ratio_limit, ratio_limit_error, ratio_limit_source) = ratio_limit(inp, &ratios);
+    let theorem1_bound = 1.0 / (1.0 + rho2);
+    let theorem1_holds = ratio_limit + ratio_limit_error.min(1.0) < theorem1_bound;
+    let theorem2 = inp.constant_policy.map(|p| {
+        let lhs = (1.0 - p * s) * rho2;
+        (lhs, lhs < 1.0)
+    });
+    let sums = variance_sums(inp, rho2);
+    let predicted_term_ratio = predicted_term_ratio(inp);
+    let predicted_diverges = match inp.limit {
+        Some(h) => matches!(h.variance_tail, VarianceTail::Diverges { .. }),
+        None => predicted_term_ratio >= 1.0,
     };
+    let network_steady_state = inp.busy.map(|p| p < 1.0);
+    let (verdict, reason) = verdict(&Evidence {
+        network_ok: network_steady_state.unwrap_or(true),
+        theorem1_holds,
+        ratio_limit,
+        theorem1_bound,
+        theorem2,
+        bound_converges: sums.bound.tail.is_some(),
+        tail_ratio: sums.tail_ratio,
+        rho2,
+        predicted_diverges,
+        predicted_term_ratio,
+        predicted_converges: sums.predicted.tail.is_some(),
+    });
+    let certificate = certify(inp.worst.clone(), inp.rho, inp.bound.clone());
     StabilityReport {
+        theorem1_holds_for_all_d: ratios.iter().all(|&r| r < theorem1_bound),
         ratios,
         ratio_limit,
         ratio_limit_error,
         ratio_limit_source,
         theorem1_bound,
         theorem1_holds,
-        theorem1_holds_for_all_d,
         theorem2,
-        reliability: pi[0],
+        reliability: inp.idle.pi_idle[0],
         reliability_bound: rho2 / (1.0 + rho2),
         network_steady_state,
-        variance_predicted,
-        variance_bound,
+        variance_predicted: sums.predicted,
+        variance_bound: sums.bound,
         predicted_term_ratio,
         verdict,
         reason,
+        answer: answer(certificate.status, verdict),
         certificate,
-        answer,
     }
 }
 

@@ -11,6 +11,9 @@
 
 use super::rng::Stream;
 
+mod scalar;
+mod vector;
+
 /// One node's plant, controller and thresholds (flattened, row-major).
 #[derive(Debug, Clone)]
 pub struct NodePlan {
@@ -165,8 +168,10 @@ pub struct ReplicationOut {
     pub tops: Vec<Vec<f64>>,
 }
 
-fn type_count(plan: &RunPlan<'_>) -> usize {
-    plan.nodes.iter().map(|n| n.ty + 1).max().unwrap_or(0)
+/// One [`TopK`] per loop type.
+fn new_tops(plan: &RunPlan<'_>) -> Vec<TopK> {
+    let types = plan.nodes.iter().map(|n| n.ty + 1).max().unwrap_or(0);
+    (0..types).map(|_| TopK::new(plan.top_k)).collect()
 }
 
 /// The outcome of one CSMA period for `k` pending nodes. The persistence is
@@ -327,325 +332,23 @@ pub fn run(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
     let tables = AttemptTables::new(plan.persistence, plan.nodes.len());
     let plan = &RunPlan { tables, ..plan.clone() };
     if plan.nodes.iter().all(|n| n.n == 1 && n.m == 1) {
-        run_scalar(plan, rng)
+        scalar::run_scalar(plan, rng)
     } else {
-        run_vector(plan, rng)
+        vector::run_vector(plan, rng)
     }
 }
 
+/// Blank statistics, `[batch][node]`.
 fn new_units(plan: &RunPlan<'_>) -> Vec<Vec<NodeStats>> {
     let blank =
         NodeStats { count: vec![0; plan.max_delay], events: vec![0; plan.max_delay], ..Default::default() };
     vec![vec![blank; plan.nodes.len()]; plan.batches]
 }
 
+/// The batch of counted period `k`.
 fn batch_of(plan: &RunPlan<'_>, k: usize) -> usize {
     let counted = plan.periods - plan.warmup;
     ((k - plan.warmup) * plan.batches / counted).min(plan.batches - 1)
-}
-
-/// Hot state of one scalar node (array of structs: one cache line, no
-/// bounds checks in the period loop).
-#[derive(Debug, Clone, Copy)]
-struct Scalar<'a> {
-    a: f64,
-    b: f64,
-    sig: f64,
-    l: f64,
-    x: f64,
-    xc: f64,
-    xs: f64,
-    u: f64,
-    last: i64,
-    delivered: bool,
-    th: &'a [f64],
-    periods: u64,
-    deliveries: u64,
-    state2: f64,
-    est2: f64,
-    pred2: f64,
-    bmax: f64,
-}
-
-fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
-    let m = plan.nodes.len();
-    let mut nodes: Vec<Scalar<'_>> = plan
-        .nodes
-        .iter()
-        .map(|n| Scalar {
-            a: n.a[0],
-            b: n.b[0],
-            sig: n.chol[0],
-            l: n.l[0],
-            x: n.chol[0] * rng.normal(),
-            xc: 0.0,
-            xs: 0.0,
-            u: 0.0,
-            last: -1,
-            delivered: false,
-            th: n.thresholds.as_slice(),
-            periods: 0,
-            deliveries: 0,
-            state2: 0.0,
-            est2: 0.0,
-            pred2: 0.0,
-            bmax: 0.0,
-        })
-        .collect();
-    let mut pending = vec![0usize; m];
-    let mut delivered = vec![false; m];
-    let mut units = new_units(plan);
-    let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
-    let bins = plan.max_delay;
-    let top = bins - 1;
-    let counted_total = plan.periods - plan.warmup;
-    let types: Vec<usize> = plan.nodes.iter().map(|n| n.ty).collect();
-    let mut tops: Vec<TopK> = (0..type_count(plan)).map(|_| TopK::new(plan.top_k)).collect();
-    let mut segments = vec![[0.0; 3]; SEGMENTS * m];
-    let mut batch = 0usize;
-    let mut segment = 0usize;
-    let mut next_batch_at = plan.warmup + counted_total.div_ceil(plan.batches).max(1);
-    let mut next_segment_at = plan.warmup + segment_start(counted_total, 1).max(1);
-    // Delay histograms in flat arrays (node-major), flushed per batch.
-    let mut cnt = vec![0u64; m * bins];
-    let mut evt = vec![0u64; m * bins];
-    let flush = |units: &mut [Vec<NodeStats>],
-                 batch: usize,
-                 segs: &mut [[f64; 3]],
-                 nodes: &mut [Scalar<'_>],
-                 cnt: &mut [u64],
-                 evt: &mut [u64]| {
-        for (seg, nd) in segs.iter_mut().zip(nodes.iter()) {
-            seg[0] += nd.state2;
-            seg[1] += nd.est2;
-            seg[2] += nd.pred2;
-        }
-        for (i, (st, nd)) in units[batch].iter_mut().zip(nodes.iter_mut()).enumerate() {
-            for d in 0..bins {
-                st.count[d] += cnt[i * bins + d];
-                st.events[d] += evt[i * bins + d];
-            }
-            st.periods += nd.periods;
-            st.delivered += nd.deliveries;
-            st.sum_state2 += nd.state2;
-            st.sum_est2 += nd.est2;
-            st.sum_pred2 += nd.pred2;
-            (nd.periods, nd.deliveries, nd.state2, nd.est2, nd.pred2) = (0, 0, 0.0, 0.0, 0.0);
-        }
-        cnt.iter_mut().for_each(|v| *v = 0);
-        evt.iter_mut().for_each(|v| *v = 0);
-    };
-    for k in 0..plan.periods {
-        let counted = k >= plan.warmup;
-        if k == plan.warmup {
-            // Drop what the warm-up accumulated.
-            for nd in nodes.iter_mut() {
-                (nd.periods, nd.deliveries, nd.state2, nd.est2, nd.pred2, nd.bmax) =
-                    (0, 0, 0.0, 0.0, 0.0, 0.0);
-            }
-            cnt.iter_mut().for_each(|v| *v = 0);
-            evt.iter_mut().for_each(|v| *v = 0);
-        }
-        if counted && k >= next_batch_at.min(next_segment_at) {
-            let segs = &mut segments[segment * m..(segment + 1) * m];
-            flush(&mut units, batch, segs, &mut nodes, &mut cnt, &mut evt);
-            if k >= next_batch_at {
-                batch += 1;
-                next_batch_at = if batch + 1 < plan.batches {
-                    plan.warmup + ((batch + 1) * counted_total).div_ceil(plan.batches)
-                } else {
-                    usize::MAX
-                };
-            }
-            if k >= next_segment_at {
-                segment += 1;
-                next_segment_at = if segment + 1 < SEGMENTS {
-                    plan.warmup + segment_start(counted_total, segment + 1)
-                } else {
-                    usize::MAX
-                };
-            }
-        }
-        let mut len = 0;
-        for (i, ((nd, c), e_)) in
-            nodes.iter_mut().zip(cnt.chunks_exact_mut(bins)).zip(evt.chunks_exact_mut(bins)).enumerate()
-        {
-            nd.xs = nd.a * nd.xc + nd.b * nd.u;
-            let e = nd.x - nd.xs;
-            let d = (k as i64 - nd.last) as usize;
-            let event = match plan.trigger {
-                Trigger::Threshold => e.abs() > nd.th[(d - 1).min(nd.th.len() - 1)],
-                Trigger::Bernoulli(p) => rng.uniform() < p,
-            };
-            pending[len] = i;
-            len += usize::from(event);
-            let bin = (d - 1).min(top);
-            c[bin] += 1;
-            e_[bin] += u64::from(event);
-            let e2 = e * e;
-            nd.pred2 += e2;
-            nd.bmax = nd.bmax.max(e2);
-        }
-        if (k + 1 - plan.warmup.min(k + 1)).is_multiple_of(BLOCK) || k + 1 == plan.periods {
-            for (nd, &ty) in nodes.iter_mut().zip(&types) {
-                let t = &mut tops[ty];
-                if counted && nd.bmax > t.floor {
-                    t.push(nd.bmax);
-                }
-                nd.bmax = 0.0;
-            }
-        }
-        delivered.iter_mut().for_each(|v| *v = false);
-        resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
-        for (i, (nd, &got)) in nodes.iter_mut().zip(&delivered).enumerate() {
-            nd.delivered = got;
-            // Branch-free selects: delivery is a coin flip for the predictor.
-            nd.xc = if got { nd.x } else { nd.xs };
-            nd.last = if got { k as i64 } else { nd.last };
-            nd.u = -nd.l * nd.xc;
-            nd.periods += 1;
-            nd.deliveries += u64::from(got);
-            nd.state2 += nd.x * nd.x;
-            let est = nd.x - nd.xc;
-            nd.est2 += est * est;
-            if i < plan.traces {
-                traces[i].push(nd.x);
-            }
-            nd.x = nd.a * nd.x + nd.b * nd.u + nd.sig * rng.normal();
-        }
-    }
-    let segs = &mut segments[segment * m..(segment + 1) * m];
-    flush(&mut units, batch, segs, &mut nodes, &mut cnt, &mut evt);
-    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
-}
-
-fn matvec(mat: &[f64], rows: usize, cols: usize, v: &[f64], out: &mut [f64]) {
-    for r in 0..rows {
-        out[r] = mat[r * cols..(r + 1) * cols].iter().zip(v).map(|(a, b)| a * b).sum();
-    }
-}
-
-fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
-    let nodes = plan.nodes;
-    let m = nodes.len();
-    let mut x: Vec<Vec<f64>> = nodes
-        .iter()
-        .map(|nd| {
-            let z: Vec<f64> = (0..nd.n).map(|_| rng.normal()).collect();
-            let mut w = vec![0.0; nd.n];
-            matvec(&nd.chol, nd.n, nd.n, &z, &mut w);
-            w
-        })
-        .collect();
-    let mut xc: Vec<Vec<f64>> = nodes.iter().map(|nd| vec![0.0; nd.n]).collect();
-    let mut u: Vec<Vec<f64>> = nodes.iter().map(|nd| vec![0.0; nd.m]).collect();
-    let mut xs: Vec<Vec<f64>> = nodes.iter().map(|nd| vec![0.0; nd.n]).collect();
-    let mut tmp: Vec<Vec<f64>> = nodes.iter().map(|nd| vec![0.0; nd.n.max(nd.m)]).collect();
-    let mut tmp2: Vec<Vec<f64>> = nodes.iter().map(|nd| vec![0.0; nd.n]).collect();
-    let mut last = vec![-1i64; m];
-    let mut delivered = vec![false; m];
-    let mut pending = vec![0usize; m];
-    let mut units = new_units(plan);
-    let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
-    let mut tops: Vec<TopK> = (0..type_count(plan)).map(|_| TopK::new(plan.top_k)).collect();
-    let mut segments = vec![[0.0; 3]; SEGMENTS * m];
-    let counted_total = plan.periods - plan.warmup;
-    let mut segment = 0usize;
-    let mut bmax = vec![0.0f64; m];
-    for k in 0..plan.periods {
-        let counted = k >= plan.warmup;
-        let batch = if counted { batch_of(plan, k) } else { 0 };
-        if counted && (k - plan.warmup).is_multiple_of(BLOCK) && k > plan.warmup {
-            for (i, b) in bmax.iter_mut().enumerate() {
-                let t = &mut tops[nodes[i].ty];
-                if *b > t.floor {
-                    t.push(*b);
-                }
-                *b = 0.0;
-            }
-        }
-        while counted
-            && segment + 1 < SEGMENTS
-            && k - plan.warmup >= segment_start(counted_total, segment + 1)
-        {
-            segment += 1;
-        }
-        let mut len = 0;
-        for i in 0..m {
-            let nd = &nodes[i];
-            matvec(&nd.a, nd.n, nd.n, &xc[i], &mut tmp2[i]);
-            matvec(&nd.b, nd.n, nd.m, &u[i], &mut tmp[i][..nd.n]);
-            for r in 0..nd.n {
-                xs[i][r] = tmp2[i][r] + tmp[i][r];
-            }
-            let e2: f64 = x[i].iter().zip(&xs[i]).map(|(a, b)| (a - b) * (a - b)).sum();
-            let d = (k as i64 - last[i]) as usize;
-            let event = match plan.trigger {
-                Trigger::Threshold => {
-                    let th = &nd.thresholds;
-                    let t = th[(d - 1).min(th.len() - 1)];
-                    e2 > t * t
-                }
-                Trigger::Bernoulli(p) => rng.uniform() < p,
-            };
-            pending[len] = i;
-            len += usize::from(event);
-            if counted {
-                let st = &mut units[batch][i];
-                let bin = (d - 1).min(plan.max_delay - 1);
-                st.count[bin] += 1;
-                st.events[bin] += u64::from(event);
-                st.sum_pred2 += e2;
-                segments[segment * m + i][2] += e2;
-                bmax[i] = bmax[i].max(e2);
-            }
-            delivered[i] = false;
-        }
-        resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
-        for i in 0..m {
-            let nd = &nodes[i];
-            if delivered[i] {
-                xc[i].copy_from_slice(&x[i]);
-                last[i] = k as i64;
-            } else {
-                let (src, dst) = (&xs[i], &mut xc[i]);
-                dst.copy_from_slice(src);
-            }
-            matvec(&nd.l, nd.m, nd.n, &xc[i], &mut u[i]);
-            u[i].iter_mut().for_each(|v| *v = -*v);
-            if counted {
-                let st = &mut units[batch][i];
-                st.periods += 1;
-                st.delivered += u64::from(delivered[i]);
-                let s2 = x[i].iter().map(|v| v * v).sum::<f64>();
-                let e2 = x[i].iter().zip(&xc[i]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
-                st.sum_state2 += s2;
-                st.sum_est2 += e2;
-                segments[segment * m + i][0] += s2;
-                segments[segment * m + i][1] += e2;
-            }
-            if i < plan.traces {
-                traces[i].push(x[i][0]);
-            }
-            // x ← A x + B u + chol z
-            matvec(&nd.a, nd.n, nd.n, &x[i], &mut tmp2[i]);
-            let mut bu = vec![0.0; nd.n];
-            matvec(&nd.b, nd.n, nd.m, &u[i], &mut bu);
-            let z: Vec<f64> = (0..nd.n).map(|_| rng.normal()).collect();
-            let mut w = vec![0.0; nd.n];
-            matvec(&nd.chol, nd.n, nd.n, &z, &mut w);
-            for r in 0..nd.n {
-                x[i][r] = tmp2[i][r] + bu[r] + w[r];
-            }
-        }
-    }
-    for (i, b) in bmax.iter().enumerate() {
-        let t = &mut tops[nodes[i].ty];
-        if *b > t.floor {
-            t.push(*b);
-        }
-    }
-    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
 }
 
 #[cfg(test)]

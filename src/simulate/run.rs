@@ -3,7 +3,7 @@
 //! standard errors.
 
 use super::dare::lq_gain;
-use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
+use super::engine::{run, NodePlan, NodeStats, ReplicationOut, RunPlan, Trigger, SEGMENTS};
 use super::rng::Stream;
 use super::settling::{self, MomentSettling, TailIndex};
 use crate::config::{SimTrigger, SimulateJob};
@@ -202,115 +202,195 @@ pub fn simulate_with_diagnostics(
 ) -> Result<SimResult, EtdeError> {
     let nodes = plans(job, thresholds)?;
     let batches = if job.replications >= 8 { 1 } else { 16.min(job.periods - job.warmup).max(1) };
-    let trigger = match job.trigger {
-        SimTrigger::Threshold => Trigger::Threshold,
-        SimTrigger::Bernoulli(p) => Trigger::Bernoulli(p),
+    let plan = RunPlan {
+        nodes: &nodes,
+        persistence: &job.persistence,
+        periods: job.periods,
+        warmup: job.warmup,
+        batches,
+        max_delay: job.max_delay,
+        trigger: match job.trigger {
+            SimTrigger::Threshold => Trigger::Threshold,
+            SimTrigger::Bernoulli(p) => Trigger::Bernoulli(p),
+        },
+        traces: job.traces,
+        tables: Default::default(),
+        fixed_delivery: job.fixed_delivery,
+        top_k: if diagnostics { settling::TOP_K } else { 0 },
     };
+    let pooled = pool(replicate(&plan, &Stream::sequence(job.seed, job.replications), par, progress));
+    let m = nodes.len();
+    let sizes =
+        Sizes { max_delay: job.max_delay, counted: job.periods - job.warmup, replications: job.replications };
+    let types = (0..job.loops.len())
+        .map(|ty| {
+            let members: Vec<usize> = (0..m).filter(|&i| nodes[i].ty == ty).collect();
+            type_stats(&TypeView { pooled: &pooled, members, nodes: m, ty }, sizes, diagnostics)
+        })
+        .collect();
+    Ok(SimResult {
+        node_reliability: node_reliability(&pooled.units, m),
+        nodes,
+        types,
+        traces: pooled.traces,
+        node_periods: (m * job.periods * job.replications) as u64,
+        units: pooled.units.len(),
+        unit_kind: if batches == 1 { "replications" } else { "batches" },
+    })
+}
+
+/// Run one replication per stream, in parallel; replication 0 keeps the
+/// plan's traces, the others none.
+fn replicate(
+    plan: &RunPlan<'_>,
+    streams: &[Stream],
+    par: Par,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Vec<ReplicationOut> {
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let streams = Stream::sequence(job.seed, job.replications);
-    let reps = par.map_indexed(job.replications, |rep| {
-        let plan = RunPlan {
-            nodes: &nodes,
-            persistence: &job.persistence,
-            periods: job.periods,
-            warmup: job.warmup,
-            batches,
-            max_delay: job.max_delay,
-            trigger,
-            traces: if rep == 0 { job.traces } else { 0 },
-            tables: Default::default(),
-            fixed_delivery: job.fixed_delivery,
-            top_k: if diagnostics { settling::TOP_K } else { 0 },
-        };
+    par.map_indexed(streams.len(), |rep| {
+        let plan = RunPlan { traces: if rep == 0 { plan.traces } else { 0 }, ..plan.clone() };
         let mut rng = streams[rep].clone();
         let out = run(&plan, &mut rng);
         progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
         out
-    });
-    let mut traces = Vec::new();
-    let mut units: Vec<Vec<NodeStats>> = Vec::new();
-    let mut segments: Vec<Vec<[f64; 3]>> = Vec::with_capacity(reps.len());
-    let mut tops: Vec<Vec<Vec<f64>>> = Vec::with_capacity(reps.len());
+    })
+}
+
+/// The replications' outputs, pooled.
+struct Pooled {
+    /// Replication 0's traces.
+    traces: Vec<Vec<f64>>,
+    /// Every replication's units, `[unit][node]`.
+    units: Vec<Vec<NodeStats>>,
+    /// `[replication][segment * M + node]`.
+    segments: Vec<Vec<[f64; 3]>>,
+    /// `[replication][type]`: the largest block maxima.
+    tops: Vec<Vec<Vec<f64>>>,
+}
+
+/// Pool the replications' outputs in replication order.
+fn pool(reps: Vec<ReplicationOut>) -> Pooled {
+    let mut pooled = Pooled {
+        traces: Vec::new(),
+        units: Vec::new(),
+        segments: Vec::with_capacity(reps.len()),
+        tops: Vec::with_capacity(reps.len()),
+    };
     for (i, r) in reps.into_iter().enumerate() {
         if i == 0 {
-            traces = r.traces;
+            pooled.traces = r.traces;
         }
-        units.extend(r.units);
-        segments.push(r.segments);
-        tops.push(r.tops);
+        pooled.units.extend(r.units);
+        pooled.segments.push(r.segments);
+        pooled.tops.push(r.tops);
     }
-    let m = nodes.len();
-    let counted = job.periods - job.warmup;
-    let node_reliability = (0..m)
+    pooled
+}
+
+/// Each node's reliability over the units.
+fn node_reliability(units: &[Vec<NodeStats>], nodes: usize) -> Vec<Estimate> {
+    (0..nodes)
         .map(|i| {
             let num: Vec<f64> = units.iter().map(|u| u[i].delivered as f64).collect();
             let den: Vec<f64> = units.iter().map(|u| u[i].periods as f64).collect();
             ratio(&num, &den)
         })
-        .collect();
-    let mut types = Vec::new();
-    for ty in 0..job.loops.len() {
-        let members: Vec<usize> = (0..m).filter(|&i| nodes[i].ty == ty).collect();
-        let per_unit = |f: &dyn Fn(&NodeStats) -> f64| -> Vec<f64> {
-            units.iter().map(|u| members.iter().map(|&i| f(&u[i])).sum()).collect()
-        };
-        let periods = per_unit(&|s| s.periods as f64);
-        let reliability = ratio(&per_unit(&|s| s.delivered as f64), &periods);
-        let mut p_event = Vec::with_capacity(job.max_delay);
-        let mut count = Vec::with_capacity(job.max_delay);
-        for d in 0..job.max_delay {
-            let c = per_unit(&|s| s.count[d] as f64);
-            p_event.push(ratio(&per_unit(&|s| s.events[d] as f64), &c));
-            count.push(c.iter().sum::<f64>() as u64);
-        }
-        let total: u64 = count.iter().sum();
-        let delay_distribution = count.iter().map(|&c| c as f64 / total.max(1) as f64).collect();
-        let type_tops: Vec<Vec<f64>> = tops.iter().map(|t| t.get(ty).cloned().unwrap_or_default()).collect();
-        let tail = if diagnostics {
-            settling::tail_index(
-                &type_tops,
-                (counted.div_ceil(super::engine::BLOCK) * members.len() * job.replications) as u64,
+        .collect()
+}
+
+/// The run's sizes the reduction needs.
+#[derive(Debug, Clone, Copy)]
+struct Sizes {
+    /// Delay bins.
+    max_delay: usize,
+    /// Counted periods per replication.
+    counted: usize,
+    /// Replications.
+    replications: usize,
+}
+
+/// The pooled outputs seen from one loop type.
+struct TypeView<'a> {
+    pooled: &'a Pooled,
+    /// The type's nodes.
+    members: Vec<usize>,
+    /// All nodes, `M`.
+    nodes: usize,
+    /// The type.
+    ty: usize,
+}
+
+impl TypeView<'_> {
+    /// `Σ_{members} f` per unit.
+    fn per_unit(&self, f: &dyn Fn(&NodeStats) -> f64) -> Vec<f64> {
+        self.pooled.units.iter().map(|u| self.members.iter().map(|&i| f(&u[i])).sum()).collect()
+    }
+
+    /// Moment `q` summed over the members, per replication and segment.
+    fn segments(&self, q: usize) -> Vec<[f64; SEGMENTS]> {
+        let m = self.nodes;
+        self.pooled
+            .segments
+            .iter()
+            .map(|seg| std::array::from_fn(|j| self.members.iter().map(|&i| seg[j * m + i][q]).sum()))
+            .collect()
+    }
+}
+
+/// One loop type's statistics.
+fn type_stats(view: &TypeView<'_>, sizes: Sizes, diagnostics: bool) -> TypeStats {
+    let periods = view.per_unit(&|s| s.periods as f64);
+    let reliability = ratio(&view.per_unit(&|s| s.delivered as f64), &periods);
+    let mut p_event = Vec::with_capacity(sizes.max_delay);
+    let mut count = Vec::with_capacity(sizes.max_delay);
+    for d in 0..sizes.max_delay {
+        let c = view.per_unit(&|s| s.count[d] as f64);
+        p_event.push(ratio(&view.per_unit(&|s| s.events[d] as f64), &c));
+        count.push(c.iter().sum::<f64>() as u64);
+    }
+    let total: u64 = count.iter().sum();
+    let delay_distribution = count.iter().map(|&c| c as f64 / total.max(1) as f64).collect();
+    TypeStats {
+        settling: type_settling(view, sizes, diagnostics),
+        reliability,
+        p_event,
+        count,
+        delay_distribution,
+        state2: ratio(&view.per_unit(&|s| s.sum_state2), &periods),
+        est2: ratio(&view.per_unit(&|s| s.sum_est2), &periods),
+        pred2: ratio(&view.per_unit(&|s| s.sum_pred2), &periods),
+    }
+}
+
+/// One loop type's settling diagnostics (every moment "not judged"
+/// without `diagnostics`).
+fn type_settling(view: &TypeView<'_>, sizes: Sizes, diagnostics: bool) -> TypeSettling {
+    let tail = if diagnostics {
+        let type_tops: Vec<Vec<f64>> =
+            view.pooled.tops.iter().map(|t| t.get(view.ty).cloned().unwrap_or_default()).collect();
+        let blocks = sizes.counted.div_ceil(super::engine::BLOCK) * view.members.len() * sizes.replications;
+        settling::tail_index(&type_tops, blocks as u64)
+    } else {
+        None
+    };
+    let settle = |q: usize, f: &dyn Fn(&NodeStats) -> f64| {
+        if diagnostics {
+            settling::moment(
+                &view.segments(q),
+                view.members.len(),
+                sizes.counted,
+                &view.per_unit(f),
+                tail.as_ref(),
             )
         } else {
-            None
-        };
-        let seg_of = |q: usize| -> Vec<[f64; SEGMENTS]> {
-            segments
-                .iter()
-                .map(|seg| std::array::from_fn(|j| members.iter().map(|&i| seg[j * m + i][q]).sum()))
-                .collect()
-        };
-        let settle = |q: usize, f: &dyn Fn(&NodeStats) -> f64| {
-            if diagnostics {
-                settling::moment(&seg_of(q), members.len(), counted, &per_unit(f), tail.as_ref())
-            } else {
-                MomentSettling::not_judged()
-            }
-        };
-        let settling = TypeSettling {
-            state2: settle(0, &|s| s.sum_state2),
-            est2: settle(1, &|s| s.sum_est2),
-            pred2: settle(2, &|s| s.sum_pred2),
-            tail,
-        };
-        types.push(TypeStats {
-            settling,
-            reliability,
-            p_event,
-            count,
-            delay_distribution,
-            state2: ratio(&per_unit(&|s| s.sum_state2), &periods),
-            est2: ratio(&per_unit(&|s| s.sum_est2), &periods),
-            pred2: ratio(&per_unit(&|s| s.sum_pred2), &periods),
-        });
+            MomentSettling::not_judged()
+        }
+    };
+    TypeSettling {
+        state2: settle(0, &|s| s.sum_state2),
+        est2: settle(1, &|s| s.sum_est2),
+        pred2: settle(2, &|s| s.sum_pred2),
+        tail,
     }
-    Ok(SimResult {
-        nodes,
-        node_reliability,
-        types,
-        traces,
-        node_periods: (m * job.periods * job.replications) as u64,
-        units: units.len(),
-        unit_kind: if batches == 1 { "replications" } else { "batches" },
-    })
 }

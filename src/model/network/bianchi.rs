@@ -10,9 +10,35 @@ use super::NetworkState;
 
 /// The model's state for event probabilities `tau`.
 pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
+    attempt_recursion(persistence, tau, |t, j| {
+        t.iter().enumerate().filter(|(i, _)| *i != j).map(|(_, ti)| 1.0 - ti).product()
+    })
+}
+
+/// The model's state for groups of identical nodes, `(τ_k, n_k)`, one
+/// entry per group: `O(T² R)` for `T` groups, whatever the number of nodes
+/// (a node of group `j` sees `n_k` others of group `k ≠ j` and `n_j − 1` of
+/// its own).
+pub fn state_types(persistence: &[f64], types: &[(f64, usize)]) -> NetworkState {
+    let tau: Vec<f64> = types.iter().map(|&(tau, _)| tau).collect();
+    attempt_recursion(persistence, &tau, |t, j| {
+        let mut free = 1.0;
+        for (k, (&tk, &(_, n))) in t.iter().zip(types).enumerate() {
+            let others = if k == j { n.saturating_sub(1) } else { n };
+            free *= pow_one_minus(tk, others);
+        }
+        free
+    })
+}
+
+/// The recursion over the attempts for senders (nodes or groups) with
+/// event probabilities `tau`: `free(t, j)` is `q_{j,r}`, the probability
+/// that the channel is free for `j` given the attempt's transmission
+/// probabilities `t`.
+fn attempt_recursion(persistence: &[f64], tau: &[f64], free: impl Fn(&[f64], usize) -> f64) -> NetworkState {
     let m = tau.len();
     let r_max = persistence.len();
-    // Π_{u<r} (1 − pα,u q_{i,u}) for each node, updated attempt by attempt.
+    // Π_{u<r} (1 − pα,u q_{i,u}) for each sender, updated attempt by attempt.
     let mut still = vec![1.0; m];
     let mut q = vec![0.0; m * r_max];
     let mut t = vec![0.0; m];
@@ -21,40 +47,7 @@ pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {
             *ti = taui * pa * st;
         }
         for j in 0..m {
-            let free: f64 = t.iter().enumerate().filter(|(i, _)| *i != j).map(|(_, ti)| 1.0 - ti).product();
-            q[j * r_max + r] = free;
-        }
-        for (i, st) in still.iter_mut().enumerate() {
-            *st *= 1.0 - pa * q[i * r_max + r];
-        }
-    }
-    let delivery: Vec<f64> = still.iter().map(|f| 1.0 - f).collect();
-    let busy_per_attempt = q.iter().map(|v| 1.0 - v).collect();
-    let busy = delivery.iter().map(|s| 1.0 - s / persistence[0]).collect();
-    NetworkState { delivery, busy_per_attempt, busy }
-}
-
-/// The model's state for groups of identical nodes, `(τ_k, n_k)`, one
-/// entry per group: `O(T² R)` for `T` groups, whatever the number of nodes
-/// (a node of group `j` sees `n_k` others of group `k ≠ j` and `n_j − 1` of
-/// its own).
-pub fn state_types(persistence: &[f64], types: &[(f64, usize)]) -> NetworkState {
-    let t_count = types.len();
-    let r_max = persistence.len();
-    let mut still = vec![1.0; t_count];
-    let mut q = vec![0.0; t_count * r_max];
-    let mut t = vec![0.0; t_count];
-    for (r, &pa) in persistence.iter().enumerate() {
-        for ((ti, &(taui, _)), &st) in t.iter_mut().zip(types).zip(&still) {
-            *ti = taui * pa * st;
-        }
-        for j in 0..t_count {
-            let mut free = 1.0;
-            for (k, (&tk, &(_, n))) in t.iter().zip(types).enumerate() {
-                let others = if k == j { n.saturating_sub(1) } else { n };
-                free *= pow_one_minus(tk, others);
-            }
-            q[j * r_max + r] = free;
+            q[j * r_max + r] = free(&t, j);
         }
         for (i, st) in still.iter_mut().enumerate() {
             *st *= 1.0 - pa * q[i * r_max + r];
