@@ -1,24 +1,14 @@
 //! Memory and time estimates that every command checks before it
-//! allocates what an input drives (DESIGN.md §4): over the limit is a
-//! bad-input error (exit 2) naming the key and the estimate.
+//! allocates what an input drives: over the limit is a bad-input error
+//! (exit 2) naming the key and the estimate. The limits are numbers here;
+//! `numerics.max_memory` of a job is validated in `config::max_memory`
+//! (default [`crate::tolerances::default_max_memory`]).
 
-use crate::config::JobFile;
 use crate::error::{invalid, EtdeError};
-use crate::tolerances as tol;
 
 /// Monte Carlo node-periods above which a job is refused: about ten days
 /// at the measured 9e7 node-periods per second on two cores.
 pub const MAX_NODE_PERIODS: f64 = 1e14;
-
-/// `numerics.max_memory` of a job (default: half the machine).
-pub fn max_memory(job: &JobFile) -> u64 {
-    job.numerics
-        .as_ref()
-        .and_then(|n| n.max_memory)
-        .filter(|v| v.is_finite() && *v >= (1u64 << 20) as f64)
-        .map(|v| v as u64)
-        .unwrap_or_else(tol::default_max_memory)
-}
 
 /// Bytes in words people read.
 pub fn human_bytes(b: f64) -> String {

@@ -282,7 +282,7 @@ pub fn point_child(command: &str, id: &str, out: &Path) -> Result<(), EtdeError>
     let cmd = BatchCommand::parse(command)?;
     let mut text = String::new();
     std::io::stdin()
-        .take(crate::cli::MAX_JOB_BYTES + 1)
+        .take(crate::config::MAX_JOB_BYTES + 1)
         .read_to_string(&mut text)
         .map_err(|e| EtdeError::ReadJob { path: "stdin".into(), source: e })?;
     let p = Point { index: 0, coords: Vec::new(), text, id: id.to_string() };

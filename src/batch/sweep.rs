@@ -1,6 +1,7 @@
 //! Sweep files: a base job, axes over dotted job keys, zip groups; the
 //! points of the product with their resolved job texts and stable ids.
 
+use crate::config::dotted::set_dotted;
 use crate::error::{invalid, EtdeError};
 use std::path::Path;
 use toml::{Table, Value};
@@ -373,7 +374,7 @@ fn read_base(p: &str, origin: Option<&Path>) -> Result<Table, EtdeError> {
             &format!("a job file (looked for {})", names.join(" and ")),
         ));
     };
-    let text = crate::cli::read_job(found)?;
+    let text = crate::config::read_job(found)?;
     text.parse::<Table>().map_err(|e| EtdeError::Parse(format!("base job {}: {e}", found.display())))
 }
 
@@ -572,65 +573,6 @@ fn parse_batch(t: &Table) -> Result<(usize, Option<f64>), EtdeError> {
     Ok((ppf, timeout))
 }
 
-/// Set the dotted key `key` of `job` to `value`: a numeric part is a
-/// 1-based index into a list (`systems.2.A`: the second loop's `A`);
-/// missing tables are created.
-pub fn set_dotted(job: &mut Table, key: &str, value: Value) -> Result<(), EtdeError> {
-    let parts: Vec<&str> = key.split('.').collect();
-    let (first, rest) = parts.split_first().ok_or_else(|| bad("sweep", "\"\"", "a dotted job key"))?;
-    if rest.is_empty() {
-        job.insert(first.to_string(), value);
-        return Ok(());
-    }
-    let slot = job.entry(first.to_string()).or_insert_with(|| Value::Table(Table::new()));
-    set_in(slot, key, &parts, 1, value)
-}
-
-fn set_in(cur: &mut Value, key: &str, parts: &[&str], i: usize, value: Value) -> Result<(), EtdeError> {
-    let k = format!("sweep.\"{key}\"");
-    let above = parts[..i].join(".");
-    let part = parts[i];
-    let last = i + 1 == parts.len();
-    let next = match cur {
-        Value::Table(t) => {
-            if last {
-                t.insert(part.to_string(), value);
-                return Ok(());
-            }
-            t.entry(part.to_string()).or_insert_with(|| Value::Table(Table::new()))
-        }
-        Value::Array(a) => {
-            let Ok(n) = part.parse::<usize>() else {
-                return Err(bad(
-                    &k,
-                    format!("(`{above}` is a list)"),
-                    "a 1-based index after a list, e.g. systems.2.A",
-                ));
-            };
-            if n == 0 || n > a.len() {
-                return Err(bad(
-                    &k,
-                    format!("(index {n} of `{above}`)"),
-                    &format!("an index in [1, {}]", a.len()),
-                ));
-            }
-            if last {
-                a[n - 1] = value;
-                return Ok(());
-            }
-            &mut a[n - 1]
-        }
-        other => {
-            return Err(bad(
-                &k,
-                format!("(`{above}` = {other})"),
-                &format!("a table or a list at `{above}`"),
-            ));
-        }
-    };
-    set_in(next, key, parts, i + 1, value)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -650,25 +592,6 @@ mod tests {
             assert!((x.log10() - (k as f64 - 3.0)).abs() < 1e-12, "{x}");
         }
         assert_eq!(range(2.0, 5.0, 1, false), vec![2.0]);
-    }
-
-    #[test]
-    fn dotted_keys_reach_tables_and_list_entries() {
-        let mut job: Table =
-            "[system]\nA = 1.0\n[[systems]]\nA = 1.0\n[[systems]]\nA = 2.0\n".parse().unwrap();
-        set_dotted(&mut job, "system.A", Value::Float(3.0)).unwrap();
-        set_dotted(&mut job, "systems.2.A", Value::Float(4.0)).unwrap();
-        set_dotted(&mut job, "numerics.grid.points", Value::Integer(64)).unwrap();
-        assert_eq!(job["system"]["A"].as_float(), Some(3.0));
-        assert_eq!(job["systems"][1]["A"].as_float(), Some(4.0));
-        assert_eq!(job["systems"][0]["A"].as_float(), Some(1.0));
-        assert_eq!(job["numerics"]["grid"]["points"].as_integer(), Some(64));
-        let e = set_dotted(&mut job, "systems.3.A", Value::Float(1.0)).unwrap_err().to_string();
-        assert!(e.contains("systems.3.A") && e.contains("[1, 2]"), "{e}");
-        let e = set_dotted(&mut job, "systems.x.A", Value::Float(1.0)).unwrap_err().to_string();
-        assert!(e.contains("1-based index"), "{e}");
-        let e = set_dotted(&mut job, "system.A.x", Value::Float(1.0)).unwrap_err().to_string();
-        assert!(e.contains("a table or a list at `system.A`"), "{e}");
     }
 
     #[test]

@@ -38,7 +38,7 @@ pub(crate) fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError>
             &format!("seconds in (0, {MAX_PROGRESS_EVERY_S}] (a day)"),
         ));
     }
-    let text = crate::cli::read_job(&args.sweep)?;
+    let text = crate::config::read_job(&args.sweep)?;
     let origin = args.sweep.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
     let sweep = Sweep::parse(&text, origin)?;
     let threads = shard::thread_budget(args.threads)?;

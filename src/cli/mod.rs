@@ -1,6 +1,6 @@
 //! Command-line interface (`etde <command> [job.toml] [-o out.h5]`).
 
-use crate::config;
+use crate::config::{self, read_job};
 use crate::error::EtdeError;
 use crate::output::{
     print_evolve_table, print_thresholds_table, write_evolve, write_thresholds, write_thresholds_csv,
@@ -183,34 +183,6 @@ fn load(
             Ok((default_text.to_string(), default_name.to_string()))
         }
     }
-}
-
-/// Largest job file read (a job is a few kilobytes; this keeps `/dev/zero`
-/// or a wrong file from being read into memory).
-pub const MAX_JOB_BYTES: u64 = 16 << 20;
-
-/// Read a job file: a regular file of at most [`MAX_JOB_BYTES`].
-pub(crate) fn read_job(p: &Path) -> Result<String, EtdeError> {
-    use std::io::Read;
-    let err = |source| EtdeError::ReadJob { path: p.display().to_string(), source };
-    let meta = std::fs::metadata(p).map_err(err)?;
-    if !meta.is_file() {
-        return Err(crate::error::invalid(
-            "job file",
-            p.display(),
-            "a regular file (not a folder, device or fifo)",
-        ));
-    }
-    let mut text = String::new();
-    std::fs::File::open(p).map_err(err)?.take(MAX_JOB_BYTES + 1).read_to_string(&mut text).map_err(err)?;
-    if text.len() as u64 > MAX_JOB_BYTES {
-        return Err(crate::error::invalid(
-            "job file",
-            format!("{} (over {} bytes)", p.display(), MAX_JOB_BYTES),
-            "a job file of at most 16 MiB",
-        ));
-    }
-    Ok(text)
 }
 
 fn output_path(args: &JobArgs, stem: &str) -> PathBuf {

@@ -1,7 +1,9 @@
 //! Validation of a job for `etde evolve`.
 
 use super::job::{DelaysSpec, DensitiesSpec, JobFile, ScalarOrMatrix, SystemSpec, ThresholdSpec};
-use super::network::{network_choice, NetworkChoice};
+use super::network::{network_choice, NetworkChoice, MAX_NODES};
+use super::numerics::numerics;
+use super::range::{finite, int_in, positive};
 use crate::engine::scalar::{DensitySelection, EvolutionParams, EvolutionProblem};
 use crate::error::{invalid, EtdeError};
 use crate::tolerances as tol;
@@ -67,12 +69,12 @@ pub(crate) fn type_counts(
                 "given",
                 "only for [[systems]] tables; with [system] network.nodes counts the identical loops",
             )),
-            (Some(c), true) => int_in(&format!("{table}.count"), c, 1, 100_000),
+            (Some(c), true) => int_in(&format!("{table}.count"), c, 1, MAX_NODES),
         })
         .collect::<Result<Vec<usize>, EtdeError>>()
         .and_then(|counts| {
             let total: usize = counts.iter().sum();
-            if total > 100_000 {
+            if total > MAX_NODES as usize {
                 Err(invalid("systems[].count", format!("{total} loops in all"), "at most 100000 loops (M)"))
             } else {
                 Ok(counts)
@@ -260,13 +262,7 @@ pub(crate) fn scalar_plant(system: &SystemSpec, table: &str) -> Result<(f64, f64
              `thresholds` and `majorize` (one [system]) and in `simulate`"
         )));
     }
-    if !a.is_finite() {
-        return Err(invalid(&a_key, a, "a finite number"));
-    }
-    if !(q.is_finite() && q > 0.0) {
-        return Err(invalid(&q_key, q, "a finite number > 0 (a variance)"));
-    }
-    Ok((a, q))
+    Ok((finite(&a_key, a)?, positive(&q_key, q, "a variance")?))
 }
 
 /// The thresholds `Δ_1..Δ_D` of a `[thresholds]` table, and whether
@@ -287,9 +283,7 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<(Vec<f64>, b
         ));
     }
     for (i, &t) in values.iter().enumerate() {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(invalid(&format!("{key}.values[{i}]"), t, "a finite number > 0"));
-        }
+        positive(&format!("{key}.values[{i}]"), t, "")?;
     }
     let d = match spec.delays.as_ref().map(|d| delays_of(d, &format!("{key}.delays"))).transpose()? {
         None => values.len(),
@@ -307,63 +301,6 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<(Vec<f64>, b
     let mut out = values.clone();
     out.resize(d, last);
     Ok((out, false))
-}
-
-/// An integer key in `lo..=hi`, as `usize`.
-pub fn int_in_range(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
-    int_in(key, v, lo, hi)
-}
-
-pub(crate) fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
-    if (lo..=hi).contains(&v) {
-        Ok(v as usize)
-    } else {
-        Err(invalid(key, v, &format!("an integer in {lo}..={hi}")))
-    }
-}
-
-pub(crate) fn numerics(job: &JobFile) -> Result<EvolutionParams, EtdeError> {
-    let mut p = EvolutionParams::default();
-    if let Some(n) = &job.numerics {
-        if let Some(v) = n.panel_nodes {
-            p.panel_nodes = int_in("numerics.panel_nodes", v, 2, 64)?;
-        }
-        if let Some(v) = n.panel_phase {
-            p.panel_phase = v;
-        }
-        if let Some(v) = n.domain_sigmas {
-            p.domain_sigmas = v;
-        }
-        if let Some(v) = n.band_eps {
-            p.band_eps = v;
-        }
-        if let Some(v) = n.oversample {
-            p.oversample = v;
-        }
-        if let Some(v) = n.min_points {
-            p.min_points = int_in("numerics.min_points", v, 8, 1 << 26)?;
-        }
-        if let Some(v) = n.max_points {
-            p.max_points = int_in("numerics.max_points", v, 8, 1 << 27)?;
-        }
-        if let Some(v) = n.window_points {
-            p.window_points = int_in("numerics.window_points", v, 64, 1 << 22)?;
-        }
-        if let Some(v) = n.horizon_tol {
-            p.horizon_tol = v;
-        }
-        if let Some(v) = n.max_delays {
-            p.max_delays = int_in("numerics.max_delays", v, 1, tol::MAX_DELAYS_LIMIT as i64)?;
-        }
-        if let Some(v) = n.max_memory {
-            if !(v.is_finite() && v >= (1u64 << 20) as f64 && v <= 2f64.powi(60)) {
-                return Err(invalid("numerics.max_memory", v, "a number of bytes in [2^20, 2^60]"));
-            }
-            p.max_memory = v as u64;
-        }
-    }
-    p.validate()?;
-    Ok(p)
 }
 
 /// `--plot` draws the kept densities `φ_d`: refuse, before anything runs, a

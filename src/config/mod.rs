@@ -1,24 +1,42 @@
-//! Job files: parsing (`job`) and per-command validation.
+//! Job files: reading (`read`), parsing (`job`) and per-command
+//! validation. All job validation lives here: one `[network]` parser
+//! (`network`, with each command's rules), one set of range validators
+//! (`range`), `[numerics]` and the one rule of `numerics.max_memory`
+//! (`numerics`), `[majorize]`, `[design]`, and dotted-key editing of job
+//! tables (`dotted`).
 
+pub mod design;
+pub mod dotted;
 mod evolve;
 pub mod job;
+pub mod majorize;
 mod matrix;
 mod network;
+mod numerics;
+pub mod range;
+mod read;
 mod region;
 mod sections;
 mod simulate;
 mod thresholds;
 mod vector;
 
+/// The validated `simulate` job: the engine's [`SimulateSpec`] (its types
+/// live in `simulate::spec`, below `config`).
+pub use crate::simulate::spec::SimulateSpec as SimulateJob;
+pub use crate::simulate::spec::{SimLoop, SimTrigger, SimulateSpec, ThresholdSource};
+pub use design::{DesignProblem, Objective, Variable};
 pub use evolve::{
-    evolve_job, evolve_job_for, int_in_range, plot_needs_densities, Delays, EvolveJob,
-    DEFAULT_DENSITIES_UP_TO,
+    evolve_job, evolve_job_for, plot_needs_densities, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO,
 };
 pub use job::{parse, JobFile};
+pub use majorize::majorize_params;
 pub use network::{DeliverySource, NetworkChoice};
+pub use numerics::max_memory;
+pub use read::{read_job, MAX_JOB_BYTES};
 pub use region::region_job;
 pub use sections::{check_sections, sections_of, CommandSections, SECTIONS};
-pub use simulate::{simulate_job, SimLoop, SimTrigger, SimulateJob, ThresholdSource};
+pub use simulate::simulate_job;
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
 pub use vector::{vector_job, VectorJob, VectorMethod, MAX_PARTICLE_WORK};
 

@@ -1,9 +1,12 @@
 //! Validation of a job for `etde region`.
 
-use super::evolve::{int_in, scalar_plant};
+use super::evolve::scalar_plant;
 use super::job::JobFile;
+use super::network::{network, NetworkRules};
+use super::numerics::max_memory;
+use super::range::{finite, int_or};
 use crate::error::{invalid, EtdeError};
-use crate::model::network::NetworkModel;
+use crate::model::network::Csma;
 use crate::model::region::RegionProblem;
 
 fn range(key: &str, v: Option<&Vec<f64>>, default: [f64; 2]) -> Result<[f64; 2], EtdeError> {
@@ -45,38 +48,12 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
         why: "`region` needs the plant: [system] with A and noise_cov".into(),
     })?;
     let (a, _) = scalar_plant(system, "system")?;
-    let net = job.network.as_ref().ok_or_else(|| EtdeError::Missing {
-        key: "network".into(),
-        why: "`region` needs [network] with nodes and attempts".into(),
-    })?;
-    for (k, present) in [
-        ("persistence", net.persistence.is_some()),
-        ("busy", net.busy.is_some()),
-        ("delivery", net.delivery.is_some()),
-    ] {
-        if present {
-            return Err(invalid(
-                &format!("network.{k}"),
-                "given",
-                "not used by `region`, which sweeps the persistence (set region.persistence_range)",
-            ));
-        }
-    }
-    let nodes = int_in(
-        "network.nodes",
-        net.nodes
-            .ok_or_else(|| EtdeError::Missing { key: "network.nodes".into(), why: "M is needed".into() })?,
-        1,
-        100_000,
-    )?;
-    let attempts = int_in("network.attempts", net.attempts.unwrap_or(1), 1, 10_000)?;
-    let model = match &net.model {
-        None => NetworkModel::Bianchi,
-        Some(m) => m.parse()?,
-    };
+    let net = network(job.network.as_ref(), &NetworkRules::REGION, None)?;
+    let attempts = net.attempts;
+    let (Csma { model, .. }, nodes) = net.into_csma()?;
     let spec = job.region.clone().unwrap_or_default();
-    let p = int_in("region.p_event_points", spec.p_event_points.unwrap_or(101), 1, 100_000)?;
-    let q = int_in("region.persistence_points", spec.persistence_points.unwrap_or(101), 1, 100_000)?;
+    let p = int_or(spec.p_event_points, "region.p_event_points", 1, 100_000, 101)?;
+    let q = int_or(spec.persistence_points, "region.persistence_points", 1, 100_000, 101)?;
     // P × Q cells of seven float arrays each, plus the compared masks, held
     // in memory and written: checked before anything is allocated.
     let planes = 7.0 + 2.0 * (1.0 + spec.compare_a.as_ref().map_or(0, |v| v.len()) as f64);
@@ -85,16 +62,13 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
         "region.p_event_points",
         format!("{p} (x persistence_points {q})"),
         bytes,
-        crate::limits::max_memory(job),
+        max_memory(job)?,
     )?;
     let pr = range("region.p_event_range", spec.p_event_range.as_ref(), [0.01, 1.0])?;
     let qr = range("region.persistence_range", spec.persistence_range.as_ref(), [0.01, 1.0])?;
     let mut rho = vec![a.abs()];
     for (i, &x) in spec.compare_a.iter().flatten().enumerate() {
-        if !x.is_finite() {
-            return Err(invalid(&format!("region.compare_a[{i}]"), x, "a finite number"));
-        }
-        rho.push(x.abs());
+        rho.push(finite(&format!("region.compare_a[{i}]"), x)?.abs());
     }
     Ok(RegionProblem { p_event: linspace(pr, p), persistence: linspace(qr, q), nodes, attempts, model, rho })
 }

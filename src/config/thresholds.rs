@@ -1,8 +1,9 @@
 //! Validation of a job for `etde thresholds`.
 
-use super::evolve::{delays_of, densities_of, numerics, scalar_plant, system_tables, type_counts, Delays};
+use super::evolve::{delays_of, densities_of, scalar_plant, system_tables, type_counts, Delays};
 use super::job::{JobFile, PolicySpec, ScalarOrList};
 use super::network::{network_choice, NetworkChoice};
+use super::numerics::numerics;
 use crate::engine::scalar::{DensitySelection, EvolutionParams};
 use crate::error::{invalid, EtdeError};
 use crate::model::policy::Policy;
@@ -124,47 +125,8 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
             "not used by `thresholds`, which computes them from [policy]; keep only thresholds.delays",
         ));
     }
-    // D: thresholds.delays, policy.delays, a table's length, or 12.
     let params = numerics(job)?;
-    let from_thr = job
-        .thresholds
-        .as_ref()
-        .and_then(|t| t.delays.as_ref())
-        .map(|d| delays_of(d, "thresholds.delays"))
-        .transpose()?;
-    let from_pol = job
-        .policy
-        .as_ref()
-        .and_then(|p| p.delays.as_ref())
-        .map(|d| delays_of(d, "policy.delays"))
-        .transpose()?;
-    let choice = match (from_thr, from_pol) {
-        (Some(a), Some(b)) if a != b => {
-            return Err(invalid(
-                "policy.delays",
-                b,
-                &format!("equal to thresholds.delays = {a}, or leave one out"),
-            ))
-        }
-        (Some(d), _) | (None, Some(d)) => d,
-        (None, None) => match job.policy.as_ref().map(|p| (&p.kind, &p.p_event)) {
-            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => {
-                if l.len() > crate::tolerances::MAX_DELAYS_LIMIT {
-                    return Err(invalid(
-                        "policy.p_event",
-                        format!("{} values", l.len()),
-                        "at most 100000 values (the longest horizon)",
-                    ));
-                }
-                Delays::Count(l.len().max(1))
-            }
-            _ => Delays::Count(12),
-        },
-    };
-    let (delays, auto) = match choice {
-        Delays::Count(d) => (d, false),
-        Delays::Auto => (params.max_delays, true),
-    };
+    let (delays, auto) = horizon_of(job, params.max_delays)?;
     let (specs, heterogeneous) = system_tables(job, "thresholds")?;
     let type_counts = type_counts(&specs, heterogeneous)?;
     let mut loops = Vec::new();
@@ -211,4 +173,49 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
     let network = network_choice(job.network.as_ref(), heterogeneous.then_some(type_counts.iter().sum()))?;
     let densities = densities_of(job)?;
     Ok(ThresholdsJob { loops, heterogeneous, network, delays, auto, params, densities, type_counts })
+}
+
+/// `D` and whether it is `"auto"` (then `D` is `max_delays`, the longest
+/// horizon tried): `thresholds.delays`, `policy.delays`, a table's length,
+/// or 12.
+fn horizon_of(job: &JobFile, max_delays: usize) -> Result<(usize, bool), EtdeError> {
+    let from_thr = job
+        .thresholds
+        .as_ref()
+        .and_then(|t| t.delays.as_ref())
+        .map(|d| delays_of(d, "thresholds.delays"))
+        .transpose()?;
+    let from_pol = job
+        .policy
+        .as_ref()
+        .and_then(|p| p.delays.as_ref())
+        .map(|d| delays_of(d, "policy.delays"))
+        .transpose()?;
+    let choice = match (from_thr, from_pol) {
+        (Some(a), Some(b)) if a != b => {
+            return Err(invalid(
+                "policy.delays",
+                b,
+                &format!("equal to thresholds.delays = {a}, or leave one out"),
+            ))
+        }
+        (Some(d), _) | (None, Some(d)) => d,
+        (None, None) => match job.policy.as_ref().map(|p| (&p.kind, &p.p_event)) {
+            Some((k, Some(ScalarOrList::List(l)))) if k == "table" => {
+                if l.len() > crate::tolerances::MAX_DELAYS_LIMIT {
+                    return Err(invalid(
+                        "policy.p_event",
+                        format!("{} values", l.len()),
+                        "at most 100000 values (the longest horizon)",
+                    ));
+                }
+                Delays::Count(l.len().max(1))
+            }
+            _ => Delays::Count(12),
+        },
+    };
+    Ok(match choice {
+        Delays::Count(d) => (d, false),
+        Delays::Auto => (max_delays, true),
+    })
 }

@@ -2,10 +2,11 @@
 //! optional `trigger_weight`, `numerics.method`): validated into a
 //! [`VectorJob`] for the order-n engines.
 
-use super::evolve::{densities_of, thresholds};
-use super::job::{JobFile, ScalarOrMatrix};
+use super::evolve::{delays_of, densities_of, thresholds, Delays};
+use super::job::{JobFile, ScalarOrMatrix, SystemSpec};
 use super::matrix::{matrix, order_of};
 use super::network::{network_choice, NetworkChoice};
+use super::range::{int_or, seed};
 use crate::engine::scalar::DensitySelection;
 use crate::engine::vector::{GridParams, ParticleParams, QuadratureParams, VectorPlant};
 use crate::error::{invalid, EtdeError};
@@ -70,15 +71,6 @@ pub struct VectorJob {
     pub rearranged: bool,
 }
 
-/// `numerics.max_memory` in bytes (default: half the machine).
-fn memory_of(job: &JobFile) -> Result<u64, EtdeError> {
-    match job.numerics.as_ref().and_then(|n| n.max_memory) {
-        None => Ok(crate::tolerances::default_max_memory()),
-        Some(v) if v.is_finite() && v >= (1u64 << 20) as f64 && v <= 2f64.powi(60) => Ok(v as u64),
-        Some(v) => Err(invalid("numerics.max_memory", v, "a number of bytes in [2^20, 2^60]")),
-    }
-}
-
 /// Largest particle work (particles × replications × delays × n²).
 pub const MAX_PARTICLE_WORK: f64 = 1e12;
 
@@ -90,20 +82,78 @@ fn is_matrix(m: &Option<ScalarOrMatrix>) -> bool {
 /// `trigger_weight`, or `numerics.method = "quadrature" | "particles"`;
 /// `None` for the scalar engine.
 pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, EtdeError> {
-    let method_word = job.numerics.as_ref().and_then(|n| n.method.clone());
-    if let Some(w) = &method_word {
-        if !["grid", "quadrature", "particles"].contains(&w.as_str()) {
-            return Err(invalid(
-                "numerics.method",
-                format!("{w:?}"),
-                "\"grid\", \"quadrature\" or \"particles\"",
-            ));
-        }
+    let method_word = method_word(job)?;
+    let Some(sys) = order_n_system(job, method_word)? else { return Ok(None) };
+    let (plant, n) = plant_of(sys)?;
+    let mut method = method_of(method_word, n, &plant)?;
+    if job.majorize.is_some() {
+        return Err(EtdeError::Unsupported(
+            "[majorize] options for plants of order n are planned; the radial CDFs (and, for n = 2, the rearranged ones) \
+             are written for the kept densities ([output] densities)"
+                .into(),
+        ));
     }
+    let (th, targets, threshold_bound) = if command == "thresholds" {
+        targets_of(job)?
+    } else {
+        (thresholds_of(job, command)?, None, ThresholdBound::Bounded)
+    };
+    let horizon = targets.as_ref().map_or(th.len(), |t| t.len());
+    let grid = GridParams { max_memory: super::numerics::max_memory(job)?, ..GridParams::for_order(n) };
+    let quadrature = QuadratureParams::default();
+    if method_word.is_none()
+        && method == VectorMethod::Quadrature
+        && crate::engine::vector::choose::prefer_grid(&plant, &th, targets.as_deref(), &quadrature, &grid)
+    {
+        tracing::info!(
+            "numerics.method not given: the grid engine runs this job (the quadrature engine's work grows as D² × nodes²; \
+             numerics.method = \"quadrature\" asks for it)"
+        );
+        method = VectorMethod::Grid;
+    }
+    let network = network_choice(job.network.as_ref(), None)?;
+    let delivery = match &network {
+        NetworkChoice::Fixed { delivery, .. } => *delivery,
+        NetworkChoice::Csma { .. } => f64::NAN,
+    };
+    let particles = particles_of(job, method, horizon, n)?;
+    Ok(Some(VectorJob {
+        plant,
+        thresholds: th,
+        targets,
+        delivery,
+        network,
+        threshold_bound,
+        method,
+        quadrature,
+        grid,
+        particles,
+        densities: densities_of(job)?,
+        densities_given: job.output.as_ref().is_some_and(|o| o.densities.is_some()),
+        rearranged: command == "majorize",
+    }))
+}
+
+/// `numerics.method`, if given: `grid`, `quadrature` or `particles`.
+fn method_word(job: &JobFile) -> Result<Option<&str>, EtdeError> {
+    let word = job.numerics.as_ref().and_then(|n| n.method.as_deref());
+    match word {
+        Some(w) if !["grid", "quadrature", "particles"].contains(&w) => {
+            Err(invalid("numerics.method", format!("{w:?}"), "\"grid\", \"quadrature\" or \"particles\""))
+        }
+        _ => Ok(word),
+    }
+}
+
+/// The `[system]` of a job for the order-n engines, `None` for the scalar
+/// one; order-n `[[systems]]` are refused.
+fn order_n_system<'a>(
+    job: &'a JobFile,
+    method_word: Option<&str>,
+) -> Result<Option<&'a SystemSpec>, EtdeError> {
+    let order_n_method = matches!(method_word, Some("quadrature" | "particles"));
     if let Some(list) = &job.systems {
-        if list.iter().any(|s| is_matrix(&s.a) || s.trigger_weight.is_some())
-            || matches!(method_word.as_deref(), Some("quadrature" | "particles"))
-        {
+        if list.iter().any(|s| is_matrix(&s.a) || s.trigger_weight.is_some()) || order_n_method {
             return Err(EtdeError::Unsupported(
                 "[[systems]] with order-n plants (several loop types on a network) is planned; give one [system]".into(),
             ));
@@ -111,12 +161,11 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         return Ok(None);
     }
     let Some(sys) = &job.system else { return Ok(None) };
-    let wants = is_matrix(&sys.a)
-        || sys.trigger_weight.is_some()
-        || matches!(method_word.as_deref(), Some("quadrature" | "particles"));
-    if !wants {
-        return Ok(None);
-    }
+    Ok((is_matrix(&sys.a) || sys.trigger_weight.is_some() || order_n_method).then_some(sys))
+}
+
+/// The plant `(A, Σw, W)` and its order.
+fn plant_of(sys: &SystemSpec) -> Result<(VectorPlant, usize), EtdeError> {
     let a_spec = sys.a.as_ref().ok_or_else(|| EtdeError::Missing {
         key: "system.A".into(),
         why: "the plant matrix is needed".into(),
@@ -129,13 +178,17 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         }
     })?;
     let w = matrix(sys.trigger_weight.as_ref(), "system.trigger_weight", n, n, false)?;
-    let plant = VectorPlant::new(a, q, w, "system")?;
-    let mut method = match method_word.as_deref() {
-        None if n <= crate::engine::vector::plant::MAX_QUADRATURE_ORDER => VectorMethod::Quadrature,
+    Ok((VectorPlant::new(a, q, w, "system")?, n))
+}
+
+/// The engine: `numerics.method`, else quadrature up to its largest order
+/// and particles beyond.
+fn method_of(word: Option<&str>, n: usize, plant: &VectorPlant) -> Result<VectorMethod, EtdeError> {
+    let max_quadrature = crate::engine::vector::plant::MAX_QUADRATURE_ORDER;
+    let method = match word {
+        None if n <= max_quadrature => VectorMethod::Quadrature,
         None => VectorMethod::Particles,
-        Some("quadrature") if n <= crate::engine::vector::plant::MAX_QUADRATURE_ORDER => {
-            VectorMethod::Quadrature
-        }
+        Some("quadrature") if n <= max_quadrature => VectorMethod::Quadrature,
         Some("quadrature") => {
             return Err(invalid(
                 "numerics.method",
@@ -162,100 +215,89 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             "an invertible A for numerics.method = \"grid\" (its lattice moves with A); \"quadrature\" takes any A",
         ));
     }
-    if job.majorize.is_some() {
-        return Err(EtdeError::Unsupported(
-            "[majorize] options for plants of order n are planned; the radial CDFs (and, for n = 2, the rearranged ones) \
-             are written for the kept densities ([output] densities)"
-                .into(),
+    Ok(method)
+}
+
+/// `thresholds`: the targets `p_γ,1..p_γ,D` of `[policy]` (a fixed `D`),
+/// and whether its thresholds are bounded.
+fn targets_of(job: &JobFile) -> Result<(Vec<f64>, Option<Vec<f64>>, ThresholdBound), EtdeError> {
+    let pspec = job.policy.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "policy".into(),
+        why: "`thresholds` computes Δ_d from a policy's target event probabilities".into(),
+    })?;
+    if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
+        return Err(invalid(
+            "thresholds.values",
+            "given",
+            "`thresholds` computes thresholds from a policy; remove it",
         ));
     }
-    let (th, targets, threshold_bound) = if command == "thresholds" {
-        let pspec = job.policy.as_ref().ok_or_else(|| EtdeError::Missing {
-            key: "policy".into(),
-            why: "`thresholds` computes Δ_d from a policy's target event probabilities".into(),
-        })?;
-        if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
-            return Err(invalid(
-                "thresholds.values",
-                "given",
-                "`thresholds` computes thresholds from a policy; remove it",
-            ));
-        }
-        let mut delays = 12usize;
-        for (given, key) in [
-            (job.thresholds.as_ref().and_then(|t| t.delays.as_ref()), "thresholds.delays"),
-            (pspec.delays.as_ref(), "policy.delays"),
-        ] {
-            if let Some(d) = given {
-                match super::evolve::delays_of(d, key)? {
-                    super::evolve::Delays::Count(c) => delays = c,
-                    super::evolve::Delays::Auto => {
-                        return Err(EtdeError::Unsupported(format!(
-                            "{key} = \"auto\" for order-n plants is planned; give a number"
-                        )))
-                    }
+    let mut delays = 12usize;
+    for (given, key) in [
+        (job.thresholds.as_ref().and_then(|t| t.delays.as_ref()), "thresholds.delays"),
+        (pspec.delays.as_ref(), "policy.delays"),
+    ] {
+        if let Some(d) = given {
+            match delays_of(d, key)? {
+                Delays::Count(c) => delays = c,
+                Delays::Auto => {
+                    return Err(EtdeError::Unsupported(format!(
+                        "{key} = \"auto\" for order-n plants is planned; give a number"
+                    )))
                 }
             }
         }
-        let policy = super::thresholds::policy_of(pspec, "policy")?;
-        (Vec::new(), Some(policy.targets(delays, "policy")?), policy.threshold_bound())
-    } else {
-        if job.policy.is_some() {
-            return Err(EtdeError::Unsupported(format!(
-                "[policy] (target event probabilities) in `{command}`; `{command}` takes [thresholds] values"
-            )));
-        }
-        let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
-            key: "thresholds".into(),
-            why: format!("`{command}` needs [thresholds] with values = [Δ_1, …] (and delays = D)"),
-        })?;
-        let (th, auto) = thresholds(spec, "thresholds")?;
-        if auto {
-            return Err(EtdeError::Unsupported(
-                "thresholds.delays = \"auto\" for order-n plants is planned; give delays = D".into(),
-            ));
-        }
-        (th, None, ThresholdBound::Bounded)
-    };
-    let horizon = targets.as_ref().map_or(th.len(), |t| t.len());
-    let grid = GridParams { max_memory: memory_of(job)?, ..GridParams::for_order(n) };
-    let quadrature = QuadratureParams::default();
-    if method_word.is_none()
-        && method == VectorMethod::Quadrature
-        && crate::engine::vector::choose::prefer_grid(&plant, &th, targets.as_deref(), &quadrature, &grid)
-    {
-        tracing::info!(
-            "numerics.method not given: the grid engine runs this job (the quadrature engine's work grows as D² × nodes²; \
-             numerics.method = \"quadrature\" asks for it)"
-        );
-        method = VectorMethod::Grid;
     }
-    let network = network_choice(job.network.as_ref(), None)?;
-    let delivery = match &network {
-        NetworkChoice::Fixed { delivery, .. } => *delivery,
-        NetworkChoice::Csma { .. } => f64::NAN,
-    };
+    let policy = super::thresholds::policy_of(pspec, "policy")?;
+    Ok((Vec::new(), Some(policy.targets(delays, "policy")?), policy.threshold_bound()))
+}
+
+/// `evolve`, `majorize`: the `[thresholds]` values over a fixed `D`.
+fn thresholds_of(job: &JobFile, command: &str) -> Result<Vec<f64>, EtdeError> {
+    if job.policy.is_some() {
+        return Err(EtdeError::Unsupported(format!(
+            "[policy] (target event probabilities) in `{command}`; `{command}` takes [thresholds] values"
+        )));
+    }
+    let spec = job.thresholds.as_ref().ok_or_else(|| EtdeError::Missing {
+        key: "thresholds".into(),
+        why: format!("`{command}` needs [thresholds] with values = [Δ_1, …] (and delays = D)"),
+    })?;
+    let (th, auto) = thresholds(spec, "thresholds")?;
+    if auto {
+        return Err(EtdeError::Unsupported(
+            "thresholds.delays = \"auto\" for order-n plants is planned; give delays = D".into(),
+        ));
+    }
+    Ok(th)
+}
+
+/// The particle engine's settings, and its work checked against
+/// [`MAX_PARTICLE_WORK`].
+fn particles_of(
+    job: &JobFile,
+    method: VectorMethod,
+    horizon: usize,
+    n: usize,
+) -> Result<ParticleParams, EtdeError> {
     let num = job.numerics.as_ref();
-    let int = |v: Option<i64>, key: &str, lo: i64, hi: i64, def: i64| -> Result<usize, EtdeError> {
-        v.map_or(Ok(def as usize), |x| super::evolve::int_in(key, x, lo, hi))
-    };
     let defaults = ParticleParams::default();
     let particles = ParticleParams {
-        particles: int(
+        particles: int_or(
             num.and_then(|n| n.particles),
             "numerics.particles",
             100,
             100_000_000,
-            defaults.particles as i64,
+            defaults.particles,
         )?,
-        replications: int(
+        replications: int_or(
             num.and_then(|n| n.replications),
             "numerics.replications",
             2,
             100_000,
-            defaults.replications as i64,
+            defaults.replications,
         )?,
-        seed: int(num.and_then(|n| n.seed), "numerics.seed", 0, i64::MAX, defaults.seed as i64)? as u64,
+        seed: num.and_then(|n| n.seed).map_or(Ok(defaults.seed), |s| seed("numerics.seed", s))?,
     };
     if method == VectorMethod::Particles {
         let work =
@@ -271,19 +313,5 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
             ));
         }
     }
-    Ok(Some(VectorJob {
-        plant,
-        thresholds: th,
-        targets,
-        delivery,
-        network,
-        threshold_bound,
-        method,
-        quadrature,
-        grid,
-        particles,
-        densities: densities_of(job)?,
-        densities_given: job.output.as_ref().is_some_and(|o| o.densities.is_some()),
-        rearranged: command == "majorize",
-    }))
+    Ok(particles)
 }

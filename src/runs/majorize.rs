@@ -1,8 +1,8 @@
 //! `etde majorize`: the evolution, then each `φ_d` against its Gaussian bound.
 
 use super::evolve::{run_evolve, EvolveOutput};
-use crate::config::{self, int_in_range, JobFile};
-use crate::error::{invalid, EtdeError};
+use crate::config;
+use crate::error::EtdeError;
 use crate::model::majorization::{majorize_density_at, radius_grid, MajorizationRow, MajorizeParams};
 use crate::par::Par;
 
@@ -19,22 +19,8 @@ pub struct MajorizeOutput {
     pub params: MajorizeParams,
 }
 
-/// The `[majorize]` settings of a job.
-pub fn majorize_params(job: &JobFile) -> Result<MajorizeParams, EtdeError> {
-    let mut p = MajorizeParams::default();
-    if let Some(m) = &job.majorize {
-        if let Some(v) = m.radius_points {
-            p.radius_points = int_in_range("majorize.radius_points", v, 3, 100_000)?;
-        }
-        if let Some(v) = m.radius_sigmas {
-            if !(v.is_finite() && (1.0..=40.0).contains(&v)) {
-                return Err(invalid("majorize.radius_sigmas", v, "a number in [1, 40]"));
-            }
-            p.radius_sigmas = v;
-        }
-    }
-    Ok(p)
-}
+/// `[majorize]` is validated in `config` (re-exported for `runs::majorize_params`).
+pub use crate::config::majorize_params;
 
 /// Parse, validate and run a `majorize` job given as TOML text.
 pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {

@@ -7,3 +7,4 @@ pub mod engine;
 pub mod rng;
 pub mod run;
 pub mod settling;
+pub mod spec;

@@ -6,7 +6,7 @@ use super::dare::lq_gain;
 use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
 use super::rng::Stream;
 use super::settling::{self, MomentSettling, TailIndex};
-use crate::config::{SimTrigger, SimulateJob};
+use super::spec::{SimTrigger, SimulateSpec};
 use crate::error::EtdeError;
 use crate::par::Par;
 
@@ -137,7 +137,7 @@ pub fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
 }
 
 /// Build the node plans: gains from the DARE unless given.
-pub fn plans(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>, EtdeError> {
+pub fn plans(job: &SimulateSpec, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>, EtdeError> {
     let mut out = Vec::new();
     for (ty, lp) in job.loops.iter().enumerate() {
         let l = match &lp.gain {
@@ -181,7 +181,7 @@ pub fn plans(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<NodePlan>
 
 /// Run all replications and reduce, with the settling diagnostics.
 pub fn simulate(
-    job: &SimulateJob,
+    job: &SimulateSpec,
     thresholds: &[Vec<f64>],
     par: Par,
     progress: &(dyn Fn(usize) + Sync),
@@ -194,7 +194,7 @@ pub fn simulate(
 /// is then reported as settled). For measuring the diagnostics' cost;
 /// every command runs them.
 pub fn simulate_with_diagnostics(
-    job: &SimulateJob,
+    job: &SimulateSpec,
     thresholds: &[Vec<f64>],
     par: Par,
     progress: &(dyn Fn(usize) + Sync),
