@@ -94,7 +94,8 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         ));
     }
     let (th, targets, threshold_bound) = if command == "thresholds" {
-        targets_of(job)?
+        let (targets, bound) = targets_of(job)?;
+        (Vec::new(), Some(targets), bound)
     } else {
         (thresholds_of(job, command)?, None, ThresholdBound::Bounded)
     };
@@ -220,7 +221,7 @@ fn method_of(word: Option<&str>, n: usize, plant: &VectorPlant) -> Result<Vector
 
 /// `thresholds`: the targets `p_γ,1..p_γ,D` of `[policy]` (a fixed `D`),
 /// and whether its thresholds are bounded.
-fn targets_of(job: &JobFile) -> Result<(Vec<f64>, Option<Vec<f64>>, ThresholdBound), EtdeError> {
+fn targets_of(job: &JobFile) -> Result<(Vec<f64>, ThresholdBound), EtdeError> {
     let pspec = job.policy.as_ref().ok_or_else(|| EtdeError::Missing {
         key: "policy".into(),
         why: "`thresholds` computes Δ_d from a policy's target event probabilities".into(),
@@ -249,7 +250,7 @@ fn targets_of(job: &JobFile) -> Result<(Vec<f64>, Option<Vec<f64>>, ThresholdBou
         }
     }
     let policy = super::thresholds::policy_of(pspec, "policy")?;
-    Ok((Vec::new(), Some(policy.targets(delays, "policy")?), policy.threshold_bound()))
+    Ok((policy.targets(delays, "policy")?, policy.threshold_bound()))
 }
 
 /// `evolve`, `majorize`: the `[thresholds]` values over a fixed `D`.
