@@ -9,8 +9,6 @@ mod batch;
 mod job;
 mod progress;
 
-pub use job::{read_job, MAX_JOB_BYTES};
-
 /// etde: event-triggered density evolution over shared CSMA networks.
 #[derive(Debug, Parser)]
 #[command(name = "etde", version, about, long_about = None)]
