@@ -4,13 +4,11 @@
 //! dimensions). Missing and failed points are listed, stored in
 //! `/points/status` (0 done, 1 failed, 2 missing) and NaN-filled.
 
-use super::dimscale;
 use super::run::MANIFEST;
 use super::store::{self, PointResult, Status};
 use super::sweep::Sweep;
 use crate::error::EtdeError;
-use crate::output::{Item, ItemValue};
-use hdf5::types::VarLenUnicode;
+use crate::output::{H5Writer, Item, ItemValue, Values};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use toml::Value;
@@ -38,10 +36,6 @@ pub struct MergeReport {
 
 fn err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
     EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
-}
-
-fn vlu(s: &str) -> VarLenUnicode {
-    s.replace('\0', "\u{fffd}").parse::<VarLenUnicode>().unwrap_or_default()
 }
 
 /// Read a batch folder's manifest.
@@ -95,77 +89,45 @@ fn coord(values: &[Value]) -> Coord {
     )
 }
 
+/// The merged file being written, with the sweep whose coordinates it
+/// attaches to every dataset.
 struct Writer<'a> {
-    file: hdf5::File,
-    dest: &'a Path,
+    w: H5Writer,
     sweep: &'a Sweep,
-    /// Per group: its copies of the sweep's dimension scales.
-    scales: HashMap<String, Vec<hdf5::Dataset>>,
+    /// Per group: the paths of its copies of the sweep's dimension scales.
+    scales: HashMap<String, Vec<String>>,
 }
 
 impl Writer<'_> {
-    fn e(&self, x: impl std::fmt::Display) -> EtdeError {
-        err(self.dest, x)
-    }
-
-    fn group(&self, path: &str) -> Result<hdf5::Group, EtdeError> {
-        let mut g: hdf5::Group = (*self.file).clone();
-        for p in path.split('/').filter(|p| !p.is_empty()) {
-            g = match g.group(p) {
-                Ok(sub) => sub,
-                Err(_) => g.create_group(p).map_err(|x| self.e(x))?,
-            };
-        }
-        Ok(g)
-    }
-
-    fn str_attr(&self, obj: &hdf5::Location, k: &str, v: &str) -> Result<(), EtdeError> {
-        obj.new_attr::<VarLenUnicode>()
-            .shape(())
-            .create(k)
-            .and_then(|a| a.write_scalar(&vlu(v)))
-            .map_err(|x| self.e(x))
-    }
-
-    fn annotate(&self, ds: &hdf5::Dataset, units: &str, description: &str) -> Result<(), EtdeError> {
-        self.str_attr(ds, "units", units)?;
-        self.str_attr(ds, "description", description)
-    }
-
-    /// The sweep's coordinates in group `g` (written once per group).
-    fn scales_in(&mut self, gpath: &str) -> Result<Vec<hdf5::Dataset>, EtdeError> {
+    /// The sweep's coordinates in group `gpath` (written once per group).
+    fn scales_in(&mut self, gpath: &str) -> Result<Vec<String>, EtdeError> {
         if let Some(s) = self.scales.get(gpath) {
             return Ok(s.clone());
         }
-        let g = self.group(gpath)?;
         let mut out = Vec::new();
         for dim in self.sweep.dims() {
-            let mut first: Option<hdf5::Dataset> = None;
+            let mut first: Option<String> = None;
             for &a in &dim.axes {
                 let axis = &self.sweep.axes()[a];
-                let b = g.new_dataset_builder();
-                let ds = match coord(&axis.values) {
-                    Coord::Int(v) => b.with_data(&v).create(axis.key.as_str()),
-                    Coord::Float(v) => b.with_data(&v).create(axis.key.as_str()),
-                    Coord::Text(v) => {
-                        let v: Vec<VarLenUnicode> = v.iter().map(|s| vlu(s)).collect();
-                        b.with_data(&v).create(axis.key.as_str())
-                    }
+                let path = format!("{gpath}/{}", axis.key);
+                let n = [axis.values.len()];
+                match coord(&axis.values) {
+                    Coord::Int(v) => self.w.dataset(&path, Values::I64(&v), &n)?,
+                    Coord::Float(v) => self.w.dataset(&path, Values::F64(&v), &n)?,
+                    Coord::Text(v) => self.w.dataset(&path, Values::Text(&v), &n)?,
                 }
-                .map_err(|x| self.e(x))?;
-                self.annotate(
-                    &ds,
-                    "as in the job",
+                self.w.dataset_attr(&path, "units", "as in the job")?;
+                self.w.dataset_attr(
+                    &path,
+                    "description",
                     &format!("sweep axis: the values of the job key `{}`", axis.key),
                 )?;
                 match &first {
                     None => {
-                        dimscale::set_scale(&ds, &axis.key)?;
-                        first = Some(ds);
+                        self.w.set_scale(&path, &axis.key)?;
+                        first = Some(path);
                     }
-                    Some(scale) => {
-                        dimscale::attach(&ds, scale, 0)?;
-                    }
+                    Some(scale) => self.w.attach_scale(&path, scale, 0)?,
                 }
             }
             if let Some(f) = first {
@@ -188,16 +150,32 @@ impl Writer<'_> {
     }
 
     /// Attach the sweep's scales of `gpath` to the first axes of `ds`.
-    fn attach_sweep(&mut self, gpath: &str, ds: &hdf5::Dataset) -> Result<(), EtdeError> {
+    fn attach_sweep(&mut self, gpath: &str, ds: &str) -> Result<(), EtdeError> {
         let scales = self.scales_in(gpath)?;
         for (k, s) in scales.iter().enumerate() {
-            dimscale::attach(ds, s, k)?;
+            self.w.attach_scale(ds, s, k)?;
         }
         let aux = self.aux_coords();
         if !aux.is_empty() {
-            self.str_attr(ds, "coordinates", &aux)?;
+            self.w.dataset_attr(ds, "coordinates", &aux)?;
         }
         Ok(())
+    }
+
+    /// A dataset of the points table (`/points/<name>`, one value per
+    /// point along the sweep's dimensions).
+    fn points_column(
+        &mut self,
+        name: &str,
+        values: Values<'_>,
+        units: &str,
+        d: &str,
+    ) -> Result<(), EtdeError> {
+        let path = format!("points/{name}");
+        self.w.dataset(&path, values, &self.sweep.shape())?;
+        self.w.dataset_attr(&path, "units", units)?;
+        self.w.dataset_attr(&path, "description", d)?;
+        self.attach_sweep("points", &path)
     }
 }
 
@@ -233,24 +211,12 @@ fn place(out: &mut [f64], full: &[usize], data: &[f64], shape: &[usize]) {
     }
 }
 
-/// Merge the batch folder `dir` into the HDF5 file `tmp` (renamed to
-/// `dest` by the caller).
-pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeError> {
-    let (manifest, sweep) = read_manifest(dir)?;
-    let points = sweep.points()?;
-    let (held, unreadable) = store::read_folder(dir, true, &|| false)?.unwrap_or_default();
-    let mut report = MergeReport { total: points.len(), unreadable, ..Default::default() };
-    let ids: std::collections::HashSet<&str> = points.iter().map(|p| p.id.as_str()).collect();
-    report.extra = held.keys().filter(|k| !ids.contains(k.as_str())).count();
-    let recs: Vec<Option<&PointResult>> = points.iter().map(|p| held.get(&p.id)).collect();
-    for (p, r) in points.iter().zip(&recs) {
-        match r {
-            Some(r) if r.status == Status::Done => report.done += 1,
-            Some(r) => report.failed.push((p.index, sweep.describe(&p.coords), r.error.clone())),
-            None => report.missing.push((p.index, sweep.describe(&p.coords))),
-        }
-    }
-    // Result paths in first-seen order, with their largest shape.
+/// Result paths in first-seen order, each with its first item, largest
+/// shape and whether points differ in shape.
+type Layout = (Vec<String>, HashMap<String, (Item, Vec<usize>, bool)>);
+
+/// The results' paths over the done points `recs`.
+fn layout(recs: &[Option<&PointResult>], dest: &Path) -> Result<Layout, EtdeError> {
     let mut order: Vec<String> = Vec::new();
     let mut info: HashMap<String, (Item, Vec<usize>, bool)> = HashMap::new();
     for r in recs.iter().flatten().filter(|r| r.status == Status::Done) {
@@ -280,6 +246,84 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
             }
         }
     }
+    Ok((order, info))
+}
+
+/// The root attribute `conventions` of a merged file.
+const CONVENTIONS: &str = "results stacked along the sweep's dimensions (in /sweep, as HDF5 dimension scales, copied into each group), \
+     then each result's own axes; float64 (integers and booleans widened, exact below 2^53); \
+     NaN (text: empty) where a point failed, is missing (/points/status 1, 2), did not record the result or is \
+     shorter than the longest point; a result that some done points did not record has a mask \
+     <name>_present beside it (1: the point recorded it), named in its `present` attribute";
+
+/// Merge the batch folder `dir` into the HDF5 file `tmp` (renamed to
+/// `dest` by the caller).
+pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeError> {
+    let (manifest, sweep) = read_manifest(dir)?;
+    let points = sweep.points()?;
+    let (held, unreadable) = store::read_folder(dir, true, &|| false)?.unwrap_or_default();
+    let mut report = MergeReport { total: points.len(), unreadable, ..Default::default() };
+    let ids: std::collections::HashSet<&str> = points.iter().map(|p| p.id.as_str()).collect();
+    report.extra = held.keys().filter(|k| !ids.contains(k.as_str())).count();
+    let recs: Vec<Option<&PointResult>> = points.iter().map(|p| held.get(&p.id)).collect();
+    for (p, r) in points.iter().zip(&recs) {
+        match r {
+            Some(r) if r.status == Status::Done => report.done += 1,
+            Some(r) => report.failed.push((p.index, sweep.describe(&p.coords), r.error.clone())),
+            None => report.missing.push((p.index, sweep.describe(&p.coords))),
+        }
+    }
+    let mut w = Writer { w: H5Writer::create_bare(tmp, dest)?, sweep: &sweep, scales: HashMap::new() };
+    w.w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
+    w.w.root_attr("command", "merge")?;
+    w.w.root_attr("batch_command", sweep.command().name())?;
+    w.w.root_attr("sweep_toml", &manifest)?;
+    w.w.root_attr("conventions", CONVENTIONS)?;
+    w.scales_in("sweep")?;
+    write_points_table(&mut w, &points, &recs)?;
+    write_results(&mut w, &recs, dest)?;
+    w.w.close()?;
+    Ok(report)
+}
+
+/// `/points`: id, job, error, status, done, wall_s, index.
+fn write_points_table(
+    w: &mut Writer<'_>,
+    points: &[crate::batch::Point],
+    recs: &[Option<&PointResult>],
+) -> Result<(), EtdeError> {
+    let ids: Vec<String> = points.iter().map(|p| p.id.clone()).collect();
+    w.points_column(
+        "id",
+        Values::Text(&ids),
+        "",
+        "stable id: SHA-256 (first 128 bits) of the command and the resolved job text",
+    )?;
+    let jobs: Vec<String> = points.iter().map(|p| p.text.clone()).collect();
+    w.points_column("job", Values::Text(&jobs), "", "the point's resolved job (TOML, keys sorted)")?;
+    let errors: Vec<String> = recs
+        .iter()
+        .map(|r| r.map_or("missing: no result in the folder", |r| r.error.as_str()).to_string())
+        .collect();
+    w.points_column("error", Values::Text(&errors), "", "error text of a failed point (empty when done)")?;
+    let status: Vec<u8> = recs.iter().map(|r| r.map_or(STATUS_MISSING, |r| r.status as u8)).collect();
+    let done: Vec<u8> = status.iter().map(|&s| u8::from(s == 0)).collect();
+    let wall: Vec<f64> = recs.iter().map(|r| r.map_or(f64::NAN, |r| r.wall_s)).collect();
+    let index: Vec<u64> = (0..points.len() as u64).collect();
+    w.points_column("status", Values::U8(&status), "", "0 done, 1 failed, 2 missing")?;
+    w.points_column("done", Values::U8(&done), "", "mask: 1 where the point has results")?;
+    w.points_column("wall_s", Values::F64(&wall), "s", "wall-clock time of the point (NaN: missing)")?;
+    w.points_column(
+        "index",
+        Values::U64(&index),
+        "",
+        "row-major index of the point (the order of `etde batch --list`)",
+    )
+}
+
+/// `/results/…`: every recorded path stacked along the sweep.
+fn write_results(w: &mut Writer<'_>, recs: &[Option<&PointResult>], dest: &Path) -> Result<(), EtdeError> {
+    let (order, info) = layout(recs, dest)?;
     // Each done point's items by path.
     let by_path: Vec<HashMap<&str, &Item>> = recs
         .iter()
@@ -288,166 +332,117 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
             _ => HashMap::new(),
         })
         .collect();
-    let file = hdf5::File::create(tmp).map_err(|e| err(dest, e))?;
-    let mut w = Writer { file, dest, sweep: &sweep, scales: HashMap::new() };
-    let root: hdf5::Location = (**w.file).clone();
-    w.str_attr(&root, "etde_version", env!("CARGO_PKG_VERSION"))?;
-    w.str_attr(&root, "command", "merge")?;
-    w.str_attr(&root, "batch_command", sweep.command().name())?;
-    w.str_attr(&root, "sweep_toml", &manifest)?;
-    w.str_attr(
-        &root,
-        "conventions",
-        "results stacked along the sweep's dimensions (in /sweep, as HDF5 dimension scales, copied into each group), \
-         then each result's own axes; float64 (integers and booleans widened, exact below 2^53); \
-         NaN (text: empty) where a point failed, is missing (/points/status 1, 2), did not record the result or is \
-         shorter than the longest point; a result that some done points did not record has a mask \
-         <name>_present beside it (1: the point recorded it), named in its `present` attribute",
-    )?;
-    w.scales_in("sweep")?;
-    let dims = sweep.shape();
-    let n = points.len();
-    let sh = |extra: &[usize]| -> Vec<usize> { dims.iter().chain(extra).copied().collect() };
-    // The points table.
-    {
-        let put_str = |w: &mut Writer, name: &str, v: Vec<VarLenUnicode>, d: &str| -> Result<(), EtdeError> {
-            let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), v).map_err(|x| w.e(x))?;
-            let ds =
-                w.group("points")?.new_dataset_builder().with_data(&arr).create(name).map_err(|x| w.e(x))?;
-            w.annotate(&ds, "", d)?;
-            w.attach_sweep("points", &ds)
-        };
-        put_str(
-            &mut w,
-            "id",
-            points.iter().map(|p| vlu(&p.id)).collect(),
-            "stable id: SHA-256 (first 128 bits) of the command and the resolved job text",
-        )?;
-        put_str(
-            &mut w,
-            "job",
-            points.iter().map(|p| vlu(&p.text)).collect(),
-            "the point's resolved job (TOML, keys sorted)",
-        )?;
-        put_str(
-            &mut w,
-            "error",
-            recs.iter()
-                .map(|r| vlu(r.map_or("missing: no result in the folder", |r| r.error.as_str())))
-                .collect(),
-            "error text of a failed point (empty when done)",
-        )?;
-        let status: Vec<u8> = recs.iter().map(|r| r.map_or(STATUS_MISSING, |r| r.status as u8)).collect();
-        let done: Vec<u8> = status.iter().map(|&s| u8::from(s == 0)).collect();
-        let wall: Vec<f64> = recs.iter().map(|r| r.map_or(f64::NAN, |r| r.wall_s)).collect();
-        let index: Vec<u64> = (0..n as u64).collect();
-        for (name, data, units, d) in [
-            ("status", &status, "", "0 done, 1 failed, 2 missing"),
-            ("done", &done, "", "mask: 1 where the point has results"),
-        ] {
-            let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), data.clone())
-                .map_err(|x| w.e(x))?;
-            let ds =
-                w.group("points")?.new_dataset_builder().with_data(&arr).create(name).map_err(|x| w.e(x))?;
-            w.annotate(&ds, units, d)?;
-            w.attach_sweep("points", &ds)?;
-        }
-        let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), wall).map_err(|x| w.e(x))?;
-        let ds =
-            w.group("points")?.new_dataset_builder().with_data(&arr).create("wall_s").map_err(|x| w.e(x))?;
-        w.annotate(&ds, "s", "wall-clock time of the point (NaN: missing)")?;
-        w.attach_sweep("points", &ds)?;
-        let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), index).map_err(|x| w.e(x))?;
-        let ds =
-            w.group("points")?.new_dataset_builder().with_data(&arr).create("index").map_err(|x| w.e(x))?;
-        w.annotate(&ds, "", "row-major index of the point (the order of `etde batch --list`)")?;
-        w.attach_sweep("points", &ds)?;
-    }
-    // The results.
+    let done_mask: Vec<u8> =
+        recs.iter().map(|r| u8::from(matches!(r, Some(r) if r.status == Status::Done))).collect();
     for path in &order {
         let (proto, full, ragged) = &info[path];
         let (gpath, name) = match path.rsplit_once('/') {
             Some((g, n)) => (format!("results/{g}"), n.to_string()),
             None => ("results".to_string(), path.clone()),
         };
-        let g = w.group(&gpath)?;
-        let ds = match &proto.value {
-            ItemValue::Text(_) => {
-                let v: Vec<VarLenUnicode> = by_path
-                    .iter()
-                    .map(|m| {
-                        m.get(path.as_str()).map_or_else(VarLenUnicode::default, |i| match &i.value {
-                            ItemValue::Text(s) => vlu(s),
-                            ItemValue::Numbers { .. } => VarLenUnicode::default(),
-                        })
-                    })
-                    .collect();
-                let arr = ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), v).map_err(|x| w.e(x))?;
-                g.new_dataset_builder().with_data(&arr).create(name.as_str()).map_err(|x| w.e(x))?
-            }
-            ItemValue::Numbers { .. } => {
-                let per: usize = full.iter().product();
-                let mut data = vec![f64::NAN; n * per];
-                for (k, r) in recs.iter().enumerate() {
-                    let Some(it) = r
-                        .filter(|r| r.status == Status::Done)
-                        .and_then(|r| r.items.iter().find(|i| &i.path == path))
-                    else {
-                        continue;
-                    };
-                    if let ItemValue::Numbers { shape, data: d } = &it.value {
-                        place(&mut data[k * per..(k + 1) * per], full, d, shape);
-                    }
-                }
-                let arr =
-                    ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(full)), data).map_err(|x| w.e(x))?;
-                g.new_dataset_builder().with_data(&arr).create(name.as_str()).map_err(|x| w.e(x))?
-            }
-        };
-        w.annotate(&ds, &proto.units, &proto.description)?;
+        let ds = format!("{gpath}/{name}");
+        write_result(w, &ds, proto, full, &by_path)?;
+        w.w.dataset_attr(&ds, "units", &proto.units)?;
+        w.w.dataset_attr(&ds, "description", &proto.description)?;
         // Which points recorded it: /points/done, or its own mask where
         // some done points did not (a result written only in some cases).
         let present: Vec<u8> = by_path.iter().map(|m| u8::from(m.contains_key(path.as_str()))).collect();
-        let done_mask: Vec<u8> =
-            recs.iter().map(|r| u8::from(matches!(r, Some(r) if r.status == Status::Done))).collect();
         if present == done_mask {
-            w.str_attr(&ds, "present", "where /points/done = 1 (every done point recorded it)")?;
+            w.w.dataset_attr(&ds, "present", "where /points/done = 1 (every done point recorded it)")?;
         } else {
-            let mut mname = format!("{name}_present");
-            while order.iter().any(|o| o.rsplit('/').next() == Some(mname.as_str())) {
-                mname.push('_');
-            }
-            let arr =
-                ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&sh(&[])), present).map_err(|x| w.e(x))?;
-            let m = g.new_dataset_builder().with_data(&arr).create(mname.as_str()).map_err(|x| w.e(x))?;
-            w.annotate(
-                &m,
-                "1",
-                &format!(
-                    "mask: 1 where the point recorded `{name}` (done points record it only in some cases; \
-                     elsewhere `{name}` is NaN or empty)"
-                ),
-            )?;
-            w.attach_sweep(&gpath, &m)?;
-            w.str_attr(&ds, "present", &format!("where {mname} = 1 (not every done point records it)"))?;
+            write_mask(w, &gpath, &name, &order, &present)?;
         }
         if *ragged {
-            w.str_attr(
+            w.w.dataset_attr(
                 &ds,
                 "padded",
                 "points differ in this result's shape: NaN beyond each point's own extent",
             )?;
         }
         w.attach_sweep(&gpath, &ds)?;
+        let dims = w.sweep.shape().len();
         for (j, &len) in full.iter().enumerate() {
             let sname = format!("{name}_dim{j}");
+            let spath = format!("{gpath}/{sname}");
             let idx: Vec<u64> = (0..len as u64).collect();
-            let s = g.new_dataset_builder().with_data(&idx).create(sname.as_str()).map_err(|x| w.e(x))?;
-            w.annotate(&s, "", &format!("index along axis {j} of `{name}` (see its description)"))?;
-            dimscale::set_scale(&s, &sname)?;
-            dimscale::attach(&ds, &s, dims.len() + j)?;
+            w.w.dataset(&spath, Values::U64(&idx), &[len])?;
+            w.w.dataset_attr(&spath, "units", "")?;
+            w.w.dataset_attr(
+                &spath,
+                "description",
+                &format!("index along axis {j} of `{name}` (see its description)"),
+            )?;
+            w.w.set_scale(&spath, &sname)?;
+            w.w.attach_scale(&ds, &spath, dims + j)?;
         }
     }
-    w.file.close().map_err(|e| err(dest, e))?;
-    Ok(report)
+    Ok(())
+}
+
+/// One result's values along the sweep (NaN or empty where a point has
+/// none).
+fn write_result(
+    w: &Writer<'_>,
+    ds: &str,
+    proto: &Item,
+    full: &[usize],
+    by_path: &[HashMap<&str, &Item>],
+) -> Result<(), EtdeError> {
+    let path = proto.path.as_str();
+    let dims = w.sweep.shape();
+    match &proto.value {
+        ItemValue::Text(_) => {
+            let v: Vec<String> = by_path
+                .iter()
+                .map(|m| match m.get(path).map(|i| &i.value) {
+                    Some(ItemValue::Text(s)) => s.clone(),
+                    _ => String::new(),
+                })
+                .collect();
+            w.w.dataset(ds, Values::Text(&v), &dims)
+        }
+        ItemValue::Numbers { .. } => {
+            let per: usize = full.iter().product();
+            let mut data = vec![f64::NAN; by_path.len() * per];
+            for (k, m) in by_path.iter().enumerate() {
+                if let Some(ItemValue::Numbers { shape, data: d }) = m.get(path).map(|i| &i.value) {
+                    place(&mut data[k * per..(k + 1) * per], full, d, shape);
+                }
+            }
+            let shape: Vec<usize> = dims.iter().chain(full).copied().collect();
+            w.w.dataset(ds, Values::F64(&data), &shape)
+        }
+    }
+}
+
+/// The mask `<name>_present` of a result that only some done points
+/// recorded.
+fn write_mask(
+    w: &mut Writer<'_>,
+    gpath: &str,
+    name: &str,
+    order: &[String],
+    present: &[u8],
+) -> Result<(), EtdeError> {
+    let mut mname = format!("{name}_present");
+    while order.iter().any(|o| o.rsplit('/').next() == Some(mname.as_str())) {
+        mname.push('_');
+    }
+    let m = format!("{gpath}/{mname}");
+    w.w.dataset(&m, Values::U8(present), &w.sweep.shape())?;
+    w.w.dataset_attr(&m, "units", "1")?;
+    w.w.dataset_attr(
+        &m,
+        "description",
+        &format!(
+            "mask: 1 where the point recorded `{name}` (done points record it only in some cases; \
+             elsewhere `{name}` is NaN or empty)"
+        ),
+    )?;
+    w.attach_sweep(gpath, &m)?;
+    w.w.dataset_attr(
+        &format!("{gpath}/{name}"),
+        "present",
+        &format!("where {mname} = 1 (not every done point records it)"),
+    )
 }

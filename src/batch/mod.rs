@@ -5,7 +5,6 @@
 //! the sweep's dimensions into one self-describing HDF5 file. Design notes:
 //! `src/batch/README.md`.
 
-mod dimscale;
 pub mod merge;
 pub mod point;
 pub mod run;

@@ -16,8 +16,7 @@
 //! are read unchecked.
 
 use crate::error::EtdeError;
-use crate::output::{Item, ItemValue};
-use hdf5::types::VarLenUnicode;
+use crate::output::{files, H5Reader, H5Writer, Item, ItemValue, TempFile, TempStyle, Values};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -51,58 +50,25 @@ fn err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
     EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
 }
 
-fn vlu(s: &str, path: &Path) -> Result<VarLenUnicode, EtdeError> {
-    s.replace('\0', "\u{fffd}").parse::<VarLenUnicode>().map_err(|e| err(path, e))
-}
-
 /// This machine's short host name (letters, digits and `-` only).
 pub fn host() -> String {
-    let raw = std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .ok()
-        .or_else(|| std::env::var("HOSTNAME").ok())
-        .unwrap_or_else(|| "host".into());
-    let short = raw.trim().split('.').next().unwrap_or("host").to_string();
-    let clean: String =
-        short.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).collect();
-    if clean.is_empty() {
-        "host".into()
-    } else {
-        clean
-    }
+    files::host()
 }
 
 /// The suffix of this process's temporaries (`.tmp-<host>-<pid>`).
 pub(crate) fn tmp_suffix() -> String {
-    format!(".tmp-{}-{}", host(), std::process::id())
+    files::tmp_suffix()
 }
 
 /// Remove temporaries left in `dir` by killed runs of this host (their
 /// process is gone); other hosts' temporaries are left alone.
 pub fn remove_stale_temps(dir: &Path) {
-    let mine = format!(".tmp-{}-", host());
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let Some(pos) = name.rfind(&mine) else { continue };
-        let Ok(pid) = name[pos + mine.len()..].parse::<u32>() else { continue };
-        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
+    files::remove_stale_temps(dir)
 }
 
 /// Write `text` to `dest` through a temporary beside it.
 pub fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
-    let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dest.with_file_name(format!(".{name}{}", tmp_suffix()));
-    let res = std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::File::open(&tmp).and_then(|f| f.sync_all()))
-        .and_then(|_| std::fs::rename(&tmp, dest));
-    if let Err(e) = res {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(dest, e));
-    }
-    Ok(())
+    files::write_atomic(dest, text)
 }
 
 fn clean(s: &str) -> String {
@@ -187,47 +153,34 @@ pub(crate) fn write_part_transient(dest: &Path, points: &[PointResult]) -> Resul
 }
 
 fn write_part_as(dest: &Path, points: &[PointResult], sync: bool) -> Result<(), EtdeError> {
-    let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dest.with_file_name(format!(".{name}{}", tmp_suffix()));
-    let res = write_part_file(&tmp, dest, points)
-        .and_then(|_| {
-            if sync {
-                std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| err(dest, e))
-            } else {
-                Ok(())
-            }
-        })
-        .and_then(|_| std::fs::rename(&tmp, dest).map_err(|e| err(dest, e)));
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res
+    let tmp = TempFile::beside(dest, TempStyle::Hidden);
+    let w = H5Writer::create_bare(tmp.path(), dest)?;
+    write_points(&w, points)?;
+    write_data(&w, points, dest)?;
+    w.close()?;
+    tmp.commit(sync)
 }
 
-fn write_part_file(tmp: &Path, dest: &Path, points: &[PointResult]) -> Result<(), EtdeError> {
-    let e = |x: hdf5::Error| err(dest, x);
-    let f = hdf5::File::create(tmp).map_err(e)?;
-    let strings = |name: &str, v: Vec<VarLenUnicode>| -> Result<(), EtdeError> {
-        f.new_dataset_builder().with_data(&v).create(name).map(drop).map_err(|x| err(dest, x))
+/// `/points`: one row per point, and its digest.
+fn write_points(w: &H5Writer, points: &[PointResult]) -> Result<(), EtdeError> {
+    let n = [points.len()];
+    let texts = |get: &dyn Fn(&PointResult) -> &str| -> Vec<String> {
+        points.iter().map(|p| get(p).to_string()).collect()
     };
-    let texts = |get: &dyn Fn(&PointResult) -> &str| -> Result<Vec<VarLenUnicode>, EtdeError> {
-        points.iter().map(|p| vlu(get(p), dest)).collect()
-    };
-    f.create_group("points").map_err(e)?;
-    strings("points/id", texts(&|p| &p.id)?)?;
-    strings("points/error", texts(&|p| &p.error)?)?;
-    strings("points/job", texts(&|p| &p.job)?)?;
+    w.dataset("points/id", Values::Text(&texts(&|p| &p.id)), &n)?;
+    w.dataset("points/error", Values::Text(&texts(&|p| &p.error)), &n)?;
+    w.dataset("points/job", Values::Text(&texts(&|p| &p.job)), &n)?;
     let status: Vec<u8> = points.iter().map(|p| p.status as u8).collect();
-    f.new_dataset_builder().with_data(&status).create("points/status").map_err(e)?;
+    w.dataset("points/status", Values::U8(&status), &n)?;
     let wall: Vec<f64> = points.iter().map(|p| p.wall_s).collect();
-    f.new_dataset_builder().with_data(&wall).create("points/wall_s").map_err(e)?;
-    strings(
-        "points/digest",
-        points
-            .iter()
-            .map(|p| vlu(&digest(&p.id, p.status as u8, &p.error, &p.job, p.wall_s, &p.items), dest))
-            .collect::<Result<_, _>>()?,
-    )?;
+    w.dataset("points/wall_s", Values::F64(&wall), &n)?;
+    let digests: Vec<String> =
+        points.iter().map(|p| digest(&p.id, p.status as u8, &p.error, &p.job, p.wall_s, &p.items)).collect();
+    w.dataset("points/digest", Values::Text(&digests), &n)
+}
+
+/// `/data_index` and `/data/<path>/…` for every recorded path.
+fn write_data(w: &H5Writer, points: &[PointResult], dest: &Path) -> Result<(), EtdeError> {
     // Paths in first-written order.
     let mut order: Vec<&str> = Vec::new();
     let mut first: HashMap<&str, &Item> = HashMap::new();
@@ -239,66 +192,65 @@ fn write_part_file(tmp: &Path, dest: &Path, points: &[PointResult]) -> Result<()
             }
         }
     }
-    strings("data_index", order.iter().map(|s| vlu(s, dest)).collect::<Result<_, _>>()?)?;
+    let index: Vec<String> = order.iter().map(|s| s.to_string()).collect();
+    w.dataset("data_index", Values::Text(&index), &[index.len()])?;
     for path in &order {
-        let g = f.create_group(&format!("data/{path}")).map_err(e)?;
+        let g = format!("data/{path}");
         let proto = first[path];
-        for (k, v) in [("units", proto.units.as_str()), ("description", proto.description.as_str())] {
-            let v = vlu(v, dest)?;
-            g.new_attr::<VarLenUnicode>().shape(()).create(k).and_then(|a| a.write_scalar(&v)).map_err(e)?;
-        }
+        w.group_attr(&g, "units", &proto.units)?;
+        w.group_attr(&g, "description", &proto.description)?;
         let found: Vec<Option<&Item>> =
             points.iter().map(|p| p.items.iter().find(|i| i.path == *path)).collect();
         let present: Vec<u8> = found.iter().map(|i| u8::from(i.is_some())).collect();
-        g.new_dataset_builder().with_data(&present).create("present").map_err(e)?;
+        w.dataset(&format!("{g}/present"), Values::U8(&present), &[present.len()])?;
         match &proto.value {
             ItemValue::Text(_) => {
-                let t: Vec<VarLenUnicode> = found
+                let t: Vec<String> = found
                     .iter()
                     .map(|i| match i.map(|i| &i.value) {
-                        Some(ItemValue::Text(s)) => vlu(s, dest),
-                        _ => vlu("", dest),
+                        Some(ItemValue::Text(s)) => s.clone(),
+                        _ => String::new(),
                     })
-                    .collect::<Result<_, _>>()?;
-                g.new_dataset_builder().with_data(&t).create("text").map_err(e)?;
+                    .collect();
+                w.dataset(&format!("{g}/text"), Values::Text(&t), &[t.len()])?;
             }
-            ItemValue::Numbers { shape, .. } => {
-                let ndim = shape.len();
-                let mut shapes: Vec<u64> = Vec::with_capacity(points.len() * ndim.max(1));
-                let mut values: Vec<f64> = Vec::new();
-                for i in &found {
-                    match i.map(|i| &i.value) {
-                        Some(ItemValue::Numbers { shape, data }) => {
-                            if shape.len() != ndim {
-                                return Err(err(
-                                    dest,
-                                    format!(
-                                        "`{path}` has {} axes in one point and {ndim} in another",
-                                        shape.len()
-                                    ),
-                                ));
-                            }
-                            shapes.extend(shape.iter().map(|&s| s as u64));
-                            values.extend_from_slice(data);
-                        }
-                        _ => shapes.extend(std::iter::repeat_n(0, ndim)),
-                    }
-                }
-                g.new_attr::<u64>()
-                    .shape(())
-                    .create("ndim")
-                    .and_then(|a| a.write_scalar(&(ndim as u64)))
-                    .map_err(e)?;
-                if ndim > 0 {
-                    let arr = ndarray::Array2::from_shape_vec((points.len(), ndim), shapes)
-                        .map_err(|x| err(dest, x))?;
-                    g.new_dataset_builder().with_data(&arr).create("shape").map_err(e)?;
-                }
-                g.new_dataset_builder().with_data(&values).create("values").map_err(e)?;
-            }
+            ItemValue::Numbers { shape, .. } => write_numbers(w, &g, path, shape.len(), &found, dest)?,
         }
     }
-    f.close().map_err(e)
+    Ok(())
+}
+
+/// One numeric path's `shape` (points × ndim) and `values` (concatenated).
+fn write_numbers(
+    w: &H5Writer,
+    g: &str,
+    path: &str,
+    ndim: usize,
+    found: &[Option<&Item>],
+    dest: &Path,
+) -> Result<(), EtdeError> {
+    let mut shapes: Vec<u64> = Vec::with_capacity(found.len() * ndim.max(1));
+    let mut values: Vec<f64> = Vec::new();
+    for i in found {
+        match i.map(|i| &i.value) {
+            Some(ItemValue::Numbers { shape, data }) => {
+                if shape.len() != ndim {
+                    return Err(err(
+                        dest,
+                        format!("`{path}` has {} axes in one point and {ndim} in another", shape.len()),
+                    ));
+                }
+                shapes.extend(shape.iter().map(|&s| s as u64));
+                values.extend_from_slice(data);
+            }
+            _ => shapes.extend(std::iter::repeat_n(0, ndim)),
+        }
+    }
+    w.group_attr_u64(g, "ndim", ndim as u64)?;
+    if ndim > 0 {
+        w.dataset(&format!("{g}/shape"), Values::U64(&shapes), &[found.len(), ndim])?;
+    }
+    w.dataset(&format!("{g}/values"), Values::F64(&values), &[values.len()])
 }
 
 /// Read one part file (`with_items`: also the datasets, else only the
@@ -327,21 +279,12 @@ pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, Part
 type Unchecked = (Vec<PointResult>, Vec<u8>, Option<Vec<String>>);
 
 fn read_part_unchecked(path: &Path) -> Result<Unchecked, EtdeError> {
-    let e = |x: hdf5::Error| err(path, x);
-    let f = hdf5::File::open(path).map_err(e)?;
-    let strings = |name: &str| -> Result<Vec<String>, EtdeError> {
-        Ok(f.dataset(name)
-            .and_then(|d| d.read_raw::<VarLenUnicode>())
-            .map_err(|x| err(path, x))?
-            .iter()
-            .map(|s| s.as_str().to_string())
-            .collect())
-    };
-    let ids = strings("points/id")?;
-    let errors = strings("points/error")?;
-    let jobs = strings("points/job")?;
-    let status: Vec<u8> = f.dataset("points/status").and_then(|d| d.read_raw()).map_err(e)?;
-    let wall: Vec<f64> = f.dataset("points/wall_s").and_then(|d| d.read_raw()).map_err(e)?;
+    let f = H5Reader::open(path)?;
+    let ids = f.texts("points/id")?;
+    let errors = f.texts("points/error")?;
+    let jobs = f.texts("points/job")?;
+    let status: Vec<u8> = f.u8s("points/status")?;
+    let wall: Vec<f64> = f.f64s("points/wall_s")?;
     let n = ids.len();
     if [errors.len(), jobs.len(), status.len(), wall.len()].iter().any(|&l| l != n) {
         return Err(err(path, "the /points columns differ in length"));
@@ -356,68 +299,58 @@ fn read_part_unchecked(path: &Path) -> Result<Unchecked, EtdeError> {
             items: Vec::new(),
         })
         .collect();
-    for p in strings("data_index")? {
-        let g = f.group(&format!("data/{p}")).map_err(e)?;
-        let attr = |k: &str| -> String {
-            g.attr(k)
-                .and_then(|a| a.read_scalar::<VarLenUnicode>())
-                .map(|s| s.as_str().to_string())
-                .unwrap_or_default()
-        };
-        let (units, description) = (attr("units"), attr("description"));
-        let present: Vec<u8> = g.dataset("present").and_then(|d| d.read_raw()).map_err(e)?;
-        if present.len() != n {
-            return Err(err(path, format!("`{p}`: {} rows for {n} points", present.len())));
-        }
-        if let Ok(t) = g.dataset("text") {
-            let t: Vec<VarLenUnicode> = t.read_raw().map_err(e)?;
-            for k in (0..n).filter(|&k| present[k] != 0) {
-                let value = ItemValue::Text(t.get(k).map(|s| s.as_str().to_string()).unwrap_or_default());
-                out[k].items.push(Item {
-                    path: p.clone(),
-                    value,
-                    units: units.clone(),
-                    description: description.clone(),
-                });
-            }
-            continue;
-        }
-        let ndim = g.attr("ndim").and_then(|a| a.read_scalar::<u64>()).map_err(e)? as usize;
-        let shapes: Vec<u64> =
-            if ndim > 0 { g.dataset("shape").and_then(|d| d.read_raw()).map_err(e)? } else { vec![] };
-        let values: Vec<f64> = g.dataset("values").and_then(|d| d.read_raw()).map_err(e)?;
-        let mut at = 0usize;
-        for k in 0..n {
-            let shape: Vec<usize> =
-                shapes.get(k * ndim..(k + 1) * ndim).unwrap_or(&[]).iter().map(|&s| s as usize).collect();
-            if present[k] == 0 {
-                continue;
-            }
-            let len: usize = shape.iter().product();
-            let data = values
-                .get(at..at + len)
-                .ok_or_else(|| err(path, format!("`{p}`: values end early")))?
-                .to_vec();
-            at += len;
-            out[k].items.push(Item {
-                path: p.clone(),
-                value: ItemValue::Numbers { shape, data },
-                units: units.clone(),
-                description: description.clone(),
-            });
-        }
+    for p in f.texts("data_index")? {
+        read_path(&f, path, &p, &mut out)?;
     }
-    let digests = match f.dataset("points/digest") {
-        Ok(d) => {
-            let stored: Vec<VarLenUnicode> = d.read_raw().map_err(e)?;
-            if stored.len() != n {
-                return Err(err(path, "the /points columns differ in length"));
-            }
-            Some(stored.iter().map(|s| s.as_str().to_string()).collect())
+    let digests = if f.has_dataset("points/digest") {
+        let stored = f.texts("points/digest")?;
+        if stored.len() != n {
+            return Err(err(path, "the /points columns differ in length"));
         }
-        Err(_) => None,
+        Some(stored)
+    } else {
+        None
     };
     Ok((out, status, digests))
+}
+
+/// Add the recorded path `p` of the part file `f` (at `path`) to the
+/// points `out` that hold it.
+fn read_path(f: &H5Reader, path: &Path, p: &str, out: &mut [PointResult]) -> Result<(), EtdeError> {
+    let n = out.len();
+    let g = format!("data/{p}");
+    let units = f.group_text_attr(&g, "units").unwrap_or_default();
+    let description = f.group_text_attr(&g, "description").unwrap_or_default();
+    let item =
+        |value| Item { path: p.to_string(), value, units: units.clone(), description: description.clone() };
+    let present = f.u8s(&format!("{g}/present"))?;
+    if present.len() != n {
+        return Err(err(path, format!("`{p}`: {} rows for {n} points", present.len())));
+    }
+    if f.has_dataset(&format!("{g}/text")) {
+        let t = f.texts(&format!("{g}/text"))?;
+        for k in (0..n).filter(|&k| present[k] != 0) {
+            out[k].items.push(item(ItemValue::Text(t.get(k).cloned().unwrap_or_default())));
+        }
+        return Ok(());
+    }
+    let ndim = f.group_u64_attr(&g, "ndim")? as usize;
+    let shapes: Vec<u64> = if ndim > 0 { f.u64s(&format!("{g}/shape"))? } else { vec![] };
+    let values = f.f64s(&format!("{g}/values"))?;
+    let mut at = 0usize;
+    for k in 0..n {
+        let shape: Vec<usize> =
+            shapes.get(k * ndim..(k + 1) * ndim).unwrap_or(&[]).iter().map(|&s| s as usize).collect();
+        if present[k] == 0 {
+            continue;
+        }
+        let len: usize = shape.iter().product();
+        let data =
+            values.get(at..at + len).ok_or_else(|| err(path, format!("`{p}`: values end early")))?.to_vec();
+        at += len;
+        out[k].items.push(item(ItemValue::Numbers { shape, data }));
+    }
+    Ok(())
 }
 
 /// Marker in the message of a digest mismatch (see [`read_part`]).

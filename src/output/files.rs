@@ -57,13 +57,61 @@ pub fn install_signal_cleanup() {
     });
 }
 
-/// `<stem>.tmp-<pid>.<ext>` beside `dest`.
-fn tmp_name(dest: &Path, pid: u32) -> PathBuf {
-    let stem = dest.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
-    match dest.extension() {
-        Some(ext) => dest.with_file_name(format!("{stem}.tmp-{pid}.{}", ext.to_string_lossy())),
-        None => dest.with_file_name(format!("{stem}.tmp-{pid}")),
+/// How a temporary file beside its destination is named, and which
+/// leftovers count as stale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TempStyle {
+    /// `<stem>.tmp-<pid>.<ext>`: a command's outputs (the extension kept,
+    /// so a viewer opening it sees the right type).
+    Visible,
+    /// `.<name>.tmp-<host>-<pid>`: batch folders, which several hosts may
+    /// share (only this host's dead processes' temporaries are stale).
+    Hidden,
+}
+
+/// This machine's short host name (letters, digits and `-` only).
+pub fn host() -> String {
+    let raw = fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "host".into());
+    let short = raw.trim().split('.').next().unwrap_or("host").to_string();
+    let clean: String =
+        short.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).collect();
+    if clean.is_empty() {
+        "host".into()
+    } else {
+        clean
     }
+}
+
+/// The suffix of this process's [`TempStyle::Hidden`] temporaries
+/// (`.tmp-<host>-<pid>`).
+pub fn tmp_suffix() -> String {
+    format!(".tmp-{}-{}", host(), std::process::id())
+}
+
+/// The temporary path of `dest` for process `pid`.
+fn tmp_name(dest: &Path, style: TempStyle, pid: u32) -> PathBuf {
+    match style {
+        TempStyle::Visible => {
+            let stem =
+                dest.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "etde".into());
+            match dest.extension() {
+                Some(ext) => dest.with_file_name(format!("{stem}.tmp-{pid}.{}", ext.to_string_lossy())),
+                None => dest.with_file_name(format!("{stem}.tmp-{pid}")),
+            }
+        }
+        TempStyle::Hidden => {
+            let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            dest.with_file_name(format!(".{name}.tmp-{}-{pid}", host()))
+        }
+    }
+}
+
+/// A process id that is not this process and no longer runs.
+fn dead(pid: u32) -> bool {
+    pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists()
 }
 
 /// Remove `<stem>.tmp-<pid>.<ext>` beside `dest` whose process is gone.
@@ -79,13 +127,102 @@ fn remove_stale(dest: &Path) {
         let name = e.file_name().to_string_lossy().into_owned();
         let Some(rest) = name.strip_prefix(&prefix).and_then(|r| r.strip_suffix(&ext)) else { continue };
         let Ok(pid) = rest.parse::<u32>() else { continue };
-        let alive = Path::new(&format!("/proc/{pid}")).exists();
         let regular = e.file_type().map(|t| t.is_file()).unwrap_or(false);
-        if !alive && regular && pid != std::process::id() {
+        if regular && dead(pid) {
             tracing::info!(file = %name, "removing a stale temporary file of a killed run");
             let _ = fs::remove_file(e.path());
         }
     }
+}
+
+/// Remove [`TempStyle::Hidden`] temporaries left in `dir` by killed runs of
+/// this host (their process is gone); other hosts' temporaries are left
+/// alone.
+pub fn remove_stale_temps(dir: &Path) {
+    let mine = format!(".tmp-{}-", host());
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pos) = name.rfind(&mine) else { continue };
+        let Ok(pid) = name[pos + mine.len()..].parse::<u32>() else { continue };
+        if dead(pid) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+fn out_err(p: &Path, e: impl std::fmt::Display) -> EtdeError {
+    EtdeError::Output { path: p.display().to_string(), msg: e.to_string() }
+}
+
+/// One file written under a temporary name beside its destination and
+/// moved onto it by [`TempFile::commit`]: the one temp-then-rename path of
+/// etde (a command's outputs through [`OutputSet`], batch part files and
+/// manifests through [`write_atomic`] and the part writer). Dropped
+/// uncommitted, it removes its temporary; while it exists a terminating
+/// signal removes it too (see [`install_signal_cleanup`]).
+#[derive(Debug)]
+pub struct TempFile {
+    dest: PathBuf,
+    tmp: PathBuf,
+    mode: Option<fs::Permissions>,
+    committed: bool,
+}
+
+impl TempFile {
+    /// The temporary of `dest` for this process, named in `style`.
+    pub fn beside(dest: &Path, style: TempStyle) -> Self {
+        let tmp = tmp_name(dest, style, std::process::id());
+        register(&tmp);
+        Self { dest: dest.to_path_buf(), tmp, mode: None, committed: false }
+    }
+
+    /// The temporary path to write.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Move the temporary onto the destination (`sync`: `fsync` it first;
+    /// a destination's permission bits recorded by [`OutputSet::plan`] are
+    /// kept).
+    pub fn commit(mut self, sync: bool) -> Result<(), EtdeError> {
+        self.install(sync)
+    }
+
+    fn install(&mut self, sync: bool) -> Result<(), EtdeError> {
+        if sync {
+            fs::File::open(&self.tmp).and_then(|f| f.sync_all()).map_err(|e| out_err(&self.dest, e))?;
+        }
+        if let Some(m) = &self.mode {
+            fs::set_permissions(&self.tmp, m.clone()).map_err(|e| out_err(&self.dest, e))?;
+        }
+        fs::rename(&self.tmp, &self.dest).map_err(|e| out_err(&self.dest, e))?;
+        unregister(&self.tmp);
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = fs::remove_file(&self.tmp);
+            unregister(&self.tmp);
+        }
+    }
+}
+
+/// Write `text` to `dest` through a hidden temporary beside it (synced,
+/// then renamed).
+pub fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
+    let t = TempFile::beside(dest, TempStyle::Hidden);
+    fs::write(t.path(), text).map_err(|e| out_err(dest, e))?;
+    t.commit(true)
 }
 
 /// The destination's folder exists, is a folder, and takes a new file (a
@@ -147,25 +284,17 @@ fn identity(p: &Path) -> Option<(u64, u64)> {
     fs::metadata(p).ok().map(|m| (m.dev(), m.ino()))
 }
 
-#[derive(Debug)]
-struct Planned {
-    dest: PathBuf,
-    tmp: PathBuf,
-    mode: Option<fs::Permissions>,
-}
-
 /// The output files of one run.
 #[derive(Debug)]
 pub struct OutputSet {
-    files: Vec<Planned>,
+    files: Vec<TempFile>,
     inputs: Vec<PathBuf>,
-    committed: bool,
 }
 
 impl OutputSet {
     /// A set whose files must differ from `inputs`.
     pub fn new(inputs: &[&Path]) -> Self {
-        Self { files: Vec::new(), inputs: inputs.iter().map(|p| p.to_path_buf()).collect(), committed: false }
+        Self { files: Vec::new(), inputs: inputs.iter().map(|p| p.to_path_buf()).collect() }
     }
 
     /// Plan the output `dest` (`key` names it in errors: `-o`, or what the
@@ -176,7 +305,7 @@ impl OutputSet {
         for _ in 0..40 {
             match fs::symlink_metadata(&dest) {
                 Ok(m) if m.file_type().is_symlink() => {
-                    let target = fs::read_link(&dest).map_err(|e| self.out_err(&dest, e))?;
+                    let target = fs::read_link(&dest).map_err(|e| out_err(&dest, e))?;
                     dest = match dest.parent() {
                         Some(dir) if target.is_relative() => dir.join(target),
                         _ => target,
@@ -205,7 +334,7 @@ impl OutputSet {
                 ));
             }
         }
-        let same_as_planned = |p: &Planned| {
+        let same_as_planned = |p: &TempFile| {
             p.dest == dest
                 || (identity(&p.dest).is_some() && identity(&p.dest) == identity(&dest))
                 || (p.dest.canonicalize().ok().is_some()
@@ -222,15 +351,12 @@ impl OutputSet {
             ));
         }
         remove_stale(&dest);
-        let tmp = tmp_name(&dest, std::process::id());
+        let tmp = tmp_name(&dest, TempStyle::Visible, std::process::id());
         check_folder(&dest, &tmp, key)?;
-        register(&tmp);
-        self.files.push(Planned { dest, tmp: tmp.clone(), mode });
+        let mut file = TempFile::beside(&dest, TempStyle::Visible);
+        file.mode = mode;
+        self.files.push(file);
         Ok(tmp)
-    }
-
-    fn out_err(&self, p: &Path, e: impl std::fmt::Display) -> EtdeError {
-        EtdeError::Output { path: p.display().to_string(), msg: e.to_string() }
     }
 
     /// The final path of the `k`-th planned file.
@@ -253,35 +379,27 @@ impl OutputSet {
         dirs.dedup();
         let mut locks = Vec::new();
         for d in &dirs {
-            let f = fs::File::open(d).map_err(|e| self.out_err(d, e))?;
-            f.lock().map_err(|e| self.out_err(d, format!("cannot lock the output folder: {e}")))?;
+            let f = fs::File::open(d).map_err(|e| out_err(d, e))?;
+            f.lock().map_err(|e| out_err(d, format!("cannot lock the output folder: {e}")))?;
             locks.push(f);
         }
         for f in &self.files {
             if !f.tmp.exists() {
-                return Err(self.out_err(&f.dest, "its temporary file was not written"));
-            }
-            if let Some(m) = &f.mode {
-                fs::set_permissions(&f.tmp, m.clone()).map_err(|e| self.out_err(&f.dest, e))?;
+                return Err(out_err(&f.dest, "its temporary file was not written"));
             }
         }
+        let dests: Vec<PathBuf> = self.files.iter().map(|f| f.dest.clone()).collect();
+        // Permissions first for every file, then the renames (as one step).
         for f in &self.files {
-            fs::rename(&f.tmp, &f.dest).map_err(|e| self.out_err(&f.dest, e))?;
-            unregister(&f.tmp);
-        }
-        self.committed = true;
-        drop(locks);
-        Ok(self.files.iter().map(|f| f.dest.clone()).collect())
-    }
-}
-
-impl Drop for OutputSet {
-    fn drop(&mut self) {
-        if !self.committed {
-            for f in &self.files {
-                let _ = fs::remove_file(&f.tmp);
-                unregister(&f.tmp);
+            if let Some(m) = &f.mode {
+                fs::set_permissions(&f.tmp, m.clone()).map_err(|e| out_err(&f.dest, e))?;
             }
         }
+        for mut f in std::mem::take(&mut self.files) {
+            f.mode = None;
+            f.install(false)?;
+        }
+        drop(locks);
+        Ok(dests)
     }
 }

@@ -1,25 +1,34 @@
-//! The one HDF5 writer: every dataset gets `units` and `description`
-//! attributes, the root gets the job text and the etde version, and the
-//! file is written under a temporary name and renamed when complete.
+//! The one HDF5 sink of etde: every command's writer, the batch part files
+//! and `etde merge` write through [`H5Writer`]. A dataset written with
+//! `units` and `description` (the `*_1d`, `*_2d`, `*_nd`, `f64_scalar`
+//! methods) is what the schema table ([`super::schema`]) lists; the root of
+//! a command's file gets the job text and the etde version.
 //!
-//! The same writer can record into memory instead ([`H5Writer::memory`]):
-//! `etde batch` runs each point's command through the very writer functions
-//! that `etde <command>` uses, so a point's stored values are the bits a
-//! lone run writes.
+//! Two backends, one API: a file ([`H5Writer::create_at`],
+//! [`H5Writer::create_bare`]; written under a temporary name that the
+//! caller's [`super::TempFile`] or [`super::OutputSet`] renames) or memory
+//! ([`H5Writer::memory`]): `etde batch` runs each point's command through
+//! the very writer functions that `etde <command>` uses, so a point's stored
+//! values are the bits a lone run writes.
 
+use super::h5_file::FileSink;
 use crate::error::EtdeError;
-use hdf5::types::VarLenUnicode;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
-/// An HDF5 output being written. Dropped without [`H5Writer::finish`], it
-/// removes its temporary file, so no half-written output is ever left.
+/// An HDF5 output being written. A file writer dropped without
+/// [`H5Writer::close`] removes its temporary file, so no half-written
+/// output is ever left.
 #[derive(Debug)]
 pub struct H5Writer {
-    file: Option<hdf5::File>,
-    tmp: PathBuf,
+    backend: Backend,
     dest: PathBuf,
-    /// `Some` for a writer that records into memory.
-    memory: Option<std::sync::Mutex<Vec<Item>>>,
+}
+
+#[derive(Debug)]
+enum Backend {
+    File(FileSink),
+    Memory(Mutex<Vec<Item>>),
 }
 
 /// One dataset (or group attribute) recorded by [`H5Writer::memory`].
@@ -51,131 +60,227 @@ pub enum ItemValue {
     Text(String),
 }
 
-fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
+/// The values of one dataset, by element type (stored as that type).
+#[derive(Debug, Clone, Copy)]
+pub enum Values<'a> {
+    /// float64.
+    F64(&'a [f64]),
+    /// unsigned 64-bit integers.
+    U64(&'a [u64]),
+    /// signed 64-bit integers.
+    I64(&'a [i64]),
+    /// unsigned 8-bit (booleans as 0/1, status codes).
+    U8(&'a [u8]),
+    /// variable-length UTF-8 strings (NUL bytes stored as U+FFFD).
+    Text(&'a [String]),
+}
+
+impl Values<'_> {
+    /// Number of elements.
+    fn len(&self) -> usize {
+        match self {
+            Values::F64(v) => v.len(),
+            Values::U64(v) => v.len(),
+            Values::I64(v) => v.len(),
+            Values::U8(v) => v.len(),
+            Values::Text(v) => v.len(),
+        }
+    }
+
+    /// The numbers widened to float64 (`None` for text).
+    fn widened(&self) -> Option<Vec<f64>> {
+        match self {
+            Values::F64(v) => Some(v.to_vec()),
+            Values::U64(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            Values::I64(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            Values::U8(v) => Some(v.iter().map(|&x| f64::from(x)).collect()),
+            Values::Text(_) => None,
+        }
+    }
+}
+
+pub(super) fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
     EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
 }
 
-fn vlu(s: &str, path: &Path) -> Result<VarLenUnicode, EtdeError> {
-    s.parse::<VarLenUnicode>().map_err(|e| out_err(path, e))
-}
+/// The root attribute `conventions` of a command's file.
+const CONVENTIONS: &str =
+    "float64; index d along the first axis (see each dataset's description for where d starts); \
+     densities normalised to unit mass; Fourier transform F(nu) = int f(x) exp(-i nu x) dx";
 
 impl H5Writer {
-    /// Start writing `dest` (through `dest.tmp-<pid>` in the same folder;
-    /// [`Self::finish`] renames it).
-    pub fn create(dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
-        let mut tmp_name = dest.file_name().ok_or_else(|| out_err(dest, "not a file name"))?.to_os_string();
-        tmp_name.push(format!(".tmp-{}", std::process::id()));
-        let tmp = dest.with_file_name(tmp_name);
-        Self::create_at(&tmp, dest, command, job_toml)
-    }
-
-    /// Start writing the temporary file `tmp` of the output `dest` (an
-    /// [`super::OutputSet`] renames it; [`Self::close`] only closes it).
+    /// Start writing the temporary file `tmp` of the output `dest` of
+    /// `command` (an [`super::OutputSet`] renames it; [`Self::close`] only
+    /// closes it), with the root attributes `etde_version`, `command`,
+    /// `job_toml` and `conventions`.
     pub fn create_at(tmp: &Path, dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
-        let tmp = tmp.to_path_buf();
-        let file = hdf5::File::create(&tmp).map_err(|e| out_err(dest, e))?;
-        let w = Self { file: Some(file), tmp, dest: dest.to_path_buf(), memory: None };
+        let w = Self::create_bare(tmp, dest)?;
         w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
         w.root_attr("command", command)?;
         w.root_attr("job_toml", job_toml)?;
-        w.root_attr(
-            "conventions",
-            "float64; index d along the first axis (see each dataset's description for where d starts); \
-             densities normalised to unit mass; Fourier transform F(nu) = int f(x) exp(-i nu x) dx",
-        )?;
+        w.root_attr("conventions", CONVENTIONS)?;
         Ok(w)
     }
 
+    /// Start writing the temporary file `tmp` of `dest` without any root
+    /// attribute (batch part files, the merged file).
+    pub fn create_bare(tmp: &Path, dest: &Path) -> Result<Self, EtdeError> {
+        let sink = FileSink::create(tmp, dest)?;
+        Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf() })
+    }
+
     /// A writer that records datasets and group attributes into memory
-    /// (root attributes are dropped); take them with [`Self::into_items`].
+    /// (root attributes, dataset attributes other than `units` and
+    /// `description`, and dimension scales are dropped); take them with
+    /// [`Self::into_items`].
     pub fn memory() -> Self {
-        Self {
-            file: None,
-            tmp: PathBuf::new(),
-            dest: PathBuf::from("(memory)"),
-            memory: Some(std::sync::Mutex::new(Vec::new())),
-        }
+        Self { backend: Backend::Memory(Mutex::new(Vec::new())), dest: PathBuf::from("(memory)") }
     }
 
     /// The items recorded by a [`Self::memory`] writer, in writing order
     /// (empty for a file writer).
-    pub fn into_items(mut self) -> Vec<Item> {
-        match self.memory.take() {
-            Some(m) => m.into_inner().unwrap_or_else(|p| p.into_inner()),
-            None => Vec::new(),
+    pub fn into_items(self) -> Vec<Item> {
+        match self.backend {
+            Backend::Memory(m) => m.into_inner().unwrap_or_else(|p| p.into_inner()),
+            Backend::File(_) => Vec::new(),
         }
     }
 
-    /// Record an item; `true` if this writer records into memory.
-    fn record(&self, path: &str, value: impl FnOnce() -> ItemValue, units: &str, description: &str) -> bool {
-        let Some(m) = &self.memory else { return false };
-        let item = Item {
-            path: path.trim_start_matches('/').to_string(),
-            value: value(),
-            units: units.to_string(),
-            description: description.to_string(),
-        };
-        m.lock().unwrap_or_else(|p| p.into_inner()).push(item);
-        true
-    }
-
-    fn file(&self) -> &hdf5::File {
-        self.file.as_ref().expect("writer is open until finish")
+    fn with_memory<R>(m: &Mutex<Vec<Item>>, f: impl FnOnce(&mut Vec<Item>) -> R) -> R {
+        f(&mut m.lock().unwrap_or_else(|p| p.into_inner()))
     }
 
     /// A string attribute on the root.
     pub fn root_attr(&self, name: &str, value: &str) -> Result<(), EtdeError> {
-        if self.memory.is_some() {
-            return Ok(());
+        match &self.backend {
+            Backend::File(f) => f.root_attr(name, value),
+            Backend::Memory(_) => Ok(()),
         }
-        let v = vlu(value, &self.dest)?;
-        self.file()
-            .new_attr::<VarLenUnicode>()
-            .shape(())
-            .create(name)
-            .and_then(|a| a.write_scalar(&v))
-            .map_err(|e| out_err(&self.dest, e))
     }
 
-    fn group_of(&self, path: &str) -> Result<(hdf5::Group, String), EtdeError> {
-        let path = path.trim_start_matches('/');
-        let mut parts: Vec<&str> = path.split('/').collect();
-        let name = parts.pop().unwrap_or_default().to_string();
-        let mut g: hdf5::Group = (**self.file()).clone();
-        for p in parts {
-            g = match g.group(p) {
-                Ok(sub) => sub,
-                Err(_) => g.create_group(p).map_err(|e| out_err(&self.dest, e))?,
-            };
+    /// A string attribute on a group (created if needed).
+    pub fn group_attr(&self, group: &str, name: &str, value: &str) -> Result<(), EtdeError> {
+        match &self.backend {
+            Backend::File(f) => f.group_attr(group, name, value),
+            Backend::Memory(m) => {
+                let path = format!("{}/{name}", group.trim_end_matches('/'));
+                let item = Item {
+                    path: path.trim_start_matches('/').to_string(),
+                    value: ItemValue::Text(value.to_string()),
+                    units: String::new(),
+                    description: "group attribute".into(),
+                };
+                Self::with_memory(m, |v| v.push(item));
+                Ok(())
+            }
         }
-        Ok((g, name))
     }
 
-    fn annotate(&self, ds: &hdf5::Dataset, units: &str, description: &str) -> Result<(), EtdeError> {
-        for (k, v) in [("units", units), ("description", description)] {
-            let v = vlu(v, &self.dest)?;
-            ds.new_attr::<VarLenUnicode>()
-                .shape(())
-                .create(k)
-                .and_then(|a| a.write_scalar(&v))
-                .map_err(|e| out_err(&self.dest, e))?;
+    /// An unsigned 64-bit attribute on a group (created if needed); not
+    /// recorded in memory.
+    pub fn group_attr_u64(&self, group: &str, name: &str, value: u64) -> Result<(), EtdeError> {
+        match &self.backend {
+            Backend::File(f) => f.group_attr_u64(group, name, value),
+            Backend::Memory(_) => Ok(()),
         }
-        Ok(())
+    }
+
+    /// A dataset of `shape` (row-major; `[]`: a scalar) without attributes.
+    /// In memory, numbers are recorded (with empty `units` and
+    /// `description` until [`Self::dataset_attr`] sets them); text datasets
+    /// are refused.
+    pub fn dataset(&self, path: &str, values: Values<'_>, shape: &[usize]) -> Result<(), EtdeError> {
+        let expected: usize = shape.iter().product();
+        if values.len() != expected {
+            return Err(out_err(
+                &self.dest,
+                format!("`{path}`: {} values for the shape {shape:?}", values.len()),
+            ));
+        }
+        match &self.backend {
+            Backend::File(f) => f.dataset(path, values, shape),
+            Backend::Memory(m) => {
+                let data = values.widened().ok_or_else(|| {
+                    out_err(&self.dest, format!("`{path}`: a memory writer records no text datasets"))
+                })?;
+                let item = Item {
+                    path: path.trim_start_matches('/').to_string(),
+                    value: ItemValue::Numbers { shape: shape.to_vec(), data },
+                    units: String::new(),
+                    description: String::new(),
+                };
+                Self::with_memory(m, |v| v.push(item));
+                Ok(())
+            }
+        }
+    }
+
+    /// A string attribute on the dataset `path` (in memory only `units`
+    /// and `description` are kept).
+    pub fn dataset_attr(&self, path: &str, name: &str, value: &str) -> Result<(), EtdeError> {
+        match &self.backend {
+            Backend::File(f) => f.dataset_attr(path, name, value),
+            Backend::Memory(m) => {
+                let key = path.trim_start_matches('/');
+                Self::with_memory(m, |v| {
+                    if let Some(it) = v.iter_mut().rev().find(|it| it.path == key) {
+                        match name {
+                            "units" => it.units = value.to_string(),
+                            "description" => it.description = value.to_string(),
+                            _ => {}
+                        }
+                    }
+                });
+                Ok(())
+            }
+        }
+    }
+
+    /// Make the dataset `path` an HDF5 dimension scale named `name` (what
+    /// netCDF readers see as a named dimension); nothing in memory.
+    pub fn set_scale(&self, path: &str, name: &str) -> Result<(), EtdeError> {
+        match &self.backend {
+            Backend::File(f) => f.set_scale(path, name),
+            Backend::Memory(_) => Ok(()),
+        }
+    }
+
+    /// Attach the dimension scale `scale` to axis `axis` of the dataset
+    /// `path`; nothing in memory.
+    pub fn attach_scale(&self, path: &str, scale: &str, axis: usize) -> Result<(), EtdeError> {
+        match &self.backend {
+            Backend::File(f) => f.attach_scale(path, scale, axis),
+            Backend::Memory(_) => Ok(()),
+        }
+    }
+
+    /// A dataset with its `units` and `description` attributes.
+    pub fn annotated(
+        &self,
+        path: &str,
+        values: Values<'_>,
+        shape: &[usize],
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
+        self.dataset(path, values, shape)?;
+        self.dataset_attr(path, "units", units)?;
+        self.dataset_attr(path, "description", description)
     }
 
     /// A 1-D float64 dataset.
     pub fn f64_1d(&self, path: &str, data: &[f64], units: &str, description: &str) -> Result<(), EtdeError> {
-        self.array_1d(path, data, units, description)
+        self.annotated(path, Values::F64(data), &[data.len()], units, description)
     }
 
     /// A 1-D unsigned 64-bit integer dataset.
     pub fn u64_1d(&self, path: &str, data: &[u64], units: &str, description: &str) -> Result<(), EtdeError> {
-        self.array_1d(path, data, units, description)
+        self.annotated(path, Values::U64(data), &[data.len()], units, description)
     }
 
     /// A 1-D unsigned 8-bit dataset (booleans as 0/1).
     pub fn u8_1d(&self, path: &str, data: &[u8], units: &str, description: &str) -> Result<(), EtdeError> {
-        self.array_1d(path, data, units, description)
+        self.annotated(path, Values::U8(data), &[data.len()], units, description)
     }
 
     /// A 2-D unsigned 8-bit dataset (row-major).
@@ -187,8 +292,7 @@ impl H5Writer {
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
-        let view = ndarray::ArrayView2::from_shape(shape, data).map_err(|e| out_err(&self.dest, e))?;
-        self.array(path, view.into_dyn(), units, description)
+        self.annotated(path, Values::U8(data), &[shape.0, shape.1], units, description)
     }
 
     /// A float64 dataset of any shape (row-major).
@@ -200,60 +304,7 @@ impl H5Writer {
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
-        let view = ndarray::ArrayViewD::from_shape(ndarray::IxDyn(shape), data)
-            .map_err(|e| out_err(&self.dest, e))?;
-        self.array(path, view, units, description)
-    }
-
-    /// A string attribute on a group (created if needed).
-    pub fn group_attr(&self, group: &str, name: &str, value: &str) -> Result<(), EtdeError> {
-        let path = format!("{}/{name}", group.trim_end_matches('/'));
-        if self.record(&path, || ItemValue::Text(value.to_string()), "", "group attribute") {
-            return Ok(());
-        }
-        let (parent, last) = self.group_of(&format!("{}/_", group.trim_end_matches('/')))?;
-        let _ = last;
-        let v = vlu(value, &self.dest)?;
-        parent
-            .new_attr::<VarLenUnicode>()
-            .shape(())
-            .create(name)
-            .and_then(|a| a.write_scalar(&v))
-            .map_err(|e| out_err(&self.dest, e))
-    }
-
-    fn array_1d<T: hdf5::H5Type + Widen>(
-        &self,
-        path: &str,
-        data: &[T],
-        units: &str,
-        description: &str,
-    ) -> Result<(), EtdeError> {
-        let view = ndarray::ArrayView1::from(data).into_dyn();
-        self.array(path, view, units, description)
-    }
-
-    fn array<T: hdf5::H5Type + Widen>(
-        &self,
-        path: &str,
-        view: ndarray::ArrayViewD<'_, T>,
-        units: &str,
-        description: &str,
-    ) -> Result<(), EtdeError> {
-        let numbers = || ItemValue::Numbers {
-            shape: view.shape().to_vec(),
-            data: view.iter().map(|x| x.widen()).collect(),
-        };
-        if self.record(path, numbers, units, description) {
-            return Ok(());
-        }
-        let (g, name) = self.group_of(path)?;
-        let ds = g
-            .new_dataset_builder()
-            .with_data(&view)
-            .create(name.as_str())
-            .map_err(|e| out_err(&self.dest, e))?;
-        self.annotate(&ds, units, description)
+        self.annotated(path, Values::F64(data), shape, units, description)
     }
 
     /// A 2-D float64 dataset (row-major `rows × cols`).
@@ -266,8 +317,7 @@ impl H5Writer {
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
-        let view = ndarray::ArrayView2::from_shape((rows, cols), data).map_err(|e| out_err(&self.dest, e))?;
-        self.array(path, view.into_dyn(), units, description)
+        self.annotated(path, Values::F64(data), &[rows, cols], units, description)
     }
 
     /// A float64 scalar dataset.
@@ -278,63 +328,15 @@ impl H5Writer {
         units: &str,
         description: &str,
     ) -> Result<(), EtdeError> {
-        let scalar = || ItemValue::Numbers { shape: vec![], data: vec![value] };
-        if self.record(path, scalar, units, description) {
-            return Ok(());
-        }
-        let (g, name) = self.group_of(path)?;
-        let ds =
-            g.new_dataset::<f64>().shape(()).create(name.as_str()).map_err(|e| out_err(&self.dest, e))?;
-        ds.write_scalar(&value).map_err(|e| out_err(&self.dest, e))?;
-        self.annotate(&ds, units, description)
+        self.annotated(path, Values::F64(&[value]), &[], units, description)
     }
 
-    /// Close the file, leaving it under its temporary name.
-    pub fn close(mut self) -> Result<(), EtdeError> {
-        if let Some(f) = self.file.take() {
-            f.close().map_err(|e| out_err(&self.dest, e))?;
-        }
-        Ok(())
-    }
-
-    /// Close the file and move it to its final name.
-    pub fn finish(mut self) -> Result<PathBuf, EtdeError> {
-        if let Some(f) = self.file.take() {
-            f.close().map_err(|e| out_err(&self.dest, e))?;
-        }
-        std::fs::rename(&self.tmp, &self.dest).map_err(|e| out_err(&self.dest, e))?;
-        Ok(self.dest.clone())
-    }
-}
-
-/// Element types the writer stores, widened to float64 when recorded.
-trait Widen: Copy {
-    fn widen(self) -> f64;
-}
-
-impl Widen for f64 {
-    fn widen(self) -> f64 {
-        self
-    }
-}
-
-impl Widen for u64 {
-    fn widen(self) -> f64 {
-        self as f64
-    }
-}
-
-impl Widen for u8 {
-    fn widen(self) -> f64 {
-        f64::from(self)
-    }
-}
-
-impl Drop for H5Writer {
-    fn drop(&mut self) {
-        if let Some(f) = self.file.take() {
-            let _ = f.close();
-            let _ = std::fs::remove_file(&self.tmp);
+    /// Close the file, leaving it under its temporary name (the caller's
+    /// [`super::OutputSet`] or [`super::TempFile`] renames it).
+    pub fn close(self) -> Result<(), EtdeError> {
+        match self.backend {
+            Backend::File(f) => f.close(),
+            Backend::Memory(_) => Ok(()),
         }
     }
 }

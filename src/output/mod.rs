@@ -1,15 +1,22 @@
-//! Output: HDF5 (one writer) and the evolve result layout.
+//! Output: the one HDF5 sink ([`H5Writer`], file or memory) and its
+//! reader, the schema of every dataset ([`schema`]), each command's layout
+//! (`*_out.rs`), figures, and the one temp-then-rename path ([`files`]).
+//! Design notes: `src/output/README.md`.
 
 mod design_out;
+mod dimscale;
 mod evolve_out;
 pub mod figures;
-mod files;
+pub mod files;
 mod h5;
+mod h5_file;
+mod h5_read;
 mod horizon_out;
 mod majorize_out;
 mod network_out;
 pub mod plot;
 mod region_out;
+pub mod schema;
 mod simulate_out;
 mod stability_out;
 mod thresholds_out;
@@ -17,8 +24,9 @@ mod vector_out;
 
 pub use design_out::{print_design, write_design};
 pub use evolve_out::{print_evolve_table, write_evolve};
-pub use files::{install_signal_cleanup, OutputSet};
-pub use h5::{H5Writer, Item, ItemValue};
+pub use files::{install_signal_cleanup, OutputSet, TempFile, TempStyle};
+pub use h5::{H5Writer, Item, ItemValue, Values};
+pub use h5_read::H5Reader;
 pub(crate) use horizon_out::{num, table_rows};
 pub use horizon_out::{print_horizon, write_horizon};
 pub use majorize_out::{print_majorize_table, write_majorize};

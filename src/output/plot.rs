@@ -1,12 +1,12 @@
 //! Figures as PNG and SVG (plotters, with the bundled DejaVu Sans font, so
 //! no system font libraries are needed). Each figure is a grid of panels:
-//! line plots or heat maps. Files are written under temporary names and
-//! renamed when complete.
+//! line plots or heat maps. Files are written to the temporary names the
+//! run's [`super::OutputSet`] gives them, which renames them when complete.
 
 use crate::error::EtdeError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static FONT_ONCE: std::sync::Once = std::sync::Once::new();
@@ -417,11 +417,6 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
     root.present().map_err(|e| e.to_string())
 }
 
-fn tmp_for(path: &Path) -> PathBuf {
-    let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_extension(format!("tmp-{}.{ext}", std::process::id()))
-}
-
 /// Draw the figure into `png` and `svg` (written in place: the run's
 /// output set gives these temporary names and renames them).
 pub fn save_to(fig: &Figure, png: &Path, svg: &Path) -> Result<(), EtdeError> {
@@ -432,23 +427,6 @@ pub fn save_to(fig: &Figure, png: &Path, svg: &Path) -> Result<(), EtdeError> {
     let err = |p: &Path, e: String| EtdeError::Output { path: p.display().to_string(), msg: e };
     draw(BitMapBackend::new(png, size).into_drawing_area(), fig).map_err(|e| err(png, e))?;
     draw(SVGBackend::new(svg, size).into_drawing_area(), fig).map_err(|e| err(svg, e))
-}
-
-/// Write `stem.png` and `stem.svg`; returns their paths.
-pub fn save(fig: &Figure, stem: &Path) -> Result<Vec<PathBuf>, EtdeError> {
-    ensure_font();
-    let cols = fig.cols.max(1) as u32;
-    let rows = fig.panels.len().div_ceil(fig.cols.max(1)) as u32;
-    let size = (fig.panel_size.0 * cols, fig.panel_size.1 * rows);
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    let err = |p: &Path, e: String| EtdeError::Output { path: p.display().to_string(), msg: e };
-    let (tp, ts) = (tmp_for(&png), tmp_for(&svg));
-    draw(BitMapBackend::new(&tp, size).into_drawing_area(), fig).map_err(|e| err(&png, e))?;
-    draw(SVGBackend::new(&ts, size).into_drawing_area(), fig).map_err(|e| err(&svg, e))?;
-    std::fs::rename(&tp, &png).map_err(|e| err(&png, e.to_string()))?;
-    std::fs::rename(&ts, &svg).map_err(|e| err(&svg, e.to_string()))?;
-    Ok(vec![png, svg])
 }
 
 #[cfg(test)]
