@@ -1,1 +1,423 @@
-//! placeholder
+//! The schema of every HDF5 dataset and group attribute a command writes:
+//! path, units, description and shape, in one table ([`ENTRIES`]). The
+//! writers' strings are these strings (`tests/schema.rs` runs every
+//! `data/` example through a memory writer and fails on a dataset that no
+//! entry matches), and README's HDF5 table is rendered from it
+//! ([`markdown`]; `ETDE_BLESS=1 cargo test --test schema` rewrites it).
+//!
+//! Templates: in a path, `[loop_{k}/]` is an optional part (with
+//! `[[systems]]` the per-loop datasets go under `/loop_k/`) and `{name}`
+//! stands for any non-empty text (a delay, a run's name); in a description
+//! `{name}` stands for any text (a number, a list, a caveat). Other text
+//! must match exactly. The merged file of `etde merge` holds these results
+//! under `/results/` (see README "Batch"); the batch part files' internal
+//! layout is described in `src/batch/store.rs`.
+
+/// What an entry describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A dataset with `units` and `description` attributes.
+    Dataset,
+    /// A text attribute of a group (the path's last part is its name).
+    Attribute,
+}
+
+/// One dataset (or group attribute) of the layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Entry {
+    /// Which writer (`src/output/<section>_out.rs`) writes it.
+    pub section: &'static str,
+    /// Path template, without the leading `/`.
+    pub path: &'static str,
+    /// Shape and element type: `scalar`, `1-D`, `2-D`, `n-D` (float64
+    /// unless `u8` or `u64` follows), or `attribute`.
+    pub shape: &'static str,
+    /// The `units` attribute, exactly.
+    pub units: &'static str,
+    /// The `description` attribute (a template; empty for an attribute).
+    pub description: &'static str,
+}
+
+impl Entry {
+    /// Dataset or group attribute.
+    pub fn kind(&self) -> Kind {
+        if self.shape == "attribute" {
+            Kind::Attribute
+        } else {
+            Kind::Dataset
+        }
+    }
+}
+
+const fn e(
+    section: &'static str,
+    path: &'static str,
+    shape: &'static str,
+    units: &'static str,
+    description: &'static str,
+) -> Entry {
+    Entry { section, path, shape, units, description }
+}
+
+/// Every dataset and group attribute, grouped by writer.
+pub static ENTRIES: &[Entry] = &[
+    e("design", "design/{verified}/total_variance", "scalar", "state^2", "simulated Σ_j M_j E‖x − x̂^s‖²_j"),
+    e("design", "design/{verified}/total_variance_se", "scalar", "state^2", "its standard error (types independent)"),
+    e("design", "design/{verified}/settled", "1-D u8", "1", "1 when every loop type's simulated predicted-error second moment settled (0: verification failed)"),
+    e("design", "design/{verified}/unsettled", "attribute", "", ""),
+    e("design", "design/{verified}/worst_reliability", "scalar", "1", "simulated min_j π_j(I,0)"),
+    e("design", "design/{verified}/worst_reliability_se", "scalar", "1", "its standard error"),
+    e("design", "design/{verified}/variance", "1-D", "state^2", "simulated E‖x − x̂^s‖² per loop type"),
+    e("design", "design/{verified}/variance_se", "1-D", "state^2", "standard error"),
+    e("design", "design/{verified}/reliability", "1-D", "1", "simulated π(I,0) per loop type"),
+    e("design", "design/{verified}/reliability_se", "1-D", "1", "standard error"),
+    e("design", "design/variables", "attribute", "", ""),
+    e("design", "design/objective", "attribute", "", ""),
+    e("design", "design/stop_reason", "attribute", "", ""),
+    e("design", "design/binding", "attribute", "", ""),
+    e("design", "design/values", "1-D", "1", "the chosen value of each decision variable (see the variables attribute)"),
+    e("design", "design/lower", "1-D", "1", "lower bounds"),
+    e("design", "design/upper", "1-D", "1", "upper bounds"),
+    e("design", "design/objective", "scalar", "1", "the objective at the design (state^2 for variances, 1 for reliability, events/period for the event rate)"),
+    e("design", "design/iterations", "1-D u64", "1", "Nelder–Mead iterations of the best start"),
+    e("design", "design/evaluations", "1-D u64", "1", "objective evaluations in all"),
+    e("design", "design/sensitivity_minus", "1-D", "1", "objective change for −1 % in each variable (−1 for integers)"),
+    e("design", "design/sensitivity_plus", "1-D", "1", "objective change for +1 % in each variable (+1 for integers)"),
+    e("design", "design/variance", "1-D", "state^2", "predicted Σ_d π(I,d) tr Cov φ_d per loop type"),
+    e("design", "design/reliability", "1-D", "1", "predicted π(I,0) per loop type"),
+    e("design", "design/event_rate", "1-D", "1/period", "predicted τ per loop type"),
+    e("design", "design/delivery", "1-D", "1", "predicted s per loop type"),
+    e("design", "design/certified_required", "attribute", "", ""),
+    e("design", "design/reference/values", "1-D", "1", "the job's own values of the variables (the hand-picked design)"),
+    e("design", "design/reference/objective", "scalar", "1", "the objective there"),
+    e("design", "design/reference/variance", "1-D", "state^2", "predicted expected variance per loop type"),
+    e("design", "design/reference/reliability", "1-D", "1", "predicted π(I,0) per loop type"),
+    e("design", "design/landscape/points", "2-D", "1", "scanned values of the continuous variables, row per point"),
+    e("design", "design/landscape/objective", "1-D", "1", "objective per scanned point (NaN: infeasible)"),
+    e("design", "design/landscape/feasible", "1-D u8", "1", "1 where every constraint holds"),
+    e("design", "design/landscape/grid", "1-D u64", "1", "points per axis (row-major grid)"),
+    e("design", "design/calibrate/[loop_{k}/]target", "1-D", "1", "target p_γ,d; d = 1..D"),
+    e("design", "design/calibrate/[loop_{k}/]delta_designed", "1-D", "state", "designed Δ_d (exact model)"),
+    e("design", "design/calibrate/[loop_{k}/]delta", "1-D", "state", "calibrated Δ_d"),
+    e("design", "design/calibrate/[loop_{k}/]p_event_designed", "1-D", "1", "simulated p_γ,d with the designed Δ_d"),
+    e("design", "design/calibrate/[loop_{k}/]p_event_designed_se", "1-D", "1", "its standard error"),
+    e("design", "design/calibrate/[loop_{k}/]p_event", "1-D", "1", "simulated p_γ,d with the calibrated Δ_d"),
+    e("design", "design/calibrate/[loop_{k}/]p_event_se", "1-D", "1", "its standard error"),
+    e("design", "design/calibrate/[loop_{k}/]steered", "1-D u8", "1", "1 where the delay had enough visits to be calibrated"),
+    e("design", "design/calibrate/rounds", "1-D u64", "1", "simulations run (common random numbers)"),
+    e("design", "design/calibrate/max_abs_z", "1-D", "1", "largest |p̂_d − p_d| / SE over steered delays: designed, calibrated"),
+    e("design", "design/[reference/]worst_contention_ratio", "1-D", "1", "r = (1 - s_worst) rho(A)^2 per loop type (r < 1: certified in the real network)"),
+    e("design", "design/[reference/]certified", "1-D u8", "1", "1 where the loop type is certified in the real network"),
+    e("design", "design/[reference/]certificate", "attribute", "", ""),
+    e("evolve", "[loop_{k}/]evolution/p_event", "1-D", "1", "p_gamma,d = P(|x| > Delta_d) for x ~ phi_{d-1}; index i holds d = i + 1, d = 1..D"),
+    e("evolve", "[loop_{k}/]evolution/p_event_error_estimate", "1-D", "1", "absolute error estimate of p_event: |base - refined run| + bound on mass outside the grid; d = 1..D"),
+    e("evolve", "[loop_{k}/]evolution/variance_predicted", "1-D", "state^2", "tr Cov phi_d, the predicted-error variance; d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/variance_predicted_error_estimate", "1-D", "state^2", "absolute error estimate of variance_predicted (|base - refined run|); d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/mean", "1-D", "state", "mean of phi_d; d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/mass_outside_grid_bound", "1-D", "1", "upper bound on the mass of phi_d outside its grid cell [-L_d, L_d): erfc(L_d / sqrt(2 P_hat_d)) by majorization; d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/grid_points", "1-D u64", "1", "grid points of phi_d; d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/resolved_radius", "1-D", "state", "radius up to which the stored samples are phi_d: the grid half-width, or the resolved window of long horizons with |A| > 1 (beyond it the samples are tapered; mean and variance stay exact); d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/p_event_relative", "1-D u8", "1", "1 where p_event (below 1e-4) came from the Gaussian-mixture tail, accurate in relative terms; 0 where it came from the grid (absolute accuracy ~1e-16); d = 1..D"),
+    e("evolve", "[loop_{k}/]evolution/threshold_clipped", "1-D u8", "1", "1 where Delta_d lay beyond the grid cell of phi_{d-1} and was clipped to it (p_event is then the mass outside the cell, exact to mass_outside_grid_bound; a warning is printed); d = 1..D"),
+    e("evolve", "[loop_{k}/]thresholds/delta", "1-D", "state", "thresholds Delta_d used; d = 1..D"),
+    e("evolve", "[loop_{k}/]markov/pi_idle", "1-D", "1", "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D (see tail_mass); d = 0..D"),
+    e("evolve", "[loop_{k}/]markov/tail_mass", "scalar", "1", "sum of pi(I,d) over d > D, geometric continuation with ratio 1 - p_gamma,D s"),
+    e("evolve", "[loop_{k}/]markov/tail_ratio", "scalar", "1", "ratio 1 - p_gamma,D s of the geometric tail (rounds to 1 below 1e-16: see tail_rate)"),
+    e("evolve", "[loop_{k}/]markov/tail_rate", "scalar", "1", "rate p_gamma,D s of the geometric tail (the exact complement of tail_ratio)"),
+    e("evolve", "[loop_{k}/]density/d_{d}/x", "1-D", "state", "grid of phi_{d} (spacing {spacing})"),
+    e("evolve", "[loop_{k}/]density/d_{d}/phi", "1-D", "1/state", "phi_{d}, the predicted-error density"),
+    e("evolve", "[loop_{k}/]density/d_{d}/x_cut", "1-D", "state", "grid of phi_{d-1} (where the cut at Delta_{d} acts)"),
+    e("evolve", "[loop_{k}/]density/d_{d}/phi_nonevent", "1-D", "1/state", "phi(N,{d}) = phi_{d-1} 1(|x| <= Delta_{d}) / q_gamma,{d}"),
+    e("evolve", "[loop_{k}/]density/d_{d}/phi_event", "1-D", "1/state", "phi(E,{d}) = phi_{d-1} 1(|x| > Delta_{d}) / p_gamma,{d}"),
+    e("evolve", "[loop_{k}/]evolution/variance_bound", "1-D", "state^2", "tr P_hat_d of the majorizing Gaussian, P_hat_d = rho(A)^2 P_hat_{d-1} + Sigma_w, P_hat_0 = Sigma_w; d = 0..D{saturated}"),
+    e("evolve", "[loop_{k}/]evolution/variance_bound_log10", "1-D", "log10(state^2)", "log10 tr P_hat_d (finite where P_hat_d exceeds f64); d = 0..D"),
+    e("evolve", "[loop_{k}/]evolution/stationary_from", "1-D u64", "delay", "the evolution was stationary (inputs constant, grid fixed, p_event, variance and mean unchanged to 16 eps for 8 steps) and delays d >= this value repeat its last step"),
+    e("horizon", "[loop_{k}/]markov/reliability_error_estimate", "scalar", "1", "error estimate of pi(I,0): |base - refined run| + horizon error + rounding floor"),
+    e("horizon", "[loop_{k}/]markov/horizon_error_estimate", "scalar", "1", "estimated |pi(I,0) at D - pi(I,0) at D = infinity| from the settling of pi(I,0) with D (inf: not settled; then the tail mass is used in reliability_error_estimate)"),
+    e("horizon", "[loop_{k}/]markov/expected_variance", "scalar", "state^2", "sum_d pi(I,d) tr Cov phi_d with the terms beyond D continued from their asymptotics (Var phi_d settling geometrically, or growing geometrically; see variance_tail attribute)"),
+    e("horizon", "[loop_{k}/]markov/expected_variance_horizon_error_estimate", "scalar", "state^2", "estimated horizon error of expected_variance"),
+    e("horizon", "[loop_{k}/]markov/p_event_limit", "scalar", "1", "asymptotic event probability lim p_gamma,d used by the tail and Theorem 1"),
+    e("horizon", "[loop_{k}/]markov/p_event_limit_error_estimate", "scalar", "1", "uncertainty of p_event_limit"),
+    e("horizon", "[loop_{k}/]markov/variance_tail", "attribute", "", ""),
+    e("horizon", "[loop_{k}/]markov/delays_auto", "1-D u8", "1", "1 when delays = \"auto\" chose D"),
+    e("horizon", "[loop_{k}/]markov/p_event_limit_source", "attribute", "", ""),
+    e("majorize", "[loop_{k}/]majorization/radius", "2-D", "state", "radius grid per d (d = 0..D rows), 0..c sqrt(P_hat_d), stopping at evolution/resolved_radius for the windowed densities of long horizons"),
+    e("majorize", "[loop_{k}/]majorization/cdf", "2-D", "1", "F_d(r) = mass of the symmetric decreasing rearrangement of phi_d within |x| <= r; d = 0..D rows"),
+    e("majorize", "[loop_{k}/]majorization/cdf_bound", "2-D", "1", "F_hat_d(r) = P(|x| <= r), x ~ N(0, P_hat_d); d = 0..D rows"),
+    e("majorize", "[loop_{k}/]majorization/holds", "1-D u8", "1", "1 if F_d >= F_hat_d - error estimate at every radius (phi_d majorizes phi_hat_d); d = 0..D"),
+    e("majorize", "[loop_{k}/]majorization/margin", "1-D", "1", "min over r > 0 of F_d(r) - F_hat_d(r); d = 0..D"),
+    e("majorize", "[loop_{k}/]majorization/margin_radius", "1-D", "state", "radius of the smallest margin; d = 0..D"),
+    e("majorize", "[loop_{k}/]majorization/cdf_error_estimate", "1-D", "1", "max |F_d(base) - F_d(refined run)| over the radii; d = 0..D"),
+    e("majorize", "[loop_{k}/]majorization/rearranged_numerically", "1-D u8", "1", "1 if phi_d was not symmetric non-increasing and was rearranged from level sets (second order); d = 0..D"),
+    e("network", "network/delivery", "1-D", "1", "delivery probability s_j per loop (network fixed point)"),
+    e("network", "network/busy", "1-D", "1", "the paper's aggregate busy probability p_j = 1 - s_j / p_alpha,1 per loop (negative when retransmissions make s_j > p_alpha; steady state needs p_j < 1)"),
+    e("network", "network/busy_per_attempt", "2-D", "1", "per-attempt busy probability p_{j,r}, loop x attempt r = 1..R"),
+    e("network", "network/event_rate", "1-D", "1", "event probability per period tau_j per loop"),
+    e("network", "network/event_rate_horizon_error_estimate", "1-D", "1", "horizon error estimate of tau_j (that of pi(I,0) divided by s_j) per loop type"),
+    e("network", "network/delivery_horizon_error_estimate", "1-D", "1", "change of s_j when every tau moves by its horizon error (both ways), per loop type"),
+    e("network", "network/persistence", "1-D", "1", "persistence p_alpha,r, r = 1..R"),
+    e("network", "network/fixed_point_residual", "scalar", "1", "max |s' - s| at the last iteration; stop reason: {reason}; iterations: {iterations}; model: {model}; nodes M = {nodes}"),
+    e("network", "network/fixed_point_iterations", "1-D u64", "1", "network fixed-point iterations (stop reason: {reason})"),
+    e("network", "[loop_{k}/]delivery", "1-D", "1", "delivery probability s of this loop"),
+    e("network", "[loop_{k}/]reliability", "1-D", "1", "pi(I,0) of this loop"),
+    e("network", "network/reliability", "1-D", "1", "reliability Pr(delta = 1) = pi_j(I,0) per loop"),
+    e("network", "network/delivery", "1-D", "1", "delivery probability s per loop (given)"),
+    e("network", "network/busy", "1-D", "1", "busy probability p per loop (given); s = persistence (1 - p)"),
+    e("network", "network/persistence", "1-D", "1", "persistence p_alpha per loop (given)"),
+    e("region", "region/p_event", "1-D", "1", "constant-policy event probability p_gamma (rows)"),
+    e("region", "region/persistence", "1-D", "1", "persistence p_alpha (columns)"),
+    e("region", "region/reliability", "2-D", "1", "pi(I,0) = p_gamma s; M = {nodes}, R = {attempts}, model {model}"),
+    e("region", "region/loss", "2-D", "1", "p_l = 1 - pi(I,0)"),
+    e("region", "region/busy", "2-D", "1", "aggregate busy probability 1 - s/p_alpha"),
+    e("region", "region/delivery", "2-D", "1", "delivery probability s"),
+    e("region", "region/stable", "2-D u8", "1", "1 where Theorem 2 holds, (1 - p_gamma s) rho^2 < 1 with rho = {rho}, and busy < 1"),
+    e("region", "region/worst_contention_delivery", "1-D", "1", "s_worst per persistence (columns): delivery of a pending loop when every other loop contends from the first attempt (exact protocol)"),
+    e("region", "region/worst_contention_ratio", "1-D", "1", "r = (1 - s_worst) rho^2 per persistence (columns), rho = {rho}"),
+    e("region", "region/certified", "2-D u8", "1", "1 where the real-network certificate holds, (1 - s_worst) rho^2 < 1 with rho = {rho} (bounded thresholds)"),
+    e("region", "region/compare/certified", "n-D", "1", "real-network certified masks (1/0) per compared rho, p_gamma rows, p_alpha columns"),
+    e("region", "region/compare/rho", "1-D", "1", "spectral radii compared (region.compare_a)"),
+    e("region", "region/compare/stable", "n-D", "1", "Theorem-2 stable masks (1/0) per compared rho, p_gamma rows, p_alpha columns"),
+    e("simulate", "simulation/reliability", "1-D", "1", "simulated reliability Pr(delta = 1) per loop (node), in job order"),
+    e("simulate", "simulation/reliability_se", "1-D", "1", "standard error across {units} {unit_kind}"),
+    e("simulate", "simulation/fixed_delivery", "scalar", "1", "check mode: each event delivered with this probability, independently (no CSMA contention)"),
+    e("simulate", "[loop_{k}/]simulation/p_event", "1-D", "1", "simulated event frequency at delay d; {bins}; NaN where never visited"),
+    e("simulate", "[loop_{k}/]simulation/p_event_se", "1-D", "1", "standard error across {units} {unit_kind}"),
+    e("simulate", "[loop_{k}/]simulation/count", "1-D u64", "1", "periods counted at each delay; {bins}"),
+    e("simulate", "[loop_{k}/]simulation/delay_distribution", "1-D", "1", "fraction of periods at each delay; {bins}"),
+    e("simulate", "[loop_{k}/]simulation/state_second_moment", "scalar", "state^2", "E ||x||^2{caveat}"),
+    e("simulate", "[loop_{k}/]simulation/estimation_error_second_moment", "scalar", "state^2", "E ||x - x_hat^c_{k|k}||^2{caveat}"),
+    e("simulate", "[loop_{k}/]simulation/prediction_error_second_moment", "scalar", "state^2", "E ||x - x_hat^s_k||^2 (the predicted error the density evolution describes){caveat}"),
+    e("simulate", "[loop_{k}/]simulation/{moment}_se", "scalar", "state^2", "standard error across {units} {unit_kind}{caveat}"),
+    e("simulate", "[loop_{k}/]simulation/settling/tail_index", "scalar", "1", "Hill estimate of the tail index of ||x - x_hat^s|| (second moments finite when > 2)"),
+    e("simulate", "[loop_{k}/]simulation/settling/tail_index_se", "scalar", "1", "its standard error (jackknife over replication groups; alpha/sqrt(k) with < 8 replications)"),
+    e("simulate", "[loop_{k}/]simulation/settling/tail_k", "1-D u64", "1", "order statistics used by the Hill estimate"),
+    e("simulate", "[loop_{k}/]simulation/reliability", "1-D", "1", "pooled simulated reliability of this loop"),
+    e("simulate", "[loop_{k}/]simulation/reliability_se", "1-D", "1", "standard error across {units} {unit_kind}"),
+    e("simulate", "[loop_{k}/]thresholds/delta", "1-D", "state", "thresholds Delta_d used; d = 1..D, the last repeats"),
+    e("simulate", "[loop_{k}/]simulation/analytic/reliability_bianchi", "scalar", "1", "pi(I,0), Bianchi decoupling + density evolution"),
+    e("simulate", "[loop_{k}/]simulation/analytic/reliability_exact", "scalar", "1", "pi(I,0), exact intra-period model + density evolution"),
+    e("simulate", "[loop_{k}/]simulation/analytic/p_event_bianchi", "1-D", "1", "p_gamma,d from the density evolution at the Bianchi delivery; d = 1..D"),
+    e("simulate", "[loop_{k}/]simulation/analytic/p_event_exact", "1-D", "1", "p_gamma,d from the density evolution at the exact intra-period model's delivery; d = 1..D"),
+    e("simulate", "[loop_{k}/]simulation/analytic/variance_bianchi", "scalar", "state^2", "sum_d pi(I,d) Var phi_d at the Bianchi's delivery (the paper's model; compare prediction_error_second_moment)"),
+    e("simulate", "[loop_{k}/]simulation/analytic/variance_exact", "scalar", "state^2", "sum_d pi(I,d) Var phi_d at the exact intra-period model's delivery (the paper's model; compare prediction_error_second_moment)"),
+    e("simulate", "[loop_{k}/]simulation/analytic/model", "attribute", "", ""),
+    e("simulate", "simulation/traces", "2-D", "state", "first state component of the first loops, replication 0, every period (warm-up included)"),
+    e("simulate", "simulation/node_periods", "1-D u64", "1", "node-periods simulated"),
+    e("simulate", "simulation/seconds", "scalar", "s", "wall time of the simulation (not the design)"),
+    e("simulate", "[loop_{k}/]simulation/{moment}_settled", "1-D u8", "1", "1 when the moment settled (no drift between halves, no dominant unit, tail index not below 2)"),
+    e("simulate", "[loop_{k}/]simulation/settling/{moment}_running_mean", "1-D", "state^2", "pooled mean over the first 1/8, 1/4, 1/2 and all of the counted periods (doubling run lengths)"),
+    e("simulate", "[loop_{k}/]simulation/settling/{moment}_half_ratio", "scalar", "1", "mean over the second half / first half of the counted periods"),
+    e("simulate", "[loop_{k}/]simulation/settling/{moment}_half_ratio_se", "scalar", "1", "its standard error"),
+    e("simulate", "[loop_{k}/]simulation/settling/{moment}_largest_share", "scalar", "1", "share of the largest unit (replication or batch) in the sum"),
+    e("simulate", "[loop_{k}/]simulation/settling/{moment}_reason", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/variance_predicted_sum_partial", "scalar", "state^2", "sum_d pi(I,d) tr Cov phi_d, terms d = 0..D{saturated}"),
+    e("stability", "[loop_{k}/][norm/]stability/variance_bound_sum_partial", "scalar", "state^2", "sum_d pi(I,d) tr P_hat_d, terms d = 0..D{saturated}"),
+    e("stability", "[loop_{k}/][norm/]stability/variance_predicted_sum_interval", "1-D", "state^2", "sum_d pi(I,d) tr Cov phi_d, all d >= 0: [lower, upper] bound including the tail beyond D"),
+    e("stability", "[loop_{k}/][norm/]stability/variance_bound_sum_interval", "1-D", "state^2", "sum_d pi(I,d) tr P_hat_d, all d >= 0: [lower, upper] bound including the tail beyond D"),
+    e("stability", "[loop_{k}/][norm/]stability/variance_predicted_sum_diverges", "1-D u8", "1", "sum_d pi(I,d) tr Cov phi_d: the tail beyond D diverges (no finite value)"),
+    e("stability", "[loop_{k}/][norm/]stability/variance_bound_sum_diverges", "1-D u8", "1", "sum_d pi(I,d) tr P_hat_d: the tail beyond D diverges (no finite value)"),
+    e("stability", "[loop_{k}/][norm/]stability/ratios", "1-D", "1", "pi(I,d+1)/pi(I,d) = 1 - p_gamma,d+1 s; d = 0..D-1"),
+    e("stability", "[loop_{k}/][norm/]stability/ratio_limit_estimate", "scalar", "1", "estimate of lim of the ratios, 1 - p_inf s (see ratio_limit_source)"),
+    e("stability", "[loop_{k}/][norm/]stability/ratio_limit_error_estimate", "scalar", "1", "uncertainty of ratio_limit_estimate (s times that of p_inf); counts against Theorem 1"),
+    e("stability", "[loop_{k}/][norm/]stability/ratio_limit_source", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/theorem1_bound", "scalar", "1", "Theorem 1 bound 1/(1 + rho(A)^2)"),
+    e("stability", "[loop_{k}/][norm/]stability/theorem1_holds", "1-D u8", "1", "ratio limit estimate < 1/(1+rho^2)"),
+    e("stability", "[loop_{k}/][norm/]stability/theorem1_holds_for_all_d", "1-D u8", "1", "every computed ratio < 1/(1+rho^2)"),
+    e("stability", "[loop_{k}/][norm/]stability/theorem2_lhs", "scalar", "1", "Theorem 2 (constant policy): (1 - p_gamma s) rho^2"),
+    e("stability", "[loop_{k}/][norm/]stability/theorem2_holds", "1-D u8", "1", "(1 - p_gamma s) rho^2 < 1"),
+    e("stability", "[loop_{k}/][norm/]stability/reliability", "scalar", "1", "pi(I,0)"),
+    e("stability", "[loop_{k}/][norm/]stability/reliability_bound", "scalar", "1", "Remark: rho^2/(1+rho^2)"),
+    e("stability", "[loop_{k}/][norm/]stability/network_steady_state", "1-D u8", "1", "busy probability < 1 (Definition 2)"),
+    e("stability", "[loop_{k}/][norm/]stability/verdict", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/model_verdict", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/reason", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/worst_contention_delivery", "1-D", "1", "s_worst: delivery probability of a pending loop in a period in which every other loop contends from the first attempt (a lower bound on every period's delivery in the real network)"),
+    e("stability", "[loop_{k}/][norm/]stability/worst_contention_delivery_bianchi", "1-D", "1", "Bianchi's analogue of s_worst (every other tau = 1 in the decoupled model); not used by the certificate"),
+    e("stability", "[loop_{k}/][norm/]stability/worst_contention_ratio", "1-D", "1", "r = (1 - s_worst) rho(A)^2; r < 1 with bounded thresholds certifies mean-square stability in the real network"),
+    e("stability", "[loop_{k}/][norm/]stability/certified", "1-D u8", "1", "1 when the real-network certificate holds (see the certificate attribute)"),
+    e("stability", "[loop_{k}/][norm/]stability/certificate", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/worst_contention_source", "attribute", "", ""),
+    e("stability", "[loop_{k}/][norm/]stability/certificate_not_covered", "attribute", "", ""),
+    e("thresholds", "[loop_{k}/]thresholds/delta", "1-D", "state", "thresholds Delta_d; d = 1..D"),
+    e("thresholds", "[loop_{k}/]thresholds/delta_error_estimate", "1-D", "state", "|Delta_d - Delta_d of a refined run|; d = 1..D"),
+    e("thresholds", "[loop_{k}/]thresholds/p_event", "1-D", "1", "achieved p_gamma,d = P(|x| > Delta_d), x ~ phi_{d-1}; d = 1..D"),
+    e("thresholds", "[loop_{k}/]thresholds/p_event_target", "1-D", "1", "policy targets p_gamma,d; d = 1..D"),
+    e("thresholds", "[loop_{k}/]evolution/p_event", "1-D", "1", "p_gamma,d; d = 1..D"),
+    e("thresholds", "[loop_{k}/]evolution/variance_predicted", "1-D", "state^2", "tr Cov phi_d; d = 0..D"),
+    e("thresholds", "[loop_{k}/]markov/pi_idle", "1-D", "1", "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D; d = 0..D"),
+    e("thresholds", "[loop_{k}/]markov/tail_mass", "scalar", "1", "sum of pi(I,d) over d > D"),
+    e("vector", "system/A", "2-D", "1", "plant matrix A (rows)"),
+    e("vector", "system/noise_cov", "2-D", "state^2", "noise covariance Σw"),
+    e("vector", "system/trigger_weight", "2-D", "1/state^2·state^2", "trigger weight W: event when xᵀWx > Δ²"),
+    e("vector", "system/spectral_radius", "scalar", "1", "ρ(A)"),
+    e("vector", "evolution/method", "attribute", "", ""),
+    e("vector", "evolution/thresholds", "1-D", "state", "Δ_d, d = 1..D"),
+    e("vector", "thresholds/delta", "1-D", "state", "Δ_d for the targets, d = 1..D"),
+    e("vector", "thresholds/p_event_target", "1-D", "1", "target p_γ,d of the policy, d = 1..D"),
+    e("vector", "thresholds/p_event", "1-D", "1", "achieved p_γ,d, d = 1..D"),
+    e("vector", "thresholds/delta_error_estimate", "1-D", "state", "|Δ_d(rule) − Δ_d(refined rule)| + rounding"),
+    e("vector", "thresholds/delta_se", "1-D", "state", "standard error of Δ_d (replications' particle quantiles)"),
+    e("vector", "evolution/delivery", "scalar", "1", "delivery probability s (given, or the joint fixed point's)"),
+    e("vector", "evolution/p_event", "1-D", "1", "p_γ,d = P_{φ_{d−1}}(xᵀWx > Δ_d²), d = 1..D (refined rule)"),
+    e("vector", "evolution/p_event_error_estimate", "1-D", "1", "|p_γ,d(rule) − p_γ,d(refined rule)| + rounding"),
+    e("vector", "evolution/variance_predicted", "1-D", "state^2", "tr Cov φ_d, d = 0..D"),
+    e("vector", "evolution/variance_predicted_error_estimate", "1-D", "state^2", "error estimate of tr Cov φ_d (refined rule)"),
+    e("vector", "evolution/covariance", "n-D", "state^2", "Cov φ_d, d = 0..D"),
+    e("vector", "evolution/mean", "2-D", "state", "E φ_d, d = 0..D"),
+    e("vector", "evolution/nodes_per_ball", "1-D u64", "1", "quadrature nodes per ball: reported (refined) rule, base rule"),
+    e("vector", "evolution/grid_points", "1-D u64", "1", "lattice points at D: reported (refined) run, base run"),
+    e("vector", "evolution/grid_shape", "1-D u64", "1", "the refined run's lattice cells per axis at D"),
+    e("vector", "evolution/grid_refits", "1-D u64", "1", "frames refitted along the way (refined run)"),
+    e("vector", "evolution/mass_outside_grid_estimate", "1-D", "1", "largest mass in the lattice box's two-cell edge layer up to d (both runs): what the periodic lattice may have wrapped; included in the error estimates; d = 0..D"),
+    e("vector", "evolution/p_event", "1-D", "1", "p_γ,d, d = 1..D (particles: mean over replications)"),
+    e("vector", "evolution/p_event_se", "1-D", "1", "standard error of p_γ,d (replications)"),
+    e("vector", "evolution/variance_predicted", "1-D", "state^2", "tr Cov φ_d, d = 0..D (particles)"),
+    e("vector", "evolution/variance_predicted_se", "1-D", "state^2", "standard error of tr Cov φ_d"),
+    e("vector", "evolution/particle_steps", "1-D u64", "1", "particle-steps done (all replications)"),
+    e("vector", "evolution/particles", "1-D u64", "1", "particles per replication, replications, seed"),
+    e("vector", "evolution/variance_bound", "1-D", "state^2", "tr P̂_d, P̂_d = ρ(A)² P̂_{d−1} + Σw (Lemma 4; may fail for non-normal A)"),
+    e("vector", "evolution/variance_bound_norm", "1-D", "state^2", "m_d = ‖A‖₂² m_{d−1} + tr Σw: a bound on E‖x‖² ≥ tr Cov φ_d for any A (W = I; for W ≠ I not proved)"),
+    e("vector", "system/norm2", "scalar", "1", "‖A‖₂ (largest singular value)"),
+    e("vector", "norm/stability/note", "attribute", "", ""),
+    e("vector", "markov/pi_idle", "1-D", "1", "π(I,d), d = 0..D"),
+    e("vector", "markov/tail_mass", "scalar", "1", "Σ_{d>D} π(I,d) (geometric continuation)"),
+    e("vector", "density/d_{d}/x{i}", "1-D", "state", "grid along state axis {i}"),
+    e("vector", "density/d_{d}/{plane}", "2-D", "1/state^2", "φ_{d} on x1 × x2 (row-major, x1 first)"),
+    e("vector", "density/d_{d}/{plane}", "2-D", "1/state^2", "2-D marginal of φ_{d} on x{a} × x{b}"),
+    e("vector", "majorization/delays", "1-D u64", "1", "the delay d of each row"),
+    e("vector", "majorization/radius", "2-D", "state", "radius grid per kept d (rows)"),
+    e("vector", "majorization/cdf_ball", "2-D", "1", "P_{φ_d}(‖x‖ ≤ r), the mass in the Euclidean ball (not rearranged); rows as delays"),
+    e("vector", "majorization/cdf_bound", "2-D", "1", "P(‖x‖ ≤ r), x ~ N(0, P̂_d); rows as delays"),
+    e("vector", "majorization/cdf", "2-D", "1", "F_d(r): mass of the symmetric decreasing rearrangement of φ_d within ‖x‖ ≤ r (level set of area πr², 241² grid); rows as delays"),
+    e("vector", "majorization/cdf_error_estimate", "2-D", "1", "|F_d(r) on 241² − on 121²| (grid-limited, first order)"),
+];
+
+/// The end of the `{…}` placeholder that opens `t` (nested braces
+/// counted), or `None` when `t` does not open one.
+fn placeholder_end(t: &[u8]) -> Option<usize> {
+    if t.first() != Some(&b'{') {
+        return None;
+    }
+    let mut depth = 0usize;
+    for (i, &c) in t.iter().enumerate() {
+        match c {
+            b'{' => depth += 1,
+            b'}' => {
+                depth -= 1;
+                if depth == 0 {
+                    return Some(i + 1);
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// Whether `s` matches the template `t`: `{…}` stands for any text (in a
+/// path: non-empty), `[…]` (paths only) for an optional part.
+fn matches(t: &[u8], s: &[u8], path: bool) -> bool {
+    if t.is_empty() {
+        return s.is_empty();
+    }
+    if let Some(end) = placeholder_end(t) {
+        let first = usize::from(path);
+        return (first..=s.len()).any(|i| matches(&t[end..], &s[i..], path));
+    }
+    if path && t[0] == b'[' {
+        if let Some(close) = t.iter().position(|&c| c == b']') {
+            let (inner, rest) = (&t[1..close], &t[close + 1..]);
+            let with: Vec<u8> = inner.iter().chain(rest).copied().collect();
+            return matches(rest, s, path) || matches(&with, s, path);
+        }
+    }
+    !s.is_empty() && t[0] == s[0] && matches(&t[1..], &s[1..], path)
+}
+
+/// Whether the written path `path` (leading `/` ignored) matches the
+/// entry's path template.
+pub fn path_matches(entry: &Entry, path: &str) -> bool {
+    matches(entry.path.as_bytes(), path.trim_start_matches('/').as_bytes(), true)
+}
+
+/// The entry of a dataset written at `path` with these attributes.
+pub fn find(path: &str, units: &str, description: &str) -> Option<&'static Entry> {
+    ENTRIES.iter().find(|e| {
+        e.kind() == Kind::Dataset
+            && e.units == units
+            && path_matches(e, path)
+            && matches(e.description.as_bytes(), description.as_bytes(), false)
+    })
+}
+
+/// The entry of a group attribute written at `path` (`group/name`).
+pub fn find_attribute(path: &str) -> Option<&'static Entry> {
+    ENTRIES.iter().find(|e| e.kind() == Kind::Attribute && path_matches(e, path))
+}
+
+/// Section titles of the rendered table, in order.
+const SECTIONS: &[(&str, &str)] = &[
+    ("evolve", "`evolve` (scalar plants; also in `majorize`)"),
+    ("horizon", "horizon and series (`evolve`, `thresholds`, `majorize`)"),
+    ("stability", "stability verdicts (`evolve`, `thresholds`, `majorize`, order n)"),
+    ("network", "network (`evolve`, `thresholds`, `majorize`)"),
+    ("thresholds", "`thresholds`"),
+    ("majorize", "`majorize`"),
+    ("vector", "order-n plants (`evolve`, `thresholds`, `majorize` with a matrix `A`)"),
+    ("region", "`region`"),
+    ("simulate", "`simulate`"),
+    ("design", "`design`"),
+];
+
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// README's HDF5 table: one row per entry, by section.
+pub fn markdown() -> String {
+    let mut out = String::new();
+    for (section, title) in SECTIONS {
+        out.push_str(&format!(
+            "\n**{title}**\n\n| path | shape | units | description |\n|---|---|---|---|\n"
+        ));
+        for e in ENTRIES.iter().filter(|e| e.section == *section) {
+            let description = if e.kind() == Kind::Attribute { "text attribute" } else { e.description };
+            out.push_str(&format!(
+                "| `{}` | {} | {} | {} |\n",
+                e.path,
+                e.shape,
+                if e.units.is_empty() { String::new() } else { format!("`{}`", cell(e.units)) },
+                cell(description)
+            ));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn templates_match_what_they_stand_for_and_nothing_else() {
+        assert!(matches(b"[loop_{k}/]evolution/p_event", b"evolution/p_event", true));
+        assert!(matches(b"[loop_{k}/]evolution/p_event", b"loop_2/evolution/p_event", true));
+        assert!(!matches(b"[loop_{k}/]evolution/p_event", b"loop_2/evolution/p_event_se", true));
+        assert!(!matches(b"density/d_{d}/x", b"density/d_/x", true));
+        assert!(matches(b"grid of phi_{d} (spacing {h})", b"grid of phi_3 (spacing 1e-1)", false));
+        assert!(!matches(b"grid of phi_{d} (spacing {h})", b"grid of phi_3 spacing", false));
+        assert!(matches(b"{what}{caveat}", b"", false));
+    }
+
+    #[test]
+    fn every_section_is_rendered_and_paths_are_unique_per_description() {
+        for e in ENTRIES {
+            assert!(SECTIONS.iter().any(|(s, _)| *s == e.section), "{e:?}");
+        }
+        for (i, a) in ENTRIES.iter().enumerate() {
+            for b in &ENTRIES[i + 1..] {
+                assert!(!(a.path == b.path && a.units == b.units && a.description == b.description), "{a:?}");
+            }
+        }
+    }
+}

@@ -1,0 +1,143 @@
+//! The HDF5 schema table (`src/output/schema.rs`) against what the writers
+//! write and against README's HDF5 table.
+//!
+//! Every `data/` example runs, in process, through each command that
+//! accepts it (the `runs::` functions and a memory writer, as `etde
+//! <command>` and batch points do); every dataset written must match an
+//! entry of the table (path, units and description), every group
+//! attribute an attribute entry. README's block between
+//! `<!-- hdf5-table:begin -->` and `<!-- hdf5-table:end -->` must be the
+//! table as `schema::markdown` renders it; `ETDE_BLESS=1 cargo test
+//! --release --test schema` rewrites that block.
+
+use etde::config;
+use etde::error::EtdeError;
+use etde::output::{self, schema, H5Writer, Item, ItemValue};
+use etde::par::Par;
+use std::path::Path;
+
+const BEGIN: &str = "<!-- hdf5-table:begin -->";
+const END: &str = "<!-- hdf5-table:end -->";
+
+/// Run `command` on the job `text` into a memory writer, as the CLI does.
+fn record(command: &str, text: &str, verify: bool) -> Result<Vec<Item>, EtdeError> {
+    let w = H5Writer::memory();
+    let parsed = config::parse(text)?;
+    config::check_sections(&parsed, command)?;
+    match command {
+        "evolve" | "thresholds" | "majorize" => {
+            if let Some(vj) = config::vector_job(&parsed, command)? {
+                output::write_vector(&w, &etde::runs::run_vector_evolve(vj, Par::default())?)?;
+            } else if command == "evolve" {
+                output::write_evolve(&w, &etde::runs::run_evolve(config::evolve_job(&parsed)?)?)?;
+            } else if command == "thresholds" {
+                output::write_thresholds(&w, &etde::runs::run_thresholds(config::thresholds_job(&parsed)?)?)?;
+            } else {
+                let job = config::evolve_job_for(&parsed, "majorize")?;
+                let params = etde::runs::majorize_params(&parsed)?;
+                output::write_majorize(&w, &etde::runs::run_majorize(job, params)?)?;
+            }
+        }
+        "region" => {
+            let pb = config::region_job(&parsed)?;
+            let result = etde::model::region::sweep(&pb, Par::default(), &|_| {});
+            output::write_region(&w, &pb, &result)?;
+        }
+        "simulate" => {
+            let job = config::simulate_job(&parsed)?;
+            output::write_simulate(&w, &etde::runs::run_simulate(&parsed, job, Par::default(), &|_| {})?)?;
+        }
+        "design" => {
+            output::write_design(&w, &etde::design::run_design(text, verify, false, Par::default())?)?;
+        }
+        other => panic!("no command {other}"),
+    }
+    Ok(w.into_items())
+}
+
+/// What in `items` no schema entry describes.
+fn unlisted(items: &[Item]) -> Vec<String> {
+    let mut out = Vec::new();
+    for it in items {
+        let known = match &it.value {
+            ItemValue::Numbers { .. } => schema::find(&it.path, &it.units, &it.description).is_some(),
+            ItemValue::Text(_) => schema::find_attribute(&it.path).is_some(),
+        };
+        if !known {
+            out.push(format!("{} [{}] {:?}", it.path, it.units, it.description));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_dataset_of_every_example_is_in_the_schema() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut jobs: Vec<_> = std::fs::read_dir(root.join("data"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml") && !p.ends_with("sweep_example.toml"))
+        .collect();
+    jobs.sort();
+    let mut runs = 0;
+    let mut missing = Vec::new();
+    let mut runs_of = |command: &str, name: &str, text: &str, verify: bool| {
+        // A command that does not take this job refuses it before writing.
+        if let Ok(items) = record(command, text, verify) {
+            runs += 1;
+            assert!(!items.is_empty(), "{command} {name}: nothing recorded");
+            missing.extend(unlisted(&items).into_iter().map(|m| format!("{command} {name}: {m}")));
+        }
+    };
+    for job in &jobs {
+        let text = std::fs::read_to_string(job).unwrap();
+        let name = job.file_name().unwrap().to_string_lossy().into_owned();
+        for command in ["evolve", "thresholds", "majorize", "region", "simulate"] {
+            runs_of(command, &name, &text, false);
+        }
+        // `design` (slow): once, with `--verify`, whose layout holds the
+        // plain design's.
+        if name == "design_example.toml" {
+            runs_of("design", "design_example.toml --verify", &text, true);
+        }
+    }
+    assert!(runs >= 20, "only {runs} example runs succeeded");
+    assert!(
+        missing.is_empty(),
+        "{} datasets are not in src/output/schema.rs:\n{}",
+        missing.len(),
+        missing.join("\n")
+    );
+}
+
+#[test]
+fn a_dataset_outside_the_schema_is_caught() {
+    let w = H5Writer::memory();
+    w.f64_1d("evolution/p_event", &[0.5], "1", "a description that no entry has").unwrap();
+    w.f64_1d("evolution/not_a_dataset", &[0.5], "1", "mean of phi_d; d = 0..D").unwrap();
+    w.f64_1d("evolution/mean", &[0.5], "state^2", "mean of phi_d; d = 0..D").unwrap();
+    w.f64_1d("evolution/mean", &[0.5], "state", "mean of phi_d; d = 0..D").unwrap();
+    w.f64_1d("loop_2/evolution/mean", &[0.5], "state", "mean of phi_d; d = 0..D").unwrap();
+    w.group_attr("stability", "not_an_attribute", "x").unwrap();
+    w.group_attr("stability", "verdict", "x").unwrap();
+    let bad = unlisted(&w.into_items());
+    assert_eq!(bad.len(), 4, "{bad:#?}");
+}
+
+#[test]
+fn readme_hdf5_table_is_the_schema() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+    let readme = std::fs::read_to_string(&path).unwrap();
+    let (head, rest) = readme.split_once(BEGIN).expect("README has the hdf5-table:begin marker");
+    let (block, tail) = rest.split_once(END).expect("README has the hdf5-table:end marker");
+    let want = format!("\n{}\n", schema::markdown().trim());
+    if std::env::var("ETDE_BLESS").is_ok_and(|v| v == "1") {
+        std::fs::write(&path, format!("{head}{BEGIN}{want}{END}{tail}")).unwrap();
+        return;
+    }
+    assert!(
+        block == want,
+        "README's HDF5 table differs from src/output/schema.rs: run `ETDE_BLESS=1 cargo test --release --test schema`"
+    );
+}
