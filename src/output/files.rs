@@ -403,3 +403,43 @@ impl OutputSet {
         Ok(dests)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_temp_file_replaces_its_destination_only_when_committed() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("out.h5");
+        fs::write(&dest, "old").unwrap();
+        for style in [TempStyle::Visible, TempStyle::Hidden] {
+            let t = TempFile::beside(&dest, style);
+            fs::write(t.path(), "half").unwrap();
+            drop(t);
+            assert_eq!(fs::read_to_string(&dest).unwrap(), "old");
+            assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1, "the temporary is removed");
+        }
+        let t = TempFile::beside(&dest, TempStyle::Visible);
+        assert_eq!(t.path(), dir.path().join(format!("out.tmp-{}.h5", std::process::id())));
+        fs::write(t.path(), "new").unwrap();
+        t.commit(true).unwrap();
+        assert_eq!(fs::read_to_string(&dest).unwrap(), "new");
+        write_atomic(&dest, "text").unwrap();
+        assert_eq!(fs::read_to_string(&dest).unwrap(), "text");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn hidden_temporaries_of_dead_processes_of_this_host_are_stale() {
+        let dir = tempfile::tempdir().unwrap();
+        let dead = dir.path().join(format!(".part.h5.tmp-{}-4194305", host()));
+        let live = dir.path().join(format!(".part.h5{}", tmp_suffix()));
+        let other = dir.path().join(".part.h5.tmp-otherhost-4194305");
+        for p in [&dead, &live, &other] {
+            fs::write(p, "x").unwrap();
+        }
+        remove_stale_temps(dir.path());
+        assert!(!dead.exists() && live.exists() && other.exists());
+    }
+}

@@ -340,3 +340,50 @@ impl H5Writer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn memory_and_file_writers_take_the_same_calls() {
+        let dir = tempfile::tempdir().unwrap();
+        let (tmp, dest) = (dir.path().join("t.h5"), dir.path().join("d.h5"));
+        let file = H5Writer::create_bare(&tmp, &dest).unwrap();
+        let mem = H5Writer::memory();
+        for w in [&file, &mem] {
+            w.f64_1d("a/x", &[1.0, 2.0], "state", "grid").unwrap();
+            w.dataset("a/n", Values::U64(&[3, 4, 5]), &[3]).unwrap();
+            w.dataset_attr("a/n", "units", "1").unwrap();
+            w.dataset_attr("a/n", "coordinates", "k").unwrap();
+            w.group_attr("a", "note", "text").unwrap();
+            w.f64_scalar("b", 0.5, "1", "scalar").unwrap();
+            assert!(w.dataset("a/bad", Values::F64(&[1.0]), &[2]).is_err(), "shape checked");
+        }
+        assert!(mem.dataset("t", Values::Text(&["x".into()]), &[1]).is_err(), "no text in memory");
+        file.dataset("t", Values::Text(&["x\0y".into()]), &[1]).unwrap();
+        file.close().unwrap();
+        let items = mem.into_items();
+        let paths: Vec<&str> = items.iter().map(|i| i.path.as_str()).collect();
+        assert_eq!(paths, ["a/x", "a/n", "a/note", "b"]);
+        assert_eq!(items[1].value, ItemValue::Numbers { shape: vec![3], data: vec![3.0, 4.0, 5.0] });
+        assert_eq!((items[1].units.as_str(), items[1].description.as_str()), ("1", ""));
+        assert_eq!(items[3].value, ItemValue::Numbers { shape: vec![], data: vec![0.5] });
+        let r = super::super::H5Reader::open(&tmp).unwrap();
+        assert_eq!(r.f64s("a/x").unwrap(), [1.0, 2.0]);
+        assert_eq!(r.u64s("a/n").unwrap(), [3, 4, 5]);
+        assert_eq!(r.f64s("b").unwrap(), [0.5]);
+        assert_eq!(r.group_text_attr("a", "note").as_deref(), Some("text"));
+        assert_eq!(r.texts("t").unwrap(), ["x\u{fffd}y"]);
+    }
+
+    #[test]
+    fn a_file_writer_dropped_before_close_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let tmp = dir.path().join("t.h5");
+        let w = H5Writer::create_at(&tmp, &dir.path().join("d.h5"), "evolve", "").unwrap();
+        w.f64_1d("x", &[1.0], "1", "x").unwrap();
+        drop(w);
+        assert!(!tmp.exists());
+    }
+}
