@@ -2,56 +2,32 @@
 //! write and against README's HDF5 table.
 //!
 //! Every `data/` example runs, in process, through each command that
-//! accepts it (the `runs::` functions and a memory writer, as `etde
-//! <command>` and batch points do); every dataset written must match an
+//! accepts it (the command registry and a memory writer, as `etde <command>`
+//! and batch points do); every dataset written must match an
 //! entry of the table (path, units and description), every group
 //! attribute an attribute entry. README's block between
 //! `<!-- hdf5-table:begin -->` and `<!-- hdf5-table:end -->` must be the
 //! table as `schema::markdown` renders it; `ETDE_BLESS=1 cargo test
 //! --release --test schema` rewrites that block.
 
-use etde::config;
+use etde::commands::{self, Context, Job, Options};
 use etde::error::EtdeError;
-use etde::output::{self, schema, H5Writer, Item, ItemValue};
-use etde::par::Par;
+use etde::output::{schema, H5Writer, Item, ItemValue};
 use std::path::Path;
 
 const BEGIN: &str = "<!-- hdf5-table:begin -->";
 const END: &str = "<!-- hdf5-table:end -->";
 
-/// Run `command` on the job `text` into a memory writer, as the CLI does.
+/// Run `command` on the job `text` into a memory writer, through the
+/// command registry (as `etde <command>` and batch points do).
 fn record(command: &str, text: &str, verify: bool) -> Result<Vec<Item>, EtdeError> {
+    let cmd = commands::find(command).unwrap_or_else(|| panic!("no command {command}"));
+    let job = Job::parse(text.to_string(), None)?;
+    let flags = if verify { vec!["verify"] } else { vec![] };
+    let (prepared, _) = cmd.prepare_dyn(&job, &Options { plot: false, flags })?;
+    let done = prepared.run(Context::quiet())?;
     let w = H5Writer::memory();
-    let parsed = config::parse(text)?;
-    config::check_sections(&parsed, command)?;
-    match command {
-        "evolve" | "thresholds" | "majorize" => {
-            if let Some(vj) = config::vector_job(&parsed, command)? {
-                output::write_vector(&w, &etde::runs::run_vector_evolve(vj, Par::default())?)?;
-            } else if command == "evolve" {
-                output::write_evolve(&w, &etde::runs::run_evolve(config::evolve_job(&parsed)?)?)?;
-            } else if command == "thresholds" {
-                output::write_thresholds(&w, &etde::runs::run_thresholds(config::thresholds_job(&parsed)?)?)?;
-            } else {
-                let job = config::evolve_job_for(&parsed, "majorize")?;
-                let params = etde::runs::majorize_params(&parsed)?;
-                output::write_majorize(&w, &etde::runs::run_majorize(job, params)?)?;
-            }
-        }
-        "region" => {
-            let pb = config::region_job(&parsed)?;
-            let result = etde::model::region::sweep(&pb, Par::default(), &|_| {});
-            output::write_region(&w, &pb, &result)?;
-        }
-        "simulate" => {
-            let job = config::simulate_job(&parsed)?;
-            output::write_simulate(&w, &etde::runs::run_simulate(&parsed, job, Par::default(), &|_| {})?)?;
-        }
-        "design" => {
-            output::write_design(&w, &etde::design::run_design(text, verify, false, Par::default())?)?;
-        }
-        other => panic!("no command {other}"),
-    }
+    done.write(&w)?;
     Ok(w.into_items())
 }
 

@@ -2,7 +2,7 @@
 //! predictions.
 
 use super::{figure_names, Context, Count, DefaultJob, Job, JobCommand, Options, Plan, Spec};
-use crate::config::{self, JobFile, SimulateJob};
+use crate::config::{self, JobFile, SimulateJob, ThresholdSource};
 use crate::error::EtdeError;
 use crate::output::plot::Figure;
 use crate::output::{figures, H5Writer};
@@ -35,8 +35,11 @@ impl JobCommand for Simulate {
     }
 
     fn prepare(&self, job: &Job, _opts: &Options) -> Result<(Self::Prepared, Vec<String>), EtdeError> {
-        let sj = config::simulate_job(&job.parsed)?;
+        let mut sj = config::simulate_job(&job.parsed)?;
         let notes = config::check_sections(&job.parsed, "simulate")?;
+        if let ThresholdSource::File(p) = &sj.thresholds {
+            sj.thresholds = ThresholdSource::Given(crate::output::read_thresholds_file(p, sj.loops.len())?);
+        }
         Ok(((job.parsed.clone(), sj), notes))
     }
 

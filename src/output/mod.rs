@@ -19,6 +19,7 @@ mod region_out;
 pub mod schema;
 mod simulate_out;
 mod stability_out;
+mod thresholds_in;
 mod thresholds_out;
 mod vector_out;
 
@@ -34,5 +35,6 @@ pub use network_out::write_joint;
 pub use region_out::{print_region, write_region};
 pub use simulate_out::{print_simulate, write_simulate};
 pub use stability_out::{print_stability, write_stability};
+pub use thresholds_in::read_thresholds_file;
 pub use thresholds_out::{print_thresholds_table, write_thresholds, write_thresholds_csv};
 pub use vector_out::{print_vector, write_vector};

@@ -53,42 +53,7 @@ pub struct SimulateOutput {
     pub seconds: f64,
 }
 
-fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeError> {
-    let err = |e: String| EtdeError::Invalid {
-        key: "simulate.thresholds_file".into(),
-        value: path.into(),
-        allowed: format!("an etde thresholds output with /thresholds/delta ({e})"),
-    };
-    if !std::path::Path::new(path).is_file() {
-        return Err(err("no such regular file".into()));
-    }
-    // HDF5's own error stack is long and internal: say what failed.
-    let f = hdf5::File::open(path).map_err(|_| err("it cannot be opened as an HDF5 file".into()))?;
-    let read = |name: &str| -> Result<Vec<f64>, EtdeError> {
-        f.dataset(name)
-            .and_then(|d| d.read_raw::<f64>())
-            .map_err(|_| err(format!("it has no dataset /{name}")))
-    };
-    if types == 1 {
-        if let Ok(v) = read("thresholds/delta") {
-            return Ok(vec![v]);
-        }
-    }
-    // The design must be for as many loop types as the job has.
-    let mut in_file = 0;
-    while f.dataset(&format!("loop_{}/thresholds/delta", in_file + 1)).is_ok() {
-        in_file += 1;
-    }
-    if in_file != types {
-        return Err(err(format!(
-            "it holds a design for {} loop type(s), the job has {types}",
-            if in_file == 0 { 1 } else { in_file }
-        )));
-    }
-    (1..=types).map(|k| read(&format!("loop_{k}/thresholds/delta"))).collect()
-}
-
-/// Resolve the thresholds, simulate and predict.
+/// Resolve the thresholds (given, or from the policy), simulate and predict.
 pub fn run_simulate(
     parsed: &JobFile,
     job: SimulateJob,
@@ -97,7 +62,12 @@ pub fn run_simulate(
 ) -> Result<SimulateOutput, EtdeError> {
     let thresholds = match &job.thresholds {
         ThresholdSource::Given(t) => t.clone(),
-        ThresholdSource::File(p) => read_thresholds_file(p, job.loops.len())?,
+        ThresholdSource::File(p) => {
+            return Err(EtdeError::Unsupported(format!(
+                "simulate.thresholds_file = {p:?}: read the file first (commands::Simulate does, with \
+                 output::read_thresholds_file) and pass the thresholds as given"
+            )))
+        }
         ThresholdSource::None => vec![],
         ThresholdSource::Policy => {
             let tj = config::thresholds_job(parsed)?;
