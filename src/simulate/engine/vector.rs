@@ -30,6 +30,8 @@ struct Nodes {
     tmp2: Vec<Vec<f64>>,
     /// The last delivery's period (−1 before the first).
     last: Vec<i64>,
+    /// The running maximum of `‖x − x̂^s‖²` over the current block.
+    bmax: Vec<f64>,
 }
 
 /// `chol · z` for `n` fresh normals `z` (drawn in order).
@@ -54,6 +56,7 @@ impl Nodes {
             tmp: zeros(&|nd| nd.n.max(nd.m)),
             tmp2: zeros(&|nd| nd.n),
             last: vec![-1; nodes.len()],
+            bmax: vec![0.0; nodes.len()],
         }
     }
 }
@@ -68,7 +71,6 @@ struct Record<'r> {
 /// Predict, test the trigger and count the delay of every node in period
 /// `k` (into `rec` when counted); the nodes with an event go to `pending`,
 /// whose length is returned, and `delivered` is cleared.
-#[allow(clippy::too_many_arguments)]
 #[inline]
 fn detect_events(
     plan: &RunPlan<'_>,
@@ -77,7 +79,6 @@ fn detect_events(
     pending: &mut [usize],
     delivered: &mut [bool],
     mut rec: Option<Record<'_>>,
-    bmax: &mut [f64],
     rng: &mut Stream,
 ) -> usize {
     let mut len = 0;
@@ -106,7 +107,7 @@ fn detect_events(
             s.events[bin] += u64::from(event);
             s.sum_pred2 += e2;
             rec.segments[i][2] += e2;
-            bmax[i] = bmax[i].max(e2);
+            st.bmax[i] = st.bmax[i].max(e2);
         }
         delivered[i] = false;
     }
@@ -186,12 +187,11 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let counted_total = plan.periods - plan.warmup;
     let mut segment = 0usize;
-    let mut bmax = vec![0.0f64; m];
     for k in 0..plan.periods {
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
         if counted && (k - plan.warmup).is_multiple_of(BLOCK) && k > plan.warmup {
-            push_block_maxima(plan.nodes, &mut bmax, &mut tops, true);
+            push_block_maxima(plan.nodes, &mut st.bmax, &mut tops, true);
         }
         while counted
             && segment + 1 < SEGMENTS
@@ -201,12 +201,12 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
         }
         let (unit, segs) = (&mut units[batch], &mut segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });
-        let len = detect_events(plan, &mut st, k, &mut pending, &mut delivered, rec, &mut bmax, rng);
+        let len = detect_events(plan, &mut st, k, &mut pending, &mut delivered, rec, rng);
         resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
         let (unit, segs) = (&mut units[batch], &mut segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });
         step(plan, &mut st, k, &delivered, rec, &mut traces, rng);
     }
-    push_block_maxima(plan.nodes, &mut bmax, &mut tops, false);
+    push_block_maxima(plan.nodes, &mut st.bmax, &mut tops, false);
     ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
 }
