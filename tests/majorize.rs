@@ -5,7 +5,7 @@
 use etde::engine::markov::idle_distribution;
 use etde::engine::scalar::{Density1, EvolutionParams};
 use etde::model::certificate::{ThresholdBound, WorstContention};
-use etde::model::majorization::{majorize_density, DensityBound, MajorizeParams};
+use etde::model::majorization::{majorize_density, MajorizeParams};
 use etde::model::network::NetworkModel;
 use etde::model::region;
 use etde::model::stability::{report, StabilityInput, Verdict};
@@ -49,22 +49,12 @@ fn gaussian_density(var: f64) -> Density1 {
 fn a_wider_density_is_detected_as_not_majorizing() {
     // N(0, 1.3) is more spread out than N(0, 1): F < F̂ everywhere.
     let den = gaussian_density(1.3);
-    let r = majorize_density(
-        &DensityBound { den: &den, p_hat: 1.0, noise_var: 1.0, band_eps: 1e-18 },
-        &MajorizeParams::default(),
-        1e-12,
-    )
-    .unwrap();
+    let r = majorize_density(&den, 1.0, 1.0, 1e-18, &MajorizeParams::default(), 1e-12).unwrap();
     assert!(!r.holds);
     assert!(r.margin < -0.01, "{}", r.margin);
     // And the narrower one majorizes.
     let den = gaussian_density(0.7);
-    let r = majorize_density(
-        &DensityBound { den: &den, p_hat: 1.0, noise_var: 1.0, band_eps: 1e-18 },
-        &MajorizeParams::default(),
-        1e-12,
-    )
-    .unwrap();
+    let r = majorize_density(&den, 1.0, 1.0, 1e-18, &MajorizeParams::default(), 1e-12).unwrap();
     assert!(r.holds && r.margin > -1e-14);
 }
 
@@ -79,12 +69,7 @@ fn a_bimodal_density_is_rearranged_and_compared() {
         .map(|&x| 0.5 * normal::pdf(x - 2.0, 0.25) + 0.5 * normal::pdf(x + 2.0, 0.25))
         .collect();
     let den = Density1::new(grid, values, 0.0, 4.25, normal::band_limit(0.25, 1e-18));
-    let r = majorize_density(
-        &DensityBound { den: &den, p_hat: 4.25, noise_var: 0.25, band_eps: 1e-18 },
-        &MajorizeParams::default(),
-        1e-3,
-    )
-    .unwrap();
+    let r = majorize_density(&den, 4.25, 0.25, 1e-18, &MajorizeParams::default(), 1e-3).unwrap();
     assert!(r.rearranged_numerically);
     // The top level set of measure 2r takes r around each peak (height
     // 0.5·N(0; 0.25)): F*(r) ≈ 2r · 0.5 · N(0; 0.25) for small r, where the

@@ -99,40 +99,29 @@ pub fn radius_grid(p_hat: f64, cap: f64, params: &MajorizeParams) -> Result<Vec<
     Ok((0..k).map(|i| rmax * i as f64 / (k - 1) as f64).collect())
 }
 
-/// What one comparison is about: `φ_d`, its variance bound `P̂_d`, and the
-/// evolution's noise variance and band threshold (for the closed-form CDF
-/// of a symmetric non-increasing `φ_d`).
-#[derive(Debug, Clone, Copy)]
-pub struct DensityBound<'a> {
-    /// `φ_d`.
-    pub den: &'a Density1,
-    /// `P̂_d`.
-    pub p_hat: f64,
-    /// The noise variance.
-    pub noise_var: f64,
-    /// The evolution's band threshold.
-    pub band_eps: f64,
-}
-
-/// Compare `φ_d` with `N(0, P̂_d)` on [`radius_grid`] (capped at the
-/// density's resolved radius).
+/// Compare `φ_d` (variance bound `p_hat`) with `N(0, p_hat)`.
 pub fn majorize_density(
-    target: &DensityBound<'_>,
+    den: &Density1,
+    p_hat: f64,
+    noise_var: f64,
+    band_eps: f64,
     params: &MajorizeParams,
     tol: f64,
 ) -> Result<MajorizationRow, EtdeError> {
-    let radius = radius_grid(target.p_hat, target.den.resolved.unwrap_or(f64::INFINITY), params)?;
-    majorize_density_at(target, params, tol, radius)
+    let radius = radius_grid(p_hat, den.resolved.unwrap_or(f64::INFINITY), params)?;
+    majorize_density_at(den, p_hat, noise_var, band_eps, params, tol, radius)
 }
 
 /// As [`majorize_density`] on given radii.
 pub fn majorize_density_at(
-    target: &DensityBound<'_>,
+    den: &Density1,
+    p_hat: f64,
+    noise_var: f64,
+    band_eps: f64,
     params: &MajorizeParams,
     tol: f64,
     radius: Vec<f64>,
 ) -> Result<MajorizationRow, EtdeError> {
-    let &DensityBound { den, p_hat, noise_var, band_eps } = target;
     let (fine, fine_values) = upsample(den, params.upsample)?;
     let shape_ok = is_symmetric_decreasing(&fine_values, 1e-12);
     let cdf = if shape_ok {

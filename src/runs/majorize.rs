@@ -3,9 +3,7 @@
 use super::evolve::{run_evolve, EvolveOutput};
 use crate::config::{self, int_in_range, JobFile};
 use crate::error::{invalid, EtdeError};
-use crate::model::majorization::{
-    majorize_density_at, radius_grid, DensityBound, MajorizationRow, MajorizeParams,
-};
+use crate::model::majorization::{majorize_density_at, radius_grid, MajorizationRow, MajorizeParams};
 use crate::par::Par;
 
 /// Everything `etde majorize` produces.
@@ -67,16 +65,24 @@ pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<Ma
                     .unwrap_or(f64::INFINITY)
                     .min(fine_den.resolved.unwrap_or(f64::INFINITY));
                 let radius = radius_grid(p_hat, cap, &params)?;
-                let coarse =
-                    DensityBound { den: base_den, p_hat, noise_var: pb.noise_var, band_eps: evo.band_eps };
-                let coarse = majorize_density_at(&coarse, &params, 0.0, radius.clone())?;
-                let finer = DensityBound {
-                    den: fine_den,
+                let coarse = majorize_density_at(
+                    base_den,
                     p_hat,
-                    noise_var: pb.noise_var,
-                    band_eps: refined.band_eps,
-                };
-                let finer = majorize_density_at(&finer, &params, 0.0, radius)?;
+                    pb.noise_var,
+                    evo.band_eps,
+                    &params,
+                    0.0,
+                    radius.clone(),
+                )?;
+                let finer = majorize_density_at(
+                    fine_den,
+                    p_hat,
+                    pb.noise_var,
+                    refined.band_eps,
+                    &params,
+                    0.0,
+                    radius,
+                )?;
                 let err = coarse.cdf.iter().zip(&finer.cdf).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
                 let tol = err + 1e-14;
                 let (margin, at, holds) =

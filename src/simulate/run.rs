@@ -3,7 +3,7 @@
 //! standard errors.
 
 use super::dare::lq_gain;
-use super::engine::{run, NodePlan, NodeStats, ReplicationOut, RunPlan, Trigger, SEGMENTS};
+use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
 use super::rng::Stream;
 use super::settling::{self, MomentSettling, TailIndex};
 use crate::config::{SimTrigger, SimulateJob};
@@ -246,7 +246,7 @@ fn replicate(
     streams: &[Stream],
     par: Par,
     progress: &(dyn Fn(usize) + Sync),
-) -> Vec<ReplicationOut> {
+) -> Vec<super::engine::ReplicationOut> {
     let done = std::sync::atomic::AtomicUsize::new(0);
     par.map_indexed(streams.len(), |rep| {
         let plan = RunPlan { traces: if rep == 0 { plan.traces } else { 0 }, ..plan.clone() };
@@ -270,7 +270,7 @@ struct Pooled {
 }
 
 /// Pool the replications' outputs in replication order.
-fn pool(reps: Vec<ReplicationOut>) -> Pooled {
+fn pool(reps: Vec<super::engine::ReplicationOut>) -> Pooled {
     let mut pooled = Pooled {
         traces: Vec::new(),
         units: Vec::new(),
