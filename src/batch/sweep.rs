@@ -1,6 +1,7 @@
 //! Sweep files: a base job, axes over dotted job keys, zip groups; the
 //! points of the product with their resolved job texts and stable ids.
 
+use crate::commands::{self, Registered};
 use crate::error::{invalid, EtdeError};
 use std::path::Path;
 use toml::{Table, Value};
@@ -14,54 +15,49 @@ pub const DEFAULT_POINTS_PER_FILE: usize = 64;
 /// Largest `[batch] point_timeout`, seconds (a year).
 pub const MAX_POINT_TIMEOUT_S: f64 = 31_536_000.0;
 
-/// The single-job commands a sweep can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum BatchCommand {
-    /// `etde evolve`.
-    Evolve,
-    /// `etde thresholds`.
-    Thresholds,
-    /// `etde majorize`.
-    Majorize,
-    /// `etde region`.
-    Region,
-    /// `etde simulate`.
-    Simulate,
-}
+/// A single-job command a sweep can run: a registered command
+/// ([`crate::commands::REGISTRY`]) whose spec allows batches.
+#[derive(Clone, Copy)]
+pub struct BatchCommand(&'static dyn Registered);
 
 impl BatchCommand {
-    /// All commands, in the order the docs list them.
-    pub const ALL: [BatchCommand; 5] = [
-        BatchCommand::Evolve,
-        BatchCommand::Thresholds,
-        BatchCommand::Majorize,
-        BatchCommand::Region,
-        BatchCommand::Simulate,
-    ];
+    /// The commands a sweep may name, in the registry's order.
+    pub fn all() -> impl Iterator<Item = BatchCommand> {
+        commands::REGISTRY.iter().copied().filter(|c| c.spec().batch).map(BatchCommand)
+    }
 
     /// The command's name on the command line.
     pub fn name(self) -> &'static str {
-        match self {
-            BatchCommand::Evolve => "evolve",
-            BatchCommand::Thresholds => "thresholds",
-            BatchCommand::Majorize => "majorize",
-            BatchCommand::Region => "region",
-            BatchCommand::Simulate => "simulate",
-        }
+        self.0.spec().name
+    }
+
+    /// The registered command.
+    pub fn registered(self) -> &'static dyn Registered {
+        self.0
     }
 
     /// The command named `s` (`"evolve"`, …).
     pub fn parse(s: &str) -> Result<Self, EtdeError> {
-        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| {
-            invalid(
-                "command",
-                format!("{s:?}"),
-                "one of \"evolve\", \"thresholds\", \"majorize\", \"region\", \"simulate\"",
-            )
+        Self::all().find(|c| c.name() == s).ok_or_else(|| {
+            let names: Vec<String> = Self::all().map(|c| format!("{:?}", c.name())).collect();
+            invalid("command", format!("{s:?}"), &format!("one of {}", names.join(", ")))
         })
     }
 }
+
+impl std::fmt::Debug for BatchCommand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "BatchCommand({})", self.name())
+    }
+}
+
+impl PartialEq for BatchCommand {
+    fn eq(&self, other: &Self) -> bool {
+        self.name() == other.name()
+    }
+}
+
+impl Eq for BatchCommand {}
 
 /// One swept job key and its values.
 #[derive(Debug, Clone, PartialEq)]
@@ -267,7 +263,7 @@ impl Sweep {
                     .map_err(|e| point_error(self, &coords, e))?;
             }
         }
-        let text = canonical_text(&job);
+        let text = canonical_text(&job).map_err(|e| point_error(self, &coords, e))?;
         let id = point_id(self.command, &text);
         Ok(Point { index, coords, text, id })
     }
@@ -279,7 +275,7 @@ impl Sweep {
 
     /// The sweep as one self-contained file (the base inline as `[job]`),
     /// as stored in a batch folder.
-    pub fn self_contained_text(&self) -> String {
+    pub fn self_contained_text(&self) -> Result<String, EtdeError> {
         let mut top = Table::new();
         top.insert("command".into(), Value::String(self.command.name().into()));
         top.insert("job".into(), Value::Table(self.base.clone()));
@@ -303,11 +299,11 @@ impl Sweep {
             b.insert("point_timeout".into(), Value::Float(t));
         }
         top.insert("batch".into(), Value::Table(b));
-        format!(
+        Ok(format!(
             "# etde batch: the sweep as run (base job inline). Written by etde {}.\n{}",
             env!("CARGO_PKG_VERSION"),
-            toml::to_string(&top).unwrap_or_default()
-        )
+            to_toml(&top, "the sweep")?
+        ))
     }
 }
 
@@ -339,9 +335,16 @@ pub fn point_id(command: BatchCommand, text: &str) -> String {
 }
 
 /// The job text with keys sorted at every level (one text per job, so the
-/// order of axes or of keys in the base does not change a point's id).
-pub fn canonical_text(job: &Table) -> String {
-    toml::to_string(&sorted_table(job)).unwrap_or_default()
+/// order of axes or of keys in the base does not change a point's id). A
+/// job that TOML cannot write is an error (its id would otherwise be the
+/// empty text's, shared with every other such job).
+pub fn canonical_text(job: &Table) -> Result<String, EtdeError> {
+    to_toml(&sorted_table(job), "the point's job")
+}
+
+/// `t` as TOML text; `what` names it in the error.
+fn to_toml(t: &Table, what: &str) -> Result<String, EtdeError> {
+    toml::to_string(t).map_err(|e| EtdeError::Parse(format!("{what} cannot be written as TOML: {e}")))
 }
 
 fn sorted_table(t: &Table) -> Table {
@@ -720,8 +723,8 @@ mod tests {
             "command = \"evolve\"\n[job.system]\nA = 1.0\n[sweep]\n\"system.A\" = { start = 0.1, stop = 0.7, num = 7 }\nb = [1, 2]\nc = [3, 4]\nzip = [[\"b\", \"c\"]]\n[batch]\npoints_per_file = 3\n",
         )
         .unwrap();
-        let back = sweep(&s.self_contained_text()).unwrap();
-        assert_eq!(back.self_contained_text(), s.self_contained_text());
+        let back = sweep(&s.self_contained_text().unwrap()).unwrap();
+        assert_eq!(back.self_contained_text().unwrap(), s.self_contained_text().unwrap());
         assert_eq!(back.points().unwrap(), s.points().unwrap());
         assert_eq!(back.points_per_file(), 3);
     }
