@@ -95,7 +95,7 @@ fn design_jobs(c: &mut Criterion) {
     g.bench_function("region_default_101x101", |b| {
         let pb =
             etde::config::region_job(&etde::config::parse(etde::config::REGION_EXAMPLE).unwrap()).unwrap();
-        b.iter(|| black_box(etde::model::region::sweep(&pb, etde::par::Par::default(), &|_| {})))
+        b.iter(|| black_box(etde::model::region::sweep(&pb, etde::par::Par::default(), &etde::progress::Progress::off())))
     });
     g.bench_function("majorize_default", |b| {
         let parsed = etde::config::parse(etde::config::MAJORIZE_EXAMPLE).unwrap();

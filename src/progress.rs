@@ -1,35 +1,123 @@
-//! Progress lines for long work on stderr (the CLI turns them on unless
-//! `-q`; a library user sees nothing unless it calls [`enable`]). At most
-//! one line every two seconds, and none for work that ends sooner.
+//! Progress passed like [`crate::par::Par`]: a [`Progress`] value that the
+//! engines, runs and batches report to, and that prints nothing itself. The
+//! CLI builds the one that prints (`src/cli/progress.rs`); a library user
+//! passes [`Progress::off`] or its own sink.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::OnceLock;
-use std::time::Instant;
+use std::sync::Arc;
 
-static ENABLED: AtomicBool = AtomicBool::new(false);
-static LAST_MS: AtomicU64 = AtomicU64::new(0);
-static START: OnceLock<Instant> = OnceLock::new();
-
-/// Turn progress lines on or off.
-pub fn enable(on: bool) {
-    START.get_or_init(Instant::now);
-    ENABLED.store(on, Ordering::Relaxed);
+/// What a report is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind<'a> {
+    /// A step of long work (delays, calibration rounds): `done` of at most
+    /// `total`.
+    Step,
+    /// One of `total` like items (`unit`: "rows", "replications"): a bar,
+    /// or a count every tenth of the way.
+    Item {
+        /// What the items are.
+        unit: &'a str,
+    },
+    /// One of `total` items for a bar only (`what`: the bar's message);
+    /// where no bar shows, the caller's [`Kind::Status`] lines say how far.
+    Bar {
+        /// What the items are.
+        unit: &'a str,
+    },
+    /// A status line (`what`, verbatim) for where no bar shows.
+    Status,
+    /// A line for the user (`what`, verbatim), whatever else shows, also
+    /// when quiet.
+    Note,
 }
 
-/// Report `done` of `total` (`None`: open-ended) for `what`.
-pub fn report(what: &str, done: usize, total: Option<usize>) {
-    if !ENABLED.load(Ordering::Relaxed) {
-        return;
+/// One report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Event<'a> {
+    /// What is being done (the line itself for [`Kind::Note`]).
+    pub what: &'a str,
+    /// Done so far.
+    pub done: usize,
+    /// The whole (`None`: open-ended).
+    pub total: Option<usize>,
+    /// What the report is about.
+    pub kind: Kind<'a>,
+}
+
+type Sink = dyn Fn(&Event<'_>) + Send + Sync;
+
+/// Where progress goes: nowhere ([`Progress::off`], the default) or to a
+/// sink. Cheap to clone and shared across threads.
+#[derive(Clone, Default)]
+pub struct Progress {
+    sink: Option<Arc<Sink>>,
+}
+
+impl std::fmt::Debug for Progress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.sink.is_some() { "Progress(on)" } else { "Progress(off)" })
     }
-    let now = START.get_or_init(Instant::now).elapsed().as_millis() as u64;
-    let last = LAST_MS.load(Ordering::Relaxed);
-    if now < 2000 || now - last < 2000 {
-        return;
+}
+
+impl Progress {
+    /// No progress.
+    pub fn off() -> Self {
+        Self { sink: None }
     }
-    if LAST_MS.compare_exchange(last, now, Ordering::Relaxed, Ordering::Relaxed).is_ok() {
-        match total {
-            Some(t) => eprintln!("{what} {done} of at most {t}"),
-            None => eprintln!("{what}: {done} so far"),
+
+    /// Progress to `sink`.
+    pub fn new(sink: impl Fn(&Event<'_>) + Send + Sync + 'static) -> Self {
+        Self { sink: Some(Arc::new(sink)) }
+    }
+
+    /// Whether anything listens.
+    pub fn is_on(&self) -> bool {
+        self.sink.is_some()
+    }
+
+    fn send(&self, event: &Event<'_>) {
+        if let Some(s) = &self.sink {
+            s(event);
         }
+    }
+
+    /// `done` of `total` (`None`: open-ended) steps of `what`.
+    pub fn report(&self, what: &str, done: usize, total: Option<usize>) {
+        self.send(&Event { what, done, total, kind: Kind::Step });
+    }
+
+    /// `done` of `total` items (`unit`) of `what`.
+    pub fn item(&self, what: &str, unit: &str, done: usize, total: usize) {
+        self.send(&Event { what, done, total: Some(total), kind: Kind::Item { unit } });
+    }
+
+    /// `done` of `total` items (`unit`) for a bar whose message is `what`.
+    pub fn bar(&self, what: &str, unit: &str, done: usize, total: usize) {
+        self.send(&Event { what, done, total: Some(total), kind: Kind::Bar { unit } });
+    }
+
+    /// A status line for where no bar shows.
+    pub fn status(&self, line: &str) {
+        self.send(&Event { what: line, done: 0, total: None, kind: Kind::Status });
+    }
+
+    /// The same sink without the [`Kind::Item`] reports (a nested run's
+    /// items are not the caller's).
+    pub fn without_items(&self) -> Self {
+        match &self.sink {
+            None => Self::off(),
+            Some(s) => {
+                let s = Arc::clone(s);
+                Self::new(move |e| {
+                    if !matches!(e.kind, Kind::Item { .. }) {
+                        s(e);
+                    }
+                })
+            }
+        }
+    }
+
+    /// A line for the user.
+    pub fn note(&self, line: &str) {
+        self.send(&Event { what: line, done: 0, total: None, kind: Kind::Note });
     }
 }

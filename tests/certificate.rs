@@ -77,7 +77,7 @@ fn protocol(mut pending: u32, coins: &[[f64; 4]], persistence: &[f64]) -> u32 {
 
 #[test]
 fn the_coupling_holds_pathwise_and_the_simulated_protocol_matches_the_oracle() {
-    let mut rng = etde::simulate::rng::Stream::sequence(13, 1).remove(0);
+    let mut rng = etde_kernels::rng::Stream::sequence(13, 1).remove(0);
     let persistence = [0.35, 0.6, 0.5, 0.45];
     let m = 6usize;
     let small = 0b001011u32; // tagged 0 with nodes 1 and 3

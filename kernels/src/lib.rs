@@ -25,7 +25,9 @@ pub mod gauss_legendre;
 pub mod grid;
 pub mod normal;
 pub mod oracle;
+pub mod sum;
 pub mod rearrange;
+pub mod rng;
 pub mod smooth;
 pub mod spectral;
 

@@ -1,5 +1,6 @@
 //! Slow, obvious implementations used as test oracles and bench baselines.
 
+use crate::sum::KahanSum;
 use crate::{normal, Complex64, Grid1};
 
 /// `Σ_q c_q e^{−iνx_q}` with one `sin_cos` per term.
@@ -25,36 +26,4 @@ pub fn direct_gaussian_convolution(grid: Grid1, f: &[f64], a: f64, var: f64, ys:
             acc.value()
         })
         .collect()
-}
-
-/// Kahan–Babuška compensated summation.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct KahanSum {
-    sum: f64,
-    c: f64,
-}
-
-impl KahanSum {
-    /// Add one term.
-    pub fn add(&mut self, x: f64) {
-        let t = self.sum + x;
-        if self.sum.abs() >= x.abs() {
-            self.c += (self.sum - t) + x;
-        } else {
-            self.c += (x - t) + self.sum;
-        }
-        self.sum = t;
-    }
-
-    /// The compensated sum.
-    pub fn value(&self) -> f64 {
-        self.sum + self.c
-    }
-}
-
-/// Kahan sum of a slice.
-pub fn kahan_sum(xs: &[f64]) -> f64 {
-    let mut k = KahanSum::default();
-    xs.iter().for_each(|&x| k.add(x));
-    k.value()
 }

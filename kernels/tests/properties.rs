@@ -82,7 +82,7 @@ proptest! {
     fn kahan_sum_is_exact_on_cancelling_terms(k in 1usize..1000) {
         let mut xs = vec![1e16, 1.0, -1e16];
         xs.extend(std::iter::repeat_n(1e-3, k));
-        let s = oracle::kahan_sum(&xs);
+        let s = etde_kernels::sum::kahan_sum(&xs);
         prop_assert!((s - (1.0 + 1e-3 * k as f64)).abs() < 1e-12);
     }
 }
@@ -94,7 +94,7 @@ proptest! {
         if v.len() % 2 == 1 { v.push(0.0); }
         let r = etde_kernels::rearrange::symmetric_decreasing(&v);
         let n = v.len();
-        prop_assert!((oracle::kahan_sum(&r) - oracle::kahan_sum(&v)).abs() < 1e-12);
+        prop_assert!((etde_kernels::sum::kahan_sum(&r) - etde_kernels::sum::kahan_sum(&v)).abs() < 1e-12);
         let c = n / 2;
         for j in 1..c {
             prop_assert!(r[c + j] <= r[c + j - 1]);
@@ -108,6 +108,6 @@ proptest! {
         for w in cdf.windows(2) {
             prop_assert!(w[1] >= w[0] - 1e-15);
         }
-        prop_assert!((cdf.last().unwrap() - 0.5 * oracle::kahan_sum(&v)).abs() < 1e-12);
+        prop_assert!((cdf.last().unwrap() - 0.5 * etde_kernels::sum::kahan_sum(&v)).abs() < 1e-12);
     }
 }

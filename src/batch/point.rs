@@ -39,33 +39,35 @@ pub fn validate(command: BatchCommand, text: &str) -> Result<(), EtdeError> {
 pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
     let w = H5Writer::memory();
     let parsed = config::parse(text)?;
+    // A point reports nothing (the batch counts points).
+    let off = crate::progress::Progress::off();
     match command {
         BatchCommand::Evolve => match config::vector_job(&parsed, "evolve")? {
-            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default())?)?,
-            None => output::write_evolve(&w, &crate::runs::run_evolve(config::evolve_job(&parsed)?)?)?,
+            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default(), &off)?)?,
+            None => output::write_evolve(&w, &crate::runs::run_evolve(config::evolve_job(&parsed)?, &off)?)?,
         },
         BatchCommand::Thresholds => match config::vector_job(&parsed, "thresholds")? {
-            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default())?)?,
+            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default(), &off)?)?,
             None => {
-                output::write_thresholds(&w, &crate::runs::run_thresholds(config::thresholds_job(&parsed)?)?)?
+                output::write_thresholds(&w, &crate::runs::run_thresholds(config::thresholds_job(&parsed)?, &off)?)?
             }
         },
         BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
-            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default())?)?,
+            Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default(), &off)?)?,
             None => {
                 let job = config::evolve_job_for(&parsed, "majorize")?;
                 let params = crate::runs::majorize_params(&parsed)?;
-                output::write_majorize(&w, &crate::runs::run_majorize(job, params)?)?;
+                output::write_majorize(&w, &crate::runs::run_majorize(job, params, &off)?)?;
             }
         },
         BatchCommand::Region => {
             let pb = config::region_job(&parsed)?;
-            let result = crate::model::region::sweep(&pb, Par::default(), &|_| {});
+            let result = crate::model::region::sweep(&pb, Par::default(), &off);
             output::write_region(&w, &pb, &result)?;
         }
         BatchCommand::Simulate => {
             let job = config::simulate_job(&parsed)?;
-            let out = crate::runs::run_simulate(&parsed, job, Par::default(), &|_| {})?;
+            let out = crate::runs::run_simulate(&parsed, job, Par::default(), &off)?;
             output::write_simulate(&w, &out)?;
         }
     }

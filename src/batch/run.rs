@@ -1,6 +1,7 @@
 //! `etde batch`: run a shard's points in parallel, writing their results
 //! in atomic part files as they complete; resume from what a folder holds.
 
+use crate::progress::Progress;
 use super::point;
 use super::shard::Shard;
 use super::store::{self, PointResult, Status};
@@ -192,7 +193,7 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool, EtdeError> {
 }
 
 /// Create (or check) the batch folder and store the manifest.
-pub fn prepare_folder(sweep: &Sweep, dir: &Path) -> Result<(), EtdeError> {
+pub fn prepare_folder(sweep: &Sweep, dir: &Path, progress: &Progress) -> Result<(), EtdeError> {
     if dir.exists() && !dir.is_dir() {
         return Err(crate::error::invalid(
             "-o",
@@ -207,11 +208,11 @@ pub fn prepare_folder(sweep: &Sweep, dir: &Path) -> Result<(), EtdeError> {
     match std::fs::read_to_string(&path) {
         Ok(old) if old == text => {}
         Ok(_) => {
-            eprintln!(
+            progress.note(&format!(
                 "batch: {} held another sweep; its {MANIFEST} is replaced (stored results of points that are \
                  still in the sweep are kept and skipped)",
                 dir.display()
-            );
+            ));
             store::write_atomic(&path, &text)?;
         }
         Err(_) => store::write_atomic(&path, &text)?,
@@ -542,13 +543,13 @@ pub fn run_batch(
     dir: &Path,
     params: &BatchParams,
     stop: &Stop,
+    progress: &Progress,
 ) -> Result<BatchOutcome, EtdeError> {
-    use std::io::IsTerminal;
     let shard = params.shard;
     let stopped = |signal: i32, written: usize| {
-        eprintln!(
+        progress.note(&format!(
             "batch: stopped by signal {signal}: {written} points written this run (rerun the same command to resume)"
-        );
+        ));
         Ok(BatchOutcome::Stopped { signal, written })
     };
     let _lock = claim(dir, shard, sweep.len())?;
@@ -556,7 +557,7 @@ pub fn run_batch(
         return stopped(stop.signal().unwrap_or(0), 0);
     };
     for (p, why) in &unreadable {
-        eprintln!("batch: ignoring unreadable result file {}: {why}", p.display());
+        progress.note(&format!("batch: ignoring unreadable result file {}: {why}", p.display()));
     }
     let Some((todo, total, skipped, failed_before)) =
         todo_of(sweep, shard, &held, params.retry_failed, params.threads, stop)?
@@ -576,7 +577,7 @@ pub fn run_batch(
         if failed_before > 0 {
             line.push_str(&format!(" ({failed_before} failed earlier: --retry-failed reruns them)"));
         }
-        eprintln!("{line}");
+        progress.note(&line);
     }
     if todo.is_empty() {
         return Ok(BatchOutcome::Complete { ran: 0, failed: failed_before, skipped });
@@ -634,18 +635,9 @@ pub fn run_batch(
             .map_err(|e| EtdeError::Numerics(format!("cannot start the batch driver: {e}")))?;
     }
     drop(tx);
-    let bar = if !params.quiet && std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(n_todo as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} points, {msg} [{elapsed} / ETA {eta}]",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        Some(b)
-    } else {
-        None
-    };
+    // A bar where the sink shows one; status lines every
+    // `--progress-every` elsewhere.
+    progress.bar("failed 0", "points", 0, n_todo);
     let t0 = Instant::now();
     let mut last_line = Instant::now();
     let mut pending: Vec<PointResult> = Vec::new();
@@ -670,17 +662,14 @@ pub fn run_batch(
                 pending.push(*r);
             }
             flush(&mut pending, &mut written)?;
-            if let Some(b) = &bar {
-                b.abandon();
-            }
             let t = Instant::now();
             while live.load(Ordering::SeqCst) > 0 && t.elapsed() < Duration::from_secs(5) {
                 std::thread::sleep(Duration::from_millis(5));
             }
-            eprintln!(
+            progress.note(&format!(
                 "batch: stopped by signal {sig}: {written} points written this run, {} not run or in flight (rerun the same command to resume)",
                 n_todo - done
-            );
+            ));
             return Ok(BatchOutcome::Stopped { signal: sig, written });
         }
         let msg = rx.recv_timeout(Duration::from_millis(100));
@@ -690,21 +679,14 @@ pub fn run_batch(
                 if r.status == Status::Failed {
                     failed += 1;
                     if !params.quiet {
-                        let line = format!("batch: point {} failed: {}", r.id, r.error);
-                        match &bar {
-                            Some(b) => b.println(line),
-                            None => eprintln!("{line}"),
-                        }
+                        progress.note(&format!("batch: point {} failed: {}", r.id, r.error));
                     }
                 }
                 pending.push(*r);
                 if pending.len() >= ppf {
                     flush(&mut pending, &mut written)?;
                 }
-                if let Some(b) = &bar {
-                    b.set_position(done as u64);
-                    b.set_message(format!("failed {failed}"));
-                }
+                progress.bar(&format!("failed {failed}"), "points", done, n_todo);
             }
             Ok(Msg::Finished) | Err(mpsc::RecvTimeoutError::Disconnected) => {
                 if stop.signal().is_some() {
@@ -715,23 +697,20 @@ pub fn run_batch(
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
-        if bar.is_none() && !params.quiet && last_line.elapsed() >= params.progress_every {
+        if !params.quiet && last_line.elapsed() >= params.progress_every {
             last_line = Instant::now();
             let el = t0.elapsed().as_secs_f64();
             let eta = if done > 0 { fmt_secs(el / done as f64 * (n_todo - done) as f64) } else { "?".into() };
-            eprintln!("batch: {done}/{n_todo} done, failed {failed}, elapsed {}, ETA {eta}", fmt_secs(el));
+            progress.status(&format!("batch: {done}/{n_todo} done, failed {failed}, elapsed {}, ETA {eta}", fmt_secs(el)));
         }
     };
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
     if !params.quiet {
-        eprintln!(
+        progress.note(&format!(
             "batch: shard {shard}: {done} points run in {} ({} failed), {written} written to {}",
             fmt_secs(t0.elapsed().as_secs_f64()),
             failed,
             dir.display()
-        );
+        ));
     }
     Ok(outcome)
 }

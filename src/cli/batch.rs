@@ -28,8 +28,6 @@ pub(crate) fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError>
     // From here on SIGINT, SIGTERM, SIGHUP and SIGUSR1 end the run with 75
     // (Slurm requeues), whatever it is doing.
     let stop = batch::Stop::install();
-    // Points run quietly: the batch prints its own progress.
-    crate::progress::enable(false);
     let pe = args.progress_every;
     if !(pe.is_finite() && pe > 0.0 && pe <= MAX_PROGRESS_EVERY_S) {
         return Err(invalid(
@@ -73,7 +71,8 @@ pub(crate) fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError>
     if let Some(sig) = stop.signal() {
         return Ok(stopped_early(sig, "before the folder was prepared"));
     }
-    batch::run::prepare_folder(&sweep, &dir)?;
+    let progress = crate::cli::progress::for_cli(quiet);
+    batch::run::prepare_folder(&sweep, &dir, &progress)?;
     let params = BatchParams {
         threads,
         shard,
@@ -81,7 +80,7 @@ pub(crate) fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError>
         quiet,
         progress_every: std::time::Duration::from_secs_f64(pe),
     };
-    let outcome = batch::run_batch(&sweep, &dir, &params, &stop)?;
+    let outcome = batch::run_batch(&sweep, &dir, &params, &stop, &progress)?;
     if let batch::BatchOutcome::Complete { failed, .. } = outcome {
         if failed > 0 && !quiet {
             eprintln!(
@@ -96,7 +95,6 @@ pub(crate) fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError>
 /// The hidden `etde batch-point` (a point of a sweep with
 /// `[batch] point_timeout`, run in its own process).
 pub(crate) fn batch_point_cli(args: &crate::cli::BatchPointArgs) -> Result<(), EtdeError> {
-    crate::progress::enable(false);
     batch::run::point_child(&args.command, &args.id, &args.out)
 }
 
@@ -168,7 +166,7 @@ fn submit(args: &BatchArgs, sweep: &Sweep, dir: &Path, n: usize, quiet: bool) ->
         }
         return Ok(0);
     }
-    batch::run::prepare_folder(sweep, &dir)?;
+    batch::run::prepare_folder(sweep, &dir, &crate::cli::progress::for_cli(quiet))?;
     let (ids, mid) = slurm::submit(&plan)?;
     if !quiet {
         println!(

@@ -9,6 +9,7 @@ use crate::output::{
 use clap::{Args, Parser, Subcommand};
 
 mod batch;
+pub(crate) mod progress;
 use std::path::{Path, PathBuf};
 
 /// etde: event-triggered density evolution over shared CSMA networks.
@@ -220,10 +221,9 @@ fn output_path(args: &JobArgs, stem: &str) -> PathBuf {
 /// Run the CLI; returns the process exit code (0, or a batch's
 /// [`crate::batch::EXIT_SOME_FAILED`] / [`crate::batch::EXIT_STOPPED`]).
 pub fn run(cli: Cli) -> Result<i32, EtdeError> {
-    crate::progress::enable(!cli.quiet);
     // A batch handles its own signals (stop cleanly, keep what is done).
     if !matches!(cli.command, Command::Batch(_)) {
-        crate::output::install_signal_cleanup();
+        crate::output::install_signal_cleanup(progress::for_cli(cli.quiet));
     }
     let done = |r: Result<(), EtdeError>| r.map(|_| 0);
     match cli.command {
@@ -355,7 +355,7 @@ fn evolve(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "evolve", &text)?;
     let t0 = std::time::Instant::now();
-    let out = crate::runs::run_evolve(job)?;
+    let out = crate::runs::run_evolve(job, &progress::for_cli(quiet))?;
     tracing::info!(elapsed_ms = t0.elapsed().as_secs_f64() * 1e3, "evolution done");
     write_evolve(&writer, &out)?;
     writer.close()?;
@@ -380,7 +380,7 @@ fn evolve_vector(
     let whats: Vec<String> = if args.plot { vec!["densities".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), command, text)?;
-    let out = crate::runs::run_vector_evolve(job, crate::par::Par::default())?;
+    let out = crate::runs::run_vector_evolve(job, crate::par::Par::default(), &progress::for_cli(quiet))?;
     crate::output::write_vector(&writer, &out)?;
     writer.close()?;
     if let Some((png, svg)) = outs.plots.first() {
@@ -407,7 +407,7 @@ fn thresholds(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let whats: Vec<String> = if args.plot { vec!["thresholds".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &["csv"], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "thresholds", &text)?;
-    let out = crate::runs::run_thresholds(job)?;
+    let out = crate::runs::run_thresholds(job, &progress::for_cli(quiet))?;
     write_thresholds(&writer, &out)?;
     writer.close()?;
     write_thresholds_csv(&outs.extras[0], &out)?;
@@ -443,7 +443,7 @@ fn majorize(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "majorize", &text)?;
-    let out = crate::runs::run_majorize(job, params)?;
+    let out = crate::runs::run_majorize(job, params, &progress::for_cli(quiet))?;
     crate::output::write_majorize(&writer, &out)?;
     writer.close()?;
     for (k, (png, svg)) in outs.plots.iter().enumerate() {
@@ -471,7 +471,8 @@ fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
     let whats: Vec<String> = if args.job.plot { vec!["landscape".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "design", &text)?;
-    let out = crate::design::run_design(&text, args.verify, args.calibrate, crate::par::Par::default())?;
+    let progress = progress::for_cli(quiet);
+    let out = crate::design::run_design(&text, args.verify, args.calibrate, crate::par::Par::default(), &progress)?;
     crate::output::write_design(&writer, &out)?;
     writer.close()?;
     if let Some((png, svg)) = outs.plots.first() {
@@ -481,7 +482,6 @@ fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
 }
 
 fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
-    use std::io::IsTerminal;
     let (text, stem) = load(
         args,
         "region_example",
@@ -495,27 +495,7 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let whats: Vec<String> = if args.plot { vec!["region".into()] } else { vec![] };
     let outs = plan_outputs(&job_inputs(args), &output_path(args, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "region", &text)?;
-    let rows = pb.p_event.len() as u64;
-    let bar = if !quiet && std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(rows);
-        b.set_message("region rows");
-        Some(b)
-    } else {
-        None
-    };
-    let step = (rows / 10).max(1);
-    let progress = |done: usize| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        } else if !quiet && ((done as u64).is_multiple_of(step) || done as u64 == rows) {
-            tracing::info!(done, rows, "region progress");
-            eprintln!("region: {done}/{rows} rows");
-        }
-    };
-    let result = crate::model::region::sweep(&pb, crate::par::Par::default(), &progress);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    let result = crate::model::region::sweep(&pb, crate::par::Par::default(), &progress::for_cli(quiet));
     crate::output::write_region(&writer, &pb, &result)?;
     writer.close()?;
     if let Some((png, svg)) = outs.plots.first() {
@@ -525,7 +505,6 @@ fn region(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
 }
 
 fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
-    use std::io::IsTerminal;
     let (text, stem) = load(
         args,
         "simulate_example",
@@ -544,24 +523,7 @@ fn simulate(args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     }
     let outs = plan_outputs(&inputs, &output_path(args, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "simulate", &text)?;
-    let reps = job.replications as u64;
-    let bar = if !quiet && std::io::stderr().is_terminal() {
-        Some(indicatif::ProgressBar::new(reps))
-    } else {
-        None
-    };
-    let step = (reps / 10).max(1);
-    let progress = |done: usize| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        } else if !quiet && ((done as u64).is_multiple_of(step) || done as u64 == reps) {
-            eprintln!("simulate: {done}/{reps} replications");
-        }
-    };
-    let out = crate::runs::run_simulate(&parsed, job, crate::par::Par::default(), &progress)?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    let out = crate::runs::run_simulate(&parsed, job, crate::par::Par::default(), &progress::for_cli(quiet))?;
     crate::output::write_simulate(&writer, &out)?;
     writer.close()?;
     if let Some((png, svg)) = outs.plots.first() {

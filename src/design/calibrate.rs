@@ -71,6 +71,7 @@ pub fn calibrate(
     targets: &[Vec<f64>],
     variance: &[Vec<f64>],
     simulate: &SimulateFn<'_>,
+    progress: &crate::progress::Progress,
 ) -> Result<(Calibration, SimulateOutput), EtdeError> {
     let types = thresholds.len();
     let mut th: Vec<Vec<f64>> = thresholds.to_vec();
@@ -140,7 +141,7 @@ pub fn calibrate(
         last = simulate(&th)?;
         rounds += 1;
         z = z_of(&last);
-        crate::progress::report("design: calibration round", rounds, Some(MAX_ROUNDS));
+        progress.report("design: calibration round", rounds, Some(MAX_ROUNDS));
     }
     let delays = (0..types)
         .map(|k| {

@@ -7,11 +7,14 @@
 use super::problem::{DesignProblem, Objective};
 use crate::config::{self, NetworkChoice};
 use crate::engine::markov::idle_distribution;
-use crate::engine::scalar::{synthesize_auto, DensitySelection};
+use crate::engine::scalar::{solve, DensitySelection, EvolutionRequest};
+use crate::engine::{Horizon, Schedule};
+use crate::par::Par;
+use crate::progress::Progress;
 use crate::error::EtdeError;
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
 use crate::model::fixed_point::FixedPointParams;
-use crate::model::joint::{self, LoopType, Trigger};
+use crate::model::joint::{self, LoopType};
 
 /// `numerics.horizon_tol` during the search (at least).
 pub const SEARCH_HORIZON_TOL: f64 = 1e-10;
@@ -63,7 +66,7 @@ impl Evaluation {
 }
 
 /// Evaluate the design at `x`.
-pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> {
+pub fn evaluate(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Evaluation, EtdeError> {
     let table = pb.job_at(x)?;
     let text = toml::to_string(&table).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
     let job = config::thresholds_job(&config::parse(&text)?)?;
@@ -83,12 +86,12 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
         .map(|(l, &count)| LoopType {
             a: l.a,
             noise_var: l.noise_var,
-            trigger: Trigger::Targets(l.targets.clone()),
+            schedule: Schedule::Targets(l.targets.clone()),
             count,
             auto: true,
         })
         .collect();
-    let sol = joint::solve(&types, csma, &params, &FixedPointParams::default())?;
+    let sol = joint::solve(&types, csma, &params, &FixedPointParams::default(), progress)?;
     let (mut variance, mut reliability) = (Vec::new(), Vec::new());
     let mut violation = None;
     let mut excess = 0.0;
@@ -119,15 +122,12 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
         }
     }
     for (k, (l, &s)) in job.loops.iter().zip(&sol.delivery).enumerate() {
-        let (res, h) = synthesize_auto(
-            l.a,
-            l.noise_var,
-            &l.targets,
-            s,
-            &params,
-            &DensitySelection::None,
-            l.policy.limit(),
-        )?;
+        let req = EvolutionRequest::new(l.a, l.noise_var, s, Schedule::Targets(l.targets.clone()))
+            .params(params)
+            .keep(DensitySelection::None)
+            .horizon(Horizon::Auto { limit: Some(l.policy.limit()) });
+        let ev = solve(&req, Par::Seq, progress)?;
+        let (res, h) = (ev.result, ev.horizon.ok_or_else(|| EtdeError::Numerics("no horizon estimate".into()))?);
         let idle = idle_distribution(&res.p_event, s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {

@@ -8,6 +8,7 @@ use super::evaluate::{evaluate, Evaluation};
 use super::problem::DesignProblem;
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::progress::Progress;
 use argmin::core::{CostFunction, Error as ArgminError, Executor, State, TerminationStatus};
 use argmin::solver::neldermead::NelderMead;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -115,9 +116,9 @@ fn value_at(t: &toml::Table, key: &str) -> Option<f64> {
 
 /// Run the design. With no variables, the job's own design is evaluated
 /// (stop reason "fixed"), e.g. to verify or calibrate it.
-pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError> {
+pub fn optimize(pb: &DesignProblem, par: Par, progress: &Progress) -> Result<DesignResult, EtdeError> {
     if pb.variables.is_empty() {
-        let e = evaluate(pb, &[])?;
+        let e = evaluate(pb, &[], progress)?;
         if let Some(v) = &e.violation {
             return Err(EtdeError::Numerics(format!("the job's own design is infeasible: {v}")));
         }
@@ -165,7 +166,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
     };
     let eval = |x: &[f64]| -> Option<Evaluation> {
         count.fetch_add(1, Ordering::Relaxed);
-        evaluate(pb, x).ok()
+        evaluate(pb, x, progress).ok()
     };
     let obj = pb.objective;
     let cost_of = |e: &Option<Evaluation>| e.as_ref().map_or(2e9, |e| e.cost(obj));
@@ -203,7 +204,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
     for xi in &combos {
         let evals: Vec<Option<Evaluation>> =
             par.map_indexed(scan_pts.len(), |j| eval(&full(&scan_pts[j], xi)));
-        crate::progress::report("design: scan", scan_pts.len(), Some(scan_pts.len()));
+        progress.report("design: scan", scan_pts.len(), Some(scan_pts.len()));
         let mut order: Vec<usize> = (0..scan_pts.len()).collect();
         order.sort_by(|&a, &b| cost_of(&evals[a]).total_cmp(&cost_of(&evals[b])));
         // Nelder–Mead from the best feasible scan points, on z = logit of
@@ -290,7 +291,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
         // bad scan point.
         let mid: Vec<f64> =
             pb.variables.iter().map(|v| 0.5 * (v.lower + v.upper).round().max(v.lower)).collect();
-        let why = match evaluate(pb, &mid) {
+        let why = match evaluate(pb, &mid, progress) {
             Ok(e) => e.violation.unwrap_or_else(|| "no scan point was feasible".into()),
             Err(err) => err.to_string(),
         };
@@ -337,7 +338,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
         .iter()
         .map(|v| value_at(&pb.base, &v.key.replace("systems.*.", "systems.1.")))
         .collect::<Option<Vec<f64>>>()
-        .and_then(|r| evaluate(pb, &r).ok().map(|e| (r, e)));
+        .and_then(|r| evaluate(pb, &r, progress).ok().map(|e| (r, e)));
     Ok(DesignResult {
         x,
         eval: e,

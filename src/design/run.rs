@@ -7,6 +7,7 @@ use crate::config;
 use crate::design::{optimize, Calibration, DesignProblem, DesignResult};
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::progress::Progress;
 use crate::runs::{run_simulate, run_thresholds, SimulateOutput, ThresholdsOutput};
 use toml::{Table, Value};
 
@@ -74,17 +75,19 @@ fn simulate_job(table: &Table, th: &[Vec<f64>]) -> Result<Table, EtdeError> {
     Ok(t)
 }
 
-fn thresholds_at(table: &Table) -> Result<ThresholdsOutput, EtdeError> {
+fn thresholds_at(table: &Table, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
     let text = toml::to_string(table).map_err(|e| EtdeError::Numerics(e.to_string()))?;
-    run_thresholds(config::thresholds_job(&config::parse(&text)?)?)
+    run_thresholds(config::thresholds_job(&config::parse(&text)?)?, progress)
 }
 
-fn simulate_at(table: &Table, th: &[Vec<f64>], par: Par) -> Result<SimulateOutput, EtdeError> {
+/// The simulation of `table` at thresholds `th` (its replications are not
+/// counted on `progress`, only its evolutions).
+fn simulate_at(table: &Table, th: &[Vec<f64>], par: Par, progress: &Progress) -> Result<SimulateOutput, EtdeError> {
     let t = simulate_job(table, th)?;
     let text = toml::to_string(&t).map_err(|e| EtdeError::Numerics(e.to_string()))?;
     let parsed = config::parse(&text)?;
     let job = config::simulate_job(&parsed)?;
-    run_simulate(&parsed, job, par, &|_| {})
+    run_simulate(&parsed, job, par, &progress.without_items())
 }
 
 fn thresholds_of(th: &ThresholdsOutput) -> Vec<Vec<f64>> {
@@ -128,23 +131,29 @@ pub fn check_verify(problem: &DesignProblem) -> Result<(), EtdeError> {
 }
 
 /// Parse, validate and run a design job given as TOML text.
-pub fn run_design(text: &str, verify: bool, calibrate: bool, par: Par) -> Result<DesignOutput, EtdeError> {
+pub fn run_design(
+    text: &str,
+    verify: bool,
+    calibrate: bool,
+    par: Par,
+    progress: &Progress,
+) -> Result<DesignOutput, EtdeError> {
     config::parse(text)?; // unknown keys and types, with the usual messages
     let table: Table = text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}")))?;
     let problem = DesignProblem::new(&table)?;
     if verify || calibrate {
         check_verify(&problem)?;
     }
-    let result = optimize(&problem, par)?;
+    let result = optimize(&problem, par, progress)?;
     let chosen = problem.job_at(&result.x)?;
-    let thresholds = thresholds_at(&chosen)?;
+    let thresholds = thresholds_at(&chosen, progress)?;
     let verify = if verify {
-        let designed = verified(simulate_at(&chosen, &thresholds_of(&thresholds), par)?);
+        let designed = verified(simulate_at(&chosen, &thresholds_of(&thresholds), par, progress)?);
         let reference = match &result.reference {
             Some((x, _)) => {
                 let t = problem.job_at(x)?;
-                let th = thresholds_at(&t)?;
-                Some(verified(simulate_at(&t, &thresholds_of(&th), par)?))
+                let th = thresholds_at(&t, progress)?;
+                Some(verified(simulate_at(&t, &thresholds_of(&th), par, progress)?))
             }
             None => None,
         };
@@ -157,9 +166,13 @@ pub fn run_design(text: &str, verify: bool, calibrate: bool, par: Par) -> Result
         let variance: Vec<Vec<f64>> =
             thresholds.loops.iter().map(|l| l.result.variance_predicted.clone()).collect();
         let (cal, last) =
-            crate::design::calibrate(&thresholds_of(&thresholds), &targets, &variance, &|th| {
-                simulate_at(&chosen, th, par)
-            })?;
+            crate::design::calibrate(
+                &thresholds_of(&thresholds),
+                &targets,
+                &variance,
+                &|th| simulate_at(&chosen, th, par, progress),
+                progress,
+            )?;
         let last = verified(last);
         let cal = crate::design::Calibration { converged: cal.converged && last.settled, ..cal };
         Some((cal, last))

@@ -6,5 +6,8 @@
 //! their error estimates.
 
 pub mod markov;
+mod schedule;
 pub mod scalar;
 pub mod vector;
+
+pub use schedule::{Horizon, Schedule};

@@ -5,20 +5,14 @@
 
 use crate::engine::markov::idle_distribution;
 use crate::engine::scalar::{
-    evolve_auto, evolve_keeping, DensitySelection, EvolutionParams, EvolutionProblem, HorizonMonitor,
+    solve as evolve, DensitySelection, EvolutionParams, EvolutionRequest, HorizonMonitor,
 };
+use crate::engine::{Horizon, Schedule};
+use crate::par::Par;
+use crate::progress::Progress;
 use crate::error::EtdeError;
 use crate::model::fixed_point::{self, FixedPointParams, FixedPointReport};
 use crate::model::network::{Csma, NetworkState};
-
-/// How a loop decides its events.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Trigger {
-    /// Target event probabilities `p_γ,d` (a policy).
-    Targets(Vec<f64>),
-    /// Thresholds `Δ_d` (the event probabilities follow from the evolution).
-    Thresholds(Vec<f64>),
-}
 
 /// One loop type, present `count` times in the network.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,8 +21,8 @@ pub struct LoopType {
     pub a: f64,
     /// `Σw`.
     pub noise_var: f64,
-    /// Trigger.
-    pub trigger: Trigger,
+    /// Thresholds or targets.
+    pub schedule: Schedule,
     /// Identical loops of this type.
     pub count: usize,
     /// `delays = "auto"`: the trigger's list is the start of a sequence
@@ -59,8 +53,13 @@ pub struct JointSolution {
 
 /// `τ = π(I,0)/s` for a loop at delivery `s` (flow balance:
 /// `π(I,0) = s Σ_d p_γ,d π(I,d−1) = s τ`).
-pub fn event_rate(lt: &LoopType, s: f64, params: &EvolutionParams) -> Result<f64, EtdeError> {
-    event_rate_with_horizon(lt, s, params).map(|(t, _)| t)
+pub fn event_rate(
+    lt: &LoopType,
+    s: f64,
+    params: &EvolutionParams,
+    progress: &Progress,
+) -> Result<f64, EtdeError> {
+    event_rate_with_horizon(lt, s, params, progress).map(|(t, _)| t)
 }
 
 /// As [`event_rate`], with the horizon error of `τ` (from the error of
@@ -69,10 +68,11 @@ pub fn event_rate_with_horizon(
     lt: &LoopType,
     s: f64,
     params: &EvolutionParams,
+    progress: &Progress,
 ) -> Result<(f64, f64), EtdeError> {
     // Constant policy: π(I,d) = p s (1 − p s)^d, so τ = Σ_d p π(I,d−1) = p
     // whatever s (the closed form; tests cross-check it with the general path).
-    if let Trigger::Targets(t) = &lt.trigger {
+    if let Schedule::Targets(t) = &lt.schedule {
         if let Some(&p) = t.first() {
             if t.iter().all(|&v| v.to_bits() == p.to_bits()) {
                 return Ok((p, crate::tolerances::ROUNDING_FLOOR * p));
@@ -83,9 +83,9 @@ pub fn event_rate_with_horizon(
     // tolerance on π(I,0) is scaled by s (then τ, and s through the network
     // model, meet numerics.horizon_tol).
     let params = &EvolutionParams { horizon_tol: (params.horizon_tol * s).max(1e-15), ..*params };
-    let (p_event, variance) = match (&lt.trigger, lt.auto) {
-        (Trigger::Targets(t), false) => (t.clone(), vec![1.0; t.len() + 1]),
-        (Trigger::Targets(t), true) => {
+    let (p_event, variance) = match (&lt.schedule, lt.auto) {
+        (Schedule::Targets(t), false) => (t.clone(), vec![1.0; t.len() + 1]),
+        (Schedule::Targets(t), true) => {
             // The targets alone fix π(I,d): take them until the horizon settles.
             let mut mon = HorizonMonitor::new(s, 1.0, None);
             let mut used = Vec::new();
@@ -99,14 +99,12 @@ pub fn event_rate_with_horizon(
             let n = used.len();
             (used, vec![1.0; n + 1])
         }
-        (Trigger::Thresholds(th), auto) => {
-            let pb =
-                EvolutionProblem { a: lt.a, noise_var: lt.noise_var, thresholds: th.clone(), delivery: s };
-            let r = if auto {
-                evolve_auto(&pb, params, &DensitySelection::None)?.0
-            } else {
-                evolve_keeping(&pb, params, &DensitySelection::None)?
-            };
+        (Schedule::Thresholds(th), auto) => {
+            let req = EvolutionRequest::new(lt.a, lt.noise_var, s, Schedule::Thresholds(th.clone()))
+                .params(*params)
+                .keep(DensitySelection::None);
+            let req = if auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
+            let r = evolve(&req, Par::Seq, progress)?.result;
             (r.p_event, r.variance_predicted)
         }
     };
@@ -122,6 +120,7 @@ pub fn solve(
     csma: &Csma,
     evo: &EvolutionParams,
     fp: &FixedPointParams,
+    progress: &Progress,
 ) -> Result<JointSolution, EtdeError> {
     let counts: Vec<usize> = types.iter().map(|t| t.count).collect();
     let groups =
@@ -130,7 +129,7 @@ pub fn solve(
         let tau = types
             .iter()
             .zip(s)
-            .map(|(t, &sj)| event_rate(t, sj.max(1e-300), evo))
+            .map(|(t, &sj)| event_rate(t, sj.max(1e-300), evo, progress))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(csma.state_types(&groups(&tau)).delivery)
     };
@@ -145,7 +144,7 @@ pub fn solve(
     let rates = types
         .iter()
         .zip(&delivery)
-        .map(|(t, &sj)| event_rate_with_horizon(t, sj.max(1e-300), evo))
+        .map(|(t, &sj)| event_rate_with_horizon(t, sj.max(1e-300), evo, progress))
         .collect::<Result<Vec<_>, _>>()?;
     let event_rate: Vec<f64> = rates.iter().map(|r| r.0).collect();
     let event_rate_horizon_error: Vec<f64> = rates.iter().map(|r| r.1).collect();

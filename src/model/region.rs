@@ -61,8 +61,8 @@ pub fn point(
     (s, p_event * s, 1.0 - s / persistence)
 }
 
-/// Sweep the grid; `progress(rows_done)` is called as rows complete.
-pub fn sweep(pb: &RegionProblem, par: Par, progress: &(dyn Fn(usize) + Sync)) -> RegionResult {
+/// Sweep the grid; `progress` counts the rows as they complete.
+pub fn sweep(pb: &RegionProblem, par: Par, progress: &crate::progress::Progress) -> RegionResult {
     let q = pb.persistence.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let rows: Vec<Vec<(f64, f64, f64)>> = par.map_indexed(pb.p_event.len(), |i| {
@@ -71,7 +71,8 @@ pub fn sweep(pb: &RegionProblem, par: Par, progress: &(dyn Fn(usize) + Sync)) ->
             .iter()
             .map(|&pa| point(pb.p_event[i], pa, pb.nodes, pb.attempts, pb.model))
             .collect();
-        progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress.item("region", "rows", k, pb.p_event.len());
         row
     });
     let worst: Vec<f64> = pb

@@ -38,8 +38,8 @@ fn unregister(p: &Path) {
 }
 
 /// On SIGINT, SIGTERM or SIGHUP: remove this process's temporary files and
-/// exit with `128 + signal` (130, 143, 129).
-pub fn install_signal_cleanup() {
+/// exit with `128 + signal` (130, 143, 129), with a note to `progress`.
+pub fn install_signal_cleanup(progress: crate::progress::Progress) {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
         return;
@@ -51,7 +51,7 @@ pub fn install_signal_cleanup() {
                     let _ = fs::remove_file(p);
                 }
             }
-            eprintln!("etde: stopped by signal {sig}; temporary files removed, no output written");
+            progress.note(&format!("etde: stopped by signal {sig}; temporary files removed, no output written"));
             std::process::exit(128 + sig);
         }
     });

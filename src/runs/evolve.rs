@@ -3,15 +3,17 @@
 use crate::config::{self, DeliverySource, EvolveJob, NetworkChoice};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::{
-    evolve_auto, evolve_keeping, evolve_with_refined_keeping, DensitySelection, ErrorEstimate,
-    EvolutionParams, EvolutionProblem, EvolutionResult, HorizonEstimate, HorizonMonitor,
+    solve, DensitySelection, ErrorEstimate, Estimate, EvolutionParams, EvolutionProblem, EvolutionRequest,
+    EvolutionResult, HorizonEstimate, HorizonMonitor,
 };
+use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::certificate::ThresholdBound;
 use crate::model::fixed_point::{FixedPointParams, StopReason};
-use crate::model::joint::{self, JointSolution, LoopType, Trigger};
+use crate::model::joint::{self, JointSolution, LoopType};
 use crate::model::stability::{self, StabilityInput, StabilityReport};
 use crate::par::Par;
+use crate::progress::Progress;
 
 /// One loop type's evolution.
 #[derive(Debug, Clone)]
@@ -47,19 +49,24 @@ pub(crate) fn evolve_loop(
     params: &EvolutionParams,
     auto: bool,
     keep: &DensitySelection,
+    progress: &Progress,
 ) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate, HorizonEstimate), EtdeError> {
+    let req = EvolutionRequest::from(&*problem).params(*params).keep(keep.clone()).estimate(Estimate::Refined);
+    let req = if auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
+    let ev = solve(&req, Par::default(), progress)?;
+    let (Some(fine), Some(est)) = (ev.refined, ev.estimate) else {
+        return Err(EtdeError::Numerics("the refined run is missing".into()));
+    };
+    let base = ev.result;
     if auto {
-        let (base, horizon) = evolve_auto(problem, params, keep)?;
+        // The thresholds grow to the chosen `D`.
         problem.thresholds = base.thresholds.clone();
-        let fine = evolve_keeping(problem, &params.refined(), keep)?;
-        let est = ErrorEstimate::between(&base, &fine);
-        Ok((base, fine, est, horizon))
-    } else {
-        let (base, fine, est) = evolve_with_refined_keeping(problem, params, Par::default(), keep)?;
-        let horizon = HorizonMonitor::replay(problem.delivery, &base.p_event, &base.variance_predicted, None)
-            .estimate();
-        Ok((base, fine, est, horizon))
     }
+    let horizon = match ev.horizon {
+        Some(h) => h,
+        None => HorizonMonitor::replay(problem.delivery, &base.p_event, &base.variance_predicted, None).estimate(),
+    };
+    Ok((base, fine, est, horizon))
 }
 
 /// `π(I,0)`'s error estimate: the grid part (`|base − refined|`), the
@@ -103,12 +110,12 @@ pub struct EvolveOutput {
 /// Parse, validate and run an `evolve` job given as TOML text.
 pub fn evolve_from_text(text: &str) -> Result<EvolveOutput, EtdeError> {
     let job = config::evolve_job(&config::parse(text)?)?;
-    run_evolve(job)
+    run_evolve(job, &Progress::off())
 }
 
 /// Run a validated `evolve` job: with a CSMA network, first the joint
 /// fixed point of the density evolutions and the network.
-pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
+pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, EtdeError> {
     let mut problems = job.loops.clone();
     let joint = match &job.network {
         NetworkChoice::Fixed { .. } => None,
@@ -118,7 +125,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
                 .map(|p| LoopType {
                     a: p.a,
                     noise_var: p.noise_var,
-                    trigger: Trigger::Thresholds(p.thresholds.clone()),
+                    schedule: Schedule::Thresholds(p.thresholds.clone()),
                     count: 0,
                     auto: false,
                 })
@@ -126,7 +133,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
                 .zip(job.counts(*nodes))
                 .map(|((t, &auto), count)| LoopType { auto, count, ..t })
                 .collect();
-            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
+            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default(), progress)?;
             check_network(&sol)?;
             for (p, &s) in problems.iter_mut().zip(&sol.delivery) {
                 p.delivery = s;
@@ -138,7 +145,7 @@ pub fn run_evolve(job: EvolveJob) -> Result<EvolveOutput, EtdeError> {
     for (k, mut problem) in problems.into_iter().enumerate() {
         let auto = job.auto[k];
         let (result, refined, estimate, mut horizon) =
-            evolve_loop(&mut problem, &job.params, auto, &job.densities)?;
+            evolve_loop(&mut problem, &job.params, auto, &job.densities, progress)?;
         let idle = idle_distribution(&result.p_event, problem.delivery);
         check_steady_state(&idle, k)?;
         let fine_idle = idle_distribution(&refined.p_event, problem.delivery);

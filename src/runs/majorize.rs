@@ -41,15 +41,19 @@ pub fn majorize_from_text(text: &str) -> Result<MajorizeOutput, EtdeError> {
     let parsed = config::parse(text)?;
     let params = majorize_params(&parsed)?;
     let job = config::evolve_job_for(&parsed, "majorize")?;
-    run_majorize(job, params)
+    run_majorize(job, params, &crate::progress::Progress::off())
 }
 
 /// Run a validated job.
-pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<MajorizeOutput, EtdeError> {
+pub fn run_majorize(
+    job: config::EvolveJob,
+    params: MajorizeParams,
+    progress: &crate::progress::Progress,
+) -> Result<MajorizeOutput, EtdeError> {
     let evo = job.params;
     // Every d is compared, so every density is kept.
     let job = config::EvolveJob { densities: crate::engine::scalar::DensitySelection::All, ..job };
-    let out = run_evolve(job)?;
+    let out = run_evolve(job, progress)?;
     let mut rows = Vec::new();
     let mut cdf_error = Vec::new();
     for lp in &out.loops {

@@ -2,10 +2,12 @@
 //! of both network models beside it.
 
 use crate::config::{self, JobFile, SimTrigger, SimulateJob, ThresholdSource};
-use crate::engine::scalar::{EvolutionParams, EvolutionProblem};
+use crate::engine::scalar::{solve, DensitySelection, EvolutionParams, EvolutionRequest};
+use crate::engine::{Horizon, Schedule};
+use crate::progress::Progress;
 use crate::error::EtdeError;
 use crate::model::fixed_point::FixedPointParams;
-use crate::model::joint::{self, LoopType, Trigger};
+use crate::model::joint::{self, LoopType};
 use crate::model::network::{Csma, NetworkModel};
 use crate::par::Par;
 use crate::simulate::run::{simulate, SimResult};
@@ -92,7 +94,7 @@ fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeE
 pub fn simulate_from_text(text: &str, par: Par) -> Result<SimulateOutput, EtdeError> {
     let parsed = config::parse(text)?;
     let job = config::simulate_job(&parsed)?;
-    run_simulate(&parsed, job, par, &|_| {})
+    run_simulate(&parsed, job, par, &Progress::off())
 }
 
 /// Resolve the thresholds, simulate and predict.
@@ -100,7 +102,7 @@ pub fn run_simulate(
     parsed: &JobFile,
     job: SimulateJob,
     par: Par,
-    progress: &(dyn Fn(usize) + Sync),
+    progress: &Progress,
 ) -> Result<SimulateOutput, EtdeError> {
     let thresholds = match &job.thresholds {
         ThresholdSource::Given(t) => t.clone(),
@@ -108,12 +110,13 @@ pub fn run_simulate(
         ThresholdSource::None => vec![],
         ThresholdSource::Policy => {
             let tj = config::thresholds_job(parsed)?;
-            let out = super::run_thresholds(tj)?;
+            let out = super::run_thresholds(tj, progress)?;
             out.loops.iter().map(|l| l.result.thresholds.clone()).collect()
         }
     };
     let t0 = std::time::Instant::now();
-    let result = simulate(&job, &thresholds, par, progress)?;
+    let reps = job.replications;
+    let result = simulate(&job, &thresholds, par, &|done| progress.item("simulate", "replications", done, reps))?;
     let seconds = t0.elapsed().as_secs_f64();
     for (k, t) in result.types.iter().enumerate() {
         for (what, v) in [
@@ -136,7 +139,7 @@ pub fn run_simulate(
     // The analytic side-prediction must not throw the finished Monte Carlo
     // away: a failure there is a warning, and the file says it is absent.
     let predictions = if scalar && job.fixed_delivery.is_none() {
-        match predict(&job, &thresholds) {
+        match predict(&job, &thresholds, progress) {
             Ok(p) => Some(p),
             Err(e) => {
                 tracing::warn!("the analytic prediction beside the simulation failed and is left out: {e}");
@@ -149,7 +152,7 @@ pub fn run_simulate(
     Ok(SimulateOutput { job, thresholds, result, predictions, seconds })
 }
 
-fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>, EtdeError> {
+fn predict(job: &SimulateJob, thresholds: &[Vec<f64>], progress: &Progress) -> Result<Vec<Prediction>, EtdeError> {
     let evo = EvolutionParams::default();
     let fp = FixedPointParams::default();
     let types: Vec<(f64, f64)> = job.loops.iter().map(|l| (l.a[(0, 0)], l.noise_cov[(0, 0)])).collect();
@@ -180,11 +183,11 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
                         auto: true,
                         a: *a,
                         noise_var: *q,
-                        trigger: Trigger::Thresholds(th.clone()),
+                        schedule: Schedule::Thresholds(th.clone()),
                         count: l.count,
                     })
                     .collect();
-                let sol = joint::solve(&lt, &csma, &evo, &fp)?;
+                let sol = joint::solve(&lt, &csma, &evo, &fp, progress)?;
                 Ok(sol.delivery.iter().zip(&sol.event_rate).map(|(s, t)| (s * t, *s)).collect())
             }
         }
@@ -192,9 +195,11 @@ fn predict(job: &SimulateJob, thresholds: &[Vec<f64>]) -> Result<Vec<Prediction>
     let bianchi = per_model(NetworkModel::Bianchi)?;
     let exact = per_model(NetworkModel::Exact)?;
     let variance_at = |k: usize, a: f64, q: f64, s: f64| -> Result<(Vec<f64>, f64), EtdeError> {
-        let pb = EvolutionProblem { a, noise_var: q, thresholds: thresholds[k].clone(), delivery: s };
-        let keep = crate::engine::scalar::DensitySelection::None;
-        let r = crate::engine::scalar::evolve_auto(&pb, &evo, &keep)?.0;
+        let req = EvolutionRequest::new(a, q, s, Schedule::Thresholds(thresholds[k].clone()))
+            .params(evo)
+            .keep(DensitySelection::None)
+            .horizon(Horizon::Auto { limit: None });
+        let r = solve(&req, Par::Seq, progress)?.result;
         let idle = crate::engine::markov::idle_distribution(&r.p_event, s);
         let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
         Ok((r.p_event, v))

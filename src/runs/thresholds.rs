@@ -5,15 +5,15 @@ use super::evolve::{check_network, loop_busy};
 use super::evolve::{check_steady_state, reliability_error};
 use crate::config::{self, NetworkChoice, ThresholdsJob};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
-use crate::engine::scalar::{
-    synthesize_auto, synthesize_keeping, EvolutionResult, HorizonEstimate, HorizonMonitor,
-};
+use crate::engine::scalar::{solve, Estimate, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonMonitor};
+use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::fixed_point::FixedPointParams;
-use crate::model::joint::{self, JointSolution, LoopType, Trigger};
+use crate::model::joint::{self, JointSolution, LoopType};
 use crate::model::policy::Policy;
 use crate::model::stability::{self, StabilityInput, StabilityReport};
 use crate::par::Par;
+use crate::progress::Progress;
 
 /// One loop type's thresholds.
 #[derive(Debug, Clone)]
@@ -49,11 +49,11 @@ pub struct ThresholdsOutput {
 
 /// Parse, validate and run a `thresholds` job given as TOML text.
 pub fn thresholds_from_text(text: &str) -> Result<ThresholdsOutput, EtdeError> {
-    run_thresholds(config::thresholds_job(&config::parse(text)?)?)
+    run_thresholds(config::thresholds_job(&config::parse(text)?)?, &Progress::off())
 }
 
 /// Run a validated `thresholds` job.
-pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError> {
+pub fn run_thresholds(job: ThresholdsJob, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
     let (deliveries, joint) = match &job.network {
         NetworkChoice::Fixed { delivery, .. } => (vec![*delivery; job.loops.len()], None),
         NetworkChoice::Csma { csma, nodes } => {
@@ -63,37 +63,34 @@ pub fn run_thresholds(job: ThresholdsJob) -> Result<ThresholdsOutput, EtdeError>
                 .map(|l| LoopType {
                     a: l.a,
                     noise_var: l.noise_var,
-                    trigger: Trigger::Targets(l.targets.clone()),
+                    schedule: Schedule::Targets(l.targets.clone()),
                     count: 0,
                     auto: job.auto,
                 })
                 .zip(job.counts(*nodes))
                 .map(|(t, count)| LoopType { count, ..t })
                 .collect();
-            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default())?;
+            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default(), progress)?;
             check_network(&sol)?;
             (sol.delivery.clone(), Some(sol))
         }
     };
-    let refined = job.params.refined();
     let mut loops = Vec::with_capacity(job.loops.len());
     for (k, (l, &s)) in job.loops.iter().zip(&deliveries).enumerate() {
         let keep = &job.densities;
         let limit = l.policy.limit();
-        let (result, fine, mut horizon) = if job.auto {
-            let (base, h) = synthesize_auto(l.a, l.noise_var, &l.targets, s, &job.params, keep, limit)?;
-            let d = base.delays();
-            let fine = synthesize_keeping(l.a, l.noise_var, &l.targets[..d], s, &refined, keep)?;
-            (base, fine, h)
-        } else {
-            let (base, fine) = Par::default().join(
-                || synthesize_keeping(l.a, l.noise_var, &l.targets, s, &job.params, keep),
-                || synthesize_keeping(l.a, l.noise_var, &l.targets, s, &refined, keep),
-            );
-            let base = base?;
-            let h =
-                HorizonMonitor::replay(s, &base.p_event, &base.variance_predicted, Some(limit)).estimate();
-            (base, fine?, h)
+        let req = EvolutionRequest::new(l.a, l.noise_var, s, Schedule::Targets(l.targets.clone()))
+            .params(job.params)
+            .keep(keep.clone())
+            .estimate(Estimate::Refined);
+        let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
+        let ev = solve(&req, Par::default(), progress)?;
+        let (result, Some(fine)) = (ev.result, ev.refined) else {
+            return Err(EtdeError::Numerics("the refined run is missing".into()));
+        };
+        let mut horizon = match ev.horizon {
+            Some(h) => h,
+            None => HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate(),
         };
         let targets = l.targets[..result.delays()].to_vec();
         let delta_error = result

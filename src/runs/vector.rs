@@ -6,15 +6,17 @@ use crate::config::{NetworkChoice, VectorJob, VectorMethod};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::EvolutionParams;
 use crate::engine::vector::{
-    ball, evolve_grid, evolve_particles, evolve_quadrature, synthesize_grid, synthesize_particles,
-    synthesize_quadrature, KeptDensity, ParticleEvolution, VectorEvolution,
+    ball, evolve_grid, evolve_particles, evolve_quadrature, KeptDensity, ParticleEvolution, VectorEvolution,
+    VectorRequest,
 };
+use crate::engine::Schedule;
 use crate::error::EtdeError;
 use crate::model::fixed_point::{self, FixedPointParams};
-use crate::model::joint::{self, JointSolution, LoopType, Trigger};
+use crate::model::joint::{self, JointSolution, LoopType};
 use crate::model::network::Csma;
 use crate::model::stability::{self, StabilityInput, StabilityReport};
 use crate::par::Par;
+use crate::progress::Progress;
 use nalgebra::DMatrix;
 
 /// Points per axis of the density grids.
@@ -257,15 +259,12 @@ fn outputs_kept(kept: &[(usize, KeptDensity)], given: bool, n: usize) -> &[(usiz
 }
 
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.
-fn event_rate(job: &VectorJob, s: f64, par: Par) -> Result<f64, EtdeError> {
+fn event_rate(job: &VectorJob, s: f64, par: Par, progress: &Progress) -> Result<f64, EtdeError> {
+    let req = VectorRequest::new(&job.plant, Schedule::Thresholds(job.thresholds.clone()), s);
     let p = match job.method {
-        VectorMethod::Quadrature => {
-            evolve_quadrature(&job.plant, &job.thresholds, s, &job.quadrature, &[], par)?.p_event
-        }
-        VectorMethod::Grid => evolve_grid(&job.plant, &job.thresholds, s, &job.grid, &[], par)?.p_event,
-        VectorMethod::Particles => {
-            evolve_particles(&job.plant, &job.thresholds, s, &job.particles, par)?.p_event
-        }
+        VectorMethod::Quadrature => evolve_quadrature(&req, &job.quadrature, par, progress)?.p_event,
+        VectorMethod::Grid => evolve_grid(&req, &job.grid, par, progress)?.p_event,
+        VectorMethod::Particles => evolve_particles(&req, &job.particles, par)?.p_event,
     };
     Ok(idle_distribution(&p, s).pi_idle[0] / s)
 }
@@ -274,22 +273,28 @@ fn event_rate(job: &VectorJob, s: f64, par: Par) -> Result<f64, EtdeError> {
 /// with targets the event rate follows from them alone (the 1-D solver's
 /// path); with thresholds a bracketed root-find on `s = network(τ(s))`,
 /// each evaluation a full order-n evolution.
-fn joint_solution(job: &VectorJob, csma: &Csma, nodes: usize, par: Par) -> Result<JointSolution, EtdeError> {
+fn joint_solution(
+    job: &VectorJob,
+    csma: &Csma,
+    nodes: usize,
+    par: Par,
+    progress: &Progress,
+) -> Result<JointSolution, EtdeError> {
     let fp = FixedPointParams::default();
     if let Some(t) = &job.targets {
         let lt = LoopType {
             a: 0.0,
             noise_var: 1.0,
-            trigger: Trigger::Targets(t.clone()),
+            schedule: Schedule::Targets(t.clone()),
             count: nodes,
             auto: false,
         };
-        return joint::solve(&[lt], csma, &EvolutionParams::default(), &fp);
+        return joint::solve(&[lt], csma, &EvolutionParams::default(), &fp, progress);
     }
     let (s, report) = fixed_point::solve_bracketed(&fp, |s| {
-        Ok(csma.state_types(&[(event_rate(job, s, par)?, nodes)]).delivery[0])
+        Ok(csma.state_types(&[(event_rate(job, s, par, progress)?, nodes)]).delivery[0])
     })?;
-    let tau = event_rate(job, s, par)?;
+    let tau = event_rate(job, s, par, progress)?;
     let by_type = csma.state_types(&[(tau, nodes)]);
     let network = by_type.expand(&vec![0; nodes], csma.attempts());
     Ok(JointSolution {
@@ -316,34 +321,26 @@ fn bound_covariances(job: &VectorJob, d_max: usize) -> Vec<DMatrix<f64>> {
 
 /// Run a validated order-n job: `evolve` along given thresholds, or
 /// `thresholds` (synthesis for the policy's targets, then the evolution).
-pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeError> {
+pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Result<VectorOutput, EtdeError> {
     let d_max = job.targets.as_ref().map_or(job.thresholds.len(), |t| t.len());
     let keep: Vec<usize> = (0..=d_max).filter(|&d| job.densities.keeps(d)).collect();
     let (s, joint) = match &job.network {
         NetworkChoice::Fixed { delivery, .. } => (*delivery, None),
         NetworkChoice::Csma { csma, nodes } => {
-            let j = joint_solution(&job, csma, *nodes, par)?;
+            let j = joint_solution(&job, csma, *nodes, par, progress)?;
             (j.delivery[0], Some(j))
         }
     };
     let plant = &job.plant;
-    let (quadrature, particles) = match (job.method, &job.targets) {
-        (VectorMethod::Quadrature, None) => {
-            (Some(evolve_quadrature(plant, &job.thresholds, s, &job.quadrature, &keep, par)?), None)
-        }
-        (VectorMethod::Quadrature, Some(t)) => {
-            (Some(synthesize_quadrature(plant, t, s, &job.quadrature, &keep, par)?), None)
-        }
-        (VectorMethod::Grid, None) => {
-            (Some(evolve_grid(plant, &job.thresholds, s, &job.grid, &keep, par)?), None)
-        }
-        (VectorMethod::Grid, Some(t)) => (Some(synthesize_grid(plant, t, s, &job.grid, &keep, par)?), None),
-        (VectorMethod::Particles, None) => {
-            (None, Some(evolve_particles(plant, &job.thresholds, s, &job.particles, par)?))
-        }
-        (VectorMethod::Particles, Some(t)) => {
-            (None, Some(synthesize_particles(plant, t, s, &job.particles, par)?))
-        }
+    let schedule = match &job.targets {
+        None => Schedule::Thresholds(job.thresholds.clone()),
+        Some(t) => Schedule::Targets(t.clone()),
+    };
+    let req = VectorRequest::new(plant, schedule, s).keep(keep);
+    let (quadrature, particles) = match job.method {
+        VectorMethod::Quadrature => (Some(evolve_quadrature(&req, &job.quadrature, par, progress)?), None),
+        VectorMethod::Grid => (Some(evolve_grid(&req, &job.grid, par, progress)?), None),
+        VectorMethod::Particles => (None, Some(evolve_particles(&req, &job.particles, par)?)),
     };
     let p = match (&quadrature, &particles) {
         (Some(q), _) => q.p_event.clone(),
@@ -358,7 +355,7 @@ pub fn run_vector_evolve(job: VectorJob, par: Par) -> Result<VectorOutput, EtdeE
             kept.iter()
                 .enumerate()
                 .map(|(i, (d, m))| {
-                    crate::progress::report("order-n outputs: kept density", i + 1, Some(kept.len()));
+                    progress.report("order-n outputs: kept density", i + 1, Some(kept.len()));
                     delay_output(m, *d, &bounds[*d], job.rearranged)
                 })
                 .collect::<Result<Vec<_>, _>>()?

@@ -9,7 +9,7 @@
 //! `x̂^s`; the controller `u_k = −L x̂^c_k`; the plant
 //! `x_{k+1} = A x_k + B u_k + w_k`.
 
-use super::rng::Stream;
+use etde_kernels::rng::Stream;
 
 /// One node's plant, controller and thresholds (flattened, row-major).
 #[derive(Debug, Clone)]

@@ -4,6 +4,5 @@
 //! per period and true collisions. No decoupling.
 pub mod dare;
 pub mod engine;
-pub mod rng;
 pub mod run;
 pub mod settling;

@@ -4,7 +4,7 @@
 
 use super::dare::lq_gain;
 use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
-use super::rng::Stream;
+use etde_kernels::rng::Stream;
 use super::settling::{self, MomentSettling, TailIndex};
 use crate::config::{SimTrigger, SimulateJob};
 use crate::error::EtdeError;

@@ -1,9 +1,6 @@
 //! A-posteriori error estimate: the same evolution with refined settings.
 
-use super::params::EvolutionParams;
-use super::solve::{evolve_keeping, DensitySelection, EvolutionProblem, EvolutionResult};
-use crate::error::EtdeError;
-use crate::par::Par;
+use super::solve::EvolutionResult;
 use crate::tolerances::ROUNDING_FLOOR;
 
 /// Estimated errors of an [`EvolutionResult`].
@@ -59,41 +56,4 @@ impl ErrorEstimate {
     pub fn max_variance_relative(&self) -> f64 {
         crate::reduce::max_nan(self.variance_relative.iter().copied())
     }
-}
-
-/// Run at `params` and at [`EvolutionParams::refined`]; the base result is
-/// returned with the difference as its error estimate. For a spectrally
-/// convergent method the difference is dominated by the base run's error.
-/// The two runs are independent; `par` only decides whether they overlap.
-pub fn evolve_with_estimate(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-    par: Par,
-) -> Result<(EvolutionResult, ErrorEstimate), EtdeError> {
-    evolve_with_refined(problem, params, par).map(|(base, _, est)| (base, est))
-}
-
-/// As [`evolve_with_estimate`], also returning the refined run (for callers
-/// that compare more than `p_event` and the variances, e.g. the CDFs).
-pub fn evolve_with_refined(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-    par: Par,
-) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate), EtdeError> {
-    evolve_with_refined_keeping(problem, params, par, &DensitySelection::All)
-}
-
-/// As [`evolve_with_refined`], keeping only the selected densities.
-pub fn evolve_with_refined_keeping(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-    par: Par,
-    keep: &DensitySelection,
-) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate), EtdeError> {
-    let refined = params.refined();
-    let (base, fine) =
-        par.join(|| evolve_keeping(problem, params, keep), || evolve_keeping(problem, &refined, keep));
-    let (base, fine) = (base?, fine?);
-    let est = ErrorEstimate::between(&base, &fine);
-    Ok((base, fine, est))
 }

@@ -5,6 +5,7 @@ use super::params::EvolutionParams;
 use super::step::{Density1, StepReport, StepSpec, Stepper};
 use super::tail::{TailMixture, SMALL_P};
 use crate::error::{invalid, EtdeError};
+use crate::progress::Progress;
 use etde_kernels::normal;
 
 /// A scalar evolution problem: plant `x⁺ = A x + w`, `w ~ N(0, Σw)`,
@@ -179,30 +180,21 @@ impl EvolutionResult {
     }
 }
 
-/// Run the evolution with the given thresholds.
-pub fn evolve(problem: &EvolutionProblem, params: &EvolutionParams) -> Result<EvolutionResult, EtdeError> {
-    evolve_keeping(problem, params, &DensitySelection::All)
-}
-
-/// As [`evolve`], keeping only the selected densities.
-pub fn evolve_keeping(
+/// The evolution along `problem.thresholds` (`D` = their count), stopped
+/// early when `stop` says so (`delays = "auto"`).
+pub(crate) fn along_thresholds(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     keep: &DensitySelection,
+    stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
     let given = &problem.thresholds;
     let hint = given.iter().copied().fold(0.0, f64::max);
-    let mut never = |_: &EvolutionResult| false;
-    evolve_with_rule(
-        problem,
-        params,
-        keep,
-        hint,
-        constant_from(given),
-        |d, _, _, _| Ok(given[(d - 1).min(given.len() - 1)]),
-        &mut never,
-    )
+    let rule = |d: usize, _: &Density1, _: &mut Stepper, _: &TailMixture| Ok(given[d - 1]);
+    let inputs = Inputs { delta_hint: hint, constant_from: constant_from(given) };
+    evolve_with_rule(problem, params, keep, inputs, rule, stop, progress)
 }
 
 /// Shortest horizon `delays = "auto"` picks (the successive-change
@@ -243,40 +235,6 @@ pub(crate) fn warn_unsettled(est: &HorizonEstimate, params: &EvolutionParams) {
             params.horizon_tol
         );
     }
-}
-
-/// `delays = "auto"` for given thresholds: `problem.thresholds` are
-/// `Δ_1, Δ_2, …` whose last value repeats; the horizon grows until the
-/// horizon error of `π(I,0)` and of the expected variance is below
-/// `params.horizon_tol` (or `params.max_delays` is reached, with a
-/// warning). Returns the evolution (its `D` is the chosen horizon) and the
-/// horizon estimate.
-pub fn evolve_auto(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
-) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
-    problem.validate()?;
-    let pattern = problem.thresholds.clone();
-    let d_max = params.max_delays.max(pattern.len());
-    let extended: Vec<f64> = (0..d_max).map(|i| pattern[i.min(pattern.len() - 1)]).collect();
-    let long = EvolutionProblem { thresholds: extended, ..problem.clone() };
-    let hint = pattern.iter().copied().fold(0.0, f64::max);
-    let min_d = pattern.len().max(MIN_AUTO_DELAYS);
-    let (mut mon, mut rule) = auto_stop(problem.delivery, problem.noise_var, None, min_d, params.horizon_tol);
-    let given = &long.thresholds;
-    let res = evolve_with_rule(
-        &long,
-        params,
-        keep,
-        hint,
-        constant_from(given),
-        |d, _, _, _| Ok(given[d - 1]),
-        &mut |r| rule(&mut mon, r),
-    )?;
-    let est = mon.estimate();
-    warn_unsettled(&est, params);
-    Ok((res, est))
 }
 
 /// `ln P̂_d` from `ln P̂_{d−1}` for `P̂_d = A² P̂_{d−1} + Σw`, in logs so
@@ -365,6 +323,16 @@ fn density_bytes(n: usize) -> u64 {
     16 * n as u64
 }
 
+/// What the evolution loop knows of its rule's inputs in advance.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Inputs {
+    /// The largest threshold (it sizes the long-horizon window; 0 when
+    /// unknown).
+    pub(crate) delta_hint: f64,
+    /// The delay from which the inputs no longer change.
+    pub(crate) constant_from: usize,
+}
+
 /// The evolution loop, with `rule(d, φ_{d−1}, stepper, mixture)` choosing `Δ_d`
 /// (given values, or a root-find for a target event probability), for
 /// `d = 1..=D` with `D = problem.delays()`, or fewer when `stop` (called
@@ -379,11 +347,12 @@ pub(crate) fn evolve_with_rule(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     keep: &DensitySelection,
-    delta_hint: f64,
-    constant_from: usize,
+    inputs: Inputs,
     mut rule: impl FnMut(usize, &Density1, &mut Stepper, &TailMixture) -> Result<f64, EtdeError>,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
+    let Inputs { delta_hint, constant_from } = inputs;
     let d_max = problem.delays();
     let a2 = problem.a * problem.a;
     let abs_a = problem.a.abs();
@@ -507,7 +476,7 @@ pub(crate) fn evolve_with_rule(
         res.steps.push(report);
         keep_density(d, &next, &mut res)?;
         previous.replace(std::mem::replace(&mut current, next));
-        crate::progress::report("evolution (base and refined runs side by side): delay", d, Some(d_max));
+        progress.report("evolution (base and refined runs side by side): delay", d, Some(d_max));
         if stop(&res) {
             break;
         }
@@ -551,7 +520,7 @@ pub(crate) fn evolve_with_rule(
                     keep_density(dd, den, &mut res)?;
                 }
                 if dd.is_multiple_of(4096) {
-                    crate::progress::report(
+                    progress.report(
                         "evolution (stationary: repeating the last step): delay",
                         dd,
                         Some(d_max),

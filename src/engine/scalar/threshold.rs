@@ -7,15 +7,13 @@
 //! `q'(Δ) = φ(Δ) + φ(−Δ)`; a bracketed Newton iteration solves
 //! `1 − q(Δ) = p`.
 
-use super::horizon::HorizonEstimate;
 use super::params::EvolutionParams;
-use super::solve::{
-    auto_stop, evolve_with_rule, warn_unsettled, DensitySelection, EvolutionProblem, EvolutionResult,
-    MIN_AUTO_DELAYS,
-};
+use super::request::EvolutionRequest;
+use super::solve::{evolve_with_rule, EvolutionProblem, EvolutionResult, Inputs};
 use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
+use crate::progress::Progress;
 use etde_kernels::{normal, Complex64, SpectralPlanner};
 
 /// Tolerance on `|1 − q(Δ) − p|` of the root-find.
@@ -140,59 +138,17 @@ pub fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, V
     Ok((fine, out))
 }
 
-/// Synthesize `Δ_d`, `d = 1..=D`, for target event probabilities
-/// `targets[d − 1] ∈ (0, 1)`, evolving the density along the way.
-pub fn synthesize(
-    a: f64,
-    noise_var: f64,
+/// The evolution along thresholds root-found for `targets[d − 1] ∈ (0, 1)`
+/// (`D` = their count), stopped early when `stop` says so
+/// (`delays = "auto"`).
+pub(crate) fn along_targets(
+    req: &EvolutionRequest,
     targets: &[f64],
-    delivery: f64,
     params: &EvolutionParams,
-) -> Result<EvolutionResult, EtdeError> {
-    synthesize_keeping(a, noise_var, targets, delivery, params, &DensitySelection::All)
-}
-
-/// As [`synthesize`], keeping only the selected densities.
-pub fn synthesize_keeping(
-    a: f64,
-    noise_var: f64,
-    targets: &[f64],
-    delivery: f64,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
-) -> Result<EvolutionResult, EtdeError> {
-    synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |_| false)
-}
-
-/// `delays = "auto"` for a policy: `targets` run up to the longest horizon
-/// (`numerics.max_delays`) and the horizon stops once its error is below
-/// `numerics.horizon_tol`; `policy_limit` is the targets' limit.
-pub fn synthesize_auto(
-    a: f64,
-    noise_var: f64,
-    targets: &[f64],
-    delivery: f64,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
-    policy_limit: f64,
-) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
-    let (mut mon, mut rule) =
-        auto_stop(delivery, noise_var, Some(policy_limit), MIN_AUTO_DELAYS, params.horizon_tol);
-    let res = synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |r| rule(&mut mon, r))?;
-    let est = mon.estimate();
-    warn_unsettled(&est, params);
-    Ok((res, est))
-}
-
-fn synthesize_until(
-    a: f64,
-    noise_var: f64,
-    targets: &[f64],
-    delivery: f64,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
+    let (a, noise_var, delivery, keep) = (req.a, req.noise_var, req.delivery, &req.keep);
     for (i, &p) in targets.iter().enumerate() {
         if !(p.is_finite() && p > 0.0 && p < 1.0) {
             return Err(invalid(&format!("policy target p_γ,{}", i + 1), p, "a probability in (0, 1)"));
@@ -215,8 +171,7 @@ fn synthesize_until(
         &problem,
         params,
         keep,
-        0.0,
-        super::solve::constant_from(targets),
+        Inputs { delta_hint: 0.0, constant_from: super::solve::constant_from(targets) },
         |d, prev, _stepper, mixture| {
             let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.
@@ -247,6 +202,7 @@ fn synthesize_until(
             cut.solve(p, guess, d)
         },
         stop,
+        progress,
     )?;
     check_targets_met(&res, targets)?;
     Ok(res)

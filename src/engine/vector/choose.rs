@@ -5,7 +5,7 @@
 
 use super::grid::{serves, GridParams};
 use super::plant::VectorPlant;
-use super::solve::{rule_for, QuadratureParams};
+use super::rule::{rule_for, QuadratureParams};
 
 /// Quadrature work (node × mixture component evaluations, both runs)
 /// above which the grid engine is preferred where it serves: about two

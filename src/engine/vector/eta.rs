@@ -18,13 +18,13 @@ impl Eta {
     }
 
     /// `work` more units done, now at delay `d` of `len`: one progress line
-    /// (throttled by [`crate::progress`]) with the time left at the rate so far.
-    pub(crate) fn step(&mut self, what: &str, work: f64, d: usize, len: usize) {
+    /// (to `progress`) with the time left at the rate so far.
+    pub(crate) fn step(&mut self, progress: &crate::progress::Progress, what: &str, work: f64, d: usize, len: usize) {
         self.done += work;
         let elapsed = self.start.elapsed().as_secs_f64();
         let left =
             if self.done > 0.0 { elapsed * (self.total - self.done).max(0.0) / self.done } else { 0.0 };
-        crate::progress::report(&format!("{what} (about {left:.0} s left): delay"), d, Some(len));
+        progress.report(&format!("{what} (about {left:.0} s left): delay"), d, Some(len));
     }
 }
 

@@ -24,14 +24,16 @@ pub mod kept;
 pub mod mixture;
 pub mod particles;
 pub mod plant;
+mod request;
+pub mod rule;
 pub mod solve;
 pub mod threshold;
 
-pub use grid::{evolve_grid, synthesize_grid, GridDensity, GridParams};
+pub use grid::{evolve_grid, GridDensity, GridParams};
 pub use kept::KeptDensity;
 pub use mixture::Mixture;
-pub use particles::{evolve_particles, synthesize_particles, ParticleEvolution, ParticleParams};
+pub use particles::{evolve_particles, ParticleEvolution, ParticleParams};
 pub use plant::{spectral_radius, VectorPlant};
-pub use solve::{
-    evolve_quadrature, rule_for, synthesize_quadrature, GridInfo, QuadratureParams, VectorEvolution,
-};
+pub use request::VectorRequest;
+pub use rule::{rule_for, QuadratureParams};
+pub use solve::{evolve_quadrature, GridInfo, VectorEvolution};

@@ -6,9 +6,11 @@
 //! particles) only, never on the thread count.
 
 use super::plant::VectorPlant;
+use super::request::VectorRequest;
+use crate::engine::Schedule;
 use crate::error::{invalid, EtdeError};
 use crate::par::Par;
-use crate::simulate::rng::Stream;
+use etde_kernels::rng::Stream;
 
 /// Tuning of the particle engine.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,14 +54,6 @@ struct Rep {
     th: Vec<f64>,
     p: Vec<f64>,
     tr: Vec<f64>,
-}
-
-/// Where a step's threshold comes from: given, or the particle quantile
-/// for a target event probability.
-#[derive(Clone, Copy)]
-enum Source<'a> {
-    Given(&'a [f64]),
-    Targets(&'a [f64]),
 }
 
 /// `Δ²` with the weight outside `xᵀWx > Δ²` equal to `target` of the total
@@ -138,7 +132,7 @@ fn weighted_trace(xs: &[f64], w: &[f64], n: usize) -> f64 {
 
 /// One replication: fixed-size state vectors for n ≤ 8 (the compiler
 /// unrolls the small products), the dynamic loop beyond.
-fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, rng: Stream) -> Rep {
+fn one(plant: &VectorPlant, src: &Schedule, s: f64, np: usize, rng: Stream) -> Rep {
     match plant.n() {
         1 => one_fixed::<1>(plant, src, s, np, rng),
         2 => one_fixed::<2>(plant, src, s, np, rng),
@@ -157,14 +151,12 @@ fn one(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, rng: Stream) -> 
 /// fused into one pass over the particles.
 fn one_fixed<const N: usize>(
     plant: &VectorPlant,
-    src: Source<'_>,
+    src: &Schedule,
     s: f64,
     np: usize,
     mut rng: Stream,
 ) -> Rep {
-    let len = match src {
-        Source::Given(t) | Source::Targets(t) => t.len(),
-    };
+    let len = src.len();
     let mat = |m: &nalgebra::DMatrix<f64>| -> [[f64; N]; N] {
         let mut out = [[0.0; N]; N];
         for (i, row) in out.iter_mut().enumerate() {
@@ -223,8 +215,8 @@ fn one_fixed<const N: usize>(
     let mut ancestors = Vec::with_capacity(np);
     for step in 0..len {
         let d2 = match src {
-            Source::Given(t) => t[step] * t[step],
-            Source::Targets(t) => quantile2(&q2, &w, t[step]),
+            Schedule::Thresholds(t) => t[step] * t[step],
+            Schedule::Targets(t) => quantile2(&q2, &w, t[step]),
         };
         th.push(d2.sqrt());
         p.push(reweight(&q2, &mut w, d2, s));
@@ -263,10 +255,8 @@ fn one_fixed<const N: usize>(
     Rep { th, p, tr }
 }
 
-fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Stream) -> Rep {
-    let len = match src {
-        Source::Given(t) | Source::Targets(t) => t.len(),
-    };
+fn one_dyn(plant: &VectorPlant, src: &Schedule, s: f64, np: usize, mut rng: Stream) -> Rep {
+    let len = src.len();
     let n = plant.n();
     let a = plant.a();
     let l = plant
@@ -311,8 +301,8 @@ fn one_dyn(plant: &VectorPlant, src: Source<'_>, s: f64, np: usize, mut rng: Str
             *q = v;
         }
         let d2 = match src {
-            Source::Given(t) => t[step] * t[step],
-            Source::Targets(t) => quantile2(&q2, &w, t[step]),
+            Schedule::Thresholds(t) => t[step] * t[step],
+            Schedule::Targets(t) => quantile2(&q2, &w, t[step]),
         };
         th.push(d2.sqrt());
         p.push(reweight(&q2, &mut w, d2, s));
@@ -350,35 +340,26 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
     (m, (var / r).sqrt())
 }
 
-/// Evolve along `Δ_1..Δ_D` with delivery probability `s` by particles.
+/// The particle engine: the request's thresholds, or (targets) each
+/// replication's particle quantiles, with standard errors from the
+/// replications' spread.
 pub fn evolve_particles(
-    plant: &VectorPlant,
-    thresholds: &[f64],
-    s: f64,
+    req: &VectorRequest<'_>,
     params: &ParticleParams,
     par: Par,
 ) -> Result<ParticleEvolution, EtdeError> {
-    run_particles(plant, Source::Given(thresholds), s, params, par)
-}
-
-/// Thresholds for the targets `p_γ,d` on each replication's particle CDF,
-/// then the evolution along them.
-pub fn synthesize_particles(
-    plant: &VectorPlant,
-    targets: &[f64],
-    s: f64,
-    params: &ParticleParams,
-    par: Par,
-) -> Result<ParticleEvolution, EtdeError> {
-    if let Some(t) = targets.iter().find(|t| !(**t > 0.0 && **t < 1.0)) {
-        return Err(EtdeError::Numerics(format!("target event probability {t} outside (0, 1)")));
+    let schedule = req.resolved()?;
+    if let Schedule::Targets(targets) = &schedule {
+        if let Some(t) = targets.iter().find(|t| !(**t > 0.0 && **t < 1.0)) {
+            return Err(EtdeError::Numerics(format!("target event probability {t} outside (0, 1)")));
+        }
     }
-    run_particles(plant, Source::Targets(targets), s, params, par)
+    run_particles(req.plant, &schedule, req.delivery, params, par)
 }
 
 fn run_particles(
     plant: &VectorPlant,
-    src: Source<'_>,
+    src: &Schedule,
     s: f64,
     params: &ParticleParams,
     par: Par,
@@ -396,16 +377,14 @@ fn run_particles(
     let streams = Stream::sequence(params.seed, params.replications);
     let reps =
         par.map_indexed(params.replications, |r| one(plant, src, s, params.particles, streams[r].clone()));
-    let d = match src {
-        Source::Given(t) | Source::Targets(t) => t.len(),
-    };
+    let d = src.len();
     let col = |f: &dyn Fn(&Rep) -> f64| -> (f64, f64) { mean_se(&reps.iter().map(f).collect::<Vec<_>>()) };
     let (mut p, mut pse, mut t, mut tse) = (vec![], vec![], vec![], vec![]);
     let (mut th, mut thse) = (vec![], vec![]);
     for k in 0..d {
         let (m, e) = col(&|r| r.th[k]);
         th.push(m);
-        thse.push(if matches!(src, Source::Given(_)) { 0.0 } else { e });
+        thse.push(if src.is_targets() { e } else { 0.0 });
         let (m, e) = col(&|r| r.p[k]);
         p.push(m);
         pse.push(e);
@@ -444,7 +423,8 @@ mod fused_tests {
             &[1.0, 0.2, 0.0, 0.0, 0.2, 0.9, 0.1, 0.0, 0.0, 0.1, 1.1, 0.0, 0.0, 0.0, 0.0, 0.8],
         );
         let p = VectorPlant::new(a, q, None, "system").unwrap();
-        for src in [Source::Given(&[2.0, 1.5, 2.5, 2.2][..]), Source::Targets(&[0.6, 0.7, 0.5][..])] {
+        for src in [Schedule::Thresholds(vec![2.0, 1.5, 2.5, 2.2]), Schedule::Targets(vec![0.6, 0.7, 0.5])] {
+            let src = &src;
             let s = Stream::sequence(9, 1).remove(0);
             let f = one_fixed::<4>(&p, src, 0.6, 3000, s.clone());
             let d = one_dyn(&p, src, 0.6, 3000, s);

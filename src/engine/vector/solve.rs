@@ -1,36 +1,16 @@
-//! Evolve an order-n plant along given thresholds on the quadrature
-//! engine, with the error estimate of a refined rule.
+//! Evolve an order-n plant along given or synthesized thresholds on the
+//! quadrature engine, with the error estimate of a refined rule.
 
-use super::ball::BallRule;
 use super::kept::KeptDensity;
 use super::mixture::Mixture;
 use super::plant::VectorPlant;
+use super::request::VectorRequest;
+use super::rule::{rule_for, QuadratureParams};
+use crate::engine::Schedule;
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::progress::Progress;
 use nalgebra::DMatrix;
-
-/// Tuning of the ball quadrature.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct QuadratureParams {
-    /// Radial Gauss–Legendre nodes for a ball much smaller than the noise.
-    pub radial: usize,
-    /// Extra radial nodes per noise standard deviation of the ball's
-    /// largest semi-axis; the angular rules take twice the radial count
-    /// (around the circle; in 3-D also the azimuth, with the radial count
-    /// in cos θ).
-    pub per_sigma: f64,
-    /// Node counts of the refined run (error estimate), relative.
-    pub refine: f64,
-}
-
-impl Default for QuadratureParams {
-    fn default() -> Self {
-        // Measured on a sheared, correlated 2-D plant with an elliptic
-        // trigger (semi-axis / σ = 2.8, D = 6): 8 × 16 nodes give 9e-10,
-        // 10 × 20 1e-11, 12 × 24 3e-14 against 60 × 120.
-        Self { radial: 6, per_sigma: 2.0, refine: 1.5 }
-    }
-}
 
 /// What the quadrature engine computes along the thresholds.
 #[derive(Debug, Clone)]
@@ -75,28 +55,6 @@ pub struct GridInfo {
     pub edge_mass: Vec<f64>,
 }
 
-/// The rule for a plant and the largest threshold, scaled by `scale`.
-pub fn rule_for(
-    plant: &VectorPlant,
-    max_delta: f64,
-    p: &QuadratureParams,
-    scale: f64,
-) -> Result<BallRule, EtdeError> {
-    let sig = plant.noise_sigma_min();
-    let wmin = plant.weight().clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min);
-    let semi = max_delta / wmin.sqrt();
-    let ratio = (semi / sig).min(1e4);
-    let radial = ((p.radial as f64 + p.per_sigma * ratio) * scale).ceil() as usize;
-    let angular = 2 * radial;
-    if radial > 2000 || angular > 8000 {
-        return Err(EtdeError::Numerics(format!(
-            "the ball (largest semi-axis {semi:e}) is {ratio:.0} noise standard deviations wide: too many quadrature nodes; \
-             use numerics.method = \"particles\""
-        )));
-    }
-    BallRule::new(plant.n(), radial.max(4), angular.max(8))
-}
-
 /// One run: thresholds, event probabilities, covariances, means, kept
 /// densities, and (grid) the edge mass up to each d.
 pub(crate) struct Run {
@@ -109,16 +67,20 @@ pub(crate) struct Run {
     pub(crate) trace_noise: Vec<f64>,
 }
 
-/// Where the thresholds come from.
-#[derive(Clone, Copy)]
-enum Source<'a> {
-    Given(&'a [f64], &'a BallRule),
-    Targets(&'a [f64], &'a QuadratureParams, f64),
-}
-
-fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<Run, EtdeError> {
-    let len = match src {
-        Source::Given(t, _) | Source::Targets(t, _, _) => t.len(),
+fn run(
+    plant: &VectorPlant,
+    schedule: &Schedule,
+    nodes: (&QuadratureParams, f64),
+    s: f64,
+    keep: &[usize],
+    progress: &Progress,
+) -> Result<Run, EtdeError> {
+    let (params, scale) = nodes;
+    let len = schedule.len();
+    // Given thresholds: one rule for the largest.
+    let given_rule = match schedule {
+        Schedule::Thresholds(t) => Some(rule_for(plant, t.iter().copied().fold(0.0, f64::max), params, scale)?),
+        Schedule::Targets(_) => None,
     };
     let mut m = Mixture::new(plant)?;
     let (mean, cov) = m.moments();
@@ -131,13 +93,13 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
     let mut th = Vec::with_capacity(len);
     let mut eta = super::eta::Eta::new(super::eta::mixture_work(len));
     for k in 0..len {
-        let pk = match src {
-            Source::Given(t, rule) => {
+        let pk = match (schedule, &given_rule) {
+            (Schedule::Thresholds(t), Some(rule)) => {
                 th.push(t[k]);
                 m.step(t[k], s, rule)?
             }
-            Source::Targets(t, params, scale) => {
-                let delta = super::threshold::threshold_for(&m, t[k], params, scale)?;
+            (_, _) => {
+                let delta = super::threshold::threshold_for(&m, schedule.values()[k], params, scale)?;
                 th.push(delta);
                 m.step(delta, s, &rule_for(plant, delta, params, scale)?)?
             }
@@ -149,46 +111,31 @@ fn run(plant: &VectorPlant, src: Source<'_>, s: f64, keep: &[usize]) -> Result<R
         if keep.contains(&(k + 1)) {
             kept.push((k + 1, KeptDensity::Mixture(Box::new(m.clone()))));
         }
-        eta.step("order-n evolution", (k + 1) as f64, k + 1, len);
+        eta.step(progress, "order-n evolution", (k + 1) as f64, k + 1, len);
     }
     Ok(Run { th, p, covs, means, kept, edge: vec![0.0; len + 1], trace_noise: vec![0.0; len + 1] })
 }
 
-/// Evolve along `Δ_1..Δ_D` with delivery probability `s`; `keep`: the
-/// delays whose densities are kept.
+/// The quadrature engine: the request's thresholds (given, or synthesized
+/// for its targets with each run's rule), a base and a refined rule; the
+/// refined run's figures with their difference as error estimates.
 pub fn evolve_quadrature(
-    plant: &VectorPlant,
-    thresholds: &[f64],
-    s: f64,
+    req: &VectorRequest<'_>,
     params: &QuadratureParams,
-    keep: &[usize],
     par: Par,
+    progress: &Progress,
 ) -> Result<VectorEvolution, EtdeError> {
-    let max_delta = thresholds.iter().copied().fold(0.0, f64::max);
-    let base = rule_for(plant, max_delta, params, 1.0)?;
-    let fine = rule_for(plant, max_delta, params, params.refine)?;
+    let (plant, s) = (req.plant, req.delivery);
+    let schedule = req.resolved()?;
     let (coarse, refined) = par.join(
-        || run(plant, Source::Given(thresholds, &base), s, &[]),
-        || run(plant, Source::Given(thresholds, &fine), s, keep),
-    );
-    finish(plant, coarse?, refined?, (fine.len(), base.len()), None)
-}
-
-/// Synthesize `Δ_d` for the targets `p_γ,d`, `d = 1..=D`, and evolve.
-pub fn synthesize_quadrature(
-    plant: &VectorPlant,
-    targets: &[f64],
-    s: f64,
-    params: &QuadratureParams,
-    keep: &[usize],
-    par: Par,
-) -> Result<VectorEvolution, EtdeError> {
-    let (coarse, refined) = par.join(
-        || run(plant, Source::Targets(targets, params, 1.0), s, &[]),
-        || run(plant, Source::Targets(targets, params, params.refine), s, keep),
+        || run(plant, &schedule, (params, 1.0), s, &[], progress),
+        || run(plant, &schedule, (params, params.refine), s, &req.keep, progress),
     );
     let (coarse, refined) = (coarse?, refined?);
-    let max_delta = refined.th.iter().copied().fold(0.0, f64::max);
+    let max_delta = match &schedule {
+        Schedule::Thresholds(t) => t.iter().copied().fold(0.0, f64::max),
+        Schedule::Targets(_) => refined.th.iter().copied().fold(0.0, f64::max),
+    };
     let nodes = (
         rule_for(plant, max_delta, params, params.refine)?.len(),
         rule_for(plant, max_delta, params, 1.0)?.len(),

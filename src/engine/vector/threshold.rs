@@ -3,7 +3,7 @@
 //! bracketed Illinois (regula falsi) iteration, then the step.
 
 use super::mixture::Mixture;
-use super::solve::{rule_for, QuadratureParams};
+use super::rule::{rule_for, QuadratureParams};
 use crate::error::EtdeError;
 
 /// `p(Δ) = P_{φ}(xᵀWx > Δ²)` of the mixture.

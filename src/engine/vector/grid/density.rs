@@ -31,6 +31,7 @@ use super::stencil::Stencil;
 use crate::engine::vector::ball::BallRule;
 use crate::engine::vector::VectorPlant;
 use crate::error::EtdeError;
+use etde_kernels::sum::KahanSum;
 use etde_kernels::{Complex64, FftnPlanner, RealFftN};
 use nalgebra::DMatrix;
 
@@ -171,25 +172,6 @@ fn for_each_cell(shape: &[usize], mut f: impl FnMut(usize, &[f64; 3])) {
                 }
             }
         }
-    }
-}
-
-/// Neumaier's compensated sum.
-#[derive(Debug, Clone, Copy, Default)]
-struct Kbn {
-    s: f64,
-    c: f64,
-}
-
-impl Kbn {
-    fn add(&mut self, x: f64) {
-        let t = self.s + x;
-        self.c += if self.s.abs() >= x.abs() { (self.s - t) + x } else { (x - t) + self.s };
-        self.s = t;
-    }
-
-    fn sum(&self) -> f64 {
-        self.s + self.c
     }
 }
 
@@ -360,9 +342,9 @@ impl GridDensity {
         // Moments in lattice units (trapezoid sums: spectral for smooth f),
         // a row at a time along the last axis; rows go into Neumaier sums
         // (lattices reach 10⁶ cells).
-        let mut m0 = Kbn::default();
-        let mut m1 = [Kbn::default(); 3];
-        let mut m2 = [[Kbn::default(); 3]; 3];
+        let mut m0 = KahanSum::default();
+        let mut m1 = [KahanSum::default(); 3];
+        let mut m2 = [[KahanSum::default(); 3]; 3];
         let mut edge = 0.0;
         let mut edge_cells = 0usize;
         let last = shape[n - 1];
@@ -417,12 +399,12 @@ impl GridDensity {
                 }
             }
         }
-        let m0 = m0.sum();
-        let mean_u: Vec<f64> = (0..n).map(|a| m1[a].sum() / m0).collect();
+        let m0 = m0.value();
+        let mean_u: Vec<f64> = (0..n).map(|a| m1[a].value() / m0).collect();
         let mut cu = DMatrix::zeros(n, n);
         for a in 0..n {
             for b in 0..=a {
-                let c = m2[a][b].sum() / m0 - mean_u[a] * mean_u[b];
+                let c = m2[a][b].value() / m0 - mean_u[a] * mean_u[b];
                 cu[(a, b)] = c;
                 cu[(b, a)] = c;
             }

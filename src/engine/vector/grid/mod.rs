@@ -17,4 +17,4 @@ pub use fits::serves;
 pub use frame::{Frame, Hold};
 pub use memory::Budget;
 pub use params::GridParams;
-pub use solve::{evolve_grid, synthesize_grid};
+pub use solve::evolve_grid;

@@ -6,31 +6,33 @@ use super::density::GridDensity;
 use super::memory::Budget;
 use super::params::GridParams;
 use crate::engine::vector::kept::KeptDensity;
-use crate::engine::vector::solve::{finish, rule_for, GridInfo, Run};
+use crate::engine::vector::rule::rule_for;
+use crate::engine::vector::solve::{finish, GridInfo, Run};
 use crate::engine::vector::threshold::solve_target;
-use crate::engine::vector::{VectorEvolution, VectorPlant};
+use crate::engine::vector::{VectorEvolution, VectorPlant, VectorRequest};
+use crate::engine::Schedule;
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::progress::Progress;
 
-/// Where the thresholds come from.
-#[derive(Clone, Copy)]
-enum Source<'a> {
-    Given(&'a [f64]),
-    Targets(&'a [f64]),
+/// A run's lattice: its settings, the ball rule's node scale, and the
+/// memory the other run's lattice takes (relative).
+struct Lattice<'a> {
+    params: &'a GridParams,
+    node_scale: f64,
+    others: f64,
 }
 
 fn run(
     plant: &VectorPlant,
-    src: Source<'_>,
+    schedule: &Schedule,
     s: f64,
-    params: &GridParams,
-    node_scale: f64,
+    lattice: Lattice<'_>,
     keep: &[usize],
-    others: f64,
+    progress: &Progress,
 ) -> Result<(Run, GridDensity), EtdeError> {
-    let len = match src {
-        Source::Given(t) | Source::Targets(t) => t.len(),
-    };
+    let Lattice { params, node_scale, others } = lattice;
+    let len = schedule.len();
     let budget = Budget { others, ..Budget::alone(params.max_memory) };
     let mut g = GridDensity::within(plant, params, len, budget)?;
     let (mean, cov) = g.moments();
@@ -44,9 +46,9 @@ fn run(
     let (mut p, mut th) = (Vec::with_capacity(len), Vec::with_capacity(len));
     let mut eta = crate::engine::vector::eta::Eta::new(len as f64);
     for k in 0..len {
-        let delta = match src {
-            Source::Given(t) => t[k],
-            Source::Targets(t) => {
+        let delta = match schedule {
+            Schedule::Thresholds(t) => t[k],
+            Schedule::Targets(t) => {
                 let (mean, cov) = g.moments();
                 solve_target(plant, &mean, &cov, t[k], |d| {
                     if d <= 0.0 {
@@ -68,19 +70,21 @@ fn run(
         if keep.contains(&(k + 1)) {
             kept.push((k + 1, KeptDensity::Grid(Box::new(g.keep()))));
         }
-        eta.step("order-n grid evolution", 1.0, k + 1, len);
+        eta.step(progress, "order-n grid evolution", 1.0, k + 1, len);
     }
     Ok((Run { th, p, covs, means, kept, edge, trace_noise: noise }, g))
 }
 
-fn both(
-    plant: &VectorPlant,
-    src: Source<'_>,
-    s: f64,
+/// The grid engine: the request's thresholds (given, or synthesized for
+/// its targets), a base and a refined run (finer lattice and ball rule).
+pub fn evolve_grid(
+    req: &VectorRequest<'_>,
     params: &GridParams,
-    keep: &[usize],
     par: Par,
+    progress: &Progress,
 ) -> Result<VectorEvolution, EtdeError> {
+    let (plant, s) = (req.plant, req.delivery);
+    let schedule = req.resolved()?;
     let fine = params.refined();
     // Kept densities come from the base run: |base − refined| estimates
     // its error, and its narrower stencil makes the density outputs (81²
@@ -89,8 +93,11 @@ fn both(
     // scaled by the refined run's points per base point.
     let ratio = params.refine.powi(plant.n() as i32);
     let (coarse, refined) = par.join(
-        || run(plant, src, s, params, 1.0, keep, ratio),
-        || run(plant, src, s, &fine, params.nodes.refine, &[], 1.0 / ratio),
+        || run(plant, &schedule, s, Lattice { params, node_scale: 1.0, others: ratio }, &req.keep, progress),
+        || {
+            let lattice = Lattice { params: &fine, node_scale: params.nodes.refine, others: 1.0 / ratio };
+            run(plant, &schedule, s, lattice, &[], progress)
+        },
     );
     let ((mut coarse, gc), (mut refined, gf)) = (coarse?, refined?);
     refined.kept = std::mem::take(&mut coarse.kept);
@@ -106,29 +113,4 @@ fn both(
         edge_mass: Vec::new(),
     };
     finish(plant, coarse, refined, nodes, Some(info))
-}
-
-/// Evolve along `Δ_1..Δ_D` with delivery probability `s`; `keep`: the
-/// delays whose densities are kept.
-pub fn evolve_grid(
-    plant: &VectorPlant,
-    thresholds: &[f64],
-    s: f64,
-    params: &GridParams,
-    keep: &[usize],
-    par: Par,
-) -> Result<VectorEvolution, EtdeError> {
-    both(plant, Source::Given(thresholds), s, params, keep, par)
-}
-
-/// Synthesize `Δ_d` for the targets `p_γ,d`, `d = 1..=D`, and evolve.
-pub fn synthesize_grid(
-    plant: &VectorPlant,
-    targets: &[f64],
-    s: f64,
-    params: &GridParams,
-    keep: &[usize],
-    par: Par,
-) -> Result<VectorEvolution, EtdeError> {
-    both(plant, Source::Targets(targets), s, params, keep, par)
 }

@@ -1,0 +1,197 @@
+//! The scalar engine's one front door: an [`EvolutionRequest`] (plant,
+//! noise, delivery, [`Schedule`], [`Horizon`], settings, the densities to
+//! keep, the error estimate wanted) and [`solve`].
+
+use super::estimate::ErrorEstimate;
+use super::horizon::HorizonEstimate;
+use super::params::EvolutionParams;
+use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
+use crate::engine::{Horizon, Schedule};
+use crate::error::EtdeError;
+use crate::par::Par;
+use crate::progress::Progress;
+
+/// Which error estimate an evolution comes with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Estimate {
+    /// None: one run.
+    #[default]
+    None,
+    /// A second run at [`EvolutionParams::refined`] of the same horizon
+    /// (after the first with [`Horizon::Auto`], beside it otherwise); the
+    /// difference is the estimate ([`ErrorEstimate::between`]).
+    Refined,
+}
+
+/// One scalar evolution: plant `x⁺ = A x + w`, `w ~ N(0, Σw)`, delivery
+/// probability `s`, thresholds given or synthesized for targets, over a
+/// fixed or a chosen horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvolutionRequest {
+    /// `A` (any finite real; `0` allowed).
+    pub a: f64,
+    /// `Σw > 0`.
+    pub noise_var: f64,
+    /// `s ∈ (0, 1]`.
+    pub delivery: f64,
+    /// Thresholds or targets.
+    pub schedule: Schedule,
+    /// `D`, or `delays = "auto"`.
+    pub horizon: Horizon,
+    /// Numerical settings.
+    pub params: EvolutionParams,
+    /// The densities `φ_d` kept.
+    pub keep: DensitySelection,
+    /// The error estimate wanted.
+    pub estimate: Estimate,
+}
+
+impl EvolutionRequest {
+    /// A request over the schedule's own list (`Horizon::Fixed(len)`), at
+    /// default settings, keeping every density, without an estimate.
+    pub fn new(a: f64, noise_var: f64, delivery: f64, schedule: Schedule) -> Self {
+        Self {
+            a,
+            noise_var,
+            delivery,
+            horizon: Horizon::of(&schedule),
+            schedule,
+            params: EvolutionParams::default(),
+            keep: DensitySelection::All,
+            estimate: Estimate::None,
+        }
+    }
+
+    /// With horizon `h`.
+    pub fn horizon(self, horizon: Horizon) -> Self {
+        Self { horizon, ..self }
+    }
+
+    /// With settings `p`.
+    pub fn params(self, params: EvolutionParams) -> Self {
+        Self { params, ..self }
+    }
+
+    /// Keeping the selected densities.
+    pub fn keep(self, keep: DensitySelection) -> Self {
+        Self { keep, ..self }
+    }
+
+    /// With the estimate `e`.
+    pub fn estimate(self, estimate: Estimate) -> Self {
+        Self { estimate, ..self }
+    }
+}
+
+impl From<&EvolutionProblem> for EvolutionRequest {
+    /// The problem's thresholds over their own horizon.
+    fn from(p: &EvolutionProblem) -> Self {
+        Self::new(p.a, p.noise_var, p.delivery, Schedule::Thresholds(p.thresholds.clone()))
+    }
+}
+
+/// What [`solve`] returns.
+#[derive(Debug, Clone)]
+pub struct Evolution {
+    /// The evolution at the request's settings (its `D` is the chosen
+    /// horizon with [`Horizon::Auto`]).
+    pub result: EvolutionResult,
+    /// The refined run ([`Estimate::Refined`]).
+    pub refined: Option<EvolutionResult>,
+    /// `result` against `refined` ([`Estimate::Refined`]).
+    pub estimate: Option<ErrorEstimate>,
+    /// The horizon monitor's estimate at `D` ([`Horizon::Auto`]; for a fixed
+    /// horizon, replay the result through
+    /// [`super::HorizonMonitor::replay`]).
+    pub horizon: Option<HorizonEstimate>,
+}
+
+/// Run the request. `par` decides whether the base and the refined run of
+/// a fixed horizon overlap (results never depend on it); `progress` gets
+/// the delays as they are done.
+pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Evolution, EtdeError> {
+    let refined = req.params.refined();
+    match req.horizon {
+        Horizon::Fixed(d) => {
+            let (result, fine) = match req.estimate {
+                Estimate::None => (run(req, &req.params, d, progress)?, None),
+                Estimate::Refined => {
+                    let (base, fine) =
+                        par.join(|| run(req, &req.params, d, progress), || run(req, &refined, d, progress));
+                    (base?, Some(fine?))
+                }
+            };
+            Ok(finish(result, fine, None))
+        }
+        Horizon::Auto { limit } => {
+            let (result, horizon) = run_auto(req, limit, progress)?;
+            let fine = match req.estimate {
+                Estimate::None => None,
+                Estimate::Refined => Some(run(req, &refined, result.delays(), progress)?),
+            };
+            Ok(finish(result, fine, Some(horizon)))
+        }
+    }
+}
+
+fn finish(result: EvolutionResult, refined: Option<EvolutionResult>, horizon: Option<HorizonEstimate>) -> Evolution {
+    let estimate = refined.as_ref().map(|fine| ErrorEstimate::between(&result, fine));
+    Evolution { result, refined, estimate, horizon }
+}
+
+/// One run over `d_max` delays at `params`.
+fn run(
+    req: &EvolutionRequest,
+    params: &EvolutionParams,
+    d_max: usize,
+    progress: &Progress,
+) -> Result<EvolutionResult, EtdeError> {
+    let values = req.schedule.values_to(d_max);
+    let mut never = |_: &EvolutionResult| false;
+    match &req.schedule {
+        Schedule::Thresholds(_) => {
+            let problem = problem(req, values);
+            super::solve::along_thresholds(&problem, params, &req.keep, &mut never, progress)
+        }
+        Schedule::Targets(_) => {
+            super::threshold::along_targets(req, &values, params, &mut never, progress)
+        }
+    }
+}
+
+/// The scalar problem of the request with thresholds `thresholds`.
+fn problem(req: &EvolutionRequest, thresholds: Vec<f64>) -> EvolutionProblem {
+    EvolutionProblem { a: req.a, noise_var: req.noise_var, thresholds, delivery: req.delivery }
+}
+
+/// `delays = "auto"`: the run up to the longest horizon, stopped by the
+/// horizon monitor; a warning when `numerics.max_delays` came first.
+fn run_auto(
+    req: &EvolutionRequest,
+    limit: Option<f64>,
+    progress: &Progress,
+) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
+    let params = &req.params;
+    let listed = req.schedule.len();
+    let (d_max, min_d) = match &req.schedule {
+        // The list is the start of a sequence whose last value repeats.
+        Schedule::Thresholds(t) => {
+            problem(req, t.clone()).validate()?;
+            (params.max_delays.max(listed), listed.max(super::solve::MIN_AUTO_DELAYS))
+        }
+        // The list runs to the longest horizon.
+        Schedule::Targets(_) => (listed, super::solve::MIN_AUTO_DELAYS),
+    };
+    let (mut mon, mut rule) = super::solve::auto_stop(req.delivery, req.noise_var, limit, min_d, params.horizon_tol);
+    let values = req.schedule.values_to(d_max);
+    let mut stop = |r: &EvolutionResult| rule(&mut mon, r);
+    let res = match &req.schedule {
+        Schedule::Thresholds(_) => {
+            super::solve::along_thresholds(&problem(req, values), params, &req.keep, &mut stop, progress)?
+        }
+        Schedule::Targets(_) => super::threshold::along_targets(req, &values, params, &mut stop, progress)?,
+    };
+    let est = mon.estimate();
+    super::solve::warn_unsettled(&est, params);
+    Ok((res, est))
+}
