@@ -8,6 +8,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use etde::design::{optimize, DesignProblem};
 use etde::par::Par;
+use etde::progress::Progress;
 use std::time::Duration;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
@@ -28,7 +29,7 @@ fn design(c: &mut Criterion) {
     for (name, text) in [("two", two.as_str()), ("six", SIX)] {
         let pb = DesignProblem::new(&text.parse().unwrap()).unwrap();
         g.bench_function(format!("design_{name}_variables_in_process"), |b| {
-            b.iter(|| optimize(&pb, Par::Rayon).unwrap())
+            b.iter(|| optimize(&pb, Par::Rayon, &Progress::off()).unwrap())
         });
         std::fs::write(dir.path().join(format!("{name}.toml")), text).unwrap();
         let d = dir.path().to_path_buf();

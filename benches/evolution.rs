@@ -4,7 +4,11 @@
 //! Run: `cargo bench --bench evolution`; numbers in `benches/README.md`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem, StepSpec, Stepper};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem, StepSpec, Stepper};
+use etde::par::Par;
+use etde::progress::Progress;
 use realfft::RealFftPlanner;
 use std::hint::black_box;
 use std::time::Duration;
@@ -18,7 +22,9 @@ fn step_vs_fft_pair(c: &mut Criterion) {
         // grids forced to n points.
         let params = EvolutionParams { min_points: n, ..Default::default() };
         let pb = EvolutionProblem { a: 2.0, noise_var: 1.0, thresholds: vec![1.0; 2], delivery: 0.4 };
-        let res = evolve(&pb, &params).expect("evolve");
+        let res = solve(&EvolutionRequest::from(&pb).params(params), Par::Seq, &Progress::off())
+            .map(|e| e.result)
+            .expect("evolve");
         let prev = res.densities[1].clone();
         assert_eq!(prev.grid.n(), n);
         let spec = StepSpec {
@@ -62,7 +68,7 @@ fn default_job(c: &mut Criterion) {
     g.bench_function("evolve_default_with_error_estimate", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(etde::config::MAJORIZATION_EXAMPLE).unwrap())
             .unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
     });
     g.finish();
 }
@@ -74,7 +80,7 @@ fn network_jobs(c: &mut Criterion) {
         let job =
             etde::config::thresholds_job(&etde::config::parse(etde::config::THRESHOLD_EXAMPLE).unwrap())
                 .unwrap();
-        b.iter(|| black_box(etde::runs::run_thresholds(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_thresholds(job.clone(), &Progress::off()).expect("run")))
     });
     // Joint fixed point: M = 10 identical loops (the paper's first example's
     // plant, A = 1, Σw = 1, Δ = 0.25), R = 10, persistence 0.4, D = 60,
@@ -84,7 +90,7 @@ fn network_jobs(c: &mut Criterion) {
                 [thresholds]\nvalues = [0.25]\ndelays = 60\n";
     g.bench_function("joint_fixed_point_M10_R10_D60", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
     });
     g.finish();
 }
@@ -95,13 +101,13 @@ fn design_jobs(c: &mut Criterion) {
     g.bench_function("region_default_101x101", |b| {
         let pb =
             etde::config::region_job(&etde::config::parse(etde::config::REGION_EXAMPLE).unwrap()).unwrap();
-        b.iter(|| black_box(etde::model::region::sweep(&pb, etde::par::Par::default(), &etde::progress::Progress::off())))
+        b.iter(|| black_box(etde::model::region::sweep(&pb, etde::par::Par::default(), &Progress::off())))
     });
     g.bench_function("majorize_default", |b| {
         let parsed = etde::config::parse(etde::config::MAJORIZE_EXAMPLE).unwrap();
         let job = etde::config::evolve_job(&parsed).unwrap();
         let params = etde::runs::majorize_params(&parsed).unwrap();
-        b.iter(|| black_box(etde::runs::run_majorize(job.clone(), params).expect("run")))
+        b.iter(|| black_box(etde::runs::run_majorize(job.clone(), params, &Progress::off()).expect("run")))
     });
     g.finish();
 }
@@ -184,7 +190,7 @@ fn horizons(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(10)).sample_size(10);
     g.bench_function("evolve_D1000_A2_with_error_estimate", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(LONG_HORIZON).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
     });
     // The same work as a user runs it: the whole CLI process, HDF5 included.
     let dir = tempfile::tempdir().expect("tempdir");
@@ -203,7 +209,7 @@ fn horizons(c: &mut Criterion) {
     g.bench_function("evolve_auto_majorization_example", |b| {
         let text = etde::config::MAJORIZATION_EXAMPLE.replace("delays = 6", "delays = \"auto\"");
         let job = etde::config::evolve_job(&etde::config::parse(&text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
     });
     g.finish();
 
@@ -221,7 +227,7 @@ fn horizons(c: &mut Criterion) {
                 attempts = 10\nmodel = \"exact\"\n[thresholds]\nvalues = [1.0]\ndelays = 12\n";
     g.bench_function("joint_fixed_point_M100000_R10_D12_exact", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone()).expect("run")))
+        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
     });
     // The same job as a user runs it: the whole CLI process, HDF5 included.
     let dir = tempfile::tempdir().expect("tempdir");

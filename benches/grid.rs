@@ -8,8 +8,11 @@
 //! Run: `cargo bench --bench grid`; numbers in `benches/README.md`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use etde::engine::vector::VectorRequest;
 use etde::engine::vector::{evolve_grid, rule_for, GridDensity, GridParams, VectorPlant};
+use etde::engine::Schedule;
 use etde::par::Par;
+use etde::progress::Progress;
 use etde_kernels::{Complex64, FftnPlanner};
 use nalgebra::DMatrix;
 use std::time::Duration;
@@ -71,7 +74,15 @@ fn grid(c: &mut Criterion) {
     let th = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3];
     g.sample_size(10);
     g.bench_function("grid_order2_D6_with_estimate", |b| {
-        b.iter(|| evolve_grid(&p2, &th, 0.5, &GridParams::for_order(2), &[], Par::Rayon).unwrap())
+        b.iter(|| {
+            evolve_grid(
+                &VectorRequest::new(&p2, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+                &GridParams::for_order(2),
+                Par::Rayon,
+                &Progress::off(),
+            )
+            .unwrap()
+        })
     });
     let dir = tempfile::tempdir().unwrap();
     let job = std::fs::read_to_string(format!("{DATA}/order2_example.toml")).unwrap()

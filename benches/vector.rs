@@ -6,10 +6,13 @@
 //! Run: `cargo bench --bench vector`; numbers in `benches/README.md`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use etde::engine::vector::VectorRequest;
 use etde::engine::vector::{
     evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant,
 };
+use etde::engine::Schedule;
 use etde::par::Par;
+use etde::progress::Progress;
 use nalgebra::DMatrix;
 use std::time::Duration;
 
@@ -28,7 +31,18 @@ fn vector(c: &mut Criterion) {
     let p4 = VectorPlant::new(a4, DMatrix::identity(4, 4), None, "system").unwrap();
     let pp = ParticleParams { particles: 100_000, replications: 2, seed: 1 };
     g.bench_function("particles_n4_1e6_particle_steps_1thread", |b| {
-        b.iter(|| evolve_particles(&p4, &[2.0, 2.2, 2.4, 2.3, 2.5], 0.6, &pp, Par::Seq).unwrap())
+        b.iter(|| {
+            evolve_particles(
+                &VectorRequest::new(
+                    &p4,
+                    Schedule::Thresholds(<[f64]>::to_vec(&[2.0, 2.2, 2.4, 2.3, 2.5])),
+                    0.6,
+                ),
+                &pp,
+                Par::Seq,
+            )
+            .unwrap()
+        })
     });
     let dir = tempfile::tempdir().unwrap();
     let cli = |name: &str, job: &str| {
@@ -63,7 +77,15 @@ fn vector(c: &mut Criterion) {
     .unwrap();
     let th = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3];
     g.bench_function("quadrature_order2_D6_with_estimate", |b| {
-        b.iter(|| evolve_quadrature(&p2, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap())
+        b.iter(|| {
+            evolve_quadrature(
+                &VectorRequest::new(&p2, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+                &QuadratureParams::default(),
+                Par::Rayon,
+                &Progress::off(),
+            )
+            .unwrap()
+        })
     });
     let job = format!("{DATA}/order2_example.toml");
     g.bench_function("cli_evolve_order2_example", |b| {
@@ -86,8 +108,13 @@ fn vector(c: &mut Criterion) {
     .unwrap();
     g.bench_function("quadrature_3d_D3_with_estimate", |b| {
         b.iter(|| {
-            evolve_quadrature(&p3, &[1.5, 1.7, 1.6], 0.6, &QuadratureParams::default(), &[], Par::Rayon)
-                .unwrap()
+            evolve_quadrature(
+                &VectorRequest::new(&p3, Schedule::Thresholds(<[f64]>::to_vec(&[1.5, 1.7, 1.6])), 0.6),
+                &QuadratureParams::default(),
+                Par::Rayon,
+                &Progress::off(),
+            )
+            .unwrap()
         })
     });
     // The same two quadrature runs as whole CLI processes, no densities kept.

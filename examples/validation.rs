@@ -5,6 +5,7 @@
 //! (about a minute on two cores).
 
 use etde::par::Par;
+use etde::progress::Progress;
 use etde::runs::{simulate_from_text, SimulateOutput};
 
 fn pm(v: f64, se: f64) -> String {
@@ -164,7 +165,7 @@ fn calibrate_section() {
     let job = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\nmodel = \"bianchi\"\n\
                [policy]\nkind = \"constant\"\np_event = 0.8\n[design]\nvariables = {}\n\
                [simulate]\nperiods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n";
-    let out = run_design(job, false, true, Par::default()).expect("calibrate");
+    let out = run_design(job, false, true, Par::default(), &Progress::off()).expect("calibrate");
     let (cal, sim) = out.calibration.as_ref().expect("calibration");
     println!("| d | target | Δ_d (Bianchi) | simulated p_γ,d | Δ_d (calibrated) | simulated p_γ,d |");
     println!("|---|---|---|---|---|---|");
@@ -216,7 +217,7 @@ fn design_section() {
         ("The paper's network (M = 5, A = 1.5, Σw = 1, R = 10)", paper),
         ("A heterogeneous network (A = 1.2, 1.5, 1.8; Σw = 1, 1, 0.5; R = 10), one p_γ per loop", hetero),
     ] {
-        let out = run_design(text, true, false, Par::default()).expect("design");
+        let out = run_design(text, true, false, Par::default(), &Progress::off()).expect("design");
         let r = &out.result;
         let (xr, er) = r.reference.as_ref().expect("reference");
         let (vd, vr) = out.verify.as_ref().expect("verify");

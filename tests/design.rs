@@ -8,6 +8,7 @@ use common::etde;
 use etde::design::{evaluate, optimize, DesignProblem};
 use etde::model::network::NetworkModel;
 use etde::par::Par;
+use etde::progress::Progress;
 
 fn problem(text: &str) -> DesignProblem {
     DesignProblem::new(&text.parse().unwrap()).unwrap()
@@ -20,7 +21,7 @@ const PAPER: &str =
 #[test]
 fn the_optimum_is_a_minimum_of_the_objective_and_beats_the_papers_design() {
     let pb = problem(PAPER);
-    let r = optimize(&pb, Par::Rayon).unwrap();
+    let r = optimize(&pb, Par::Rayon, &Progress::off()).unwrap();
     let best = r.eval.value;
     // Every scanned point and a local grid of ±2 % around the optimum are
     // no better (the function the optimiser minimised, evaluated directly).
@@ -30,7 +31,7 @@ fn the_optimum_is_a_minimum_of_the_objective_and_beats_the_papers_design() {
     for i in -2..=2 {
         for j in -2..=2 {
             let x = [r.x[0] * (1.0 + 0.01 * i as f64), r.x[1] * (1.0 + 0.01 * j as f64)];
-            let e = evaluate(&pb, &x).unwrap();
+            let e = evaluate(&pb, &x, &Progress::off()).unwrap();
             assert!(e.value >= best - 1e-8, "({i}, {j}): {} < {best}", e.value);
         }
     }
@@ -53,7 +54,7 @@ fn the_event_rate_objective_meets_its_variance_cap() {
         "{PAPER}[design]\nobjective = \"event_rate\"\nvariance_cap = 1.5\n\
          variables = {{ \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }}\n"
     ));
-    let r = optimize(&pb, Par::Rayon).unwrap();
+    let r = optimize(&pb, Par::Rayon, &Progress::off()).unwrap();
     assert!(r.eval.violation.is_none());
     assert!(r.eval.variance[0] <= 1.5 * (1.0 + 1e-6), "{:?}", r.eval.variance);
     // Fewer events cost variance (the least variance, 1.437, is at

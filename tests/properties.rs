@@ -3,7 +3,11 @@
 //! bound on the variance.
 #![allow(clippy::needless_range_loop)]
 
-use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
+use etde::par::Par;
+use etde::progress::Progress;
 use proptest::prelude::*;
 
 proptest! {
@@ -18,7 +22,7 @@ proptest! {
         s in 0.01f64..1.0,
     ) {
         let pb = EvolutionProblem { a, noise_var: var, thresholds: vec![d1, d2, d2], delivery: s };
-        let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+        let res = solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off()).map(|e| e.result).unwrap();
         for p in &res.p_event {
             prop_assert!((0.0..=1.0).contains(p));
         }
@@ -26,7 +30,7 @@ proptest! {
             let h = den.grid.h();
             let n = den.grid.n();
             // Mass conservation: the grid sum is 1 up to the aliased tail.
-            let mass: f64 = etde_kernels::oracle::kahan_sum(&den.values) * h;
+            let mass: f64 = etde_kernels::sum::kahan_sum(&den.values) * h;
             prop_assert!((mass - 1.0).abs() < 1e-12, "d={} mass={}", d, mass);
             // Symmetry φ(x) = φ(−x): x_k and x_{n−k} are mirror points.
             let peak = den.values.iter().copied().fold(0.0, f64::max);

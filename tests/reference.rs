@@ -4,8 +4,12 @@
 mod common;
 
 use etde::config;
-use etde::engine::scalar::{evolve, evolve_with_estimate, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::Estimate;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
 use etde::par::Par;
+use etde::progress::Progress;
 use etde_kernels::normal;
 
 const TOL: f64 = etde::tolerances::TARGET_ACCURACY;
@@ -51,7 +55,13 @@ fn first_step_matches_closed_form_for_many_plants() {
         (3.0, 0.5, 1.5, 0.05),
     ] {
         let pb = EvolutionProblem { a, noise_var: var, thresholds: vec![delta], delivery: s };
-        let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+        let res = solve(
+            &EvolutionRequest::from(&pb).params(EvolutionParams::default()),
+            Par::Seq,
+            &Progress::off(),
+        )
+        .map(|e| e.result)
+        .unwrap();
         let p = normal::two_sided_tail(delta, var);
         let c_in = 1.0 / (1.0 - p * s);
         let c_out = (1.0 - s) * c_in;
@@ -63,7 +73,13 @@ fn first_step_matches_closed_form_for_many_plants() {
 
 fn check_against_nystrom(a: f64, var: f64, deltas: &[f64], s: f64) {
     let pb = EvolutionProblem { a, noise_var: var, thresholds: deltas.to_vec(), delivery: s };
-    let (res, est) = evolve_with_estimate(&pb, &EvolutionParams::default(), Par::Seq).unwrap();
+    let (res, est) = solve(
+        &EvolutionRequest::from(&pb).params(EvolutionParams::default()).estimate(Estimate::Refined),
+        Par::Seq,
+        &Progress::off(),
+    )
+    .map(|e| (e.result, e.estimate.expect("estimate")))
+    .unwrap();
     let (p_ref, v_ref) = common::nystrom(a, var, deltas, s, 16.0);
     for d in 0..deltas.len() {
         let err = (res.p_event[d] - p_ref[d]).abs();
@@ -106,7 +122,10 @@ fn marginal_and_singular_plants() {
     // |A| = 1 (the domain must grow by padding) and A = 0 (φ_d = N(0, Σw)).
     check_against_nystrom(1.0, 1.0, &[0.5, 1.0, 1.5, 2.0, 2.5, 3.0], 0.3);
     let pb = EvolutionProblem { a: 0.0, noise_var: 2.0, thresholds: vec![1.0, 0.5, 2.0], delivery: 0.6 };
-    let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+    let res =
+        solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off())
+            .map(|e| e.result)
+            .unwrap();
     for d in 1..=3 {
         assert!((res.variance_predicted[d] - 2.0).abs() < 1e-14);
         let p = normal::two_sided_tail(pb.thresholds[d - 1], 2.0);
@@ -134,7 +153,13 @@ fn first_density_pointwise_matches_closed_form() {
     // τ² = σ⁴/(σ² + A²σ²), μ = Aσ² y/(σ² + A²σ²): a closed form on every grid point.
     for &(a, v, delta, s) in &[(2.0, 1.0, 1.0, 0.4), (-0.7, 0.5, 0.3, 1.0), (1.4, 2.0, 2.5, 0.2)] {
         let pb = EvolutionProblem { a, noise_var: v, thresholds: vec![delta], delivery: s };
-        let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+        let res = solve(
+            &EvolutionRequest::from(&pb).params(EvolutionParams::default()),
+            Par::Seq,
+            &Progress::off(),
+        )
+        .map(|e| e.result)
+        .unwrap();
         let p = normal::two_sided_tail(delta, v);
         let c_in = 1.0 / (1.0 - p * s);
         let c_out = (1.0 - s) * c_in;
@@ -164,7 +189,10 @@ fn uncut_step_matches_direct_quadratic_convolution() {
     // convolution; compare the FFT step with the direct O(N²) sum
     // Σ_k h φ_0(x_k) N(y − A x_k) (spectrally accurate for smooth φ_0).
     let pb = EvolutionProblem { a: -1.3, noise_var: 0.8, thresholds: vec![1e3], delivery: 0.5 };
-    let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+    let res =
+        solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off())
+            .map(|e| e.result)
+            .unwrap();
     let (d0, d1) = (&res.densities[0], &res.densities[1]);
     let direct =
         etde_kernels::oracle::direct_gaussian_convolution(d0.grid, &d0.values, -1.3, 0.8, &d1.grid.points());

@@ -4,8 +4,11 @@
 
 mod common;
 
-use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
 use etde::par::Par;
+use etde::progress::Progress;
 use etde::runs::simulate_from_text;
 use nalgebra::DMatrix;
 
@@ -30,7 +33,10 @@ fn one_loop_without_contention_matches_the_density_evolution() {
     let mut th = vec![0.8, 1.2];
     th.resize(40, 1.6);
     let pb = EvolutionProblem { a: 1.2, noise_var: 1.0, thresholds: th, delivery: 0.5 };
-    let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+    let res =
+        solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off())
+            .map(|e| e.result)
+            .unwrap();
     let ty = &out.result.types[0];
     for d in 0..6 {
         within(ty.p_event[d].value, ty.p_event[d].se, res.p_event[d], 4.0, &format!("p_event d = {}", d + 1));

@@ -6,8 +6,12 @@
 
 mod common;
 
-use etde::engine::scalar::{evolve_with_estimate, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::Estimate;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
 use etde::par::Par;
+use etde::progress::Progress;
 
 #[test]
 #[ignore = "about 20 s; run with --ignored"]
@@ -19,8 +23,15 @@ fn default_settings_reach_1e_10_across_a_parameter_sweep() {
             for &s in &[0.2, 0.9] {
                 let deltas = [d1, d2, d2, 0.5 * (d1 + d2)];
                 let pb = EvolutionProblem { a, noise_var: 0.8, thresholds: deltas.to_vec(), delivery: s };
-                let (res, est) =
-                    evolve_with_estimate(&pb, &EvolutionParams::default(), Par::default()).unwrap();
+                let (res, est) = solve(
+                    &EvolutionRequest::from(&pb)
+                        .params(EvolutionParams::default())
+                        .estimate(Estimate::Refined),
+                    Par::default(),
+                    &Progress::off(),
+                )
+                .map(|e| (e.result, e.estimate.expect("estimate")))
+                .unwrap();
                 let (p_ref, v_ref) = common::nystrom(a, 0.8, &deltas, s, 16.0);
                 for d in 0..deltas.len() {
                     let err = (res.p_event[d] - p_ref[d]).abs();

@@ -6,7 +6,12 @@
 mod common;
 
 use common::gaussian_tail;
-use etde::engine::scalar::{evolve, synthesize, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
+use etde::engine::Schedule;
+use etde::par::Par;
+use etde::progress::Progress;
 use etde_kernels::{normal, GaussLegendre, Panels};
 
 fn gl(lo: f64, hi: f64, panels: usize) -> (Vec<f64>, Vec<f64>) {
@@ -21,10 +26,18 @@ fn a_nine_digit_probability_keeps_ten_relative_digits() {
     // p₂ = ∫_{|x|≤Δ} φ₀(x) P(|0.95 x + w| > Δ) dx / q₁ by 200 × 32-node
     // panels (a positive integrand: relative accuracy).
     let (a, q, delta) = (0.95, 0.01, 0.8);
-    let r = evolve(
-        &EvolutionProblem { a, noise_var: q, thresholds: vec![delta; 2], delivery: 1.0 },
-        &EvolutionParams::default(),
+    let r = solve(
+        &EvolutionRequest::from(&EvolutionProblem {
+            a,
+            noise_var: q,
+            thresholds: vec![delta; 2],
+            delivery: 1.0,
+        })
+        .params(EvolutionParams::default()),
+        Par::Seq,
+        &Progress::off(),
     )
+    .map(|e| e.result)
     .unwrap();
     let p1 = gaussian_tail(0.0, q, delta);
     let (xs, ws) = gl(-delta, delta, 200);
@@ -43,10 +56,18 @@ fn a_probability_of_1e_15_is_not_rounded_to_zero() {
     // quadrature (φ₁ from φ₀, then the cut at 0.01, then the tail at 8).
     let (a, q) = (-0.7, 1.0);
     let th = [8.0, 0.01, 8.0];
-    let r = evolve(
-        &EvolutionProblem { a, noise_var: q, thresholds: th.to_vec(), delivery: 1.0 },
-        &EvolutionParams::default(),
+    let r = solve(
+        &EvolutionRequest::from(&EvolutionProblem {
+            a,
+            noise_var: q,
+            thresholds: th.to_vec(),
+            delivery: 1.0,
+        })
+        .params(EvolutionParams::default()),
+        Par::Seq,
+        &Progress::off(),
     )
+    .map(|e| e.result)
     .unwrap();
     let (x1, w1) = gl(-8.0, 8.0, 400);
     let q1: f64 = x1.iter().zip(&w1).map(|(x, w)| w * normal::pdf(*x, q)).sum();
@@ -67,7 +88,14 @@ fn thresholds_for_targets_down_to_1e_18_match_a_positive_sum_oracle() {
     // targets fall to 1.5e-18 (before: Δ_d off by 3e-3 from d = 27 on, and
     // D = 35 refused).
     let targets: Vec<f64> = (0..35).map(|d| 0.9 * 0.3f64.powi(d)).collect();
-    let r = synthesize(0.8, 1.0, &targets, 0.7, &EvolutionParams::default()).unwrap();
+    let r = solve(
+        &EvolutionRequest::new(0.8, 1.0, 0.7, Schedule::Targets(<[f64]>::to_vec(&targets)))
+            .params(EvolutionParams::default()),
+        Par::Seq,
+        &Progress::off(),
+    )
+    .map(|e| e.result)
+    .unwrap();
     let (delta_ref, _) = common::nystrom_targets(0.8, 1.0, &targets, 0.7);
     let mut worst: f64 = 0.0;
     for d in 0..35 {
@@ -95,10 +123,18 @@ fn the_mixture_and_the_grid_agree_where_both_are_accurate() {
     let mut seen = [false; 2];
     for delta in [4.6, 5.0, 5.4, 5.8, 6.2] {
         let th = [1.0, 1.5, delta];
-        let r = evolve(
-            &EvolutionProblem { a: 0.8, noise_var: 1.0, thresholds: th.to_vec(), delivery: 0.6 },
-            &EvolutionParams::default(),
+        let r = solve(
+            &EvolutionRequest::from(&EvolutionProblem {
+                a: 0.8,
+                noise_var: 1.0,
+                thresholds: th.to_vec(),
+                delivery: 0.6,
+            })
+            .params(EvolutionParams::default()),
+            Par::Seq,
+            &Progress::off(),
         )
+        .map(|e| e.result)
         .unwrap();
         let (p_ref, _) = common::nystrom(0.8, 1.0, &th, 0.6, 16.0);
         let p = r.p_event[2];

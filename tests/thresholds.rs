@@ -4,8 +4,13 @@
 mod common;
 
 use etde::engine::markov::idle_distribution;
-use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
+use etde::engine::Schedule;
 use etde::model::network::{Csma, NetworkModel};
+use etde::par::Par;
+use etde::progress::Progress;
 use etde::runs::{evolve_from_text, thresholds_from_text};
 use std::path::Path;
 use std::process::Command;
@@ -34,11 +39,12 @@ fn default_design_hits_targets_and_the_papers_reliability() {
     let constant = etde::model::joint::LoopType {
         a: 1.5,
         noise_var: 1.0,
-        trigger: etde::model::joint::Trigger::Targets(vec![0.8; 12]),
+        schedule: Schedule::Targets(vec![0.8; 12]),
         count: 5,
         auto: false,
     };
-    let closed = etde::model::joint::event_rate(&constant, s, &EvolutionParams::default()).unwrap();
+    let closed =
+        etde::model::joint::event_rate(&constant, s, &EvolutionParams::default(), &Progress::off()).unwrap();
     assert!((general - closed).abs() < 1e-13 && (closed - 0.8).abs() < 1e-15, "{general} vs {closed}");
     // Thresholds are increasing towards a limit for this unstable plant.
     for d in 1..12 {
@@ -58,7 +64,10 @@ fn synthesized_thresholds_fed_back_into_evolve_reproduce_their_targets() {
         thresholds: lt.result.thresholds.clone(),
         delivery: 0.55,
     };
-    let res = evolve(&pb, &EvolutionParams::default()).unwrap();
+    let res =
+        solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off())
+            .map(|e| e.result)
+            .unwrap();
     let targets = &out.job.loops[0].targets;
     assert!((targets[1] - 0.7).abs() < 1e-15 && (targets[2] - 0.86).abs() < 1e-15);
     for d in 0..8 {

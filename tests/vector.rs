@@ -6,10 +6,15 @@
 
 mod common;
 use common::{etde, plant, radial_oracle, rot};
+use etde::engine::scalar::solve;
+use etde::engine::scalar::EvolutionRequest;
+use etde::engine::vector::VectorRequest;
 use etde::engine::vector::{
     evolve_particles, evolve_quadrature, ParticleParams, QuadratureParams, VectorPlant,
 };
+use etde::engine::Schedule;
 use etde::par::Par;
+use etde::progress::Progress;
 use nalgebra::DMatrix;
 
 #[test]
@@ -18,7 +23,13 @@ fn a_zero_gives_the_gaussian_closed_form() {
     let s2 = 0.7f64;
     let p2 = plant(2, &[0.0; 4], &[s2, 0.0, 0.0, s2], None);
     let th = [1.1, 0.6, 1.9, 1.3];
-    let r = evolve_quadrature(&p2, &th, 0.45, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p2, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.45),
+        &QuadratureParams::default(),
+        Par::Seq,
+        &Progress::off(),
+    )
+    .unwrap();
     for (d, &delta) in th.iter().enumerate() {
         let exact = (-delta * delta / (2.0 * s2)).exp();
         assert!((r.p_event[d] - exact).abs() < 2e-14, "d = {}: {} vs {exact}", d + 1, r.p_event[d]);
@@ -29,7 +40,13 @@ fn a_zero_gives_the_gaussian_closed_form() {
     }
     // n = 3: P(|X| > Δ) = erfc(Δ/√2σ) + √(2/π) (Δ/σ) exp(−Δ²/2σ²).
     let p3 = plant(3, &[0.0; 9], &[s2, 0.0, 0.0, 0.0, s2, 0.0, 0.0, 0.0, s2], None);
-    let r = evolve_quadrature(&p3, &th, 0.45, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p3, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.45),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     let sig = s2.sqrt();
     for (d, &delta) in th.iter().enumerate() {
         let x = delta / sig;
@@ -46,7 +63,13 @@ fn s_zero_gives_the_unconditioned_gaussian() {
     let (a, s2) = (1.2f64, 0.5f64);
     let p = plant(2, &rot(a, 0.9), &[s2, 0.0, 0.0, s2], None);
     let th = [1.0, 1.5, 2.0, 2.5, 3.0];
-    let r = evolve_quadrature(&p, &th, 0.0, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.0),
+        &QuadratureParams::default(),
+        Par::Seq,
+        &Progress::off(),
+    )
+    .unwrap();
     let q = |m: usize| s2 * (0..m).map(|j| a.powi(2 * j as i32)).sum::<f64>();
     for (k, &delta) in th.iter().enumerate() {
         let exact = (-delta * delta / (2.0 * q(k + 1))).exp();
@@ -59,7 +82,13 @@ fn s_zero_gives_the_unconditioned_gaussian() {
     let am = DMatrix::from_row_slice(2, 2, &[1.1, 0.8, 0.0, 0.0]);
     let qm = DMatrix::from_row_slice(2, 2, &[1.0, 0.3, 0.3, 0.5]);
     let p = VectorPlant::new(am.clone(), qm.clone(), None, "system").unwrap();
-    let r = evolve_quadrature(&p, &th, 0.0, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.0),
+        &QuadratureParams::default(),
+        Par::Seq,
+        &Progress::off(),
+    )
+    .unwrap();
     let mut qd = qm.clone();
     let mut ap = am.clone();
     for d in 1..=th.len() {
@@ -75,7 +104,13 @@ fn rotation_invariant_plants_match_a_radial_reduction() {
     {
         let th = [1.0, 1.3, 0.9, 1.6, 1.2, 1.4];
         let p = plant(2, &rot(a, theta), &[s2, 0.0, 0.0, s2], None);
-        let r = evolve_quadrature(&p, &th, s, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+        let r = evolve_quadrature(
+            &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), s),
+            &QuadratureParams::default(),
+            Par::Rayon,
+            &Progress::off(),
+        )
+        .unwrap();
         let (po, to) = radial_oracle(a, s2, &th, s);
         for d in 0..th.len() {
             let err = (r.p_event[d] - po[d]).abs();
@@ -95,13 +130,25 @@ fn rotation_invariant_plants_match_a_radial_reduction() {
 
 #[test]
 fn one_by_one_plants_match_the_scalar_engine() {
-    use etde::engine::scalar::{evolve, EvolutionParams, EvolutionProblem};
+    use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
     for (a, q, s) in [(1.7f64, 0.8f64, 0.4f64), (-0.6, 1.3, 0.85), (2.0, 1.0, 0.4)] {
         let th = vec![1.0, 1.4, 0.8, 1.2, 1.1, 1.5];
         let p = plant(1, &[a], &[q], None);
-        let r = evolve_quadrature(&p, &th, s, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+        let r = evolve_quadrature(
+            &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), s),
+            &QuadratureParams::default(),
+            Par::Seq,
+            &Progress::off(),
+        )
+        .unwrap();
         let pb = EvolutionProblem { a, noise_var: q, thresholds: th.clone(), delivery: s };
-        let e = evolve(&pb, &EvolutionParams::default()).unwrap();
+        let e = solve(
+            &EvolutionRequest::from(&pb).params(EvolutionParams::default()),
+            Par::Seq,
+            &Progress::off(),
+        )
+        .map(|e| e.result)
+        .unwrap();
         for d in 0..th.len() {
             assert!(
                 (r.p_event[d] - e.p_event[d]).abs() < 1e-12,
@@ -126,9 +173,21 @@ fn sheared() -> VectorPlant {
 fn the_error_estimate_covers_the_actual_error_at_1e_9() {
     let p = sheared();
     let th = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3];
-    let r = evolve_quadrature(&p, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     let fine = QuadratureParams { radial: 30, per_sigma: 6.0, refine: 1.25 };
-    let f = evolve_quadrature(&p, &th, 0.5, &fine, &[], Par::Rayon).unwrap();
+    let f = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+        &fine,
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     for d in 0..th.len() {
         let err = (r.p_event[d] - f.p_event[d]).abs();
         assert!(r.p_event_error[d] < 1e-9, "d = {}: estimate {:e}", d + 1, r.p_event_error[d]);
@@ -158,9 +217,20 @@ fn the_error_estimate_covers_the_actual_error_at_1e_9() {
 fn particles_agree_with_quadrature_within_their_standard_errors() {
     let p = sheared();
     let th = [1.2, 1.0, 1.4, 1.1, 1.6];
-    let q = evolve_quadrature(&p, &th, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let q = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     let pp = ParticleParams { particles: 20_000, replications: 16, seed: 7 };
-    let m = evolve_particles(&p, &th, 0.5, &pp, Par::Rayon).unwrap();
+    let m = evolve_particles(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+        &pp,
+        Par::Rayon,
+    )
+    .unwrap();
     for d in 0..th.len() {
         let z = (m.p_event[d] - q.p_event[d]) / m.p_event_se[d];
         assert!(z.abs() < 4.0, "d = {}: {} ± {} vs {}", d + 1, m.p_event[d], m.p_event_se[d], q.p_event[d]);
@@ -171,7 +241,12 @@ fn particles_agree_with_quadrature_within_their_standard_errors() {
         assert!(z.abs() < 4.0, "d = {d}: {} ± {} vs {}", m.cov_trace[d], m.cov_trace_se[d], q.cov_trace[d]);
     }
     // The same bits on one thread.
-    let seq = evolve_particles(&p, &th, 0.5, &pp, Par::Seq).unwrap();
+    let seq = evolve_particles(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.5),
+        &pp,
+        Par::Seq,
+    )
+    .unwrap();
     assert_eq!(
         seq.p_event.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
         m.p_event.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
@@ -184,9 +259,7 @@ fn particles_agree_with_quadrature_within_their_standard_errors() {
     }
     let p4 = plant(4, &a4, &q4, None);
     let m4 = evolve_particles(
-        &p4,
-        &[2.0, 2.2, 2.4],
-        0.6,
+        &VectorRequest::new(&p4, Schedule::Thresholds(<[f64]>::to_vec(&[2.0, 2.2, 2.4])), 0.6),
         &ParticleParams { particles: 5000, replications: 8, seed: 3 },
         Par::Rayon,
     )
@@ -319,12 +392,17 @@ fn order_n_input_errors_name_their_keys() {
 
 #[test]
 fn thresholds_hit_their_targets_and_agree_with_closed_forms_and_particles() {
-    use etde::engine::vector::{synthesize_particles, synthesize_quadrature};
     // A = 0, Σw = σ²I₂: Δ_d = σ √(−2 ln p_γ,d) exactly.
     let s2 = 0.8f64;
     let p0 = plant(2, &[0.0; 4], &[s2, 0.0, 0.0, s2], None);
     let targets = [0.8, 0.5, 0.3, 0.9];
-    let r = synthesize_quadrature(&p0, &targets, 0.4, &QuadratureParams::default(), &[], Par::Seq).unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p0, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.4),
+        &QuadratureParams::default(),
+        Par::Seq,
+        &Progress::off(),
+    )
+    .unwrap();
     for (d, &t) in targets.iter().enumerate() {
         let exact = (s2 * -2.0 * t.ln()).sqrt();
         assert!(
@@ -339,11 +417,15 @@ fn thresholds_hit_their_targets_and_agree_with_closed_forms_and_particles() {
     // A sheared plant: targets met to rounding, particles' quantiles within 4 SE.
     let p = sheared();
     let targets = [0.8; 6];
-    let q = synthesize_quadrature(&p, &targets, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
-    let m = synthesize_particles(
-        &p,
-        &targets,
-        0.5,
+    let q = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.5),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
+    let m = evolve_particles(
+        &VectorRequest::new(&p, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.5),
         &ParticleParams { particles: 20_000, replications: 16, seed: 11 },
         Par::Rayon,
     )
@@ -362,8 +444,13 @@ fn thresholds_hit_their_targets_and_agree_with_closed_forms_and_particles() {
         );
     }
     // Fed back as given thresholds, they give the targets again.
-    let back =
-        evolve_quadrature(&p, &q.thresholds, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let back = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&q.thresholds)), 0.5),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     for d in 0..6 {
         assert!((back.p_event[d] - 0.8).abs() < 1e-12);
     }
@@ -375,15 +462,18 @@ fn lemma_4_with_the_spectral_radius_fails_for_a_non_normal_plant() {
     // [[1, 0.4], [0.4, 0.6]], W = I, constant p_γ = 0.8, s = 0.5:
     // tr Cov φ_1 = 3.5586 > tr P̂_1 = (ρ² + 1) tr Σw = 3.472, on both engines;
     // the ‖A‖₂ recursion bounds it.
-    use etde::engine::vector::{synthesize_particles, synthesize_quadrature};
     let p = plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None);
     let targets = [0.8; 4];
-    let q = synthesize_quadrature(&p, &targets, 0.5, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let q = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.5),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     assert!(q.cov_trace[1] > q.bound_trace[1] + 0.05, "{} vs {}", q.cov_trace[1], q.bound_trace[1]);
-    let m = synthesize_particles(
-        &p,
-        &targets,
-        0.5,
+    let m = evolve_particles(
+        &VectorRequest::new(&p, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.5),
         &ParticleParams { particles: 20_000, replications: 16, seed: 2 },
         Par::Rayon,
     )
@@ -417,12 +507,10 @@ fn order_n_loops_on_a_csma_network_reach_a_consistent_fixed_point() {
     // and the Bianchi model for five such loops give s back.
     let p = plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None);
     let r = evolve_quadrature(
-        &p,
-        &[1.2, 1.0, 1.4, 1.1, 1.6, 1.3],
-        s[0],
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&[1.2, 1.0, 1.4, 1.1, 1.6, 1.3])), s[0]),
         &QuadratureParams::default(),
-        &[],
         Par::Seq,
+        &Progress::off(),
     )
     .unwrap();
     let pi0 = etde::engine::markov::idle_distribution(&r.p_event, s[0]).pi_idle[0];
@@ -517,12 +605,14 @@ fn the_simulator_in_fixed_delivery_check_mode_agrees_with_the_quadrature() {
     let p: Vec<f64> = f.dataset("simulation/p_event").unwrap().read_raw().unwrap();
     let se: Vec<f64> = f.dataset("simulation/p_event_se").unwrap().read_raw().unwrap();
     let q = evolve_quadrature(
-        &plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None),
-        &[1.2, 1.0, 1.4, 1.1, 1.6, 1.3],
-        0.5,
+        &VectorRequest::new(
+            &plant(2, &[1.1, 0.6, -0.3, 0.9], &[1.0, 0.4, 0.4, 0.6], None),
+            Schedule::Thresholds(<[f64]>::to_vec(&[1.2, 1.0, 1.4, 1.1, 1.6, 1.3])),
+            0.5,
+        ),
         &QuadratureParams::default(),
-        &[],
         Par::Rayon,
+        &Progress::off(),
     )
     .unwrap();
     for d in 0..6 {

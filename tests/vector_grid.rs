@@ -7,10 +7,11 @@
 
 mod common;
 use common::{etde, plant, radial_oracle, rot};
-use etde::engine::vector::{
-    evolve_grid, evolve_quadrature, synthesize_grid, synthesize_quadrature, GridParams, QuadratureParams,
-};
+use etde::engine::vector::VectorRequest;
+use etde::engine::vector::{evolve_grid, evolve_quadrature, GridParams, QuadratureParams};
+use etde::engine::Schedule;
 use etde::par::Par;
+use etde::progress::Progress;
 
 #[test]
 fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {
@@ -18,7 +19,13 @@ fn grid_matches_the_radial_reduction_of_rotation_invariant_plants() {
     {
         let th = [1.0, 1.3, 0.9, 1.6, 1.2, 1.4];
         let p = plant(2, &rot(a, theta), &[s2, 0.0, 0.0, s2], None);
-        let r = evolve_grid(&p, &th, s, &GridParams::for_order(2), &[], Par::Rayon).unwrap();
+        let r = evolve_grid(
+            &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), s),
+            &GridParams::for_order(2),
+            Par::Rayon,
+            &Progress::off(),
+        )
+        .unwrap();
         let (po, to) = radial_oracle(a, s2, &th, s);
         let worst = (0..th.len()).map(|d| (r.p_event[d] - po[d]).abs()).fold(0.0, f64::max);
         let worst_t = (0..=th.len()).map(|d| (r.cov_trace[d] / to[d] - 1.0).abs()).fold(0.0, f64::max);
@@ -107,8 +114,20 @@ fn grid_matches_quadrature_on_sheared_and_contracting_plants_at_1e_9() {
     ];
     for (what, a, q, w, s, th) in cases {
         let p = plant(2, &a, &q, w.as_ref().map(|w| &w[..]));
-        let g = evolve_grid(&p, &th, s, &GridParams::for_order(2), &[], Par::Rayon).unwrap();
-        let r = evolve_quadrature(&p, &th, s, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+        let g = evolve_grid(
+            &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), s),
+            &GridParams::for_order(2),
+            Par::Rayon,
+            &Progress::off(),
+        )
+        .unwrap();
+        let r = evolve_quadrature(
+            &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), s),
+            &QuadratureParams::default(),
+            Par::Rayon,
+            &Progress::off(),
+        )
+        .unwrap();
         agree(&g, &r, 1e-9, what);
         let info = g.grid.as_ref().unwrap();
         assert!(info.edge_mass.iter().all(|&m| m < 1e-13), "{what}: edge mass {:?}", info.edge_mass);
@@ -127,8 +146,20 @@ fn grid_matches_quadrature_in_three_dimensions_at_1e_6() {
         None,
     );
     let th = [1.6, 1.4, 2.0];
-    let g = evolve_grid(&p, &th, 0.6, &GridParams::for_order(3), &[], Par::Rayon).unwrap();
-    let r = evolve_quadrature(&p, &th, 0.6, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let g = evolve_grid(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.6),
+        &GridParams::for_order(3),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Thresholds(<[f64]>::to_vec(&th)), 0.6),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     agree(&g, &r, 1e-6, "3-D");
 }
 
@@ -136,8 +167,20 @@ fn grid_matches_quadrature_in_three_dimensions_at_1e_6() {
 fn grid_thresholds_hit_targets_and_match_quadrature() {
     let p = plant(2, &rot(1.2, 0.4), &[1.0, 0.3, 0.3, 0.8], Some(&[1.0, 0.0, 0.0, 2.0]));
     let targets = [0.7, 0.75, 0.8, 0.8, 0.8];
-    let g = synthesize_grid(&p, &targets, 0.8, &GridParams::for_order(2), &[], Par::Rayon).unwrap();
-    let r = synthesize_quadrature(&p, &targets, 0.8, &QuadratureParams::default(), &[], Par::Rayon).unwrap();
+    let g = evolve_grid(
+        &VectorRequest::new(&p, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.8),
+        &GridParams::for_order(2),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
+    let r = evolve_quadrature(
+        &VectorRequest::new(&p, Schedule::Targets(<[f64]>::to_vec(&targets)), 0.8),
+        &QuadratureParams::default(),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
     for d in 0..targets.len() {
         assert!((g.p_event[d] - targets[d]).abs() < 1e-12, "d = {}: {}", d + 1, g.p_event[d]);
         let err = (g.thresholds[d] - r.thresholds[d]).abs();

@@ -25,11 +25,11 @@ pub mod gauss_legendre;
 pub mod grid;
 pub mod normal;
 pub mod oracle;
-pub mod sum;
 pub mod rearrange;
 pub mod rng;
 pub mod smooth;
 pub mod spectral;
+pub mod sum;
 
 pub use error::KernelError;
 pub use fft::SpectralPlanner;

@@ -48,9 +48,10 @@ pub fn run(command: BatchCommand, text: &str) -> Result<Vec<Item>, EtdeError> {
         },
         BatchCommand::Thresholds => match config::vector_job(&parsed, "thresholds")? {
             Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default(), &off)?)?,
-            None => {
-                output::write_thresholds(&w, &crate::runs::run_thresholds(config::thresholds_job(&parsed)?, &off)?)?
-            }
+            None => output::write_thresholds(
+                &w,
+                &crate::runs::run_thresholds(config::thresholds_job(&parsed)?, &off)?,
+            )?,
         },
         BatchCommand::Majorize => match config::vector_job(&parsed, "majorize")? {
             Some(vj) => output::write_vector(&w, &crate::runs::run_vector_evolve(vj, Par::default(), &off)?)?,

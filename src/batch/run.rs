@@ -1,12 +1,12 @@
 //! `etde batch`: run a shard's points in parallel, writing their results
 //! in atomic part files as they complete; resume from what a folder holds.
 
-use crate::progress::Progress;
 use super::point;
 use super::shard::Shard;
 use super::store::{self, PointResult, Status};
 use super::sweep::{point_error, BatchCommand, Point, Sweep};
 use crate::error::EtdeError;
+use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
@@ -701,7 +701,10 @@ pub fn run_batch(
             last_line = Instant::now();
             let el = t0.elapsed().as_secs_f64();
             let eta = if done > 0 { fmt_secs(el / done as f64 * (n_todo - done) as f64) } else { "?".into() };
-            progress.status(&format!("batch: {done}/{n_todo} done, failed {failed}, elapsed {}, ETA {eta}", fmt_secs(el)));
+            progress.status(&format!(
+                "batch: {done}/{n_todo} done, failed {failed}, elapsed {}, ETA {eta}",
+                fmt_secs(el)
+            ));
         }
     };
     if !params.quiet {

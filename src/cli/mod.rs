@@ -472,7 +472,8 @@ fn design(args: &DesignArgs, quiet: bool) -> Result<(), EtdeError> {
     let outs = plan_outputs(&job_inputs(&args.job), &output_path(&args.job, &stem), &[], &whats)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), "design", &text)?;
     let progress = progress::for_cli(quiet);
-    let out = crate::design::run_design(&text, args.verify, args.calibrate, crate::par::Par::default(), &progress)?;
+    let out =
+        crate::design::run_design(&text, args.verify, args.calibrate, crate::par::Par::default(), &progress)?;
     crate::output::write_design(&writer, &out)?;
     writer.close()?;
     if let Some((png, svg)) = outs.plots.first() {

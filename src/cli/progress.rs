@@ -46,7 +46,8 @@ pub(crate) fn for_cli(quiet: bool) -> Progress {
             }
             Kind::Bar { unit } => {
                 if terminal {
-                    let template = format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{msg}} [{{elapsed}} / ETA {{eta}}]");
+                    let template =
+                        format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{msg}} [{{elapsed}} / ETA {{eta}}]");
                     bar(&mut st, e, Some(&template), e.what);
                 }
             }
@@ -75,7 +76,8 @@ fn bar(st: &mut State, e: &Event<'_>, template: Option<&str>, message: &str) {
         let b = indicatif::ProgressBar::new(total);
         if let Some(t) = template {
             b.set_style(
-                indicatif::ProgressStyle::with_template(t).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template(t)
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
         }
         b

@@ -9,12 +9,12 @@ use crate::config::{self, NetworkChoice};
 use crate::engine::markov::idle_distribution;
 use crate::engine::scalar::{solve, DensitySelection, EvolutionRequest};
 use crate::engine::{Horizon, Schedule};
-use crate::par::Par;
-use crate::progress::Progress;
 use crate::error::EtdeError;
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
 use crate::model::fixed_point::FixedPointParams;
 use crate::model::joint::{self, LoopType};
+use crate::par::Par;
+use crate::progress::Progress;
 
 /// `numerics.horizon_tol` during the search (at least).
 pub const SEARCH_HORIZON_TOL: f64 = 1e-10;
@@ -127,7 +127,8 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Ev
             .keep(DensitySelection::None)
             .horizon(Horizon::Auto { limit: Some(l.policy.limit()) });
         let ev = solve(&req, Par::Seq, progress)?;
-        let (res, h) = (ev.result, ev.horizon.ok_or_else(|| EtdeError::Numerics("no horizon estimate".into()))?);
+        let (res, h) =
+            (ev.result, ev.horizon.ok_or_else(|| EtdeError::Numerics("no horizon estimate".into()))?);
         let idle = idle_distribution(&res.p_event, s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {

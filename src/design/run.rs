@@ -82,7 +82,12 @@ fn thresholds_at(table: &Table, progress: &Progress) -> Result<ThresholdsOutput,
 
 /// The simulation of `table` at thresholds `th` (its replications are not
 /// counted on `progress`, only its evolutions).
-fn simulate_at(table: &Table, th: &[Vec<f64>], par: Par, progress: &Progress) -> Result<SimulateOutput, EtdeError> {
+fn simulate_at(
+    table: &Table,
+    th: &[Vec<f64>],
+    par: Par,
+    progress: &Progress,
+) -> Result<SimulateOutput, EtdeError> {
     let t = simulate_job(table, th)?;
     let text = toml::to_string(&t).map_err(|e| EtdeError::Numerics(e.to_string()))?;
     let parsed = config::parse(&text)?;
@@ -165,14 +170,13 @@ pub fn run_design(
         let targets: Vec<Vec<f64>> = thresholds.loops.iter().map(|l| l.targets.clone()).collect();
         let variance: Vec<Vec<f64>> =
             thresholds.loops.iter().map(|l| l.result.variance_predicted.clone()).collect();
-        let (cal, last) =
-            crate::design::calibrate(
-                &thresholds_of(&thresholds),
-                &targets,
-                &variance,
-                &|th| simulate_at(&chosen, th, par, progress),
-                progress,
-            )?;
+        let (cal, last) = crate::design::calibrate(
+            &thresholds_of(&thresholds),
+            &targets,
+            &variance,
+            &|th| simulate_at(&chosen, th, par, progress),
+            progress,
+        )?;
         let last = verified(last);
         let cal = crate::design::Calibration { converged: cal.converged && last.settled, ..cal };
         Some((cal, last))

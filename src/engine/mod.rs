@@ -6,8 +6,8 @@
 //! their error estimates.
 
 pub mod markov;
-mod schedule;
 pub mod scalar;
+mod schedule;
 pub mod vector;
 
 pub use schedule::{Horizon, Schedule};

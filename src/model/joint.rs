@@ -8,11 +8,11 @@ use crate::engine::scalar::{
     solve as evolve, DensitySelection, EvolutionParams, EvolutionRequest, HorizonMonitor,
 };
 use crate::engine::{Horizon, Schedule};
-use crate::par::Par;
-use crate::progress::Progress;
 use crate::error::EtdeError;
 use crate::model::fixed_point::{self, FixedPointParams, FixedPointReport};
 use crate::model::network::{Csma, NetworkState};
+use crate::par::Par;
+use crate::progress::Progress;
 
 /// One loop type, present `count` times in the network.
 #[derive(Debug, Clone, PartialEq)]

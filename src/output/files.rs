@@ -51,7 +51,8 @@ pub fn install_signal_cleanup(progress: crate::progress::Progress) {
                     let _ = fs::remove_file(p);
                 }
             }
-            progress.note(&format!("etde: stopped by signal {sig}; temporary files removed, no output written"));
+            progress
+                .note(&format!("etde: stopped by signal {sig}; temporary files removed, no output written"));
             std::process::exit(128 + sig);
         }
     });

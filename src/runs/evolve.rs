@@ -51,7 +51,8 @@ pub(crate) fn evolve_loop(
     keep: &DensitySelection,
     progress: &Progress,
 ) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate, HorizonEstimate), EtdeError> {
-    let req = EvolutionRequest::from(&*problem).params(*params).keep(keep.clone()).estimate(Estimate::Refined);
+    let req =
+        EvolutionRequest::from(&*problem).params(*params).keep(keep.clone()).estimate(Estimate::Refined);
     let req = if auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
     let ev = solve(&req, Par::default(), progress)?;
     let (Some(fine), Some(est)) = (ev.refined, ev.estimate) else {
@@ -64,7 +65,9 @@ pub(crate) fn evolve_loop(
     }
     let horizon = match ev.horizon {
         Some(h) => h,
-        None => HorizonMonitor::replay(problem.delivery, &base.p_event, &base.variance_predicted, None).estimate(),
+        None => {
+            HorizonMonitor::replay(problem.delivery, &base.p_event, &base.variance_predicted, None).estimate()
+        }
     };
     Ok((base, fine, est, horizon))
 }

@@ -4,12 +4,12 @@
 use crate::config::{self, JobFile, SimTrigger, SimulateJob, ThresholdSource};
 use crate::engine::scalar::{solve, DensitySelection, EvolutionParams, EvolutionRequest};
 use crate::engine::{Horizon, Schedule};
-use crate::progress::Progress;
 use crate::error::EtdeError;
 use crate::model::fixed_point::FixedPointParams;
 use crate::model::joint::{self, LoopType};
 use crate::model::network::{Csma, NetworkModel};
 use crate::par::Par;
+use crate::progress::Progress;
 use crate::simulate::run::{simulate, SimResult};
 
 /// Analytic predictions for one loop type (scalar plants only).
@@ -116,7 +116,8 @@ pub fn run_simulate(
     };
     let t0 = std::time::Instant::now();
     let reps = job.replications;
-    let result = simulate(&job, &thresholds, par, &|done| progress.item("simulate", "replications", done, reps))?;
+    let result =
+        simulate(&job, &thresholds, par, &|done| progress.item("simulate", "replications", done, reps))?;
     let seconds = t0.elapsed().as_secs_f64();
     for (k, t) in result.types.iter().enumerate() {
         for (what, v) in [
@@ -152,7 +153,11 @@ pub fn run_simulate(
     Ok(SimulateOutput { job, thresholds, result, predictions, seconds })
 }
 
-fn predict(job: &SimulateJob, thresholds: &[Vec<f64>], progress: &Progress) -> Result<Vec<Prediction>, EtdeError> {
+fn predict(
+    job: &SimulateJob,
+    thresholds: &[Vec<f64>],
+    progress: &Progress,
+) -> Result<Vec<Prediction>, EtdeError> {
     let evo = EvolutionParams::default();
     let fp = FixedPointParams::default();
     let types: Vec<(f64, f64)> = job.loops.iter().map(|l| (l.a[(0, 0)], l.noise_cov[(0, 0)])).collect();

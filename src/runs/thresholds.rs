@@ -5,7 +5,9 @@ use super::evolve::{check_network, loop_busy};
 use super::evolve::{check_steady_state, reliability_error};
 use crate::config::{self, NetworkChoice, ThresholdsJob};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
-use crate::engine::scalar::{solve, Estimate, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonMonitor};
+use crate::engine::scalar::{
+    solve, Estimate, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonMonitor,
+};
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::fixed_point::FixedPointParams;
@@ -90,7 +92,9 @@ pub fn run_thresholds(job: ThresholdsJob, progress: &Progress) -> Result<Thresho
         };
         let mut horizon = match ev.horizon {
             Some(h) => h,
-            None => HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate(),
+            None => {
+                HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate()
+            }
         };
         let targets = l.targets[..result.delays()].to_vec();
         let delta_error = result

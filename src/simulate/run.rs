@@ -4,11 +4,11 @@
 
 use super::dare::lq_gain;
 use super::engine::{run, NodePlan, NodeStats, RunPlan, Trigger, SEGMENTS};
-use etde_kernels::rng::Stream;
 use super::settling::{self, MomentSettling, TailIndex};
 use crate::config::{SimTrigger, SimulateJob};
 use crate::error::EtdeError;
 use crate::par::Par;
+use etde_kernels::rng::Stream;
 
 /// A ratio `Σ num / Σ den` over units with its standard error.
 #[derive(Debug, Clone, Copy, PartialEq)]

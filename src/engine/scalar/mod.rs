@@ -12,12 +12,14 @@ mod tail;
 mod threshold;
 mod window;
 
+/// The schedule and horizon types every engine request names.
+pub use crate::engine::{Horizon, Schedule};
 pub use estimate::ErrorEstimate;
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;
+pub use request::{solve, Estimate, Evolution, EvolutionRequest};
 pub use series::{variance_tail, VarianceTail};
 pub(crate) use solve::ln_bound_next;
-pub use request::{solve, Estimate, Evolution, EvolutionRequest};
 pub use solve::{
     DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS, STATIONARY_REL, STATIONARY_STEPS,
 };
@@ -25,5 +27,3 @@ pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};
 pub use threshold::{central_mass, upsample, ROOT_TOL};
 pub use window::Window;
-/// The schedule and horizon types every engine request names.
-pub use crate::engine::{Horizon, Schedule};

@@ -134,7 +134,11 @@ pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Ev
     }
 }
 
-fn finish(result: EvolutionResult, refined: Option<EvolutionResult>, horizon: Option<HorizonEstimate>) -> Evolution {
+fn finish(
+    result: EvolutionResult,
+    refined: Option<EvolutionResult>,
+    horizon: Option<HorizonEstimate>,
+) -> Evolution {
     let estimate = refined.as_ref().map(|fine| ErrorEstimate::between(&result, fine));
     Evolution { result, refined, estimate, horizon }
 }
@@ -153,9 +157,7 @@ fn run(
             let problem = problem(req, values);
             super::solve::along_thresholds(&problem, params, &req.keep, &mut never, progress)
         }
-        Schedule::Targets(_) => {
-            super::threshold::along_targets(req, &values, params, &mut never, progress)
-        }
+        Schedule::Targets(_) => super::threshold::along_targets(req, &values, params, &mut never, progress),
     }
 }
 
@@ -182,7 +184,8 @@ fn run_auto(
         // The list runs to the longest horizon.
         Schedule::Targets(_) => (listed, super::solve::MIN_AUTO_DELAYS),
     };
-    let (mut mon, mut rule) = super::solve::auto_stop(req.delivery, req.noise_var, limit, min_d, params.horizon_tol);
+    let (mut mon, mut rule) =
+        super::solve::auto_stop(req.delivery, req.noise_var, limit, min_d, params.horizon_tol);
     let values = req.schedule.values_to(d_max);
     let mut stop = |r: &EvolutionResult| rule(&mut mon, r);
     let res = match &req.schedule {

@@ -19,7 +19,14 @@ impl Eta {
 
     /// `work` more units done, now at delay `d` of `len`: one progress line
     /// (to `progress`) with the time left at the rate so far.
-    pub(crate) fn step(&mut self, progress: &crate::progress::Progress, what: &str, work: f64, d: usize, len: usize) {
+    pub(crate) fn step(
+        &mut self,
+        progress: &crate::progress::Progress,
+        what: &str,
+        work: f64,
+        d: usize,
+        len: usize,
+    ) {
         self.done += work;
         let elapsed = self.start.elapsed().as_secs_f64();
         let left =

@@ -149,13 +149,7 @@ fn one(plant: &VectorPlant, src: &Schedule, s: f64, np: usize, rng: Stream) -> R
 /// `one` for a fixed order `N`: the same arithmetic in the same order as
 /// [`one_dyn`], with the push, the next step's `xᵀWx` and the trace sums
 /// fused into one pass over the particles.
-fn one_fixed<const N: usize>(
-    plant: &VectorPlant,
-    src: &Schedule,
-    s: f64,
-    np: usize,
-    mut rng: Stream,
-) -> Rep {
+fn one_fixed<const N: usize>(plant: &VectorPlant, src: &Schedule, s: f64, np: usize, mut rng: Stream) -> Rep {
     let len = src.len();
     let mat = |m: &nalgebra::DMatrix<f64>| -> [[f64; N]; N] {
         let mut out = [[0.0; N]; N];

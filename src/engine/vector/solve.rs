@@ -79,7 +79,9 @@ fn run(
     let len = schedule.len();
     // Given thresholds: one rule for the largest.
     let given_rule = match schedule {
-        Schedule::Thresholds(t) => Some(rule_for(plant, t.iter().copied().fold(0.0, f64::max), params, scale)?),
+        Schedule::Thresholds(t) => {
+            Some(rule_for(plant, t.iter().copied().fold(0.0, f64::max), params, scale)?)
+        }
         Schedule::Targets(_) => None,
     };
     let mut m = Mixture::new(plant)?;
