@@ -27,6 +27,7 @@ pub mod normal;
 pub mod oracle;
 pub mod rearrange;
 pub mod rng;
+pub mod root;
 pub mod smooth;
 pub mod spectral;
 pub mod sum;

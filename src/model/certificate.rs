@@ -158,17 +158,10 @@ pub fn certified_persistence_range(nodes: usize, attempts: usize, rho: f64) -> O
             Csma { persistence: vec![pa; attempts], model: crate::model::network::NetworkModel::Exact };
         worst_contention_ratio(WorstContention::csma(&csma, nodes).delivery, rho) < 1.0
     };
-    let edge = |mut a: f64, mut b: f64, fa: bool| {
+    let edge = |a: f64, b: f64, fa: bool| {
         // ok(a) == fa, ok(b) != fa: the crossing.
-        while b - a > 1e-12 {
-            let m = 0.5 * (a + b);
-            if ok(m) == fa {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-        0.5 * (a + b)
+        let stop = etde_kernels::root::Bisection { width: 1e-12, max_iters: usize::MAX };
+        etde_kernels::root::bisect(a, b, |m| ok(m) == fa, stop).x
     };
     let n = 400;
     let grid: Vec<f64> = (0..=n).map(|j| if j == 0 { 1e-9 } else { j as f64 / n as f64 }).collect();

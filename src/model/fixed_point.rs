@@ -2,6 +2,7 @@
 //! says why it stopped.
 
 use crate::error::EtdeError;
+use etde_kernels::root::Termination;
 
 /// Why a fixed-point iteration stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -124,67 +125,23 @@ pub fn solve_bracketed(
     let report = |x: f64, res: f64, evals: usize, reason: StopReason| {
         (x, FixedPointReport { iterations: evals, residual: res, reason })
     };
-    let (mut a, mut b) = (SATURATION, 1.0);
-    let mut fb = g(b, &mut evals)?;
+    let (a, b) = (SATURATION, 1.0);
+    let fb = g(b, &mut evals)?;
     if fb >= 0.0 {
         return Ok(report(b, fb.abs(), evals, StopReason::Converged));
     }
-    let mut fa = g(a, &mut evals)?;
+    let fa = g(a, &mut evals)?;
     if fa <= 0.0 {
         return Ok(report(a, fa.abs(), evals, StopReason::Saturated));
     }
-    let (mut c, mut fc) = (a, fa);
-    let (mut d, mut e) = (b - a, b - a);
-    loop {
-        if fb.signum() == fc.signum() {
-            (c, fc) = (a, fa);
-            d = b - a;
-            e = d;
-        }
-        if fc.abs() < fb.abs() {
-            (a, fa) = (b, fb);
-            (b, fb) = (c, fc);
-            (c, fc) = (a, fa);
-        }
-        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * params.tol;
-        let xm = 0.5 * (c - b);
-        if fb.abs() <= params.tol || xm.abs() <= tol1 {
-            return Ok(report(b, fb.abs(), evals, StopReason::Converged));
-        }
-        if evals >= params.max_iters {
-            return Ok(report(b, fb.abs(), evals, StopReason::MaxIters));
-        }
-        if e.abs() >= tol1 && fa.abs() > fb.abs() {
-            let s = fb / fa;
-            let (mut p, mut q);
-            if (a - c).abs() < f64::MIN_POSITIVE {
-                p = 2.0 * xm * s;
-                q = 1.0 - s;
-            } else {
-                let qq = fa / fc;
-                let r = fb / fc;
-                p = s * (2.0 * xm * qq * (qq - r) - (b - a) * (r - 1.0));
-                q = (qq - 1.0) * (r - 1.0) * (s - 1.0);
-            }
-            if p > 0.0 {
-                q = -q;
-            }
-            p = p.abs();
-            if 2.0 * p < (3.0 * xm * q - (tol1 * q).abs()).min((e * q).abs()) {
-                e = d;
-                d = p / q;
-            } else {
-                d = xm;
-                e = d;
-            }
-        } else {
-            d = xm;
-            e = d;
-        }
-        (a, fa) = (b, fb);
-        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
-        fb = g(b, &mut evals)?;
-    }
+    // Brent's evaluations come after the two at the bracket's ends.
+    let budget = params.max_iters.saturating_sub(evals);
+    let root = etde_kernels::root::brent((a, fa), (b, fb), |x| g(x, &mut evals), params.tol, budget)?;
+    let reason = match root.termination {
+        Termination::Converged => StopReason::Converged,
+        Termination::MaxIters => StopReason::MaxIters,
+    };
+    Ok(report(root.x, root.value.abs(), evals, reason))
 }
 
 /// Iterate to a fixed point of `map` from `x0`, damped adaptively: the

@@ -28,6 +28,7 @@
 //! small probabilities are accurate in absolute terms only).
 
 use etde_kernels::normal;
+use etde_kernels::root::NewtonStop;
 
 /// Event probabilities below this are recomputed from the mixture.
 pub const SMALL_P: f64 = 1e-4;
@@ -222,27 +223,17 @@ impl TailMixture {
     /// `Δ`), starting from `guess`; `None` if the tail at `hi` is still
     /// above `p`.
     pub fn solve(&self, p: f64, guess: f64, hi: f64) -> Option<f64> {
-        let (mut lo, mut hi) = (0.0f64, hi);
         if self.tail(hi) > p {
             return None;
         }
-        let mut x = guess.clamp(1e-300, hi);
-        for _ in 0..200 {
+        let residual = |x: f64| {
             let t = self.tail(x);
-            if t > p {
-                lo = x;
-            } else {
-                hi = x;
-            }
             // Newton on ln T: (ln T)' = −(φ(x) + φ(−x))/T.
             let dens = self.pdf(x) + self.pdf(-x);
             let newton = if dens > 0.0 && t > 0.0 { x + (t.ln() - p.ln()) * t / dens } else { f64::NAN };
-            let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            if (next - x).abs() <= 1e-15 * x || hi - lo <= 1e-15 * hi {
-                return Some(next);
-            }
-            x = next;
-        }
-        Some(x)
+            (t - p, newton)
+        };
+        let stop = NewtonStop { residual: None, step: 1e-15, step_floor: None, width: 1e-15, max_iters: 200 };
+        Some(etde_kernels::root::newton_bisect(0.0, hi, guess.clamp(1e-300, hi), residual, stop).x)
     }
 }

@@ -14,6 +14,7 @@ use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
 use crate::progress::Progress;
+use etde_kernels::root::{self, NewtonStop, Termination};
 use etde_kernels::{normal, Complex64, SpectralPlanner};
 
 /// Tolerance on `|1 − q(Δ) − p|` of the root-find.
@@ -77,26 +78,23 @@ impl CutMass {
                 if self.resolved < self.half_width { " (raise numerics.window_points)" } else { "" }
             )));
         }
-        let (mut lo, mut hi) = (0.0, l);
-        let mut x = guess.clamp(1e-12 * l, 0.999 * l);
-        for _ in 0..ROOT_ITERS {
+        let residual = |x: f64| {
             let (q, dq) = self.eval(x);
             let g = 1.0 - q - p; // decreasing in Δ
-            if g.abs() <= ROOT_TOL {
-                return Ok(x);
-            }
-            if g > 0.0 {
-                lo = x;
-            } else {
-                hi = x;
-            }
-            let newton = x + g / dq.max(1e-300);
-            let next = if dq > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            if (next - x).abs() <= 1e-16 * x.max(1e-300) || hi - lo <= 4.0 * f64::EPSILON * hi {
-                return Ok(next);
-            }
-            x = next;
+            (g, if dq > 0.0 { x + g / dq.max(1e-300) } else { f64::NAN })
+        };
+        let stop = NewtonStop {
+            residual: Some(ROOT_TOL),
+            step: 1e-16,
+            step_floor: Some(1e-300),
+            width: 4.0 * f64::EPSILON,
+            max_iters: ROOT_ITERS,
+        };
+        let root = root::newton_bisect(0.0, l, guess.clamp(1e-12 * l, 0.999 * l), residual, stop);
+        if root.termination == Termination::Converged {
+            return Ok(root.x);
         }
+        let x = root.x;
         let g = 1.0 - self.eval(x).0 - p;
         Err(EtdeError::Numerics(format!(
             "the threshold root-find at d = {d} did not converge in {ROOT_ITERS} iterations \
@@ -237,15 +235,7 @@ const GRID_RELATIVE_P: f64 = 1e-12;
 /// `r` with `P(|Z| > r) = p` for standard normal `Z`, by bisection on erfc
 /// (a starting point only).
 fn gaussian_two_sided_quantile(p: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 40.0f64);
     // erfc underflows near 38.5: the bisection stays in its range.
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        if normal::two_sided_tail(mid, 1.0) > p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    let stop = root::Bisection { width: 0.0, max_iters: 80 };
+    root::bisect(0.0, 40.0, |mid| normal::two_sided_tail(mid, 1.0) > p, stop).x
 }

@@ -1,6 +1,7 @@
 //! Thresholds for target event probabilities on the quadrature engine:
 //! at each delay, `Δ_d` with `P_{φ_{d−1}}(xᵀWx > Δ_d²) = p_γ,d` by a
-//! bracketed Illinois (regula falsi) iteration, then the step.
+//! bracketed Illinois (regula falsi) iteration ([`etde_kernels::root::illinois`]),
+//! then the step.
 
 use super::mixture::Mixture;
 use super::rule::{rule_for, QuadratureParams};
@@ -70,33 +71,8 @@ pub(crate) fn solve_target(
             return Err(EtdeError::Numerics(format!("no threshold reaches p_event = {target:e}")));
         }
     }
-    // Illinois: regula falsi that halves the stale end's value.
-    let (mut xa, mut xb) = (a * a, b * b);
-    let mut side = 0;
-    for _ in 0..200 {
-        let xc = if (fa - fb).abs() > 0.0 { xb - fb * (xb - xa) / (fb - fa) } else { 0.5 * (xa + xb) };
-        let xc = if xc > xa.min(xb) && xc < xa.max(xb) { xc } else { 0.5 * (xa + xb) };
-        let c = xc.sqrt();
-        let pc = p_of(c)?;
-        let fc = g(pc);
-        if close(pc) || fc == 0.0 || (xb - xa).abs() <= 8.0 * f64::EPSILON * xc {
-            return Ok(c);
-        }
-        if (fc > 0.0) == (fa > 0.0) {
-            xa = xc;
-            fa = fc;
-            if side == -1 {
-                fb *= 0.5;
-            }
-            side = -1;
-        } else {
-            xb = xc;
-            fb = fc;
-            if side == 1 {
-                fa *= 0.5;
-            }
-            side = 1;
-        }
-    }
-    Ok((0.5 * (xa + xb)).sqrt())
+    // Illinois on x = Δ² (the estimate after 200 steps: the bracket's midpoint).
+    let at = |xc: f64| p_of(xc.sqrt()).map(|pc| (g(pc), close(pc)));
+    let root = etde_kernels::root::illinois((a * a, fa), (b * b, fb), at, 8.0 * f64::EPSILON, 200)?;
+    Ok(root.x.sqrt())
 }
