@@ -121,3 +121,29 @@ impl Progress {
         self.send(&Event { what: line, done: 0, total: None, kind: Kind::Note });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    #[test]
+    fn reports_reach_the_sink_and_without_items_drops_only_items() {
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let s = Arc::clone(&seen);
+        let p = Progress::new(move |e| {
+            if let Ok(mut v) = s.lock() {
+                v.push(format!("{:?} {} {}", e.kind, e.what, e.done));
+            }
+        });
+        p.report("delay", 3, Some(9));
+        p.item("region", "rows", 2, 10);
+        let q = p.without_items();
+        q.item("simulate", "replications", 1, 4);
+        q.note("a line");
+        Progress::off().note("nobody hears this");
+        let got = seen.lock().map(|v| v.clone()).unwrap_or_default();
+        assert_eq!(got, ["Step delay 3", "Item { unit: \"rows\" } region 2", "Note a line 0"]);
+        assert!(p.is_on() && !Progress::off().is_on());
+    }
+}
