@@ -29,9 +29,9 @@ fn point_ids_of_ordinary_jobs_are_unchanged() {
     let job: Table = toml::from_str("[system]\nnoise_cov = 1.0\nA = 1.5\n").unwrap();
     let text = canonical_text(&job).unwrap();
     assert_eq!(text, "[system]\nA = 1.5\nnoise_cov = 1.0\n");
-    let id = point_id(BatchCommand::Evolve, &text);
+    let id = point_id(BatchCommand::parse("evolve").unwrap(), &text);
     assert_eq!(id.len(), 32);
-    assert_eq!(id, point_id(BatchCommand::Evolve, "[system]\nA = 1.5\nnoise_cov = 1.0\n"));
+    assert_eq!(id, point_id(BatchCommand::parse("evolve").unwrap(), "[system]\nA = 1.5\nnoise_cov = 1.0\n"));
 }
 
 #[test]
@@ -116,11 +116,14 @@ fn an_unstable_design_point_is_infeasible_not_an_error() {
         "{PAPER}[policy]\nkind = \"constant\"\np_event = 0.8\n[design]\n\
          variables = {{ \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }}\n"
     ));
-    match etde::design::evaluate_point(&pb, &[0.45, 0.05]).unwrap() {
+    match etde::design::evaluate_point(&pb, &[0.45, 0.05], &etde::progress::Progress::off()).unwrap() {
         etde::design::Point::Infeasible(why) => assert!(why.contains("(1 - p s) A^2"), "{why}"),
         etde::design::Point::Evaluated(e) => panic!("evaluated: {e:?}"),
     }
-    assert!(etde::design::evaluate(&pb, &[0.45, 0.05]).unwrap_err().to_string().contains("infeasible"));
+    assert!(etde::design::evaluate(&pb, &[0.45, 0.05], &etde::progress::Progress::off())
+        .unwrap_err()
+        .to_string()
+        .contains("infeasible"));
 }
 
 #[test]
@@ -132,6 +135,8 @@ fn a_design_box_with_invalid_jobs_is_an_error_not_infeasible_points() {
         "{PAPER}[policy]\nkind = \"additive\"\np_event = 0.5\neta = 0.1\n[design]\nscan = 5\n\
          variables = {{ \"policy.eta\" = [-0.5, 0.9] }}\n"
     ));
-    let err = etde::design::optimize(&pb, etde::par::Par::Seq).map(|r| r.x).unwrap_err();
+    let err = etde::design::optimize(&pb, etde::par::Par::Seq, &etde::progress::Progress::off())
+        .map(|r| r.x)
+        .unwrap_err();
     assert!(matches!(err, etde::EtdeError::Invalid { .. }), "{err}");
 }

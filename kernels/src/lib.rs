@@ -26,8 +26,11 @@ pub mod grid;
 pub mod normal;
 pub mod oracle;
 pub mod rearrange;
+pub mod rng;
+pub mod root;
 pub mod smooth;
 pub mod spectral;
+pub mod sum;
 
 pub use error::KernelError;
 pub use fft::SpectralPlanner;

@@ -2,9 +2,8 @@
 //! registry's [`Spec`]), reading the job, planning and committing the
 //! outputs.
 
-use super::progress::CountBar;
 use super::JobArgs;
-use crate::commands::{Context, Count, DefaultJob, Job, Options, Registered, Spec};
+use crate::commands::{Context, DefaultJob, Job, Options, Registered, Spec};
 use crate::config::read_job;
 use crate::error::EtdeError;
 use crate::output::{H5Writer, OutputSet};
@@ -94,10 +93,8 @@ pub(super) fn run(cmd: &dyn Registered, args: &JobArgs, quiet: bool) -> Result<(
     let out_path = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")));
     let outs = plan_outputs(&inputs, &out_path, &plan.extras, &plan.figures)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), spec.name, &job.text)?;
-    let bar = CountBar::new(quiet);
-    let tick = |c: &Count, n: usize| bar.tick(c, n);
-    let done = prepared.run(Context { par: Par::default(), tick: &tick })?;
-    bar.finish();
+    let progress = super::progress::for_cli(quiet);
+    let done = prepared.run(Context { par: Par::default(), progress: &progress })?;
     done.write(&writer)?;
     writer.close()?;
     done.write_extras(&outs.extras)?;

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 mod batch;
 mod job;
-mod progress;
+pub(crate) mod progress;
 
 /// etde: event-triggered density evolution over shared CSMA networks.
 #[derive(Debug, Parser)]
@@ -184,10 +184,9 @@ pub fn exit_code(e: &EtdeError) -> i32 {
 /// Run the CLI; returns the process exit code (0, or a batch's
 /// [`crate::batch::EXIT_SOME_FAILED`] / [`crate::batch::EXIT_STOPPED`]).
 pub fn run(cli: Cli) -> Result<i32, EtdeError> {
-    crate::progress::enable(!cli.quiet);
     // A batch handles its own signals (stop cleanly, keep what is done).
     if !matches!(cli.command, Command::Other(Other::Batch(_))) {
-        crate::output::install_signal_cleanup();
+        crate::output::install_signal_cleanup(progress::for_cli(cli.quiet));
     }
     match cli.command {
         Command::Job(c, args) => job::run(c, &args, cli.quiet).map(|_| 0),

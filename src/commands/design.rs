@@ -67,7 +67,7 @@ impl JobCommand for Design {
     }
 
     fn run(&self, r: Self::Prepared, ctx: Context<'_>) -> Result<Self::Output, EtdeError> {
-        run_design(&r.text, r.verify, r.calibrate, ctx.par)
+        run_design(&r.text, r.verify, r.calibrate, ctx.par, ctx.progress)
     }
 
     fn write(&self, out: &Self::Output, w: &H5Writer) -> Result<(), EtdeError> {

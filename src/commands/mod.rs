@@ -31,6 +31,7 @@ use crate::error::EtdeError;
 use crate::output::plot::Figure;
 use crate::output::H5Writer;
 use crate::par::Par;
+use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 
 /// Every job command, in the order the CLI's help lists them.
@@ -92,33 +93,21 @@ impl Options {
     }
 }
 
-/// Progress of a counted loop: `(done, total)` of `what` (`"region rows"`).
-pub type Tick<'a> = &'a (dyn Fn(&Count, usize) + Sync);
-
-/// A counted loop a command reports on (rows of a region, replications).
-#[derive(Debug, Clone, Copy)]
-pub struct Count {
-    /// The command (`"region"`), the prefix of a progress line.
-    pub command: &'static str,
-    /// What is counted (`"rows"`).
-    pub unit: &'static str,
-    /// How many there are.
-    pub total: usize,
-}
-
 /// What a run gets besides its job: the threads and a progress sink.
 #[derive(Clone, Copy)]
 pub struct Context<'a> {
     /// Parallelism.
     pub par: Par,
-    /// Progress of the run's counted loop.
-    pub tick: Tick<'a>,
+    /// Where the run reports its progress.
+    pub progress: &'a Progress,
 }
+
+static OFF: std::sync::LazyLock<Progress> = std::sync::LazyLock::new(Progress::off);
 
 impl Context<'static> {
     /// Default threads, no progress.
     pub fn quiet() -> Self {
-        Context { par: Par::default(), tick: &|_, _| {} }
+        Context { par: Par::default(), progress: &OFF }
     }
 }
 

@@ -43,7 +43,7 @@ pub(super) fn plan(opts: &Options) -> Plan {
 
 /// Run an order-n job.
 pub(super) fn run(job: VectorJob, ctx: Context<'_>) -> Result<VectorOutput, EtdeError> {
-    run_vector_evolve(job, ctx.par)
+    run_vector_evolve(job, ctx.par, ctx.progress)
 }
 
 /// Write an order-n result.

@@ -1,7 +1,7 @@
 //! `etde region`: the constant-policy design region over
 //! (p_event, persistence).
 
-use super::{figure_names, Context, Count, DefaultJob, Job, JobCommand, Options, Plan, Spec};
+use super::{figure_names, Context, DefaultJob, Job, JobCommand, Options, Plan, Spec};
 use crate::config;
 use crate::error::EtdeError;
 use crate::model::region::{sweep, RegionProblem, RegionResult};
@@ -53,8 +53,7 @@ impl JobCommand for Region {
     }
 
     fn run(&self, problem: Self::Prepared, ctx: Context<'_>) -> Result<Self::Output, EtdeError> {
-        let count = Count { command: "region", unit: "rows", total: problem.p_event.len() };
-        let result = sweep(&problem, ctx.par, &|done| (ctx.tick)(&count, done));
+        let result = sweep(&problem, ctx.par, ctx.progress);
         Ok(RegionRun { problem, result })
     }
 

@@ -1,7 +1,7 @@
 //! `etde simulate`: the Monte Carlo of the real network, with the analytic
 //! predictions.
 
-use super::{figure_names, Context, Count, DefaultJob, Job, JobCommand, Options, Plan, Spec};
+use super::{figure_names, Context, DefaultJob, Job, JobCommand, Options, Plan, Spec};
 use crate::config::{self, JobFile, SimulateJob, ThresholdSource};
 use crate::error::EtdeError;
 use crate::output::plot::Figure;
@@ -53,8 +53,7 @@ impl JobCommand for Simulate {
     }
 
     fn run(&self, (parsed, job): Self::Prepared, ctx: Context<'_>) -> Result<Self::Output, EtdeError> {
-        let count = Count { command: "simulate", unit: "replications", total: job.replications };
-        run_simulate(&parsed, job, ctx.par, &|done| (ctx.tick)(&count, done))
+        run_simulate(&parsed, job, ctx.par, ctx.progress)
     }
 
     fn write(&self, out: &Self::Output, w: &H5Writer) -> Result<(), EtdeError> {
@@ -72,5 +71,5 @@ impl JobCommand for Simulate {
 
 /// Validate and run a `simulate` job text on `par` threads (no progress).
 pub fn simulate_from_text(text: &str, par: Par) -> Result<SimulateOutput, EtdeError> {
-    Simulate.run_text(text, &Options::default(), Context { par, tick: &|_, _| {} })
+    Simulate.run_text(text, &Options::default(), Context { par, progress: &crate::progress::Progress::off() })
 }

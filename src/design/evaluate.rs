@@ -7,11 +7,14 @@
 use super::problem::{DesignProblem, Objective};
 use crate::config::{self, NetworkChoice};
 use crate::engine::markov::idle_distribution;
-use crate::engine::scalar::{synthesize_auto, DensitySelection};
+use crate::engine::scalar::{solve, DensitySelection, EvolutionRequest};
+use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
 use crate::model::fixed_point::{FixedPointParams, StopReason};
-use crate::model::joint::{self, LoopType, Trigger};
+use crate::model::joint::{self, LoopType};
+use crate::par::Par;
+use crate::progress::Progress;
 
 /// `numerics.horizon_tol` during the search (at least).
 pub const SEARCH_HORIZON_TOL: f64 = 1e-10;
@@ -79,8 +82,8 @@ fn unstable_limit(a: f64, p_limit: f64, s: f64) -> bool {
 }
 
 /// Evaluate the design at `x`: an infeasible point is an error saying why.
-pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> {
-    match evaluate_point(pb, x)? {
+pub fn evaluate(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Evaluation, EtdeError> {
+    match evaluate_point(pb, x, progress)? {
         Point::Evaluated(e) => Ok(e),
         Point::Infeasible(why) => Err(EtdeError::Numerics(format!("the design is infeasible: {why}"))),
     }
@@ -93,7 +96,7 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64]) -> Result<Evaluation, EtdeError> 
 /// condition `(1 − p_∞ s) A² ≥ 1` (the density outgrows the grid). Every
 /// other error (bad input, a numerical failure at a stable point) is an
 /// error.
-pub fn evaluate_point(pb: &DesignProblem, x: &[f64]) -> Result<Point, EtdeError> {
+pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Point, EtdeError> {
     let table = pb.job_at(x)?;
     let text = toml::to_string(&table).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
     let job = config::thresholds_job(&config::parse(&text)?)?;
@@ -113,12 +116,12 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64]) -> Result<Point, EtdeError>
         .map(|(l, &count)| LoopType {
             a: l.a,
             noise_var: l.noise_var,
-            trigger: Trigger::Targets(l.targets.clone()),
+            schedule: Schedule::Targets(l.targets.clone()),
             count,
             auto: true,
         })
         .collect();
-    let sol = joint::solve(&types, csma, &params, &FixedPointParams::default())?;
+    let sol = joint::solve(&types, csma, &params, &FixedPointParams::default(), progress)?;
     if sol.report.reason == StopReason::Saturated {
         return Ok(Point::Infeasible(format!(
             "the network has no steady state (delivery {:.1e}: busy -> 1)",
@@ -135,17 +138,12 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64]) -> Result<Point, EtdeError>
         (excess, violation) = certified_excess(&certs, pb.certified_margin);
     }
     for (k, (l, &s)) in job.loops.iter().zip(&sol.delivery).enumerate() {
-        let synthesized = synthesize_auto(
-            l.a,
-            l.noise_var,
-            &l.targets,
-            s,
-            &params,
-            &DensitySelection::None,
-            l.policy.limit(),
-        );
-        let (res, h) = match synthesized {
-            Ok(r) => r,
+        let req = EvolutionRequest::new(l.a, l.noise_var, s, Schedule::Targets(l.targets.clone()))
+            .params(params)
+            .keep(DensitySelection::None)
+            .horizon(Horizon::Auto { limit: Some(l.policy.limit()) });
+        let ev = match solve(&req, Par::Seq, progress) {
+            Ok(ev) => ev,
             Err(e) if unstable_limit(l.a, l.policy.limit(), s) => {
                 return Ok(Point::Infeasible(format!(
                     "loop {}: (1 - p s) A^2 = {:.4} >= 1 at delivery s = {s:.4}, and its thresholds fail ({e})",
@@ -155,6 +153,8 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64]) -> Result<Point, EtdeError>
             }
             Err(e) => return Err(e),
         };
+        let (res, h) =
+            (ev.result, ev.horizon.ok_or_else(|| EtdeError::Numerics("no horizon estimate".into()))?);
         let idle = idle_distribution(&res.p_event, s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {

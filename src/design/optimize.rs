@@ -8,6 +8,7 @@ use super::evaluate::{evaluate, evaluate_point, Evaluation, Point};
 use super::problem::{DesignProblem, Variable};
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::progress::Progress;
 use crate::tolerances::{DESIGN_DIVERGING_COST, DESIGN_INFEASIBLE_COST};
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, State, TerminationReason, TerminationStatus,
@@ -157,9 +158,9 @@ fn value_at(t: &toml::Table, key: &str) -> Option<f64> {
 
 /// Run the design. With no variables, the job's own design is evaluated
 /// (stop reason "fixed"), e.g. to verify or calibrate it.
-pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError> {
+pub fn optimize(pb: &DesignProblem, par: Par, progress: &Progress) -> Result<DesignResult, EtdeError> {
     if pb.variables.is_empty() {
-        let e = evaluate(pb, &[])?;
+        let e = evaluate(pb, &[], progress)?;
         if let Some(v) = &e.violation {
             return Err(EtdeError::Numerics(format!("the job's own design is infeasible: {v}")));
         }
@@ -208,7 +209,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
     // Infeasible points have no evaluation (None); errors propagate.
     let eval = |x: &[f64]| -> Result<Option<Evaluation>, EtdeError> {
         count.fetch_add(1, Ordering::Relaxed);
-        Ok(match evaluate_point(pb, x)? {
+        Ok(match evaluate_point(pb, x, progress)? {
             Point::Evaluated(e) => Some(e),
             Point::Infeasible(_) => None,
         })
@@ -251,7 +252,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
             .map_indexed(scan_pts.len(), |j| eval(&full(&scan_pts[j], xi)))
             .into_iter()
             .collect::<Result<_, _>>()?;
-        crate::progress::report("design: scan", scan_pts.len(), Some(scan_pts.len()));
+        progress.report("design: scan", scan_pts.len(), Some(scan_pts.len()));
         let mut order: Vec<usize> = (0..scan_pts.len()).collect();
         order.sort_by(|&a, &b| cost_of(&evals[a]).total_cmp(&cost_of(&evals[b])));
         // Nelder–Mead from the best feasible scan points, on z = logit of
@@ -333,7 +334,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
         // Infeasible everywhere: say which constraint binds at the least
         // bad scan point.
         let mid: Vec<f64> = pb.variables.iter().map(box_centre).collect();
-        let why = match evaluate(pb, &mid) {
+        let why = match evaluate(pb, &mid, progress) {
             Ok(e) => e.violation.unwrap_or_else(|| "no scan point was feasible".into()),
             Err(err) => err.to_string(),
         };
@@ -382,7 +383,7 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
         .collect::<Option<Vec<f64>>>();
     // The job's own design, unless it is infeasible (errors propagate).
     let reference = match own {
-        Some(r) => match evaluate_point(pb, &r)? {
+        Some(r) => match evaluate_point(pb, &r, progress)? {
             Point::Evaluated(e) => Some((r, e)),
             Point::Infeasible(_) => None,
         },

@@ -7,4 +7,7 @@
 
 pub mod markov;
 pub mod scalar;
+mod schedule;
 pub mod vector;
+
+pub use schedule::{Horizon, Schedule};

@@ -23,10 +23,14 @@ pub struct MajorizeOutput {
 pub use crate::config::majorize_params;
 
 /// Run a validated job.
-pub fn run_majorize(job: config::EvolveJob, params: MajorizeParams) -> Result<MajorizeOutput, EtdeError> {
+pub fn run_majorize(
+    job: config::EvolveJob,
+    params: MajorizeParams,
+    progress: &crate::progress::Progress,
+) -> Result<MajorizeOutput, EtdeError> {
     // Every d is compared, so every density is kept.
     let job = config::EvolveJob { densities: crate::engine::scalar::DensitySelection::All, ..job };
-    let out = run_evolve(job)?;
+    let out = run_evolve(job, progress)?;
     let mut rows = Vec::new();
     let mut cdf_error = Vec::new();
     for lp in &out.loops {

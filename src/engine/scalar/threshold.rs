@@ -7,15 +7,14 @@
 //! `q'(Δ) = φ(Δ) + φ(−Δ)`; a bracketed Newton iteration solves
 //! `1 − q(Δ) = p`.
 
-use super::horizon::HorizonEstimate;
 use super::params::EvolutionParams;
-use super::solve::{
-    auto_stop, evolve_with_rule, warn_unsettled, DensitySelection, EvolutionProblem, EvolutionResult,
-    MIN_AUTO_DELAYS,
-};
+use super::request::EvolutionRequest;
+use super::solve::{evolve_with_rule, EvolutionProblem, EvolutionResult, Inputs};
 use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
+use crate::progress::Progress;
+use etde_kernels::root::{self, NewtonStop, Termination};
 use etde_kernels::{normal, Complex64, SpectralPlanner};
 
 /// Tolerance on `|1 − q(Δ) − p|` of the root-find.
@@ -79,26 +78,23 @@ impl CutMass {
                 if self.resolved < self.half_width { " (raise numerics.window_points)" } else { "" }
             )));
         }
-        let (mut lo, mut hi) = (0.0, l);
-        let mut x = guess.clamp(1e-12 * l, 0.999 * l);
-        for _ in 0..ROOT_ITERS {
+        let residual = |x: f64| {
             let (q, dq) = self.eval(x);
             let g = 1.0 - q - p; // decreasing in Δ
-            if g.abs() <= ROOT_TOL {
-                return Ok(x);
-            }
-            if g > 0.0 {
-                lo = x;
-            } else {
-                hi = x;
-            }
-            let newton = x + g / dq.max(1e-300);
-            let next = if dq > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            if (next - x).abs() <= 1e-16 * x.max(1e-300) || hi - lo <= 4.0 * f64::EPSILON * hi {
-                return Ok(next);
-            }
-            x = next;
+            (g, if dq > 0.0 { x + g / dq.max(1e-300) } else { f64::NAN })
+        };
+        let stop = NewtonStop {
+            residual: Some(ROOT_TOL),
+            step: 1e-16,
+            step_floor: Some(1e-300),
+            width: 4.0 * f64::EPSILON,
+            max_iters: ROOT_ITERS,
+        };
+        let root = root::newton_bisect(0.0, l, guess.clamp(1e-12 * l, 0.999 * l), residual, stop);
+        if root.termination == Termination::Converged {
+            return Ok(root.x);
         }
+        let x = root.x;
         let g = 1.0 - self.eval(x).0 - p;
         Err(EtdeError::Numerics(format!(
             "the threshold root-find at d = {d} did not converge in {ROOT_ITERS} iterations \
@@ -134,59 +130,17 @@ pub fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, V
     Ok((fine, out))
 }
 
-/// Synthesize `Δ_d`, `d = 1..=D`, for target event probabilities
-/// `targets[d − 1] ∈ (0, 1)`, evolving the density along the way.
-pub fn synthesize(
-    a: f64,
-    noise_var: f64,
+/// The evolution along thresholds root-found for `targets[d − 1] ∈ (0, 1)`
+/// (`D` = their count), stopped early when `stop` says so
+/// (`delays = "auto"`).
+pub(crate) fn along_targets(
+    req: &EvolutionRequest,
     targets: &[f64],
-    delivery: f64,
     params: &EvolutionParams,
-) -> Result<EvolutionResult, EtdeError> {
-    synthesize_keeping(a, noise_var, targets, delivery, params, &DensitySelection::All)
-}
-
-/// As [`synthesize`], keeping only the selected densities.
-pub fn synthesize_keeping(
-    a: f64,
-    noise_var: f64,
-    targets: &[f64],
-    delivery: f64,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
-) -> Result<EvolutionResult, EtdeError> {
-    synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |_| false)
-}
-
-/// `delays = "auto"` for a policy: `targets` run up to the longest horizon
-/// (`numerics.max_delays`) and the horizon stops once its error is below
-/// `numerics.horizon_tol`; `policy_limit` is the targets' limit.
-pub fn synthesize_auto(
-    a: f64,
-    noise_var: f64,
-    targets: &[f64],
-    delivery: f64,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
-    policy_limit: f64,
-) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
-    let (mut mon, mut rule) =
-        auto_stop(delivery, noise_var, Some(policy_limit), MIN_AUTO_DELAYS, params.horizon_tol);
-    let res = synthesize_until(a, noise_var, targets, delivery, params, keep, &mut |r| rule(&mut mon, r))?;
-    let est = mon.estimate();
-    warn_unsettled(&est, params);
-    Ok((res, est))
-}
-
-fn synthesize_until(
-    a: f64,
-    noise_var: f64,
-    targets: &[f64],
-    delivery: f64,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
+    let (a, noise_var, delivery, keep) = (req.a, req.noise_var, req.delivery, &req.keep);
     for (i, &p) in targets.iter().enumerate() {
         if !(p.is_finite() && p > 0.0 && p < 1.0) {
             return Err(invalid(&format!("policy target p_γ,{}", i + 1), p, "a probability in (0, 1)"));
@@ -209,8 +163,7 @@ fn synthesize_until(
         &problem,
         params,
         keep,
-        0.0,
-        super::solve::constant_from(targets),
+        Inputs { delta_hint: 0.0, constant_from: super::solve::constant_from(targets) },
         |d, prev, _stepper, mixture| {
             let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.
@@ -241,6 +194,7 @@ fn synthesize_until(
             cut.solve(p, guess, d)
         },
         stop,
+        progress,
     )?;
     check_targets_met(&res, targets)?;
     Ok(res)
@@ -275,15 +229,7 @@ const GRID_RELATIVE_P: f64 = 1e-12;
 /// `r` with `P(|Z| > r) = p` for standard normal `Z`, by bisection on erfc
 /// (a starting point only).
 fn gaussian_two_sided_quantile(p: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0f64, 40.0f64);
     // erfc underflows near 38.5: the bisection stays in its range.
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        if normal::two_sided_tail(mid, 1.0) > p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    let stop = root::Bisection { width: 0.0, max_iters: 80 };
+    root::bisect(0.0, 40.0, |mid| normal::two_sided_tail(mid, 1.0) > p, stop).x
 }
