@@ -100,7 +100,8 @@ fn the_code_cites_no_design_file_outside_the_repository() {
     );
 }
 
-const PAPER: &str = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n";
+const PAPER: &str =
+    "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n";
 
 fn design_problem(text: &str) -> etde::design::DesignProblem {
     etde::design::DesignProblem::new(&text.parse().unwrap()).unwrap()

@@ -116,6 +116,9 @@ fn halton(i: usize, base: usize) -> f64 {
     r
 }
 
+/// A design point's evaluation as the search uses it (`None`: infeasible).
+type PointEval<'a> = dyn Fn(&[f64]) -> Result<Option<Evaluation>, EtdeError> + 'a;
+
 /// One Nelder–Mead start: values, cost, why it stopped, iterations.
 type StartResult = (Vec<f64>, f64, DesignStop, u64);
 
@@ -159,11 +162,19 @@ fn value_at(t: &toml::Table, key: &str) -> Option<f64> {
 /// (stop reason "fixed"), e.g. to verify or calibrate it.
 pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError> {
     if pb.variables.is_empty() {
+        return fixed_design(pb);
+    }
+    search(pb, par)
+}
+
+/// No variables: the job's own design, evaluated.
+fn fixed_design(pb: &DesignProblem) -> Result<DesignResult, EtdeError> {
+    {
         let e = evaluate(pb, &[])?;
         if let Some(v) = &e.violation {
             return Err(EtdeError::Numerics(format!("the job's own design is infeasible: {v}")));
         }
-        return Ok(DesignResult {
+        Ok(DesignResult {
             x: vec![],
             eval: e.clone(),
             stop: DesignStop::Other("fixed".into()),
@@ -179,14 +190,15 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
                 integers: vec![],
             },
             reference: Some((vec![], e)),
-        });
+        })
     }
-    let count = AtomicUsize::new(0);
-    let cont: Vec<usize> = (0..pb.variables.len()).filter(|&i| !pb.variables[i].integer).collect();
-    let ints: Vec<usize> = (0..pb.variables.len()).filter(|&i| pb.variables[i].integer).collect();
-    // Integer combinations (one integer variable at most is usual).
+}
+
+/// Every combination of the integer variables' values (one integer
+/// variable at most is usual).
+fn integer_combos(pb: &DesignProblem, ints: &[usize]) -> Vec<Vec<f64>> {
     let mut combos: Vec<Vec<f64>> = vec![vec![]];
-    for &i in &ints {
+    for &i in ints {
         let v = &pb.variables[i];
         combos = combos
             .into_iter()
@@ -195,29 +207,15 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
             })
             .collect();
     }
-    let full = |xc: &[f64], xi: &[f64]| -> Vec<f64> {
-        let mut x = vec![0.0; pb.variables.len()];
-        for (k, &i) in cont.iter().enumerate() {
-            x[i] = xc[k];
-        }
-        for (k, &i) in ints.iter().enumerate() {
-            x[i] = xi[k];
-        }
-        x
-    };
-    // Infeasible points have no evaluation (None); errors propagate.
-    let eval = |x: &[f64]| -> Result<Option<Evaluation>, EtdeError> {
-        count.fetch_add(1, Ordering::Relaxed);
-        Ok(match evaluate_point(pb, x)? {
-            Point::Evaluated(e) => Some(e),
-            Point::Infeasible(_) => None,
-        })
-    };
-    let obj = pb.objective;
-    let cost_of = |e: &Option<Evaluation>| e.as_ref().map_or(DESIGN_INFEASIBLE_COST, |e| e.cost(obj));
-    // Scan points of the continuous variables.
+    combos
+}
+
+/// The scan points of the continuous variables `cont`: a grid of
+/// `pb.scan` per axis for one or two (with its shape), a Halton sample
+/// beyond.
+fn scan_points(pb: &DesignProblem, cont: &[usize]) -> (Vec<Vec<f64>>, Option<Vec<usize>>) {
     let nc = cont.len();
-    let (scan_pts, grid): (Vec<Vec<f64>>, Option<Vec<usize>>) = if nc <= 2 {
+    if nc <= 2 {
         let k = pb.scan;
         let axis = |i: usize| -> Vec<f64> {
             let v = &pb.variables[cont[i]];
@@ -243,7 +241,160 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
             })
             .collect();
         (pts, None)
+    }
+}
+
+/// One Nelder–Mead run from `z0` on the cost `f` (unconstrained `z`), with a
+/// first simplex of steps ±0.6 towards the box's middle.
+fn nelder_mead(
+    z0: Vec<f64>,
+    f: &(dyn Fn(&[f64]) -> Result<f64, EtdeError> + Sync),
+    max_iters: u64,
+) -> Result<(Vec<f64>, f64, DesignStop, u64), EtdeError> {
+    let mut simplex = vec![z0.clone()];
+    for k in 0..z0.len() {
+        let mut z = z0.clone();
+        z[k] += if z0[k] > 0.0 { -0.6 } else { 0.6 };
+        simplex.push(z);
+    }
+    let failed = Mutex::new(None);
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-9)
+        .map_err(|e| EtdeError::Numerics(format!("Nelder–Mead: {e}")))?;
+    let res = Executor::new(Cost { f, failed: &failed }, solver)
+        .configure(|s| s.max_iters(max_iters))
+        .run()
+        .map_err(|e| match failed.lock().ok().and_then(|mut slot| slot.take()) {
+            Some(err) => err,
+            None => EtdeError::Numerics(format!("Nelder–Mead: {e}")),
+        })?;
+    let st = res.state();
+    let z = st.get_best_param().cloned().unwrap_or(z0);
+    Ok((z, st.get_best_cost(), DesignStop::from_status(st.get_termination_status()), st.get_iter()))
+}
+
+/// Which bound a variable's value binds: "lower", "upper" or "interior"
+/// (within 0.5 for integers, 1e-3 of the span otherwise).
+fn binding_of(v: &Variable, x: f64) -> &'static str {
+    let span = v.upper - v.lower;
+    if v.integer {
+        if (x - v.lower).abs() < 0.5 {
+            "lower"
+        } else if (x - v.upper).abs() < 0.5 {
+            "upper"
+        } else {
+            "interior"
+        }
+    } else if x - v.lower < 1e-3 * span {
+        "lower"
+    } else if v.upper - x < 1e-3 * span {
+        "upper"
+    } else {
+        "interior"
+    }
+}
+
+/// No scan point feasible: an error naming the constraint that fails at
+/// the box's centre.
+fn no_feasible_design(pb: &DesignProblem) -> EtdeError {
+    let mid: Vec<f64> = pb.variables.iter().map(box_centre).collect();
+    let why = match evaluate(pb, &mid) {
+        Ok(e) => e.violation.unwrap_or_else(|| "no scan point was feasible".into()),
+        Err(err) => err.to_string(),
     };
+    EtdeError::Numerics(format!(
+        "no feasible design in the bounds (every scan point fails a constraint; at the box's centre: {why}); \
+         widen design.variables or relax design.variance_cap"
+    ))
+}
+
+/// The job's own values of the variables and their evaluation, unless
+/// the job lacks one or it is infeasible (errors propagate).
+fn reference_design(pb: &DesignProblem) -> Result<Option<(Vec<f64>, Evaluation)>, EtdeError> {
+    let own = pb
+        .variables
+        .iter()
+        .map(|v| value_at(&pb.base, &v.key.replace("systems.*.", "systems.1.")))
+        .collect::<Option<Vec<f64>>>();
+    Ok(match own {
+        Some(r) => match evaluate_point(pb, &r)? {
+            Point::Evaluated(e) => Some((r, e)),
+            Point::Infeasible(_) => None,
+        },
+        None => None,
+    })
+}
+
+/// The scanned landscape at the integer values `xi`.
+fn landscape_of(
+    scan_pts: &[Vec<f64>],
+    evals: &[Option<Evaluation>],
+    grid: &Option<Vec<usize>>,
+    xi: &[f64],
+) -> Landscape {
+    Landscape {
+        points: scan_pts.to_vec(),
+        value: evals
+            .iter()
+            .map(|e| e.as_ref().filter(|e| e.violation.is_none()).map_or(f64::NAN, |e| e.value))
+            .collect(),
+        feasible: evals.iter().map(|e| u8::from(e.as_ref().is_some_and(|e| e.violation.is_none()))).collect(),
+        grid: grid.clone(),
+        integers: xi.to_vec(),
+    }
+}
+
+/// Objective change for −1 % and +1 % in each variable (±1 for integers),
+/// NaN where the moved point is infeasible.
+fn sensitivity_of(
+    pb: &DesignProblem,
+    x: &[f64],
+    e: &Evaluation,
+    eval: &PointEval<'_>,
+) -> Result<Vec<(f64, f64)>, EtdeError> {
+    let mut sensitivity = Vec::new();
+    for (i, v) in pb.variables.iter().enumerate() {
+        let at = |t: f64| -> Result<f64, EtdeError> {
+            let mut y = x.to_vec();
+            y[i] = t.clamp(v.lower, v.upper);
+            Ok(eval(&y)?.filter(|e| e.violation.is_none()).map_or(f64::NAN, |f| f.value - e.value))
+        };
+        sensitivity.push(if v.integer {
+            (at(x[i] - 1.0)?, at(x[i] + 1.0)?)
+        } else {
+            (at(x[i] * 0.99)?, at(x[i] * 1.01)?)
+        });
+    }
+    Ok(sensitivity)
+}
+
+/// The scan, the searches and the result, for at least one variable.
+fn search(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError> {
+    let count = AtomicUsize::new(0);
+    let cont: Vec<usize> = (0..pb.variables.len()).filter(|&i| !pb.variables[i].integer).collect();
+    let ints: Vec<usize> = (0..pb.variables.len()).filter(|&i| pb.variables[i].integer).collect();
+    let combos = integer_combos(pb, &ints);
+    let full = |xc: &[f64], xi: &[f64]| -> Vec<f64> {
+        let mut x = vec![0.0; pb.variables.len()];
+        for (k, &i) in cont.iter().enumerate() {
+            x[i] = xc[k];
+        }
+        for (k, &i) in ints.iter().enumerate() {
+            x[i] = xi[k];
+        }
+        x
+    };
+    // Infeasible points have no evaluation (None); errors propagate.
+    let eval = |x: &[f64]| -> Result<Option<Evaluation>, EtdeError> {
+        count.fetch_add(1, Ordering::Relaxed);
+        Ok(match evaluate_point(pb, x)? {
+            Point::Evaluated(e) => Some(e),
+            Point::Infeasible(_) => None,
+        })
+    };
+    let obj = pb.objective;
+    let cost_of = |e: &Option<Evaluation>| e.as_ref().map_or(DESIGN_INFEASIBLE_COST, |e| e.cost(obj));
+    let (scan_pts, grid) = scan_points(pb, &cont);
     let mut best: Option<(f64, Vec<f64>, Evaluation, DesignStop, u64)> = None;
     let mut landscape = None;
     for xi in &combos {
@@ -277,29 +428,9 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
             .take(pb.starts)
             .collect();
         let runs: Vec<Result<StartResult, EtdeError>> = par.map_indexed(starts.len(), |s| {
-            let z0 = to_z(&scan_pts[starts[s]]);
-            let mut simplex = vec![z0.clone()];
-            for k in 0..nc {
-                let mut z = z0.clone();
-                z[k] += if z0[k] > 0.0 { -0.6 } else { 0.6 };
-                simplex.push(z);
-            }
             let f = |z: &[f64]| eval(&full(&to_x(z), xi)).map(|e| cost_of(&e));
-            let failed = Mutex::new(None);
-            let solver = NelderMead::new(simplex)
-                .with_sd_tolerance(1e-9)
-                .map_err(|e| EtdeError::Numerics(format!("Nelder–Mead: {e}")))?;
-            let res = Executor::new(Cost { f: &f, failed: &failed }, solver)
-                .configure(|s| s.max_iters(pb.max_iters))
-                .run()
-                .map_err(|e| match failed.lock().ok().and_then(|mut slot| slot.take()) {
-                    Some(err) => err,
-                    None => EtdeError::Numerics(format!("Nelder–Mead: {e}")),
-                })?;
-            let st = res.state();
-            let z = st.get_best_param().cloned().unwrap_or(z0);
-            let stop = DesignStop::from_status(st.get_termination_status());
-            Ok((to_x(&z), st.get_best_cost(), stop, st.get_iter()))
+            let (z, c, stop, it) = nelder_mead(to_z(&scan_pts[starts[s]]), &f, pb.max_iters)?;
+            Ok((to_x(&z), c, stop, it))
         });
         for r in runs {
             let (xc, c, stop, it) = r?;
@@ -314,80 +445,18 @@ pub fn optimize(pb: &DesignProblem, par: Par) -> Result<DesignResult, EtdeError>
             .as_ref()
             .is_some_and(|b| ints.iter().enumerate().all(|(k, &i)| (b.1[i] - xi[k]).abs() < 0.5));
         if landscape.is_none() || is_best {
-            landscape = Some(Landscape {
-                points: scan_pts.clone(),
-                value: evals
-                    .iter()
-                    .map(|e| e.as_ref().filter(|e| e.violation.is_none()).map_or(f64::NAN, |e| e.value))
-                    .collect(),
-                feasible: evals
-                    .iter()
-                    .map(|e| u8::from(e.as_ref().is_some_and(|e| e.violation.is_none())))
-                    .collect(),
-                grid: grid.clone(),
-                integers: xi.clone(),
-            });
+            landscape = Some(landscape_of(&scan_pts, &evals, &grid, xi));
         }
     }
     let Some((_, x, e, stop, iterations)) = best else {
-        // Infeasible everywhere: say which constraint binds at the least
-        // bad scan point.
-        let mid: Vec<f64> = pb.variables.iter().map(box_centre).collect();
-        let why = match evaluate(pb, &mid) {
-            Ok(e) => e.violation.unwrap_or_else(|| "no scan point was feasible".into()),
-            Err(err) => err.to_string(),
-        };
-        return Err(EtdeError::Numerics(format!(
-            "no feasible design in the bounds (every scan point fails a constraint; at the box's centre: {why}); \
-             widen design.variables or relax design.variance_cap"
-        )));
+        return Err(no_feasible_design(pb));
     };
     if let Some(v) = &e.violation {
         return Err(EtdeError::Numerics(format!("the search ended at an infeasible design: {v}")));
     }
-    let mut sensitivity = Vec::new();
-    let mut binding = Vec::new();
-    for (i, v) in pb.variables.iter().enumerate() {
-        let at = |t: f64| -> Result<f64, EtdeError> {
-            let mut y = x.clone();
-            y[i] = t.clamp(v.lower, v.upper);
-            Ok(eval(&y)?.filter(|e| e.violation.is_none()).map_or(f64::NAN, |f| f.value - e.value))
-        };
-        sensitivity.push(if v.integer {
-            (at(x[i] - 1.0)?, at(x[i] + 1.0)?)
-        } else {
-            (at(x[i] * 0.99)?, at(x[i] * 1.01)?)
-        });
-        let span = v.upper - v.lower;
-        binding.push(if v.integer {
-            if (x[i] - v.lower).abs() < 0.5 {
-                "lower"
-            } else if (x[i] - v.upper).abs() < 0.5 {
-                "upper"
-            } else {
-                "interior"
-            }
-        } else if x[i] - v.lower < 1e-3 * span {
-            "lower"
-        } else if v.upper - x[i] < 1e-3 * span {
-            "upper"
-        } else {
-            "interior"
-        });
-    }
-    let own = pb
-        .variables
-        .iter()
-        .map(|v| value_at(&pb.base, &v.key.replace("systems.*.", "systems.1.")))
-        .collect::<Option<Vec<f64>>>();
-    // The job's own design, unless it is infeasible (errors propagate).
-    let reference = match own {
-        Some(r) => match evaluate_point(pb, &r)? {
-            Point::Evaluated(e) => Some((r, e)),
-            Point::Infeasible(_) => None,
-        },
-        None => None,
-    };
+    let sensitivity = sensitivity_of(pb, &x, &e, &eval)?;
+    let binding = pb.variables.iter().zip(&x).map(|(v, &xv)| binding_of(v, xv)).collect();
+    let reference = reference_design(pb)?;
     Ok(DesignResult {
         x,
         eval: e,

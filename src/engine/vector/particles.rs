@@ -63,6 +63,15 @@ enum Source<'a> {
     Targets(&'a [f64]),
 }
 
+impl Source<'_> {
+    /// Steps `D` (one threshold or target each).
+    fn steps(self) -> usize {
+        match self {
+            Source::Given(t) | Source::Targets(t) => t.len(),
+        }
+    }
+}
+
 /// `Δ²` with the weight outside `xᵀWx > Δ²` equal to `target` of the total
 /// (midway between the particles on either side of the crossing).
 fn quantile2(q: &[f64], w: &[f64], target: f64) -> f64 {
@@ -164,9 +173,7 @@ fn one_fixed<const N: usize>(
     np: usize,
     mut rng: Stream,
 ) -> Rep {
-    let len = match src {
-        Source::Given(t) | Source::Targets(t) => t.len(),
-    };
+    let len = src.steps();
     let mat = |m: &nalgebra::DMatrix<f64>| -> [[f64; N]; N] {
         let mut out = [[0.0; N]; N];
         for (i, row) in out.iter_mut().enumerate() {
@@ -267,9 +274,7 @@ fn one_dyn(
     np: usize,
     mut rng: Stream,
 ) -> Rep {
-    let len = match src {
-        Source::Given(t) | Source::Targets(t) => t.len(),
-    };
+    let len = src.steps();
     let n = plant.n();
     let a = plant.a();
     let wt = plant.weight();
