@@ -311,57 +311,22 @@ fn run_point_child(
     timeout_s: f64,
     stop: &Stop,
 ) -> Option<PointResult> {
-    use std::io::{Read, Write};
-    use std::process::{Command, Stdio};
     static SEQ: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let t0 = Instant::now();
     let seq = SEQ.fetch_add(1, Ordering::Relaxed);
     let out = dir.join(format!(".point-{}-{seq}.h5{}", p.id, store::tmp_suffix()));
-    let exe = match std::env::current_exe() {
-        Ok(e) => e,
-        Err(e) => return Some(failed(p, 0.0, format!("cannot find the etde binary to run the point: {e}"))),
-    };
-    let spawned = Command::new(exe)
-        .args(["-q", "batch-point", "--command", cmd.name(), "--id", &p.id, "--out"])
-        .arg(&out)
-        .env("RAYON_NUM_THREADS", "1")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn();
-    let mut child = match spawned {
+    let mut child = match spawn_point(cmd, p, &out) {
         Ok(c) => c,
-        Err(e) => return Some(failed(p, 0.0, format!("cannot start the point's process: {e}"))),
+        Err(why) => return Some(failed(p, 0.0, why)),
     };
-    if let Some(mut stdin) = child.stdin.take() {
-        let _ = stdin.write_all(p.text.as_bytes());
-    }
-    // The last few kilobytes of its stderr, for an abnormal end.
-    let tail = child.stderr.take().map(|mut e| {
-        std::thread::spawn(move || {
-            let mut all = Vec::new();
-            let _ = e.read_to_end(&mut all);
-            let from = all.len().saturating_sub(2000);
-            String::from_utf8_lossy(&all[from..]).trim().to_string()
-        })
-    });
-    let limit = Duration::from_secs_f64(timeout_s);
-    let mut nap = Duration::from_millis(1);
-    let status = loop {
-        match child.try_wait() {
-            Ok(Some(st)) => break Ok(st),
-            Ok(None) => {}
-            Err(e) => break Err(e.to_string()),
-        }
-        if stop.signal().is_some() {
-            let _ = child.kill();
-            let _ = child.wait();
+    let tail = stderr_tail(&mut child);
+    let status = match wait_point(&mut child, t0, Duration::from_secs_f64(timeout_s), stop) {
+        Waited::Exited(st) => st,
+        Waited::Stopped => {
             let _ = std::fs::remove_file(&out);
             return None;
         }
-        if t0.elapsed() >= limit {
-            let _ = child.kill();
-            let _ = child.wait();
+        Waited::TimedOut => {
             let _ = std::fs::remove_file(&out);
             return Some(failed(
                 p,
@@ -369,23 +334,16 @@ fn run_point_child(
                 format!("timed out after {timeout_s} s (batch.point_timeout); the point was stopped"),
             ));
         }
-        std::thread::sleep(nap);
-        nap = (nap * 2).min(Duration::from_millis(5));
     };
     let tail = tail.and_then(|t| t.join().ok()).unwrap_or_default();
     let wall = t0.elapsed().as_secs_f64();
     let read = store::read_part(&out, true);
     let _ = std::fs::remove_file(&out);
-    if read.is_err() {
-        use std::os::unix::process::ExitStatusExt;
+    if read.is_err() && ended_by_signal(&status) {
         // A child ended by SIGINT/SIGTERM/SIGHUP (its own handler exits
         // 128 + signal): give this process's signal thread a moment to see
         // the same signal, so the point counts as abandoned, not failed.
-        let by_signal = matches!(&status, Ok(st) if matches!(st.code(), Some(129 | 130 | 143))
-            || matches!(st.signal(), Some(1 | 2 | 15)));
-        if by_signal {
-            std::thread::sleep(Duration::from_millis(200));
-        }
+        std::thread::sleep(Duration::from_millis(200));
     }
     match (status, read) {
         (_, Ok(mut v)) if v.len() == 1 && v[0].id == p.id => v.pop(),
@@ -393,16 +351,93 @@ fn run_point_child(
         // whole process group): abandoned, not failed.
         _ if stop.signal().is_some() => None,
         (Ok(st), _) => {
-            use std::os::unix::process::ExitStatusExt;
-            let how = match (st.code(), st.signal()) {
-                (_, Some(sig)) => format!("was killed by signal {sig}"),
-                (Some(c), _) => format!("exited with code {c}"),
-                _ => "ended".to_string(),
-            };
             let tail = if tail.is_empty() { String::new() } else { format!(": {tail}") };
-            Some(failed(p, wall, format!("the point's process {how} without a result{tail}")))
+            Some(failed(p, wall, format!("the point's process {} without a result{tail}", how_it_ended(st))))
         }
         (Err(e), _) => Some(failed(p, wall, format!("cannot wait for the point's process: {e}"))),
+    }
+}
+
+/// Start `etde batch-point` for `p`, writing `out`, its job on stdin.
+fn spawn_point(cmd: BatchCommand, p: &Point, out: &Path) -> Result<std::process::Child, String> {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let exe =
+        std::env::current_exe().map_err(|e| format!("cannot find the etde binary to run the point: {e}"))?;
+    let mut child = Command::new(exe)
+        .args(["-q", "batch-point", "--command", cmd.name(), "--id", &p.id, "--out"])
+        .arg(out)
+        .env("RAYON_NUM_THREADS", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot start the point's process: {e}"))?;
+    if let Some(mut stdin) = child.stdin.take() {
+        let _ = stdin.write_all(p.text.as_bytes());
+    }
+    Ok(child)
+}
+
+/// The last few kilobytes of the child's stderr, read on a thread (for an
+/// abnormal end).
+fn stderr_tail(child: &mut std::process::Child) -> Option<std::thread::JoinHandle<String>> {
+    use std::io::Read;
+    child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut all = Vec::new();
+            let _ = e.read_to_end(&mut all);
+            let from = all.len().saturating_sub(2000);
+            String::from_utf8_lossy(&all[from..]).trim().to_string()
+        })
+    })
+}
+
+/// How waiting for a point's process ended.
+enum Waited {
+    /// It exited (or waiting failed, in words).
+    Exited(Result<std::process::ExitStatus, String>),
+    /// The batch was told to stop; the child was killed.
+    Stopped,
+    /// It ran past the limit; the child was killed.
+    TimedOut,
+}
+
+/// Wait for the child, polling (1 ms, doubling to 5 ms) for a stop signal
+/// and the time limit.
+fn wait_point(child: &mut std::process::Child, t0: Instant, limit: Duration, stop: &Stop) -> Waited {
+    let mut nap = Duration::from_millis(1);
+    loop {
+        match child.try_wait() {
+            Ok(Some(st)) => return Waited::Exited(Ok(st)),
+            Ok(None) => {}
+            Err(e) => return Waited::Exited(Err(e.to_string())),
+        }
+        let stopped = stop.signal().is_some();
+        if stopped || t0.elapsed() >= limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            return if stopped { Waited::Stopped } else { Waited::TimedOut };
+        }
+        std::thread::sleep(nap);
+        nap = (nap * 2).min(Duration::from_millis(5));
+    }
+}
+
+/// Whether the child ended by SIGHUP, SIGINT or SIGTERM (directly, or by
+/// its handler's exit code 128 + signal).
+fn ended_by_signal(status: &Result<std::process::ExitStatus, String>) -> bool {
+    use std::os::unix::process::ExitStatusExt;
+    matches!(status, Ok(st) if matches!(st.code(), Some(129 | 130 | 143)) || matches!(st.signal(), Some(1 | 2 | 15)))
+}
+
+/// "exited with code 3", "was killed by signal 9".
+fn how_it_ended(st: std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (st.code(), st.signal()) {
+        (_, Some(sig)) => format!("was killed by signal {sig}"),
+        (Some(c), _) => format!("exited with code {c}"),
+        _ => "ended".to_string(),
     }
 }
 
@@ -566,156 +601,224 @@ pub fn run_batch(
     };
     drop(held);
     if !params.quiet {
-        let mut line = format!(
-            "batch: shard {shard}: {total} points, {} to run on {} threads",
-            todo.len(),
-            params.threads
-        );
-        if skipped > 0 {
-            line.push_str(&format!(", {skipped} already in {}", dir.display()));
-        }
-        if failed_before > 0 {
-            line.push_str(&format!(" ({failed_before} failed earlier: --retry-failed reruns them)"));
-        }
-        progress.note(&line);
+        progress.note(&start_line(shard, total, todo.len(), params.threads, skipped, failed_before, dir));
     }
     if todo.is_empty() {
         return Ok(BatchOutcome::Complete { ran: 0, failed: failed_before, skipped });
     }
     let n_todo = todo.len();
     let (tx, rx) = mpsc::channel::<Msg>();
-    let pool = pool(params.threads)?;
-    let sweep_w = Arc::new(sweep.clone());
-    let todo = Arc::new(todo);
     // Points in flight in child processes (killed before this returns).
     let live = Arc::new(AtomicUsize::new(0));
-    {
-        let (tx, stop, sweep, todo, live) =
-            (tx.clone(), stop.clone(), sweep_w.clone(), todo.clone(), live.clone());
-        let dir = dir.to_path_buf();
-        std::thread::Builder::new()
-            .name("etde-batch-driver".into())
-            .spawn(move || {
-                use rayon::prelude::*;
-                let cmd = sweep.command();
-                pool.install(|| {
-                    todo.par_iter().with_max_len(1).for_each(|&i| {
-                        if stop.signal().is_some() {
-                            return;
-                        }
-                        let p = match sweep.point(i) {
-                            Ok(p) => p,
-                            Err(e) => {
-                                let p = Point {
-                                    index: i,
-                                    coords: Vec::new(),
-                                    text: String::new(),
-                                    id: String::new(),
-                                };
-                                let _ = tx.send(Msg::Done(Box::new(failed(&p, 0.0, e.to_string()))));
-                                return;
-                            }
-                        };
-                        let r = match sweep.point_timeout_s() {
-                            None => Some(run_point(cmd, &p)),
-                            Some(t) => {
-                                live.fetch_add(1, Ordering::SeqCst);
-                                let r = run_point_child(cmd, &p, &dir, t, &stop);
-                                live.fetch_sub(1, Ordering::SeqCst);
-                                r
-                            }
-                        };
-                        if let Some(r) = r {
-                            let _ = tx.send(Msg::Done(Box::new(r)));
-                        }
-                    })
-                });
-                let _ = tx.send(Msg::Finished);
-            })
-            .map_err(|e| EtdeError::Numerics(format!("cannot start the batch driver: {e}")))?;
-    }
-    drop(tx);
+    spawn_driver(sweep, todo, dir, pool(params.threads)?, tx, stop, &live)?;
     // A bar where the sink shows one; status lines every
     // `--progress-every` elsewhere.
     progress.bar("failed 0", "points", 0, n_todo);
+    let mut c = Collector {
+        dir,
+        shard,
+        ppf: sweep.points_per_file(),
+        n_todo,
+        pending: Vec::new(),
+        done: 0,
+        failed: 0,
+        written: 0,
+        seq: 0,
+    };
     let t0 = Instant::now();
     let mut last_line = Instant::now();
-    let mut pending: Vec<PointResult> = Vec::new();
-    let (mut done, mut failed, mut written, mut seq) = (0usize, 0usize, 0usize, 0usize);
-    let ppf = sweep.points_per_file();
-    let mut flush = |pending: &mut Vec<PointResult>, written: &mut usize| -> Result<(), EtdeError> {
-        if pending.is_empty() {
-            return Ok(());
-        }
-        let path: PathBuf = dir.join(part_name(shard, seq));
-        seq += 1;
-        store::write_part(&path, pending)?;
-        *written += pending.len();
-        pending.clear();
-        Ok(())
-    };
     let outcome = loop {
         if let Some(sig) = stop.signal() {
-            // Take what arrived, write it, then end the children.
-            while let Ok(Msg::Done(r)) = rx.try_recv() {
-                done += 1;
-                pending.push(*r);
-            }
-            flush(&mut pending, &mut written)?;
-            let t = Instant::now();
-            while live.load(Ordering::SeqCst) > 0 && t.elapsed() < Duration::from_secs(5) {
-                std::thread::sleep(Duration::from_millis(5));
-            }
-            progress.note(&format!(
-                "batch: stopped by signal {sig}: {written} points written this run, {} not run or in flight (rerun the same command to resume)",
-                n_todo - done
-            ));
-            return Ok(BatchOutcome::Stopped { signal: sig, written });
+            return c.stop(sig, &rx, &live, progress);
         }
-        let msg = rx.recv_timeout(Duration::from_millis(100));
-        match msg {
-            Ok(Msg::Done(r)) => {
-                done += 1;
-                if r.status == Status::Failed {
-                    failed += 1;
-                    if !params.quiet {
-                        progress.note(&format!("batch: point {} failed: {}", r.id, r.error));
-                    }
-                }
-                pending.push(*r);
-                if pending.len() >= ppf {
-                    flush(&mut pending, &mut written)?;
-                }
-                progress.bar(&format!("failed {failed}"), "points", done, n_todo);
-            }
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(Msg::Done(r)) => c.take(*r, params.quiet, progress)?,
             Ok(Msg::Finished) | Err(mpsc::RecvTimeoutError::Disconnected) => {
                 if stop.signal().is_some() {
                     continue;
                 }
-                flush(&mut pending, &mut written)?;
-                break BatchOutcome::Complete { ran: done, failed: failed + failed_before, skipped };
+                c.flush()?;
+                break BatchOutcome::Complete { ran: c.done, failed: c.failed + failed_before, skipped };
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
         if !params.quiet && last_line.elapsed() >= params.progress_every {
             last_line = Instant::now();
-            let el = t0.elapsed().as_secs_f64();
-            let eta = if done > 0 { fmt_secs(el / done as f64 * (n_todo - done) as f64) } else { "?".into() };
-            progress.status(&format!(
-                "batch: {done}/{n_todo} done, failed {failed}, elapsed {}, ETA {eta}",
-                fmt_secs(el)
-            ));
+            progress.status(&c.status_line(t0.elapsed().as_secs_f64()));
         }
     };
     if !params.quiet {
         progress.note(&format!(
-            "batch: shard {shard}: {done} points run in {} ({} failed), {written} written to {}",
+            "batch: shard {shard}: {} points run in {} ({} failed), {} written to {}",
+            c.done,
             fmt_secs(t0.elapsed().as_secs_f64()),
-            failed,
+            c.failed,
+            c.written,
             dir.display()
         ));
     }
     Ok(outcome)
+}
+
+/// "batch: shard 0/1: 45 points, 45 to run on 2 threads, …".
+fn start_line(
+    shard: Shard,
+    total: usize,
+    todo: usize,
+    threads: usize,
+    skipped: usize,
+    failed_before: usize,
+    dir: &Path,
+) -> String {
+    let mut line = format!("batch: shard {shard}: {total} points, {todo} to run on {threads} threads");
+    if skipped > 0 {
+        line.push_str(&format!(", {skipped} already in {}", dir.display()));
+    }
+    if failed_before > 0 {
+        line.push_str(&format!(" ({failed_before} failed earlier: --retry-failed reruns them)"));
+    }
+    line
+}
+
+/// Run the points `todo` on `pool` from a driver thread, each result sent
+/// on `tx` (in child processes with `[batch] point_timeout`, counted in
+/// `live`); [`Msg::Finished`] at the end.
+fn spawn_driver(
+    sweep: &Sweep,
+    todo: Vec<usize>,
+    dir: &Path,
+    pool: rayon::ThreadPool,
+    tx: mpsc::Sender<Msg>,
+    stop: &Stop,
+    live: &Arc<AtomicUsize>,
+) -> Result<(), EtdeError> {
+    let (stop, sweep, live) = (stop.clone(), Arc::new(sweep.clone()), live.clone());
+    let dir = dir.to_path_buf();
+    std::thread::Builder::new()
+        .name("etde-batch-driver".into())
+        .spawn(move || {
+            use rayon::prelude::*;
+            pool.install(|| {
+                todo.par_iter().with_max_len(1).for_each(|&i| {
+                    if stop.signal().is_none() {
+                        if let Some(r) = drive_point(&sweep, i, &dir, &stop, &live) {
+                            let _ = tx.send(Msg::Done(Box::new(r)));
+                        }
+                    }
+                })
+            });
+            let _ = tx.send(Msg::Finished);
+        })
+        .map(drop)
+        .map_err(|e| EtdeError::Numerics(format!("cannot start the batch driver: {e}")))
+}
+
+/// Point `i`'s result (`None`: abandoned when the batch stopped).
+fn drive_point(sweep: &Sweep, i: usize, dir: &Path, stop: &Stop, live: &AtomicUsize) -> Option<PointResult> {
+    let cmd = sweep.command();
+    let p = match sweep.point(i) {
+        Ok(p) => p,
+        Err(e) => {
+            let p = Point { index: i, coords: Vec::new(), text: String::new(), id: String::new() };
+            return Some(failed(&p, 0.0, e.to_string()));
+        }
+    };
+    match sweep.point_timeout_s() {
+        None => Some(run_point(cmd, &p)),
+        Some(t) => {
+            live.fetch_add(1, Ordering::SeqCst);
+            let r = run_point_child(cmd, &p, dir, t, stop);
+            live.fetch_sub(1, Ordering::SeqCst);
+            r
+        }
+    }
+}
+
+/// The results as they arrive: counted, and written `ppf` per part file.
+struct Collector<'a> {
+    dir: &'a Path,
+    shard: Shard,
+    ppf: usize,
+    n_todo: usize,
+    pending: Vec<PointResult>,
+    done: usize,
+    failed: usize,
+    written: usize,
+    seq: usize,
+}
+
+impl Collector<'_> {
+    /// Write the pending results to the next part file.
+    fn flush(&mut self) -> Result<(), EtdeError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let path: PathBuf = self.dir.join(part_name(self.shard, self.seq));
+        self.seq += 1;
+        store::write_part(&path, &self.pending)?;
+        self.written += self.pending.len();
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// One result: counted, noted if it failed, written when a file is full.
+    fn take(&mut self, r: PointResult, quiet: bool, progress: &Progress) -> Result<(), EtdeError> {
+        self.done += 1;
+        if r.status == Status::Failed {
+            self.failed += 1;
+            if !quiet {
+                progress.note(&format!("batch: point {} failed: {}", r.id, r.error));
+            }
+        }
+        self.pending.push(r);
+        if self.pending.len() >= self.ppf {
+            self.flush()?;
+        }
+        progress.bar(&format!("failed {}", self.failed), "points", self.done, self.n_todo);
+        Ok(())
+    }
+
+    /// Stopped by `sig`: take what arrived, write it, then let the
+    /// children end (at most 5 s).
+    fn stop(
+        &mut self,
+        sig: i32,
+        rx: &mpsc::Receiver<Msg>,
+        live: &AtomicUsize,
+        progress: &Progress,
+    ) -> Result<BatchOutcome, EtdeError> {
+        while let Ok(Msg::Done(r)) = rx.try_recv() {
+            self.done += 1;
+            self.pending.push(*r);
+        }
+        self.flush()?;
+        let t = Instant::now();
+        while live.load(Ordering::SeqCst) > 0 && t.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        progress.note(&format!(
+            "batch: stopped by signal {sig}: {} points written this run, {} not run or in flight (rerun the same command to resume)",
+            self.written,
+            self.n_todo - self.done
+        ));
+        Ok(BatchOutcome::Stopped { signal: sig, written: self.written })
+    }
+
+    /// "batch: 10/45 done, failed 0, elapsed 3s, ETA 10s".
+    fn status_line(&self, elapsed_s: f64) -> String {
+        let eta = if self.done > 0 {
+            fmt_secs(elapsed_s / self.done as f64 * (self.n_todo - self.done) as f64)
+        } else {
+            "?".into()
+        };
+        format!(
+            "batch: {}/{} done, failed {}, elapsed {}, ETA {eta}",
+            self.done,
+            self.n_todo,
+            self.failed,
+            fmt_secs(elapsed_s)
+        )
+    }
 }
 
 #[cfg(test)]
