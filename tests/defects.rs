@@ -140,3 +140,31 @@ fn a_design_box_with_invalid_jobs_is_an_error_not_infeasible_points() {
         .unwrap_err();
     assert!(matches!(err, etde::EtdeError::Invalid { .. }), "{err}");
 }
+
+/// Issue 19: a warning was printed once per evolution (the thresholds and
+/// the two network models' predictions beside a simulation: up to 12
+/// times); each distinct warning is now printed once per process.
+#[test]
+fn each_warning_of_a_simulation_is_printed_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("j.toml");
+    std::fs::write(
+        &job,
+        "[system]\nA = 0.9\nnoise_cov = 1.0\nB = 1.0\n[network]\nnodes = 2\npersistence = 0.4\nattempts = 2\n\
+         [policy]\nkind = \"constant\"\np_event = 1e-25\n[thresholds]\ndelays = 12\n\
+         [simulate]\nperiods = 2000\nwarmup = 20\nreplications = 2\nseed = 7\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+        .args(["simulate", job.to_str().unwrap(), "-o", dir.path().join("o.h5").to_str().unwrap()])
+        .env_remove("ETDE_LOG")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    // The text after the timestamp and level of each warning line.
+    let warnings: Vec<&str> = err.lines().filter_map(|l| l.split_once("WARN ").map(|(_, w)| w)).collect();
+    assert!(warnings.iter().any(|w| w.contains("clipped")), "the job warns: {err}");
+    let distinct: std::collections::BTreeSet<&&str> = warnings.iter().collect();
+    assert_eq!(distinct.len(), warnings.len(), "a warning printed twice:\n{err}");
+}

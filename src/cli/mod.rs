@@ -5,8 +5,11 @@ use crate::error::EtdeError;
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 
+pub use log::{init_logging, OncePerProcess};
+
 mod batch;
 mod job;
+mod log;
 pub(crate) mod progress;
 
 /// etde: event-triggered density evolution over shared CSMA networks.
