@@ -33,11 +33,14 @@ fn record(command: &str, text: &str, verify: bool) -> Result<Vec<Item>, EtdeErro
 
 /// What in `items` no schema entry describes.
 fn unlisted(items: &[Item]) -> Vec<String> {
+    let entries = &commands::schema_entries()[..];
     let mut out = Vec::new();
     for it in items {
         let known = match &it.value {
-            ItemValue::Numbers { .. } => schema::find(&it.path, &it.units, &it.description).is_some(),
-            ItemValue::Text(_) => schema::find_attribute(&it.path).is_some(),
+            ItemValue::Numbers { .. } => {
+                schema::find_in(entries, &it.path, &it.units, &it.description).is_some()
+            }
+            ItemValue::Text(_) => schema::find_attribute_in(entries, &it.path).is_some(),
         };
         if !known {
             out.push(format!("{} [{}] {:?}", it.path, it.units, it.description));
@@ -69,8 +72,9 @@ fn every_dataset_of_every_example_is_in_the_schema() {
     for job in &jobs {
         let text = std::fs::read_to_string(job).unwrap();
         let name = job.file_name().unwrap().to_string_lossy().into_owned();
-        for command in ["evolve", "thresholds", "majorize", "region", "simulate"] {
-            runs_of(command, &name, &text, false);
+        // Every registered command but `design` (below).
+        for c in commands::REGISTRY.iter().map(|c| c.spec().name).filter(|&n| n != "design") {
+            runs_of(c, &name, &text, false);
         }
         // `design` (slow): once, with `--verify`, whose layout holds the
         // plain design's.
@@ -107,7 +111,7 @@ fn readme_hdf5_table_is_the_schema() {
     let readme = std::fs::read_to_string(&path).unwrap();
     let (head, rest) = readme.split_once(BEGIN).expect("README has the hdf5-table:begin marker");
     let (block, tail) = rest.split_once(END).expect("README has the hdf5-table:end marker");
-    let want = format!("\n{}\n", schema::markdown().trim());
+    let want = format!("\n{}\n", commands::schema_markdown().trim());
     if std::env::var("ETDE_BLESS").is_ok_and(|v| v == "1") {
         std::fs::write(&path, format!("{head}{BEGIN}{want}{END}{tail}")).unwrap();
         return;

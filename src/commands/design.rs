@@ -40,6 +40,7 @@ static SPEC: Spec = Spec {
         },
     ],
     batch: false,
+    datasets: &[],
 };
 
 impl JobCommand for Design {

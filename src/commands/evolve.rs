@@ -25,6 +25,7 @@ static SPEC: Spec = Spec {
     },
     flags: &[],
     batch: true,
+    datasets: &[],
 };
 
 impl JobCommand for Evolve {

@@ -29,6 +29,7 @@ pub use thresholds::{thresholds_from_text, Thresholds, ThresholdsRun};
 use crate::config::{self, JobFile};
 use crate::error::EtdeError;
 use crate::output::plot::Figure;
+use crate::output::schema::{self, Entry};
 use crate::output::H5Writer;
 use crate::par::Par;
 use crate::progress::Progress;
@@ -40,6 +41,25 @@ pub static REGISTRY: &[&dyn Registered] = &[&Evolve, &Thresholds, &Majorize, &Re
 /// The registered command named `name`.
 pub fn find(name: &str) -> Option<&'static dyn Registered> {
     REGISTRY.iter().copied().find(|c| c.spec().name == name)
+}
+
+/// Every dataset any registered command writes: the shared table and each
+/// command's own ([`Spec::datasets`]).
+pub fn schema_entries() -> Vec<Entry> {
+    let own = REGISTRY.iter().flat_map(|c| c.spec().datasets.iter().copied());
+    schema::ENTRIES.iter().copied().chain(own).collect()
+}
+
+/// README's HDF5 table: the shared table, then a section per command
+/// with datasets of its own.
+pub fn schema_markdown() -> String {
+    let extra: Vec<(String, &[Entry])> = REGISTRY
+        .iter()
+        .map(|c| c.spec())
+        .filter(|s| !s.datasets.is_empty())
+        .map(|s| (format!("`{}`", s.name), s.datasets))
+        .collect();
+    schema::markdown_with(&extra)
 }
 
 /// What the registry knows of a command before any job is read.
@@ -55,6 +75,10 @@ pub struct Spec {
     pub flags: &'static [Flag],
     /// Whether a sweep file may name it (`command = "…"`).
     pub batch: bool,
+    /// The datasets it writes beyond the shared layout of
+    /// [`crate::output::schema::ENTRIES`] (empty for the built-in commands,
+    /// whose datasets are all there).
+    pub datasets: &'static [Entry],
 }
 
 /// A command's built-in default job (a copy of `data/<name>.toml`).

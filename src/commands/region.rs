@@ -32,6 +32,7 @@ static SPEC: Spec = Spec {
     },
     flags: &[],
     batch: true,
+    datasets: &[],
 };
 
 impl JobCommand for Region {

@@ -24,6 +24,7 @@ static SPEC: Spec = Spec {
     },
     flags: &[],
     batch: true,
+    datasets: &[],
 };
 
 impl JobCommand for Simulate {

@@ -27,6 +27,7 @@ static SPEC: Spec = Spec {
     },
     flags: &[],
     batch: true,
+    datasets: &[],
 };
 
 impl JobCommand for Thresholds {

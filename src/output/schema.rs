@@ -49,7 +49,8 @@ impl Entry {
     }
 }
 
-const fn e(
+/// An entry (for the table below and for a command's own datasets).
+pub const fn e(
     section: &'static str,
     path: &'static str,
     shape: &'static str,
@@ -342,7 +343,12 @@ pub fn path_matches(entry: &Entry, path: &str) -> bool {
 
 /// The entry of a dataset written at `path` with these attributes.
 pub fn find(path: &str, units: &str, description: &str) -> Option<&'static Entry> {
-    ENTRIES.iter().find(|e| {
+    find_in(ENTRIES, path, units, description)
+}
+
+/// As [`find`], among `entries` (the table and a command's own datasets).
+pub fn find_in<'e>(entries: &'e [Entry], path: &str, units: &str, description: &str) -> Option<&'e Entry> {
+    entries.iter().find(|e| {
         e.kind() == Kind::Dataset
             && e.units == units
             && path_matches(e, path)
@@ -352,7 +358,12 @@ pub fn find(path: &str, units: &str, description: &str) -> Option<&'static Entry
 
 /// The entry of a group attribute written at `path` (`group/name`).
 pub fn find_attribute(path: &str) -> Option<&'static Entry> {
-    ENTRIES.iter().find(|e| e.kind() == Kind::Attribute && path_matches(e, path))
+    find_attribute_in(ENTRIES, path)
+}
+
+/// As [`find_attribute`], among `entries`.
+pub fn find_attribute_in<'e>(entries: &'e [Entry], path: &str) -> Option<&'e Entry> {
+    entries.iter().find(|e| e.kind() == Kind::Attribute && path_matches(e, path))
 }
 
 /// Section titles of the rendered table, in order.
@@ -375,21 +386,34 @@ fn cell(s: &str) -> String {
 
 /// README's HDF5 table: one row per entry, by section.
 pub fn markdown() -> String {
+    markdown_with(&[])
+}
+
+/// As [`markdown`], followed by `extra` sections (title, entries): the
+/// datasets of commands registered beyond the built-in ones.
+pub fn markdown_with(extra: &[(String, &[Entry])]) -> String {
     let mut out = String::new();
     for (section, title) in SECTIONS {
+        let rows: Vec<&Entry> = ENTRIES.iter().filter(|e| e.section == *section).collect();
+        out.push_str(&section_table(title, &rows));
+    }
+    for (title, entries) in extra {
+        out.push_str(&section_table(title, &entries.iter().collect::<Vec<_>>()));
+    }
+    out
+}
+
+fn section_table(title: &str, rows: &[&Entry]) -> String {
+    let mut out = format!("\n**{title}**\n\n| path | shape | units | description |\n|---|---|---|---|\n");
+    for e in rows {
+        let description = if e.kind() == Kind::Attribute { "text attribute" } else { e.description };
         out.push_str(&format!(
-            "\n**{title}**\n\n| path | shape | units | description |\n|---|---|---|---|\n"
+            "| `{}` | {} | {} | {} |\n",
+            e.path,
+            e.shape,
+            if e.units.is_empty() { String::new() } else { format!("`{}`", cell(e.units)) },
+            cell(description)
         ));
-        for e in ENTRIES.iter().filter(|e| e.section == *section) {
-            let description = if e.kind() == Kind::Attribute { "text attribute" } else { e.description };
-            out.push_str(&format!(
-                "| `{}` | {} | {} | {} |\n",
-                e.path,
-                e.shape,
-                if e.units.is_empty() { String::new() } else { format!("`{}`", cell(e.units)) },
-                cell(description)
-            ));
-        }
     }
     out
 }
