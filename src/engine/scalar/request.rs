@@ -157,7 +157,14 @@ fn run(
             let problem = problem(req, values);
             super::solve::along_thresholds(&problem, params, &req.keep, &mut never, progress)
         }
-        Schedule::Targets(_) => super::threshold::along_targets(req, &values, params, &mut never, progress),
+        Schedule::Targets(_) => super::threshold::along_targets(
+            &problem(req, Vec::new()),
+            &req.keep,
+            &values,
+            params,
+            &mut never,
+            progress,
+        ),
     }
 }
 
@@ -192,7 +199,14 @@ fn run_auto(
         Schedule::Thresholds(_) => {
             super::solve::along_thresholds(&problem(req, values), params, &req.keep, &mut stop, progress)?
         }
-        Schedule::Targets(_) => super::threshold::along_targets(req, &values, params, &mut stop, progress)?,
+        Schedule::Targets(_) => super::threshold::along_targets(
+            &problem(req, Vec::new()),
+            &req.keep,
+            &values,
+            params,
+            &mut stop,
+            progress,
+        )?,
     };
     let est = mon.estimate();
     super::solve::warn_unsettled(&est, params);

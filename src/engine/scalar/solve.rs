@@ -4,6 +4,7 @@ use super::horizon::{HorizonEstimate, HorizonMonitor};
 use super::params::EvolutionParams;
 use super::step::{Density1, StepReport, StepSpec, Stepper};
 use super::tail::{TailMixture, SMALL_P};
+use super::window::Window;
 use crate::error::{invalid, EtdeError};
 use crate::progress::Progress;
 use etde_kernels::normal;
@@ -354,191 +355,285 @@ pub(crate) fn evolve_with_rule(
 ) -> Result<EvolutionResult, EtdeError> {
     let Inputs { delta_hint, constant_from } = inputs;
     let d_max = problem.delays();
-    let a2 = problem.a * problem.a;
-    let abs_a = problem.a.abs();
-    let c = params.domain_sigmas;
-    let mut stepper = Stepper::new(*params, problem.noise_var)?;
-    let window =
-        super::window::Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
-    let cap = window.map_or(f64::INFINITY, |w| w.half_width());
-    check_cut_work(problem, params, stepper.omega_cut(), cap, delta_hint)?;
-    let need_of = |p_hat: f64| (c * p_hat.sqrt()).min(cap);
-    // With |A| > 1 the grid grows by |A| per step; start wide enough that
-    // no padding is needed later (up to the window, which stops the growth).
-    let mut l0 = need_of(problem.noise_var);
-    if abs_a > 1.0 {
-        let (mut p_hat, mut scale) = (problem.noise_var, 1.0);
-        for _ in 1..=d_max {
-            p_hat = a2 * p_hat + problem.noise_var;
-            scale *= abs_a;
-            let need = need_of(p_hat);
-            l0 = l0.max(need / scale);
-            if need >= cap || !scale.is_finite() {
-                break;
-            }
+    let mut run = Evolution::start(problem, params, keep, delta_hint)?;
+    for d in 1..=d_max {
+        run.step(d, &mut rule)?;
+        progress.report("evolution (base and refined runs side by side): delay", d, Some(d_max));
+        if stop(&run.res) {
+            break;
+        }
+        let period = run.stationary_period();
+        if let (true, Some(period)) = (d < d_max && d >= constant_from, period) {
+            run.repeat(d, period, stop, progress)?;
+            break;
         }
     }
-    let first = stepper.initial(l0)?;
-    let mut res = EvolutionResult {
-        p_event: Vec::with_capacity(d_max.min(1 << 16)),
-        thresholds: Vec::new(),
-        variance_predicted: vec![first.variance()],
-        variance_bound: vec![problem.noise_var],
-        variance_bound_log10: vec![problem.noise_var.log10()],
-        mean: vec![first.mean],
-        densities: Vec::new(),
-        density_delays: Vec::new(),
-        grid_points: vec![first.grid.n()],
-        resolved_radius: vec![first.resolved_radius()],
-        mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), problem.noise_var)],
-        steps: Vec::new(),
-        p_event_relative: Vec::new(),
-        stationary_from: None,
-    };
-    let mut mixture = TailMixture::new(problem.a, problem.noise_var);
-    let mut kept_bytes = 0u64;
-    let mut keep_density = |d: usize, den: &Density1, res: &mut EvolutionResult| -> Result<(), EtdeError> {
-        if keep.keeps(d) {
-            kept_bytes += density_bytes(den.grid.n());
-            if kept_bytes > params.max_memory {
+    Ok(run.finish())
+}
+
+/// The densities kept so far and their memory.
+#[derive(Debug)]
+struct Keeper<'a> {
+    keep: &'a DensitySelection,
+    max_memory: u64,
+    bytes: u64,
+}
+
+impl Keeper<'_> {
+    /// Keep `φ_d` in `res` when the selection asks for it, within
+    /// `numerics.max_memory`.
+    fn keep(&mut self, d: usize, den: &Density1, res: &mut EvolutionResult) -> Result<(), EtdeError> {
+        if self.keep.keeps(d) {
+            self.bytes += density_bytes(den.grid.n());
+            if self.bytes > self.max_memory {
                 return Err(EtdeError::Numerics(format!(
                     "keeping the densities phi_0..phi_{d} needs more than numerics.max_memory = {} bytes; \
                      choose fewer with [output] densities (e.g. \"none\" or [0, 1, 2]) or raise numerics.max_memory",
-                    params.max_memory
+                    self.max_memory
                 )));
             }
             res.densities.push(den.clone());
             res.density_delays.push(d);
         }
         Ok(())
-    };
-    keep_density(0, &first, &mut res)?;
-    let mut current = first;
-    let mut previous: Option<Density1> = None;
-    let mut p_hat = problem.noise_var;
-    let mut ln_p_hat = problem.noise_var.ln();
-    let mut leak_acc = 0.0;
-    let mut full_bound = 0.0;
-    let mut clipped = 0usize;
-    for d in 1..=d_max {
-        let delta = rule(d, &current, &mut stepper, &mixture)?;
-        p_hat = a2 * p_hat + problem.noise_var;
-        ln_p_hat = ln_bound_next(ln_p_hat, a2, problem.noise_var);
+    }
+}
+
+/// The evolution loop's state after delay `d`: the result so far, `φ_d`
+/// (and `φ_{d−1}`), the bound `P̂_d` and the error-bound bookkeeping.
+struct Evolution<'a> {
+    problem: &'a EvolutionProblem,
+    a2: f64,
+    /// `c` of the grid's half-width `c √P̂_d`.
+    sigmas: f64,
+    window: Option<Window>,
+    /// The window's half-width (infinite without one).
+    cap: f64,
+    stepper: Stepper,
+    mixture: TailMixture,
+    keeper: Keeper<'a>,
+    res: EvolutionResult,
+    current: Density1,
+    previous: Option<Density1>,
+    p_hat: f64,
+    ln_p_hat: f64,
+    leak_acc: f64,
+    full_bound: f64,
+    clipped: usize,
+}
+
+impl<'a> Evolution<'a> {
+    /// The state at `d = 0`: `φ_0` on a grid wide enough for the horizon.
+    fn start(
+        problem: &'a EvolutionProblem,
+        params: &EvolutionParams,
+        keep: &'a DensitySelection,
+        delta_hint: f64,
+    ) -> Result<Self, EtdeError> {
+        let a2 = problem.a * problem.a;
+        let abs_a = problem.a.abs();
+        let stepper = Stepper::new(*params, problem.noise_var)?;
+        let window = Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
+        let cap = window.map_or(f64::INFINITY, |w| w.half_width());
+        check_cut_work(problem, params, stepper.omega_cut(), cap, delta_hint)?;
+        let need_of = |p_hat: f64| (params.domain_sigmas * p_hat.sqrt()).min(cap);
+        // With |A| > 1 the grid grows by |A| per step; start wide enough that
+        // no padding is needed later (up to the window, which stops the growth).
+        let mut l0 = need_of(problem.noise_var);
+        if abs_a > 1.0 {
+            let (mut p_hat, mut scale) = (problem.noise_var, 1.0);
+            for _ in 1..=problem.delays() {
+                p_hat = a2 * p_hat + problem.noise_var;
+                scale *= abs_a;
+                let need = need_of(p_hat);
+                l0 = l0.max(need / scale);
+                if need >= cap || !scale.is_finite() {
+                    break;
+                }
+            }
+        }
+        let first = stepper.initial(l0)?;
+        let mut res = EvolutionResult {
+            p_event: Vec::with_capacity(problem.delays().min(1 << 16)),
+            thresholds: Vec::new(),
+            variance_predicted: vec![first.variance()],
+            variance_bound: vec![problem.noise_var],
+            variance_bound_log10: vec![problem.noise_var.log10()],
+            mean: vec![first.mean],
+            densities: Vec::new(),
+            density_delays: Vec::new(),
+            grid_points: vec![first.grid.n()],
+            resolved_radius: vec![first.resolved_radius()],
+            mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), problem.noise_var)],
+            steps: Vec::new(),
+            p_event_relative: Vec::new(),
+            stationary_from: None,
+        };
+        let mixture = TailMixture::new(problem.a, problem.noise_var);
+        let mut keeper = Keeper { keep, max_memory: params.max_memory, bytes: 0 };
+        keeper.keep(0, &first, &mut res)?;
+        Ok(Self {
+            problem,
+            a2,
+            sigmas: params.domain_sigmas,
+            window,
+            cap,
+            stepper,
+            mixture,
+            keeper,
+            res,
+            current: first,
+            previous: None,
+            p_hat: problem.noise_var,
+            ln_p_hat: problem.noise_var.ln(),
+            leak_acc: 0.0,
+            full_bound: 0.0,
+            clipped: 0,
+        })
+    }
+
+    /// `P̂_d` and `ln P̂_d` from their values at `d − 1`.
+    fn advance_bound(&mut self) {
+        self.p_hat = self.a2 * self.p_hat + self.problem.noise_var;
+        self.ln_p_hat = ln_bound_next(self.ln_p_hat, self.a2, self.problem.noise_var);
+    }
+
+    /// Delay `d`: `Δ_d` from the rule, the step `φ_{d−1} → φ_d`, the
+    /// mixture's step and the bound, recorded in the result.
+    fn step(
+        &mut self,
+        d: usize,
+        rule: &mut impl FnMut(usize, &Density1, &mut Stepper, &TailMixture) -> Result<f64, EtdeError>,
+    ) -> Result<(), EtdeError> {
+        let problem = self.problem;
+        let delta = rule(d, &self.current, &mut self.stepper, &self.mixture)?;
+        self.advance_bound();
         let spec = StepSpec {
             a: problem.a,
             delta,
             delivery: problem.delivery,
-            min_half_width: need_of(p_hat),
-            window,
+            min_half_width: (self.sigmas * self.p_hat.sqrt()).min(self.cap),
+            window: self.window,
         };
-        let (next, report) = stepper.step(&current, &spec)?;
+        let (next, report) = self.stepper.step(&self.current, &spec)?;
         tracing::debug!(d, n = next.grid.n(), modes = report.modes, nodes = report.nodes, "step");
         if !report.p_event.is_finite() || !next.second_moment.is_finite() {
             return Err(EtdeError::Numerics(format!("non-finite p_event or moment at d = {d}")));
         }
-        clipped += usize::from(report.clipped);
+        self.clipped += usize::from(report.clipped);
         // Small event probabilities from the mixture (relative accuracy),
         // then the mixture moves on to φ_d.
-        let relative = report.p_event < SMALL_P && mixture.enabled();
-        let p_event = if relative { mixture.tail(delta) } else { report.p_event };
+        let relative = report.p_event < SMALL_P && self.mixture.enabled();
+        let p_event = if relative { self.mixture.tail(delta) } else { report.p_event };
         if report.clipped {
-            mixture.disable("a threshold beyond the grid was clipped");
+            self.mixture.disable("a threshold beyond the grid was clipped");
         }
         {
-            let (nodes, weights, phi) = stepper.last_cut();
-            let coefficients = mixture.cut_coefficients(nodes, weights, phi);
+            let (nodes, weights, phi) = self.stepper.last_cut();
+            let coefficients = self.mixture.cut_coefficients(nodes, weights, phi);
             let c_in = 1.0 / (1.0 - report.p_event * problem.delivery);
             let c_out = (1.0 - problem.delivery) * c_in;
-            mixture.advance(c_out, problem.delivery * c_in, nodes, coefficients);
+            self.mixture.advance(c_out, problem.delivery * c_in, nodes, coefficients);
         }
-        let bound = match (next.resolved, window) {
+        let bound = match (next.resolved, self.window) {
             (Some(_), Some(w)) => {
                 // The aliasing bound of the last full grid, plus what the far
                 // part can leak back in each windowed step.
-                leak_acc += w.leak_per_step();
-                full_bound + leak_acc
+                self.leak_acc += w.leak_per_step();
+                self.full_bound + self.leak_acc
             }
             _ => {
-                full_bound = normal::two_sided_tail(next.grid.half_width(), p_hat);
-                full_bound
+                self.full_bound = normal::two_sided_tail(next.grid.half_width(), self.p_hat);
+                self.full_bound
             }
         };
+        let res = &mut self.res;
         res.p_event.push(p_event);
         res.p_event_relative.push(relative);
         res.thresholds.push(delta);
         res.variance_predicted.push(next.variance());
-        res.variance_bound.push(p_hat.min(f64::MAX));
-        res.variance_bound_log10.push(ln_p_hat * std::f64::consts::LOG10_E);
+        res.variance_bound.push(self.p_hat.min(f64::MAX));
+        res.variance_bound_log10.push(self.ln_p_hat * std::f64::consts::LOG10_E);
         res.mean.push(next.mean);
         res.grid_points.push(next.grid.n());
         res.resolved_radius.push(next.resolved_radius());
         res.mass_outside_bound.push(bound);
         res.steps.push(report);
-        keep_density(d, &next, &mut res)?;
-        previous.replace(std::mem::replace(&mut current, next));
-        progress.report("evolution (base and refined runs side by side): delay", d, Some(d_max));
-        if stop(&res) {
-            break;
-        }
-        let period = if is_stationary(&res, 1) {
+        self.keeper.keep(d, &next, res)?;
+        self.previous.replace(std::mem::replace(&mut self.current, next));
+        Ok(())
+    }
+
+    /// The period (1 or 2) over which the evolution is stationary, if it is.
+    fn stationary_period(&self) -> Option<usize> {
+        if is_stationary(&self.res, 1) {
             Some(1)
-        } else if is_stationary(&res, 2) {
+        } else if is_stationary(&self.res, 2) {
             Some(2)
         } else {
             None
-        };
-        if let (true, Some(period)) = (d < d_max && d >= constant_from, period) {
-            // Repeat the last `period` steps for d + 1..=D (the bound and
-            // the leak bookkeeping go on by their recursions).
-            res.stationary_from = Some(d + 1);
-            let radius = res.resolved_radius[d + 1 - period..].iter().copied().fold(f64::INFINITY, f64::min);
-            for dd in d + 1..=d_max {
-                let (k, j) = (dd - period, dd - period - 1);
-                p_hat = a2 * p_hat + problem.noise_var;
-                ln_p_hat = ln_bound_next(ln_p_hat, a2, problem.noise_var);
-                let bound = match (current.resolved, window) {
-                    (Some(_), Some(w)) => {
-                        leak_acc += w.leak_per_step();
-                        full_bound + leak_acc
-                    }
-                    // The smaller cell of the cycle: the larger (safe) bound.
-                    _ => normal::two_sided_tail(radius, p_hat),
-                };
-                res.p_event.push(res.p_event[j]);
-                res.p_event_relative.push(res.p_event_relative[j]);
-                res.thresholds.push(res.thresholds[j]);
-                res.variance_predicted.push(res.variance_predicted[k]);
-                res.variance_bound.push(p_hat.min(f64::MAX));
-                res.variance_bound_log10.push(ln_p_hat * std::f64::consts::LOG10_E);
-                res.mean.push(res.mean[k]);
-                res.grid_points.push(res.grid_points[k]);
-                res.resolved_radius.push(res.resolved_radius[k]);
-                res.mass_outside_bound.push(bound);
-                res.steps.push(res.steps[j]);
-                let density = if (dd - d) % period == 0 { Some(&current) } else { previous.as_ref() };
-                if let Some(den) = density {
-                    keep_density(dd, den, &mut res)?;
-                }
-                if dd.is_multiple_of(4096) {
-                    progress.report(
-                        "evolution (stationary: repeating the last step): delay",
-                        dd,
-                        Some(d_max),
-                    );
-                }
-                if stop(&res) {
-                    break;
-                }
-            }
-            break;
         }
     }
-    if clipped > 0 {
-        tracing::warn!(
-            steps = clipped,
-            "thresholds beyond the grid cell were clipped to it (p_event is then the mass outside the cell, \
-             within mass_outside_grid_bound)"
-        );
+
+    /// Stationary after delay `d`: repeat the last `period` steps for
+    /// `d + 1..=D` (the bound and the leak bookkeeping go on by their
+    /// recursions), until `stop` says so.
+    fn repeat(
+        &mut self,
+        d: usize,
+        period: usize,
+        stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+        progress: &Progress,
+    ) -> Result<(), EtdeError> {
+        let d_max = self.problem.delays();
+        self.res.stationary_from = Some(d + 1);
+        let radius = self.res.resolved_radius[d + 1 - period..].iter().copied().fold(f64::INFINITY, f64::min);
+        for dd in d + 1..=d_max {
+            let (k, j) = (dd - period, dd - period - 1);
+            self.advance_bound();
+            let bound = match (self.current.resolved, self.window) {
+                (Some(_), Some(w)) => {
+                    self.leak_acc += w.leak_per_step();
+                    self.full_bound + self.leak_acc
+                }
+                // The smaller cell of the cycle: the larger (safe) bound.
+                _ => normal::two_sided_tail(radius, self.p_hat),
+            };
+            let res = &mut self.res;
+            res.p_event.push(res.p_event[j]);
+            res.p_event_relative.push(res.p_event_relative[j]);
+            res.thresholds.push(res.thresholds[j]);
+            res.variance_predicted.push(res.variance_predicted[k]);
+            res.variance_bound.push(self.p_hat.min(f64::MAX));
+            res.variance_bound_log10.push(self.ln_p_hat * std::f64::consts::LOG10_E);
+            res.mean.push(res.mean[k]);
+            res.grid_points.push(res.grid_points[k]);
+            res.resolved_radius.push(res.resolved_radius[k]);
+            res.mass_outside_bound.push(bound);
+            res.steps.push(res.steps[j]);
+            let density = if (dd - d) % period == 0 { Some(&self.current) } else { self.previous.as_ref() };
+            if let Some(den) = density {
+                self.keeper.keep(dd, den, res)?;
+            }
+            if dd.is_multiple_of(4096) {
+                progress.report("evolution (stationary: repeating the last step): delay", dd, Some(d_max));
+            }
+            if stop(res) {
+                break;
+            }
+        }
+        Ok(())
     }
-    Ok(res)
+
+    /// The result, with a warning when thresholds were clipped.
+    fn finish(self) -> EvolutionResult {
+        if self.clipped > 0 {
+            tracing::warn!(
+                steps = self.clipped,
+                "thresholds beyond the grid cell were clipped to it (p_event is then the mass outside the cell, \
+                 within mass_outside_grid_bound)"
+            );
+        }
+        self.res
+    }
 }

@@ -226,15 +226,52 @@ impl Stepper {
         spec: &StepSpec,
         plans: Option<(&ForwardTransform, &InverseTransform)>,
     ) -> Result<(Density1, StepReport), EtdeError> {
+        let (fwd, inv) = match plans {
+            Some((f, i)) => (Some(f), Some(i)),
+            None => (None, None),
+        };
+        let layout = self.layout(prev, spec, inv)?;
+        let padded_grid = self.forward(prev, layout.padding, fwd)?;
+        let cut = self.cut_moments(prev, spec, padded_grid)?;
+        let filter = Filter::new(&cut, spec.delivery);
+        let f_len = self.push(prev, spec.a, &layout, padded_grid, cut.clipped)?;
+        let mut out_spec = self.combine(spec.a, &layout, f_len, &filter);
+        let values = self.inverse(layout.grid, &mut out_spec, inv)?;
+        let samples = self.window(&layout, spec.window, values)?;
+        let (mean, second_moment) = self.moments(prev, spec.a, &cut, &filter)?;
+        let windowed = samples.resolved.is_some();
+        let next = Density1 {
+            grid: samples.grid,
+            values: samples.values,
+            mean,
+            second_moment,
+            band: samples.band,
+            resolved: samples.resolved,
+        };
+        let report = StepReport {
+            p_event: filter.p_event,
+            nodes: self.cut_nodes.len(),
+            modes: layout.modes,
+            padding: layout.padding,
+            clipped: cut.clipped,
+            windowed,
+        };
+        Ok((next, report))
+    }
+
+    /// Domain of the new grid: `|A|·L·r`, `r` a power of two; beyond
+    /// [`MAX_PADDING`] (small `|A|`) the pushed transform is summed directly
+    /// on a grid of the needed width instead of padding the FFT.
+    #[inline]
+    fn layout(
+        &self,
+        prev: &Density1,
+        spec: &StepSpec,
+        inv: Option<&InverseTransform>,
+    ) -> Result<Layout, EtdeError> {
         let a = spec.a;
         let abs_a = a.abs();
         let l = prev.grid.half_width();
-        let n = prev.grid.n();
-        let h = prev.grid.h();
-
-        // Domain of the new grid: |A|·L·r, r a power of two; beyond
-        // MAX_PADDING (small |A|) the pushed transform is summed directly on a
-        // grid of the needed width instead of padding the FFT.
         let mut r = 1usize;
         let base = abs_a * l;
         let mut direct = false;
@@ -252,23 +289,33 @@ impl Stepper {
             matches!(spec.window, Some(w) if a != 0.0 && !direct && base * r as f64 > w.half_width());
         let oversample = if windowed { self.params.oversample.max(2.0) } else { self.params.oversample };
         let new_l = if a == 0.0 || direct { spec.min_half_width } else { base * r as f64 };
-        let new_grid = match plans {
-            Some((_, inv)) => inv.grid(),
+        let grid = match inv {
+            Some(inv) => inv.grid(),
             None => self.grid_with(new_l, oversample)?,
         };
-        let new_l = new_grid.half_width();
-        let modes = self.modes_for(new_l).min(new_grid.n() / 2 - 1);
+        let modes = self.modes_for(grid.half_width()).min(grid.n() / 2 - 1);
+        Ok(Layout { padding: r, direct, windowed, grid, modes })
+    }
 
-        // Forward FFT of the zero-padded samples: Φ_{d−1}(π m / (rL)).
-        let padded_grid = Grid1::new(n * r, h)?;
+    /// Forward FFT of the zero-padded samples into `spectrum`:
+    /// `Φ_{d−1}(π m / (rL))`. Returns the padded grid.
+    #[inline]
+    fn forward(
+        &mut self,
+        prev: &Density1,
+        r: usize,
+        fwd: Option<&ForwardTransform>,
+    ) -> Result<Grid1, EtdeError> {
+        let n = prev.grid.n();
+        let padded_grid = Grid1::new(n * r, prev.grid.h())?;
         self.padded.clear();
         self.padded.resize(n * r, 0.0);
         let off = (n * r - n) / 2;
         self.padded[off..off + n].copy_from_slice(&prev.values);
         self.spectrum.resize(padded_grid.spectrum_len(), Complex64::new(0.0, 0.0));
         let owned_fwd;
-        let fwd = match plans {
-            Some((f, _)) if f.grid() == padded_grid => f,
+        let fwd = match fwd {
+            Some(f) if f.grid() == padded_grid => f,
             _ => {
                 owned_fwd = self.planner.forward(padded_grid);
                 &owned_fwd
@@ -276,10 +323,19 @@ impl Stepper {
         };
         self.scratch.resize(fwd.scratch_len(), Complex64::new(0.0, 0.0));
         fwd.process_with_scratch(&mut self.padded, &mut self.spectrum, &mut self.scratch)?;
+        Ok(padded_grid)
+    }
 
-        // φ_{d−1} at Gauss–Legendre nodes on [−Δ, Δ]. A windowed density is
-        // exact only inside its resolved radius; a full grid is clipped to
-        // its cell (the mass beyond is within the outside-mass bound).
+    /// The cut integrals of `φ_{d−1}`. A windowed density is exact only
+    /// inside its resolved radius; a full grid is clipped to its cell (the
+    /// mass beyond is within the outside-mass bound).
+    #[inline]
+    fn cut_moments(
+        &mut self,
+        prev: &Density1,
+        spec: &StepSpec,
+        padded_grid: Grid1,
+    ) -> Result<CutMoments, EtdeError> {
         if let Some(x1) = prev.resolved {
             if spec.delta > x1 {
                 return Err(EtdeError::Numerics(format!(
@@ -289,65 +345,85 @@ impl Stepper {
                 )));
             }
         }
-        let clipped = spec.delta > l;
-        let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
-        if clipped {
-            // The cut covers the whole cell: its piece is the whole density
-            // (up to the mass outside the cell), so Ψ = Φ_{d−1} and the
-            // integrals are grid sums, O(n) instead of a quadrature of the
-            // whole cell.
-            for (k, &v) in prev.values.iter().enumerate() {
-                let x = prev.grid.x(k);
-                q0 += h * v;
-                q1 += h * v * x;
-                q2 += h * v * x * x;
-            }
-            self.cut_nodes.clear();
-            self.cut_weights.clear();
-            self.phi_nodes.clear();
-            self.coeffs.clear();
+        if spec.delta > prev.grid.half_width() {
+            Ok(self.cell_moments(prev))
         } else {
-            let de = spec.delta;
-            let kappa = prev.band + abs_a * self.omega_cut;
-            let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
-            let quad = Panels::new(-de, de, panels, &self.rule)?;
-            let interp_modes =
-                ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
-            self.phi_nodes.resize(quad.nodes().len(), 0.0);
-            spectral::interpolate(
-                &self.spectrum,
-                padded_grid,
-                interp_modes,
-                quad.nodes(),
-                &mut self.phi_nodes,
-            )?;
-            self.coeffs.clear();
-            self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
-            self.cut_nodes.clear();
-            self.cut_nodes.extend_from_slice(quad.nodes());
-            self.cut_weights.clear();
-            self.cut_weights.extend_from_slice(quad.weights());
-            for (&x, &c) in self.cut_nodes.iter().zip(&self.coeffs) {
-                q0 += c;
-                q1 += c * x;
-                q2 += c * x * x;
-            }
+            self.cut_quadrature(prev, spec, padded_grid)
         }
-        // Clipped: the mass beyond Δ is below the mass outside the cell (its
-        // bound is in the error estimate), so p_γ,d = 0 to that accuracy.
-        let p_event = if clipped { 0.0 } else { (1.0 - q0).clamp(0.0, 1.0) };
-        let s = spec.delivery;
-        let c_in = 1.0 / (1.0 - p_event * s);
-        let c_out = (1.0 - s) * c_in;
-        let c_diff = c_in - c_out;
+    }
 
-        // New transform on the new grid.
-        let psi_len = if a == 0.0 { 1 } else { modes + 1 };
-        let dw = new_grid.frequency_step();
-        let push_step = if direct { abs_a * dw } else { padded_grid.frequency_step() };
-        if direct {
+    /// The cut covers the whole cell: its piece is the whole density (up to
+    /// the mass outside the cell), so `Ψ = Φ_{d−1}` and the integrals are
+    /// grid sums, O(n) instead of a quadrature of the whole cell.
+    #[inline]
+    fn cell_moments(&mut self, prev: &Density1) -> CutMoments {
+        let h = prev.grid.h();
+        let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
+        for (k, &v) in prev.values.iter().enumerate() {
+            let x = prev.grid.x(k);
+            q0 += h * v;
+            q1 += h * v * x;
+            q2 += h * v * x * x;
+        }
+        self.cut_nodes.clear();
+        self.cut_weights.clear();
+        self.phi_nodes.clear();
+        self.coeffs.clear();
+        CutMoments { clipped: true, q0, q1, q2 }
+    }
+
+    /// `φ_{d−1}` at Gauss–Legendre nodes on `[−Δ, Δ]` (from its
+    /// trigonometric interpolant), the weighted values `coeffs` and the cut
+    /// integrals.
+    #[inline]
+    fn cut_quadrature(
+        &mut self,
+        prev: &Density1,
+        spec: &StepSpec,
+        padded_grid: Grid1,
+    ) -> Result<CutMoments, EtdeError> {
+        let de = spec.delta;
+        let kappa = prev.band + spec.a.abs() * self.omega_cut;
+        let panels = ((2.0 * de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
+        let quad = Panels::new(-de, de, panels, &self.rule)?;
+        let interp_modes =
+            ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
+        self.phi_nodes.resize(quad.nodes().len(), 0.0);
+        spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
+        self.coeffs.clear();
+        self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
+        self.cut_nodes.clear();
+        self.cut_nodes.extend_from_slice(quad.nodes());
+        self.cut_weights.clear();
+        self.cut_weights.extend_from_slice(quad.weights());
+        let (mut q0, mut q1, mut q2) = (0.0, 0.0, 0.0);
+        for (&x, &c) in self.cut_nodes.iter().zip(&self.coeffs) {
+            q0 += c;
+            q1 += c * x;
+            q2 += c * x * x;
+        }
+        Ok(CutMoments { clipped: false, q0, q1, q2 })
+    }
+
+    /// The pushed transforms at the new grid's frequencies: `Φ_{d−1}(|A|ω_m)`
+    /// in `spectrum` (summed directly when `direct`) and `Ψ(|A|ω_m)` in
+    /// `psi`. Returns how many leading entries of `spectrum` are valid.
+    #[inline]
+    fn push(
+        &mut self,
+        prev: &Density1,
+        a: f64,
+        layout: &Layout,
+        padded_grid: Grid1,
+        clipped: bool,
+    ) -> Result<usize, EtdeError> {
+        let psi_len = if a == 0.0 { 1 } else { layout.modes + 1 };
+        let dw = layout.grid.frequency_step();
+        let push_step = if layout.direct { a.abs() * dw } else { padded_grid.frequency_step() };
+        if layout.direct {
             // Φ_{d−1}(|A| ω_m) by the trapezoid sum over the samples (the
             // same sum the FFT evaluates at its own frequencies).
+            let h = prev.grid.h();
             let xs = prev.grid.points();
             let cs: Vec<f64> = prev.values.iter().map(|v| v * h).collect();
             let mut f = vec![Complex64::new(0.0, 0.0); psi_len];
@@ -355,23 +431,31 @@ impl Stepper {
             self.spectrum.clear();
             self.spectrum.extend_from_slice(&f);
         }
+        let f_len = if layout.direct { psi_len } else { padded_grid.n() / 2 };
         self.psi.resize(psi_len, Complex64::new(0.0, 0.0));
         if clipped {
-            let f_len = if direct { psi_len } else { padded_grid.n() / 2 };
             for (m, z) in self.psi.iter_mut().enumerate() {
                 *z = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
             }
         } else {
             spectral::quadrature_transform(&self.cut_nodes, &self.coeffs, push_step, &mut self.psi)?;
         }
-        let mut out_spec = vec![Complex64::new(0.0, 0.0); new_grid.spectrum_len()];
+        Ok(f_len)
+    }
+
+    /// The new transform on the new grid:
+    /// `exp(−Σw ω²/2) [c_out Φ_{d−1}(Aω) + (c_in − c_out) Ψ(Aω)]`.
+    #[inline]
+    fn combine(&self, a: f64, layout: &Layout, f_len: usize, filter: &Filter) -> Vec<Complex64> {
+        let (c_out, c_diff) = (filter.c_out, filter.c_diff);
+        let dw = layout.grid.frequency_step();
+        let mut out_spec = vec![Complex64::new(0.0, 0.0); layout.grid.spectrum_len()];
         if a == 0.0 {
             let total = c_out * self.spectrum[0].re + c_diff * self.psi[0].re;
-            for (m, z) in out_spec.iter_mut().enumerate().take(modes + 1) {
+            for (m, z) in out_spec.iter_mut().enumerate().take(layout.modes + 1) {
                 *z = Complex64::new(total * normal::char_fn(m as f64 * dw, self.noise_var), 0.0);
             }
         } else {
-            let f_len = if direct { psi_len } else { padded_grid.n() / 2 };
             for (m, (z, psi)) in out_spec.iter_mut().zip(&self.psi).enumerate() {
                 let f = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
                 let mut e = f * c_out + psi * c_diff;
@@ -381,37 +465,71 @@ impl Stepper {
                 *z = e * normal::char_fn(m as f64 * dw, self.noise_var);
             }
         }
-        let mut values = vec![0.0; new_grid.n()];
+        out_spec
+    }
+
+    /// One inverse real FFT: `φ_d` on `grid`.
+    #[inline]
+    fn inverse(
+        &mut self,
+        grid: Grid1,
+        out_spec: &mut [Complex64],
+        inv: Option<&InverseTransform>,
+    ) -> Result<Vec<f64>, EtdeError> {
+        let mut values = vec![0.0; grid.n()];
         let owned_inv;
-        let inv = match plans {
-            Some((_, i)) => i,
+        let inv = match inv {
+            Some(i) => i,
             None => {
-                owned_inv = self.planner.inverse(new_grid);
+                owned_inv = self.planner.inverse(grid);
                 &owned_inv
             }
         };
         self.scratch.resize(inv.scratch_len(), Complex64::new(0.0, 0.0));
-        inv.process_with_scratch(&mut out_spec, &mut values, &mut self.scratch)?;
+        inv.process_with_scratch(out_spec, &mut values, &mut self.scratch)?;
+        Ok(values)
+    }
 
-        // Long horizons: keep the central window, tapered.
-        let (mut new_grid, mut band, mut resolved) = (new_grid, self.omega_cut, None);
-        if let (true, Some(w)) = (windowed, spec.window) {
-            let hh = new_grid.h();
+    /// Long horizons: keep the central window, tapered.
+    #[inline]
+    fn window(
+        &self,
+        layout: &Layout,
+        window: Option<Window>,
+        values: Vec<f64>,
+    ) -> Result<Samples, EtdeError> {
+        let mut out = Samples { grid: layout.grid, values, band: self.omega_cut, resolved: None };
+        if let (true, Some(w)) = (layout.windowed, window) {
+            let hh = out.grid.h();
             let want = etde_kernels::next_smooth((2.0 * w.half_width() / hh).ceil() as usize);
-            if want < new_grid.n() {
-                let cut = (new_grid.n() - want) / 2;
+            if want < out.grid.n() {
+                let cut = (out.grid.n() - want) / 2;
                 let sub = Grid1::new(want, hh)?;
-                values =
-                    values[cut..cut + want].iter().enumerate().map(|(k, v)| v * w.taper(sub.x(k))).collect();
-                new_grid = sub;
-                band = self.omega_cut * w.band_factor();
-                resolved = Some(w.resolved());
+                out.values = out.values[cut..cut + want]
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| v * w.taper(sub.x(k)))
+                    .collect();
+                out.grid = sub;
+                out.band = self.omega_cut * w.band_factor();
+                out.resolved = Some(w.resolved());
             }
         }
+        Ok(out)
+    }
 
-        // Exact moment recursion.
-        let m1e = c_out * prev.mean + c_diff * q1;
-        let m2e = c_out * prev.second_moment + c_diff * q2;
+    /// Exact moment recursion: `(∫ x φ_d, ∫ x² φ_d)`.
+    #[inline]
+    fn moments(
+        &self,
+        prev: &Density1,
+        a: f64,
+        cut: &CutMoments,
+        filter: &Filter,
+    ) -> Result<(f64, f64), EtdeError> {
+        let (c_out, c_diff) = (filter.c_out, filter.c_diff);
+        let m1e = c_out * prev.mean + c_diff * cut.q1;
+        let m2e = c_out * prev.second_moment + c_diff * cut.q2;
         let second_moment = a * a * m2e + self.noise_var;
         if !second_moment.is_finite() {
             return Err(EtdeError::Numerics(format!(
@@ -420,15 +538,62 @@ impl Stepper {
                 prev.second_moment
             )));
         }
-        let next = Density1 { grid: new_grid, values, mean: a * m1e, second_moment, band, resolved };
-        let report = StepReport {
-            p_event,
-            nodes: self.cut_nodes.len(),
-            modes,
-            padding: r,
-            clipped,
-            windowed: resolved.is_some(),
-        };
-        Ok((next, report))
+        Ok((a * m1e, second_moment))
     }
+}
+
+/// Where one step's new density lives.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    /// Zero-padding factor `r` of the forward FFT.
+    padding: usize,
+    /// Whether the pushed transform is summed directly (small `|A|`).
+    direct: bool,
+    /// Whether the new density is to be cut down to the window.
+    windowed: bool,
+    /// The new grid, before any windowing.
+    grid: Grid1,
+    /// Retained modes of `φ_d`.
+    modes: usize,
+}
+
+/// The cut integrals `q_k = ∫_{|x|≤Δ} x^k φ_{d−1}`, `k = 0, 1, 2`.
+#[derive(Debug, Clone, Copy)]
+struct CutMoments {
+    /// Whether `Δ` lay beyond the grid cell (the integrals are then over
+    /// the whole cell).
+    clipped: bool,
+    q0: f64,
+    q1: f64,
+    q2: f64,
+}
+
+/// The event filter's weights: `p_γ,d`, `c_out` and `c_in − c_out`.
+#[derive(Debug, Clone, Copy)]
+struct Filter {
+    p_event: f64,
+    c_out: f64,
+    c_diff: f64,
+}
+
+impl Filter {
+    /// Clipped: the mass beyond `Δ` is below the mass outside the cell (its
+    /// bound is in the error estimate), so `p_γ,d = 0` to that accuracy.
+    #[inline]
+    fn new(cut: &CutMoments, s: f64) -> Self {
+        let p_event = if cut.clipped { 0.0 } else { (1.0 - cut.q0).clamp(0.0, 1.0) };
+        let c_in = 1.0 / (1.0 - p_event * s);
+        let c_out = (1.0 - s) * c_in;
+        let c_diff = c_in - c_out;
+        Self { p_event, c_out, c_diff }
+    }
+}
+
+/// The new samples after the optional windowing.
+#[derive(Debug)]
+struct Samples {
+    grid: Grid1,
+    values: Vec<f64>,
+    band: f64,
+    resolved: Option<f64>,
 }

@@ -8,8 +8,7 @@
 //! `1 − q(Δ) = p`.
 
 use super::params::EvolutionParams;
-use super::request::EvolutionRequest;
-use super::solve::{evolve_with_rule, EvolutionProblem, EvolutionResult, Inputs};
+use super::solve::{evolve_with_rule, DensitySelection, EvolutionProblem, EvolutionResult, Inputs};
 use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
@@ -132,15 +131,17 @@ pub fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, V
 
 /// The evolution along thresholds root-found for `targets[d − 1] ∈ (0, 1)`
 /// (`D` = their count), stopped early when `stop` says so
-/// (`delays = "auto"`).
+/// (`delays = "auto"`). `plant` gives `A`, `Σw` and `s` (its thresholds
+/// are not read); `keep` the densities to keep.
 pub(crate) fn along_targets(
-    req: &EvolutionRequest,
+    plant: &EvolutionProblem,
+    keep: &DensitySelection,
     targets: &[f64],
     params: &EvolutionParams,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
-    let (a, noise_var, delivery, keep) = (req.a, req.noise_var, req.delivery, &req.keep);
+    let (a, noise_var, delivery) = (plant.a, plant.noise_var, plant.delivery);
     for (i, &p) in targets.iter().enumerate() {
         if !(p.is_finite() && p > 0.0 && p < 1.0) {
             return Err(invalid(&format!("policy target p_γ,{}", i + 1), p, "a probability in (0, 1)"));
