@@ -611,7 +611,8 @@ impl<'a> Evolution<'a> {
             res.resolved_radius.push(res.resolved_radius[k]);
             res.mass_outside_bound.push(bound);
             res.steps.push(res.steps[j]);
-            let density = if (dd - d) % period == 0 { Some(&self.current) } else { self.previous.as_ref() };
+            let density =
+                if (dd - d).is_multiple_of(period) { Some(&self.current) } else { self.previous.as_ref() };
             if let Some(den) = density {
                 self.keeper.keep(dd, den, res)?;
             }
