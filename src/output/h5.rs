@@ -11,6 +11,7 @@
 //! the very writer functions that `etde <command>` uses, so a point's stored
 //! values are the bits a lone run writes.
 
+use super::h5_common::{out_err, Values};
 use super::h5_file::FileSink;
 use crate::error::EtdeError;
 use std::path::{Path, PathBuf};
@@ -58,49 +59,6 @@ pub enum ItemValue {
     },
     /// Text (a group attribute).
     Text(String),
-}
-
-/// The values of one dataset, by element type (stored as that type).
-#[derive(Debug, Clone, Copy)]
-pub enum Values<'a> {
-    /// float64.
-    F64(&'a [f64]),
-    /// unsigned 64-bit integers.
-    U64(&'a [u64]),
-    /// signed 64-bit integers.
-    I64(&'a [i64]),
-    /// unsigned 8-bit (booleans as 0/1, status codes).
-    U8(&'a [u8]),
-    /// variable-length UTF-8 strings (NUL bytes stored as U+FFFD).
-    Text(&'a [String]),
-}
-
-impl Values<'_> {
-    /// Number of elements.
-    fn len(&self) -> usize {
-        match self {
-            Values::F64(v) => v.len(),
-            Values::U64(v) => v.len(),
-            Values::I64(v) => v.len(),
-            Values::U8(v) => v.len(),
-            Values::Text(v) => v.len(),
-        }
-    }
-
-    /// The numbers widened to float64 (`None` for text).
-    fn widened(&self) -> Option<Vec<f64>> {
-        match self {
-            Values::F64(v) => Some(v.to_vec()),
-            Values::U64(v) => Some(v.iter().map(|&x| x as f64).collect()),
-            Values::I64(v) => Some(v.iter().map(|&x| x as f64).collect()),
-            Values::U8(v) => Some(v.iter().map(|&x| f64::from(x)).collect()),
-            Values::Text(_) => None,
-        }
-    }
-}
-
-pub(super) fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
-    EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
 }
 
 /// The root attribute `conventions` of a command's file.

@@ -2,7 +2,7 @@
 //! HDF5 groups, datasets and attributes.
 
 use super::dimscale;
-use super::h5::{out_err, Values};
+use super::h5_common::{out_err, Values};
 use crate::error::EtdeError;
 use hdf5::types::VarLenUnicode;
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! Reading back what [`super::H5Writer`] wrote (batch part files): the
 //! only HDF5 reading in the library's output layer.
 
-use super::h5::out_err;
+use super::h5_common::out_err;
 use crate::error::EtdeError;
 use hdf5::types::VarLenUnicode;
 use std::path::{Path, PathBuf};

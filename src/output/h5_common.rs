@@ -1,0 +1,49 @@
+//! What the writer ([`super::H5Writer`]) and its file backend
+//! ([`super::h5_file`]) share: the values of a dataset and the output
+//! error, so that neither file imports the other.
+
+use crate::error::EtdeError;
+use std::path::Path;
+
+/// The values of one dataset, by element type (stored as that type).
+#[derive(Debug, Clone, Copy)]
+pub enum Values<'a> {
+    /// float64.
+    F64(&'a [f64]),
+    /// unsigned 64-bit integers.
+    U64(&'a [u64]),
+    /// signed 64-bit integers.
+    I64(&'a [i64]),
+    /// unsigned 8-bit (booleans as 0/1, status codes).
+    U8(&'a [u8]),
+    /// variable-length UTF-8 strings (NUL bytes stored as U+FFFD).
+    Text(&'a [String]),
+}
+
+impl Values<'_> {
+    /// Number of elements.
+    pub(super) fn len(&self) -> usize {
+        match self {
+            Values::F64(v) => v.len(),
+            Values::U64(v) => v.len(),
+            Values::I64(v) => v.len(),
+            Values::U8(v) => v.len(),
+            Values::Text(v) => v.len(),
+        }
+    }
+
+    /// The numbers widened to float64 (`None` for text).
+    pub(super) fn widened(&self) -> Option<Vec<f64>> {
+        match self {
+            Values::F64(v) => Some(v.to_vec()),
+            Values::U64(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            Values::I64(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            Values::U8(v) => Some(v.iter().map(|&x| f64::from(x)).collect()),
+            Values::Text(_) => None,
+        }
+    }
+}
+
+pub(super) fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
+    EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
+}
