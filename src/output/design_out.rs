@@ -60,6 +60,17 @@ fn write_verified(w: &H5Writer, g: &str, v: &Verified) -> Result<(), EtdeError> 
 
 /// Write `/design/*` and the chosen design's thresholds as `etde thresholds` writes them.
 pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
+    write_design_summary(w, out)?;
+    write_design_reference(w, out)?;
+    write_landscape(w, out)?;
+    write_verify(w, out)?;
+    write_calibration(w, out)?;
+    super::write_thresholds(w, &out.thresholds)
+}
+
+/// `/design/*`: the variables, the chosen values, the objective and the
+/// designed point's predictions and certificate.
+fn write_design_summary(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
     let pb = &out.problem;
     let r = &out.result;
     let keys: Vec<&str> = pb.variables.iter().map(|v| v.key.as_str()).collect();
@@ -100,8 +111,12 @@ pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
     w.f64_1d("design/event_rate", &r.eval.event_rate, "1/period", "predicted τ per loop type")?;
     w.f64_1d("design/delivery", &r.eval.delivery, "1", "predicted s per loop type")?;
     write_certificate(w, "design", &r.eval)?;
-    w.group_attr("design", "certified_required", if pb.certified { "true" } else { "false" })?;
-    if let Some((x, e)) = &r.reference {
+    w.group_attr("design", "certified_required", if pb.certified { "true" } else { "false" })
+}
+
+/// `/design/reference/*`: the job's own (hand-picked) design, if any.
+fn write_design_reference(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
+    if let Some((x, e)) = &out.result.reference {
         write_certificate(w, "design/reference", e)?;
         w.f64_1d(
             "design/reference/values",
@@ -118,7 +133,12 @@ pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
         )?;
         w.f64_1d("design/reference/reliability", &e.reliability, "1", "predicted π(I,0) per loop type")?;
     }
-    let l = &r.landscape;
+    Ok(())
+}
+
+/// `/design/landscape/*`: the scanned points.
+fn write_landscape(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
+    let l = &out.result.landscape;
     let nc = l.points.first().map_or(0, |p| p.len());
     let flat: Vec<f64> = l.points.iter().flatten().copied().collect();
     w.f64_2d(
@@ -139,12 +159,22 @@ pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
             "points per axis (row-major grid)",
         )?;
     }
+    Ok(())
+}
+
+/// `/design/verify/*`: the Monte Carlo check of the designed (and reference) point.
+fn write_verify(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
     if let Some((d, rf)) = &out.verify {
         write_verified(w, "design/verify/designed", d)?;
         if let Some(rf) = rf {
             write_verified(w, "design/verify/reference", rf)?;
         }
     }
+    Ok(())
+}
+
+/// `/design/calibrate/*`: the simulation-calibrated thresholds, if any.
+fn write_calibration(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
     if let Some((cal, v)) = &out.calibration {
         for (k, rows) in cal.delays.iter().enumerate() {
             let g = if cal.delays.len() > 1 {
@@ -197,11 +227,18 @@ pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
         )?;
         write_verified(w, "design/calibrate/simulated", v)?;
     }
-    super::write_thresholds(w, &out.thresholds)
+    Ok(())
 }
 
 /// The table on stdout.
 pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
+    print_design_summary(out, to)?;
+    print_verify(out, to)?;
+    print_calibration(out, to)
+}
+
+/// The header, the variables table and the designed (and reference) point.
+fn print_design_summary(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
     let pb = &out.problem;
     let r = &out.result;
     writeln!(
@@ -240,6 +277,11 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
         writeln!(to, "reference: the job's own values {x:?}")?;
         line(to, "reference", e)?;
     }
+    Ok(())
+}
+
+/// The Monte Carlo check of the designed (and reference) point.
+fn print_verify(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
     if let Some((d, rf)) = &out.verify {
         writeln!(to, "verify (Monte Carlo of the real network, ± one SE):")?;
         let show = |to: &mut dyn Write, what: &str, v: &Verified| {
@@ -264,6 +306,11 @@ pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<(
             show(to, "reference", rf)?;
         }
     }
+    Ok(())
+}
+
+/// The calibration table.
+fn print_calibration(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
     if let Some((cal, v)) = &out.calibration {
         writeln!(
             to,
