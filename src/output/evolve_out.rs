@@ -29,7 +29,16 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
 }
 
 fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {
-    let (r, e, pb) = (&lp.result, &lp.estimate, &lp.problem);
+    write_evolution_moments(w, p, lp)?;
+    super::write_horizon(w, p, &lp.horizon, lp.auto, lp.reliability_error)?;
+    write_evolution_flags(w, p, &lp.result)?;
+    write_markov(w, p, lp)?;
+    write_densities(w, p, lp)
+}
+
+/// `evolution/*`: event probabilities, moments, their error estimates and the grids.
+fn write_evolution_moments(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {
+    let (r, e) = (&lp.result, &lp.estimate);
     w.f64_1d(
         &format!("{p}/evolution/p_event"),
         &r.p_event,
@@ -72,8 +81,11 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "state",
         "radius up to which the stored samples are phi_d: the grid half-width, or the resolved window of \
          long horizons with |A| > 1 (beyond it the samples are tapered; mean and variance stay exact); d = 0..D",
-    )?;
-    super::write_horizon(w, p, &lp.horizon, lp.auto, lp.reliability_error)?;
+    )
+}
+
+/// `evolution/p_event_relative` and `evolution/threshold_clipped`.
+fn write_evolution_flags(w: &H5Writer, p: &str, r: &EvolutionResult) -> Result<(), EtdeError> {
     let relative: Vec<u8> = r.p_event_relative.iter().map(|&b| u8::from(b)).collect();
     w.u8_1d(
         &format!("{p}/evolution/p_event_relative"),
@@ -89,8 +101,17 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         "1",
         "1 where Delta_d lay beyond the grid cell of phi_{d-1} and was clipped to it (p_event is then the mass \
          outside the cell, exact to mass_outside_grid_bound; a warning is printed); d = 1..D",
+    )
+}
+
+/// `thresholds/delta` and `markov/*`: the idle chain.
+fn write_markov(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {
+    w.f64_1d(
+        &format!("{p}/thresholds/delta"),
+        &lp.problem.thresholds,
+        "state",
+        "thresholds Delta_d used; d = 1..D",
     )?;
-    w.f64_1d(&format!("{p}/thresholds/delta"), &pb.thresholds, "state", "thresholds Delta_d used; d = 1..D")?;
     w.f64_1d(
         &format!("{p}/markov/pi_idle"),
         &lp.idle.pi_idle,
@@ -114,7 +135,12 @@ fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError
         lp.idle.tail_rate,
         "1",
         "rate p_gamma,D s of the geometric tail (the exact complement of tail_ratio)",
-    )?;
+    )
+}
+
+/// `density/d_*`: the stored densities and, after a cut, their event and non-event pieces.
+fn write_densities(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {
+    let (r, pb) = (&lp.result, &lp.problem);
     for (&d, den) in r.density_delays.iter().zip(&r.densities) {
         let g = format!("{p}/density/d_{d}");
         w.f64_1d(

@@ -3,8 +3,8 @@
 use super::H5Writer;
 use crate::error::EtdeError;
 use crate::model::network::NetworkModel;
-use crate::runs::SimulateOutput;
-use crate::simulate::run::Estimate;
+use crate::runs::{Prediction, SimulateOutput};
+use crate::simulate::run::{Estimate, TypeStats};
 use crate::simulate::settling::MomentSettling;
 use std::io::Write;
 
@@ -16,85 +16,12 @@ fn split(v: &[Estimate]) -> (Vec<f64>, Vec<f64>) {
 pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeError> {
     let r = &out.result;
     let se_note = format!("standard error across {} {}", r.units, r.unit_kind);
-    let (rel, rel_se) = split(&r.node_reliability);
-    w.f64_1d(
-        "/simulation/reliability",
-        &rel,
-        "1",
-        "simulated reliability Pr(delta = 1) per loop (node), in job order",
-    )?;
-    w.f64_1d("/simulation/reliability_se", &rel_se, "1", &se_note)?;
-    if let Some(sd) = out.job.fixed_delivery {
-        w.f64_scalar(
-            "/simulation/fixed_delivery",
-            sd,
-            "1",
-            "check mode: each event delivered with this probability, independently (no CSMA contention)",
-        )?;
-    }
+    write_simulation_summary(w, out, &se_note)?;
     for (k, ty) in r.types.iter().enumerate() {
         let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
         let g = format!("{p}/simulation");
-        let (pe, pe_se) = split(&ty.p_event);
-        let bins = format!(
-            "delay d = 1..{} (index d - 1; the last bin pools d >= {})",
-            ty.p_event.len(),
-            ty.p_event.len()
-        );
-        w.f64_1d(
-            &format!("{g}/p_event"),
-            &pe,
-            "1",
-            &format!("simulated event frequency at delay d; {bins}; NaN where never visited"),
-        )?;
-        w.f64_1d(&format!("{g}/p_event_se"), &pe_se, "1", &se_note)?;
-        w.u64_1d(&format!("{g}/count"), &ty.count, "1", &format!("periods counted at each delay; {bins}"))?;
-        w.f64_1d(
-            &format!("{g}/delay_distribution"),
-            &ty.delay_distribution,
-            "1",
-            &format!("fraction of periods at each delay; {bins}"),
-        )?;
-        let st = &ty.settling;
-        for (name, e, what, settle) in [
-            ("state_second_moment", ty.state2, "E ||x||^2", &st.state2),
-            ("estimation_error_second_moment", ty.est2, "E ||x - x_hat^c_{k|k}||^2", &st.est2),
-            (
-                "prediction_error_second_moment",
-                ty.pred2,
-                "E ||x - x_hat^s_k||^2 (the predicted error the density evolution describes)",
-                &st.pred2,
-            ),
-        ] {
-            let caveat = if settle.settled {
-                ""
-            } else {
-                "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)"
-            };
-            w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", &format!("{what}{caveat}"))?;
-            w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &format!("{se_note}{caveat}"))?;
-            write_settling(w, &g, name, settle)?;
-        }
-        if let Some(t) = &st.tail {
-            w.f64_scalar(
-                &format!("{g}/settling/tail_index"),
-                t.value,
-                "1",
-                "Hill estimate of the tail index of ||x - x_hat^s|| (second moments finite when > 2)",
-            )?;
-            w.f64_scalar(
-                &format!("{g}/settling/tail_index_se"),
-                t.se,
-                "1",
-                "its standard error (jackknife over replication groups; alpha/sqrt(k) with < 8 replications)",
-            )?;
-            w.u64_1d(
-                &format!("{g}/settling/tail_k"),
-                &[t.k as u64],
-                "1",
-                "order statistics used by the Hill estimate",
-            )?;
-        }
+        write_type_frequencies(w, &g, ty, &se_note)?;
+        write_type_moments(w, &g, ty, &se_note)?;
         if out.job.heterogeneous {
             w.f64_1d(
                 &format!("{g}/reliability"),
@@ -113,46 +40,148 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
             )?;
         }
         if let Some(pr) = out.predictions.as_ref().and_then(|v| v.get(k)) {
+            write_analytic(w, &g, pr, out.job.model)?;
+        }
+    }
+    write_traces(w, out)
+}
+
+/// `/simulation/reliability*` and the check mode's fixed delivery.
+fn write_simulation_summary(w: &H5Writer, out: &SimulateOutput, se_note: &str) -> Result<(), EtdeError> {
+    let r = &out.result;
+    let (rel, rel_se) = split(&r.node_reliability);
+    w.f64_1d(
+        "/simulation/reliability",
+        &rel,
+        "1",
+        "simulated reliability Pr(delta = 1) per loop (node), in job order",
+    )?;
+    w.f64_1d("/simulation/reliability_se", &rel_se, "1", se_note)?;
+    if let Some(sd) = out.job.fixed_delivery {
+        w.f64_scalar(
+            "/simulation/fixed_delivery",
+            sd,
+            "1",
+            "check mode: each event delivered with this probability, independently (no CSMA contention)",
+        )?;
+    }
+    Ok(())
+}
+
+/// A loop type's event frequencies, counts and delay distribution.
+fn write_type_frequencies(w: &H5Writer, g: &str, ty: &TypeStats, se_note: &str) -> Result<(), EtdeError> {
+    let (pe, pe_se) = split(&ty.p_event);
+    let bins = format!(
+        "delay d = 1..{} (index d - 1; the last bin pools d >= {})",
+        ty.p_event.len(),
+        ty.p_event.len()
+    );
+    w.f64_1d(
+        &format!("{g}/p_event"),
+        &pe,
+        "1",
+        &format!("simulated event frequency at delay d; {bins}; NaN where never visited"),
+    )?;
+    w.f64_1d(&format!("{g}/p_event_se"), &pe_se, "1", se_note)?;
+    w.u64_1d(&format!("{g}/count"), &ty.count, "1", &format!("periods counted at each delay; {bins}"))?;
+    w.f64_1d(
+        &format!("{g}/delay_distribution"),
+        &ty.delay_distribution,
+        "1",
+        &format!("fraction of periods at each delay; {bins}"),
+    )
+}
+
+/// A loop type's second moments, their settling diagnostics and the tail index.
+fn write_type_moments(w: &H5Writer, g: &str, ty: &TypeStats, se_note: &str) -> Result<(), EtdeError> {
+    let st = &ty.settling;
+    for (name, e, what, settle) in [
+        ("state_second_moment", ty.state2, "E ||x||^2", &st.state2),
+        ("estimation_error_second_moment", ty.est2, "E ||x - x_hat^c_{k|k}||^2", &st.est2),
+        (
+            "prediction_error_second_moment",
+            ty.pred2,
+            "E ||x - x_hat^s_k||^2 (the predicted error the density evolution describes)",
+            &st.pred2,
+        ),
+    ] {
+        let caveat = if settle.settled {
+            ""
+        } else {
+            "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)"
+        };
+        w.f64_scalar(&format!("{g}/{name}"), e.value, "state^2", &format!("{what}{caveat}"))?;
+        w.f64_scalar(&format!("{g}/{name}_se"), e.se, "state^2", &format!("{se_note}{caveat}"))?;
+        write_settling(w, g, name, settle)?;
+    }
+    if let Some(t) = &st.tail {
+        w.f64_scalar(
+            &format!("{g}/settling/tail_index"),
+            t.value,
+            "1",
+            "Hill estimate of the tail index of ||x - x_hat^s|| (second moments finite when > 2)",
+        )?;
+        w.f64_scalar(
+            &format!("{g}/settling/tail_index_se"),
+            t.se,
+            "1",
+            "its standard error (jackknife over replication groups; alpha/sqrt(k) with < 8 replications)",
+        )?;
+        w.u64_1d(
+            &format!("{g}/settling/tail_k"),
+            &[t.k as u64],
+            "1",
+            "order statistics used by the Hill estimate",
+        )?;
+    }
+    Ok(())
+}
+
+/// `{g}/analytic/*`: the density-evolution predictions for a loop type.
+fn write_analytic(w: &H5Writer, g: &str, pr: &Prediction, model: NetworkModel) -> Result<(), EtdeError> {
+    w.f64_scalar(
+        &format!("{g}/analytic/reliability_bianchi"),
+        pr.reliability_bianchi,
+        "1",
+        "pi(I,0), Bianchi decoupling + density evolution",
+    )?;
+    w.f64_scalar(
+        &format!("{g}/analytic/reliability_exact"),
+        pr.reliability_exact,
+        "1",
+        "pi(I,0), exact intra-period model + density evolution",
+    )?;
+    w.f64_1d(
+        &format!("{g}/analytic/p_event_bianchi"),
+        &pr.p_event_bianchi,
+        "1",
+        "p_gamma,d from the density evolution at the Bianchi delivery; d = 1..D",
+    )?;
+    w.f64_1d(
+        &format!("{g}/analytic/p_event_exact"),
+        &pr.p_event_exact,
+        "1",
+        "p_gamma,d from the density evolution at the exact intra-period model's delivery; d = 1..D",
+    )?;
+    for (name, v, what) in [
+        ("variance_bianchi", pr.variance_bianchi, "Bianchi"),
+        ("variance_exact", pr.variance_exact, "exact intra-period model"),
+    ] {
+        if let Some(v) = v {
             w.f64_scalar(
-                &format!("{g}/analytic/reliability_bianchi"),
-                pr.reliability_bianchi,
-                "1",
-                "pi(I,0), Bianchi decoupling + density evolution",
-            )?;
-            w.f64_scalar(
-                &format!("{g}/analytic/reliability_exact"),
-                pr.reliability_exact,
-                "1",
-                "pi(I,0), exact intra-period model + density evolution",
-            )?;
-            w.f64_1d(
-                &format!("{g}/analytic/p_event_bianchi"),
-                &pr.p_event_bianchi,
-                "1",
-                "p_gamma,d from the density evolution at the Bianchi delivery; d = 1..D",
-            )?;
-            w.f64_1d(
-                &format!("{g}/analytic/p_event_exact"),
-                &pr.p_event_exact,
-                "1",
-                "p_gamma,d from the density evolution at the exact intra-period model's delivery; d = 1..D",
-            )?;
-            for (name, v, what) in [
-                ("variance_bianchi", pr.variance_bianchi, "Bianchi"),
-                ("variance_exact", pr.variance_exact, "exact intra-period model"),
-            ] {
-                if let Some(v) = v {
-                    w.f64_scalar(
                         &format!("{g}/analytic/{name}"),
                         v,
                         "state^2",
                         &format!("sum_d pi(I,d) Var phi_d at the {what}'s delivery (the paper's model; compare prediction_error_second_moment)"),
                     )?;
-                }
-            }
-            w.group_attr(&format!("{g}/analytic"), "model", model_name(out.job.model))?;
         }
     }
+    w.group_attr(&format!("{g}/analytic"), "model", model_name(model))
+}
+
+/// `/simulation/traces`, the node-periods and the wall time.
+fn write_traces(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeError> {
+    let r = &out.result;
     if !r.traces.is_empty() {
         let n = r.traces[0].len();
         let flat: Vec<f64> = r.traces.iter().flatten().copied().collect();
