@@ -11,9 +11,20 @@ fn rows(m: &DMatrix<f64>) -> Vec<f64> {
 
 /// Write an order-n `evolve` result.
 pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    write_system(w, out)?;
+    write_vector_thresholds(w, out)?;
+    write_quadrature(w, out)?;
+    write_particles(w, out)?;
+    write_bounds_and_markov(w, out)?;
+    write_vector_densities(w, out)?;
+    write_cdfs(w, out)?;
+    Ok(())
+}
+
+/// `system/*`: the plant.
+fn write_system(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
     let job = &out.job;
     let n = job.plant.n();
-    let d = out.thresholds().len();
     w.f64_2d("system/A", &rows(job.plant.a()), n, n, "1", "plant matrix A (rows)")?;
     w.f64_2d("system/noise_cov", &rows(job.plant.noise_cov()), n, n, "state^2", "noise covariance Σw")?;
     w.f64_2d(
@@ -24,7 +35,12 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
         "1/state^2·state^2",
         "trigger weight W: event when xᵀWx > Δ²",
     )?;
-    w.f64_scalar("system/spectral_radius", job.plant.spectral_radius(), "1", "ρ(A)")?;
+    w.f64_scalar("system/spectral_radius", job.plant.spectral_radius(), "1", "ρ(A)")
+}
+
+/// The method, the thresholds (and their targets), the delivery and the joint network.
+fn write_vector_thresholds(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let job = &out.job;
     w.group_attr("evolution", "method", job.method.name())?;
     w.f64_1d("evolution/thresholds", out.thresholds(), "state", "Δ_d, d = 1..D")?;
     if let Some(t) = &job.targets {
@@ -57,6 +73,13 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
     if let (Some(j), crate::config::NetworkChoice::Csma { csma, nodes }) = (&out.joint, &job.network) {
         super::write_joint(w, "network", csma, *nodes, j)?;
     }
+    Ok(())
+}
+
+/// `evolution/*` of the quadrature (and lattice) methods.
+fn write_quadrature(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let n = out.job.plant.n();
+    let d = out.thresholds().len();
     if let Some(q) = &out.quadrature {
         w.f64_1d(
             "evolution/p_event",
@@ -111,6 +134,12 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
             )?;
         }
     }
+    Ok(())
+}
+
+/// `evolution/*` of the particle method.
+fn write_particles(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let job = &out.job;
     if let Some(p) = &out.particles {
         w.f64_1d(
             "evolution/p_event",
@@ -144,6 +173,13 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
             "particles per replication, replications, seed",
         )?;
     }
+    Ok(())
+}
+
+/// The variance bounds, `‖A‖₂`, the stability conditions and `markov/*`.
+fn write_bounds_and_markov(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let job = &out.job;
+    let d = out.thresholds().len();
     w.f64_1d(
         "evolution/variance_bound",
         &job.plant.bound_traces(d),
@@ -167,7 +203,12 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
         )?;
     }
     w.f64_1d("markov/pi_idle", &out.idle.pi_idle, "1", "π(I,d), d = 0..D")?;
-    w.f64_scalar("markov/tail_mass", out.idle.tail_mass, "1", "Σ_{d>D} π(I,d) (geometric continuation)")?;
+    w.f64_scalar("markov/tail_mass", out.idle.tail_mass, "1", "Σ_{d>D} π(I,d) (geometric continuation)")
+}
+
+/// `density/d_*`: the stored grids and 2-D planes.
+fn write_vector_densities(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+    let n = out.job.plant.n();
     for k in &out.delays {
         let g = format!("density/d_{}", k.d);
         for (i, c) in k.coords.iter().enumerate() {
@@ -190,7 +231,6 @@ pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
             )?;
         }
     }
-    write_cdfs(w, out)?;
     Ok(())
 }
 
