@@ -147,6 +147,16 @@ fn one(plant: &VectorPlant, l: &DMatrix<f64>, src: &Schedule, s: f64, np: usize,
     }
 }
 
+/// The squared cut radius Δ² at `step`: given, or the weighted quantile
+/// of the particles' `q2 = xᵀWx` for the target.
+#[inline]
+fn cut_radius2(src: &Schedule, step: usize, q2: &[f64], w: &[f64]) -> f64 {
+    match src {
+        Schedule::Thresholds(t) => t[step] * t[step],
+        Schedule::Targets(t) => quantile2(q2, w, t[step]),
+    }
+}
+
 /// `one` for a fixed order `N`: the same arithmetic in the same order as
 /// [`one_dyn`], with the push, the next step's `xᵀWx` and the trace sums
 /// fused into one pass over the particles.
@@ -210,10 +220,7 @@ fn one_fixed<const N: usize>(
     let mut next_q: Vec<f64> = vec![0.0; np];
     let mut ancestors = Vec::with_capacity(np);
     for step in 0..len {
-        let d2 = match src {
-            Schedule::Thresholds(t) => t[step] * t[step],
-            Schedule::Targets(t) => quantile2(&q2, &w, t[step]),
-        };
+        let d2 = cut_radius2(src, step, &q2, &w);
         th.push(d2.sqrt());
         p.push(reweight(&q2, &mut w, d2, s));
         if resample(&mut w, &mut rng, &mut ancestors) {
@@ -290,10 +297,7 @@ fn one_dyn(plant: &VectorPlant, l: &DMatrix<f64>, src: &Schedule, s: f64, np: us
             }
             *q = v;
         }
-        let d2 = match src {
-            Schedule::Thresholds(t) => t[step] * t[step],
-            Schedule::Targets(t) => quantile2(&q2, &w, t[step]),
-        };
+        let d2 = cut_radius2(src, step, &q2, &w);
         th.push(d2.sqrt());
         p.push(reweight(&q2, &mut w, d2, s));
         if resample(&mut w, &mut rng, &mut ancestors) {
