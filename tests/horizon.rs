@@ -33,15 +33,11 @@ fn windowed_grids_match_the_windowed_nystrom_oracle_over_60_delays() {
         let d = 60;
         let x_max: f64 = 14.0 / (a.abs() - 1.0).min(1.0) + delta;
         let (p_ref, v_ref) = common::nystrom_window(a, 1.0, delta, s, d, x_max);
-        let res = solve(
-            &EvolutionRequest::from(&problem(a, delta, s, d))
+        let res = common::evolved(
+            EvolutionRequest::from(&problem(a, delta, s, d))
                 .params(small_window())
                 .keep(DensitySelection::None),
-            Par::Seq,
-            &Progress::off(),
-        )
-        .map(|e| e.result)
-        .unwrap();
+        );
         assert!(res.steps.iter().filter(|st| st.windowed).count() >= 40, "A = {a}: windowing used");
         let mut worst: f64 = 0.0;
         for k in 0..d {
@@ -69,20 +65,8 @@ fn windowed_and_full_grids_agree_to_rounding() {
     // A = 2, D = 12: the full grid reaches 5e5 points; the window holds 864.
     let pb = problem(2.0, 1.0, 0.4, 12);
     let full = EvolutionParams { window_points: 1 << 22, max_points: 1 << 27, ..Default::default() };
-    let f = solve(
-        &EvolutionRequest::from(&pb).params(full).keep(DensitySelection::None),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
-    let w = solve(
-        &EvolutionRequest::from(&pb).params(small_window()).keep(DensitySelection::None),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    let f = common::evolved(EvolutionRequest::from(&pb).params(full).keep(DensitySelection::None));
+    let w = common::evolved(EvolutionRequest::from(&pb).params(small_window()).keep(DensitySelection::None));
     assert!(f.steps.iter().all(|s| !s.windowed) && w.steps.iter().filter(|s| s.windowed).count() >= 9);
     assert!(*f.grid_points.last().unwrap() > 100 * *w.grid_points.last().unwrap());
     for k in 0..12 {
@@ -97,43 +81,29 @@ fn windowed_and_full_grids_agree_to_rounding() {
 fn a_horizon_of_ten_thousand_delays_stays_bounded() {
     // |A| > 1 over D = 10⁴ delays: grids stop growing at the window, the
     // densities are not kept, and the event probabilities settle.
-    let res = solve(
-        &EvolutionRequest::from(&problem(-1.5, 1.0, 0.9, 10_000))
+    let res = common::evolved(
+        EvolutionRequest::from(&problem(-1.5, 1.0, 0.9, 10_000))
             .params(small_window())
             .keep(DensitySelection::None),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    );
     assert!(*res.grid_points.iter().max().unwrap() <= 2048, "{:?}", res.grid_points.iter().max());
     assert!(res.densities.is_empty());
     let (p1, p2) = (res.p_event[9_998], res.p_event[9_999]);
     assert!((p1 - p2).abs() < 1e-15 && p2 > 0.0 && p2 < 1.0, "{p1} {p2}");
     assert!(res.variance_predicted.iter().all(|v| v.is_finite() && *v > 0.0));
     // The same limit a much shorter run settles to (D = 200).
-    let short = solve(
-        &EvolutionRequest::from(&problem(-1.5, 1.0, 0.9, 200))
+    let short = common::evolved(
+        EvolutionRequest::from(&problem(-1.5, 1.0, 0.9, 200))
             .params(small_window())
             .keep(DensitySelection::None),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    );
     assert!((short.p_event[199] - p2).abs() < 1e-14);
 }
 
 fn reliability_at(pb: &EvolutionProblem, d: usize) -> (f64, f64) {
     let mut p = pb.clone();
     p.thresholds.resize(d, *pb.thresholds.last().unwrap());
-    let r = solve(
-        &EvolutionRequest::from(&p).params(small_window()).keep(DensitySelection::None),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    let r = common::evolved(EvolutionRequest::from(&p).params(small_window()).keep(DensitySelection::None));
     let h = HorizonMonitor::replay(p.delivery, &r.p_event, &r.variance_predicted, None).estimate();
     (idle_distribution(&r.p_event, p.delivery).pi_idle[0], h.reliability.error)
 }
@@ -322,15 +292,11 @@ fn kept_densities_are_bounded_by_max_memory() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("numerics.max_memory") && e.contains("[output] densities"), "{e}");
-    let r = solve(
-        &EvolutionRequest::from(&problem(1.0, 1.0, 0.5, 3000))
+    let r = common::evolved(
+        EvolutionRequest::from(&problem(1.0, 1.0, 0.5, 3000))
             .params(params)
             .keep(DensitySelection::List(vec![0, 7, 3000])),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    );
     assert_eq!(r.density_delays, vec![0, 7, 3000]);
     assert!(r.density(7).is_some() && r.density(8).is_none());
 }
@@ -362,13 +328,7 @@ fn the_joint_fixed_point_is_found_where_plain_iteration_failed() {
     // Independent check that it is a fixed point: τ(s) from a fresh
     // evolution, then the network model.
     let pb = EvolutionProblem { a: 0.5, noise_var: 1.0, thresholds: vec![0.01, 0.01, 2.0], delivery: s };
-    let r = etde::engine::scalar::solve(
-        &EvolutionRequest::from(&pb).params(EvolutionParams::default()),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    let r = common::evolved(EvolutionRequest::from(&pb).params(EvolutionParams::default()));
     let tau = idle_distribution(&r.p_event, s).pi_idle[0] / s;
     let net = etde::model::network::Csma {
         persistence: vec![0.5; 2],
@@ -571,27 +531,19 @@ fn stationary_loops_repeat_their_last_step_to_rounding() {
     // A = ±1.3: windowed grids alternating between two sizes (period 2).
     let d = 1500;
     for a in [1.0f64, 1.5, 2.0, 1.3, -1.3] {
-        let filled = solve(
-            &EvolutionRequest::from(&problem(a, 1.0, 0.9, d))
+        let filled = common::evolved(
+            EvolutionRequest::from(&problem(a, 1.0, 0.9, d))
                 .params(EvolutionParams::default())
                 .keep(DensitySelection::None),
-            Par::Seq,
-            &Progress::off(),
-        )
-        .map(|e| e.result)
-        .unwrap();
+        );
         let from = filled.stationary_from.expect("a settled loop is filled");
         assert!(from < d / 2, "A = {a}: stationary from {from}");
         let wobble: Vec<f64> =
             (0..d).map(|k| if k % 2 == 0 { 1.0 } else { f64::from_bits(1.0f64.to_bits() + 1) }).collect();
         let pb = EvolutionProblem { a, noise_var: 1.0, thresholds: wobble, delivery: 0.9 };
-        let stepped = solve(
-            &EvolutionRequest::from(&pb).params(EvolutionParams::default()).keep(DensitySelection::None),
-            Par::Seq,
-            &Progress::off(),
-        )
-        .map(|e| e.result)
-        .unwrap();
+        let stepped = common::evolved(
+            EvolutionRequest::from(&pb).params(EvolutionParams::default()).keep(DensitySelection::None),
+        );
         assert!(stepped.stationary_from.is_none());
         for k in 0..d {
             let rel = ((filled.p_event[k] - stepped.p_event[k]) / stepped.p_event[k]).abs();
@@ -603,15 +555,11 @@ fn stationary_loops_repeat_their_last_step_to_rounding() {
         }
     }
     // Kept densities of a filled period-2 cycle match their grids.
-    let kept = solve(
-        &EvolutionRequest::from(&problem(1.3, 1.0, 0.9, 200))
+    let kept = common::evolved(
+        EvolutionRequest::from(&problem(1.3, 1.0, 0.9, 200))
             .params(EvolutionParams::default())
             .keep(DensitySelection::All),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    );
     assert!(kept.stationary_from.is_some() && kept.densities.len() == 201);
     for (k, den) in kept.densities.iter().enumerate() {
         assert_eq!(den.grid.n(), kept.grid_points[k], "d = {k}");
@@ -621,15 +569,11 @@ fn stationary_loops_repeat_their_last_step_to_rounding() {
         );
     }
     // And a horizon of 1e5 stays bounded (it is filled).
-    let long = solve(
-        &EvolutionRequest::from(&problem(1.5, 1.0, 0.9, 100_000))
+    let long = common::evolved(
+        EvolutionRequest::from(&problem(1.5, 1.0, 0.9, 100_000))
             .params(EvolutionParams::default())
             .keep(DensitySelection::None),
-        Par::Seq,
-        &Progress::off(),
-    )
-    .map(|e| e.result)
-    .unwrap();
+    );
     assert_eq!(long.p_event.len(), 100_000);
     assert!(long.stationary_from.is_some() && long.variance_bound_log10.iter().all(|v| v.is_finite()));
 }

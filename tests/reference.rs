@@ -55,13 +55,7 @@ fn first_step_matches_closed_form_for_many_plants() {
         (3.0, 0.5, 1.5, 0.05),
     ] {
         let pb = EvolutionProblem { a, noise_var: var, thresholds: vec![delta], delivery: s };
-        let res = solve(
-            &EvolutionRequest::from(&pb).params(EvolutionParams::default()),
-            Par::Seq,
-            &Progress::off(),
-        )
-        .map(|e| e.result)
-        .unwrap();
+        let res = common::evolved(EvolutionRequest::from(&pb).params(EvolutionParams::default()));
         let p = normal::two_sided_tail(delta, var);
         let c_in = 1.0 / (1.0 - p * s);
         let c_out = (1.0 - s) * c_in;
@@ -122,10 +116,7 @@ fn marginal_and_singular_plants() {
     // |A| = 1 (the domain must grow by padding) and A = 0 (φ_d = N(0, Σw)).
     check_against_nystrom(1.0, 1.0, &[0.5, 1.0, 1.5, 2.0, 2.5, 3.0], 0.3);
     let pb = EvolutionProblem { a: 0.0, noise_var: 2.0, thresholds: vec![1.0, 0.5, 2.0], delivery: 0.6 };
-    let res =
-        solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off())
-            .map(|e| e.result)
-            .unwrap();
+    let res = common::evolved(EvolutionRequest::from(&pb).params(EvolutionParams::default()));
     for d in 1..=3 {
         assert!((res.variance_predicted[d] - 2.0).abs() < 1e-14);
         let p = normal::two_sided_tail(pb.thresholds[d - 1], 2.0);
@@ -153,13 +144,7 @@ fn first_density_pointwise_matches_closed_form() {
     // τ² = σ⁴/(σ² + A²σ²), μ = Aσ² y/(σ² + A²σ²): a closed form on every grid point.
     for &(a, v, delta, s) in &[(2.0, 1.0, 1.0, 0.4), (-0.7, 0.5, 0.3, 1.0), (1.4, 2.0, 2.5, 0.2)] {
         let pb = EvolutionProblem { a, noise_var: v, thresholds: vec![delta], delivery: s };
-        let res = solve(
-            &EvolutionRequest::from(&pb).params(EvolutionParams::default()),
-            Par::Seq,
-            &Progress::off(),
-        )
-        .map(|e| e.result)
-        .unwrap();
+        let res = common::evolved(EvolutionRequest::from(&pb).params(EvolutionParams::default()));
         let p = normal::two_sided_tail(delta, v);
         let c_in = 1.0 / (1.0 - p * s);
         let c_out = (1.0 - s) * c_in;
@@ -189,10 +174,7 @@ fn uncut_step_matches_direct_quadratic_convolution() {
     // convolution; compare the FFT step with the direct O(N²) sum
     // Σ_k h φ_0(x_k) N(y − A x_k) (spectrally accurate for smooth φ_0).
     let pb = EvolutionProblem { a: -1.3, noise_var: 0.8, thresholds: vec![1e3], delivery: 0.5 };
-    let res =
-        solve(&EvolutionRequest::from(&pb).params(EvolutionParams::default()), Par::Seq, &Progress::off())
-            .map(|e| e.result)
-            .unwrap();
+    let res = common::evolved(EvolutionRequest::from(&pb).params(EvolutionParams::default()));
     let (d0, d1) = (&res.densities[0], &res.densities[1]);
     let direct =
         etde_kernels::oracle::direct_gaussian_convolution(d0.grid, &d0.values, -1.3, 0.8, &d1.grid.points());

@@ -4,11 +4,8 @@
 
 mod common;
 
-use etde::engine::scalar::solve;
 use etde::engine::scalar::EvolutionRequest;
 use etde::engine::scalar::{EvolutionParams, EvolutionProblem};
-use etde::par::Par;
-use etde::progress::Progress;
 
 fn example() -> (EvolutionProblem, Vec<f64>, Vec<f64>) {
     let r = common::reference();
@@ -19,9 +16,7 @@ fn example() -> (EvolutionProblem, Vec<f64>, Vec<f64>) {
 
 fn error(params: &EvolutionParams) -> f64 {
     let (pb, p_ref, v_ref) = example();
-    let res = solve(&EvolutionRequest::from(&pb).params(*params), Par::Seq, &Progress::off())
-        .map(|e| e.result)
-        .unwrap();
+    let res = common::evolved(EvolutionRequest::from(&pb).params(*params));
     let mut e: f64 = 0.0;
     for d in 0..3 {
         e = e.max((res.p_event[d] - p_ref[d]).abs());

@@ -398,3 +398,11 @@ pub fn plant(n: usize, a: &[f64], q: &[f64], w: Option<&[f64]>) -> etde::engine:
 pub fn rot(a: f64, t: f64) -> [f64; 4] {
     [a * t.cos(), -a * t.sin(), a * t.sin(), a * t.cos()]
 }
+
+/// Run a scalar evolution request on one thread without progress: the
+/// result (panics on an error, as a test should).
+pub fn evolved(req: etde::engine::scalar::EvolutionRequest) -> etde::engine::scalar::EvolutionResult {
+    etde::engine::scalar::solve(&req, etde::par::Par::Seq, &etde::progress::Progress::off())
+        .map(|e| e.result)
+        .expect("evolution")
+}
