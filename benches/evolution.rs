@@ -132,8 +132,13 @@ fn simulation(c: &mut Criterion) {
     g.bench_function("M5_R10_scalar_node_periods", |b| {
         b.iter(|| {
             black_box(
-                etde::simulate::run::simulate(&job, &thresholds, etde::par::Par::default(), &|_| {})
-                    .expect("sim"),
+                etde::simulate::run::simulate(
+                    &job,
+                    &thresholds,
+                    etde::par::Par::default(),
+                    &etde::progress::Progress::off(),
+                )
+                .expect("sim"),
             )
         })
     });
@@ -146,7 +151,7 @@ fn simulation(c: &mut Criterion) {
                     &job,
                     &thresholds,
                     etde::par::Par::default(),
-                    &|_| {},
+                    &etde::progress::Progress::off(),
                     false,
                 )
                 .expect("sim"),

@@ -25,7 +25,7 @@ fn main() {
         &job,
         &thresholds,
         etde::par::Par::default(),
-        &|_| {},
+        &etde::progress::Progress::off(),
         on,
     )
     .expect("simulation");

@@ -44,6 +44,9 @@ pub enum EtdeError {
     /// A kernel failed (a bug if it happens: sizes are checked upstream).
     #[error("kernel: {0}")]
     Kernel(#[from] etde_kernels::KernelError),
+    /// The run was asked to stop (Ctrl-C in Python: [`crate::progress::Progress::with_stop`]).
+    #[error("interrupted: the run was asked to stop")]
+    Interrupted,
     /// Writing the output failed.
     #[error("cannot write output {path}: {msg}")]
     Output {

@@ -1,8 +1,14 @@
 //! Progress passed like [`crate::par::Par`]: a [`Progress`] value that the
 //! engines, runs and batches report to, and that prints nothing itself. The
 //! CLI builds the one that prints (`src/cli/progress.rs`); a library user
-//! passes [`Progress::off`] or its own sink.
+//! passes [`Progress::off`] or its own sink. A progress value may also
+//! carry a stop flag ([`Progress::with_stop`]): the long loops (delays,
+//! replications, region rows) look at it and end the run with
+//! [`EtdeError::Interrupted`] soon after it is set (the Python package sets
+//! it on Ctrl-C).
 
+use crate::error::EtdeError;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 /// What a report is about.
@@ -50,6 +56,7 @@ type Sink = dyn Fn(&Event<'_>) + Send + Sync;
 #[derive(Clone, Default)]
 pub struct Progress {
     sink: Option<Arc<Sink>>,
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl std::fmt::Debug for Progress {
@@ -61,12 +68,38 @@ impl std::fmt::Debug for Progress {
 impl Progress {
     /// No progress.
     pub fn off() -> Self {
-        Self { sink: None }
+        Self { sink: None, stop: None }
     }
 
     /// Progress to `sink`.
     pub fn new(sink: impl Fn(&Event<'_>) + Send + Sync + 'static) -> Self {
-        Self { sink: Some(Arc::new(sink)) }
+        Self { sink: Some(Arc::new(sink)), stop: None }
+    }
+
+    /// The same progress, with a stop flag: once `flag` is set, the run
+    /// ends with [`EtdeError::Interrupted`] at its next check.
+    pub fn with_stop(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.stop = Some(flag);
+        self
+    }
+
+    /// Whether the stop flag is set.
+    pub fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed))
+    }
+
+    /// `Err(Interrupted)` once the stop flag is set.
+    pub fn check(&self) -> Result<(), EtdeError> {
+        if self.stopped() {
+            Err(EtdeError::Interrupted)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The stop flag, if any (for loops that look at it directly).
+    pub fn stop_flag(&self) -> Option<&AtomicBool> {
+        self.stop.as_deref()
     }
 
     /// Whether anything listens.
@@ -103,7 +136,7 @@ impl Progress {
     /// The same sink without the [`Kind::Item`] reports (a nested run's
     /// items are not the caller's).
     pub fn without_items(&self) -> Self {
-        match &self.sink {
+        let without = match &self.sink {
             None => Self::off(),
             Some(s) => {
                 let s = Arc::clone(s);
@@ -113,7 +146,8 @@ impl Progress {
                     }
                 })
             }
-        }
+        };
+        Self { stop: self.stop.clone(), ..without }
     }
 
     /// A line for the user.

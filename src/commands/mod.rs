@@ -170,7 +170,7 @@ pub trait JobCommand: Send + Sync + Clone + 'static {
     /// The validated job, ready to run.
     type Prepared: Send + 'static;
     /// The run's result.
-    type Output: 'static;
+    type Output: Send + 'static;
 
     /// Name, help, default job, flags.
     fn spec(&self) -> &'static Spec;
@@ -222,7 +222,7 @@ pub trait PreparedRun: Send {
 }
 
 /// A finished run, type-erased: everything its outputs need.
-pub trait Finished {
+pub trait Finished: Send {
     /// Write the datasets.
     fn write(&self, w: &H5Writer) -> Result<(), EtdeError>;
     /// Write the extra files, in [`Plan::extras`] order.

@@ -142,6 +142,7 @@ pub fn calibrate(
         rounds += 1;
         z = z_of(&last);
         progress.report("design: calibration round", rounds, Some(MAX_ROUNDS));
+        progress.check()?;
     }
     let delays = (0..types)
         .map(|k| {

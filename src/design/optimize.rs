@@ -407,6 +407,7 @@ fn search(pb: &DesignProblem, par: Par, progress: &Progress) -> Result<DesignRes
             .into_iter()
             .collect::<Result<_, _>>()?;
         progress.report("design: scan", scan_pts.len(), Some(scan_pts.len()));
+        progress.check()?;
         let mut order: Vec<usize> = (0..scan_pts.len()).collect();
         order.sort_by(|&a, &b| cost_of(&evals[a]).total_cmp(&cost_of(&evals[b])));
         // Nelder–Mead from the best feasible scan points, on z = logit of

@@ -13,6 +13,7 @@
 
 use super::h5_common::{out_err, Values};
 use super::h5_file::FileSink;
+use super::h5_tree::Tree;
 use crate::error::EtdeError;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -73,10 +74,7 @@ impl H5Writer {
     /// `job_toml` and `conventions`.
     pub fn create_at(tmp: &Path, dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
         let w = Self::create_bare(tmp, dest)?;
-        w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
-        w.root_attr("command", command)?;
-        w.root_attr("job_toml", job_toml)?;
-        w.root_attr("conventions", CONVENTIONS)?;
+        w.root_attrs(command, job_toml)?;
         Ok(w)
     }
 
@@ -85,6 +83,39 @@ impl H5Writer {
     pub fn create_bare(tmp: &Path, dest: &Path) -> Result<Self, EtdeError> {
         let sink = FileSink::create(tmp, dest)?;
         Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf() })
+    }
+
+    /// A writer into an HDF5 file held in memory (nothing on disk), with
+    /// the root attributes of [`Self::create_at`]: the same file the CLI
+    /// writes, read back with [`Self::into_tree`] (what the Python results
+    /// hold).
+    pub fn in_memory(command: &str, job_toml: &str) -> Result<Self, EtdeError> {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let name = format!("etde-in-memory-{}-{n}.h5", std::process::id());
+        let w = Self { backend: Backend::File(FileSink::in_memory(&name)?), dest: PathBuf::from(name) };
+        w.root_attrs(command, job_toml)?;
+        Ok(w)
+    }
+
+    /// Every node written so far (a file writer; empty for a memory
+    /// writer), then close.
+    pub fn into_tree(self) -> Result<Tree, EtdeError> {
+        match self.backend {
+            Backend::File(f) => {
+                let t = f.tree()?;
+                f.close()?;
+                Ok(t)
+            }
+            Backend::Memory(_) => Ok(Tree::default()),
+        }
+    }
+
+    fn root_attrs(&self, command: &str, job_toml: &str) -> Result<(), EtdeError> {
+        self.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
+        self.root_attr("command", command)?;
+        self.root_attr("job_toml", job_toml)?;
+        self.root_attr("conventions", CONVENTIONS)
     }
 
     /// A writer that records datasets and group attributes into memory

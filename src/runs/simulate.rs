@@ -78,9 +78,7 @@ pub fn run_simulate(
         }
     };
     let t0 = std::time::Instant::now();
-    let reps = job.replications;
-    let result =
-        simulate(&job, &thresholds, par, &|done| progress.item("simulate", "replications", done, reps))?;
+    let result = simulate(&job, &thresholds, par, progress)?;
     let seconds = t0.elapsed().as_secs_f64();
     for (k, t) in result.types.iter().enumerate() {
         for (what, v) in [

@@ -90,6 +90,21 @@ pub struct RunPlan<'a> {
     /// How many of the largest `‖x − x̂^s‖²` per loop type the replication
     /// keeps (the tail-index estimate of the settling diagnostics).
     pub top_k: usize,
+    /// Set when the run is asked to stop: a replication then ends early
+    /// (checked every [`STOP_CHECK`] periods) and the caller discards it.
+    pub stop: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
+/// Periods between two looks at [`RunPlan::stop`].
+pub const STOP_CHECK: usize = 4096;
+
+impl RunPlan<'_> {
+    /// Whether the run was asked to stop (looked at every [`STOP_CHECK`]
+    /// periods: `k` is the period).
+    pub fn stopping(&self, k: usize) -> bool {
+        k.is_multiple_of(STOP_CHECK)
+            && self.stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 /// Periods per block: the tail-index estimate keeps the largest *block

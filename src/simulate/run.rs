@@ -8,6 +8,7 @@ use super::settling::{self, MomentSettling, TailIndex};
 use super::spec::{SimTrigger, SimulateSpec};
 use crate::error::EtdeError;
 use crate::par::Par;
+use crate::progress::Progress;
 use etde_kernels::rng::Stream;
 
 /// A ratio `Σ num / Σ den` over units with its standard error.
@@ -184,7 +185,7 @@ pub fn simulate(
     job: &SimulateSpec,
     thresholds: &[Vec<f64>],
     par: Par,
-    progress: &(dyn Fn(usize) + Sync),
+    progress: &Progress,
 ) -> Result<SimResult, EtdeError> {
     simulate_with_diagnostics(job, thresholds, par, progress, true)
 }
@@ -197,7 +198,7 @@ pub fn simulate_with_diagnostics(
     job: &SimulateSpec,
     thresholds: &[Vec<f64>],
     par: Par,
-    progress: &(dyn Fn(usize) + Sync),
+    progress: &Progress,
     diagnostics: bool,
 ) -> Result<SimResult, EtdeError> {
     let nodes = plans(job, thresholds)?;
@@ -217,8 +218,11 @@ pub fn simulate_with_diagnostics(
         tables: Default::default(),
         fixed_delivery: job.fixed_delivery,
         top_k: if diagnostics { settling::TOP_K } else { 0 },
+        stop: progress.stop_flag(),
     };
-    let pooled = pool(replicate(&plan, &Stream::sequence(job.seed, job.replications), par, progress));
+    let reps = replicate(&plan, &Stream::sequence(job.seed, job.replications), par, progress);
+    progress.check()?;
+    let pooled = pool(reps);
     let m = nodes.len();
     let sizes =
         Sizes { max_delay: job.max_delay, counted: job.periods - job.warmup, replications: job.replications };
@@ -245,14 +249,20 @@ fn replicate(
     plan: &RunPlan<'_>,
     streams: &[Stream],
     par: Par,
-    progress: &(dyn Fn(usize) + Sync),
+    progress: &Progress,
 ) -> Vec<super::engine::ReplicationOut> {
     let done = std::sync::atomic::AtomicUsize::new(0);
+    let n = streams.len();
     par.map_indexed(streams.len(), |rep| {
         let plan = RunPlan { traces: if rep == 0 { plan.traces } else { 0 }, ..plan.clone() };
         let mut rng = streams[rep].clone();
         let out = run(&plan, &mut rng);
-        progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+        progress.item(
+            "simulate",
+            "replications",
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+            n,
+        );
         out
     })
 }

@@ -359,6 +359,7 @@ pub(crate) fn evolve_with_rule(
     for d in 1..=d_max {
         run.step(d, &mut rule)?;
         progress.report("evolution (base and refined runs side by side): delay", d, Some(d_max));
+        progress.check()?;
         if stop(&run.res) {
             break;
         }
@@ -618,6 +619,7 @@ impl<'a> Evolution<'a> {
             }
             if dd.is_multiple_of(4096) {
                 progress.report("evolution (stationary: repeating the last step): delay", dd, Some(d_max));
+                progress.check()?;
             }
             if stop(res) {
                 break;

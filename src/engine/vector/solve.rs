@@ -114,6 +114,7 @@ fn run(
             kept.push((k + 1, KeptDensity::Mixture(Box::new(m.clone()))));
         }
         eta.step(progress, "order-n evolution", (k + 1) as f64, k + 1, len);
+        progress.check()?;
     }
     Ok(Run { th, p, covs, means, kept, edge: vec![0.0; len + 1], trace_noise: vec![0.0; len + 1] })
 }

@@ -258,6 +258,9 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let mut at = Boundaries::new(plan);
     let mut hist = Histograms::new(m, plan.max_delay);
     for k in 0..plan.periods {
+        if plan.stopping(k) {
+            break;
+        }
         let counted = k >= plan.warmup;
         if k == plan.warmup {
             drop_warmup(&mut nodes, &mut hist);

@@ -188,6 +188,9 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let counted_total = plan.periods - plan.warmup;
     let mut segment = 0usize;
     for k in 0..plan.periods {
+        if plan.stopping(k) {
+            break;
+        }
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
         if counted && (k - plan.warmup).is_multiple_of(BLOCK) && k > plan.warmup {

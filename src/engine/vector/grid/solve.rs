@@ -71,6 +71,7 @@ fn run(
             kept.push((k + 1, KeptDensity::Grid(Box::new(g.keep()))));
         }
         eta.step(progress, "order-n grid evolution", 1.0, k + 1, len);
+        progress.check()?;
     }
     Ok((Run { th, p, covs, means, kept, edge, trace_noise: noise }, g))
 }

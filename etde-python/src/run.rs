@@ -1,0 +1,315 @@
+//! Running a job: validation, the run on a worker thread with the GIL
+//! released (Ctrl-C stops it within the 50 ms poll plus the engine's next
+//! check), the result written into an in-memory HDF5 file by the command's
+//! own writer and read back ([`etde::output::Tree`]), and the finished run
+//! kept for `save`, `figure` and the printed table.
+
+use crate::convert::tree_to_py;
+use crate::errors::{panicked, to_py};
+use etde::commands::{self, Context, Finished, Job, Options};
+use etde::output::{H5Writer, OutputSet, Tree};
+use etde::par::Par;
+use etde::progress::{Event, Kind, Progress};
+use etde::EtdeError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, LazyLock, Mutex};
+use std::time::Duration;
+
+/// How often the calling thread looks for signals while a run goes on.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// A finished run: its tree, its table, its figures.
+#[pyclass(frozen, module = "etde._etde")]
+pub(crate) struct Run {
+    done: Mutex<Box<dyn Finished>>,
+    tree: Tree,
+    command: String,
+    job_text: String,
+    figures: Vec<String>,
+    figure_error: Option<String>,
+    notes: Vec<String>,
+}
+
+/// One rayon pool per thread count asked for (built once).
+static POOLS: LazyLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = LazyLock::new(Default::default);
+
+fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>, EtdeError> {
+    let mut pools = POOLS.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(p) = pools.get(&n) {
+        return Ok(Arc::clone(p));
+    }
+    let p = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .thread_name(|i| format!("etde-py-{i}"))
+        .build()
+        .map_err(|e| EtdeError::Numerics(format!("cannot start {n} threads: {e}")))?;
+    let p = Arc::new(p);
+    pools.insert(n, Arc::clone(&p));
+    Ok(p)
+}
+
+/// Run `work` with `threads` (`None`: rayon's global pool; 1: the calling
+/// thread; n: a pool of n).
+pub(crate) fn with_threads<T: Send>(
+    threads: Option<usize>,
+    work: impl FnOnce(Par) -> T + Send,
+) -> Result<T, EtdeError> {
+    match threads {
+        None => Ok(work(Par::Rayon)),
+        Some(1) => Ok(work(Par::Seq)),
+        Some(n) => Ok(pool(n)?.install(|| work(Par::Rayon))),
+    }
+}
+
+/// A Python callable as a progress sink: each event as a dict
+/// (`what`, `done`, `total`, `kind`, `unit`). An exception in the callable
+/// stops the run and is raised in its place.
+pub(crate) struct Callback {
+    pub(crate) progress: Progress,
+    pub(crate) failed: Arc<Mutex<Option<PyErr>>>,
+}
+
+pub(crate) fn progress_of(cb: Option<Py<PyAny>>, stop: &Arc<AtomicBool>) -> Callback {
+    let failed: Arc<Mutex<Option<PyErr>>> = Arc::default();
+    let Some(cb) = cb else {
+        return Callback { progress: Progress::off().with_stop(Arc::clone(stop)), failed };
+    };
+    let (f, s) = (Arc::clone(&failed), Arc::clone(stop));
+    let progress = Progress::new(move |e: &Event<'_>| {
+        Python::attach(|py| {
+            let r = event_dict(py, e).and_then(|d| cb.call1(py, (d,)));
+            if let Err(err) = r {
+                let mut slot = f.lock().unwrap_or_else(|p| p.into_inner());
+                slot.get_or_insert(err);
+                s.store(true, Ordering::Relaxed);
+            }
+        })
+    })
+    .with_stop(Arc::clone(stop));
+    Callback { progress, failed }
+}
+
+fn event_dict<'py>(py: Python<'py>, e: &Event<'_>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("what", e.what)?;
+    d.set_item("done", e.done)?;
+    d.set_item("total", e.total)?;
+    let (kind, unit) = match e.kind {
+        Kind::Step => ("step", None),
+        Kind::Item { unit } => ("item", Some(unit)),
+        Kind::Bar { unit } => ("bar", Some(unit)),
+        Kind::Status => ("status", None),
+        Kind::Note => ("note", None),
+    };
+    d.set_item("kind", kind)?;
+    d.set_item("unit", unit)?;
+    Ok(d)
+}
+
+/// Run `work` on a worker thread with the GIL released, looking for
+/// signals every [`SIGNAL_POLL`]: on one (Ctrl-C) set `stop`, wait for the
+/// run to end (it checks `stop`) and raise the signal's exception. A panic
+/// becomes a `RuntimeError`.
+pub(crate) fn off_the_gil<T: Send>(
+    py: Python<'_>,
+    stop: &AtomicBool,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    std::thread::scope(|s| {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let rx = Mutex::new(rx);
+        let handle = s.spawn(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
+            let _ = tx.send(());
+            r
+        });
+        let mut signal: Option<PyErr> = None;
+        loop {
+            let finished = py.detach(|| {
+                let got = rx.lock().map(|r| r.recv_timeout(SIGNAL_POLL).is_ok()).unwrap_or(true);
+                got || handle.is_finished()
+            });
+            if finished {
+                break;
+            }
+            if signal.is_none() {
+                if let Err(e) = py.check_signals() {
+                    stop.store(true, Ordering::Relaxed);
+                    signal = Some(e);
+                }
+            }
+        }
+        let r = py.detach(|| handle.join());
+        if let Some(e) = signal {
+            return Err(e);
+        }
+        match r {
+            Ok(Ok(v)) => Ok(v),
+            Ok(Err(payload)) | Err(payload) => Err(panicked(payload)),
+        }
+    })
+}
+
+/// Validate (with the figures planned when they can be), run, write into
+/// memory and read back.
+fn execute(
+    command: &str,
+    text: String,
+    path: Option<PathBuf>,
+    flags: Vec<&'static str>,
+    threads: Option<usize>,
+    progress: &Progress,
+) -> Result<Run, EtdeError> {
+    let cmd =
+        commands::find(command).ok_or_else(|| EtdeError::Unsupported(format!("no command `{command}`")))?;
+    let job = Job::parse(text, path.as_deref())?;
+    let opts = Options { plot: true, flags };
+    let (prepared, notes, figure_error) = match cmd.prepare_dyn(&job, &opts) {
+        Ok((p, n)) => (p, n, None),
+        Err(plot_err) => {
+            let (p, n) = cmd.prepare_dyn(&job, &Options { plot: false, ..opts })?;
+            (p, n, Some(plot_err.to_string()))
+        }
+    };
+    let figures = prepared.plan().figures.clone();
+    let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
+    let w = H5Writer::in_memory(cmd.spec().name, &job.text)?;
+    done.write(&w)?;
+    let tree = w.into_tree()?;
+    Ok(Run {
+        done: Mutex::new(done),
+        tree,
+        command: cmd.spec().name.to_string(),
+        job_text: job.text,
+        figures,
+        figure_error,
+        notes,
+    })
+}
+
+fn flag_names(command: &str, flags: &[String]) -> PyResult<Vec<&'static str>> {
+    let cmd =
+        commands::find(command).ok_or_else(|| PyValueError::new_err(format!("no command `{command}`")))?;
+    flags
+        .iter()
+        .map(|f| {
+            cmd.spec().flags.iter().find(|g| g.name == f).map(|g| g.name).ok_or_else(|| {
+                let known: Vec<&str> = cmd.spec().flags.iter().map(|g| g.name).collect();
+                PyTypeError::new_err(format!("{command}() has no option `{f}` (its options: {known:?})"))
+            })
+        })
+        .collect()
+}
+
+/// Run a job of `command` (its TOML `text`; `path`: the job file, if any).
+#[pyfunction]
+#[pyo3(signature = (command, text, path=None, flags=Vec::new(), threads=None, progress=None))]
+pub(crate) fn run(
+    py: Python<'_>,
+    command: &str,
+    text: String,
+    path: Option<PathBuf>,
+    flags: Vec<String>,
+    threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Run> {
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads = 0: give at least 1 (or None for all cores)"));
+    }
+    let flags = flag_names(command, &flags)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let cb = progress_of(progress, &stop);
+    let p = &cb.progress;
+    let r = off_the_gil(py, &stop, || execute(command, text, path, flags, threads, p))?;
+    if let Some(e) = cb.failed.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        return Err(e);
+    }
+    r.map_err(|e| to_py(py, e))
+}
+
+/// Every node of the etde HDF5 file at `path`.
+#[pyfunction]
+pub(crate) fn read<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyList>> {
+    let tree = py.detach(|| Tree::read(&path)).map_err(|e| to_py(py, e))?;
+    tree_to_py(py, &tree)
+}
+
+impl Run {
+    fn finished(&self) -> std::sync::MutexGuard<'_, Box<dyn Finished>> {
+        self.done.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+#[pymethods]
+impl Run {
+    /// Every node: `(path, data, attrs)`.
+    fn nodes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        tree_to_py(py, &self.tree)
+    }
+
+    /// The command's name.
+    #[getter]
+    fn command(&self) -> &str {
+        &self.command
+    }
+
+    /// The job's TOML text (as stored in the file's `job_toml`).
+    #[getter]
+    fn job_text(&self) -> &str {
+        &self.job_text
+    }
+
+    /// The figures' names (`--plot`'s `<stem>_<name>.png`).
+    #[getter]
+    fn figures(&self) -> Vec<String> {
+        self.figures.clone()
+    }
+
+    /// Why the figures cannot be drawn for this job, if they cannot.
+    #[getter]
+    fn figure_error(&self) -> Option<String> {
+        self.figure_error.clone()
+    }
+
+    /// Notes of validation (what the CLI prints on stderr).
+    #[getter]
+    fn notes(&self) -> Vec<String> {
+        self.notes.clone()
+    }
+
+    /// The table the CLI prints.
+    fn table(&self) -> PyResult<String> {
+        let mut buf = Vec::new();
+        self.finished().print(&mut buf).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(String::from_utf8_lossy(&buf).into_owned())
+    }
+
+    /// Draw figure `k` into `png` and `svg`.
+    fn figure(&self, py: Python<'_>, k: usize, png: PathBuf, svg: PathBuf) -> PyResult<()> {
+        let fig = self.finished().figure(k).map_err(|e| to_py(py, e))?;
+        py.detach(|| etde::output::plot::save_to(&fig, &png, &svg)).map_err(|e| to_py(py, e))
+    }
+
+    /// Write the file the CLI writes for this run to `path` (under a
+    /// temporary name, renamed when complete).
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<PathBuf> {
+        let done = self.finished();
+        save(&**done, &self.command, &self.job_text, &path).map_err(|e| to_py(py, e))
+    }
+}
+
+fn save(done: &dyn Finished, command: &str, job: &str, path: &Path) -> Result<PathBuf, EtdeError> {
+    let mut set = OutputSet::new(&[]);
+    let tmp = set.plan(path, "path")?;
+    let dest = set.dest(0).to_path_buf();
+    let w = H5Writer::create_at(&tmp, &dest, command, job)?;
+    done.write(&w)?;
+    w.close()?;
+    set.commit()?;
+    Ok(dest)
+}

@@ -1,0 +1,175 @@
+"""One function per registered command, ``sweep`` and ``open``.
+
+Every call goes through the command registry of the Rust crate (the same
+validation, run and HDF5 writer as ``etde <command>`` on the command line),
+so a Python result and the CLI's file for the same job hold the same bits.
+"""
+
+import os
+from collections.abc import Mapping
+from typing import Any, Dict, List, Optional, Union
+
+from . import _etde
+from ._progress import sink
+from ._result import Result
+
+Job = Union[None, str, "os.PathLike[str]", Mapping]
+
+__all__ = ["evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands"]
+
+
+def commands() -> List[Dict[str, Any]]:
+    """The registered commands: ``name``, ``about``, ``default_job``,
+    ``default_text``, ``flags`` and ``batch`` (whether a sweep may name it)."""
+    return _etde.commands()
+
+
+def _looks_like_path(s: str) -> bool:
+    # A TOML job has a key = value or a [table]; a path has neither.
+    return "\n" not in s and "=" not in s and not s.lstrip().startswith("[")
+
+
+def job_text(command: str, job: Job = None, overrides: Optional[Mapping] = None) -> "tuple[str, Optional[str]]":
+    """The TOML text of ``job`` for ``command`` with ``overrides`` applied
+    (as a batch point applies its axes) and the job file's path, if any."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise TypeError("overrides: give a dict of dotted job keys, e.g. {'system.A': 1.3}")
+    path = None
+    if isinstance(job, os.PathLike) or (isinstance(job, str) and _looks_like_path(job)):
+        path = os.fspath(job)
+        job = _etde.read_job(path)
+    elif job is not None and not isinstance(job, (str, Mapping)):
+        raise TypeError(f"job: give None, a dict of job keys, a TOML string or a path, not {type(job).__name__}")
+    return _etde.job_text(command, job, overrides or None), path
+
+
+def _run(command: str, job: Job, overrides: Optional[Mapping], threads: Optional[int], progress: Any,
+         flags: List[str]) -> Result:
+    text, path = job_text(command, job, overrides)
+    cb, close = sink(progress)
+    try:
+        run = _etde.run(command, text, path, flags, threads, cb)
+    finally:
+        close()
+    return Result.of_run(run)
+
+
+def evolve(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+           progress: Any = False) -> Result:
+    """Density evolution for given thresholds (``etde evolve``).
+
+    ``job`` is ``None`` (the built-in default), a dict of job keys, a TOML
+    string or a path; ``overrides`` sets dotted keys as a sweep does;
+    ``threads`` (``None``: all cores) never changes a result's bits.
+
+    >>> r = etde.evolve()
+    >>> r["thresholds/delta"].shape == r.evolution.p_event.shape
+    True
+    >>> bool(abs(r.markov.pi_idle.sum() + r.markov.tail_mass - 1) < 1e-12)
+    True
+    """
+    return _run("evolve", job, overrides, threads, progress, [])
+
+
+def thresholds(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+               progress: Any = False) -> Result:
+    """Thresholds Δ_d that hit the policy's target event probabilities
+    (``etde thresholds``).
+
+    >>> r = etde.thresholds(overrides={"policy.p_event": 0.5})
+    >>> bool(abs(r.thresholds.p_event[0] - 0.5) < 1e-9)
+    True
+    """
+    return _run("thresholds", job, overrides, threads, progress, [])
+
+
+def majorize(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+             progress: Any = False) -> Result:
+    """Each density's radial CDF against its majorizing Gaussian bound
+    (``etde majorize``).
+
+    >>> r = etde.majorize()
+    >>> r.majorization.cdf.shape == r.majorization.cdf_bound.shape
+    True
+    """
+    return _run("majorize", job, overrides, threads, progress, [])
+
+
+def region(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+           progress: Any = False) -> Result:
+    """The stability region over event probability × persistence
+    (``etde region``).
+
+    >>> r = etde.region(overrides={"region.p_event": {"start": 0.1, "stop": 0.9, "num": 5}})
+    >>> r.region.stable.shape[0]
+    5
+    """
+    return _run("region", job, overrides, threads, progress, [])
+
+
+def design(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+           progress: Any = False, verify: bool = False, calibrate: bool = False) -> Result:
+    """Joint design of policies and network parameters (``etde design``);
+    ``verify`` and ``calibrate`` are the CLI's ``--verify`` and
+    ``--calibrate``."""
+    flags = [f for f, on in (("verify", verify), ("calibrate", calibrate)) if on]
+    return _run("design", job, overrides, threads, progress, flags)
+
+
+def simulate(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+             progress: Any = False) -> Result:
+    """Monte Carlo of the real network (``etde simulate``); Ctrl-C stops it
+    within a second.
+
+    >>> r = etde.simulate(overrides={"simulate.periods": 2000, "simulate.replications": 4})
+    >>> r.simulation.reliability.shape
+    (1,)
+    """
+    return _run("simulate", job, overrides, threads, progress, [])
+
+
+def sweep(sweep: Union[str, "os.PathLike[str]", Mapping], out_dir: Union[str, "os.PathLike[str]"], *,
+          threads: int = 1, progress: Any = False) -> Result:
+    """Run a sweep locally into the batch folder ``out_dir`` (resumable,
+    as ``etde batch``), merge it into ``out_dir/merged.h5`` (as
+    ``etde merge``) and return the merged result.
+
+    ``sweep`` is a sweep file's path, its TOML text or a dict of its keys
+    (``command``, ``base`` or ``job``, ``sweep``, ``batch``); a relative
+    ``base`` is taken from the sweep file's folder (else the current one).
+    """
+    origin = "."
+    if isinstance(sweep, Mapping):
+        text = _etde.job_text("evolve", sweep, None)
+    elif isinstance(sweep, os.PathLike) or (isinstance(sweep, str) and _looks_like_path(sweep)):
+        path = os.fspath(sweep)
+        origin = os.path.dirname(path) or "."
+        text = _etde.read_job(path)
+    elif isinstance(sweep, str):
+        text = sweep
+    else:
+        raise TypeError(f"sweep: give a path, a TOML string or a dict, not {type(sweep).__name__}")
+    if not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"threads = {threads!r}: give an integer >= 1")
+    cb, close = sink(progress)
+    try:
+        merged, _failed = _etde.sweep(text, origin, os.fspath(out_dir), threads, cb)
+    finally:
+        close()
+    return open(merged)
+
+
+def open(path: Union[str, "os.PathLike[str]"]) -> Result:  # noqa: A001 (the documented name)
+    """Read any etde HDF5 file (a run's file or a merged sweep) as a result.
+
+    >>> r = etde.evolve()
+    >>> import tempfile, os
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = r.save(os.path.join(d, "out.h5"))
+    ...     back = etde.open(p)
+    ...     same = bool((back.evolution.p_event == r.evolution.p_event).all())
+    >>> same
+    True
+    """
+    p = os.fspath(path)
+    return Result.of_file(_etde.read(p), p)
