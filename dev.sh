@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # etde set-up and entry points. On a fresh Debian machine with Rust:
 #   ./dev.sh run    build etde and run `etde evolve` on its built-in default
-#   ./dev.sh test   build and run the whole test suite
+#   ./dev.sh test   build and run the whole test suite: the Rust tests, then
+#                   the Python package built as a wheel (maturin), installed
+#                   into a throwaway virtual environment, and its pytest suite
+#   ./dev.sh python install the Python package `etde` into the current
+#                   Python environment (pip install .; needs Rust and HDF5)
 #   ./dev.sh deps   only install the system libraries (HDF5, pkg-config)
 #   ./dev.sh cluster-deps   Slurm + munge (for the Slurm test) and xarray +
 #                   h5netcdf (for the merged-file reading test); optional
@@ -41,6 +45,24 @@ cluster_deps() {
     fi
 }
 
+# The Python suite against the installed wheel, in a throwaway venv
+# (packages from PyPI; pip's cache makes a rerun quick).
+python_tests() {
+    local tmp
+    tmp="$(mktemp -d)"
+    trap 'rm -rf "$tmp"' RETURN
+    echo "dev.sh: building the Python wheel and testing it in a throwaway venv ($tmp)" >&2
+    python3 -m venv "$tmp/venv"
+    "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check \
+        "maturin>=1.9,<2" numpy xarray h5netcdf h5py pytest tqdm matplotlib nbclient nbformat ipykernel
+    "$tmp/venv/bin/maturin" build --release --quiet --interpreter "$tmp/venv/bin/python" -o "$tmp/wheels"
+    "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check "$tmp"/wheels/etde-*.whl
+    # From the temp folder, `import etde` can only find the installed wheel.
+    (cd "$tmp" && "$tmp/venv/bin/python" -c "import etde, sys; print('dev.sh: testing etde', etde.__version__, 'from', etde.__file__, file=sys.stderr)")
+    ETDE_BIN="$PWD/target/release/etde" ETDE_EXPECT_INSTALLED=1 MPLBACKEND=Agg \
+        "$tmp/venv/bin/python" -m pytest python/tests -q -p no:cacheprovider
+}
+
 case "${1:-}" in
     deps) deps ;;
     cluster-deps) cluster_deps ;;
@@ -53,9 +75,14 @@ case "${1:-}" in
         shift
         deps
         cargo test --release --workspace "$@"
+        python_tests
+        ;;
+    python)
+        deps
+        python3 -m pip install .
         ;;
     *)
-        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh deps | ./dev.sh cluster-deps" >&2
+        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh python | ./dev.sh deps | ./dev.sh cluster-deps" >&2
         exit 2
         ;;
 esac

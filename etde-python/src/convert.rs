@@ -3,7 +3,7 @@
 //! numpy arrays in the stored element type, strings as lists, attributes
 //! as a dict.
 
-use etde::output::{Attr, Data, Tree};
+use etde::output::{Attr, Data, Node, Tree};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -81,25 +81,43 @@ fn attr<'py>(py: Python<'py>, a: &Attr) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
-/// The tree as a list of `(path, data, attrs)`: `data` is `None` for a
-/// group, a numpy array (its stored dtype and shape) or a list of strings.
+/// A node's values: a numpy array (its stored dtype and shape), a list
+/// of strings, or `None` for a group.
+pub(crate) fn node_data<'py>(py: Python<'py>, n: &Node) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match &n.data {
+        None => py.None().into_bound(py),
+        Some(Data::F64(v)) => array(py, v.clone(), &n.shape)?,
+        Some(Data::U64(v)) => array(py, v.clone(), &n.shape)?,
+        Some(Data::I64(v)) => array(py, v.clone(), &n.shape)?,
+        Some(Data::U8(v)) => array(py, v.clone(), &n.shape)?,
+        Some(Data::Text(v)) => PyList::new(py, v)?.into_any(),
+        Some(_) => py.None().into_bound(py),
+    })
+}
+
+fn node_attrs<'py>(py: Python<'py>, n: &Node) -> PyResult<Bound<'py, PyDict>> {
+    let attrs = PyDict::new(py);
+    for (k, a) in &n.attrs {
+        attrs.set_item(k, attr(py, a)?)?;
+    }
+    Ok(attrs)
+}
+
+/// The tree as a list of `(path, data, attrs)` (`data` as [`node_data`]).
 pub(crate) fn tree_to_py<'py>(py: Python<'py>, tree: &Tree) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
     for n in &tree.nodes {
-        let data = match &n.data {
-            None => py.None().into_bound(py),
-            Some(Data::F64(v)) => array(py, v.clone(), &n.shape)?,
-            Some(Data::U64(v)) => array(py, v.clone(), &n.shape)?,
-            Some(Data::I64(v)) => array(py, v.clone(), &n.shape)?,
-            Some(Data::U8(v)) => array(py, v.clone(), &n.shape)?,
-            Some(Data::Text(v)) => PyList::new(py, v)?.into_any(),
-            Some(_) => py.None().into_bound(py),
-        };
-        let attrs = PyDict::new(py);
-        for (k, a) in &n.attrs {
-            attrs.set_item(k, attr(py, a)?)?;
-        }
-        out.append((n.path.as_str(), data, attrs))?;
+        out.append((n.path.as_str(), node_data(py, n)?, node_attrs(py, n)?))?;
+    }
+    Ok(out)
+}
+
+/// The tree's index: `(path, is_dataset, attrs)` per node, no values (a
+/// run's arrays are made when first asked for).
+pub(crate) fn tree_index<'py>(py: Python<'py>, tree: &Tree) -> PyResult<Bound<'py, PyList>> {
+    let out = PyList::empty(py);
+    for n in &tree.nodes {
+        out.append((n.path.as_str(), n.data.is_some(), node_attrs(py, n)?))?;
     }
     Ok(out)
 }

@@ -26,6 +26,7 @@ fn _etde(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(job::read_job, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::read, m)?)?;
+    m.add_function(wrap_pyfunction!(run::engine_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_class::<run::Run>()?;
     Ok(())

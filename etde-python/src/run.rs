@@ -1,10 +1,11 @@
 //! Running a job: validation, the run on a worker thread with the GIL
 //! released (Ctrl-C stops it within the 50 ms poll plus the engine's next
-//! check), the result written into an in-memory HDF5 file by the command's
-//! own writer and read back ([`etde::output::Tree`]), and the finished run
+//! check), the result written by the command's own writer into the tree an
+//! HDF5 reader would see in its file ([`etde::output::Tree`], no file
+//! round trip), and the finished run
 //! kept for `save`, `figure` and the printed table.
 
-use crate::convert::tree_to_py;
+use crate::convert::{node_data, tree_index, tree_to_py};
 use crate::errors::{panicked, to_py};
 use etde::commands::{self, Context, Finished, Job, Options};
 use etde::output::{H5Writer, OutputSet, Tree};
@@ -178,9 +179,9 @@ fn execute(
     };
     let figures = prepared.plan().figures.clone();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
-    let w = H5Writer::in_memory(cmd.spec().name, &job.text)?;
+    let w = H5Writer::tree(cmd.spec().name, &job.text)?;
     done.write(&w)?;
-    let tree = w.into_tree()?;
+    let tree = w.into_tree();
     Ok(Run {
         done: Mutex::new(done),
         tree,
@@ -232,6 +233,23 @@ pub(crate) fn run(
     r.map_err(|e| to_py(py, e))
 }
 
+/// The engine alone, `n` times: validate and run the job (nothing written
+/// or converted), each run's seconds: the baseline of the package's
+/// benchmark (`benches/python.py`).
+#[pyfunction]
+pub(crate) fn engine_seconds(py: Python<'_>, command: &str, text: String, n: usize) -> PyResult<Vec<f64>> {
+    let cmd =
+        commands::find(command).ok_or_else(|| PyValueError::new_err(format!("no command `{command}`")))?;
+    let once = || -> Result<f64, EtdeError> {
+        let t0 = std::time::Instant::now();
+        let job = Job::parse(text.clone(), None)?;
+        let (prepared, _) = cmd.prepare_dyn(&job, &Options::default())?;
+        std::hint::black_box(prepared.run(Context::quiet())?);
+        Ok(t0.elapsed().as_secs_f64())
+    };
+    py.detach(|| (0..n).map(|_| once()).collect::<Result<Vec<f64>, _>>()).map_err(|e| to_py(py, e))
+}
+
 /// Every node of the etde HDF5 file at `path`.
 #[pyfunction]
 pub(crate) fn read<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyList>> {
@@ -250,6 +268,17 @@ impl Run {
     /// Every node: `(path, data, attrs)`.
     fn nodes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         tree_to_py(py, &self.tree)
+    }
+
+    /// Every node without its values: `(path, is_dataset, attrs)`.
+    fn index<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        tree_index(py, &self.tree)
+    }
+
+    /// The values of the dataset `path` (a numpy array or a list of strings).
+    fn array<'py>(&self, py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyAny>> {
+        let node = self.tree.get(path).ok_or_else(|| PyValueError::new_err(format!("no dataset /{path}")))?;
+        node_data(py, node)
     }
 
     /// The command's name.

@@ -17,7 +17,7 @@ dtype('float64')
 >>> bool((r.thresholds.delta > 0).all())
 True
 >>> try:
-...     etde.evolve({"system": {"A": 1.5, "noise_cov": -1.0}})
+...     etde.evolve(overrides={"system.noise_cov": -1.0})
 ... except etde.JobError as e:
 ...     print(e.key)
 system.noise_cov

@@ -7,9 +7,10 @@ import shutil
 import tempfile
 from typing import Any, Dict, Iterator, List, Optional
 
-import numpy as np
 
 __all__ = ["Result", "Group", "Figure"]
+
+_LAZY = object()
 
 
 class Figure:
@@ -105,6 +106,7 @@ class Result(Group):
 
     def __init__(self, nodes: list, *, run: Any = None, path: Optional[str] = None) -> None:
         super().__init__(self, "")
+        # path -> values (None: a group; _LAZY: a run's dataset not yet asked for)
         self._nodes: Dict[str, Any] = {}
         self._attrs: Dict[str, Dict[str, Any]] = {}
         for p, data, attrs in nodes:
@@ -115,7 +117,14 @@ class Result(Group):
 
     @classmethod
     def of_run(cls, run: Any) -> "Result":
-        return cls(run.nodes(), run=run)
+        # The arrays are made on first access (most runs are read in part).
+        return cls([(p, _LAZY if is_ds else None, a) for p, is_ds, a in run.index()], run=run)
+
+    def _values(self, p: str) -> Any:
+        data = self._nodes[p]
+        if data is _LAZY:
+            data = self._nodes[p] = self._run.array(p)
+        return data
 
     @classmethod
     def of_file(cls, nodes: list, path: str) -> "Result":
@@ -134,7 +143,7 @@ class Result(Group):
         p = path.strip("/")
         if p not in self._nodes:
             raise KeyError(f"no dataset or group /{p} in this result")
-        data = self._nodes[p]
+        data = self._values(p)
         return Group(self, p) if data is None else data
 
     def __contains__(self, path: str) -> bool:

@@ -49,8 +49,8 @@ def _dims(result: Any, group: str, name: str, data: np.ndarray, desc: str,
         if dim is None and group.startswith("density/") and data.ndim == 1:
             dim = "x_cut" if name in ("phi_event", "phi_nonevent", "x_cut") else "x"
         if dim is None and group.startswith("region"):
-            rows = result._nodes.get("region/p_event")
-            cols = result._nodes.get("region/persistence")
+            rows = result._values("region/p_event") if "region/p_event" in result._nodes else None
+            cols = result._values("region/persistence") if "region/persistence" in result._nodes else None
             if name == "p_event" or (rows is not None and k == data.ndim - 2 and n == len(rows)):
                 dim = "p_event"
             elif name == "persistence" or (cols is not None and k == data.ndim - 1 and n == len(cols)):
@@ -70,9 +70,9 @@ def _dataset(result: Any, group: str) -> Any:
     variables: Dict[str, Any] = {}
     for child in result._children(group):
         path = f"{group}/{child}" if group else child
-        data = result._nodes[path]
-        if data is None:
+        if result._nodes[path] is None:
             continue
+        data = result._values(path)
         attrs = {k: v for k, v in result._attrs[path].items() if isinstance(v, (str, int, float))}
         if isinstance(data, list):
             data = np.array(data, dtype=object)

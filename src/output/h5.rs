@@ -4,16 +4,18 @@
 //! methods) is what the schema table ([`super::schema`]) lists; the root of
 //! a command's file gets the job text and the etde version.
 //!
-//! Two backends, one API: a file ([`H5Writer::create_at`],
+//! Three backends, one API: a file ([`H5Writer::create_at`],
 //! [`H5Writer::create_bare`]; written under a temporary name that the
-//! caller's [`super::TempFile`] or [`super::OutputSet`] renames) or memory
-//! ([`H5Writer::memory`]): `etde batch` runs each point's command through
-//! the very writer functions that `etde <command>` uses, so a point's stored
-//! values are the bits a lone run writes.
+//! caller's [`super::TempFile`] or [`super::OutputSet`] renames); memory
+//! items ([`H5Writer::memory`]): `etde batch` runs each point's command
+//! through the very writer functions that `etde <command>` uses, so a
+//! point's stored values are the bits a lone run writes; and the tree
+//! ([`H5Writer::tree`]) that reading the file back would give, which the
+//! Python package returns without a file round trip.
 
 use super::h5_common::{out_err, Values};
 use super::h5_file::FileSink;
-use super::h5_tree::Tree;
+use super::h5_tree::{Attr, Tree, TreeSink};
 use crate::error::EtdeError;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -31,6 +33,7 @@ pub struct H5Writer {
 enum Backend {
     File(FileSink),
     Memory(Mutex<Vec<Item>>),
+    Tree(Mutex<TreeSink>),
 }
 
 /// One dataset (or group attribute) recorded by [`H5Writer::memory`].
@@ -85,29 +88,24 @@ impl H5Writer {
         Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf() })
     }
 
-    /// A writer into an HDF5 file held in memory (nothing on disk), with
-    /// the root attributes of [`Self::create_at`]: the same file the CLI
-    /// writes, read back with [`Self::into_tree`] (what the Python results
-    /// hold).
-    pub fn in_memory(command: &str, job_toml: &str) -> Result<Self, EtdeError> {
-        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let name = format!("etde-in-memory-{}-{n}.h5", std::process::id());
-        let w = Self { backend: Backend::File(FileSink::in_memory(&name)?), dest: PathBuf::from(name) };
+    /// A writer that builds in memory the [`Tree`] that reading back the
+    /// file of [`Self::create_at`] gives (every group, dataset in its
+    /// element type, and attribute; dimension scales left out, as
+    /// [`Tree::read`] leaves them out): what the Python results hold,
+    /// without an HDF5 round trip. Take it with [`Self::into_tree`].
+    pub fn tree(command: &str, job_toml: &str) -> Result<Self, EtdeError> {
+        let w =
+            Self { backend: Backend::Tree(Mutex::new(TreeSink::default())), dest: PathBuf::from("(memory)") };
         w.root_attrs(command, job_toml)?;
         Ok(w)
     }
 
-    /// Every node written so far (a file writer; empty for a memory
-    /// writer), then close.
-    pub fn into_tree(self) -> Result<Tree, EtdeError> {
+    /// The tree of a [`Self::tree`] writer (empty for the other backends,
+    /// whose file or items hold what was written).
+    pub fn into_tree(self) -> Tree {
         match self.backend {
-            Backend::File(f) => {
-                let t = f.tree()?;
-                f.close()?;
-                Ok(t)
-            }
-            Backend::Memory(_) => Ok(Tree::default()),
+            Backend::Tree(t) => t.into_inner().unwrap_or_else(|p| p.into_inner()).finish(),
+            _ => Tree::default(),
         }
     }
 
@@ -127,12 +125,19 @@ impl H5Writer {
     }
 
     /// The items recorded by a [`Self::memory`] writer, in writing order
-    /// (empty for a file writer).
+    /// (empty for the other backends).
     pub fn into_items(self) -> Vec<Item> {
         match self.backend {
             Backend::Memory(m) => m.into_inner().unwrap_or_else(|p| p.into_inner()),
-            Backend::File(_) => Vec::new(),
+            Backend::File(_) | Backend::Tree(_) => Vec::new(),
         }
+    }
+
+    fn with_tree(
+        t: &Mutex<TreeSink>,
+        f: impl FnOnce(&mut TreeSink) -> Result<(), String>,
+    ) -> Result<(), EtdeError> {
+        f(&mut t.lock().unwrap_or_else(|p| p.into_inner())).map_err(|m| out_err(Path::new("(memory)"), m))
     }
 
     fn with_memory<R>(m: &Mutex<Vec<Item>>, f: impl FnOnce(&mut Vec<Item>) -> R) -> R {
@@ -144,6 +149,7 @@ impl H5Writer {
         match &self.backend {
             Backend::File(f) => f.root_attr(name, value),
             Backend::Memory(_) => Ok(()),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.attr("", name, Attr::Text(value.into()))),
         }
     }
 
@@ -151,6 +157,7 @@ impl H5Writer {
     pub fn group_attr(&self, group: &str, name: &str, value: &str) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.group_attr(group, name, value),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.group_attr(group, name, Attr::Text(value.into()))),
             Backend::Memory(m) => {
                 let path = format!("{}/{name}", group.trim_end_matches('/'));
                 let item = Item {
@@ -171,6 +178,7 @@ impl H5Writer {
         match &self.backend {
             Backend::File(f) => f.group_attr_u64(group, name, value),
             Backend::Memory(_) => Ok(()),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.group_attr(group, name, Attr::U64(value))),
         }
     }
 
@@ -188,6 +196,7 @@ impl H5Writer {
         }
         match &self.backend {
             Backend::File(f) => f.dataset(path, values, shape),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.dataset(path, values, shape)),
             Backend::Memory(m) => {
                 let data = values.widened().ok_or_else(|| {
                     out_err(&self.dest, format!("`{path}`: a memory writer records no text datasets"))
@@ -209,6 +218,7 @@ impl H5Writer {
     pub fn dataset_attr(&self, path: &str, name: &str, value: &str) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.dataset_attr(path, name, value),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.attr(path, name, Attr::Text(value.into()))),
             Backend::Memory(m) => {
                 let key = path.trim_start_matches('/');
                 Self::with_memory(m, |v| {
@@ -230,7 +240,7 @@ impl H5Writer {
     pub fn set_scale(&self, path: &str, name: &str) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.set_scale(path, name),
-            Backend::Memory(_) => Ok(()),
+            Backend::Memory(_) | Backend::Tree(_) => Ok(()),
         }
     }
 
@@ -239,7 +249,7 @@ impl H5Writer {
     pub fn attach_scale(&self, path: &str, scale: &str, axis: usize) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.attach_scale(path, scale, axis),
-            Backend::Memory(_) => Ok(()),
+            Backend::Memory(_) | Backend::Tree(_) => Ok(()),
         }
     }
 
@@ -325,7 +335,7 @@ impl H5Writer {
     pub fn close(self) -> Result<(), EtdeError> {
         match self.backend {
             Backend::File(f) => f.close(),
-            Backend::Memory(_) => Ok(()),
+            Backend::Memory(_) | Backend::Tree(_) => Ok(()),
         }
     }
 }

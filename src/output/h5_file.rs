@@ -36,22 +36,6 @@ impl FileSink {
         Ok(Self { file: Some(file), tmp: tmp.to_path_buf(), dest: dest.to_path_buf() })
     }
 
-    /// An HDF5 file held in memory only (the core driver, nothing on
-    /// disk; `name` must be unique among the open files of the process).
-    pub(super) fn in_memory(name: &str) -> Result<Self, EtdeError> {
-        let path = PathBuf::from(name);
-        let file = hdf5::File::with_options()
-            .with_fapl(|p| p.core_filebacked(false))
-            .create(&path)
-            .map_err(|e| out_err(&path, e))?;
-        Ok(Self { file: Some(file), tmp: PathBuf::new(), dest: path })
-    }
-
-    /// Every node of the open file.
-    pub(super) fn tree(&self) -> Result<super::h5_tree::Tree, EtdeError> {
-        super::h5_tree::Tree::of_file(self.file()?, &self.dest)
-    }
-
     fn e(&self, x: impl std::fmt::Display) -> EtdeError {
         out_err(&self.dest, x)
     }
@@ -151,9 +135,7 @@ impl Drop for FileSink {
     fn drop(&mut self) {
         if let Some(f) = self.file.take() {
             let _ = f.close();
-            if !self.tmp.as_os_str().is_empty() {
-                let _ = std::fs::remove_file(&self.tmp);
-            }
+            let _ = std::fs::remove_file(&self.tmp);
         }
     }
 }

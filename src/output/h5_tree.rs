@@ -1,12 +1,14 @@
 //! Every group, dataset and attribute of an etde HDF5 file, read back as
 //! one flat list in path order ([`Tree`]): what `etde.open` and the
-//! Python results hold. It reads a file on disk or the in-memory file of
-//! [`super::H5Writer::in_memory`], so a run's result and the file the CLI
-//! writes for it are read by the same code.
+//! Python results hold. [`Tree::read`] reads a file; the writer's tree
+//! backend ([`super::H5Writer::tree`], [`TreeSink`]) builds the same tree
+//! from the writer's calls without a file (`tests/tree.rs` checks that the
+//! two agree for every command).
 
-use super::h5_common::out_err;
+use super::h5_common::{out_err, Values};
 use crate::error::EtdeError;
 use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The values of a dataset, in its stored element type (row-major).
@@ -69,7 +71,7 @@ impl Tree {
     }
 
     /// Read an open file (`name` for errors).
-    pub(super) fn of_file(file: &hdf5::File, name: &Path) -> Result<Self, EtdeError> {
+    fn of_file(file: &hdf5::File, name: &Path) -> Result<Self, EtdeError> {
         let mut nodes = Vec::new();
         walk(file, "", name, &mut nodes)?;
         Ok(Self { nodes })
@@ -139,4 +141,86 @@ fn attrs(loc: &hdf5::Location, name: &Path) -> Result<Vec<(String, Attr)>, EtdeE
         }
     }
     Ok(out)
+}
+
+/// The tree backend of [`super::H5Writer`]: the nodes a file would hold,
+/// keyed by their path's parts (so that the map's order is the file
+/// walk's: depth first, names in order).
+#[derive(Debug, Default)]
+pub(super) struct TreeSink {
+    nodes: BTreeMap<Vec<String>, Node>,
+}
+
+fn parts(path: &str) -> Vec<String> {
+    path.split('/').filter(|p| !p.is_empty()).map(str::to_string).collect()
+}
+
+impl TreeSink {
+    /// The group at `key` and its parents, created if needed.
+    fn groups(&mut self, key: &[String]) -> Result<(), String> {
+        for n in 0..=key.len() {
+            let k = key[..n].to_vec();
+            match self.nodes.get(&k) {
+                Some(node) if node.data.is_some() => {
+                    return Err(format!("`{}` is a dataset, not a group", k.join("/")))
+                }
+                Some(_) => {}
+                None => {
+                    let node = Node { path: k.join("/"), shape: vec![], data: None, attrs: vec![] };
+                    self.nodes.insert(k, node);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Attribute `name` on the existing node `path` (`""`: the root).
+    pub(super) fn attr(&mut self, path: &str, name: &str, value: Attr) -> Result<(), String> {
+        let key = parts(path);
+        if key.is_empty() {
+            self.groups(&key)?;
+        }
+        let node = self.nodes.get_mut(&key).ok_or_else(|| format!("no dataset or group `{path}`"))?;
+        if node.attrs.iter().any(|(n, _)| n == name) {
+            return Err(format!("`{path}` already has the attribute `{name}`"));
+        }
+        node.attrs.push((name.to_string(), value));
+        Ok(())
+    }
+
+    /// Attribute `name` on the group `group` (created if needed).
+    pub(super) fn group_attr(&mut self, group: &str, name: &str, value: Attr) -> Result<(), String> {
+        self.groups(&parts(group))?;
+        self.attr(group, name, value)
+    }
+
+    /// A dataset (its parents created if needed).
+    pub(super) fn dataset(&mut self, path: &str, values: Values<'_>, shape: &[usize]) -> Result<(), String> {
+        let key = parts(path);
+        let Some((_, parent)) = key.split_last() else { return Err("a dataset needs a name".into()) };
+        self.groups(parent)?;
+        if self.nodes.contains_key(&key) {
+            return Err(format!("`{path}` exists already"));
+        }
+        let data = match values {
+            Values::F64(v) => Data::F64(v.to_vec()),
+            Values::U64(v) => Data::U64(v.to_vec()),
+            Values::I64(v) => Data::I64(v.to_vec()),
+            Values::U8(v) => Data::U8(v.to_vec()),
+            // As the file stores text: NUL bytes as U+FFFD.
+            Values::Text(v) => Data::Text(v.iter().map(|s| s.replace('\0', "\u{fffd}")).collect()),
+        };
+        let node = Node { path: key.join("/"), shape: shape.to_vec(), data: Some(data), attrs: vec![] };
+        self.nodes.insert(key, node);
+        Ok(())
+    }
+
+    /// The tree, attributes in name order (as [`Tree::read`] gives them).
+    pub(super) fn finish(self) -> Tree {
+        let mut nodes: Vec<Node> = self.nodes.into_values().collect();
+        for n in &mut nodes {
+            n.attrs.sort_by(|a, b| a.0.cmp(&b.0));
+        }
+        Tree { nodes }
+    }
 }
