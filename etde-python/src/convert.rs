@@ -81,8 +81,8 @@ fn attr<'py>(py: Python<'py>, a: &Attr) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
-/// A node's values: a numpy array (its stored dtype and shape), a list
-/// of strings, or `None` for a group.
+/// A node's values: a numpy array (its stored dtype and shape; strings
+/// as an object array of `str`), or `None` for a group.
 pub(crate) fn node_data<'py>(py: Python<'py>, n: &Node) -> PyResult<Bound<'py, PyAny>> {
     Ok(match &n.data {
         None => py.None().into_bound(py),
@@ -90,7 +90,10 @@ pub(crate) fn node_data<'py>(py: Python<'py>, n: &Node) -> PyResult<Bound<'py, P
         Some(Data::U64(v)) => array(py, v.clone(), &n.shape)?,
         Some(Data::I64(v)) => array(py, v.clone(), &n.shape)?,
         Some(Data::U8(v)) => array(py, v.clone(), &n.shape)?,
-        Some(Data::Text(v)) => PyList::new(py, v)?.into_any(),
+        Some(Data::Text(v)) => {
+            let items: Vec<Py<PyAny>> = v.iter().map(|s| PyString::new(py, s).into_any().unbind()).collect();
+            array(py, items, &n.shape)?
+        }
         Some(_) => py.None().into_bound(py),
     })
 }

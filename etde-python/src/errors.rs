@@ -1,11 +1,12 @@
 //! etde's errors as Python exceptions: `etde.JobError` (a `ValueError`
-//! with `.key`, `.value`, `.expected`) for what is wrong with a job,
+//! with `.key`, `.value`, `.expected`) for what is wrong with a job (or
+//! what this build cannot run),
 //! `etde.NumericalError` (a `RuntimeError`) for a numerical limit,
 //! `OSError` for files, `KeyboardInterrupt` for a stopped run, and a
 //! `RuntimeError` naming a bug for a panic.
 
 use etde::EtdeError;
-use pyo3::exceptions::{PyKeyboardInterrupt, PyNotImplementedError, PyOSError, PyRuntimeError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
 
 /// An exception class of the pure-Python layer (`etde._errors`).
@@ -35,7 +36,8 @@ pub(crate) fn to_py(py: Python<'_>, e: EtdeError) -> PyErr {
         }
         EtdeError::Missing { key, why } => job_error(py, msg, Some(key), None, Some(why)),
         EtdeError::Parse(_) => job_error(py, msg, None, None, None),
-        EtdeError::Unsupported(_) => PyNotImplementedError::new_err(msg),
+        // The CLI counts a job it cannot run as bad input (exit 2), as here.
+        EtdeError::Unsupported(_) => job_error(py, msg, None, None, None),
         EtdeError::ReadJob { source, .. } => PyOSError::new_err((source.raw_os_error().unwrap_or(0), msg)),
         EtdeError::Output { .. } => PyOSError::new_err(msg),
         EtdeError::Interrupted => PyKeyboardInterrupt::new_err(msg),

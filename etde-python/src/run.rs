@@ -34,6 +34,7 @@ pub(crate) struct Run {
     figures: Vec<String>,
     figure_error: Option<String>,
     notes: Vec<String>,
+    extras: Vec<&'static str>,
 }
 
 /// One rayon pool per thread count asked for (built once).
@@ -178,6 +179,7 @@ fn execute(
         }
     };
     let figures = prepared.plan().figures.clone();
+    let extras = prepared.plan().extras.clone();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
     let w = H5Writer::tree(cmd.spec().name, &job.text)?;
     done.write(&w)?;
@@ -190,6 +192,7 @@ fn execute(
         figures,
         figure_error,
         notes,
+        extras,
     })
 }
 
@@ -216,12 +219,17 @@ pub(crate) fn run(
     text: String,
     path: Option<PathBuf>,
     flags: Vec<String>,
-    threads: Option<usize>,
+    threads: Option<i64>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Run> {
-    if threads == Some(0) {
-        return Err(PyValueError::new_err("threads = 0: give at least 1 (or None for all cores)"));
-    }
+    let threads = match threads {
+        Some(n) if n < 1 => {
+            return Err(PyValueError::new_err(format!(
+                "threads = {n}: give at least 1 (or None for all cores)"
+            )))
+        }
+        t => t.map(|n| n as usize),
+    };
     let flags = flag_names(command, &flags)?;
     let stop = Arc::new(AtomicBool::new(false));
     let cb = progress_of(progress, &stop);
@@ -328,17 +336,24 @@ impl Run {
     /// temporary name, renamed when complete).
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<PathBuf> {
         let done = self.finished();
-        save(&**done, &self.command, &self.job_text, &path).map_err(|e| to_py(py, e))
+        save(&**done, self, &path).map_err(|e| to_py(py, e))
     }
 }
 
-fn save(done: &dyn Finished, command: &str, job: &str, path: &Path) -> Result<PathBuf, EtdeError> {
+/// The CLI's outputs of the run at `path`: the HDF5 file and the extra
+/// files beside it (`.csv`), all under temporary names renamed together.
+fn save(done: &dyn Finished, run: &Run, path: &Path) -> Result<PathBuf, EtdeError> {
     let mut set = OutputSet::new(&[]);
     let tmp = set.plan(path, "path")?;
     let dest = set.dest(0).to_path_buf();
-    let w = H5Writer::create_at(&tmp, &dest, command, job)?;
+    let mut extras = Vec::new();
+    for ext in &run.extras {
+        extras.push(set.plan(&dest.with_extension(ext), &format!("the .{ext} file beside path"))?);
+    }
+    let w = H5Writer::create_at(&tmp, &dest, &run.command, &run.job_text)?;
     done.write(&w)?;
     w.close()?;
+    done.write_extras(&extras)?;
     set.commit()?;
     Ok(dest)
 }

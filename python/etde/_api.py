@@ -10,6 +10,7 @@ from collections.abc import Mapping
 from typing import Any, Dict, List, Optional, Union
 
 from . import _etde
+from ._errors import JobError, name_the_key
 from ._progress import sink
 from ._result import Result
 
@@ -40,7 +41,10 @@ def job_text(command: str, job: Job = None, overrides: Optional[Mapping] = None)
         job = _etde.read_job(path)
     elif job is not None and not isinstance(job, (str, Mapping)):
         raise TypeError(f"job: give None, a dict of job keys, a TOML string or a path, not {type(job).__name__}")
-    return _etde.job_text(command, job, overrides or None), path
+    try:
+        return _etde.job_text(command, job, overrides or None), path
+    except JobError as e:
+        raise name_the_key(e, job if isinstance(job, str) else "") from None
 
 
 def _run(command: str, job: Job, overrides: Optional[Mapping], threads: Optional[int], progress: Any,
@@ -49,9 +53,11 @@ def _run(command: str, job: Job, overrides: Optional[Mapping], threads: Optional
     cb, close = sink(progress)
     try:
         run = _etde.run(command, text, path, flags, threads, cb)
+    except JobError as e:
+        raise name_the_key(e, text) from None
     finally:
         close()
-    return Result.of_run(run)
+    return Result._of_run(run)
 
 
 def evolve(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
@@ -100,9 +106,9 @@ def region(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Opt
     """The stability region over event probability × persistence
     (``etde region``).
 
-    >>> r = etde.region(overrides={"region.p_event": {"start": 0.1, "stop": 0.9, "num": 5}})
-    >>> r.region.stable.shape[0]
-    5
+    >>> r = etde.region(overrides={"region.p_event_points": 5, "region.persistence_points": 4})
+    >>> r.region.stable.shape
+    (5, 4)
     """
     return _run("region", job, overrides, threads, progress, [])
 
@@ -122,8 +128,8 @@ def simulate(job: Job = None, *, overrides: Optional[Mapping] = None, threads: O
     within a second.
 
     >>> r = etde.simulate(overrides={"simulate.periods": 2000, "simulate.replications": 4})
-    >>> r.simulation.reliability.shape
-    (1,)
+    >>> r.simulation.reliability.shape  # one per loop of the 5-loop network
+    (5,)
     """
     return _run("simulate", job, overrides, threads, progress, [])
 
@@ -172,4 +178,4 @@ def open(path: Union[str, "os.PathLike[str]"]) -> Result:  # noqa: A001 (the doc
     True
     """
     p = os.fspath(path)
-    return Result.of_file(_etde.read(p), p)
+    return Result._of_file(_etde.read(p), p)

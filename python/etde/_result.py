@@ -116,7 +116,7 @@ class Result(Group):
         self._file = path
 
     @classmethod
-    def of_run(cls, run: Any) -> "Result":
+    def _of_run(cls, run: Any) -> "Result":
         # The arrays are made on first access (most runs are read in part).
         return cls([(p, _LAZY if is_ds else None, a) for p, is_ds, a in run.index()], run=run)
 
@@ -127,7 +127,7 @@ class Result(Group):
         return data
 
     @classmethod
-    def of_file(cls, nodes: list, path: str) -> "Result":
+    def _of_file(cls, nodes: list, path: str) -> "Result":
         return cls(nodes, path=path)
 
     # -- access -------------------------------------------------------
@@ -178,7 +178,8 @@ class Result(Group):
     def save(self, path: "str | os.PathLike[str]") -> str:
         """Write the file the CLI writes for this job (a run), or a copy of
         the file (a result read with ``etde.open``), under a temporary name
-        renamed when complete. Returns the path."""
+        renamed when complete; the extra files the CLI writes beside it
+        (the thresholds table's ``.csv``) come too. Returns the path."""
         p = os.fspath(path)
         if self._run is not None:
             return os.fspath(self._run.save(p))

@@ -97,9 +97,12 @@ impl Policy {
         for (i, p) in v.iter().enumerate() {
             if !(p.is_finite() && *p > 0.0 && *p < 1.0) {
                 return Err(invalid(
-                    &format!("{key} (p_event at d = {})", i + 1),
+                    &format!("{key}.p_event"),
                     p,
-                    "every target event probability must lie in (0, 1)",
+                    &format!(
+                        "every target event probability must lie in (0, 1) (this one is at d = {})",
+                        i + 1
+                    ),
                 ));
             }
         }
