@@ -1,11 +1,11 @@
 //! The HDF5 schema table (`src/output/schema.rs`) against what the writers
-//! write and against README's HDF5 table.
+//! write and against the user guide's HDF5 table (`docs/guide/src/hdf5.md`).
 //!
 //! Every `data/` example runs, in process, through each command that
 //! accepts it (the command registry and a memory writer, as `etde <command>`
 //! and batch points do); every dataset written must match an
 //! entry of the table (path, units and description), every group
-//! attribute an attribute entry. README's block between
+//! attribute an attribute entry. The guide chapter's block between
 //! `<!-- hdf5-table:begin -->` and `<!-- hdf5-table:end -->` must be the
 //! table as `schema::markdown` renders it; `ETDE_BLESS=1 cargo test
 //! --release --test schema` rewrites that block.
@@ -17,6 +17,8 @@ use std::path::Path;
 
 const BEGIN: &str = "<!-- hdf5-table:begin -->";
 const END: &str = "<!-- hdf5-table:end -->";
+/// The guide chapter that holds the generated table.
+const GUIDE_HDF5: &str = "docs/guide/src/hdf5.md";
 
 /// Run `command` on the job `text` into a memory writer, through the
 /// command registry (as `etde <command>` and batch points do).
@@ -106,11 +108,12 @@ fn a_dataset_outside_the_schema_is_caught() {
 }
 
 #[test]
-fn readme_hdf5_table_is_the_schema() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
-    let readme = std::fs::read_to_string(&path).unwrap();
-    let (head, rest) = readme.split_once(BEGIN).expect("README has the hdf5-table:begin marker");
-    let (block, tail) = rest.split_once(END).expect("README has the hdf5-table:end marker");
+fn guide_hdf5_table_is_the_schema() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(GUIDE_HDF5);
+    let chapter = std::fs::read_to_string(&path).unwrap();
+    let (head, rest) =
+        chapter.split_once(BEGIN).expect("docs/guide/src/hdf5.md has the hdf5-table:begin marker");
+    let (block, tail) = rest.split_once(END).expect("docs/guide/src/hdf5.md has the hdf5-table:end marker");
     let want = format!("\n{}\n", commands::schema_markdown().trim());
     if std::env::var("ETDE_BLESS").is_ok_and(|v| v == "1") {
         std::fs::write(&path, format!("{head}{BEGIN}{want}{END}{tail}")).unwrap();
@@ -118,6 +121,16 @@ fn readme_hdf5_table_is_the_schema() {
     }
     assert!(
         block == want,
-        "README's HDF5 table differs from src/output/schema.rs: run `ETDE_BLESS=1 cargo test --release --test schema`"
+        "docs/guide/src/hdf5.md's HDF5 table differs from src/output/schema.rs: run `ETDE_BLESS=1 cargo test --release --test schema`"
+    );
+}
+
+#[test]
+fn readme_has_no_second_copy_of_the_hdf5_table() {
+    // The table lives in the guide only; a copy in README would drift.
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    assert!(
+        !readme.contains(BEGIN) && !readme.contains(END),
+        "README.md has hdf5-table markers: the generated table belongs in {GUIDE_HDF5}"
     );
 }
