@@ -1,6 +1,6 @@
 //! Memory and time estimates that every command checks before it
-//! allocates what an input drives (README, "Reliability": limits before
-//! allocation): over the limit is a bad-input error
+//! allocates what an input drives (the user guide,
+//! `docs/guide/src/reliability.md`: limits before allocation): over the limit is a bad-input error
 //! (exit 2) naming the key and the estimate. The limits are numbers here;
 //! `numerics.max_memory` of a job is validated in `config::max_memory`
 //! (default [`crate::tolerances::default_max_memory`]).

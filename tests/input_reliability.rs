@@ -94,7 +94,7 @@ fn quiet_prints_no_warnings() {
 
 // ---- item 14: one rule of sections per command -------------------------------
 
-/// The documented rule (README): per command, the sections it reads and the
+/// The documented rule (`docs/guide/src/job-file.md`, "Rules"): per command, the sections it reads and the
 /// ones it tolerates (a note); anything else is refused.
 const RULE: &[(&str, &[&str], &[&str])] = &[
     (

@@ -1,4 +1,4 @@
-//! Output safety, signals and concurrency (README "Reliability"): refusal of
+//! Output safety, signals and concurrency (`docs/guide/src/reliability.md`): refusal of
 //! non-regular and input paths (made inside the test's temp folder only),
 //! symlinks written through with the target's mode kept, all files of a
 //! run together or none, temp files removed on SIGINT/SIGTERM/SIGHUP and

@@ -91,7 +91,7 @@ fn agree(
 fn grid_matches_quadrature_on_sheared_and_contracting_plants_at_1e_9() {
     type Case = (&'static str, [f64; 4], [f64; 4], Option<[f64; 4]>, f64, Vec<f64>);
     let cases: [Case; 3] = [
-        // The README's sheared example: complex eigenvalues, ρ > 1, non-normal, elliptic trigger.
+        // The guide's sheared example (`docs/guide/src/order-n.md`): complex eigenvalues, ρ > 1, non-normal, elliptic trigger.
         (
             "sheared",
             [1.1, 0.6, -0.3, 0.9],

@@ -50,7 +50,8 @@ pub fn schema_entries() -> Vec<Entry> {
     schema::ENTRIES.iter().copied().chain(own).collect()
 }
 
-/// README's HDF5 table: the shared table, then a section per command
+/// The guide's HDF5 table (`docs/guide/src/hdf5.md`): the shared table,
+/// then a section per command
 /// with datasets of its own.
 pub fn schema_markdown() -> String {
     let extra: Vec<(String, &[Entry])> = REGISTRY

@@ -1,6 +1,7 @@
 //! The job file as written (TOML), before validation. Unknown keys are
-//! errors. Key names are the ones README documents ("Job file (`evolve`)"
-//! and each command's section); extend them, do not rename.
+//! errors. Key names are the ones the user guide documents
+//! (`docs/guide/src/job-file.md` and each command's chapter); extend them,
+//! do not rename.
 
 use serde::Deserialize;
 

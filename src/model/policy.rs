@@ -1,5 +1,5 @@
-//! Event-probability policies (the paper's §4; README, "`etde thresholds`"):
-//! the targets `p_γ,d`.
+//! Event-probability policies (the paper's §4; the user guide,
+//! `docs/guide/src/thresholds.md`): the targets `p_γ,d`.
 
 use crate::error::{invalid, EtdeError};
 use crate::model::certificate::ThresholdBound;

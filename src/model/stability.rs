@@ -1,6 +1,6 @@
 //! The paper's stability conditions and the expected estimation-error
 //! variance, with explicit tails (the paper's Theorems 1 and 2, §3.1 and
-//! §4.1; README, "Stability report" and "Horizons and tails").
+//! §4.1; the user guide, `docs/guide/src/stability.md` and `horizons.md`).
 //!
 //! Beyond `D` the idle probabilities are continued geometrically with the
 //! ratio `r = 1 − p_γ,D s` (exact when `p_γ,d = p_γ,D` beyond `D`); every

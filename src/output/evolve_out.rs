@@ -8,7 +8,7 @@ use crate::error::EtdeError;
 use crate::runs::{EvolveOutput, LoopEvolution};
 use std::io::Write;
 
-/// Write the documented layout (README "HDF5 layout"). With `[[systems]]`
+/// Write the documented layout (`docs/guide/src/hdf5.md`). With `[[systems]]`
 /// the per-loop datasets go under `/loop_k/`.
 pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
     for (k, lp) in out.loops.iter().enumerate() {

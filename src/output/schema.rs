@@ -2,7 +2,8 @@
 //! path, units, description and shape, in one table ([`ENTRIES`]). The
 //! writers' strings are these strings (`tests/schema.rs` runs every
 //! `data/` example through a memory writer and fails on a dataset that no
-//! entry matches), and README's HDF5 table is rendered from it
+//! entry matches), and the user guide's HDF5 table
+//! (`docs/guide/src/hdf5.md`) is rendered from it
 //! ([`markdown`]; `ETDE_BLESS=1 cargo test --test schema` rewrites it).
 //!
 //! Templates: in a path, `[loop_{k}/]` is an optional part (with
@@ -10,7 +11,7 @@
 //! stands for any non-empty text (a delay, a run's name); in a description
 //! `{name}` stands for any text (a number, a list, a caveat). Other text
 //! must match exactly. The merged file of `etde merge` holds these results
-//! under `/results/` (see README "Batch"); the batch part files' internal
+//! under `/results/` (see `docs/guide/src/batch.md`); the batch part files' internal
 //! layout is described in `src/batch/store.rs`.
 
 /// What an entry describes.
@@ -384,7 +385,8 @@ fn cell(s: &str) -> String {
     s.replace('|', "\\|")
 }
 
-/// README's HDF5 table: one row per entry, by section.
+/// The guide's HDF5 table (`docs/guide/src/hdf5.md`): one row per entry,
+/// by section.
 pub fn markdown() -> String {
     markdown_with(&[])
 }

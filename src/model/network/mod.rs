@@ -1,6 +1,6 @@
 //! The network: p-persistent CSMA with `R` attempts per period
-//! (the paper's §2.2 and its remark on multiple retransmissions; README,
-//! "`evolve` on a network"). [`bianchi`] is the paper's decoupled model
+//! (the paper's §2.2 and its remark on multiple retransmissions; the user
+//! guide, `docs/guide/src/evolve.md`, "`evolve` on a network"). [`bianchi`] is the paper's decoupled model
 //! (with the product over *earlier* attempts `u < r`, where the paper's
 //! busy probability `p_r` of §4.1 runs it up to `r` itself); [`exact`] is the
 //! exact intra-period model (Poisson-binomial contenders, dynamic program
