@@ -118,6 +118,13 @@ impl Progress {
         self.send(&Event { what, done, total, kind: Kind::Step });
     }
 
+    /// [`Self::report`], then [`Self::check`]: the step of a long loop that
+    /// also ends the run when it is asked to stop.
+    pub fn report_or_stop(&self, what: &str, done: usize, total: Option<usize>) -> Result<(), EtdeError> {
+        self.report(what, done, total);
+        self.check()
+    }
+
     /// `done` of `total` items (`unit`) of `what`.
     pub fn item(&self, what: &str, unit: &str, done: usize, total: usize) {
         self.send(&Event { what, done, total: Some(total), kind: Kind::Item { unit } });

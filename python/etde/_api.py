@@ -16,7 +16,7 @@ from ._result import Result
 
 Job = Union[None, str, "os.PathLike[str]", Mapping]
 
-__all__ = ["evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands"]
+__all__ = ["evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands", "run"]
 
 
 def commands() -> List[Dict[str, Any]]:
@@ -58,6 +58,23 @@ def _run(command: str, job: Job, overrides: Optional[Mapping], threads: Optional
     finally:
         close()
     return Result._of_run(run)
+
+
+def run(command: str, job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+        progress: Any = False, **flags: bool) -> Result:
+    """Run any registered command by name (``etde.commands()`` lists them;
+    ``flags`` are its boolean options, e.g. ``verify=True`` for ``design``).
+
+    >>> etde.run("evolve").command
+    'evolve'
+    """
+    names = {c["name"]: c for c in _etde.commands()}
+    if command not in names:
+        raise ValueError(f"no command {command!r} (the commands: {', '.join(names)})")
+    unknown = [f for f in flags if f not in names[command]["flags"]]
+    if unknown:
+        raise TypeError(f"{command} has no option {unknown[0]!r} (its options: {list(names[command]['flags'])})")
+    return _run(command, job, overrides, threads, progress, [f for f, on in flags.items() if on])
 
 
 def evolve(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,

@@ -141,8 +141,7 @@ pub fn calibrate(
         last = simulate(&th)?;
         rounds += 1;
         z = z_of(&last);
-        progress.report("design: calibration round", rounds, Some(MAX_ROUNDS));
-        progress.check()?;
+        progress.report_or_stop("design: calibration round", rounds, Some(MAX_ROUNDS))?;
     }
     let delays = (0..types)
         .map(|k| {

@@ -406,8 +406,7 @@ fn search(pb: &DesignProblem, par: Par, progress: &Progress) -> Result<DesignRes
             .map_indexed(scan_pts.len(), |j| eval(&full(&scan_pts[j], xi)))
             .into_iter()
             .collect::<Result<_, _>>()?;
-        progress.report("design: scan", scan_pts.len(), Some(scan_pts.len()));
-        progress.check()?;
+        progress.report_or_stop("design: scan", scan_pts.len(), Some(scan_pts.len()))?;
         let mut order: Vec<usize> = (0..scan_pts.len()).collect();
         order.sort_by(|&a, &b| cost_of(&evals[a]).total_cmp(&cost_of(&evals[b])));
         // Nelder–Mead from the best feasible scan points, on z = logit of

@@ -358,8 +358,7 @@ pub(crate) fn evolve_with_rule(
     let mut run = Evolution::start(problem, params, keep, delta_hint)?;
     for d in 1..=d_max {
         run.step(d, &mut rule)?;
-        progress.report("evolution (base and refined runs side by side): delay", d, Some(d_max));
-        progress.check()?;
+        progress.report_or_stop("evolution (base and refined runs side by side): delay", d, Some(d_max))?;
         if stop(&run.res) {
             break;
         }
@@ -618,8 +617,11 @@ impl<'a> Evolution<'a> {
                 self.keeper.keep(dd, den, res)?;
             }
             if dd.is_multiple_of(4096) {
-                progress.report("evolution (stationary: repeating the last step): delay", dd, Some(d_max));
-                progress.check()?;
+                progress.report_or_stop(
+                    "evolution (stationary: repeating the last step): delay",
+                    dd,
+                    Some(d_max),
+                )?;
             }
             if stop(res) {
                 break;
