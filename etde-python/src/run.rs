@@ -113,48 +113,87 @@ fn event_dict<'py>(py: Python<'py>, e: &Event<'_>) -> PyResult<Bound<'py, PyDict
     Ok(d)
 }
 
+/// A task for a worker thread.
+type Task = Box<dyn FnOnce() + Send>;
+
+/// Idle worker threads, each waiting on its channel. Runs go to a warm
+/// worker (its allocator arena already holds the pages a run needs: a
+/// fresh thread per call costs about 2 ms of page faults on the default
+/// evolve job); at most this many are kept idle.
+static IDLE: LazyLock<Mutex<Vec<std::sync::mpsc::Sender<Task>>>> = LazyLock::new(Default::default);
+const MAX_IDLE: usize = 8;
+
+fn spawn_worker() -> std::sync::mpsc::Sender<Task> {
+    let (tx, rx) = std::sync::mpsc::channel::<Task>();
+    let me = tx.clone();
+    let _ = std::thread::Builder::new().name("etde-py-run".into()).spawn(move || {
+        for task in rx {
+            task();
+            let mut idle = IDLE.lock().unwrap_or_else(|p| p.into_inner());
+            if idle.len() >= MAX_IDLE {
+                return;
+            }
+            idle.push(me.clone());
+        }
+    });
+    tx
+}
+
+fn submit(mut task: Task) {
+    loop {
+        let worker = IDLE.lock().unwrap_or_else(|p| p.into_inner()).pop().unwrap_or_else(spawn_worker);
+        match worker.send(task) {
+            Ok(()) => return,
+            // A worker that has ended: try another.
+            Err(std::sync::mpsc::SendError(t)) => task = t,
+        }
+    }
+}
+
 /// Run `work` on a worker thread with the GIL released, looking for
 /// signals every [`SIGNAL_POLL`]: on one (Ctrl-C) set `stop`, wait for the
 /// run to end (it checks `stop`) and raise the signal's exception. A panic
 /// becomes a `RuntimeError`.
-pub(crate) fn off_the_gil<T: Send>(
+pub(crate) fn off_the_gil<T: Send + 'static>(
     py: Python<'_>,
     stop: &AtomicBool,
-    work: impl FnOnce() -> T + Send,
+    work: impl FnOnce() -> T + Send + 'static,
 ) -> PyResult<T> {
-    std::thread::scope(|s| {
-        let (tx, rx) = std::sync::mpsc::channel();
-        let rx = Mutex::new(rx);
-        let handle = s.spawn(move || {
-            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
-            let _ = tx.send(());
-            r
-        });
-        let mut signal: Option<PyErr> = None;
-        loop {
-            let finished = py.detach(|| {
-                let got = rx.lock().map(|r| r.recv_timeout(SIGNAL_POLL).is_ok()).unwrap_or(true);
-                got || handle.is_finished()
-            });
-            if finished {
-                break;
-            }
-            if signal.is_none() {
+    use std::sync::mpsc::RecvTimeoutError;
+    let (tx, rx) = std::sync::mpsc::channel();
+    submit(Box::new(move || {
+        let _ = tx.send(std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)));
+    }));
+    let rx = Mutex::new(rx);
+    let wait = |timeout: Option<Duration>| {
+        let rx = rx.lock().unwrap_or_else(|p| p.into_inner());
+        match timeout {
+            Some(t) => rx.recv_timeout(t),
+            None => rx.recv().map_err(|_| RecvTimeoutError::Disconnected),
+        }
+    };
+    let mut signal: Option<PyErr> = None;
+    let outcome = loop {
+        let timeout = if signal.is_some() { None } else { Some(SIGNAL_POLL) };
+        match py.detach(|| wait(timeout)) {
+            Ok(r) => break r,
+            Err(RecvTimeoutError::Timeout) => {
                 if let Err(e) = py.check_signals() {
                     stop.store(true, Ordering::Relaxed);
                     signal = Some(e);
                 }
             }
+            Err(RecvTimeoutError::Disconnected) => {
+                break Err(
+                    Box::new("the worker thread ended without a result") as Box<dyn std::any::Any + Send>
+                )
+            }
         }
-        let r = py.detach(|| handle.join());
-        if let Some(e) = signal {
-            return Err(e);
-        }
-        match r {
-            Ok(Ok(v)) => Ok(v),
-            Ok(Err(payload)) | Err(payload) => Err(panicked(payload)),
-        }
-    })
+    };
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    outcome.map_err(panicked)
 }
 
 /// Validate (with the figures planned when they can be), run, write into
@@ -233,8 +272,8 @@ pub(crate) fn run(
     let flags = flag_names(command, &flags)?;
     let stop = Arc::new(AtomicBool::new(false));
     let cb = progress_of(progress, &stop);
-    let p = &cb.progress;
-    let r = off_the_gil(py, &stop, || execute(command, text, path, flags, threads, p))?;
+    let (p, command) = (cb.progress.clone(), command.to_string());
+    let r = off_the_gil(py, &stop, move || execute(&command, text, path, flags, threads, &p))?;
     if let Some(e) = cb.failed.lock().unwrap_or_else(|p| p.into_inner()).take() {
         return Err(e);
     }

@@ -82,9 +82,8 @@ pub(crate) fn sweep(
 ) -> PyResult<(PathBuf, usize)> {
     let stop = Arc::new(AtomicBool::new(false));
     let cb = progress_of(progress, &stop);
-    let p = &cb.progress;
-    let s = &*stop;
-    let r = off_the_gil(py, &stop, || run_sweep(&text, &origin, &dir, threads.max(1), s, p))?;
+    let (p, s) = (cb.progress.clone(), Arc::clone(&stop));
+    let r = off_the_gil(py, &stop, move || run_sweep(&text, &origin, &dir, threads.max(1), &s, &p))?;
     if let Some(e) = cb.failed.lock().unwrap_or_else(|p| p.into_inner()).take() {
         return Err(e);
     }
