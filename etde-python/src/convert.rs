@@ -27,6 +27,9 @@ pub(crate) fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Value> {
     if let Ok(x) = v.extract::<f64>() {
         return Ok(Value::Float(x));
     }
+    if let Ok(d) = v.cast::<PyDict>() {
+        return Ok(Value::Table(to_table(d.as_mapping(), key)?));
+    }
     if let Ok(m) = v.cast::<PyMapping>() {
         return Ok(Value::Table(to_table(m, key)?));
     }

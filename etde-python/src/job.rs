@@ -10,7 +10,7 @@ use crate::errors::to_py;
 use etde::commands::REGISTRY;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyMapping};
+use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
 
 /// Every registered command: `name`, `about`, `default_job` (its data/
@@ -53,28 +53,27 @@ pub(crate) fn job_text(
     py: Python<'_>,
     command: &str,
     job: Option<&Bound<'_, PyAny>>,
-    overrides: Option<&Bound<'_, PyMapping>>,
+    overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let cmd = etde::commands::find(command)
         .ok_or_else(|| PyValueError::new_err(format!("no command `{command}`")))?;
     let text = match job {
         None => cmd.spec().default_job.text.to_string(),
-        Some(j) => match j.cast::<PyMapping>() {
-            Ok(m) => {
-                let t = to_table(m, "")?;
+        Some(j) => match j.cast::<PyDict>() {
+            Ok(d) => {
+                let t = to_table(d.as_mapping(), "")?;
                 toml::to_string(&t)
                     .map_err(|e| PyValueError::new_err(format!("the job cannot be written as TOML: {e}")))?
             }
             Err(_) => j.extract::<String>()?,
         },
     };
-    let Some(ov) = overrides.filter(|o| o.len().is_ok_and(|n| n > 0)) else {
+    let Some(ov) = overrides.filter(|o| !o.is_empty()) else {
         return Ok(text);
     };
     let mut table: toml::Table =
         text.parse().map_err(|e: toml::de::Error| to_py(py, etde::EtdeError::Parse(e.to_string())))?;
-    for item in ov.items()?.try_iter()? {
-        let item = item?;
+    for item in ov.items().iter() {
         let (key, value): (String, Bound<'_, PyAny>) = item.extract()?;
         let v = to_toml(&value, &key)?;
         etde::config::dotted::set_dotted(&mut table, &key, v).map_err(|e| to_py(py, e))?;

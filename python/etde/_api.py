@@ -5,16 +5,28 @@ validation, run and HDF5 writer as ``etde <command>`` on the command line),
 so a Python result and the CLI's file for the same job hold the same bits.
 """
 
+from __future__ import annotations
+
 import os
-from collections.abc import Mapping
-from typing import Any, Dict, List, Optional, Union
 
 from . import _etde
 from ._errors import JobError, name_the_key
 from ._progress import sink
 from ._result import Result
 
-Job = Union[None, str, "os.PathLike[str]", Mapping]
+# `typing` costs ~10 ms at import: only type checkers read it.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+    from typing import Any, Dict, List, Optional, Union
+
+    Job = Union[None, str, "os.PathLike[str]", Mapping]
+
+
+def _is_mapping(x: object) -> bool:
+    # Duck-typed (collections.abc costs ~6 ms at import): a dict or
+    # anything with keys() and items().
+    return isinstance(x, dict) or (hasattr(x, "keys") and hasattr(x, "items") and hasattr(x, "__getitem__"))
 
 __all__ = ["evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands", "run"]
 
@@ -33,16 +45,18 @@ def _looks_like_path(s: str) -> bool:
 def job_text(command: str, job: Job = None, overrides: Optional[Mapping] = None) -> "tuple[str, Optional[str]]":
     """The TOML text of ``job`` for ``command`` with ``overrides`` applied
     (as a batch point applies its axes) and the job file's path, if any."""
-    if overrides is not None and not isinstance(overrides, Mapping):
+    if overrides is not None and not _is_mapping(overrides):
         raise TypeError("overrides: give a dict of dotted job keys, e.g. {'system.A': 1.3}")
     path = None
     if isinstance(job, os.PathLike) or (isinstance(job, str) and _looks_like_path(job)):
         path = os.fspath(job)
         job = _etde.read_job(path)
-    elif job is not None and not isinstance(job, (str, Mapping)):
+    elif job is not None and not (isinstance(job, str) or _is_mapping(job)):
         raise TypeError(f"job: give None, a dict of job keys, a TOML string or a path, not {type(job).__name__}")
+    if job is not None and not isinstance(job, str):
+        job = dict(job)
     try:
-        return _etde.job_text(command, job, overrides or None), path
+        return _etde.job_text(command, job, dict(overrides) if overrides else None), path
     except JobError as e:
         raise name_the_key(e, job if isinstance(job, str) else "") from None
 
@@ -162,8 +176,8 @@ def sweep(sweep: Union[str, "os.PathLike[str]", Mapping], out_dir: Union[str, "o
     ``base`` is taken from the sweep file's folder (else the current one).
     """
     origin = "."
-    if isinstance(sweep, Mapping):
-        text = _etde.job_text("evolve", sweep, None)
+    if _is_mapping(sweep):
+        text = _etde.job_text("evolve", dict(sweep), None)
     elif isinstance(sweep, os.PathLike) or (isinstance(sweep, str) and _looks_like_path(sweep)):
         path = os.fspath(sweep)
         origin = os.path.dirname(path) or "."

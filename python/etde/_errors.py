@@ -1,13 +1,9 @@
 """The exceptions of etde."""
 
-import re
-from typing import Optional
+from __future__ import annotations
 
 __all__ = ["JobError", "NumericalError"]
 
-_AT = re.compile(r"at line (\d+), column (\d+)")
-_UNKNOWN = re.compile(r"unknown field `([^`]+)`, expected (.*)")
-_TYPE = re.compile(r"invalid (?:type|value): (.*?), expected (.*)")
 
 
 def _key_at(text: str, line: int) -> Optional[str]:
@@ -38,6 +34,11 @@ def name_the_key(e: "JobError", text: str) -> "JobError":
     line it points at (the job's text as etde read it)."""
     if e.key is not None:
         return e
+    import re
+
+    _AT = re.compile(r"at line (\d+), column (\d+)")
+    _UNKNOWN = re.compile(r"unknown field `([^`]+)`, expected (.*)")
+    _TYPE = re.compile(r"invalid (?:type|value): (.*?), expected (.*)")
     msg = str(e)
     at = _AT.search(msg)
     key = _key_at(text, int(at.group(1))) if at else None

@@ -2,10 +2,15 @@
 caller's own callable (which receives each event as a dict with ``what``,
 ``done``, ``total``, ``kind`` and ``unit``)."""
 
-import sys
-from typing import Any, Callable, Dict, Optional
+from __future__ import annotations
 
-Event = Dict[str, Any]
+import sys
+
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from typing import Any, Callable, Dict, Optional
+
+    Event = Dict[str, Any]
 
 
 class _Bars:

@@ -2,10 +2,13 @@
 array under its HDF5 path, with the attributes, the printed table, the
 figures, ``to_xarray`` and ``save``."""
 
+from __future__ import annotations
+
 import os
-import shutil
-import tempfile
-from typing import Any, Dict, Iterator, List, Optional
+
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from typing import Any, Dict, Iterator, List, Optional
 
 
 __all__ = ["Result", "Group", "Figure"]
@@ -37,6 +40,8 @@ class Figure:
 
 
 def _write_atomic(path: str, data: bytes) -> None:
+    import tempfile
+
     d = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=".etde-", suffix=".tmp", dir=d)
     try:
@@ -202,6 +207,8 @@ class Result(Group):
         name = names[0] if name is None else name
         if name not in names:
             raise KeyError(f"no figure {name!r}: this run draws {names}")
+        import tempfile
+
         with tempfile.TemporaryDirectory(prefix="etde-figure-") as d:
             png, svg = os.path.join(d, "f.png"), os.path.join(d, "f.svg")
             self._run.figure(names.index(name), png, svg)
