@@ -43,6 +43,15 @@ pub const WINDOW_POINTS: usize = 8192;
 /// (relative) is below this.
 pub const HORIZON_TOL: f64 = 1e-12;
 
+/// `kind = "rate"`: Brent's tolerance on the threshold root-find (on the
+/// event rate's miss and on the bracket's half-width, absolute; the rate
+/// lies in (0, 1) and the threshold is of the order of the noise's σ).
+pub const RATE_ROOT_TOL: f64 = 1e-15;
+
+/// `kind = "rate"`: most evaluations of Brent's method (it needs about a
+/// dozen; bisection alone would need about 60).
+pub const RATE_ROOT_EVALS: usize = 200;
+
 /// Default longest horizon `delays = "auto"` tries.
 pub const MAX_DELAYS: usize = 10_000;
 

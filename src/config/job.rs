@@ -183,7 +183,7 @@ pub struct NetworkSpec {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PolicySpec {
-    /// constant | additive | exponential | table.
+    /// constant | additive | exponential | table | rate.
     pub kind: String,
     /// `p_γ` (constant), `p_γ,1` (additive, exponential) or the table.
     pub p_event: Option<ScalarOrList>,
@@ -191,6 +191,10 @@ pub struct PolicySpec {
     pub eta: Option<f64>,
     /// Exponential factor.
     pub mu: Option<f64>,
+    /// `kind = "rate"`: the long-run rate `α ∈ (0, 1)`.
+    pub rate: Option<f64>,
+    /// `kind = "rate"`: `"events"` (default) or `"deliveries"`.
+    pub rate_of: Option<String>,
     /// `D` for the policy, or `"auto"`.
     pub delays: Option<DelaysSpec>,
 }

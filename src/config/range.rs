@@ -55,6 +55,16 @@ pub fn probability(key: &str, v: f64, unit: Unit) -> Result<f64, EtdeError> {
     }
 }
 
+/// A long-run rate `α` of `[policy] kind = "rate"`: events (or
+/// deliveries) per period, in `(0, 1)`.
+pub fn rate(key: &str, v: f64) -> Result<f64, EtdeError> {
+    if v.is_finite() && v > 0.0 && v < 1.0 {
+        Ok(v)
+    } else {
+        Err(invalid(key, v, "a rate in (0, 1): events (or deliveries) per period, at most one per period"))
+    }
+}
+
 /// A persistence `pα`: a probability in `(0, 1]`.
 pub fn persistence(key: &str, v: f64) -> Result<f64, EtdeError> {
     probability(key, v, Unit::OpenLow)

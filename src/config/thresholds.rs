@@ -6,7 +6,7 @@ use super::network::{network_choice, NetworkChoice};
 use super::numerics::numerics;
 use crate::engine::scalar::{DensitySelection, EvolutionParams};
 use crate::error::{invalid, EtdeError};
-use crate::model::policy::Policy;
+use crate::model::policy::{Policy, RateOf};
 
 /// One loop type of a `thresholds` job.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,7 +17,7 @@ pub struct ThresholdLoop {
     pub noise_var: f64,
     /// The policy.
     pub policy: Policy,
-    /// Its targets `p_γ,d`, `d = 1..=D`.
+    /// Its targets `p_γ,d`, `d = 1..=D` (empty for `kind = "rate"`).
     pub targets: Vec<f64>,
 }
 
@@ -74,7 +74,12 @@ pub(super) fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeErro
             Ok(())
         }
     };
+    if spec.kind != "rate" {
+        unused("rate", spec.rate.is_some())?;
+        unused("rate_of", spec.rate_of.is_some())?;
+    }
     match spec.kind.as_str() {
+        "rate" => rate_policy(spec, key),
         "constant" => {
             unused("eta", spec.eta.is_some())?;
             unused("mu", spec.mu.is_some())?;
@@ -111,9 +116,37 @@ pub(super) fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeErro
         other => Err(invalid(
             &format!("{key}.kind"),
             format!("{other:?}"),
-            "one of \"constant\", \"additive\", \"exponential\", \"table\"",
+            "one of \"constant\", \"additive\", \"exponential\", \"table\", \"rate\"",
         )),
     }
+}
+
+/// `kind = "rate"`: `rate = α` in (0, 1), `rate_of = "events" |
+/// "deliveries"`; the keys of the target policies are refused.
+fn rate_policy(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
+    for (name, present) in [("p_event", spec.p_event.is_some()), ("eta", spec.eta.is_some()), ("mu", spec.mu.is_some())]
+    {
+        if present {
+            return Err(invalid(
+                &format!("{key}.{name}"),
+                "given",
+                "not used by kind = \"rate\", whose one threshold is root-found for the long-run rate; remove it",
+            ));
+        }
+    }
+    let alpha = spec.rate.ok_or_else(|| EtdeError::Missing {
+        key: format!("{key}.rate"),
+        why: "kind = \"rate\" needs rate = alpha in (0, 1), the long-run events (or deliveries) per period".into(),
+    })?;
+    let rate = super::range::rate(&format!("{key}.rate"), alpha)?;
+    let of = match spec.rate_of.as_deref() {
+        None | Some("events") => RateOf::Events,
+        Some("deliveries") => RateOf::Deliveries,
+        Some(other) => {
+            return Err(invalid(&format!("{key}.rate_of"), format!("{other:?}"), "\"events\" or \"deliveries\""))
+        }
+    };
+    Ok(Policy::Rate { rate, of })
 }
 
 /// Validate a parsed job for `thresholds`.
@@ -160,6 +193,7 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
             ));
         }
         let targets = match (&policy, auto) {
+            (Policy::Rate { .. }, _) => Vec::new(),
             (Policy::Table(t), true) => {
                 let mut v = policy.targets(t.len().max(1), &key)?;
                 let last = *v.last().unwrap_or(&0.5);
@@ -211,6 +245,7 @@ fn horizon_of(job: &JobFile, max_delays: usize) -> Result<(usize, bool), EtdeErr
                 }
                 Delays::Count(l.len().max(1))
             }
+            _ if rate_kind(job) => Delays::Auto,
             _ => Delays::Count(12),
         },
     };
@@ -218,4 +253,13 @@ fn horizon_of(job: &JobFile, max_delays: usize) -> Result<(usize, bool), EtdeErr
         Delays::Count(d) => (d, false),
         Delays::Auto => (max_delays, true),
     })
+}
+
+/// Whether the job's policy (or one of its `[[systems]]` policies) is
+/// `kind = "rate"`: its default horizon is `delays = "auto"`.
+fn rate_kind(job: &JobFile) -> bool {
+    let top = job.policy.as_ref().is_some_and(|p| p.kind == "rate");
+    let per_loop =
+        job.systems.as_ref().is_some_and(|v| v.iter().any(|s| s.policy.as_ref().is_some_and(|p| p.kind == "rate")));
+    top || per_loop
 }

@@ -123,37 +123,41 @@ pub fn solve(
     progress: &Progress,
 ) -> Result<JointSolution, EtdeError> {
     let counts: Vec<usize> = types.iter().map(|t| t.count).collect();
+    solve_with(&counts, csma, fp, |k, s| event_rate_with_horizon(&types[k], s, evo, progress))
+}
+
+/// Solve `s = network(τ(s))` for loop types given by their counts and
+/// their event rate `rate(k, s) = (τ_k, horizon error of τ_k)` at delivery
+/// `s` (a policy's, or `kind = "rate"`'s own).
+pub fn solve_with(
+    counts: &[usize],
+    csma: &Csma,
+    fp: &FixedPointParams,
+    rate: impl Fn(usize, f64) -> Result<(f64, f64), EtdeError>,
+) -> Result<JointSolution, EtdeError> {
     let groups =
         |tau: &[f64]| -> Vec<(f64, usize)> { tau.iter().copied().zip(counts.iter().copied()).collect() };
     let map = |s: &[f64]| -> Result<Vec<f64>, EtdeError> {
-        let tau = types
-            .iter()
-            .zip(s)
-            .map(|(t, &sj)| event_rate(t, sj.max(1e-300), evo, progress))
-            .collect::<Result<Vec<_>, _>>()?;
+        let tau = s.iter().enumerate().map(|(k, &sj)| rate(k, sj.max(1e-300)).map(|r| r.0)).collect::<Result<Vec<_>, _>>()?;
         Ok(csma.state_types(&groups(&tau)).delivery)
     };
     // One loop type: a bracketed root-find (safe whatever the map's slope);
     // several: adaptively damped iteration.
-    let (delivery, report) = if types.len() == 1 {
+    let (delivery, report) = if counts.len() == 1 {
         let (x, r) = fixed_point::solve_bracketed(fp, |s| Ok(map(&[s])?[0]))?;
         (vec![x], r)
     } else {
-        fixed_point::solve_damped(vec![1.0; types.len()], fp, map)?
+        fixed_point::solve_damped(vec![1.0; counts.len()], fp, map)?
     };
-    let rates = types
-        .iter()
-        .zip(&delivery)
-        .map(|(t, &sj)| event_rate_with_horizon(t, sj.max(1e-300), evo, progress))
-        .collect::<Result<Vec<_>, _>>()?;
+    let rates = delivery.iter().enumerate().map(|(k, &sj)| rate(k, sj.max(1e-300))).collect::<Result<Vec<_>, _>>()?;
     let event_rate: Vec<f64> = rates.iter().map(|r| r.0).collect();
     let event_rate_horizon_error: Vec<f64> = rates.iter().map(|r| r.1).collect();
     let group: Vec<usize> =
-        types.iter().enumerate().flat_map(|(k, t)| std::iter::repeat_n(k, t.count)).collect();
+        counts.iter().enumerate().flat_map(|(k, &c)| std::iter::repeat_n(k, c)).collect();
     let by_type = csma.state_types(&groups(&event_rate));
     let network = by_type.expand(&group, csma.attempts());
     // The horizon's effect on s: move every τ by its horizon error, both ways.
-    let mut delivery_horizon_error = vec![0.0f64; types.len()];
+    let mut delivery_horizon_error = vec![0.0f64; counts.len()];
     for sign in [1.0, -1.0] {
         let moved: Vec<f64> = event_rate
             .iter()

@@ -10,5 +10,6 @@ pub mod joint;
 pub mod majorization;
 pub mod network;
 pub mod policy;
+pub mod rate;
 pub mod region;
 pub mod stability;

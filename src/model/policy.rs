@@ -25,6 +25,42 @@ pub enum Policy {
     },
     /// Explicit values; the last repeats.
     Table(Vec<f64>),
+    /// `kind = "rate"`: one constant threshold `Δ` for every `d`, chosen so
+    /// that the loop's long-run event rate (or delivery rate) is `rate`
+    /// (`model::rate`). It has no per-delay targets.
+    Rate {
+        /// `α ∈ (0, 1)`.
+        rate: f64,
+        /// Which rate `α` is.
+        of: RateOf,
+    },
+}
+
+/// What the rate of a [`Policy::Rate`] counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RateOf {
+    /// Events (transmission attempts) per period: `τ = Σ_d π(I,d) p_γ,d+1`.
+    Events,
+    /// Delivered updates per period: `π(I,0) = s τ`.
+    Deliveries,
+}
+
+impl RateOf {
+    /// The job-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            RateOf::Events => "events",
+            RateOf::Deliveries => "deliveries",
+        }
+    }
+
+    /// The event rate `τ` this rate `α` asks for at delivery `s`.
+    pub fn event_rate(self, rate: f64, delivery: f64) -> f64 {
+        match self {
+            RateOf::Events => rate,
+            RateOf::Deliveries => rate / delivery,
+        }
+    }
 }
 
 impl Policy {
@@ -36,6 +72,9 @@ impl Policy {
             Policy::Additive { first, eta } => first + eta / (1.0 - eta),
             Policy::Exponential { .. } => 0.0,
             Policy::Table(t) => t.last().copied().unwrap_or(0.0),
+            // A constant threshold's event probabilities settle at a value
+            // the evolution finds; the rate itself is their average.
+            Policy::Rate { rate, .. } => *rate,
         }
     }
 
@@ -58,6 +97,14 @@ impl Policy {
     /// names the policy table in errors.
     pub fn targets(&self, d_max: usize, key: &str) -> Result<Vec<f64>, EtdeError> {
         let v: Vec<f64> = match self {
+            Policy::Rate { .. } => {
+                return Err(invalid(
+                    &format!("{key}.kind"),
+                    "\"rate\"",
+                    "a policy of target event probabilities here: kind = \"rate\" (one threshold for a \
+                     long-run rate) is solved for scalar plants by `etde thresholds`, `design` and `rate`",
+                ))
+            }
             Policy::Constant(p) => vec![*p; d_max],
             Policy::Additive { first, eta } => {
                 if !(eta.is_finite() && eta.abs() < 1.0) {

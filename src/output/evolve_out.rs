@@ -135,7 +135,44 @@ fn write_markov(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeErr
         lp.idle.tail_rate,
         "1",
         "rate p_gamma,D s of the geometric tail (the exact complement of tail_ratio)",
+    )?;
+    write_distortion_after_update(w, p, lp.distortion_after_update.as_ref())
+}
+
+/// `markov/distortion_after_update` and its error estimate (absent when
+/// the tail beyond the horizon is not decided).
+pub(crate) fn write_distortion_after_update(
+    w: &H5Writer,
+    p: &str,
+    d: Option<&crate::engine::scalar::HorizonValue>,
+) -> Result<(), EtdeError> {
+    let Some(d) = d else { return Ok(()) };
+    w.f64_scalar(
+        &format!("{p}/markov/distortion_after_update"),
+        d.value,
+        "state^2",
+        "time-average squared error after the update (0 in a period whose update is delivered): \
+         sum_d pi(I,d) [(1 - s) E_d x^2 + s int_{|x| <= Delta_d+1} x^2 phi_d]; expected_variance = A^2 this + noise_cov",
+    )?;
+    w.f64_scalar(
+        &format!("{p}/markov/distortion_after_update_error_estimate"),
+        d.error,
+        "state^2",
+        "error estimate of distortion_after_update: horizon error + |base - refined run| + rounding floor",
     )
+}
+
+/// One line with both distortions (before and after the update).
+pub(crate) fn print_distortion(
+    pre: Option<crate::engine::scalar::HorizonValue>,
+    after: Option<crate::engine::scalar::HorizonValue>,
+    mut to: impl Write,
+) -> std::io::Result<()> {
+    let text = |v: Option<crate::engine::scalar::HorizonValue>| match v {
+        Some(v) => format!("{} +- {:.1e}", super::num(v.value, 10), v.error),
+        None => "not settled".to_string(),
+    };
+    writeln!(to, "  distortion: before the update {}, after the update {}", text(pre), text(after))
 }
 
 /// `density/d_*`: the stored densities and, after a cut, their event and non-event pieces.

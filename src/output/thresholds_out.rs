@@ -56,6 +56,10 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
             "pi(I,d), normalised over all d >= 0 with a geometric tail beyond D; d = 0..D",
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
+        super::evolve_out::write_distortion_after_update(w, &p, lt.distortion_after_update.as_ref())?;
+        if let Some(rate) = &lt.rate {
+            write_rate(w, &p, rate)?;
+        }
         super::write_horizon(w, &p, &lt.horizon, out.job.auto, lt.reliability_error)?;
         super::write_stability(w, &p, &lt.stability)?;
     }
@@ -69,6 +73,42 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         &delivery,
         &reliability,
     )
+}
+
+/// `thresholds/rate*` of a `kind = "rate"` loop.
+fn write_rate(w: &H5Writer, p: &str, r: &crate::runs::RateFigures) -> Result<(), EtdeError> {
+    w.f64_scalar(
+        &format!("{p}/thresholds/rate"),
+        r.achieved,
+        "1/period",
+        "achieved long-run rate of policy.rate_of (events: sum_d pi(I,d) p_gamma,d+1 = pi(I,0)/s; deliveries: pi(I,0))",
+    )?;
+    w.f64_scalar(
+        &format!("{p}/thresholds/rate_error_estimate"),
+        r.error,
+        "1/period",
+        "error estimate of thresholds/rate: |base - refined run| + horizon error + |rate - target| + rounding floor",
+    )?;
+    w.f64_scalar(&format!("{p}/thresholds/rate_target"), r.target, "1/period", "policy.rate = alpha")?;
+    w.f64_scalar(
+        &format!("{p}/thresholds/event_rate"),
+        r.event_rate,
+        "1/period",
+        "achieved event (transmission attempt) rate tau = pi(I,0)/s",
+    )?;
+    w.f64_scalar(
+        &format!("{p}/thresholds/delivery_rate"),
+        r.delivery_rate,
+        "1/period",
+        "achieved delivery rate pi(I,0) = s tau",
+    )?;
+    w.f64_scalar(
+        &format!("{p}/thresholds/rate_slope"),
+        r.slope,
+        "1/(period state)",
+        "d tau / d Delta at the threshold (a secant of the root-find; it turns rate errors into Delta errors)",
+    )?;
+    w.group_attr(&format!("{p}/thresholds"), "rate_of", r.of.name())
 }
 
 /// Write the Δ_d table as CSV to `path` (the run's [`super::OutputSet`]
@@ -123,6 +163,22 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
             lt.idle.pi_idle[0]
         )?;
         writeln!(to, "  reliability error estimate {:.1e}", lt.reliability_error)?;
+        if let Some(r) = &lt.rate {
+            writeln!(
+                to,
+                "  rate policy: Delta = {} +- {:.1e} for {} rate {} (achieved {} +- {:.1e}; events {}, deliveries {}; {} evolutions)",
+                super::num(lt.result.thresholds.first().copied().unwrap_or(f64::NAN), 15),
+                lt.delta_error.first().copied().unwrap_or(f64::NAN),
+                r.of.name(),
+                r.target,
+                super::num(r.achieved, 15),
+                r.error,
+                super::num(r.event_rate, 12),
+                super::num(r.delivery_rate, 12),
+                r.evaluations
+            )?;
+            super::evolve_out::print_distortion(lt.horizon.expected_variance, lt.distortion_after_update, &mut to)?;
+        }
         super::print_horizon(&lt.horizon, out.job.auto, &mut to)?;
         writeln!(
             to,

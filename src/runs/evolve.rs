@@ -3,8 +3,8 @@
 use crate::config::{DeliverySource, EvolveJob, NetworkChoice};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::{
-    solve, DensitySelection, ErrorEstimate, Estimate, EvolutionParams, EvolutionProblem, EvolutionRequest,
-    EvolutionResult, HorizonEstimate, HorizonMonitor,
+    distortion_after_update_with_error, solve, DensitySelection, ErrorEstimate, Estimate, EvolutionParams,
+    EvolutionProblem, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonMonitor, HorizonValue,
 };
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
@@ -38,6 +38,9 @@ pub struct LoopEvolution {
     /// Error estimate of `π(I,0)`: base vs refined run, plus the horizon
     /// error, plus the rounding floor.
     pub reliability_error: f64,
+    /// The time-average squared error after the update, with its error
+    /// estimate (`None` when its tail is not decided).
+    pub distortion_after_update: Option<HorizonValue>,
 }
 
 /// One loop's evolution at its horizon: the base run, the refined run of
@@ -165,7 +168,9 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
         if let Some((lo, hi)) = stability.variance_predicted.total() {
             horizon.clamp_expected_variance(lo, hi);
         }
+        let distortion_after_update = distortion_after_update_with_error(&result, &refined, problem.delivery);
         loops.push(LoopEvolution {
+            distortion_after_update,
             problem,
             result,
             estimate,

@@ -6,13 +6,15 @@ use super::evolve::{check_steady_state, reliability_error};
 use crate::config::{NetworkChoice, ThresholdsJob};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::{
-    solve, Estimate, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonMonitor,
+    distortion_after_update_with_error, solve, Estimate, EvolutionRequest, EvolutionResult, HorizonEstimate,
+    HorizonMonitor, HorizonValue,
 };
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::fixed_point::FixedPointParams;
 use crate::model::joint::{self, JointSolution, LoopType};
-use crate::model::policy::Policy;
+use crate::model::policy::{Policy, RateOf};
+use crate::model::rate::{solve_rate, RatePlant};
 use crate::model::stability::{self, StabilityInput, StabilityReport};
 use crate::par::Par;
 use crate::progress::Progress;
@@ -34,8 +36,35 @@ pub struct LoopThresholds {
     pub horizon: HorizonEstimate,
     /// Error estimate of `π(I,0)` (grid, horizon, rounding).
     pub reliability_error: f64,
-    /// The targets `p_γ,d`, `d = 1..=D`.
+    /// The targets `p_γ,d`, `d = 1..=D` (NaN for `kind = "rate"`, which
+    /// has one threshold instead of per-delay targets).
     pub targets: Vec<f64>,
+    /// The time-average squared error after the update, with its error
+    /// estimate (`None` when its tail is not decided).
+    pub distortion_after_update: Option<HorizonValue>,
+    /// `kind = "rate"`: the rate asked for and achieved.
+    pub rate: Option<RateFigures>,
+}
+
+/// What a `kind = "rate"` loop achieved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateFigures {
+    /// `policy.rate = α`.
+    pub target: f64,
+    /// `policy.rate_of`.
+    pub of: RateOf,
+    /// The achieved rate of that kind (events or deliveries per period).
+    pub achieved: f64,
+    /// Its error estimate.
+    pub error: f64,
+    /// The achieved event rate `τ`.
+    pub event_rate: f64,
+    /// The achieved delivery rate `π(I,0) = s τ`.
+    pub delivery_rate: f64,
+    /// `dτ/dΔ` at the threshold.
+    pub slope: f64,
+    /// Evolutions the root-find spent.
+    pub evaluations: usize,
 }
 
 /// Everything `etde thresholds` produces.
@@ -51,88 +80,207 @@ pub struct ThresholdsOutput {
 
 /// Run a validated `thresholds` job.
 pub fn run_thresholds(job: ThresholdsJob, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
-    let (deliveries, joint) = match &job.network {
-        NetworkChoice::Fixed { delivery, .. } => (vec![*delivery; job.loops.len()], None),
-        NetworkChoice::Csma { csma, nodes } => {
-            let types: Vec<LoopType> = job
-                .loops
-                .iter()
-                .map(|l| LoopType {
-                    a: l.a,
-                    noise_var: l.noise_var,
-                    schedule: Schedule::Targets(l.targets.clone()),
-                    count: 0,
-                    auto: job.auto,
-                })
-                .zip(job.counts(*nodes))
-                .map(|(t, count)| LoopType { count, ..t })
-                .collect();
-            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default(), progress)?;
-            check_network(&sol)?;
-            (sol.delivery.clone(), Some(sol))
-        }
-    };
+    let (deliveries, joint) = network_of(&job, progress)?;
     let mut loops = Vec::with_capacity(job.loops.len());
-    for (k, (l, &s)) in job.loops.iter().zip(&deliveries).enumerate() {
-        let keep = &job.densities;
-        let limit = l.policy.limit();
-        let req = EvolutionRequest::new(l.a, l.noise_var, s, Schedule::Targets(l.targets.clone()))
-            .params(job.params)
-            .keep(keep.clone())
-            .estimate(Estimate::Refined);
-        let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
-        let ev = solve(&req, Par::default(), progress)?;
-        let (result, Some(fine)) = (ev.result, ev.refined) else {
-            return Err(EtdeError::Numerics("the refined run is missing".into()));
+    for (k, &s) in deliveries.iter().enumerate() {
+        let lt = match job.loops[k].policy {
+            Policy::Rate { rate, of } => rate_loop(&job, k, s, rate, of, joint.as_ref(), progress)?,
+            _ => targets_loop(&job, k, s, joint.as_ref(), progress)?,
         };
-        let mut horizon = match ev.horizon {
-            Some(h) => h,
-            None => {
-                HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate()
-            }
-        };
-        let targets = l.targets[..result.delays()].to_vec();
-        let delta_error = result
-            .thresholds
-            .iter()
-            .zip(&fine.thresholds)
-            .enumerate()
-            .map(|(i, (a, b))| (a - b).abs() + crate::tolerances::ROUNDING_FLOOR * (1 + i) as f64 * a.abs())
-            .collect();
-        let idle = idle_distribution(&result.p_event, s);
-        check_steady_state(&idle, k)?;
-        let fine_idle = idle_distribution(&fine.p_event, s);
-        let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
-        let stability = stability::report(&StabilityInput {
-            rho: l.a.abs(),
-            noise_trace: l.noise_var,
-            p_event: &result.p_event,
-            delivery: s,
-            variance_predicted: &result.variance_predicted,
-            variance_bound: &result.variance_bound,
-            idle: &idle,
-            constant_policy: match l.policy {
-                Policy::Constant(p) => Some(p),
-                _ => None,
-            },
-            busy: loop_busy(&job, joint.as_ref(), k),
-            limit: Some(&horizon),
-            worst: job.network.worst_contention(),
-            bound: l.policy.threshold_bound(),
-        });
-        if let Some((lo, hi)) = stability.variance_predicted.total() {
-            horizon.clamp_expected_variance(lo, hi);
-        }
-        loops.push(LoopThresholds {
-            result,
-            delta_error,
-            idle,
-            delivery: s,
-            stability,
-            horizon,
-            reliability_error,
-            targets,
-        });
+        loops.push(lt);
     }
     Ok(ThresholdsOutput { job, loops, joint })
+}
+
+/// The delivery probability of each loop type, and the network fixed
+/// point when the job gives a CSMA network. A `kind = "rate"` loop's event
+/// rate is `α` (events) or `α/s` (deliveries) whatever its threshold, so
+/// it enters the fixed point by that rate alone.
+fn network_of(
+    job: &ThresholdsJob,
+    progress: &Progress,
+) -> Result<(Vec<f64>, Option<JointSolution>), EtdeError> {
+    let (csma, nodes) = match &job.network {
+        NetworkChoice::Fixed { delivery, .. } => return Ok((vec![*delivery; job.loops.len()], None)),
+        NetworkChoice::Csma { csma, nodes } => (csma, *nodes),
+    };
+    let types: Vec<LoopType> = job
+        .loops
+        .iter()
+        .map(|l| LoopType {
+            a: l.a,
+            noise_var: l.noise_var,
+            schedule: Schedule::Targets(l.targets.clone()),
+            count: 0,
+            auto: job.auto,
+        })
+        .zip(job.counts(nodes))
+        .map(|(t, count)| LoopType { count, ..t })
+        .collect();
+    let fp = FixedPointParams::default();
+    let sol = if job.loops.iter().all(|l| !matches!(l.policy, Policy::Rate { .. })) {
+        joint::solve(&types, csma, &job.params, &fp, progress)?
+    } else {
+        let counts: Vec<usize> = types.iter().map(|t| t.count).collect();
+        joint::solve_with(&counts, csma, &fp, |k, s| match job.loops[k].policy {
+            Policy::Rate { rate, of } => {
+                Ok((of.event_rate(rate, s).min(1.0), crate::tolerances::ROUNDING_FLOOR * rate))
+            }
+            _ => joint::event_rate_with_horizon(&types[k], s, &job.params, progress),
+        })?
+    };
+    check_network(&sol)?;
+    Ok((sol.delivery.clone(), Some(sol)))
+}
+
+/// Loop type `k` of a policy of target event probabilities.
+fn targets_loop(
+    job: &ThresholdsJob,
+    k: usize,
+    s: f64,
+    joint: Option<&JointSolution>,
+    progress: &Progress,
+) -> Result<LoopThresholds, EtdeError> {
+    let l = &job.loops[k];
+    let keep = &job.densities;
+    let limit = l.policy.limit();
+    let req = EvolutionRequest::new(l.a, l.noise_var, s, Schedule::Targets(l.targets.clone()))
+        .params(job.params)
+        .keep(keep.clone())
+        .estimate(Estimate::Refined);
+    let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
+    let ev = solve(&req, Par::default(), progress)?;
+    let (result, Some(fine)) = (ev.result, ev.refined) else {
+        return Err(EtdeError::Numerics("the refined run is missing".into()));
+    };
+    let horizon = match ev.horizon {
+        Some(h) => h,
+        None => HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate(),
+    };
+    let targets = l.targets[..result.delays()].to_vec();
+    let delta_error = result
+        .thresholds
+        .iter()
+        .zip(&fine.thresholds)
+        .enumerate()
+        .map(|(i, (a, b))| (a - b).abs() + crate::tolerances::ROUNDING_FLOOR * (1 + i) as f64 * a.abs())
+        .collect();
+    let constant_policy = match l.policy {
+        Policy::Constant(p) => Some(p),
+        _ => None,
+    };
+    finish_loop(job, k, s, joint, (result, fine, horizon), delta_error, targets, constant_policy)
+}
+
+/// Loop type `k` of `kind = "rate"`: the threshold for the rate at this
+/// delivery probability, then the evolution along it with its refined twin.
+fn rate_loop(
+    job: &ThresholdsJob,
+    k: usize,
+    s: f64,
+    rate: f64,
+    of: RateOf,
+    joint: Option<&JointSolution>,
+    progress: &Progress,
+) -> Result<LoopThresholds, EtdeError> {
+    let l = &job.loops[k];
+    let key = if job.heterogeneous { format!("systems[{k}].policy.rate") } else { "policy.rate".to_string() };
+    let target = of.event_rate(rate, s);
+    if of == RateOf::Deliveries && target >= 1.0 {
+        return Err(crate::error::invalid(
+            &key,
+            rate,
+            &format!(
+                "a delivery rate below the delivery probability s = {s:.6} (rate_of = \"deliveries\": at most one \
+                 event per period, each delivered with probability s)"
+            ),
+        ));
+    }
+    let delays = (!job.auto).then_some(job.delays);
+    let plant = RatePlant { a: l.a, noise_var: l.noise_var, delivery: s, delays };
+    let sol = solve_rate(&plant, target, None, &job.params, &key, progress)?;
+    let req = plant.request(sol.point.delta).params(job.params).keep(job.densities.clone()).estimate(Estimate::Refined);
+    let ev = solve(&req, Par::default(), progress)?;
+    let (result, Some(fine)) = (ev.result, ev.refined) else {
+        return Err(EtdeError::Numerics("the refined run is missing".into()));
+    };
+    let horizon = match ev.horizon {
+        Some(h) => h,
+        None => HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, None).estimate(),
+    };
+    let event_rate = idle_distribution(&result.p_event, s).pi_idle[0] / s;
+    // The run that is written against the root-find's own evaluation (equal
+    // unless a kept density changed the grid).
+    let error = sol.event_rate_error + (event_rate - sol.point.event_rate).abs();
+    let figures = RateFigures {
+        target: rate,
+        of,
+        achieved: match of {
+            RateOf::Events => event_rate,
+            RateOf::Deliveries => event_rate * s,
+        },
+        error: match of {
+            RateOf::Events => error,
+            RateOf::Deliveries => error * s,
+        },
+        event_rate,
+        delivery_rate: event_rate * s,
+        slope: sol.slope,
+        evaluations: sol.evaluations,
+    };
+    let delta_error = vec![sol.delta_error; result.delays()];
+    let targets = vec![f64::NAN; result.delays()];
+    let mut out = finish_loop(job, k, s, joint, (result, fine, horizon), delta_error, targets, None)?;
+    out.rate = Some(figures);
+    Ok(out)
+}
+
+/// The idle chain, its errors, the stability report and the distortion of
+/// an evolved loop.
+#[allow(clippy::too_many_arguments)]
+fn finish_loop(
+    job: &ThresholdsJob,
+    k: usize,
+    s: f64,
+    joint: Option<&JointSolution>,
+    (result, fine, mut horizon): (EvolutionResult, EvolutionResult, HorizonEstimate),
+    delta_error: Vec<f64>,
+    targets: Vec<f64>,
+    constant_policy: Option<f64>,
+) -> Result<LoopThresholds, EtdeError> {
+    let l = &job.loops[k];
+    let idle = idle_distribution(&result.p_event, s);
+    check_steady_state(&idle, k)?;
+    let fine_idle = idle_distribution(&fine.p_event, s);
+    let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
+    let stability = stability::report(&StabilityInput {
+        rho: l.a.abs(),
+        noise_trace: l.noise_var,
+        p_event: &result.p_event,
+        delivery: s,
+        variance_predicted: &result.variance_predicted,
+        variance_bound: &result.variance_bound,
+        idle: &idle,
+        constant_policy,
+        busy: loop_busy(job, joint, k),
+        limit: Some(&horizon),
+        worst: job.network.worst_contention(),
+        bound: l.policy.threshold_bound(),
+    });
+    if let Some((lo, hi)) = stability.variance_predicted.total() {
+        horizon.clamp_expected_variance(lo, hi);
+    }
+    let distortion_after_update = distortion_after_update_with_error(&result, &fine, s);
+    Ok(LoopThresholds {
+        result,
+        delta_error,
+        idle,
+        delivery: s,
+        stability,
+        horizon,
+        reliability_error,
+        targets,
+        distortion_after_update,
+        rate: None,
+    })
 }

@@ -1,6 +1,7 @@
 //! Density evolution through the non-event / event / idle states (scalar
 //! plants). Design notes: `README.md` beside this file.
 
+mod distortion;
 mod estimate;
 mod horizon;
 mod params;
@@ -14,6 +15,7 @@ mod window;
 
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
+pub use distortion::{distortion_after_update, distortion_after_update_with_error, undelivered_second_moments};
 pub use estimate::ErrorEstimate;
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;

@@ -104,6 +104,11 @@ pub struct StepReport {
     pub clipped: bool,
     /// Whether the new density was cut down to the resolved window.
     pub windowed: bool,
+    /// `∫ x² φ_{d−1}(x) (1 − s·1{|x| > Δ_d}) dx = (1 − s) E_{d−1}[x²] +
+    /// s ∫_{|x|≤Δ_d} x² φ_{d−1}`: the squared error that survives the
+    /// period's update (a delivered event resets it to 0), as mass-weighted
+    /// second moment of `φ_{d−1}` (not renormalised).
+    pub undelivered_second_moment: f64,
 }
 
 /// Reusable state for steps with one noise variance: plan cache, the
@@ -255,6 +260,7 @@ impl Stepper {
             padding: layout.padding,
             clipped: cut.clipped,
             windowed,
+            undelivered_second_moment: (1.0 - spec.delivery) * prev.second_moment + spec.delivery * cut.q2,
         };
         Ok((next, report))
     }

@@ -1,0 +1,254 @@
+//! `[policy] kind = "rate"`: one constant threshold `Δ` for every delay,
+//! root-found so that the loop's long-run event rate (or delivery rate) is
+//! a given `α` — the remote-estimation problem of a sensor that transmits
+//! when `|e| ≥ Δ`.
+//!
+//! An *event* is a transmission attempt: in a period whose idle state is
+//! `d` the error before the update is `x ~ φ_d`, and the sensor attempts
+//! when `|x| > Δ` (`p_γ,d+1 = P_{φ_d}(|x| > Δ)`); the attempt is delivered
+//! with probability `s`, which resets the error to 0. The long-run event
+//! rate is `τ = Σ_{d≥0} π(I,d) p_γ,d+1 = π(I,0)/s` (flow balance of the
+//! idle chain) and the delivery rate is `π(I,0) = s τ`. `τ` falls
+//! continuously from 1 (`Δ → 0`) to 0 (`Δ → ∞`), so the root is bracketed
+//! and found by Brent's method ([`etde_kernels::root::brent`]) to
+//! [`crate::tolerances::RATE_ROOT_TOL`].
+
+use crate::engine::markov::idle_distribution;
+use crate::engine::scalar::{
+    distortion_after_update, solve, DensitySelection, EvolutionParams, EvolutionRequest, EvolutionResult,
+    HorizonEstimate, HorizonMonitor, HorizonValue,
+};
+use crate::engine::{Horizon, Schedule};
+use crate::error::{invalid, EtdeError};
+use crate::par::Par;
+use crate::progress::Progress;
+use crate::tolerances as tol;
+
+/// A scalar loop at a fixed delivery probability.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RatePlant {
+    /// `A`.
+    pub a: f64,
+    /// `Σw`.
+    pub noise_var: f64,
+    /// `s ∈ (0, 1]`.
+    pub delivery: f64,
+    /// `D`, or `None` for `delays = "auto"` (the default of `kind = "rate"`).
+    pub delays: Option<usize>,
+}
+
+impl RatePlant {
+    /// The evolution request along the constant threshold `delta`.
+    pub fn request(&self, delta: f64) -> EvolutionRequest {
+        let req = EvolutionRequest::new(self.a, self.noise_var, self.delivery, Schedule::Thresholds(vec![delta]));
+        match self.delays {
+            Some(d) => req.horizon(Horizon::Fixed(d)),
+            None => req.horizon(Horizon::Auto { limit: None }),
+        }
+    }
+}
+
+/// One constant threshold evaluated over a chosen horizon.
+#[derive(Debug, Clone)]
+pub struct RatePoint {
+    /// `Δ`.
+    pub delta: f64,
+    /// The event rate `τ = π(I,0)/s`.
+    pub event_rate: f64,
+    /// The horizon error of `τ`.
+    pub event_rate_horizon_error: f64,
+    /// The evolution along `Δ` (`delays = "auto"`).
+    pub result: EvolutionResult,
+    /// Its horizon estimate.
+    pub horizon: HorizonEstimate,
+}
+
+impl RatePoint {
+    /// The delivery rate `π(I,0) = s τ`.
+    pub fn delivery_rate(&self, delivery: f64) -> f64 {
+        self.event_rate * delivery
+    }
+
+    /// The pre-update distortion `Σ_d π(I,d) Var φ_d` (the expected
+    /// predicted-error variance) with its horizon error.
+    pub fn distortion_pre(&self) -> Option<HorizonValue> {
+        self.horizon.expected_variance
+    }
+
+    /// The distortion after the update with its horizon error.
+    pub fn distortion_after(&self, delivery: f64) -> Option<HorizonValue> {
+        distortion_after_update(&self.result, delivery)
+    }
+}
+
+/// Evaluate the constant threshold `delta` (no densities kept; the horizon
+/// chosen as by `delays = "auto"`).
+pub fn evaluate(
+    plant: &RatePlant,
+    delta: f64,
+    params: &EvolutionParams,
+    progress: &Progress,
+) -> Result<RatePoint, EtdeError> {
+    let req = plant.request(delta).params(*params).keep(DensitySelection::None);
+    let ev = solve(&req, Par::Seq, progress)?;
+    let result = ev.result;
+    let horizon = match ev.horizon {
+        Some(h) => h,
+        None => HorizonMonitor::replay(plant.delivery, &result.p_event, &result.variance_predicted, None)
+            .estimate(),
+    };
+    let idle = idle_distribution(&result.p_event, plant.delivery);
+    let err = if horizon.reliability.error.is_finite() { horizon.reliability.error } else { idle.tail_mass };
+    Ok(RatePoint {
+        delta,
+        event_rate: idle.pi_idle[0] / plant.delivery,
+        event_rate_horizon_error: err / plant.delivery,
+        result,
+        horizon,
+    })
+}
+
+/// The threshold that meets an event rate, with its error estimates.
+#[derive(Debug, Clone)]
+pub struct RateSolution {
+    /// The evaluation at the root (base settings).
+    pub point: RatePoint,
+    /// The same threshold at refined settings.
+    pub refined: RatePoint,
+    /// The event rate asked for.
+    pub target: f64,
+    /// Error estimate of `Δ`: the rate's error (below) through the slope
+    /// `dτ/dΔ`, plus the rounding floor.
+    pub delta_error: f64,
+    /// Error estimate of the achieved event rate: `|base − refined|` +
+    /// horizon error + `|τ − target|` + rounding floor.
+    pub event_rate_error: f64,
+    /// `dτ/dΔ` at the root (a secant of the root-find's evaluations).
+    pub slope: f64,
+    /// Evaluations spent.
+    pub evaluations: usize,
+}
+
+/// Root-find `Δ` with `τ(Δ) = target` (`0 < target < 1`); `key` names the
+/// job key in errors. `guess` (optional) is a threshold near the root (a
+/// neighbouring rate's): the bracket is grown from it.
+pub fn solve_rate(
+    plant: &RatePlant,
+    target: f64,
+    guess: Option<f64>,
+    params: &EvolutionParams,
+    key: &str,
+    progress: &Progress,
+) -> Result<RateSolution, EtdeError> {
+    if !(target.is_finite() && target > 0.0 && target < 1.0) {
+        return Err(invalid(key, target, "an event rate in (0, 1) (at most one event per period)"));
+    }
+    let mut log: Vec<(f64, f64)> = Vec::new();
+    let mut f = |delta: f64| -> Result<f64, EtdeError> {
+        let v = evaluate(plant, delta, params, progress)?.event_rate - target;
+        log.push((delta, v));
+        Ok(v)
+    };
+    let ((lo, flo), (hi, fhi)) = bracket(plant, target, guess, &mut f, key)?;
+    let root = etde_kernels::root::brent((lo, flo), (hi, fhi), &mut f, tol::RATE_ROOT_TOL, tol::RATE_ROOT_EVALS)?;
+    let delta = root.x;
+    let point = evaluate(plant, delta, params, progress)?;
+    let refined = evaluate(plant, delta, &params.refined(), progress)?;
+    let slope = secant_slope(&log, delta, point.event_rate - target);
+    let evaluations = log.len() + 2;
+    let floor = tol::ROUNDING_FLOOR * target;
+    let grid = (point.event_rate - refined.event_rate).abs() + point.event_rate_horizon_error;
+    let miss = (point.event_rate - target).abs();
+    Ok(RateSolution {
+        delta_error: (grid + miss + floor) / slope.abs() + tol::ROUNDING_FLOOR * delta,
+        event_rate_error: grid + miss + floor,
+        point,
+        refined,
+        target,
+        slope,
+        evaluations,
+    })
+}
+
+/// A bracket `f(lo) > 0 > f(hi)`. Every `φ_d` is the law of `A x + w`, so
+/// its density is at most that of `w`, `1/√(2πΣw)`: `P(|x| ≤ Δ) ≤
+/// 2Δ/√(2πΣw)`, and `lo = (1 − τ*)√(2πΣw)/4` has `τ(lo) ≥ (1 + τ*)/2`.
+/// `hi` doubles from a Gaussian guess until the rate falls below the target.
+type Bracket = ((f64, f64), (f64, f64));
+
+fn bracket(
+    plant: &RatePlant,
+    target: f64,
+    guess: Option<f64>,
+    f: &mut impl FnMut(f64) -> Result<f64, EtdeError>,
+    key: &str,
+) -> Result<Bracket, EtdeError> {
+    let sd = plant.noise_var.sqrt();
+    let floor_lo = 0.25 * (1.0 - target) * (2.0 * std::f64::consts::PI * plant.noise_var).sqrt();
+    let start = guess.filter(|g| g.is_finite() && *g > floor_lo).unwrap_or_else(|| {
+        // For A = 0 every φ_d is N(0, Σw): P(|w| > Δ) = target at this Δ.
+        sd * (-2.0 * (0.5 * target).ln()).sqrt().max(1e-3)
+    });
+    let mut hi = start;
+    let mut fhi = f(hi)?;
+    let mut lo = floor_lo;
+    let mut flo = f64::NAN;
+    let mut step = 0;
+    while fhi >= 0.0 {
+        lo = hi;
+        flo = fhi;
+        hi *= 2.0;
+        step += 1;
+        if step > 60 {
+            return Err(invalid(key, target, "a rate the threshold can reach (no threshold up to 2^60 σ gives it)"));
+        }
+        fhi = f(hi)?;
+    }
+    if flo.is_nan() {
+        // The start already lies above the root: shrink towards floor_lo.
+        let mut down = hi * 0.5;
+        loop {
+            if down <= floor_lo {
+                lo = floor_lo;
+                flo = f(lo)?;
+                break;
+            }
+            let v = f(down)?;
+            if v > 0.0 {
+                lo = down;
+                flo = v;
+                break;
+            }
+            hi = down;
+            fhi = v;
+            down *= 0.5;
+        }
+        if flo <= 0.0 {
+            return Err(EtdeError::Numerics(format!(
+                "no bracket for the rate {target}: the event rate at the smallest threshold {lo:e} is already \
+                 below it"
+            )));
+        }
+    }
+    Ok(((lo, flo), (hi, fhi)))
+}
+
+/// `dτ/dΔ` near `delta`: the secant through the closest evaluations on
+/// either side at least `1e-6 Δ` away (so that rounding of the rate does
+/// not swamp it), or through one of them and the root.
+fn secant_slope(log: &[(f64, f64)], delta: f64, at_root: f64) -> f64 {
+    let far = |p: &&(f64, f64)| (p.0 - delta).abs() >= 1e-6 * delta.abs();
+    let closest = |side: bool| {
+        log.iter()
+            .filter(far)
+            .filter(|p| (p.0 > delta) == side)
+            .min_by(|a, b| (a.0 - delta).abs().total_cmp(&(b.0 - delta).abs()))
+            .copied()
+    };
+    let pair = match (closest(false), closest(true)) {
+        (Some(a), Some(b)) => Some((a, b)),
+        (Some(a), None) | (None, Some(a)) => Some((a, (delta, at_root))),
+        (None, None) => None,
+    };
+    pair.map_or(f64::NAN, |(a, b)| (b.1 - a.1) / (b.0 - a.0))
+}
