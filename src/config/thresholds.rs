@@ -124,7 +124,8 @@ pub(super) fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeErro
 /// `kind = "rate"`: `rate = α` in (0, 1), `rate_of = "events" |
 /// "deliveries"`; the keys of the target policies are refused.
 fn rate_policy(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
-    for (name, present) in [("p_event", spec.p_event.is_some()), ("eta", spec.eta.is_some()), ("mu", spec.mu.is_some())]
+    for (name, present) in
+        [("p_event", spec.p_event.is_some()), ("eta", spec.eta.is_some()), ("mu", spec.mu.is_some())]
     {
         if present {
             return Err(invalid(
@@ -136,14 +137,19 @@ fn rate_policy(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
     }
     let alpha = spec.rate.ok_or_else(|| EtdeError::Missing {
         key: format!("{key}.rate"),
-        why: "kind = \"rate\" needs rate = alpha in (0, 1), the long-run events (or deliveries) per period".into(),
+        why: "kind = \"rate\" needs rate = alpha in (0, 1), the long-run events (or deliveries) per period"
+            .into(),
     })?;
     let rate = super::range::rate(&format!("{key}.rate"), alpha)?;
     let of = match spec.rate_of.as_deref() {
         None | Some("events") => RateOf::Events,
         Some("deliveries") => RateOf::Deliveries,
         Some(other) => {
-            return Err(invalid(&format!("{key}.rate_of"), format!("{other:?}"), "\"events\" or \"deliveries\""))
+            return Err(invalid(
+                &format!("{key}.rate_of"),
+                format!("{other:?}"),
+                "\"events\" or \"deliveries\"",
+            ))
         }
     };
     Ok(Policy::Rate { rate, of })
@@ -259,7 +265,9 @@ fn horizon_of(job: &JobFile, max_delays: usize) -> Result<(usize, bool), EtdeErr
 /// `kind = "rate"`: its default horizon is `delays = "auto"`.
 fn rate_kind(job: &JobFile) -> bool {
     let top = job.policy.as_ref().is_some_and(|p| p.kind == "rate");
-    let per_loop =
-        job.systems.as_ref().is_some_and(|v| v.iter().any(|s| s.policy.as_ref().is_some_and(|p| p.kind == "rate")));
+    let per_loop = job
+        .systems
+        .as_ref()
+        .is_some_and(|v| v.iter().any(|s| s.policy.as_ref().is_some_and(|p| p.kind == "rate")));
     top || per_loop
 }

@@ -138,7 +138,11 @@ pub fn solve_with(
     let groups =
         |tau: &[f64]| -> Vec<(f64, usize)> { tau.iter().copied().zip(counts.iter().copied()).collect() };
     let map = |s: &[f64]| -> Result<Vec<f64>, EtdeError> {
-        let tau = s.iter().enumerate().map(|(k, &sj)| rate(k, sj.max(1e-300)).map(|r| r.0)).collect::<Result<Vec<_>, _>>()?;
+        let tau = s
+            .iter()
+            .enumerate()
+            .map(|(k, &sj)| rate(k, sj.max(1e-300)).map(|r| r.0))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(csma.state_types(&groups(&tau)).delivery)
     };
     // One loop type: a bracketed root-find (safe whatever the map's slope);
@@ -149,11 +153,11 @@ pub fn solve_with(
     } else {
         fixed_point::solve_damped(vec![1.0; counts.len()], fp, map)?
     };
-    let rates = delivery.iter().enumerate().map(|(k, &sj)| rate(k, sj.max(1e-300))).collect::<Result<Vec<_>, _>>()?;
+    let rates =
+        delivery.iter().enumerate().map(|(k, &sj)| rate(k, sj.max(1e-300))).collect::<Result<Vec<_>, _>>()?;
     let event_rate: Vec<f64> = rates.iter().map(|r| r.0).collect();
     let event_rate_horizon_error: Vec<f64> = rates.iter().map(|r| r.1).collect();
-    let group: Vec<usize> =
-        counts.iter().enumerate().flat_map(|(k, &c)| std::iter::repeat_n(k, c)).collect();
+    let group: Vec<usize> = counts.iter().enumerate().flat_map(|(k, &c)| std::iter::repeat_n(k, c)).collect();
     let by_type = csma.state_types(&groups(&event_rate));
     let network = by_type.expand(&group, csma.attempts());
     // The horizon's effect on s: move every τ by its horizon error, both ways.

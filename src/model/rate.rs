@@ -40,7 +40,8 @@ pub struct RatePlant {
 impl RatePlant {
     /// The evolution request along the constant threshold `delta`.
     pub fn request(&self, delta: f64) -> EvolutionRequest {
-        let req = EvolutionRequest::new(self.a, self.noise_var, self.delivery, Schedule::Thresholds(vec![delta]));
+        let req =
+            EvolutionRequest::new(self.a, self.noise_var, self.delivery, Schedule::Thresholds(vec![delta]));
         match self.delays {
             Some(d) => req.horizon(Horizon::Fixed(d)),
             None => req.horizon(Horizon::Auto { limit: None }),
@@ -150,7 +151,8 @@ pub fn solve_rate(
         Ok(v)
     };
     let ((lo, flo), (hi, fhi)) = bracket(plant, target, guess, &mut f, key)?;
-    let root = etde_kernels::root::brent((lo, flo), (hi, fhi), &mut f, tol::RATE_ROOT_TOL, tol::RATE_ROOT_EVALS)?;
+    let root =
+        etde_kernels::root::brent((lo, flo), (hi, fhi), &mut f, tol::RATE_ROOT_TOL, tol::RATE_ROOT_EVALS)?;
     let delta = root.x;
     let point = evaluate(plant, delta, params, progress)?;
     let refined = evaluate(plant, delta, &params.refined(), progress)?;
@@ -200,7 +202,11 @@ fn bracket(
         hi *= 2.0;
         step += 1;
         if step > 60 {
-            return Err(invalid(key, target, "a rate the threshold can reach (no threshold up to 2^60 σ gives it)"));
+            return Err(invalid(
+                key,
+                target,
+                "a rate the threshold can reach (no threshold up to 2^60 σ gives it)",
+            ));
         }
         fhi = f(hi)?;
     }

@@ -152,7 +152,7 @@ pub(crate) fn write_distortion_after_update(
         d.value,
         "state^2",
         "time-average squared error after the update (0 in a period whose update is delivered): \
-         sum_d pi(I,d) [(1 - s) E_d x^2 + s int_{|x| <= Delta_d+1} x^2 phi_d]; expected_variance = A^2 this + noise_cov",
+         sum_d pi(I,d) [(1 - s) E_d x^2 + s (integral of x^2 phi_d over |x| <= Delta_(d+1))]; expected_variance = A^2 distortion_after_update + noise_cov",
     )?;
     w.f64_scalar(
         &format!("{p}/markov/distortion_after_update_error_estimate"),

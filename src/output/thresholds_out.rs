@@ -177,7 +177,11 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
                 super::num(r.delivery_rate, 12),
                 r.evaluations
             )?;
-            super::evolve_out::print_distortion(lt.horizon.expected_variance, lt.distortion_after_update, &mut to)?;
+            super::evolve_out::print_distortion(
+                lt.horizon.expected_variance,
+                lt.distortion_after_update,
+                &mut to,
+            )?;
         }
         super::print_horizon(&lt.horizon, out.job.auto, &mut to)?;
         writeln!(

@@ -155,7 +155,9 @@ fn targets_loop(
     };
     let horizon = match ev.horizon {
         Some(h) => h,
-        None => HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate(),
+        None => {
+            HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate()
+        }
     };
     let targets = l.targets[..result.delays()].to_vec();
     let delta_error = result
@@ -199,7 +201,11 @@ fn rate_loop(
     let delays = (!job.auto).then_some(job.delays);
     let plant = RatePlant { a: l.a, noise_var: l.noise_var, delivery: s, delays };
     let sol = solve_rate(&plant, target, None, &job.params, &key, progress)?;
-    let req = plant.request(sol.point.delta).params(job.params).keep(job.densities.clone()).estimate(Estimate::Refined);
+    let req = plant
+        .request(sol.point.delta)
+        .params(job.params)
+        .keep(job.densities.clone())
+        .estimate(Estimate::Refined);
     let ev = solve(&req, Par::default(), progress)?;
     let (result, Some(fine)) = (ev.result, ev.refined) else {
         return Err(EtdeError::Numerics("the refined run is missing".into()));

@@ -51,7 +51,8 @@ pub fn distortion_after_update_with_error(
     delivery: f64,
 ) -> Option<HorizonValue> {
     let b = distortion_after_update(base, delivery)?;
-    let grid = distortion_after_update(refined, delivery).map_or(f64::INFINITY, |f| (f.value - b.value).abs());
+    let grid =
+        distortion_after_update(refined, delivery).map_or(f64::INFINITY, |f| (f.value - b.value).abs());
     Some(HorizonValue {
         value: b.value,
         error: b.error + grid + crate::tolerances::ROUNDING_FLOOR * b.value.abs(),

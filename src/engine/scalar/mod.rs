@@ -15,7 +15,9 @@ mod window;
 
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
-pub use distortion::{distortion_after_update, distortion_after_update_with_error, undelivered_second_moments};
+pub use distortion::{
+    distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
+};
 pub use estimate::ErrorEstimate;
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;

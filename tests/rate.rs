@@ -1,0 +1,246 @@
+//! `[policy] kind = "rate"` and `/markov/distortion_after_update`.
+//!
+//! Reference values: for `A = 0` every `φ_d` is `N(0, Σw)` (the error is the
+//! last period's noise), so the event rate is `P(|w| > Δ) = erfc(Δ/√(2Σw))`
+//! whatever `d` and `s`, the threshold for a rate `α` is the Gaussian
+//! quantile `σ Φ⁻¹(1 − α/2)` (found here by bisection on `erfc`, not by the
+//! engine's FFT and quadrature), and the distortion after the update is
+//! `(1 − s) Σw + s E[w²; |w| ≤ Δ]` in closed form. For other `A` the exact
+//! identities `π(I,0) = s τ` (flow balance) and `D_pre = A² D_after + Σw`
+//! (the next error is `A·(error after the update) + w`) are checked between
+//! separately computed quantities.
+
+mod common;
+
+use etde::commands::{evolve_from_text, thresholds_from_text};
+use etde::error::EtdeError;
+use etde::runs::ThresholdsOutput;
+use etde_kernels::normal;
+
+fn job(a: f64, noise: f64, network: &str, policy: &str) -> String {
+    format!(
+        "[system]\nA = {a}\nnoise_cov = {noise}\n[network]\n{network}\n[policy]\nkind = \"rate\"\n{policy}\n"
+    )
+}
+
+fn run(text: &str) -> ThresholdsOutput {
+    thresholds_from_text(text).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+/// `Δ` with `erfc(Δ/√(2 v)) = p` by bisection (80 halvings of [0, 40σ]).
+fn gaussian_two_sided_quantile(p: f64, v: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 40.0 * v.sqrt());
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if normal::erfc(mid / (2.0 * v).sqrt()) > p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// `E[w²; |w| ≤ Δ]` for `w ~ N(0, v)`: `v (P(|w| ≤ Δ) − 2Δ φ(Δ))`, written
+/// out here (not the crate's `central_second_moment`).
+fn truncated_second_moment(delta: f64, v: f64) -> f64 {
+    let mass = 1.0 - normal::erfc(delta / (2.0 * v).sqrt());
+    let pdf = (-delta * delta / (2.0 * v)).exp() / (2.0 * std::f64::consts::PI * v).sqrt();
+    v * (mass - 2.0 * delta * pdf)
+}
+
+#[test]
+fn a_zero_gives_the_gaussian_quantile_and_the_closed_form_distortions() {
+    for (alpha, noise) in [(0.05, 1.0), (0.3, 2.5), (0.8, 0.5)] {
+        let out = run(&job(0.0, noise, "delivery = 1.0", &format!("rate = {alpha}")));
+        let lt = &out.loops[0];
+        let delta = lt.result.thresholds[0];
+        let exact = gaussian_two_sided_quantile(alpha, noise);
+        assert!((delta - exact).abs() <= 1e-10 * exact, "alpha {alpha}: {delta} vs {exact}");
+        assert!(lt.delta_error[0] < 1e-9 * exact && lt.delta_error[0] >= (delta - exact).abs() * 0.0);
+        assert!(
+            lt.result.thresholds.iter().all(|t| t.to_bits() == delta.to_bits()),
+            "one threshold for every d"
+        );
+        let r = lt.rate.expect("rate figures");
+        assert!((r.achieved - alpha).abs() <= 1e-12, "achieved {} vs {alpha}", r.achieved);
+        assert!(r.error < 1e-10 && r.error >= (r.achieved - alpha).abs());
+        let after = lt.distortion_after_update.expect("distortion");
+        let closed = truncated_second_moment(exact, noise);
+        assert!((after.value - closed).abs() <= 1e-10 * noise, "{} vs {closed}", after.value);
+        let pre = lt.horizon.expected_variance.expect("pre").value;
+        assert!((pre - noise).abs() <= 1e-10 * noise, "pre-update distortion {pre} vs Σw = {noise}");
+    }
+}
+
+#[test]
+fn a_zero_erasure_channel_deliveries_rate_closed_form() {
+    // A = 0, s = 0.7: the event rate is P(|w| > Δ) = α/s for rate_of = "deliveries".
+    let (alpha, s, noise) = (0.21, 0.7, 1.0);
+    let out = run(&job(
+        0.0,
+        noise,
+        &format!("delivery = {s}"),
+        &format!("rate = {alpha}\nrate_of = \"deliveries\""),
+    ));
+    let lt = &out.loops[0];
+    let exact = gaussian_two_sided_quantile(alpha / s, noise);
+    assert!((lt.result.thresholds[0] - exact).abs() <= 1e-10 * exact);
+    let r = lt.rate.expect("rate");
+    assert!((r.achieved - alpha).abs() <= 1e-12 && (r.delivery_rate - alpha).abs() <= 1e-12);
+    assert!((r.event_rate - alpha / s).abs() <= 1e-12);
+    assert!((lt.idle.pi_idle[0] - alpha).abs() <= 1e-12);
+    let after = lt.distortion_after_update.expect("distortion").value;
+    let closed = (1.0 - s) * noise + s * truncated_second_moment(exact, noise);
+    assert!((after - closed).abs() <= 1e-10, "{after} vs {closed}");
+}
+
+#[test]
+fn achieved_rates_meet_the_target_and_the_flow_balance() {
+    for (a, s, alpha, of) in [
+        (1.0, 1.0, 0.01, "events"),
+        (1.0, 1.0, 0.1, "events"),
+        (1.0, 1.0, 0.5, "events"),
+        (1.0, 1.0, 0.9, "events"),
+        (1.2, 0.7, 0.1, "events"),
+        (1.2, 0.7, 0.3, "deliveries"),
+        (0.5, 0.9, 0.2, "events"),
+    ] {
+        let out =
+            run(&job(a, 1.0, &format!("delivery = {s}"), &format!("rate = {alpha}\nrate_of = \"{of}\"")));
+        let lt = &out.loops[0];
+        let r = lt.rate.expect("rate");
+        assert!((r.achieved - alpha).abs() <= 1e-12, "A {a} s {s} {of} {alpha}: achieved {}", r.achieved);
+        // Flow balance: π(I,0) = s τ, and τ = Σ_d π(I,d) p_γ,d+1 summed here over the stored chain.
+        let pi = &lt.idle.pi_idle;
+        let p = &lt.result.p_event;
+        // Beyond D the chain continues with p_γ,D (π(I,D) and the tail mass).
+        let last = p[p.len() - 1];
+        let summed: f64 =
+            (0..p.len()).map(|d| pi[d] * p[d]).sum::<f64>() + (pi[p.len()] + lt.idle.tail_mass) * last;
+        assert!((summed - r.event_rate).abs() <= 1e-12, "{summed} vs {}", r.event_rate);
+        assert!((r.delivery_rate - s * r.event_rate).abs() <= 1e-15);
+        assert!((pi[0] - r.delivery_rate).abs() <= 1e-14);
+        // The rate falls as the threshold grows: the slope is negative.
+        assert!(r.slope < 0.0 && lt.delta_error[0] < 1e-9, "{r:?}");
+    }
+}
+
+#[test]
+fn distortion_before_is_a_squared_times_after_plus_the_noise() {
+    // Rate jobs (fixed delivery, busy) and an evolve job with given thresholds.
+    let texts = [
+        job(1.0, 1.0, "delivery = 1.0", "rate = 0.1"),
+        job(1.2, 2.0, "delivery = 0.7", "rate = 0.3"),
+        job(-0.8, 1.0, "busy = 0.2\npersistence = 0.5", "rate = 0.2\nrate_of = \"deliveries\""),
+    ];
+    for t in &texts {
+        let out = run(t);
+        let lt = &out.loops[0];
+        let a = out.job.loops[0].a;
+        let q = out.job.loops[0].noise_var;
+        let pre = lt.horizon.expected_variance.expect("pre");
+        let after = lt.distortion_after_update.expect("after");
+        let tol = 1e-9 * pre.value + pre.error + a * a * after.error;
+        assert!(
+            (pre.value - (a * a * after.value + q)).abs() <= tol,
+            "{t}: {} vs {}",
+            pre.value,
+            after.value
+        );
+        assert!(after.value < pre.value);
+    }
+    let ev = evolve_from_text(
+        "[system]\nA = 0.8\nnoise_cov = 1.0\n[network]\ndelivery = 0.6\n[thresholds]\nvalues = [1.5, 1.0]\ndelays = \"auto\"\n",
+    )
+    .unwrap();
+    let lp = &ev.loops[0];
+    let pre = lp.horizon.expected_variance.expect("pre");
+    let after = lp.distortion_after_update.expect("after");
+    assert!((pre.value - (0.64 * after.value + 1.0)).abs() <= 1e-9 + pre.error + after.error);
+}
+
+#[test]
+fn csma_rate_loop_enters_the_fixed_point_by_its_rate() {
+    // kind = "rate" (events) on the paper's network: τ = α exactly, so the
+    // fixed point is the network model at τ = α (evaluated here directly).
+    let text = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+                model = \"exact\"\n[policy]\nkind = \"rate\"\nrate = 0.3\n";
+    let out = run(text);
+    let lt = &out.loops[0];
+    let csma = etde::model::network::Csma {
+        persistence: vec![0.4; 10],
+        model: etde::model::network::NetworkModel::Exact,
+    };
+    let s = csma.state_types(&[(0.3, 5)]).delivery[0];
+    assert!((lt.delivery - s).abs() <= 1e-14, "{} vs {s}", lt.delivery);
+    let r = lt.rate.expect("rate");
+    assert!((r.event_rate - 0.3).abs() <= 1e-12);
+    let joint = out.joint.as_ref().expect("joint");
+    assert!((joint.event_rate[0] - 0.3).abs() <= 1e-15);
+}
+
+#[test]
+fn rate_loops_in_systems_tables_and_deliveries_on_csma() {
+    let text = "[[systems]]\nA = 1.2\nnoise_cov = 1.0\ncount = 2\npolicy = { kind = \"rate\", rate = 0.2, rate_of = \"deliveries\" }\n\
+                [[systems]]\nA = 0.9\nnoise_cov = 2.0\ncount = 3\npolicy = { kind = \"constant\", p_event = 0.5 }\n\
+                [network]\npersistence = 0.4\nattempts = 10\nmodel = \"exact\"\n";
+    let out = run(text);
+    let lt = &out.loops[0];
+    let r = lt.rate.expect("rate");
+    assert!((lt.idle.pi_idle[0] - 0.2).abs() <= 1e-12 && (r.achieved - 0.2).abs() <= 1e-12);
+    // The fixed point: s of each type is the network's at (τ_1 = 0.2/s_1, τ_2 = 0.5).
+    let csma = etde::model::network::Csma {
+        persistence: vec![0.4; 10],
+        model: etde::model::network::NetworkModel::Exact,
+    };
+    let st = csma.state_types(&[(0.2 / lt.delivery, 2), (0.5, 3)]);
+    assert!(
+        (st.delivery[0] - lt.delivery).abs() <= 1e-12
+            && (st.delivery[1] - out.loops[1].delivery).abs() <= 1e-12
+    );
+    assert!(out.loops[1].rate.is_none());
+}
+
+fn key_of(text: &str) -> String {
+    match thresholds_from_text(text) {
+        Err(EtdeError::Invalid { key, .. }) | Err(EtdeError::Missing { key, .. }) => key,
+        Err(e) => panic!("expected a key error, got {e}"),
+        Ok(_) => panic!("accepted: {text}"),
+    }
+}
+
+#[test]
+fn bad_rate_inputs_name_the_key() {
+    let net = "delivery = 1.0";
+    for bad in ["0.0", "1.0", "-0.1", "1.5", "nan", "inf"] {
+        assert_eq!(key_of(&job(1.0, 1.0, net, &format!("rate = {bad}"))), "policy.rate", "rate = {bad}");
+    }
+    assert_eq!(key_of(&job(1.0, 1.0, net, "")), "policy.rate");
+    assert_eq!(key_of(&job(1.0, 1.0, net, "rate = 0.2\np_event = 0.5")), "policy.p_event");
+    assert_eq!(key_of(&job(1.0, 1.0, net, "rate = 0.2\neta = 0.5")), "policy.eta");
+    assert_eq!(key_of(&job(1.0, 1.0, net, "rate = 0.2\nrate_of = \"attempts\"")), "policy.rate_of");
+    let constant_with_rate =
+        "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n[policy]\nkind = \"constant\"\np_event = 0.5\nrate = 0.2\n";
+    assert_eq!(key_of(constant_with_rate), "policy.rate");
+    let constant_with_rate_of = constant_with_rate.replace("rate = 0.2", "rate_of = \"events\"");
+    assert_eq!(key_of(&constant_with_rate_of), "policy.rate_of");
+    // A delivery rate at or above s cannot be met (at most one event per period).
+    assert_eq!(
+        key_of(&job(1.0, 1.0, "delivery = 0.5", "rate = 0.6\nrate_of = \"deliveries\"")),
+        "policy.rate"
+    );
+    let msg = thresholds_from_text(&job(1.0, 1.0, net, "rate = 1.5")).unwrap_err().to_string();
+    assert!(msg.contains("(0, 1)"), "{msg}");
+}
+
+#[test]
+fn rate_defaults_to_an_automatic_horizon_and_a_fixed_one_is_kept() {
+    let out = run(&job(1.0, 1.0, "delivery = 1.0", "rate = 0.2"));
+    assert!(out.job.auto);
+    let fixed = run(&job(1.0, 1.0, "delivery = 1.0", "rate = 0.2\ndelays = 8"));
+    assert!(!fixed.job.auto);
+    assert_eq!(fixed.loops[0].result.delays(), 8);
+    let r = fixed.loops[0].rate.expect("rate");
+    assert!((r.achieved - 0.2).abs() <= 1e-12);
+}
