@@ -166,7 +166,8 @@ fn calibrate_section() {
                [policy]\nkind = \"constant\"\np_event = 0.8\n[design]\nvariables = {}\n\
                [simulate]\nperiods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n";
     let calibrate = Options { flags: vec!["calibrate"], ..Options::default() };
-    let out = Design.run_text(job, &calibrate, Context::quiet()).expect("calibrate");
+    let run = Design.run_text(job, &calibrate, Context::quiet()).expect("calibrate");
+    let out = run.joint().expect("a joint design");
     let (cal, sim) = out.calibration.as_ref().expect("calibration");
     println!("| d | target | Δ_d (Bianchi) | simulated p_γ,d | Δ_d (calibrated) | simulated p_γ,d |");
     println!("|---|---|---|---|---|---|");
@@ -219,7 +220,8 @@ fn design_section() {
         ("A heterogeneous network (A = 1.2, 1.5, 1.8; Σw = 1, 1, 0.5; R = 10), one p_γ per loop", hetero),
     ] {
         let verify = Options { flags: vec!["verify"], ..Options::default() };
-        let out = Design.run_text(text, &verify, Context::quiet()).expect("design");
+        let run = Design.run_text(text, &verify, Context::quiet()).expect("design");
+        let out = run.joint().expect("a joint design");
         let r = &out.result;
         let (xr, er) = r.reference.as_ref().expect("reference");
         let (vd, vr) = out.verify.as_ref().expect("verify");

@@ -19,7 +19,7 @@ mod region;
 mod simulate;
 mod thresholds;
 
-pub use design::{Design, DesignRequest};
+pub use design::{Design, DesignRequest, DesignRun};
 pub use evolve::{evolve_from_text, Evolve, EvolveRun};
 pub use majorize::{majorize_from_text, Majorize, MajorizeRun};
 pub use region::{Region, RegionRun};

@@ -174,6 +174,20 @@ impl DesignProblem {
     /// Validate `[design]` against the job table `job` (the whole file).
     pub fn new(job: &Table) -> Result<Self, EtdeError> {
         let spec = design_spec(job)?;
+        for (k, given) in [
+            ("distortion", spec.distortion.is_some()),
+            ("communication_cost", spec.communication_cost.is_some()),
+            ("rate_cap", spec.rate_cap.is_some()),
+            ("rate_of", spec.rate_of.is_some()),
+        ] {
+            if given {
+                return Err(invalid(
+                    &format!("design.{k}"),
+                    "given",
+                    "only with design.variables = { \"thresholds.constant\" = [lo, hi] } (the remote-estimation design)",
+                ));
+            }
+        }
         let base = base_job(job)?;
         let objective = objective_of(&spec)?;
         let variables = variables_of(&spec, &base)?;

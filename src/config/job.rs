@@ -78,6 +78,30 @@ pub struct JobFile {
     pub output: Option<OutputSpec>,
     /// `design` settings.
     pub design: Option<DesignSpec>,
+    /// `rate` settings: the rates of the table.
+    pub rates: Option<RatesSpec>,
+}
+
+/// `[rates]` (`etde rate`).
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RatesSpec {
+    /// The rates `α`, each in (0, 1).
+    pub values: Option<Vec<f64>>,
+    /// Evenly spaced rates from `start` …
+    pub start: Option<f64>,
+    /// … to `stop` …
+    pub stop: Option<f64>,
+    /// … in `num` points.
+    pub num: Option<i64>,
+    /// `"events"` (default) or `"deliveries"`.
+    pub rate_of: Option<String>,
+    /// `λ` (a number or a list): the optimal Lagrangian points of
+    /// distortion + λ·rate drawn on the curve.
+    pub communication_cost: Option<ScalarOrList>,
+    /// Which distortion the Lagrangian points minimise: `"after_update"`
+    /// (default) or `"before_update"`.
+    pub distortion: Option<String>,
 }
 
 /// `[design]` (`etde design`).
@@ -101,6 +125,16 @@ pub struct DesignSpec {
     /// Margin on the worst-contention ratio: require `r ≤ 1 − margin`
     /// (default 0, in `[0, 1)`).
     pub certified_margin: Option<f64>,
+    /// `thresholds.constant` designs: `"after_update"` (default) or
+    /// `"before_update"`, the distortion the objective counts.
+    pub distortion: Option<String>,
+    /// `distortion_plus_cost`: `λ ≥ 0`, the cost of one unit of rate.
+    pub communication_cost: Option<f64>,
+    /// `thresholds.constant` designs: the largest rate allowed.
+    pub rate_cap: Option<f64>,
+    /// `thresholds.constant` designs: `"events"` (default) or
+    /// `"deliveries"`, the rate the objective and the cap count.
+    pub rate_of: Option<String>,
 }
 
 /// `[majorize]`.

@@ -14,6 +14,7 @@ mod matrix;
 mod network;
 mod numerics;
 pub mod range;
+mod rate;
 mod read;
 mod region;
 mod sections;
@@ -33,6 +34,10 @@ pub use job::{parse, JobFile};
 pub use majorize::majorize_params;
 pub use network::{DeliverySource, NetworkChoice};
 pub use numerics::max_memory;
+pub use rate::{
+    is_threshold_design, rate_job, threshold_design, Distortion, RateJob, RateLoop, ThresholdDesign,
+    ThresholdObjective, CONSTANT_THRESHOLD,
+};
 pub use read::{read_job, MAX_JOB_BYTES};
 pub use region::region_job;
 pub use sections::{check_sections, sections_of, CommandSections, SECTIONS};

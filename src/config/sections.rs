@@ -48,7 +48,7 @@ pub const SECTIONS: &[CommandSections] = &[
     CommandSections {
         command: "thresholds",
         reads: &["system", "systems", "network", "policy", "thresholds", "numerics", "output"],
-        tolerates: &[("simulate", "simulate"), ("design", "design")],
+        tolerates: &[("simulate", "simulate"), ("design", "design"), ("rates", "rate")],
         system_reads: &["A", "noise_cov", "policy", "count", "trigger_weight"],
         system_tolerates: SIM_KEYS,
     },
@@ -62,9 +62,21 @@ pub const SECTIONS: &[CommandSections] = &[
     CommandSections {
         command: "design",
         reads: &["system", "systems", "network", "policy", "numerics", "design", "simulate"],
-        tolerates: &[("thresholds", "thresholds"), ("output", "thresholds")],
+        tolerates: &[("thresholds", "thresholds"), ("output", "thresholds"), ("rates", "rate")],
         system_reads: &["A", "noise_cov", "policy", "count", "B", "Q", "R", "L"],
         system_tolerates: &[("trigger_weight", "evolve")],
+    },
+    CommandSections {
+        command: "rate",
+        reads: &["system", "network", "rates", "numerics"],
+        tolerates: &[
+            ("policy", "thresholds"),
+            ("design", "design"),
+            ("simulate", "simulate"),
+            ("output", "thresholds"),
+        ],
+        system_reads: &["A", "noise_cov"],
+        system_tolerates: SIM_KEYS,
     },
     CommandSections {
         command: "simulate",
@@ -90,6 +102,7 @@ pub(super) fn present_sections(job: &JobFile) -> Vec<&'static str> {
         region,
         output,
         design,
+        rates,
     } = job;
     [
         ("system", system.is_some()),
@@ -103,6 +116,7 @@ pub(super) fn present_sections(job: &JobFile) -> Vec<&'static str> {
         ("region", region.is_some()),
         ("output", output.is_some()),
         ("design", design.is_some()),
+        ("rates", rates.is_some()),
     ]
     .into_iter()
     .filter_map(|(k, on)| on.then_some(k))

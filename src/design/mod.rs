@@ -10,9 +10,11 @@ pub mod evaluate;
 pub mod optimize;
 pub mod problem;
 mod run;
+pub mod threshold;
 
 pub use calibrate::{calibrate, CalibratedDelay, Calibration};
 pub use evaluate::{evaluate, evaluate_point, Evaluation, Point};
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};
 pub use run::{check_verify, run_design, DesignOutput, Verified};
+pub use threshold::{design_threshold, ThresholdCurve, ThresholdDesignOutput, ThresholdOptimum};

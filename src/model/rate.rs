@@ -258,3 +258,100 @@ fn secant_slope(log: &[(f64, f64)], delta: f64, at_root: f64) -> f64 {
     };
     pair.map_or(f64::NAN, |(a, b)| (b.1 - a.1) / (b.0 - a.0))
 }
+
+/// One point of the distortion–rate curve of a constant threshold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvePoint {
+    /// `Δ`.
+    pub delta: f64,
+    /// `τ`: events (transmission attempts) per period.
+    pub event_rate: f64,
+    /// `π(I,0) = s τ`: delivered updates per period.
+    pub delivery_rate: f64,
+    /// `Σ_d π(I,d) Var φ_d` (NaN when its tail is not decided).
+    pub distortion_before: f64,
+    /// `Σ_d π(I,d) E_d[x²; not delivered]` (NaN when not decided).
+    pub distortion_after: f64,
+    /// The horizon `D` of the evaluation.
+    pub delays: usize,
+}
+
+impl CurvePoint {
+    /// The figures of an evaluation.
+    pub fn of(p: &RatePoint, delivery: f64) -> Self {
+        Self {
+            delta: p.delta,
+            event_rate: p.event_rate,
+            delivery_rate: p.delivery_rate(delivery),
+            distortion_before: p.distortion_pre().map_or(f64::NAN, |v| v.value),
+            distortion_after: p.distortion_after(delivery).map_or(f64::NAN, |v| v.value),
+            delays: p.result.delays(),
+        }
+    }
+}
+
+/// The error estimates of a [`CurvePoint`]: base against refined run plus
+/// the horizon errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurveErrors {
+    /// Of the event rate.
+    pub event_rate: f64,
+    /// Of the delivery rate.
+    pub delivery_rate: f64,
+    /// Of the distortion before the update.
+    pub distortion_before: f64,
+    /// Of the distortion after the update.
+    pub distortion_after: f64,
+}
+
+impl CurveErrors {
+    /// `|base − refined|` plus each base figure's horizon error plus the
+    /// rounding floor.
+    pub fn between(base: &RatePoint, refined: &RatePoint, delivery: f64) -> Self {
+        let (b, f) = (CurvePoint::of(base, delivery), CurvePoint::of(refined, delivery));
+        let floor = |v: f64| tol::ROUNDING_FLOOR * v.abs();
+        let h_pre = base.distortion_pre().map_or(f64::INFINITY, |v| v.error);
+        let h_after = base.distortion_after(delivery).map_or(f64::INFINITY, |v| v.error);
+        let ev = (b.event_rate - f.event_rate).abs() + base.event_rate_horizon_error + floor(b.event_rate);
+        Self {
+            event_rate: ev,
+            delivery_rate: ev * delivery,
+            distortion_before: (b.distortion_before - f.distortion_before).abs()
+                + h_pre
+                + floor(b.distortion_before),
+            distortion_after: (b.distortion_after - f.distortion_after).abs()
+                + h_after
+                + floor(b.distortion_after),
+        }
+    }
+}
+
+/// The delivery probability of a `kind = "rate"` loop among `nodes`
+/// identical ones on a CSMA network: the network at `τ = α` (events), or
+/// the fixed point `s = network(α/s)` (deliveries). Errors name `key`.
+pub fn csma_delivery(
+    csma: &crate::model::network::Csma,
+    nodes: usize,
+    rate: f64,
+    of: crate::model::policy::RateOf,
+    key: &str,
+) -> Result<f64, EtdeError> {
+    let fp = crate::model::fixed_point::FixedPointParams::default();
+    let sol = crate::model::joint::solve_with(&[nodes], csma, &fp, |_, s| {
+        Ok((of.event_rate(rate, s).min(1.0), tol::ROUNDING_FLOOR * rate))
+    })?;
+    let s = sol.delivery[0];
+    if of.event_rate(rate, s) >= 1.0 || sol.report.reason != crate::model::fixed_point::StopReason::Converged
+    {
+        return Err(invalid(
+            key,
+            rate,
+            &format!(
+                "a rate this network can carry (at most one event per period: the network's delivery probability \
+                 is {s:.6} at its fixed point, {})",
+                sol.report.reason
+            ),
+        ));
+    }
+    Ok(s)
+}
