@@ -15,6 +15,8 @@ mod design;
 mod evolve;
 mod majorize;
 mod order_n;
+mod rate;
+pub use rate::{Rate, RateTable};
 mod region;
 mod simulate;
 mod thresholds;
@@ -36,7 +38,8 @@ use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 
 /// Every job command, in the order the CLI's help lists them.
-pub static REGISTRY: &[&dyn Registered] = &[&Evolve, &Thresholds, &Majorize, &Region, &Design, &Simulate];
+pub static REGISTRY: &[&dyn Registered] =
+    &[&Evolve, &Thresholds, &Majorize, &Region, &Design, &Simulate, &Rate];
 
 /// The registered command named `name`.
 pub fn find(name: &str) -> Option<&'static dyn Registered> {

@@ -66,3 +66,7 @@ pub const SIMULATE_EXAMPLE: &str = include_str!("../../data/simulate_example.tom
 pub const THRESHOLD_EXAMPLE: &str = include_str!("../../data/threshold_example.toml");
 /// `etde design` with no job file.
 pub const DESIGN_EXAMPLE: &str = include_str!("../../data/design_example.toml");
+
+/// The built-in default job of `etde rate`: the ideal channel of the
+/// remote-estimation literature (A = 1, noise_cov = 1, delivery 1), 99 rates.
+pub const RATE_EXAMPLE: &str = include_str!("../../data/rate_example.toml");

@@ -123,6 +123,14 @@ pub fn rate_job(job: &JobFile) -> Result<RateJob, EtdeError> {
             ));
         }
     }
+    if !costs.is_empty() && !matches!(plant.network, NetworkChoice::Fixed { .. }) {
+        return Err(invalid(
+            "rates.communication_cost",
+            "given with a CSMA network",
+            "a fixed network.delivery = s or busy = p for the Lagrangian points (on a CSMA network the delivery \
+             probability changes with the threshold); remove it",
+        ));
+    }
     let distortion = distortion_of(spec.distortion.as_deref(), "rates.distortion")?;
     Ok(RateJob { plant, rates, of, costs, distortion })
 }

@@ -17,4 +17,6 @@ pub use evaluate::{evaluate, evaluate_point, Evaluation, Point};
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};
 pub use run::{check_verify, run_design, DesignOutput, Verified};
-pub use threshold::{design_threshold, ThresholdCurve, ThresholdDesignOutput, ThresholdOptimum};
+pub use threshold::{
+    design_threshold, design_threshold_on, ThresholdCurve, ThresholdDesignOutput, ThresholdOptimum,
+};

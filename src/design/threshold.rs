@@ -118,7 +118,7 @@ fn point_at(
     Ok(CurvePoint::of(&evaluate(plant, delta, params, progress)?, plant.delivery))
 }
 
-/// Run the design.
+/// Run the design: scan the bounds, then find the optimum.
 pub fn design_threshold(
     problem: ThresholdDesign,
     par: Par,
@@ -133,6 +133,19 @@ pub fn design_threshold(
         .map_indexed(n, |i| point_at(&auto, xs[i], &params, progress))
         .into_iter()
         .collect::<Result<Vec<_>, _>>()?;
+    design_threshold_on(problem, points, progress)
+}
+
+/// The optimum over curve points already evaluated (`delays = "auto"`,
+/// in increasing `Δ` within the bounds): the scan of [`design_threshold`],
+/// or the rows of a rate table.
+pub fn design_threshold_on(
+    problem: ThresholdDesign,
+    points: Vec<CurvePoint>,
+    progress: &Progress,
+) -> Result<ThresholdDesignOutput, EtdeError> {
+    let params = problem.plant.params;
+    let auto = plant_of(&problem, None)?;
     let (feasible_lo, cap_binding) = feasible_start(&problem, &auto, &params, progress)?;
     let objective_values: Vec<f64> = points.iter().map(|p| objective(&problem, p)).collect();
     let feasible: Vec<bool> = points

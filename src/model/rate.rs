@@ -109,6 +109,16 @@ pub fn evaluate(
     })
 }
 
+/// A starting point of the root-find: a threshold near the root and the
+/// slope `dτ/dΔ` near it (NaN when unknown).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guess {
+    /// `Δ`.
+    pub delta: f64,
+    /// `dτ/dΔ` (negative), or NaN.
+    pub slope: f64,
+}
+
 /// The threshold that meets an event rate, with its error estimates.
 #[derive(Debug, Clone)]
 pub struct RateSolution {
@@ -132,11 +142,12 @@ pub struct RateSolution {
 
 /// Root-find `Δ` with `τ(Δ) = target` (`0 < target < 1`); `key` names the
 /// job key in errors. `guess` (optional) is a threshold near the root (a
-/// neighbouring rate's): the bracket is grown from it.
+/// neighbouring rate's, with the slope `dτ/dΔ` there if known): the
+/// bracket is grown from it.
 pub fn solve_rate(
     plant: &RatePlant,
     target: f64,
-    guess: Option<f64>,
+    guess: Option<Guess>,
     params: &EvolutionParams,
     key: &str,
     progress: &Progress,
@@ -145,19 +156,28 @@ pub fn solve_rate(
         return Err(invalid(key, target, "an event rate in (0, 1) (at most one event per period)"));
     }
     let mut log: Vec<(f64, f64)> = Vec::new();
+    let mut kept: Option<RatePoint> = None;
     let mut f = |delta: f64| -> Result<f64, EtdeError> {
-        let v = evaluate(plant, delta, params, progress)?.event_rate - target;
+        let p = evaluate(plant, delta, params, progress)?;
+        let v = p.event_rate - target;
         log.push((delta, v));
+        // Keep the evaluation closest to the target: Brent's answer.
+        if kept.as_ref().is_none_or(|k| v.abs() <= (k.event_rate - target).abs()) {
+            kept = Some(p);
+        }
         Ok(v)
     };
     let ((lo, flo), (hi, fhi)) = bracket(plant, target, guess, &mut f, key)?;
     let root =
         etde_kernels::root::brent((lo, flo), (hi, fhi), &mut f, tol::RATE_ROOT_TOL, tol::RATE_ROOT_EVALS)?;
     let delta = root.x;
-    let point = evaluate(plant, delta, params, progress)?;
+    let point = match kept {
+        Some(p) if p.delta.to_bits() == delta.to_bits() => p,
+        _ => evaluate(plant, delta, params, progress)?,
+    };
     let refined = evaluate(plant, delta, &params.refined(), progress)?;
     let slope = secant_slope(&log, delta, point.event_rate - target);
-    let evaluations = log.len() + 2;
+    let evaluations = log.len() + 1;
     let floor = tol::ROUNDING_FLOOR * target;
     let grid = (point.event_rate - refined.event_rate).abs() + point.event_rate_horizon_error;
     let miss = (point.event_rate - target).abs();
@@ -181,16 +201,21 @@ type Bracket = ((f64, f64), (f64, f64));
 fn bracket(
     plant: &RatePlant,
     target: f64,
-    guess: Option<f64>,
+    guess: Option<Guess>,
     f: &mut impl FnMut(f64) -> Result<f64, EtdeError>,
     key: &str,
 ) -> Result<Bracket, EtdeError> {
     let sd = plant.noise_var.sqrt();
     let floor_lo = 0.25 * (1.0 - target) * (2.0 * std::f64::consts::PI * plant.noise_var).sqrt();
-    let start = guess.filter(|g| g.is_finite() && *g > floor_lo).unwrap_or_else(|| {
+    let start = guess.map(|g| g.delta).filter(|g| g.is_finite() && *g > floor_lo).unwrap_or_else(|| {
         // For A = 0 every φ_d is N(0, Σw): P(|w| > Δ) = target at this Δ.
         sd * (-2.0 * (0.5 * target).ln()).sqrt().max(1e-3)
     });
+    if let Some(g) = guess.filter(|g| g.delta.is_finite() && g.delta > floor_lo) {
+        if let Some(b) = near_bracket(g, floor_lo, f)? {
+            return Ok(b);
+        }
+    }
     let mut hi = start;
     let mut fhi = f(hi)?;
     let mut lo = floor_lo;
@@ -237,6 +262,43 @@ fn bracket(
         }
     }
     Ok(((lo, flo), (hi, fhi)))
+}
+
+/// A bracket near a good guess (a neighbouring rate's threshold): steps
+/// towards the root, doubling, at most 12 of them (`None`: fall back to
+/// the coarse bracket). The first step is twice the Newton step with the
+/// guess's slope (1 % of `Δ` without one), so the bracket is tight and
+/// its ends are good secant points.
+fn near_bracket(
+    guess: Guess,
+    floor_lo: f64,
+    f: &mut impl FnMut(f64) -> Result<f64, EtdeError>,
+) -> Result<Option<Bracket>, EtdeError> {
+    let g = guess.delta;
+    let fg = f(g)?;
+    if fg == 0.0 {
+        return Ok(Some(((g, fg), (g, fg))));
+    }
+    // τ falls with Δ: above the target (fg > 0) the root lies above g.
+    let dir = if fg > 0.0 { 1.0 } else { -1.0 };
+    let newton = (fg / guess.slope).abs();
+    let mut step =
+        if newton.is_finite() && newton > 0.0 { (2.0 * newton).clamp(1e-12 * g, 0.05 * g) } else { 0.01 * g };
+    let (mut x0, mut f0) = (g, fg);
+    for _ in 0..12 {
+        let x1 = x0 + dir * step;
+        if x1 <= floor_lo {
+            return Ok(None);
+        }
+        let f1 = f(x1)?;
+        if (f1 > 0.0) != (f0 > 0.0) || f1 == 0.0 {
+            let b = if dir > 0.0 { ((x0, f0), (x1, f1)) } else { ((x1, f1), (x0, f0)) };
+            return Ok(Some(b));
+        }
+        (x0, f0) = (x1, f1);
+        step *= 2.0;
+    }
+    Ok(None)
 }
 
 /// `dτ/dΔ` near `delta`: the secant through the closest evaluations on

@@ -5,12 +5,14 @@
 
 mod evolve;
 mod majorize;
+mod rate;
 mod simulate;
 mod thresholds;
 
 pub(crate) use evolve::loop_busy;
 pub use evolve::{run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_params, run_majorize, MajorizeOutput};
+pub use rate::{run_rate, RateOutput, RateRow};
 pub use simulate::{run_simulate, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, LoopThresholds, RateFigures, ThresholdsOutput};
 mod vector;
