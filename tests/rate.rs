@@ -244,3 +244,227 @@ fn rate_defaults_to_an_automatic_horizon_and_a_fixed_one_is_kept() {
     let r = fixed.loops[0].rate.expect("rate");
     assert!((r.achieved - 0.2).abs() <= 1e-12);
 }
+
+// ---------------------------------------------------------------------------
+// `etde design` over `thresholds.constant` and the `etde rate` table.
+//
+// For A = 0 the Lagrangian optimum has a closed form: N(Δ) = P(|w| > Δ)
+// and D_after(Δ) = (1 − s) Σw + s E[w²; |w| ≤ Δ], so
+// d/dΔ (D_after + λ N) = 2 φ_w(Δ) (s Δ² − λ) and Δ* = √(λ/s) (√λ with
+// s = 1). For any A, D_pre = A² D_after + Σw, so the optimum of
+// D_pre + λ A² N is the optimum of D_after + λ N.
+
+use etde::commands::{Context, Design, DesignRun, JobCommand, Options, Rate, RateTable};
+
+fn design(text: &str) -> etde::design::ThresholdDesignOutput {
+    match Design
+        .run_text(text, &Options::default(), Context::quiet())
+        .unwrap_or_else(|e| panic!("{e}\n{text}"))
+    {
+        DesignRun::Threshold(o) => *o,
+        DesignRun::Joint(_) => panic!("a joint design"),
+    }
+}
+
+fn design_job(a: f64, s: f64, bounds: (f64, f64), design: &str) -> String {
+    format!(
+        "[system]\nA = {a}\nnoise_cov = 1.0\n[network]\ndelivery = {s}\n[design]\n\
+         variables = {{ \"thresholds.constant\" = [{}, {}] }}\n{design}\n",
+        bounds.0, bounds.1
+    )
+}
+
+#[test]
+fn design_recovers_the_closed_form_lagrangian_optimum_for_a_zero() {
+    for (s, lambda) in [(1.0, 0.5), (1.0, 2.0), (1.0, 4.0), (0.6, 1.5)] {
+        let text = design_job(
+            0.0,
+            s,
+            (0.1, 5.0),
+            &format!("objective = \"distortion_plus_cost\"\ncommunication_cost = {lambda}"),
+        );
+        let o = design(&text);
+        let exact: f64 = (lambda / s).sqrt();
+        let got = o.optimum.point.delta;
+        assert_eq!(o.optimum.binding, "interior");
+        assert!((got - exact).abs() <= 1e-9 * exact, "s {s} lambda {lambda}: {got} vs {exact}");
+        assert!(o.optimum.delta_error < 1e-7, "{}", o.optimum.delta_error);
+        assert!(o.optimum.second_derivative > 0.0);
+        assert!(
+            o.optimum.sensitivity.0 > 0.0 && o.optimum.sensitivity.1 > 0.0,
+            "a minimum: {:?}",
+            o.optimum.sensitivity
+        );
+        assert_eq!(o.curve.points.len(), 41);
+    }
+}
+
+#[test]
+fn design_before_update_is_the_after_update_design_at_lambda_over_a_squared() {
+    let (a, lambda) = (1.2f64, 3.0);
+    let after = design(&design_job(a, 0.8, (0.2, 6.0), &format!("communication_cost = {lambda}")));
+    let before = design(&design_job(
+        a,
+        0.8,
+        (0.2, 6.0),
+        &format!("communication_cost = {}\ndistortion = \"before_update\"", lambda * a * a),
+    ));
+    let (x, y) = (after.optimum.point.delta, before.optimum.point.delta);
+    assert!((x - y).abs() <= 1e-8 * x, "{x} vs {y}");
+    // The objectives differ by A² and Σw: J_pre = A² J_after + Σw.
+    assert!(
+        (before.optimum.objective - (a * a * after.optimum.objective + 1.0)).abs()
+            <= 1e-9 * before.optimum.objective
+    );
+}
+
+#[test]
+fn design_rate_cap_binds_at_the_rate_policys_threshold() {
+    let o = design(&design_job(1.0, 1.0, (0.1, 6.0), "objective = \"distortion\"\nrate_cap = 0.2"));
+    assert_eq!(o.optimum.binding, "rate_cap");
+    let t = run(&job(1.0, 1.0, "delivery = 1.0", "rate = 0.2"));
+    let k = t.loops[0].result.thresholds[0];
+    assert!((o.optimum.point.delta - k).abs() <= 1e-10 * k, "{} vs {k}", o.optimum.point.delta);
+    assert!((o.optimum.point.event_rate - 0.2).abs() <= 1e-12);
+    // Infeasible scan points (rate above the cap) are marked.
+    assert!(o.curve.feasible.iter().any(|f| !f) && o.curve.feasible.iter().any(|f| *f));
+}
+
+#[test]
+fn design_rate_objective_meets_its_distortion_cap() {
+    let o = design(&design_job(1.0, 1.0, (0.1, 6.0), "objective = \"rate\"\nvariance_cap = 1.0"));
+    assert_eq!(o.optimum.binding, "variance_cap");
+    assert!((o.optimum.point.distortion_after - 1.0).abs() <= 1e-9, "{}", o.optimum.point.distortion_after);
+}
+
+fn design_key(text: &str) -> String {
+    match Design.run_text(text, &Options::default(), Context::quiet()) {
+        Err(EtdeError::Invalid { key, .. }) | Err(EtdeError::Missing { key, .. }) => key,
+        Err(e) => panic!("expected a key error, got {e}"),
+        Ok(_) => panic!("accepted: {text}"),
+    }
+}
+
+#[test]
+fn bad_design_inputs_name_the_key() {
+    let b = (0.1, 5.0);
+    assert_eq!(
+        design_key(&design_job(1.0, 1.0, b, "objective = \"distortion_plus_cost\"")),
+        "design.communication_cost"
+    );
+    assert_eq!(
+        design_key(&design_job(1.0, 1.0, b, "objective = \"distortion\"\nrate_cap = 1.5")),
+        "design.rate_cap"
+    );
+    assert_eq!(design_key(&design_job(1.0, 1.0, b, "objective = \"rate\"")), "design.variance_cap");
+    assert_eq!(design_key(&design_job(1.0, 1.0, b, "objective = \"energy\"")), "design.objective");
+    assert_eq!(
+        design_key(&design_job(1.0, 1.0, b, "communication_cost = 1.0\ndistortion = \"mid\"")),
+        "design.distortion"
+    );
+    assert_eq!(
+        design_key(&design_job(1.0, 1.0, (2.0, 1.0), "communication_cost = 1.0")),
+        "design.variables.\"thresholds.constant\""
+    );
+    assert_eq!(
+        design_key(&design_job(1.0, 1.0, b, "objective = \"distortion\"\nrate_cap = 0.0001")),
+        "design.rate_cap"
+    );
+    let csma = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\nnodes = 3\npersistence = 0.5\nattempts = 4\n[design]\n\
+                variables = { \"thresholds.constant\" = [0.1, 5.0] }\ncommunication_cost = 1.0\n";
+    assert_eq!(design_key(csma), "network");
+    // The remote-estimation keys are refused by the joint design.
+    let joint =
+        "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+                 [policy]\nkind = \"constant\"\np_event = 0.8\n[design]\nrate_cap = 0.3\n";
+    assert_eq!(design_key(joint), "design.rate_cap");
+}
+
+fn table(text: &str) -> RateTable {
+    Rate.run_text(text, &Options::default(), Context::quiet()).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+#[test]
+fn rate_table_matches_the_closed_form_for_a_zero_and_keeps_the_job_order() {
+    let text = "[system]\nA = 0.0\nnoise_cov = 2.0\n[network]\ndelivery = 1.0\n[rates]\n\
+                values = [0.3, 0.05, 0.9, 0.5, 0.1]\ncommunication_cost = [1.0, 3.0]\n";
+    let t = table(text);
+    assert_eq!(t.table.rows.len(), 5);
+    for (r, alpha) in t.table.rows.iter().zip([0.3, 0.05, 0.9, 0.5, 0.1]) {
+        assert_eq!(r.alpha, alpha);
+        let exact = gaussian_two_sided_quantile(alpha, 2.0);
+        assert!(
+            (r.point.delta - exact).abs() <= 1e-10 * exact,
+            "alpha {alpha}: {} vs {exact}",
+            r.point.delta
+        );
+        assert!((r.point.event_rate - alpha).abs() <= 1e-12);
+        let closed = truncated_second_moment(exact, 2.0);
+        assert!(
+            (r.point.distortion_after - closed).abs() <= 1e-10,
+            "{} vs {closed}",
+            r.point.distortion_after
+        );
+        assert!(r.errors.distortion_after < 1e-9 && r.delta_error < 1e-9);
+    }
+    // Lagrangian points: Δ* = √λ σ-free form for Σw = 2: d/dΔ = 2 φ(Δ)(Δ² − λ), Δ* = √λ.
+    assert_eq!(t.lagrangian.len(), 2);
+    for (cost, l) in &t.lagrangian {
+        let exact = cost.sqrt();
+        assert!(
+            (l.optimum.point.delta - exact).abs() <= 1e-9 * exact,
+            "lambda {cost}: {}",
+            l.optimum.point.delta
+        );
+    }
+}
+
+#[test]
+fn rate_table_from_a_range_with_deliveries_on_an_erasure_channel() {
+    let text = "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\ndelivery = 0.7\n[rates]\n\
+                start = 0.1\nstop = 0.5\nnum = 5\nrate_of = \"deliveries\"\n";
+    let t = table(text);
+    let alphas: Vec<f64> = t.table.rows.iter().map(|r| r.alpha).collect();
+    assert_eq!(alphas.len(), 5);
+    for (r, alpha) in t.table.rows.iter().zip([0.1, 0.2, 0.3, 0.4, 0.5]) {
+        assert!((r.alpha - alpha).abs() <= 1e-15);
+        assert!(
+            (r.point.delivery_rate - alpha).abs() <= 1e-12
+                && (r.point.event_rate - alpha / 0.7).abs() <= 1e-12
+        );
+        // The same threshold as the rate policy of `etde thresholds`.
+        let th = run(&job(1.2, 1.0, "delivery = 0.7", &format!("rate = {alpha}\nrate_of = \"deliveries\"")));
+        let k = th.loops[0].result.thresholds[0];
+        assert!((r.point.delta - k).abs() <= 1e-10 * k, "{} vs {k}", r.point.delta);
+        // D_pre = A² D_after + Σw.
+        let p = r.point;
+        assert!(
+            (p.distortion_before - (1.44 * p.distortion_after + 1.0)).abs() <= 1e-9 * p.distortion_before
+        );
+    }
+}
+
+fn rate_key(text: &str) -> String {
+    match Rate.run_text(text, &Options::default(), Context::quiet()) {
+        Err(EtdeError::Invalid { key, .. }) | Err(EtdeError::Missing { key, .. }) => key,
+        Err(e) => panic!("expected a key error, got {e}"),
+        Ok(_) => panic!("accepted: {text}"),
+    }
+}
+
+#[test]
+fn bad_rate_table_inputs_name_the_key() {
+    let head = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n";
+    assert_eq!(rate_key(head), "rates");
+    assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2, 1.0]\n")), "rates.values[1]");
+    assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2]\nstart = 0.1\n")), "rates.values");
+    assert_eq!(rate_key(&format!("{head}[rates]\nstart = 0.1\nstop = 0.5\n")), "rates.num");
+    assert_eq!(rate_key(&format!("{head}[rates]\nstart = 0.0\nstop = 0.5\nnum = 3\n")), "rates.start");
+    assert_eq!(
+        rate_key(&format!("{head}[rates]\nvalues = [0.2]\ncommunication_cost = [-1.0]\n")),
+        "rates.communication_cost[0]"
+    );
+    assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2]\nrate_of = \"all\"\n")), "rates.rate_of");
+    let erasure = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n[rates]\nvalues = [0.6]\nrate_of = \"deliveries\"\n";
+    assert_eq!(rate_key(erasure), "rates.values[0]");
+}

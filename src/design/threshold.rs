@@ -178,18 +178,22 @@ fn feasible_start(
     if target >= 1.0 {
         return Ok((problem.lower, None));
     }
-    let sol = solve_rate(plant, target, None, params, "design.rate_cap", progress)?;
-    let k = sol.point.delta;
-    if k > problem.upper {
+    // The rate falls with Δ: above the cap at the upper bound, no threshold
+    // within the bounds meets it (checked before the root-find).
+    let at_upper = evaluate(plant, problem.upper, params, progress)?.event_rate;
+    if at_upper > target {
         return Err(invalid(
             "design.rate_cap",
             cap,
             &format!(
-                "a cap reachable within the bounds: the rate {cap} needs a threshold of {k:.6} > the upper bound {}",
-                problem.upper
+                "a cap reachable within the bounds: at the upper bound {} the rate is {:.6}",
+                problem.upper,
+                problem.of.event_rate(at_upper, 1.0 / plant.delivery)
             ),
         ));
     }
+    let sol = solve_rate(plant, target, None, params, "design.rate_cap", progress)?;
+    let k = sol.point.delta;
     if k > problem.lower {
         Ok((k, Some(sol.delta_error)))
     } else {
