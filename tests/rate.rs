@@ -468,3 +468,38 @@ fn bad_rate_table_inputs_name_the_key() {
     let erasure = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n[rates]\nvalues = [0.6]\nrate_of = \"deliveries\"\n";
     assert_eq!(rate_key(erasure), "rates.values[0]");
 }
+
+#[test]
+fn rate_cli_writes_the_csv_beside_the_output_and_sweeps_in_batch() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let job =
+        "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n[rates]\nvalues = [0.1, 0.2, 0.3]\n";
+    std::fs::write(d.join("rt.toml"), job).unwrap();
+    let etde = |args: &[&str]| {
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+            .args(args)
+            .current_dir(d)
+            .output()
+            .unwrap();
+        assert!(st.status.success(), "etde {args:?}: {}", String::from_utf8_lossy(&st.stderr));
+    };
+    etde(&["-q", "rate", "rt.toml", "-o", "t.h5"]);
+    let csv = std::fs::read_to_string(d.join("t.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 4, "{csv}");
+    assert!(lines[0].starts_with("alpha,delta,"));
+    let alpha: f64 = lines[2].split(',').next().unwrap().parse().unwrap();
+    assert!((alpha - 0.2).abs() < 1e-15);
+    let sweep = "command = \"rate\"\nbase = \"rt.toml\"\n[sweep]\n\"system.A\" = [0.5, 1.0]\n\"network.delivery\" = [1.0, 0.8]\n";
+    std::fs::write(d.join("sw.toml"), sweep).unwrap();
+    etde(&["-q", "batch", "sw.toml", "-o", "swo"]);
+    etde(&["-q", "merge", "swo", "-o", "m.h5"]);
+    let f = hdf5::File::open(d.join("m.h5")).unwrap();
+    let k = f.dataset("results/rate/delta").unwrap();
+    assert_eq!(k.shape(), vec![2, 2, 3]);
+    // A = 1, s = 1, alpha = 0.1 (point 1, 1): the table's threshold as in the library.
+    let v: ndarray::Array3<f64> = k.read().unwrap();
+    let t = table(job);
+    assert_eq!(v[[1, 0, 0]].to_bits(), t.table.rows[0].point.delta.to_bits());
+}

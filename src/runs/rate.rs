@@ -1,18 +1,22 @@
 //! `etde rate`: the constant threshold `k(α)` of `[policy] kind = "rate"`
 //! for every rate of a list, with the rates and distortions it gives.
 //!
-//! The rates are sorted and cut into one contiguous run per thread; within
-//! a run each root-find starts from the previous thresholds (extrapolated),
-//! so that a table costs a few evolutions per rate. The results do not
-//! depend on the threads: each rate's root is bracketed and polished to
-//! [`crate::tolerances::RATE_ROOT_TOL`] whatever its starting guess (the
-//! last bits may differ with the guess; the error estimates cover that).
+//! The rates are sorted (largest first) and dealt round-robin to
+//! [`RUNS`] runs; within a run each root-find starts from the previous
+//! thresholds (extrapolated), so that a table costs a few evolutions per
+//! rate. The runs are fixed whatever the threads (`Par` only schedules
+//! them), so the bits do not depend on the threads; each root is bracketed
+//! and polished to [`crate::tolerances::RATE_ROOT_TOL`].
 
 use crate::config::{NetworkChoice, RateJob};
 use crate::error::EtdeError;
 use crate::model::rate::{csma_delivery, solve_rate, CurveErrors, CurvePoint, Guess, RatePlant};
 use crate::par::Par;
 use crate::progress::Progress;
+
+/// Runs of warm-started root-finds a table is dealt to (the parallelism
+/// available to it; fixed, so that results do not depend on the threads).
+pub const RUNS: usize = 8;
 
 /// One row of the table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,15 +86,11 @@ fn row(job: &RateJob, i: usize, guess: Option<Guess>, progress: &Progress) -> Re
 pub fn run_rate(job: RateJob, par: Par, progress: &Progress) -> Result<RateOutput, EtdeError> {
     let n = job.rates.len();
     // Largest rate first (the cheapest evolutions), so that every small
-    // rate starts from its neighbours; rows dealt round-robin to the
-    // threads, which balances the costly small rates.
+    // rate starts from its neighbours; rows dealt round-robin to the runs,
+    // which balances the costly small rates.
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| job.rates[b].total_cmp(&job.rates[a]));
-    let threads = match par {
-        Par::Seq => 1,
-        Par::Rayon => rayon::current_num_threads().max(1),
-    };
-    let chunks = threads.min(n).max(1);
+    let chunks = RUNS.min(n).max(1);
     let runs = par.map_indexed(chunks, |c| {
         let mut out: Vec<(usize, RateRow)> = Vec::new();
         for &i in order.iter().skip(c).step_by(chunks) {
