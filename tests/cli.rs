@@ -202,6 +202,8 @@ fn every_example_job_in_data_runs() {
             "simulate"
         } else if name.starts_with("design") {
             "design"
+        } else if name.starts_with("rate") {
+            "rate"
         } else {
             "evolve"
         };

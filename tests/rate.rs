@@ -378,6 +378,10 @@ fn bad_design_inputs_name_the_key() {
         "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
                  [policy]\nkind = \"constant\"\np_event = 0.8\n[design]\nrate_cap = 0.3\n";
     assert_eq!(design_key(joint), "design.rate_cap");
+    // kind = "rate" has no targets for the joint design to vary.
+    let joint_rate = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+                      [policy]\nkind = \"rate\"\nrate = 0.3\n[design]\nvariables = { \"network.persistence\" = [0.1, 0.9] }\n";
+    assert_eq!(design_key(joint_rate), "policy.kind");
 }
 
 fn table(text: &str) -> RateTable {

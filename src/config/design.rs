@@ -221,7 +221,15 @@ impl DesignProblem {
         let reference = me.reference_job()?;
         let text =
             toml::to_string(&reference).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
-        super::thresholds_job(&super::parse(&text)?)?;
+        let tj = super::thresholds_job(&super::parse(&text)?)?;
+        if tj.loops.iter().any(|l| matches!(l.policy, crate::model::policy::Policy::Rate { .. })) {
+            return Err(invalid(
+                "policy.kind",
+                "\"rate\"",
+                "a policy of target event probabilities in the joint design; for one constant threshold use \
+                 design.variables = { \"thresholds.constant\" = [lo, hi] } (or kind = \"rate\" in `etde thresholds`)",
+            ));
+        }
         // Every variable must land on the job: try the bounds' midpoint.
         me.job_at(&me.midpoint())?;
         Ok(me)
