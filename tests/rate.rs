@@ -395,7 +395,7 @@ fn rate_table_matches_the_closed_form_for_a_zero_and_keeps_the_job_order() {
     let t = table(text);
     assert_eq!(t.table.rows.len(), 5);
     for (r, alpha) in t.table.rows.iter().zip([0.3, 0.05, 0.9, 0.5, 0.1]) {
-        assert_eq!(r.alpha, alpha);
+        assert_eq!(r.alpha.to_bits(), f64::to_bits(alpha));
         let exact = gaussian_two_sided_quantile(alpha, 2.0);
         assert!(
             (r.point.delta - exact).abs() <= 1e-10 * exact,

@@ -301,7 +301,7 @@ pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
         }
         _ => {}
     }
-    let scan = int_in("design.scan", spec.scan.unwrap_or(41), 5, 2000)? as usize;
+    let scan = int_in("design.scan", spec.scan.unwrap_or(41), 5, 2000)?;
     Ok(ThresholdDesign { plant, lower, upper, objective, distortion, of, rate_cap, distortion_cap, scan })
 }
 

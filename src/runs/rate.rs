@@ -16,7 +16,7 @@ use crate::progress::Progress;
 
 /// Runs of warm-started root-finds a table is dealt to (the parallelism
 /// available to it; fixed, so that results do not depend on the threads).
-pub const RUNS: usize = 8;
+pub(crate) const RUNS: usize = 8;
 
 /// One row of the table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,7 +130,7 @@ fn extrapolate(done: &[(usize, RateRow)], alpha: f64) -> Option<Guess> {
             let l2 = (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1));
             (y0 * l0 + y1 * l1 + y2 * l2).exp()
         }
-        [(x0, y0), (x1, y1), ..] if x0 != x1 => (y0 + (y0 - y1) / (x0 - x1) * (x - x0)).exp(),
+        [(x0, y0), (x1, y1), ..] if (x0 - x1).abs() > 0.0 => (y0 + (y0 - y1) / (x0 - x1) * (x - x0)).exp(),
         _ => last.point.delta,
     };
     let delta = if g.is_finite() && g > 0.0 { g } else { last.point.delta };
