@@ -15,11 +15,13 @@ mod design;
 mod evolve;
 mod majorize;
 mod order_n;
+mod rate;
+pub use rate::{Rate, RateTable};
 mod region;
 mod simulate;
 mod thresholds;
 
-pub use design::{Design, DesignRequest};
+pub use design::{Design, DesignRequest, DesignRun};
 pub use evolve::{evolve_from_text, Evolve, EvolveRun};
 pub use majorize::{majorize_from_text, Majorize, MajorizeRun};
 pub use region::{Region, RegionRun};
@@ -36,7 +38,8 @@ use crate::progress::Progress;
 use std::path::{Path, PathBuf};
 
 /// Every job command, in the order the CLI's help lists them.
-pub static REGISTRY: &[&dyn Registered] = &[&Evolve, &Thresholds, &Majorize, &Region, &Design, &Simulate];
+pub static REGISTRY: &[&dyn Registered] =
+    &[&Evolve, &Thresholds, &Majorize, &Region, &Design, &Simulate, &Rate];
 
 /// The registered command named `name`.
 pub fn find(name: &str) -> Option<&'static dyn Registered> {

@@ -174,6 +174,20 @@ impl DesignProblem {
     /// Validate `[design]` against the job table `job` (the whole file).
     pub fn new(job: &Table) -> Result<Self, EtdeError> {
         let spec = design_spec(job)?;
+        for (k, given) in [
+            ("distortion", spec.distortion.is_some()),
+            ("communication_cost", spec.communication_cost.is_some()),
+            ("rate_cap", spec.rate_cap.is_some()),
+            ("rate_of", spec.rate_of.is_some()),
+        ] {
+            if given {
+                return Err(invalid(
+                    &format!("design.{k}"),
+                    "given",
+                    "only with design.variables = { \"thresholds.constant\" = [lo, hi] } (the remote-estimation design)",
+                ));
+            }
+        }
         let base = base_job(job)?;
         let objective = objective_of(&spec)?;
         let variables = variables_of(&spec, &base)?;
@@ -207,7 +221,15 @@ impl DesignProblem {
         let reference = me.reference_job()?;
         let text =
             toml::to_string(&reference).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
-        super::thresholds_job(&super::parse(&text)?)?;
+        let tj = super::thresholds_job(&super::parse(&text)?)?;
+        if tj.loops.iter().any(|l| matches!(l.policy, crate::model::policy::Policy::Rate { .. })) {
+            return Err(invalid(
+                "policy.kind",
+                "\"rate\"",
+                "a policy of target event probabilities in the joint design; for one constant threshold use \
+                 design.variables = { \"thresholds.constant\" = [lo, hi] } (or kind = \"rate\" in `etde thresholds`)",
+            ));
+        }
         // Every variable must land on the job: try the bounds' midpoint.
         me.job_at(&me.midpoint())?;
         Ok(me)

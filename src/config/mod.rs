@@ -14,6 +14,7 @@ mod matrix;
 mod network;
 mod numerics;
 pub mod range;
+mod rate;
 mod read;
 mod region;
 mod sections;
@@ -33,6 +34,10 @@ pub use job::{parse, JobFile};
 pub use majorize::majorize_params;
 pub use network::{DeliverySource, NetworkChoice};
 pub use numerics::max_memory;
+pub use rate::{
+    is_threshold_design, rate_job, threshold_design, Distortion, RateJob, RateLoop, ThresholdDesign,
+    ThresholdObjective, CONSTANT_THRESHOLD,
+};
 pub use read::{read_job, MAX_JOB_BYTES};
 pub use region::region_job;
 pub use sections::{check_sections, sections_of, CommandSections, SECTIONS};
@@ -61,3 +66,7 @@ pub const SIMULATE_EXAMPLE: &str = include_str!("../../data/simulate_example.tom
 pub const THRESHOLD_EXAMPLE: &str = include_str!("../../data/threshold_example.toml");
 /// `etde design` with no job file.
 pub const DESIGN_EXAMPLE: &str = include_str!("../../data/design_example.toml");
+
+/// The built-in default job of `etde rate`: the ideal channel of the
+/// remote-estimation literature (A = 1, noise_cov = 1, delivery 1), 99 rates.
+pub const RATE_EXAMPLE: &str = include_str!("../../data/rate_example.toml");
