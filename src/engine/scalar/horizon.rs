@@ -47,7 +47,10 @@ impl HorizonEstimate {
     /// Keep the expected variance inside a rigorous bracket `[lo, hi]` of
     /// the same sum (the stability report's): an estimate outside it is
     /// moved to the nearest end with the bracket's width as its error.
+    /// Ends that rounding has swapped (a bracket of zero width, e.g. A = 0,
+    /// where every Var φ_d = Σw) are put back in order.
     pub fn clamp_expected_variance(&mut self, lo: f64, hi: f64) {
+        let (lo, hi) = (lo.min(hi), lo.max(hi));
         if let Some(v) = self.expected_variance.as_mut() {
             if v.value < lo || v.value > hi {
                 v.value = v.value.clamp(lo, hi);
