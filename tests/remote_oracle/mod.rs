@@ -559,7 +559,7 @@ pub fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, xtol: f64) -
         if e.abs() >= tol && fa.abs() > fb.abs() {
             let s = fb / fa;
             let (mut p, mut q);
-            if a == c {
+            if a.to_bits() == c.to_bits() {
                 p = 2.0 * m * s;
                 q = 1.0 - s;
             } else {
