@@ -208,6 +208,25 @@ fn monte_carlo_agrees_with_the_oracle_within_its_standard_error() {
     }
 }
 
+/// The free-evolution series where the Done-when's smallest rate puts the
+/// threshold (a = 1.2, s = 0.7, rate 0.01: k ≈ 1.38e11), against the
+/// simulated chain over 2·10⁴ cycles (about 3·10⁶ periods).
+#[test]
+fn monte_carlo_agrees_with_the_series_at_a_huge_threshold() {
+    let src = src(1.2, 0.7);
+    let k = threshold_for_rate(&src, 0.01, RateOf::Events);
+    assert!(series_applies(&src, k) && k > 1e11, "k = {k:e}");
+    let r = figures(&src, k);
+    let mc = monte_carlo(&src, k, 20_000, 7);
+    let want = [r.event_rate(&src), r.delivery_rate(), r.d_post(), r.d_pre()];
+    for (i, (m, w)) in mc.iter().zip(want).enumerate() {
+        let z = (m.value - w) / m.se;
+        eprintln!("figure {i}: MC {:.6e} ± {:.1e}, oracle {w:.6e}, z = {z:.2}", m.value, m.se);
+        assert!(z.abs() < 4.5, "figure {i}: z = {z}");
+        assert!(m.se < 0.05 * w, "figure {i}: standard error {} too large to test", m.se);
+    }
+}
+
 #[test]
 fn threshold_for_rate_hits_the_rate_and_the_lagrangian_optimum_is_a_minimum() {
     for (a, s, of) in [(1.0, 1.0, RateOf::Events), (1.2, 0.7, RateOf::Events), (0.5, 0.7, RateOf::Deliveries)]
@@ -450,6 +469,22 @@ fn rate_policy_a1_2_erasure_smallest_rate_matches_the_oracle() {
     check_rate_policy(1.2, 0.7, &RATES[..1], RateOf::Events);
 }
 
+/// The delivery given as busy and persistence (s = pα (1 − p) = 0.7): the
+/// same figures as `delivery = 0.7`.
+#[test]
+fn rate_policy_with_a_busy_channel_matches_the_oracle() {
+    let src = src(1.0, 0.7);
+    let alpha = 0.3;
+    let k = threshold_for_rate(&src, alpha, RateOf::Events);
+    let r = figures(&src, k);
+    let job = rate_job(1.0, 0.7, alpha, "events").replace("delivery = 0.7", "busy = 0.3\npersistence = 1.0");
+    let h = run_etde("thresholds", &job);
+    let delta = h.vector("thresholds/delta")[0];
+    assert!(rel(delta, k) < 1e-10, "{delta:.16e} vs {k:.16e}");
+    let post = h.scalar("markov/distortion_after_update");
+    assert!(rel(post, r.d_post()) < 1e-10, "{post} vs {}", r.d_post());
+}
+
 #[test]
 fn rate_policy_a0_5_matches_the_oracle() {
     check_rate_policy(0.5, 1.0, &RATES, RateOf::Events);
@@ -470,27 +505,62 @@ fn evolve_distortion_after_update_matches_the_oracle() {
     }
 }
 
-fn design_job(a: f64, lambda: f64, lo: f64, hi: f64) -> String {
+fn design_job(a: f64, s: f64, lambda: f64, bounds: (f64, f64), extra: &str) -> String {
     format!(
-        "[system]\nA = {a:?}\nnoise_cov = {SIGMA2:?}\n[network]\ndelivery = 1.0\n\
-         [thresholds]\nvalues = [1.0]\n\
-         [design]\nobjective = \"distortion_plus_cost\"\ncommunication_cost = {lambda:?}\n\
-         variables = {{ \"thresholds.constant\" = [{lo:?}, {hi:?}] }}\n"
+        "[system]\nA = {a:?}\nnoise_cov = {SIGMA2:?}\n[network]\ndelivery = {s:?}\n\
+         [design]\nobjective = \"distortion_plus_cost\"\ncommunication_cost = {lambda:?}\n{extra}\
+         variables = {{ \"thresholds.constant\" = [{:?}, {:?}] }}\n",
+        bounds.0, bounds.1
     )
 }
 
 /// `etde design` with `distortion_plus_cost` recovers the oracle's
-/// Lagrangian optimum k*(λ) to 1e-8 (a = 1, delivery 1: pre- and
-/// after-update distortions have the same optimum, events are deliveries).
+/// Lagrangian optimum k*(λ) (the root of the derivative of D + λN, solved
+/// by Brent on the oracle's k-derivatives) to 1e-8; a = 1, delivery 1 with
+/// the defaults (for a = 1 and s = 1 pre- and after-update distortions
+/// have the same optimum and events are deliveries).
 #[test]
-#[ignore = "needs design over thresholds.constant with distortion_plus_cost"]
 fn design_distortion_plus_cost_recovers_the_lagrangian_optimum() {
     let src = src(1.0, 1.0);
     for lambda in [0.5, 2.0, 10.0] {
         let k = lagrangian_optimum(&src, lambda, Distortion::Post, RateOf::Events);
-        let h = run_etde("design", &design_job(1.0, lambda, 0.05, 20.0));
+        let h = run_etde("design", &design_job(1.0, 1.0, lambda, (0.05, 5.0), ""));
         let got = h.vector("design/values")[0];
-        assert!(rel(got, k) < 1e-8, "λ = {lambda}: etde {got:.16e} vs oracle {k:.16e} ({:.1e})", rel(got, k));
         eprintln!("λ = {lambda}: k* oracle {k:.15e}, etde {got:.15e}, rel {:.1e}", rel(got, k));
+        assert!(rel(got, k) < 1e-8, "λ = {lambda}: etde {got:.16e} vs oracle {k:.16e} ({:.1e})", rel(got, k));
+        let est = h.scalar("design/delta_error_estimate");
+        assert!(
+            (got - k).abs() <= est + 1e-13 * k,
+            "λ = {lambda}: |Δ − k*| = {:.1e} beyond etde's estimate {est:.1e}",
+            (got - k).abs()
+        );
+    }
+}
+
+/// The same on the erasure channel with each distortion and rate named
+/// (a = 1.2, s = 0.7: the optima differ, D_pre = a² D_post + σ²).
+#[test]
+fn design_distortion_plus_cost_on_the_erasure_channel_names_its_distortion_and_rate() {
+    let src = src(1.2, 0.7);
+    for (dist, of, key) in [
+        (Distortion::Post, RateOf::Events, "distortion = \"after_update\"\nrate_of = \"events\"\n"),
+        (Distortion::Pre, RateOf::Deliveries, "distortion = \"before_update\"\nrate_of = \"deliveries\"\n"),
+    ] {
+        let lambda = 3.0;
+        let k = lagrangian_optimum(&src, lambda, dist, of);
+        let h = run_etde("design", &design_job(1.2, 0.7, lambda, (0.05, 5.0), key));
+        let got = h.vector("design/values")[0];
+        eprintln!("{dist:?}/{of:?}: k* oracle {k:.15e}, etde {got:.15e}, rel {:.1e}", rel(got, k));
+        assert!(
+            rel(got, k) < 1e-8,
+            "{dist:?}, {of:?}: etde {got:.16e} vs oracle {k:.16e} ({:.1e})",
+            rel(got, k)
+        );
+        let est = h.scalar("design/delta_error_estimate");
+        assert!(
+            (got - k).abs() <= est + 1e-13 * k,
+            "{dist:?}: |Δ − k*| = {:.1e} beyond etde's estimate {est:.1e}",
+            (got - k).abs()
+        );
     }
 }
