@@ -51,6 +51,17 @@
 //! slow) but with probability below ~1e-17, so the far-field values there
 //! only need to be bounded. Needs (1 − s) a² < 1 (finite distortion).
 //!
+//! |a| > 1 and large k (the error grows like |a|^t, so a small rate puts k
+//! at 1e11 and beyond, out of reach of a σ-resolved quadrature): once
+//! (|a| − 1) k ≥ 10 σ an error that left the ball never comes back, the
+//! error inside the ball is the free y_t = a y_{t−1} + w_t, and M(0), L(0),
+//! P(0) are series of Gaussian tail integrals ([`series`]); it agrees with
+//! the Nyström solve to 1e-14 where both apply.
+//!
+//! Accuracy: successive Nyström rules agree to < 1e-13 (tests); rounding in
+//! I − K, whose smallest eigenvalue is about 1/M(0), costs about ε M(0)
+//! relative (2e-14 at rate 0.01).
+//!
 //! Symmetry: M, L, P, C are even, so the equations are folded onto [0, Y]
 //! with the kernel φ(y − a e) + φ(y + a e) (an unfolded solve is kept for
 //! the self-test). The derivatives in k (for the Lagrangian optimum) solve
