@@ -537,15 +537,15 @@ fn design_distortion_plus_cost_recovers_the_lagrangian_optimum() {
     }
 }
 
-/// The same on the erasure channel with each distortion and rate named
-/// (a = 1.2, s = 0.7: the optima differ, D_pre = a² D_post + σ²).
+/// The same on the erasure channel with the other distortion and rate
+/// named (before the update, deliveries; a = 1.2, s = 0.7, where the
+/// choices move the optimum: D_pre = a² D_post + σ², deliveries = s·events).
 #[test]
 fn design_distortion_plus_cost_on_the_erasure_channel_names_its_distortion_and_rate() {
     let src = src(1.2, 0.7);
-    for (dist, of, key) in [
-        (Distortion::Post, RateOf::Events, "distortion = \"after_update\"\nrate_of = \"events\"\n"),
-        (Distortion::Pre, RateOf::Deliveries, "distortion = \"before_update\"\nrate_of = \"deliveries\"\n"),
-    ] {
+    for (dist, of, key) in
+        [(Distortion::Pre, RateOf::Deliveries, "distortion = \"before_update\"\nrate_of = \"deliveries\"\n")]
+    {
         let lambda = 3.0;
         let k = lagrangian_optimum(&src, lambda, dist, of);
         let h = run_etde("design", &design_job(1.2, 0.7, lambda, (0.05, 5.0), key));
@@ -562,5 +562,65 @@ fn design_distortion_plus_cost_on_the_erasure_channel_names_its_distortion_and_r
             "{dist:?}: |Δ − k*| = {:.1e} beyond etde's estimate {est:.1e}",
             (got - k).abs()
         );
+    }
+}
+
+/// `etde rate`: the table of k(α), N, D before and after the update over
+/// a list of rates, and the Lagrangian points of D_after + λ N, against the
+/// oracle's roots and optima (a = 0.5, delivery 0.7: every figure differs
+/// between events and deliveries and between the two distortions).
+#[test]
+fn rate_table_matches_the_oracle() {
+    let src = src(0.5, 0.7);
+    // The Lagrangian points are searched within the table's range of k (a
+    // bound is reported as such): both optima lie inside these rates.
+    let alphas = [0.05, 0.1, 0.2, 0.3, 0.5];
+    let costs = [0.5, 2.0];
+    let job = format!(
+        "[system]\nA = 0.5\nnoise_cov = {SIGMA2:?}\n[network]\ndelivery = 0.7\n[rates]\nvalues = {alphas:?}\n\
+         rate_of = \"events\"\ncommunication_cost = {costs:?}\ndistortion = \"after_update\"\n"
+    );
+    let h = run_etde("rate", &job);
+    let (delta, event, deliv) =
+        (h.vector("rate/delta"), h.vector("rate/event_rate"), h.vector("rate/delivery_rate"));
+    let (pre, post) = (h.vector("rate/distortion_before_update"), h.vector("rate/distortion_after_update"));
+    assert_eq!(delta.len(), alphas.len());
+    let mut worst = [0.0f64; 5];
+    for (i, &alpha) in alphas.iter().enumerate() {
+        let k = threshold_for_rate(&src, alpha, RateOf::Events);
+        let r = figures(&src, k);
+        let pairs = [
+            (delta[i], k),
+            (event[i], r.event_rate(&src)),
+            (deliv[i], r.delivery_rate()),
+            (pre[i], r.d_pre()),
+            (post[i], r.d_post()),
+        ];
+        for (j, (x, y)) in pairs.into_iter().enumerate() {
+            let e = rel(x, y);
+            worst[j] = worst[j].max(e);
+            assert!(e < 1e-10, "alpha = {alpha}: column {j}: etde {x:.16e} vs oracle {y:.16e} ({e:.1e})");
+        }
+        let est = h.vector("rate/delta_error_estimate")[i];
+        assert!(
+            (delta[i] - k).abs() <= est + 1e-13 * k,
+            "alpha = {alpha}: k beyond etde's estimate {est:.1e}"
+        );
+    }
+    eprintln!(
+        "rate table: max rel. differences k {:.1e}, N {:.1e}, pi(I,0) {:.1e}, D_pre {:.1e}, D_post {:.1e}",
+        worst[0], worst[1], worst[2], worst[3], worst[4]
+    );
+    let lk = h.vector("rate/lagrangian/delta");
+    for (i, &lambda) in costs.iter().enumerate() {
+        let k = lagrangian_optimum(&src, lambda, Distortion::Post, RateOf::Events);
+        eprintln!(
+            "rate table λ = {lambda}: k* oracle {k:.15e}, etde {:.15e}, rel {:.1e}",
+            lk[i],
+            rel(lk[i], k)
+        );
+        assert!(rel(lk[i], k) < 1e-8, "λ = {lambda}: etde {:.16e} vs oracle {k:.16e}", lk[i]);
+        let est = h.vector("rate/lagrangian/delta_error_estimate")[i];
+        assert!((lk[i] - k).abs() <= est + 1e-13 * k, "λ = {lambda}: beyond etde's estimate {est:.1e}");
     }
 }
