@@ -543,26 +543,20 @@ fn design_distortion_plus_cost_recovers_the_lagrangian_optimum() {
 #[test]
 fn design_distortion_plus_cost_on_the_erasure_channel_names_its_distortion_and_rate() {
     let src = src(1.2, 0.7);
-    for (dist, of, key) in
-        [(Distortion::Pre, RateOf::Deliveries, "distortion = \"before_update\"\nrate_of = \"deliveries\"\n")]
-    {
-        let lambda = 3.0;
-        let k = lagrangian_optimum(&src, lambda, dist, of);
-        let h = run_etde("design", &design_job(1.2, 0.7, lambda, (0.05, 5.0), key));
-        let got = h.vector("design/values")[0];
-        eprintln!("{dist:?}/{of:?}: k* oracle {k:.15e}, etde {got:.15e}, rel {:.1e}", rel(got, k));
-        assert!(
-            rel(got, k) < 1e-8,
-            "{dist:?}, {of:?}: etde {got:.16e} vs oracle {k:.16e} ({:.1e})",
-            rel(got, k)
-        );
-        let est = h.scalar("design/delta_error_estimate");
-        assert!(
-            (got - k).abs() <= est + 1e-13 * k,
-            "{dist:?}: |Δ − k*| = {:.1e} beyond etde's estimate {est:.1e}",
-            (got - k).abs()
-        );
-    }
+    let (dist, of, key) =
+        (Distortion::Pre, RateOf::Deliveries, "distortion = \"before_update\"\nrate_of = \"deliveries\"\n");
+    let lambda = 3.0;
+    let k = lagrangian_optimum(&src, lambda, dist, of);
+    let h = run_etde("design", &design_job(1.2, 0.7, lambda, (0.05, 5.0), key));
+    let got = h.vector("design/values")[0];
+    eprintln!("{dist:?}/{of:?}: k* oracle {k:.15e}, etde {got:.15e}, rel {:.1e}", rel(got, k));
+    assert!(rel(got, k) < 1e-8, "{dist:?}, {of:?}: etde {got:.16e} vs oracle {k:.16e} ({:.1e})", rel(got, k));
+    let est = h.scalar("design/delta_error_estimate");
+    assert!(
+        (got - k).abs() <= est + 1e-13 * k,
+        "{dist:?}: |Δ − k*| = {:.1e} beyond etde's estimate {est:.1e}",
+        (got - k).abs()
+    );
 }
 
 /// `etde rate`: the table of k(α), N, D before and after the update over
