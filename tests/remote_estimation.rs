@@ -618,3 +618,21 @@ fn rate_table_matches_the_oracle() {
         assert!((lk[i] - k).abs() <= est + 1e-13 * k, "λ = {lambda}: beyond etde's estimate {est:.1e}");
     }
 }
+
+/// The same root through `etde rate`. etde writes a row with k = 58.3 ±
+/// 1.4e-2, N = 0, D = NaN and exits 0 (the root-find stopped where the
+/// evolution's horizon (D = 8) had a zero event rate), where the oracle's
+/// k = 1.382e11 gives N = 0.01.
+#[test]
+#[ignore = "etde: the rate table's row for a = 1.2, s = 0.7, rate 0.01 is k = 58.3, N = 0, D = NaN without an error (oracle: k = 1.38e11)"]
+fn rate_table_a1_2_erasure_smallest_rate_matches_the_oracle() {
+    let src = src(1.2, 0.7);
+    let k = threshold_for_rate(&src, 0.01, RateOf::Events);
+    let h = run_etde(
+        "rate",
+        "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\ndelivery = 0.7\n[rates]\nvalues = [0.01]\n",
+    );
+    let (delta, n) = (h.vector("rate/delta")[0], h.vector("rate/event_rate")[0]);
+    assert!(rel(n, 0.01) < 1e-10, "event rate {n:e} at k = {delta:e}");
+    assert!(rel(delta, k) < 1e-10, "k: etde {delta:e} vs oracle {k:e}");
+}
