@@ -5,8 +5,9 @@
    (`etde._etde.engine_seconds`: validate + run in Rust, nothing written),
    alternated in one process.
 2. Whole process: `python -c "import etde; etde.thresholds()"` against
-   `etde thresholds -o out.h5` (the CLI also writes its HDF5 file), the two
-   commands alternated.
+   `etde thresholds -o out.h5` (the CLI also writes its HDF5 file), with
+   the interpreter alone (`python -c pass`) and `import etde` beside them,
+   the four commands alternated.
 
 Usage: python benches/python.py [--calls 60] [--processes 15] [--etde target/release/etde]
 Prints a markdown table (medians, with the 10th–90th percentile range).
@@ -49,7 +50,7 @@ def main():
         etde.evolve()
         call.append(time.perf_counter() - t0)
     diffs = [c - e for c, e in zip(call, engine)]
-    py, cli = [], []
+    py, cli, bare, imp = [], [], [], []
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "t.h5")
         for _ in range(a.processes):
@@ -60,6 +61,12 @@ def main():
             subprocess.run([a.etde, "thresholds", "-o", out], check=True, cwd=d, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
             cli.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", "pass"], check=True, cwd=d)
+            bare.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", "import etde"], check=True, cwd=d)
+            imp.append(time.perf_counter() - t0)
     print(f"etde {etde.__version__}, Python {sys.version.split()[0]}, {os.cpu_count()} cores")
     print("| what | median (ms) | 10–90 % (ms) |\n|---|---|---|")
     print(row(f"engine alone, default evolve job ({a.calls} runs)", engine))
@@ -67,6 +74,8 @@ def main():
     print(row("call − engine, paired", diffs))
     print(row(f"process: `python -c \"import etde; etde.thresholds()\"` ({a.processes} runs)", py))
     print(row("process: `etde thresholds -o t.h5`", cli))
+    print(row("process: `python -c pass` (the interpreter alone)", bare))
+    print(row("process: `python -c \"import etde\"`", imp))
 
 
 if __name__ == "__main__":

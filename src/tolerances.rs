@@ -48,6 +48,11 @@ pub const HORIZON_TOL: f64 = 1e-12;
 /// lies in (0, 1) and the threshold is of the order of the noise's σ).
 pub const RATE_ROOT_TOL: f64 = 1e-15;
 
+/// The largest relative miss of a rate table's row (`etde rate`) before
+/// the row is refused as not solved (solved rows hit their target to
+/// ~1e-12; a failed root-find misses by orders of magnitude).
+pub const RATE_ROW_TOL: f64 = 1e-6;
+
 /// `kind = "rate"`: most evaluations of Brent's method (it needs about a
 /// dozen; bisection alone would need about 60).
 pub const RATE_ROOT_EVALS: usize = 200;

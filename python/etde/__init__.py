@@ -24,13 +24,13 @@ system.noise_cov
 """
 
 from . import _etde
-from ._api import commands, design, evolve, majorize, open, region, run, simulate, sweep, thresholds
+from ._api import commands, design, evolve, majorize, open, rate, region, run, simulate, sweep, thresholds
 from ._errors import JobError, NumericalError
 from ._result import Figure, Group, Result
 
 __version__: str = _etde.__version__
 
 __all__ = [
-    "evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands", "run",
+    "evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands", "run", "rate",
     "Result", "Group", "Figure", "JobError", "NumericalError", "__version__",
 ]

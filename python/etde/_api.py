@@ -28,7 +28,7 @@ def _is_mapping(x: object) -> bool:
     # anything with keys() and items().
     return isinstance(x, dict) or (hasattr(x, "keys") and hasattr(x, "items") and hasattr(x, "__getitem__"))
 
-__all__ = ["evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands", "run"]
+__all__ = ["evolve", "thresholds", "majorize", "region", "design", "simulate", "sweep", "open", "commands", "run", "rate"]
 
 
 def commands() -> List[Dict[str, Any]]:
@@ -163,6 +163,20 @@ def simulate(job: Job = None, *, overrides: Optional[Mapping] = None, threads: O
     (5,)
     """
     return _run("simulate", job, overrides, threads, progress, [])
+
+
+def rate(job: Job = None, *, overrides: Optional[Mapping] = None, threads: Optional[int] = None,
+         progress: Any = False) -> Result:
+    """The remote-estimation table (``etde rate``): the constant threshold
+    k(α) for each rate α, with the rate N and the distortion before and
+    after the update, and the optimal Lagrangian points.
+
+    >>> r = etde.rate({"system": {"A": 1.0, "noise_cov": 1.0}, "network": {"delivery": 1.0},
+    ...                "rates": {"values": [0.1, 0.5]}})
+    >>> bool(r["rate/delta"][0] > r["rate/delta"][1])
+    True
+    """
+    return _run("rate", job, overrides, threads, progress, [])
 
 
 def sweep(sweep: Union[str, "os.PathLike[str]", Mapping], out_dir: Union[str, "os.PathLike[str]"], *,

@@ -136,7 +136,7 @@ def test_jupyter_reprs():
 def test_every_pair_was_decided():
     """Sanity of the matrix itself: every command and example is in it, and
     the shrunk pairs exist."""
-    assert set(COMMANDS) == {"evolve", "thresholds", "majorize", "region", "design", "simulate"}
+    assert set(COMMANDS) == {"evolve", "thresholds", "majorize", "region", "design", "simulate", "rate"}
     assert len(EXAMPLES) >= 10
     stems = {e.stem for e in EXAMPLES}
     assert all(s in stems for _, s in SHRINK)
