@@ -55,7 +55,9 @@ python_tests() {
     python3 -m venv "$tmp/venv"
     "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check \
         "maturin>=1.9,<2" numpy xarray h5netcdf h5py pytest tqdm matplotlib nbclient nbformat ipykernel
-    "$tmp/venv/bin/maturin" build --release --quiet --interpreter "$tmp/venv/bin/python" -o "$tmp/wheels"
+    # --auditwheel skip: the wheel links this machine's HDF5 library (it is
+    # built for this machine, not for PyPI; no patchelf needed).
+    "$tmp/venv/bin/maturin" build --release --quiet --auditwheel skip --interpreter "$tmp/venv/bin/python" -o "$tmp/wheels"
     "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check "$tmp"/wheels/etde-*.whl
     # From the temp folder, `import etde` can only find the installed wheel.
     (cd "$tmp" && "$tmp/venv/bin/python" -c "import etde, sys; print('dev.sh: testing etde', etde.__version__, 'from', etde.__file__, file=sys.stderr)")
