@@ -312,11 +312,6 @@ impl Run {
 
 #[pymethods]
 impl Run {
-    /// Every node: `(path, data, attrs)`.
-    fn nodes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        tree_to_py(py, &self.tree)
-    }
-
     /// Every node without its values: `(path, is_dataset, attrs)`.
     fn index<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         tree_index(py, &self.tree)

@@ -67,7 +67,15 @@ def _own_dims(result: Any, group: str, name: str, data: np.ndarray, desc: str) -
 
 
 def _sweep_dims(result: Any) -> List[str]:
-    """A merged sweep's dims, in order (zipped axes share the first one's)."""
+    """A merged sweep's dims, in order (zipped axes share the first one's);
+    read once per result."""
+    cached = getattr(result, "_sweep_dims_cache", None)
+    if cached is None:
+        cached = result._sweep_dims_cache = _read_sweep_dims(result)
+    return cached
+
+
+def _read_sweep_dims(result: Any) -> List[str]:
     text = result._attrs[""].get("sweep_toml")
     if not text:
         return []
