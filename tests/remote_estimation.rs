@@ -457,14 +457,10 @@ fn rate_policy_a1_2_erasure_matches_the_oracle() {
 
 /// The Done-when's smallest rate for a = 1.2, s = 0.7: the oracle's root is
 /// k = 1.382e11 (the free-evolution series; the error grows like 1.2^t, so
-/// about 140 quiet periods pass before the first event). etde fails after
-/// ~50 s: "loop 1 has no steady state: its event rate p_gamma,D s at the
-/// horizon is 0e0" — beyond k ≈ 37.6σ the first p_γ,d underflow to 0 and
-/// `delays = "auto"` stops at a horizon whose event rate is 0 (the same
-/// error as `etde evolve` with `values = [60.0]`, A = 1.2, or `values =
-/// [40.0]`, A = 1).
+/// about 140 quiet periods pass before the first event). Far beyond any
+/// grid: etde's far-threshold regime (closed form, `engine/scalar/far.rs`)
+/// carries it, and `delays = "auto"` waits while the first p_γ,d underflow.
 #[test]
-#[ignore = "etde: kind = rate fails for a = 1.2, s = 0.7, rate 0.01 (k = 1.38e11: p_gamma,d underflow, delays = auto stops at a zero event rate)"]
 fn rate_policy_a1_2_erasure_smallest_rate_matches_the_oracle() {
     check_rate_policy(1.2, 0.7, &RATES[..1], RateOf::Events);
 }
@@ -619,12 +615,9 @@ fn rate_table_matches_the_oracle() {
     }
 }
 
-/// The same root through `etde rate`. etde writes a row with k = 58.3 ±
-/// 1.4e-2, N = 0, D = NaN and exits 0 (the root-find stopped where the
-/// evolution's horizon (D = 8) had a zero event rate), where the oracle's
-/// k = 1.382e11 gives N = 0.01.
+/// The same root through `etde rate` (the root-find's bracket crosses
+/// from the grid's thresholds into the far-threshold regime).
 #[test]
-#[ignore = "etde: the rate table's row for a = 1.2, s = 0.7, rate 0.01 is k = 58.3, N = 0, D = NaN without an error (oracle: k = 1.38e11)"]
 fn rate_table_a1_2_erasure_smallest_rate_matches_the_oracle() {
     let src = src(1.2, 0.7);
     let k = threshold_for_rate(&src, 0.01, RateOf::Events);

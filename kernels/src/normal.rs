@@ -33,12 +33,29 @@ pub fn central_mass(r: f64, var: f64) -> f64 {
     libm::erf(r * FRAC_1_SQRT_2 / var.sqrt())
 }
 
-/// `∫_{−r}^{r} x² N(0, var)(x) dx` in closed form.
+/// `∫_{−r}^{r} x² N(0, var)(x) dx` in closed form; for `z = r/√var < 2`
+/// (where `erf(z/√2) − 2zφ(z)` cancels, to `√(2/π) z³/3` as `z → 0`) by
+/// its alternating series `√(2/π) Σ_n (−1/2)^n z^{2n+3}/(n! (2n+3))`,
+/// which keeps the relative accuracy at any small `z`.
 pub fn central_second_moment(r: f64, var: f64) -> f64 {
     if r <= 0.0 {
         return 0.0;
     }
-    var * (central_mass(r, var) - 2.0 * r * pdf(r, var))
+    let z = r / var.sqrt();
+    if z >= 2.0 {
+        return var * (central_mass(r, var) - 2.0 * r * pdf(r, var));
+    }
+    let z2 = z * z;
+    let (mut term, mut sum) = (z2 * z, 0.0);
+    for n in 0..60 {
+        let t = term / (2 * n + 3) as f64;
+        sum += t;
+        if t.abs() <= 1e-17 * sum.abs() {
+            break;
+        }
+        term *= -0.5 * z2 / (n + 1) as f64;
+    }
+    var * (2.0 / PI).sqrt() * sum
 }
 
 /// Characteristic function `E e^{−iνX} = exp(−var·ν²/2)` of `N(0, var)`.
@@ -79,5 +96,27 @@ mod tests {
             acc += x * x * pdf(x, var) * hh;
         }
         assert!((acc - central_second_moment(r, var)).abs() < 1e-10);
+    }
+
+    #[test]
+    fn second_moment_keeps_its_relative_accuracy() {
+        // Where the closed form still has its digits (z = 1.5, 1.9, just below
+        // the switch at 2) the series agrees with it.
+        for z in [1.5, 1.9, 2.0 - 1e-12] {
+            let series = central_second_moment(z, 1.0);
+            let closed = central_mass(z, 1.0) - 2.0 * z * pdf(z, 1.0);
+            assert!((series / closed - 1.0).abs() < 1e-14, "z = {z}: {series} {closed}");
+        }
+        // Small z: the leading term √(2/π) z³/3 (next term −z⁵/10 relative z²·3/10).
+        let z = 1e-6;
+        let m = central_second_moment(z, 1.0);
+        let lead = (2.0 / PI).sqrt() * z * z * z / 3.0;
+        assert!((m / lead - 1.0).abs() < 1e-12, "{m} {lead}");
+        // Slow oracle at z = 0.5: midpoint rule, 2e5 cells (error ~1e-12 relative).
+        let (r, var) = (0.5, 1.0);
+        let mm = 200_000;
+        let hh = 2.0 * r / mm as f64;
+        let acc: f64 = (0..mm).map(|k| -r + (k as f64 + 0.5) * hh).map(|x| x * x * pdf(x, var) * hh).sum();
+        assert!((acc / central_second_moment(r, var) - 1.0).abs() < 1e-9);
     }
 }

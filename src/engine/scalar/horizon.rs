@@ -105,6 +105,8 @@ pub struct HorizonMonitor {
     pushed: usize,
     diverging: usize,
     last_rate: f64,
+    /// `Σ_{d>D} π(I,d)`: the share of the idle chain beyond the horizon.
+    tail_share: f64,
 }
 
 /// Consecutive steps classified [`VarianceTail::Diverges`] after which the
@@ -167,6 +169,7 @@ impl HorizonMonitor {
             pushed: 0,
             diverging: 0,
             last_rate: 1.0,
+            tail_share: 0.0,
         }
     }
 
@@ -196,6 +199,7 @@ impl HorizonMonitor {
         let tail_u =
             if rate > 0.0 { self.u * crate::engine::markov::geometric_tail(rate) } else { f64::INFINITY };
         let total = self.sum_u + tail_u;
+        self.tail_share = if tail_u.is_finite() { tail_u / total } else { 1.0 };
         push_hist(&mut self.pi0, 1.0 / total);
         // The variance terms continue with the same ratio as the idle chain
         // (the stored π(I,·) tail); the limit's uncertainty counts.
@@ -277,6 +281,19 @@ impl HorizonMonitor {
     /// variance (classified diverging for [`DIVERGING_STEPS`] steps in a
     /// row) does not hold the horizon back; an undecided one does.
     pub fn settled(&self, tol: f64) -> bool {
+        // A zero event rate at the horizon (every p_γ,d so far below the
+        // smallest double, e.g. a far threshold's first delays) decides
+        // nothing: π(I,0) is 0 only until the events start.
+        if self.last_rate.is_nan() || self.last_rate <= 0.0 {
+            return false;
+        }
+        // Nor does a horizon whose chain lies mostly beyond it while the
+        // event probabilities are still on the move (they rise by orders of
+        // magnitude per delay before a far threshold's events start): the
+        // geometric continuation at the last p_γ,D is no model of them.
+        if self.tail_share > 0.5 && matches!(self.limit().1, LimitSource::LastValue) {
+            return false;
+        }
         let e = self.estimate();
         let rel_ok = e.reliability.error <= tol;
         let ev_ok = match e.expected_variance {

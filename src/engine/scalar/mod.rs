@@ -3,6 +3,7 @@
 
 mod distortion;
 mod estimate;
+mod far;
 mod horizon;
 mod params;
 mod request;
@@ -19,6 +20,7 @@ pub use distortion::{
     distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
 };
 pub use estimate::ErrorEstimate;
+pub use far::FAR_SIGMAS;
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
 pub use params::EvolutionParams;
 pub use request::{solve, Estimate, Evolution, EvolutionRequest};

@@ -155,7 +155,7 @@ fn run(
     match &req.schedule {
         Schedule::Thresholds(_) => {
             let problem = problem(req, values);
-            super::solve::along_thresholds(&problem, params, &req.keep, &mut never, progress)
+            along_thresholds(&problem, params, &req.keep, &mut never, progress)
         }
         Schedule::Targets(_) => super::threshold::along_targets(
             &problem(req, Vec::new()),
@@ -165,6 +165,42 @@ fn run(
             &mut never,
             progress,
         ),
+    }
+}
+
+/// The evolution along given thresholds: in closed form where the
+/// far-threshold regime holds ([`super::far`]) and no densities are asked
+/// for, else on grids — falling back to the closed form (without
+/// densities) when the grids cannot hold such thresholds.
+fn along_thresholds(
+    problem: &EvolutionProblem,
+    params: &EvolutionParams,
+    keep: &DensitySelection,
+    stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    progress: &Progress,
+) -> Result<EvolutionResult, EtdeError> {
+    problem.validate()?;
+    if !super::far::applies(problem) {
+        return super::solve::along_thresholds(problem, params, keep, stop, progress);
+    }
+    let closed_form = |stop: &mut dyn FnMut(&EvolutionResult) -> bool, why: &str| {
+        if *keep != DensitySelection::None {
+            tracing::warn!(
+                "the grids cannot hold these thresholds ({why}); they lie in the far-threshold regime, \
+                 computed in closed form, which keeps no densities"
+            );
+        }
+        super::far::along_thresholds(problem, &DensitySelection::None, stop, progress)
+    };
+    if *keep == DensitySelection::None {
+        return closed_form(stop, "");
+    }
+    if !super::solve::grid_admits(problem, params) {
+        return closed_form(stop, "their cut transforms are beyond the work limit");
+    }
+    match super::solve::along_thresholds(problem, params, keep, stop, progress) {
+        Err(EtdeError::Numerics(why)) => closed_form(stop, &why),
+        other => other,
     }
 }
 
@@ -197,7 +233,7 @@ fn run_auto(
     let mut stop = |r: &EvolutionResult| rule(&mut mon, r);
     let res = match &req.schedule {
         Schedule::Thresholds(_) => {
-            super::solve::along_thresholds(&problem(req, values), params, &req.keep, &mut stop, progress)?
+            along_thresholds(&problem(req, values), params, &req.keep, &mut stop, progress)?
         }
         Schedule::Targets(_) => super::threshold::along_targets(
             &problem(req, Vec::new()),

@@ -215,8 +215,16 @@ pub(crate) fn auto_stop(
     let mon = HorizonMonitor::new(delivery, noise_var, policy_limit);
     let rule = move |m: &mut HorizonMonitor, r: &EvolutionResult| {
         let d = r.delays();
+        if d <= m.delays() {
+            // A run that started over (the grids gave way to the closed
+            // form of far thresholds): so does the monitor.
+            *m = HorizonMonitor::new(delivery, noise_var, policy_limit);
+        }
         m.push(r.p_event[d - 1], r.variance_predicted[d]);
-        d >= min_delays && m.settled(tol)
+        // A threshold clipped to the grid cell gives p_γ,d only to the
+        // bound on the mass outside it: no horizon is chosen there.
+        let clipped = r.steps.last().is_some_and(|s| s.clipped);
+        d >= min_delays && !clipped && m.settled(tol)
     };
     (mon, rule)
 }
@@ -284,6 +292,17 @@ fn cut_work(
         }
     }
     work
+}
+
+/// Whether the grids can start along `problem.thresholds`: the window they
+/// need and the cut work of the costliest step within bounds (the checks
+/// of the evolution's start, without the evolution).
+pub(crate) fn grid_admits(problem: &EvolutionProblem, params: &EvolutionParams) -> bool {
+    let Ok(stepper) = Stepper::new(*params, problem.noise_var) else { return false };
+    let hint = crate::reduce::max_nan(problem.thresholds.iter().copied());
+    let window = Window::new(problem.a.abs(), problem.noise_var, hint, stepper.omega_cut(), params);
+    let cap = window.map_or(f64::INFINITY, |w| w.half_width());
+    check_cut_work(problem, params, stepper.omega_cut(), cap, hint).is_ok()
 }
 
 /// Refuse, before the first step, an evolution whose cut transforms (with
