@@ -629,3 +629,26 @@ fn rate_table_a1_2_erasure_smallest_rate_matches_the_oracle() {
     assert!(rel(n, 0.01) < 1e-10, "event rate {n:e} at k = {delta:e}");
     assert!(rel(delta, k) < 1e-10, "k: etde {delta:e} vs oracle {k:e}");
 }
+
+/// A Lagrangian point outside the table's range is flagged: rates 0.3–0.9
+/// span k ∈ [0.13, 1.17] on the ideal channel, the oracle's minimiser for
+/// λ = 10 is k* = 2.1656 (beyond: held by the upper end), for λ = 0.5 it is
+/// 0.6832 (inside).
+#[test]
+fn rate_table_flags_a_lagrangian_point_at_its_edge() {
+    let src = src(1.0, 1.0);
+    let h = run_etde(
+        "rate",
+        "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n[rates]\n\
+         values = [0.3, 0.5, 0.7, 0.9]\ncommunication_cost = [0.5, 10.0]\n",
+    );
+    let edge = h.file.dataset("rate/lagrangian/at_table_edge").unwrap().read_raw::<u8>().unwrap();
+    assert_eq!(edge, vec![0, 1]);
+    let (lk, table) = (h.vector("rate/lagrangian/delta"), h.vector("rate/delta"));
+    let k_max = table.iter().copied().fold(0.0, f64::max);
+    assert_eq!(lk[1].to_bits(), k_max.to_bits(), "the edge point is the table's largest k");
+    assert!(lagrangian_optimum(&src, 10.0, Distortion::Post, RateOf::Events) > k_max);
+    let k = lagrangian_optimum(&src, 0.5, Distortion::Post, RateOf::Events);
+    assert!(rel(lk[0], k) < 1e-8, "λ = 0.5: {} vs {k}", lk[0]);
+    assert!(h.vector("rate/lagrangian/delta_error_estimate")[1] > 0.0);
+}

@@ -53,6 +53,7 @@ static DATASETS: &[Entry] = &[
     e("rate", "rate/lagrangian/distortion", "1-D", "state^2", "the distortion (rates.distortion) at the Lagrangian point"),
     e("rate", "rate/lagrangian/objective", "1-D", "state^2", "distortion + lambda rate at the Lagrangian point"),
     e("rate", "rate/lagrangian/objective_second_derivative", "1-D", "1/state^2", "second derivative of the objective in the threshold at the Lagrangian point"),
+    e("rate", "rate/lagrangian/at_table_edge", "1-D u8", "1", "1 where the Lagrangian point is held by an end of the table's threshold range (the optimum may lie beyond the listed rates; widen them), 0 for an interior minimum"),
 ];
 
 static SPEC: Spec = Spec {
@@ -197,7 +198,7 @@ fn write_lagrangian(out: &RateTable, w: &H5Writer) -> Result<(), EtdeError> {
         let v = match d.path.trim_start_matches("rate/lagrangian/") {
             "communication_cost" => col(&|l| l.0),
             "delta" => col(&|l| l.1.optimum.point.delta),
-            "delta_error_estimate" => col(&|l| l.1.optimum.delta_error),
+            "delta_error_estimate" => col(&|l| lagrangian_delta_error(&out.table, &l.1)),
             "rate" => col(&|l| rate_of(&l.1)),
             "distortion" => col(&|l| distortion_of(&l.1)),
             "objective" => col(&|l| l.1.optimum.objective),
@@ -206,7 +207,24 @@ fn write_lagrangian(out: &RateTable, w: &H5Writer) -> Result<(), EtdeError> {
         };
         w.f64_1d(&format!("/{}", d.path), &v, d.units, d.description)?;
     }
-    Ok(())
+    let edge: Vec<u8> = out.lagrangian.iter().map(|l| u8::from(at_edge(&l.1))).collect();
+    let d = DATASETS.last().expect("the table's datasets");
+    w.u8_1d(&format!("/{}", d.path), &edge, d.units, d.description)
+}
+
+/// Error estimate of a Lagrangian point's threshold: the design's, or at an
+/// end of the range (a bound, exact to the design) that row's `k(α)`'s.
+fn lagrangian_delta_error(t: &RateOutput, o: &ThresholdDesignOutput) -> f64 {
+    let row = t.rows.iter().find(|r| r.point.delta.to_bits() == o.optimum.point.delta.to_bits());
+    match (at_edge(o), row) {
+        (true, Some(r)) => o.optimum.delta_error.max(r.delta_error),
+        _ => o.optimum.delta_error,
+    }
+}
+
+/// Whether a Lagrangian point sits at an end of the table's range.
+fn at_edge(o: &ThresholdDesignOutput) -> bool {
+    o.optimum.binding != "interior"
 }
 
 fn rate_of(o: &ThresholdDesignOutput) -> f64 {
@@ -288,12 +306,19 @@ fn print(out: &RateTable, to: &mut dyn Write) -> std::io::Result<()> {
             to,
             "lambda = {cost}: k* = {:.12} +- {:.1e} ({}), rate {:.12}, distortion {:.12}, objective {:.12}",
             o.point.delta,
-            o.delta_error,
+            lagrangian_delta_error(&out.table, l),
             o.binding,
             rate_of(l),
             distortion_of(l),
             o.objective
         )?;
+        if at_edge(l) {
+            writeln!(
+                to,
+                "  at the {} end of the table's threshold range: the minimum may lie beyond the listed rates (widen them)",
+                o.binding
+            )?;
+        }
     }
     Ok(())
 }

@@ -72,13 +72,13 @@ fn row(job: &RateJob, i: usize, guess: Option<Guess>, progress: &Progress) -> Re
     }
     let plant = RatePlant { a: job.plant.a, noise_var: job.plant.noise_var, delivery: s, delays: None };
     let sol = solve_rate(&plant, target, guess, &job.plant.params, &key, progress)?;
-    // A root-find that ended away from its target (e.g. every event
-    // probability underflowing at a far threshold) must not become a row.
+    // A root-find that ended away from its target must not become a row
+    // (a guard: the far-threshold regime reaches what underflowed before).
     let got = sol.point.event_rate;
     if !(got.is_finite() && (got - target).abs() <= RATE_ROW_TOL * target) {
         return Err(EtdeError::Numerics(format!(
             "`{key}` = {alpha}: the threshold found (Δ = {}) gives an event rate of {got:e}, not the target {target:e}; \
-             the rate is out of this engine's reach for this plant (a far threshold whose event probabilities underflow)",
+             the rate is out of this engine's reach for this plant",
             sol.point.delta
         )));
     }
