@@ -652,3 +652,35 @@ fn rate_table_flags_a_lagrangian_point_at_its_edge() {
     assert!(rel(lk[0], k) < 1e-8, "λ = 0.5: {} vs {k}", lk[0]);
     assert!(h.vector("rate/lagrangian/delta_error_estimate")[1] > 0.0);
 }
+
+/// Far thresholds through the commands that keep densities: `etde evolve`
+/// (`A = 1.2`, `Δ = 1e11`, default densities) runs in closed form and
+/// writes no densities (its `--plot` shows p_γ,d by delay instead),
+/// while `etde majorize`, which needs every density, refuses with the
+/// reason and writes nothing.
+#[test]
+fn far_thresholds_in_commands_that_keep_densities() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\ndelivery = 0.7\n\
+               [thresholds]\nvalues = [1e11]\ndelays = \"auto\"\n";
+    std::fs::write(dir.path().join("job.toml"), job).unwrap();
+    let run = |cmd: &str, out: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+            .args([cmd, "job.toml", "-o", out, "-q", "--plot"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let ev = run("evolve", "ev.h5");
+    assert!(ev.status.success(), "{}", String::from_utf8_lossy(&ev.stderr));
+    assert!(dir.path().join("ev_densities.png").exists());
+    let f = hdf5::File::open(dir.path().join("ev.h5")).unwrap();
+    let p = f.dataset("evolution/p_event").unwrap().read_raw::<f64>().unwrap();
+    assert!(p[0] == 0.0 && p[p.len() - 1] > 0.2, "{:?}", &p[p.len() - 3..]);
+    // The default run keeps φ_0..φ_k under /density; the closed form none.
+    assert!(f.group("density/d_0").is_err(), "densities written in the far-threshold regime");
+    let mj = run("majorize", "mj.h5");
+    assert_eq!(mj.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&mj.stderr).contains("far-threshold regime"));
+    assert!(!dir.path().join("mj.h5").exists());
+}

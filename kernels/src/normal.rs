@@ -12,6 +12,11 @@ pub fn erfc(x: f64) -> f64 {
     libm::erfc(x)
 }
 
+/// The error function (libm, about one ulp).
+pub fn erf(x: f64) -> f64 {
+    libm::erf(x)
+}
+
 /// Density of `N(0, var)` at `x`.
 pub fn pdf(x: f64, var: f64) -> f64 {
     (-0.5 * x * x / var).exp() / (2.0 * PI * var).sqrt()
@@ -33,20 +38,31 @@ pub fn central_mass(r: f64, var: f64) -> f64 {
     libm::erf(r * FRAC_1_SQRT_2 / var.sqrt())
 }
 
-/// `∫_{−r}^{r} x² N(0, var)(x) dx` in closed form; for `z = r/√var < 2`
-/// (where `erf(z/√2) − 2zφ(z)` cancels, to `√(2/π) z³/3` as `z → 0`) by
-/// its alternating series `√(2/π) Σ_n (−1/2)^n z^{2n+3}/(n! (2n+3))`,
-/// which keeps the relative accuracy at any small `z`.
+/// `∫_{−r}^{r} x² N(0, var)(x) dx` in closed form; see
+/// [`central_second_moment_z`].
 pub fn central_second_moment(r: f64, var: f64) -> f64 {
     if r <= 0.0 {
         return 0.0;
     }
-    let z = r / var.sqrt();
+    central_second_moment_z(r, r / var.sqrt())
+}
+
+/// `∫_{−r}^{r} x² N(0, var)(x) dx` from `r` and `z = r/√var` (so that a
+/// variance beyond f64 can be passed through its `z`). For `z ≥ 2` the
+/// closed form `(r/z)² [erf(z/√2) − 2zφ(z)]`; below, where that cancels (to
+/// `√(2/π) r² z/3` as `z → 0`), the alternating series
+/// `√(2/π) r² z Σ_n (−z²/2)^n/(n! (2n+3))`, which keeps the relative
+/// accuracy at any small `z` (nothing underflows before `r² z` itself).
+pub fn central_second_moment_z(r: f64, z: f64) -> f64 {
+    if r <= 0.0 || z <= 0.0 {
+        return 0.0;
+    }
     if z >= 2.0 {
-        return var * (central_mass(r, var) - 2.0 * r * pdf(r, var));
+        let scale = r / z;
+        return scale * scale * (libm::erf(z * FRAC_1_SQRT_2) - 2.0 * z * pdf(z, 1.0));
     }
     let z2 = z * z;
-    let (mut term, mut sum) = (z2 * z, 0.0);
+    let (mut term, mut sum) = (1.0, 0.0);
     for n in 0..60 {
         let t = term / (2 * n + 3) as f64;
         sum += t;
@@ -55,7 +71,7 @@ pub fn central_second_moment(r: f64, var: f64) -> f64 {
         }
         term *= -0.5 * z2 / (n + 1) as f64;
     }
-    var * (2.0 / PI).sqrt() * sum
+    (2.0 / PI).sqrt() * r * r * z * sum
 }
 
 /// Characteristic function `E e^{−iνX} = exp(−var·ν²/2)` of `N(0, var)`.
@@ -112,6 +128,16 @@ mod tests {
         let m = central_second_moment(z, 1.0);
         let lead = (2.0 / PI).sqrt() * z * z * z / 3.0;
         assert!((m / lead - 1.0).abs() < 1e-12, "{m} {lead}");
+        // z³ below the smallest double while r² z is not (a far threshold
+        // late in a long horizon): r = 60, var = 1e300.
+        let (r, var) = (60.0, 1e300_f64);
+        let want = (2.0 / PI).sqrt() * r * r * (r / var.sqrt()) / 3.0;
+        let got = central_second_moment(r, var);
+        assert!(got > 0.0 && (got / want - 1.0).abs() < 1e-14, "{got:e} vs {want:e}");
+        // And through z alone, for a variance beyond f64 (1e400).
+        let got = central_second_moment_z(r, r * 1e-200);
+        let want = (2.0 / PI).sqrt() * r * r * r * 1e-200 / 3.0;
+        assert!((got / want - 1.0).abs() < 1e-14, "{got:e} vs {want:e}");
         // Slow oracle at z = 0.5: midpoint rule, 2e5 cells (error ~1e-12 relative).
         let (r, var) = (0.5, 1.0);
         let mm = 200_000;

@@ -25,6 +25,20 @@ pub fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, EtdeError> 
             y_range: None,
         }));
     }
+    if panels.is_empty() {
+        // The far-threshold regime keeps no densities: its event
+        // probabilities by delay instead.
+        let points = lp.result.p_event.iter().enumerate().map(|(i, &p)| ((i + 1) as f64, p)).collect();
+        panels.push(Panel::Lines(LinePanel {
+            title: "p_gamma,d by delay (far thresholds: closed form)".into(),
+            x_label: "delay d [steps]".into(),
+            y_label: "p_gamma,d".into(),
+            series: vec![Series { label: String::new(), points, color: 0, dashed: false }],
+            vlines: vec![],
+            y_range: Some((0.0, 1.0)),
+        }));
+        return Ok(Figure { panels, cols: 1, panel_size: (720, 320) });
+    }
     Ok(Figure { panels, cols: 3, panel_size: (420, 300) })
 }
 

@@ -35,6 +35,15 @@ pub fn run_majorize(
     let mut cdf_error = Vec::new();
     for lp in &out.loops {
         let fine = &lp.refined;
+        if lp.result.densities.len() != lp.result.delays() + 1
+            || fine.densities.len() != lp.result.densities.len()
+        {
+            return Err(EtdeError::Numerics(
+                "majorization compares every density, and these thresholds lie in the far-threshold regime, \
+                 computed in closed form without densities (the grids cannot hold them)"
+                    .into(),
+            ));
+        }
         let per_d: Vec<Result<(MajorizationRow, f64), EtdeError>> =
             Par::default().map_indexed(lp.result.densities.len(), |d| {
                 let p_hat = lp.result.variance_bound[d];

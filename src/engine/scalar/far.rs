@@ -29,9 +29,11 @@
 //! where a grid would need `10¹¹` points). The neglected return mass is
 //! accumulated in `mass_outside_bound` (`Σ_d P(|w| ≥ m_d)`).
 //!
-//! The regime is used where the grid cannot help: every threshold beyond
-//! [`FAR_SIGMAS`] `√Σw` (so the first cut of `φ_0 = N(0, Σw)` removes less
-//! than `1.5e-23`) and every margin as above. It keeps no densities on
+//! The regime holds ([`applies`]) for every threshold beyond [`FAR_SIGMAS`]
+//! `√Σw` (so the first cut of `φ_0 = N(0, Σw)` removes less than
+//! `1.5e-23`: the grids clip it) and every margin as above; `request.rs`
+//! uses it there when no densities are kept or the grids cannot start
+//! (decided once for the base and the refined run). It keeps no densities on
 //! grids (the triggered part's fine structure lies at the ball's edge,
 //! `Δ/√Σw` noise widths out); `grid_points` are 0 and `resolved_radius`
 //! is the radius `|A| Δ_d − FAR_SIGMAS √Σw` within which `φ_d` is the
@@ -64,44 +66,77 @@ pub(crate) fn applies(problem: &EvolutionProblem) -> bool {
 }
 
 /// `|n_{d−1}| − |n_d|`: the never-triggered mass that crosses at step `d`,
-/// from the tails `P(|G| > Δ)` when they are the small numbers, else from
-/// the central masses.
-fn crossing(prev: Option<(f64, f64)>, delta: f64, var: f64) -> f64 {
-    let tail = normal::two_sided_tail(delta, var);
-    let diff = match prev {
+/// from `z_{d−1} = Δ_{d−1}/√V_{d−2}` (`None` at `d = 1`: `|n_0| = 1`) and
+/// `z = Δ_d/√V_{d−1}` — from the tails `P(|Z| > z)` when they are the small
+/// numbers, else from the central masses.
+fn crossing(z_prev: Option<f64>, z: f64) -> f64 {
+    let tail = tail(z);
+    let diff = match z_prev {
         None => tail,
-        Some((dp, vp)) => {
-            let tail_prev = normal::two_sided_tail(dp, vp);
-            if tail <= 0.5 {
-                tail - tail_prev
-            } else {
-                normal::central_mass(dp, vp) - normal::central_mass(delta, var)
-            }
-        }
+        Some(zp) if tail <= 0.5 => tail - self::tail(zp),
+        Some(zp) => mass(zp) - mass(z),
     };
     diff.max(0.0)
+}
+
+/// `P(|Z| > z)`, `Z ~ N(0, 1)`.
+fn tail(z: f64) -> f64 {
+    normal::erfc(z * std::f64::consts::FRAC_1_SQRT_2)
+}
+
+/// `P(|Z| ≤ z)`.
+fn mass(z: f64) -> f64 {
+    normal::erf(z * std::f64::consts::FRAC_1_SQRT_2)
 }
 
 /// The state after delay `d`, unnormalised. The normalised recursion
 /// (`|x_d|/|f_d| = (1 − s) p_γ,d/(1 − s p_γ,d)`) multiplies rounding errors
 /// by `(1 − s)/(1 − s p)²` per step, 2.7 for `A = 3`, `s = 0.7`; the
-/// unnormalised one only adds positive terms. Nothing underflows before
-/// `V_d` overflows: `|n_d| ≳ Δ/√V_d` and `|x_d| ≥ (1 − s)(|n_{d−1}| − |n_d|)`.
+/// unnormalised one only adds positive terms. The masses are stored times
+/// `e^{scale}`: when `|f_d|` falls below [`RESCALE`] everything is
+/// multiplied by `1/RESCALE` (the same factor for every part, so the
+/// ratios are untouched). By then `z = Δ/√V` is tiny and the Gaussian is
+/// flat on the ball, so the closed forms are linear in `z` and are
+/// evaluated at `z e^{scale}` directly (`|n_d| = √(2/π) z` to 1e-17 below
+/// `z = 1e-8`).
 struct Far {
-    /// `V_d`.
+    /// `V_d` (`+∞` beyond f64; `ln_var` carries it).
     var: f64,
     /// `ln V_d`.
     ln_var: f64,
-    /// `(Δ_d, V_{d−1})` of the last step (`None` at `d = 0`).
+    /// `(z_d, ln z_d)` with `z_d = Δ_d/√V_{d−1}` of the last step (`None` at `d = 0`).
     prev: Option<(f64, f64)>,
-    /// `|n_d|`.
+    /// `|n_d| e^{scale}`.
     never: f64,
-    /// `|x_d|`.
+    /// `|x_d| e^{scale}`.
     triggered: f64,
-    /// `∫x² f_d`.
+    /// `∫x² f_d · e^{scale}`.
     second: f64,
+    /// The masses' scale (0 until `|f_d|` falls below [`RESCALE`]).
+    scale: f64,
     /// Accumulated return-mass bound.
     bound: f64,
+}
+
+/// `|f_d|` below which the stored masses are rescaled.
+const RESCALE: f64 = 1e-200;
+
+/// `z` below which the closed forms are taken linear in `z` (relative
+/// error `z²/6`): every rescaled step (`|n_d| < 1e-200` needs `z < 1e-199`).
+const LINEAR_Z: f64 = 1e-8;
+
+/// The never-triggered mass, its crossing and the ball's second moment of
+/// `G_{d−1}`, times `e^{scale}`: `(|n_d|, |n_{d−1}| − |n_d|, ∫_ball x² G)`.
+fn closed_forms(st: &Far, delta: f64, z: f64, ln_z: f64) -> (f64, f64, f64) {
+    if st.scale == 0.0 {
+        let z_prev = st.prev.map(|p| p.0);
+        return (mass(z), crossing(z_prev, z), normal::central_second_moment_z(delta, z));
+    }
+    debug_assert!(z < LINEAR_Z);
+    let k = (2.0 / std::f64::consts::PI).sqrt();
+    let zs = (ln_z + st.scale).exp();
+    let zs_prev = st.prev.map_or(zs, |p| (p.1 + st.scale).exp());
+    (k * zs, (k * (zs_prev - zs)).max(0.0), k * delta * delta * zs / 3.0)
 }
 
 /// The evolution along `problem.thresholds` in the far-threshold regime
@@ -135,8 +170,16 @@ pub(crate) fn along_thresholds(
         p_event_relative: Vec::new(),
         stationary_from: None,
     };
-    let mut st =
-        Far { var: q, ln_var: q.ln(), prev: None, never: 1.0, triggered: 0.0, second: q, bound: 0.0 };
+    let mut st = Far {
+        var: q,
+        ln_var: q.ln(),
+        prev: None,
+        never: 1.0,
+        triggered: 0.0,
+        second: q,
+        scale: 0.0,
+        bound: 0.0,
+    };
     for d in 1..=d_max {
         let delta = problem.thresholds[d - 1];
         let next = problem.thresholds.get(d).copied().unwrap_or(delta);
@@ -164,21 +207,30 @@ fn step(
 ) -> Result<(), EtdeError> {
     // Mass and second moment of f_{d−1} beyond and within the ball.
     let mass = st.never + st.triggered;
-    let crossing = crossing(st.prev, delta, st.var);
+    // z = Δ_d/√V_{d−1}, through ln V once V exceeds f64 (φ_d itself may
+    // be stationary long after: A = 1.2, s = 0.7 keeps Var φ_d ≈ 2298).
+    let ln_z = delta.ln() - 0.5 * st.ln_var;
+    let z = if st.var.is_finite() { delta / st.var.sqrt() } else { ln_z.exp() };
+    let (never, crossing, inside_second) = closed_forms(st, delta, z, ln_z);
     let outside = st.triggered + crossing;
     let p = (outside / mass).min(1.0);
-    let inside_second = normal::central_second_moment(delta, st.var);
     let undelivered = (1.0 - s) * st.second + s * inside_second;
     // f_d.
-    st.never = normal::central_mass(delta, st.var);
+    st.never = never;
     st.triggered = (1.0 - s) * outside;
     st.second = a * a * undelivered + q * (st.never + st.triggered);
-    st.prev = Some((delta, st.var));
+    st.prev = Some((z, ln_z));
     st.ln_var = super::solve::ln_bound_next(st.ln_var, a * a, q);
     st.var = a * a * st.var + q;
     st.bound += normal::two_sided_tail(a.abs() * delta - next, q);
     let second = st.second / (st.never + st.triggered);
     let undelivered = undelivered / mass;
+    if st.never + st.triggered < RESCALE {
+        st.never /= RESCALE;
+        st.triggered /= RESCALE;
+        st.second /= RESCALE;
+        st.scale -= RESCALE.ln();
+    }
     if !(p.is_finite() && second.is_finite() && undelivered.is_finite()) {
         return Err(EtdeError::Numerics(format!(
             "the closed-form evolution of far thresholds overflowed at d = {d} (Var phi_d = {second:e}); \
@@ -273,6 +325,30 @@ mod tests {
             let got = r.p_event[d - 1];
             assert!((got / want - 1.0).abs() < 1e-14, "d = {d}: {got:.17e} vs {want:.17e}");
         }
+    }
+
+    /// Horizons beyond the range of f64: `V_d` overflows (A = 1.2 at
+    /// d ≈ 1946, A = 3 at d ≈ 323) and the masses fall below 1e-308 (A = 3
+    /// at d ≈ 646) while `φ_d` is stationary. Limits in closed form: with
+    /// `s = 1`, `Var φ_∞ = A² Δ²/3 + Σw` (the ball's flat Gaussian pushed)
+    /// and `p_∞ = 1 − 1/|A|`; `A = 1.2`, `s = 0.7`: `p_∞ = 5/21` (the fixed
+    /// point of the never-triggered and the triggered shares).
+    #[test]
+    fn long_horizons_pass_the_limits_of_f64() {
+        let mut never = |_: &EvolutionResult| false;
+        let off = Progress::off();
+        let r = along_thresholds(&problem(3.0, 12.0, 1.0, 1500), &DensitySelection::None, &mut never, &off)
+            .unwrap();
+        let v = r.variance_predicted[1500];
+        assert!((v / (9.0 * 144.0 / 3.0 + 1.0) - 1.0).abs() < 1e-12, "Var = {v}");
+        assert!((r.p_event[1499] * 1.5 - 1.0).abs() < 1e-12, "p = {}", r.p_event[1499]);
+        let r = along_thresholds(&problem(1.2, 60.0, 0.7, 2500), &DensitySelection::None, &mut never, &off)
+            .unwrap();
+        assert!((r.p_event[2499] * 21.0 / 5.0 - 1.0).abs() < 1e-12, "p = {}", r.p_event[2499]);
+        let (early, late) = (r.variance_predicted[400], r.variance_predicted[2500]);
+        assert!((late / early - 1.0).abs() < 1e-12 && late > 2298.0 && late < 2299.0, "{early} {late}");
+        let u = r.steps[2499].undelivered_second_moment;
+        assert!((u / r.steps[399].undelivered_second_moment - 1.0).abs() < 1e-12, "{u}");
     }
 
     /// Below the margins the grid keeps the job: `A = 1.2` needs `Δ ≥ 50`

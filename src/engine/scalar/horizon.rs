@@ -276,24 +276,18 @@ impl HorizonMonitor {
         (HorizonValue { value: p2, error: spread + floor }, LimitSource::LastValue)
     }
 
+    /// Whether more than half the idle chain lies beyond the horizon while
+    /// `p_γ,d` has not settled (its limit is only the last value): the
+    /// geometric continuation at `p_γ,D` is then no model of the tail.
+    pub fn transient(&self) -> bool {
+        self.tail_share > 0.5 && matches!(self.limit().1, LimitSource::LastValue)
+    }
+
     /// Whether the horizon's effect on `π(I,0)` (absolute) and on the
     /// expected variance (relative) is below `tol`. A diverging expected
     /// variance (classified diverging for [`DIVERGING_STEPS`] steps in a
     /// row) does not hold the horizon back; an undecided one does.
     pub fn settled(&self, tol: f64) -> bool {
-        // A zero event rate at the horizon (every p_γ,d so far below the
-        // smallest double, e.g. a far threshold's first delays) decides
-        // nothing: π(I,0) is 0 only until the events start.
-        if self.last_rate.is_nan() || self.last_rate <= 0.0 {
-            return false;
-        }
-        // Nor does a horizon whose chain lies mostly beyond it while the
-        // event probabilities are still on the move (they rise by orders of
-        // magnitude per delay before a far threshold's events start): the
-        // geometric continuation at the last p_γ,D is no model of them.
-        if self.tail_share > 0.5 && matches!(self.limit().1, LimitSource::LastValue) {
-            return false;
-        }
         let e = self.estimate();
         let rel_ok = e.reliability.error <= tol;
         let ev_ok = match e.expected_variance {

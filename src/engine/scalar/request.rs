@@ -113,25 +113,54 @@ pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Ev
     let refined = req.params.refined();
     match req.horizon {
         Horizon::Fixed(d) => {
+            let far = far_regime(req, d)?;
             let (result, fine) = match req.estimate {
-                Estimate::None => (run(req, &req.params, d, progress)?, None),
+                Estimate::None => (run(req, &req.params, d, far, progress)?, None),
                 Estimate::Refined => {
-                    let (base, fine) =
-                        par.join(|| run(req, &req.params, d, progress), || run(req, &refined, d, progress));
+                    let (base, fine) = par.join(
+                        || run(req, &req.params, d, far, progress),
+                        || run(req, &refined, d, far, progress),
+                    );
                     (base?, Some(fine?))
                 }
             };
             Ok(finish(result, fine, None))
         }
         Horizon::Auto { limit } => {
-            let (result, horizon) = run_auto(req, limit, progress)?;
+            let far = far_regime(req, req.params.max_delays.max(req.schedule.len()))?;
+            let (result, horizon) = run_auto(req, limit, far, progress)?;
             let fine = match req.estimate {
                 Estimate::None => None,
-                Estimate::Refined => Some(run(req, &refined, result.delays(), progress)?),
+                Estimate::Refined => Some(run(req, &refined, result.delays(), far, progress)?),
             };
             Ok(finish(result, fine, Some(horizon)))
         }
     }
+}
+
+/// Whether the request runs in the far-threshold regime ([`super::far`]),
+/// decided once for its base and refined runs: where the regime holds and
+/// no densities are kept, or where the grids cannot start (their cut work
+/// over `d_max` delays beyond the limit; the densities asked for are then
+/// not kept, with a warning).
+fn far_regime(req: &EvolutionRequest, d_max: usize) -> Result<bool, EtdeError> {
+    let Schedule::Thresholds(_) = &req.schedule else { return Ok(false) };
+    let pb = problem(req, req.schedule.values_to(d_max));
+    pb.validate()?;
+    if !super::far::applies(&pb) {
+        return Ok(false);
+    }
+    if req.keep == DensitySelection::None {
+        return Ok(true);
+    }
+    let admits = super::solve::grid_admits(&pb, &req.params);
+    if !admits {
+        tracing::warn!(
+            "the grids cannot hold these thresholds (their cut transforms are beyond the work limit); they lie \
+             in the far-threshold regime, computed in closed form, which keeps no densities"
+        );
+    }
+    Ok(!admits)
 }
 
 fn finish(
@@ -148,6 +177,7 @@ fn run(
     req: &EvolutionRequest,
     params: &EvolutionParams,
     d_max: usize,
+    far: bool,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
     let values = req.schedule.values_to(d_max);
@@ -155,7 +185,7 @@ fn run(
     match &req.schedule {
         Schedule::Thresholds(_) => {
             let problem = problem(req, values);
-            along_thresholds(&problem, params, &req.keep, &mut never, progress)
+            along_thresholds(&problem, params, &req.keep, far, &mut never, progress)
         }
         Schedule::Targets(_) => super::threshold::along_targets(
             &problem(req, Vec::new()),
@@ -168,39 +198,20 @@ fn run(
     }
 }
 
-/// The evolution along given thresholds: in closed form where the
-/// far-threshold regime holds ([`super::far`]) and no densities are asked
-/// for, else on grids — falling back to the closed form (without
-/// densities) when the grids cannot hold such thresholds.
+/// The evolution along given thresholds: in closed form in the
+/// far-threshold regime ([`far_regime`]), else on grids.
 fn along_thresholds(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     keep: &DensitySelection,
+    far: bool,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
-    problem.validate()?;
-    if !super::far::applies(problem) {
-        return super::solve::along_thresholds(problem, params, keep, stop, progress);
-    }
-    let closed_form = |stop: &mut dyn FnMut(&EvolutionResult) -> bool, why: &str| {
-        if *keep != DensitySelection::None {
-            tracing::warn!(
-                "the grids cannot hold these thresholds ({why}); they lie in the far-threshold regime, \
-                 computed in closed form, which keeps no densities"
-            );
-        }
+    if far {
         super::far::along_thresholds(problem, &DensitySelection::None, stop, progress)
-    };
-    if *keep == DensitySelection::None {
-        return closed_form(stop, "");
-    }
-    if !super::solve::grid_admits(problem, params) {
-        return closed_form(stop, "their cut transforms are beyond the work limit");
-    }
-    match super::solve::along_thresholds(problem, params, keep, stop, progress) {
-        Err(EtdeError::Numerics(why)) => closed_form(stop, &why),
-        other => other,
+    } else {
+        super::solve::along_thresholds(problem, params, keep, stop, progress)
     }
 }
 
@@ -214,6 +225,7 @@ fn problem(req: &EvolutionRequest, thresholds: Vec<f64>) -> EvolutionProblem {
 fn run_auto(
     req: &EvolutionRequest,
     limit: Option<f64>,
+    far: bool,
     progress: &Progress,
 ) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
     let params = &req.params;
@@ -233,7 +245,7 @@ fn run_auto(
     let mut stop = |r: &EvolutionResult| rule(&mut mon, r);
     let res = match &req.schedule {
         Schedule::Thresholds(_) => {
-            along_thresholds(&problem(req, values), params, &req.keep, &mut stop, progress)?
+            along_thresholds(&problem(req, values), params, &req.keep, far, &mut stop, progress)?
         }
         Schedule::Targets(_) => super::threshold::along_targets(
             &problem(req, Vec::new()),

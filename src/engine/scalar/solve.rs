@@ -215,16 +215,27 @@ pub(crate) fn auto_stop(
     let mon = HorizonMonitor::new(delivery, noise_var, policy_limit);
     let rule = move |m: &mut HorizonMonitor, r: &EvolutionResult| {
         let d = r.delays();
-        if d <= m.delays() {
-            // A run that started over (the grids gave way to the closed
-            // form of far thresholds): so does the monitor.
-            *m = HorizonMonitor::new(delivery, noise_var, policy_limit);
-        }
         m.push(r.p_event[d - 1], r.variance_predicted[d]);
-        // A threshold clipped to the grid cell gives p_γ,d only to the
-        // bound on the mass outside it: no horizon is chosen there.
+        if d < min_delays {
+            return false;
+        }
+        // Once the evolution repeats its last step nothing will change: a
+        // zero event rate stays zero (the caller reports the chain's lack
+        // of a steady state), and the rules below would wait for nothing.
+        if r.stationary_from.is_some() {
+            return r.p_event[d - 1] == 0.0 || m.settled(tol);
+        }
+        // Not while events have not started (a far threshold's first p_γ,d
+        // underflow: π(I,0) is 0 only until they do), nor right after a
+        // step clipped to the grid cell (p_γ,d known only to the bound on
+        // the mass outside it), nor while most of the idle chain lies
+        // beyond the horizon and p_γ,d is still on the move (it rises by
+        // orders of magnitude per delay before a far threshold's events).
         let clipped = r.steps.last().is_some_and(|s| s.clipped);
-        d >= min_delays && !clipped && m.settled(tol)
+        if r.p_event[d - 1] == 0.0 || clipped || m.transient() {
+            return false;
+        }
+        m.settled(tol)
     };
     (mon, rule)
 }
