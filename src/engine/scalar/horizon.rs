@@ -277,10 +277,17 @@ impl HorizonMonitor {
     }
 
     /// Whether more than half the idle chain lies beyond the horizon while
-    /// `p_γ,d` has not settled (its limit is only the last value): the
-    /// geometric continuation at `p_γ,D` is then no model of the tail.
+    /// `p_γ,d` is still rising steeply (at least doubling in the last step,
+    /// and not settled: its limit is only the last value), as before a far
+    /// threshold's first events: the geometric continuation at `p_γ,D` is
+    /// then no model of the tail. (A stable plant whose `p_γ,d` sits at the
+    /// rounding level, 1e-16, with a settled variance is not held back.)
     pub fn transient(&self) -> bool {
-        self.tail_share > 0.5 && matches!(self.limit().1, LimitSource::LastValue)
+        let rising = match self.p.as_slice() {
+            [.., a, b] => *b >= 2.0 * *a,
+            _ => false,
+        };
+        rising && self.tail_share > 0.5 && matches!(self.limit().1, LimitSource::LastValue)
     }
 
     /// Whether the horizon's effect on `π(I,0)` (absolute) and on the

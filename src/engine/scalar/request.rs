@@ -139,10 +139,13 @@ pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Ev
 }
 
 /// Whether the request runs in the far-threshold regime ([`super::far`]),
-/// decided once for its base and refined runs: where the regime holds and
-/// no densities are kept, or where the grids cannot start (their cut work
-/// over `d_max` delays beyond the limit; the densities asked for are then
-/// not kept, with a warning).
+/// decided once for its base and refined runs: wherever the regime holds,
+/// except that a request for every density (`DensitySelection::All`:
+/// majorization, `[output] densities = "all"`) stays on the grids where
+/// they can start (their cut work over `d_max` delays within the limit).
+/// The closed form keeps no densities; a warning says so when some were
+/// asked for (far thresholds on grids take minutes: `A = 1.2`, `Δ = 2000`
+/// ran more than five on the development machine).
 fn far_regime(req: &EvolutionRequest, d_max: usize) -> Result<bool, EtdeError> {
     let Schedule::Thresholds(_) = &req.schedule else { return Ok(false) };
     let pb = problem(req, req.schedule.values_to(d_max));
@@ -150,17 +153,18 @@ fn far_regime(req: &EvolutionRequest, d_max: usize) -> Result<bool, EtdeError> {
     if !super::far::applies(&pb) {
         return Ok(false);
     }
-    if req.keep == DensitySelection::None {
-        return Ok(true);
+    if req.keep == DensitySelection::All && super::solve::grid_admits(&pb, &req.params) {
+        return Ok(false);
     }
-    let admits = super::solve::grid_admits(&pb, &req.params);
-    if !admits {
+    if req.keep != DensitySelection::None {
         tracing::warn!(
-            "the grids cannot hold these thresholds (their cut transforms are beyond the work limit); they lie \
-             in the far-threshold regime, computed in closed form, which keeps no densities"
+            "the thresholds lie in the far-threshold regime (unstable plant, thresholds and margins beyond \
+             {} noise standard deviations): computed in closed form, which keeps no densities \
+             ([output] densities = \"all\" keeps the grids where they can run)",
+            super::far::FAR_SIGMAS
         );
     }
-    Ok(!admits)
+    Ok(true)
 }
 
 fn finish(

@@ -198,6 +198,10 @@ pub(crate) fn along_thresholds(
     evolve_with_rule(problem, params, keep, inputs, rule, stop, progress)
 }
 
+/// Event probabilities from the grid (accurate in absolute terms only)
+/// above which `delays = "auto"` takes their movement as real.
+const P_RESOLVED: f64 = 1e-13;
+
 /// Shortest horizon `delays = "auto"` picks (the successive-change
 /// estimate needs a few values).
 pub const MIN_AUTO_DELAYS: usize = 4;
@@ -225,14 +229,20 @@ pub(crate) fn auto_stop(
         if r.stationary_from.is_some() {
             return r.p_event[d - 1] == 0.0 || m.settled(tol);
         }
-        // Not while events have not started (a far threshold's first p_γ,d
-        // underflow: π(I,0) is 0 only until they do), nor right after a
-        // step clipped to the grid cell (p_γ,d known only to the bound on
-        // the mass outside it), nor while most of the idle chain lies
-        // beyond the horizon and p_γ,d is still on the move (it rises by
-        // orders of magnitude per delay before a far threshold's events).
+        // Not right after a step clipped to the grid cell (p_γ,d known only
+        // to the bound on the mass outside it). Where p_γ,d is resolved
+        // (relatively accurate, or above the grid's absolute rounding level)
+        // neither while the events have not started (a far threshold's
+        // first p_γ,d underflow: π(I,0) is 0 only until they do) nor while
+        // most of the idle chain lies beyond the horizon and p_γ,d is still
+        // rising steeply (by orders of magnitude per delay before a far
+        // threshold's events). An unresolved p_γ,d (a stable plant whose
+        // events are rarer than rounding) decides as before.
+        let p = r.p_event[d - 1];
+        let relative = r.p_event_relative.get(d - 1).copied().unwrap_or(false);
         let clipped = r.steps.last().is_some_and(|s| s.clipped);
-        if r.p_event[d - 1] == 0.0 || clipped || m.transient() {
+        let waiting = (relative && p == 0.0) || ((relative || p > P_RESOLVED) && m.transient());
+        if clipped || waiting {
             return false;
         }
         m.settled(tol)
