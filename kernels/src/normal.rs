@@ -12,11 +12,6 @@ pub fn erfc(x: f64) -> f64 {
     libm::erfc(x)
 }
 
-/// The error function (libm, about one ulp).
-pub fn erf(x: f64) -> f64 {
-    libm::erf(x)
-}
-
 /// Density of `N(0, var)` at `x`.
 pub fn pdf(x: f64, var: f64) -> f64 {
     (-0.5 * x * x / var).exp() / (2.0 * PI * var).sqrt()

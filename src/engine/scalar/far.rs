@@ -81,12 +81,12 @@ fn crossing(z_prev: Option<f64>, z: f64) -> f64 {
 
 /// `P(|Z| > z)`, `Z ~ N(0, 1)`.
 fn tail(z: f64) -> f64 {
-    normal::erfc(z * std::f64::consts::FRAC_1_SQRT_2)
+    normal::two_sided_tail(z, 1.0)
 }
 
 /// `P(|Z| ≤ z)`.
 fn mass(z: f64) -> f64 {
-    normal::erf(z * std::f64::consts::FRAC_1_SQRT_2)
+    normal::central_mass(z, 1.0)
 }
 
 /// The state after delay `d`, unnormalised. The normalised recursion
