@@ -203,6 +203,7 @@ fn model_name(m: NetworkModel) -> &'static str {
     match m {
         NetworkModel::Bianchi => "Bianchi",
         NetworkModel::Exact => "exact intra-period",
+        NetworkModel::Coupled => "coupled",
     }
 }
 
@@ -283,7 +284,7 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
             Some(p) => {
                 let (other, other_value) = match model {
                     NetworkModel::Bianchi => ("exact intra-period", p.reliability_exact),
-                    NetworkModel::Exact => ("Bianchi", p.reliability_bianchi),
+                    NetworkModel::Exact | NetworkModel::Coupled => ("Bianchi", p.reliability_bianchi),
                 };
                 writeln!(
                     to,

@@ -35,7 +35,9 @@ impl Prediction {
     pub fn of(&self, model: NetworkModel) -> (f64, &[f64], Option<f64>) {
         match model {
             NetworkModel::Bianchi => (self.reliability_bianchi, &self.p_event_bianchi, self.variance_bianchi),
-            NetworkModel::Exact => (self.reliability_exact, &self.p_event_exact, self.variance_exact),
+            NetworkModel::Exact | NetworkModel::Coupled => {
+                (self.reliability_exact, &self.p_event_exact, self.variance_exact)
+            }
         }
     }
 }

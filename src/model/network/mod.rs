@@ -8,6 +8,7 @@
 //! `τ_i` of the nodes to each node's delivery probability `s_j`.
 
 pub mod bianchi;
+pub mod coupled;
 pub mod exact;
 
 use crate::error::{invalid, EtdeError};
@@ -20,6 +21,11 @@ pub enum NetworkModel {
     Bianchi,
     /// Exact within a period, given independent events across nodes.
     Exact,
+    /// Exact within a period and correlated across periods: the delivery
+    /// of an event by the length of the loop's failure run
+    /// ([`coupled`]). Its first approximation, and the `τ → s` map of
+    /// [`Csma::state`], is the exact intra-period model.
+    Coupled,
 }
 
 impl std::str::FromStr for NetworkModel {
@@ -28,7 +34,10 @@ impl std::str::FromStr for NetworkModel {
         match s {
             "bianchi" => Ok(Self::Bianchi),
             "exact" => Ok(Self::Exact),
-            other => Err(invalid("network.model", format!("{other:?}"), "\"bianchi\" or \"exact\"")),
+            "coupled" => Ok(Self::Coupled),
+            other => {
+                Err(invalid("network.model", format!("{other:?}"), "\"bianchi\", \"exact\" or \"coupled\""))
+            }
         }
     }
 }
@@ -115,7 +124,7 @@ impl Csma {
     pub fn state_types(&self, types: &[(f64, usize)]) -> NetworkState {
         match self.model {
             NetworkModel::Bianchi => bianchi::state_types(&self.persistence, types),
-            NetworkModel::Exact => exact::state_types(&self.persistence, types),
+            NetworkModel::Exact | NetworkModel::Coupled => exact::state_types(&self.persistence, types),
         }
     }
 
@@ -124,7 +133,7 @@ impl Csma {
     pub fn state_per_node(&self, tau: &[f64]) -> NetworkState {
         match self.model {
             NetworkModel::Bianchi => bianchi::state(&self.persistence, tau),
-            NetworkModel::Exact => exact::state(&self.persistence, tau),
+            NetworkModel::Exact | NetworkModel::Coupled => exact::state(&self.persistence, tau),
         }
     }
 }

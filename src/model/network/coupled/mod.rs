@@ -1,0 +1,180 @@
+//! The coupled network model: contention correlated across periods.
+//!
+//! Bianchi's and the exact intra-period model draw each period's
+//! contenders afresh. In the real network a loop that failed retries in
+//! the next period together with the loops it collided with, so failures
+//! come in runs: the delivery probability of an event falls with the
+//! length `k` of the loop's current run of failed periods. This model
+//! computes that law, `s_k`, from the loops' own event probabilities by
+//! class (the network's view of a loop, [`LoopView`]) and the exact
+//! protocol, through a Markov chain on the tagged loop's state and the
+//! number of other loops in a failure run ([`closure`]; the user guide's
+//! chapter "the coupled network model" has the construction and its
+//! measured accuracy). Its limit `s_∞ = 1 − λ*` gives the decay rate
+//! `λ*` of long failure runs, and with it the tail index of the error.
+
+pub mod closure;
+pub mod contention;
+pub mod view;
+
+pub use closure::Closure;
+pub use contention::ContentionTables;
+pub use view::LoopView;
+
+use crate::error::EtdeError;
+use crate::model::fixed_point::StopReason;
+use closure::{Chain, Others, Tagged};
+
+/// Settings of the coupled model's chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoupledParams {
+    /// Stop when no weight of the joint law moves by more than this in a period.
+    pub tol: f64,
+    /// Periods at most.
+    pub max_iters: usize,
+    /// Stop the failure-run rate's iteration when it moves by less than this.
+    pub tail_tol: f64,
+    /// Its periods at most.
+    pub tail_iters: usize,
+}
+
+impl Default for CoupledParams {
+    fn default() -> Self {
+        Self { tol: 1e-13, max_iters: 20_000, tail_tol: 1e-13, tail_iters: 20_000 }
+    }
+}
+
+/// One loop type of a coupled network.
+#[derive(Debug, Clone, Copy)]
+pub struct CoupledType<'a> {
+    /// The type's view, with run states up to the run length whose
+    /// delivery is wanted.
+    pub view: &'a LoopView,
+    /// Loops of this type.
+    pub count: usize,
+}
+
+/// A loop type's delivery by run length in the coupled network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunDelivery {
+    /// `s_k`, `k = 0..=K`: the probability that an event after `k`
+    /// consecutive failed periods is delivered (the last pools `k ≥ K`).
+    pub by_run: Vec<f64>,
+    /// `λ*`: the decay rate of long failure runs of a pending loop
+    /// (`1 − lim s_k`).
+    pub failure_run_rate: f64,
+    /// Periods the chain took.
+    pub iterations: usize,
+    /// Why the chain stopped.
+    pub reason: StopReason,
+    /// Why the failure-run rate's iteration stopped.
+    pub tail_reason: StopReason,
+}
+
+/// `s_k` and `λ*` for every loop type.
+pub fn run_delivery(
+    persistence: &[f64],
+    types: &[CoupledType<'_>],
+    params: &CoupledParams,
+    closure: Closure,
+) -> Result<Vec<RunDelivery>, EtdeError> {
+    let mut out = Vec::with_capacity(types.len());
+    for (t, ty) in types.iter().enumerate() {
+        let others: Vec<(&LoopView, usize)> = types
+            .iter()
+            .enumerate()
+            .map(|(u, o)| (o.view, if u == t { o.count.saturating_sub(1) } else { o.count }))
+            .filter(|&(_, n)| n > 0)
+            .collect();
+        out.push(one_type(persistence, ty.view, &Others::new(&others), params, closure)?);
+    }
+    Ok(out)
+}
+
+fn one_type(
+    persistence: &[f64],
+    view: &LoopView,
+    others: &Others,
+    params: &CoupledParams,
+    closure: Closure,
+) -> Result<RunDelivery, EtdeError> {
+    let tables = ContentionTables::new(others.count, persistence);
+    let mut chain = Chain::start(view, others);
+    let mut iterations = 0;
+    let reason = loop {
+        let next = chain.step(view, others, &tables, Tagged::Free, closure);
+        let moved = next.distance(&chain);
+        chain = next;
+        iterations += 1;
+        if !moved.is_finite() {
+            break StopReason::Diverged;
+        }
+        if moved <= params.tol {
+            break StopReason::Converged;
+        }
+        if iterations >= params.max_iters {
+            break StopReason::MaxIters;
+        }
+    };
+    let by_run: Vec<f64> = chain
+        .deliveries(view, others, &tables)
+        .iter()
+        .map(|&(num, den)| if den > 0.0 { num / den } else { f64::NAN })
+        .collect();
+    let by_run = fill_gaps(by_run, tables.delivery(0));
+    let last = (0..view.len()).rev().find(|&x| view.run_length(x) == view.run_cap()).unwrap_or(0);
+    let (failure_run_rate, tail_reason) =
+        failure_run_rate(&chain.at(last), view, others, &tables, params, closure);
+    Ok(RunDelivery { by_run, failure_run_rate, iterations, reason, tail_reason })
+}
+
+/// Run lengths the chain never reached take the previous value (the first
+/// a lone loop's delivery).
+fn fill_gaps(mut v: Vec<f64>, alone: f64) -> Vec<f64> {
+    let mut prev = alone;
+    for x in v.iter_mut() {
+        if x.is_finite() {
+            prev = *x;
+        } else {
+            *x = prev;
+        }
+    }
+    v
+}
+
+/// `λ*`: the others' law given a long run of the tagged loop, iterated
+/// with the tagged loop pending and failing in every period; the fraction
+/// of weight that survives a period converges to `λ*`.
+fn failure_run_rate(
+    start: &Chain,
+    view: &LoopView,
+    others: &Others,
+    tables: &ContentionTables,
+    params: &CoupledParams,
+    closure: Closure,
+) -> (f64, StopReason) {
+    let mut chain = start.clone();
+    let total = chain.total();
+    if !(total > 0.0) {
+        return (f64::NAN, StopReason::Diverged);
+    }
+    chain.scale(1.0 / total);
+    let mut last = f64::NAN;
+    for _ in 0..params.tail_iters {
+        let mut next = chain.step(view, others, tables, Tagged::AlwaysLosing, closure);
+        let kept = next.total();
+        if !(kept.is_finite() && kept > 0.0) {
+            return (kept.max(0.0), StopReason::Converged);
+        }
+        next.scale(1.0 / kept);
+        chain = next;
+        if (kept - last).abs() <= params.tail_tol {
+            return (kept, StopReason::Converged);
+        }
+        last = kept;
+    }
+    (last, StopReason::MaxIters)
+}
+
+#[cfg(test)]
+mod tests;
