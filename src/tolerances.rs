@@ -34,6 +34,18 @@ pub const MAX_POINTS: usize = 1 << 22;
 /// `p_event` and on the relative variance.
 pub const TARGET_ACCURACY: f64 = 1e-10;
 
+/// [`crate::engine::scalar::EvolutionParams::coarse`]: nodes per panel,
+/// panel phase, spectral cut and horizon tolerance of inner iterations
+/// (the coupled network model's fixed point) whose accuracy need not
+/// exceed about 1e-8.
+pub const COARSE_PANEL_NODES: usize = 10;
+/// See [`COARSE_PANEL_NODES`].
+pub const COARSE_PANEL_PHASE: f64 = 6.0 * std::f64::consts::PI;
+/// See [`COARSE_PANEL_NODES`].
+pub const COARSE_BAND_EPS: f64 = 1e-12;
+/// See [`COARSE_PANEL_NODES`].
+pub const COARSE_HORIZON_TOL: f64 = 1e-9;
+
 /// Default points of the resolved window for long horizons with `|A| > 1`
 /// (`evolution/window.rs`): grids stop growing there.
 pub const WINDOW_POINTS: usize = 8192;

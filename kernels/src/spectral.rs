@@ -98,6 +98,107 @@ pub fn quadrature_transform(
     Ok(())
 }
 
+/// [`interpolate`] for several *even* functions at once, at nodes `xs`:
+/// `out_k(x) = (1/L) [F_{k,0}/2 + Σ_{m=1}^{modes} Re F_{k,m} cos(m π x / L)]`
+/// (the imaginary parts of an even function's transform are rounding).
+/// The cosines are made once for every function.
+pub fn interpolate_even(
+    spectra: &[&[Complex64]],
+    grid: Grid1,
+    modes: usize,
+    xs: &[f64],
+    outs: &mut [Vec<f64>],
+) -> Result<(), KernelError> {
+    check_len("even interpolation outputs", spectra.len(), outs.len())?;
+    for s in spectra {
+        if modes + 1 > s.len() {
+            return Err(KernelError::LengthMismatch {
+                what: "even interpolation spectrum (modes + 1)",
+                expected: modes + 1,
+                got: s.len(),
+            });
+        }
+    }
+    let dnu = grid.frequency_step();
+    let q = xs.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
+    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
+    for (k, &x) in xs.iter().enumerate() {
+        let (s, c) = (dnu * x).sin_cos();
+        cr[k] = c;
+        ci[k] = s;
+    }
+    for (o, s) in outs.iter_mut().zip(spectra) {
+        o.clear();
+        o.resize(q, 0.5 * s[0].re);
+    }
+    for m in 1..=modes {
+        if (m - 1) % RESYNC == 0 {
+            for (k, &x) in xs.iter().enumerate() {
+                let (s, c) = (m as f64 * dnu * x).sin_cos();
+                zr[k] = c;
+                zi[k] = s;
+            }
+        } else {
+            rotate(&mut zr, &mut zi, &cr, &ci);
+        }
+        for (o, s) in outs.iter_mut().zip(spectra) {
+            let fr = s[m].re;
+            for (v, z) in o.iter_mut().zip(&zr) {
+                *v += fr * z;
+            }
+        }
+    }
+    let scale = 1.0 / grid.half_width();
+    for o in outs.iter_mut() {
+        o.iter_mut().for_each(|v| *v *= scale);
+    }
+    Ok(())
+}
+
+/// `outs[k][m] = Σ_q cs[k][q] cos(m·dnu·x_q)`, `m = 0..len`, for several
+/// coefficient sets on the same nodes (the transform of even quadrature
+/// sums from their nodes on `[0, Δ]`, halved). The cosines are made once.
+pub fn cosine_transform(
+    xs: &[f64],
+    cs: &[Vec<f64>],
+    dnu: f64,
+    len: usize,
+    outs: &mut [Vec<f64>],
+) -> Result<(), KernelError> {
+    check_len("cosine transform outputs", cs.len(), outs.len())?;
+    for c in cs {
+        check_len("cosine transform coefficients", xs.len(), c.len())?;
+    }
+    let q = xs.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
+    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
+    for (k, &x) in xs.iter().enumerate() {
+        let (s, c) = (dnu * x).sin_cos();
+        cr[k] = c;
+        ci[k] = s;
+    }
+    for o in outs.iter_mut() {
+        o.clear();
+        o.resize(len, 0.0);
+    }
+    for m in 0..len {
+        if m % RESYNC == 0 {
+            for (k, &x) in xs.iter().enumerate() {
+                let (s, c) = (m as f64 * dnu * x).sin_cos();
+                zr[k] = c;
+                zi[k] = s;
+            }
+        } else {
+            rotate(&mut zr, &mut zi, &cr, &ci);
+        }
+        for (o, c) in outs.iter_mut().zip(cs) {
+            o[m] = c.iter().zip(&zr).map(|(a, z)| a * z).sum();
+        }
+    }
+    Ok(())
+}
+
 #[inline]
 fn rotate(zr: &mut [f64], zi: &mut [f64], cr: &[f64], ci: &[f64]) {
     for k in 0..zr.len() {
@@ -111,6 +212,39 @@ fn rotate(zr: &mut [f64], zi: &mut [f64], cr: &[f64], ci: &[f64]) {
 mod tests {
     use super::*;
     use crate::{normal, oracle, GaussLegendre, Panels, SpectralPlanner};
+
+    #[test]
+    fn even_kernels_match_the_general_ones() {
+        let grid = Grid1::with_half_width(256, 12.0).unwrap();
+        let mut spectra = Vec::new();
+        for var in [0.7, 1.3, 2.1] {
+            let mut f: Vec<f64> = grid.points().iter().map(|&x| normal::pdf(x, var)).collect();
+            let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+            SpectralPlanner::new().forward(grid).process(&mut f, &mut spec).unwrap();
+            spectra.push(spec);
+        }
+        let xs: Vec<f64> = (0..41).map(|k| 0.0731 * k as f64).collect();
+        let refs: Vec<&[Complex64]> = spectra.iter().map(|s| s.as_slice()).collect();
+        let mut outs = vec![Vec::new(); 3];
+        interpolate_even(&refs, grid, 100, &xs, &mut outs).unwrap();
+        for (spec, out) in spectra.iter().zip(&outs) {
+            let mut want = vec![0.0; xs.len()];
+            interpolate(spec, grid, 100, &xs, &mut want).unwrap();
+            for (a, b) in out.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-15, "{a} vs {b}");
+            }
+        }
+        let cs: Vec<Vec<f64>> = (0..3).map(|j| xs.iter().map(|x| (x + j as f64).cos()).collect()).collect();
+        let mut outs = vec![Vec::new(); 3];
+        cosine_transform(&xs, &cs, 0.37, 150, &mut outs).unwrap();
+        for (c, out) in cs.iter().zip(&outs) {
+            let mut want = vec![Complex64::new(0.0, 0.0); 150];
+            quadrature_transform(&xs, c, 0.37, &mut want).unwrap();
+            for (a, b) in out.iter().zip(&want) {
+                assert!((a - b.re).abs() < 1e-12, "{a} vs {}", b.re);
+            }
+        }
+    }
 
     #[test]
     fn interpolant_reproduces_gaussian_off_grid() {

@@ -40,13 +40,25 @@ pub fn geometric_tail(rate: f64) -> f64 {
 /// for the tail to be finite (otherwise the tail is infinite and the
 /// returned masses are all zero but the tail, `1`).
 pub fn idle_distribution(p_event: &[f64], delivery: f64) -> IdleDistribution {
+    idle_chain(p_event, |_| delivery)
+}
+
+/// As [`idle_distribution`], with the events at delay `d` delivered with
+/// probability `deliveries[d − 1]` (the class-resolved evolution's `s̄_d`;
+/// the last continues the chain beyond `D`).
+pub fn idle_distribution_by_delay(p_event: &[f64], deliveries: &[f64]) -> IdleDistribution {
+    idle_chain(p_event, |i| deliveries.get(i).or(deliveries.last()).copied().unwrap_or(1.0))
+}
+
+/// The chain with delivery `delivery(d − 1)` at delay `d`.
+fn idle_chain(p_event: &[f64], delivery: impl Fn(usize) -> f64) -> IdleDistribution {
     let mut u = Vec::with_capacity(p_event.len() + 1);
     u.push(1.0);
-    for &p in p_event {
+    for (i, &p) in p_event.iter().enumerate() {
         let last = *u.last().unwrap_or(&1.0);
-        u.push(last * (1.0 - p * delivery));
+        u.push(last * (1.0 - p * delivery(i)));
     }
-    let rate = p_event.last().copied().unwrap_or(0.0) * delivery;
+    let rate = p_event.last().copied().unwrap_or(0.0) * delivery(p_event.len().saturating_sub(1));
     let ratio = 1.0 - rate;
     if rate.is_nan() || rate <= 0.0 {
         return IdleDistribution {
@@ -66,6 +78,14 @@ pub fn idle_distribution(p_event: &[f64], delivery: f64) -> IdleDistribution {
         tail_ratio: ratio,
         tail_rate: rate,
     }
+}
+
+/// The event rate `τ = Σ_{d≥1} p_γ,d π(I,d−1)` of a chain (the tail beyond
+/// `D` at `p_γ,D`).
+pub fn event_rate(idle: &IdleDistribution, p_event: &[f64]) -> f64 {
+    let within: f64 = p_event.iter().zip(&idle.pi_idle).map(|(p, pi)| p * pi).sum();
+    let beyond = idle.pi_idle.get(p_event.len()).copied().unwrap_or(0.0) + idle.tail_mass;
+    within + p_event.last().copied().unwrap_or(0.0) * beyond
 }
 
 #[cfg(test)]

@@ -49,6 +49,17 @@ pub struct JointSolution {
     pub delivery_horizon_error: Vec<f64>,
     /// Per loop type: the horizon error of `τ_j`.
     pub event_rate_horizon_error: Vec<f64>,
+    /// The coupled network model's solution (`network.model = "coupled"`):
+    /// each type's delivery law by failure run; `delivery` then holds the
+    /// mean delivery probability of an event, `π(I,0)/τ`.
+    pub coupled: Option<crate::model::coupled::CoupledNetwork>,
+}
+
+impl JointSolution {
+    /// Loop type `k`'s delivery law by failure run (coupled model only).
+    pub fn law(&self, k: usize) -> Option<&[f64]> {
+        self.coupled.as_ref().and_then(|c| c.loops.get(k)).map(|l| l.law.as_slice())
+    }
 }
 
 /// `τ = π(I,0)/s` for a loop at delivery `s` (flow balance:
@@ -181,5 +192,6 @@ pub fn solve_with(
         report,
         delivery_horizon_error,
         event_rate_horizon_error,
+        coupled: None,
     })
 }

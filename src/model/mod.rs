@@ -5,6 +5,7 @@
 //! constant-policy design region.
 
 pub mod certificate;
+pub mod coupled;
 pub mod fixed_point;
 pub mod joint;
 pub mod majorization;
@@ -13,3 +14,4 @@ pub mod policy;
 pub mod rate;
 pub mod region;
 pub mod stability;
+pub mod steady;

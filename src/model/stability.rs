@@ -68,8 +68,11 @@ pub struct StabilityInput<'a> {
     pub noise_trace: f64,
     /// `p_γ,d`, `d = 1..=D`.
     pub p_event: &'a [f64],
-    /// `s`.
+    /// `s` (for the coupled model: the mean delivery of an event).
     pub delivery: f64,
+    /// `s̄_d`, `d = 1..=D`, the delivery of the events at each delay (the
+    /// coupled model's class-resolved evolution); empty: `s` at every `d`.
+    pub deliveries: &'a [f64],
     /// `tr Cov φ_d`, `d = 0..=D`.
     pub variance_predicted: &'a [f64],
     /// `tr P̂_d`, `d = 0..=D`.
@@ -87,6 +90,18 @@ pub struct StabilityInput<'a> {
     pub worst: WorstContention,
     /// Whether the policy's thresholds are bounded (the certificate's premise).
     pub bound: ThresholdBound,
+}
+
+impl StabilityInput<'_> {
+    /// The delivery of the events at delay `i + 1`.
+    fn delivery_at(&self, i: usize) -> f64 {
+        self.deliveries.get(i).copied().unwrap_or(self.delivery)
+    }
+
+    /// The delivery that continues the chain beyond `D` (the last delay's).
+    fn limit_delivery(&self) -> f64 {
+        self.deliveries.last().copied().unwrap_or(self.delivery)
+    }
 }
 
 /// An infinite sum: the part up to `D` and a tail.
@@ -249,7 +264,7 @@ fn predicted_sum(inp: &StabilityInput<'_>, partial: f64, bound_tail: Option<f64>
 /// Theorem 1's limit ratio `1 − p_∞ s`: its value, its uncertainty and
 /// where it comes from (the horizon estimate, or the last ratio).
 fn ratio_limit(inp: &StabilityInput<'_>, ratios: &[f64]) -> (f64, f64, String) {
-    let s = inp.delivery;
+    let s = inp.limit_delivery();
     match inp.limit {
         Some(h) => (
             1.0 - h.p_event_limit.value * s,
@@ -280,7 +295,7 @@ fn variance_sums(inp: &StabilityInput<'_>, rho2: f64) -> VarianceSums {
     // the limit ratio does; the tail is bracketed with the larger of the last
     // and the limit ratio.
     let rate_lim = match inp.limit {
-        Some(h) => h.p_event_limit.value * inp.delivery,
+        Some(h) => h.p_event_limit.value * inp.limit_delivery(),
         None => inp.idle.tail_rate,
     };
     let (r_lim, rate) = (1.0 - rate_lim, inp.idle.tail_rate.min(rate_lim));
@@ -383,9 +398,10 @@ fn answer(status: CertificateStatus, verdict: Verdict) -> Answer {
 
 /// Build the report.
 pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
-    let s = inp.delivery;
+    let s = inp.limit_delivery();
     let rho2 = inp.rho * inp.rho;
-    let ratios: Vec<f64> = inp.p_event.iter().map(|p| 1.0 - p * s).collect();
+    let ratios: Vec<f64> =
+        inp.p_event.iter().enumerate().map(|(i, p)| 1.0 - p * inp.delivery_at(i)).collect();
     let (ratio_limit, ratio_limit_error, ratio_limit_source) = ratio_limit(inp, &ratios);
     let theorem1_bound = 1.0 / (1.0 + rho2);
     let theorem1_holds = ratio_limit + ratio_limit_error.min(1.0) < theorem1_bound;

@@ -52,11 +52,16 @@ pub(crate) fn evolve_loop(
     params: &EvolutionParams,
     auto: bool,
     keep: &DensitySelection,
+    law: Option<&[f64]>,
     progress: &Progress,
 ) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate, HorizonEstimate), EtdeError> {
     let req =
         EvolutionRequest::from(&*problem).params(*params).keep(keep.clone()).estimate(Estimate::Refined);
     let req = if auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
+    let req = match law {
+        Some(law) => req.by_run(law.to_vec()),
+        None => req,
+    };
     let ev = solve(&req, Par::default(), progress)?;
     let (Some(fine), Some(est)) = (ev.refined, ev.estimate) else {
         return Err(EtdeError::Numerics("the refined run is missing".into()));
@@ -68,9 +73,7 @@ pub(crate) fn evolve_loop(
     }
     let horizon = match ev.horizon {
         Some(h) => h,
-        None => {
-            HorizonMonitor::replay(problem.delivery, &base.p_event, &base.variance_predicted, None).estimate()
-        }
+        None => base.horizon_monitor(problem.delivery, None).estimate(),
     };
     Ok((base, fine, est, horizon))
 }
@@ -133,7 +136,13 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
                 .zip(job.counts(*nodes))
                 .map(|((t, &auto), count)| LoopType { auto, count, ..t })
                 .collect();
-            let sol = joint::solve(&types, csma, &job.params, &FixedPointParams::default(), progress)?;
+            let sol = crate::model::steady::solve(
+                &types,
+                csma,
+                &job.params,
+                &FixedPointParams::default(),
+                progress,
+            )?;
             check_network(&sol)?;
             for (p, &s) in problems.iter_mut().zip(&sol.delivery) {
                 p.delivery = s;
@@ -144,11 +153,13 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
     let mut loops = Vec::with_capacity(problems.len());
     for (k, mut problem) in problems.into_iter().enumerate() {
         let auto = job.auto[k];
+        let law = joint.as_ref().and_then(|j| j.law(k));
         let (result, refined, estimate, mut horizon) =
-            evolve_loop(&mut problem, &job.params, auto, &job.densities, progress)?;
-        let idle = idle_distribution(&result.p_event, problem.delivery);
+            evolve_loop(&mut problem, &job.params, auto, &job.densities, law, progress)?;
+        let idle = result.idle(problem.delivery);
         check_steady_state(&idle, k)?;
-        let fine_idle = idle_distribution(&refined.p_event, problem.delivery);
+        let fine_idle = refined.idle(problem.delivery);
+        let deliveries = result.classes.as_ref().map_or(&[][..], |t| t.delivery.as_slice());
         let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
         let busy = loop_busy(&job, joint.as_ref(), k);
         let stability = stability::report(&StabilityInput {
@@ -156,6 +167,7 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
             noise_trace: problem.noise_var,
             p_event: &result.p_event,
             delivery: problem.delivery,
+            deliveries,
             variance_predicted: &result.variance_predicted,
             variance_bound: &result.variance_bound,
             idle: &idle,

@@ -119,7 +119,13 @@ fn network_of(
         .collect();
     let fp = FixedPointParams::default();
     let sol = if job.loops.iter().all(|l| !matches!(l.policy, Policy::Rate { .. })) {
-        joint::solve(&types, csma, &job.params, &fp, progress)?
+        crate::model::steady::solve(&types, csma, &job.params, &fp, progress)?
+    } else if csma.model == crate::model::network::NetworkModel::Coupled {
+        return Err(EtdeError::Unsupported(
+            "policy.kind = \"rate\" with network.model = \"coupled\" (the rate's threshold is root-found for a \
+             fixed delivery probability); use network.model = \"exact\" or a fixed network.delivery"
+                .into(),
+        ));
     } else {
         let counts: Vec<usize> = types.iter().map(|t| t.count).collect();
         joint::solve_with(&counts, csma, &fp, |k, s| match job.loops[k].policy {
@@ -149,15 +155,17 @@ fn targets_loop(
         .keep(keep.clone())
         .estimate(Estimate::Refined);
     let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
+    let req = match joint.and_then(|j| j.law(k)) {
+        Some(law) => req.by_run(law.to_vec()),
+        None => req,
+    };
     let ev = solve(&req, Par::default(), progress)?;
     let (result, Some(fine)) = (ev.result, ev.refined) else {
         return Err(EtdeError::Numerics("the refined run is missing".into()));
     };
     let horizon = match ev.horizon {
         Some(h) => h,
-        None => {
-            HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, Some(limit)).estimate()
-        }
+        None => result.horizon_monitor(s, Some(limit)).estimate(),
     };
     let targets = l.targets[..result.delays()].to_vec();
     let delta_error = result
@@ -255,15 +263,17 @@ fn finish_loop(
     constant_policy: Option<f64>,
 ) -> Result<LoopThresholds, EtdeError> {
     let l = &job.loops[k];
-    let idle = idle_distribution(&result.p_event, s);
+    let idle = result.idle(s);
     check_steady_state(&idle, k)?;
-    let fine_idle = idle_distribution(&fine.p_event, s);
+    let fine_idle = fine.idle(s);
     let reliability_error = reliability_error(&idle, &fine_idle, &horizon);
+    let deliveries = result.classes.as_ref().map_or(&[][..], |t| t.delivery.as_slice());
     let stability = stability::report(&StabilityInput {
         rho: l.a.abs(),
         noise_trace: l.noise_var,
         p_event: &result.p_event,
         delivery: s,
+        deliveries,
         variance_predicted: &result.variance_predicted,
         variance_bound: &result.variance_bound,
         idle: &idle,

@@ -281,6 +281,14 @@ fn joint_solution(
     progress: &Progress,
 ) -> Result<JointSolution, EtdeError> {
     let fp = FixedPointParams::default();
+    if csma.model == crate::model::network::NetworkModel::Coupled {
+        return Err(crate::error::invalid(
+            "network.model",
+            "\"coupled\"",
+            "\"bianchi\" or \"exact\" for plants of order n > 1 (the coupled model's class-resolved evolution is \
+             scalar; etde simulate measures the real network for any order)",
+        ));
+    }
     if let Some(t) = &job.targets {
         let lt = LoopType {
             a: 0.0,
@@ -305,6 +313,7 @@ fn joint_solution(
         report,
         delivery_horizon_error: vec![0.0],
         event_rate_horizon_error: vec![0.0],
+        coupled: None,
     })
 }
 
@@ -374,6 +383,7 @@ pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Resul
     let busy = joint.as_ref().map(|j| j.by_type.busy[0]);
     let report_with = |rho: f64, bound: &[f64]| {
         stability::report(&StabilityInput {
+            deliveries: &[],
             rho,
             noise_trace: job.plant.noise_cov().trace(),
             p_event: &p,

@@ -40,7 +40,8 @@ pub fn distortion_after_update(result: &EvolutionResult, delivery: f64) -> Optio
     }
     // U_d pairs with π(I,d), d = 0..D−1, whose recursion uses p_γ,1..p_γ,D−1.
     let p = &result.p_event[..u.len() - 1];
-    HorizonMonitor::replay(delivery, p, &u, None).estimate().expected_variance
+    let s = result.deliveries(delivery);
+    HorizonMonitor::replay_by_delay(&s[..u.len() - 1], p, &u, None).estimate().expected_variance
 }
 
 /// `D_after` of a base and a refined run with its error estimate: the

@@ -169,6 +169,7 @@ pub(crate) fn along_thresholds(
         steps: Vec::new(),
         p_event_relative: Vec::new(),
         stationary_from: None,
+        classes: None,
     };
     let mut st = Far {
         var: q,

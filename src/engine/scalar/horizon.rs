@@ -183,6 +183,29 @@ impl HorizonMonitor {
         m
     }
 
+    /// Replay a finished evolution whose events at delay `d` are
+    /// delivered with probability `deliveries[d − 1]` (the class-resolved
+    /// evolution's `s̄_d`).
+    pub fn replay_by_delay(
+        deliveries: &[f64],
+        p_event: &[f64],
+        variance: &[f64],
+        policy_limit: Option<f64>,
+    ) -> Self {
+        let mut m = Self::new(deliveries.first().copied().unwrap_or(1.0), variance[0], policy_limit);
+        for ((p, v), s) in p_event.iter().zip(&variance[1..]).zip(deliveries) {
+            m.push_delivered(*p, *v, *s);
+        }
+        m
+    }
+
+    /// Add delay `d` with `p_γ,d`, `Var φ_d` and the delivery probability
+    /// `s̄_d` of its events (which then continues the chain beyond).
+    pub fn push_delivered(&mut self, p_event: f64, variance: f64, delivery: f64) {
+        self.delivery = delivery;
+        self.push(p_event, variance);
+    }
+
     /// Add delay `d` with `p_γ,d` and `Var φ_d`.
     pub fn push(&mut self, p_event: f64, variance: f64) {
         let r = 1.0 - p_event * self.delivery;

@@ -1,6 +1,7 @@
 //! Density evolution through the non-event / event / idle states (scalar
 //! plants). Design notes: `README.md` beside this file.
 
+mod classes;
 mod distortion;
 mod estimate;
 mod far;
@@ -16,6 +17,8 @@ mod window;
 
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
+pub(crate) use classes::{evolve_classes, ClassRule};
+pub use classes::{ClassTable, DROP_SHARE};
 pub use distortion::{
     distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
 };

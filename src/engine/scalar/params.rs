@@ -74,6 +74,20 @@ impl EvolutionParams {
         }
     }
 
+    /// Cheaper settings for inner iterations whose own accuracy need not
+    /// exceed about 1e-8 (the coupled network model's fixed point, whose
+    /// model error is orders above): fewer nodes on longer panels, a
+    /// looser spectral cut and horizon, each no finer than `self`.
+    pub fn coarse(&self) -> Self {
+        Self {
+            panel_nodes: self.panel_nodes.min(tol::COARSE_PANEL_NODES),
+            panel_phase: self.panel_phase.max(tol::COARSE_PANEL_PHASE),
+            band_eps: self.band_eps.max(tol::COARSE_BAND_EPS),
+            horizon_tol: self.horizon_tol.max(tol::COARSE_HORIZON_TOL),
+            ..*self
+        }
+    }
+
     /// Check ranges; errors name the `[numerics]` key.
     pub fn validate(&self) -> Result<(), EtdeError> {
         if !(2..=64).contains(&self.panel_nodes) {

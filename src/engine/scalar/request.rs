@@ -2,8 +2,9 @@
 //! noise, delivery, [`Schedule`], [`Horizon`], settings, the densities to
 //! keep, the error estimate wanted) and [`solve`].
 
+use super::classes::{evolve_classes, ClassRule, ClassTable};
 use super::estimate::ErrorEstimate;
-use super::horizon::HorizonEstimate;
+use super::horizon::{HorizonEstimate, HorizonMonitor};
 use super::params::EvolutionParams;
 use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use crate::engine::{Horizon, Schedule};
@@ -44,6 +45,11 @@ pub struct EvolutionRequest {
     pub keep: DensitySelection,
     /// The error estimate wanted.
     pub estimate: Estimate,
+    /// `Some(s_k)`: the events of a loop after `k` consecutive failed
+    /// periods are delivered with probability `s_k` (the last value
+    /// repeats), and the evolution runs by failure-run class
+    /// (`classes.rs`); `delivery` is then not read.
+    pub delivery_by_run: Option<Vec<f64>>,
 }
 
 impl EvolutionRequest {
@@ -59,7 +65,14 @@ impl EvolutionRequest {
             params: EvolutionParams::default(),
             keep: DensitySelection::All,
             estimate: Estimate::None,
+            delivery_by_run: None,
         }
+    }
+
+    /// With the delivery law by failure run `s_k`, `k = 0..` (the last
+    /// value repeats): the class-resolved evolution.
+    pub fn by_run(self, law: Vec<f64>) -> Self {
+        Self { delivery_by_run: Some(law), ..self }
     }
 
     /// With horizon `h`.
@@ -110,6 +123,9 @@ pub struct Evolution {
 /// a fixed horizon overlap (results never depend on it); `progress` gets
 /// the delays as they are done.
 pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Evolution, EtdeError> {
+    if let Some(law) = &req.delivery_by_run {
+        return solve_classes(req, law, par, progress);
+    }
     let refined = req.params.refined();
     match req.horizon {
         Horizon::Fixed(d) => {
@@ -174,6 +190,81 @@ fn finish(
 ) -> Evolution {
     let estimate = refined.as_ref().map(|fine| ErrorEstimate::between(&result, fine));
     Evolution { result, refined, estimate, horizon }
+}
+
+/// A request with a delivery law by failure run: the class-resolved
+/// evolution, over a fixed horizon or `delays = "auto"` (the horizon
+/// monitor continues the idle chain with each delay's delivery `s̄_d`).
+fn solve_classes(
+    req: &EvolutionRequest,
+    law: &[f64],
+    par: Par,
+    progress: &Progress,
+) -> Result<Evolution, EtdeError> {
+    let plant = problem(req, Vec::new());
+    let limit = match req.horizon {
+        Horizon::Auto { limit } => limit,
+        Horizon::Fixed(_) => None,
+    };
+    let one = |params: &EvolutionParams,
+               values: &[f64],
+               stop: &mut dyn FnMut(&EvolutionResult, &ClassTable) -> bool|
+     -> Result<(EvolutionResult, ClassTable), EtdeError> {
+        let rule = match req.schedule {
+            Schedule::Thresholds(_) => ClassRule::Thresholds(values),
+            Schedule::Targets(_) => ClassRule::Targets(values),
+        };
+        let out = evolve_classes(&plant, law, params, &req.keep, rule, stop, progress)?;
+        if req.schedule.is_targets() {
+            super::threshold::check_targets_met(&out.0, values)?;
+        }
+        Ok(out)
+    };
+    let refined = req.params.refined();
+    let ((result, table), fine, horizon) = match req.horizon {
+        Horizon::Fixed(d) => {
+            let values = req.schedule.values_to(d);
+            let (base, fine) = match req.estimate {
+                Estimate::None => (one(&req.params, &values, &mut |_, _| false)?, None),
+                Estimate::Refined => {
+                    let (b, f) = par.join(
+                        || one(&req.params, &values, &mut |_, _| false),
+                        || one(&refined, &values, &mut |_, _| false),
+                    );
+                    (b?, Some(f?.0))
+                }
+            };
+            (base, fine, None)
+        }
+        Horizon::Auto { .. } => {
+            let (d_max, min_d) = match &req.schedule {
+                Schedule::Thresholds(t) => {
+                    (req.params.max_delays.max(t.len()), t.len().max(super::solve::MIN_AUTO_DELAYS))
+                }
+                Schedule::Targets(t) => (t.len(), super::solve::MIN_AUTO_DELAYS),
+            };
+            let values = req.schedule.values_to(d_max);
+            let mut mon = HorizonMonitor::new(law[0], req.noise_var, limit);
+            let tol = req.params.horizon_tol;
+            let mut stop = |r: &EvolutionResult, t: &ClassTable| {
+                let d = r.delays();
+                mon.push_delivered(r.p_event[d - 1], r.variance_predicted[d], t.delivery[d - 1]);
+                let clipped = r.steps.last().is_some_and(|s| s.clipped);
+                d >= min_d && !clipped && mon.settled(tol)
+            };
+            let base = one(&req.params, &values, &mut stop)?;
+            let est = mon.estimate();
+            super::solve::warn_unsettled(&est, &req.params);
+            let fine = match req.estimate {
+                Estimate::None => None,
+                Estimate::Refined => Some(one(&refined, &values[..base.0.delays()], &mut |_, _| false)?.0),
+            };
+            (base, fine, Some(est))
+        }
+    };
+    let estimate = fine.as_ref().map(|f| ErrorEstimate::between(&result, f));
+    let _ = table;
+    Ok(Evolution { result, refined: fine, estimate, horizon })
 }
 
 /// One run over `d_max` delays at `params`.

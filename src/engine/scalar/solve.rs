@@ -129,6 +129,9 @@ pub struct EvolutionResult {
     /// grids alternating between two sizes) before, over
     /// [`STATIONARY_STEPS`] steps in a row.
     pub stationary_from: Option<usize>,
+    /// The class table of an evolution by failure-run class (a delivery
+    /// law `s_k`, `classes.rs`); `None` for one delivery probability.
+    pub classes: Option<Box<super::classes::ClassTable>>,
 }
 
 /// Steps in a row without change after which an evolution counts as
@@ -173,6 +176,43 @@ impl EvolutionResult {
     /// Number of delays `D`.
     pub fn delays(&self) -> usize {
         self.p_event.len()
+    }
+
+    /// `s̄_d`, `d = 1..=D`: the delivery probability of the events at each
+    /// delay (`s` for every `d` without a class table).
+    pub fn deliveries(&self, s: f64) -> Vec<f64> {
+        match &self.classes {
+            Some(t) => t.delivery.clone(),
+            None => vec![s; self.delays()],
+        }
+    }
+
+    /// `π(I,d)` of the evolution: the events at delay `d` delivered with
+    /// probability `s` (or the class table's `s̄_d`).
+    pub fn idle(&self, s: f64) -> crate::engine::markov::IdleDistribution {
+        match &self.classes {
+            Some(t) => crate::engine::markov::idle_distribution_by_delay(&self.p_event, &t.delivery),
+            None => crate::engine::markov::idle_distribution(&self.p_event, s),
+        }
+    }
+
+    /// The horizon monitor replayed over the evolution (delivery `s`, or the
+    /// class table's `s̄_d`).
+    pub fn horizon_monitor(&self, s: f64, policy_limit: Option<f64>) -> super::horizon::HorizonMonitor {
+        match &self.classes {
+            Some(t) => super::horizon::HorizonMonitor::replay_by_delay(
+                &t.delivery,
+                &self.p_event,
+                &self.variance_predicted,
+                policy_limit,
+            ),
+            None => super::horizon::HorizonMonitor::replay(
+                s,
+                &self.p_event,
+                &self.variance_predicted,
+                policy_limit,
+            ),
+        }
     }
 
     /// `φ_d`, when kept.
@@ -330,7 +370,7 @@ pub(crate) fn grid_admits(problem: &EvolutionProblem, params: &EvolutionParams) 
 /// the refined twin run's) would take more than about ten seconds
 /// ([`crate::tolerances::MAX_CUT_WORK`] multiply-adds): `|A| ≳ 250` with
 /// `D = 2`, `|A| ≳ 40` with `D = 3`.
-fn check_cut_work(
+pub(crate) fn check_cut_work(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     omega_cut: f64,
@@ -411,6 +451,50 @@ pub(crate) fn evolve_with_rule(
     Ok(run.finish())
 }
 
+/// The first grid's half-width: `c √Σw`, or with `|A| > 1` wide enough
+/// that the grid's growth by `|A|` per step never needs padding (up to the
+/// window's half-width `cap`, which stops the growth).
+pub(crate) fn initial_half_width(problem: &EvolutionProblem, params: &EvolutionParams, cap: f64) -> f64 {
+    let a2 = problem.a * problem.a;
+    let abs_a = problem.a.abs();
+    let need_of = |p_hat: f64| (params.domain_sigmas * p_hat.sqrt()).min(cap);
+    let mut l0 = need_of(problem.noise_var);
+    if abs_a > 1.0 {
+        let (mut p_hat, mut scale) = (problem.noise_var, 1.0);
+        for _ in 1..=problem.delays() {
+            p_hat = a2 * p_hat + problem.noise_var;
+            scale *= abs_a;
+            let need = need_of(p_hat);
+            l0 = l0.max(need / scale);
+            if need >= cap || !scale.is_finite() {
+                break;
+            }
+        }
+    }
+    l0
+}
+
+/// The result at `d = 0` (`φ_0 = first`), with room for `delays` more.
+pub(crate) fn empty_result(first: &Density1, noise_var: f64, delays: usize) -> EvolutionResult {
+    EvolutionResult {
+        p_event: Vec::with_capacity(delays.min(1 << 16)),
+        thresholds: Vec::new(),
+        variance_predicted: vec![first.variance()],
+        variance_bound: vec![noise_var],
+        variance_bound_log10: vec![noise_var.log10()],
+        mean: vec![first.mean],
+        densities: Vec::new(),
+        density_delays: Vec::new(),
+        grid_points: vec![first.grid.n()],
+        resolved_radius: vec![first.resolved_radius()],
+        mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), noise_var)],
+        steps: Vec::new(),
+        p_event_relative: Vec::new(),
+        stationary_from: None,
+        classes: None,
+    }
+}
+
 /// The densities kept so far and their memory.
 #[derive(Debug)]
 struct Keeper<'a> {
@@ -476,39 +560,8 @@ impl<'a> Evolution<'a> {
         let window = Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
         let cap = window.map_or(f64::INFINITY, |w| w.half_width());
         check_cut_work(problem, params, stepper.omega_cut(), cap, delta_hint)?;
-        let need_of = |p_hat: f64| (params.domain_sigmas * p_hat.sqrt()).min(cap);
-        // With |A| > 1 the grid grows by |A| per step; start wide enough that
-        // no padding is needed later (up to the window, which stops the growth).
-        let mut l0 = need_of(problem.noise_var);
-        if abs_a > 1.0 {
-            let (mut p_hat, mut scale) = (problem.noise_var, 1.0);
-            for _ in 1..=problem.delays() {
-                p_hat = a2 * p_hat + problem.noise_var;
-                scale *= abs_a;
-                let need = need_of(p_hat);
-                l0 = l0.max(need / scale);
-                if need >= cap || !scale.is_finite() {
-                    break;
-                }
-            }
-        }
-        let first = stepper.initial(l0)?;
-        let mut res = EvolutionResult {
-            p_event: Vec::with_capacity(problem.delays().min(1 << 16)),
-            thresholds: Vec::new(),
-            variance_predicted: vec![first.variance()],
-            variance_bound: vec![problem.noise_var],
-            variance_bound_log10: vec![problem.noise_var.log10()],
-            mean: vec![first.mean],
-            densities: Vec::new(),
-            density_delays: Vec::new(),
-            grid_points: vec![first.grid.n()],
-            resolved_radius: vec![first.resolved_radius()],
-            mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), problem.noise_var)],
-            steps: Vec::new(),
-            p_event_relative: Vec::new(),
-            stationary_from: None,
-        };
+        let first = stepper.initial(initial_half_width(problem, params, cap))?;
+        let mut res = empty_result(&first, problem.noise_var, problem.delays());
         let mixture = TailMixture::new(problem.a, problem.noise_var);
         let mut keeper = Keeper { keep, max_memory: params.max_memory, bytes: 0 };
         keeper.keep(0, &first, &mut res)?;

@@ -128,6 +128,10 @@ pub struct Stepper {
     coeffs: Vec<f64>,
     cut_nodes: Vec<f64>,
     cut_weights: Vec<f64>,
+    /// `exp(−Σw (m dω)²/2)` for the last `dω` (computed once per grid).
+    gauss: (f64, Vec<f64>),
+    /// The window's taper on the last windowed grid.
+    taper: Option<(Grid1, Window, Vec<f64>)>,
 }
 
 impl Stepper {
@@ -148,7 +152,18 @@ impl Stepper {
             coeffs: Vec::new(),
             cut_nodes: Vec::new(),
             cut_weights: Vec::new(),
+            gauss: (f64::NAN, Vec::new()),
+            taper: None,
         })
+    }
+
+    /// `exp(−Σw (m dω)²/2)`, `m = 0..len`, cached for the last `dω`.
+    fn gauss_factors(&mut self, dw: f64, len: usize) -> &[f64] {
+        if self.gauss.0.to_bits() != dw.to_bits() || self.gauss.1.len() < len {
+            let q = self.noise_var;
+            self.gauss = (dw, (0..len).map(|m| normal::char_fn(m as f64 * dw, q)).collect());
+        }
+        &self.gauss.1[..len]
     }
 
     /// The cut quadrature of the last step: nodes `x_q` on `[−Δ, Δ]`, weights
@@ -263,6 +278,134 @@ impl Stepper {
             undelivered_second_moment: (1.0 - spec.delivery) * prev.second_moment + spec.delivery * cut.q2,
         };
         Ok((next, report))
+    }
+
+    /// The layout of the step from `prev` (shared by every density on
+    /// `prev`'s grid).
+    pub(crate) fn layout_of(&self, prev: &Density1, spec: &StepSpec) -> Result<Layout, EtdeError> {
+        self.layout(prev, spec, None)
+    }
+
+    /// `prev`'s pieces pushed to `layout`'s frequencies.
+    pub(crate) fn pushed(
+        &mut self,
+        prev: &Density1,
+        spec: &StepSpec,
+        layout: &Layout,
+    ) -> Result<Pushed, EtdeError> {
+        let padded_grid = self.forward(prev, layout.padding, None)?;
+        let cut = self.cut_moments(prev, spec, padded_grid)?;
+        let full_len = self.push(prev, spec.a, layout, padded_grid, cut.clipped)?;
+        let keep = (layout.modes + 1).min(self.spectrum.len());
+        Ok(Pushed {
+            full: self.spectrum[..keep].to_vec(),
+            full_len: full_len.min(keep),
+            cut: self.psi.clone(),
+            moments: cut,
+            nodes: self.cut_nodes.len(),
+        })
+    }
+
+    /// [`Self::pushed`] for several *even* densities on one grid (every
+    /// density of the class-resolved evolution is even: `φ_0` is, and the
+    /// ball, the push and the noise keep it so): the cut quadrature on
+    /// `[0, Δ]` only, the interpolation and the cosine transform made once
+    /// for all of them. Falls back to [`Self::pushed`] per density where
+    /// the threshold is clipped to the cell or the pushed transform is
+    /// summed directly (`|A| < 1/8`).
+    pub(crate) fn pushed_even(
+        &mut self,
+        prevs: &[&Density1],
+        spec: &StepSpec,
+        layout: &Layout,
+    ) -> Result<Vec<Pushed>, EtdeError> {
+        let first = prevs[0];
+        let clipped = spec.delta > first.grid.half_width();
+        if layout.direct || clipped || spec.a == 0.0 || first.resolved.is_some_and(|x1| spec.delta > x1) {
+            return prevs.iter().map(|p| self.pushed(p, spec, layout)).collect();
+        }
+        let keep = layout.modes + 1;
+        let mut spectra = Vec::with_capacity(prevs.len());
+        let mut padded_grid = first.grid;
+        let mut band: f64 = 0.0;
+        for p in prevs {
+            padded_grid = self.forward(p, layout.padding, None)?;
+            spectra.push(self.spectrum.clone());
+            band = band.max(p.band);
+        }
+        let de = spec.delta;
+        let kappa = band + spec.a.abs() * self.omega_cut;
+        let panels = ((de * kappa) / self.params.panel_phase).ceil().max(1.0) as usize;
+        let quad = Panels::new(0.0, de, panels, &self.rule)?;
+        let interp_modes =
+            ((band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
+        let refs: Vec<&[Complex64]> = spectra.iter().map(|v| v.as_slice()).collect();
+        let mut values = vec![Vec::new(); prevs.len()];
+        spectral::interpolate_even(&refs, padded_grid, interp_modes, quad.nodes(), &mut values)?;
+        let coeffs: Vec<Vec<f64>> =
+            values.iter().map(|v| quad.weights().iter().zip(v).map(|(w, f)| w * f).collect()).collect();
+        let mut psi = vec![Vec::new(); prevs.len()];
+        spectral::cosine_transform(quad.nodes(), &coeffs, padded_grid.frequency_step(), keep, &mut psi)?;
+        let full_len = (padded_grid.n() / 2).min(keep);
+        Ok(spectra
+            .into_iter()
+            .zip(coeffs.iter().zip(psi))
+            .map(|(full, (c, psi))| {
+                let q0 = 2.0 * c.iter().sum::<f64>();
+                let q2 = 2.0 * c.iter().zip(quad.nodes()).map(|(c, x)| c * x * x).sum::<f64>();
+                Pushed {
+                    full: full[..keep.min(full.len())].to_vec(),
+                    full_len: full_len.min(full.len()),
+                    cut: psi.into_iter().map(|v| Complex64::new(2.0 * v, 0.0)).collect(),
+                    moments: CutMoments { clipped: false, q0, q1: 0.0, q2 },
+                    nodes: 2 * quad.nodes().len(),
+                }
+            })
+            .collect())
+    }
+
+    /// The density on `layout`'s grid whose transform is
+    /// `exp(−Σw ω²/2) Σ_t [f_t Φ_t(Aω) + c_t Ψ_t(Aω)]` for the terms
+    /// `(f_t, c_t, pieces_t)`, windowed like a step's; its moments are the
+    /// caller's.
+    pub(crate) fn assemble(
+        &mut self,
+        a: f64,
+        layout: &Layout,
+        window: Option<Window>,
+        terms: &[(f64, f64, &Pushed)],
+    ) -> Result<(Grid1, Vec<f64>, f64, Option<f64>), EtdeError> {
+        let dw = layout.grid.frequency_step();
+        let mut out_spec = vec![Complex64::new(0.0, 0.0); layout.grid.spectrum_len()];
+        self.gauss_factors(dw, out_spec.len());
+        let g = &self.gauss.1;
+        if a == 0.0 {
+            let total: f64 = terms
+                .iter()
+                .map(|(f, c, p)| {
+                    f * p.full.first().map_or(0.0, |z| z.re) + c * p.cut.first().map_or(0.0, |z| z.re)
+                })
+                .sum();
+            for (m, z) in out_spec.iter_mut().enumerate().take(layout.modes + 1) {
+                *z = Complex64::new(total * g[m], 0.0);
+            }
+        } else {
+            for (m, z) in out_spec.iter_mut().enumerate().take(layout.modes + 1) {
+                let mut e = Complex64::new(0.0, 0.0);
+                for (f, c, p) in terms {
+                    let full = if m < p.full_len { p.full[m] } else { Complex64::new(0.0, 0.0) };
+                    let cut = p.cut.get(m).copied().unwrap_or_default();
+                    e += full * *f + cut * *c;
+                }
+                if a < 0.0 {
+                    e = e.conj();
+                }
+                *z = e * g[m];
+            }
+        }
+        let values = self.inverse(layout.grid, &mut out_spec, None)?;
+        let s = self.window(layout, window, values)?;
+        Ok((s.grid, s.values, s.band, s.resolved))
     }
 
     /// Domain of the new grid: `|A|·L·r`, `r` a power of two; beyond
@@ -452,14 +595,16 @@ impl Stepper {
     /// The new transform on the new grid:
     /// `exp(−Σw ω²/2) [c_out Φ_{d−1}(Aω) + (c_in − c_out) Ψ(Aω)]`.
     #[inline]
-    fn combine(&self, a: f64, layout: &Layout, f_len: usize, filter: &Filter) -> Vec<Complex64> {
+    fn combine(&mut self, a: f64, layout: &Layout, f_len: usize, filter: &Filter) -> Vec<Complex64> {
         let (c_out, c_diff) = (filter.c_out, filter.c_diff);
         let dw = layout.grid.frequency_step();
         let mut out_spec = vec![Complex64::new(0.0, 0.0); layout.grid.spectrum_len()];
+        self.gauss_factors(dw, out_spec.len());
+        let g = &self.gauss.1;
         if a == 0.0 {
             let total = c_out * self.spectrum[0].re + c_diff * self.psi[0].re;
             for (m, z) in out_spec.iter_mut().enumerate().take(layout.modes + 1) {
-                *z = Complex64::new(total * normal::char_fn(m as f64 * dw, self.noise_var), 0.0);
+                *z = Complex64::new(total * g[m], 0.0);
             }
         } else {
             for (m, (z, psi)) in out_spec.iter_mut().zip(&self.psi).enumerate() {
@@ -468,7 +613,7 @@ impl Stepper {
                 if a < 0.0 {
                     e = e.conj();
                 }
-                *z = e * normal::char_fn(m as f64 * dw, self.noise_var);
+                *z = e * g[m];
             }
         }
         out_spec
@@ -499,7 +644,7 @@ impl Stepper {
     /// Long horizons: keep the central window, tapered.
     #[inline]
     fn window(
-        &self,
+        &mut self,
         layout: &Layout,
         window: Option<Window>,
         values: Vec<f64>,
@@ -511,11 +656,11 @@ impl Stepper {
             if want < out.grid.n() {
                 let cut = (out.grid.n() - want) / 2;
                 let sub = Grid1::new(want, hh)?;
-                out.values = out.values[cut..cut + want]
-                    .iter()
-                    .enumerate()
-                    .map(|(k, v)| v * w.taper(sub.x(k)))
-                    .collect();
+                if self.taper.as_ref().is_none_or(|(g, tw, _)| *g != sub || *tw != w) {
+                    self.taper = Some((sub, w, (0..want).map(|k| w.taper(sub.x(k))).collect()));
+                }
+                let taper = self.taper.as_ref().map_or(&[][..], |(_, _, t)| t.as_slice());
+                out.values = out.values[cut..cut + want].iter().zip(taper).map(|(v, t)| v * t).collect();
                 out.grid = sub;
                 out.band = self.omega_cut * w.band_factor();
                 out.resolved = Some(w.resolved());
@@ -550,7 +695,7 @@ impl Stepper {
 
 /// Where one step's new density lives.
 #[derive(Debug, Clone, Copy)]
-struct Layout {
+pub(crate) struct Layout {
     /// Zero-padding factor `r` of the forward FFT.
     padding: usize,
     /// Whether the pushed transform is summed directly (small `|A|`).
@@ -565,13 +710,40 @@ struct Layout {
 
 /// The cut integrals `q_k = ∫_{|x|≤Δ} x^k φ_{d−1}`, `k = 0, 1, 2`.
 #[derive(Debug, Clone, Copy)]
-struct CutMoments {
+pub(crate) struct CutMoments {
     /// Whether `Δ` lay beyond the grid cell (the integrals are then over
     /// the whole cell).
-    clipped: bool,
-    q0: f64,
-    q1: f64,
-    q2: f64,
+    pub(crate) clipped: bool,
+    pub(crate) q0: f64,
+    pub(crate) q1: f64,
+    pub(crate) q2: f64,
+}
+
+/// One density's two pieces, `φ·1_{|x|≤Δ}` and `φ`, pushed to the next
+/// grid's frequencies (before the noise): the class-resolved evolution
+/// (`classes.rs`) combines several of them into each new density.
+#[derive(Debug, Clone)]
+pub(crate) struct Pushed {
+    /// `Φ(|A| ω_m)`, valid for `m < full_len`.
+    full: Vec<Complex64>,
+    full_len: usize,
+    /// `Ψ(|A| ω_m)`.
+    cut: Vec<Complex64>,
+    /// The cut integrals.
+    pub(crate) moments: CutMoments,
+    /// Quadrature nodes of the cut.
+    pub(crate) nodes: usize,
+}
+
+impl Pushed {
+    /// `P(|x| > Δ)` (0 when the threshold lay beyond the cell).
+    pub(crate) fn p_event(&self) -> f64 {
+        if self.moments.clipped {
+            0.0
+        } else {
+            (1.0 - self.moments.q0).clamp(0.0, 1.0)
+        }
+    }
 }
 
 /// The event filter's weights: `p_γ,d`, `c_out` and `c_in − c_out`.

@@ -154,11 +154,7 @@ pub(crate) fn along_targets(
     // quantile of the target, and the cell's half-width c √P̂ covers it once
     // c ≥ z(p_min) (+ a margin). Small targets (z = 11.4 at 1e-30, 37 at
     // 1e-300) widen the grid instead of clipping their thresholds.
-    let p_min = targets.iter().copied().fold(1.0, f64::min);
-    let params = &EvolutionParams {
-        domain_sigmas: params.domain_sigmas.max(1.05 * gaussian_two_sided_quantile(p_min) + 0.5),
-        ..*params
-    };
+    let params = &widened_for_targets(params, targets);
     let mut planner = SpectralPlanner::new();
     let res = evolve_with_rule(
         &problem,
@@ -201,6 +197,40 @@ pub(crate) fn along_targets(
     Ok(res)
 }
 
+/// The settings with the grid widened so that every target's threshold
+/// lies inside the cell: `φ_{d−1}` is majorized by `N(0, P̂_{d−1})`, so
+/// `Δ_d ≤ z(p) √P̂_{d−1}` with `z` the two-sided Gaussian quantile of the
+/// target, and the cell's half-width `c √P̂` covers it once `c ≥ z(p_min)`
+/// (+ a margin).
+pub(crate) fn widened_for_targets(params: &EvolutionParams, targets: &[f64]) -> EvolutionParams {
+    let p_min = targets.iter().copied().fold(1.0, f64::min);
+    EvolutionParams {
+        domain_sigmas: params.domain_sigmas.max(1.05 * gaussian_two_sided_quantile(p_min) + 0.5),
+        ..*params
+    }
+}
+
+/// `Δ` with `P_den(|x| > Δ) = p` from the grid alone (targets of at least
+/// [`GRID_RELATIVE_P`]; the class-resolved evolution has no mixture tail).
+pub(crate) fn threshold_for_target(
+    den: &Density1,
+    p: f64,
+    d: usize,
+    planner: &mut SpectralPlanner,
+) -> Result<f64, EtdeError> {
+    if !(p.is_finite() && p > 0.0 && p < 1.0) {
+        return Err(invalid(&format!("policy target p_γ,{d}"), p, "a probability in (0, 1)"));
+    }
+    if p < GRID_RELATIVE_P {
+        return Err(EtdeError::Numerics(format!(
+            "target p_event at d = {d} is {p:e}: below {GRID_RELATIVE_P:e} the evolution by failure-run class \
+             cannot meet a target to relative accuracy; use targets >= {GRID_RELATIVE_P:e} or network.model = \"exact\""
+        )));
+    }
+    let guess = gaussian_two_sided_quantile(p) * den.variance().max(1e-300).sqrt();
+    CutMass::new(den, planner)?.solve(p, guess, d)
+}
+
 /// Relative distance between a computed `p_γ,d` and its target beyond which
 /// the target counts as missed (a clipped threshold, a grid that lost the
 /// tail); root-finds meet targets to [`ROOT_TOL`]-level accuracy.
@@ -208,7 +238,7 @@ const TARGET_MISS: f64 = 1e-6;
 
 /// Every `d` must meet its target to relative accuracy: an error naming the
 /// first that does not.
-fn check_targets_met(res: &EvolutionResult, targets: &[f64]) -> Result<(), EtdeError> {
+pub(crate) fn check_targets_met(res: &EvolutionResult, targets: &[f64]) -> Result<(), EtdeError> {
     for (k, (&p, &t)) in res.p_event.iter().zip(targets).enumerate() {
         if (p - t).is_nan() || (p - t).abs() > TARGET_MISS * t {
             return Err(EtdeError::Numerics(format!(

@@ -75,11 +75,6 @@ impl Others {
     pub(crate) fn states(&self) -> usize {
         self.r.len()
     }
-
-    /// Event probability of state `x`.
-    pub(crate) fn event(&self, x: usize) -> f64 {
-        self.r[x]
-    }
 }
 
 /// The profile of the others at one `(x_T, b)`, split and conditioned:
@@ -182,6 +177,11 @@ pub(crate) struct Chain {
     states: usize,
 }
 
+/// Weight, relative to the chain's total, below which a source of a
+/// period's transition is skipped (its effect is below the chain's
+/// tolerance by orders).
+const NEGLIGIBLE: f64 = 1e-17;
+
 /// What the tagged loop does in one period, for [`Chain::step`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Tagged {
@@ -241,10 +241,14 @@ impl Chain {
         };
         let mut coef = vec![[0.0f64; 6]; slots];
         let mut hit = vec![0.0f64; slots];
+        let mut combined = vec![0.0f64; slots * n];
+        // Sources lighter than NEGLIGIBLE of the total move nothing the
+        // chain's tolerance can see.
+        let floor = NEGLIGIBLE * self.total();
         for xt in 0..self.weight.len() / slots {
             for b in 0..slots {
                 let w = self.weight[xt * slots + b];
-                if w <= 1e-300 {
+                if w <= floor {
                     continue;
                 }
                 let counts = &self.counts[(xt * slots + b) * n..(xt * slots + b + 1) * n];
@@ -261,7 +265,7 @@ impl Chain {
                     hit.iter_mut().for_each(|h| *h = 0.0);
                     for (nn, &pn) in law.iter().enumerate() {
                         let base = w * wt * pn;
-                        if base <= 1e-300 {
+                        if base <= floor {
                             continue;
                         }
                         let table = match which {
@@ -274,7 +278,7 @@ impl Chain {
                         let calm_fresh = (others.count - b) as f64 - (nn as f64 - runs[nn]);
                         for (s, &ps) in table.iter().enumerate() {
                             let om = base * ps;
-                            if om <= 1e-300 {
+                            if om <= floor {
                                 continue;
                             }
                             let f = (nn - s) as f64;
@@ -288,13 +292,23 @@ impl Chain {
                             c[5] += om * calm_fresh;
                         }
                     }
-                    let dests: Vec<(usize, f64)> = match which {
-                        0 => vec![(tagged.delivered(), 1.0)],
-                        1 if mode == Tagged::AlwaysLosing => vec![(xt, 1.0)],
-                        1 => vec![(tagged.failed(xt), 1.0)],
-                        _ => tagged.quiet(xt).to_vec(),
+                    let one;
+                    let dests: &[(usize, f64)] = match which {
+                        0 => {
+                            one = [(tagged.delivered(), 1.0)];
+                            &one
+                        }
+                        1 if mode == Tagged::AlwaysLosing => {
+                            one = [(xt, 1.0)];
+                            &one
+                        }
+                        1 => {
+                            one = [(tagged.failed(xt), 1.0)];
+                            &one
+                        }
+                        _ => tagged.quiet(xt),
                     };
-                    next.add(&dests, &hit, &coef, &split.images);
+                    next.add(dests, &hit, &coef, &split.images, &mut combined);
                 }
             }
         }
@@ -305,9 +319,32 @@ impl Chain {
     }
 
     /// Add a source's outcome to the destinations `(x_T', share)`: weight
-    /// `hit[F]` at `b = F`, counts `Σ_v coef[F][v] · images[v]`.
-    fn add(&mut self, dests: &[(usize, f64)], hit: &[f64], coef: &[[f64; 6]], images: &[Vec<f64>; 6]) {
+    /// `hit[F]` at `b = F`, counts `Σ_v coef[F][v] · images[v]` (formed once
+    /// in `combined`, then shared out).
+    fn add(
+        &mut self,
+        dests: &[(usize, f64)],
+        hit: &[f64],
+        coef: &[[f64; 6]],
+        images: &[Vec<f64>; 6],
+        combined: &mut [f64],
+    ) {
         let (slots, n) = (self.slots, self.states);
+        for f in 0..slots {
+            if hit[f] == 0.0 {
+                continue;
+            }
+            let c = &coef[f];
+            let out = &mut combined[f * n..(f + 1) * n];
+            for (x, o) in out.iter_mut().enumerate() {
+                *o = c[0] * images[0][x]
+                    + c[1] * images[1][x]
+                    + c[2] * images[2][x]
+                    + c[3] * images[3][x]
+                    + c[4] * images[4][x]
+                    + c[5] * images[5][x];
+            }
+        }
         for &(xt2, share) in dests {
             for f in 0..slots {
                 if hit[f] == 0.0 {
@@ -315,14 +352,8 @@ impl Chain {
                 }
                 self.weight[xt2 * slots + f] += share * hit[f];
                 let dst = &mut self.counts[(xt2 * slots + f) * n..(xt2 * slots + f + 1) * n];
-                for (v, img) in images.iter().enumerate() {
-                    let c = share * coef[f][v];
-                    if c == 0.0 {
-                        continue;
-                    }
-                    for (d, &i) in dst.iter_mut().zip(img) {
-                        *d += c * i;
-                    }
+                for (d, &v) in dst.iter_mut().zip(&combined[f * n..(f + 1) * n]) {
+                    *d += share * v;
                 }
             }
         }
@@ -358,6 +389,14 @@ impl Chain {
                 }
             }
         }
+    }
+
+    /// Whether this chain has the shape of one for a tagged view of
+    /// `tagged_states` states among `others`.
+    pub(crate) fn fits(&self, tagged_states: usize, others: &Others) -> bool {
+        self.slots == others.count + 1
+            && self.states == others.states()
+            && self.weight.len() == tagged_states * self.slots
     }
 
     /// Total weight.

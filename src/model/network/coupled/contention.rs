@@ -54,11 +54,16 @@ impl ContentionTables {
         let mut alone = Vec::with_capacity(others + 1);
         let mut won = Vec::with_capacity(others + 1);
         let mut lost = Vec::with_capacity(others + 1);
+        // At most one delivery per attempt: entries beyond R are zero.
+        let cut = |mut v: Vec<f64>| {
+            v.truncate(persistence.len() + 1);
+            v
+        };
         for c in 0..=others {
-            alone.push(delivered_count(c, persistence));
+            alone.push(cut(delivered_count(c, persistence)));
             let (w, l) = with_tagged(c, persistence);
-            won.push(w);
-            lost.push(l);
+            won.push(cut(w));
+            lost.push(cut(l));
         }
         let delivery = won.iter().map(|w| w.iter().sum()).collect();
         Self { alone, won, lost, delivery }
@@ -69,7 +74,8 @@ impl ContentionTables {
         self.alone.len() - 1
     }
 
-    /// `P(S = j)` with `c` others pending and the tagged loop silent.
+    /// `P(S = j)` with `c` others pending and the tagged loop silent
+    /// (`j ≤ R`: at most one delivery per attempt).
     pub fn alone(&self, c: usize) -> &[f64] {
         &self.alone[c]
     }

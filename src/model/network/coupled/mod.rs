@@ -36,20 +36,26 @@ pub struct CoupledParams {
     pub tail_tol: f64,
     /// Its periods at most.
     pub tail_iters: usize,
+    /// Whether to compute `λ*` at all (an inner iteration that needs only
+    /// `s_k` skips it: `failure_run_rate` is then NaN).
+    pub failure_run_rate: bool,
 }
 
 impl Default for CoupledParams {
     fn default() -> Self {
-        Self { tol: 1e-13, max_iters: 20_000, tail_tol: 1e-13, tail_iters: 20_000 }
+        Self { tol: 1e-11, max_iters: 20_000, tail_tol: 1e-11, tail_iters: 20_000, failure_run_rate: true }
     }
 }
 
 /// One loop type of a coupled network.
 #[derive(Debug, Clone, Copy)]
 pub struct CoupledType<'a> {
-    /// The type's view, with run states up to the run length whose
-    /// delivery is wanted.
+    /// The type's view as the tagged loop, with run states up to the run
+    /// length whose delivery is wanted.
     pub view: &'a LoopView,
+    /// The type's view as one of the others (coarser: fewer states make
+    /// the chain cheaper).
+    pub others_view: &'a LoopView,
     /// Loops of this type.
     pub count: usize,
 }
@@ -71,6 +77,11 @@ pub struct RunDelivery {
     pub tail_reason: StopReason,
 }
 
+/// The chains a [`run_delivery`] ended with, to start the next one of a
+/// nearby network from (the coupled fixed point's iterations).
+#[derive(Debug, Clone, Default)]
+pub struct WarmStart(Vec<Chain>);
+
 /// `s_k` and `λ*` for every loop type.
 pub fn run_delivery(
     persistence: &[f64],
@@ -78,17 +89,39 @@ pub fn run_delivery(
     params: &CoupledParams,
     closure: Closure,
 ) -> Result<Vec<RunDelivery>, EtdeError> {
+    run_delivery_from(persistence, types, params, closure, &mut WarmStart::default())
+}
+
+/// [`run_delivery`] starting from `warm` where its chains fit the views,
+/// and leaving the new chains there.
+pub fn run_delivery_from(
+    persistence: &[f64],
+    types: &[CoupledType<'_>],
+    params: &CoupledParams,
+    closure: Closure,
+    warm: &mut WarmStart,
+) -> Result<Vec<RunDelivery>, EtdeError> {
     let mut out = Vec::with_capacity(types.len());
+    let mut chains = Vec::with_capacity(types.len());
     for (t, ty) in types.iter().enumerate() {
         let others: Vec<(&LoopView, usize)> = types
             .iter()
             .enumerate()
-            .map(|(u, o)| (o.view, if u == t { o.count.saturating_sub(1) } else { o.count }))
+            .map(|(u, o)| (o.others_view, if u == t { o.count.saturating_sub(1) } else { o.count }))
             .filter(|&(_, n)| n > 0)
             .collect();
-        out.push(one_type(persistence, ty.view, &Others::new(&others), params, closure)?);
+        let others = Others::new(&others);
+        let start = warm.0.get(t).filter(|c| c.fits(view_len(ty.view), &others)).cloned();
+        let (r, chain) = one_type(persistence, ty.view, &others, params, closure, start)?;
+        out.push(r);
+        chains.push(chain);
     }
+    warm.0 = chains;
     Ok(out)
+}
+
+fn view_len(v: &LoopView) -> usize {
+    v.len()
 }
 
 fn one_type(
@@ -97,9 +130,10 @@ fn one_type(
     others: &Others,
     params: &CoupledParams,
     closure: Closure,
-) -> Result<RunDelivery, EtdeError> {
+    start: Option<Chain>,
+) -> Result<(RunDelivery, Chain), EtdeError> {
     let tables = ContentionTables::new(others.count, persistence);
-    let mut chain = Chain::start(view, others);
+    let mut chain = start.unwrap_or_else(|| Chain::start(view, others));
     let mut iterations = 0;
     let reason = loop {
         let next = chain.step(view, others, &tables, Tagged::Free, closure);
@@ -116,6 +150,7 @@ fn one_type(
             break StopReason::MaxIters;
         }
     };
+    tracing::debug!(iterations, ?reason, states = view.len(), others = others.states(), "coupled chain");
     let by_run: Vec<f64> = chain
         .deliveries(view, others, &tables)
         .iter()
@@ -123,9 +158,12 @@ fn one_type(
         .collect();
     let by_run = fill_gaps(by_run, tables.delivery(0));
     let last = (0..view.len()).rev().find(|&x| view.run_length(x) == view.run_cap()).unwrap_or(0);
-    let (failure_run_rate, tail_reason) =
-        failure_run_rate(&chain.at(last), view, others, &tables, params, closure);
-    Ok(RunDelivery { by_run, failure_run_rate, iterations, reason, tail_reason })
+    let (failure_run_rate, tail_reason) = if params.failure_run_rate {
+        failure_run_rate(&chain.at(last), view, others, &tables, params, closure)
+    } else {
+        (f64::NAN, StopReason::MaxIters)
+    };
+    Ok((RunDelivery { by_run, failure_run_rate, iterations, reason, tail_reason }, chain))
 }
 
 /// Run lengths the chain never reached take the previous value (the first
@@ -160,7 +198,7 @@ fn failure_run_rate(
     }
     chain.scale(1.0 / total);
     let mut last = f64::NAN;
-    for _ in 0..params.tail_iters {
+    for it in 0..params.tail_iters {
         let mut next = chain.step(view, others, tables, Tagged::AlwaysLosing, closure);
         let kept = next.total();
         if !(kept.is_finite() && kept > 0.0) {
@@ -169,6 +207,7 @@ fn failure_run_rate(
         next.scale(1.0 / kept);
         chain = next;
         if (kept - last).abs() <= params.tail_tol {
+            tracing::debug!(iterations = it + 1, rate = kept, "failure-run rate");
             return (kept, StopReason::Converged);
         }
         last = kept;

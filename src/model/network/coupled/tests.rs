@@ -132,7 +132,7 @@ fn oracle(view: &LoopView, m: usize, persistence: &[f64]) -> Vec<f64> {
 }
 
 fn closure_s(view: &LoopView, m: usize, persistence: &[f64], closure: Closure) -> RunDelivery {
-    let ty = [CoupledType { view, count: m }];
+    let ty = [CoupledType { view, others_view: view, count: m }];
     run_delivery(persistence, &ty, &CoupledParams::default(), closure).unwrap().remove(0)
 }
 
