@@ -90,6 +90,7 @@ fn stability_for(p: f64, s: f64, rho: f64) -> etde::model::stability::StabilityR
         bound[k] = rho * rho * bound[k - 1] + 1.0;
     }
     report(&StabilityInput {
+        deliveries: &[],
         rho,
         noise_trace: 1.0,
         p_event: &p_event,

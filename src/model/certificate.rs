@@ -92,18 +92,19 @@ pub enum CertificateStatus {
     /// `r < 1` with bounded thresholds: mean-square stable in the real
     /// network.
     Certified,
-    /// `r ≥ 1`: only the paper's model speaks.
-    ModelOnly,
+    /// `r ≥ 1`: the certificate does not decide (the floor bound and the
+    /// coupled model's verdict do, `crate::model::verdict`).
+    NotCertified,
     /// The premise fails (thresholds without bound).
     NotCovered,
 }
 
 impl CertificateStatus {
-    /// The HDF5 attribute value (`certified`, `model_only`, `not_covered`).
+    /// The HDF5 attribute value (`certified`, `not_certified`, `not_covered`).
     pub fn code(&self) -> &'static str {
         match self {
             CertificateStatus::Certified => "certified",
-            CertificateStatus::ModelOnly => "model_only",
+            CertificateStatus::NotCertified => "not_certified",
             CertificateStatus::NotCovered => "not_covered",
         }
     }
@@ -134,7 +135,7 @@ pub fn certify(worst: WorstContention, rho: f64, bound: ThresholdBound) -> Certi
     let status = match (&bound, ratio < 1.0) {
         (ThresholdBound::Unbounded(_), _) => CertificateStatus::NotCovered,
         (ThresholdBound::Bounded, true) => CertificateStatus::Certified,
-        (ThresholdBound::Bounded, false) => CertificateStatus::ModelOnly,
+        (ThresholdBound::Bounded, false) => CertificateStatus::NotCertified,
     };
     Certificate { worst, ratio, status, bound }
 }
@@ -210,7 +211,7 @@ mod tests {
         let c = certify(w2.clone(), rho_edge * (1.0 - 1e-9), ThresholdBound::Bounded);
         assert_eq!(c.status, CertificateStatus::Certified);
         let c = certify(w2, rho_edge * (1.0 + 1e-9), ThresholdBound::Bounded);
-        assert_eq!(c.status, CertificateStatus::ModelOnly);
+        assert_eq!(c.status, CertificateStatus::NotCertified);
         let c = certify(WorstContention::fixed(0.9), 1.0, ThresholdBound::Unbounded("x".into()));
         assert_eq!(c.status, CertificateStatus::NotCovered);
     }

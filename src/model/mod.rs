@@ -15,3 +15,4 @@ pub mod rate;
 pub mod region;
 pub mod stability;
 pub mod steady;
+pub mod verdict;

@@ -9,6 +9,7 @@
 use crate::engine::markov::{geometric_tail, IdleDistribution};
 use crate::engine::scalar::{HorizonEstimate, VarianceTail};
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound, WorstContention};
+use crate::model::verdict::{decide, ratio_text, RateSource, RealEvidence, RealLevel, RealVerdict};
 
 /// The paper's model's verdict (its theorems and the variance sum).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -165,30 +166,62 @@ pub struct StabilityReport {
     pub certificate: Certificate,
     /// The answer (certificate first, then the model's verdict).
     pub answer: Answer,
+    /// `ρ(A)`.
+    pub rho: f64,
+    /// The verdict in the real network (certificate, floor bound and the
+    /// coupled model's `λ*`; [`Self::attach_real`]).
+    pub real: RealVerdict,
 }
 
 impl StabilityReport {
-    /// The answer in words, as printed and stored in the `verdict` attribute.
+    /// Decide the real-network verdict from `evidence` (the floor bound
+    /// and `λ*`, which need every loop of the network).
+    pub fn attach_real(&mut self, evidence: &RealEvidence) {
+        self.real = decide(
+            &self.certificate,
+            self.rho,
+            evidence.q_min,
+            evidence.floor_delivery,
+            (evidence.failure_run_rate, evidence.source.clone()),
+        );
+    }
+
+    /// The verdict in words, as printed first and stored in the `verdict`
+    /// attribute: the real network's ([`RealVerdict::text`]), or where
+    /// nothing decides it, the certificate and the paper's model.
     pub fn answer_text(&self) -> String {
+        match self.real.level {
+            RealLevel::Certified => {
+                "certified in the real network (worst-contention ratio r < 1)".to_string()
+            }
+            RealLevel::Undecided => {
+                format!("{}; {}", self.real.text(&self.certificate, self.rho), self.model_text())
+            }
+            _ => self.real.text(&self.certificate, self.rho),
+        }
+    }
+
+    /// The certificate and the paper's model in words.
+    pub fn model_text(&self) -> String {
         let r = self.certificate.ratio;
         match (self.answer, &self.certificate.bound) {
             (Answer::Certified, _) => {
                 "certified in the real network (worst-contention ratio r < 1)".to_string()
             }
-            (Answer::ModelOnly, ThresholdBound::Unbounded(why)) => format!(
-                "stable in the paper's model only (not covered by the real-network certificate: {why}; \
-                 verify with etde simulate)"
-            ),
-            (Answer::ModelOnly, _) => {
-                "stable in the paper's model only (not certified: r ≥ 1; verify with etde simulate)"
-                    .to_string()
+            (Answer::ModelOnly, ThresholdBound::Unbounded(why)) => {
+                format!("stable in the paper's model (not covered by the real-network certificate: {why})")
             }
+            (Answer::ModelOnly, _) => "stable in the paper's model (not certified: r ≥ 1)".to_string(),
             (Answer::NotGuaranteed, ThresholdBound::Unbounded(_))
             | (Answer::Unstable, ThresholdBound::Unbounded(_)) => {
                 format!("{} (not covered by the real-network certificate)", self.verdict.text())
             }
             (Answer::NotGuaranteed, _) | (Answer::Unstable, _) => {
-                format!("{} (not certified in the real network: r = {r:.6} ≥ 1)", self.verdict.text())
+                format!(
+                    "{} (not certified in the real network: r = {} ≥ 1)",
+                    self.verdict.text(),
+                    ratio_text(r)
+                )
             }
         }
     }
@@ -430,7 +463,16 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
         predicted_converges: sums.predicted.tail.is_some(),
     });
     let certificate = certify(inp.worst.clone(), inp.rho, inp.bound.clone());
+    let real = decide(
+        &certificate,
+        inp.rho,
+        0.0,
+        1.0,
+        (f64::NAN, RateSource::Unavailable("the real-network evidence was not attached".into())),
+    );
     StabilityReport {
+        rho: inp.rho,
+        real,
         theorem1_holds_for_all_d: ratios.iter().all(|&r| r < theorem1_bound),
         ratios,
         ratio_limit,

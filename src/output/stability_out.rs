@@ -4,6 +4,7 @@ use super::H5Writer;
 use crate::error::EtdeError;
 use crate::model::certificate::{CertificateStatus, ThresholdBound, WorstSource};
 use crate::model::stability::{SeriesSum, StabilityReport};
+use crate::model::verdict::{ratio_text, RateSource};
 use std::io::Write;
 
 fn b(v: bool) -> u8 {
@@ -87,9 +88,58 @@ pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Resul
     )?;
     write_sum(w, &format!("{g}/variance_bound_sum"), &r.variance_bound, "sum_d pi(I,d) tr P_hat_d")?;
     write_certificate(w, &g, r)?;
+    write_real(w, &g, r)?;
     w.group_attr(&g, "verdict", &r.answer_text())?;
     w.group_attr(&g, "model_verdict", r.verdict.text())?;
     w.group_attr(&g, "reason", &r.reason)
+}
+
+fn write_real(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), EtdeError> {
+    let v = &r.real;
+    w.f64_1d(
+        &format!("{g}/floor_delivery"),
+        &[v.floor.delivery],
+        "1",
+        "s_floor: delivery probability of a pending loop when every other loop contends independently with \
+         probability q_min = inf_d P(||w|| > Delta_d) (an upper bound on every period's delivery)",
+    )?;
+    w.f64_1d(
+        &format!("{g}/floor_ratio"),
+        &[v.floor.ratio],
+        "1",
+        "(1 - s_floor) rho(A)^2; >= 1 proves the variance grows without bound in the real network",
+    )?;
+    w.f64_1d(
+        &format!("{g}/floor_event_probability"),
+        &[v.floor.q_min],
+        "1",
+        "q_min = inf_d P(||w|| > Delta_d)",
+    )?;
+    if !matches!(v.source, RateSource::Unavailable(_)) {
+        w.f64_1d(
+            &format!("{g}/failure_run_rate"),
+            &[v.failure_run_rate],
+            "1",
+            "lambda*: decay rate of long runs of consecutive failed periods of a pending loop (1 - lim s_k)",
+        )?;
+        w.f64_1d(
+            &format!("{g}/tail_index"),
+            &[v.tail_index],
+            "1",
+            "kappa = ln(1/lambda*) / ln rho(A): tail index of the error (second moments finite for kappa > 2; inf for rho <= 1)",
+        )?;
+    }
+    w.group_attr(g, "verdict_level", v.level.code())?;
+    w.group_attr(
+        g,
+        "failure_run_rate_source",
+        match &v.source {
+            RateSource::Coupled => "coupled model".to_string(),
+            RateSource::Fixed => "fixed delivery (independent deliveries by assumption)".to_string(),
+            RateSource::Unavailable(why) => format!("not computed: {why}"),
+        }
+        .as_str(),
+    )
 }
 
 fn write_certificate(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), EtdeError> {
@@ -146,16 +196,40 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
     let c = &r.certificate;
     writeln!(
         to,
-        "  real network: s_worst = {:.6} ({}), r = (1 - s_worst) rho^2 = {:.6}: {}",
+        "  real network: s_worst = {:.6} ({}), r = (1 - s_worst) rho^2 = {}: {}",
         c.worst.delivery,
         c.worst.describe(),
-        c.ratio,
+        ratio_text(c.ratio),
         match (&c.bound, c.status) {
             (ThresholdBound::Unbounded(why), _) => format!("not covered ({why})"),
             (_, CertificateStatus::Certified) => "certified".to_string(),
             _ => "not certified".to_string(),
         }
     )?;
+    let v = &r.real;
+    writeln!(
+        to,
+        "  floor bound: q_min = {:.3e}, s_floor = {:.6} (every other loop contends with probability >= q_min), \
+         (1 - s_floor) rho^2 = {}{}",
+        v.floor.q_min,
+        v.floor.delivery,
+        ratio_text(v.floor.ratio),
+        if v.floor.ratio >= 1.0 { ": unstable (proved)" } else { "" }
+    )?;
+    match &v.source {
+        RateSource::Unavailable(why) => writeln!(to, "  failure runs: not computed ({why})")?,
+        src => writeln!(
+            to,
+            "  failure runs ({}): decay rate lambda* = {:.6}, lambda* rho^2 = {}, tail index kappa = {}",
+            match src {
+                RateSource::Fixed => "fixed delivery, independent by assumption",
+                _ => "coupled model",
+            },
+            v.failure_run_rate,
+            ratio_text(v.failure_run_rate * r.rho * r.rho),
+            if v.tail_index.is_infinite() { "inf".to_string() } else { format!("{:.4}", v.tail_index) }
+        )?,
+    }
     writeln!(to, "  paper's model: {} ({})", r.verdict.text(), r.reason)?;
     writeln!(
         to,

@@ -194,7 +194,40 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
             reliability_error,
         });
     }
+    attach_verdicts(&job, &mut loops, joint.as_ref(), progress);
     Ok(EvolveOutput { job, loops, joint })
+}
+
+/// The real-network verdict of every loop (it needs all of them).
+fn attach_verdicts(
+    job: &EvolveJob,
+    loops: &mut [LoopEvolution],
+    joint: Option<&JointSolution>,
+    progress: &Progress,
+) {
+    let counts = match &job.network {
+        NetworkChoice::Csma { nodes, .. } => job.counts(*nodes),
+        NetworkChoice::Fixed { .. } => vec![1; loops.len()],
+    };
+    let vl: Vec<super::verdict::VerdictLoop<'_>> = loops
+        .iter()
+        .zip(&counts)
+        .map(|(l, &count)| super::verdict::VerdictLoop {
+            a: l.problem.a,
+            noise_var: l.problem.noise_var,
+            thresholds: &l.result.thresholds,
+            count,
+        })
+        .collect();
+    let needs = |k: usize, floor: f64| {
+        let r = &loops[k].stability;
+        r.certificate.status != crate::model::certificate::CertificateStatus::Certified
+            && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
+    };
+    let ev = super::verdict::real_evidence_where(&job.network, &vl, joint, &job.params, &needs, progress);
+    for (l, e) in loops.iter_mut().zip(&ev) {
+        l.stability.attach_real(e);
+    }
 }
 
 /// The busy probability of loop type `k`, when the job has a network.

@@ -8,6 +8,7 @@ mod majorize;
 mod rate;
 mod simulate;
 mod thresholds;
+mod verdict;
 
 pub(crate) use evolve::loop_busy;
 pub use evolve::{run_evolve, EvolveOutput, LoopEvolution};

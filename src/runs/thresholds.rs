@@ -89,7 +89,41 @@ pub fn run_thresholds(job: ThresholdsJob, progress: &Progress) -> Result<Thresho
         };
         loops.push(lt);
     }
+    attach_verdicts(&job, &mut loops, joint.as_ref(), progress);
     Ok(ThresholdsOutput { job, loops, joint })
+}
+
+/// The real-network verdict of every loop (it needs all of them).
+fn attach_verdicts(
+    job: &ThresholdsJob,
+    loops: &mut [LoopThresholds],
+    joint: Option<&JointSolution>,
+    progress: &Progress,
+) {
+    let counts = match &job.network {
+        NetworkChoice::Csma { nodes, .. } => job.counts(*nodes),
+        NetworkChoice::Fixed { .. } => vec![1; loops.len()],
+    };
+    let vl: Vec<super::verdict::VerdictLoop<'_>> = loops
+        .iter()
+        .zip(&job.loops)
+        .zip(&counts)
+        .map(|((l, spec), &count)| super::verdict::VerdictLoop {
+            a: spec.a,
+            noise_var: spec.noise_var,
+            thresholds: &l.result.thresholds,
+            count,
+        })
+        .collect();
+    let needs = |k: usize, floor: f64| {
+        let r = &loops[k].stability;
+        r.certificate.status != crate::model::certificate::CertificateStatus::Certified
+            && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
+    };
+    let ev = super::verdict::real_evidence_where(&job.network, &vl, joint, &job.params, &needs, progress);
+    for (l, e) in loops.iter_mut().zip(&ev) {
+        l.stability.attach_real(e);
+    }
 }
 
 /// The delivery probability of each loop type, and the network fixed

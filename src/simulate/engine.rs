@@ -169,6 +169,73 @@ impl TopK {
     }
 }
 
+/// Run-length bins of the failure-run statistics (the last pools longer
+/// runs).
+pub const RUN_BINS: usize = 64;
+
+/// Per run length `k` (consecutive failed periods before this one), the
+/// events and their deliveries of one loop type over one unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunCounts {
+    /// Events after `k` consecutive failed periods, `k = 0..RUN_BINS`.
+    pub attempts: Vec<u64>,
+    /// Of those, delivered.
+    pub delivered: Vec<u64>,
+}
+
+impl RunCounts {
+    fn new() -> Self {
+        Self { attempts: vec![0; RUN_BINS], delivered: vec![0; RUN_BINS] }
+    }
+}
+
+/// Each node's current run of failed periods, updated after every period's
+/// contention.
+#[derive(Debug, Clone)]
+struct RunTracker {
+    /// Consecutive failed periods ending at the node's last event.
+    run: Vec<u32>,
+    /// `k + 1` of the node's last failed period (0: none).
+    last_failed: Vec<usize>,
+    types: Vec<usize>,
+}
+
+impl RunTracker {
+    fn new(plan: &RunPlan<'_>) -> Self {
+        let m = plan.nodes.len();
+        Self { run: vec![0; m], last_failed: vec![0; m], types: plan.nodes.iter().map(|n| n.ty).collect() }
+    }
+
+    /// Period `k`'s events `pending` and their deliveries; counted into
+    /// `out[type]` when given.
+    #[inline]
+    fn record(&mut self, k: usize, pending: &[usize], delivered: &[bool], out: Option<&mut [RunCounts]>) {
+        let mut out = out;
+        for &i in pending {
+            // A run continues only if the node failed in the period before.
+            let run = if self.last_failed[i] == k { self.run[i] } else { 0 };
+            let bin = (run as usize).min(RUN_BINS - 1);
+            if let Some(o) = out.as_deref_mut() {
+                let c = &mut o[self.types[i]];
+                c.attempts[bin] += 1;
+                c.delivered[bin] += u64::from(delivered[i]);
+            }
+            if delivered[i] {
+                self.last_failed[i] = 0;
+            } else {
+                self.run[i] = run.saturating_add(1);
+                self.last_failed[i] = k + 1;
+            }
+        }
+    }
+}
+
+/// Blank run counts, `[batch][type]`.
+fn new_runs(plan: &RunPlan<'_>) -> Vec<Vec<RunCounts>> {
+    let types = plan.nodes.iter().map(|n| n.ty + 1).max().unwrap_or(0);
+    vec![vec![RunCounts::new(); types]; plan.batches]
+}
+
 /// What one replication returns.
 #[derive(Debug, Clone)]
 pub struct ReplicationOut {
@@ -181,6 +248,8 @@ pub struct ReplicationOut {
     pub segments: Vec<[f64; 3]>,
     /// Per loop type, the largest `‖x − x̂^s‖²` of the counted periods.
     pub tops: Vec<Vec<f64>>,
+    /// `[batch][type]`: events and deliveries by failure-run length.
+    pub runs: Vec<Vec<RunCounts>>,
 }
 
 /// One [`TopK`] per loop type.

@@ -4,6 +4,8 @@
 //! per period and true collisions. No decoupling.
 pub mod dare;
 pub mod engine;
+pub mod estimate;
 pub mod run;
+pub mod runs;
 pub mod settling;
 pub mod spec;

@@ -11,30 +11,7 @@ use crate::par::Par;
 use crate::progress::Progress;
 use etde_kernels::rng::Stream;
 
-/// A ratio `Σ num / Σ den` over units with its standard error.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
-    /// The pooled ratio.
-    pub value: f64,
-    /// Its standard error across units (NaN with one unit).
-    pub se: f64,
-}
-
-/// Pooled ratio over units with the delta-method standard error.
-pub fn ratio(num: &[f64], den: &[f64]) -> Estimate {
-    let (sn, sd): (f64, f64) = (num.iter().sum(), den.iter().sum());
-    if sd <= 0.0 {
-        return Estimate { value: f64::NAN, se: f64::NAN };
-    }
-    let p = sn / sd;
-    let u = num.len() as f64;
-    if num.len() < 2 {
-        return Estimate { value: p, se: f64::NAN };
-    }
-    let mean_d = sd / u;
-    let ss: f64 = num.iter().zip(den).map(|(n, d)| (n - p * d).powi(2)).sum();
-    Estimate { value: p, se: (ss / (u * (u - 1.0))).sqrt() / mean_d }
-}
+pub use super::estimate::{ratio, Estimate};
 
 /// Per loop type statistics.
 #[derive(Debug, Clone)]
@@ -55,6 +32,13 @@ pub struct TypeStats {
     pub pred2: Estimate,
     /// Whether the three moments settled, with the diagnostics.
     pub settling: TypeSettling,
+    /// `ŝ_k`: the delivery of an event after `k` consecutive failed
+    /// periods, `k = 0..RUN_BINS` (the last pools longer runs).
+    pub delivery_by_run: Vec<Estimate>,
+    /// Events counted at each run length.
+    pub events_by_run: Vec<u64>,
+    /// The decay rate of failure runs and the tail index it implies.
+    pub failure_run_rate: Option<super::runs::RunRate>,
 }
 
 /// The settling diagnostics of a loop type's moments.
@@ -229,7 +213,8 @@ pub fn simulate_with_diagnostics(
     let types = (0..job.loops.len())
         .map(|ty| {
             let members: Vec<usize> = (0..m).filter(|&i| nodes[i].ty == ty).collect();
-            type_stats(&TypeView { pooled: &pooled, members, nodes: m, ty }, sizes, diagnostics)
+            let rho = crate::engine::vector::spectral_radius(&job.loops[ty].a);
+            type_stats(&TypeView { pooled: &pooled, members, nodes: m, ty, rho }, sizes, diagnostics)
         })
         .collect();
     Ok(SimResult {
@@ -277,6 +262,8 @@ struct Pooled {
     segments: Vec<Vec<[f64; 3]>>,
     /// `[replication][type]`: the largest block maxima.
     tops: Vec<Vec<Vec<f64>>>,
+    /// `[unit][type]`: events and deliveries by failure-run length.
+    runs: Vec<Vec<super::engine::RunCounts>>,
 }
 
 /// Pool the replications' outputs in replication order.
@@ -286,6 +273,7 @@ fn pool(reps: Vec<super::engine::ReplicationOut>) -> Pooled {
         units: Vec::new(),
         segments: Vec::with_capacity(reps.len()),
         tops: Vec::with_capacity(reps.len()),
+        runs: Vec::new(),
     };
     for (i, r) in reps.into_iter().enumerate() {
         if i == 0 {
@@ -294,6 +282,7 @@ fn pool(reps: Vec<super::engine::ReplicationOut>) -> Pooled {
         pooled.units.extend(r.units);
         pooled.segments.push(r.segments);
         pooled.tops.push(r.tops);
+        pooled.runs.extend(r.runs);
     }
     pooled
 }
@@ -329,6 +318,8 @@ struct TypeView<'a> {
     nodes: usize,
     /// The type.
     ty: usize,
+    /// `ρ(A)` of the type.
+    rho: f64,
 }
 
 impl TypeView<'_> {
@@ -361,7 +352,14 @@ fn type_stats(view: &TypeView<'_>, sizes: Sizes, diagnostics: bool) -> TypeStats
     }
     let total: u64 = count.iter().sum();
     let delay_distribution = count.iter().map(|&c| c as f64 / total.max(1) as f64).collect();
+    let units: Vec<&super::engine::RunCounts> =
+        view.pooled.runs.iter().filter_map(|u| u.get(view.ty)).collect();
+    let events_by_run =
+        (0..super::engine::RUN_BINS).map(|k| units.iter().map(|u| u.attempts[k]).sum()).collect();
     TypeStats {
+        delivery_by_run: super::runs::delivery_by_run(&units),
+        events_by_run,
+        failure_run_rate: super::runs::failure_run_rate(&units, view.rho),
         settling: type_settling(view, sizes, diagnostics),
         reliability,
         p_event,

@@ -3,8 +3,8 @@
 
 use super::Stream;
 use super::{
-    new_tops, new_units, resolve, segment_start, NodeStats, ReplicationOut, RunPlan, TopK, Trigger, BLOCK,
-    SEGMENTS,
+    new_runs, new_tops, new_units, resolve, segment_start, NodeStats, ReplicationOut, RunPlan, RunTracker,
+    TopK, Trigger, BLOCK, SEGMENTS,
 };
 
 /// Hot state of one scalar node (array of structs: one cache line, no
@@ -257,6 +257,8 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let mut at = Boundaries::new(plan);
     let mut hist = Histograms::new(m, plan.max_delay);
+    let mut tracker = RunTracker::new(plan);
+    let mut runs = new_runs(plan);
     for k in 0..plan.periods {
         if plan.stopping(k) {
             break;
@@ -276,9 +278,10 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
         }
         delivered.iter_mut().for_each(|v| *v = false);
         resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
+        tracker.record(k, &pending[..len], &delivered, counted.then(|| runs[at.batch].as_mut_slice()));
         step(&mut nodes, &delivered, &mut traces, k, rng);
     }
     let segs = &mut segments[at.segment * m..(at.segment + 1) * m];
     flush(&mut units[at.batch], segs, &mut nodes, &mut hist);
-    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
+    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect(), runs }
 }

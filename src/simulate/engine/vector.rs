@@ -3,8 +3,8 @@
 
 use super::Stream;
 use super::{
-    batch_of, new_tops, new_units, resolve, segment_start, NodePlan, NodeStats, ReplicationOut, RunPlan,
-    TopK, Trigger, BLOCK, SEGMENTS,
+    batch_of, new_runs, new_tops, new_units, resolve, segment_start, NodePlan, NodeStats, ReplicationOut,
+    RunPlan, RunTracker, TopK, Trigger, BLOCK, SEGMENTS,
 };
 
 /// `out = mat · v` for a row-major `rows × cols` matrix.
@@ -187,6 +187,8 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let counted_total = plan.periods - plan.warmup;
     let mut segment = 0usize;
+    let mut tracker = RunTracker::new(plan);
+    let mut runs = new_runs(plan);
     for k in 0..plan.periods {
         if plan.stopping(k) {
             break;
@@ -206,10 +208,11 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
         let rec = counted.then_some(Record { unit, segments: segs });
         let len = detect_events(plan, &mut st, k, &mut pending, &mut delivered, rec, rng);
         resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
+        tracker.record(k, &pending[..len], &delivered, counted.then(|| runs[batch].as_mut_slice()));
         let (unit, segs) = (&mut units[batch], &mut segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });
         step(plan, &mut st, k, &delivered, rec, &mut traces, rng);
     }
     push_block_maxima(plan.nodes, &mut st.bmax, &mut tops, false);
-    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect() }
+    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect(), runs }
 }

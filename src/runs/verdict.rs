@@ -1,0 +1,115 @@
+//! The evidence of the real-network verdict for every loop type of a job:
+//! the floor bound (`q_min`, `s_floor`) and the coupled model's decay rate
+//! `λ*` of failure runs at the loops' thresholds (`crate::model::verdict`).
+
+use crate::config::NetworkChoice;
+use crate::engine::scalar::EvolutionParams;
+use crate::engine::Schedule;
+use crate::model::coupled::{self, CoupledSettings};
+use crate::model::joint::{JointSolution, LoopType};
+use crate::model::network::{exact, NetworkModel};
+use crate::model::verdict::{RateSource, RealEvidence};
+use crate::progress::Progress;
+use etde_kernels::normal;
+
+/// One loop type as the verdict sees it.
+#[derive(Debug, Clone)]
+pub(crate) struct VerdictLoop<'a> {
+    /// `A`.
+    pub(crate) a: f64,
+    /// `Σw`.
+    pub(crate) noise_var: f64,
+    /// `Δ_d` (the last repeats in the real network).
+    pub(crate) thresholds: &'a [f64],
+    /// Loops of the type.
+    pub(crate) count: usize,
+}
+
+/// `q_min = inf_d P(|w| > Δ_d)`: the least event probability of a check,
+/// whatever the error before it (Anderson's inequality), at the largest
+/// threshold.
+fn q_min(l: &VerdictLoop<'_>) -> f64 {
+    let largest = crate::reduce::max_nan(l.thresholds.iter().copied());
+    if largest.is_finite() {
+        normal::two_sided_tail(largest, l.noise_var)
+    } else {
+        0.0
+    }
+}
+
+/// The evidence per loop type. With a CSMA network `λ*` comes from the
+/// job's coupled solution (`network.model = "coupled"`) or from a coupled
+/// solve at the loops' thresholds; a failure there leaves the verdict to
+/// the bounds, with the reason.
+pub(crate) fn real_evidence(
+    network: &NetworkChoice,
+    loops: &[VerdictLoop<'_>],
+    joint: Option<&JointSolution>,
+    params: &EvolutionParams,
+    progress: &Progress,
+) -> Vec<RealEvidence> {
+    real_evidence_where(network, loops, joint, params, &|_, _| true, progress)
+}
+
+/// [`real_evidence`], computing `λ*` only when `needs(k, s_floor)` says
+/// some loop type `k` needs it (its certificate and floor bound do not
+/// decide).
+pub(crate) fn real_evidence_where(
+    network: &NetworkChoice,
+    loops: &[VerdictLoop<'_>],
+    joint: Option<&JointSolution>,
+    params: &EvolutionParams,
+    needs: &dyn Fn(usize, f64) -> bool,
+    progress: &Progress,
+) -> Vec<RealEvidence> {
+    let q: Vec<f64> = loops.iter().map(q_min).collect();
+    let (csma, _) = match network {
+        NetworkChoice::Fixed { delivery, .. } => {
+            return q
+                .iter()
+                .map(|&q_min| RealEvidence {
+                    q_min,
+                    floor_delivery: *delivery,
+                    failure_run_rate: 1.0 - delivery,
+                    source: RateSource::Fixed,
+                })
+                .collect();
+        }
+        NetworkChoice::Csma { csma, nodes } => (csma, *nodes),
+    };
+    let floor_types: Vec<(f64, usize)> = q.iter().copied().zip(loops.iter().map(|l| l.count)).collect();
+    let floor = exact::state_types(&csma.persistence, &floor_types).delivery;
+    let wanted = floor.iter().enumerate().any(|(k, &f)| needs(k, f));
+    let rates: Result<Vec<f64>, String> = match joint.and_then(|j| j.coupled.as_ref()) {
+        Some(c) if csma.model == NetworkModel::Coupled => {
+            Ok(c.loops.iter().map(|l| l.failure_run_rate).collect())
+        }
+        _ if !wanted => Err("not needed: the bounds decide".into()),
+        _ => {
+            let types: Vec<LoopType> = loops
+                .iter()
+                .map(|l| LoopType {
+                    a: l.a,
+                    noise_var: l.noise_var,
+                    schedule: Schedule::Thresholds(l.thresholds.to_vec()),
+                    count: l.count,
+                    auto: true,
+                })
+                .collect();
+            coupled::solve(&types, csma, params, &CoupledSettings::default(), progress)
+                .map(|c| c.loops.iter().map(|l| l.failure_run_rate).collect())
+                .map_err(|e| e.to_string())
+        }
+    };
+    q.iter()
+        .zip(&floor)
+        .enumerate()
+        .map(|(k, (&q_min, &floor_delivery))| {
+            let (failure_run_rate, source) = match &rates {
+                Ok(r) => (r[k], RateSource::Coupled),
+                Err(why) => (f64::NAN, RateSource::Unavailable(why.clone())),
+            };
+            RealEvidence { q_min, floor_delivery, failure_run_rate, source }
+        })
+        .collect()
+}
