@@ -6,7 +6,9 @@
 //! intra-period model's fixed point (one `s` for every `k`).
 
 use crate::engine::markov::{event_rate, idle_distribution_by_delay};
-use crate::engine::scalar::{solve as evolve, DensitySelection, EvolutionParams, EvolutionRequest};
+use crate::engine::scalar::{
+    solve as evolve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest,
+};
 use crate::engine::Horizon;
 use crate::error::EtdeError;
 use crate::model::fixed_point::{FixedPointParams, StopReason};
@@ -55,14 +57,20 @@ impl Default for CoupledSettings {
 /// One loop type in the coupled network.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoupledLoop {
-    /// `s_k`, `k = 0..=K` (the last pools the longer runs).
-    pub law: Vec<f64>,
+    /// The delivery of an event by the loop's class (fresh by delay, runs
+    /// by length): what the class-resolved evolution reads.
+    pub law: DeliveryLaw,
+    /// `s_k`, `k = 0..=K`: the delivery by run length alone (`k = 0`
+    /// pooling the fresh classes, `K` the longer runs).
+    pub by_run: Vec<f64>,
     /// `λ*`, the decay rate of long failure runs (`1 − lim s_k`).
     pub failure_run_rate: f64,
     /// The same law by the next lower closure (the others independent
     /// given the loop's state), at the same views: the model-error
     /// indicator.
-    pub law_independent: Vec<f64>,
+    pub law_independent: DeliveryLaw,
+    /// `s_k` by the lower closure.
+    pub by_run_independent: Vec<f64>,
     /// `λ*` by the lower closure.
     pub failure_run_rate_independent: f64,
     /// `τ`, events per period.
@@ -90,15 +98,15 @@ const INNER_PERIODS: usize = 10;
 /// A type's evolution under `law`, and its view.
 fn view_of(
     lt: &LoopType,
-    law: &[f64],
+    law: &DeliveryLaw,
     evo: &EvolutionParams,
     settings: &CoupledSettings,
     progress: &Progress,
 ) -> Result<(LoopView, LoopView, f64, f64), EtdeError> {
-    let req = EvolutionRequest::new(lt.a, lt.noise_var, law[0], lt.schedule.clone())
+    let req = EvolutionRequest::new(lt.a, lt.noise_var, law.at(0, 0), lt.schedule.clone())
         .params(*evo)
         .keep(DensitySelection::None)
-        .by_run(law.to_vec());
+        .law(law.clone());
     let req = if lt.auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
     let ev = evolve(&req, Par::Seq, progress)?;
     let table =
@@ -126,7 +134,11 @@ pub fn solve(
     let exact = Csma { model: NetworkModel::Exact, ..csma.clone() };
     let start = joint::solve(types, &exact, evo, &FixedPointParams::default(), progress)?;
     let evo = &evo.coarse();
-    let mut laws: Vec<Vec<f64>> = start.delivery.iter().map(|&s| vec![s; settings.run_cap + 1]).collect();
+    let mut laws: Vec<DeliveryLaw> = start
+        .delivery
+        .iter()
+        .map(|&s| DeliveryLaw { fresh: vec![s; settings.fresh_cap], run: vec![s; settings.run_cap] })
+        .collect();
     let mut iterations = 0;
     let mut residual;
     let mut warm = WarmStart::default();
@@ -145,16 +157,13 @@ pub fn solve(
         // converge together (the chain starts where it stopped).
         let inner = CoupledParams { failure_run_rate: false, max_iters: INNER_PERIODS, ..settings.chain };
         let next = run_delivery_from(&csma.persistence, &ctypes, &inner, Closure::Counted, &mut warm)?;
+        let new: Vec<DeliveryLaw> = next.iter().map(|n| fixed_shape(&n.law, settings)).collect();
         residual = crate::reduce::max_nan(
-            next.iter()
-                .zip(&laws)
-                .flat_map(|(n, l)| n.by_run.iter().zip(l.iter()).map(|(a, b)| (a - b).abs())),
+            new.iter().zip(&laws).flat_map(|(n, l)| n.values().zip(l.values()).map(|(a, b)| (a - b).abs())),
         );
         iterations += 1;
         tracing::debug!(iterations, residual, "coupled fixed point");
-        for (law, n) in laws.iter_mut().zip(&next) {
-            *law = n.by_run.clone();
-        }
+        laws = new;
         if !residual.is_finite() {
             break StopReason::Diverged;
         }
@@ -168,6 +177,16 @@ pub fn solve(
     finish(types, csma, evo, settings, laws, (iterations, residual, reason), &mut warm, progress)
 }
 
+/// `law` with `fresh_cap` fresh and `run_cap` run values (the last
+/// repeated): every iterate has one shape.
+fn fixed_shape(law: &DeliveryLaw, settings: &CoupledSettings) -> DeliveryLaw {
+    let pad = |v: &[f64], n: usize| -> Vec<f64> {
+        let last = v.last().copied().unwrap_or(1.0);
+        (0..n).map(|i| v.get(i).copied().unwrap_or(last)).collect()
+    };
+    DeliveryLaw { fresh: pad(&law.fresh, settings.fresh_cap), run: pad(&law.run, settings.run_cap) }
+}
+
 /// The converged laws' views once more: both closures' `λ*`, the lower
 /// closure's law, the event rates.
 fn finish(
@@ -175,7 +194,7 @@ fn finish(
     csma: &Csma,
     evo: &EvolutionParams,
     settings: &CoupledSettings,
-    laws: Vec<Vec<f64>>,
+    laws: Vec<DeliveryLaw>,
     (iterations, residual, reason): (usize, f64, StopReason),
     warm: &mut WarmStart,
     progress: &Progress,
@@ -204,8 +223,10 @@ fn finish(
         .zip(counted.iter().zip(&lower))
         .map(|((law, (_, _, tau, s)), (c, i))| CoupledLoop {
             law,
+            by_run: c.by_run.clone(),
             failure_run_rate: c.failure_run_rate,
-            law_independent: i.by_run.clone(),
+            law_independent: fixed_shape(&i.law, settings),
+            by_run_independent: i.by_run.clone(),
             failure_run_rate_independent: i.failure_run_rate,
             event_rate: *tau,
             delivery: *s,

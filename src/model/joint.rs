@@ -56,9 +56,9 @@ pub struct JointSolution {
 }
 
 impl JointSolution {
-    /// Loop type `k`'s delivery law by failure run (coupled model only).
-    pub fn law(&self, k: usize) -> Option<&[f64]> {
-        self.coupled.as_ref().and_then(|c| c.loops.get(k)).map(|l| l.law.as_slice())
+    /// Loop type `k`'s delivery law by class (coupled model only).
+    pub fn law(&self, k: usize) -> Option<&crate::engine::scalar::DeliveryLaw> {
+        self.coupled.as_ref().and_then(|c| c.loops.get(k)).map(|l| &l.law)
     }
 }
 

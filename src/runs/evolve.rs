@@ -52,14 +52,14 @@ pub(crate) fn evolve_loop(
     params: &EvolutionParams,
     auto: bool,
     keep: &DensitySelection,
-    law: Option<&[f64]>,
+    law: Option<&crate::engine::scalar::DeliveryLaw>,
     progress: &Progress,
 ) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate, HorizonEstimate), EtdeError> {
     let req =
         EvolutionRequest::from(&*problem).params(*params).keep(keep.clone()).estimate(Estimate::Refined);
     let req = if auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
     let req = match law {
-        Some(law) => req.by_run(law.to_vec()),
+        Some(law) => req.law(law.clone()),
         None => req,
     };
     let ev = solve(&req, Par::default(), progress)?;

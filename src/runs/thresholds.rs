@@ -190,7 +190,7 @@ fn targets_loop(
         .estimate(Estimate::Refined);
     let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
     let req = match joint.and_then(|j| j.law(k)) {
-        Some(law) => req.by_run(law.to_vec()),
+        Some(law) => req.law(law.clone()),
         None => req,
     };
     let ev = solve(&req, Par::default(), progress)?;

@@ -78,7 +78,7 @@ mod tests {
         // λ = 0.4, κ = ln(2.5)/ln(1.5).
         let mk = |scale: u64| {
             let mut c = RunCounts { attempts: vec![0; RUN_BINS], delivered: vec![0; RUN_BINS] };
-            let mut n = 100_000.0 * scale as f64;
+            let mut n = 1e9 * scale as f64;
             for k in 0..RUN_BINS {
                 c.attempts[k] = n as u64;
                 c.delivered[k] = (0.6 * n).round() as u64;

@@ -2,8 +2,9 @@
 //! failure run: classes `(d, k)`, `k` the number of consecutive periods
 //! with an event and no delivery that end at delay `d` (the last class
 //! pools the longer runs). An event of class `k` is delivered with
-//! probability `s_k` ([`crate::model::network::coupled`] computes the law);
-//! with one value for every `k` this is the plain evolution.
+//! probability `s(d, k)` ([`DeliveryLaw`]; `crate::model::coupled`
+//! computes it); with one value for every class this is the plain
+//! evolution.
 //!
 //! Unnormalised, with `T` the push by `A` plus the noise and
 //! `p_{d,k} = P_{φ_{d−1,k}}(|x| > Δ_d)`:
@@ -22,6 +23,7 @@
 //! `s̄_d = Σ_k m_{d−1,k} p_{d,k} s_k / Σ_k m_{d−1,k} p_{d,k}`:
 //! `π(I,d) = π(I,d−1)(1 − p_γ,d s̄_d)` ([`ClassTable::delivery`]).
 
+use super::law::{ClassTable, DeliveryLaw};
 use super::params::EvolutionParams;
 use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use super::step::{Density1, Pushed, StepReport, StepSpec, Stepper};
@@ -29,26 +31,6 @@ use super::window::Window;
 use crate::error::EtdeError;
 use crate::progress::Progress;
 use etde_kernels::{normal, SpectralPlanner};
-
-/// What the class-resolved evolution adds to the aggregate result.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ClassTable {
-    /// `s_k`, `k = 0..`: the delivery law used (the last value repeats).
-    pub by_run: Vec<f64>,
-    /// `m_{d,k}`, `d = 0..=D`, `k = 0..=min(d, K)`: the unnormalised
-    /// stationary law of the states (`m_{0,0} = 1`; `Σ_k m_{d,k}` is the
-    /// probability of no delivery in `d` periods).
-    pub mass: Vec<Vec<f64>>,
-    /// `p_{d+1,k}`, `d = 0..D − 1`: the event probability of class
-    /// `(d, k)` at the check of delay `d + 1`.
-    pub p_next: Vec<Vec<f64>>,
-    /// `s̄_d`, `d = 1..=D`: the delivery probability of the events at
-    /// delay `d`.
-    pub delivery: Vec<f64>,
-    /// Mass of classes dropped because their share of their delay fell
-    /// below [`DROP_SHARE`] (counted in `mass_outside_bound`).
-    pub dropped: f64,
-}
 
 /// Classes whose share of their delay's mass falls below this are dropped
 /// (their mass is counted as outside the grid).
@@ -78,28 +60,21 @@ struct Class {
     den: Density1,
 }
 
-/// `s_k` of the law (the last value repeats).
-fn delivery_of(by_run: &[f64], k: usize) -> f64 {
-    by_run[k.min(by_run.len() - 1)]
-}
-
 /// The class-resolved evolution along `rule` (`D` = its length), stopped
 /// early when `stop` says so. `plant` gives `A` and `Σw` (its thresholds
-/// and delivery are not read); `by_run` the law `s_k` (at least one value,
-/// each in `(0, 1]`). The classes run to `K = by_run.len()`, the last
-/// pooling the longer runs.
+/// and delivery are not read); `law` the delivery by class.
 pub(crate) fn evolve_classes(
     plant: &EvolutionProblem,
-    by_run: &[f64],
+    law: &DeliveryLaw,
     params: &EvolutionParams,
     keep: &DensitySelection,
     rule: ClassRule<'_>,
     stop: &mut dyn FnMut(&EvolutionResult, &ClassTable) -> bool,
     progress: &Progress,
 ) -> Result<(EvolutionResult, ClassTable), EtdeError> {
-    check_law(by_run)?;
+    check_law(law)?;
     let d_max = rule.len();
-    let mut run = ClassRun::start(plant, by_run, params, keep, rule)?;
+    let mut run = ClassRun::start(plant, law, params, keep, rule)?;
     for d in 1..=d_max {
         run.step(d, rule)?;
         progress.report_or_stop("evolution by failure-run class: delay", d, Some(d_max))?;
@@ -112,10 +87,10 @@ pub(crate) fn evolve_classes(
     Ok((res, run.table))
 }
 
-fn check_law(by_run: &[f64]) -> Result<(), EtdeError> {
-    if by_run.is_empty() || by_run.iter().any(|s| !(s.is_finite() && *s > 0.0 && *s <= 1.0)) {
+fn check_law(law: &DeliveryLaw) -> Result<(), EtdeError> {
+    if !law.is_valid() {
         return Err(EtdeError::Numerics(format!(
-            "the delivery law by failure run must have values in (0, 1], got {by_run:?}"
+            "the delivery law by class must have values in (0, 1], got {law:?}"
         )));
     }
     Ok(())
@@ -124,7 +99,7 @@ fn check_law(by_run: &[f64]) -> Result<(), EtdeError> {
 /// The loop's state after delay `d`.
 struct ClassRun<'a> {
     plant: &'a EvolutionProblem,
-    by_run: &'a [f64],
+    law: &'a DeliveryLaw,
     sigmas: f64,
     window: Option<Window>,
     cap: f64,
@@ -145,7 +120,7 @@ struct ClassRun<'a> {
 impl<'a> ClassRun<'a> {
     fn start(
         plant: &'a EvolutionProblem,
-        by_run: &'a [f64],
+        law: &'a DeliveryLaw,
         params: &EvolutionParams,
         keep: &'a DensitySelection,
         rule: ClassRule<'_>,
@@ -172,7 +147,7 @@ impl<'a> ClassRun<'a> {
             res.density_delays.push(0);
         }
         let table = ClassTable {
-            by_run: by_run.to_vec(),
+            law: law.clone(),
             mass: vec![vec![1.0]],
             p_next: Vec::new(),
             delivery: Vec::new(),
@@ -180,7 +155,7 @@ impl<'a> ClassRun<'a> {
         };
         Ok(Self {
             plant,
-            by_run,
+            law,
             sigmas: params.domain_sigmas,
             window,
             cap,
@@ -232,19 +207,20 @@ impl<'a> ClassRun<'a> {
         let layout = self.stepper.layout_of(&live[0].1.den, &spec)?;
         let dens: Vec<&Density1> = live.iter().map(|(_, c)| &c.den).collect();
         let pushed = self.stepper.pushed_even(&dens, &spec, &layout)?;
-        let step = self.next_classes(&live, &pushed, &layout)?;
+        let step = self.next_classes(d - 1, &live, &pushed, &layout)?;
         self.record(d, delta, &live, &pushed, step)
     }
 
     /// The new classes from the pushed pieces of the live ones.
     fn next_classes(
         &mut self,
+        d: usize,
         live: &[(usize, &Class)],
         pushed: &[Pushed],
         layout: &super::step::Layout,
     ) -> Result<NextClasses, EtdeError> {
         let (a, q) = (self.plant.a, self.plant.noise_var);
-        let top = self.by_run.len();
+        let top = self.law.classes();
         // Inside pieces → class 0; outside of class k → class min(k + 1, K).
         let mut groups: Vec<Vec<(f64, f64, usize)>> = vec![Vec::new(); top + 1]; // (mass, full, cut) per term
         let mut moments = vec![(0.0f64, 0.0f64, 0.0f64); top + 1]; // mass, ∫x, ∫x² before the push
@@ -258,11 +234,11 @@ impl<'a> ClassRun<'a> {
                 moments[0].1 += c.mass * m.q1;
                 moments[0].2 += c.mass * m.q2;
             }
-            let out = c.mass * p * (1.0 - delivery_of(self.by_run, k));
+            let out = c.mass * p * (1.0 - self.law.at(d, k));
             if out > 0.0 && p > 0.0 {
                 let j = (k + 1).min(top);
                 groups[j].push((out, 1.0 / p, i));
-                let keep = 1.0 - delivery_of(self.by_run, k);
+                let keep = 1.0 - self.law.at(d, k);
                 moments[j].0 += out;
                 moments[j].1 += c.mass * keep * (c.den.mean - m.q1);
                 moments[j].2 += c.mass * keep * (c.den.second_moment - m.q2);
@@ -315,14 +291,14 @@ impl<'a> ClassRun<'a> {
         let (mut events, mut delivered, mut undelivered2) = (0.0, 0.0, 0.0);
         for (i, &(k, c)) in live.iter().enumerate() {
             let p = pushed[i].p_event();
-            let s = delivery_of(self.by_run, k);
+            let s = self.law.at(d - 1, k);
             p_row[k] = p;
             events += c.mass * p;
             delivered += c.mass * p * s;
             undelivered2 += c.mass * ((1.0 - s) * c.den.second_moment + s * pushed[i].moments.q2);
         }
         let p_event = events / before;
-        let s_bar = if events > 0.0 { delivered / events } else { delivery_of(self.by_run, 0) };
+        let s_bar = if events > 0.0 { delivered / events } else { self.law.at(d - 1, 0) };
         let mut classes = next.classes;
         // Drop classes too light to matter; their mass counts as lost.
         let total: f64 = classes.iter().flatten().map(|c| c.mass).sum();

@@ -6,6 +6,7 @@ mod distortion;
 mod estimate;
 mod far;
 mod horizon;
+mod law;
 mod params;
 mod request;
 mod series;
@@ -17,14 +18,15 @@ mod window;
 
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
+pub use classes::DROP_SHARE;
 pub(crate) use classes::{evolve_classes, ClassRule};
-pub use classes::{ClassTable, DROP_SHARE};
 pub use distortion::{
     distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
 };
 pub use estimate::ErrorEstimate;
 pub use far::FAR_SIGMAS;
 pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
+pub use law::{ClassTable, DeliveryLaw};
 pub use params::EvolutionParams;
 pub use request::{solve, Estimate, Evolution, EvolutionRequest};
 pub use series::{variance_tail, VarianceTail};

@@ -2,9 +2,10 @@
 //! noise, delivery, [`Schedule`], [`Horizon`], settings, the densities to
 //! keep, the error estimate wanted) and [`solve`].
 
-use super::classes::{evolve_classes, ClassRule, ClassTable};
+use super::classes::{evolve_classes, ClassRule};
 use super::estimate::ErrorEstimate;
 use super::horizon::{HorizonEstimate, HorizonMonitor};
+use super::law::{ClassTable, DeliveryLaw};
 use super::params::EvolutionParams;
 use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use crate::engine::{Horizon, Schedule};
@@ -45,11 +46,10 @@ pub struct EvolutionRequest {
     pub keep: DensitySelection,
     /// The error estimate wanted.
     pub estimate: Estimate,
-    /// `Some(s_k)`: the events of a loop after `k` consecutive failed
-    /// periods are delivered with probability `s_k` (the last value
-    /// repeats), and the evolution runs by failure-run class
-    /// (`classes.rs`); `delivery` is then not read.
-    pub delivery_by_run: Option<Vec<f64>>,
+    /// `Some(law)`: the events are delivered by the law of their class
+    /// (delay and failure run), and the evolution runs by failure-run
+    /// class (`classes.rs`); `delivery` is then not read.
+    pub delivery_law: Option<DeliveryLaw>,
 }
 
 impl EvolutionRequest {
@@ -65,14 +65,19 @@ impl EvolutionRequest {
             params: EvolutionParams::default(),
             keep: DensitySelection::All,
             estimate: Estimate::None,
-            delivery_by_run: None,
+            delivery_law: None,
         }
     }
 
     /// With the delivery law by failure run `s_k`, `k = 0..` (the last
     /// value repeats): the class-resolved evolution.
     pub fn by_run(self, law: Vec<f64>) -> Self {
-        Self { delivery_by_run: Some(law), ..self }
+        self.law(DeliveryLaw::by_run(&law))
+    }
+
+    /// With a delivery law by class: the class-resolved evolution.
+    pub fn law(self, law: DeliveryLaw) -> Self {
+        Self { delivery_law: Some(law), ..self }
     }
 
     /// With horizon `h`.
@@ -123,7 +128,7 @@ pub struct Evolution {
 /// a fixed horizon overlap (results never depend on it); `progress` gets
 /// the delays as they are done.
 pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Evolution, EtdeError> {
-    if let Some(law) = &req.delivery_by_run {
+    if let Some(law) = &req.delivery_law {
         return solve_classes(req, law, par, progress);
     }
     let refined = req.params.refined();
@@ -197,7 +202,7 @@ fn finish(
 /// monitor continues the idle chain with each delay's delivery `s̄_d`).
 fn solve_classes(
     req: &EvolutionRequest,
-    law: &[f64],
+    law: &DeliveryLaw,
     par: Par,
     progress: &Progress,
 ) -> Result<Evolution, EtdeError> {
@@ -244,7 +249,7 @@ fn solve_classes(
                 Schedule::Targets(t) => (t.len(), super::solve::MIN_AUTO_DELAYS),
             };
             let values = req.schedule.values_to(d_max);
-            let mut mon = HorizonMonitor::new(law[0], req.noise_var, limit);
+            let mut mon = HorizonMonitor::new(law.at(0, 0), req.noise_var, limit);
             let tol = req.params.horizon_tol;
             let mut stop = |r: &EvolutionResult, t: &ClassTable| {
                 let d = r.delays();

@@ -131,7 +131,7 @@ pub struct EvolutionResult {
     pub stationary_from: Option<usize>,
     /// The class table of an evolution by failure-run class (a delivery
     /// law `s_k`, `classes.rs`); `None` for one delivery probability.
-    pub classes: Option<Box<super::classes::ClassTable>>,
+    pub classes: Option<Box<super::law::ClassTable>>,
 }
 
 /// Steps in a row without change after which an evolution counts as

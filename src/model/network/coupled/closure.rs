@@ -424,9 +424,9 @@ impl Chain {
         tables: &ContentionTables,
     ) -> Vec<(f64, f64)> {
         let (slots, n) = (self.slots, self.states);
-        let mut out = vec![(0.0, 0.0); tagged.run_cap() + 1];
+        let mut out = vec![(0.0, 0.0); tagged.len()];
         for xt in 0..tagged.len() {
-            let k = tagged.run_length(xt);
+            let k = xt;
             for b in 0..slots {
                 let w = self.weight[xt * slots + b];
                 if w <= 1e-300 {

@@ -21,6 +21,7 @@ pub use closure::Closure;
 pub use contention::ContentionTables;
 pub use view::LoopView;
 
+use crate::engine::scalar::DeliveryLaw;
 use crate::error::EtdeError;
 use crate::model::fixed_point::StopReason;
 use closure::{Chain, Others, Tagged};
@@ -64,8 +65,12 @@ pub struct CoupledType<'a> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunDelivery {
     /// `s_k`, `k = 0..=K`: the probability that an event after `k`
-    /// consecutive failed periods is delivered (the last pools `k ≥ K`).
+    /// consecutive failed periods is delivered (the last pools `k ≥ K`;
+    /// `k = 0` pools the fresh states).
     pub by_run: Vec<f64>,
+    /// The delivery by view state, as the class-resolved evolution reads
+    /// it: fresh states by delay, run states by run length.
+    pub law: DeliveryLaw,
     /// `λ*`: the decay rate of long failure runs of a pending loop
     /// (`1 − lim s_k`).
     pub failure_run_rate: f64,
@@ -151,19 +156,29 @@ fn one_type(
         }
     };
     tracing::debug!(iterations, ?reason, states = view.len(), others = others.states(), "coupled chain");
-    let by_run: Vec<f64> = chain
-        .deliveries(view, others, &tables)
-        .iter()
-        .map(|&(num, den)| if den > 0.0 { num / den } else { f64::NAN })
-        .collect();
-    let by_run = fill_gaps(by_run, tables.delivery(0));
+    let per_state = chain.deliveries(view, others, &tables);
+    let mut pooled = vec![(0.0, 0.0); view.run_cap() + 1];
+    for (x, &(num, den)) in per_state.iter().enumerate() {
+        let k = view.run_length(x);
+        pooled[k].0 += num;
+        pooled[k].1 += den;
+    }
+    let ratio = |v: &[(f64, f64)]| -> Vec<f64> {
+        let r = v.iter().map(|&(num, den)| if den > 0.0 { num / den } else { f64::NAN }).collect();
+        fill_gaps(r, tables.delivery(0))
+    };
+    let by_run = ratio(&pooled);
+    let state = ratio(&per_state);
+    let fresh: Vec<f64> = (0..view.len()).filter(|&x| !view.in_run(x)).map(|x| state[x]).collect();
+    let run: Vec<f64> = (0..view.len()).filter(|&x| view.in_run(x)).map(|x| state[x]).collect();
+    let law = DeliveryLaw { fresh, run: if run.is_empty() { vec![by_run[0]] } else { run } };
     let last = (0..view.len()).rev().find(|&x| view.run_length(x) == view.run_cap()).unwrap_or(0);
     let (failure_run_rate, tail_reason) = if params.failure_run_rate {
         failure_run_rate(&chain.at(last), view, others, &tables, params, closure)
     } else {
         (f64::NAN, StopReason::MaxIters)
     };
-    Ok((RunDelivery { by_run, failure_run_rate, iterations, reason, tail_reason }, chain))
+    Ok((RunDelivery { by_run, law, failure_run_rate, iterations, reason, tail_reason }, chain))
 }
 
 /// Run lengths the chain never reached take the previous value (the first
