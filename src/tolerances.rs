@@ -34,6 +34,12 @@ pub const MAX_POINTS: usize = 1 << 22;
 /// `p_event` and on the relative variance.
 pub const TARGET_ACCURACY: f64 = 1e-10;
 
+/// The coupled network model refuses a network whose loops' class-resolved
+/// evolutions would take more than this many multiply-adds of cut
+/// transforms each (about two seconds; far thresholds on unstable plants
+/// need grids that long horizons make costly). Its verdict then says why.
+pub const COUPLED_MAX_WORK: f64 = 2e9;
+
 /// [`crate::engine::scalar::EvolutionParams::coarse`]: nodes per panel,
 /// panel phase, spectral cut and horizon tolerance of inner iterations
 /// (the coupled network model's fixed point) whose accuracy need not

@@ -191,12 +191,15 @@ fn the_three_answers_are_printed_and_stored() {
     // (job, printed answer, certificate attribute)
     let cases = [
         (job(0.4, 0.8, "bianchi"), "stability: certified in the real network (worst-contention ratio r < 1)\n  real network: s_worst = 0.661386", "certified"),
+        // Stable in the paper's model, unstable in the real network (the
+        // simulation agrees: its failure-run rate is 0.487 against the
+        // coupled model's 0.489, and its variance does not settle).
         (
             job(0.5, 0.95, "bianchi"),
-            "stability: stable in the paper's model only (not certified: r ≥ 1; verify with etde simulate)",
-            "model_only",
+            "stability: unstable in the real network (computed by the coupled model: tail index kappa = 1.76",
+            "not_certified",
         ),
-        (job(0.55, 0.99, "exact"), "(not certified in the real network: r = 1.472732 ≥ 1)", "model_only"),
+        (job(0.55, 0.99, "exact"), "stability: unstable in the real network (computed by the coupled model", "not_certified"),
     ];
     for (k, (text, answer, code)) in cases.iter().enumerate() {
         let path = dir.path().join(format!("j{k}.toml"));

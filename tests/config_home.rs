@@ -91,7 +91,10 @@ fn simulate_and_evolve_give_one_rule_for_each_network_key() {
         ("nodes = 2\npersistence = [0.4, 0.0]\n", ["network.persistence[1]", "a probability in (0, 1]"]),
         ("nodes = 2\npersistence = []\n", ["network.persistence", "at least one value"]),
         ("nodes = 2\nattempts = 10\n", ["network.persistence", "missing"]),
-        ("nodes = 2\npersistence = 0.4\nmodel = \"aloha\"\n", ["network.model", "\"bianchi\" or \"exact\""]),
+        (
+            "nodes = 2\npersistence = 0.4\nmodel = \"aloha\"\n",
+            ["network.model", "\"bianchi\", \"exact\" or \"coupled\""],
+        ),
     ] {
         let (sim, evo) = both(network);
         for s in says {

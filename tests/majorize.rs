@@ -229,11 +229,13 @@ fn stability_is_reported_in_the_outputs() {
         Command::new(env!("CARGO_BIN_EXE_etde")).args(["evolve"]).current_dir(dir.path()).output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     // The majorization example (A = 2, s = 0.4) is not stable: its variance
-    // diverges, and (1 − 0.4)·4 ≥ 1 is not certified either.
+    // diverges, and with independent deliveries (1 − 0.4)·4 ≥ 1 proves it.
     assert!(
         stdout.contains(
-            "stability: unstable: variance diverges (not certified in the real network: r = 2.400000 ≥ 1)"
-        ) && stdout.contains("diverges (terms d <= D"),
+            "stability: unstable (proved for the job's channel, each event delivered independently with \
+             s = 0.400000: (1 - s) rho^2 = 2.400000 >= 1)"
+        ) && stdout.contains("paper's model: unstable: variance diverges")
+            && stdout.contains("diverges (terms d <= D"),
         "{stdout}"
     );
     let f = hdf5::File::open(dir.path().join("majorization_example.h5")).unwrap();

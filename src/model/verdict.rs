@@ -170,6 +170,12 @@ impl RealVerdict {
                 "certified in the real network (proved: worst-contention ratio r = {} < 1)",
                 ratio_text(cert.ratio)
             ),
+            RealLevel::UnstableProved if self.source == RateSource::Fixed => format!(
+                "unstable (proved for the job's channel, each event delivered independently with s = {:.6}: \
+                 (1 - s) rho^2 = {} >= 1)",
+                self.floor.delivery,
+                ratio_text(self.floor.ratio)
+            ),
             RealLevel::UnstableProved => format!(
                 "unstable in the real network (proved: floor ratio (1 - s_floor) rho^2 = {} >= 1, s_floor = {:.6})",
                 ratio_text(self.floor.ratio),
@@ -187,9 +193,13 @@ impl RealVerdict {
             ),
             RealLevel::Undecided => match &self.source {
                 RateSource::Unavailable(why) => format!(
-                    "not decided in the real network (neither bound decides: r = {} >= 1, floor ratio {} < 1; the \
-                     coupled model could not be computed: {why}; verify with etde simulate)",
-                    ratio_text(cert.ratio),
+                    "not decided in the real network (neither bound decides: {}, floor ratio {} < 1; the coupled \
+                     model could not be computed: {why}; verify with etde simulate)",
+                    if cert.status == CertificateStatus::NotCovered {
+                        "the certificate does not cover the policy".to_string()
+                    } else {
+                        format!("r = {} >= 1", ratio_text(cert.ratio))
+                    },
                     ratio_text(self.floor.ratio)
                 ),
                 _ => "not decided in the real network (verify with etde simulate)".to_string(),

@@ -207,17 +207,20 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
         }
     )?;
     let v = &r.real;
-    writeln!(
-        to,
-        "  floor bound: q_min = {:.3e}, s_floor = {:.6} (every other loop contends with probability >= q_min), \
-         (1 - s_floor) rho^2 = {}{}",
-        v.floor.q_min,
-        v.floor.delivery,
-        ratio_text(v.floor.ratio),
-        if v.floor.ratio >= 1.0 { ": unstable (proved)" } else { "" }
-    )?;
+    if v.source != RateSource::Fixed {
+        writeln!(
+            to,
+            "  floor bound: q_min = {:.3e}, s_floor = {:.6} (every other loop contends with probability >= q_min), \
+             (1 - s_floor) rho^2 = {}{}",
+            v.floor.q_min,
+            v.floor.delivery,
+            ratio_text(v.floor.ratio),
+            if v.floor.ratio >= 1.0 { ": unstable (proved)" } else { "" }
+        )?;
+    }
     match &v.source {
         RateSource::Unavailable(why) => writeln!(to, "  failure runs: not computed ({why})")?,
+        RateSource::Fixed => {}
         src => writeln!(
             to,
             "  failure runs ({}): decay rate lambda* = {:.6}, lambda* rho^2 = {}, tail index kappa = {}",

@@ -1,16 +1,16 @@
 //! `etde evolve`.
 
 use crate::config::{DeliverySource, EvolveJob, NetworkChoice};
-use crate::engine::markov::{idle_distribution, IdleDistribution};
+use crate::engine::markov::IdleDistribution;
 use crate::engine::scalar::{
     distortion_after_update_with_error, solve, DensitySelection, ErrorEstimate, Estimate, EvolutionParams,
-    EvolutionProblem, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonMonitor, HorizonValue,
+    EvolutionProblem, EvolutionRequest, EvolutionResult, HorizonEstimate, HorizonValue,
 };
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::certificate::ThresholdBound;
 use crate::model::fixed_point::{FixedPointParams, StopReason};
-use crate::model::joint::{self, JointSolution, LoopType};
+use crate::model::joint::{JointSolution, LoopType};
 use crate::model::stability::{self, StabilityInput, StabilityReport};
 use crate::par::Par;
 use crate::progress::Progress;

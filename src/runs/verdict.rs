@@ -40,18 +40,7 @@ fn q_min(l: &VerdictLoop<'_>) -> f64 {
 /// The evidence per loop type. With a CSMA network `λ*` comes from the
 /// job's coupled solution (`network.model = "coupled"`) or from a coupled
 /// solve at the loops' thresholds; a failure there leaves the verdict to
-/// the bounds, with the reason.
-pub(crate) fn real_evidence(
-    network: &NetworkChoice,
-    loops: &[VerdictLoop<'_>],
-    joint: Option<&JointSolution>,
-    params: &EvolutionParams,
-    progress: &Progress,
-) -> Vec<RealEvidence> {
-    real_evidence_where(network, loops, joint, params, &|_, _| true, progress)
-}
-
-/// [`real_evidence`], computing `λ*` only when `needs(k, s_floor)` says
+/// the bounds, with the reason. `λ*` is computed only when `needs(k, s_floor)` says
 /// some loop type `k` needs it (its certificate and floor bound do not
 /// decide).
 pub(crate) fn real_evidence_where(

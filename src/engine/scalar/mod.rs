@@ -19,7 +19,6 @@ mod window;
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
 pub use classes::DROP_SHARE;
-pub(crate) use classes::{evolve_classes, ClassRule};
 pub use distortion::{
     distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
 };
@@ -32,7 +31,8 @@ pub use request::{solve, Estimate, Evolution, EvolutionRequest};
 pub use series::{variance_tail, VarianceTail};
 pub(crate) use solve::ln_bound_next;
 pub use solve::{
-    DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS, STATIONARY_REL, STATIONARY_STEPS,
+    class_evolution_work, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
+    STATIONARY_REL, STATIONARY_STEPS,
 };
 pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};

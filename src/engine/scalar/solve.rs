@@ -355,6 +355,17 @@ fn cut_work(
     work
 }
 
+/// Estimated multiply-adds of the cut transforms of a class-resolved
+/// evolution with `classes` classes along `problem.thresholds` (their
+/// largest value for every step; the costliest step times the steps).
+pub fn class_evolution_work(problem: &EvolutionProblem, params: &EvolutionParams, classes: usize) -> f64 {
+    let Ok(stepper) = Stepper::new(*params, problem.noise_var) else { return f64::INFINITY };
+    let hint = crate::reduce::max_nan(problem.thresholds.iter().copied());
+    let window = Window::new(problem.a.abs(), problem.noise_var, hint, stepper.omega_cut(), params);
+    let cap = window.map_or(f64::INFINITY, |w| w.half_width());
+    cut_work(problem, params, stepper.omega_cut(), cap, hint) * problem.delays() as f64 * classes as f64
+}
+
 /// Whether the grids can start along `problem.thresholds`: the window they
 /// need and the cut work of the costliest step within bounds (the checks
 /// of the evolution's start, without the evolution).

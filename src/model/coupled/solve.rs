@@ -1,10 +1,7 @@
-//! The coupled network's fixed point: each loop type's class-resolved
-//! evolution under its delivery law `s_k` gives the network's view of the
-//! loop (class masses and event probabilities); the counted closure
-//! ([`crate::model::network::coupled`]) gives every type's `s_k` from the
-//! views; iterate until the laws stop moving. The start is the exact
-//! intra-period model's fixed point (one `s` for every `k`).
+//! The coupled fixed point: iterate the loops' class-resolved evolutions
+//! and the counted closure until the delivery laws stop moving.
 
+use super::{CoupledLoop, CoupledNetwork, CoupledSettings};
 use crate::engine::markov::{event_rate, idle_distribution_by_delay};
 use crate::engine::scalar::{
     solve as evolve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest,
@@ -20,76 +17,42 @@ use crate::model::network::{Csma, NetworkModel};
 use crate::par::Par;
 use crate::progress::Progress;
 
-/// Settings of the coupled fixed point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CoupledSettings {
-    /// Fresh states of a loop's view (delays from `fresh_cap` on pooled).
-    pub fresh_cap: usize,
-    /// Run lengths with a delivery of their own (`s_k`, `k < run_cap`; the
-    /// last pools the longer runs).
-    pub run_cap: usize,
-    /// Fresh states of the view of a loop among the others.
-    pub others_fresh_cap: usize,
-    /// Run states of the view of a loop among the others.
-    pub others_run_cap: usize,
-    /// Stop when no `s_k` moves by more than this.
-    pub tol: f64,
-    /// Iterations at most.
-    pub max_iters: usize,
-    /// The closure's chain.
-    pub chain: CoupledParams,
-}
-
-impl Default for CoupledSettings {
-    fn default() -> Self {
-        Self {
-            fresh_cap: 8,
-            run_cap: 16,
-            others_fresh_cap: 8,
-            others_run_cap: 8,
-            tol: 1e-9,
-            max_iters: 200,
-            chain: CoupledParams::default(),
+/// Refuse, before any evolution, loops whose class-resolved evolutions
+/// would cost more than [`crate::tolerances::COUPLED_MAX_WORK`] each.
+fn check_work(
+    types: &[LoopType],
+    evo: &EvolutionParams,
+    settings: &CoupledSettings,
+) -> Result<(), EtdeError> {
+    for (k, lt) in types.iter().enumerate() {
+        let (values, extra) = match &lt.schedule {
+            crate::engine::Schedule::Thresholds(t) => (t.clone(), if lt.auto { 20 } else { 0 }),
+            crate::engine::Schedule::Targets(t) => (vec![0.0; t.len()], 0),
+        };
+        if values.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        let d = values.len() + extra;
+        let problem = crate::engine::scalar::EvolutionProblem {
+            a: lt.a,
+            noise_var: lt.noise_var,
+            thresholds: lt.schedule.values_to(d),
+            delivery: 1.0,
+        };
+        let work = crate::engine::scalar::class_evolution_work(&problem, &evo.coarse(), settings.run_cap + 1);
+        if work > crate::tolerances::COUPLED_MAX_WORK {
+            return Err(EtdeError::Numerics(format!(
+                "the coupled network model would need about {work:.1e} operations per evolution of loop type {} \
+                 (thresholds up to {:.4e} on a plant with |A| = {}, {d} delays): more than {:.0e}; lower the \
+                 largest threshold or the horizon, or measure the real network with etde simulate",
+                k + 1,
+                crate::reduce::max_nan(problem.thresholds.iter().copied()),
+                lt.a.abs(),
+                crate::tolerances::COUPLED_MAX_WORK
+            )));
         }
     }
-}
-
-/// One loop type in the coupled network.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CoupledLoop {
-    /// The delivery of an event by the loop's class (fresh by delay, runs
-    /// by length): what the class-resolved evolution reads.
-    pub law: DeliveryLaw,
-    /// `s_k`, `k = 0..=K`: the delivery by run length alone (`k = 0`
-    /// pooling the fresh classes, `K` the longer runs).
-    pub by_run: Vec<f64>,
-    /// `λ*`, the decay rate of long failure runs (`1 − lim s_k`).
-    pub failure_run_rate: f64,
-    /// The same law by the next lower closure (the others independent
-    /// given the loop's state), at the same views: the model-error
-    /// indicator.
-    pub law_independent: DeliveryLaw,
-    /// `s_k` by the lower closure.
-    pub by_run_independent: Vec<f64>,
-    /// `λ*` by the lower closure.
-    pub failure_run_rate_independent: f64,
-    /// `τ`, events per period.
-    pub event_rate: f64,
-    /// The mean delivery probability of an event, `π(I,0)/τ`.
-    pub delivery: f64,
-}
-
-/// The coupled network's fixed point.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CoupledNetwork {
-    /// Per loop type.
-    pub loops: Vec<CoupledLoop>,
-    /// Iterations of the fixed point.
-    pub iterations: usize,
-    /// The last largest change of an `s_k`.
-    pub residual: f64,
-    /// Why it stopped.
-    pub reason: StopReason,
+    Ok(())
 }
 
 /// Periods of the closure's chain per iteration of the fixed point.
@@ -131,6 +94,7 @@ pub fn solve(
     settings: &CoupledSettings,
     progress: &Progress,
 ) -> Result<CoupledNetwork, EtdeError> {
+    check_work(types, evo, settings)?;
     let exact = Csma { model: NetworkModel::Exact, ..csma.clone() };
     let start = joint::solve(types, &exact, evo, &FixedPointParams::default(), progress)?;
     let evo = &evo.coarse();
