@@ -3,7 +3,7 @@
 use super::H5Writer;
 use crate::error::EtdeError;
 use crate::model::network::NetworkModel;
-use crate::runs::{Prediction, SimulateOutput};
+use crate::runs::{CoupledPrediction, Prediction, SimulateOutput};
 use crate::simulate::run::{Estimate, TypeStats};
 use crate::simulate::settling::MomentSettling;
 use std::io::Write;
@@ -22,6 +22,7 @@ pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeErro
         let g = format!("{p}/simulation");
         write_type_frequencies(w, &g, ty, &se_note)?;
         write_type_moments(w, &g, ty, &se_note)?;
+        write_runs(w, &g, ty, &se_note)?;
         if out.job.heterogeneous {
             w.f64_1d(
                 &format!("{g}/reliability"),
@@ -176,7 +177,105 @@ fn write_analytic(w: &H5Writer, g: &str, pr: &Prediction, model: NetworkModel) -
                     )?;
         }
     }
+    if let Some(c) = &pr.coupled {
+        write_coupled(w, g, c)?;
+    }
     w.group_attr(&format!("{g}/analytic"), "model", model_name(model))
+}
+
+/// `{g}/analytic/*_coupled`: the coupled network model at the simulated thresholds.
+fn write_coupled(w: &H5Writer, g: &str, c: &CoupledPrediction) -> Result<(), EtdeError> {
+    w.f64_scalar(
+        &format!("{g}/analytic/reliability_coupled"),
+        c.reliability,
+        "1",
+        "pi(I,0), coupled network model + class-resolved density evolution",
+    )?;
+    w.f64_1d(
+        &format!("{g}/analytic/p_event_coupled"),
+        &c.p_event,
+        "1",
+        "p_gamma,d of the coupled network model; d = 1..D",
+    )?;
+    if let Some(v) = c.variance {
+        w.f64_scalar(
+            &format!("{g}/analytic/variance_coupled"),
+            v,
+            "state^2",
+            "sum_d pi(I,d) Var phi_d of the coupled network model (compare prediction_error_second_moment)",
+        )?;
+    }
+    if let Some(e) = c.variance_model_error {
+        w.f64_scalar(
+            &format!("{g}/analytic/variance_coupled_model_error"),
+            e,
+            "state^2",
+            "the coupled variance's change under the next lower closure (the others independent given the loop's state): its model-error indicator",
+        )?;
+    }
+    w.f64_1d(
+        &format!("{g}/analytic/delivery_by_run_coupled"),
+        &c.by_run,
+        "1",
+        "s_k of the coupled network model: delivery of an event after k consecutive failed periods; k = 0..K (the last pools longer runs)",
+    )?;
+    w.f64_scalar(
+        &format!("{g}/analytic/failure_run_rate_coupled"),
+        c.failure_run_rate,
+        "1",
+        "lambda* of the coupled network model: decay rate of long failure runs (1 - lim s_k)",
+    )
+}
+
+/// `{g}/delivery_by_run*`, `{g}/failure_run_rate*`: failure runs as simulated.
+fn write_runs(w: &H5Writer, g: &str, ty: &TypeStats, se_note: &str) -> Result<(), EtdeError> {
+    let (s, s_se) = split(&ty.delivery_by_run);
+    let bins = format!(
+        "k = 0..{} consecutive failed periods before the event (the last pools longer runs)",
+        s.len() - 1
+    );
+    w.f64_1d(
+        &format!("{g}/delivery_by_run"),
+        &s,
+        "1",
+        &format!("simulated delivery of an event after k consecutive failed periods; {bins}; NaN where none"),
+    )?;
+    w.f64_1d(&format!("{g}/delivery_by_run_se"), &s_se, "1", se_note)?;
+    w.u64_1d(&format!("{g}/events_by_run"), &ty.events_by_run, "1", &format!("events counted; {bins}"))?;
+    let Some(r) = &ty.failure_run_rate else { return Ok(()) };
+    w.f64_scalar(
+        &format!("{g}/failure_run_rate"),
+        r.value,
+        "1",
+        "simulated decay rate of failure runs: 1 - pooled delivery of events after at least k0 failed periods",
+    )?;
+    w.f64_1d(
+        &format!("{g}/failure_run_rate_interval"),
+        &[r.interval.0, r.interval.1],
+        "1",
+        "95 % interval (1.96 standard errors)",
+    )?;
+    w.u64_1d(
+        &format!("{g}/failure_run_rate_from_run"),
+        &[r.from_run as u64],
+        "1",
+        "k0: the shortest run length pooled",
+    )?;
+    if let Some((k, (lo, hi))) = r.tail_index {
+        w.f64_scalar(
+            &format!("{g}/failure_run_tail_index"),
+            k,
+            "1",
+            "ln(1/lambda) / ln rho(A): the tail index the simulated failure runs imply",
+        )?;
+        w.f64_1d(
+            &format!("{g}/failure_run_tail_index_interval"),
+            &[lo, hi],
+            "1",
+            "from the 95 % interval of lambda",
+        )?;
+    }
+    Ok(())
 }
 
 /// `/simulation/traces`, the node-periods and the wall time.
@@ -280,70 +379,139 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
             writeln!(to, "loop type {}:", k + 1)?;
         }
         let model = out.job.model;
-        match out.predictions.as_ref().and_then(|p| p.get(k)) {
-            Some(p) => {
-                let (other, other_value) = match model {
-                    NetworkModel::Bianchi => ("exact intra-period", p.reliability_exact),
-                    NetworkModel::Exact | NetworkModel::Coupled => ("Bianchi", p.reliability_bianchi),
-                };
-                writeln!(
-                    to,
-                    "  reliability: simulated {}, {} (the job's model) {:.5}, {other} {:.5}",
-                    pm(&ty.reliability),
-                    model_name(model),
-                    p.of(model).0,
-                    other_value
-                )?
-            }
+        let pred = out.predictions.as_ref().and_then(|p| p.get(k));
+        match pred {
+            Some(p) => writeln!(
+                to,
+                "  reliability: simulated {}; models (the job's: {}): Bianchi {:.5}, exact intra-period {:.5}, coupled {}",
+                pm(&ty.reliability),
+                model_name(model),
+                p.reliability_bianchi,
+                p.reliability_exact,
+                p.coupled.as_ref().map_or("-".to_string(), |c| format!("{:.5}", c.reliability))
+            )?,
             None => writeln!(
                 to,
-                "  reliability: simulated {} (no analytic model for n > 1)",
-                pm(&ty.reliability)
+                "  reliability: simulated {} (no analytic model for this job: {})",
+                pm(&ty.reliability),
+                if out.job.fixed_delivery.is_some() { "check mode" } else { "plants of order n > 1" }
             )?,
         }
-        let st = &ty.settling;
-        if st.all_settled() {
+        print_moments(ty, &mut to)?;
+        if let Some(p) = pred {
+            let v = |x: Option<f64>| x.map_or("diverges".to_string(), |v| super::num(v, 5));
+            let coupled = match &p.coupled {
+                Some(c) => format!(
+                    "coupled {}{}",
+                    v(c.variance),
+                    c.variance_model_error
+                        .map_or(String::new(), |e| format!(" (model error indicator {e:.1e})"))
+                ),
+                None => "coupled -".to_string(),
+            };
             writeln!(
                 to,
-                "  E||x||^2 = {}, E||x - x_hat||^2 = {}, E||x - x_hat^s||^2 = {}",
-                pm(&ty.state2),
-                pm(&ty.est2),
-                pm(&ty.pred2)
-            )?;
-        } else {
-            writeln!(to, "  E||x||^2: {}", moment_text(&ty.state2, &st.state2))?;
-            writeln!(to, "  E||x - x_hat||^2: {}", moment_text(&ty.est2, &st.est2))?;
-            writeln!(to, "  E||x - x_hat^s||^2: {}", moment_text(&ty.pred2, &st.pred2))?;
-        }
-        if let Some(t) = &st.tail {
-            writeln!(
-                to,
-                "  settling: tail index of ||x - x_hat^s|| {:.2} ± {:.2} (Hill, k = {}; second moments need > 2), second/first half of E||x - x_hat^s||^2 {:.3} ± {:.3}",
-                t.value, t.se, t.k, st.pred2.half_ratio, st.pred2.half_ratio_se
+                "  analytic sum_d pi(I,d) Var phi_d: Bianchi {}, exact intra-period {} (their model error is not \
+                 included: deliveries independent across periods), {coupled}; compare E||x - x_hat^s||^2",
+                v(p.variance_bianchi),
+                v(p.variance_exact)
             )?;
         }
-        if let Some(v) = out.predictions.as_ref().and_then(|p| p.get(k)).and_then(|p| p.of(model).2) {
-            writeln!(
-                to,
-                "  (analytic sum_d pi(I,d) Var phi_d, {}: {}; compare E||x - x_hat^s||^2)",
-                model_name(model),
-                super::num(v, 5)
-            )?;
-        }
-        writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", "d", "p_event simulated", "analytic", "count")?;
-        let analytic = out
-            .predictions
-            .as_ref()
-            .and_then(|p| p.get(k))
-            .map(|p| p.of(model).1.to_vec())
-            .unwrap_or_default();
+        print_runs(ty, pred.and_then(|p| p.coupled.as_ref()), &mut to)?;
+        let job_model = if model == NetworkModel::Coupled { NetworkModel::Exact } else { model };
+        writeln!(
+            to,
+            "  {:>3} {:>20} {:>10} {:>10} {:>12}",
+            "d",
+            "p_event simulated",
+            if job_model == NetworkModel::Bianchi { "Bianchi" } else { "exact" },
+            "coupled",
+            "count"
+        )?;
+        let analytic = pred.map(|p| p.of(job_model).1.to_vec()).unwrap_or_default();
+        let coupled = pred.and_then(|p| p.coupled.as_ref()).map(|c| c.p_event.clone()).unwrap_or_default();
+        let cell = |v: &[f64], d: usize| v.get(d).map(|v| format!("{v:.5}")).unwrap_or_else(|| "-".into());
         for d in 0..ty.p_event.len().min(12) {
             if ty.count[d] == 0 {
                 break;
             }
-            let an = analytic.get(d).map(|v| format!("{v:.5}")).unwrap_or_else(|| "-".into());
-            writeln!(to, "  {:>3} {:>20} {:>10} {:>12}", d + 1, pm(&ty.p_event[d]), an, ty.count[d])?;
+            writeln!(
+                to,
+                "  {:>3} {:>20} {:>10} {:>10} {:>12}",
+                d + 1,
+                pm(&ty.p_event[d]),
+                cell(&analytic, d),
+                cell(&coupled, d),
+                ty.count[d]
+            )?;
         }
     }
     Ok(())
+}
+
+/// The smallest tail index the run measured (Hill's, or the failure runs').
+fn measured_tail_index(ty: &TypeStats) -> Option<f64> {
+    let hill = ty.settling.tail.as_ref().map(|t| t.value);
+    let runs = ty.failure_run_rate.as_ref().and_then(|r| r.tail_index).map(|(k, _)| k);
+    match (hill, runs) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// A second moment is trusted to its ± only when its own variance is
+/// finite: a tail index above 4.
+pub const RELIABLE_SE_TAIL_INDEX: f64 = 4.0;
+
+/// The three second moments, settled or not, with the tail-index caveat.
+fn print_moments(ty: &TypeStats, to: &mut impl Write) -> std::io::Result<()> {
+    let st = &ty.settling;
+    if st.all_settled() {
+        writeln!(
+            to,
+            "  E||x||^2 = {}, E||x - x_hat||^2 = {}, E||x - x_hat^s||^2 = {}",
+            pm(&ty.state2),
+            pm(&ty.est2),
+            pm(&ty.pred2)
+        )?;
+        if let Some(k) = measured_tail_index(ty).filter(|&k| k < RELIABLE_SE_TAIL_INDEX) {
+            writeln!(
+                to,
+                "  (tail index {k:.2} < {RELIABLE_SE_TAIL_INDEX}: these second moments' own variance is infinite, \
+                 so their ± are not reliable)"
+            )?;
+        }
+    } else {
+        writeln!(to, "  E||x||^2: {}", moment_text(&ty.state2, &st.state2))?;
+        writeln!(to, "  E||x - x_hat||^2: {}", moment_text(&ty.est2, &st.est2))?;
+        writeln!(to, "  E||x - x_hat^s||^2: {}", moment_text(&ty.pred2, &st.pred2))?;
+    }
+    if let Some(t) = &st.tail {
+        writeln!(
+            to,
+            "  settling: tail index of ||x - x_hat^s|| {:.2} ± {:.2} (Hill, k = {}; second moments need > 2), second/first half of E||x - x_hat^s||^2 {:.3} ± {:.3}",
+            t.value, t.se, t.k, st.pred2.half_ratio, st.pred2.half_ratio_se
+        )?;
+    }
+    Ok(())
+}
+
+/// The simulated failure runs beside the coupled model's.
+fn print_runs(
+    ty: &TypeStats,
+    coupled: Option<&CoupledPrediction>,
+    to: &mut impl Write,
+) -> std::io::Result<()> {
+    let Some(r) = &ty.failure_run_rate else { return Ok(()) };
+    let index = match r.tail_index {
+        Some((k, (lo, hi))) => format!(", tail index {k:.2} [{lo:.2}, {hi:.2}]"),
+        None => String::new(),
+    };
+    let model =
+        coupled.map_or(String::new(), |c| format!("; coupled model lambda* = {:.4}", c.failure_run_rate));
+    writeln!(
+        to,
+        "  failure runs: simulated decay rate lambda = {:.4} [{:.4}, {:.4}] (events after >= {} failed periods, {} of them){index}{model}",
+        r.value, r.interval.0, r.interval.1, r.from_run, r.events
+    )
 }

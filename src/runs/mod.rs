@@ -14,7 +14,7 @@ pub(crate) use evolve::loop_busy;
 pub use evolve::{run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_params, run_majorize, MajorizeOutput};
 pub use rate::{run_rate, RateOutput, RateRow};
-pub use simulate::{run_simulate, Prediction, SimulateOutput};
+pub use simulate::{run_simulate, CoupledPrediction, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, LoopThresholds, RateFigures, ThresholdsOutput};
 mod vector;
 pub use vector::{run_vector_evolve, DelayOutput, Plane, VectorOutput, CDF_RADII, DENSITY_GRID_POINTS};

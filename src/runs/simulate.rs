@@ -27,6 +27,27 @@ pub struct Prediction {
     pub variance_bianchi: Option<f64>,
     /// The same at the exact model's delivery probability.
     pub variance_exact: Option<f64>,
+    /// The coupled network model's predictions (`None` when they could
+    /// not be computed: a warning says why).
+    pub coupled: Option<CoupledPrediction>,
+}
+
+/// The coupled network model beside the simulation, for one loop type.
+#[derive(Debug, Clone)]
+pub struct CoupledPrediction {
+    /// `π(I,0)`.
+    pub reliability: f64,
+    /// `p_γ,d`.
+    pub p_event: Vec<f64>,
+    /// `Σ_d π(I,d) Var φ_d` (`None` when its tail diverges).
+    pub variance: Option<f64>,
+    /// The model-error indicator of the variance: its change under the
+    /// next lower closure (the others independent given the loop's state).
+    pub variance_model_error: Option<f64>,
+    /// `s_k`, `k = 0..=K`.
+    pub by_run: Vec<f64>,
+    /// `λ*`.
+    pub failure_run_rate: f64,
 }
 
 impl Prediction {
@@ -35,9 +56,11 @@ impl Prediction {
     pub fn of(&self, model: NetworkModel) -> (f64, &[f64], Option<f64>) {
         match model {
             NetworkModel::Bianchi => (self.reliability_bianchi, &self.p_event_bianchi, self.variance_bianchi),
-            NetworkModel::Exact | NetworkModel::Coupled => {
-                (self.reliability_exact, &self.p_event_exact, self.variance_exact)
-            }
+            NetworkModel::Exact => (self.reliability_exact, &self.p_event_exact, self.variance_exact),
+            NetworkModel::Coupled => match &self.coupled {
+                Some(c) => (c.reliability, &c.p_event, c.variance),
+                None => (self.reliability_exact, &self.p_event_exact, self.variance_exact),
+            },
         }
     }
 }
@@ -172,6 +195,16 @@ fn predict(
         let v: f64 = idle.pi_idle.iter().zip(&r.variance_predicted).map(|(p, v)| p * v).sum();
         Ok((r.p_event, v))
     };
+    let coupled = match job.trigger {
+        SimTrigger::Threshold => match coupled_predictions(job, thresholds, &types, &evo, progress) {
+            Ok(c) => c.into_iter().map(Some).collect(),
+            Err(e) => {
+                tracing::warn!("the coupled network model beside the simulation is left out: {e}");
+                vec![None; types.len()]
+            }
+        },
+        SimTrigger::Bernoulli(_) => vec![None; types.len()],
+    };
     let mut out = Vec::new();
     for (k, ((a, q), (rb, sb))) in types.iter().zip(&bianchi).enumerate() {
         let (p_event, p_event_exact, variance, variance_exact) = match job.trigger {
@@ -189,7 +222,69 @@ fn predict(
             p_event_exact,
             variance_bianchi: variance,
             variance_exact,
+            coupled: coupled[k].clone(),
         });
     }
     Ok(out)
+}
+
+/// The coupled model at the simulated thresholds (the last repeating), for
+/// every loop type: its laws, then each type's evolution under its law and
+/// under the lower closure's (the model-error indicator).
+fn coupled_predictions(
+    job: &SimulateJob,
+    thresholds: &[Vec<f64>],
+    types: &[(f64, f64)],
+    evo: &EvolutionParams,
+    progress: &Progress,
+) -> Result<Vec<CoupledPrediction>, EtdeError> {
+    let lt: Vec<LoopType> = types
+        .iter()
+        .zip(&job.loops)
+        .zip(thresholds)
+        .map(|(((a, q), l), th)| LoopType {
+            auto: true,
+            a: *a,
+            noise_var: *q,
+            schedule: Schedule::Thresholds(th.clone()),
+            count: l.count,
+        })
+        .collect();
+    let csma = Csma { persistence: job.persistence.clone(), model: NetworkModel::Coupled };
+    let net = crate::model::coupled::solve(&lt, &csma, evo, &Default::default(), progress)?;
+    let under = |k: usize,
+                 law: &crate::engine::scalar::DeliveryLaw|
+     -> Result<(f64, Vec<f64>, Option<f64>), EtdeError> {
+        let req = EvolutionRequest::new(
+            types[k].0,
+            types[k].1,
+            law.at(0, 0),
+            Schedule::Thresholds(thresholds[k].clone()),
+        )
+        .params(*evo)
+        .keep(DensitySelection::None)
+        .horizon(Horizon::Auto { limit: None })
+        .law(law.clone());
+        let ev = solve(&req, Par::Seq, progress)?;
+        let r = ev.result;
+        let idle = r.idle(law.at(0, 0));
+        let v = ev.horizon.and_then(|h| h.expected_variance).map(|v| v.value);
+        Ok((idle.pi_idle[0], r.p_event, v))
+    };
+    net.loops
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            let (reliability, p_event, variance) = under(k, &l.law)?;
+            let (_, _, lower) = under(k, &l.law_independent)?;
+            Ok(CoupledPrediction {
+                reliability,
+                p_event,
+                variance,
+                variance_model_error: variance.zip(lower).map(|(a, b)| (a - b).abs()),
+                by_run: l.by_run.clone(),
+                failure_run_rate: l.failure_run_rate,
+            })
+        })
+        .collect()
 }
