@@ -55,11 +55,11 @@ fn a_zero_plant_gives_the_run_length_chain_in_closed_form() {
     for (d, &delta) in th.iter().enumerate() {
         let p = tail(delta);
         assert!((ev.result.p_event[d] - p).abs() < 1e-14, "d = {}", d + 1);
-        let top = law.len();
+        let top = law.len() - 1;
         let mut next = vec![0.0; (m.len() + 1).min(top + 1)];
         for (k, &mk) in m.iter().enumerate() {
             next[0] += mk * (1.0 - p);
-            next[(k + 1).min(top)] += mk * p * (1.0 - law[k.min(top - 1)]);
+            next[(k + 1).min(top)] += mk * p * (1.0 - law[k.min(top)]);
         }
         for (k, (x, y)) in t.mass[d + 1].iter().zip(&next).enumerate() {
             assert!((x - y).abs() < 1e-15, "d = {}, k = {k}: {x} vs {y}", d + 1);

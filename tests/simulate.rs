@@ -191,9 +191,11 @@ fn cli_default_writes_the_simulation_datasets() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    // The job's model (Bianchi, the default) first, the other beside it.
+    // The job's model (Bianchi, the default) named, every model beside the simulation.
     assert!(
-        stdout.contains("Bianchi (the job's model) 0.70563") && stdout.contains("exact intra-period 0.63"),
+        stdout.contains("models (the job's: Bianchi): Bianchi 0.70563")
+            && stdout.contains("exact intra-period 0.63")
+            && stdout.contains("coupled 0.63"),
         "{stdout}"
     );
     // The paper's design is certified: its moments settle, and are printed as numbers.
