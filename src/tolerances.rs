@@ -40,6 +40,14 @@ pub const TARGET_ACCURACY: f64 = 1e-10;
 /// need grids that long horizons make costly). Its verdict then says why.
 pub const COUPLED_MAX_WORK: f64 = 2e9;
 
+/// The coupled network model's error estimate of a figure is this times
+/// the figure's change under the next lower closure (the other loops
+/// independent given the loop's state). On the validation set of
+/// `docs/validation.md` the change alone covered the distance to the
+/// simulated network on every network but one (0.50 % against 0.56 %);
+/// twice it covered all.
+pub const COUPLED_MODEL_ERROR_FACTOR: f64 = 2.0;
+
 /// [`crate::engine::scalar::EvolutionParams::coarse`]: nodes per panel,
 /// panel phase, spectral cut and horizon tolerance of inner iterations
 /// (the coupled network model's fixed point) whose accuracy need not

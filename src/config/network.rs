@@ -44,6 +44,14 @@ pub enum NetworkChoice {
 }
 
 impl NetworkChoice {
+    /// The CSMA network's model (`None` for a fixed delivery).
+    pub fn model(&self) -> Option<NetworkModel> {
+        match self {
+            NetworkChoice::Csma { csma, .. } => Some(csma.model),
+            NetworkChoice::Fixed { .. } => None,
+        }
+    }
+
     /// The worst-contention delivery `s_worst` of a loop of this network
     /// (the real-network certificate's lower bound on every period's
     /// delivery).

@@ -15,6 +15,14 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
         write_loop(w, &p, lp)?;
         super::write_stability(w, &p, &lp.stability)?;
+        let model = out.job.network.model();
+        super::thresholds_out::write_coupled_of(
+            w,
+            &p,
+            lp.coupled.as_ref(),
+            lp.coupled_missing.as_deref(),
+            model,
+        )?;
     }
     let delivery: Vec<f64> = out.loops.iter().map(|l| l.problem.delivery).collect();
     let reliability: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
@@ -305,6 +313,12 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
             crate::reduce::max_nan(r.mass_outside_bound.iter().copied())
         )?;
         super::print_stability(&lp.stability, &mut to)?;
+        if let Some(c) = &lp.coupled {
+            let v = lp.horizon.expected_variance.map(|v| v.value);
+            super::print_coupled(c, super::thresholds_out::role_of(out.job.network.model()), v, &mut to)?;
+        } else if let Some(why) = &lp.coupled_missing {
+            writeln!(to, "  coupled model: not computed ({why})")?;
+        }
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! (`*_out.rs`), figures, and the one temp-then-rename path ([`files`]).
 //! Design notes: `src/output/README.md`.
 
+mod coupled_out;
 mod design_out;
 mod dimscale;
 mod evolve_out;
@@ -26,6 +27,7 @@ mod thresholds_in;
 mod thresholds_out;
 mod vector_out;
 
+pub use coupled_out::{print_coupled, write_coupled, Role as CoupledRole};
 pub use design_out::{print_design, write_design};
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use files::{install_signal_cleanup, OutputSet, TempFile, TempStyle};

@@ -41,6 +41,10 @@ pub struct LoopEvolution {
     /// The time-average squared error after the update, with its error
     /// estimate (`None` when its tail is not decided).
     pub distortion_after_update: Option<HorizonValue>,
+    /// The coupled network model beside (see `LoopThresholds::coupled`).
+    pub coupled: Option<super::coupled::CoupledFigures>,
+    /// Why `coupled` is missing where it was asked for.
+    pub coupled_missing: Option<String>,
 }
 
 /// One loop's evolution at its horizon: the base run, the refined run of
@@ -192,6 +196,8 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
             horizon,
             auto,
             reliability_error,
+            coupled: None,
+            coupled_missing: None,
         });
     }
     attach_verdicts(&job, &mut loops, joint.as_ref(), progress);
@@ -224,10 +230,35 @@ fn attach_verdicts(
         r.certificate.status != crate::model::certificate::CertificateStatus::Certified
             && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
     };
-    let ev = super::verdict::real_evidence_where(&job.network, &vl, joint, &job.params, &needs, progress);
+    let own: Vec<LoopType> = loops
+        .iter()
+        .zip(&counts)
+        .zip(&job.auto)
+        .map(|((l, &count), &auto)| LoopType {
+            a: l.problem.a,
+            noise_var: l.problem.noise_var,
+            schedule: Schedule::Thresholds(job_thresholds(job, l, auto)),
+            count,
+            auto,
+        })
+        .collect();
+    let limits = vec![None; loops.len()];
+    let side =
+        super::verdict::real_side(&job.network, &vl, (&own, &limits), joint, &job.params, &needs, progress);
+    let ev = side.evidence;
+    for (l, f) in loops.iter_mut().zip(side.figures) {
+        l.coupled = f;
+        l.coupled_missing = side.missing.clone();
+    }
     for (l, e) in loops.iter_mut().zip(&ev) {
         l.stability.attach_real(e);
     }
+}
+
+/// The thresholds a loop's evolution started from (with `delays = "auto"`
+/// the evolution's own, grown to the chosen horizon, are the same list).
+fn job_thresholds(_job: &EvolveJob, l: &LoopEvolution, _auto: bool) -> Vec<f64> {
+    l.result.thresholds.clone()
 }
 
 /// The busy probability of loop type `k`, when the job has a network.

@@ -3,6 +3,7 @@
 //! writer, table and figures; the CLI, batch points and the library's
 //! `*_from_text` entry points all go through these functions.
 
+mod coupled;
 mod evolve;
 mod majorize;
 mod rate;
@@ -10,6 +11,7 @@ mod simulate;
 mod thresholds;
 mod verdict;
 
+pub use coupled::{CoupledFigures, Figures};
 pub(crate) use evolve::loop_busy;
 pub use evolve::{run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_params, run_majorize, MajorizeOutput};

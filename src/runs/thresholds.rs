@@ -44,6 +44,12 @@ pub struct LoopThresholds {
     pub distortion_after_update: Option<HorizonValue>,
     /// `kind = "rate"`: the rate asked for and achieved.
     pub rate: Option<RateFigures>,
+    /// The coupled network model beside: the model error of a coupled
+    /// job's figures, or the real network's figures at a Bianchi or exact
+    /// job's thresholds (`None` for a fixed delivery or a lone loop).
+    pub coupled: Option<super::coupled::CoupledFigures>,
+    /// Why `coupled` is missing where it was asked for.
+    pub coupled_missing: Option<String>,
 }
 
 /// What a `kind = "rate"` loop achieved.
@@ -120,7 +126,26 @@ fn attach_verdicts(
         r.certificate.status != crate::model::certificate::CertificateStatus::Certified
             && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
     };
-    let ev = super::verdict::real_evidence_where(&job.network, &vl, joint, &job.params, &needs, progress);
+    let own: Vec<LoopType> = job
+        .loops
+        .iter()
+        .zip(&counts)
+        .map(|(l, &count)| LoopType {
+            a: l.a,
+            noise_var: l.noise_var,
+            schedule: Schedule::Targets(l.targets.clone()),
+            count,
+            auto: job.auto,
+        })
+        .collect();
+    let limits: Vec<Option<f64>> = job.loops.iter().map(|l| Some(l.policy.limit())).collect();
+    let side =
+        super::verdict::real_side(&job.network, &vl, (&own, &limits), joint, &job.params, &needs, progress);
+    let ev = side.evidence;
+    for ((l, f), _) in loops.iter_mut().zip(side.figures).zip(0..) {
+        l.coupled = f;
+        l.coupled_missing = side.missing.clone();
+    }
     for (l, e) in loops.iter_mut().zip(&ev) {
         l.stability.attach_real(e);
     }
@@ -332,5 +357,7 @@ fn finish_loop(
         targets,
         distortion_after_update,
         rate: None,
+        coupled: None,
+        coupled_missing: None,
     })
 }

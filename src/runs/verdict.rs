@@ -5,7 +5,7 @@
 use crate::config::NetworkChoice;
 use crate::engine::scalar::EvolutionParams;
 use crate::engine::Schedule;
-use crate::model::coupled::{self, CoupledSettings};
+use crate::model::coupled::{self, CoupledNetwork, CoupledSettings};
 use crate::model::joint::{JointSolution, LoopType};
 use crate::model::network::{exact, NetworkModel};
 use crate::model::verdict::{RateSource, RealEvidence};
@@ -49,6 +49,7 @@ pub(crate) fn real_evidence_where(
     joint: Option<&JointSolution>,
     params: &EvolutionParams,
     needs: &dyn Fn(usize, f64) -> bool,
+    known: Option<&CoupledNetwork>,
     progress: &Progress,
 ) -> Vec<RealEvidence> {
     let q: Vec<f64> = loops.iter().map(q_min).collect();
@@ -69,10 +70,9 @@ pub(crate) fn real_evidence_where(
     let floor_types: Vec<(f64, usize)> = q.iter().copied().zip(loops.iter().map(|l| l.count)).collect();
     let floor = exact::state_types(&csma.persistence, &floor_types).delivery;
     let wanted = floor.iter().enumerate().any(|(k, &f)| needs(k, f));
-    let rates: Result<Vec<f64>, String> = match joint.and_then(|j| j.coupled.as_ref()) {
-        Some(c) if csma.model == NetworkModel::Coupled => {
-            Ok(c.loops.iter().map(|l| l.failure_run_rate).collect())
-        }
+    let own = joint.and_then(|j| j.coupled.as_ref()).filter(|_| csma.model == NetworkModel::Coupled);
+    let rates: Result<Vec<f64>, String> = match own.or(known) {
+        Some(c) => Ok(c.loops.iter().map(|l| l.failure_run_rate).collect()),
         _ if !wanted => Err("not needed: the bounds decide".into()),
         _ => {
             let types: Vec<LoopType> = loops
@@ -101,4 +101,49 @@ pub(crate) fn real_evidence_where(
             RealEvidence { q_min, floor_delivery, failure_run_rate, source }
         })
         .collect()
+}
+
+/// What a job learns of the real network beside its own figures: the
+/// verdict's evidence per loop type, and the coupled model's figures (the
+/// model error of a coupled job's figures, or the real network's at a
+/// Bianchi or exact job's thresholds), or why they are missing.
+pub(crate) struct RealSide {
+    /// Per loop type.
+    pub(crate) evidence: Vec<RealEvidence>,
+    /// Per loop type.
+    pub(crate) figures: Vec<Option<super::coupled::CoupledFigures>>,
+    /// Why the coupled figures are missing (`None`: not asked for).
+    pub(crate) missing: Option<String>,
+}
+
+/// The real-network side of a job: `own` are the job's loop types along
+/// their own schedules with the policies' limits (the coupled job's model
+/// error is taken along them), `loops` the loops at their thresholds.
+pub(crate) fn real_side(
+    network: &NetworkChoice,
+    loops: &[VerdictLoop<'_>],
+    own: (&[LoopType], &[Option<f64>]),
+    joint: Option<&JointSolution>,
+    params: &EvolutionParams,
+    needs: &dyn Fn(usize, f64) -> bool,
+    progress: &Progress,
+) -> RealSide {
+    let own_net = joint.and_then(|j| j.coupled.as_ref());
+    let (figures, missing, known) = match own_net {
+        Some(net) => match super::coupled::coupled_figures(own.0, net, params, own.1, progress) {
+            Ok(f) => (f.into_iter().map(Some).collect(), None, None),
+            Err(e) => (vec![None; loops.len()], Some(e.to_string()), None),
+        },
+        None => {
+            let at: Vec<(f64, f64, &[f64], usize)> =
+                loops.iter().map(|l| (l.a, l.noise_var, l.thresholds, l.count)).collect();
+            match super::coupled::at_thresholds(network, &at, joint, params, progress) {
+                None => (vec![None; loops.len()], None, None),
+                Some(Ok((net, figs))) => (figs.into_iter().map(Some).collect(), None, Some(net)),
+                Some(Err(why)) => (vec![None; loops.len()], Some(why), None),
+            }
+        }
+    };
+    let evidence = real_evidence_where(network, loops, joint, params, needs, known.as_ref(), progress);
+    RealSide { evidence, figures, missing }
 }

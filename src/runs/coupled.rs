@@ -1,0 +1,169 @@
+//! The coupled network model's figures beside a job's: for
+//! `network.model = "coupled"` the model error of the job's own figures
+//! (their change under the next lower closure, times
+//! [`crate::tolerances::COUPLED_MODEL_ERROR_FACTOR`]); for Bianchi's and
+//! the exact model the real network's figures at the job's thresholds,
+//! which their model leaves out.
+
+use crate::config::NetworkChoice;
+use crate::engine::scalar::{solve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest};
+use crate::engine::{Horizon, Schedule};
+use crate::error::EtdeError;
+use crate::model::coupled::{self, CoupledNetwork, CoupledSettings};
+use crate::model::joint::{JointSolution, LoopType};
+use crate::model::network::NetworkModel;
+use crate::par::Par;
+use crate::progress::Progress;
+use crate::tolerances::COUPLED_MODEL_ERROR_FACTOR;
+
+/// One loop's figures under a delivery law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figures {
+    /// `Δ_d`.
+    pub thresholds: Vec<f64>,
+    /// `p_γ,d`.
+    pub p_event: Vec<f64>,
+    /// `π(I,0)`.
+    pub reliability: f64,
+    /// `Σ_d π(I,d) Var φ_d` (`None` when its tail diverges or is undecided).
+    pub expected_variance: Option<f64>,
+}
+
+/// The coupled model's figures of one loop with their model error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoupledFigures {
+    /// Under the counted closure's law.
+    pub figures: Figures,
+    /// Model error estimates: `COUPLED_MODEL_ERROR_FACTOR × |counted − lower|`
+    /// per figure (thresholds and `p_γ,d` per delay, over the common delays).
+    pub model_error: Figures,
+    /// `s_k` of the counted closure, `k = 0..=K`.
+    pub by_run: Vec<f64>,
+    /// The law by class.
+    pub law: DeliveryLaw,
+    /// `λ*`.
+    pub failure_run_rate: f64,
+}
+
+/// One loop's evolution under `law` along `schedule` (the horizon `auto`
+/// when asked: the thresholds' last value repeats, the targets' list is the
+/// longest horizon).
+pub(crate) fn figures(
+    lt: &LoopType,
+    law: &DeliveryLaw,
+    params: &EvolutionParams,
+    limit: Option<f64>,
+    progress: &Progress,
+) -> Result<Figures, EtdeError> {
+    let req = EvolutionRequest::new(lt.a, lt.noise_var, law.at(0, 0), lt.schedule.clone())
+        .params(*params)
+        .keep(DensitySelection::None)
+        .law(law.clone());
+    let req = if lt.auto { req.horizon(Horizon::Auto { limit }) } else { req };
+    let ev = solve(&req, Par::Seq, progress)?;
+    let r = ev.result;
+    let horizon = ev.horizon.unwrap_or_else(|| r.horizon_monitor(law.at(0, 0), limit).estimate());
+    Ok(Figures {
+        reliability: r.idle(law.at(0, 0)).pi_idle[0],
+        expected_variance: horizon.expected_variance.map(|v| v.value),
+        thresholds: r.thresholds,
+        p_event: r.p_event,
+    })
+}
+
+/// `COUPLED_MODEL_ERROR_FACTOR × |a − b|` figure by figure.
+fn model_error(a: &Figures, b: &Figures) -> Figures {
+    let f = COUPLED_MODEL_ERROR_FACTOR;
+    let diff = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| f * (p - q).abs()).collect();
+    Figures {
+        thresholds: diff(&a.thresholds, &b.thresholds),
+        p_event: diff(&a.p_event, &b.p_event),
+        reliability: f * (a.reliability - b.reliability).abs(),
+        expected_variance: a.expected_variance.zip(b.expected_variance).map(|(p, q)| f * (p - q).abs()),
+    }
+}
+
+/// The coupled figures of every loop type of `net`, along `types`' schedules.
+pub(crate) fn coupled_figures(
+    types: &[LoopType],
+    net: &CoupledNetwork,
+    params: &EvolutionParams,
+    limits: &[Option<f64>],
+    progress: &Progress,
+) -> Result<Vec<CoupledFigures>, EtdeError> {
+    types
+        .iter()
+        .zip(&net.loops)
+        .zip(limits)
+        .map(|((lt, l), &limit)| {
+            let figures = figures(lt, &l.law, params, limit, progress)?;
+            let lower = figures_like(lt, &l.law_independent, params, limit, &figures, progress)?;
+            Ok(CoupledFigures {
+                model_error: model_error(&figures, &lower),
+                figures,
+                by_run: l.by_run.clone(),
+                law: l.law.clone(),
+                failure_run_rate: l.failure_run_rate,
+            })
+        })
+        .collect()
+}
+
+/// The lower closure's figures over the same horizon as `base` (so that
+/// their differences compare like with like).
+fn figures_like(
+    lt: &LoopType,
+    law: &DeliveryLaw,
+    params: &EvolutionParams,
+    limit: Option<f64>,
+    base: &Figures,
+    progress: &Progress,
+) -> Result<Figures, EtdeError> {
+    let d = base.p_event.len();
+    let values = lt.schedule.values_to(d);
+    let schedule = match lt.schedule {
+        Schedule::Thresholds(_) => Schedule::Thresholds(values),
+        Schedule::Targets(_) => Schedule::Targets(values),
+    };
+    let fixed = LoopType { schedule, auto: false, ..lt.clone() };
+    let mut f = figures(&fixed, law, params, limit, progress)?;
+    if lt.auto {
+        // The tail beyond D as the base's horizon monitor continued it.
+        let auto = figures(lt, law, params, limit, progress)?;
+        f.expected_variance = auto.expected_variance;
+        f.reliability = auto.reliability;
+    }
+    Ok(f)
+}
+
+/// For a job on a CSMA network of more than one loop with Bianchi's or the
+/// exact model: the coupled model's network at the loops' thresholds and
+/// its figures there (`Err` with the reason when it cannot be computed).
+pub(crate) fn at_thresholds(
+    network: &NetworkChoice,
+    loops: &[(f64, f64, &[f64], usize)],
+    joint: Option<&JointSolution>,
+    params: &EvolutionParams,
+    progress: &Progress,
+) -> Option<Result<(CoupledNetwork, Vec<CoupledFigures>), String>> {
+    let NetworkChoice::Csma { csma, nodes } = network else { return None };
+    if csma.model == NetworkModel::Coupled || *nodes < 2 || joint.is_none() {
+        return None;
+    }
+    let types: Vec<LoopType> = loops
+        .iter()
+        .map(|&(a, noise_var, th, count)| LoopType {
+            a,
+            noise_var,
+            schedule: Schedule::Thresholds(th.to_vec()),
+            count,
+            auto: true,
+        })
+        .collect();
+    let run = || -> Result<(CoupledNetwork, Vec<CoupledFigures>), EtdeError> {
+        let net = coupled::solve(&types, csma, params, &CoupledSettings::default(), progress)?;
+        let figs = coupled_figures(&types, &net, params, &vec![None; types.len()], progress)?;
+        Ok((net, figs))
+    };
+    Some(run().map_err(|e| e.to_string()))
+}
