@@ -40,13 +40,25 @@ pub const TARGET_ACCURACY: f64 = 1e-10;
 /// need grids that long horizons make costly). Its verdict then says why.
 pub const COUPLED_MAX_WORK: f64 = 2e9;
 
-/// The coupled network model's error estimate of a figure is this times
+/// The coupled network model's error estimate of a figure: this times
 /// the figure's change under the next lower closure (the other loops
-/// independent given the loop's state). On the validation set of
-/// `docs/validation.md` the change alone covered the distance to the
-/// simulated network on every network but one (0.50 % against 0.56 %);
-/// twice it covered all.
+/// independent given the loop's state), plus a floor for what no closure
+/// change shows (the loops' states pooled into the network's view:
+/// [`COUPLED_MODEL_ERROR_FLOOR`] of the value, [`COUPLED_P_EVENT_FLOOR`]
+/// absolute for an event probability). Calibrated on the validation set
+/// (`data/validation/coupled_networks.toml`, `docs/validation.md`): the change alone
+/// covered the distance to the simulated network on all but one settled
+/// network (0.50 % against 0.56 %), and vanishes for two loops, where the
+/// closure is exact but the pooling is not; the floors cover the largest
+/// distances seen (0.56 % in a variance, 0.52 % in a reliability, 0.0046 in
+/// an event probability at 13 standard errors).
 pub const COUPLED_MODEL_ERROR_FACTOR: f64 = 2.0;
+
+/// See [`COUPLED_MODEL_ERROR_FACTOR`].
+pub const COUPLED_MODEL_ERROR_FLOOR: f64 = 1e-2;
+
+/// See [`COUPLED_MODEL_ERROR_FACTOR`].
+pub const COUPLED_P_EVENT_FLOOR: f64 = 5e-3;
 
 /// [`crate::engine::scalar::EvolutionParams::coarse`]: nodes per panel,
 /// panel phase, spectral cut and horizon tolerance of inner iterations

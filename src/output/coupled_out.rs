@@ -43,26 +43,25 @@ pub fn write_coupled(w: &H5Writer, prefix: &str, c: &CoupledFigures, role: Role)
         "1",
         "lambda*: decay rate of long failure runs (1 - lim s_k)",
     )?;
-    w.f64_1d(&format!("{g}/delta"), &f.thresholds, "state", "thresholds Delta_d of these figures; d = 1..D")?;
     w.f64_1d(&format!("{g}/p_event"), &f.p_event, "1", "p_gamma,d; d = 1..D")?;
     w.f64_1d(
         &format!("{g}/p_event_model_error"),
         &e.p_event,
         "1",
-        "model error estimate of p_gamma,d: twice its change under the next lower closure; d = 1..D",
+        "model error estimate of p_gamma,d: twice its change under the next lower closure, plus 0.005; d = 1..D",
     )?;
     w.f64_1d(
         &format!("{g}/delta_model_error"),
         &e.thresholds,
         "state",
-        "model error estimate of Delta_d (targets): twice its change under the next lower closure; d = 1..D",
+        "model error estimate of Delta_d: twice its change under the next lower closure, plus 1 % of it; d = 1..D",
     )?;
     w.f64_scalar(&format!("{g}/reliability"), f.reliability, "1", "pi(I,0)")?;
     w.f64_scalar(
         &format!("{g}/reliability_model_error"),
         e.reliability,
         "1",
-        "model error estimate of pi(I,0): twice its change under the next lower closure",
+        "model error estimate of pi(I,0): twice its change under the next lower closure, plus 1 % of it",
     )?;
     if let Some(v) = f.expected_variance {
         w.f64_scalar(&format!("{g}/expected_variance"), v, "state^2", "sum_d pi(I,d) Var phi_d")?;
@@ -72,7 +71,7 @@ pub fn write_coupled(w: &H5Writer, prefix: &str, c: &CoupledFigures, role: Role)
             &format!("{g}/expected_variance_model_error"),
             v,
             "state^2",
-            "model error estimate of the expected variance: twice its change under the next lower closure",
+            "model error estimate of the expected variance: twice its change under the next lower closure, plus 1 % of it",
         )?;
     }
     w.group_attr(&g, "role", role.text())
@@ -103,7 +102,7 @@ pub fn print_coupled(
     match role {
         Role::Own => writeln!(
             to,
-            "  coupled model error (twice the change under the next lower closure): E variance {}, reliability +- {:.1e}, Delta_d +- {:.1e}, p_event +- {:.1e} (at most); failure-run rate lambda* = {:.6}",
+            "  coupled model error (twice the change under the next lower closure, plus 1 %; p_event plus 0.005): E variance {}, reliability +- {:.1e}, Delta_d +- {:.1e}, p_event +- {:.1e} (at most); failure-run rate lambda* = {:.6}",
             var(f.expected_variance, e.expected_variance),
             e.reliability,
             max(&e.thresholds),
@@ -126,5 +125,29 @@ pub fn print_coupled(
                 e.reliability
             )
         }
+    }
+}
+
+/// Whose figures the coupled group holds.
+pub(crate) fn role_of(model: Option<crate::model::network::NetworkModel>) -> Role {
+    if model == Some(crate::model::network::NetworkModel::Coupled) {
+        Role::Own
+    } else {
+        Role::Beside
+    }
+}
+
+/// `{p}/coupled/*`, or the reason it is missing.
+pub(crate) fn write_coupled_of(
+    w: &H5Writer,
+    p: &str,
+    c: Option<&CoupledFigures>,
+    missing: Option<&str>,
+    model: Option<crate::model::network::NetworkModel>,
+) -> Result<(), EtdeError> {
+    match (c, missing) {
+        (Some(c), _) => write_coupled(w, p, c, role_of(model)),
+        (None, Some(why)) => write_missing(w, p, why),
+        (None, None) => Ok(()),
     }
 }

@@ -16,7 +16,7 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         write_loop(w, &p, lp)?;
         super::write_stability(w, &p, &lp.stability)?;
         let model = out.job.network.model();
-        super::thresholds_out::write_coupled_of(
+        super::coupled_out::write_coupled_of(
             w,
             &p,
             lp.coupled.as_ref(),
@@ -315,7 +315,7 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
         super::print_stability(&lp.stability, &mut to)?;
         if let Some(c) = &lp.coupled {
             let v = lp.horizon.expected_variance.map(|v| v.value);
-            super::print_coupled(c, super::thresholds_out::role_of(out.job.network.model()), v, &mut to)?;
+            super::print_coupled(c, super::coupled_out::role_of(out.job.network.model()), v, &mut to)?;
         } else if let Some(why) = &lp.coupled_missing {
             writeln!(to, "  coupled model: not computed ({why})")?;
         }

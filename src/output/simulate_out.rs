@@ -210,7 +210,7 @@ fn write_coupled(w: &H5Writer, g: &str, c: &CoupledPrediction) -> Result<(), Etd
             &format!("{g}/analytic/variance_coupled_model_error"),
             e,
             "state^2",
-            "the coupled variance's change under the next lower closure (the others independent given the loop's state): its model-error indicator",
+            "model error estimate of the coupled variance: twice its change under the next lower closure, plus 1 % of it",
         )?;
     }
     w.f64_1d(
@@ -405,7 +405,7 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
                     "coupled {}{}",
                     v(c.variance),
                     c.variance_model_error
-                        .map_or(String::new(), |e| format!(" (model error indicator {e:.1e})"))
+                        .map_or(String::new(), |e| format!(" (model error {e:.1e})"))
                 ),
                 None => "coupled -".to_string(),
             };

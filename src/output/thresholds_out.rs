@@ -57,7 +57,7 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
         super::evolve_out::write_distortion_after_update(w, &p, lt.distortion_after_update.as_ref())?;
-        write_coupled_of(w, &p, lt.coupled.as_ref(), lt.coupled_missing.as_deref(), out.job.network.model())?;
+        super::coupled_out::write_coupled_of(w, &p, lt.coupled.as_ref(), lt.coupled_missing.as_deref(), out.job.network.model())?;
         if let Some(rate) = &lt.rate {
             write_rate(w, &p, rate)?;
         }
@@ -213,7 +213,7 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
         super::print_stability(&lt.stability, &mut to)?;
         if let Some(c) = &lt.coupled {
             let v = lt.horizon.expected_variance.map(|v| v.value);
-            super::print_coupled(c, role_of(out.job.network.model()), v, &mut to)?;
+            super::print_coupled(c, super::coupled_out::role_of(out.job.network.model()), v, &mut to)?;
         } else if let Some(why) = &lt.coupled_missing {
             writeln!(to, "  coupled model: not computed ({why})")?;
         }
@@ -221,26 +221,3 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
     Ok(())
 }
 
-/// Whose figures the coupled group holds.
-pub(crate) fn role_of(model: Option<crate::model::network::NetworkModel>) -> super::CoupledRole {
-    if model == Some(crate::model::network::NetworkModel::Coupled) {
-        super::CoupledRole::Own
-    } else {
-        super::CoupledRole::Beside
-    }
-}
-
-/// `{p}/coupled/*`, or the reason it is missing.
-pub(crate) fn write_coupled_of(
-    w: &H5Writer,
-    p: &str,
-    c: Option<&crate::runs::CoupledFigures>,
-    missing: Option<&str>,
-    model: Option<crate::model::network::NetworkModel>,
-) -> Result<(), EtdeError> {
-    match (c, missing) {
-        (Some(c), _) => super::write_coupled(w, p, c, role_of(model)),
-        (None, Some(why)) => super::coupled_out::write_missing(w, p, why),
-        (None, None) => Ok(()),
-    }
-}

@@ -14,7 +14,6 @@ use crate::model::joint::{JointSolution, LoopType};
 use crate::model::network::NetworkModel;
 use crate::par::Par;
 use crate::progress::Progress;
-use crate::tolerances::COUPLED_MODEL_ERROR_FACTOR;
 
 /// One loop's figures under a delivery law.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,8 +33,8 @@ pub struct Figures {
 pub struct CoupledFigures {
     /// Under the counted closure's law.
     pub figures: Figures,
-    /// Model error estimates: `COUPLED_MODEL_ERROR_FACTOR × |counted − lower|`
-    /// per figure (thresholds and `p_γ,d` per delay, over the common delays).
+    /// Model error estimates per figure (`crate::model::coupled::model_error`;
+    /// thresholds and `p_γ,d` per delay, over the common delays).
     pub model_error: Figures,
     /// `s_k` of the counted closure, `k = 0..=K`.
     pub by_run: Vec<f64>,
@@ -71,15 +70,14 @@ pub(crate) fn figures(
     })
 }
 
-/// `COUPLED_MODEL_ERROR_FACTOR × |a − b|` figure by figure.
+/// The model error estimates, figure by figure (`coupled::model_error`).
 fn model_error(a: &Figures, b: &Figures) -> Figures {
-    let f = COUPLED_MODEL_ERROR_FACTOR;
-    let diff = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| f * (p - q).abs()).collect();
+    let each = |x: &[f64], y: &[f64], f: fn(f64, f64) -> f64| x.iter().zip(y).map(|(p, q)| f(*p, *q)).collect();
     Figures {
-        thresholds: diff(&a.thresholds, &b.thresholds),
-        p_event: diff(&a.p_event, &b.p_event),
-        reliability: f * (a.reliability - b.reliability).abs(),
-        expected_variance: a.expected_variance.zip(b.expected_variance).map(|(p, q)| f * (p - q).abs()),
+        thresholds: each(&a.thresholds, &b.thresholds, coupled::model_error),
+        p_event: each(&a.p_event, &b.p_event, coupled::model_error_p),
+        reliability: coupled::model_error(a.reliability, b.reliability),
+        expected_variance: a.expected_variance.zip(b.expected_variance).map(|(p, q)| coupled::model_error(p, q)),
     }
 }
 

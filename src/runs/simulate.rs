@@ -41,8 +41,7 @@ pub struct CoupledPrediction {
     pub p_event: Vec<f64>,
     /// `Σ_d π(I,d) Var φ_d` (`None` when its tail diverges).
     pub variance: Option<f64>,
-    /// The model-error indicator of the variance: its change under the
-    /// next lower closure (the others independent given the loop's state).
+    /// The model error estimate of the variance (`crate::model::coupled::model_error`).
     pub variance_model_error: Option<f64>,
     /// `s_k`, `k = 0..=K`.
     pub by_run: Vec<f64>,
@@ -281,7 +280,7 @@ fn coupled_predictions(
                 reliability,
                 p_event,
                 variance,
-                variance_model_error: variance.zip(lower).map(|(a, b)| (a - b).abs()),
+                variance_model_error: variance.zip(lower).map(|(a, b)| crate::model::coupled::model_error(a, b)),
                 by_run: l.by_run.clone(),
                 failure_run_rate: l.failure_run_rate,
             })

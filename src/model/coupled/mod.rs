@@ -12,6 +12,18 @@ use crate::model::network::coupled::CoupledParams;
 mod solve;
 pub use solve::solve;
 
+/// The model error estimate of a figure from its value under the counted
+/// closure and under the next lower one ([`crate::tolerances::COUPLED_MODEL_ERROR_FACTOR`]).
+pub fn model_error(counted: f64, lower: f64) -> f64 {
+    crate::tolerances::COUPLED_MODEL_ERROR_FACTOR * (counted - lower).abs()
+        + crate::tolerances::COUPLED_MODEL_ERROR_FLOOR * counted.abs()
+}
+
+/// [`model_error`] of an event probability (an absolute floor).
+pub fn model_error_p(counted: f64, lower: f64) -> f64 {
+    crate::tolerances::COUPLED_MODEL_ERROR_FACTOR * (counted - lower).abs() + crate::tolerances::COUPLED_P_EVENT_FLOOR
+}
+
 /// Settings of the coupled fixed point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoupledSettings {
