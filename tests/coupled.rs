@@ -68,3 +68,152 @@ fn a_zero_plant_gives_the_run_length_chain_in_closed_form() {
         assert!((ev.result.variance_predicted[d + 1] - 2.0).abs() < 1e-14);
     }
 }
+
+/// One network of the validation set.
+struct Network {
+    name: String,
+    job: String,
+    targets: Vec<f64>,
+}
+
+/// `data/validation/coupled_networks.toml`.
+fn validation_set() -> Vec<Network> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/validation/coupled_networks.toml");
+    let table: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+    table["network"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| Network {
+            name: n["name"].as_str().unwrap().to_string(),
+            job: n["job"].as_str().unwrap().to_string(),
+            targets: match n.get("target") {
+                Some(toml::Value::Float(p)) => vec![*p],
+                Some(toml::Value::Array(a)) => a.iter().map(|v| v.as_float().unwrap()).collect(),
+                _ => Vec::new(),
+            },
+        })
+        .collect()
+}
+
+/// The verdict's bounds and λ* per loop type from `etde thresholds` (or
+/// `etde evolve` for given thresholds).
+fn verdicts(job: &str) -> Vec<(String, f64, f64, f64, f64)> {
+    let reports: Vec<etde::model::stability::StabilityReport> = if job.contains("values = ") {
+        etde::commands::evolve_from_text(job).unwrap().loops.into_iter().map(|l| l.stability).collect()
+    } else {
+        etde::commands::thresholds_from_text(job).unwrap().loops.into_iter().map(|l| l.stability).collect()
+    };
+    reports
+        .iter()
+        .map(|r| {
+            (
+                r.real.level.code().to_string(),
+                r.real.failure_run_rate,
+                r.certificate.worst.delivery,
+                r.real.floor.delivery,
+                r.real.tail_index,
+            )
+        })
+        .collect()
+}
+
+/// The validation set, short: every verdict between its bounds, and the
+/// accuracy lines of the coupled model against `etde simulate` (1e6
+/// periods per network; docs/validation.md has the long runs).
+#[test]
+fn the_coupled_model_meets_its_accuracy_lines_on_the_validation_set() {
+    let set = validation_set();
+    assert!(set.len() >= 12, "{} networks", set.len());
+    let mut report = Vec::new();
+    for net in &set {
+        let short = net.job.replace("periods = 100000", "periods = 25000");
+        let verdicts = verdicts(&net.job);
+        for (level, lambda, s_worst, s_floor, _) in &verdicts {
+            if lambda.is_finite() {
+                assert!(
+                    1.0 - s_floor <= lambda + 1e-9 && *lambda <= 1.0 - s_worst + 1e-9,
+                    "{}: lambda* = {lambda} outside [1 - s_floor, 1 - s_worst] = [{}, {}]",
+                    net.name,
+                    1.0 - s_floor,
+                    1.0 - s_worst
+                );
+            }
+            assert!(level != "undecided", "{}: undecided", net.name);
+        }
+        let unstable = verdicts.iter().any(|v| v.0.starts_with("unstable"));
+        let sim = match etde::commands::simulate_from_text(&short, etde::par::Par::default()) {
+            Ok(s) => s,
+            Err(e) => {
+                // A diverging simulation is what an unstable verdict predicts.
+                assert!(unstable, "{}: {e}", net.name);
+                report.push(format!("{}: unstable, the simulation diverges", net.name));
+                continue;
+            }
+        };
+        for (k, ty) in sim.result.types.iter().enumerate() {
+            let (level, _, _, _, kappa) = &verdicts[k];
+            let pr = &sim.predictions.as_ref().unwrap()[k];
+            let c = pr.coupled.as_ref().unwrap_or_else(|| panic!("{}: no coupled prediction", net.name));
+            let (v, se) = (ty.pred2.value, ty.pred2.se);
+            let settled = ty.settling.pred2.settled;
+            if level.starts_with("unstable") {
+                let hill = ty.settling.tail.map_or(f64::NAN, |t| t.value);
+                assert!(
+                    !settled || hill < 2.5,
+                    "{}: unstable by the model, yet settled (tail index {hill})",
+                    net.name
+                );
+                report.push(format!(
+                    "{} loop {}: {level}, simulation settled: {settled}, Hill {hill:.2}",
+                    net.name,
+                    k + 1
+                ));
+                continue;
+            }
+            let cv = c.variance.unwrap_or(f64::NAN);
+            let err = (cv - v).abs();
+            let band = if *kappa > 4.0 { 0.02 } else { 0.15 };
+            assert!(settled, "{} loop {}: {level} but the simulation does not settle", net.name, k + 1);
+            assert!(
+                err <= (band * v).max(3.0 * se),
+                "{} loop {}: coupled {cv} vs simulated {v} ± {se} (kappa {kappa})",
+                net.name,
+                k + 1
+            );
+            let me = c.variance_model_error.unwrap_or(0.0);
+            assert!(
+                err <= me + 3.0 * se,
+                "{} loop {}: |{cv} - {v}| = {err} beyond its model error {me} + 3 se",
+                net.name,
+                k + 1
+            );
+            if *kappa > 4.0 {
+                if let Some(&target) = net.targets.get(k).or(net.targets.first()) {
+                    for (d, (p, n)) in ty.p_event.iter().zip(&ty.count).enumerate() {
+                        if *n >= 20_000 {
+                            assert!(
+                                (p.value - target).abs() <= 0.01 + 3.0 * p.se,
+                                "{} loop {}, d = {}: simulated p_event {} ± {} vs target {target}",
+                                net.name,
+                                k + 1,
+                                d + 1,
+                                p.value,
+                                p.se
+                            );
+                        }
+                    }
+                }
+            }
+            report.push(format!(
+                "{} loop {}: {level} (kappa {kappa:.2}): simulated {v:.4} ± {se:.4}, coupled {cv:.4} ± {me:.1e} ({:+.2} %), exact {:+.1} %, Bianchi {:+.1} %",
+                net.name,
+                k + 1,
+                100.0 * (cv / v - 1.0),
+                100.0 * (pr.variance_exact.unwrap_or(f64::NAN) / v - 1.0),
+                100.0 * (pr.variance_bianchi.unwrap_or(f64::NAN) / v - 1.0),
+            ));
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+}

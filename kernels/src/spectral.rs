@@ -193,10 +193,25 @@ pub fn cosine_transform(
             rotate(&mut zr, &mut zi, &cr, &ci);
         }
         for (o, c) in outs.iter_mut().zip(cs) {
-            o[m] = c.iter().zip(&zr).map(|(a, z)| a * z).sum();
+            o[m] = dot(c, &zr);
         }
     }
     Ok(())
+}
+
+/// `Σ a_i b_i` in eight interleaved partial sums (so that it vectorises).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
 #[inline]

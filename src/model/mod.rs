@@ -4,6 +4,7 @@
 //! certificates, CDF majorization against the Gaussian bound, and the
 //! constant-policy design region.
 
+pub mod anderson;
 pub mod certificate;
 pub mod coupled;
 pub mod fixed_point;

@@ -404,8 +404,7 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
                 Some(c) => format!(
                     "coupled {}{}",
                     v(c.variance),
-                    c.variance_model_error
-                        .map_or(String::new(), |e| format!(" (model error {e:.1e})"))
+                    c.variance_model_error.map_or(String::new(), |e| format!(" (model error {e:.1e})"))
                 ),
                 None => "coupled -".to_string(),
             };

@@ -57,7 +57,13 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
         super::evolve_out::write_distortion_after_update(w, &p, lt.distortion_after_update.as_ref())?;
-        super::coupled_out::write_coupled_of(w, &p, lt.coupled.as_ref(), lt.coupled_missing.as_deref(), out.job.network.model())?;
+        super::coupled_out::write_coupled_of(
+            w,
+            &p,
+            lt.coupled.as_ref(),
+            lt.coupled_missing.as_deref(),
+            out.job.network.model(),
+        )?;
         if let Some(rate) = &lt.rate {
             write_rate(w, &p, rate)?;
         }
@@ -220,4 +226,3 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
     }
     Ok(())
 }
-

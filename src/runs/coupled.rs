@@ -72,12 +72,16 @@ pub(crate) fn figures(
 
 /// The model error estimates, figure by figure (`coupled::model_error`).
 fn model_error(a: &Figures, b: &Figures) -> Figures {
-    let each = |x: &[f64], y: &[f64], f: fn(f64, f64) -> f64| x.iter().zip(y).map(|(p, q)| f(*p, *q)).collect();
+    let each =
+        |x: &[f64], y: &[f64], f: fn(f64, f64) -> f64| x.iter().zip(y).map(|(p, q)| f(*p, *q)).collect();
     Figures {
         thresholds: each(&a.thresholds, &b.thresholds, coupled::model_error),
         p_event: each(&a.p_event, &b.p_event, coupled::model_error_p),
         reliability: coupled::model_error(a.reliability, b.reliability),
-        expected_variance: a.expected_variance.zip(b.expected_variance).map(|(p, q)| coupled::model_error(p, q)),
+        expected_variance: a
+            .expected_variance
+            .zip(b.expected_variance)
+            .map(|(p, q)| coupled::model_error(p, q)),
     }
 }
 

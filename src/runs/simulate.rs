@@ -280,7 +280,9 @@ fn coupled_predictions(
                 reliability,
                 p_event,
                 variance,
-                variance_model_error: variance.zip(lower).map(|(a, b)| crate::model::coupled::model_error(a, b)),
+                variance_model_error: variance
+                    .zip(lower)
+                    .map(|(a, b)| crate::model::coupled::model_error(a, b)),
                 by_run: l.by_run.clone(),
                 failure_run_rate: l.failure_run_rate,
             })

@@ -21,7 +21,8 @@ pub fn model_error(counted: f64, lower: f64) -> f64 {
 
 /// [`model_error`] of an event probability (an absolute floor).
 pub fn model_error_p(counted: f64, lower: f64) -> f64 {
-    crate::tolerances::COUPLED_MODEL_ERROR_FACTOR * (counted - lower).abs() + crate::tolerances::COUPLED_P_EVENT_FLOOR
+    crate::tolerances::COUPLED_MODEL_ERROR_FACTOR * (counted - lower).abs()
+        + crate::tolerances::COUPLED_P_EVENT_FLOOR
 }
 
 /// Settings of the coupled fixed point.

@@ -8,6 +8,7 @@ use crate::engine::scalar::{
 };
 use crate::engine::Horizon;
 use crate::error::EtdeError;
+use crate::model::anderson::Anderson;
 use crate::model::fixed_point::{FixedPointParams, StopReason};
 use crate::model::joint::{self, LoopType};
 use crate::model::network::coupled::{
@@ -106,6 +107,7 @@ pub fn solve(
     let mut iterations = 0;
     let mut residual;
     let mut warm = WarmStart::default();
+    let mut accel = Anderson::new(ANDERSON_MEMORY);
     let reason = loop {
         let views = types
             .iter()
@@ -127,7 +129,16 @@ pub fn solve(
         );
         iterations += 1;
         tracing::debug!(iterations, residual, "coupled fixed point");
-        laws = new;
+        let x: Vec<f64> = laws.iter().flat_map(|l| l.values()).collect();
+        let g: Vec<f64> = new.iter().flat_map(|l| l.values()).collect();
+        let mut flat = accel.step(&x, &g).into_iter();
+        laws = new
+            .iter()
+            .map(|l| DeliveryLaw {
+                fresh: l.fresh.iter().map(|_| clamp_delivery(flat.next())).collect(),
+                run: l.run.iter().map(|_| clamp_delivery(flat.next())).collect(),
+            })
+            .collect();
         if !residual.is_finite() {
             break StopReason::Diverged;
         }
@@ -139,6 +150,14 @@ pub fn solve(
         }
     };
     finish(types, csma, evo, settings, laws, (iterations, residual, reason), &mut warm, progress)
+}
+
+/// Iterates remembered by the Anderson acceleration of the laws.
+const ANDERSON_MEMORY: usize = 3;
+
+/// An accelerated delivery probability kept inside `(0, 1]`.
+fn clamp_delivery(s: Option<f64>) -> f64 {
+    s.unwrap_or(1.0).clamp(1e-12, 1.0)
 }
 
 /// `law` with `fresh_cap` fresh and `run_cap` run values (the last
