@@ -71,8 +71,6 @@ pub const COARSE_PANEL_PHASE: f64 = 6.0 * std::f64::consts::PI;
 pub const COARSE_BAND_EPS: f64 = 1e-12;
 /// See [`COARSE_PANEL_NODES`].
 pub const COARSE_HORIZON_TOL: f64 = 1e-9;
-/// See [`COARSE_PANEL_NODES`]: the resolved window of long horizons.
-pub const COARSE_WINDOW_POINTS: usize = 2048;
 
 /// Default points of the resolved window for long horizons with `|A| > 1`
 /// (`evolution/window.rs`): grids stop growing there.

@@ -14,8 +14,10 @@ fn problem(text: &str) -> DesignProblem {
     DesignProblem::new(&text.parse().unwrap()).unwrap()
 }
 
+// The exact intra-period model (the design's default is the coupled one:
+// `a_design_without_a_model_uses_the_coupled_one` below).
 const PAPER: &str =
-    "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+    "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\nmodel = \"exact\"\n\
                      [policy]\nkind = \"constant\"\np_event = 0.8\n";
 
 #[test]
@@ -135,7 +137,7 @@ fn calibrate_brings_the_simulated_event_probabilities_to_their_targets() {
     // d (docs/validation.md §1); calibration by the Monte Carlo brings
     // every well-visited delay within 2 SE.
     let t = tempfile::tempdir().unwrap();
-    let job = PAPER.replace("attempts = 10\n", "attempts = 10\nmodel = \"bianchi\"\n")
+    let job = PAPER.replace("model = \"exact\"\n", "model = \"bianchi\"\n")
         + "[design]\nvariables = {}\n[simulate]\nperiods = 5000\nwarmup = 200\nreplications = 8\nseed = 5\n";
     std::fs::write(t.path().join("c.toml"), job).unwrap();
     let (code, out, err) = etde(t.path(), &["design", "c.toml", "-o", "c.h5", "--calibrate"]);
@@ -165,4 +167,21 @@ fn calibrate_brings_the_simulated_event_probabilities_to_their_targets() {
     // Later delays need larger thresholds than the model gave them.
     let (designed, calibrated) = (get("design/calibrate/delta_designed"), get("design/calibrate/delta"));
     assert!(calibrated[3] > designed[3]);
+}
+
+#[test]
+fn a_design_without_a_model_uses_the_coupled_one() {
+    // One variable on a short scan: the design's figures are the coupled
+    // model's (its mean delivery of an event lies below the exact model's,
+    // whose closed form the other tests check).
+    let job = PAPER.replace("model = \"exact\"\n", "")
+        + "[design]\nvariables = { \"network.persistence\" = [0.3, 0.45] }\nscan = 3\n";
+    let pb = problem(&job);
+    let e = evaluate(&pb, &[0.4], &Progress::off()).unwrap();
+    let (s_exact, _, _) = etde::model::region::point(0.8, 0.4, 5, 10, NetworkModel::Exact);
+    assert!(
+        e.delivery[0] < s_exact - 1e-4 && e.delivery[0] > s_exact - 0.05,
+        "{} vs {s_exact}",
+        e.delivery[0]
+    );
 }

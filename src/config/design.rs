@@ -57,7 +57,7 @@ pub struct Variable {
 /// A validated design problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignProblem {
-    /// The job without `[design]`, with the exact network model unless the
+    /// The job without `[design]`, with the coupled network model unless the
     /// job names one and `delays = "auto"`.
     pub base: Table,
     /// The decision variables.
@@ -297,7 +297,7 @@ fn design_spec(job: &Table) -> Result<DesignSpec, EtdeError> {
     }
 }
 
-/// The job without `[design]`, on the exact network model unless it names
+/// The job without `[design]`, on the coupled network model unless it names
 /// one, with `delays = "auto"` (the horizon follows `numerics.horizon_tol`)
 /// and no densities kept.
 fn base_job(job: &Table) -> Result<Table, EtdeError> {
@@ -317,7 +317,7 @@ fn base_job(job: &Table) -> Result<Table, EtdeError> {
                 "a CSMA network (nodes, persistence, attempts)",
             ));
         }
-        net.entry("model").or_insert(Value::String("exact".into()));
+        net.entry("model").or_insert(Value::String("coupled".into()));
     }
     let thr = base.entry("thresholds").or_insert(Value::Table(Table::new()));
     if let Some(t) = thr.as_table_mut() {

@@ -1,18 +1,17 @@
-//! One design point: the job at the point's values, the joint fixed point
-//! (exact intra-period model by default), each loop's thresholds for its
+//! One design point: the job at the point's values, the network's steady
+//! state (the coupled model by default), each loop's thresholds for its
 //! targets with `delays = "auto"`, and the objective. The fast path of
 //! `etde thresholds` (one grid, no refined run); the chosen design is then
 //! rerun by `etde thresholds` itself for its table and error estimates.
 
 use super::problem::{DesignProblem, Objective};
 use crate::config::{self, NetworkChoice};
-use crate::engine::markov::idle_distribution;
 use crate::engine::scalar::{solve, DensitySelection, EvolutionRequest};
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound};
 use crate::model::fixed_point::{FixedPointParams, StopReason};
-use crate::model::joint::{self, LoopType};
+use crate::model::joint::LoopType;
 use crate::par::Par;
 use crate::progress::Progress;
 
@@ -121,7 +120,36 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             auto: true,
         })
         .collect();
-    let sol = joint::solve(&types, csma, &params, &FixedPointParams::default(), progress)?;
+    let sol = match crate::model::steady::solve(&types, csma, &params, &FixedPointParams::default(), progress)
+    {
+        Ok(sol) => sol,
+        Err(e) if csma.model == crate::model::network::NetworkModel::Coupled => {
+            // The coupled model evolves every loop inside its fixed point: at
+            // a point where a loop's limiting target fails Theorem 2 at the
+            // exact model's delivery the density outgrows the grid there.
+            let exact = crate::model::network::Csma {
+                model: crate::model::network::NetworkModel::Exact,
+                ..csma.clone()
+            };
+            let start =
+                crate::model::joint::solve(&types, &exact, &params, &FixedPointParams::default(), progress)?;
+            let unstable = job
+                .loops
+                .iter()
+                .zip(&start.delivery)
+                .position(|(l, &s)| unstable_limit(l.a, l.policy.limit(), s));
+            match unstable {
+                Some(k) => {
+                    return Ok(Point::Infeasible(format!(
+                        "loop {}: (1 - p s) A^2 >= 1 at the exact model's delivery, and the coupled model fails ({e})",
+                        k + 1
+                    )))
+                }
+                None => return Err(e),
+            }
+        }
+        Err(e) => return Err(e),
+    };
     if sol.report.reason == StopReason::Saturated {
         return Ok(Point::Infeasible(format!(
             "the network has no steady state (delivery {:.1e}: busy -> 1)",
@@ -142,6 +170,10 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             .params(params)
             .keep(DensitySelection::None)
             .horizon(Horizon::Auto { limit: Some(l.policy.limit()) });
+        let req = match sol.law(k) {
+            Some(law) => req.law(law.clone()),
+            None => req,
+        };
         let ev = match solve(&req, Par::Seq, progress) {
             Ok(ev) => ev,
             Err(e) if unstable_limit(l.a, l.policy.limit(), s) => {
@@ -155,7 +187,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
         };
         let (res, h) =
             (ev.result, ev.horizon.ok_or_else(|| EtdeError::Numerics("no horizon estimate".into()))?);
-        let idle = idle_distribution(&res.p_event, s);
+        let idle = res.idle(s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {
             violation = Some(format!("loop {}: the expected variance diverges (unstable)", k + 1));

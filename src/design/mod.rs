@@ -1,7 +1,7 @@
 //! `etde design`: choosing the loops' event-probability policies, the
 //! persistence (and optionally the attempts R) together, the paper's
 //! future work. A design point is a `thresholds` job on a CSMA network
-//! (exact intra-period model by default); its figures come from the joint
+//! (the coupled network model by default); its figures come from the joint
 //! fixed point and the density evolution with `delays = "auto"`. See
 //! `src/design/README.md`.
 

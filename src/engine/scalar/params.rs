@@ -84,7 +84,6 @@ impl EvolutionParams {
             panel_phase: self.panel_phase.max(tol::COARSE_PANEL_PHASE),
             band_eps: self.band_eps.max(tol::COARSE_BAND_EPS),
             horizon_tol: self.horizon_tol.max(tol::COARSE_HORIZON_TOL),
-            window_points: self.window_points.min(tol::COARSE_WINDOW_POINTS),
             ..*self
         }
     }
