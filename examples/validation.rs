@@ -148,10 +148,131 @@ fn main() {
     );
     println!("  left comes from the correlation between loops across periods, which neither model has.");
     println!("  Stability margins computed with the paper's model should be read with this bias in mind.");
+    println!(
+        "* **The coupled network model** (`network.model = \"coupled\"`) keeps that correlation: {:.4} ± {:.4}",
+        pr.coupled.as_ref().and_then(|c| c.variance).unwrap_or(f64::NAN),
+        pr.coupled.as_ref().and_then(|c| c.variance_model_error).unwrap_or(f64::NAN)
+    );
+    println!("  against the simulated {:.4} (section 5 has its validation set).", ty.pred2.value);
 
     design_section();
     calibrate_section();
     certificate_section();
+    coupled_section();
+}
+
+/// 5. The coupled network model on its validation set.
+fn coupled_section() {
+    let text = std::fs::read_to_string("data/validation/coupled_networks.toml").expect("the validation set");
+    let table: toml::Table = text.parse().expect("toml");
+    println!("## 5. The coupled network model on its validation set\n");
+    println!("The networks of `data/validation/coupled_networks.toml` (chosen before any comparison, none dropped),");
+    println!("thresholds designed by the coupled model (`network.model = \"coupled\"`, `delays = \"auto\"`; the");
+    println!("simulation repeats the last), each simulated for 200 replications × 100000 periods. \"coupled\" is");
+    println!("the coupled model's Σ_d π(I,d) Var φ_d ± its model error estimate (twice its change under the next");
+    println!("lower closure plus 1 %); \"exact\" and \"Bianchi\" are the other models at the same thresholds (their");
+    println!("model error is not included). λ̂ is the simulated decay rate of failure runs (events after at least");
+    println!("k₀ failed periods; s_k still falls beyond, so λ̂ lies at or below the limit λ*), with its 95 % interval.");
+    println!("|Δp| is the largest distance of a simulated event probability from its target over the delays");
+    println!("with at least 10⁵ periods counted.\n");
+    println!("| network | verdict | κ | λ* | λ̂ [95 %] | simulated E‖x − x̂^s‖² | coupled | exact | Bianchi | \\|Δp\\| |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for n in table["network"].as_array().expect("networks") {
+        coupled_row(n);
+    }
+    println!();
+}
+
+fn coupled_row(n: &toml::Value) {
+    let name = n["name"].as_str().unwrap_or("?");
+    let what = n["what"].as_str().unwrap_or("");
+    let job = n["job"].as_str().unwrap_or("").replace("replications = 40", "replications = 200");
+    let targets: Vec<f64> = match n.get("target") {
+        Some(toml::Value::Float(p)) => vec![*p],
+        Some(toml::Value::Array(a)) => a.iter().filter_map(|v| v.as_float()).collect(),
+        _ => Vec::new(),
+    };
+    let reports: Vec<etde::model::stability::StabilityReport> = if job.contains("values = ") {
+        etde::commands::evolve_from_text(&job).expect("evolve").loops.into_iter().map(|l| l.stability).collect()
+    } else {
+        etde::commands::thresholds_from_text(&job).expect("thresholds").loops.into_iter().map(|l| l.stability).collect()
+    };
+    let sim = match etde::commands::simulate_from_text(&job, Par::default()) {
+        Ok(s) => s,
+        Err(e) => {
+            let r = &reports[0];
+            println!(
+                "| {name}: {what} | {} | {} | {} | – | diverges ({}) | – | – | – | – |",
+                r.real.level.code(),
+                kappa(r.real.tail_index),
+                num(r.real.failure_run_rate),
+                e.to_string().split(':').next().unwrap_or("error")
+            );
+            return;
+        }
+    };
+    for (k, ty) in sim.result.types.iter().enumerate() {
+        let r = &reports[k];
+        let pr = &sim.predictions.as_ref().expect("scalar")[k];
+        let c = pr.coupled.as_ref();
+        let v = if ty.settling.pred2.settled {
+            pm(ty.pred2.value, ty.pred2.se)
+        } else {
+            format!("does not settle ({})", ty.settling.pred2.reason.split(':').next().unwrap_or(""))
+        };
+        let rel = |x: Option<f64>| match (x, ty.settling.pred2.settled) {
+            (Some(x), true) => format!("{x:.4} ({:+.2} %)", 100.0 * (x / ty.pred2.value - 1.0)),
+            (Some(x), false) => format!("{x:.4}"),
+            (None, _) => "diverges".into(),
+        };
+        let coupled = c.map_or("–".into(), |c| match (c.variance, c.variance_model_error) {
+            (Some(x), Some(e)) if ty.settling.pred2.settled => {
+                format!("{x:.4} ± {e:.4} ({:+.2} %)", 100.0 * (x / ty.pred2.value - 1.0))
+            }
+            (x, _) => rel(x),
+        });
+        let lam = ty.failure_run_rate.as_ref().map_or("–".into(), |l| {
+            format!("{:.3} [{:.3}, {:.3}]", l.value, l.interval.0, l.interval.1)
+        });
+        let target = targets.get(k).or(targets.first()).copied();
+        let dp = target.map_or("–".into(), |t| {
+            let m = ty
+                .p_event
+                .iter()
+                .zip(&ty.count)
+                .filter(|(_, &n)| n >= 100_000)
+                .map(|(p, _)| (p.value - t).abs())
+                .fold(0.0, f64::max);
+            format!("{m:.4}")
+        });
+        let label = if sim.result.types.len() > 1 { format!("{name} loop {}: {what}", k + 1) } else { format!("{name}: {what}") };
+        println!(
+            "| {label} | {} | {} | {} | {lam} | {v} | {coupled} | {} | {} | {dp} |",
+            r.real.level.code(),
+            kappa(r.real.tail_index),
+            num(r.real.failure_run_rate),
+            rel(pr.variance_exact),
+            rel(pr.variance_bianchi)
+        );
+    }
+}
+
+fn kappa(k: f64) -> String {
+    if k.is_infinite() {
+        "∞".into()
+    } else if k.is_nan() {
+        "–".into()
+    } else {
+        format!("{k:.2}")
+    }
+}
+
+fn num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3}")
+    } else {
+        "–".into()
+    }
 }
 
 /// 3.3 `--calibrate` on the paper's hand-picked design (Bianchi thresholds).
@@ -201,7 +322,7 @@ fn design_section() {
     use etde::commands::{Context, Design, JobCommand, Options};
     println!("\n## 3. Choosing p_γ and pα together (`etde design`)\n");
     println!("The objective is the total expected predicted-error variance Σ_j Σ_d π_j(I,d) tr Cov φ_j,d");
-    println!("under the exact intra-period model (the design's default); the chosen design's thresholds");
+    println!("under the coupled network model (the design's default); the chosen design's thresholds");
     println!("come from `etde thresholds` at the design, and both it and the job's own (hand-picked)");
     println!("design are simulated the same way (40 replications × 20000 periods, seed 11).\n");
     let paper = "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\

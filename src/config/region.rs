@@ -49,6 +49,15 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
     })?;
     let (a, _) = scalar_plant(system, "system")?;
     let net = network(job.network.as_ref(), &NetworkRules::REGION, None)?;
+    if net.choice.model() == Some(crate::model::network::NetworkModel::Coupled) {
+        return Err(invalid(
+            "network.model",
+            "\"coupled\"",
+            "\"bianchi\" or \"exact\" for `region`, whose map is a closed form per point; the coupled model \
+             needs a fixed point of the loops' evolutions at each point (run etde thresholds with network.model = \
+             \"coupled\" at the points of interest, or a batch sweep over them)",
+        ));
+    }
     let attempts = net.attempts;
     let (Csma { model, .. }, nodes) = net.into_csma()?;
     let spec = job.region.clone().unwrap_or_default();

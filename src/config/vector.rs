@@ -113,6 +113,14 @@ pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, Etd
         method = VectorMethod::Grid;
     }
     let network = network_choice(job.network.as_ref(), None)?;
+    if network.model() == Some(crate::model::network::NetworkModel::Coupled) {
+        return Err(crate::error::invalid(
+            "network.model",
+            "\"coupled\"",
+            "\"bianchi\" or \"exact\" for plants of order n > 1 (the coupled model's class-resolved evolution is \
+             scalar; etde simulate measures the real network for any order)",
+        ));
+    }
     let delivery = match &network {
         NetworkChoice::Fixed { delivery, .. } => *delivery,
         NetworkChoice::Csma { .. } => f64::NAN,

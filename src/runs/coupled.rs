@@ -100,8 +100,13 @@ pub(crate) fn coupled_figures(
         .map(|((lt, l), &limit)| {
             let figures = figures(lt, &l.law, params, limit, progress)?;
             let lower = figures_like(lt, &l.law_independent, params, limit, &figures, progress)?;
+            let mut model_error = model_error(&figures, &lower);
+            if !lt.schedule.is_targets() {
+                // Given thresholds carry no model error.
+                model_error.thresholds.iter_mut().for_each(|e| *e = 0.0);
+            }
             Ok(CoupledFigures {
-                model_error: model_error(&figures, &lower),
+                model_error,
                 figures,
                 by_run: l.by_run.clone(),
                 law: l.law.clone(),

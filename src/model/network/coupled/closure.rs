@@ -126,19 +126,21 @@ impl Others {
     }
 }
 
-/// `Binomial(n, p)` pmf by the product recursion (exact enough for the
-/// small `n` of a closure; `n` up to a few thousand).
+/// `Binomial(n, p)` pmf, dense (`n + 1` entries), from the exact model's
+/// trimmed ratio recurrence (mass below 1e-35 left out): `O(√n)` work
+/// where the mass is, whatever `n`.
 pub(crate) fn binomial_pmf(n: usize, p: f64) -> Vec<f64> {
+    let (offset, pmf) = crate::model::network::exact::binomial(n, p.clamp(0.0, 1.0));
     let mut v = vec![0.0; n + 1];
-    v[0] = 1.0;
-    for i in 0..n {
-        for k in (0..=i + 1).rev() {
-            let stay = v[k] * (1.0 - p);
-            let up = if k > 0 { v[k - 1] * p } else { 0.0 };
-            v[k] = stay + up;
-        }
-    }
+    v[offset..offset + pmf.len()].copy_from_slice(&pmf);
     v
+}
+
+/// The support `[first, last]` of a pmf (the entries above zero).
+fn support(v: &[f64]) -> (usize, usize) {
+    let first = v.iter().position(|&x| x > 0.0).unwrap_or(0);
+    let last = v.iter().rposition(|&x| x > 0.0).unwrap_or(0);
+    (first, last.max(first))
 }
 
 /// The law of the number `N` of pending others, and `E[pending in runs | N]`.
@@ -147,13 +149,13 @@ fn pending_law(b: usize, fresh: usize, split: &Split) -> (Vec<f64>, Vec<f64>) {
     let pf = binomial_pmf(fresh, split.fresh_rate);
     let mut law = vec![0.0; b + fresh + 1];
     let mut runs = vec![0.0; b + fresh + 1];
-    for (cr, &a) in pr.iter().enumerate() {
-        if a == 0.0 {
-            continue;
-        }
-        for (cf, &c) in pf.iter().enumerate() {
-            law[cr + cf] += a * c;
-            runs[cr + cf] += a * c * cr as f64;
+    let ((r0, r1), (f0, f1)) = (support(&pr), support(&pf));
+    for cr in r0..=r1 {
+        let a = pr[cr];
+        for cf in f0..=f1 {
+            let c = a * pf[cf];
+            law[cr + cf] += c;
+            runs[cr + cf] += c * cr as f64;
         }
     }
     for (r, &l) in runs.iter_mut().zip(&law) {
