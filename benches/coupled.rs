@@ -58,8 +58,14 @@ fn fixed_point(c: &mut Criterion) {
         let csma = Csma { persistence: vec![0.05; 40], model: NetworkModel::Coupled };
         g.bench_function(format!("M = {m}"), |b| {
             b.iter(|| {
-                coupled::solve(&[lt.clone()], &csma, &Default::default(), &CoupledSettings::default(), &Progress::off())
-                    .unwrap()
+                coupled::solve(
+                    std::slice::from_ref(&lt),
+                    &csma,
+                    &Default::default(),
+                    &CoupledSettings::default(),
+                    &Progress::off(),
+                )
+                .unwrap()
             })
         });
     }

@@ -167,11 +167,19 @@ fn coupled_section() {
     let table: toml::Table = text.parse().expect("toml");
     println!("## 5. The coupled network model on its validation set\n");
     println!("The networks of `data/validation/coupled_networks.toml` (chosen before any comparison, none dropped),");
-    println!("thresholds designed by the coupled model (`network.model = \"coupled\"`, `delays = \"auto\"`; the");
-    println!("simulation repeats the last), each simulated for 200 replications × 100000 periods. \"coupled\" is");
-    println!("the coupled model's Σ_d π(I,d) Var φ_d ± its model error estimate (twice its change under the next");
+    println!(
+        "thresholds designed by the coupled model (`network.model = \"coupled\"`, `delays = \"auto\"`; the"
+    );
+    println!(
+        "simulation repeats the last), each simulated for 200 replications × 100000 periods. \"coupled\" is"
+    );
+    println!(
+        "the coupled model's Σ_d π(I,d) Var φ_d ± its model error estimate (twice its change under the next"
+    );
     println!("lower closure plus 1 %); \"exact\" and \"Bianchi\" are the other models at the same thresholds (their");
-    println!("model error is not included). λ̂ is the simulated decay rate of failure runs (events after at least");
+    println!(
+        "model error is not included). λ̂ is the simulated decay rate of failure runs (events after at least"
+    );
     println!("k₀ failed periods; s_k still falls beyond, so λ̂ lies at or below the limit λ*), with its 95 % interval.");
     println!("|Δp| is the largest distance of a simulated event probability from its target over the delays");
     println!("with at least 10⁵ periods counted.\n");
@@ -193,9 +201,19 @@ fn coupled_row(n: &toml::Value) {
         _ => Vec::new(),
     };
     let reports: Vec<etde::model::stability::StabilityReport> = if job.contains("values = ") {
-        etde::commands::evolve_from_text(&job).expect("evolve").loops.into_iter().map(|l| l.stability).collect()
+        etde::commands::evolve_from_text(&job)
+            .expect("evolve")
+            .loops
+            .into_iter()
+            .map(|l| l.stability)
+            .collect()
     } else {
-        etde::commands::thresholds_from_text(&job).expect("thresholds").loops.into_iter().map(|l| l.stability).collect()
+        etde::commands::thresholds_from_text(&job)
+            .expect("thresholds")
+            .loops
+            .into_iter()
+            .map(|l| l.stability)
+            .collect()
     };
     let sim = match etde::commands::simulate_from_text(&job, Par::default()) {
         Ok(s) => s,
@@ -231,9 +249,10 @@ fn coupled_row(n: &toml::Value) {
             }
             (x, _) => rel(x),
         });
-        let lam = ty.failure_run_rate.as_ref().map_or("–".into(), |l| {
-            format!("{:.3} [{:.3}, {:.3}]", l.value, l.interval.0, l.interval.1)
-        });
+        let lam = ty
+            .failure_run_rate
+            .as_ref()
+            .map_or("–".into(), |l| format!("{:.3} [{:.3}, {:.3}]", l.value, l.interval.0, l.interval.1));
         let target = targets.get(k).or(targets.first()).copied();
         let dp = target.map_or("–".into(), |t| {
             let m = ty
@@ -245,7 +264,11 @@ fn coupled_row(n: &toml::Value) {
                 .fold(0.0, f64::max);
             format!("{m:.4}")
         });
-        let label = if sim.result.types.len() > 1 { format!("{name} loop {}: {what}", k + 1) } else { format!("{name}: {what}") };
+        let label = if sim.result.types.len() > 1 {
+            format!("{name} loop {}: {what}", k + 1)
+        } else {
+            format!("{name}: {what}")
+        };
         println!(
             "| {label} | {} | {} | {} | {lam} | {v} | {coupled} | {} | {} | {dp} |",
             r.real.level.code(),

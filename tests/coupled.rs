@@ -2,7 +2,7 @@
 //! the counted closure (network side), their fixed point and the verdict.
 
 use etde::engine::scalar::{solve, DensitySelection, EvolutionRequest};
-use etde::engine::{Horizon, Schedule};
+use etde::engine::Schedule;
 use etde::par::Par;
 use etde::progress::Progress;
 

@@ -143,7 +143,7 @@ pub fn decide(
 /// `1 − x` in words with the digits that show which side of 1 a ratio
 /// near 1 lies on (`1 − 5.9e-8`).
 pub fn ratio_text(r: f64) -> String {
-    if r.is_finite() && (r - 1.0).abs() < 1e-6 && r != 1.0 {
+    if r.is_finite() && (r - 1.0).abs() < 1e-6 && (r - 1.0).abs() > 0.0 {
         if r < 1.0 {
             format!("1 - {:.2e}", 1.0 - r)
         } else {

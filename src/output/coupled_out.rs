@@ -78,7 +78,7 @@ pub fn write_coupled(w: &H5Writer, prefix: &str, c: &CoupledFigures, role: Role)
 }
 
 /// Note why the coupled figures are missing.
-pub fn write_missing(w: &H5Writer, prefix: &str, why: &str) -> Result<(), EtdeError> {
+pub(crate) fn write_missing(w: &H5Writer, prefix: &str, why: &str) -> Result<(), EtdeError> {
     w.group_attr(&format!("{prefix}/coupled"), "missing", why)
 }
 

@@ -460,7 +460,7 @@ fn measured_tail_index(ty: &TypeStats) -> Option<f64> {
 
 /// A second moment is trusted to its ± only when its own variance is
 /// finite: a tail index above 4.
-pub const RELIABLE_SE_TAIL_INDEX: f64 = 4.0;
+pub(crate) const RELIABLE_SE_TAIL_INDEX: f64 = 4.0;
 
 /// The three second moments, settled or not, with the tail-index caveat.
 fn print_moments(ty: &TypeStats, to: &mut impl Write) -> std::io::Result<()> {

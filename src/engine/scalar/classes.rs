@@ -247,7 +247,7 @@ impl<'a> ClassRun<'a> {
         let mut classes = vec![None; top + 1];
         for (j, g) in groups.iter().enumerate() {
             let total = moments[j].0;
-            if g.is_empty() || !(total > 0.0) {
+            if g.is_empty() || total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 continue;
             }
             let terms: Vec<(f64, f64, &Pushed)> = g

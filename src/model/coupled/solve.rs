@@ -149,7 +149,8 @@ pub fn solve(
             break StopReason::MaxIters;
         }
     };
-    finish(types, csma, evo, settings, laws, (iterations, residual, reason), &mut warm, progress)
+    let loops = finish(types, csma, evo, settings, laws, &mut warm, progress)?;
+    Ok(CoupledNetwork { loops, iterations, residual, reason })
 }
 
 /// Iterates remembered by the Anderson acceleration of the laws.
@@ -178,10 +179,9 @@ fn finish(
     evo: &EvolutionParams,
     settings: &CoupledSettings,
     laws: Vec<DeliveryLaw>,
-    (iterations, residual, reason): (usize, f64, StopReason),
     warm: &mut WarmStart,
     progress: &Progress,
-) -> Result<CoupledNetwork, EtdeError> {
+) -> Result<Vec<CoupledLoop>, EtdeError> {
     let views = types
         .iter()
         .zip(&laws)
@@ -200,7 +200,7 @@ fn finish(
         Closure::Independent,
         &mut warm.clone(),
     )?;
-    let loops = laws
+    Ok(laws
         .into_iter()
         .zip(&views)
         .zip(counted.iter().zip(&lower))
@@ -214,6 +214,5 @@ fn finish(
             event_rate: *tau,
             delivery: *s,
         })
-        .collect();
-    Ok(CoupledNetwork { loops, iterations, residual, reason })
+        .collect())
 }

@@ -94,8 +94,7 @@ impl Others {
     fn split(&self, counts: &[f64], b: usize) -> Split {
         let n = self.states();
         let mut acc = [0.0f64; 4]; // Σ pending mass: run, fresh; Σ quiet mass: run, fresh
-        for x in 0..n {
-            let c = counts[x];
+        for (x, &c) in counts.iter().enumerate().take(n) {
             let k = if self.in_run[x] { 0 } else { 1 };
             acc[k] += c * self.r[x];
             acc[k + 2] += c * (1.0 - self.r[x]);
@@ -212,11 +211,11 @@ impl Chain {
                 let w = pt * pb;
                 weight[xt * slots + b] = w;
                 let dst = &mut counts[(xt * slots + b) * n..(xt * slots + b + 1) * n];
-                for x in 0..n {
+                for (x, slot) in dst.iter_mut().enumerate() {
                     let (tot, k) =
                         if others.in_run[x] { (run_total, b) } else { (fresh_total, others.count - b) };
                     if tot > 0.0 {
-                        dst[x] = w * k as f64 * others.start[x] / tot;
+                        *slot = w * k as f64 * others.start[x] / tot;
                     }
                 }
             }

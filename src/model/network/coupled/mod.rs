@@ -208,7 +208,7 @@ fn failure_run_rate(
 ) -> (f64, StopReason) {
     let mut chain = start.clone();
     let total = chain.total();
-    if !(total > 0.0) {
+    if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return (f64::NAN, StopReason::Diverged);
     }
     chain.scale(1.0 / total);
