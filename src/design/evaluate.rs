@@ -124,29 +124,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
     {
         Ok(sol) => sol,
         Err(e) if csma.model == crate::model::network::NetworkModel::Coupled => {
-            // The coupled model evolves every loop inside its fixed point: at
-            // a point where a loop's limiting target fails Theorem 2 at the
-            // exact model's delivery the density outgrows the grid there.
-            let exact = crate::model::network::Csma {
-                model: crate::model::network::NetworkModel::Exact,
-                ..csma.clone()
-            };
-            let start =
-                crate::model::joint::solve(&types, &exact, &params, &FixedPointParams::default(), progress)?;
-            let unstable = job
-                .loops
-                .iter()
-                .zip(&start.delivery)
-                .position(|(l, &s)| unstable_limit(l.a, l.policy.limit(), s));
-            match unstable {
-                Some(k) => {
-                    return Ok(Point::Infeasible(format!(
-                        "loop {}: (1 - p s) A^2 >= 1 at the exact model's delivery, and the coupled model fails ({e})",
-                        k + 1
-                    )))
-                }
-                None => return Err(e),
-            }
+            return coupled_failure(&job.loops, &types, csma, &params, e, progress)
         }
         Err(e) => return Err(e),
     };
@@ -156,9 +134,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             crate::reduce::max_nan(sol.delivery.iter().copied())
         )));
     }
-    let (mut variance, mut reliability) = (Vec::new(), Vec::new());
-    let mut violation = None;
-    let mut excess = 0.0;
+    let (mut variance, mut reliability, mut violation, mut excess) = (Vec::new(), Vec::new(), None, 0.0);
     let worst = job.network.worst_contention();
     let certs: Vec<Certificate> =
         job.loops.iter().map(|l| certify(worst.clone(), l.a.abs(), l.policy.threshold_bound())).collect();
@@ -204,13 +180,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
         variance.push(v);
         reliability.push(idle.pi_idle[0]);
     }
-    let total = |v: &[f64]| v.iter().zip(&counts).map(|(a, &c)| a * c as f64).sum::<f64>();
-    let value = match pb.objective {
-        Objective::TotalVariance => total(&variance),
-        Objective::WorstVariance => crate::reduce::max_nan(variance.iter().copied()),
-        Objective::WorstReliability => crate::reduce::min_nan(reliability.iter().copied()),
-        Objective::EventRate => total(&sol.event_rate),
-    };
+    let value = objective(pb.objective, &variance, &reliability, &sol.event_rate, &counts);
     Ok(Point::Evaluated(Evaluation {
         variance,
         reliability,
@@ -223,6 +193,47 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
         worst_contention_ratio: certs.iter().map(|c| c.ratio).collect(),
         certificate: certs.iter().map(|c| c.status).collect(),
     }))
+}
+
+/// The design's objective from the loops' figures (`counts` loops of each type).
+fn objective(
+    objective: Objective,
+    variance: &[f64],
+    reliability: &[f64],
+    rate: &[f64],
+    counts: &[usize],
+) -> f64 {
+    let total = |v: &[f64]| v.iter().zip(counts).map(|(a, &c)| a * c as f64).sum::<f64>();
+    match objective {
+        Objective::TotalVariance => total(variance),
+        Objective::WorstVariance => crate::reduce::max_nan(variance.iter().copied()),
+        Objective::WorstReliability => crate::reduce::min_nan(reliability.iter().copied()),
+        Objective::EventRate => total(rate),
+    }
+}
+
+/// The coupled model evolves every loop inside its fixed point: where it
+/// fails at a point at which a loop's limiting target fails Theorem 2 at
+/// the exact model's delivery (the density outgrows the grid there), the
+/// point is infeasible; any other failure is an error.
+fn coupled_failure(
+    loops: &[crate::config::ThresholdLoop],
+    types: &[LoopType],
+    csma: &crate::model::network::Csma,
+    params: &crate::engine::scalar::EvolutionParams,
+    e: EtdeError,
+    progress: &Progress,
+) -> Result<Point, EtdeError> {
+    let exact =
+        crate::model::network::Csma { model: crate::model::network::NetworkModel::Exact, ..csma.clone() };
+    let start = crate::model::joint::solve(types, &exact, params, &FixedPointParams::default(), progress)?;
+    match loops.iter().zip(&start.delivery).position(|(l, &s)| unstable_limit(l.a, l.policy.limit(), s)) {
+        Some(k) => Ok(Point::Infeasible(format!(
+            "loop {}: (1 - p s) A^2 >= 1 at the exact model's delivery, and the coupled model fails ({e})",
+            k + 1
+        ))),
+        None => Err(e),
+    }
 }
 
 /// With `design.certified`: how far the loops are over the certificate's
