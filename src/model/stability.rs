@@ -177,13 +177,7 @@ impl StabilityReport {
     /// Decide the real-network verdict from `evidence` (the floor bound
     /// and `λ*`, which need every loop of the network).
     pub fn attach_real(&mut self, evidence: &RealEvidence) {
-        self.real = decide(
-            &self.certificate,
-            self.rho,
-            evidence.q_min,
-            evidence.floor_delivery,
-            (evidence.failure_run_rate, evidence.source.clone()),
-        );
+        self.real = decide(&self.certificate, self.rho, evidence);
     }
 
     /// The verdict in words, as printed first and stored in the `verdict`
@@ -466,9 +460,13 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     let real = decide(
         &certificate,
         inp.rho,
-        0.0,
-        1.0,
-        (f64::NAN, RateSource::Unavailable("the real-network evidence was not attached".into())),
+        &RealEvidence {
+            q_min: 0.0,
+            floor_delivery: 1.0,
+            failure_run_rate: f64::NAN,
+            source: RateSource::Unavailable("the real-network evidence was not attached".into()),
+            term_ratio: None,
+        },
     );
     StabilityReport {
         rho: inp.rho,
