@@ -41,15 +41,16 @@ fn thresholds(c: &mut Criterion) {
     g.finish();
 }
 
-/// The coupled fixed point of `m` identical loops (A = 1.1, constant
-/// p_γ = 0.005 over 30 delays, R = 40 attempts, pα = 0.05: at m = 1000
-/// five events a period).
+/// The coupled fixed point of `m` identical loops (A = 0.95: with five
+/// events a period among 1000 loops a loop waits long for its own, which
+/// only a stable plant survives; constant p_γ = 0.005 over 30 delays,
+/// R = 40 attempts, pα = 0.05).
 fn fixed_point(c: &mut Criterion) {
     let mut g = c.benchmark_group("coupled fixed point by M");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
     for m in [4usize, 12, 48, 200, 1000] {
         let lt = LoopType {
-            a: 1.1,
+            a: 0.95,
             noise_var: 1.0,
             schedule: Schedule::Targets(vec![0.005; 30]),
             count: m,
@@ -72,5 +73,30 @@ fn fixed_point(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, thresholds, fixed_point);
+/// The same network of 1000 loops as a job, the whole CLI process.
+const M1000: &str = "[system]\nA = 0.95\nnoise_cov = 1.0\n[network]\nnodes = 1000\npersistence = 0.05\n\
+                     attempts = 40\nmodel = \"coupled\"\n[policy]\nkind = \"constant\"\np_event = 0.005\n\
+                     [thresholds]\ndelays = 30\n";
+
+fn m1000_process(c: &mut Criterion) {
+    let mut g = c.benchmark_group("coupled");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("m1000.toml"), M1000).unwrap();
+    g.bench_function("thresholds M = 1000, R = 40, D = 30 (whole process)", |b| {
+        b.iter(|| {
+            let st = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
+                .args(["-q", "thresholds", "m1000.toml", "-o", "t.h5"])
+                .current_dir(dir.path())
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .status()
+                .unwrap();
+            assert!(st.success());
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, thresholds, fixed_point, m1000_process);
 criterion_main!(benches);

@@ -102,12 +102,16 @@ pub fn print_coupled(
     match role {
         Role::Own => writeln!(
             to,
-            "  coupled model error (twice the change under the next lower closure, plus 1 %; p_event plus 0.005): E variance {}, reliability +- {:.1e}, Delta_d +- {:.1e}, p_event +- {:.1e} (at most); failure-run rate lambda* = {:.6}",
+            "  coupled model error (twice the change under the next lower closure, plus 1 %; p_event plus 0.005): E variance {}, reliability +- {:.1e}, Delta_d +- {:.1e}, p_event +- {:.1e} (at most); failure-run rate lambda* = {}",
             var(f.expected_variance, e.expected_variance),
             e.reliability,
             max(&e.thresholds),
             max(&e.p_event),
-            c.failure_run_rate
+            if c.failure_run_rate.is_finite() {
+                format!("{:.6}", c.failure_run_rate)
+            } else {
+                "not computed".to_string()
+            }
         ),
         Role::Beside => {
             let (lo, hi) = f.p_event.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));

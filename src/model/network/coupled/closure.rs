@@ -448,6 +448,21 @@ impl Chain {
         out
     }
 
+    /// The chain summed over the tagged loop's states (the others' law
+    /// whatever the tagged loop does), as a chain over a one-state tagged
+    /// loop.
+    pub(crate) fn pooled(&self) -> Chain {
+        let (slots, n) = (self.slots, self.states);
+        let mut out = Chain { weight: vec![0.0; slots], counts: vec![0.0; slots * n], slots, states: n };
+        for (i, w) in self.weight.iter().enumerate() {
+            out.weight[i % slots] += w;
+        }
+        for (i, c) in self.counts.iter().enumerate() {
+            out.counts[i % (slots * n)] += c;
+        }
+        out
+    }
+
     /// The chain restricted to one tagged state `xt` (the others' law given
     /// it), as a chain over a one-state tagged loop.
     pub(crate) fn at(&self, xt: usize) -> Chain {

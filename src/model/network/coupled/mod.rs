@@ -172,9 +172,15 @@ fn one_type(
     let fresh: Vec<f64> = (0..view.len()).filter(|&x| !view.in_run(x)).map(|x| state[x]).collect();
     let run: Vec<f64> = (0..view.len()).filter(|&x| view.in_run(x)).map(|x| state[x]).collect();
     let law = DeliveryLaw { fresh, run: if run.is_empty() { vec![by_run[0]] } else { run } };
-    let last = (0..view.len()).rev().find(|&x| view.run_length(x) == view.run_cap()).unwrap_or(0);
     let (failure_run_rate, tail_reason) = if params.failure_run_rate {
-        failure_run_rate(&chain.at(last), view, others, &tables, params, closure)
+        // The others' law where the tagged loop is deepest in a run: the
+        // longest run that carries weight (a lightly loaded network may
+        // never reach the cap), else the whole chain.
+        let deepest = (0..view.len())
+            .filter(|&x| view.in_run(x) && chain.at(x).total() > 0.0)
+            .max_by_key(|&x| view.run_length(x))
+            .map_or_else(|| chain.pooled(), |x| chain.at(x));
+        failure_run_rate(&deepest, view, others, &tables, params, closure)
     } else {
         (f64::NAN, StopReason::MaxIters)
     };
