@@ -11,6 +11,24 @@ use crate::error::{invalid, EtdeError};
 /// at the measured 9e7 node-periods per second on two cores.
 pub const MAX_NODE_PERIODS: f64 = 1e14;
 
+/// The most threads a job may ask for (`--threads`, Python's `threads=`,
+/// `SLURM_CPUS_PER_TASK`): more is a bad-input error, not a hang while the
+/// pool starts them.
+pub const MAX_THREADS: usize = 4096;
+
+/// `threads` checked against `[1, MAX_THREADS]`, the error naming `key`.
+pub fn check_threads(key: &str, threads: i64) -> Result<usize, EtdeError> {
+    match usize::try_from(threads) {
+        Ok(t) if (1..=MAX_THREADS).contains(&t) => Ok(t),
+        _ => Err(threads_error(key, threads)),
+    }
+}
+
+/// The error for a thread count `shown` outside `[1, MAX_THREADS]`.
+pub fn threads_error(key: &str, shown: impl std::fmt::Display) -> EtdeError {
+    invalid(key, shown, &format!("an integer in [1, {MAX_THREADS}]"))
+}
+
 /// Bytes in words people read.
 pub fn human_bytes(b: f64) -> String {
     const UNITS: [&str; 6] = ["bytes", "KiB", "MiB", "GiB", "TiB", "PiB"];

@@ -249,6 +249,23 @@ fn flag_names(command: &str, flags: &[String]) -> PyResult<Vec<&'static str>> {
         .collect()
 }
 
+/// A `threads=` argument checked against the CLI's `[1, 4096]` before any
+/// pool starts: a non-integer is a `TypeError`, any other integer outside
+/// the range (however large) an `etde.JobError` naming `threads`.
+pub(crate) fn threads_arg(py: Python<'_>, t: &Bound<'_, PyAny>) -> PyResult<usize> {
+    if t.is_instance_of::<pyo3::types::PyBool>() || !t.is_instance_of::<pyo3::types::PyInt>() {
+        return Err(PyTypeError::new_err(format!(
+            "threads: give an integer (or None for all cores), not {}",
+            t.get_type().name()?
+        )));
+    }
+    let checked = match t.extract::<i64>() {
+        Ok(n) => etde::limits::check_threads("threads", n),
+        Err(_) => Err(etde::limits::threads_error("threads", t.str()?)),
+    };
+    checked.map_err(|e| to_py(py, e))
+}
+
 /// Run a job of `command` (its TOML `text`; `path`: the job file, if any).
 #[pyfunction]
 #[pyo3(signature = (command, text, path=None, flags=Vec::new(), threads=None, progress=None))]
@@ -258,16 +275,12 @@ pub(crate) fn run(
     text: String,
     path: Option<PathBuf>,
     flags: Vec<String>,
-    threads: Option<i64>,
+    threads: Option<Bound<'_, PyAny>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Run> {
     let threads = match threads {
-        Some(n) if n < 1 => {
-            return Err(PyValueError::new_err(format!(
-                "threads = {n}: give at least 1 (or None for all cores)"
-            )))
-        }
-        t => t.map(|n| n as usize),
+        Some(t) => Some(threads_arg(py, &t)?),
+        None => None,
     };
     let flags = flag_names(command, &flags)?;
     let stop = Arc::new(AtomicBool::new(false));

@@ -71,19 +71,23 @@ fn batch_and_merge(
 /// relative to) into the batch folder `dir` and merge it into
 /// `dir/merged.h5`; returns that path and the number of failed points.
 #[pyfunction]
-#[pyo3(signature = (text, origin, dir, threads=1, progress=None))]
+#[pyo3(signature = (text, origin, dir, threads=None, progress=None))]
 pub(crate) fn sweep(
     py: Python<'_>,
     text: String,
     origin: PathBuf,
     dir: PathBuf,
-    threads: usize,
+    threads: Option<Bound<'_, PyAny>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(PathBuf, usize)> {
+    let threads = match threads {
+        Some(t) => crate::run::threads_arg(py, &t)?,
+        None => 1,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let cb = progress_of(progress, &stop);
     let (p, s) = (cb.progress.clone(), Arc::clone(&stop));
-    let r = off_the_gil(py, &stop, move || run_sweep(&text, &origin, &dir, threads.max(1), &s, &p))?;
+    let r = off_the_gil(py, &stop, move || run_sweep(&text, &origin, &dir, threads, &s, &p))?;
     if let Some(e) = cb.failed.lock().unwrap_or_else(|p| p.into_inner()).take() {
         return Err(e);
     }

@@ -200,8 +200,6 @@ def sweep(sweep: Union[str, "os.PathLike[str]", Mapping], out_dir: Union[str, "o
         text = sweep
     else:
         raise TypeError(f"sweep: give a path, a TOML string or a dict, not {type(sweep).__name__}")
-    if not isinstance(threads, int) or threads < 1:
-        raise ValueError(f"threads = {threads!r}: give an integer >= 1")
     cb, close = sink(progress)
     try:
         merged, _failed = _etde.sweep(text, origin, os.fspath(out_dir), threads, cb)

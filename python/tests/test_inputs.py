@@ -281,7 +281,7 @@ def test_sweep_wrong_type(tmp_path):
         etde.sweep(3, tmp_path / "out")
 
 
-@pytest.mark.parametrize("threads", [0, -1])
+@pytest.mark.parametrize("threads", [0, -1, 4097, 10**5, 10**9, 2**70])
 def test_threads_must_be_positive(threads, tmp_path):
     with pytest.raises(ValueError):
         etde.evolve(threads=threads)
@@ -290,6 +290,15 @@ def test_threads_must_be_positive(threads, tmp_path):
     with pytest.raises(ValueError):
         etde.sweep(DATA / "sweep_example.toml", tmp_path / "out", threads=threads)
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("threads", [4097, 10**9])
+def test_too_many_threads_is_the_clis_error(threads):
+    """The CLI's limit [1, 4096], raised before any pool starts (it used to
+    hang on 10**9 while the pool spawned its threads)."""
+    with pytest.raises(etde.JobError) as e:
+        etde.simulate(threads=threads)
+    assert e.value.key == "threads" and "[1, 4096]" in str(e.value), str(e.value)
 
 
 # -- numerical limits ------------------------------------------------------------
