@@ -252,6 +252,8 @@ fn fuzzed_job_files_keep_the_cli_guarantees() {
 /// # args: --plot            (optional; extra CLI arguments)
 /// # exit: 2
 /// # stderr: max_memory      (optional; a phrase the message must contain)
+/// # stdout: stable          (optional; a phrase the summary must contain)
+/// # not-stdout: +- inf      (optional; a phrase it must not contain)
 /// # why: issue 18.1 — …     (where the case came from)
 /// ```
 struct Case {
@@ -260,7 +262,21 @@ struct Case {
     args: Vec<String>,
     exit: i32,
     stderr: Vec<String>,
+    stdout: Vec<String>,
+    not_stdout: Vec<String>,
     text: String,
+}
+
+/// The printed summary of `command` on `text` (run without `-q`).
+fn stdout_of(dir: &Path, command: &str, args: &[&str], text: &str) -> String {
+    std::fs::write(dir.join("job.toml"), text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_etde"))
+        .args([command, "job.toml", "-o", "summary.h5"])
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 fn corpus() -> Vec<Case> {
@@ -293,6 +309,8 @@ fn corpus() -> Vec<Case> {
                 args: field("args").iter().flat_map(|a| a.split_whitespace().map(String::from)).collect(),
                 exit: one("exit").parse().unwrap_or_else(|_| panic!("{name}: `# exit:` is not a number")),
                 stderr: field("stderr"),
+                stdout: field("stdout"),
+                not_stdout: field("not-stdout"),
                 name,
                 text,
             }
@@ -317,6 +335,19 @@ fn corpus_of_inputs_that_once_failed() {
                 for phrase in &case.stderr {
                     if !stderr.contains(phrase.as_str()) {
                         failures.push(format!("{}: stderr lacks {phrase:?}:\n{stderr}", case.name));
+                    }
+                }
+                if !case.stdout.is_empty() || !case.not_stdout.is_empty() {
+                    let stdout = stdout_of(dir.path(), &case.command, &args, &case.text);
+                    for phrase in &case.stdout {
+                        if !stdout.contains(phrase.as_str()) {
+                            failures.push(format!("{}: stdout lacks {phrase:?}:\n{stdout}", case.name));
+                        }
+                    }
+                    for phrase in &case.not_stdout {
+                        if stdout.contains(phrase.as_str()) {
+                            failures.push(format!("{}: stdout has {phrase:?}:\n{stdout}", case.name));
+                        }
                     }
                 }
             }

@@ -35,6 +35,9 @@ pub(crate) struct Run {
     figure_error: Option<String>,
     notes: Vec<String>,
     extras: Vec<&'static str>,
+    /// The job file and the files it reads: `save` refuses to overwrite
+    /// them, as the CLI's `-o` does.
+    inputs: Vec<PathBuf>,
 }
 
 /// One rayon pool per thread count asked for (built once).
@@ -219,6 +222,7 @@ fn execute(
     };
     let figures = prepared.plan().figures.clone();
     let extras = prepared.plan().extras.clone();
+    let inputs: Vec<PathBuf> = path.iter().cloned().chain(prepared.plan().inputs.iter().cloned()).collect();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
     let w = H5Writer::tree(cmd.spec().name, &job.text)?;
     done.write(&w)?;
@@ -232,6 +236,7 @@ fn execute(
         figure_error,
         notes,
         extras,
+        inputs,
     })
 }
 
@@ -390,7 +395,8 @@ impl Run {
 /// The CLI's outputs of the run at `path`: the HDF5 file and the extra
 /// files beside it (`.csv`), all under temporary names renamed together.
 fn save(done: &dyn Finished, run: &Run, path: &Path) -> Result<PathBuf, EtdeError> {
-    let mut set = OutputSet::new(&[]);
+    let inputs: Vec<&Path> = run.inputs.iter().map(|p| p.as_path()).collect();
+    let mut set = OutputSet::new(&inputs);
     let tmp = set.plan(path, "path")?;
     let dest = set.dest(0).to_path_buf();
     let mut extras = Vec::new();

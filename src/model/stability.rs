@@ -111,8 +111,11 @@ pub struct SeriesSum {
     /// `Σ_{d ≤ D}`.
     pub partial: f64,
     /// Lower and upper bound on the tail `Σ_{d > D}`; `None` when the
-    /// tail diverges.
+    /// tail diverges or is not bracketed (see `diverges`).
     pub tail: Option<(f64, f64)>,
+    /// With no tail: whether it is known to diverge (else it is only not
+    /// bracketed: it may be finite).
+    pub diverges: bool,
 }
 
 impl SeriesSum {
@@ -285,7 +288,12 @@ fn predicted_sum(inp: &StabilityInput<'_>, partial: f64, bound_tail: Option<f64>
         (None, Some(h)) => Some((lo_rigorous, h)),
         (None, None) => None,
     };
-    SeriesSum { partial, tail }
+    let diverges = tail.is_none()
+        && match inp.limit {
+            Some(h) => matches!(h.variance_tail, VarianceTail::Diverges { .. }),
+            None => predicted_term_ratio(inp) >= 1.0,
+        };
+    SeriesSum { partial, tail, diverges }
 }
 
 /// Theorem 1's limit ratio `1 − p_∞ s`: its value, its uncertainty and
@@ -332,7 +340,11 @@ fn variance_sums(inp: &StabilityInput<'_>, rho2: f64) -> VarianceSums {
         None
     };
     VarianceSums {
-        bound: SeriesSum { partial: partial_bound, tail: bound_tail.map(|t| (t, t)) },
+        bound: SeriesSum {
+            partial: partial_bound,
+            tail: bound_tail.map(|t| (t, t)),
+            diverges: bound_tail.is_none() && (1.0 - rate) * rho2 >= 1.0,
+        },
         predicted: predicted_sum(inp, partial_pred, bound_tail),
         tail_ratio: 1.0 - rate,
     }
@@ -396,19 +408,30 @@ fn verdict(ev: &Evidence) -> (Verdict, String) {
         (
             Verdict::NotGuaranteed,
             format!(
-                "the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1) and no sufficient condition holds; \
+                "{} and no sufficient condition holds; \
                  the terms pi(I,d) Var phi_d decay (asymptotic ratio {q:.6}), so the model's \
                  expected variance is finite",
-                r * rho2
+                bound_why(r, rho2)
             ),
         )
     } else {
-        (
-            Verdict::NotGuaranteed,
-            format!(
-                "the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1) and no sufficient condition holds",
-                r * rho2
-            ),
+        (Verdict::NotGuaranteed, format!("{} and no sufficient condition holds", bound_why(r, rho2)))
+    }
+}
+
+/// Why the bound's sum has no tail: it diverges (`r ρ² ≥ 1`), or its tail
+/// cannot be bracketed because the event rate tends to 0 (`r = 1` with
+/// `ρ² < 1`: the policy's events become rare, and `π(I,d)` need not decay
+/// geometrically).
+fn bound_why(r: f64, rho2: f64) -> String {
+    if r * rho2 >= 1.0 {
+        format!("the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1)", r * rho2)
+    } else {
+        format!(
+            "the bound's tail is not bracketed (the event rate tends to {:.1e}: the policy's events become rare, \
+             so pi(I,d) need not decay geometrically; ratio {r:.6} x rho^2 = {:.6})",
+            1.0 - r,
+            r * rho2
         )
     }
 }

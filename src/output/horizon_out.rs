@@ -98,7 +98,13 @@ fn tail_text(t: &VarianceTail) -> String {
 pub fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std::io::Result<()> {
     let how = if auto { "chosen by delays = \"auto\"" } else { "given" };
     let ev = match h.expected_variance {
-        Some(v) => format!("expected variance {} +- {:.1e} (horizon)", num(v.value, 10), v.error),
+        Some(v) if v.error.is_finite() => {
+            format!("expected variance {} +- {:.1e} (horizon)", num(v.value, 10), v.error)
+        }
+        Some(v) => format!(
+            "expected variance estimated at {} with no error bound (its tail beyond D is not bracketed; a longer horizon may decide)",
+            num(v.value, 10)
+        ),
         None => match h.variance_tail {
             VarianceTail::Diverges { term_ratio } => {
                 format!("expected variance diverges (terms' asymptotic ratio {term_ratio:.6} >= 1)")

@@ -27,11 +27,17 @@ fn write_sum(w: &H5Writer, path: &str, sum: &SeriesSum, what: &str) -> Result<()
             "state^2",
             &format!("{what}, all d >= 0: [lower, upper] bound including the tail beyond D"),
         ),
-        None => w.u8_1d(
+        None if sum.diverges => w.u8_1d(
             &format!("{path}_diverges"),
             &[1],
             "1",
             &format!("{what}: the tail beyond D diverges (no finite value)"),
+        ),
+        None => w.u8_1d(
+            &format!("{path}_diverges"),
+            &[0],
+            "1",
+            &format!("{what}: 0, the tail beyond D is not bracketed (it may be finite; no value is claimed)"),
         ),
     }
 }
@@ -186,7 +192,8 @@ fn fmt_sum(s: &SeriesSum) -> String {
             format!("{} +- {:.1e}", super::num(0.5 * (lo + hi), 10), 0.5 * (hi - lo))
         }
         Some((lo, hi)) => format!("in [{}, {}]", super::num(lo, 10), super::num(hi, 10)),
-        None => format!("diverges (terms d <= D sum to {})", super::num(s.partial, 6)),
+        None if s.diverges => format!("diverges (terms d <= D sum to {})", super::num(s.partial, 6)),
+        None => format!("not bracketed (terms d <= D sum to {}; the tail beyond D has no bound)", super::num(s.partial, 6)),
     }
 }
 

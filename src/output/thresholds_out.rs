@@ -160,13 +160,13 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
         let l = &out.job.loops[k];
         writeln!(
             to,
-            "loop {}: A = {}, noise_cov = {}, policy {:?}; delivery s = {:.12}, busy p = {:.12}, reliability pi(I,0) = {:.12}",
+            "loop {}: A = {}, noise_cov = {}, policy {:?}; delivery s = {:.12}{}, reliability pi(I,0) = {:.12}",
             k + 1,
             crate::error::short(l.a),
             crate::error::short(l.noise_var),
             l.policy,
             lt.delivery,
-            crate::runs::loop_busy(&out.job, out.joint.as_ref(), k).unwrap_or(f64::NAN),
+            busy_text(crate::runs::loop_busy(&out.job, out.joint.as_ref(), k)),
             lt.idle.pi_idle[0]
         )?;
         writeln!(to, "  reliability error estimate {:.1e}", lt.reliability_error)?;
@@ -225,4 +225,17 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
         }
     }
     Ok(())
+}
+
+/// The busy probability in words: a probability where it is one, the
+/// paper's aggregate named as such where it leaves `[0, 1]` (with more than
+/// one attempt it is not a probability), nothing for a fixed delivery.
+fn busy_text(busy: Option<f64>) -> String {
+    match busy {
+        Some(p) if (0.0..=1.0).contains(&p) => format!(", busy p = {p:.12}"),
+        Some(p) if p.is_finite() => {
+            format!(", the paper's busy aggregate = {p:.6} (not a probability with more than one attempt)")
+        }
+        _ => String::new(),
+    }
 }
