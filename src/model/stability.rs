@@ -180,7 +180,13 @@ impl StabilityReport {
     /// Decide the real-network verdict from `evidence` (the floor bound
     /// and `λ*`, which need every loop of the network).
     pub fn attach_real(&mut self, evidence: &RealEvidence) {
-        self.real = decide(&self.certificate, self.rho, evidence);
+        self.real = decide(
+            &self.certificate,
+            self.rho,
+            evidence.q_min,
+            evidence.floor_delivery,
+            (evidence.failure_run_rate, evidence.source.clone()),
+        );
     }
 
     /// The verdict in words, as printed first and stored in the `verdict`
@@ -483,13 +489,9 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
     let real = decide(
         &certificate,
         inp.rho,
-        &RealEvidence {
-            q_min: 0.0,
-            floor_delivery: 1.0,
-            failure_run_rate: f64::NAN,
-            source: RateSource::Unavailable("the real-network evidence was not attached".into()),
-            term_ratio: None,
-        },
+        0.0,
+        1.0,
+        (f64::NAN, RateSource::Unavailable("the real-network evidence was not attached".into())),
     );
     StabilityReport {
         rho: inp.rho,

@@ -86,10 +86,6 @@ pub struct RealEvidence {
     pub failure_run_rate: f64,
     /// Where `λ*` comes from.
     pub source: RateSource,
-    /// The asymptotic ratio of the terms `π(I,d) Var φ_d` under the same
-    /// model (the coupled evolution's), when known: `≥ 1` is a diverging
-    /// variance whatever `λ*` (events too rare for the plant).
-    pub term_ratio: Option<f64>,
 }
 
 /// The real-network verdict of one loop type.
@@ -101,14 +97,11 @@ pub struct RealVerdict {
     pub floor: Floor,
     /// `λ*` (NaN when unavailable).
     pub failure_run_rate: f64,
-    /// `κ = ln(1/Λ)/ln ρ(A)` with `Λ` the slower of `λ*` and the terms'
-    /// decay `term_ratio/ρ²` (`+∞` for `ρ ≤ 1` or `Λ = 0`; NaN when `λ*` is
-    /// unavailable).
+    /// `κ = ln(1/λ*)/ln ρ(A)` (`+∞` for `ρ ≤ 1` or `λ* = 0`; NaN when
+    /// `λ*` is unavailable).
     pub tail_index: f64,
     /// Where `λ*` comes from.
     pub source: RateSource,
-    /// The terms' asymptotic ratio the verdict used (see [`RealEvidence`]).
-    pub term_ratio: Option<f64>,
 }
 
 /// `κ = ln(1/λ)/ln ρ`: `+∞` where failure runs cannot grow the error.
@@ -122,49 +115,29 @@ pub fn tail_index(lambda: f64, rho: f64) -> f64 {
     (1.0 / lambda).ln() / rho.ln()
 }
 
-/// The slower decay of the error's tail: `λ*` of the failure runs, or the
-/// terms' `term_ratio/ρ²` where that is slower (events too rare for the
-/// plant also leave the error undelivered for long).
-fn effective_rate(lambda: f64, term_ratio: Option<f64>, rho: f64) -> f64 {
-    match term_ratio {
-        Some(r) if rho > 1.0 && r.is_finite() => lambda.max(r / (rho * rho)),
-        _ => lambda,
-    }
-}
-
-/// The verdict from the certificate, the floor, `λ*` and the terms'
-/// asymptotic ratio (`evidence`).
-pub fn decide(cert: &Certificate, rho: f64, evidence: &RealEvidence) -> RealVerdict {
-    let floor_delivery = evidence.floor_delivery;
-    let floor = Floor {
-        q_min: evidence.q_min,
-        delivery: floor_delivery,
-        ratio: worst_contention_ratio(floor_delivery, rho),
-    };
-    let source = evidence.source.clone();
-    let lambda =
-        if matches!(source, RateSource::Unavailable(_)) { f64::NAN } else { evidence.failure_run_rate };
-    let terms_grow = evidence.term_ratio.is_some_and(|r| r >= 1.0);
+/// The verdict from the certificate, the floor and `λ*`.
+pub fn decide(
+    cert: &Certificate,
+    rho: f64,
+    q_min: f64,
+    floor_delivery: f64,
+    rate: (f64, RateSource),
+) -> RealVerdict {
+    let floor = Floor { q_min, delivery: floor_delivery, ratio: worst_contention_ratio(floor_delivery, rho) };
+    let (lambda, source) = rate;
+    let lambda = if matches!(source, RateSource::Unavailable(_)) { f64::NAN } else { lambda };
     let level = if cert.status == CertificateStatus::Certified {
         RealLevel::Certified
     } else if floor.ratio >= 1.0 {
         RealLevel::UnstableProved
     } else if lambda.is_nan() {
         RealLevel::Undecided
-    } else if lambda * rho * rho < 1.0 && !terms_grow {
+    } else if lambda * rho * rho < 1.0 {
         RealLevel::Stable
     } else {
         RealLevel::Unstable
     };
-    let tail = tail_index(effective_rate(lambda, evidence.term_ratio, rho), rho);
-    RealVerdict {
-        level,
-        floor,
-        failure_run_rate: lambda,
-        tail_index: tail,
-        source,
-        term_ratio: evidence.term_ratio,
-    }
+    RealVerdict { level, floor, failure_run_rate: lambda, tail_index: tail_index(lambda, rho), source }
 }
 
 /// `1 − x` in words with the digits that show which side of 1 a ratio
@@ -209,20 +182,8 @@ impl RealVerdict {
                 self.floor.delivery
             ),
             RealLevel::Stable => format!(
-                "stable in the real network ({by}: tail index kappa = {}, lambda* rho^2 = {} < 1{})",
+                "stable in the real network ({by}: tail index kappa = {}, lambda* rho^2 = {} < 1)",
                 kappa_text(self.tail_index),
-                ratio_text(self.failure_run_rate * rho * rho),
-                match self.term_ratio {
-                    Some(r) if rho > 1.0 && r / (rho * rho) > self.failure_run_rate => {
-                        format!(", the terms pi(I,d) Var phi_d decay slower: ratio {} < 1", ratio_text(r))
-                    }
-                    _ => String::new(),
-                }
-            ),
-            RealLevel::Unstable if self.failure_run_rate * rho * rho < 1.0 => format!(
-                "unstable in the real network ({by}: the terms pi(I,d) Var phi_d do not decay (ratio {} >= 1): \
-                 events too rare for the plant, although failure runs alone give lambda* rho^2 = {} < 1)",
-                ratio_text(self.term_ratio.unwrap_or(f64::NAN)),
                 ratio_text(self.failure_run_rate * rho * rho)
             ),
             RealLevel::Unstable => format!(
@@ -260,49 +221,23 @@ mod tests {
     use super::*;
     use crate::model::certificate::{certify, ThresholdBound, WorstContention};
 
-    fn ev(
-        q_min: f64,
-        floor_delivery: f64,
-        rate: f64,
-        source: RateSource,
-        term_ratio: Option<f64>,
-    ) -> RealEvidence {
-        RealEvidence { q_min, floor_delivery, failure_run_rate: rate, source, term_ratio }
-    }
-
-    #[test]
-    fn terms_that_do_not_decay_are_unstable_whatever_the_runs() {
-        let rho = 1.1;
-        let cert = certify(WorstContention::fixed(0.0), rho, ThresholdBound::Unbounded("test".into()));
-        // Failure runs decay fast (λ* ρ² = 0.2) but events are rare: the
-        // terms grow by 1.19 a period.
-        let v = decide(&cert, rho, &ev(0.0, 0.87, 0.165, RateSource::Coupled, Some(1.19)));
-        assert_eq!(v.level, RealLevel::Unstable);
-        assert!(v.tail_index < 2.0, "{}", v.tail_index);
-        assert!(v.text(&cert, rho).contains("do not decay"), "{}", v.text(&cert, rho));
-        // Terms decaying slower than the runs set the tail index.
-        let v = decide(&cert, rho, &ev(0.0, 0.87, 0.165, RateSource::Coupled, Some(0.6)));
-        assert_eq!(v.level, RealLevel::Stable);
-        assert!((v.tail_index - (1.21f64 / 0.6).ln() / rho.ln()).abs() < 1e-12);
-    }
-
     #[test]
     fn the_levels_follow_the_bounds_then_the_rate() {
         let rho = 1.5;
         let cert = |s: f64| certify(WorstContention::fixed(s), rho, ThresholdBound::Bounded);
         // Certified whatever λ*.
-        let v = decide(&cert(0.7), rho, &ev(0.1, 0.9, 0.9, RateSource::Coupled, None));
+        let v = decide(&cert(0.7), rho, 0.1, 0.9, (0.9, RateSource::Coupled));
         assert_eq!(v.level, RealLevel::Certified);
         // Floor ratio ≥ 1: proved unstable.
-        let v = decide(&cert(0.2), rho, &ev(0.1, 0.5, 0.6, RateSource::Coupled, None));
+        let v = decide(&cert(0.2), rho, 0.1, 0.5, (0.6, RateSource::Coupled));
         assert_eq!(v.level, RealLevel::UnstableProved);
         // Between: λ* decides.
-        let v = decide(&cert(0.3), rho, &ev(0.1, 0.8, 0.4, RateSource::Coupled, None));
+        let v = decide(&cert(0.3), rho, 0.1, 0.8, (0.4, RateSource::Coupled));
         assert_eq!(v.level, RealLevel::Stable);
         assert!((v.tail_index - (2.5f64).ln() / (1.5f64).ln()).abs() < 1e-15);
-        let v = decide(&cert(0.3), rho, &ev(0.1, 0.8, 0.5, RateSource::Coupled, None));
+        let v = decide(&cert(0.3), rho, 0.1, 0.8, (0.5, RateSource::Coupled));
         assert_eq!(v.level, RealLevel::Unstable);
-        let v = decide(&cert(0.3), rho, &ev(0.1, 0.8, f64::NAN, RateSource::Unavailable("x".into()), None));
+        let v = decide(&cert(0.3), rho, 0.1, 0.8, (f64::NAN, RateSource::Unavailable("x".into())));
         assert_eq!(v.level, RealLevel::Undecided);
     }
 

@@ -230,23 +230,14 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
         RateSource::Fixed => {}
         src => writeln!(
             to,
-            "  failure runs ({}): decay rate lambda* = {:.6}, lambda* rho^2 = {}{}; tail index kappa = {}{}",
+            "  failure runs ({}): decay rate lambda* = {:.6}, lambda* rho^2 = {}, tail index kappa = {}",
             match src {
                 RateSource::Fixed => "fixed delivery, independent by assumption",
                 _ => "coupled model",
             },
             v.failure_run_rate,
             ratio_text(v.failure_run_rate * r.rho * r.rho),
-            match v.term_ratio {
-                Some(t) => format!(", terms' ratio {}", ratio_text(t)),
-                None => String::new(),
-            },
-            if v.tail_index.is_infinite() { "inf".to_string() } else { format!("{:.4}", v.tail_index) },
-            match v.term_ratio {
-                Some(_) if r.rho > 1.0 =>
-                    " (ln(1/L)/ln rho, L the slower of lambda* and terms' ratio / rho^2)",
-                _ => "",
-            }
+            if v.tail_index.is_infinite() { "inf".to_string() } else { format!("{:.4}", v.tail_index) }
         )?,
     }
     writeln!(to, "  paper's model: {} ({})", r.verdict.text(), r.reason)?;

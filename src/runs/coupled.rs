@@ -26,9 +26,6 @@ pub struct Figures {
     pub reliability: f64,
     /// `Σ_d π(I,d) Var φ_d` (`None` when its tail diverges or is undecided).
     pub expected_variance: Option<f64>,
-    /// The terms' asymptotic ratio (`≥ 1`: the expected variance diverges;
-    /// `None` when not decided).
-    pub term_ratio: Option<f64>,
 }
 
 /// The coupled model's figures of one loop with their model error.
@@ -68,7 +65,6 @@ pub(crate) fn figures(
     Ok(Figures {
         reliability: r.idle(law.at(0, 0)).pi_idle[0],
         expected_variance: horizon.expected_variance.map(|v| v.value),
-        term_ratio: horizon.variance_tail.term_ratio(),
         thresholds: r.thresholds,
         p_event: r.p_event,
     })
@@ -86,7 +82,6 @@ fn model_error(a: &Figures, b: &Figures) -> Figures {
             .expected_variance
             .zip(b.expected_variance)
             .map(|(p, q)| coupled::model_error(p, q)),
-        term_ratio: None,
     }
 }
 

@@ -62,7 +62,6 @@ pub(crate) fn real_evidence_where(
                     floor_delivery: *delivery,
                     failure_run_rate: 1.0 - delivery,
                     source: RateSource::Fixed,
-                    term_ratio: None,
                 })
                 .collect();
         }
@@ -99,7 +98,7 @@ pub(crate) fn real_evidence_where(
                 Ok(r) => (r[k], RateSource::Coupled),
                 Err(why) => (f64::NAN, RateSource::Unavailable(why.clone())),
             };
-            RealEvidence { q_min, floor_delivery, failure_run_rate, source, term_ratio: None }
+            RealEvidence { q_min, floor_delivery, failure_run_rate, source }
         })
         .collect()
 }
@@ -145,11 +144,6 @@ pub(crate) fn real_side(
             }
         }
     };
-    let mut evidence = real_evidence_where(network, loops, joint, params, needs, known.as_ref(), progress);
-    for (e, f) in evidence.iter_mut().zip(&figures) {
-        if e.source == RateSource::Coupled {
-            e.term_ratio = f.as_ref().and_then(|f| f.figures.term_ratio);
-        }
-    }
+    let evidence = real_evidence_where(network, loops, joint, params, needs, known.as_ref(), progress);
     RealSide { evidence, figures, missing }
 }
