@@ -4,7 +4,7 @@ use super::H5Writer;
 use crate::error::EtdeError;
 use crate::model::certificate::{CertificateStatus, ThresholdBound, WorstSource};
 use crate::model::stability::{SeriesSum, StabilityReport};
-use crate::model::verdict::{ratio_text, RateSource};
+use crate::model::verdict::{ratio_text, RateSource, RealLevel};
 use std::io::Write;
 
 fn b(v: bool) -> u8 {
@@ -193,7 +193,10 @@ fn fmt_sum(s: &SeriesSum) -> String {
         }
         Some((lo, hi)) => format!("in [{}, {}]", super::num(lo, 10), super::num(hi, 10)),
         None if s.diverges => format!("diverges (terms d <= D sum to {})", super::num(s.partial, 6)),
-        None => format!("not bracketed (terms d <= D sum to {}; the tail beyond D has no bound)", super::num(s.partial, 6)),
+        None => format!(
+            "not bracketed (terms d <= D sum to {}; the tail beyond D has no bound)",
+            super::num(s.partial, 6)
+        ),
     }
 }
 
@@ -268,5 +271,13 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
             .unwrap_or("")
     )?;
     writeln!(to, "  E variance (predicted) = {}", fmt_sum(&r.variance_predicted))?;
-    writeln!(to, "  E variance (bound)     = {}", fmt_sum(&r.variance_bound))
+    writeln!(to, "  E variance (bound)     = {}", fmt_sum(&r.variance_bound))?;
+    if matches!(r.real.level, RealLevel::Certified | RealLevel::Stable) && r.variance_predicted.diverges {
+        writeln!(
+            to,
+            "  note: the real-network verdict holds for these thresholds, the last (Delta_D) repeating beyond D; \
+             the model's sums continue the policy beyond D, where its thresholds keep growing"
+        )?;
+    }
+    Ok(())
 }
