@@ -6,8 +6,10 @@ layout"): an axis indexed by the delay is ``d`` when it runs d = 0..D and
 ``d_ratio``), each with its delay values as coordinate; per-loop datasets
 of ``/network`` are along ``loop``; a density and its grid share ``x``
 (``x_cut`` for the cut densities); the region's maps are
-(``p_event``, ``persistence``) with those coordinates; a merged sweep's
-axes are the ``/sweep`` coordinates. Any other axis is
+(``p_event``, ``persistence``) with those coordinates; the rate table's
+rows are along ``alpha`` and its Lagrangian points along
+``communication_cost``; a merged sweep's axes are the ``/sweep``
+coordinates. Any other axis is
 ``<dataset>_dim<k>``. Strings and flags keep their dtype; ``units`` and
 ``description`` go to each variable's attrs.
 """
@@ -63,6 +65,11 @@ def _own_dims(result: Any, group: str, name: str, data: np.ndarray, desc: str) -
                 dims[k] = "rho"
     if "trace" in name and nd == 2:
         dims = ["loop", "period"]
+    if group == "rate" and nd == 1 and "rate/alpha" in result._nodes \
+            and data.shape[0] == len(result._values("rate/alpha")):
+        dims = ["alpha"]
+    if group == "rate/lagrangian" and nd == 1:
+        dims = ["communication_cost"]
     return dims
 
 
@@ -121,6 +128,10 @@ def _dims(result: Any, group: str, name: str, data: np.ndarray, desc: str,
     for k, (dim, n) in enumerate(zip(own, np.shape(one))):
         if dim is None or dim in dims or inherited.get(dim, n) != n:
             dim = f"{name}_dim{k}"
+            if inherited.get(dim, n) != n:
+                # A parent's axis of that name has another length (DataTree
+                # aligns a child with its parents): name it apart.
+                dim = f"{group.replace('/', '_')}_{name}_dim{k}"
         if dim in ("d", "d_event", "d_ratio"):
             dd = _delay_dim(desc, n)
             values = dd[1] if dd is not None else np.arange(n)
@@ -180,7 +191,7 @@ def to_xarray(result: Any, group: Optional[str] = None) -> Any:
             parent = p.rsplit("/", 1)[0] if "/" in p else ""
             inherited = dict(indexed.get(parent, {})) if p else {}
             ds = _dataset(result, p, inherited)
-            inherited.update({k: int(v) for k, v in ds.sizes.items() if k in ds.indexes})
+            inherited.update({k: int(v) for k, v in ds.sizes.items()})
             indexed[p] = inherited
             tree["/" + p] = ds
     return xr.DataTree.from_dict(tree)

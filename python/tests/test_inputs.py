@@ -327,3 +327,20 @@ def test_out_of_range_limit_is_job_error():
     e = _job_error(etde.evolve, overrides={"numerics.max_memory": 1000})
     assert e.key == "numerics.max_memory"
     assert e.expected
+
+
+def test_save_refuses_the_jobs_own_input(tmp_path):
+    """Issue 29.5: ``r.save(job_file)`` overwrote the job file; the CLI's
+    ``-o job.toml`` is refused, so is this, and the file is left as it was."""
+    job = tmp_path / "job.toml"
+    job.write_text((DATA / "stable_plant.toml").read_text())
+    before = job.read_bytes()
+    r = etde.evolve(job)
+    with pytest.raises(etde.JobError) as e:
+        r.save(job)
+    assert "input" in str(e.value), str(e.value)
+    assert job.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["job.toml"]
+    # Another name is fine.
+    r.save(tmp_path / "out.h5")
+    assert (tmp_path / "out.h5").exists()

@@ -22,7 +22,20 @@ CASES = {
     "region": lambda: etde.region(overrides={"region.p_event_points": 7, "region.persistence_points": 5}),
     "simulate": lambda: etde.simulate(overrides={"simulate.periods": 2000, "simulate.replications": 4}),
     "thresholds": lambda: etde.thresholds(),
+    "thresholds_coupled": lambda: etde.thresholds(DATA / "threshold_coupled.toml"),
+    "rate": lambda: etde.rate(),
+    "design": lambda: etde.design(overrides={
+        "design.variables": {"policy.p_event": [0.6, 0.9], "network.persistence": [0.3, 0.5]},
+        "design.scan": 3, "design.starts": 1, "design.max_iters": 4}),
 }
+
+
+def test_every_command_has_a_case():
+    """Every command's result goes through to_xarray (issue 29.3: rate's
+    did not)."""
+    cases = {k.split("_")[0] for k in CASES}
+    missing = [c["name"] for c in etde.commands() if c["name"] not in cases]
+    assert not missing, f"no to_xarray case for {missing}"
 
 
 @pytest.fixture(scope="module")
