@@ -343,6 +343,8 @@ fn write_settling(w: &H5Writer, g: &str, name: &str, m: &MomentSettling) -> Resu
 fn moment_text(e: &Estimate, m: &MomentSettling) -> String {
     if m.settled {
         pm(e)
+    } else if m.too_short {
+        format!("{} (sample mean of this run {})", m.reason, super::num(e.value, 4))
     } else {
         format!("does not settle: {} (sample mean of this run {})", m.reason, super::num(e.value, 4))
     }

@@ -35,6 +35,10 @@ pub const DOMINANCE_FACTOR: f64 = 10.0;
 pub const DOMINANCE_CAP: f64 = 0.5;
 /// Standard errors by which the tail index must fall below 2.
 pub const TAIL_SIGMAS: f64 = 2.0;
+/// Counted periods per replication below which a run is too short to
+/// judge: the diagnostics compare halves and bursts of a run that has not
+/// left its start.
+pub const MIN_JUDGED_PERIODS: usize = 100;
 /// Largest values kept per loop type and replication.
 pub const TOP_K: usize = 1024;
 /// Groups of the jackknife over replications.
@@ -68,6 +72,10 @@ pub struct MomentSettling {
     pub half_ratio_se: f64,
     /// The largest unit's share of the pooled sum.
     pub largest_share: f64,
+    /// The run was too short to judge (fewer than [`MIN_JUDGED_PERIODS`]
+    /// counted periods per replication): not settled, and not said to
+    /// diverge either.
+    pub too_short: bool,
 }
 
 impl MomentSettling {
@@ -80,6 +88,7 @@ impl MomentSettling {
             half_ratio: f64::NAN,
             half_ratio_se: f64::NAN,
             largest_share: f64::NAN,
+            too_short: false,
         }
     }
 }
@@ -202,7 +211,14 @@ pub fn moment(
     if !(m1.is_finite() && m2.is_finite()) {
         why.push("non-finite sums".into());
     }
+    let too_short = counted < MIN_JUDGED_PERIODS;
+    if too_short {
+        why = vec![format!(
+            "too short to judge ({counted} periods counted per replication; at least {MIN_JUDGED_PERIODS} are needed)"
+        )];
+    }
     MomentSettling {
+        too_short,
         settled: why.is_empty(),
         reason: why.join("; "),
         running_mean,
