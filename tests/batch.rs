@@ -165,6 +165,17 @@ fn concurrent_shards_merge_to_the_unsharded_result() {
     let a = results_of(&t.path().join("whole.h5"));
     assert!(a.len() > 40);
     assert_eq!(a, results_of(&t.path().join("shared.h5")));
+    // Finished folders keep no lock files (issue 29.10: a zero-byte
+    // `.lock-shard-0of1` stayed behind).
+    for d in ["whole", "shared"] {
+        let locks: Vec<String> = std::fs::read_dir(t.path().join(d))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(".lock"))
+            .collect();
+        assert!(locks.is_empty(), "{d}: {locks:?}");
+    }
     // Slurm's variables pick the shard when --shard is not given.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_etde"))
         .args(["batch", "sweep.toml", "-o", "env"])

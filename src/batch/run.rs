@@ -463,12 +463,56 @@ fn lock_name(shard: Shard) -> String {
     format!("{LOCK_PREFIX}{}of{}", shard.index(), shard.count())
 }
 
+/// A shard's lock, held while the shard runs: its file is removed when the
+/// run ends (while the lock is still held), so a finished folder keeps no
+/// lock file; a process killed outright leaves it, empty and unlocked.
+pub(crate) struct ShardLock {
+    file: std::fs::File,
+    path: std::path::PathBuf,
+}
+
+impl Drop for ShardLock {
+    fn drop(&mut self) {
+        // Unlink first, unlock after (when `file` closes): a process that
+        // opened the old file finds it unlinked once it holds the lock and
+        // opens the path again (see `claim`).
+        let _ = std::fs::remove_file(&self.path);
+        let _ = &self.file;
+    }
+}
+
+/// Whether `file` is still the file at `path` (not unlinked by a run that
+/// ended while this process waited to open it).
+fn still_at(file: &std::fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// The error for a shard lock another process holds (or that cannot be taken).
+fn lock_refused(e: std::fs::TryLockError, dir: &Path, shard: Shard, lock_path: &Path) -> EtdeError {
+    match e {
+        std::fs::TryLockError::WouldBlock => EtdeError::Output {
+            path: dir.display().to_string(),
+            msg: format!(
+                "shard {shard} is already running on this folder (another process holds {})",
+                lock_path.display()
+            ),
+        },
+        std::fs::TryLockError::Error(e) => {
+            EtdeError::Output { path: lock_path.display().to_string(), msg: e.to_string() }
+        }
+    }
+}
+
 /// Take this shard's lock in `dir` (one process per shard and folder), then
 /// refuse to run beside a process holding the lock of an overlapping shard
 /// (a whole run and `--shard 0/2` at once would compute points twice).
 /// Both take their own lock before looking at the others', so of two
 /// overlapping runs started together at least one sees the other.
-fn claim(dir: &Path, shard: Shard, n: usize) -> Result<std::fs::File, EtdeError> {
+fn claim(dir: &Path, shard: Shard, n: usize) -> Result<ShardLock, EtdeError> {
     let open = |p: &Path| {
         std::fs::OpenOptions::new()
             .create(true)
@@ -478,22 +522,23 @@ fn claim(dir: &Path, shard: Shard, n: usize) -> Result<std::fs::File, EtdeError>
             .map_err(|e| EtdeError::Output { path: p.display().to_string(), msg: e.to_string() })
     };
     let lock_path = dir.join(lock_name(shard));
-    let lock = open(&lock_path)?;
-    match lock.try_lock() {
-        Ok(()) => {}
-        Err(std::fs::TryLockError::WouldBlock) => {
-            return Err(EtdeError::Output {
-                path: dir.display().to_string(),
-                msg: format!(
-                    "shard {shard} is already running on this folder (another process holds {})",
-                    lock_path.display()
-                ),
-            })
-        }
-        Err(std::fs::TryLockError::Error(e)) => {
-            return Err(EtdeError::Output { path: lock_path.display().to_string(), msg: e.to_string() })
+    let mut lock = open(&lock_path)?;
+    let mut tries = 0;
+    loop {
+        match lock.try_lock() {
+            // Locked the file at the path: ours.
+            Ok(()) if still_at(&lock, &lock_path) => break,
+            // Locked a file a finished run had unlinked: open the path again.
+            Ok(()) if tries < 8 => {
+                tries += 1;
+                lock = open(&lock_path)?;
+                continue;
+            }
+            Ok(()) => break,
+            Err(e) => return Err(lock_refused(e, dir, shard, &lock_path)),
         }
     }
+    let lock = ShardLock { file: lock, path: lock_path };
     let Ok(entries) = std::fs::read_dir(dir) else { return Ok(lock) };
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
