@@ -17,8 +17,9 @@ pub enum EtdeError {
     /// The job file is not valid TOML or has unknown / mistyped keys.
     #[error("job file is not valid: {0}")]
     Parse(String),
-    /// A key has a value outside its allowed range.
-    #[error("`{key}` = {value}: {allowed}")]
+    /// A key has a value outside its allowed range (a key that may not be
+    /// given at all has the value `given`: "`key` is given: why").
+    #[error("{}", invalid_text(key, value, allowed))]
     Invalid {
         /// Dotted key, e.g. `system.noise_cov`.
         key: String,
@@ -47,6 +48,15 @@ pub enum EtdeError {
     /// The run was asked to stop (Ctrl-C in Python: [`crate::progress::Progress::with_stop`]).
     #[error("interrupted: the run was asked to stop")]
     Interrupted,
+    /// Reading a file other than the job (a result file, a batch folder's
+    /// part files) failed, or the file is damaged.
+    #[error("cannot read {path}: {msg}")]
+    Input {
+        /// Path read.
+        path: String,
+        /// What went wrong.
+        msg: String,
+    },
     /// Writing the output failed.
     #[error("cannot write output {path}: {msg}")]
     Output {
@@ -55,6 +65,14 @@ pub enum EtdeError {
         /// What went wrong.
         msg: String,
     },
+}
+
+fn invalid_text(key: &str, value: &str, allowed: &str) -> String {
+    if value == "given" {
+        format!("`{key}` is given: {allowed}")
+    } else {
+        format!("`{key}` = {value}: {allowed}")
+    }
 }
 
 /// Shorthand for an out-of-range value. A number is shown in its shortest

@@ -40,6 +40,10 @@ pub(crate) fn to_py(py: Python<'_>, e: EtdeError) -> PyErr {
         EtdeError::Unsupported(_) => job_error(py, msg, None, None, None),
         EtdeError::ReadJob { source, .. } => PyOSError::new_err((source.raw_os_error().unwrap_or(0), msg)),
         EtdeError::Output { .. } => PyOSError::new_err(msg),
+        EtdeError::Input { ref path, .. } if !std::path::Path::new(path).exists() => {
+            pyo3::exceptions::PyFileNotFoundError::new_err((2, msg))
+        }
+        EtdeError::Input { .. } => PyOSError::new_err(msg),
         EtdeError::Interrupted => PyKeyboardInterrupt::new_err(msg),
         EtdeError::Numerics(_) | EtdeError::Kernel(_) => match class(py, "NumericalError") {
             Ok(c) => c.call1((msg,)).map(PyErr::from_value).unwrap_or_else(|e| e),

@@ -66,6 +66,9 @@ class Group:
         return f"{self._path}/{name}" if self._path else name
 
     def __getitem__(self, name: str) -> Any:
+        if not isinstance(name, str):
+            raise TypeError(f"a group is indexed by the name of a dataset or group in it (a str), "
+                            f"not {type(name).__name__}")
         return self._result[self._child(name)]
 
     def __getattr__(self, name: str) -> Any:
@@ -145,6 +148,9 @@ class Result(Group):
         return out
 
     def __getitem__(self, path: str) -> Any:
+        if not isinstance(path, str):
+            raise TypeError(f"a result is indexed by a dataset's or group's path (a str such as "
+                            f"'evolution/thresholds'), not {type(path).__name__}")
         p = path.strip("/")
         if p not in self._nodes:
             raise KeyError(f"no dataset or group /{p} in this result")

@@ -344,3 +344,21 @@ def test_save_refuses_the_jobs_own_input(tmp_path):
     # Another name is fine.
     r.save(tmp_path / "out.h5")
     assert (tmp_path / "out.h5").exists()
+
+
+@pytest.mark.parametrize("index", [0, 1.5, None, ("evolution", "thresholds")])
+def test_a_result_is_indexed_by_paths(index):
+    """Issue 29.8: ``r[0]`` raised AttributeError ("'int' object has no
+    attribute 'strip'"); a TypeError says what indexes a result."""
+    r = etde.evolve(DATA / "stable_plant.toml")
+    with pytest.raises(TypeError, match="indexed by"):
+        r[index]
+    with pytest.raises(TypeError, match="indexed by"):
+        r["evolution"][index]
+
+
+def test_reading_a_missing_file_says_read():
+    """Issue 29.8: ``etde.open('missing.h5')`` said "cannot write output"."""
+    with pytest.raises(FileNotFoundError) as e:
+        etde.open("no-such-file-here.h5")
+    assert "cannot read" in str(e.value) and "write" not in str(e.value), str(e.value)

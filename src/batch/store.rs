@@ -358,7 +358,7 @@ const CORRUPT: &str = "fails its checksum";
 
 fn corrupt(path: &Path, row: usize, id: &str) -> EtdeError {
     let folder = path.parent().unwrap_or(path);
-    EtdeError::Output {
+    EtdeError::Input {
         path: folder.display().to_string(),
         msg: format!(
             "part file {}: point {id} (row {row}) {CORRUPT}: its stored data changed after they were \

@@ -47,3 +47,8 @@ impl Values<'_> {
 pub(super) fn out_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
     EtdeError::Output { path: path.display().to_string(), msg: e.to_string() }
 }
+
+/// A failed read of `path` (not the job file).
+pub(super) fn in_err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
+    EtdeError::Input { path: path.display().to_string(), msg: e.to_string() }
+}

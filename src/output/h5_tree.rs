@@ -5,7 +5,7 @@
 //! from the writer's calls without a file (`tests/tree.rs` checks that the
 //! two agree for every command).
 
-use super::h5_common::{out_err, Values};
+use super::h5_common::{in_err, Values};
 use crate::error::EtdeError;
 use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
 use std::collections::BTreeMap;
@@ -66,7 +66,7 @@ const SCALE_ATTRS: &[&str] = &["CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIS
 impl Tree {
     /// Read the file at `path`.
     pub fn read(path: &Path) -> Result<Self, EtdeError> {
-        let file = hdf5::File::open(path).map_err(|e| out_err(path, e))?;
+        let file = hdf5::File::open(path).map_err(|e| in_err(path, e))?;
         Self::of_file(&file, path)
     }
 
@@ -85,7 +85,7 @@ impl Tree {
 }
 
 fn walk(g: &hdf5::Group, path: &str, name: &Path, out: &mut Vec<Node>) -> Result<(), EtdeError> {
-    let e = |x: hdf5::Error| out_err(name, x);
+    let e = |x: hdf5::Error| in_err(name, x);
     out.push(Node { path: path.to_string(), shape: vec![], data: None, attrs: attrs(g, name)? });
     let mut members = g.member_names().map_err(e)?;
     members.sort();
@@ -120,7 +120,7 @@ fn read_data(ds: &hdf5::Dataset) -> hdf5::Result<Data> {
 }
 
 fn attrs(loc: &hdf5::Location, name: &Path) -> Result<Vec<(String, Attr)>, EtdeError> {
-    let mut names = loc.attr_names().map_err(|x| out_err(name, x))?;
+    let mut names = loc.attr_names().map_err(|x| in_err(name, x))?;
     names.sort();
     let mut out = Vec::new();
     for n in names.into_iter().filter(|n| !SCALE_ATTRS.contains(&n.as_str())) {

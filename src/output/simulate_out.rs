@@ -396,7 +396,7 @@ pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Resu
                 to,
                 "  reliability: simulated {} (no analytic model for this job: {})",
                 pm(&ty.reliability),
-                if out.job.fixed_delivery.is_some() { "check mode" } else { "plants of order n > 1" }
+                no_model_reason(&out.job)
             )?,
         }
         print_moments(ty, &mut to)?;
@@ -515,4 +515,18 @@ fn print_runs(
         "  failure runs: simulated decay rate lambda = {:.4} [{:.4}, {:.4}] (events after >= {} failed periods, {} of them){index}{model}",
         r.value, r.interval.0, r.interval.1, r.from_run, r.events
     )
+}
+
+/// Why a simulation has no analytic columns, in words.
+fn no_model_reason(job: &crate::simulate::spec::SimulateSpec) -> &'static str {
+    use crate::simulate::spec::SimTrigger;
+    if job.fixed_delivery.is_some() {
+        "check mode: network.delivery delivers each event independently; `etde evolve` on this job gives the model at that delivery"
+    } else if matches!(job.trigger, SimTrigger::Bernoulli(_)) {
+        "Bernoulli events (test mode), not thresholds"
+    } else if job.loops.iter().any(|l| l.a.nrows() > 1) {
+        "plants of order n > 1"
+    } else {
+        "the models could not be computed at these thresholds"
+    }
 }
