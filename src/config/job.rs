@@ -305,7 +305,37 @@ pub struct NumericsSpec {
 
 /// Parse TOML text into a [`JobFile`]; errors keep the parser's line and key.
 pub fn parse(text: &str) -> Result<JobFile, crate::EtdeError> {
-    toml::from_str(text).map_err(|e| crate::EtdeError::Parse(readable(&e.to_string())))
+    toml::from_str(text).map_err(|e| {
+        let msg = readable(&e.to_string());
+        match e.span().and_then(|s| key_at(text, s.start)) {
+            Some(key) => crate::EtdeError::Parse(format!("`{key}`: {msg}")),
+            None => crate::EtdeError::Parse(msg),
+        }
+    })
+}
+
+/// The dotted key whose value starts at byte `at` of `text`: the key left
+/// of `=` on that line, under the last `[section]` (or `[[section]]`)
+/// header above it. `None` where the line is no `key = value` (a bad
+/// header, a broken string).
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let head = text.get(..at)?;
+    let line_start = head.rfind('\n').map_or(0, |i| i + 1);
+    let (key, _) = text[line_start..].split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') || line_start + key.len() > at {
+        return None;
+    }
+    let section = head[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string());
+    Some(match section {
+        Some(s) if !s.is_empty() => format!("{s}.{key}"),
+        _ => key.to_string(),
+    })
 }
 
 /// The parser's words for our value shapes, in the job file's terms.
