@@ -88,7 +88,7 @@ fn simulate_and_evolve_give_one_rule_for_each_network_key() {
             ["network.persistence", "(network.attempts = 3)"],
         ),
         ("nodes = 2\npersistence = 1.5\nattempts = 3\n", ["network.persistence", "a probability in (0, 1]"]),
-        ("nodes = 2\npersistence = [0.4, 0.0]\n", ["network.persistence[1]", "a probability in (0, 1]"]),
+        ("nodes = 2\npersistence = [0.4, 0.0]\n", ["network.persistence.2", "a probability in (0, 1]"]),
         ("nodes = 2\npersistence = []\n", ["network.persistence", "at least one value"]),
         ("nodes = 2\nattempts = 10\n", ["network.persistence", "missing"]),
         (

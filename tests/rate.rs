@@ -460,17 +460,17 @@ fn rate_key(text: &str) -> String {
 fn bad_rate_table_inputs_name_the_key() {
     let head = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n";
     assert_eq!(rate_key(head), "rates");
-    assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2, 1.0]\n")), "rates.values[1]");
+    assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2, 1.0]\n")), "rates.values.2");
     assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2]\nstart = 0.1\n")), "rates.values");
     assert_eq!(rate_key(&format!("{head}[rates]\nstart = 0.1\nstop = 0.5\n")), "rates.num");
     assert_eq!(rate_key(&format!("{head}[rates]\nstart = 0.0\nstop = 0.5\nnum = 3\n")), "rates.start");
     assert_eq!(
         rate_key(&format!("{head}[rates]\nvalues = [0.2]\ncommunication_cost = [-1.0]\n")),
-        "rates.communication_cost[0]"
+        "rates.communication_cost.1"
     );
     assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2]\nrate_of = \"all\"\n")), "rates.rate_of");
     let erasure = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n[rates]\nvalues = [0.6]\nrate_of = \"deliveries\"\n";
-    assert_eq!(rate_key(erasure), "rates.values[0]");
+    assert_eq!(rate_key(erasure), "rates.values.1");
 }
 
 #[test]

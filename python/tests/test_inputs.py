@@ -5,6 +5,7 @@ merged file as the CLI; bad inputs raise JobError / OSError / TypeError /
 ValueError with the key, the value and what is allowed.
 """
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -197,8 +198,9 @@ def _job_error(fn, *a, **k) -> etde.JobError:
 ])
 def test_bad_values(command, job, overrides, key, value, expected_words):
     e = _job_error(getattr(etde, command), job, overrides=overrides)
-    # An element of a list may be named by its index: thresholds.values[1].
-    assert e.key == key or (e.key or "").startswith(key + "["), f"key {e.key!r}: {e}"
+    # An element of a list is named by its 1-based index, as in dotted
+    # override keys: thresholds.values.2.
+    assert e.key == key or re.fullmatch(re.escape(key) + r"\.[1-9][0-9]*", e.key or ""), f"key {e.key!r}: {e}"
     if value is not None:
         assert e.value == value, f"value {e.value!r}: {e}"
     assert e.value is not None and str(e.value).strip()

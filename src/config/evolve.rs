@@ -75,7 +75,7 @@ pub(crate) fn type_counts(
         .and_then(|counts| {
             let total: usize = counts.iter().sum();
             if total > MAX_NODES as usize {
-                Err(invalid("systems[].count", format!("{total} loops in all"), "at most 100000 loops (M)"))
+                Err(invalid("systems.count", format!("{total} loops in all"), "at most 100000 loops (M)"))
             } else {
                 Ok(counts)
             }
@@ -125,7 +125,7 @@ pub(crate) fn densities_of(job: &JobFile) -> Result<DensitySelection, EtdeError>
             }
             let mut v = Vec::with_capacity(l.len());
             for (i, &d) in l.iter().enumerate() {
-                v.push(int_in(&format!("{key}[{i}]"), d, 0, tol::MAX_DELAYS_LIMIT as i64)?);
+                v.push(int_in(&format!("{key}.{}", i + 1), d, 0, tol::MAX_DELAYS_LIMIT as i64)?);
             }
             v.sort_unstable();
             v.dedup();
@@ -153,7 +153,7 @@ pub(crate) fn system_tables<'a>(job: &'a JobFile, command: &str) -> Result<Syste
             "at most 1000 loop types (use count = n for identical loops)",
         )),
         (None, Some(v)) if !v.is_empty() => {
-            Ok((v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(), true))
+            Ok((v.iter().enumerate().map(|(i, s)| (s, format!("systems.{}", i + 1))).collect(), true))
         }
         _ => Err(EtdeError::Missing {
             key: "system".into(),
@@ -283,7 +283,7 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<(Vec<f64>, b
         ));
     }
     for (i, &t) in values.iter().enumerate() {
-        positive(&format!("{key}.values[{i}]"), t, "")?;
+        positive(&format!("{key}.values.{}", i + 1), t, "")?;
     }
     let d = match spec.delays.as_ref().map(|d| delays_of(d, &format!("{key}.delays"))).transpose()? {
         None => values.len(),

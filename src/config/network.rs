@@ -305,7 +305,7 @@ fn persistence_of(given: Option<&ScalarOrList>, attempts: Option<usize>) -> Resu
             &format!("one value per attempt (network.attempts = {r})"),
         )),
         (Some(ScalarOrList::List(l)), _) => {
-            l.iter().enumerate().map(|(r, &p)| persistence_value(&format!("{key}[{r}]"), p)).collect()
+            l.iter().enumerate().map(|(r, &p)| persistence_value(&format!("{key}.{}", r + 1), p)).collect()
         }
     }
 }

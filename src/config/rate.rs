@@ -117,7 +117,7 @@ pub fn rate_job(job: &JobFile) -> Result<RateJob, EtdeError> {
     for (i, &c) in costs.iter().enumerate() {
         if !(c.is_finite() && c > 0.0) {
             return Err(invalid(
-                &format!("rates.communication_cost[{i}]"),
+                &format!("rates.communication_cost.{}", i + 1),
                 c,
                 "a finite number > 0 (lambda)",
             ));
@@ -171,7 +171,7 @@ fn rates_of(spec: &RatesSpec) -> Result<Vec<f64>, EtdeError> {
         }
     };
     for (i, &a) in v.iter().enumerate() {
-        rate(&format!("rates.values[{i}]"), a)?;
+        rate(&format!("rates.values.{}", i + 1), a)?;
     }
     Ok(v)
 }

@@ -77,7 +77,7 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
     let qr = range("region.persistence_range", spec.persistence_range.as_ref(), [0.01, 1.0])?;
     let mut rho = vec![a.abs()];
     for (i, &x) in spec.compare_a.iter().flatten().enumerate() {
-        rho.push(finite(&format!("region.compare_a[{i}]"), x)?.abs());
+        rho.push(finite(&format!("region.compare_a.{}", i + 1), x)?.abs());
     }
     Ok(RegionProblem { p_event: linspace(pr, p), persistence: linspace(qr, q), nodes, attempts, model, rho })
 }

@@ -179,7 +179,7 @@ pub fn check_sections(job: &JobFile, command: &str) -> Result<Vec<String>, EtdeE
     }
     let tables: Vec<(&SystemSpec, String)> = match (&job.system, &job.systems) {
         (Some(s), _) => vec![(s, "system".to_string())],
-        (None, Some(v)) => v.iter().enumerate().map(|(i, s)| (s, format!("systems[{i}]"))).collect(),
+        (None, Some(v)) => v.iter().enumerate().map(|(i, s)| (s, format!("systems.{}", i + 1))).collect(),
         _ => vec![],
     };
     let mut noted: Vec<&str> = Vec::new();

@@ -58,7 +58,7 @@ fn delivery_at(job: &RateJob, alpha: f64, key: &str) -> Result<f64, EtdeError> {
 /// One rate, with a guess of its threshold.
 fn row(job: &RateJob, i: usize, guess: Option<Guess>, progress: &Progress) -> Result<RateRow, EtdeError> {
     let alpha = job.rates[i];
-    let key = format!("rates.values[{i}]");
+    let key = format!("rates.values.{}", i + 1);
     let s = delivery_at(job, alpha, &key)?;
     let target = job.of.event_rate(alpha, s);
     if target >= 1.0 {
