@@ -290,6 +290,16 @@ pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
                 "not with objective = \"rate\" (cap the distortion with variance_cap)",
             ))
         }
+        ThresholdObjective::Distortion if rate_cap.is_none() => {
+            // Without a cap the distortion falls as the threshold does: the
+            // optimum is the box's lower end, whatever the plant.
+            return Err(EtdeError::Missing {
+                key: "design.rate_cap".into(),
+                why: "objective = \"distortion\" minimises the distortion subject to a cap on the rate \
+                      (without one the smallest threshold always wins)"
+                    .into(),
+            });
+        }
         ThresholdObjective::Distortion | ThresholdObjective::DistortionPlusCost { .. }
             if distortion_cap.is_some() =>
         {
