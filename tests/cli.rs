@@ -210,6 +210,12 @@ fn every_example_job_in_data_runs() {
         let (code, _, stderr) = etde(dir.path(), &[cmd, path.to_str().unwrap(), "-o", "x.h5", "-q"]);
         assert_eq!(code, 0, "{}: {stderr}", path.display());
         assert!(dir.path().join("x.h5").exists());
+        let silent = common::unflagged_non_finite(&dir.path().join("x.h5"));
+        assert!(
+            silent.is_empty(),
+            "{}: non-finite values with no `non_finite` attribute: {silent:?}",
+            path.display()
+        );
         n += 1;
     }
     assert!(n >= 3, "expected the example jobs in data/");

@@ -6,6 +6,8 @@
 //! temporary file left, and an output file if and only if the exit code is
 //! 0. The corpus at the end replays inputs that once failed.
 
+mod common;
+
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use std::path::Path;
@@ -199,6 +201,12 @@ fn check_with(dir: &Path, command: &str, args: &[&str], text: &str) -> Result<(i
     let wrote = names.iter().any(|n| n == "out.h5");
     if wrote != (code == 0) {
         return Err(format!("exit {code} but output written = {wrote} for\n{text}\n{stderr}"));
+    }
+    if wrote {
+        let silent = common::unflagged_non_finite(&dir.join("out.h5"));
+        if !silent.is_empty() {
+            return Err(format!("non-finite values with no `non_finite` attribute: {silent:?} for\n{text}"));
+        }
     }
     Ok((code, stderr))
 }

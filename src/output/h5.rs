@@ -264,7 +264,15 @@ impl H5Writer {
     ) -> Result<(), EtdeError> {
         self.dataset(path, values, shape)?;
         self.dataset_attr(path, "units", units)?;
-        self.dataset_attr(path, "description", description)
+        self.dataset_attr(path, "description", description)?;
+        if let Values::F64(v) = values {
+            if v.iter().any(|x| !x.is_finite()) {
+                if let Some(meaning) = super::schema::non_finite_meaning(path) {
+                    self.dataset_attr(path, "non_finite", meaning)?;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// A 1-D float64 dataset.

@@ -410,6 +410,43 @@ pub fn find_attribute_in<'e>(entries: &'e [Entry], path: &str) -> Option<&'e Ent
     entries.iter().find(|e| e.kind() == Kind::Attribute && path_matches(e, path))
 }
 
+/// What a non-finite value (NaN, ±inf) means in the datasets that may hold
+/// one: path template and meaning. A writer of a float dataset with a
+/// non-finite value attaches the meaning as the dataset's `non_finite`
+/// attribute ([`non_finite_meaning`]); a non-finite value in a dataset
+/// with no entry here is stored without one, and the tests that scan every
+/// output for unflagged non-finite values fail on it (tests/fuzz.rs,
+/// tests/cli.rs).
+pub const NON_FINITE: &[(&str, &str)] = &[
+    ("design/landscape/objective", "NaN: an infeasible point (no steady state, or unstable by Theorem 2)"),
+    ("[loop_{k}/]evolution/resolved_radius", "inf: the far-threshold regime at that delay holds the density exactly (no grid), every radius is resolved"),
+    ("[loop_{k}/]markov/horizon_error_estimate", "inf: pi(I,0) has not settled at this horizon (too few delays to bracket the tail)"),
+    ("[loop_{k}/]markov/expected_variance_horizon_error_estimate", "inf: the expected variance's tail beyond D is not bracketed at this horizon"),
+    ("[loop_{k}/]markov/expected_variance", "NaN or inf: the expected variance diverges or its tail is not decided (see variance_tail)"),
+    ("[loop_{k}/]markov/p_event_limit_error_estimate", "inf: too few delays to estimate the limit of p_gamma,d"),
+    ("[loop_{k}/]markov/distortion_after_update", "NaN or inf: the expected variance it is made of diverges or is not decided"),
+    ("[loop_{k}/]markov/distortion_after_update_error_estimate", "inf: no error bound (the expected variance's horizon error is not bounded)"),
+    ("[loop_{k}/][norm/]stability/ratio_limit_error_estimate", "inf: too few delays to estimate the limit ratio (it counts against Theorem 1)"),
+    ("[loop_{k}/][norm/]stability/tail_index", "inf: failure runs cannot grow the error (rho(A) <= 1 or lambda* = 0); NaN: lambda* was not computed"),
+    ("[loop_{k}/][norm/]stability/failure_run_rate", "NaN: lambda* was not computed (see the attribute failure_run_rate_source)"),
+    ("[loop_{k}/]thresholds/p_event_target", "NaN for kind = \"rate\": one threshold for a long-run rate, no target per delay"),
+    ("thresholds/p_event_target", "NaN for kind = \"rate\": one threshold for a long-run rate, no target per delay"),
+    ("[loop_{k}/]simulation/delivery_by_run", "NaN: no event was counted after that many failed periods"),
+    ("[loop_{k}/]simulation/delivery_by_run_se", "NaN: too few events counted after that many failed periods for a standard error"),
+    ("[loop_{k}/]simulation/p_event", "NaN: no period was counted at that delay"),
+    ("[loop_{k}/]simulation/p_event_se", "NaN: too few periods counted at that delay for a standard error"),
+    ("[loop_{k}/]simulation/failure_run_rate", "NaN: too few events after long failure runs to estimate the rate"),
+    ("[loop_{k}/]simulation/failure_run_tail_index", "NaN: the failure-run rate was not estimated; inf: rho(A) <= 1"),
+    ("[loop_{k}/]simulation/failure_run_tail_index_interval", "NaN: the failure-run rate was not estimated; inf: rho(A) <= 1 or an end of lambda's interval at 0"),
+    ("[loop_{k}/]coupled/failure_run_rate", "NaN: lambda* was not computed"),
+];
+
+/// The meaning of a non-finite value in the dataset at `path` ([`NON_FINITE`]).
+pub fn non_finite_meaning(path: &str) -> Option<&'static str> {
+    let p = path.trim_start_matches('/').as_bytes();
+    NON_FINITE.iter().find(|(t, _)| matches(t.as_bytes(), p, true)).map(|(_, m)| *m)
+}
+
 /// Section titles of the rendered table, in order.
 const SECTIONS: &[(&str, &str)] = &[
     ("evolve", "`evolve` (scalar plants; also in `majorize`)"),
@@ -445,6 +482,13 @@ pub fn markdown_with(extra: &[(String, &[Entry])]) -> String {
     }
     for (title, entries) in extra {
         out.push_str(&section_table(title, &entries.iter().collect::<Vec<_>>()));
+    }
+    out.push_str(
+        "\n**Non-finite values** (a dataset that holds one carries the meaning as its `non_finite` \
+         attribute; no other dataset holds one)\n\n| path | meaning |\n|---|---|\n",
+    );
+    for (path, meaning) in NON_FINITE {
+        out.push_str(&format!("| `{path}` | {} |\n", cell(meaning)));
     }
     out
 }

@@ -207,12 +207,16 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
             };
             writeln!(
                 to,
-                "{:>3} {:>20} {:>9.1e} {:>18} {:>10.1e} {:>13.6e}",
+                "{:>3} {:>20} {:>9.1e} {:>18} {:>10} {:>13.6e}",
                 d,
                 super::num(lt.result.thresholds[d - 1], 15),
                 lt.delta_error[d - 1],
                 super::num(lt.result.p_event[d - 1], 15),
-                (lt.result.p_event[d - 1] - lt.targets[d - 1]).abs(),
+                match (lt.result.p_event[d - 1] - lt.targets[d - 1]).abs() {
+                    gap if gap.is_finite() => format!("{gap:.1e}"),
+                    // kind = "rate": one threshold, no target per delay.
+                    _ => "-".to_string(),
+                },
                 lt.idle.pi_idle[d]
             )?;
         }

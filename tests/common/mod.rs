@@ -406,3 +406,20 @@ pub fn evolved(req: etde::engine::scalar::EvolutionRequest) -> etde::engine::sca
         .map(|e| e.result)
         .expect("evolution")
 }
+
+/// The float datasets of the etde file at `path` that hold a non-finite
+/// value (NaN, ±inf) without a `non_finite` attribute saying what it means
+/// (issue 29.6: no silent non-finite values), with a sample value each.
+pub fn unflagged_non_finite(path: &std::path::Path) -> Vec<String> {
+    use etde::output::{Data, Tree};
+    let tree = Tree::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    tree.nodes
+        .iter()
+        .filter_map(|n| match &n.data {
+            Some(Data::F64(v)) => v.iter().find(|x| !x.is_finite()).map(|x| (n, *x)),
+            _ => None,
+        })
+        .filter(|(n, _)| !n.attrs.iter().any(|(k, _)| k == "non_finite"))
+        .map(|(n, x)| format!("/{} holds {x}", n.path))
+        .collect()
+}
