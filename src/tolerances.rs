@@ -152,3 +152,9 @@ pub fn default_max_memory() -> u64 {
 /// `|p(Δ) − p_γ|` is at this floor (for tiny targets it never reaches
 /// `1e-16 · p_γ`; before, it ran all its iterations).
 pub const ORDER_N_P_FLOOR: f64 = 64.0 * f64::EPSILON;
+
+/// Mass outside a density's resolved radius above which it has outgrown
+/// the grid (an unstable loop's geometric spread), not missed a tail by a
+/// few cells (the window holds all but ~1e-12): the threshold solver then
+/// points to `delays = "auto"` instead of `numerics.window_points`.
+pub const OUTGROWN_MASS: f64 = 1e-3;

@@ -71,10 +71,21 @@ impl CutMass {
         let l = self.resolved;
         let outside_at_l = 1.0 - self.eval(l).0;
         if p <= outside_at_l {
+            let advice = if outside_at_l > crate::tolerances::OUTGROWN_MASS {
+                // Most of the mass is beyond the window: the density has
+                // outgrown any grid (an unstable loop whose thresholds grow
+                // geometrically), not missed it by a few cells.
+                " (the density has spread far beyond any grid: this loop's thresholds grow geometrically \
+                 with d, so no window reaches this horizon; use delays = \"auto\", which stops where the \
+                 answer is decided and reports an unstable loop as such, or fewer delays)"
+            } else if self.resolved < self.half_width {
+                " (raise numerics.window_points)"
+            } else {
+                ""
+            };
             return Err(EtdeError::Numerics(format!(
                 "target p_event at d = {d} is {p:e}, below the mass outside the resolved radius {l:.4e} \
-                 ({outside_at_l:e}): the threshold would lie beyond the grid{}",
-                if self.resolved < self.half_width { " (raise numerics.window_points)" } else { "" }
+                 ({outside_at_l:e}): the threshold would lie beyond the grid{advice}"
             )));
         }
         let residual = |x: f64| {
