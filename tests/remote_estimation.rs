@@ -684,3 +684,27 @@ fn far_thresholds_in_commands_that_keep_densities() {
     assert!(String::from_utf8_lossy(&mj.stderr).contains("far-threshold regime"));
     assert!(!dir.path().join("mj.h5").exists());
 }
+
+/// Issue 29.1: rates across the far-threshold regime of a = ±1.2, s = 0.7
+/// (k from 3e5 to 4e10) meet the oracle's root to 1e-10, in `thresholds`
+/// and in `etde rate` alike (0.0105 and 0.015 exited 1 — the horizon
+/// settled on a subnormal p_γ,D before the events started — and 0.02 was
+/// off by 8.5e-6 relative).
+#[test]
+fn rates_across_the_far_regime_meet_the_oracle_in_both_commands() {
+    let far = [0.0105, 0.015, 0.017, 0.02];
+    check_rate_policy(1.2, 0.7, &far, RateOf::Events);
+    check_rate_policy(-1.2, 0.7, &far[1..2], RateOf::Events);
+    let h = run_etde(
+        "rate",
+        "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\ndelivery = 0.7\n[rates]\n\
+         values = [0.0105, 0.015, 0.017, 0.02]\n",
+    );
+    let (delta, n) = (h.vector("rate/delta"), h.vector("rate/event_rate"));
+    let src = src(1.2, 0.7);
+    for (i, &alpha) in far.iter().enumerate() {
+        let k = threshold_for_rate(&src, alpha, RateOf::Events);
+        assert!(rel(n[i], alpha) < 1e-10, "etde rate: event rate {:e} for {alpha}", n[i]);
+        assert!(rel(delta[i], k) < 1e-10, "etde rate: k {:e} vs oracle {k:e} for {alpha}", delta[i]);
+    }
+}

@@ -267,7 +267,7 @@ pub(crate) fn auto_stop(
         // zero event rate stays zero (the caller reports the chain's lack
         // of a steady state), and the rules below would wait for nothing.
         if r.stationary_from.is_some() {
-            return r.p_event[d - 1] == 0.0 || m.settled(tol);
+            return r.p_event[d - 1] < f64::MIN_POSITIVE || m.settled(tol);
         }
         // Not right after a step clipped to the grid cell (p_γ,d known only
         // to the bound on the mass outside it). Where p_γ,d is resolved
@@ -281,7 +281,9 @@ pub(crate) fn auto_stop(
         let p = r.p_event[d - 1];
         let relative = r.p_event_relative.get(d - 1).copied().unwrap_or(false);
         let clipped = r.steps.last().is_some_and(|s| s.clipped);
-        let waiting = (relative && p == 0.0) || ((relative || p > P_RESOLVED) && m.transient());
+        // A subnormal p_γ,d (1.5e-323 before a far threshold's events) is
+        // zero for the idle chain: its geometric tail overflows.
+        let waiting = (relative && p < f64::MIN_POSITIVE) || ((relative || p > P_RESOLVED) && m.transient());
         if clipped || waiting {
             return false;
         }
