@@ -18,7 +18,7 @@ pub enum EtdeError {
     #[error("job file is not valid: {0}")]
     Parse(String),
     /// A key has a value outside its allowed range (a key that may not be
-    /// given at all has the value `given`: "`key` is given: why").
+    /// given at all has the value [`GIVEN`]: "`key` is given: why").
     #[error("{}", invalid_text(key, value, allowed))]
     Invalid {
         /// Dotted key, e.g. `system.noise_cov`.
@@ -67,8 +67,12 @@ pub enum EtdeError {
     },
 }
 
+/// The value of an [`EtdeError::Invalid`] for a key that may not be given
+/// at all ("`key` is given: why"); a user's own text never reads like it.
+pub const GIVEN: &str = "(given)";
+
 fn invalid_text(key: &str, value: &str, allowed: &str) -> String {
-    if value == "given" {
+    if value == GIVEN {
         format!("`{key}` is given: {allowed}")
     } else {
         format!("`{key}` = {value}: {allowed}")

@@ -165,6 +165,12 @@ fn concurrent_shards_merge_to_the_unsharded_result() {
     let a = results_of(&t.path().join("whole.h5"));
     assert!(a.len() > 40);
     assert_eq!(a, results_of(&t.path().join("shared.h5")));
+    // The merged files flag every non-finite value (a point's own, and the
+    // merge's fill) with its meaning.
+    for f in ["whole.h5", "shared.h5"] {
+        let silent = common::unflagged_non_finite(&t.path().join(f));
+        assert!(silent.is_empty(), "{f}: non-finite values with no `non_finite` attribute: {silent:?}");
+    }
     // Finished folders keep no lock files (issue 29.10: a zero-byte
     // `.lock-shard-0of1` stayed behind).
     for d in ["whole", "shared"] {

@@ -222,7 +222,13 @@ fn execute(
     };
     let figures = prepared.plan().figures.clone();
     let extras = prepared.plan().extras.clone();
-    let inputs: Vec<PathBuf> = path.iter().cloned().chain(prepared.plan().inputs.iter().cloned()).collect();
+    // Absolute now: a later os.chdir must not move what save() protects.
+    let inputs: Vec<PathBuf> = path
+        .iter()
+        .cloned()
+        .chain(prepared.plan().inputs.iter().cloned())
+        .map(|p| std::path::absolute(&p).unwrap_or(p))
+        .collect();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
     let w = H5Writer::tree(cmd.spec().name, &job.text)?;
     done.write(&w)?;
@@ -258,12 +264,13 @@ fn flag_names(command: &str, flags: &[String]) -> PyResult<Vec<&'static str>> {
 /// pool starts: a non-integer is a `TypeError`, any other integer outside
 /// the range (however large) an `etde.JobError` naming `threads`.
 pub(crate) fn threads_arg(py: Python<'_>, t: &Bound<'_, PyAny>) -> PyResult<usize> {
-    if t.is_instance_of::<pyo3::types::PyBool>() || !t.is_instance_of::<pyo3::types::PyInt>() {
-        return Err(PyTypeError::new_err(format!(
-            "threads: give an integer (or None for all cores), not {}",
-            t.get_type().name()?
-        )));
-    }
+    // Any integer (int, numpy integers: whatever has __index__), not bool.
+    let index =
+        if t.is_instance_of::<pyo3::types::PyBool>() { None } else { t.call_method0("__index__").ok() };
+    let Some(t) = index else {
+        return Err(PyTypeError::new_err(format!("threads: give an integer, not {}", t.get_type().name()?)));
+    };
+    let t = &t;
     let checked = match t.extract::<i64>() {
         Ok(n) => etde::limits::check_threads("threads", n),
         Err(_) => Err(etde::limits::threads_error("threads", t.str()?)),

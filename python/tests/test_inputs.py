@@ -364,3 +364,11 @@ def test_reading_a_missing_file_says_read():
     with pytest.raises(FileNotFoundError) as e:
         etde.open("no-such-file-here.h5")
     assert "cannot read" in str(e.value) and "write" not in str(e.value), str(e.value)
+
+
+def test_numpy_integers_are_thread_counts():
+    """A numpy integer is an integer (it has __index__); a bool is not."""
+    r = etde.evolve(DATA / "stable_plant.toml", threads=np.int64(1))
+    assert r.datasets()
+    with pytest.raises(TypeError):
+        etde.evolve(threads=True)

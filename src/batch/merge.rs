@@ -113,7 +113,12 @@ impl Writer<'_> {
                 let n = [axis.values.len()];
                 match coord(&axis.values) {
                     Coord::Int(v) => self.w.dataset(&path, Values::I64(&v), &n)?,
-                    Coord::Float(v) => self.w.dataset(&path, Values::F64(&v), &n)?,
+                    Coord::Float(v) => {
+                        self.w.dataset(&path, Values::F64(&v), &n)?;
+                        if v.iter().any(|x| !x.is_finite()) {
+                            self.w.dataset_attr(&path, "non_finite", "as given in the sweep (inf or nan)")?;
+                        }
+                    }
                     Coord::Text(v) => self.w.dataset(&path, Values::Text(&v), &n)?,
                 }
                 self.w.dataset_attr(&path, "units", "as in the job")?;
@@ -175,6 +180,9 @@ impl Writer<'_> {
         self.w.dataset(&path, values, &self.sweep.shape())?;
         self.w.dataset_attr(&path, "units", units)?;
         self.w.dataset_attr(&path, "description", d)?;
+        if matches!(values, Values::F64(v) if v.iter().any(|x| !x.is_finite())) {
+            self.w.dataset_attr(&path, "non_finite", "NaN: a point with no record (missing)")?;
+        }
         self.attach_sweep("points", &path)
     }
 }
@@ -341,9 +349,21 @@ fn write_results(w: &mut Writer<'_>, recs: &[Option<&PointResult>], dest: &Path)
             None => ("results".to_string(), path.clone()),
         };
         let ds = format!("{gpath}/{name}");
-        write_result(w, &ds, proto, full, &by_path)?;
+        let non_finite = write_result(w, &ds, proto, full, &by_path)?;
         w.w.dataset_attr(&ds, "units", &proto.units)?;
         w.w.dataset_attr(&ds, "description", &proto.description)?;
+        if non_finite {
+            // A point's own NaN/inf keeps its meaning; the merge adds its
+            // NaN where a point has no value.
+            let fill =
+                "NaN where a point has no value (failed or missing: see /points/done; a ragged result: \
+                        beyond the point's extent)";
+            let meaning = match crate::output::schema::non_finite_meaning(path) {
+                Some(m) => format!("{m}; {fill}"),
+                None => fill.to_string(),
+            };
+            w.w.dataset_attr(&ds, "non_finite", &meaning)?;
+        }
         // Which points recorded it: /points/done, or its own mask where
         // some done points did not (a result written only in some cases).
         let present: Vec<u8> = by_path.iter().map(|m| u8::from(m.contains_key(path.as_str()))).collect();
@@ -380,14 +400,14 @@ fn write_results(w: &mut Writer<'_>, recs: &[Option<&PointResult>], dest: &Path)
 }
 
 /// One result's values along the sweep (NaN or empty where a point has
-/// none).
+/// none); whether a value written is not finite.
 fn write_result(
     w: &Writer<'_>,
     ds: &str,
     proto: &Item,
     full: &[usize],
     by_path: &[HashMap<&str, &Item>],
-) -> Result<(), EtdeError> {
+) -> Result<bool, EtdeError> {
     let path = proto.path.as_str();
     let dims = w.sweep.shape();
     match &proto.value {
@@ -399,7 +419,7 @@ fn write_result(
                     _ => String::new(),
                 })
                 .collect();
-            w.w.dataset(ds, Values::Text(&v), &dims)
+            w.w.dataset(ds, Values::Text(&v), &dims).map(|()| false)
         }
         ItemValue::Numbers { .. } => {
             let per: usize = full.iter().product();
@@ -410,7 +430,8 @@ fn write_result(
                 }
             }
             let shape: Vec<usize> = dims.iter().chain(full).copied().collect();
-            w.w.dataset(ds, Values::F64(&data), &shape)
+            w.w.dataset(ds, Values::F64(&data), &shape)?;
+            Ok(data.iter().any(|x| !x.is_finite()))
         }
     }
 }

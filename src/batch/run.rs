@@ -534,7 +534,17 @@ fn claim(dir: &Path, shard: Shard, n: usize) -> Result<ShardLock, EtdeError> {
                 lock = open(&lock_path)?;
                 continue;
             }
-            Ok(()) => break,
+            // Never run holding a lock on a file that is not at the path
+            // (another process could lock the path's file beside us).
+            Ok(()) => {
+                return Err(EtdeError::Output {
+                    path: lock_path.display().to_string(),
+                    msg: format!(
+                        "could not take the lock of shard {shard}: the lock file kept being replaced by \
+                         runs ending on this folder; run again"
+                    ),
+                })
+            }
             Err(e) => return Err(lock_refused(e, dir, shard, &lock_path)),
         }
     }

@@ -88,7 +88,7 @@ impl JobCommand for Design {
             if opts.flag("verify") || opts.flag("calibrate") {
                 return Err(crate::error::invalid(
                     "--verify/--calibrate",
-                    "given",
+                    crate::error::GIVEN,
                     "not with a \"thresholds.constant\" design (simulate its threshold with `etde simulate`)",
                 ));
             }

@@ -183,7 +183,7 @@ impl DesignProblem {
             if given {
                 return Err(invalid(
                     &format!("design.{k}"),
-                    "given",
+                    crate::error::GIVEN,
                     "only with design.variables = { \"thresholds.constant\" = [lo, hi] } (the remote-estimation design)",
                 ));
             }

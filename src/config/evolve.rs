@@ -66,7 +66,7 @@ pub(crate) fn type_counts(
             (None, _) => Ok(1),
             (Some(_), false) => Err(invalid(
                 &format!("{table}.count"),
-                "given",
+                crate::error::GIVEN,
                 "only for [[systems]] tables; with [system] network.nodes counts the identical loops",
             )),
             (Some(c), true) => int_in(&format!("{table}.count"), c, 1, MAX_NODES),
@@ -189,7 +189,7 @@ pub fn evolve_job_for(job: &JobFile, command: &str) -> Result<EvolveJob, EtdeErr
         if spec.policy.is_some() {
             return Err(invalid(
                 &format!("{table}.policy"),
-                "given",
+                crate::error::GIVEN,
                 &format!("not used by `{command}` (use `etde thresholds`)"),
             ));
         }

@@ -314,28 +314,54 @@ pub fn parse(text: &str) -> Result<JobFile, crate::EtdeError> {
     })
 }
 
-/// The dotted key whose value starts at byte `at` of `text`: the key left
-/// of `=` on that line, under the last `[section]` (or `[[section]]`)
-/// header above it. `None` where the line is no `key = value` (a bad
-/// header, a broken string).
+/// The dotted key whose value holds byte `at` of `text` (1-based indices
+/// for list elements and `[[tables]]`, as overrides name them), from the
+/// document's spans; `None` where the text does not parse as TOML or no
+/// value holds `at`.
 fn key_at(text: &str, at: usize) -> Option<String> {
-    let head = text.get(..at)?;
-    let line_start = head.rfind('\n').map_or(0, |i| i + 1);
-    let (key, _) = text[line_start..].split_once('=')?;
-    let key = key.trim().trim_matches('"');
-    if key.is_empty() || key.starts_with('[') || key.starts_with('#') || line_start + key.len() > at {
-        return None;
+    let doc = toml_edit::Document::parse(text).ok()?;
+    in_table(doc.as_table(), at, "")
+}
+
+fn holds(span: Option<std::ops::Range<usize>>, at: usize) -> bool {
+    span.is_some_and(|s| s.start <= at && at < s.end.max(s.start + 1))
+}
+
+fn dotted(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_string()
+    } else {
+        format!("{prefix}.{key}")
     }
-    let section = head[..line_start]
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('['))
-        .map(|l| l.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string());
-    Some(match section {
-        Some(s) if !s.is_empty() => format!("{s}.{key}"),
-        _ => key.to_string(),
+}
+
+fn in_table(t: &toml_edit::Table, at: usize, prefix: &str) -> Option<String> {
+    t.iter().find_map(|(k, item)| {
+        let path = dotted(prefix, k);
+        match item {
+            toml_edit::Item::Value(v) if holds(v.span(), at) => Some(in_value(v, at, path)),
+            toml_edit::Item::Table(sub) => in_table(sub, at, &path),
+            toml_edit::Item::ArrayOfTables(a) => {
+                a.iter().enumerate().find_map(|(i, sub)| in_table(sub, at, &format!("{path}.{}", i + 1)))
+            }
+            _ => None,
+        }
     })
+}
+
+fn in_value(v: &toml_edit::Value, at: usize, path: String) -> String {
+    match v {
+        toml_edit::Value::InlineTable(t) => t
+            .iter()
+            .find(|(_, x)| holds(x.span(), at))
+            .map_or(path.clone(), |(k, x)| in_value(x, at, dotted(&path, k))),
+        toml_edit::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find(|(_, x)| holds(x.span(), at))
+            .map_or(path.clone(), |(i, x)| in_value(x, at, format!("{path}.{}", i + 1))),
+        _ => path,
+    }
 }
 
 /// The parser's words for our value shapes, in the job file's terms.
@@ -359,4 +385,34 @@ fn readable(msg: &str) -> String {
         );
     }
     m
+}
+
+#[cfg(test)]
+mod key_tests {
+    use super::parse;
+
+    fn key_of(text: &str) -> String {
+        match parse(text) {
+            Err(crate::EtdeError::Parse(m)) => m.split('`').nth(1).unwrap_or("").to_string(),
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_type_error_names_its_dotted_key() {
+        assert_eq!(key_of("[simulate]\nperiods = 1e4\n"), "simulate.periods");
+        // A matrix written one row per line is not a header.
+        assert_eq!(key_of("[system]\nA = [\n  [1.0, 0.0],\n  [0.0, 1.0],\n]\ncount = 2.5\n"), "system.count");
+        // An element of a multi-line array, 1-based.
+        assert_eq!(key_of("[rates]\nvalues = [\n                    \"x\",\n]\nnum = 3\n"), "rates.values.1");
+        // An inline table over several lines, and on one line.
+        assert_eq!(
+            key_of("[system]\npolicy = { kind = \"rate\",\n  rate = \"0.1\" }\n"),
+            "system.policy.rate"
+        );
+        // [[systems]]: the element's 1-based index.
+        assert_eq!(key_of("[[systems]]\ncount = 1\n[[systems]]\ncount = 2.5\n"), "systems.2.count");
+        // A quoted header.
+        assert_eq!(key_of("[\"simulate\"]\nperiods = 1e4\n"), "simulate.periods");
+    }
 }

@@ -219,7 +219,7 @@ fn refuse_unread(net: &NetworkSpec, rules: &NetworkRules) -> Result<(), EtdeErro
         ("delivery", net.delivery.is_some(), rules.delivery != DeliveryUse::Refused),
     ] {
         if present && !read {
-            return Err(invalid(&format!("network.{k}"), "given", rules.refusal));
+            return Err(invalid(&format!("network.{k}"), crate::error::GIVEN, rules.refusal));
         }
     }
     Ok(())
@@ -235,7 +235,7 @@ fn fixed(net: &NetworkSpec) -> Result<NetworkChoice, EtdeError> {
         if present {
             return Err(invalid(
                 &format!("network.{k}"),
-                "given",
+                crate::error::GIVEN,
                 &format!("not used when network.{what} is fixed (no network fixed point); remove it"),
             ));
         }
@@ -244,7 +244,7 @@ fn fixed(net: &NetworkSpec) -> Result<NetworkChoice, EtdeError> {
         if net.persistence.is_some() {
             return Err(invalid(
                 "network.persistence",
-                "given",
+                crate::error::GIVEN,
                 "not used with a fixed network.delivery (s already includes it); remove it",
             ));
         }

@@ -244,7 +244,7 @@ pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
         ));
     }
     if job.policy.is_some() {
-        return Err(invalid("policy", "given", "no [policy] with design.variables \"thresholds.constant\": the design chooses the one threshold; remove it"));
+        return Err(invalid("policy", crate::error::GIVEN, "no [policy] with design.variables \"thresholds.constant\": the design chooses the one threshold; remove it"));
     }
     for (k, given) in [
         ("starts", spec.starts.is_some()),
@@ -255,7 +255,7 @@ pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
         if given {
             return Err(invalid(
                 &format!("design.{k}"),
-                "given",
+                crate::error::GIVEN,
                 "not used by a \"thresholds.constant\" design (a bracketed 1-D search); remove it",
             ));
         }
@@ -286,7 +286,7 @@ pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
         ThresholdObjective::Rate if rate_cap.is_some() => {
             return Err(invalid(
                 "design.rate_cap",
-                "given",
+                crate::error::GIVEN,
                 "not with objective = \"rate\" (cap the distortion with variance_cap)",
             ))
         }
@@ -305,7 +305,7 @@ pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
         {
             return Err(invalid(
                 "design.variance_cap",
-                "given",
+                crate::error::GIVEN,
                 "only with objective = \"rate\" (cap the rate with rate_cap)",
             ))
         }
@@ -354,7 +354,7 @@ fn threshold_objective(spec: &DesignSpec) -> Result<ThresholdObjective, EtdeErro
     if cost.is_some() {
         return Err(invalid(
             "design.communication_cost",
-            "given",
+            crate::error::GIVEN,
             "only with objective = \"distortion_plus_cost\"",
         ));
     }

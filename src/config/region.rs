@@ -38,7 +38,7 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
         if present {
             return Err(invalid(
                 k,
-                "given",
+                crate::error::GIVEN,
                 "not used by `region` (it sweeps the constant policy's p_event); remove it",
             ));
         }

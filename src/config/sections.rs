@@ -169,7 +169,7 @@ pub fn check_sections(job: &JobFile, command: &str) -> Result<Vec<String>, EtdeE
         }
         return Err(invalid(
             &sec_key(sec),
-            "given",
+            crate::error::GIVEN,
             &format!(
                 "not read by `{command}`, which reads {}{}; remove it",
                 list(rule.reads),
@@ -200,7 +200,7 @@ pub fn check_sections(job: &JobFile, command: &str) -> Result<Vec<String>, EtdeE
             }
             return Err(invalid(
                 &format!("{table}.{key}"),
-                "given",
+                crate::error::GIVEN,
                 &format!(
                     "not read by `{command}`, whose loop tables take {}; remove it",
                     rule.system_reads.join(", ")

@@ -67,7 +67,7 @@ pub(super) fn policy_of(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeErro
         if present {
             Err(invalid(
                 &format!("{key}.{name}"),
-                "given",
+                crate::error::GIVEN,
                 &format!("not used by kind = \"{}\"; remove it", spec.kind),
             ))
         } else {
@@ -130,7 +130,7 @@ fn rate_policy(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
         if present {
             return Err(invalid(
                 &format!("{key}.{name}"),
-                "given",
+                crate::error::GIVEN,
                 "not used by kind = \"rate\", whose one threshold is root-found for the long-run rate; remove it",
             ));
         }
@@ -160,7 +160,7 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
     if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
         return Err(invalid(
             "thresholds.values",
-            "given",
+            crate::error::GIVEN,
             "not used by `thresholds`, which computes them from [policy]; keep only thresholds.delays",
         ));
     }
@@ -174,7 +174,7 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
         if spec.thresholds.is_some() {
             return Err(invalid(
                 &format!("{table}.thresholds"),
-                "given",
+                crate::error::GIVEN,
                 "`thresholds` computes thresholds from a policy; remove it",
             ));
         }

@@ -237,7 +237,7 @@ fn targets_of(job: &JobFile) -> Result<(Vec<f64>, ThresholdBound), EtdeError> {
     if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
         return Err(invalid(
             "thresholds.values",
-            "given",
+            crate::error::GIVEN,
             "`thresholds` computes thresholds from a policy; remove it",
         ));
     }

@@ -25,6 +25,9 @@ pub struct Verified {
     pub settled: bool,
     /// Why not, per loop type that did not settle.
     pub unsettled: String,
+    /// The run was too short to judge its settling (not a failure of the
+    /// design: lengthen `[simulate] periods`).
+    pub too_short: bool,
 }
 
 /// Everything `design` produces.
@@ -115,12 +118,14 @@ fn verified(sim: SimulateOutput) -> Verified {
         .filter(|(_, ty)| !ty.settling.pred2.settled)
         .map(|(k, ty)| format!("loop type {}: {}", k + 1, ty.settling.pred2.reason))
         .collect();
+    let too_short = types.iter().any(|ty| ty.settling.pred2.too_short);
     Verified {
         sim,
         total_variance: (tv, tse),
         worst_reliability: worst,
         settled: unsettled.is_empty(),
         unsettled: unsettled.join("; "),
+        too_short,
     }
 }
 

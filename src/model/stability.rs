@@ -324,6 +324,8 @@ struct VarianceSums {
     predicted: SeriesSum,
     /// The tail's ratio `r` (the larger of the last and the limit ratio).
     tail_ratio: f64,
+    /// The limit ratio `1 − p_∞ s` (NaN when unknown).
+    limit_ratio: f64,
 }
 
 /// Sum both variance series, each with its tail beyond `D`.
@@ -349,10 +351,11 @@ fn variance_sums(inp: &StabilityInput<'_>, rho2: f64) -> VarianceSums {
         bound: SeriesSum {
             partial: partial_bound,
             tail: bound_tail.map(|t| (t, t)),
-            diverges: bound_tail.is_none() && (1.0 - rate) * rho2 >= 1.0,
+            diverges: bound_tail.is_none() && r_lim * rho2 >= 1.0,
         },
         predicted: predicted_sum(inp, partial_pred, bound_tail),
         tail_ratio: 1.0 - rate,
+        limit_ratio: r_lim,
     }
 }
 
@@ -379,6 +382,7 @@ struct Evidence {
     theorem2: Option<(f64, bool)>,
     bound_converges: bool,
     tail_ratio: f64,
+    limit_ratio: f64,
     rho2: f64,
     predicted_diverges: bool,
     predicted_term_ratio: f64,
@@ -417,27 +421,41 @@ fn verdict(ev: &Evidence) -> (Verdict, String) {
                 "{} and no sufficient condition holds; \
                  the terms pi(I,d) Var phi_d decay (asymptotic ratio {q:.6}), so the model's \
                  expected variance is finite",
-                bound_why(r, rho2)
+                bound_why(r, ev.limit_ratio, rho2)
             ),
         )
     } else {
-        (Verdict::NotGuaranteed, format!("{} and no sufficient condition holds", bound_why(r, rho2)))
+        (
+            Verdict::NotGuaranteed,
+            format!("{} and no sufficient condition holds", bound_why(r, ev.limit_ratio, rho2)),
+        )
     }
 }
 
-/// Why the bound's sum has no tail: it diverges (`r ρ² ≥ 1`), or its tail
-/// cannot be bracketed because the event rate tends to 0 (`r = 1` with
-/// `ρ² < 1`: the policy's events become rare, and `π(I,d)` need not decay
-/// geometrically).
-fn bound_why(r: f64, rho2: f64) -> String {
-    if r * rho2 >= 1.0 {
-        format!("the bound's sum diverges (ratio {r:.6} x rho^2 = {:.6} >= 1)", r * rho2)
-    } else {
+/// Why the bound's sum has no tail: it diverges (the limit ratio
+/// `r_lim ρ² ≥ 1`), or its tail is not bracketed: the limit is unknown, the
+/// event rate tends to 0 (the policy's events become rare, and `π(I,d)`
+/// need not decay geometrically), or the ratio at `D` (`r`) is still above
+/// the limit's.
+fn bound_why(r: f64, r_lim: f64, rho2: f64) -> String {
+    if r_lim * rho2 >= 1.0 {
+        format!("the bound's sum diverges (limit ratio {r_lim:.6} x rho^2 = {:.6} >= 1)", r_lim * rho2)
+    } else if r_lim.is_nan() {
+        "the bound's tail is not bracketed (the limit of the event rate is not known at this horizon)"
+            .to_string()
+    } else if 1.0 - r_lim <= 0.0 || 1.0 - r <= 0.0 {
         format!(
             "the bound's tail is not bracketed (the event rate tends to {:.1e}: the policy's events become rare, \
              so pi(I,d) need not decay geometrically; ratio {r:.6} x rho^2 = {:.6})",
             1.0 - r,
             r * rho2
+        )
+    } else {
+        format!(
+            "the bound's tail is not bracketed (ratio {r:.6} x rho^2 = {:.6} at D, limit ratio {r_lim:.6} x rho^2 = \
+             {:.6}: the tail is still settling; a longer horizon may decide)",
+            r * rho2,
+            r_lim * rho2
         )
     }
 }
@@ -480,6 +498,7 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
         theorem2,
         bound_converges: sums.bound.tail.is_some(),
         tail_ratio: sums.tail_ratio,
+        limit_ratio: sums.limit_ratio,
         rho2,
         predicted_diverges,
         predicted_term_ratio,

@@ -293,6 +293,12 @@ fn print_verify(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
                     v.worst_reliability.0,
                     v.worst_reliability.1
                 )
+            } else if v.too_short {
+                writeln!(
+                    to,
+                    "  {what:<10} not verified: {}; worst reliability {:.5} ± {:.5}",
+                    v.unsettled, v.worst_reliability.0, v.worst_reliability.1
+                )
             } else {
                 writeln!(
                     to,
@@ -355,6 +361,8 @@ fn print_calibration(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<
                 v.worst_reliability.0,
                 v.worst_reliability.1
             )?;
+        } else if v.too_short {
+            writeln!(to, "  calibrated, simulated: not verified: {}", v.unsettled)?;
         } else {
             writeln!(
                 to,

@@ -108,6 +108,8 @@ fn write_type_moments(w: &H5Writer, g: &str, ty: &TypeStats, se_note: &str) -> R
     ] {
         let caveat = if settle.settled {
             ""
+        } else if settle.too_short {
+            "; TOO SHORT TO JUDGE: the sample mean of this run (see _settled)"
         } else {
             "; DOES NOT SETTLE: the sample mean of this run, not a moment (see _settled)"
         };
