@@ -108,6 +108,19 @@ fn points_are_bit_identical_to_lone_runs_and_stack_along_the_axes() {
             compared += 1;
         }
         assert!(compared > 20, "compared {compared} datasets");
+        // Flags and counts keep the type of the point's own file.
+        for name in h5_dump(&lone, "thresholds")
+            .keys()
+            .chain(h5_dump(&lone, "network").keys())
+            .chain(h5_dump(&lone, "stability").keys())
+        {
+            let lone_type = l.dataset(name).unwrap().dtype().unwrap().to_descriptor().unwrap();
+            let merged_type =
+                f.dataset(&format!("results/{name}")).unwrap().dtype().unwrap().to_descriptor().unwrap();
+            assert_eq!(lone_type, merged_type, "{name}");
+        }
+        let certified = l.dataset("stability/certified").unwrap().dtype().unwrap().to_descriptor().unwrap();
+        assert_eq!(certified, hdf5::types::TypeDescriptor::Unsigned(hdf5::types::IntSize::U1));
         let verdict = l
             .group("stability")
             .unwrap()
@@ -331,6 +344,18 @@ fn a_partial_folder_merges_with_missing_points_listed() {
     assert!(out.contains("missing       1  system.A = 1.2, policy.p_event = 0.6, network.nodes = 5, network.persistence = 0.4"), "{out}");
     let st = merged_status(&t.path().join("out/merged.h5"));
     assert_eq!(st, (0..12).map(|k| if k % 2 == 0 { 0 } else { 2 }).collect::<Vec<u8>>());
+    // A uint8 flag with missing points is float64 with NaN there, and
+    // says so.
+    let f = hdf5::File::open(t.path().join("out/merged.h5")).unwrap();
+    let c = f.dataset("results/stability/certified").unwrap();
+    assert_eq!(
+        c.dtype().unwrap().to_descriptor().unwrap(),
+        hdf5::types::TypeDescriptor::Float(hdf5::types::FloatSize::U8)
+    );
+    let why = c.attr("stored_as").unwrap().read_scalar::<hdf5::types::VarLenUnicode>().unwrap();
+    assert!(why.as_str().contains("uint8 in each point's own file"), "{why}");
+    let v: Vec<f64> = c.read_raw().unwrap();
+    assert!(v.iter().enumerate().all(|(k, x)| (k % 2 == 1) == x.is_nan()), "{v:?}");
 }
 
 /// Start the slow sweep; wait until `parts` part files exist.

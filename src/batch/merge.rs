@@ -8,7 +8,7 @@ use super::run::MANIFEST;
 use super::store::{self, PointResult, Status};
 use super::sweep::Sweep;
 use crate::error::EtdeError;
-use crate::output::{H5Writer, Item, ItemValue, Values};
+use crate::output::{H5Writer, Item, ItemValue, Stored, Values};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use toml::Value;
@@ -425,13 +425,46 @@ fn write_result(
             let per: usize = full.iter().product();
             let mut data = vec![f64::NAN; by_path.len() * per];
             for (k, m) in by_path.iter().enumerate() {
-                if let Some(ItemValue::Numbers { shape, data: d }) = m.get(path).map(|i| &i.value) {
+                if let Some(ItemValue::Numbers { shape, data: d, .. }) = m.get(path).map(|i| &i.value) {
                     place(&mut data[k * per..(k + 1) * per], full, d, shape);
                 }
             }
             let shape: Vec<usize> = dims.iter().chain(full).copied().collect();
-            w.w.dataset(ds, Values::F64(&data), &shape)?;
-            Ok(data.iter().any(|x| !x.is_finite()))
+            let stored = match &proto.value {
+                ItemValue::Numbers { stored, .. } => *stored,
+                ItemValue::Text(_) => Stored::F64,
+            };
+            // Integers and flags keep their type where every point has
+            // every value; a NaN fill (a failed point, a ragged result)
+            // needs float64, which the attribute `stored_as` explains.
+            let whole = data.iter().all(|x| x.is_finite());
+            match stored {
+                Stored::U8 if whole => {
+                    let v: Vec<u8> = data.iter().map(|&x| x as u8).collect();
+                    w.w.dataset(ds, Values::U8(&v), &shape)?;
+                }
+                Stored::U64 if whole => {
+                    let v: Vec<u64> = data.iter().map(|&x| x as u64).collect();
+                    w.w.dataset(ds, Values::U64(&v), &shape)?;
+                }
+                Stored::I64 if whole => {
+                    let v: Vec<i64> = data.iter().map(|&x| x as i64).collect();
+                    w.w.dataset(ds, Values::I64(&v), &shape)?;
+                }
+                Stored::F64 => w.w.dataset(ds, Values::F64(&data), &shape)?,
+                other => {
+                    w.w.dataset(ds, Values::F64(&data), &shape)?;
+                    w.w.dataset_attr(
+                        ds,
+                        "stored_as",
+                        &format!(
+                            "float64 here ({} in each point's own file): NaN marks where a point has no value",
+                            other.name()
+                        ),
+                    )?;
+                }
+            }
+            Ok(!whole)
         }
     }
 }

@@ -5,18 +5,21 @@
 //! Layout of one `part-*.h5`: `/points/{id, status, error, wall_s, job}`
 //! (one row per point), `/data_index` (the recorded dataset paths, in
 //! first-written order) and per path `/data/<path>/{present, shape, values}`
-//! (numbers, concatenated in row order) or `/data/<path>/{present, text}`.
+//! (numbers, concatenated in row order; stored as float64, the type the
+//! command wrote in the group attribute `dtype` where it is not float64)
+//! or `/data/<path>/{present, text}`.
 //!
 //! `/points/digest` holds one SHA-256 per point over its row of `/points`
 //! (id, status, error, job, wall_s) and every dataset it recorded (path,
-//! shape, the values' bits, texts), in path order: a part file whose bytes
+//! shape, the stored type where not float64, the values' bits, texts), in
+//! path order: a part file whose bytes
 //! changed after it was written (a bad disk, a stray write) is refused by
 //! `etde merge` and by a resuming `etde batch`, naming the file and the
 //! point ([`read_part`]). Part files of earlier versions have no digest and
 //! are read unchecked.
 
 use crate::error::EtdeError;
-use crate::output::{files, H5Reader, H5Writer, Item, ItemValue, TempFile, TempStyle, Values};
+use crate::output::{files, H5Reader, H5Writer, Item, ItemValue, Stored, TempFile, TempStyle, Values};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -100,8 +103,13 @@ fn digest(id: &str, status: u8, error: &str, job: &str, wall_s: f64, items: &[It
                 put(b"text");
                 put(clean(t).as_bytes());
             }
-            ItemValue::Numbers { shape, data } => {
+            ItemValue::Numbers { shape, data, stored } => {
                 put(b"numbers");
+                // float64 items hash as before the type was recorded, so
+                // that digests of earlier part files still match.
+                if *stored != Stored::F64 {
+                    put(stored.name().as_bytes());
+                }
                 let dims: Vec<u8> = shape.iter().flat_map(|&d| (d as u64).to_le_bytes()).collect();
                 put(&dims);
                 let bits: Vec<u8> = data.iter().flat_map(|x| x.to_bits().to_le_bytes()).collect();
@@ -214,7 +222,12 @@ fn write_data(w: &H5Writer, points: &[PointResult], dest: &Path) -> Result<(), E
                     .collect();
                 w.dataset(&format!("{g}/text"), Values::Text(&t), &[t.len()])?;
             }
-            ItemValue::Numbers { shape, .. } => write_numbers(w, &g, path, shape.len(), &found, dest)?,
+            ItemValue::Numbers { shape, stored, .. } => {
+                if *stored != Stored::F64 {
+                    w.group_attr(&g, "dtype", stored.name())?;
+                }
+                write_numbers(w, &g, path, shape.len(), &found, dest)?
+            }
         }
     }
     Ok(())
@@ -233,7 +246,7 @@ fn write_numbers(
     let mut values: Vec<f64> = Vec::new();
     for i in found {
         match i.map(|i| &i.value) {
-            Some(ItemValue::Numbers { shape, data }) => {
+            Some(ItemValue::Numbers { shape, data, .. }) => {
                 if shape.len() != ndim {
                     return Err(err(
                         dest,
@@ -337,6 +350,13 @@ fn read_path(f: &H5Reader, path: &Path, p: &str, out: &mut [PointResult]) -> Res
     let ndim = f.group_u64_attr(&g, "ndim")? as usize;
     let shapes: Vec<u64> = if ndim > 0 { f.u64s(&format!("{g}/shape"))? } else { vec![] };
     let values = f.f64s(&format!("{g}/values"))?;
+    // Absent in part files written before the type was recorded: float64.
+    let stored = match f.group_text_attr(&g, "dtype") {
+        Some(name) => {
+            Stored::from_name(&name).ok_or_else(|| err(path, format!("`{p}`: unknown dtype `{name}`")))?
+        }
+        None => Stored::F64,
+    };
     let mut at = 0usize;
     for k in 0..n {
         let shape: Vec<usize> =
@@ -348,7 +368,7 @@ fn read_path(f: &H5Reader, path: &Path, p: &str, out: &mut [PointResult]) -> Res
         let data =
             values.get(at..at + len).ok_or_else(|| err(path, format!("`{p}`: values end early")))?.to_vec();
         at += len;
-        out[k].items.push(item(ItemValue::Numbers { shape, data }));
+        out[k].items.push(item(ItemValue::Numbers { shape, data, stored }));
     }
     Ok(())
 }

@@ -13,7 +13,7 @@
 //! ([`H5Writer::tree`]) that reading the file back would give, which the
 //! Python package returns without a file round trip.
 
-use super::h5_common::{out_err, Values};
+use super::h5_common::{out_err, Stored, Values};
 use super::h5_file::FileSink;
 use super::h5_tree::{Attr, Tree, TreeSink};
 use crate::error::EtdeError;
@@ -60,6 +60,9 @@ pub enum ItemValue {
         shape: Vec<usize>,
         /// Values.
         data: Vec<f64>,
+        /// The type the command stored them as (the values are widened
+        /// to float64 here, exactly).
+        stored: Stored,
     },
     /// Text (a group attribute).
     Text(String),
@@ -201,9 +204,10 @@ impl H5Writer {
                 let data = values.widened().ok_or_else(|| {
                     out_err(&self.dest, format!("`{path}`: a memory writer records no text datasets"))
                 })?;
+                let stored = values.stored().unwrap_or_default();
                 let item = Item {
                     path: path.trim_start_matches('/').to_string(),
-                    value: ItemValue::Numbers { shape: shape.to_vec(), data },
+                    value: ItemValue::Numbers { shape: shape.to_vec(), data, stored },
                     units: String::new(),
                     description: String::new(),
                 };
@@ -373,9 +377,15 @@ mod tests {
         let items = mem.into_items();
         let paths: Vec<&str> = items.iter().map(|i| i.path.as_str()).collect();
         assert_eq!(paths, ["a/x", "a/n", "a/note", "b"]);
-        assert_eq!(items[1].value, ItemValue::Numbers { shape: vec![3], data: vec![3.0, 4.0, 5.0] });
+        assert_eq!(
+            items[1].value,
+            ItemValue::Numbers { shape: vec![3], data: vec![3.0, 4.0, 5.0], stored: Stored::U64 }
+        );
         assert_eq!((items[1].units.as_str(), items[1].description.as_str()), ("1", ""));
-        assert_eq!(items[3].value, ItemValue::Numbers { shape: vec![], data: vec![0.5] });
+        assert_eq!(
+            items[3].value,
+            ItemValue::Numbers { shape: vec![], data: vec![0.5], stored: Stored::F64 }
+        );
         let r = super::super::H5Reader::open(&tmp).unwrap();
         assert_eq!(r.f64s("a/x").unwrap(), [1.0, 2.0]);
         assert_eq!(r.u64s("a/n").unwrap(), [3, 4, 5]);

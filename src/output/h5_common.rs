@@ -20,7 +20,51 @@ pub enum Values<'a> {
     Text(&'a [String]),
 }
 
+/// The element type a dataset is stored as (what [`Values`] carries,
+/// text aside); recorded with each memory item so that a merged sweep
+/// stores a uint8 flag as uint8, not as float64.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Stored {
+    /// float64.
+    #[default]
+    F64,
+    /// unsigned 64-bit integers.
+    U64,
+    /// signed 64-bit integers.
+    I64,
+    /// unsigned 8-bit.
+    U8,
+}
+
+impl Stored {
+    /// Its HDF5/numpy name (`float64`, `uint64`, `int64`, `uint8`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Stored::F64 => "float64",
+            Stored::U64 => "uint64",
+            Stored::I64 => "int64",
+            Stored::U8 => "uint8",
+        }
+    }
+
+    /// The type named `name` (see [`Stored::name`]).
+    pub fn from_name(name: &str) -> Option<Stored> {
+        [Stored::F64, Stored::U64, Stored::I64, Stored::U8].into_iter().find(|s| s.name() == name)
+    }
+}
+
 impl Values<'_> {
+    /// The element type (`None` for text).
+    pub(super) fn stored(&self) -> Option<Stored> {
+        match self {
+            Values::F64(_) => Some(Stored::F64),
+            Values::U64(_) => Some(Stored::U64),
+            Values::I64(_) => Some(Stored::I64),
+            Values::U8(_) => Some(Stored::U8),
+            Values::Text(_) => None,
+        }
+    }
+
     /// Number of elements.
     pub(super) fn len(&self) -> usize {
         match self {

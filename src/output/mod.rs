@@ -32,7 +32,7 @@ pub use design_out::{print_design, write_design};
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use files::{install_signal_cleanup, OutputSet, TempFile, TempStyle};
 pub use h5::{H5Writer, Item, ItemValue};
-pub use h5_common::Values;
+pub use h5_common::{Stored, Values};
 pub use h5_read::H5Reader;
 pub use h5_tree::{Attr, Data, Node, Tree};
 pub(crate) use horizon_out::{num, table_rows};
