@@ -39,9 +39,9 @@ cluster_deps() {
             exit 1
         fi
     fi
-    if ! python3 -c "import xarray, h5netcdf" >/dev/null 2>&1; then
-        echo "dev.sh: installing xarray and h5netcdf with pip (optional: the xarray test skips without them)" >&2
-        python3 -m pip install -q xarray h5netcdf >/dev/null 2>&1 || echo "dev.sh: pip could not install xarray/h5netcdf" >&2
+    if ! python3 -c "import xarray, h5netcdf, h5py" >/dev/null 2>&1; then
+        echo "dev.sh: installing xarray, h5netcdf and h5py with pip (optional: the xarray test skips without them)" >&2
+        python3 -m pip install -q xarray h5netcdf h5py >/dev/null 2>&1 || echo "dev.sh: pip could not install xarray/h5netcdf/h5py" >&2
     fi
 }
 

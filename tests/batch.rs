@@ -428,9 +428,9 @@ fn sigkill_and_sigterm_lose_at_most_the_points_in_flight() {
 
 #[test]
 fn merged_files_open_in_xarray_with_named_dimensions() {
-    let probe = std::process::Command::new("python3").args(["-c", "import xarray, h5netcdf"]).output();
+    let probe = std::process::Command::new("python3").args(["-c", "import xarray, h5netcdf, h5py"]).output();
     if !matches!(&probe, Ok(o) if o.status.success()) {
-        eprintln!("skipped: python3 with xarray and h5netcdf is not installed (pip install xarray h5netcdf)");
+        eprintln!("skipped: python3 with xarray, h5netcdf and h5py is not installed (pip install xarray h5netcdf h5py)");
         return;
     }
     let t = tempfile::tempdir().unwrap();

@@ -155,6 +155,7 @@ pub fn solve_rate(
     if !(target.is_finite() && target > 0.0 && target < 1.0) {
         return Err(invalid(key, target, "an event rate in (0, 1) (at most one event per period)"));
     }
+    check_reach(plant, target, params, key, progress)?;
     let mut log: Vec<(f64, f64)> = Vec::new();
     let mut kept: Option<RatePoint> = None;
     let mut f = |delta: f64| -> Result<f64, EtdeError> {
@@ -191,6 +192,63 @@ pub fn solve_rate(
         evaluations,
     })
 }
+
+/// Refuse at once an event rate no horizon the engine may take can reach.
+/// With `|A| ≥ 1` nothing pulls the error back between events, so the
+/// idle chain's mean length — the mean time between deliveries, `1/(s τ)`
+/// periods, since a delivery rate `π(I,0) = s τ` — is the horizon's own
+/// scale: `p_γ,d` settles (and the geometric continuation beyond `D`
+/// becomes exact) only after a few such times (for `A = 1`, a random walk
+/// in `[−Δ, Δ]` with `E τ ≈ Δ²/Σw`, after about `2.3 Δ²/Σw` delays at
+/// `horizon_tol = 1e-10`). A rate whose mean cycle is longer than the
+/// horizon cap `numerics.max_delays` cannot be met with `delays = "auto"`:
+/// refused naming the cap, instead of
+/// evolving until it is reached (minutes, then an error). Stable plants
+/// (`|A| < 1`) reach tiny rates through the far-threshold regime and are
+/// not limited. A long but reachable cycle is announced on `progress`.
+fn check_reach(
+    plant: &RatePlant,
+    target: f64,
+    params: &EvolutionParams,
+    key: &str,
+    progress: &Progress,
+) -> Result<(), EtdeError> {
+    if plant.a.abs() < 1.0 {
+        return Ok(());
+    }
+    let cycle = 1.0 / (plant.delivery * target);
+    let (cap, what) = (params.max_delays, "numerics.max_delays");
+    // A given horizon is the user's model (continued geometrically beyond
+    // D, its horizon error reported): only `delays = "auto"` is capped.
+    if plant.delays.is_none() && cycle > cap as f64 {
+        let lowest = 1.0 / (plant.delivery * cap as f64);
+        return Err(invalid(
+            key,
+            crate::error::GIVEN,
+            &format!(
+                "with |A| = {} >= 1 its event rate {target:.3e} means a mean time between deliveries of \
+                 1/(s x rate) = {cycle:.3e} periods, longer than {what} = {cap}: the horizon must hold a few such \
+                 times, so no event rate below 1/(s D) = {lowest:.3e} can be met here (raise {what}, up to {}, and \
+                 expect a long run)",
+                plant.a.abs(),
+                tol::MAX_DELAYS_LIMIT
+            ),
+        ));
+    }
+    if cycle > SLOW_CYCLE {
+        progress.note(&format!(
+            "`{key}`: with |A| = {} >= 1 an event rate of {target:.3e} means {cycle:.0} periods between \
+             deliveries on average; each of the root-find's evolutions runs a few such times on a grid as wide \
+             as the threshold: expect minutes",
+            plant.a.abs()
+        ));
+    }
+    Ok(())
+}
+
+/// Mean periods between deliveries above which a rate's root-find says
+/// in advance that it will take long (see [`check_reach`]).
+const SLOW_CYCLE: f64 = 300.0;
 
 /// A bracket `f(lo) > 0 > f(hi)`. Every `φ_d` is the law of `A x + w`, so
 /// its density is at most that of `w`, `1/√(2πΣw)`: `P(|x| ≤ Δ) ≤
