@@ -108,6 +108,28 @@ fn remaining_text(first: usize, t0: u128, done: usize, total: usize, now: u128) 
     Some(format!(" (at most about {text} more at this pace)"))
 }
 
+/// The bar at `e.done` of `e.total` (made on the first report, cleared at
+/// the last).
+fn bar(st: &mut State, e: &Event<'_>, template: Option<&str>, message: &str) {
+    let total = e.total.unwrap_or(0) as u64;
+    let b = st.bar.get_or_insert_with(|| {
+        let b = indicatif::ProgressBar::new(total);
+        if let Some(t) = template {
+            b.set_style(
+                indicatif::ProgressStyle::with_template(t)
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+        }
+        b
+    });
+    b.set_message(message.to_string());
+    b.set_position(e.done as u64);
+    if e.done as u64 >= total {
+        b.finish_and_clear();
+        st.bar = None;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::remaining_text;
@@ -129,27 +151,5 @@ mod tests {
         );
         assert_eq!(remaining_text(0, 0, 10, 100, 500), None, "under a second of pace");
         assert_eq!(remaining_text(10, 0, 10, 100, 5000), None, "no step yet");
-    }
-}
-
-/// The bar at `e.done` of `e.total` (made on the first report, cleared at
-/// the last).
-fn bar(st: &mut State, e: &Event<'_>, template: Option<&str>, message: &str) {
-    let total = e.total.unwrap_or(0) as u64;
-    let b = st.bar.get_or_insert_with(|| {
-        let b = indicatif::ProgressBar::new(total);
-        if let Some(t) = template {
-            b.set_style(
-                indicatif::ProgressStyle::with_template(t)
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-        }
-        b
-    });
-    b.set_message(message.to_string());
-    b.set_position(e.done as u64);
-    if e.done as u64 >= total {
-        b.finish_and_clear();
-        st.bar = None;
     }
 }
