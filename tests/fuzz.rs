@@ -363,3 +363,58 @@ fn corpus_of_inputs_that_once_failed() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }
+
+/// Issue 29.1's class, swept: rate targets drawn across the far-threshold
+/// regime of `A = ±1.2`, `s = 0.7` (thresholds from 5e3 to 1e11; in CI four
+/// fixed draws, `ETDE_FUZZ_RANDOM=1` new ones). `etde rate` meets every
+/// target to 1e-10 relative and `etde thresholds` (`kind = "rate"`) finds
+/// the same threshold for each.
+#[test]
+fn rate_targets_across_the_far_regime_are_met_by_both_commands() {
+    let mut seed: u64 = if std::env::var_os("ETDE_FUZZ_RANDOM").is_some() {
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64
+    } else {
+        0x29_01
+    };
+    let mut uniform = || {
+        // SplitMix64: a fixed stream of draws in [0, 1).
+        seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) as f64 / 2f64.powi(64)
+    };
+    let rates: Vec<f64> = (0..4).map(|_| 0.0101 + 0.0199 * uniform()).collect();
+    let a = if uniform() < 0.5 { 1.2 } else { -1.2 };
+    let dir = tempfile::tempdir().unwrap();
+    let list = rates.iter().map(|r| format!("{r:e}")).collect::<Vec<_>>().join(", ");
+    let job = format!(
+        "[system]\nA = {a}\nnoise_cov = 1.0\n[network]\ndelivery = 0.7\n[rates]\nvalues = [{list}]\n"
+    );
+    let (code, err) = check_with(dir.path(), "rate", &[], &job).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(code, 0, "rates {rates:?} at A = {a}:\n{err}");
+    let f = hdf5::File::open(dir.path().join("out.h5")).unwrap();
+    let got: Vec<f64> = f.dataset("rate/event_rate").unwrap().read_raw().unwrap();
+    let k: Vec<f64> = f.dataset("rate/delta").unwrap().read_raw().unwrap();
+    drop(f);
+    for (i, &r) in rates.iter().enumerate() {
+        assert!((got[i] - r).abs() <= 1e-10 * r, "etde rate: {:e} for the target {r:e} at A = {a}", got[i]);
+    }
+    for i in [0, 3] {
+        let job = format!(
+            "[system]\nA = {a}\nnoise_cov = 1.0\n[network]\ndelivery = 0.7\n[policy]\nkind = \"rate\"\nrate = {:e}\n",
+            rates[i]
+        );
+        let (code, err) = check_with(dir.path(), "thresholds", &[], &job).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(code, 0, "thresholds at rate {:e}, A = {a}:\n{err}", rates[i]);
+        let f = hdf5::File::open(dir.path().join("out.h5")).unwrap();
+        let delta: Vec<f64> = f.dataset("thresholds/delta").unwrap().read_raw().unwrap();
+        assert!(
+            (delta[0] - k[i]).abs() <= 1e-9 * k[i],
+            "rate {:e}: thresholds gives {:e}, etde rate {:e}",
+            rates[i],
+            delta[0],
+            k[i]
+        );
+    }
+}

@@ -268,6 +268,17 @@ fn csv(t: &RateOutput) -> String {
     s
 }
 
+/// `x` with `decimals` after the point below 1e6, else in `e` notation
+/// with as many significant digits (far thresholds reach 1e11: no
+/// 30-character columns).
+fn digits(x: f64, decimals: usize) -> String {
+    if x.abs() < 1e6 {
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.decimals$e}")
+    }
+}
+
 fn print(out: &RateTable, to: &mut dyn Write) -> std::io::Result<()> {
     let t = &out.table;
     let j = &t.job;
@@ -287,14 +298,14 @@ fn print(out: &RateTable, to: &mut dyn Write) -> std::io::Result<()> {
     for r in &t.rows {
         writeln!(
             to,
-            "{:>8.4} {:>20.15} {:>8.1e} {:>16.13} {:>16.13} {:>16.11} {:>16.11} {:>8.1e} {:>5} {:>5}",
+            "{:>8.4} {:>20} {:>8.1e} {:>16.13} {:>16.13} {:>16} {:>16} {:>8.1e} {:>5} {:>5}",
             r.alpha,
-            r.point.delta,
+            digits(r.point.delta, 15),
             r.delta_error,
             r.point.event_rate,
             r.point.delivery_rate,
-            r.point.distortion_before,
-            r.point.distortion_after,
+            digits(r.point.distortion_before, 11),
+            digits(r.point.distortion_after, 11),
             r.errors.distortion_after,
             r.point.delays,
             r.evaluations
