@@ -64,6 +64,7 @@ fn fixed_point(c: &mut Criterion) {
                     &csma,
                     &Default::default(),
                     &CoupledSettings::default(),
+                    etde::par::Par::default(),
                     &Progress::off(),
                 )
                 .unwrap()

@@ -362,7 +362,7 @@ fn timeout_sweep(dir: &Path, name: &str, timeout: Option<&str>) -> PathBuf {
             r#"command = "simulate"
 base = "{EXAMPLES}/simulate_example.toml"
 [sweep]
-"simulate.periods" = [20000, 2000000]
+"simulate.periods" = [20000, 20000000]
 [batch]
 points_per_file = 1
 {batch}"#
@@ -400,13 +400,15 @@ fn a_point_past_point_timeout_fails_and_the_sweep_goes_on() {
         assert!(err.contains("batch.point_timeout") && err.contains("seconds in (0,"), "{err}");
         assert!(!t.path().join(&out).exists());
     }
-    timeout_sweep(t.path(), "t.toml", Some("3"));
+    // 6 s: the quick point finishes within it even on
+    // a loaded 2-core machine (1.4 s alone); the slow one (1.5 minutes) does not.
+    timeout_sweep(t.path(), "t.toml", Some("6"));
     let t0 = Instant::now();
     let (code, _, err) = etde(t.path(), &["batch", "t.toml", "-o", "out", "--threads", "2"]);
     let took = t0.elapsed();
     assert_eq!(code, 3, "{err}");
-    assert!(err.contains("timed out after 3 s"), "{err}");
-    assert!(took < Duration::from_secs(9), "the slow point is stopped at its limit ({took:?})");
+    assert!(err.contains("timed out after 6 s"), "{err}");
+    assert!(took < Duration::from_secs(18), "the slow point is stopped at its limit ({took:?})");
     let names = files_in(&t.path().join("out"));
     assert!(names.iter().all(|n| !n.contains(".tmp-") && !n.starts_with(".point-")), "{names:?}");
     let needle = t.path().join("out").to_string_lossy().into_owned();
@@ -414,12 +416,12 @@ fn a_point_past_point_timeout_fails_and_the_sweep_goes_on() {
     let (code, out, err) = etde(t.path(), &["merge", "out", "-o", "m.h5"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("2 points: 1 done, 1 failed, 0 missing"), "{out}");
-    assert!(out.contains("simulate.periods = 2000000: timed out after 3 s"), "{out}");
+    assert!(out.contains("simulate.periods = 20000000: timed out after 6 s"), "{out}");
     // The quick point equals the same point run in-process (no limit).
     timeout_sweep(t.path(), "quick.toml", None);
     std::fs::write(
         t.path().join("quick.toml"),
-        std::fs::read_to_string(t.path().join("quick.toml")).unwrap().replace(", 2000000", ""),
+        std::fs::read_to_string(t.path().join("quick.toml")).unwrap().replace(", 20000000", ""),
     )
     .unwrap();
     let (code, _, err) = etde(t.path(), &["batch", "-q", "quick.toml", "-o", "inproc"]);

@@ -120,8 +120,14 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             auto: true,
         })
         .collect();
-    let sol = match crate::model::steady::solve(&types, csma, &params, &FixedPointParams::default(), progress)
-    {
+    let sol = match crate::model::steady::solve(
+        &types,
+        csma,
+        &params,
+        &FixedPointParams::default(),
+        Par::Seq,
+        progress,
+    ) {
         Ok(sol) => sol,
         Err(e) if csma.model == crate::model::network::NetworkModel::Coupled => {
             return coupled_failure(&job.loops, &types, csma, &params, e, progress)

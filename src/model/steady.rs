@@ -9,6 +9,7 @@ use crate::model::coupled::{self, CoupledSettings};
 use crate::model::fixed_point::{FixedPointParams, FixedPointReport};
 use crate::model::joint::{self, JointSolution, LoopType};
 use crate::model::network::{Csma, NetworkModel};
+use crate::par::Par;
 use crate::progress::Progress;
 
 /// Solve the network of loop types `types` on `csma` by its model.
@@ -17,12 +18,13 @@ pub fn solve(
     csma: &Csma,
     evo: &EvolutionParams,
     fp: &FixedPointParams,
+    par: Par,
     progress: &Progress,
 ) -> Result<JointSolution, EtdeError> {
     if csma.model != NetworkModel::Coupled {
         return joint::solve(types, csma, evo, fp, progress);
     }
-    let net = coupled::solve(types, csma, evo, &CoupledSettings::default(), progress)?;
+    let net = coupled::solve(types, csma, evo, &CoupledSettings::default(), par, progress)?;
     Ok(wrap(types, csma, net))
 }
 

@@ -168,7 +168,8 @@ pub(crate) fn at_thresholds(
         })
         .collect();
     let run = || -> Result<(CoupledNetwork, Vec<CoupledFigures>), EtdeError> {
-        let net = coupled::solve(&types, csma, params, &CoupledSettings::default(), progress)?;
+        let net =
+            coupled::solve(&types, csma, params, &CoupledSettings::default(), Par::default(), progress)?;
         let figs = coupled_figures(&types, &net, params, &vec![None; types.len()], progress)?;
         Ok((net, figs))
     };

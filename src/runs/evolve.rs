@@ -145,6 +145,7 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
                 csma,
                 &job.params,
                 &FixedPointParams::default(),
+                Par::default(),
                 progress,
             )?;
             check_network(&sol)?;

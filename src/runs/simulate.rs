@@ -250,7 +250,7 @@ fn coupled_predictions(
         })
         .collect();
     let csma = Csma { persistence: job.persistence.clone(), model: NetworkModel::Coupled };
-    let net = crate::model::coupled::solve(&lt, &csma, evo, &Default::default(), progress)?;
+    let net = crate::model::coupled::solve(&lt, &csma, evo, &Default::default(), Par::Seq, progress)?;
     let under = |k: usize,
                  law: &crate::engine::scalar::DeliveryLaw|
      -> Result<(f64, Vec<f64>, Option<f64>), EtdeError> {

@@ -178,7 +178,7 @@ fn network_of(
         .collect();
     let fp = FixedPointParams::default();
     let sol = if job.loops.iter().all(|l| !matches!(l.policy, Policy::Rate { .. })) {
-        crate::model::steady::solve(&types, csma, &job.params, &fp, progress)?
+        crate::model::steady::solve(&types, csma, &job.params, &fp, Par::default(), progress)?
     } else if csma.model == crate::model::network::NetworkModel::Coupled {
         return Err(EtdeError::Unsupported(
             "policy.kind = \"rate\" with network.model = \"coupled\" (the rate's threshold is root-found for a \

@@ -85,9 +85,16 @@ pub(crate) fn real_evidence_where(
                     auto: true,
                 })
                 .collect();
-            coupled::solve(&types, csma, params, &CoupledSettings::default(), progress)
-                .map(|c| c.loops.iter().map(|l| l.failure_run_rate).collect())
-                .map_err(|e| e.to_string())
+            coupled::solve(
+                &types,
+                csma,
+                params,
+                &CoupledSettings::default(),
+                crate::par::Par::default(),
+                progress,
+            )
+            .map(|c| c.loops.iter().map(|l| l.failure_run_rate).collect())
+            .map_err(|e| e.to_string())
         }
     };
     q.iter()

@@ -87,12 +87,15 @@ fn view_of(
     Ok((view, others, tau, idle.pi_idle[0] / tau))
 }
 
-/// Solve the coupled network for loop types `types` on `csma`.
+/// Solve the coupled network for loop types `types` on `csma`; `par` runs
+/// the final counted and lower closures side by side (the results do not
+/// depend on it).
 pub fn solve(
     types: &[LoopType],
     csma: &Csma,
     evo: &EvolutionParams,
     settings: &CoupledSettings,
+    par: Par,
     progress: &Progress,
 ) -> Result<CoupledNetwork, EtdeError> {
     check_work(types, evo, settings)?;
@@ -149,7 +152,7 @@ pub fn solve(
             break StopReason::MaxIters;
         }
     };
-    let loops = finish(types, csma, evo, settings, laws, &mut warm, progress)?;
+    let loops = finish(types, csma, evo, settings, laws, &mut warm, par, progress)?;
     Ok(CoupledNetwork { loops, iterations, residual, reason })
 }
 
@@ -173,6 +176,7 @@ fn fixed_shape(law: &DeliveryLaw, settings: &CoupledSettings) -> DeliveryLaw {
 
 /// The converged laws' views once more: both closures' `λ*`, the lower
 /// closure's law, the event rates.
+#[allow(clippy::too_many_arguments)]
 fn finish(
     types: &[LoopType],
     csma: &Csma,
@@ -180,6 +184,7 @@ fn finish(
     settings: &CoupledSettings,
     laws: Vec<DeliveryLaw>,
     warm: &mut WarmStart,
+    par: Par,
     progress: &Progress,
 ) -> Result<Vec<CoupledLoop>, EtdeError> {
     let views = types
@@ -192,14 +197,20 @@ fn finish(
         .zip(types)
         .map(|((v, o, ..), lt)| CoupledType { view: v, others_view: o, count: lt.count })
         .collect();
-    let counted = run_delivery_from(&csma.persistence, &ctypes, &settings.chain, Closure::Counted, warm)?;
-    let lower = run_delivery_from(
-        &csma.persistence,
-        &ctypes,
-        &settings.chain,
-        Closure::Independent,
-        &mut warm.clone(),
-    )?;
+    let mut lower_warm = warm.clone();
+    let (counted, lower) = par.join(
+        || run_delivery_from(&csma.persistence, &ctypes, &settings.chain, Closure::Counted, warm),
+        || {
+            run_delivery_from(
+                &csma.persistence,
+                &ctypes,
+                &settings.chain,
+                Closure::Independent,
+                &mut lower_warm,
+            )
+        },
+    );
+    let (counted, lower) = (counted?, lower?);
     Ok(laws
         .into_iter()
         .zip(&views)

@@ -78,12 +78,50 @@ impl Others {
 }
 
 /// The profile of the others at one `(x_T, b)`, split and conditioned:
-/// `run_p` (in a run, pending), `run_q` (in a run, quiet), `fresh_p`,
-/// `fresh_q`, each normalised to one loop, and their pending rates.
+/// their pending rates (in a run, fresh); the images, each normalised to
+/// one loop, are written to a [`Scratch`].
 struct Split {
     run_rate: f64,
     fresh_rate: f64,
+}
+
+/// Buffers a chain period reuses from source to source (no allocation in
+/// the inner loops).
+struct Scratch {
+    /// Where the others go, per one loop of each kind (see [`Others::split`]).
     images: [Vec<f64>; 6],
+    /// The law of the number of pending others.
+    law: Vec<f64>,
+    /// `E[pending in runs | N]`.
+    runs: Vec<f64>,
+    /// Each image's nonzero entries `(state, value)` in state order (the
+    /// images are sparse: a delivery sends every loop to one state).
+    nonzero: [Vec<(usize, f64)>; 6],
+    /// The states where some image is nonzero, in order.
+    support: Vec<usize>,
+}
+
+impl Scratch {
+    fn new(states: usize, count: usize) -> Self {
+        Scratch {
+            images: std::array::from_fn(|_| vec![0.0; states]),
+            law: vec![0.0; count + 1],
+            runs: vec![0.0; count + 1],
+            nonzero: std::array::from_fn(|_| Vec::with_capacity(states)),
+            support: Vec::with_capacity(states),
+        }
+    }
+
+    /// Index the images' nonzero entries (after [`Others::split`]).
+    fn index(&mut self) {
+        self.support.clear();
+        for (v, im) in self.images.iter().enumerate() {
+            self.nonzero[v].clear();
+            self.nonzero[v].extend(im.iter().copied().enumerate().filter(|&(_, y)| y != 0.0));
+        }
+        let n = self.images[0].len();
+        self.support.extend((0..n).filter(|&x| self.images.iter().any(|im| im[x] != 0.0)));
+    }
 }
 
 impl Others {
@@ -91,10 +129,12 @@ impl Others {
     /// in runs) go, per one loop of each kind: after a failed attempt from
     /// a run / fresh state, after a delivery from a run / fresh state, and
     /// after a quiet period from a run / fresh state.
-    fn split(&self, counts: &[f64], b: usize) -> Split {
+    /// `counts` are the expected counts times the source's weight `w`.
+    fn split(&self, counts: &[f64], w: f64, b: usize, images: &mut [Vec<f64>; 6]) -> Split {
         let n = self.states();
         let mut acc = [0.0f64; 4]; // Σ pending mass: run, fresh; Σ quiet mass: run, fresh
-        for (x, &c) in counts.iter().enumerate().take(n) {
+        for (x, &cw) in counts.iter().enumerate().take(n) {
+            let c = cw / w;
             let k = if self.in_run[x] { 0 } else { 1 };
             acc[k] += c * self.r[x];
             acc[k + 2] += c * (1.0 - self.r[x]);
@@ -102,9 +142,12 @@ impl Others {
         let fresh = self.count - b;
         let run_rate = if b > 0 { (acc[0] / b as f64).clamp(0.0, 1.0) } else { 0.0 };
         let fresh_rate = if fresh > 0 { (acc[1] / fresh as f64).clamp(0.0, 1.0) } else { 0.0 };
-        let mut images: [Vec<f64>; 6] = std::array::from_fn(|_| vec![0.0; n]);
+        for im in images.iter_mut() {
+            im.clear();
+            im.resize(n, 0.0);
+        }
         for x in 0..n {
-            let c = counts[x];
+            let c = counts[x] / w;
             if c <= 0.0 {
                 continue;
             }
@@ -121,7 +164,7 @@ impl Others {
                 }
             }
         }
-        Split { run_rate, fresh_rate, images }
+        Split { run_rate, fresh_rate }
     }
 }
 
@@ -135,34 +178,30 @@ pub(crate) fn binomial_pmf(n: usize, p: f64) -> Vec<f64> {
     v
 }
 
-/// The support `[first, last]` of a pmf (the entries above zero).
-fn support(v: &[f64]) -> (usize, usize) {
-    let first = v.iter().position(|&x| x > 0.0).unwrap_or(0);
-    let last = v.iter().rposition(|&x| x > 0.0).unwrap_or(0);
-    (first, last.max(first))
-}
-
-/// The law of the number `N` of pending others, and `E[pending in runs | N]`.
-fn pending_law(b: usize, fresh: usize, split: &Split) -> (Vec<f64>, Vec<f64>) {
-    let pr = binomial_pmf(b, split.run_rate);
-    let pf = binomial_pmf(fresh, split.fresh_rate);
-    let mut law = vec![0.0; b + fresh + 1];
-    let mut runs = vec![0.0; b + fresh + 1];
-    let ((r0, r1), (f0, f1)) = (support(&pr), support(&pf));
-    for cr in r0..=r1 {
-        let a = pr[cr];
-        for cf in f0..=f1 {
-            let c = a * pf[cf];
-            law[cr + cf] += c;
-            runs[cr + cf] += c * cr as f64;
+/// The law of the number `N` of pending others, and `E[pending in runs | N]`,
+/// into `law` and `runs` (`b + fresh + 1` entries each).
+fn pending_law(b: usize, fresh: usize, split: &Split, law: &mut Vec<f64>, runs: &mut Vec<f64>) {
+    // The binomials' trimmed pmfs: every entry is positive (above the
+    // trim), so they are their own supports.
+    let (r0, pr) = crate::model::network::exact::binomial(b, split.run_rate.clamp(0.0, 1.0));
+    let (f0, pf) = crate::model::network::exact::binomial(fresh, split.fresh_rate.clamp(0.0, 1.0));
+    law.clear();
+    law.resize(b + fresh + 1, 0.0);
+    runs.clear();
+    runs.resize(b + fresh + 1, 0.0);
+    for (i, &a) in pr.iter().enumerate() {
+        let cr = r0 + i;
+        for (j, &q) in pf.iter().enumerate() {
+            let c = a * q;
+            law[cr + f0 + j] += c;
+            runs[cr + f0 + j] += c * cr as f64;
         }
     }
-    for (r, &l) in runs.iter_mut().zip(&law) {
+    for (r, &l) in runs.iter_mut().zip(law.iter()) {
         if l > 0.0 {
             *r /= l;
         }
     }
-    (law, runs)
 }
 
 /// The joint law of the tagged loop's state and the others, one period at
@@ -243,6 +282,7 @@ impl Chain {
         let mut coef = vec![[0.0f64; 6]; slots];
         let mut hit = vec![0.0f64; slots];
         let mut combined = vec![0.0f64; slots * n];
+        let mut scratch = Scratch::new(n, others.count);
         // Sources lighter than NEGLIGIBLE of the total move nothing the
         // chain's tolerance can see.
         let floor = NEGLIGIBLE * self.total();
@@ -253,9 +293,10 @@ impl Chain {
                     continue;
                 }
                 let counts = &self.counts[(xt * slots + b) * n..(xt * slots + b + 1) * n];
-                let scaled: Vec<f64> = counts.iter().map(|c| c / w).collect();
-                let split = others.split(&scaled, b);
-                let (law, runs) = pending_law(b, others.count - b, &split);
+                let split = others.split(counts, w, b, &mut scratch.images);
+                scratch.index();
+                pending_law(b, others.count - b, &split, &mut scratch.law, &mut scratch.runs);
+                let (law, runs) = (&scratch.law, &scratch.runs);
                 let rt = if mode == Tagged::AlwaysLosing { 1.0 } else { tagged.event(xt) };
                 let outcomes: [(f64, u8); 3] = [(rt, 0), (rt, 1), (1.0 - rt, 2)];
                 for &(wt, which) in &outcomes {
@@ -309,7 +350,7 @@ impl Chain {
                         }
                         _ => tagged.quiet(xt),
                     };
-                    next.add(dests, &hit, &coef, &split.images, &mut combined);
+                    next.add(dests, &hit, &coef, &scratch, &mut combined);
                 }
             }
         }
@@ -321,13 +362,16 @@ impl Chain {
 
     /// Add a source's outcome to the destinations `(x_T', share)`: weight
     /// `hit[F]` at `b = F`, counts `Σ_v coef[F][v] · images[v]` (formed once
-    /// in `combined`, then shared out).
+    /// in `combined`, then shared out). Only the images' nonzero entries
+    /// are visited, each state's terms in the order `v = 0..6`: the sums
+    /// are those of the dense form, bit for bit (the skipped terms are
+    /// exact zeros).
     fn add(
         &mut self,
         dests: &[(usize, f64)],
         hit: &[f64],
         coef: &[[f64; 6]],
-        images: &[Vec<f64>; 6],
+        scratch: &Scratch,
         combined: &mut [f64],
     ) {
         let (slots, n) = (self.slots, self.states);
@@ -337,13 +381,13 @@ impl Chain {
             }
             let c = &coef[f];
             let out = &mut combined[f * n..(f + 1) * n];
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = c[0] * images[0][x]
-                    + c[1] * images[1][x]
-                    + c[2] * images[2][x]
-                    + c[3] * images[3][x]
-                    + c[4] * images[4][x]
-                    + c[5] * images[5][x];
+            for &x in &scratch.support {
+                out[x] = 0.0;
+            }
+            for (v, nz) in scratch.nonzero.iter().enumerate() {
+                for &(x, y) in nz {
+                    out[x] += c[v] * y;
+                }
             }
         }
         for &(xt2, share) in dests {
@@ -353,8 +397,9 @@ impl Chain {
                 }
                 self.weight[xt2 * slots + f] += share * hit[f];
                 let dst = &mut self.counts[(xt2 * slots + f) * n..(xt2 * slots + f + 1) * n];
-                for (d, &v) in dst.iter_mut().zip(&combined[f * n..(f + 1) * n]) {
-                    *d += share * v;
+                let src = &combined[f * n..(f + 1) * n];
+                for &x in &scratch.support {
+                    dst[x] += share * src[x];
                 }
             }
         }
@@ -426,6 +471,7 @@ impl Chain {
     ) -> Vec<(f64, f64)> {
         let (slots, n) = (self.slots, self.states);
         let mut out = vec![(0.0, 0.0); tagged.len()];
+        let mut scratch = Scratch::new(n, others.count);
         for xt in 0..tagged.len() {
             let k = xt;
             for b in 0..slots {
@@ -433,13 +479,10 @@ impl Chain {
                 if w <= 1e-300 {
                     continue;
                 }
-                let scaled: Vec<f64> = self.counts[(xt * slots + b) * n..(xt * slots + b + 1) * n]
-                    .iter()
-                    .map(|c| c / w)
-                    .collect();
-                let split = others.split(&scaled, b);
-                let (law, _) = pending_law(b, others.count - b, &split);
-                let sigma: f64 = law.iter().enumerate().map(|(c, p)| p * tables.delivery(c)).sum();
+                let counts = &self.counts[(xt * slots + b) * n..(xt * slots + b + 1) * n];
+                let split = others.split(counts, w, b, &mut scratch.images);
+                pending_law(b, others.count - b, &split, &mut scratch.law, &mut scratch.runs);
+                let sigma: f64 = scratch.law.iter().enumerate().map(|(c, p)| p * tables.delivery(c)).sum();
                 let pend = w * tagged.event(xt);
                 out[k].0 += pend * sigma;
                 out[k].1 += pend;
