@@ -68,7 +68,12 @@ fn default_job(c: &mut Criterion) {
     g.bench_function("evolve_default_with_error_estimate", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(etde::config::MAJORIZATION_EXAMPLE).unwrap())
             .unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_evolve(job.clone(), etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     g.finish();
 }
@@ -80,7 +85,12 @@ fn network_jobs(c: &mut Criterion) {
         let job =
             etde::config::thresholds_job(&etde::config::parse(etde::config::THRESHOLD_EXAMPLE).unwrap())
                 .unwrap();
-        b.iter(|| black_box(etde::runs::run_thresholds(job.clone(), &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_thresholds(job.clone(), etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     // Joint fixed point: M = 10 identical loops (the paper's first example's
     // plant, A = 1, Σw = 1, Δ = 0.25), R = 10, persistence 0.4, D = 60,
@@ -90,7 +100,12 @@ fn network_jobs(c: &mut Criterion) {
                 [thresholds]\nvalues = [0.25]\ndelays = 60\n";
     g.bench_function("joint_fixed_point_M10_R10_D60", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_evolve(job.clone(), etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     g.finish();
 }
@@ -107,7 +122,12 @@ fn design_jobs(c: &mut Criterion) {
         let parsed = etde::config::parse(etde::config::MAJORIZE_EXAMPLE).unwrap();
         let job = etde::config::evolve_job(&parsed).unwrap();
         let params = etde::runs::majorize_params(&parsed).unwrap();
-        b.iter(|| black_box(etde::runs::run_majorize(job.clone(), params, &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_majorize(job.clone(), params, etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     g.finish();
 }
@@ -197,7 +217,12 @@ fn horizons(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(10)).sample_size(10);
     g.bench_function("evolve_D1000_A2_with_error_estimate", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(LONG_HORIZON).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_evolve(job.clone(), etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     // The same work as a user runs it: the whole CLI process, HDF5 included.
     let dir = tempfile::tempdir().expect("tempdir");
@@ -216,7 +241,12 @@ fn horizons(c: &mut Criterion) {
     g.bench_function("evolve_auto_majorization_example", |b| {
         let text = etde::config::MAJORIZATION_EXAMPLE.replace("delays = 6", "delays = \"auto\"");
         let job = etde::config::evolve_job(&etde::config::parse(&text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_evolve(job.clone(), etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     g.finish();
 
@@ -234,7 +264,12 @@ fn horizons(c: &mut Criterion) {
                 attempts = 10\nmodel = \"exact\"\n[thresholds]\nvalues = [1.0]\ndelays = 12\n";
     g.bench_function("joint_fixed_point_M100000_R10_D12_exact", |b| {
         let job = etde::config::evolve_job(&etde::config::parse(text).unwrap()).unwrap();
-        b.iter(|| black_box(etde::runs::run_evolve(job.clone(), &Progress::off()).expect("run")))
+        b.iter(|| {
+            black_box(
+                etde::runs::run_evolve(job.clone(), etde::par::Par::default(), &Progress::off())
+                    .expect("run"),
+            )
+        })
     });
     // The same job as a user runs it: the whole CLI process, HDF5 included.
     let dir = tempfile::tempdir().expect("tempdir");

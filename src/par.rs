@@ -2,6 +2,8 @@
 //! is split into independent pieces whose results are combined in a fixed
 //! order.
 
+use crate::error::EtdeError;
+
 /// How a computation may use threads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Par {
@@ -37,4 +39,39 @@ impl Par {
             Par::Rayon => rayon::join(a, b),
         }
     }
+}
+
+/// The thread budget: `--threads`, else `SLURM_CPUS_PER_TASK`, else the
+/// machine's available parallelism.
+pub fn thread_budget(given: Option<usize>) -> Result<usize, EtdeError> {
+    use crate::error::invalid;
+    use crate::limits::{check_threads, MAX_THREADS};
+    if let Some(t) = given {
+        return check_threads("--threads", i64::try_from(t).unwrap_or(i64::MAX));
+    }
+    if let Ok(v) = std::env::var("SLURM_CPUS_PER_TASK") {
+        return match v.trim().parse::<usize>() {
+            Ok(t) if (1..=MAX_THREADS).contains(&t) => Ok(t),
+            _ => Err(invalid(
+                "SLURM_CPUS_PER_TASK",
+                v,
+                &format!("an integer in [1, {MAX_THREADS}] (or pass --threads)"),
+            )),
+        };
+    }
+    Ok(std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// Run `work` on a pool of `threads` threads (its `Par`: [`Par::Seq`] for
+/// one thread, [`Par::Rayon`] on the pool otherwise). Everything the work
+/// runs on rayon — also code that asks for [`Par::default`] — runs on that
+/// pool, so `threads = 1` uses one core.
+pub fn with_pool<T: Send>(threads: usize, work: impl FnOnce(Par) -> T + Send) -> Result<T, EtdeError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("etde-{i}"))
+        .build()
+        .map_err(|e| EtdeError::Numerics(format!("cannot start {threads} threads: {e}")))?;
+    let par = if threads == 1 { Par::Seq } else { Par::Rayon };
+    Ok(pool.install(|| work(par)))
 }

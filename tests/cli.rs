@@ -271,3 +271,52 @@ fn auto_horizon_and_density_selection_end_to_end() {
         assert!(!dir.path().join("bad.h5").exists());
     }
 }
+
+/// Issue 32.4 / 30.5: every job command takes `--threads N` (checked
+/// against [1, 4096], exit 2 naming it), records the threads it ran with
+/// (root attribute `threads`), and gives the same bits with one thread as
+/// with two (`design`, 4.6 s a run, is covered by the batch and Python
+/// determinism tests).
+#[test]
+fn every_job_command_takes_threads_and_gives_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+    let jobs = [
+        ("evolve", "majorization_example.toml"),
+        ("thresholds", "threshold_coupled.toml"),
+        ("majorize", "majorize_example.toml"),
+        ("region", "region_example.toml"),
+        ("simulate", "simulate_example.toml"),
+        ("rate", "rate_example.toml"),
+        ("evolve", "order2_example.toml"),
+    ];
+    for (k, (cmd, file)) in jobs.iter().enumerate() {
+        let job = format!("{data}/{file}");
+        let mut dumps = Vec::new();
+        for t in ["1", "2"] {
+            let out = dir.path().join(format!("{k}_{t}.h5"));
+            let (code, _, err) =
+                etde(dir.path(), &[cmd, &job, "-q", "--threads", t, "-o", out.to_str().unwrap()]);
+            assert_eq!(code, 0, "{cmd} {file} --threads {t}: {err}");
+            let f = hdf5::File::open(&out).unwrap();
+            assert_eq!(read_attr(&f, "threads"), t, "{cmd} {file}");
+            let mut all = std::collections::BTreeMap::new();
+            for g in f.member_names().unwrap() {
+                all.extend(common::h5_dump(&out, &g));
+            }
+            // Run-time figures are not results.
+            all.retain(|name, _| !name.contains("wall") && !name.ends_with("/seconds") && !name.contains("per_second"));
+            dumps.push(all);
+        }
+        assert!(!dumps[0].is_empty(), "{cmd} {file}: nothing compared");
+        for (name, v) in &dumps[0] {
+            assert_eq!(Some(v), dumps[1].get(name), "{cmd} {file}: {name} differs between 1 and 2 threads");
+        }
+    }
+    for bad in ["0", "-3", "4097", "1e3", "x"] {
+        let (code, _, err) = etde(dir.path(), &["evolve", "-q", "--threads", bad, "-o", "bad.h5"]);
+        assert_eq!(code, 2, "--threads {bad}: {err}");
+        assert!(err.contains("--threads"), "--threads {bad}: {err}");
+        assert!(!dir.path().join("bad.h5").exists());
+    }
+}

@@ -58,15 +58,16 @@ fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>, EtdeError> {
     Ok(p)
 }
 
-/// Run `work` with `threads` (`None`: rayon's global pool; 1: the calling
-/// thread; n: a pool of n).
+/// Run `work` with `threads` (`None`: rayon's global pool; n: a pool of n,
+/// with `Par::Seq` for one, so that whatever the work runs on rayon stays
+/// on that one thread).
 pub(crate) fn with_threads<T: Send>(
     threads: Option<usize>,
     work: impl FnOnce(Par) -> T + Send,
 ) -> Result<T, EtdeError> {
     match threads {
         None => Ok(work(Par::Rayon)),
-        Some(1) => Ok(work(Par::Seq)),
+        Some(1) => Ok(pool(1)?.install(|| work(Par::Seq))),
         Some(n) => Ok(pool(n)?.install(|| work(Par::Rayon))),
     }
 }

@@ -97,26 +97,6 @@ impl std::fmt::Display for Shard {
     }
 }
 
-/// The thread budget: `--threads`, else `SLURM_CPUS_PER_TASK`, else the
-/// machine's available parallelism.
-pub fn thread_budget(given: Option<usize>) -> Result<usize, EtdeError> {
-    use crate::limits::{check_threads, MAX_THREADS};
-    if let Some(t) = given {
-        return check_threads("--threads", i64::try_from(t).unwrap_or(i64::MAX));
-    }
-    if let Ok(v) = std::env::var("SLURM_CPUS_PER_TASK") {
-        return match v.trim().parse::<usize>() {
-            Ok(t) if (1..=MAX_THREADS).contains(&t) => Ok(t),
-            _ => Err(invalid(
-                "SLURM_CPUS_PER_TASK",
-                v,
-                &format!("an integer in [1, {MAX_THREADS}] (or pass --threads)"),
-            )),
-        };
-    }
-    Ok(std::thread::available_parallelism().map_or(1, |n| n.get()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

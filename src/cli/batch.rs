@@ -1,6 +1,6 @@
 //! `etde batch` and `etde merge` on the command line.
 
-use crate::batch::{self, shard, slurm, BatchParams, Shard, Sweep};
+use crate::batch::{self, slurm, BatchParams, Shard, Sweep};
 use crate::cli::{BatchArgs, MergeArgs};
 use crate::error::{invalid, EtdeError};
 use std::io::Write;
@@ -39,7 +39,7 @@ pub(crate) fn batch_cli(args: &BatchArgs, quiet: bool) -> Result<i32, EtdeError>
     let text = crate::config::read_job(&args.sweep)?;
     let origin = args.sweep.parent().map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
     let sweep = Sweep::parse(&text, origin)?;
-    let threads = shard::thread_budget(args.threads)?;
+    let threads = crate::par::thread_budget(args.threads)?;
     if let Some(sig) = stop.signal() {
         return Ok(stopped_early(sig, "while reading the sweep"));
     }

@@ -7,7 +7,6 @@ use crate::commands::{Context, DefaultJob, Job, Options, Registered, Spec};
 use crate::config::read_job;
 use crate::error::EtdeError;
 use crate::output::{H5Writer, OutputSet};
-use crate::par::Par;
 use clap::{value_parser, Arg, ArgAction, ArgMatches};
 use std::path::{Path, PathBuf};
 
@@ -35,6 +34,17 @@ pub(super) fn subcommand(spec: &'static Spec, order: usize) -> clap::Command {
                 .long("plot")
                 .action(ArgAction::SetTrue)
                 .help("Also draw the command's figures (PNG and SVG, beside the output)"),
+        )
+        .arg(
+            Arg::new("threads")
+                .long("threads")
+                .value_name("N")
+                .value_parser(value_parser!(i64))
+                .allow_negative_numbers(true)
+                .help(
+                    "Worker threads, 1 to 4096 [default: SLURM_CPUS_PER_TASK, else all cores]; results do not \
+                     depend on it",
+                ),
         );
     for f in spec.flags {
         c = c.arg(Arg::new(f.name).long(f.name).action(ArgAction::SetTrue).help(f.help));
@@ -49,6 +59,7 @@ pub(super) fn args(spec: &'static Spec, m: &ArgMatches) -> JobArgs {
         job: m.get_one::<PathBuf>("job").cloned(),
         output: m.get_one::<PathBuf>("output").cloned(),
         options: Options { plot: m.get_flag("plot"), flags },
+        threads: m.get_one::<i64>("threads").copied(),
     }
 }
 
@@ -78,6 +89,10 @@ fn load(args: &JobArgs, default: &DefaultJob, quiet: bool) -> Result<(String, St
 /// table, commit.
 pub(super) fn run(cmd: &dyn Registered, args: &JobArgs, quiet: bool) -> Result<(), EtdeError> {
     let spec = cmd.spec();
+    let threads = match args.threads {
+        Some(t) => crate::limits::check_threads("--threads", t)?,
+        None => crate::par::thread_budget(None)?,
+    };
     let (text, stem) = load(args, &spec.default_job, quiet)?;
     // Validate everything before touching the output.
     let job = Job::parse(text, args.job.as_deref())?;
@@ -93,8 +108,9 @@ pub(super) fn run(cmd: &dyn Registered, args: &JobArgs, quiet: bool) -> Result<(
     let out_path = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")));
     let outs = plan_outputs(&inputs, &out_path, &plan.extras, &plan.figures)?;
     let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), spec.name, &job.text)?;
+    writer.root_attr("threads", &threads.to_string())?;
     let progress = super::progress::for_cli(quiet);
-    let done = prepared.run(Context { par: Par::default(), progress: &progress })?;
+    let done = crate::par::with_pool(threads, |par| prepared.run(Context { par, progress: &progress }))??;
     done.write(&writer)?;
     writer.close()?;
     done.write_extras(&outs.extras)?;

@@ -58,6 +58,8 @@ pub struct JobArgs {
     pub output: Option<PathBuf>,
     /// `--plot` and the command's own flags.
     pub options: commands::Options,
+    /// `--threads` as given (checked against `[1, 4096]` when the job runs).
+    pub threads: Option<i64>,
 }
 
 impl Cli {

@@ -63,7 +63,7 @@ impl JobCommand for Evolve {
         match prepared {
             Plant::Scalar(j) => {
                 let t0 = std::time::Instant::now();
-                let out = run_evolve(j, ctx.progress)?;
+                let out = run_evolve(j, ctx.par, ctx.progress)?;
                 tracing::info!(elapsed_ms = t0.elapsed().as_secs_f64() * 1e3, "evolution done");
                 Ok(Plant::Scalar(out))
             }

@@ -59,7 +59,7 @@ impl JobCommand for Majorize {
 
     fn run(&self, prepared: Self::Prepared, ctx: Context<'_>) -> Result<Self::Output, EtdeError> {
         match prepared {
-            Plant::Scalar((j, params)) => run_majorize(j, params, ctx.progress).map(Plant::Scalar),
+            Plant::Scalar((j, params)) => run_majorize(j, params, ctx.par, ctx.progress).map(Plant::Scalar),
             Plant::OrderN(vj) => order_n::run(vj, ctx).map(Plant::OrderN),
         }
     }

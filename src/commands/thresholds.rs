@@ -60,7 +60,7 @@ impl JobCommand for Thresholds {
 
     fn run(&self, prepared: Self::Prepared, ctx: Context<'_>) -> Result<Self::Output, EtdeError> {
         match prepared {
-            Plant::Scalar(j) => run_thresholds(j, ctx.progress).map(Plant::Scalar),
+            Plant::Scalar(j) => run_thresholds(j, ctx.par, ctx.progress).map(Plant::Scalar),
             Plant::OrderN(vj) => order_n::run(vj, ctx).map(Plant::OrderN),
         }
     }

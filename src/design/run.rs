@@ -78,9 +78,9 @@ fn simulate_job(table: &Table, th: &[Vec<f64>]) -> Result<Table, EtdeError> {
     Ok(t)
 }
 
-fn thresholds_at(table: &Table, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
+fn thresholds_at(table: &Table, par: Par, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
     let text = toml::to_string(table).map_err(|e| EtdeError::Numerics(e.to_string()))?;
-    run_thresholds(config::thresholds_job(&config::parse(&text)?)?, progress)
+    run_thresholds(config::thresholds_job(&config::parse(&text)?)?, par, progress)
 }
 
 /// The simulation of `table` at thresholds `th` (its replications are not
@@ -156,13 +156,13 @@ pub fn run_design(
     }
     let result = optimize(&problem, par, progress)?;
     let chosen = problem.job_at(&result.x)?;
-    let thresholds = thresholds_at(&chosen, progress)?;
+    let thresholds = thresholds_at(&chosen, par, progress)?;
     let verify = if verify {
         let designed = verified(simulate_at(&chosen, &thresholds_of(&thresholds), par, progress)?);
         let reference = match &result.reference {
             Some((x, _)) => {
                 let t = problem.job_at(x)?;
-                let th = thresholds_at(&t, progress)?;
+                let th = thresholds_at(&t, par, progress)?;
                 Some(verified(simulate_at(&t, &thresholds_of(&th), par, progress)?))
             }
             None => None,

@@ -57,6 +57,7 @@ pub(crate) fn evolve_loop(
     auto: bool,
     keep: &DensitySelection,
     law: Option<&crate::engine::scalar::DeliveryLaw>,
+    par: Par,
     progress: &Progress,
 ) -> Result<(EvolutionResult, EvolutionResult, ErrorEstimate, HorizonEstimate), EtdeError> {
     let req =
@@ -66,7 +67,7 @@ pub(crate) fn evolve_loop(
         Some(law) => req.law(law.clone()),
         None => req,
     };
-    let ev = solve(&req, Par::default(), progress)?;
+    let ev = solve(&req, par, progress)?;
     let (Some(fine), Some(est)) = (ev.refined, ev.estimate) else {
         return Err(EtdeError::Numerics("the refined run is missing".into()));
     };
@@ -121,8 +122,10 @@ pub struct EvolveOutput {
 }
 
 /// Run a validated `evolve` job: with a CSMA network, first the joint
-/// fixed point of the density evolutions and the network.
-pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, EtdeError> {
+/// fixed point of the density evolutions and the network; `par` runs each
+/// loop's base and refined evolutions (and the coupled model's closures)
+/// side by side (the results do not depend on it).
+pub fn run_evolve(job: EvolveJob, par: Par, progress: &Progress) -> Result<EvolveOutput, EtdeError> {
     let mut problems = job.loops.clone();
     let joint = match &job.network {
         NetworkChoice::Fixed { .. } => None,
@@ -145,7 +148,7 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
                 csma,
                 &job.params,
                 &FixedPointParams::default(),
-                Par::default(),
+                par,
                 progress,
             )?;
             check_network(&sol)?;
@@ -160,7 +163,7 @@ pub fn run_evolve(job: EvolveJob, progress: &Progress) -> Result<EvolveOutput, E
         let auto = job.auto[k];
         let law = joint.as_ref().and_then(|j| j.law(k));
         let (result, refined, estimate, mut horizon) =
-            evolve_loop(&mut problem, &job.params, auto, &job.densities, law, progress)?;
+            evolve_loop(&mut problem, &job.params, auto, &job.densities, law, par, progress)?;
         let idle = result.idle(problem.delivery);
         check_steady_state(&idle, k)?;
         let fine_idle = refined.idle(problem.delivery);

@@ -26,11 +26,12 @@ pub use crate::config::majorize_params;
 pub fn run_majorize(
     job: config::EvolveJob,
     params: MajorizeParams,
+    par: Par,
     progress: &crate::progress::Progress,
 ) -> Result<MajorizeOutput, EtdeError> {
     // Every d is compared, so every density is kept.
     let job = config::EvolveJob { densities: crate::engine::scalar::DensitySelection::All, ..job };
-    let out = run_evolve(job, progress)?;
+    let out = run_evolve(job, par, progress)?;
     let mut rows = Vec::new();
     let mut cdf_error = Vec::new();
     for lp in &out.loops {
@@ -45,7 +46,7 @@ pub fn run_majorize(
             ));
         }
         let per_d: Vec<Result<(MajorizationRow, f64), EtdeError>> =
-            Par::default().map_indexed(lp.result.densities.len(), |d| {
+            par.map_indexed(lp.result.densities.len(), |d| {
                 let p_hat = lp.result.variance_bound[d];
                 let (base_den, fine_den) = (&lp.result.densities[d], &fine.densities[d]);
                 let cap = base_den

@@ -97,7 +97,7 @@ pub fn run_simulate(
         ThresholdSource::None => vec![],
         ThresholdSource::Policy => {
             let tj = config::thresholds_job(parsed)?;
-            let out = super::run_thresholds(tj, progress)?;
+            let out = super::run_thresholds(tj, par, progress)?;
             out.loops.iter().map(|l| l.result.thresholds.clone()).collect()
         }
     };

@@ -85,13 +85,19 @@ pub struct ThresholdsOutput {
 }
 
 /// Run a validated `thresholds` job.
-pub fn run_thresholds(job: ThresholdsJob, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
-    let (deliveries, joint) = network_of(&job, progress)?;
+/// `par` runs each loop's base and refined evolutions (and the coupled
+/// model's closures) side by side; the results do not depend on it.
+pub fn run_thresholds(
+    job: ThresholdsJob,
+    par: Par,
+    progress: &Progress,
+) -> Result<ThresholdsOutput, EtdeError> {
+    let (deliveries, joint) = network_of(&job, par, progress)?;
     let mut loops = Vec::with_capacity(job.loops.len());
     for (k, &s) in deliveries.iter().enumerate() {
         let lt = match job.loops[k].policy {
-            Policy::Rate { rate, of } => rate_loop(&job, k, s, rate, of, joint.as_ref(), progress)?,
-            _ => targets_loop(&job, k, s, joint.as_ref(), progress)?,
+            Policy::Rate { rate, of } => rate_loop(&job, k, s, rate, of, joint.as_ref(), par, progress)?,
+            _ => targets_loop(&job, k, s, joint.as_ref(), par, progress)?,
         };
         loops.push(lt);
     }
@@ -157,6 +163,7 @@ fn attach_verdicts(
 /// it enters the fixed point by that rate alone.
 fn network_of(
     job: &ThresholdsJob,
+    par: Par,
     progress: &Progress,
 ) -> Result<(Vec<f64>, Option<JointSolution>), EtdeError> {
     let (csma, nodes) = match &job.network {
@@ -178,7 +185,7 @@ fn network_of(
         .collect();
     let fp = FixedPointParams::default();
     let sol = if job.loops.iter().all(|l| !matches!(l.policy, Policy::Rate { .. })) {
-        crate::model::steady::solve(&types, csma, &job.params, &fp, Par::default(), progress)?
+        crate::model::steady::solve(&types, csma, &job.params, &fp, par, progress)?
     } else if csma.model == crate::model::network::NetworkModel::Coupled {
         return Err(EtdeError::Unsupported(
             "policy.kind = \"rate\" with network.model = \"coupled\" (the rate's threshold is root-found for a \
@@ -204,6 +211,7 @@ fn targets_loop(
     k: usize,
     s: f64,
     joint: Option<&JointSolution>,
+    par: Par,
     progress: &Progress,
 ) -> Result<LoopThresholds, EtdeError> {
     let l = &job.loops[k];
@@ -218,7 +226,7 @@ fn targets_loop(
         Some(law) => req.law(law.clone()),
         None => req,
     };
-    let ev = solve(&req, Par::default(), progress)?;
+    let ev = solve(&req, par, progress)?;
     let (result, Some(fine)) = (ev.result, ev.refined) else {
         return Err(EtdeError::Numerics("the refined run is missing".into()));
     };
@@ -250,6 +258,7 @@ fn rate_loop(
     rate: f64,
     of: RateOf,
     joint: Option<&JointSolution>,
+    par: Par,
     progress: &Progress,
 ) -> Result<LoopThresholds, EtdeError> {
     let l = &job.loops[k];
@@ -273,7 +282,7 @@ fn rate_loop(
         .params(job.params)
         .keep(job.densities.clone())
         .estimate(Estimate::Refined);
-    let ev = solve(&req, Par::default(), progress)?;
+    let ev = solve(&req, par, progress)?;
     let (result, Some(fine)) = (ev.result, ev.refined) else {
         return Err(EtdeError::Numerics("the refined run is missing".into()));
     };
