@@ -305,7 +305,9 @@ fn every_job_command_takes_threads_and_gives_the_same_bits() {
                 all.extend(common::h5_dump(&out, &g));
             }
             // Run-time figures are not results.
-            all.retain(|name, _| !name.contains("wall") && !name.ends_with("/seconds") && !name.contains("per_second"));
+            all.retain(|name, _| {
+                !name.contains("wall") && !name.ends_with("/seconds") && !name.contains("per_second")
+            });
             dumps.push(all);
         }
         assert!(!dumps[0].is_empty(), "{cmd} {file}: nothing compared");

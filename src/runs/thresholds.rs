@@ -251,6 +251,7 @@ fn targets_loop(
 
 /// Loop type `k` of `kind = "rate"`: the threshold for the rate at this
 /// delivery probability, then the evolution along it with its refined twin.
+#[allow(clippy::too_many_arguments)]
 fn rate_loop(
     job: &ThresholdsJob,
     k: usize,
