@@ -322,3 +322,56 @@ fn every_job_command_takes_threads_and_gives_the_same_bits() {
         assert!(!dir.path().join("bad.h5").exists());
     }
 }
+
+/// Issue 31.3: `etde completions <shell>` and `etde manpage` come from the
+/// same clap definitions as the parser: the bash script completes every
+/// command, the man page has a section per command and renders with
+/// `man -l` (where `man` is installed: CI's machine has it), and
+/// `--version` names the commit.
+#[test]
+fn completions_man_page_and_version_come_from_the_clap_definitions() {
+    let dir = tempfile::tempdir().unwrap();
+    let commands: Vec<&str> =
+        etde::commands::REGISTRY.iter().map(|c| c.spec().name).chain(["batch", "merge"]).collect();
+    let (code, bash, err) = etde(dir.path(), &["completions", "bash"]);
+    assert_eq!(code, 0, "{err}");
+    for c in &commands {
+        assert!(
+            bash.contains(&format!("etde__{c}")) || bash.contains(&format!(" {c} ")),
+            "bash completes {c}"
+        );
+    }
+    assert!(bash.contains("--threads") && bash.contains("--plot"), "options are completed");
+    for shell in ["zsh", "fish"] {
+        let (code, text, err) = etde(dir.path(), &["completions", shell]);
+        assert_eq!(code, 0, "{shell}: {err}");
+        assert!(text.contains("thresholds"), "{shell}");
+    }
+    let (code, _, err) = etde(dir.path(), &["completions", "tcsh"]);
+    assert_eq!(code, 2, "an unknown shell is a usage error: {err}");
+    let (code, roff, err) = etde(dir.path(), &["manpage"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(roff.starts_with(".ie") && roff.contains(".TH etde 1"), "{}", &roff[..200.min(roff.len())]);
+    for c in &commands {
+        assert!(roff.contains(&format!(".SH \"ETDE {}\"", c.to_uppercase())), "a section for {c}");
+    }
+    let page = dir.path().join("etde.1");
+    std::fs::write(&page, &roff).unwrap();
+    match std::process::Command::new("man")
+        .arg("-l")
+        .arg(&page)
+        .env("MANPAGER", "cat")
+        .env("COLUMNS", "100")
+        .output()
+    {
+        Ok(o) => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            assert!(o.status.success(), "man -l: {}", String::from_utf8_lossy(&o.stderr));
+            assert!(text.contains("ETDE THRESHOLDS") && text.contains("--threads"), "{text}");
+        }
+        Err(e) => eprintln!("skipped: rendering with man -l (man is not installed: {e})"),
+    }
+    let (code, version, _) = etde(dir.path(), &["--version"]);
+    assert_eq!(code, 0);
+    assert!(version.starts_with(&format!("etde {} (commit ", env!("CARGO_PKG_VERSION"))), "{version}");
+}

@@ -12,9 +12,13 @@ mod job;
 mod log;
 pub(crate) mod progress;
 
+/// `etde --version`: the crate's version and the commit it was built from
+/// (`unknown` outside a git checkout).
+pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("ETDE_GIT_COMMIT"), ")");
+
 /// etde: event-triggered density evolution over shared CSMA networks.
 #[derive(Debug, Parser)]
-#[command(name = "etde", version, about, long_about = None)]
+#[command(name = "etde", version = VERSION, about, long_about = None)]
 struct Parsed {
     /// Print only errors (no table, no notes).
     #[arg(short, long, global = true)]
@@ -75,11 +79,7 @@ impl Cli {
         I: IntoIterator<Item = T>,
         T: Into<std::ffi::OsString> + Clone,
     {
-        let mut cmd = Parsed::command();
-        for (i, c) in commands::REGISTRY.iter().enumerate() {
-            cmd = cmd.subcommand(job::subcommand(c.spec(), i));
-        }
-        let matches = cmd.try_get_matches_from(args)?;
+        let matches = command().try_get_matches_from(args)?;
         if let Some((name, sub)) = matches.subcommand() {
             if let Some(c) = commands::find(name) {
                 return Ok(Cli {
@@ -91,6 +91,17 @@ impl Cli {
         let p = Parsed::from_arg_matches(&matches)?;
         Ok(Cli { quiet: p.quiet, command: Command::Other(p.command) })
     }
+}
+
+/// The whole command line's clap definition: the job commands from the
+/// registry, then batch, merge and the tools (what completions and the man
+/// page are generated from).
+pub fn command() -> clap::Command {
+    let mut cmd = Parsed::command();
+    for (i, c) in commands::REGISTRY.iter().enumerate() {
+        cmd = cmd.subcommand(job::subcommand(c.spec(), i));
+    }
+    cmd
 }
 
 /// Batch and merge (clap-derived; the job commands come from the registry).
@@ -105,6 +116,20 @@ pub enum Other {
     /// (internal) One point of a batch with `[batch] point_timeout`, in its own process.
     #[command(name = "batch-point", hide = true)]
     BatchPoint(BatchPointArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to stdout.
+    #[command(display_order = 110)]
+    Completions(CompletionsArgs),
+    /// Print the man page (roff) to stdout: `etde manpage > etde.1; man -l etde.1`.
+    #[command(display_order = 111)]
+    Manpage,
+}
+
+/// `etde completions` arguments.
+#[derive(Debug, Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 /// `etde batch-point` arguments (internal: the resolved job comes on stdin).
@@ -198,5 +223,32 @@ pub fn run(cli: Cli) -> Result<i32, EtdeError> {
         Command::Other(Other::Batch(args)) => batch::batch_cli(&args, cli.quiet),
         Command::Other(Other::Merge(args)) => batch::merge_cli(&args, cli.quiet).map(|_| 0),
         Command::Other(Other::BatchPoint(args)) => batch::batch_point_cli(&args).map(|_| 0),
+        Command::Other(Other::Completions(args)) => {
+            let mut out = std::io::stdout().lock();
+            clap_complete::generate(args.shell, &mut command(), "etde", &mut out);
+            Ok(0)
+        }
+        Command::Other(Other::Manpage) => {
+            let mut out = std::io::stdout().lock();
+            manpage(&mut out).map_err(|e| EtdeError::Output { path: "stdout".into(), msg: e.to_string() })?;
+            Ok(0)
+        }
     }
+}
+
+/// The man page: clap_mangen's page of `etde`, then a section per command
+/// with its synopsis and options.
+fn manpage(out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let top = command();
+    clap_mangen::Man::new(top.clone()).render(out)?;
+    let mut subs: Vec<&clap::Command> = top.get_subcommands().filter(|s| !s.is_hide_set()).collect();
+    subs.sort_by_key(|s| s.get_display_order());
+    for sub in subs {
+        writeln!(out, ".SH \"ETDE {}\"", sub.get_name().to_uppercase())?;
+        let man = clap_mangen::Man::new(sub.clone().bin_name(format!("etde {}", sub.get_name())));
+        man.render_description_section(out)?;
+        man.render_synopsis_section(out)?;
+        man.render_options_section(out)?;
+    }
+    Ok(())
 }
