@@ -108,18 +108,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
     // rerun by `etde thresholds` at the job's own tolerance).
     let mut params = job.params;
     params.horizon_tol = params.horizon_tol.max(SEARCH_HORIZON_TOL);
-    let types: Vec<LoopType> = job
-        .loops
-        .iter()
-        .zip(&counts)
-        .map(|(l, &count)| LoopType {
-            a: l.a,
-            noise_var: l.noise_var,
-            schedule: Schedule::Targets(l.targets.clone()),
-            count,
-            auto: true,
-        })
-        .collect();
+    let types = loop_types(&job, &counts);
     let sol = match crate::model::steady::solve(
         &types,
         csma,
@@ -199,6 +188,22 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
         worst_contention_ratio: certs.iter().map(|c| c.ratio).collect(),
         certificate: certs.iter().map(|c| c.status).collect(),
     }))
+}
+
+/// The job's loop types with their counts, each along its targets with an
+/// automatic horizon.
+fn loop_types(job: &config::ThresholdsJob, counts: &[usize]) -> Vec<LoopType> {
+    job.loops
+        .iter()
+        .zip(counts)
+        .map(|(l, &count)| LoopType {
+            a: l.a,
+            noise_var: l.noise_var,
+            schedule: Schedule::Targets(l.targets.clone()),
+            count,
+            auto: true,
+        })
+        .collect()
 }
 
 /// The design's objective from the loops' figures (`counts` loops of each type).
