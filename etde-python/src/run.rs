@@ -232,6 +232,8 @@ fn execute(
         .collect();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
     let w = H5Writer::tree(cmd.spec().name, &job.text)?;
+    // As the CLI records it: the threads the run had.
+    w.root_attr("threads", &threads.unwrap_or_else(rayon::current_num_threads).to_string())?;
     done.write(&w)?;
     let tree = w.into_tree();
     Ok(Run {
