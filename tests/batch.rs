@@ -430,8 +430,10 @@ fn sigkill_and_sigterm_lose_at_most_the_points_in_flight() {
 fn merged_files_open_in_xarray_with_named_dimensions() {
     let probe = std::process::Command::new("python3").args(["-c", "import xarray, h5netcdf, h5py"]).output();
     if !matches!(&probe, Ok(o) if o.status.success()) {
-        eprintln!("skipped: python3 with xarray, h5netcdf and h5py is not installed (pip install xarray h5netcdf h5py)");
-        return;
+        return common::skip(
+            "xarray",
+            "python3 with xarray, h5netcdf and h5py is not installed (pip install xarray h5netcdf h5py)",
+        );
     }
     let t = tempfile::tempdir().unwrap();
     thresholds_sweep(t.path());
@@ -475,7 +477,7 @@ fn a_full_disk_is_a_clear_error_and_leaves_whole_files_only() {
         .status()
         .is_ok_and(|s| s.success());
     if !ok {
-        eprintln!("skipped: cannot mount a small tmpfs here (needs root); a full disk is not simulated");
+        common::skip("tmpfs", "cannot mount a small tmpfs here (needs root); a full disk is not simulated");
         return;
     }
     let _guard = Tmpfs(mnt.clone());

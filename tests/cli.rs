@@ -369,7 +369,7 @@ fn completions_man_page_and_version_come_from_the_clap_definitions() {
             assert!(o.status.success(), "man -l: {}", String::from_utf8_lossy(&o.stderr));
             assert!(text.contains("ETDE THRESHOLDS") && text.contains("--threads"), "{text}");
         }
-        Err(e) => eprintln!("skipped: rendering with man -l (man is not installed: {e})"),
+        Err(e) => common::skip("man", &format!("rendering with man -l (man is not installed: {e})")),
     }
     let (code, version, _) = etde(dir.path(), &["--version"]);
     assert_eq!(code, 0);

@@ -4,6 +4,18 @@
 
 use etde_kernels::{normal, GaussLegendre, Panels};
 
+/// A test that cannot run here says why (`skipped: …` on stderr) and
+/// returns; where `ETDE_REQUIRE` (comma-separated, set by `.ci/run`) names
+/// `what`, a skip is a failure instead, so that CI notices a machine that
+/// lost what the test needs.
+pub fn skip(what: &str, why: &str) {
+    let required = std::env::var("ETDE_REQUIRE").unwrap_or_default();
+    if required.split(',').any(|r| r.trim() == what) {
+        panic!("the `{what}` test cannot run here ({why}) but ETDE_REQUIRE={required} requires it");
+    }
+    eprintln!("skipped ({what}): {why}");
+}
+
 /// Write `text` to `dir/name` and return the path.
 pub fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
     let p = dir.join(name);
