@@ -59,7 +59,10 @@ fn output_in_a_read_only_folder_is_bad_input_in_words() {
         None
     };
     let Some(target) = target else {
-        common::skip("read-only-folder", "every folder here is writable (root without a read-only file system)");
+        common::skip(
+            "read-only-folder",
+            "every folder here is writable (root without a read-only file system)",
+        );
         return;
     };
     let t = target.display().to_string();
