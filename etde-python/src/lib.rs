@@ -28,6 +28,15 @@ fn _etde(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::read, m)?)?;
     m.add_function(wrap_pyfunction!(run::engine_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_class::<run::Run>()?;
     Ok(())
+}
+
+/// `python -m etde …` (and the wheel's `etde` script): the command line,
+/// run in this process by the same code as the `etde` binary; returns its
+/// exit code.
+#[pyfunction]
+fn cli_main(py: Python<'_>, argv: Vec<String>) -> i32 {
+    py.detach(|| etde::cli::main_from(&argv))
 }

@@ -38,6 +38,9 @@ pub(crate) struct Run {
     /// The job file and the files it reads: `save` refuses to overwrite
     /// them, as the CLI's `-o` does.
     inputs: Vec<PathBuf>,
+    /// The threads the run had (the root attribute `threads`, as the CLI
+    /// records it).
+    threads: usize,
 }
 
 /// One rayon pool per thread count asked for (built once).
@@ -231,9 +234,9 @@ fn execute(
         .map(|p| std::path::absolute(&p).unwrap_or(p))
         .collect();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
+    let used = threads.unwrap_or_else(rayon::current_num_threads);
     let w = H5Writer::tree(cmd.spec().name, &job.text)?;
-    // As the CLI records it: the threads the run had.
-    w.root_attr("threads", &threads.unwrap_or_else(rayon::current_num_threads).to_string())?;
+    w.root_attr("threads", &used.to_string())?;
     done.write(&w)?;
     let tree = w.into_tree();
     Ok(Run {
@@ -246,6 +249,7 @@ fn execute(
         notes,
         extras,
         inputs,
+        threads: used,
     })
 }
 
@@ -414,6 +418,7 @@ fn save(done: &dyn Finished, run: &Run, path: &Path) -> Result<PathBuf, EtdeErro
         extras.push(set.plan(&dest.with_extension(ext), &format!("the .{ext} file beside path"))?);
     }
     let w = H5Writer::create_at(&tmp, &dest, &run.command, &run.job_text)?;
+    w.root_attr("threads", &run.threads.to_string())?;
     done.write(&w)?;
     w.close()?;
     done.write_extras(&extras)?;

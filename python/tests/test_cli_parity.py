@@ -37,6 +37,13 @@ SHRINK = {
     ("design", "design_example"): _DESIGN,
     ("design", "simulate_example"): _DESIGN,
     ("design", "threshold_example"): _DESIGN,
+    # Under the coupled model every evaluation is a coupled fixed point:
+    # the full search (358 evaluations) takes over a minute; a short one in
+    # a box around its optimum (p_event 0.45, persistence 0.254) seconds.
+    ("design", "threshold_coupled"): {
+        **_DESIGN,
+        "design.variables": {"policy.p_event": [0.45, 0.6], "network.persistence": [0.2, 0.3]},
+    },
 }
 
 # Flag runs of the commands that have flags: (command, example, overrides, flags).
@@ -211,3 +218,35 @@ def test_save_writes_the_csv_like_the_cli(cli, tmp_path):
     assert (tmp_path / "cli" / "x.csv").is_file()
     etde.thresholds(ex).save(tmp_path / "py" / "x.h5")
     assert (tmp_path / "py" / "x.csv").read_bytes() == (tmp_path / "cli" / "x.csv").read_bytes()
+
+
+def test_python_m_etde_is_the_command_line(cli, tmp_path):
+    """``python -m etde …`` runs the binary's command line in-process: the
+    same help, the same exit codes, and the same file bit for bit."""
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "etde", *args], cwd=tmp_path, capture_output=True,
+                              text=True, timeout=120)
+
+    h = run("--help")
+    assert h.returncode == 0, h.stderr
+    for c in COMMANDS + ["batch", "merge", "completions", "manpage"]:
+        assert c in h.stdout, c
+    v = run("--version")
+    assert v.returncode == 0 and v.stdout.startswith(f"etde {etde.__version__} (commit "), v.stdout
+    bad = run("evolve", "-q", "--threads", "0", "-o", "bad.h5")
+    assert bad.returncode == 2 and "--threads" in bad.stderr, bad.stderr
+    assert not (tmp_path / "bad.h5").exists()
+    usage = run("no-such-command")
+    assert usage.returncode == 2, usage.stderr
+    job = next(p for p in EXAMPLES if p.name == "majorization_example.toml")
+    ok = run("evolve", str(job), "-q", "--threads", "1", "-o", "py.h5")
+    assert ok.returncode == 0, ok.stderr
+    ref = run_cli(cli, "evolve", job, "-q", "--threads", "1", "-o", tmp_path / "cli.h5")
+    assert ref.returncode == 0, ref.stderr
+    d1, a1 = read_h5(tmp_path / "py.h5")
+    d2, a2 = read_h5(tmp_path / "cli.h5")
+    assert_same_datasets(d1, d2, "python -m etde evolve")
+    assert a1 == a2

@@ -25,7 +25,8 @@ pub fn init_logging(quiet: bool) {
         .with_ansi(std::io::stderr().is_terminal())
         .finish()
         .with(OncePerProcess::default())
-        .init();
+        .try_init()
+        .ok(); // a second call in one process (Python's `etde.cli`) keeps the first
 }
 
 /// Drops a warning (or error) identical to one already printed: same

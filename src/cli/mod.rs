@@ -199,6 +199,37 @@ pub struct MergeArgs {
     pub output: Option<PathBuf>,
 }
 
+/// The whole command line from `args` (the first is the program name):
+/// parse, set up logging, run, print an error as `error (<class>, exit
+/// <code>): …`; returns the exit code (clap's usage errors and `--help`
+/// print as clap prints them). The `etde` binary and Python's `python -m
+/// etde` both run this.
+pub fn main_from<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return e.exit_code();
+        }
+    };
+    // `-q`: errors only (warnings stay in the output file where a command
+    // stores them); ETDE_LOG, when set, decides. Each warning once.
+    init_logging(cli.quiet);
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            let code = exit_code(&e);
+            let class = if code == 2 { "bad input" } else { "failed" };
+            eprintln!("error ({class}, exit {code}): {e}");
+            code
+        }
+    }
+}
+
 /// Exit status for an error: 2 for bad input, 1 for anything else.
 pub fn exit_code(e: &EtdeError) -> i32 {
     match e {
