@@ -154,6 +154,16 @@ pub fn ratio_text(r: f64) -> String {
     }
 }
 
+/// A probability with six decimals, or in `e` notation below 1e-4 (a
+/// worst-contention delivery of 5.9e-8 is not "0.000000").
+pub fn probability_text(p: f64) -> String {
+    if p > 0.0 && p < 1e-4 {
+        format!("{p:.3e}")
+    } else {
+        format!("{p:.6}")
+    }
+}
+
 impl RealVerdict {
     /// The verdict in words, as printed first and stored in the `verdict`
     /// attribute.
@@ -177,9 +187,9 @@ impl RealVerdict {
                 ratio_text(self.floor.ratio)
             ),
             RealLevel::UnstableProved => format!(
-                "unstable in the real network (proved: floor ratio (1 - s_floor) rho^2 = {} >= 1, s_floor = {:.6})",
+                "unstable in the real network (proved: floor ratio (1 - s_floor) rho^2 = {} >= 1, s_floor = {})",
                 ratio_text(self.floor.ratio),
-                self.floor.delivery
+                probability_text(self.floor.delivery)
             ),
             RealLevel::Stable => format!(
                 "stable in the real network ({by}: tail index kappa = {}, lambda* rho^2 = {} < 1)",
@@ -246,5 +256,8 @@ mod tests {
         assert_eq!(ratio_text(1.0 - 5.9e-8), "1 - 5.90e-8");
         assert_eq!(ratio_text(1.0 + 2e-9), "1 + 2.00e-9");
         assert_eq!(ratio_text(0.576), "0.576000");
+        assert_eq!(probability_text(5.9e-8), "5.900e-8");
+        assert_eq!(probability_text(0.744), "0.744000");
+        assert_eq!(probability_text(0.0), "0.000000");
     }
 }

@@ -4,7 +4,7 @@ use super::H5Writer;
 use crate::error::EtdeError;
 use crate::model::certificate::{CertificateStatus, ThresholdBound, WorstSource};
 use crate::model::stability::{SeriesSum, StabilityReport};
-use crate::model::verdict::{ratio_text, RateSource, RealLevel};
+use crate::model::verdict::{probability_text, ratio_text, RateSource, RealLevel};
 use std::io::Write;
 
 fn b(v: bool) -> u8 {
@@ -206,8 +206,8 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
     let c = &r.certificate;
     writeln!(
         to,
-        "  real network: s_worst = {:.6} ({}), r = (1 - s_worst) rho^2 = {}: {}",
-        c.worst.delivery,
+        "  real network: s_worst = {} ({}), r = (1 - s_worst) rho^2 = {}: {}",
+        probability_text(c.worst.delivery),
         c.worst.describe(),
         ratio_text(c.ratio),
         match (&c.bound, c.status) {
@@ -220,10 +220,10 @@ pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Resu
     if v.source != RateSource::Fixed {
         writeln!(
             to,
-            "  floor bound: q_min = {:.3e}, s_floor = {:.6} (every other loop contends with probability >= q_min), \
+            "  floor bound: q_min = {:.3e}, s_floor = {} (every other loop contends with probability >= q_min), \
              (1 - s_floor) rho^2 = {}{}",
             v.floor.q_min,
-            v.floor.delivery,
+            probability_text(v.floor.delivery),
             ratio_text(v.floor.ratio),
             if v.floor.ratio >= 1.0 { ": unstable (proved)" } else { "" }
         )?;
