@@ -102,8 +102,9 @@ def test_merged_layout(cli_merged):
 def test_overrides_equal_batch_points(cli_merged):
     """Each point of the CLI's merged sweep equals etde.thresholds with that
     point's values as overrides: every result dataset, at [i, j], bit for bit
-    (the merge widens integers and flags to float64, exactly); the point's
-    resolved job is the result's job text."""
+    (the merge keeps integer and flag types where every point has every
+    value, and widens them to float64, exactly, where it must fill NaN);
+    the point's resolved job is the result's job text."""
     _, merged = cli_merged
     data, _ = read_h5(merged)
     a_values, p_values = data["sweep/system.A"], data["sweep/policy.p_event"]
@@ -117,9 +118,9 @@ def test_overrides_equal_batch_points(cli_merged):
                 m = f"results/{path}"
                 assert m in data, f"{m} missing from the merged file"
                 ours = np.asarray(r[path])
-                theirs = data[m][i, j]
-                if ours.dtype != np.float64:
-                    ours = ours.astype(np.float64)
+                theirs = np.asarray(data[m][i, j])
+                if ours.dtype != theirs.dtype:
+                    ours, theirs = ours.astype(np.float64), theirs.astype(np.float64)
                 if theirs.shape != ours.shape:  # padded with NaN to the longest point
                     theirs = theirs[tuple(slice(0, n) for n in ours.shape)]
                 assert same_bits(ours, theirs), f"point ({a}, {pe}) {path}: {why_different(ours, theirs)}"
