@@ -217,3 +217,100 @@ fn the_coupled_model_meets_its_accuracy_lines_on_the_validation_set() {
     }
     eprintln!("{}", report.join("\n"));
 }
+
+/// `etde region` under the coupled model, against the real network: at
+/// each point of a 2 × 2 map (A = 1.5, M = 5, R = 10) the simulated
+/// network (8 × 1e5 periods, its thresholds designed by `etde thresholds`
+/// under the same model) gives π(I,0) within the map's model error plus
+/// 3 SE, and λ̂'s 95 % interval widened by λ*'s model error covers the
+/// map's λ*; the map's point is the `thresholds` command's figure; a
+/// p_event = 1 row (every loop always contends, contention fresh each
+/// period) is the exact intra-period model's closed form.
+#[test]
+fn the_coupled_region_is_the_real_network_at_its_points() {
+    use etde::commands::{Context, JobCommand, Options, Region};
+    let plant = "[system]\nA = 1.5\nnoise_cov = 1.0\n";
+    let map = |model: &str, p: [f64; 2]| {
+        let job = format!(
+            "{plant}[network]\nnodes = 5\nattempts = 10\nmodel = \"{model}\"\n[region]\np_event_points = 2\n\
+             persistence_points = 2\np_event_range = [{}, {}]\npersistence_range = [0.2, 0.4]\n",
+            p[0], p[1]
+        );
+        Region.run_text(&job, &Options::default(), Context::quiet()).unwrap()
+    };
+    let run = map("coupled", [0.5, 0.8]);
+    let (pb, r) = (&run.problem, &run.result);
+    let c = r.coupled.as_ref().expect("coupled maps");
+    assert!(c.failed.iter().flatten().all(|&f| f == 0), "{:?}", c.first_failure);
+    // The certificate is a proof for any bounded thresholds: the computed
+    // mask must hold wherever it does.
+    for (cell, (&cert, &stable)) in r.certified[0].iter().zip(&r.stable[0]).enumerate() {
+        assert!(cert == 0 || stable == 1, "cell {cell}: certified but not stable by the coupled model");
+    }
+    for (cell, (&rel, &lambda)) in r.reliability.iter().zip(&c.failure_run_rate[0]).enumerate() {
+        let (p, pa) = (pb.p_event[cell / 2], pb.persistence[cell % 2]);
+        let job = format!(
+            "{plant}[network]\nnodes = 5\nattempts = 10\npersistence = {pa}\nmodel = \"coupled\"\n[policy]\n\
+             kind = \"constant\"\np_event = {p}\n[simulate]\nperiods = 100000\nwarmup = 1000\nreplications = 8\n\
+             seed = 5\n"
+        );
+        let th = etde::commands::thresholds_from_text(&job).unwrap();
+        let own = th.loops[0].result.idle(th.joint.as_ref().unwrap().delivery[0]).pi_idle[0];
+        assert!((own - rel).abs() <= 1e-9 * rel, "({p}, {pa}): map {rel} vs thresholds {own}");
+        let sim = etde::commands::simulate_from_text(&job, etde::par::Par::default()).unwrap();
+        let ty = &sim.result.types[0];
+        let me = c.reliability_model_error[cell];
+        let err = (ty.reliability.value - rel).abs();
+        assert!(
+            err <= me + 3.0 * ty.reliability.se,
+            "({p}, {pa}): map pi(I,0) {rel} vs simulated {} ± {} (model error {me})",
+            ty.reliability.value,
+            ty.reliability.se
+        );
+        let run_rate = ty.failure_run_rate.as_ref().expect("failure runs observed");
+        let widen = c.failure_run_rate_model_error[0][cell];
+        assert!(
+            run_rate.interval.0 - widen <= lambda && lambda <= run_rate.interval.1 + widen,
+            "({p}, {pa}): map lambda* {lambda} outside the simulated {:?} widened by {widen}",
+            run_rate.interval
+        );
+    }
+    let always = map("coupled", [1.0, 1.0]);
+    let exact = map("exact", [1.0, 1.0]);
+    for (a, b) in always.result.reliability.iter().zip(&exact.result.reliability) {
+        assert!((a - b).abs() <= 1e-15, "p_event = 1: coupled {a} vs exact {b}");
+    }
+    let c = always.result.coupled.as_ref().unwrap();
+    for (l, s) in c.failure_run_rate[0].iter().zip(&exact.result.delivery) {
+        assert!((l - (1.0 - s)).abs() <= 1e-15);
+    }
+}
+
+/// A point the coupled model cannot compute (A = 2, p_event = 0.01: the
+/// thresholds for 12 delays run off any grid) is NaN and flagged, the
+/// others are kept; a map of which no point can be computed is the first
+/// point's error.
+#[test]
+fn a_coupled_region_point_that_cannot_be_computed_is_flagged_not_fatal() {
+    use etde::commands::{Context, JobCommand, Options, Region};
+    let job = |range: &str| {
+        format!(
+            "[system]\nA = 2.0\nnoise_cov = 1.0\n[network]\nnodes = 5\nattempts = 10\nmodel = \"coupled\"\n\
+             [region]\np_event_points = 2\npersistence_points = 1\np_event_range = {range}\n\
+             persistence_range = [0.3, 0.3]\n"
+        )
+    };
+    let run = Region.run_text(&job("[0.01, 0.5]"), &Options::default(), Context::quiet()).unwrap();
+    let c = run.result.coupled.as_ref().unwrap();
+    assert_eq!(c.failed[0], vec![1, 0]);
+    assert!(run.result.reliability[0].is_nan() && c.failure_run_rate[0][0].is_nan());
+    assert!(run.result.reliability[1] > 0.0 && run.result.reliability[1] < 0.5);
+    assert_eq!(run.result.stable[0][0], 0);
+    assert!(
+        c.first_failure.as_deref().is_some_and(|w| w.contains("target p_event")),
+        "{:?}",
+        c.first_failure
+    );
+    let err = Region.run_text(&job("[0.01, 0.01]"), &Options::default(), Context::quiet()).unwrap_err();
+    assert!(err.to_string().contains("target p_event"), "{err}");
+}

@@ -154,8 +154,9 @@ fn region_points_match_closed_forms() {
         attempts: 10,
         model: NetworkModel::Bianchi,
         rho: vec![1.5, 2.0],
+        coupled: None,
     };
-    let r = region::sweep(&pb, etde::par::Par::Seq, &etde::progress::Progress::off());
+    let r = region::sweep(&pb, etde::par::Par::Seq, &etde::progress::Progress::off()).unwrap();
     for i in 0..2 {
         for j in 0..3 {
             let (s, rel, _) = region::point(pb.p_event[i], pb.persistence[j], 5, 10, NetworkModel::Bianchi);

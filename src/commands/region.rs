@@ -54,7 +54,7 @@ impl JobCommand for Region {
     }
 
     fn run(&self, problem: Self::Prepared, ctx: Context<'_>) -> Result<Self::Output, EtdeError> {
-        let result = sweep(&problem, ctx.par, ctx.progress);
+        let result = sweep(&problem, ctx.par, ctx.progress)?;
         ctx.progress.check()?;
         Ok(RegionRun { problem, result })
     }

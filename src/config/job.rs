@@ -162,6 +162,8 @@ pub struct RegionSpec {
     pub persistence_range: Option<Vec<f64>>,
     /// Further plant coefficients whose stable regions are compared.
     pub compare_a: Option<Vec<f64>>,
+    /// Delays the thresholds are designed for (coupled model only).
+    pub delays: Option<i64>,
 }
 
 /// `[system]` or one `[[systems]]` table.

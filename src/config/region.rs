@@ -4,9 +4,11 @@ use super::evolve::scalar_plant;
 use super::job::JobFile;
 use super::network::{network, NetworkRules};
 use super::numerics::max_memory;
+use super::numerics::numerics;
 use super::range::{finite, int_or};
 use crate::error::{invalid, EtdeError};
-use crate::model::network::Csma;
+use crate::model::network::{Csma, NetworkModel};
+use crate::model::region::coupled::CoupledRegion;
 use crate::model::region::RegionProblem;
 
 fn range(key: &str, v: Option<&Vec<f64>>, default: [f64; 2]) -> Result<[f64; 2], EtdeError> {
@@ -47,22 +49,17 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
         key: "system".into(),
         why: "`region` needs the plant: [system] with A and noise_cov".into(),
     })?;
-    let (a, _) = scalar_plant(system, "system")?;
+    let (a, noise_var) = scalar_plant(system, "system")?;
     let net = network(job.network.as_ref(), &NetworkRules::REGION, None)?;
-    if net.choice.model() == Some(crate::model::network::NetworkModel::Coupled) {
-        return Err(invalid(
-            "network.model",
-            "\"coupled\"",
-            "\"bianchi\" or \"exact\" for `region`, whose map is a closed form per point; the coupled model \
-             needs a fixed point of the loops' evolutions at each point (run etde thresholds with network.model = \
-             \"coupled\" at the points of interest, or a batch sweep over them)",
-        ));
-    }
     let attempts = net.attempts;
     let (Csma { model, .. }, nodes) = net.into_csma()?;
     let spec = job.region.clone().unwrap_or_default();
-    let p = int_or(spec.p_event_points, "region.p_event_points", 1, 100_000, 101)?;
-    let q = int_or(spec.persistence_points, "region.persistence_points", 1, 100_000, 101)?;
+    let coupled = coupled_region(job, &spec, model, noise_var)?;
+    // Each point of the coupled model is a fixed point of evolutions, not
+    // a closed form: a coarser default grid.
+    let points = if coupled.is_some() { COUPLED_POINTS } else { 101 };
+    let p = int_or(spec.p_event_points, "region.p_event_points", 1, 100_000, points)?;
+    let q = int_or(spec.persistence_points, "region.persistence_points", 1, 100_000, points)?;
     // P × Q cells of seven float arrays each, plus the compared masks, held
     // in memory and written: checked before anything is allocated.
     let planes = 7.0 + 2.0 * (1.0 + spec.compare_a.as_ref().map_or(0, |v| v.len()) as f64);
@@ -79,5 +76,40 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
     for (i, &x) in spec.compare_a.iter().flatten().enumerate() {
         rho.push(finite(&format!("region.compare_a.{}", i + 1), x)?.abs());
     }
-    Ok(RegionProblem { p_event: linspace(pr, p), persistence: linspace(qr, q), nodes, attempts, model, rho })
+    Ok(RegionProblem {
+        p_event: linspace(pr, p),
+        persistence: linspace(qr, q),
+        nodes,
+        attempts,
+        model,
+        rho,
+        coupled,
+    })
+}
+
+/// Points along each axis by default under the coupled model.
+const COUPLED_POINTS: usize = 11;
+
+/// The coupled model's inputs: `region.delays` (only read under it) and
+/// the numerics.
+fn coupled_region(
+    job: &JobFile,
+    spec: &crate::config::job::RegionSpec,
+    model: NetworkModel,
+    noise_var: f64,
+) -> Result<Option<CoupledRegion>, EtdeError> {
+    if model != NetworkModel::Coupled {
+        if let Some(d) = spec.delays {
+            return Err(invalid(
+                "region.delays",
+                d,
+                "only read under network.model = \"coupled\" (Bianchi's and the exact model's maps are closed \
+                 forms with no horizon); remove it",
+            ));
+        }
+        return Ok(None);
+    }
+    let params = numerics(job)?;
+    let delays = int_or(spec.delays, "region.delays", 1, params.max_delays as i64, 12)?;
+    Ok(Some(CoupledRegion { noise_var, delays, params }))
 }
