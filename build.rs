@@ -1,9 +1,14 @@
 //! Link libhdf5_hl (dimension scales, `H5DS*`) from the folder where
-//! pkg-config finds HDF5 (the `hdf5` crate links libhdf5 itself), and
+//! pkg-config finds HDF5 (the `hdf5` crate links libhdf5 itself; with the
+//! `static-hdf5` feature hdf5-sys links both, built from source), and
 //! record the commit the binary is built from (`etde --version`).
 
 fn main() {
     commit();
+    if std::env::var_os("CARGO_FEATURE_STATIC_HDF5").is_some() {
+        // hdf5-sys links the high-level library it built from source.
+        return;
+    }
     println!("cargo:rerun-if-env-changed=HDF5_DIR");
     println!("cargo:rerun-if-env-changed=PKG_CONFIG_PATH");
     if let Ok(dir) = std::env::var("HDF5_DIR") {

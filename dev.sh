@@ -6,6 +6,14 @@
 #                   into a throwaway virtual environment, and its pytest suite
 #   ./dev.sh python install the Python package `etde` into the current
 #                   Python environment (pip install .; needs Rust and HDF5)
+#   ./dev.sh static build a self-contained `etde` (HDF5 compiled in from its
+#                   sources; needs a C compiler and cmake, which it installs
+#                   with pip when missing) into target/static/release/etde
+#   ./dev.sh wheel  build the portable Python wheel (HDF5 inside, manylinux,
+#                   abi3) into target/wheels
+#   ./dev.sh portable  both, then check them: no libhdf5 in `ldd`, the static
+#                   binary's outputs bit for bit the dynamic build's, and the
+#                   wheel's tests in a fresh venv with no system HDF5 loaded
 #   ./dev.sh deps   only install the system libraries (HDF5, pkg-config)
 #   ./dev.sh cluster-deps   Slurm + munge (for the Slurm test) and xarray +
 #                   h5netcdf (for the merged-file reading test); optional
@@ -65,6 +73,65 @@ python_tests() {
         "$tmp/venv/bin/python" -m pytest python/tests -q -p no:cacheprovider
 }
 
+# cmake for the HDF5 source build: on PATH, else apt-get (root), else pip.
+ensure_cmake() {
+    command -v cmake >/dev/null 2>&1 && return 0
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "dev.sh: installing cmake with apt-get" >&2
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq cmake >/dev/null
+    else
+        echo "dev.sh: installing cmake with pip (user site)" >&2
+        python3 -m pip install -q --user cmake
+        export PATH="$(python3 -m site --user-base)/bin:$PATH"
+    fi
+}
+
+# The static binary: target/static/release/etde (its own target folder, so
+# the dynamically linked build in target/ stays as it is).
+static_build() {
+    ensure_cmake
+    cargo build --release --bin etde --features static-hdf5 --target-dir target/static
+    echo "dev.sh: built target/static/release/etde (HDF5 inside)" >&2
+}
+
+# The portable wheel: HDF5 compiled into the extension, so auditwheel's
+# check finds only the C library and its kin and tags it manylinux.
+wheel_build() {
+    ensure_cmake
+    local venv="target/wheel-venv"
+    [ -x "$venv/bin/maturin" ] || { python3 -m venv "$venv" && "$venv/bin/python" -m pip install -q "maturin>=1.9,<2"; }
+    "$venv/bin/maturin" build --release --quiet --features static-hdf5 --target-dir target/static \
+        --compatibility manylinux_2_28 --auditwheel check -o target/wheels
+    ls target/wheels/etde-*manylinux*.whl
+}
+
+# Checks of the static binary and the portable wheel (CI runs them).
+portable_checks() {
+    static_build
+    wheel_build
+    local bin=target/static/release/etde
+    if ldd "$bin" | grep -qi hdf5; then
+        echo "dev.sh: the static binary links a shared HDF5:" >&2; ldd "$bin" >&2; exit 1
+    fi
+    echo "dev.sh: ldd of the static binary:" >&2; ldd "$bin" >&2
+    cargo build --release --bin etde
+    ETDE_STATIC_BIN="$PWD/$bin" cargo test --release --test portable
+    local tmp
+    tmp="$(mktemp -d)"
+    trap 'rm -rf "$tmp"' RETURN
+    python3 -m venv "$tmp/venv"
+    "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest "$(ls target/wheels/etde-*manylinux*.whl | head -1)"
+    local ext
+    ext="$("$tmp/venv/bin/python" -c 'import etde._etde as m; print(m.__file__)')"
+    if ldd "$ext" | grep -qi hdf5; then
+        echo "dev.sh: the wheel's extension links a shared HDF5:" >&2; ldd "$ext" >&2; exit 1
+    fi
+    # The wheel's own subset, from the temp folder, with no library path.
+    (cd "$tmp" && env -u LD_LIBRARY_PATH ETDE_PORTABLE=1 "$tmp/venv/bin/python" -m pytest -q -p no:cacheprovider \
+        "$OLDPWD/python/tests/test_portable.py")
+}
+
 case "${1:-}" in
     deps) deps ;;
     cluster-deps) cluster_deps ;;
@@ -83,8 +150,11 @@ case "${1:-}" in
         deps
         python3 -m pip install .
         ;;
+    static) static_build ;;
+    wheel) wheel_build ;;
+    portable) portable_checks ;;
     *)
-        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh python | ./dev.sh deps | ./dev.sh cluster-deps" >&2
+        echo "usage: ./dev.sh run [job.toml] [-o out.h5] | ./dev.sh test | ./dev.sh python | ./dev.sh static | ./dev.sh wheel | ./dev.sh portable | ./dev.sh deps | ./dev.sh cluster-deps" >&2
         exit 2
         ;;
 esac

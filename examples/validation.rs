@@ -68,6 +68,15 @@ fn main() {
         pr.variance_exact.unwrap_or(f64::NAN),
         pm(ty.pred2.value, ty.pred2.se)
     );
+    let certified = etde::commands::thresholds_from_text(design).expect("thresholds").loops[0]
+        .stability
+        .certified_variance
+        .map_or("not certified".into(), |b| {
+            format!("{:.4} (×{:.2} the simulated variance)", b.value, b.value / ty.pred2.value)
+        });
+    println!(
+        "| certified variance bound B on E‖x − x̂^s‖² (holds in the real network, docs/certificate.md §2a) | – | – | {certified} |"
+    );
     println!("| state second moment E‖x‖² | – | – | {} |\n", pm(ty.state2.value, ty.state2.se));
     println!("Event probability per delay (the design asks for 0.8 at every d):\n");
     println!("| d | design p_γ,d | Monte Carlo | periods at d |");
@@ -182,9 +191,15 @@ fn coupled_section() {
     );
     println!("k₀ failed periods; s_k still falls beyond, so λ̂ lies at or below the limit λ*), with its 95 % interval.");
     println!("|Δp| is the largest distance of a simulated event probability from its target over the delays");
-    println!("with at least 10⁵ periods counted.\n");
-    println!("| network | verdict | κ | λ* | λ̂ [95 %] | simulated E‖x − x̂^s‖² | coupled | exact | Bianchi | \\|Δp\\| |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("with at least 10⁵ periods counted. \"certified B\" is the certified variance bound where the");
+    println!(
+        "certificate holds (docs/certificate.md §2a; it holds in the real network), with its ratio to the"
+    );
+    println!("simulated variance (never below 1).\n");
+    println!(
+        "| network | verdict | κ | λ* | λ̂ [95 %] | simulated E‖x − x̂^s‖² | coupled | exact | Bianchi | certified B | \\|Δp\\| |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for n in table["network"].as_array().expect("networks") {
         coupled_row(n);
     }
@@ -220,7 +235,7 @@ fn coupled_row(n: &toml::Value) {
         Err(e) => {
             let r = &reports[0];
             println!(
-                "| {name}: {what} | {} | {} | {} | – | diverges ({}) | – | – | – | – |",
+                "| {name}: {what} | {} | {} | {} | – | diverges ({}) | – | – | – | – | – |",
                 r.real.level.code(),
                 kappa(r.real.tail_index),
                 num(r.real.failure_run_rate),
@@ -269,8 +284,11 @@ fn coupled_row(n: &toml::Value) {
         } else {
             format!("{name}: {what}")
         };
+        let certified = r
+            .certified_variance
+            .map_or("–".into(), |b| format!("{:.4} (×{:.2})", b.value, b.value / ty.pred2.value));
         println!(
-            "| {label} | {} | {} | {} | {lam} | {v} | {coupled} | {} | {} | {dp} |",
+            "| {label} | {} | {} | {} | {lam} | {v} | {coupled} | {} | {} | {certified} | {dp} |",
             r.real.level.code(),
             kappa(r.real.tail_index),
             num(r.real.failure_run_rate),

@@ -4,6 +4,7 @@
 //! reports.
 
 use etde::commands::simulate_from_text;
+use etde::commands::JobCommand;
 use etde::model::certificate::{certified_persistence_range, WorstContention};
 use etde::model::network::{Csma, NetworkModel};
 use etde::par::Par;
@@ -190,7 +191,7 @@ fn the_three_answers_are_printed_and_stored() {
     };
     // (job, printed answer, certificate attribute)
     let cases = [
-        (job(0.4, 0.8, "bianchi"), "stability: certified in the real network (worst-contention ratio r < 1)\n  real network: s_worst = 0.661386", "certified"),
+        (job(0.4, 0.8, "bianchi"), "stability: certified in the real network (worst-contention ratio r < 1): E variance <= 4.3919 (certified bound)\n  real network: s_worst = 0.661386", "certified"),
         // Stable in the paper's model, unstable in the real network (the
         // simulation agrees: its failure-run rate is 0.487 against the
         // coupled model's 0.489, and its variance does not settle).
@@ -279,4 +280,94 @@ fn region_draws_the_certified_layer() {
         assert_eq!(cert[j] == 1, inside, "pα = {p}");
         assert!(cert.chunks(q).all(|row| row[j] == cert[j]), "the certificate does not depend on p_gamma");
     }
+}
+
+/// The certified variance bound against the real network: on every
+/// certified loop of the coupled model's validation set
+/// (`data/validation/coupled_networks.toml`, 25 000 periods × 40
+/// replications each) and three more (the paper's design, a stable plant
+/// on a jammed network, an order-2 plant with an elliptic trigger), the
+/// simulated E‖x − x̂^s‖² minus 3 SE never exceeds the bound, and the
+/// bound is absent exactly where the certificate fails.
+#[test]
+fn the_certified_variance_bound_is_never_below_the_simulated_variance() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/validation/coupled_networks.toml");
+    let table: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+    let mut jobs: Vec<(String, String)> = table["network"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| {
+            let job = n["job"].as_str().unwrap().replace("periods = 100000", "periods = 25000");
+            (n["name"].as_str().unwrap().to_string(), job)
+        })
+        .collect();
+    let sim = "[simulate]\nperiods = 25000\nwarmup = 500\nreplications = 40\nseed = 9\n";
+    jobs.push((
+        "paper design".into(),
+        format!(
+            "[system]\nA = 1.5\nnoise_cov = 1.0\n[network]\nnodes = 5\npersistence = 0.4\nattempts = 10\n\
+             [policy]\nkind = \"constant\"\np_event = 0.8\n[thresholds]\ndelays = 12\n{sim}"
+        ),
+    ));
+    jobs.push((
+        "stable plant, jammed network".into(),
+        format!(
+            "[system]\nA = 0.8\nnoise_cov = 2.0\n[network]\nnodes = 10\npersistence = 0.9\nattempts = 4\n\
+             [thresholds]\nvalues = [0.5]\ndelays = 8\n{sim}"
+        ),
+    ));
+    jobs.push((
+        "order 2, elliptic trigger".into(),
+        format!(
+            "[system]\nA = [[1.1, 0.6], [-0.3, 0.9]]\nnoise_cov = [[1.0, 0.4], [0.4, 0.6]]\n\
+             trigger_weight = [[1.0, 0.2], [0.2, 1.5]]\n[network]\nnodes = 3\npersistence = 0.4\nattempts = 6\n\
+             [thresholds]\nvalues = [1.2, 1.0, 1.4, 1.1, 1.6, 1.3]\ndelays = 6\n{sim}"
+        ),
+    ));
+    let mut checked = Vec::new();
+    for (name, job) in &jobs {
+        let reports: Vec<etde::model::stability::StabilityReport> = if job.contains("values = ") {
+            let out = etde::commands::Evolve
+                .run_text(job, &etde::commands::Options::default(), etde::commands::Context::quiet())
+                .unwrap();
+            match out {
+                etde::commands::Plant::Scalar(e) => e.loops.into_iter().map(|l| l.stability).collect(),
+                etde::commands::Plant::OrderN(v) => vec![v.stability],
+            }
+        } else {
+            etde::commands::thresholds_from_text(job)
+                .unwrap()
+                .loops
+                .into_iter()
+                .map(|l| l.stability)
+                .collect()
+        };
+        for r in &reports {
+            let certified = r.certificate.status == etde::model::certificate::CertificateStatus::Certified;
+            assert_eq!(certified, r.certified_variance.is_some(), "{name}: bound present iff certified");
+        }
+        if reports.iter().all(|r| r.certified_variance.is_none()) {
+            continue;
+        }
+        let out = simulate_from_text(job, Par::default()).unwrap();
+        for (k, ty) in out.result.types.iter().enumerate() {
+            let Some(b) = reports[k].certified_variance else { continue };
+            let (v, se) = (ty.pred2.value, ty.pred2.se);
+            assert!(
+                v - 3.0 * se <= b.value,
+                "{name} loop {}: simulated {v} ± {se} above the bound {}",
+                k + 1,
+                b.value
+            );
+            checked.push(format!(
+                "{name} loop {}: bound {:.4} / simulated {v:.4} = {:.2}",
+                k + 1,
+                b.value,
+                b.value / v
+            ));
+        }
+    }
+    eprintln!("{}", checked.join("\n"));
+    assert!(checked.len() >= 8, "only {} certified loops:\n{}", checked.len(), checked.join("\n"));
 }

@@ -192,21 +192,7 @@ fn every_example_job_in_data_runs() {
             n += 1;
             continue;
         }
-        let cmd = if name.starts_with("threshold") {
-            "thresholds"
-        } else if name.starts_with("region") {
-            "region"
-        } else if name.starts_with("majorize") {
-            "majorize"
-        } else if name.starts_with("simulate") {
-            "simulate"
-        } else if name.starts_with("design") {
-            "design"
-        } else if name.starts_with("rate") {
-            "rate"
-        } else {
-            "evolve"
-        };
+        let cmd = common::command_for(&name).expect("a single job");
         let (code, _, stderr) = etde(dir.path(), &[cmd, path.to_str().unwrap(), "-o", "x.h5", "-q"]);
         assert_eq!(code, 0, "{}: {stderr}", path.display());
         assert!(dir.path().join("x.h5").exists());
@@ -300,15 +286,7 @@ fn every_job_command_takes_threads_and_gives_the_same_bits() {
             assert_eq!(code, 0, "{cmd} {file} --threads {t}: {err}");
             let f = hdf5::File::open(&out).unwrap();
             assert_eq!(read_attr(&f, "threads"), t, "{cmd} {file}");
-            let mut all = std::collections::BTreeMap::new();
-            for g in f.member_names().unwrap() {
-                all.extend(common::h5_dump(&out, &g));
-            }
-            // Run-time figures are not results.
-            all.retain(|name, _| {
-                !name.contains("wall") && !name.ends_with("/seconds") && !name.contains("per_second")
-            });
-            dumps.push(all);
+            dumps.push(common::results_of(&out));
         }
         assert!(!dumps[0].is_empty(), "{cmd} {file}: nothing compared");
         for (name, v) in &dumps[0] {

@@ -185,3 +185,51 @@ fn a_design_without_a_model_uses_the_coupled_one() {
         e.delivery[0]
     );
 }
+
+/// `design.certified_variance_cap`: the constrained optimum's certified
+/// variance bound (from `etde thresholds` at the designed point, the
+/// stability report's figure) is within the cap, which binds when set
+/// below the unconstrained optimum's bound; a cap no certified design can
+/// meet leaves no feasible point.
+#[test]
+fn the_certified_variance_cap_holds_at_the_optimum() {
+    let vars = "variables = { \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }\n";
+    let bound_at = |x: &[f64]| {
+        let job = PAPER
+            .replace("persistence = 0.4", &format!("persistence = {}", x[1]))
+            .replace("p_event = 0.8", &format!("p_event = {}\n[thresholds]\ndelays = \"auto\"", x[0]));
+        let th = etde::commands::thresholds_from_text(&job).unwrap();
+        th.loops[0].stability.certified_variance.map(|b| b.value)
+    };
+    let free = optimize(&problem(&format!("{PAPER}[design]\n{vars}")), Par::Rayon, &Progress::off()).unwrap();
+    let b_free = bound_at(&free.x).expect("the free optimum is certified");
+    let cap = 0.95 * b_free;
+    let capped = optimize(
+        &problem(&format!("{PAPER}[design]\n{vars}certified_variance_cap = {cap}\n")),
+        Par::Rayon,
+        &Progress::off(),
+    )
+    .unwrap();
+    assert!(capped.eval.violation.is_none(), "{:?}", capped.eval.violation);
+    let b = bound_at(&capped.x).expect("certified");
+    // The search evaluates at a looser horizon (SEARCH_HORIZON_TOL): the
+    // rerun's thresholds run a few delays longer and their largest value,
+    // which the bound reads, is up to ~1e-6 higher.
+    assert!(b <= cap * (1.0 + 1e-5), "bound {b} above the cap {cap} at {:?}", capped.x);
+    assert!(b >= cap * (1.0 - 1e-3), "cap not binding: bound {b}, cap {cap}");
+    assert!(capped.eval.value >= free.eval.value - 1e-9, "{} < {}", capped.eval.value, free.eval.value);
+    // Below the least bound of any design (the bound is at least Σw = 1).
+    let none = optimize(
+        &problem(&format!("{PAPER}[design]\n{vars}certified_variance_cap = 0.5\n")),
+        Par::Rayon,
+        &Progress::off(),
+    );
+    match none {
+        Err(e) => assert!(e.to_string().contains("infeasible design"), "{e}"),
+        Ok(r) => assert!(
+            r.eval.violation.as_deref().is_some_and(|v| v.contains("certified")),
+            "{:?}",
+            r.eval.violation
+        ),
+    }
+}

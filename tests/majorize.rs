@@ -103,6 +103,7 @@ fn stability_for(p: f64, s: f64, rho: f64) -> etde::model::stability::StabilityR
         limit: None,
         worst: WorstContention::fixed(s),
         bound: ThresholdBound::Bounded,
+        plant: etde::model::stability::PlantBound::scalar(rho, 1.0, &[1.0]),
     })
 }
 

@@ -15,6 +15,7 @@ mod design;
 mod evolve;
 mod majorize;
 mod order_n;
+pub use order_n::Plant;
 mod rate;
 pub use rate::{Rate, RateTable};
 mod region;

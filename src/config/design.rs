@@ -66,6 +66,9 @@ pub struct DesignProblem {
     pub objective: Objective,
     /// Per-loop expected-variance cap (`event_rate`: required).
     pub variance_cap: Option<f64>,
+    /// Per-loop cap on the certified variance bound (a design over it, or
+    /// not certified, is infeasible).
+    pub certified_variance_cap: Option<f64>,
     /// Scan points per variable.
     pub scan: usize,
     /// Nelder–Mead starts.
@@ -203,11 +206,16 @@ impl DesignProblem {
             });
         }
         let (certified, certified_margin) = certification(&spec)?;
+        let certified_variance_cap = spec
+            .certified_variance_cap
+            .map(|c| positive("design.certified_variance_cap", c, ""))
+            .transpose()?;
         let me = Self {
             base,
             variables,
             objective,
             variance_cap,
+            certified_variance_cap,
             scan,
             starts,
             max_iters,

@@ -115,6 +115,8 @@ pub struct DesignSpec {
     pub variables: Option<toml::Table>,
     /// Largest expected variance per loop (`event_rate`; optional otherwise).
     pub variance_cap: Option<f64>,
+    /// Largest certified variance bound per loop (the real network's).
+    pub certified_variance_cap: Option<f64>,
     /// Coarse scan points per variable (≤ 2 variables: a full grid).
     pub scan: Option<i64>,
     /// Nelder–Mead starts (the best scan points).

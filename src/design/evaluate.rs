@@ -172,6 +172,11 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
                 ));
             }
         }
+        if let Some(cap) = pb.certified_variance_cap {
+            let (e, why) = certified_cap_excess(k, &certs[k], l, &res.thresholds, cap);
+            excess += e;
+            violation = violation.or(why);
+        }
         variance.push(v);
         reliability.push(idle.pi_idle[0]);
     }
@@ -244,6 +249,50 @@ fn coupled_failure(
             k + 1
         ))),
         None => Err(e),
+    }
+}
+
+/// With `design.certified_variance_cap`: loop `k`'s excess over the cap of
+/// its certified variance bound (1 and the reason where it has none: not
+/// certified) and the violation, if any.
+fn certified_cap_excess(
+    k: usize,
+    cert: &Certificate,
+    l: &config::ThresholdLoop,
+    thresholds: &[f64],
+    cap: f64,
+) -> (f64, Option<String>) {
+    let bound = (cert.status == CertificateStatus::Certified)
+        .then(|| {
+            crate::model::certified_variance::certified_variance_scalar(
+                l.a,
+                l.noise_var,
+                crate::model::stability::delta_max(thresholds),
+                cert.worst.delivery,
+            )
+        })
+        .flatten();
+    match bound {
+        None => (
+            1.0 + (cert.ratio - 1.0).max(0.0),
+            Some(format!(
+                "loop {}: not certified in the real network (r = {:.6}), so it has no certified variance bound \
+                 (design.certified_variance_cap = {cap})",
+                k + 1,
+                cert.ratio
+            )),
+        ),
+        Some(b) => {
+            let over = b.value > cap * (1.0 + CAP_TOL);
+            let why = over.then(|| {
+                format!(
+                    "loop {}: certified variance bound {:.6} above design.certified_variance_cap = {cap}",
+                    k + 1,
+                    b.value
+                )
+            });
+            ((b.value / cap - 1.0).max(0.0), why)
+        }
     }
 }
 

@@ -6,6 +6,7 @@
 
 pub mod anderson;
 pub mod certificate;
+pub mod certified_variance;
 pub mod coupled;
 pub mod fixed_point;
 pub mod joint;

@@ -9,6 +9,7 @@
 use crate::engine::markov::{geometric_tail, IdleDistribution};
 use crate::engine::scalar::{HorizonEstimate, VarianceTail};
 use crate::model::certificate::{certify, Certificate, CertificateStatus, ThresholdBound, WorstContention};
+use crate::model::certified_variance::{certified_variance, BoundInputs};
 use crate::model::verdict::{decide, ratio_text, RateSource, RealEvidence, RealLevel, RealVerdict};
 
 /// The paper's model's verdict (its theorems and the variance sum).
@@ -91,6 +92,50 @@ pub struct StabilityInput<'a> {
     pub worst: WorstContention,
     /// Whether the policy's thresholds are bounded (the certificate's premise).
     pub bound: ThresholdBound,
+    /// The plant and the largest threshold, for the certified variance bound.
+    pub plant: PlantBound,
+}
+
+/// What the certified variance bound reads of a loop
+/// ([`crate::model::certified_variance`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantBound {
+    /// `A` (n × n).
+    pub a: nalgebra::DMatrix<f64>,
+    /// `Σw` (n × n).
+    pub noise_cov: nalgebra::DMatrix<f64>,
+    /// `λ_min(W)` of the trigger weight (1: the ball).
+    pub weight_min: f64,
+    /// `Δ_max`: the largest threshold the loop runs (computed thresholds
+    /// repeat their last value beyond `D`; the bound is for the thresholds
+    /// as run, so their own error in meeting a target does not enter).
+    pub delta_max: f64,
+}
+
+impl PlantBound {
+    /// A scalar loop running `thresholds`.
+    pub fn scalar(a: f64, noise_var: f64, thresholds: &[f64]) -> Self {
+        Self {
+            a: nalgebra::DMatrix::from_element(1, 1, a),
+            noise_cov: nalgebra::DMatrix::from_element(1, 1, noise_var),
+            weight_min: 1.0,
+            delta_max: delta_max(thresholds),
+        }
+    }
+}
+
+/// A bound in words: 4 decimals, e notation from 1e6 (it reaches `1/s_worst`).
+pub fn bound_text(v: f64) -> String {
+    if v.abs() >= 1e6 {
+        format!("{v:.4e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// The largest threshold (NaN where one is not finite).
+pub fn delta_max(thresholds: &[f64]) -> f64 {
+    thresholds.iter().fold(0.0, |m: f64, &v| if v.is_nan() || m.is_nan() { f64::NAN } else { m.max(v) })
 }
 
 impl StabilityInput<'_> {
@@ -174,6 +219,8 @@ pub struct StabilityReport {
     /// The verdict in the real network (certificate, floor bound and the
     /// coupled model's `λ*`; [`Self::attach_real`]).
     pub real: RealVerdict,
+    /// The certified variance bound `B` (where the certificate holds).
+    pub certified_variance: Option<crate::model::certified_variance::CertifiedVariance>,
 }
 
 impl StabilityReport {
@@ -194,9 +241,13 @@ impl StabilityReport {
     /// nothing decides it, the certificate and the paper's model.
     pub fn answer_text(&self) -> String {
         match self.real.level {
-            RealLevel::Certified => {
-                "certified in the real network (worst-contention ratio r < 1)".to_string()
-            }
+            RealLevel::Certified => match self.certified_variance {
+                Some(b) => format!(
+                    "certified in the real network (worst-contention ratio r < 1): E variance <= {} (certified bound)",
+                    bound_text(b.value)
+                ),
+                None => "certified in the real network (worst-contention ratio r < 1)".to_string(),
+            },
             RealLevel::Undecided => {
                 format!("{}; {}", self.real.text(&self.certificate, self.rho), self.model_text())
             }
@@ -505,6 +556,17 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
         predicted_converges: sums.predicted.tail.is_some(),
     });
     let certificate = certify(inp.worst.clone(), inp.rho, inp.bound.clone());
+    let certified_variance = (certificate.status == CertificateStatus::Certified)
+        .then(|| {
+            certified_variance(&BoundInputs {
+                a: &inp.plant.a,
+                noise_cov: &inp.plant.noise_cov,
+                delta_max: inp.plant.delta_max,
+                weight_min: inp.plant.weight_min,
+                worst: certificate.worst.delivery,
+            })
+        })
+        .flatten();
     let real = decide(
         &certificate,
         inp.rho,
@@ -533,6 +595,7 @@ pub fn report(inp: &StabilityInput<'_>) -> StabilityReport {
         reason,
         answer: answer(certificate.status, verdict),
         certificate,
+        certified_variance,
     }
 }
 

@@ -260,6 +260,8 @@ pub static ENTRIES: &[Entry] = &[
     e("stability", "[loop_{k}/][norm/]stability/worst_contention_delivery", "1-D", "1", "s_worst: delivery probability of a pending loop in a period in which every other loop contends from the first attempt (a lower bound on every period's delivery in the real network)"),
     e("stability", "[loop_{k}/][norm/]stability/worst_contention_delivery_bianchi", "1-D", "1", "Bianchi's analogue of s_worst (every other tau = 1 in the decoupled model); not used by the certificate"),
     e("stability", "[loop_{k}/][norm/]stability/worst_contention_ratio", "1-D", "1", "r = (1 - s_worst) rho(A)^2; r < 1 with bounded thresholds certifies mean-square stability in the real network"),
+    e("stability", "[loop_{k}/][norm/]stability/certified_variance_bound", "1-D", "1", "B: bound on the expected variance E||e||^2 (long-run mean) in the real network where the certificate holds, B = s_worst lambda_max(A'PA) Delta_max^2 m + tr(P Sigma_w) with P = (1 - s_worst) A'PA + I (docs/certificate.md); includes its rounding error"),
+    e("stability", "[loop_{k}/][norm/]stability/certified_variance_bound_error_estimate", "1-D", "1", "rounding error estimate of certified_variance_bound (already added to it)"),
     e("stability", "[loop_{k}/][norm/]stability/certified", "1-D u8", "1", "1 when the real-network certificate holds (see the certificate attribute)"),
     e("stability", "[loop_{k}/][norm/]stability/certificate", "attribute", "", ""),
     e("stability", "[loop_{k}/][norm/]stability/worst_contention_source", "attribute", "", ""),

@@ -177,6 +177,22 @@ fn write_certificate(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), E
         "1",
         "1 when the real-network certificate holds (see the certificate attribute)",
     )?;
+    if let Some(bound) = r.certified_variance {
+        w.f64_1d(
+            &format!("{g}/certified_variance_bound"),
+            &[bound.value],
+            "1",
+            "B: bound on the expected variance E||e||^2 (long-run mean) in the real network where the certificate \
+             holds, B = s_worst lambda_max(A'PA) Delta_max^2 m + tr(P Sigma_w) with P = (1 - s_worst) A'PA + I \
+             (docs/certificate.md); includes its rounding error",
+        )?;
+        w.f64_1d(
+            &format!("{g}/certified_variance_bound_error_estimate"),
+            &[bound.error],
+            "1",
+            "rounding error estimate of certified_variance_bound (already added to it)",
+        )?;
+    }
     w.group_attr(g, "certificate", c.status.code())?;
     w.group_attr(g, "worst_contention_source", &c.worst.describe())?;
     if let ThresholdBound::Unbounded(why) = &c.bound {

@@ -11,7 +11,7 @@ use crate::error::EtdeError;
 use crate::model::certificate::ThresholdBound;
 use crate::model::fixed_point::{FixedPointParams, StopReason};
 use crate::model::joint::{JointSolution, LoopType};
-use crate::model::stability::{self, StabilityInput, StabilityReport};
+use crate::model::stability::{self, PlantBound, StabilityInput, StabilityReport};
 use crate::par::Par;
 use crate::progress::Progress;
 
@@ -184,6 +184,7 @@ pub fn run_evolve(job: EvolveJob, par: Par, progress: &Progress) -> Result<Evolv
             limit: Some(&horizon),
             worst: job.network.worst_contention(),
             bound: ThresholdBound::Bounded,
+            plant: PlantBound::scalar(problem.a, problem.noise_var, &problem.thresholds),
         });
         if let Some((lo, hi)) = stability.variance_predicted.total() {
             horizon.clamp_expected_variance(lo, hi);

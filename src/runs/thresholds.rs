@@ -15,7 +15,7 @@ use crate::model::fixed_point::FixedPointParams;
 use crate::model::joint::{self, JointSolution, LoopType};
 use crate::model::policy::{Policy, RateOf};
 use crate::model::rate::{solve_rate, RatePlant};
-use crate::model::stability::{self, StabilityInput, StabilityReport};
+use crate::model::stability::{self, PlantBound, StabilityInput, StabilityReport};
 use crate::par::Par;
 use crate::progress::Progress;
 
@@ -351,6 +351,7 @@ fn finish_loop(
         limit: Some(&horizon),
         worst: job.network.worst_contention(),
         bound: l.policy.threshold_bound(),
+        plant: PlantBound::scalar(l.a, l.noise_var, &result.thresholds),
     });
     if let Some((lo, hi)) = stability.variance_predicted.total() {
         horizon.clamp_expected_variance(lo, hi);

@@ -14,7 +14,7 @@ use crate::error::EtdeError;
 use crate::model::fixed_point::{self, FixedPointParams};
 use crate::model::joint::{self, JointSolution, LoopType};
 use crate::model::network::Csma;
-use crate::model::stability::{self, StabilityInput, StabilityReport};
+use crate::model::stability::{self, PlantBound, StabilityInput, StabilityReport};
 use crate::par::Par;
 use crate::progress::Progress;
 use nalgebra::DMatrix;
@@ -381,6 +381,11 @@ pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Resul
         t.iter().all(|v| v.to_bits() == first.to_bits()).then_some(first)
     });
     let busy = joint.as_ref().map(|j| j.by_type.busy[0]);
+    let thresholds: &[f64] = match (&quadrature, &particles) {
+        (Some(q), _) => &q.thresholds,
+        (_, Some(p)) => &p.thresholds,
+        _ => &job.thresholds,
+    };
     let report_with = |rho: f64, bound: &[f64]| {
         stability::report(&StabilityInput {
             deliveries: &[],
@@ -396,6 +401,12 @@ pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Resul
             limit: None,
             worst: job.network.worst_contention(),
             bound: job.threshold_bound.clone(),
+            plant: PlantBound {
+                a: job.plant.a().clone(),
+                noise_cov: job.plant.noise_cov().clone(),
+                weight_min: job.plant.weight().clone().symmetric_eigenvalues().min(),
+                delta_max: stability::delta_max(thresholds),
+            },
         })
     };
     let stability = report_with(job.plant.spectral_radius(), &job.plant.bound_traces(d_max));

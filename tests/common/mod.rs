@@ -37,6 +37,37 @@ pub fn etde(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// The command that runs a `data/` example, by its file name's prefix
+/// (`sweep*` files are batch jobs: `None`).
+pub fn command_for(name: &str) -> Option<&'static str> {
+    let table = [
+        ("threshold", "thresholds"),
+        ("region", "region"),
+        ("majorize", "majorize"),
+        ("simulate", "simulate"),
+        ("design", "design"),
+        ("rate", "rate"),
+    ];
+    if name.starts_with("sweep") {
+        return None;
+    }
+    Some(table.iter().find(|(p, _)| name.starts_with(p)).map_or("evolve", |&(_, c)| c))
+}
+
+/// Every dataset of an HDF5 file, bit for bit (`h5_dump` of each root
+/// group), without run-time figures (wall-clock times and rates).
+pub fn results_of(path: &std::path::Path) -> std::collections::BTreeMap<String, String> {
+    let f = hdf5::File::open(path).unwrap();
+    let mut all = std::collections::BTreeMap::new();
+    for g in f.member_names().unwrap() {
+        all.extend(h5_dump(path, &g));
+    }
+    all.retain(|name, _| {
+        !name.contains("wall") && !name.ends_with("/seconds") && !name.contains("per_second")
+    });
+    all
+}
+
 /// The sorted file names in `dir`.
 pub fn files_in(dir: &std::path::Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
