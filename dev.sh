@@ -73,18 +73,19 @@ python_tests() {
         "$tmp/venv/bin/python" -m pytest python/tests -q -p no:cacheprovider
 }
 
-# cmake for the HDF5 source build: on PATH, else apt-get (root), else pip.
+# cmake >= 3.26 for the HDF5 source build: on PATH, else from pip into
+# target/cmake-venv (Debian 12's cmake, 3.25, is too old for HDF5 1.14).
 ensure_cmake() {
-    command -v cmake >/dev/null 2>&1 && return 0
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-        echo "dev.sh: installing cmake with apt-get" >&2
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq cmake >/dev/null
-    else
-        echo "dev.sh: installing cmake with pip (user site)" >&2
-        python3 -m pip install -q --user cmake
-        export PATH="$(python3 -m site --user-base)/bin:$PATH"
+    if command -v cmake >/dev/null 2>&1 && cmake --version | awk 'NR == 1 { split($3, v, "."); exit !(v[1] > 3 || (v[1] == 3 && v[2] >= 26)) }'; then
+        return 0
     fi
+    local venv="$PWD/target/cmake-venv"
+    if [ ! -x "$venv/bin/cmake" ]; then
+        echo "dev.sh: installing cmake (>= 3.26) with pip into target/cmake-venv" >&2
+        python3 -m venv "$venv"
+        "$venv/bin/python" -m pip install -q --disable-pip-version-check "cmake>=3.26"
+    fi
+    export PATH="$venv/bin:$PATH"
 }
 
 # The static binary: target/static/release/etde (its own target folder, so
@@ -96,13 +97,15 @@ static_build() {
 }
 
 # The portable wheel: HDF5 compiled into the extension, so auditwheel's
-# check finds only the C library and its kin and tags it manylinux.
+# check finds only the C library and its kin and tags it manylinux, with
+# the oldest glibc the build machine's symbols allow (manylinux_2_35 on
+# Debian 12; build inside a manylinux container for an older one).
 wheel_build() {
     ensure_cmake
     local venv="target/wheel-venv"
     [ -x "$venv/bin/maturin" ] || { python3 -m venv "$venv" && "$venv/bin/python" -m pip install -q "maturin>=1.9,<2"; }
     "$venv/bin/maturin" build --release --quiet --features static-hdf5 --target-dir target/static \
-        --compatibility manylinux_2_28 --auditwheel check -o target/wheels
+        --interpreter "$(command -v python3)" --auditwheel check -o target/wheels
     ls target/wheels/etde-*manylinux*.whl
 }
 
@@ -121,15 +124,17 @@ portable_checks() {
     tmp="$(mktemp -d)"
     trap 'rm -rf "$tmp"' RETURN
     python3 -m venv "$tmp/venv"
-    "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest "$(ls target/wheels/etde-*manylinux*.whl | head -1)"
+    "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest h5py tqdm \
+        "$(ls target/wheels/etde-*manylinux*.whl | head -1)"
     local ext
     ext="$("$tmp/venv/bin/python" -c 'import etde._etde as m; print(m.__file__)')"
     if ldd "$ext" | grep -qi hdf5; then
         echo "dev.sh: the wheel's extension links a shared HDF5:" >&2; ldd "$ext" >&2; exit 1
     fi
-    # The wheel's own subset, from the temp folder, with no library path.
-    (cd "$tmp" && env -u LD_LIBRARY_PATH ETDE_PORTABLE=1 "$tmp/venv/bin/python" -m pytest -q -p no:cacheprovider \
-        "$OLDPWD/python/tests/test_portable.py")
+    # The wheel's subset (its own checks, the job inputs and the run
+    # control, against the static binary), with no library path.
+    env -u LD_LIBRARY_PATH ETDE_PORTABLE=1 ETDE_BIN="$PWD/$bin" "$tmp/venv/bin/python" -m pytest -q \
+        -p no:cacheprovider python/tests/test_portable.py python/tests/test_inputs.py python/tests/test_control.py
 }
 
 case "${1:-}" in

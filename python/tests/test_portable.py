@@ -13,14 +13,18 @@ portable = pytest.mark.skipif(os.environ.get("ETDE_PORTABLE") != "1", reason="no
 
 
 def _hdf5_maps():
+    """Shared HDF5 libraries of the system mapped into this process (h5py's
+    own bundled copy, under site-packages, is not the system's)."""
     with open("/proc/self/maps") as f:
-        return sorted({line.split()[-1] for line in f if "hdf5" in line.lower() and "/" in line})
+        paths = {line.split()[-1] for line in f if "/" in line}
+    return sorted(p for p in paths if "libhdf5" in p and p.startswith(("/usr/", "/lib")))
 
 
 @portable
 def test_import_loads_no_shared_hdf5():
     import etde  # noqa: F401
 
+    assert "site-packages" in etde.__file__, etde.__file__
     r = etde.thresholds()
     assert r["thresholds/delta"].shape[0] >= 1
     assert _hdf5_maps() == [], _hdf5_maps()
