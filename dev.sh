@@ -73,19 +73,31 @@ python_tests() {
         "$tmp/venv/bin/python" -m pytest python/tests -q -p no:cacheprovider
 }
 
-# cmake >= 3.26 for the HDF5 source build: on PATH, else from pip into
-# target/cmake-venv (Debian 12's cmake, 3.25, is too old for HDF5 1.14).
+# cmake >= 3.26 (and a build tool) for the HDF5 source build: cmake on
+# PATH if new enough, else from pip into target/cmake-venv (Debian 12's
+# cmake, 3.25, is too old for HDF5 1.14); ninja from pip too where there is
+# no make (Debian's gcc does not bring it).
 ensure_cmake() {
-    if command -v cmake >/dev/null 2>&1 && cmake --version | awk 'NR == 1 { split($3, v, "."); exit !(v[1] > 3 || (v[1] == 3 && v[2] >= 26)) }'; then
-        return 0
-    fi
     local venv="$PWD/target/cmake-venv"
-    if [ ! -x "$venv/bin/cmake" ]; then
-        echo "dev.sh: installing cmake (>= 3.26) with pip into target/cmake-venv" >&2
-        python3 -m venv "$venv"
-        "$venv/bin/python" -m pip install -q --disable-pip-version-check "cmake>=3.26"
+    local version
+    version="$(cmake --version 2>/dev/null | head -1 || true)"
+    if ! awk -v line="$version" 'BEGIN { split(line, w, " "); split(w[3], v, "."); exit !(v[1] > 3 || (v[1] == 3 && v[2] >= 26)) }'; then
+        if [ ! -x "$venv/bin/cmake" ]; then
+            echo "dev.sh: installing cmake (>= 3.26) with pip into target/cmake-venv" >&2
+            python3 -m venv "$venv"
+            "$venv/bin/python" -m pip install -q --disable-pip-version-check "cmake>=3.26"
+        fi
+        export PATH="$venv/bin:$PATH"
     fi
-    export PATH="$venv/bin:$PATH"
+    if ! command -v make >/dev/null 2>&1; then
+        if [ ! -x "$venv/bin/ninja" ]; then
+            echo "dev.sh: no make: installing ninja with pip into target/cmake-venv" >&2
+            [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+            "$venv/bin/python" -m pip install -q --disable-pip-version-check ninja
+        fi
+        export PATH="$PATH:$venv/bin"
+        export CMAKE_GENERATOR=Ninja
+    fi
 }
 
 # The static binary: target/static/release/etde (its own target folder, so
@@ -104,6 +116,7 @@ wheel_build() {
     ensure_cmake
     local venv="target/wheel-venv"
     [ -x "$venv/bin/maturin" ] || { python3 -m venv "$venv" && "$venv/bin/python" -m pip install -q "maturin>=1.9,<2"; }
+    rm -f target/wheels/etde-*.whl
     "$venv/bin/maturin" build --release --quiet --features static-hdf5 --target-dir target/static \
         --interpreter "$(command -v python3)" --auditwheel check -o target/wheels
     ls target/wheels/etde-*manylinux*.whl
@@ -111,10 +124,11 @@ wheel_build() {
 
 # Checks of the static binary and the portable wheel (CI runs them).
 portable_checks() {
+    deps
     static_build
     wheel_build
     local bin=target/static/release/etde
-    if ldd "$bin" | grep -qi hdf5; then
+    if ldd "$bin" | grep -i hdf5 >/dev/null; then
         echo "dev.sh: the static binary links a shared HDF5:" >&2; ldd "$bin" >&2; exit 1
     fi
     echo "dev.sh: ldd of the static binary:" >&2; ldd "$bin" >&2
@@ -122,13 +136,14 @@ portable_checks() {
     ETDE_STATIC_BIN="$PWD/$bin" cargo test --release --test portable
     local tmp
     tmp="$(mktemp -d)"
-    trap 'rm -rf "$tmp"' RETURN
+    # shellcheck disable=SC2064 # the folder is known now
+    trap "rm -rf '$tmp'" EXIT
     python3 -m venv "$tmp/venv"
     "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check numpy pytest h5py tqdm \
-        "$(ls target/wheels/etde-*manylinux*.whl | head -1)"
+        target/wheels/etde-*manylinux*.whl
     local ext
     ext="$("$tmp/venv/bin/python" -c 'import etde._etde as m; print(m.__file__)')"
-    if ldd "$ext" | grep -qi hdf5; then
+    if ldd "$ext" | grep -i hdf5 >/dev/null; then
         echo "dev.sh: the wheel's extension links a shared HDF5:" >&2; ldd "$ext" >&2; exit 1
     fi
     # The wheel's subset (its own checks, the job inputs and the run

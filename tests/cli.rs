@@ -272,6 +272,7 @@ fn every_job_command_takes_threads_and_gives_the_same_bits() {
         ("thresholds", "threshold_coupled.toml"),
         ("majorize", "majorize_example.toml"),
         ("region", "region_example.toml"),
+        ("region", "region_coupled.toml"),
         ("simulate", "simulate_example.toml"),
         ("rate", "rate_example.toml"),
         ("evolve", "order2_example.toml"),

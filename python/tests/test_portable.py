@@ -1,6 +1,6 @@
 """The portable wheel (``./dev.sh wheel``: HDF5 compiled into the
-extension) from a fresh venv with no library path: ``import etde`` loads no
-shared HDF5 library (read from ``/proc/self/maps``), and the package runs
+extension) from a fresh venv with no library path: ``import etde`` maps no
+HDF5 library but h5py's bundled one (read from ``/proc/self/maps``), and the package runs
 and writes its HDF5 file. ``./dev.sh portable`` (CI) runs this with
 ``ETDE_PORTABLE=1``; elsewhere it skips (a development wheel links the
 system HDF5)."""
@@ -13,11 +13,12 @@ portable = pytest.mark.skipif(os.environ.get("ETDE_PORTABLE") != "1", reason="no
 
 
 def _hdf5_maps():
-    """Shared HDF5 libraries of the system mapped into this process (h5py's
-    own bundled copy, under site-packages, is not the system's)."""
+    """HDF5 libraries mapped into this process other than h5py's own
+    bundled copy (which the suite's file readers load): a system, spack or
+    conda libhdf5 anywhere is one."""
     with open("/proc/self/maps") as f:
         paths = {line.split()[-1] for line in f if "/" in line}
-    return sorted(p for p in paths if "libhdf5" in p and p.startswith(("/usr/", "/lib")))
+    return sorted(p for p in paths if "libhdf5" in p and "h5py" not in p)
 
 
 @portable

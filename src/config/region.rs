@@ -62,7 +62,10 @@ pub fn region_job(job: &JobFile) -> Result<RegionProblem, EtdeError> {
     let q = int_or(spec.persistence_points, "region.persistence_points", 1, 100_000, points)?;
     // P × Q cells of seven float arrays each, plus the compared masks, held
     // in memory and written: checked before anything is allocated.
-    let planes = 7.0 + 2.0 * (1.0 + spec.compare_a.as_ref().map_or(0, |v| v.len()) as f64);
+    let plants = 1.0 + spec.compare_a.as_ref().map_or(0, |v| v.len()) as f64;
+    // The coupled model adds per plant lambda*, its model error, the failed
+    // flag and the point's result (about 8 numbers), and two more maps.
+    let planes = 7.0 + 2.0 * plants + if coupled.is_some() { 8.0 * plants + 2.0 } else { 0.0 };
     let bytes = 8.0 * planes * p as f64 * q as f64;
     crate::limits::check_memory(
         "region.p_event_points",

@@ -25,8 +25,9 @@ use nalgebra::DMatrix;
 pub struct CertifiedVariance {
     /// `B`, its rounding error estimate added.
     pub value: f64,
-    /// Rounding error estimate of `value` (the linear solve's residual
-    /// carried through, and the floating-point error of the sums).
+    /// Rounding error estimate of `value`: the solved `P`'s residual
+    /// `‖R‖₂` bounds its relative error in the Loewner order for any `A`
+    /// (`|P̃ − P| ⪯ ‖R‖ P`), plus the last sums' rounding.
     pub error: f64,
 }
 
@@ -64,10 +65,18 @@ pub fn certified_variance(inp: &BoundInputs<'_>) -> Option<CertifiedVariance> {
     // ρ(A) near 1 (1 − c A² = s A² + 1 − A², no cancellation in c).
     let lhs = (DMatrix::<f64>::identity(n * n, n * n) - &k) + k * inp.worst;
     let rhs = DMatrix::<f64>::identity(n, n).reshape_generic(nalgebra::Dyn(n * n), nalgebra::Dyn(1));
-    let vec_p = lhs.clone().lu().solve(&rhs)?;
-    let residual = (&lhs * &vec_p - &rhs).amax();
+    let vec_p = lhs.lu().solve(&rhs)?;
     let p = vec_p.reshape_generic(nalgebra::Dyn(n), nalgebra::Dyn(n));
     let p = (&p + p.transpose()) * 0.5;
+    // The computed P̃ solves P̃ = c AᵀP̃A + I + R exactly, with R its
+    // residual; P̃ − P = Σ_j c^j (Aᵀ)^j R A^j, so −‖R‖ P ⪯ P̃ − P ⪯ ‖R‖ P
+    // (any A) and B ≤ B(P̃) / (1 − ‖R‖).
+    let resid = &p - (&at * &p * inp.a) * c - DMatrix::<f64>::identity(n, n);
+    let resid = (&resid + resid.transpose()) * 0.5;
+    let r_norm = resid.symmetric_eigenvalues().amax();
+    if r_norm >= 0.5 {
+        return None;
+    }
     let apa = &at * &p * inp.a;
     let apa = (&apa + apa.transpose()) * 0.5;
     let lam = apa.symmetric_eigenvalues().max();
@@ -75,9 +84,9 @@ pub fn certified_variance(inp: &BoundInputs<'_>) -> Option<CertifiedVariance> {
     let inside = etde_kernels::normal::central_mass(delta, noise_top);
     let trace = (&p * inp.noise_cov).trace();
     let value = inp.worst * lam * delta * delta * inside + trace;
-    // The solve's residual, amplified by at most 1/(1 − r), in every entry
-    // of P; the sums' own rounding.
-    let error = value * (residual / (1.0 - r) + 8.0 * f64::EPSILON * (n * n) as f64 / (1.0 - r));
+    // The residual's share, and the rounding of the last sums and products
+    // (a few ulps per term, n² terms).
+    let error = value * (r_norm / (1.0 - r_norm) + 8.0 * f64::EPSILON * (n * n + 4) as f64);
     Some(CertifiedVariance { value: value + error, error })
 }
 

@@ -168,19 +168,29 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
             equal_aspect: false,
         })
     };
+    let (basis, paper) = if pb.coupled.is_some() {
+        ("stable region, coupled model (lambda* rho^2 < 1)", "coupled model")
+    } else {
+        ("stable region, Theorem 2", "paper's model")
+    };
+    let layers = if pb.coupled.is_some() {
+        "0 neither, 1 coupled model only, 2 certified only, 3 both"
+    } else {
+        "0 neither, 1 Theorem 2 only, 2 certified only, 3 both"
+    };
     Figure {
         panels: vec![
             heat(
-                "stable region, Theorem 2",
+                basis,
                 count,
                 (0.0, pb.rho.len() as f64),
                 format!("colour: how many of rho = {} are stable", rhos.join(", ")),
             ),
             heat(
-                &format!("real network vs paper's model, rho = {}", pb.rho[0]),
+                &format!("certified vs {paper}, rho = {}", pb.rho[0]),
                 (0..n).map(|i| f64::from(r.stable[0][i]) + 2.0 * f64::from(r.certified[0][i])).collect(),
                 (0.0, 3.0),
-                "0 neither, 1 Theorem 2 only, 2 certified only, 3 both".into(),
+                layers.into(),
             ),
             heat("reliability pi(I,0)", r.reliability.clone(), (0.0, 1.0), "probability [1]".into()),
             heat("loss p_l = 1 - pi(I,0)", r.loss.clone(), (0.0, 1.0), "probability [1]".into()),

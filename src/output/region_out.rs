@@ -11,17 +11,18 @@ pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Resul
     w.f64_1d("/region/p_event", &pb.p_event, "1", "constant-policy event probability p_gamma (rows)")?;
     w.f64_1d("/region/persistence", &pb.persistence, "1", "persistence p_alpha (columns)")?;
     let m = format!("M = {}, R = {}, model {:?}", pb.nodes, pb.attempts, pb.model);
-    w.f64_2d(
-        "/region/reliability",
-        &r.reliability,
-        shape.0,
-        shape.1,
-        "1",
-        &format!("pi(I,0) = p_gamma s; {m}"),
-    )?;
+    let (rel, delivery) = if pb.coupled.is_some() {
+        (
+            format!("pi(I,0) = tau s_bar (coupled model: tau the event rate, s_bar the mean delivery of an event); {m}"),
+            "mean delivery probability of an event s_bar = pi(I,0)/tau (coupled model)",
+        )
+    } else {
+        (format!("pi(I,0) = p_gamma s; {m}"), "delivery probability s")
+    };
+    w.f64_2d("/region/reliability", &r.reliability, shape.0, shape.1, "1", &rel)?;
     w.f64_2d("/region/loss", &r.loss, shape.0, shape.1, "1", "p_l = 1 - pi(I,0)")?;
     w.f64_2d("/region/busy", &r.busy, shape.0, shape.1, "1", "aggregate busy probability 1 - s/p_alpha")?;
-    w.f64_2d("/region/delivery", &r.delivery, shape.0, shape.1, "1", "delivery probability s")?;
+    w.f64_2d("/region/delivery", &r.delivery, shape.0, shape.1, "1", delivery)?;
     w.u8_2d("/region/stable", &r.stable[0], shape, "1", &stable_text(pb, pb.rho[0]))?;
     if let (Some(m), Some(cr)) = (&r.coupled, &pb.coupled) {
         write_coupled(w, pb, cr, m)?;
@@ -80,6 +81,14 @@ pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Resul
             },
         )?;
         if let Some(m) = &r.coupled {
+            let failed: Vec<f64> = m.failed[1..].iter().flatten().map(|&v| f64::from(v)).collect();
+            w.f64_nd(
+                "/region/compare/failed",
+                &failed,
+                &[pb.rho.len() - 1, shape.0, shape.1],
+                "1",
+                "1 where the coupled model could not be computed for the compared rho (its mask reads 0 there)",
+            )?;
             let flat: Vec<f64> = m.failure_run_rate[1..].iter().flatten().copied().collect();
             w.f64_nd(
                 "/region/compare/failure_run_rate",

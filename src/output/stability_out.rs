@@ -183,14 +183,16 @@ fn write_certificate(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), E
             &[bound.value],
             "1",
             "B: bound on the expected variance E||e||^2 (long-run mean) in the real network where the certificate \
-             holds, B = s_worst lambda_max(A'PA) Delta_max^2 m + tr(P Sigma_w) with P = (1 - s_worst) A'PA + I \
+             holds, B = s_worst lambda_max(A'PA) Delta_e^2 m + tr(P Sigma_w) with P = (1 - s_worst) A'PA + I, \
+             Delta_e = Delta_max / sqrt(lambda_min(W)), m = P(|N(0, lambda_max(Sigma_w))| <= Delta_e) \
              (docs/certificate.md); includes its rounding error",
         )?;
         w.f64_1d(
             &format!("{g}/certified_variance_bound_error_estimate"),
             &[bound.error],
             "1",
-            "rounding error estimate of certified_variance_bound (already added to it)",
+            "rounding error estimate of certified_variance_bound (the solved P's residual and the sums' rounding; already \
+             added to it)",
         )?;
     }
     w.group_attr(g, "certificate", c.status.code())?;
