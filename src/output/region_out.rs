@@ -56,22 +56,19 @@ pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Resul
         ),
     )?;
     if pb.rho.len() > 1 {
-        let flat: Vec<u8> = r.certified[1..].iter().flatten().copied().collect();
-        let as_f: Vec<f64> = flat.iter().map(|&v| f64::from(v)).collect();
+        let dims = [pb.rho.len() - 1, shape.0, shape.1];
         w.f64_nd(
             "/region/compare/certified",
-            &as_f,
-            &[pb.rho.len() - 1, shape.0, shape.1],
+            &stacked(&r.certified),
+            &dims,
             "1",
             "real-network certified masks (1/0) per compared rho, p_gamma rows, p_alpha columns",
         )?;
-        let flat: Vec<u8> = r.stable[1..].iter().flatten().copied().collect();
-        let as_f: Vec<f64> = flat.iter().map(|&v| f64::from(v)).collect();
         w.f64_1d("/region/compare/rho", &pb.rho[1..], "1", "spectral radii compared (region.compare_a)")?;
         w.f64_nd(
             "/region/compare/stable",
-            &as_f,
-            &[pb.rho.len() - 1, shape.0, shape.1],
+            &stacked(&r.stable),
+            &dims,
             "1",
             if pb.coupled.is_some() {
                 "stable masks (1/0) per compared rho, computed by the coupled model (lambda* rho^2 < 1 with each \
@@ -81,25 +78,29 @@ pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Resul
             },
         )?;
         if let Some(m) = &r.coupled {
-            let failed: Vec<f64> = m.failed[1..].iter().flatten().map(|&v| f64::from(v)).collect();
             w.f64_nd(
                 "/region/compare/failed",
-                &failed,
-                &[pb.rho.len() - 1, shape.0, shape.1],
+                &stacked(&m.failed),
+                &dims,
                 "1",
                 "1 where the coupled model could not be computed for the compared rho (its mask reads 0 there)",
             )?;
-            let flat: Vec<f64> = m.failure_run_rate[1..].iter().flatten().copied().collect();
             w.f64_nd(
                 "/region/compare/failure_run_rate",
-                &flat,
-                &[pb.rho.len() - 1, shape.0, shape.1],
+                &stacked(&m.failure_run_rate),
+                &dims,
                 "1",
                 "lambda* per compared rho (coupled model, each plant's own thresholds), p_gamma rows, p_alpha columns",
             )?;
         }
     }
     Ok(())
+}
+
+/// The compared plants' maps (`rho[1..]`) stacked as one `n × P × Q`
+/// float array.
+fn stacked<T: Copy + Into<f64>>(maps: &[Vec<T>]) -> Vec<f64> {
+    maps[1..].iter().flatten().map(|&v| v.into()).collect()
 }
 
 /// The `stable` mask's description: Theorem 2, or the coupled model's
