@@ -22,13 +22,19 @@ fn same_tree(cmd: &dyn etde::commands::Registered, text: &str, dir: &Path, tag: 
     file.close().expect("close");
     let tree = H5Writer::tree(name, &job.text).expect("tree");
     done.write(&tree).expect("write tree");
-    let built = tree.into_tree();
+    let built = tree.into_tree().unwrap();
     let read = Tree::read(&tmp).expect("read");
     assert_eq!(built.nodes.len(), read.nodes.len(), "{tag}: node count");
     for (b, r) in built.nodes.iter().zip(&read.nodes) {
         assert_eq!(b.path, r.path, "{tag}: order");
         assert_eq!(b.shape, r.shape, "{tag}: shape of {}", b.path);
         assert_eq!(b.attrs, r.attrs, "{tag}: attributes of {}", b.path);
+        assert_eq!(b.dims, r.dims, "{tag}: dimensions of {}", b.path);
+        assert!(
+            b.data.is_none() || b.dims.iter().all(|d| !d.is_empty()),
+            "{tag}: an axis of {} has no dimension",
+            b.path
+        );
         match (&b.data, &r.data) {
             (Some(Data::F64(x)), Some(Data::F64(y))) => {
                 let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
@@ -82,5 +88,5 @@ fn text_with_a_nul_byte_and_scalars_agree_too() {
         assert!(w.f64_1d("s/x", &[1.0], "1", "under a dataset").is_err(), "a dataset is no group");
     }
     file.close().unwrap();
-    assert_eq!(tree.into_tree(), Tree::read(&tmp).unwrap());
+    assert_eq!(tree.into_tree().unwrap(), Tree::read(&tmp).unwrap());
 }

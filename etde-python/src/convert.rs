@@ -109,21 +109,22 @@ fn node_attrs<'py>(py: Python<'py>, n: &Node) -> PyResult<Bound<'py, PyDict>> {
     Ok(attrs)
 }
 
-/// The tree as a list of `(path, data, attrs)` (`data` as [`node_data`]).
+/// The tree as a list of `(path, data, attrs, dims)` (`data` as
+/// [`node_data`]; `dims` the dimension names of a dataset's axes).
 pub(crate) fn tree_to_py<'py>(py: Python<'py>, tree: &Tree) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
     for n in &tree.nodes {
-        out.append((n.path.as_str(), node_data(py, n)?, node_attrs(py, n)?))?;
+        out.append((n.path.as_str(), node_data(py, n)?, node_attrs(py, n)?, n.dims.clone()))?;
     }
     Ok(out)
 }
 
-/// The tree's index: `(path, is_dataset, attrs)` per node, no values (a
+/// The tree's index: `(path, is_dataset, attrs, dims)` per node, no values (a
 /// run's arrays are made when first asked for).
 pub(crate) fn tree_index<'py>(py: Python<'py>, tree: &Tree) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
     for n in &tree.nodes {
-        out.append((n.path.as_str(), n.data.is_some(), node_attrs(py, n)?))?;
+        out.append((n.path.as_str(), n.data.is_some(), node_attrs(py, n)?, n.dims.clone()))?;
     }
     Ok(out)
 }

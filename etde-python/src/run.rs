@@ -238,7 +238,7 @@ fn execute(
     let w = H5Writer::tree(cmd.spec().name, &job.text)?;
     w.root_attr("threads", &used.to_string())?;
     done.write(&w)?;
-    let tree = w.into_tree();
+    let tree = w.into_tree()?;
     Ok(Run {
         done: Mutex::new(done),
         tree,

@@ -117,16 +117,20 @@ class Result(Group):
         # path -> values (None: a group; _LAZY: a run's dataset not yet asked for)
         self._nodes: Dict[str, Any] = {}
         self._attrs: Dict[str, Dict[str, Any]] = {}
-        for p, data, attrs in nodes:
+        # path -> the dimension names of a dataset's axes (its HDF5
+        # dimension scales; "" for an axis with none)
+        self._dims: Dict[str, List[str]] = {}
+        for p, data, attrs, dims in nodes:
             self._nodes[p] = data
             self._attrs[p] = attrs
+            self._dims[p] = list(dims)
         self._run = run
         self._file = path
 
     @classmethod
     def _of_run(cls, run: Any) -> "Result":
         # The arrays are made on first access (most runs are read in part).
-        return cls([(p, _LAZY if is_ds else None, a) for p, is_ds, a in run.index()], run=run)
+        return cls([(p, _LAZY if is_ds else None, a, d) for p, is_ds, a, d in run.index()], run=run)
 
     def _values(self, p: str) -> Any:
         data = self._nodes[p]
@@ -163,6 +167,15 @@ class Result(Group):
     def datasets(self) -> List[str]:
         """Every dataset's path (no leading ``/``), in file order."""
         return [p for p, d in self._nodes.items() if d is not None]
+
+    def dims(self, path: str) -> "tuple[str, ...]":
+        """The dimension names of a dataset's axes (the file's HDF5
+        dimension scales: ``("d_event",)`` for ``thresholds/delta``; a
+        dimension scale's own name for a scale; ``()`` for a scalar)."""
+        p = path.strip("/")
+        if p not in self._nodes or self._nodes[p] is None:
+            raise KeyError(f"no dataset /{p} in this result")
+        return tuple(self._dims.get(p) or ())
 
     def info(self, path: str) -> Dict[str, Any]:
         """The attributes of a dataset or group (``units``, ``description``)."""

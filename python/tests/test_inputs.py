@@ -118,6 +118,12 @@ def test_overrides_equal_batch_points(cli_merged):
                 m = f"results/{path}"
                 assert m in data, f"{m} missing from the merged file"
                 ours = np.asarray(r[path])
+                if r.dims(path) == (path.rsplit("/", 1)[-1],) and data[m].ndim == ours.ndim:
+                    # An index dimension scale: the merged group's scale of
+                    # that name, not stacked along the sweep (as long as
+                    # the longest point's axis).
+                    assert same_bits(ours, data[m][: len(ours)]), f"{path}: the merged scale differs"
+                    continue
                 theirs = np.asarray(data[m][i, j])
                 if ours.dtype != theirs.dtype:
                     ours, theirs = ours.astype(np.float64), theirs.astype(np.float64)

@@ -156,7 +156,24 @@ def test_named_dims_region(results):
 
 def test_named_dims_majorize_radius(results):
     ds = results["majorize"].to_xarray("majorization")
-    assert ds["cdf"].dims[-1] == "radius" or ds["cdf"].dims[-1].startswith("radius")
+    assert ds["cdf"].dims == ("d", "grid_point")
+    assert ds["radius"].dims == ds["cdf"].dims
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_group_of_a_saved_file_opens_in_xarray(results, case, tmp_path):
+    """The file itself carries the dimensions (HDF5 dimension scales):
+    xarray's h5netcdf engine opens every group, with no phony dimension,
+    and sees the dims that to_xarray gives."""
+    r = results[case]
+    p = tmp_path / f"{case}.h5"
+    r.save(p)
+    groups = [""] + [k for k, v in r._nodes.items() if v is None and k]
+    for g in groups:
+        with xr.open_dataset(p, engine="h5netcdf", group=g or None) as ds:
+            mine = r.to_xarray(g)
+            for name, v in ds.variables.items():
+                assert v.dims == mine.variables[name].dims, (g, name)
 
 
 def test_named_dims_simulate(results):

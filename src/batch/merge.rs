@@ -96,6 +96,8 @@ struct Writer<'a> {
     sweep: &'a Sweep,
     /// Per group: the paths of its copies of the sweep's dimension scales.
     scales: HashMap<String, Vec<String>>,
+    /// Per (group, dimension, length): the index scale of a point's axis.
+    trailing: HashMap<(String, String, usize), String>,
 }
 
 impl Writer<'_> {
@@ -141,6 +143,50 @@ impl Writer<'_> {
         }
         self.scales.insert(gpath.to_string(), out.clone());
         Ok(out)
+    }
+
+    /// The index scale of a point's axis `dim` of length `len` in `gpath`
+    /// (one per name and length, shared by the group's results; named
+    /// `<dim>_index` where a result of the group holds that name's
+    /// values per point, `<dim>_len<len>` beside a scale of another length).
+    fn trailing_scale(
+        &mut self,
+        gpath: &str,
+        dim: &str,
+        len: usize,
+        order: &[String],
+    ) -> Result<String, EtdeError> {
+        let key = (gpath.to_string(), dim.to_string(), len);
+        if let Some(p) = self.trailing.get(&key) {
+            return Ok(p.clone());
+        }
+        let group = gpath.strip_prefix("results").unwrap_or(gpath).trim_start_matches('/');
+        let is_result = |n: &str| {
+            let p = if group.is_empty() { n.to_string() } else { format!("{group}/{n}") };
+            order.contains(&p)
+        };
+        let other_len = self.trailing.keys().any(|(g, d, _)| g == gpath && d == dim);
+        let mut name = if other_len { format!("{dim}_len{len}") } else { dim.to_string() };
+        let spec = crate::output::schema::dimension(dim).filter(|d| d.first.is_some());
+        if is_result(&name) || spec.is_none() && !dim.contains("_dim") {
+            name = format!("{name}_index");
+        }
+        let path = format!("{gpath}/{name}");
+        let first = spec.and_then(|d| d.first).unwrap_or(0);
+        let idx: Vec<u64> = (first..first + len as u64).collect();
+        self.w.dataset(&path, Values::U64(&idx), &[len])?;
+        let (units, description) = match spec {
+            Some(d) => (d.units.to_string(), d.description.to_string()),
+            None => (
+                "".to_string(),
+                format!("index along the axis `{dim}` (its values per point: see the result of that name)"),
+            ),
+        };
+        self.w.dataset_attr(&path, "units", &units)?;
+        self.w.dataset_attr(&path, "description", &description)?;
+        self.w.set_scale(&path, &name)?;
+        self.trailing.insert(key, path.clone());
+        Ok(path)
     }
 
     /// Auxiliary coordinates (zip partners) for the `coordinates` attribute.
@@ -281,7 +327,12 @@ pub fn merge(dir: &Path, tmp: &Path, dest: &Path) -> Result<MergeReport, EtdeErr
             None => report.missing.push((p.index, sweep.describe(&p.coords))),
         }
     }
-    let mut w = Writer { w: H5Writer::create_bare(tmp, dest)?, sweep: &sweep, scales: HashMap::new() };
+    let mut w = Writer {
+        w: H5Writer::create_bare(tmp, dest)?,
+        sweep: &sweep,
+        scales: HashMap::new(),
+        trailing: HashMap::new(),
+    };
     w.w.root_attr("etde_version", env!("CARGO_PKG_VERSION"))?;
     w.w.root_attr("command", "merge")?;
     w.w.root_attr("batch_command", sweep.command().name())?;
@@ -380,20 +431,11 @@ fn write_results(w: &mut Writer<'_>, recs: &[Option<&PointResult>], dest: &Path)
             )?;
         }
         w.attach_sweep(&gpath, &ds)?;
-        let dims = w.sweep.shape().len();
-        for (j, &len) in full.iter().enumerate() {
-            let sname = format!("{name}_dim{j}");
-            let spath = format!("{gpath}/{sname}");
-            let idx: Vec<u64> = (0..len as u64).collect();
-            w.w.dataset(&spath, Values::U64(&idx), &[len])?;
-            w.w.dataset_attr(&spath, "units", "")?;
-            w.w.dataset_attr(
-                &spath,
-                "description",
-                &format!("index along axis {j} of `{name}` (see its description)"),
-            )?;
-            w.w.set_scale(&spath, &sname)?;
-            w.w.attach_scale(&ds, &spath, dims + j)?;
+        let lead = w.sweep.shape().len();
+        let names = crate::output::dims_of(path, &proto.units, &proto.description, full.len());
+        for (j, (&len, dim)) in full.iter().zip(&names).enumerate() {
+            let scale = w.trailing_scale(&gpath, dim, len, &order)?;
+            w.w.attach_scale(&ds, &scale, lead + j)?;
         }
     }
     Ok(())

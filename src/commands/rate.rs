@@ -11,7 +11,7 @@ use crate::config::{self, RateJob, ThresholdDesign, ThresholdObjective};
 use crate::design::{design_threshold_on, ThresholdDesignOutput};
 use crate::error::EtdeError;
 use crate::output::plot::{Figure, LinePanel, Panel, Series};
-use crate::output::schema::{e, Entry};
+use crate::output::schema::{Entry, ENTRIES};
 use crate::output::H5Writer;
 use crate::runs::{run_rate, RateOutput};
 use std::io::Write;
@@ -31,31 +31,6 @@ pub struct RateTable {
     pub lagrangian: Vec<(f64, ThresholdDesignOutput)>,
 }
 
-static DATASETS: &[Entry] = &[
-    e("rate", "rate/alpha", "1-D", "1/period", "the rates alpha of the table (rates.values), per row"),
-    e("rate", "rate/rate_of", "attribute", "", ""),
-    e("rate", "rate/distortion", "attribute", "", ""),
-    e("rate", "rate/delta", "1-D", "state", "k(alpha): the constant threshold whose long-run rate is alpha"),
-    e("rate", "rate/delta_error_estimate", "1-D", "state", "error estimate of k(alpha) (the rate's error through d tau / d Delta)"),
-    e("rate", "rate/event_rate", "1-D", "1/period", "N: events (transmission attempts) per period at k(alpha)"),
-    e("rate", "rate/event_rate_error_estimate", "1-D", "1/period", "error estimate of event_rate: |base - refined run| + horizon error"),
-    e("rate", "rate/delivery_rate", "1-D", "1/period", "delivered updates per period pi(I,0) = s N at k(alpha)"),
-    e("rate", "rate/distortion_before_update", "1-D", "state^2", "sum_d pi(I,d) Var phi_d at k(alpha): the squared error before the update"),
-    e("rate", "rate/distortion_before_update_error_estimate", "1-D", "state^2", "error estimate of distortion_before_update"),
-    e("rate", "rate/distortion_after_update", "1-D", "state^2", "the time-average squared error after the update at k(alpha) (0 in a period whose update is delivered)"),
-    e("rate", "rate/distortion_after_update_error_estimate", "1-D", "state^2", "error estimate of distortion_after_update"),
-    e("rate", "rate/delivery", "1-D", "1", "delivery probability s per row (given, or the CSMA network's at that rate)"),
-    e("rate", "rate/delays", "1-D u64", "1", "horizon D chosen by delays = \"auto\" per row"),
-    e("rate", "rate/lagrangian/communication_cost", "1-D", "1", "lambda of each Lagrangian point (rates.communication_cost)"),
-    e("rate", "rate/lagrangian/delta", "1-D", "state", "the threshold minimising distortion + lambda rate, per lambda"),
-    e("rate", "rate/lagrangian/delta_error_estimate", "1-D", "state", "error estimate of lagrangian/delta"),
-    e("rate", "rate/lagrangian/rate", "1-D", "1/period", "the rate (rates.rate_of) at the Lagrangian point"),
-    e("rate", "rate/lagrangian/distortion", "1-D", "state^2", "the distortion (rates.distortion) at the Lagrangian point"),
-    e("rate", "rate/lagrangian/objective", "1-D", "state^2", "distortion + lambda rate at the Lagrangian point"),
-    e("rate", "rate/lagrangian/objective_second_derivative", "1-D", "1/state^2", "second derivative of the objective in the threshold at the Lagrangian point"),
-    e("rate", "rate/lagrangian/at_table_edge", "1-D u8", "1", "1 where the Lagrangian point is held by an end of the table's threshold range (the optimum may lie beyond the listed rates; widen them), 0 for an interior minimum"),
-];
-
 static SPEC: Spec = Spec {
     name: "rate",
     about:
@@ -69,7 +44,7 @@ static SPEC: Spec = Spec {
     },
     flags: &[],
     batch: true,
-    datasets: DATASETS,
+    datasets: &[],
 };
 
 impl JobCommand for Rate {
@@ -159,14 +134,16 @@ fn column(t: &RateOutput, f: impl Fn(&crate::runs::RateRow) -> f64) -> Vec<f64> 
     t.rows.iter().map(f).collect()
 }
 
+/// The schema's `rate` datasets of the given shape.
+fn rate_entries(shape: &'static str) -> impl Iterator<Item = &'static Entry> {
+    ENTRIES.iter().filter(move |e| e.section == "rate" && e.shape == shape)
+}
+
 fn write_table(out: &RateTable, w: &H5Writer) -> Result<(), EtdeError> {
     let t = &out.table;
     w.group_attr("/rate", "rate_of", t.job.of.name())?;
     w.group_attr("/rate", "distortion", t.job.distortion.name())?;
-    for d in &DATASETS[..14] {
-        if d.shape != "1-D" {
-            continue;
-        }
+    for d in rate_entries("(alpha)") {
         let v = match d.path.trim_start_matches("rate/") {
             "alpha" => column(t, |r| r.alpha),
             "delta" => column(t, |r| r.point.delta),
@@ -194,7 +171,7 @@ fn write_lagrangian(out: &RateTable, w: &H5Writer) -> Result<(), EtdeError> {
     let col = |f: &dyn Fn(&(f64, ThresholdDesignOutput)) -> f64| -> Vec<f64> {
         out.lagrangian.iter().map(f).collect()
     };
-    for d in &DATASETS[14..] {
+    for d in rate_entries("(communication_cost)") {
         let v = match d.path.trim_start_matches("rate/lagrangian/") {
             "communication_cost" => col(&|l| l.0),
             "delta" => col(&|l| l.1.optimum.point.delta),
@@ -208,7 +185,7 @@ fn write_lagrangian(out: &RateTable, w: &H5Writer) -> Result<(), EtdeError> {
         w.f64_1d(&format!("/{}", d.path), &v, d.units, d.description)?;
     }
     let edge: Vec<u8> = out.lagrangian.iter().map(|l| u8::from(at_edge(&l.1))).collect();
-    let d = DATASETS.last().expect("the table's datasets");
+    let d = rate_entries("(communication_cost) u8").next().expect("the schema has at_table_edge");
     w.u8_1d(&format!("/{}", d.path), &edge, d.units, d.description)
 }
 

@@ -13,6 +13,7 @@
 //! ([`H5Writer::tree`]) that reading the file back would give, which the
 //! Python package returns without a file round trip.
 
+use super::dims::{plan, Record, Step};
 use super::h5_common::{out_err, Stored, Values};
 use super::h5_file::FileSink;
 use super::h5_tree::{Attr, Tree, TreeSink};
@@ -27,6 +28,10 @@ use std::sync::Mutex;
 pub struct H5Writer {
     backend: Backend,
     dest: PathBuf,
+    /// The datasets written, for the dimension scales made at the end
+    /// ([`super::dims`]); `None` where the writer makes none (memory
+    /// items, bare files: part files and the merged file attach their own).
+    dims: Option<Mutex<Vec<Record>>>,
 }
 
 #[derive(Debug)]
@@ -79,7 +84,8 @@ impl H5Writer {
     /// closes it), with the root attributes `etde_version`, `command`,
     /// `job_toml` and `conventions`.
     pub fn create_at(tmp: &Path, dest: &Path, command: &str, job_toml: &str) -> Result<Self, EtdeError> {
-        let w = Self::create_bare(tmp, dest)?;
+        let mut w = Self::create_bare(tmp, dest)?;
+        w.dims = Some(Mutex::new(Vec::new()));
         w.root_attrs(command, job_toml)?;
         Ok(w)
     }
@@ -88,7 +94,7 @@ impl H5Writer {
     /// attribute (batch part files, the merged file).
     pub fn create_bare(tmp: &Path, dest: &Path) -> Result<Self, EtdeError> {
         let sink = FileSink::create(tmp, dest)?;
-        Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf() })
+        Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf(), dims: None })
     }
 
     /// A writer that builds in memory the [`Tree`] that reading back the
@@ -97,18 +103,55 @@ impl H5Writer {
     /// [`Tree::read`] leaves them out): what the Python results hold,
     /// without an HDF5 round trip. Take it with [`Self::into_tree`].
     pub fn tree(command: &str, job_toml: &str) -> Result<Self, EtdeError> {
-        let w =
-            Self { backend: Backend::Tree(Mutex::new(TreeSink::default())), dest: PathBuf::from("(memory)") };
+        let w = Self {
+            backend: Backend::Tree(Mutex::new(TreeSink::default())),
+            dest: PathBuf::from("(memory)"),
+            dims: Some(Mutex::new(Vec::new())),
+        };
         w.root_attrs(command, job_toml)?;
         Ok(w)
     }
 
     /// The tree of a [`Self::tree`] writer (empty for the other backends,
     /// whose file or items hold what was written).
-    pub fn into_tree(self) -> Tree {
-        match self.backend {
+    pub fn into_tree(self) -> Result<Tree, EtdeError> {
+        self.make_scales()?;
+        Ok(match self.backend {
             Backend::Tree(t) => t.into_inner().unwrap_or_else(|p| p.into_inner()).finish(),
             _ => Tree::default(),
+        })
+    }
+
+    /// Carry out the dimension-scale plan of the datasets written.
+    fn make_scales(&self) -> Result<(), EtdeError> {
+        let Some(records) = &self.dims else { return Ok(()) };
+        let records = std::mem::take(&mut *records.lock().unwrap_or_else(|p| p.into_inner()));
+        for step in plan(&records) {
+            match step {
+                Step::Index { path, name, first, len, units, description } => {
+                    let values: Vec<u64> = (first..first + len as u64).collect();
+                    self.raw_dataset(&path, Values::U64(&values), &[len])?;
+                    self.dataset_attr(&path, "units", &units)?;
+                    self.dataset_attr(&path, "description", &description)?;
+                    self.set_scale(&path, &name)?;
+                }
+                Step::Coordinate { path, name } => self.set_scale(&path, &name)?,
+                Step::Attach { path, scale, axis } => self.attach_scale(&path, &scale, axis)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Name the dimensions of the dataset `path`'s axes (where the
+    /// schema's names are templates the writer fills in, such as a
+    /// density plane's two state axes).
+    pub fn set_dims(&self, path: &str, dims: &[&str]) {
+        let key = path.trim_start_matches('/');
+        if let Some(records) = &self.dims {
+            let mut v = records.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(r) = v.iter_mut().rev().find(|r| r.path == key) {
+                r.explicit = Some(dims.iter().map(|d| d.to_string()).collect());
+            }
         }
     }
 
@@ -124,7 +167,7 @@ impl H5Writer {
     /// `description`, and dimension scales are dropped); take them with
     /// [`Self::into_items`].
     pub fn memory() -> Self {
-        Self { backend: Backend::Memory(Mutex::new(Vec::new())), dest: PathBuf::from("(memory)") }
+        Self { backend: Backend::Memory(Mutex::new(Vec::new())), dest: PathBuf::from("(memory)"), dims: None }
     }
 
     /// The items recorded by a [`Self::memory`] writer, in writing order
@@ -190,6 +233,20 @@ impl H5Writer {
     /// `description` until [`Self::dataset_attr`] sets them); text datasets
     /// are refused.
     pub fn dataset(&self, path: &str, values: Values<'_>, shape: &[usize]) -> Result<(), EtdeError> {
+        self.raw_dataset(path, values, shape)?;
+        if let (Some(records), false) = (&self.dims, shape.is_empty()) {
+            records.lock().unwrap_or_else(|p| p.into_inner()).push(Record {
+                path: path.trim_start_matches('/').to_string(),
+                shape: shape.to_vec(),
+                units: String::new(),
+                description: String::new(),
+                explicit: None,
+            });
+        }
+        Ok(())
+    }
+
+    fn raw_dataset(&self, path: &str, values: Values<'_>, shape: &[usize]) -> Result<(), EtdeError> {
         let expected: usize = shape.iter().product();
         if values.len() != expected {
             return Err(out_err(
@@ -220,6 +277,17 @@ impl H5Writer {
     /// A string attribute on the dataset `path` (in memory only `units`
     /// and `description` are kept).
     pub fn dataset_attr(&self, path: &str, name: &str, value: &str) -> Result<(), EtdeError> {
+        if let (Some(records), "units" | "description") = (&self.dims, name) {
+            let key = path.trim_start_matches('/');
+            let mut v = records.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(r) = v.iter_mut().rev().find(|r| r.path == key) {
+                if name == "units" {
+                    r.units = value.to_string();
+                } else {
+                    r.description = value.to_string();
+                }
+            }
+        }
         match &self.backend {
             Backend::File(f) => f.dataset_attr(path, name, value),
             Backend::Tree(t) => Self::with_tree(t, |t| t.attr(path, name, Attr::Text(value.into()))),
@@ -240,20 +308,23 @@ impl H5Writer {
     }
 
     /// Make the dataset `path` an HDF5 dimension scale named `name` (what
-    /// netCDF readers see as a named dimension); nothing in memory.
+    /// netCDF readers see as a named dimension); in the tree, its
+    /// dimension; nothing in memory.
     pub fn set_scale(&self, path: &str, name: &str) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.set_scale(path, name),
-            Backend::Memory(_) | Backend::Tree(_) => Ok(()),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.set_scale(path, name)),
+            Backend::Memory(_) => Ok(()),
         }
     }
 
     /// Attach the dimension scale `scale` to axis `axis` of the dataset
-    /// `path`; nothing in memory.
+    /// `path` (in the tree: name the axis by the scale); nothing in memory.
     pub fn attach_scale(&self, path: &str, scale: &str, axis: usize) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.attach_scale(path, scale, axis),
-            Backend::Memory(_) | Backend::Tree(_) => Ok(()),
+            Backend::Tree(t) => Self::with_tree(t, |t| t.attach_scale(path, scale, axis)),
+            Backend::Memory(_) => Ok(()),
         }
     }
 
@@ -345,6 +416,7 @@ impl H5Writer {
     /// Close the file, leaving it under its temporary name (the caller's
     /// [`super::OutputSet`] or [`super::TempFile`] renames it).
     pub fn close(self) -> Result<(), EtdeError> {
+        self.make_scales()?;
         match self.backend {
             Backend::File(f) => f.close(),
             Backend::Memory(_) | Backend::Tree(_) => Ok(()),

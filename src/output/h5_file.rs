@@ -115,11 +115,11 @@ impl FileSink {
     }
 
     pub(super) fn set_scale(&self, path: &str, name: &str) -> Result<(), EtdeError> {
-        dimscale::set_scale(&self.open(path)?, name)
+        dimscale::set_scale(&self.open(path)?, name).map_err(|m| self.e(m))
     }
 
     pub(super) fn attach_scale(&self, path: &str, scale: &str, axis: usize) -> Result<(), EtdeError> {
-        dimscale::attach(&self.open(path)?, &self.open(scale)?, axis)
+        dimscale::attach(&self.open(path)?, &self.open(scale)?, axis).map_err(|m| self.e(m))
     }
 
     /// Close the file, leaving it under its temporary name.

@@ -51,6 +51,10 @@ pub struct Node {
     pub data: Option<Data>,
     /// Its attributes, by name.
     pub attrs: Vec<(String, Attr)>,
+    /// A dataset's dimension names, one per axis (its HDF5 dimension
+    /// scales; `""` for an axis with none; a scale's own name for a
+    /// scale); empty for a scalar or a group.
+    pub dims: Vec<String>,
 }
 
 /// Every node of a file: the root first, then depth-first in name order.
@@ -86,7 +90,13 @@ impl Tree {
 
 fn walk(g: &hdf5::Group, path: &str, name: &Path, out: &mut Vec<Node>) -> Result<(), EtdeError> {
     let e = |x: hdf5::Error| in_err(name, x);
-    out.push(Node { path: path.to_string(), shape: vec![], data: None, attrs: attrs(g, name)? });
+    out.push(Node {
+        path: path.to_string(),
+        shape: vec![],
+        data: None,
+        attrs: attrs(g, name)?,
+        dims: vec![],
+    });
     let mut members = g.member_names().map_err(e)?;
     members.sort();
     for m in members {
@@ -95,7 +105,9 @@ fn walk(g: &hdf5::Group, path: &str, name: &Path, out: &mut Vec<Node>) -> Result
             walk(&sub, &child, name, out)?;
         } else if let Ok(ds) = g.dataset(&m) {
             let data = read_data(&ds).map_err(e)?;
-            out.push(Node { path: child, shape: ds.shape(), data: Some(data), attrs: attrs(&ds, name)? });
+            let shape = ds.shape();
+            let dims = super::dimscale::names(&ds, shape.len());
+            out.push(Node { path: child, shape, data: Some(data), attrs: attrs(&ds, name)?, dims });
         }
     }
     Ok(())
@@ -166,7 +178,8 @@ impl TreeSink {
                 }
                 Some(_) => {}
                 None => {
-                    let node = Node { path: k.join("/"), shape: vec![], data: None, attrs: vec![] };
+                    let node =
+                        Node { path: k.join("/"), shape: vec![], data: None, attrs: vec![], dims: vec![] };
                     self.nodes.insert(k, node);
                 }
             }
@@ -210,8 +223,30 @@ impl TreeSink {
             // As the file stores text: NUL bytes as U+FFFD.
             Values::Text(v) => Data::Text(v.iter().map(|s| s.replace('\0', "\u{fffd}")).collect()),
         };
-        let node = Node { path: key.join("/"), shape: shape.to_vec(), data: Some(data), attrs: vec![] };
+        let dims = vec![String::new(); shape.len()];
+        let node = Node { path: key.join("/"), shape: shape.to_vec(), data: Some(data), attrs: vec![], dims };
         self.nodes.insert(key, node);
+        Ok(())
+    }
+
+    /// Make the dataset `path` the scale `name` (its one axis is named so).
+    pub(super) fn set_scale(&mut self, path: &str, name: &str) -> Result<(), String> {
+        let node = self.nodes.get_mut(&parts(path)).ok_or_else(|| format!("no dataset `{path}`"))?;
+        node.dims = vec![name.to_string()];
+        Ok(())
+    }
+
+    /// Name axis `axis` of `path` by the scale `scale`.
+    pub(super) fn attach_scale(&mut self, path: &str, scale: &str, axis: usize) -> Result<(), String> {
+        let name = self
+            .nodes
+            .get(&parts(scale))
+            .and_then(|s| s.dims.first().cloned())
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| format!("`{scale}` is not a dimension scale"))?;
+        let node = self.nodes.get_mut(&parts(path)).ok_or_else(|| format!("no dataset `{path}`"))?;
+        let slot = node.dims.get_mut(axis).ok_or_else(|| format!("`{path}` has no axis {axis}"))?;
+        *slot = name;
         Ok(())
     }
 

@@ -221,14 +221,9 @@ fn write_vector_densities(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeEr
             } else {
                 format!("2-D marginal of φ_{} on x{} × x{}", k.d, a + 1, b + 1)
             };
-            w.f64_2d(
-                &format!("{g}/{}", p.name),
-                &p.values,
-                k.coords[a].len(),
-                k.coords[b].len(),
-                "1/state^2",
-                &what,
-            )?;
+            let path = format!("{g}/{}", p.name);
+            w.f64_2d(&path, &p.values, k.coords[a].len(), k.coords[b].len(), "1/state^2", &what)?;
+            w.set_dims(&path, &[&format!("x{}", a + 1), &format!("x{}", b + 1)]);
         }
     }
     Ok(())
