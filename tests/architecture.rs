@@ -1,33 +1,67 @@
-//! The architecture as tests (ARCHITECTURE.md): every `crate::…` path in
-//! `src/` points to its own layer or one below; no two files import each
-//! other, directly or round a loop; no function is over 100 lines.
+//! The architecture as tests (ARCHITECTURE.md): every path in `src/` that
+//! names a module of the crate points to its own layer or one below; no two
+//! files import each other, directly or round a loop; no function is over
+//! 100 lines; the layer table has one home (ARCHITECTURE.md, read here) and
+//! the crate docs' copy agrees with it.
 //!
-//! The source is read with a small lexer (comments and string literals
-//! dropped), so a path in a doc comment or a message does not count.
+//! The source is parsed with `syn`: every path of a `use`, an expression, a
+//! type or a pattern, and the `a::b` sequences inside macro calls, counts —
+//! rooted at `crate::`, `super::` (any number), `self::`, or at a child
+//! module of the file (a `mod.rs` calling `child::f()` depends on the
+//! child); a path to an item a `mod.rs` (or `lib.rs`) re-exports is
+//! followed to the file that defines it. `#[cfg(test)]` items are left
+//! out, as are a `mod.rs`'s own `pub use child::…` re-exports.
 
+use proc_macro2::{TokenStream, TokenTree};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-
-/// The layers, lowest first: a module may use its own layer and those below.
-const LAYERS: &[(&str, &[&str])] = &[
-    ("foundation", &["error", "tolerances", "par", "progress", "reduce", "limits"]),
-    ("engine", &["engine"]),
-    ("model", &["model"]),
-    ("simulate", &["simulate"]),
-    ("config", &["config"]),
-    ("runs", &["runs"]),
-    ("design", &["design"]),
-    ("output", &["output"]),
-    ("commands", &["commands"]),
-    ("batch", &["batch"]),
-    ("cli", &["cli"]),
-];
+use syn::spanned::Spanned;
+use syn::visit::Visit;
 
 /// The longest function allowed, in lines (signature to closing brace).
 const MAX_FN_LINES: usize = 100;
 
-fn layer_of(top: &str) -> Option<usize> {
-    LAYERS.iter().position(|(_, mods)| mods.contains(&top))
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The layer table, lowest first, read from ARCHITECTURE.md: each layer's
+/// name and its top-level modules.
+fn layers() -> Vec<(String, Vec<String>)> {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        // | 3 simulate | `simulate` | … |
+        let Some((num, name)) = cells.get(1).and_then(|c| c.split_once(' ')) else { continue };
+        if num.parse::<usize>() != Ok(out.len()) {
+            continue;
+        }
+        let modules_cell = cells.get(2).copied().unwrap_or("");
+        let modules_cell = modules_cell.split(" (+").next().unwrap_or("");
+        let mut mods: Vec<String> = Vec::new();
+        for (k, tok) in modules_cell.split('`').enumerate() {
+            if k % 2 == 1 {
+                let top = tok.split("::").next().unwrap_or("").to_string();
+                if !mods.contains(&top) {
+                    mods.push(top);
+                }
+            }
+        }
+        out.push((name.to_string(), mods));
+    }
+    assert!(out.len() >= 10, "the layer table of ARCHITECTURE.md was not found ({} rows)", out.len());
+    out
+}
+
+/// A source file: its path under `src/`, module path, syntax tree and the
+/// child modules it declares (`mod x;`; a file with children is a
+/// `mod.rs`, `lib.rs`, or `x.rs` beside a folder `x/`).
+struct SrcFile {
+    path: PathBuf,
+    module: Vec<String>,
+    ast: syn::File,
+    children: BTreeSet<String>,
 }
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -41,288 +75,254 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The source with comments removed and string/char literals emptied
-/// (newlines kept, so line numbers stay).
-fn strip(src: &str) -> String {
-    let b: Vec<char> = src.chars().collect();
-    let mut out = String::with_capacity(src.len());
-    let mut i = 0;
-    while i < b.len() {
-        let c = b[i];
-        let next = b.get(i + 1).copied();
-        if c == '/' && next == Some('/') {
-            while i < b.len() && b[i] != '\n' {
-                i += 1;
-            }
-        } else if c == '/' && next == Some('*') {
-            let mut depth = 0;
-            while i < b.len() {
-                if b[i] == '/' && b.get(i + 1) == Some(&'*') {
-                    depth += 1;
-                    i += 2;
-                } else if b[i] == '*' && b.get(i + 1) == Some(&'/') {
-                    depth -= 1;
-                    i += 2;
-                    if depth == 0 {
-                        break;
-                    }
-                } else {
-                    if b[i] == '\n' {
-                        out.push('\n');
-                    }
-                    i += 1;
-                }
-            }
-        } else if c == 'r' && (next == Some('"') || next == Some('#')) && !prev_is_ident(&b, i) {
-            // Raw string r#"…"#.
-            let mut j = i + 1;
-            let mut hashes = 0;
-            while b.get(j) == Some(&'#') {
-                hashes += 1;
-                j += 1;
-            }
-            if b.get(j) != Some(&'"') {
-                out.push(c);
-                i += 1;
-                continue;
-            }
-            j += 1;
-            loop {
-                if j >= b.len() {
-                    break;
-                }
-                if b[j] == '"' && (0..hashes).all(|k| b.get(j + 1 + k) == Some(&'#')) {
-                    j += 1 + hashes;
-                    break;
-                }
-                if b[j] == '\n' {
-                    out.push('\n');
-                }
-                j += 1;
-            }
-            out.push_str("\"\"");
-            i = j;
-        } else if c == '"' {
-            let mut j = i + 1;
-            while j < b.len() && b[j] != '"' {
-                if b[j] == '\\' {
-                    j += 1;
-                }
-                if b.get(j) == Some(&'\n') {
-                    out.push('\n');
-                }
-                j += 1;
-            }
-            out.push_str("\"\"");
-            i = j + 1;
-        } else if c == '\'' {
-            // A char literal ('x', '\n', '\u{..}') or a lifetime ('a).
-            let close = if next == Some('\\') {
-                (i + 2..b.len().min(i + 12)).find(|&k| b[k] == '\'')
-            } else if b.get(i + 2) == Some(&'\'') {
-                Some(i + 2)
-            } else {
-                None
-            };
-            match close {
-                Some(k) => {
-                    out.push_str("' '");
-                    i = k + 1;
-                }
-                None => {
-                    out.push(c);
-                    i += 1;
-                }
-            }
-        } else {
-            out.push(c);
-            i += 1;
-        }
-    }
-    out
-}
-
-fn prev_is_ident(b: &[char], i: usize) -> bool {
-    i > 0 && (b[i - 1].is_alphanumeric() || b[i - 1] == '_')
-}
-
-/// Every path rooted at `root::` (`crate` or `super`) in stripped source,
-/// with `{…}` use-groups expanded: the segments after the root.
-fn paths_from(src: &str, root: &str) -> Vec<(usize, Vec<String>)> {
-    let b: Vec<char> = src.chars().collect();
-    let pat: Vec<char> = format!("{root}::").chars().collect();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i + pat.len() <= b.len() {
-        if b[i..i + pat.len()] == pat[..] && !prev_is_ident(&b, i) && (i == 0 || b[i - 1] != ':') {
-            let line = b[..i].iter().filter(|&&c| c == '\n').count() + 1;
-            let mut j = i + pat.len();
-            let mut prefix = Vec::new();
-            // `super::super::…`
-            while root == "super" && b[j..].starts_with(&pat[..]) {
-                prefix.push("super".to_string());
-                j += pat.len();
-            }
-            for p in tree(&b, &mut j) {
-                let mut full = prefix.clone();
-                full.extend(p);
-                out.push((line, full));
-            }
-            i = j.max(i + 1);
-        } else {
-            i += 1;
-        }
-    }
-    out
-}
-
-/// A use-tree at `b[*j..]`: `a::b::c`, `a::{b, c::d}`, `{a, b}`.
-fn tree(b: &[char], j: &mut usize) -> Vec<Vec<String>> {
-    let skip_ws = |j: &mut usize| {
-        while *j < b.len() && b[*j].is_whitespace() {
-            *j += 1;
-        }
-    };
-    skip_ws(j);
-    if b.get(*j) == Some(&'{') {
-        *j += 1;
-        let mut all = Vec::new();
-        loop {
-            skip_ws(j);
-            match b.get(*j) {
-                None => break,
-                Some('}') => {
-                    *j += 1;
-                    break;
-                }
-                Some(',') => *j += 1,
-                _ => {
-                    let before = *j;
-                    all.extend(tree(b, j));
-                    if *j == before {
-                        *j += 1;
-                    }
-                }
-            }
-        }
-        return all;
-    }
-    let start = *j;
-    while *j < b.len() && (b[*j].is_alphanumeric() || b[*j] == '_') {
-        *j += 1;
-    }
-    if *j == start {
-        return vec![];
-    }
-    let seg: String = b[start..*j].iter().collect();
-    if b.get(*j) == Some(&':') && b.get(*j + 1) == Some(&':') {
-        *j += 2;
-        let rest = tree(b, j);
-        if rest.is_empty() {
-            return vec![vec![seg]];
-        }
-        return rest
-            .into_iter()
-            .map(|mut r| {
-                r.insert(0, seg.clone());
-                r
-            })
-            .collect();
-    }
-    vec![vec![seg]]
-}
-
-/// A source file and its module path (`["engine", "scalar", "solve"]`).
-struct SrcFile {
-    path: PathBuf,
-    module: Vec<String>,
-    text: String,
+fn is_cfg_test(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| {
+        a.path().is_ident("cfg") && a.meta.require_list().is_ok_and(|l| l.tokens.to_string().contains("test"))
+    })
 }
 
 fn sources() -> Vec<SrcFile> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let src = root().join("src");
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     files.sort();
     files
         .into_iter()
+        .filter(|p| p.file_name().is_none_or(|n| n != "main.rs"))
         .map(|p| {
-            let rel = p.strip_prefix(&src).expect("under src");
+            let rel = p.strip_prefix(&src).expect("under src").to_path_buf();
             let mut module: Vec<String> = rel.iter().map(|s| s.to_string_lossy().into_owned()).collect();
             let last = module.pop().expect("file name");
             let stem = last.trim_end_matches(".rs");
-            if stem != "mod" && stem != "lib" && stem != "main" {
+            let is_mod = stem == "mod" || stem == "lib";
+            if !is_mod {
                 module.push(stem.to_string());
             }
-            let text = strip(&std::fs::read_to_string(&p).expect("read"));
-            SrcFile { path: rel.to_path_buf(), module, text }
+            let text = std::fs::read_to_string(&p).expect("read");
+            let ast = syn::parse_file(&text).unwrap_or_else(|e| panic!("src/{}: {e}", rel.display()));
+            let children = ast
+                .items
+                .iter()
+                .filter_map(|i| match i {
+                    syn::Item::Mod(m) if m.content.is_none() => Some(m.ident.to_string()),
+                    _ => None,
+                })
+                .collect();
+            SrcFile { path: rel, module, ast, children }
         })
         .collect()
 }
 
-#[test]
-fn layers_only_import_downward() {
-    let mut violations = Vec::new();
-    let mut unknown = BTreeSet::new();
-    for f in sources() {
-        let Some(top) = f.module.first() else { continue };
-        let Some(own) = layer_of(top) else {
-            unknown.insert(top.clone());
-            continue;
+/// A path met in a file: its line, its segments, and the inline modules
+/// (`mod x { … }`) around it.
+struct Met {
+    line: usize,
+    segs: Vec<String>,
+    inline: Vec<String>,
+}
+
+/// Collects every path of a file (see the file's doc).
+struct Paths<'a> {
+    file: &'a SrcFile,
+    inline: Vec<String>,
+    out: Vec<Met>,
+}
+
+impl Paths<'_> {
+    fn push(&mut self, line: usize, segs: Vec<String>) {
+        if !segs.is_empty() {
+            self.out.push(Met { line, segs, inline: self.inline.clone() });
+        }
+    }
+
+    /// `a::b::c` sequences in a macro's tokens.
+    fn tokens(&mut self, ts: TokenStream) {
+        let toks: Vec<TokenTree> = ts.into_iter().collect();
+        let mut i = 0;
+        while i < toks.len() {
+            match &toks[i] {
+                TokenTree::Group(g) => self.tokens(g.stream()),
+                TokenTree::Ident(id) => {
+                    let mut segs = vec![id.to_string()];
+                    let mut j = i + 1;
+                    while j + 2 < toks.len() + 1 {
+                        let (Some(TokenTree::Punct(a)), Some(TokenTree::Punct(b)), Some(TokenTree::Ident(n))) =
+                            (toks.get(j), toks.get(j + 1), toks.get(j + 2))
+                        else {
+                            break;
+                        };
+                        if a.as_char() != ':' || b.as_char() != ':' {
+                            break;
+                        }
+                        segs.push(n.to_string());
+                        j += 3;
+                    }
+                    if segs.len() > 1 {
+                        self.push(id.span().start().line, segs);
+                        i = j;
+                        continue;
+                    }
+                }
+                _ => {}
+            }
+            i += 1;
+        }
+    }
+}
+
+fn use_tree(t: &syn::UseTree, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    match t {
+        syn::UseTree::Path(p) => {
+            prefix.push(p.ident.to_string());
+            use_tree(&p.tree, prefix, out);
+            prefix.pop();
+        }
+        syn::UseTree::Name(n) => {
+            let mut v = prefix.clone();
+            if n.ident != "self" {
+                v.push(n.ident.to_string());
+            }
+            out.push(v);
+        }
+        syn::UseTree::Rename(r) => {
+            let mut v = prefix.clone();
+            v.push(r.ident.to_string());
+            out.push(v);
+        }
+        syn::UseTree::Glob(_) => out.push(prefix.clone()),
+        syn::UseTree::Group(g) => {
+            for t in &g.items {
+                use_tree(t, prefix, out);
+            }
+        }
+    }
+}
+
+impl<'ast> Visit<'ast> for Paths<'_> {
+    fn visit_item(&mut self, i: &'ast syn::Item) {
+        let attrs: &[syn::Attribute] = match i {
+            syn::Item::Mod(m) => &m.attrs,
+            syn::Item::Fn(f) => &f.attrs,
+            syn::Item::Impl(m) => &m.attrs,
+            syn::Item::Use(u) => &u.attrs,
+            _ => &[],
         };
-        for (line, p) in paths_from(&f.text, "crate") {
-            let Some(target) = p.first() else { continue };
-            match layer_of(target) {
-                Some(t) if t > own => violations.push(format!(
-                    "src/{}:{line}: crate::{} ({} layer) from the {} layer",
-                    f.path.display(),
-                    p.join("::"),
-                    LAYERS[t].0,
-                    LAYERS[own].0
-                )),
-                Some(_) => {}
-                None if target.chars().next().is_some_and(char::is_uppercase) => {} // crate::EtdeError
-                None => {
-                    unknown.insert(target.clone());
+        if is_cfg_test(attrs) {
+            return;
+        }
+        syn::visit::visit_item(self, i);
+    }
+
+    fn visit_item_mod(&mut self, m: &'ast syn::ItemMod) {
+        if m.content.is_some() {
+            self.inline.push(m.ident.to_string());
+            syn::visit::visit_item_mod(self, m);
+            self.inline.pop();
+        }
+    }
+
+    fn visit_item_use(&mut self, u: &'ast syn::ItemUse) {
+        let reexport = !matches!(u.vis, syn::Visibility::Inherited);
+        if reexport && !self.file.children.is_empty() && self.inline.is_empty() {
+            // A mod.rs re-exporting its children is not a dependency of it.
+            let mut all = Vec::new();
+            use_tree(&u.tree, &mut Vec::new(), &mut all);
+            if all.iter().all(|p| p.first().is_some_and(|s| self.file.children.contains(s))) {
+                return;
+            }
+        }
+        let mut all = Vec::new();
+        use_tree(&u.tree, &mut Vec::new(), &mut all);
+        let line = u.span().start().line;
+        for p in all {
+            self.push(line, p);
+        }
+    }
+
+    fn visit_path(&mut self, p: &'ast syn::Path) {
+        let segs: Vec<String> = p.segments.iter().map(|s| s.ident.to_string()).collect();
+        self.push(p.span().start().line, segs);
+        syn::visit::visit_path(self, p);
+    }
+
+    fn visit_visibility(&mut self, _: &'ast syn::Visibility) {
+        // `pub(super)`, `pub(in crate::x)`: who may see an item, not a use.
+    }
+
+    fn visit_macro(&mut self, m: &'ast syn::Macro) {
+        self.tokens(m.tokens.clone());
+        syn::visit::visit_macro(self, m);
+    }
+}
+
+fn paths_of(f: &SrcFile) -> Vec<Met> {
+    let mut v = Paths { file: f, inline: Vec::new(), out: Vec::new() };
+    v.visit_file(&f.ast);
+    v.out
+}
+
+/// Module paths to files, and what each file re-exports from where.
+struct Index {
+    modules: BTreeMap<Vec<String>, usize>,
+    /// Per file: re-exported name → the module path it comes from.
+    exports: Vec<BTreeMap<String, Vec<String>>>,
+}
+
+fn index(files: &[SrcFile]) -> Index {
+    let modules = files.iter().enumerate().map(|(i, f)| (f.module.clone(), i)).collect();
+    let exports = files
+        .iter()
+        .map(|f| {
+            let mut map = BTreeMap::new();
+            for item in &f.ast.items {
+                let syn::Item::Use(u) = item else { continue };
+                if matches!(u.vis, syn::Visibility::Inherited) {
+                    continue;
+                }
+                let mut all = Vec::new();
+                use_tree(&u.tree, &mut Vec::new(), &mut all);
+                for p in all {
+                    let (Some(name), Some(first)) = (p.last(), p.first()) else { continue };
+                    let from: Vec<String> = if first == "crate" {
+                        p[1..p.len() - 1].to_vec()
+                    } else if f.children.contains(first) {
+                        f.module.iter().chain(&p[..p.len() - 1]).cloned().collect()
+                    } else {
+                        continue;
+                    };
+                    map.insert(name.clone(), from);
                 }
             }
-        }
-    }
-    assert!(unknown.is_empty(), "modules missing from the layer table (tests/architecture.rs): {unknown:?}");
-    assert!(violations.is_empty(), "imports from a layer above:\n{}", violations.join("\n"));
+            map
+        })
+        .collect();
+    Index { modules, exports }
 }
 
-/// Items a `mod.rs` re-exports from each child: `pub use child::{A, B}`.
-fn reexports(f: &SrcFile) -> BTreeMap<String, String> {
-    let mut map = BTreeMap::new();
-    for stmt in f.text.split(';') {
-        let s = stmt.trim();
-        let Some(rest) = s.strip_prefix("pub use ").or_else(|| s.strip_prefix("pub(crate) use ")) else {
-            continue;
-        };
-        let b: Vec<char> = rest.chars().collect();
-        let mut j = 0;
-        for p in tree(&b, &mut j) {
-            if p.len() >= 2 && p[0] != "crate" && p[0] != "super" {
-                map.insert(p.last().cloned().unwrap_or_default(), p[0].clone());
-            }
-        }
-    }
-    map
-}
-
-/// The file a path from module `from` lands in (`root`: `crate` or `super`).
-fn resolve(from: &[String], root: &str, p: &[String], files: &[SrcFile], ix: &Index) -> Option<usize> {
-    let mut cur: Vec<String> = if root == "crate" { vec![] } else { from.to_vec() };
-    let mut segs = p;
-    if root == "super" {
-        // `super` of `a::b` (file a/b.rs or folder a/b/mod.rs) is `a`.
-        cur.pop();
-        while segs.first().is_some_and(|s| s == "super") {
-            cur.pop();
+/// The file a path met in `f` lands in (`None`: outside the crate).
+fn resolve(f: &SrcFile, m: &Met, ix: &Index) -> Option<usize> {
+    let mut here: Vec<String> = f.module.iter().chain(&m.inline).cloned().collect();
+    let mut segs: &[String] = &m.segs;
+    let base: Vec<String> = match segs.first()?.as_str() {
+        "crate" => {
             segs = &segs[1..];
+            vec![]
         }
-    }
+        "super" => {
+            while segs.first().is_some_and(|s| s == "super") {
+                here.pop();
+                segs = &segs[1..];
+            }
+            here
+        }
+        "self" => {
+            segs = &segs[1..];
+            here
+        }
+        s if m.inline.is_empty() && f.children.contains(s) => here,
+        _ => return None,
+    };
+    let mut cur = base;
     let mut best = ix.modules.get(&cur).map(|&i| (i, 0));
     for (k, s) in segs.iter().enumerate() {
         cur.push(s.clone());
@@ -331,21 +331,72 @@ fn resolve(from: &[String], root: &str, p: &[String], files: &[SrcFile], ix: &In
             None => break,
         }
     }
-    let (file, used) = best?;
-    // Follow a mod.rs re-export to the child that defines the item.
-    let child = segs.get(used).and_then(|item| ix.exports[file].get(item));
-    let via = child.and_then(|c| {
-        let mut m = files[file].module.clone();
-        m.push(c.clone());
-        ix.modules.get(&m).copied()
-    });
-    Some(via.unwrap_or(file))
+    let (mut file, used) = best?;
+    // Follow re-exports to the file that defines the item.
+    if let Some(item) = segs.get(used) {
+        for _ in 0..8 {
+            let Some(from) = ix.exports[file].get(item) else { break };
+            match ix.modules.get(from) {
+                Some(&t) if t != file => file = t,
+                _ => break,
+            }
+        }
+    }
+    Some(file)
 }
 
-/// Module paths to files, and each file's re-exports.
-struct Index {
-    modules: BTreeMap<Vec<String>, usize>,
-    exports: Vec<BTreeMap<String, String>>,
+#[test]
+fn layers_only_import_downward() {
+    let layers = layers();
+    let layer_of = |top: &str| layers.iter().position(|(_, mods)| mods.iter().any(|m| m == top));
+    let files = sources();
+    let ix = index(&files);
+    let mut violations = Vec::new();
+    let mut unknown = BTreeSet::new();
+    for f in &files {
+        let Some(top) = f.module.first() else { continue };
+        let Some(own) = layer_of(top) else {
+            unknown.insert(top.clone());
+            continue;
+        };
+        for m in paths_of(f) {
+            let Some(t) = resolve(f, &m, &ix) else { continue };
+            let Some(target_top) = files[t].module.first() else { continue };
+            match layer_of(target_top) {
+                Some(tl) if tl > own => violations.push(format!(
+                    "src/{}:{}: {} ({} layer) from the {} layer",
+                    f.path.display(),
+                    m.line,
+                    m.segs.join("::"),
+                    layers[tl].0,
+                    layers[own].0
+                )),
+                Some(_) => {}
+                None => {
+                    unknown.insert(target_top.clone());
+                }
+            }
+        }
+    }
+    assert!(unknown.is_empty(), "modules missing from ARCHITECTURE.md's layer table: {unknown:?}");
+    assert!(violations.is_empty(), "imports from a layer above:\n{}", violations.join("\n"));
+}
+
+/// The import graph between files (an edge for each path that lands in
+/// another file; `lib.rs` left out).
+fn edges(files: &[SrcFile]) -> Vec<BTreeSet<usize>> {
+    let ix = index(files);
+    let mut edges: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); files.len()];
+    for (i, f) in files.iter().enumerate() {
+        for m in paths_of(f) {
+            if let Some(t) = resolve(f, &m, &ix) {
+                if t != i && !files[t].module.is_empty() {
+                    edges[i].insert(t);
+                }
+            }
+        }
+    }
+    edges
 }
 
 /// Strongly connected components of more than one file (Tarjan).
@@ -384,6 +435,7 @@ impl Tarjan<'_> {
                 }
             }
             if comp.len() > 1 {
+                comp.sort();
                 self.cycles.push(comp);
             }
         }
@@ -412,37 +464,7 @@ fn cycles(edges: &[BTreeSet<usize>]) -> Vec<Vec<usize>> {
 #[test]
 fn no_import_cycles_between_files() {
     let files = sources();
-    let ix = Index {
-        modules: files.iter().enumerate().map(|(i, f)| (f.module.clone(), i)).collect(),
-        exports: files.iter().map(reexports).collect(),
-    };
-    let mut edges: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); files.len()];
-    for (i, f) in files.iter().enumerate() {
-        let is_mod = f.path.file_name().is_some_and(|n| n == "mod.rs" || n == "lib.rs");
-        // A mod.rs's `pub use child::…` re-exports are not dependencies.
-        let body: String = if is_mod {
-            f.text
-                .split(';')
-                .filter(|s| {
-                    !s.trim_start().starts_with("pub use") && !s.trim_start().starts_with("pub(crate) use")
-                })
-                .collect::<Vec<_>>()
-                .join(";")
-        } else {
-            f.text.clone()
-        };
-        for root in ["crate", "super"] {
-            for (_, p) in paths_from(&body, root) {
-                match resolve(&f.module, root, &p, &files, &ix) {
-                    Some(t) if t != i && !files[t].module.is_empty() => {
-                        edges[i].insert(t);
-                    }
-                    _ => {}
-                }
-            }
-        }
-    }
-    let report: Vec<String> = cycles(&edges)
+    let report: Vec<String> = cycles(&edges(&files))
         .iter()
         .map(|c| {
             c.iter().map(|&k| format!("src/{}", files[k].path.display())).collect::<Vec<_>>().join(" ↔ ")
@@ -451,61 +473,139 @@ fn no_import_cycles_between_files() {
     assert!(report.is_empty(), "files that import each other (round a loop):\n{}", report.join("\n"));
 }
 
+/// Every function, method and associated function with a body.
+struct Fns(Vec<(String, usize, usize)>);
+
+impl<'ast> Visit<'ast> for Fns {
+    fn visit_item_fn(&mut self, f: &'ast syn::ItemFn) {
+        self.0.push((f.sig.ident.to_string(), f.sig.fn_token.span.start().line, f.block.span().end().line));
+        syn::visit::visit_item_fn(self, f);
+    }
+
+    fn visit_impl_item_fn(&mut self, f: &'ast syn::ImplItemFn) {
+        self.0.push((f.sig.ident.to_string(), f.sig.fn_token.span.start().line, f.block.span().end().line));
+        syn::visit::visit_impl_item_fn(self, f);
+    }
+
+    fn visit_trait_item_fn(&mut self, f: &'ast syn::TraitItemFn) {
+        if let Some(body) = &f.default {
+            self.0.push((f.sig.ident.to_string(), f.sig.fn_token.span.start().line, body.span().end().line));
+        }
+        syn::visit::visit_trait_item_fn(self, f);
+    }
+}
+
 #[test]
 fn no_function_is_over_100_lines() {
     let mut long = Vec::new();
     for f in sources() {
-        let lines: Vec<&str> = f.text.lines().collect();
-        let mut k = 0;
-        while k < lines.len() {
-            let t = lines[k].trim_start();
-            let is_fn = t.starts_with("fn ")
-                || t.starts_with("pub fn ")
-                || t.starts_with("pub(crate) fn ")
-                || t.starts_with("pub(super) fn ")
-                || t.starts_with("const fn ")
-                || t.starts_with("pub const fn ")
-                || t.starts_with("unsafe fn ");
-            if !is_fn {
-                k += 1;
-                continue;
-            }
-            // From the signature to the brace that closes the body.
-            let (mut depth, mut opened, mut end) = (0i64, false, k);
-            'scan: for (m, l) in lines.iter().enumerate().skip(k) {
-                for c in l.chars() {
-                    match c {
-                        '{' => {
-                            depth += 1;
-                            opened = true;
-                        }
-                        '}' => depth -= 1,
-                        ';' if !opened && depth == 0 => {
-                            end = m;
-                            break 'scan; // a declaration without a body
-                        }
-                        _ => {}
-                    }
-                    if opened && depth == 0 {
-                        end = m;
-                        break 'scan;
-                    }
-                }
-            }
-            let len = end - k + 1;
+        let mut fns = Fns(Vec::new());
+        fns.visit_file(&f.ast);
+        for (name, start, end) in fns.0 {
+            // From the signature (doc comments and attributes aside) to
+            // the closing brace.
+            let len = end - start + 1;
             if len > MAX_FN_LINES {
-                let name = t.split("fn ").nth(1).and_then(|s| s.split(['(', '<']).next()).unwrap_or("?");
-                long.push(format!("src/{}:{}: fn {name} is {len} lines", f.path.display(), k + 1));
+                long.push(format!("src/{}:{start}: fn {name} is {len} lines", f.path.display()));
             }
-            k += 1;
         }
     }
     assert!(long.is_empty(), "functions over {MAX_FN_LINES} lines:\n{}", long.join("\n"));
 }
 
 #[test]
-fn the_lexer_drops_comments_and_strings() {
-    let s = strip("use crate::a; // crate::b\nlet x = \"crate::c\"; /* crate::d */ let y = r#\"crate::e\"#; 'x'; crate::f::{g, h::i};");
-    let p: Vec<String> = paths_from(&s, "crate").into_iter().map(|(_, p)| p.join("::")).collect();
-    assert_eq!(p, ["a", "f::g", "f::h::i"]);
+fn the_crate_docs_list_the_layers_of_architecture_md() {
+    let lib = std::fs::read_to_string(root().join("src/lib.rs")).expect("lib.rs");
+    let mut listed: Vec<Vec<String>> = Vec::new();
+    for line in lib.lines() {
+        let Some(rest) = line.strip_prefix("//! ") else { continue };
+        let Some((num, body)) = rest.split_once(". ") else { continue };
+        if num.parse::<usize>() != Ok(listed.len()) {
+            continue;
+        }
+        let head = body.split(':').next().unwrap_or("");
+        listed
+            .push(head.split("[`").skip(1).filter_map(|s| s.split('`').next()).map(str::to_string).collect());
+    }
+    let table: Vec<Vec<String>> = layers().into_iter().map(|(_, m)| m).collect();
+    assert_eq!(listed, table, "src/lib.rs's layer list differs from ARCHITECTURE.md's table");
+}
+
+/// The checks themselves: a `mod.rs` calling its child and the child
+/// using the `mod.rs` is a loop; `super::super::` and a crate-root
+/// re-export resolve to the file that defines the item.
+#[test]
+fn the_checks_see_child_calls_super_super_and_root_reexports() {
+    let parse = |path: &str, module: &[&str], children: &[&str], text: &str| SrcFile {
+        path: PathBuf::from(path),
+        module: module.iter().map(|s| s.to_string()).collect(),
+        ast: syn::parse_file(text).unwrap(),
+        children: children.iter().map(|s| s.to_string()).collect(),
+    };
+    let files = vec![
+        parse("lib.rs", &[], &["a", "e"], "pub mod a; pub mod e; pub use e::Err;"),
+        parse("a/mod.rs", &["a"], &["b"], "mod b; pub struct S; fn f() { b::g(); }"),
+        parse("a/b/mod.rs", &["a", "b"], &["c"], "mod c; pub fn g() { let _ = super::S; }"),
+        parse("a/b/c.rs", &["a", "b", "c"], &[], "fn h() -> crate::Err { super::super::S; todo!() }"),
+        parse("e.rs", &["e"], &[], "pub struct Err;"),
+    ];
+    let e = edges(&files);
+    assert!(e[1].contains(&2), "a/mod.rs calls b::g: {e:?}");
+    assert!(e[2].contains(&1), "b uses super::S");
+    assert!(e[3].contains(&1), "c uses super::super::S");
+    assert!(e[3].contains(&4), "crate::Err is e.rs's: {e:?}");
+    assert_eq!(cycles(&e), vec![vec![1, 2]]);
+}
+
+/// Float literals in (0, 1e-9] outside `#[cfg(test)]` code.
+struct SmallFloats(Vec<(usize, String)>);
+
+impl<'ast> Visit<'ast> for SmallFloats {
+    fn visit_item(&mut self, i: &'ast syn::Item) {
+        let attrs: &[syn::Attribute] = match i {
+            syn::Item::Mod(m) => &m.attrs,
+            syn::Item::Fn(f) => &f.attrs,
+            syn::Item::Impl(m) => &m.attrs,
+            _ => &[],
+        };
+        if !is_cfg_test(attrs) {
+            syn::visit::visit_item(self, i);
+        }
+    }
+
+    fn visit_lit_float(&mut self, l: &'ast syn::LitFloat) {
+        if let Ok(v) = l.base10_parse::<f64>() {
+            if v > 0.0 && v <= 1e-9 {
+                self.0.push((l.span().start().line, l.to_string()));
+            }
+        }
+    }
+
+    fn visit_macro(&mut self, m: &'ast syn::Macro) {
+        for t in m.tokens.clone() {
+            if let TokenTree::Literal(l) = t {
+                let lit = syn::Lit::new(l);
+                if let syn::Lit::Float(f) = &lit {
+                    self.visit_lit_float(f);
+                }
+            }
+        }
+    }
+}
+
+/// Every tolerance has one home (statrs): a float literal of tolerance
+/// size (at most 1e-9) in library code is a named constant of
+/// `src/tolerances.rs`, which says what it is for.
+#[test]
+fn every_tolerance_lives_in_tolerances_rs() {
+    let mut found = Vec::new();
+    for f in sources() {
+        if f.path == Path::new("tolerances.rs") || f.path.ends_with("tests.rs") {
+            continue;
+        }
+        let mut v = SmallFloats(Vec::new());
+        v.visit_file(&f.ast);
+        found.extend(v.0.into_iter().map(|(line, lit)| format!("src/{}:{line}: {lit}", f.path.display())));
+    }
+    assert!(found.is_empty(), "tolerance literals outside src/tolerances.rs:\n{}", found.join("\n"));
 }

@@ -96,6 +96,9 @@ fn points_are_bit_identical_to_lone_runs_and_stack_along_the_axes() {
             .chain(h5_dump(&lone, "network").keys())
             .chain(h5_dump(&lone, "stability").keys())
         {
+            if l.dataset(name).unwrap().attr("CLASS").is_ok() {
+                continue; // a dimension scale: the merged group has its own, not stacked
+            }
             let mine: Vec<f64> = l.dataset(name).unwrap().read_raw().unwrap();
             let all: Vec<f64> = f.dataset(&format!("results/{name}")).unwrap().read_raw().unwrap();
             let per = all.len() / 12;

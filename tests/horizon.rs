@@ -485,9 +485,15 @@ fn a_converging_variance_sum_is_not_called_divergent() {
     assert!((ev.value - partial).abs() <= 1e-13 * partial, "{} vs partial {partial}", ev.value);
     assert_ne!(l.stability.verdict, etde::model::stability::Verdict::Unstable);
     assert!(!l.stability.reason.contains("diverges (from the terms"), "{}", l.stability.reason);
+    // The terms' limit ratio (the horizon estimate's tail) from the
+    // windowed Nyström oracle (real-space quadrature, an independent
+    // method): (1 - p_d s) Var_d / Var_{d-1} at d = 150, settled.
+    let (p, v) = common::nystrom_window(2.0, 1.0, 1.0, 0.9, 150, 15.0);
+    let oracle = (1.0 - p[149] * 0.9) * v[150] / v[149];
+    assert!((oracle - 0.468).abs() < 1e-3, "the oracle's ratio {oracle}");
     assert!(
-        (l.stability.predicted_term_ratio - 0.468272).abs() < 1e-6,
-        "{}",
+        (l.stability.predicted_term_ratio - oracle).abs() < 1e-6,
+        "{} vs the oracle's {oracle}",
         l.stability.predicted_term_ratio
     );
 }
@@ -518,7 +524,20 @@ fn bounds_beyond_f64_are_saturated_with_their_logarithm_beside() {
     let st = &out.loops[0].stability;
     assert!(st.variance_bound.partial.is_finite() && st.variance_bound.total().is_none());
     let (lo, hi) = st.variance_predicted.total().unwrap();
-    assert!((hi - lo) <= 1e-12 * hi && (lo - 2.6562279180).abs() < 1e-9, "[{lo}, {hi}]");
+    // The sum from the windowed Nyström oracle: pi(I,d) = pi(I,0) prod_{k<=d}
+    // (1 - p_k s), Var phi_d, summed to d = 120 (the terms fall by 0.47 a
+    // delay: the rest is below 1e-35 of the sum).
+    let (p, v) = common::nystrom_window(2.0, 1.0, 1.0, 0.9, 120, 15.0);
+    let mut weight = vec![1.0];
+    for k in 0..120 {
+        weight.push(weight[k] * (1.0 - p[k] * 0.9));
+    }
+    let norm: f64 = weight.iter().sum();
+    let oracle: f64 = weight.iter().zip(&v).map(|(w, v)| w / norm * v).sum();
+    assert!(
+        (hi - lo) <= 1e-12 * hi && (lo - oracle).abs() < 1e-9 * oracle,
+        "[{lo}, {hi}] vs the oracle's {oracle}"
+    );
 }
 
 #[test]

@@ -39,6 +39,15 @@ fn output_in_a_missing_folder_is_bad_input_in_words() {
     assert!(stderr.contains("plain is not a folder"), "{stderr}");
 }
 
+/// A mount point in a test's own folder, unmounted when dropped.
+struct Unmount(std::path::PathBuf);
+
+impl Drop for Unmount {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
 #[test]
 fn output_in_a_read_only_folder_is_bad_input_in_words() {
     use std::os::unix::fs::PermissionsExt;
@@ -48,20 +57,32 @@ fn output_in_a_read_only_folder_is_bad_input_in_words() {
     let ro = d.join("ro");
     std::fs::create_dir(&ro).unwrap();
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
-    // Root writes through permission bits: then use a folder no one may
-    // create files in (sysfs), if this machine has one.
+    // Root writes through permission bits: then mount a small read-only
+    // tmpfs inside this test's own folder (unmounted when dropped).
     let writable = std::fs::write(ro.join("probe"), "x").is_ok();
+    let mut _mounted = None;
     let target = if !writable {
         Some(ro.join("out.h5"))
-    } else if std::fs::write("/sys/etde-probe", "x").is_err() && Path::new("/sys").is_dir() {
-        Some(Path::new("/sys/out.h5").to_path_buf())
     } else {
-        None
+        let mnt = d.join("ro_mount");
+        std::fs::create_dir(&mnt).unwrap();
+        let ok = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "ro,size=16k", "tmpfs"])
+            .arg(&mnt)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if ok {
+            _mounted = Some(Unmount(mnt.clone()));
+            Some(mnt.join("out.h5"))
+        } else {
+            None
+        }
     };
     let Some(target) = target else {
         common::skip(
             "read-only-folder",
-            "every folder here is writable (root without a read-only file system)",
+            "every folder here is writable and a read-only tmpfs cannot be mounted (root without mount rights)",
         );
         return;
     };

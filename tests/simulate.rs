@@ -178,7 +178,10 @@ fn thresholds_can_come_from_a_thresholds_output_file() {
     );
     let out = simulate_from_text(&job, Par::default()).unwrap();
     assert_eq!(out.thresholds[0].len(), 12);
-    assert!((out.thresholds[0][0] - 0.2533471031358).abs() < 1e-9);
+    // Delta_1 of the default job (p_event = 0.8, phi_0 = N(0, 1)) in closed
+    // form: P(|x| > Delta) = 0.8 at Delta = Phi^-1(0.6) = 0.2533471031357998
+    // (Python's statistics.NormalDist().inv_cdf(0.6)).
+    assert!((out.thresholds[0][0] - 0.2533471031357998).abs() < 1e-9);
 }
 
 #[test]

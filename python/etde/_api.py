@@ -188,6 +188,11 @@ def sweep(sweep: Union[str, "os.PathLike[str]", Mapping], out_dir: Union[str, "o
     ``sweep`` is a sweep file's path, its TOML text or a dict of its keys
     (``command``, ``base`` or ``job``, ``sweep``, ``batch``); a relative
     ``base`` is taken from the sweep file's folder (else the current one).
+
+    A point that fails does not stop the sweep (as on the command line,
+    where ``etde batch`` then exits 3): the result's ``failed`` is the
+    number of failed points (0 when every point ran), each listed in
+    ``points/status`` (1) and ``points/error``, its results NaN.
     """
     origin = "."
     if _is_mapping(sweep):
@@ -202,10 +207,12 @@ def sweep(sweep: Union[str, "os.PathLike[str]", Mapping], out_dir: Union[str, "o
         raise TypeError(f"sweep: give a path, a TOML string or a dict, not {type(sweep).__name__}")
     cb, close = sink(progress)
     try:
-        merged, _failed = _etde.sweep(text, origin, os.fspath(out_dir), threads, cb)
+        merged, failed = _etde.sweep(text, origin, os.fspath(out_dir), threads, cb)
     finally:
         close()
-    return open(merged)
+    result = open(merged)
+    result.failed = int(failed)
+    return result
 
 
 def open(path: Union[str, "os.PathLike[str]"]) -> Result:  # noqa: A001 (the documented name)

@@ -126,6 +126,8 @@ class Result(Group):
             self._dims[p] = list(dims)
         self._run = run
         self._file = path
+        #: Points of ``etde.sweep`` that failed (``None`` for other results).
+        self.failed: Optional[int] = None
 
     @classmethod
     def _of_run(cls, run: Any) -> "Result":

@@ -331,6 +331,25 @@ def test_numerical_limit_is_numerical_error(cli, tmp_path):
     assert not (tmp_path / "x.h5").exists()
 
 
+def test_sweep_counts_its_failed_points(cli, tmp_path):
+    """Issue 30.4: etde.sweep returns the failed-point count that the CLI
+    turns into exit 3 (it used to be discarded): a two-point sweep whose
+    first point hits numerics.max_points."""
+    base = (DATA / "majorization_example.toml").as_posix()
+    text = f'command = "evolve"\nbase = "{base}"\n[sweep]\n"numerics.max_points" = [64, 4194304]\n'
+    r = etde.sweep(text, tmp_path / "out")
+    assert r.failed == 1
+    assert list(np.asarray(r["points/status"]).ravel()) == [1, 0]
+    assert "numerics.max_points" in text_list(r["points/error"])[0]
+    ok = etde.sweep(DATA / "sweep_example.toml", tmp_path / "ok", threads=2)
+    assert ok.failed == 0
+    assert etde.evolve().failed is None
+    f = tmp_path / "s.toml"
+    f.write_text(text, encoding="utf-8")
+    p = run_cli(cli, "batch", "-q", f, "-o", tmp_path / "cli_out", cwd=tmp_path)
+    assert p.returncode == 3, p.stderr
+
+
 def test_out_of_range_limit_is_job_error():
     """numerics.max_memory outside [2^20, 2^60] is bad input, naming the key."""
     e = _job_error(etde.evolve, overrides={"numerics.max_memory": 1000})

@@ -1,7 +1,7 @@
 //! `etde batch` and `etde merge` on the command line.
 
+use super::args::{BatchArgs, MergeArgs};
 use crate::batch::{self, slurm, BatchParams, Shard, Sweep};
-use crate::cli::{BatchArgs, MergeArgs};
 use crate::error::{invalid, EtdeError};
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! registry's [`Spec`]), reading the job, planning and committing the
 //! outputs.
 
-use super::JobArgs;
+use super::args::JobArgs;
 use crate::commands::{Context, DefaultJob, Job, Options, Registered, Spec};
 use crate::config::read_job;
 use crate::error::EtdeError;

@@ -89,7 +89,7 @@ const VARIABLE_KEYS: &str = "policy.p_event | policy.eta | policy.mu | systems.K
 /// Bounds a key may take (the key's shape only; see [`check_variable`]).
 fn allowed(key: &str) -> Option<(f64, f64, bool)> {
     let policy_leaf = |leaf: &str| match leaf {
-        "p_event" => Some((1e-6, 1.0 - 1e-9, false)),
+        "p_event" => Some((1e-6, crate::tolerances::DESIGN_P_EVENT_MAX, false)),
         "eta" | "mu" => Some((-1e6, 1e6, false)),
         _ => None,
     };

@@ -9,6 +9,7 @@ use super::numerics::max_memory;
 use super::range::{int_in, int_or, probability, seed as seed_of, Unit};
 use crate::error::{invalid, EtdeError};
 use crate::simulate::spec::{SimLoop, SimTrigger, SimulateSpec, ThresholdSource};
+use crate::tolerances::{SEMIDEFINITE_TOL, SYMMETRY_TOL};
 use nalgebra::DMatrix;
 
 fn sim_loop(spec: &SystemSpec, table: &str, count: usize) -> Result<SimLoop, EtdeError> {
@@ -25,7 +26,7 @@ fn sim_loop(spec: &SystemSpec, table: &str, count: usize) -> Result<SimLoop, Etd
                 why: "the noise covariance is needed".into(),
             }
         })?;
-    if (&noise_cov - noise_cov.transpose()).abs().max() > 1e-12 * noise_cov.abs().max()
+    if (&noise_cov - noise_cov.transpose()).abs().max() > SYMMETRY_TOL * noise_cov.abs().max()
         || noise_cov.clone().cholesky().is_none()
     {
         return Err(invalid(
@@ -47,9 +48,10 @@ fn sim_loop(spec: &SystemSpec, table: &str, count: usize) -> Result<SimLoop, Etd
     let gain = matrix(spec.gain.as_ref(), &format!("{table}.L"), m_in, n, false)?;
     // LQ costs: Q symmetric positive semidefinite, R symmetric positive
     // definite (else the Riccati equation has no meaning).
-    let symmetric = |m: &DMatrix<f64>| (m - m.transpose()).abs().max() <= 1e-12 * m.abs().max().max(1.0);
+    let symmetric =
+        |m: &DMatrix<f64>| (m - m.transpose()).abs().max() <= SYMMETRY_TOL * m.abs().max().max(1.0);
     if !symmetric(&q)
-        || q.clone().symmetric_eigenvalues().iter().any(|&e| e < -1e-12 * q.abs().max().max(1.0))
+        || q.clone().symmetric_eigenvalues().iter().any(|&e| e < -SEMIDEFINITE_TOL * q.abs().max().max(1.0))
     {
         return Err(invalid(
             &format!("{table}.Q"),

@@ -216,7 +216,8 @@ fn method_of(word: Option<&str>, n: usize, plant: &VectorPlant) -> Result<Vector
         }
     };
     if method == VectorMethod::Grid
-        && plant.a().determinant().abs() <= 1e-10 * plant.a().abs().max().powi(n as i32)
+        && plant.a().determinant().abs()
+            <= crate::tolerances::GRID_SINGULAR_DET * plant.a().abs().max().powi(n as i32)
     {
         return Err(invalid(
             "system.A",

@@ -14,6 +14,7 @@
 
 use crate::error::EtdeError;
 use crate::runs::SimulateOutput;
+use crate::tolerances::{CALIBRATE_MIN_MOVE, CALIBRATE_VARIANCE_FLOOR};
 
 /// Delays visited fewer times than this (over all replications) are not
 /// calibrated: their SE is too large to steer by.
@@ -102,7 +103,7 @@ pub fn calibrate(
         .map(|k| {
             (0..th[k].len())
                 .map(|d| {
-                    let v = variance[k].get(d).copied().unwrap_or(1.0).max(1e-12);
+                    let v = variance[k].get(d).copied().unwrap_or(1.0).max(CALIBRATE_VARIANCE_FLOOR);
                     (2.0 * normal_pdf(th[k][d], v)).max(1e-6)
                 })
                 .collect()
@@ -119,7 +120,7 @@ pub fn calibrate(
             for k in 0..types {
                 for d in 0..th[k].len() {
                     let (dd, dp) = (th[k][d] - prev_th[k][d], p_now[k][d] - pp[k][d]);
-                    if dd.abs() > 1e-9 * th[k][d].abs() && dp.is_finite() && -dp / dd > 0.0 {
+                    if dd.abs() > CALIBRATE_MIN_MOVE * th[k][d].abs() && dp.is_finite() && -dp / dd > 0.0 {
                         slope[k][d] = -dp / dd;
                     }
                 }

@@ -15,9 +15,6 @@ use crate::model::joint::LoopType;
 use crate::par::Par;
 use crate::progress::Progress;
 
-/// `numerics.horizon_tol` during the search (at least).
-pub const SEARCH_HORIZON_TOL: f64 = 1e-10;
-
 /// What one design point gives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
@@ -107,7 +104,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
     // horizon keeps slowly decaying designs cheap (the chosen design is
     // rerun by `etde thresholds` at the job's own tolerance).
     let mut params = job.params;
-    params.horizon_tol = params.horizon_tol.max(SEARCH_HORIZON_TOL);
+    params.horizon_tol = params.horizon_tol.max(crate::tolerances::SEARCH_HORIZON_TOL);
     let types = loop_types(&job, &counts);
     let sol = match crate::model::steady::solve(
         &types,

@@ -9,7 +9,7 @@ use super::problem::{DesignProblem, Variable};
 use crate::error::EtdeError;
 use crate::par::Par;
 use crate::progress::Progress;
-use crate::tolerances::{DESIGN_DIVERGING_COST, DESIGN_INFEASIBLE_COST};
+use crate::tolerances::{DESIGN_DIVERGING_COST, DESIGN_INFEASIBLE_COST, DESIGN_SIMPLEX_SD_TOL};
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, State, TerminationReason, TerminationStatus,
 };
@@ -260,7 +260,7 @@ fn nelder_mead(
     }
     let failed = Mutex::new(None);
     let solver = NelderMead::new(simplex)
-        .with_sd_tolerance(1e-9)
+        .with_sd_tolerance(DESIGN_SIMPLEX_SD_TOL)
         .map_err(|e| EtdeError::Numerics(format!("Nelder–Mead: {e}")))?;
     let res = Executor::new(Cost { f, failed: &failed }, solver)
         .configure(|s| s.max_iters(max_iters))

@@ -326,8 +326,14 @@ fn rate_optimum(
         Ok(figures(&point_at(plant, x, params, progress)?, problem.distortion, problem.of).0 - cap)
     };
     let (a, b) = (curve.points[last].delta, curve.points[last + 1].delta);
-    let root = etde_kernels::root::brent((a, dist(a)?), (b, dist(b)?), dist, 1e-14, tol::RATE_ROOT_EVALS)?;
-    Ok((root.x, "variance_cap", (b - a) * 1e-12 + tol::ROUNDING_FLOOR * root.x))
+    let root = etde_kernels::root::brent(
+        (a, dist(a)?),
+        (b, dist(b)?),
+        dist,
+        tol::CAP_ROOT_TOL,
+        tol::RATE_ROOT_EVALS,
+    )?;
+    Ok((root.x, "variance_cap", (b - a) * tol::CAP_ROOT_ERROR + tol::ROUNDING_FLOOR * root.x))
 }
 
 /// The figures at `Δ*` with their error estimates, the curvature and the

@@ -60,7 +60,7 @@ impl Anderson {
         }
         let scale = (0..m).map(|i| a[i][i]).fold(0.0, f64::max);
         for (i, row) in a.iter_mut().enumerate() {
-            row[i] += 1e-10 * scale + f64::MIN_POSITIVE;
+            row[i] += crate::tolerances::ANDERSON_RIDGE * scale + f64::MIN_POSITIVE;
         }
         let Some(gamma) = solve_small(a, rhs) else { return g.to_vec() };
         let mut next = self.gs[m].clone();

@@ -161,11 +161,16 @@ pub fn certified_persistence_range(nodes: usize, attempts: usize, rho: f64) -> O
     };
     let edge = |a: f64, b: f64, fa: bool| {
         // ok(a) == fa, ok(b) != fa: the crossing.
-        let stop = etde_kernels::root::Bisection { width: 1e-12, max_iters: usize::MAX };
+        let stop = etde_kernels::root::Bisection {
+            width: crate::tolerances::CERTIFICATE_EDGE_WIDTH,
+            max_iters: usize::MAX,
+        };
         etde_kernels::root::bisect(a, b, |m| ok(m) == fa, stop).x
     };
     let n = 400;
-    let grid: Vec<f64> = (0..=n).map(|j| if j == 0 { 1e-9 } else { j as f64 / n as f64 }).collect();
+    let grid: Vec<f64> = (0..=n)
+        .map(|j| if j == 0 { crate::tolerances::CERTIFICATE_MIN_PERSISTENCE } else { j as f64 / n as f64 })
+        .collect();
     let flags: Vec<bool> = grid.iter().map(|&p| ok(p)).collect();
     let mut out = Vec::new();
     let mut start = if flags[0] { Some(grid[0]) } else { None };

@@ -2,6 +2,7 @@
 //! says why it stopped.
 
 use crate::error::EtdeError;
+use crate::tolerances::{FIXED_POINT_TOL, SATURATED_DELIVERY};
 use etde_kernels::root::Termination;
 
 /// Why a fixed-point iteration stopped.
@@ -42,7 +43,7 @@ pub struct FixedPointParams {
 
 impl Default for FixedPointParams {
     fn default() -> Self {
-        Self { tol: 1e-14, max_iters: 2000, damping: 1.0 }
+        Self { tol: FIXED_POINT_TOL, max_iters: 2000, damping: 1.0 }
     }
 }
 
@@ -99,14 +100,10 @@ impl FixedPointState {
     }
 }
 
-/// Lower end of the bracket of [`solve_bracketed`]: a delivery below this
-/// counts as none (the network is saturated).
-pub const SATURATION: f64 = 1e-12;
-
-/// One unknown in `[SATURATION, 1]`: Brent's method on `g(x) = map(x) − x`
+/// One unknown in `[SATURATED_DELIVERY, 1]`: Brent's method on `g(x) = map(x) − x`
 /// (bisection safeguarded inverse quadratic interpolation), which converges
 /// whatever the slope of `map` (plain iteration oscillates or diverges when
-/// the slope is below −1). `g(SATURATION) ≤ 0` is saturation (no fixed
+/// the slope is below −1). `g(SATURATED_DELIVERY) ≤ 0` is saturation (no fixed
 /// point with positive delivery); `map(1) = 1` is the fixed point 1.
 pub fn solve_bracketed(
     params: &FixedPointParams,
@@ -125,7 +122,7 @@ pub fn solve_bracketed(
     let report = |x: f64, res: f64, evals: usize, reason: StopReason| {
         (x, FixedPointReport { iterations: evals, residual: res, reason })
     };
-    let (a, b) = (SATURATION, 1.0);
+    let (a, b) = (SATURATED_DELIVERY, 1.0);
     let fb = g(b, &mut evals)?;
     if fb >= 0.0 {
         return Ok(report(b, fb.abs(), evals, StopReason::Converged));
@@ -187,7 +184,7 @@ fn iterate(
         if st.growth >= 50 {
             break StopReason::Diverged;
         }
-        if st.x.iter().all(|&s| s < SATURATION) {
+        if st.x.iter().all(|&s| s < SATURATED_DELIVERY) {
             break StopReason::Saturated;
         }
         if st.residual <= params.tol {

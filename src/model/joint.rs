@@ -93,7 +93,10 @@ pub fn event_rate_with_horizon(
     // τ = π(I,0)/s: its horizon error is that of π(I,0) over s, so the horizon
     // tolerance on π(I,0) is scaled by s (then τ, and s through the network
     // model, meet numerics.horizon_tol).
-    let params = &EvolutionParams { horizon_tol: (params.horizon_tol * s).max(1e-15), ..*params };
+    let params = &EvolutionParams {
+        horizon_tol: (params.horizon_tol * s).max(crate::tolerances::MIN_HORIZON_TOL),
+        ..*params
+    };
     let (p_event, variance) = match (&lt.schedule, lt.auto) {
         (Schedule::Targets(t), false) => (t.clone(), vec![1.0; t.len() + 1]),
         (Schedule::Targets(t), true) => {
@@ -152,7 +155,7 @@ pub fn solve_with(
         let tau = s
             .iter()
             .enumerate()
-            .map(|(k, &sj)| rate(k, sj.max(1e-300)).map(|r| r.0))
+            .map(|(k, &sj)| rate(k, sj.max(crate::tolerances::TINY)).map(|r| r.0))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(csma.state_types(&groups(&tau)).delivery)
     };
@@ -164,8 +167,11 @@ pub fn solve_with(
     } else {
         fixed_point::solve_damped(vec![1.0; counts.len()], fp, map)?
     };
-    let rates =
-        delivery.iter().enumerate().map(|(k, &sj)| rate(k, sj.max(1e-300))).collect::<Result<Vec<_>, _>>()?;
+    let rates = delivery
+        .iter()
+        .enumerate()
+        .map(|(k, &sj)| rate(k, sj.max(crate::tolerances::TINY)))
+        .collect::<Result<Vec<_>, _>>()?;
     let event_rate: Vec<f64> = rates.iter().map(|r| r.0).collect();
     let event_rate_horizon_error: Vec<f64> = rates.iter().map(|r| r.1).collect();
     let group: Vec<usize> = counts.iter().enumerate().flat_map(|(k, &c)| std::iter::repeat_n(k, c)).collect();

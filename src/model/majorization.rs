@@ -119,7 +119,7 @@ pub fn majorize_density_at(
     radius: Vec<f64>,
 ) -> Result<MajorizationRow, EtdeError> {
     let (fine, fine_values) = upsample(den, params.upsample)?;
-    let shape_ok = is_symmetric_decreasing(&fine_values, 1e-12);
+    let shape_ok = is_symmetric_decreasing(&fine_values, crate::tolerances::MAJORIZE_SHAPE_TOL);
     let cdf = if shape_ok {
         central_mass(den, &radius)?
     } else {

@@ -340,8 +340,11 @@ fn near_bracket(
     // τ falls with Δ: above the target (fg > 0) the root lies above g.
     let dir = if fg > 0.0 { 1.0 } else { -1.0 };
     let newton = (fg / guess.slope).abs();
-    let mut step =
-        if newton.is_finite() && newton > 0.0 { (2.0 * newton).clamp(1e-12 * g, 0.05 * g) } else { 0.01 * g };
+    let mut step = if newton.is_finite() && newton > 0.0 {
+        (2.0 * newton).clamp(tol::RATE_BRACKET_MIN_STEP * g, 0.05 * g)
+    } else {
+        0.01 * g
+    };
     let (mut x0, mut f0) = (g, fg);
     for _ in 0..12 {
         let x1 = x0 + dir * step;

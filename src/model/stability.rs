@@ -294,7 +294,7 @@ fn bound_tail_factor(rate: f64, rho2: f64, p_d: f64, q: f64) -> Option<f64> {
     }
     // P̂_{D+k} = ρ^{2k} (P̂_D − c) + c with c = q/(1 − ρ²) (ρ ≠ 1); for ρ = 1,
     // P̂_{D+k} = P̂_D + k q. Σ r^k = r/rate.
-    if (rho2 - 1.0).abs() < 1e-12 {
+    if (rho2 - 1.0).abs() < crate::tolerances::UNIT_RHO2_TOL {
         return Some(p_d * geometric_tail(rate) + q * geometric_tail(rate) / rate);
     }
     let c = q / (1.0 - rho2);

@@ -205,7 +205,7 @@ fn write_certificate(w: &H5Writer, g: &str, r: &StabilityReport) -> Result<(), E
 
 fn fmt_sum(s: &SeriesSum) -> String {
     match s.total() {
-        Some((lo, hi)) if (hi - lo) <= 1e-12 * hi.abs() => super::num(lo, 10),
+        Some((lo, hi)) if (hi - lo) <= crate::tolerances::SUM_EXACT_REL * hi.abs() => super::num(lo, 10),
         Some((lo, hi)) if (hi - lo) <= 1e-6 * hi.abs() => {
             format!("{} +- {:.1e}", super::num(0.5 * (lo + hi), 10), 0.5 * (hi - lo))
         }

@@ -58,7 +58,7 @@ pub fn run_majorize(
                 let finer = majorize_density_at(fine_den, p_hat, &params, 0.0, radius)?;
                 let err =
                     crate::reduce::max_nan(coarse.cdf.iter().zip(&finer.cdf).map(|(a, b)| (a - b).abs()));
-                let tol = err + 1e-14;
+                let tol = err + crate::tolerances::MAJORIZE_CDF_FLOOR;
                 let (margin, at, holds) =
                     crate::model::majorization::compare(&coarse.radius, &coarse.cdf, &coarse.cdf_bound, tol);
                 Ok((MajorizationRow { margin, margin_radius: at, holds, ..coarse }, err))

@@ -410,7 +410,8 @@ pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Resul
         })
     };
     let stability = report_with(job.plant.spectral_radius(), &job.plant.bound_traces(d_max));
-    let normal = job.plant.norm2() <= job.plant.spectral_radius() * (1.0 + 1e-12);
+    let normal =
+        job.plant.norm2() <= job.plant.spectral_radius() * (1.0 + crate::tolerances::NORMAL_MATRIX_TOL);
     let stability_norm =
         (!normal).then(|| report_with(job.plant.norm2(), &job.plant.norm_bound_traces(d_max)));
     Ok(VectorOutput {

@@ -29,7 +29,7 @@ pub fn lq_gain(
         if !diff.is_finite() {
             break;
         }
-        if diff <= 1e-14 * scale {
+        if diff <= crate::tolerances::DARE_TOL * scale {
             let btp = b.transpose() * &p;
             let s_inv = (r + &btp * b)
                 .try_inverse()

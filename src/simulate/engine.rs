@@ -11,8 +11,11 @@
 
 use etde_kernels::rng::Stream;
 
+mod replicate;
 mod scalar;
 mod vector;
+
+pub use replicate::run;
 
 /// One node's plant, controller and thresholds (flattened, row-major).
 #[derive(Debug, Clone)]
@@ -408,17 +411,6 @@ fn resolve_attempts(
             pending[which] = pending[len - 1];
             len -= 1;
         }
-    }
-}
-
-/// Run one replication with its own stream.
-pub fn run(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
-    let tables = AttemptTables::new(plan.persistence, plan.nodes.len());
-    let plan = &RunPlan { tables, ..plan.clone() };
-    if plan.nodes.iter().all(|n| n.n == 1 && n.m == 1) {
-        scalar::run_scalar(plan, rng)
-    } else {
-        vector::run_vector(plan, rng)
     }
 }
 

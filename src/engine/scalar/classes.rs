@@ -30,11 +30,8 @@ use super::step::{Density1, Pushed, StepReport, StepSpec, Stepper};
 use super::window::Window;
 use crate::error::EtdeError;
 use crate::progress::Progress;
+use crate::tolerances::DROP_SHARE;
 use etde_kernels::{normal, SpectralPlanner};
-
-/// Classes whose share of their delay's mass falls below this are dropped
-/// (their mass is counted as outside the grid).
-pub const DROP_SHARE: f64 = 1e-22;
 
 /// The rule that gives `Δ_d`.
 #[derive(Debug, Clone, Copy)]

@@ -43,6 +43,7 @@ use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use super::step::StepReport;
 use crate::error::EtdeError;
 use crate::progress::Progress;
+use crate::tolerances::FAR_RESCALE;
 use etde_kernels::normal;
 
 /// Noise standard deviations of the smallest margin `|A| Δ_d − Δ_{d+1}` and
@@ -93,8 +94,8 @@ fn mass(z: f64) -> f64 {
 /// (`|x_d|/|f_d| = (1 − s) p_γ,d/(1 − s p_γ,d)`) multiplies rounding errors
 /// by `(1 − s)/(1 − s p)²` per step, 2.7 for `A = 3`, `s = 0.7`; the
 /// unnormalised one only adds positive terms. The masses are stored times
-/// `e^{scale}`: when `|f_d|` falls below [`RESCALE`] everything is
-/// multiplied by `1/RESCALE` (the same factor for every part, so the
+/// `e^{scale}`: when `|f_d|` falls below [`FAR_RESCALE`] everything is
+/// multiplied by `1/FAR_RESCALE` (the same factor for every part, so the
 /// ratios are untouched). By then `z = Δ/√V` is tiny and the Gaussian is
 /// flat on the ball, so the closed forms are linear in `z` and are
 /// evaluated at `z e^{scale}` directly (`|n_d| = √(2/π) z` to 1e-17 below
@@ -112,14 +113,11 @@ struct Far {
     triggered: f64,
     /// `∫x² f_d · e^{scale}`.
     second: f64,
-    /// The masses' scale (0 until `|f_d|` falls below [`RESCALE`]).
+    /// The masses' scale (0 until `|f_d|` falls below [`FAR_RESCALE`]).
     scale: f64,
     /// Accumulated return-mass bound.
     bound: f64,
 }
-
-/// `|f_d|` below which the stored masses are rescaled.
-const RESCALE: f64 = 1e-200;
 
 /// `z` below which the closed forms are taken linear in `z` (relative
 /// error `z²/6`): every rescaled step (`|n_d| < 1e-200` needs `z < 1e-199`).
@@ -226,11 +224,11 @@ fn step(
     st.bound += normal::two_sided_tail(a.abs() * delta - next, q);
     let second = st.second / (st.never + st.triggered);
     let undelivered = undelivered / mass;
-    if st.never + st.triggered < RESCALE {
-        st.never /= RESCALE;
-        st.triggered /= RESCALE;
-        st.second /= RESCALE;
-        st.scale -= RESCALE.ln();
+    if st.never + st.triggered < FAR_RESCALE {
+        st.never /= FAR_RESCALE;
+        st.triggered /= FAR_RESCALE;
+        st.second /= FAR_RESCALE;
+        st.scale -= FAR_RESCALE.ln();
     }
     if !(p.is_finite() && second.is_finite() && undelivered.is_finite()) {
         return Err(EtdeError::Numerics(format!(

@@ -18,7 +18,6 @@ mod window;
 
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
-pub use classes::DROP_SHARE;
 pub use distortion::{
     distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
 };
@@ -36,5 +35,5 @@ pub use solve::{
 };
 pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};
-pub use threshold::{central_mass, upsample, ROOT_TOL};
+pub use threshold::{central_mass, upsample};
 pub use window::Window;

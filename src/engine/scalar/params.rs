@@ -63,7 +63,7 @@ impl EvolutionParams {
             panel_nodes: (self.panel_nodes + self.panel_nodes / 2).min(64),
             panel_phase: (self.panel_phase * 0.75).max(self.panel_phase.min(0.1000001)),
             domain_sigmas: (self.domain_sigmas + 2.0).min(40.0),
-            band_eps: (self.band_eps * 1e-4).max(1e-300),
+            band_eps: (self.band_eps * 1e-4).max(tol::TINY),
             oversample: self.oversample,
             min_points: self.min_points,
             max_points: self.max_points.saturating_mul(2).min(1 << 27),
@@ -114,7 +114,10 @@ impl EvolutionParams {
         if !(64..=(1 << 22)).contains(&self.window_points) {
             return Err(invalid("numerics.window_points", self.window_points, "an integer in 64..=2^22"));
         }
-        if !(self.horizon_tol.is_finite() && self.horizon_tol >= 1e-15 && self.horizon_tol <= 1e-2) {
+        if !(self.horizon_tol.is_finite()
+            && self.horizon_tol >= tol::MIN_HORIZON_TOL
+            && self.horizon_tol <= 1e-2)
+        {
             return Err(invalid("numerics.horizon_tol", self.horizon_tol, "a number in [1e-15, 1e-2]"));
         }
         if !(1..=tol::MAX_DELAYS_LIMIT).contains(&self.max_delays) {

@@ -238,10 +238,6 @@ pub(crate) fn along_thresholds(
     evolve_with_rule(problem, params, keep, inputs, rule, stop, progress)
 }
 
-/// Event probabilities from the grid (accurate in absolute terms only)
-/// above which `delays = "auto"` takes their movement as real.
-const P_RESOLVED: f64 = 1e-13;
-
 /// Shortest horizon `delays = "auto"` picks (the successive-change
 /// estimate needs a few values).
 pub const MIN_AUTO_DELAYS: usize = 4;
@@ -283,7 +279,8 @@ pub(crate) fn auto_stop(
         let clipped = r.steps.last().is_some_and(|s| s.clipped);
         // A subnormal p_γ,d (1.5e-323 before a far threshold's events) is
         // zero for the idle chain: its geometric tail overflows.
-        let waiting = (relative && p < f64::MIN_POSITIVE) || ((relative || p > P_RESOLVED) && m.transient());
+        let waiting = (relative && p < f64::MIN_POSITIVE)
+            || ((relative || p > crate::tolerances::AUTO_P_RESOLVED) && m.transient());
         if clipped || waiting {
             return false;
         }

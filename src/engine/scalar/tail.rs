@@ -27,6 +27,7 @@
 //! and kept only up to [`MAX_ENTRIES`] nodes (beyond, the results say that
 //! small probabilities are accurate in absolute terms only).
 
+use crate::tolerances::{TAIL_QUANTILE_TOL, TINY};
 use etde_kernels::normal;
 use etde_kernels::root::NewtonStop;
 
@@ -233,7 +234,13 @@ impl TailMixture {
             let newton = if dens > 0.0 && t > 0.0 { x + (t.ln() - p.ln()) * t / dens } else { f64::NAN };
             (t - p, newton)
         };
-        let stop = NewtonStop { residual: None, step: 1e-15, step_floor: None, width: 1e-15, max_iters: 200 };
-        Some(etde_kernels::root::newton_bisect(0.0, hi, guess.clamp(1e-300, hi), residual, stop).x)
+        let stop = NewtonStop {
+            residual: None,
+            step: TAIL_QUANTILE_TOL,
+            step_floor: None,
+            width: TAIL_QUANTILE_TOL,
+            max_iters: 200,
+        };
+        Some(etde_kernels::root::newton_bisect(0.0, hi, guess.clamp(TINY, hi), residual, stop).x)
     }
 }

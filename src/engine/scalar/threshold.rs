@@ -13,11 +13,11 @@ use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
 use crate::progress::Progress;
+use crate::tolerances::{
+    GRID_RELATIVE_P, THRESHOLD_GUESS_MIN, THRESHOLD_ROOT_STEP, THRESHOLD_ROOT_TOL, TINY,
+};
 use etde_kernels::root::{self, NewtonStop, Termination};
 use etde_kernels::{normal, Complex64, SpectralPlanner};
-
-/// Tolerance on `|1 − q(Δ) − p|` of the root-find.
-pub const ROOT_TOL: f64 = 1e-15;
 
 /// Iterations of the bracketed Newton root-find before it reports failure.
 const ROOT_ITERS: usize = 200;
@@ -91,16 +91,17 @@ impl CutMass {
         let residual = |x: f64| {
             let (q, dq) = self.eval(x);
             let g = 1.0 - q - p; // decreasing in Δ
-            (g, if dq > 0.0 { x + g / dq.max(1e-300) } else { f64::NAN })
+            (g, if dq > 0.0 { x + g / dq.max(TINY) } else { f64::NAN })
         };
         let stop = NewtonStop {
-            residual: Some(ROOT_TOL),
-            step: 1e-16,
-            step_floor: Some(1e-300),
+            residual: Some(THRESHOLD_ROOT_TOL),
+            step: THRESHOLD_ROOT_STEP,
+            step_floor: Some(TINY),
             width: 4.0 * f64::EPSILON,
             max_iters: ROOT_ITERS,
         };
-        let root = root::newton_bisect(0.0, l, guess.clamp(1e-12 * l, 0.999 * l), residual, stop);
+        let root =
+            root::newton_bisect(0.0, l, guess.clamp(THRESHOLD_GUESS_MIN * l, 0.999 * l), residual, stop);
         if root.termination == Termination::Converged {
             return Ok(root.x);
         }
@@ -175,7 +176,7 @@ pub(crate) fn along_targets(
         |d, prev, _stepper, mixture| {
             let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.
-            let sd = prev.variance().max(1e-300).sqrt();
+            let sd = prev.variance().max(TINY).sqrt();
             let guess = gaussian_two_sided_quantile(p) * sd;
             if p < SMALL_P && mixture.enabled() {
                 // Small targets: the mixture's tail, relatively accurate.
@@ -238,13 +239,13 @@ pub(crate) fn threshold_for_target(
              cannot meet a target to relative accuracy; use targets >= {GRID_RELATIVE_P:e} or network.model = \"exact\""
         )));
     }
-    let guess = gaussian_two_sided_quantile(p) * den.variance().max(1e-300).sqrt();
+    let guess = gaussian_two_sided_quantile(p) * den.variance().max(TINY).sqrt();
     CutMass::new(den, planner)?.solve(p, guess, d)
 }
 
 /// Relative distance between a computed `p_γ,d` and its target beyond which
 /// the target counts as missed (a clipped threshold, a grid that lost the
-/// tail); root-finds meet targets to [`ROOT_TOL`]-level accuracy.
+/// tail); root-finds meet targets to [`THRESHOLD_ROOT_TOL`]-level accuracy.
 const TARGET_MISS: f64 = 1e-6;
 
 /// Every `d` must meet its target to relative accuracy: an error naming the
@@ -263,10 +264,6 @@ pub(crate) fn check_targets_met(res: &EvolutionResult, targets: &[f64]) -> Resul
     }
     Ok(())
 }
-
-/// Smallest target the grid alone meets to a relative accuracy of about
-/// 1e-4 (its absolute accuracy is ~1e-16); smaller ones need the mixture.
-const GRID_RELATIVE_P: f64 = 1e-12;
 
 /// `r` with `P(|Z| > r) = p` for standard normal `Z`, by bisection on erfc
 /// (a starting point only).

@@ -4,6 +4,7 @@
 //! paper's Euclidean ball).
 
 use crate::error::{invalid, EtdeError};
+use crate::tolerances::{DEFINITE_MIN_RATIO, SYMMETRY_TOL};
 use nalgebra::DMatrix;
 
 /// Largest order on the quadrature engine (particles take any n).
@@ -29,13 +30,13 @@ pub fn check_spd(m: &DMatrix<f64>, key: &str) -> Result<(), EtdeError> {
     if let Some(x) = m.iter().find(|x| !x.is_finite()) {
         return Err(invalid(key, x, "finite entries"));
     }
-    if (m - m.transpose()).abs().max() > 1e-12 * scale {
+    if (m - m.transpose()).abs().max() > SYMMETRY_TOL * scale {
         return Err(invalid(key, "not symmetric", "a symmetric positive definite matrix"));
     }
     let eig = m.clone().symmetric_eigenvalues();
     let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
     let max = crate::reduce::max_nan(eig.iter().copied());
-    if !(min > 0.0 && min > 1e-14 * max) || m.clone().cholesky().is_none() {
+    if !(min > 0.0 && min > DEFINITE_MIN_RATIO * max) || m.clone().cholesky().is_none() {
         return Err(invalid(
             key,
             format!("a matrix with smallest eigenvalue {min:e}"),

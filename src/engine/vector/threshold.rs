@@ -48,7 +48,10 @@ pub(crate) fn solve_target(
     // within its rounding floor of the target.
     let lt = target.ln();
     let g = |p: f64| p.max(f64::MIN_POSITIVE).ln() - lt;
-    let close = |p: f64| (p - target).abs() <= crate::tolerances::ORDER_N_P_FLOOR.max(1e-16 * target);
+    let close = |p: f64| {
+        (p - target).abs()
+            <= crate::tolerances::ORDER_N_P_FLOOR.max(crate::tolerances::ORDER_N_P_REL_TOL * target)
+    };
     let (mut a, mut fa) = (0.0, -lt);
     let mut b = 2.0 * spread;
     let pb = p_of(b)?;

@@ -52,7 +52,7 @@ impl Default for CoupledSettings {
             run_cap: 16,
             others_fresh_cap: 8,
             others_run_cap: 8,
-            tol: 1e-9,
+            tol: crate::tolerances::COUPLED_TOL,
             max_iters: 200,
             chain: CoupledParams::default(),
         }

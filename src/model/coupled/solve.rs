@@ -161,7 +161,7 @@ const ANDERSON_MEMORY: usize = 3;
 
 /// An accelerated delivery probability kept inside `(0, 1]`.
 fn clamp_delivery(s: Option<f64>) -> f64 {
-    s.unwrap_or(1.0).clamp(1e-12, 1.0)
+    s.unwrap_or(1.0).clamp(crate::tolerances::COUPLED_DELIVERY_FLOOR, 1.0)
 }
 
 /// `law` with `fresh_cap` fresh and `run_cap` run values (the last

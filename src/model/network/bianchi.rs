@@ -6,7 +6,7 @@
 //! probability is `s_j = 1 − Π_r (1 − pα,r q_{j,r})`. Given `τ` this is an
 //! explicit recursion over the attempts.
 
-use super::NetworkState;
+use super::state::NetworkState;
 
 /// The model's state for event probabilities `tau`.
 pub fn state(persistence: &[f64], tau: &[f64]) -> NetworkState {

@@ -7,7 +7,7 @@
 //! dynamic program over the number of other pending nodes, while the tagged
 //! node is pending, gives `s_j` exactly.
 
-use super::NetworkState;
+use super::state::NetworkState;
 
 /// Distribution of the number of successes of independent Bernoulli(`p_i`).
 pub fn poisson_binomial(p: &[f64]) -> Vec<f64> {
@@ -75,7 +75,7 @@ pub fn binomial(n: usize, p: f64) -> (usize, Vec<f64>) {
     }
     let mode = (((n + 1) as f64 * p).floor() as usize).min(n);
     let odds = p / (1.0 - p);
-    let cut = 1e-40;
+    let cut = crate::tolerances::BINOMIAL_CUT;
     let mut up = vec![1.0];
     let mut v = 1.0;
     let mut k = mode;

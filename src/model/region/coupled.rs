@@ -64,13 +64,10 @@ pub struct PointInput<'a> {
     pub settings: &'a CoupledRegion,
 }
 
-/// `p_γ` from which every threshold is 0 (the target is met by `Δ = 0`).
-const ALWAYS: f64 = 1.0 - 1e-12;
-
 /// The coupled model at `input`.
 pub fn point(input: PointInput<'_>, progress: &Progress) -> Result<CoupledPoint, EtdeError> {
     let csma = Csma { persistence: vec![input.persistence; input.attempts], model: NetworkModel::Coupled };
-    if input.p_event >= ALWAYS {
+    if input.p_event >= crate::tolerances::REGION_P_ALWAYS {
         let s = csma.state(&vec![1.0; input.nodes]).delivery[0];
         return Ok(CoupledPoint {
             delivery: s,

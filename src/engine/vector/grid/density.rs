@@ -224,7 +224,7 @@ impl GridDensity {
         }
         let det = plant.a().determinant();
         let scale = plant.a().abs().max().max(f64::MIN_POSITIVE).powi(n as i32);
-        let ainv = plant.a().clone().try_inverse().filter(|_| det.abs() > 1e-10 * scale).ok_or_else(|| {
+        let ainv = plant.a().clone().try_inverse().filter(|_| det.abs() > crate::tolerances::GRID_SINGULAR_DET * scale).ok_or_else(|| {
             EtdeError::Unsupported(format!(
                 "numerics.method = \"grid\" needs an invertible A (det A = {det:e}): the lattice moves with A; \
                  the quadrature engine (numerics.method = \"quadrature\") takes any A"
@@ -476,7 +476,10 @@ impl GridDensity {
         let mut map = &old_linv * frame.l();
         for i in 0..n {
             for j in 0..i {
-                debug_assert!(map[(i, j)].abs() < 1e-9 * (1.0 + map.abs().max()), "not triangular: {map}");
+                debug_assert!(
+                    map[(i, j)].abs() < crate::tolerances::TRIANGULAR_TOL * (1.0 + map.abs().max()),
+                    "not triangular: {map}"
+                );
                 map[(i, j)] = 0.0;
             }
         }

@@ -19,7 +19,9 @@ pub fn serves(plant: &VectorPlant, params: &GridParams, horizon: usize) -> bool 
     }
     let det = plant.a().determinant();
     let scale = plant.a().abs().max().max(f64::MIN_POSITIVE).powi(n as i32);
-    let Some(ainv) = plant.a().clone().try_inverse().filter(|_| det.abs() > 1e-10 * scale) else {
+    let Some(ainv) =
+        plant.a().clone().try_inverse().filter(|_| det.abs() > crate::tolerances::GRID_SINGULAR_DET * scale)
+    else {
         return false;
     };
     let mut q = DMatrix::zeros(n, n);

@@ -17,6 +17,7 @@
 
 use super::contention::ContentionTables;
 use super::view::LoopView;
+use crate::tolerances::{CLOSURE_NEGLIGIBLE, CLOSURE_ZERO_WEIGHT};
 
 /// Which closure of the others' joint law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -217,11 +218,6 @@ pub(crate) struct Chain {
     states: usize,
 }
 
-/// Weight, relative to the chain's total, below which a source of a
-/// period's transition is skipped (its effect is below the chain's
-/// tolerance by orders).
-const NEGLIGIBLE: f64 = 1e-17;
-
 /// What the tagged loop does in one period, for [`Chain::step`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Tagged {
@@ -283,9 +279,9 @@ impl Chain {
         let mut hit = vec![0.0f64; slots];
         let mut combined = vec![0.0f64; slots * n];
         let mut scratch = Scratch::new(n, others.count);
-        // Sources lighter than NEGLIGIBLE of the total move nothing the
+        // Sources lighter than CLOSURE_NEGLIGIBLE of the total move nothing the
         // chain's tolerance can see.
-        let floor = NEGLIGIBLE * self.total();
+        let floor = CLOSURE_NEGLIGIBLE * self.total();
         for xt in 0..self.weight.len() / slots {
             for b in 0..slots {
                 let w = self.weight[xt * slots + b];
@@ -476,7 +472,7 @@ impl Chain {
             let k = xt;
             for b in 0..slots {
                 let w = self.weight[xt * slots + b];
-                if w <= 1e-300 {
+                if w <= CLOSURE_ZERO_WEIGHT {
                     continue;
                 }
                 let counts = &self.counts[(xt * slots + b) * n..(xt * slots + b + 1) * n];

@@ -24,6 +24,7 @@ pub use view::LoopView;
 use crate::engine::scalar::DeliveryLaw;
 use crate::error::EtdeError;
 use crate::model::fixed_point::StopReason;
+use crate::tolerances::{CHAIN_TAIL_TOL, CHAIN_TOL};
 use closure::{Chain, Others, Tagged};
 
 /// Settings of the coupled model's chain.
@@ -44,7 +45,13 @@ pub struct CoupledParams {
 
 impl Default for CoupledParams {
     fn default() -> Self {
-        Self { tol: 1e-11, max_iters: 20_000, tail_tol: 1e-11, tail_iters: 20_000, failure_run_rate: true }
+        Self {
+            tol: CHAIN_TOL,
+            max_iters: 20_000,
+            tail_tol: CHAIN_TAIL_TOL,
+            tail_iters: 20_000,
+            failure_run_rate: true,
+        }
     }
 }
 
