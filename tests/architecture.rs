@@ -609,3 +609,28 @@ fn every_tolerance_lives_in_tolerances_rs() {
     }
     assert!(found.is_empty(), "tolerance literals outside src/tolerances.rs:\n{}", found.join("\n"));
 }
+
+/// ARCHITECTURE.md's "Adding a command" diff applies to the tree as it is
+/// (its context lines are today's `src/commands/mod.rs`).
+#[test]
+fn the_architecture_guides_toy_diff_still_applies() {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let start = text.find("```diff\n").expect("a ```diff block in ARCHITECTURE.md") + "```diff\n".len();
+    let len = text[start..].find("\n```").expect("the end of the diff block");
+    let diff = format!("{}\n", &text[start..start + len]);
+    let mut child = std::process::Command::new("git")
+        .args(["apply", "--check", "-"])
+        .current_dir(root())
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("git");
+    use std::io::Write as _;
+    child.stdin.take().expect("stdin").write_all(diff.as_bytes()).expect("write the diff");
+    let out = child.wait_with_output().expect("git apply");
+    assert!(
+        out.status.success(),
+        "ARCHITECTURE.md's toy diff no longer applies; rebuild it from a checkout:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -235,7 +235,7 @@ fn execute(
         .collect();
     let done = with_threads(threads, |par| prepared.run(Context { par, progress }))??;
     let used = threads.unwrap_or_else(rayon::current_num_threads);
-    let w = H5Writer::tree(cmd.spec().name, &job.text)?;
+    let w = H5Writer::tree(cmd.spec().name, &job.text)?.with_entries(cmd.spec().datasets);
     w.root_attr("threads", &used.to_string())?;
     done.write(&w)?;
     let tree = w.into_tree()?;
@@ -417,7 +417,8 @@ fn save(done: &dyn Finished, run: &Run, path: &Path) -> Result<PathBuf, EtdeErro
     for ext in &run.extras {
         extras.push(set.plan(&dest.with_extension(ext), &format!("the .{ext} file beside path"))?);
     }
-    let w = H5Writer::create_at(&tmp, &dest, &run.command, &run.job_text)?;
+    let entries = commands::find(&run.command).map_or(&[][..], |c| c.spec().datasets);
+    let w = H5Writer::create_at(&tmp, &dest, &run.command, &run.job_text)?.with_entries(entries);
     w.root_attr("threads", &run.threads.to_string())?;
     done.write(&w)?;
     w.close()?;

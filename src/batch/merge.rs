@@ -432,7 +432,8 @@ fn write_results(w: &mut Writer<'_>, recs: &[Option<&PointResult>], dest: &Path)
         }
         w.attach_sweep(&gpath, &ds)?;
         let lead = w.sweep.shape().len();
-        let names = crate::output::dims_of(path, &proto.units, &proto.description, full.len());
+        let own = w.sweep.command().registered().spec().datasets;
+        let names = crate::output::dims_in(own, path, &proto.units, &proto.description, full.len());
         for (j, (&len, dim)) in full.iter().zip(&names).enumerate() {
             let scale = w.trailing_scale(&gpath, dim, len, &order)?;
             w.w.attach_scale(&ds, &scale, lead + j)?;

@@ -107,7 +107,8 @@ pub(super) fn run(cmd: &dyn Registered, args: &JobArgs, quiet: bool) -> Result<(
     inputs.extend(plan.inputs.iter().map(|p| p.as_path()));
     let out_path = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}.h5")));
     let outs = plan_outputs(&inputs, &out_path, &plan.extras, &plan.figures)?;
-    let writer = H5Writer::create_at(&outs.h5, &outs.h5_dest(), spec.name, &job.text)?;
+    let writer =
+        H5Writer::create_at(&outs.h5, &outs.h5_dest(), spec.name, &job.text)?.with_entries(spec.datasets);
     writer.root_attr("threads", &threads.to_string())?;
     let progress = super::progress::for_cli(quiet);
     let done = crate::par::with_pool(threads, |par| prepared.run(Context { par, progress: &progress }))??;

@@ -56,11 +56,11 @@ fn join(group: &str, name: &str) -> String {
 }
 
 /// The dimension names of a record's axes.
-fn names(r: &Record) -> Vec<String> {
+fn names(r: &Record, extra: &[schema::Entry]) -> Vec<String> {
     match &r.explicit {
         Some(e) if e.len() == r.shape.len() => e.clone(),
         Some(_) => fallback(&r.path, r.shape.len()),
-        None => dims_of(&r.path, &r.units, &r.description, r.shape.len()),
+        None => dims_in(extra, &r.path, &r.units, &r.description, r.shape.len()),
     }
 }
 
@@ -74,7 +74,21 @@ fn fallback(path: &str, rank: usize) -> Vec<String> {
 /// a templated name is the dataset's own for a 1-D dataset), else
 /// `<name>_dim<k>`.
 pub fn dims_of(path: &str, units: &str, description: &str, rank: usize) -> Vec<String> {
-    let Some(entry) = schema::find(path, units, description) else { return fallback(path, rank) };
+    dims_in(&[], path, units, description, rank)
+}
+
+/// As [`dims_of`], with a command's own entries (`Spec::datasets`)
+/// searched after the schema's.
+pub fn dims_in(
+    extra: &[schema::Entry],
+    path: &str,
+    units: &str,
+    description: &str,
+    rank: usize,
+) -> Vec<String> {
+    let entry =
+        schema::find(path, units, description).or_else(|| schema::find_in(extra, path, units, description));
+    let Some(entry) = entry else { return fallback(path, rank) };
     let dims = entry.dims();
     if dims.len() != rank {
         return fallback(path, rank);
@@ -86,8 +100,8 @@ pub fn dims_of(path: &str, units: &str, description: &str, rank: usize) -> Vec<S
 }
 
 /// The scales to create and attach for `records` (in writing order).
-pub(super) fn plan(records: &[Record]) -> Vec<Step> {
-    let named: Vec<(&Record, Vec<String>)> = records.iter().map(|r| (r, names(r))).collect();
+pub(super) fn plan(records: &[Record], extra: &[schema::Entry]) -> Vec<Step> {
+    let named: Vec<(&Record, Vec<String>)> = records.iter().map(|r| (r, names(r, extra))).collect();
     let written: std::collections::BTreeSet<&str> = records.iter().map(|r| r.path.as_str()).collect();
     let mut steps = Vec::new();
     // Coordinates: (group, name) -> length.
@@ -225,7 +239,7 @@ mod tests {
             rec("region/loss", &[2, 4], "1", "p_l = 1 - pi(I,0)"),
             rec("mystery/values", &[5], "1", "not in the schema"),
         ];
-        let steps = plan(&records);
+        let steps = plan(&records, &[]);
         let index: Vec<&Step> = steps.iter().filter(|s| matches!(s, Step::Index { .. })).collect();
         assert_eq!(index.len(), 2, "{steps:?}");
         assert!(steps.contains(&Step::Index {
@@ -257,7 +271,7 @@ mod tests {
         b.explicit = Some(vec!["d".into()]);
         let mut c = rec("g/d", &[2, 2], "1", "x");
         c.explicit = Some(vec!["one".into(), "one".into()]);
-        let steps = plan(&[a, b, c]);
+        let steps = plan(&[a, b, c], &[]);
         let paths: Vec<&str> = steps
             .iter()
             .filter_map(|s| match s {

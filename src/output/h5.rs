@@ -17,6 +17,7 @@ use super::dims::{plan, Record, Step};
 use super::h5_common::{out_err, Stored, Values};
 use super::h5_file::FileSink;
 use super::h5_tree::{Attr, Tree, TreeSink};
+use super::schema::Entry;
 use crate::error::EtdeError;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -32,6 +33,9 @@ pub struct H5Writer {
     /// ([`super::dims`]); `None` where the writer makes none (memory
     /// items, bare files: part files and the merged file attach their own).
     dims: Option<Mutex<Vec<Record>>>,
+    /// The command's own schema entries (`Spec::datasets`), for the
+    /// dimension names of its datasets beyond the schema table's.
+    entries: &'static [Entry],
 }
 
 #[derive(Debug)]
@@ -94,7 +98,7 @@ impl H5Writer {
     /// attribute (batch part files, the merged file).
     pub fn create_bare(tmp: &Path, dest: &Path) -> Result<Self, EtdeError> {
         let sink = FileSink::create(tmp, dest)?;
-        Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf(), dims: None })
+        Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf(), dims: None, entries: &[] })
     }
 
     /// A writer that builds in memory the [`Tree`] that reading back the
@@ -107,6 +111,7 @@ impl H5Writer {
             backend: Backend::Tree(Mutex::new(TreeSink::default())),
             dest: PathBuf::from("(memory)"),
             dims: Some(Mutex::new(Vec::new())),
+            entries: &[],
         };
         w.root_attrs(command, job_toml)?;
         Ok(w)
@@ -122,11 +127,18 @@ impl H5Writer {
         })
     }
 
+    /// The command's own schema entries (`Spec::datasets`: datasets beyond
+    /// the schema table's), for their dimension names.
+    pub fn with_entries(mut self, entries: &'static [Entry]) -> Self {
+        self.entries = entries;
+        self
+    }
+
     /// Carry out the dimension-scale plan of the datasets written.
     fn make_scales(&self) -> Result<(), EtdeError> {
         let Some(records) = &self.dims else { return Ok(()) };
         let records = std::mem::take(&mut *records.lock().unwrap_or_else(|p| p.into_inner()));
-        for step in plan(&records) {
+        for step in plan(&records, self.entries) {
             match step {
                 Step::Index { path, name, first, len, units, description } => {
                     let values: Vec<u64> = (first..first + len as u64).collect();
@@ -167,7 +179,12 @@ impl H5Writer {
     /// `description`, and dimension scales are dropped); take them with
     /// [`Self::into_items`].
     pub fn memory() -> Self {
-        Self { backend: Backend::Memory(Mutex::new(Vec::new())), dest: PathBuf::from("(memory)"), dims: None }
+        Self {
+            backend: Backend::Memory(Mutex::new(Vec::new())),
+            dest: PathBuf::from("(memory)"),
+            dims: None,
+            entries: &[],
+        }
     }
 
     /// The items recorded by a [`Self::memory`] writer, in writing order

@@ -30,7 +30,7 @@ mod vector_out;
 
 pub use coupled_out::{print_coupled, write_coupled, Role as CoupledRole};
 pub use design_out::{print_design, write_design};
-pub use dims::dims_of;
+pub use dims::{dims_in, dims_of};
 pub use evolve_out::{print_evolve_table, write_evolve};
 pub use files::{install_signal_cleanup, OutputSet, TempFile, TempStyle};
 pub use h5::{H5Writer, Item, ItemValue};
