@@ -42,6 +42,10 @@ pub enum EtdeError {
     /// A numerical limit was reached.
     #[error("numerical limit: {0}")]
     Numerics(String),
+    /// An internal invariant did not hold: a bug in etde, not bad input
+    /// nor a numerical limit (the message says which invariant).
+    #[error("internal error (a bug in etde, please report it): {0}")]
+    Internal(String),
     /// A kernel failed (a bug if it happens: sizes are checked upstream).
     #[error("kernel: {0}")]
     Kernel(#[from] etde_kernels::KernelError),
@@ -108,7 +112,16 @@ fn shortest(text: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::shortest;
+    use super::{shortest, EtdeError};
+
+    #[test]
+    fn an_internal_error_says_it_is_a_bug() {
+        let e = EtdeError::Internal("the refined run is missing".into());
+        assert_eq!(
+            e.to_string(),
+            "internal error (a bug in etde, please report it): the refined run is missing"
+        );
+    }
 
     #[test]
     fn numbers_read_in_their_shortest_form() {

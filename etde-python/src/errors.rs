@@ -3,7 +3,8 @@
 //! what this build cannot run),
 //! `etde.NumericalError` (a `RuntimeError`) for a numerical limit,
 //! `OSError` for files, `KeyboardInterrupt` for a stopped run, and a
-//! `RuntimeError` naming a bug for a panic.
+//! `RuntimeError` naming a bug for a panic or a broken internal invariant
+//! (`EtdeError::Internal`).
 
 use etde::EtdeError;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError};
@@ -45,6 +46,7 @@ pub(crate) fn to_py(py: Python<'_>, e: EtdeError) -> PyErr {
         }
         EtdeError::Input { .. } => PyOSError::new_err(msg),
         EtdeError::Interrupted => PyKeyboardInterrupt::new_err(msg),
+        EtdeError::Internal(_) => PyRuntimeError::new_err(msg),
         EtdeError::Numerics(_) | EtdeError::Kernel(_) => match class(py, "NumericalError") {
             Ok(c) => c.call1((msg,)).map(PyErr::from_value).unwrap_or_else(|e| e),
             Err(e) => e,

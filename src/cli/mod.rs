@@ -116,7 +116,11 @@ where
         Ok(code) => code,
         Err(e) => {
             let code = exit_code(&e);
-            let class = if code == 2 { "bad input" } else { "failed" };
+            let class = match (code, &e) {
+                (2, _) => "bad input",
+                (_, EtdeError::Internal(_)) => "bug",
+                _ => "failed",
+            };
             eprintln!("error ({class}, exit {code}): {e}");
             code
         }

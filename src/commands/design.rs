@@ -102,8 +102,10 @@ impl JobCommand for Design {
             };
             return Ok((r, notes));
         }
-        let table: toml::Table =
-            job.text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}")))?;
+        let table: toml::Table = job
+            .text
+            .parse()
+            .map_err(|e| EtdeError::Internal(format!("a parsed job file read again: {e}")))?;
         let problem = DesignProblem::new(&table)?;
         let (verify, calibrate) = (opts.flag("verify"), opts.flag("calibrate"));
         if verify || calibrate {

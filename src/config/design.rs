@@ -227,8 +227,8 @@ impl DesignProblem {
         // midpoint), so that bad input is reported in the job's own keys
         // before any search.
         let reference = me.reference_job()?;
-        let text =
-            toml::to_string(&reference).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
+        let text = toml::to_string(&reference)
+            .map_err(|e| EtdeError::Internal(format!("the design's reference job as TOML: {e}")))?;
         let tj = super::thresholds_job(&super::parse(&text)?)?;
         if tj.loops.iter().any(|l| matches!(l.policy, crate::model::policy::Policy::Rate { .. })) {
             return Err(invalid(

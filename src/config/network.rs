@@ -148,7 +148,7 @@ impl Network {
         match self.choice {
             NetworkChoice::Csma { csma, nodes } => Ok((csma, nodes)),
             NetworkChoice::Fixed { .. } => {
-                Err(EtdeError::Numerics("[network]: a fixed network where these rules read CSMA".into()))
+                Err(EtdeError::Internal("[network]: a fixed network where these rules read CSMA".into()))
             }
         }
     }

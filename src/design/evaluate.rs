@@ -94,7 +94,8 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Ev
 /// error.
 pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Point, EtdeError> {
     let table = pb.job_at(x)?;
-    let text = toml::to_string(&table).map_err(|e| EtdeError::Numerics(format!("design job: {e}")))?;
+    let text =
+        toml::to_string(&table).map_err(|e| EtdeError::Internal(format!("a design point as TOML: {e}")))?;
     let job = config::thresholds_job(&config::parse(&text)?)?;
     let NetworkChoice::Csma { csma, nodes } = &job.network else {
         return Err(EtdeError::Unsupported("`design` needs a CSMA network".into()));
@@ -153,8 +154,11 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             }
             Err(e) => return Err(e),
         };
-        let (res, h) =
-            (ev.result, ev.horizon.ok_or_else(|| EtdeError::Numerics("no horizon estimate".into()))?);
+        let (res, h) = (
+            ev.result,
+            ev.horizon
+                .ok_or_else(|| EtdeError::Internal("a design evaluation kept no horizon estimate".into()))?,
+        );
         let idle = res.idle(s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {

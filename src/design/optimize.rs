@@ -469,7 +469,7 @@ fn search(pb: &DesignProblem, par: Par, progress: &Progress) -> Result<DesignRes
         evaluations: count.load(Ordering::Relaxed),
         sensitivity,
         binding,
-        landscape: landscape.ok_or_else(|| EtdeError::Numerics("the design scanned no point".into()))?,
+        landscape: landscape.ok_or_else(|| EtdeError::Internal("the design scanned no point".into()))?,
         reference,
     })
 }

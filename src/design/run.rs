@@ -72,14 +72,15 @@ fn simulate_job(table: &Table, th: &[Vec<f64>]) -> Result<Table, EtdeError> {
     }
     if !t.contains_key("simulate") {
         let s: Table = toml::from_str("periods = 20000\nwarmup = 200\nreplications = 40\nseed = 11\n")
-            .map_err(|e| EtdeError::Numerics(e.to_string()))?;
+            .map_err(|e| EtdeError::Internal(format!("a design job as TOML: {e}")))?;
         t.insert("simulate".into(), Value::Table(s));
     }
     Ok(t)
 }
 
 fn thresholds_at(table: &Table, par: Par, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
-    let text = toml::to_string(table).map_err(|e| EtdeError::Numerics(e.to_string()))?;
+    let text =
+        toml::to_string(table).map_err(|e| EtdeError::Internal(format!("a design job as TOML: {e}")))?;
     run_thresholds(config::thresholds_job(&config::parse(&text)?)?, par, progress)
 }
 
@@ -92,7 +93,7 @@ fn simulate_at(
     progress: &Progress,
 ) -> Result<SimulateOutput, EtdeError> {
     let t = simulate_job(table, th)?;
-    let text = toml::to_string(&t).map_err(|e| EtdeError::Numerics(e.to_string()))?;
+    let text = toml::to_string(&t).map_err(|e| EtdeError::Internal(format!("a design job as TOML: {e}")))?;
     let parsed = config::parse(&text)?;
     let job = config::simulate_job(&parsed)?;
     run_simulate(&parsed, job, par, &progress.without_items())
@@ -136,7 +137,8 @@ pub fn check_verify(problem: &DesignProblem) -> Result<(), EtdeError> {
     let t = problem.reference_job()?;
     let loops = t.get("systems").and_then(|s| s.as_array()).map_or(1, |a| a.len().max(1));
     let job = simulate_job(&t, &vec![vec![1.0]; loops])?;
-    let text = toml::to_string(&job).map_err(|e| EtdeError::Numerics(e.to_string()))?;
+    let text =
+        toml::to_string(&job).map_err(|e| EtdeError::Internal(format!("a design job as TOML: {e}")))?;
     config::simulate_job(&config::parse(&text)?).map(drop)
 }
 
@@ -149,7 +151,8 @@ pub fn run_design(
     progress: &Progress,
 ) -> Result<DesignOutput, EtdeError> {
     config::parse(text)?; // unknown keys and types, with the usual messages
-    let table: Table = text.parse().map_err(|e| EtdeError::Numerics(format!("job file: {e}")))?;
+    let table: Table =
+        text.parse().map_err(|e| EtdeError::Internal(format!("a parsed job file read again: {e}")))?;
     let problem = DesignProblem::new(&table)?;
     if verify || calibrate {
         check_verify(&problem)?;

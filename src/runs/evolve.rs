@@ -69,7 +69,7 @@ pub(crate) fn evolve_loop(
     };
     let ev = solve(&req, par, progress)?;
     let (Some(fine), Some(est)) = (ev.refined, ev.estimate) else {
-        return Err(EtdeError::Numerics("the refined run is missing".into()));
+        return Err(EtdeError::Internal("the refined run is missing".into()));
     };
     let base = ev.result;
     if auto {

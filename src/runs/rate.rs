@@ -120,7 +120,7 @@ pub fn run_rate(job: RateJob, par: Par, progress: &Progress) -> Result<RateOutpu
     }
     let rows = rows
         .into_iter()
-        .map(|r| r.ok_or_else(|| EtdeError::Numerics("a rate was not solved".into())))
+        .map(|r| r.ok_or_else(|| EtdeError::Internal("a rate of the table was not solved".into())))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(RateOutput { job, rows })
 }

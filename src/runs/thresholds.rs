@@ -228,7 +228,7 @@ fn targets_loop(
     };
     let ev = solve(&req, par, progress)?;
     let (result, Some(fine)) = (ev.result, ev.refined) else {
-        return Err(EtdeError::Numerics("the refined run is missing".into()));
+        return Err(EtdeError::Internal("the refined run is missing".into()));
     };
     let horizon = match ev.horizon {
         Some(h) => h,
@@ -285,7 +285,7 @@ fn rate_loop(
         .estimate(Estimate::Refined);
     let ev = solve(&req, par, progress)?;
     let (result, Some(fine)) = (ev.result, ev.refined) else {
-        return Err(EtdeError::Numerics("the refined run is missing".into()));
+        return Err(EtdeError::Internal("the refined run is missing".into()));
     };
     let horizon = match ev.horizon {
         Some(h) => h,

@@ -73,8 +73,11 @@ fn view_of(
         .law(law.clone());
     let req = if lt.auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
     let ev = evolve(&req, Par::Seq, progress)?;
-    let table =
-        ev.result.classes.clone().ok_or_else(|| EtdeError::Numerics("the class table is missing".into()))?;
+    let table = ev
+        .result
+        .classes
+        .clone()
+        .ok_or_else(|| EtdeError::Internal("the coupled evolution kept no class table".into()))?;
     let view = LoopView::from_classes(&table.mass, &table.p_next, settings.fresh_cap, settings.run_cap)?;
     let others = LoopView::from_classes(
         &table.mass,
