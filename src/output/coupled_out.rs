@@ -133,6 +133,24 @@ pub fn print_coupled(
 }
 
 /// Whose figures the coupled group holds.
+/// A loop's verdicts below its table: the stability report, then the
+/// coupled model's figures (`model`: the job's network model) or why they
+/// are missing; `evolve` and `thresholds` both print them.
+pub(crate) fn print_verdicts(
+    stability: &crate::model::stability::StabilityReport,
+    coupled: (Option<&CoupledFigures>, Option<&str>),
+    model: Option<crate::model::network::NetworkModel>,
+    model_variance: Option<f64>,
+    to: &mut dyn Write,
+) -> std::io::Result<()> {
+    super::print_stability(stability, &mut *to)?;
+    match coupled {
+        (Some(c), _) => print_coupled(c, role_of(model), model_variance, to),
+        (None, Some(why)) => writeln!(to, "  coupled model: not computed ({why})"),
+        (None, None) => Ok(()),
+    }
+}
+
 pub(crate) fn role_of(model: Option<crate::model::network::NetworkModel>) -> Role {
     if model == Some(crate::model::network::NetworkModel::Coupled) {
         Role::Own

@@ -312,13 +312,13 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
             est.max_variance_relative(),
             crate::reduce::max_nan(r.mass_outside_bound.iter().copied())
         )?;
-        super::print_stability(&lp.stability, &mut to)?;
-        if let Some(c) = &lp.coupled {
-            let v = lp.horizon.expected_variance.map(|v| v.value);
-            super::print_coupled(c, super::coupled_out::role_of(out.job.network.model()), v, &mut to)?;
-        } else if let Some(why) = &lp.coupled_missing {
-            writeln!(to, "  coupled model: not computed ({why})")?;
-        }
+        super::coupled_out::print_verdicts(
+            &lp.stability,
+            (lp.coupled.as_ref(), lp.coupled_missing.as_deref()),
+            out.job.network.model(),
+            lp.horizon.expected_variance.map(|v| v.value),
+            &mut to,
+        )?;
     }
     Ok(())
 }

@@ -220,13 +220,13 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
                 lt.idle.pi_idle[d]
             )?;
         }
-        super::print_stability(&lt.stability, &mut to)?;
-        if let Some(c) = &lt.coupled {
-            let v = lt.horizon.expected_variance.map(|v| v.value);
-            super::print_coupled(c, super::coupled_out::role_of(out.job.network.model()), v, &mut to)?;
-        } else if let Some(why) = &lt.coupled_missing {
-            writeln!(to, "  coupled model: not computed ({why})")?;
-        }
+        super::coupled_out::print_verdicts(
+            &lt.stability,
+            (lt.coupled.as_ref(), lt.coupled_missing.as_deref()),
+            out.job.network.model(),
+            lt.horizon.expected_variance.map(|v| v.value),
+            &mut to,
+        )?;
     }
     Ok(())
 }

@@ -230,11 +230,7 @@ fn attach_verdicts(
             count,
         })
         .collect();
-    let needs = |k: usize, floor: f64| {
-        let r = &loops[k].stability;
-        r.certificate.status != crate::model::certificate::CertificateStatus::Certified
-            && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
-    };
+    let needs = |k: usize, floor: f64| super::verdict::needs_evidence(&loops[k].stability, floor);
     let own: Vec<LoopType> = loops
         .iter()
         .zip(&counts)
@@ -250,14 +246,7 @@ fn attach_verdicts(
     let limits = vec![None; loops.len()];
     let side =
         super::verdict::real_side(&job.network, &vl, (&own, &limits), joint, &job.params, &needs, progress);
-    let ev = side.evidence;
-    for (l, f) in loops.iter_mut().zip(side.figures) {
-        l.coupled = f;
-        l.coupled_missing = side.missing.clone();
-    }
-    for (l, e) in loops.iter_mut().zip(&ev) {
-        l.stability.attach_real(e);
-    }
+    super::verdict::attach_side(loops, side);
 }
 
 /// The thresholds a loop's evolution started from (with `delays = "auto"`
@@ -312,5 +301,15 @@ pub(crate) fn check_network(sol: &JointSolution) -> Result<(), EtdeError> {
             "the network fixed point diverged after {} iterations (residual {:e})",
             sol.report.iterations, sol.report.residual
         ))),
+    }
+}
+
+impl super::verdict::RealLoop for LoopEvolution {
+    fn stability(&mut self) -> &mut StabilityReport {
+        &mut self.stability
+    }
+
+    fn coupled(&mut self) -> (&mut Option<super::coupled::CoupledFigures>, &mut Option<String>) {
+        (&mut self.coupled, &mut self.coupled_missing)
     }
 }

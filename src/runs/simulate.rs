@@ -163,21 +163,8 @@ fn predict(
                     .collect())
             }
             SimTrigger::Threshold => {
-                let lt: Vec<LoopType> = types
-                    .iter()
-                    .zip(&job.loops)
-                    .zip(thresholds)
-                    .map(|(((a, q), l), th)| LoopType {
-                        // The simulation repeats the last threshold for ever:
-                        // so does the prediction (horizon by horizon_tol).
-                        auto: true,
-                        a: *a,
-                        noise_var: *q,
-                        schedule: Schedule::Thresholds(th.clone()),
-                        count: l.count,
-                    })
-                    .collect();
-                let sol = joint::solve(&lt, &csma, &evo, &fp, progress)?;
+                let sol =
+                    joint::solve(&simulated_types(job, thresholds, &types), &csma, &evo, &fp, progress)?;
                 Ok(sol.delivery.iter().zip(&sol.event_rate).map(|(s, t)| (s * t, *s)).collect())
             }
         }
@@ -227,17 +214,11 @@ fn predict(
     Ok(out)
 }
 
-/// The coupled model at the simulated thresholds (the last repeating), for
-/// every loop type: its laws, then each type's evolution under its law and
-/// under the lower closure's (the model-error indicator).
-fn coupled_predictions(
-    job: &SimulateJob,
-    thresholds: &[Vec<f64>],
-    types: &[(f64, f64)],
-    evo: &EvolutionParams,
-    progress: &Progress,
-) -> Result<Vec<CoupledPrediction>, EtdeError> {
-    let lt: Vec<LoopType> = types
+/// The simulated loop types at their thresholds, for the models'
+/// predictions: the simulation repeats the last threshold for ever, so
+/// does the prediction (horizon by `horizon_tol`).
+fn simulated_types(job: &SimulateJob, thresholds: &[Vec<f64>], types: &[(f64, f64)]) -> Vec<LoopType> {
+    types
         .iter()
         .zip(&job.loops)
         .zip(thresholds)
@@ -248,7 +229,20 @@ fn coupled_predictions(
             schedule: Schedule::Thresholds(th.clone()),
             count: l.count,
         })
-        .collect();
+        .collect()
+}
+
+/// The coupled model at the simulated thresholds (the last repeating), for
+/// every loop type: its laws, then each type's evolution under its law and
+/// under the lower closure's (the model-error indicator).
+fn coupled_predictions(
+    job: &SimulateJob,
+    thresholds: &[Vec<f64>],
+    types: &[(f64, f64)],
+    evo: &EvolutionParams,
+    progress: &Progress,
+) -> Result<Vec<CoupledPrediction>, EtdeError> {
+    let lt = simulated_types(job, thresholds, types);
     let csma = Csma { persistence: job.persistence.clone(), model: NetworkModel::Coupled };
     let net = crate::model::coupled::solve(&lt, &csma, evo, &Default::default(), Par::Seq, progress)?;
     let under = |k: usize,

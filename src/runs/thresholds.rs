@@ -127,11 +127,7 @@ fn attach_verdicts(
             count,
         })
         .collect();
-    let needs = |k: usize, floor: f64| {
-        let r = &loops[k].stability;
-        r.certificate.status != crate::model::certificate::CertificateStatus::Certified
-            && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
-    };
+    let needs = |k: usize, floor: f64| super::verdict::needs_evidence(&loops[k].stability, floor);
     let own: Vec<LoopType> = job
         .loops
         .iter()
@@ -147,14 +143,7 @@ fn attach_verdicts(
     let limits: Vec<Option<f64>> = job.loops.iter().map(|l| Some(l.policy.limit())).collect();
     let side =
         super::verdict::real_side(&job.network, &vl, (&own, &limits), joint, &job.params, &needs, progress);
-    let ev = side.evidence;
-    for ((l, f), _) in loops.iter_mut().zip(side.figures).zip(0..) {
-        l.coupled = f;
-        l.coupled_missing = side.missing.clone();
-    }
-    for (l, e) in loops.iter_mut().zip(&ev) {
-        l.stability.attach_real(e);
-    }
+    super::verdict::attach_side(loops, side);
 }
 
 /// The delivery probability of each loop type, and the network fixed
@@ -371,4 +360,14 @@ fn finish_loop(
         coupled: None,
         coupled_missing: None,
     })
+}
+
+impl super::verdict::RealLoop for LoopThresholds {
+    fn stability(&mut self) -> &mut StabilityReport {
+        &mut self.stability
+    }
+
+    fn coupled(&mut self) -> (&mut Option<super::coupled::CoupledFigures>, &mut Option<String>) {
+        (&mut self.coupled, &mut self.coupled_missing)
+    }
 }

@@ -123,6 +123,33 @@ pub(crate) struct RealSide {
     pub(crate) missing: Option<String>,
 }
 
+/// A run's loop that takes the real-network verdict: its stability report
+/// and, beside it, the coupled model's figures.
+pub(crate) trait RealLoop {
+    /// Its stability report.
+    fn stability(&mut self) -> &mut crate::model::stability::StabilityReport;
+    /// Its coupled figures and why they are missing.
+    fn coupled(&mut self) -> (&mut Option<super::coupled::CoupledFigures>, &mut Option<String>);
+}
+
+/// Whether a loop type whose stability report is `r` needs the real
+/// network's evidence at the delivery floor `floor`: not yet certified,
+/// and the floor would certify it.
+pub(crate) fn needs_evidence(r: &crate::model::stability::StabilityReport, floor: f64) -> bool {
+    r.certificate.status != crate::model::certificate::CertificateStatus::Certified
+        && crate::model::certificate::worst_contention_ratio(floor, r.rho) < 1.0
+}
+
+/// Attach the real-network side to the loops it was computed for.
+pub(crate) fn attach_side<L: RealLoop>(loops: &mut [L], side: RealSide) {
+    for ((l, f), e) in loops.iter_mut().zip(side.figures).zip(&side.evidence) {
+        let (figures, missing) = l.coupled();
+        *figures = f;
+        *missing = side.missing.clone();
+        l.stability().attach_real(e);
+    }
+}
+
 /// The real-network side of a job: `own` are the job's loop types along
 /// their own schedules with the policies' limits (the coupled job's model
 /// error is taken along them), `loops` the loops at their thresholds.

@@ -115,16 +115,8 @@ pub fn solve(
     let mut warm = WarmStart::default();
     let mut accel = Anderson::new(ANDERSON_MEMORY);
     let reason = loop {
-        let views = types
-            .iter()
-            .zip(&laws)
-            .map(|(lt, law)| view_of(lt, law, evo, settings, progress))
-            .collect::<Result<Vec<_>, _>>()?;
-        let ctypes: Vec<CoupledType<'_>> = views
-            .iter()
-            .zip(types)
-            .map(|((v, o, ..), lt)| CoupledType { view: v, others_view: o, count: lt.count })
-            .collect();
+        let views = views_of(types, &laws, evo, settings, progress)?;
+        let ctypes = chain_types(&views, types);
         // A few periods of the chain per iteration: the chain and the laws
         // converge together (the chain starts where it stopped).
         let inner = CoupledParams { failure_run_rate: false, max_iters: INNER_PERIODS, ..settings.chain };
@@ -163,6 +155,26 @@ pub fn solve(
 const ANDERSON_MEMORY: usize = 3;
 
 /// An accelerated delivery probability kept inside `(0, 1]`.
+/// Each loop type's views ([`view_of`]) under its delivery law.
+fn views_of(
+    types: &[LoopType],
+    laws: &[DeliveryLaw],
+    evo: &EvolutionParams,
+    settings: &CoupledSettings,
+    progress: &Progress,
+) -> Result<Vec<(LoopView, LoopView, f64, f64)>, EtdeError> {
+    types.iter().zip(laws).map(|(lt, law)| view_of(lt, law, evo, settings, progress)).collect()
+}
+
+/// The chain's loop types over their views.
+fn chain_types<'a>(views: &'a [(LoopView, LoopView, f64, f64)], types: &[LoopType]) -> Vec<CoupledType<'a>> {
+    views
+        .iter()
+        .zip(types)
+        .map(|((v, o, ..), lt)| CoupledType { view: v, others_view: o, count: lt.count })
+        .collect()
+}
+
 fn clamp_delivery(s: Option<f64>) -> f64 {
     s.unwrap_or(1.0).clamp(crate::tolerances::COUPLED_DELIVERY_FLOOR, 1.0)
 }
@@ -190,16 +202,8 @@ fn finish(
     par: Par,
     progress: &Progress,
 ) -> Result<Vec<CoupledLoop>, EtdeError> {
-    let views = types
-        .iter()
-        .zip(&laws)
-        .map(|(lt, law)| view_of(lt, law, evo, settings, progress))
-        .collect::<Result<Vec<_>, _>>()?;
-    let ctypes: Vec<CoupledType<'_>> = views
-        .iter()
-        .zip(types)
-        .map(|((v, o, ..), lt)| CoupledType { view: v, others_view: o, count: lt.count })
-        .collect();
+    let views = views_of(types, &laws, evo, settings, progress)?;
+    let ctypes = chain_types(&views, types);
     let mut lower_warm = warm.clone();
     let (counted, lower) = par.join(
         || run_delivery_from(&csma.persistence, &ctypes, &settings.chain, Closure::Counted, warm),
