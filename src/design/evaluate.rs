@@ -93,10 +93,7 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Ev
 /// other error (bad input, a numerical failure at a stable point) is an
 /// error.
 pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Point, EtdeError> {
-    let table = pb.job_at(x)?;
-    let text =
-        toml::to_string(&table).map_err(|e| EtdeError::Internal(format!("a design point as TOML: {e}")))?;
-    let job = config::thresholds_job(&config::parse(&text)?)?;
+    let job = job_at(pb, x)?;
     let NetworkChoice::Csma { csma, nodes } = &job.network else {
         return Err(EtdeError::Unsupported("`design` needs a CSMA network".into()));
     };
@@ -154,11 +151,8 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             }
             Err(e) => return Err(e),
         };
-        let (res, h) = (
-            ev.result,
-            ev.horizon
-                .ok_or_else(|| EtdeError::Internal("a design evaluation kept no horizon estimate".into()))?,
-        );
+        let no_horizon = || EtdeError::Internal("a design evaluation kept no horizon estimate".into());
+        let (res, h) = (ev.result, ev.horizon.ok_or_else(no_horizon)?);
         let idle = res.idle(s);
         let v = h.expected_variance.map_or(f64::INFINITY, |v| v.value);
         if !v.is_finite() && violation.is_none() {
@@ -194,6 +188,14 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
         worst_contention_ratio: certs.iter().map(|c| c.ratio).collect(),
         certificate: certs.iter().map(|c| c.status).collect(),
     }))
+}
+
+/// The validated thresholds job of the design point `x`.
+fn job_at(pb: &DesignProblem, x: &[f64]) -> Result<crate::config::ThresholdsJob, EtdeError> {
+    let table = pb.job_at(x)?;
+    let text =
+        toml::to_string(&table).map_err(|e| EtdeError::Internal(format!("a design point as TOML: {e}")))?;
+    config::thresholds_job(&config::parse(&text)?)
 }
 
 /// The job's loop types with their counts, each along its targets with an
