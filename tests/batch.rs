@@ -459,31 +459,14 @@ print("ok")
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
-/// A small tmpfs mounted in the test's own folder; unmounted when dropped.
-struct Tmpfs(PathBuf);
-
-impl Drop for Tmpfs {
-    fn drop(&mut self) {
-        let _ = std::process::Command::new("umount").arg(&self.0).status();
-    }
-}
-
 #[test]
 fn a_full_disk_is_a_clear_error_and_leaves_whole_files_only() {
     let t = tempfile::tempdir().unwrap();
     let mnt = t.path().join("small");
-    std::fs::create_dir(&mnt).unwrap();
-    let ok = std::process::Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
-        .arg(&mnt)
-        .stderr(std::process::Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
+    let Some(_guard) = common::mount_tmpfs(&mnt, "size=256k") else {
         common::skip("tmpfs", "cannot mount a small tmpfs here (needs root); a full disk is not simulated");
         return;
-    }
-    let _guard = Tmpfs(mnt.clone());
+    };
     thresholds_sweep(t.path());
     std::fs::write(
         t.path().join("sweep.toml"),

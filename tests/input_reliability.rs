@@ -39,15 +39,6 @@ fn output_in_a_missing_folder_is_bad_input_in_words() {
     assert!(stderr.contains("plain is not a folder"), "{stderr}");
 }
 
-/// A mount point in a test's own folder, unmounted when dropped.
-struct Unmount(std::path::PathBuf);
-
-impl Drop for Unmount {
-    fn drop(&mut self) {
-        let _ = std::process::Command::new("umount").arg(&self.0).status();
-    }
-}
-
 #[test]
 fn output_in_a_read_only_folder_is_bad_input_in_words() {
     use std::os::unix::fs::PermissionsExt;
@@ -60,25 +51,9 @@ fn output_in_a_read_only_folder_is_bad_input_in_words() {
     // Root writes through permission bits: then mount a small read-only
     // tmpfs inside this test's own folder (unmounted when dropped).
     let writable = std::fs::write(ro.join("probe"), "x").is_ok();
-    let mut _mounted = None;
-    let target = if !writable {
-        Some(ro.join("out.h5"))
-    } else {
-        let mnt = d.join("ro_mount");
-        std::fs::create_dir(&mnt).unwrap();
-        let ok = std::process::Command::new("mount")
-            .args(["-t", "tmpfs", "-o", "ro,size=16k", "tmpfs"])
-            .arg(&mnt)
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        if ok {
-            _mounted = Some(Unmount(mnt.clone()));
-            Some(mnt.join("out.h5"))
-        } else {
-            None
-        }
-    };
+    let mounted = if writable { common::mount_tmpfs(&d.join("ro_mount"), "ro,size=16k") } else { None };
+    let target =
+        if !writable { Some(ro.join("out.h5")) } else { mounted.as_ref().map(|m| m.0.join("out.h5")) };
     let Some(target) = target else {
         common::skip(
             "read-only-folder",

@@ -16,6 +16,30 @@ pub fn skip(what: &str, why: &str) {
     eprintln!("skipped ({what}): {why}");
 }
 
+/// A tmpfs mounted at a folder of a test's own (made here), unmounted
+/// when dropped.
+pub struct Tmpfs(pub std::path::PathBuf);
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Mount a tmpfs with mount options `opts` (`size=256k`, `ro,size=16k`)
+/// at the new folder `dir` (inside the test's temporary folder); `None`
+/// where mounting is not allowed here (not root).
+pub fn mount_tmpfs(dir: &std::path::Path, opts: &str) -> Option<Tmpfs> {
+    std::fs::create_dir(dir).unwrap();
+    let ok = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", opts, "tmpfs"])
+        .arg(dir)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    ok.then(|| Tmpfs(dir.to_path_buf()))
+}
+
 /// Write `text` to `dir/name` and return the path.
 pub fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
     let p = dir.join(name);
