@@ -233,3 +233,90 @@ fn the_certified_variance_cap_holds_at_the_optimum() {
         ),
     }
 }
+
+/// The slow, obvious design point: the job table at `x` written as TOML
+/// text, parsed and validated again (how a design point was made before
+/// it became a typed edit of the validated job).
+fn point_by_text(pb: &DesignProblem, x: &[f64]) -> Result<etde::config::ThresholdsJob, String> {
+    let text = toml::to_string(&pb.job_at(x).map_err(|e| e.to_string())?).unwrap();
+    etde::config::thresholds_job(&etde::config::parse(&text).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_typed_design_point_is_the_job_its_text_validates_to() {
+    // Every kind of variable: [policy] and systems.K / systems.* policy
+    // parameters (constant, additive, table), the persistence (given as
+    // one value per attempt) and the attempts.
+    let jobs = [
+        (PAPER.to_string() + "[design]\nvariables = { \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0], \"network.attempts\" = [2, 6] }\n"),
+        "[[systems]]\nA = 1.2\nnoise_cov = 1.0\n[systems.policy]\nkind = \"additive\"\np_event = 0.3\neta = 0.2\n\
+         [[systems]]\nA = 0.9\nnoise_cov = 2.0\ncount = 2\n[systems.policy]\nkind = \"table\"\np_event = [0.5, 0.6]\n\
+         [network]\nnodes = 3\npersistence = [0.3, 0.5]\nattempts = 2\nmodel = \"exact\"\n\
+         [design]\nvariables = { \"systems.1.policy.eta\" = [-0.5, 0.5], \"systems.*.policy.p_event\" = [0.1, 0.6], \"network.persistence\" = [0.1, 0.9] }\n"
+            .to_string(),
+    ];
+    for text in &jobs {
+        let pb = problem(text);
+        let mut tried = 0;
+        for i in 0..40 {
+            // A Halton-like walk over the box, rounding the integers.
+            let x: Vec<f64> = pb
+                .variables
+                .iter()
+                .enumerate()
+                .map(|(j, v)| {
+                    let u = ((i * (2 * j + 3) + 1) as f64 * 0.618_033_988_749_895).fract();
+                    let x = v.lower + u * (v.upper - v.lower);
+                    if v.integer {
+                        x.round()
+                    } else {
+                        x
+                    }
+                })
+                .collect();
+            let typed = pb.point(&x).map_err(|e| e.to_string());
+            let text = point_by_text(&pb, &x);
+            if typed != text {
+                let short = |r: &Result<etde::config::ThresholdsJob, String>| {
+                    format!("{r:?}").chars().take(400).collect::<String>()
+                };
+                panic!("x = {x:?}: typed {} but by text {}", short(&typed), short(&text));
+            }
+            tried += typed.is_ok() as usize;
+        }
+        assert!(tried > 10, "only {tried} valid points");
+    }
+}
+
+#[test]
+fn a_design_point_out_of_the_policys_range_is_refused_like_the_job() {
+    // p_event + eta / (1 - eta) > 1: targets leave (0, 1), named by the key.
+    let pb = problem(
+        "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\nnodes = 3\npersistence = 0.4\nmodel = \"exact\"\n\
+         [policy]\nkind = \"additive\"\np_event = 0.3\neta = 0.1\n\
+         [design]\nvariables = { \"policy.p_event\" = [0.1, 0.9], \"policy.eta\" = [0.0, 0.6] }\n",
+    );
+    let e = pb.point(&[0.9, 0.6]).unwrap_err().to_string();
+    assert!(e.contains("policy.p_event") && e.contains("(0, 1)"), "{e}");
+    assert_eq!(Err(e), point_by_text(&pb, &[0.9, 0.6]));
+}
+
+#[test]
+fn design_variables_that_cannot_land_on_the_job_are_refused_up_front() {
+    // [policy] unused: every [[systems]] table has its own.
+    let text = "[[systems]]\nA = 1.2\nnoise_cov = 1.0\n[systems.policy]\nkind = \"constant\"\np_event = 0.5\n\
+                [network]\nnodes = 1\npersistence = 0.4\nmodel = \"exact\"\n[policy]\nkind = \"constant\"\np_event = 0.5\n\
+                [design]\nvariables = { \"policy.p_event\" = [0.1, 0.9] }\n";
+    let e = DesignProblem::new(&text.parse().unwrap()).unwrap_err().to_string();
+    assert!(e.contains("design.variables.\"policy.p_event\"") && e.contains("its own policy"), "{e}");
+    // R a variable with one persistence per attempt, not all equal.
+    let text = "[system]\nA = 1.2\nnoise_cov = 1.0\n[network]\nnodes = 3\npersistence = [0.3, 0.5]\nattempts = 2\nmodel = \"exact\"\n\
+                [policy]\nkind = \"constant\"\np_event = 0.5\n\
+                [design]\nvariables = { \"policy.p_event\" = [0.1, 0.9], \"network.attempts\" = [1, 4] }\n";
+    let e = DesignProblem::new(&text.parse().unwrap()).unwrap_err().to_string();
+    assert!(
+        e.contains("design.variables.\"network.attempts\"") && e.contains("one network.persistence"),
+        "{e}"
+    );
+}

@@ -4,7 +4,9 @@
 
 use super::dotted::{has_dotted, set_dotted};
 use super::job::DesignSpec;
+use super::knob::Knob;
 use super::range::{int_or, number_in, positive};
+use super::thresholds::ThresholdsJob;
 use crate::error::{invalid, EtdeError};
 use toml::{Table, Value};
 
@@ -80,6 +82,13 @@ pub struct DesignProblem {
     pub certified: bool,
     /// `design.certified_margin`.
     pub certified_margin: f64,
+    /// The job's own design, validated as `etde thresholds` validates it
+    /// (a variable the job does not give at its bounds' midpoint).
+    reference: ThresholdsJob,
+    /// What each variable sets in it.
+    knobs: Vec<Knob>,
+    /// The job's own values of the variables, when it gives every one.
+    own: Option<Vec<f64>>,
 }
 
 /// The keys `design.variables` takes, in words.
@@ -210,6 +219,28 @@ impl DesignProblem {
             .certified_variance_cap
             .map(|c| positive("design.certified_variance_cap", c, ""))
             .transpose()?;
+        // The user's job, as `etde thresholds` validates it (its own values:
+        // the reference design; a variable it does not give at the bounds'
+        // midpoint), so that bad input is reported in the job's own keys
+        // before any search.
+        let text = toml::to_string(&reference_table(&base, &variables)?)
+            .map_err(|e| EtdeError::Internal(format!("the design's reference job as TOML: {e}")))?;
+        let reference = super::thresholds_job(&super::parse(&text)?)?;
+        if reference.loops.iter().any(|l| matches!(l.policy, crate::model::policy::Policy::Rate { .. })) {
+            return Err(invalid(
+                "policy.kind",
+                "\"rate\"",
+                "a policy of target event probabilities in the joint design; for one constant threshold use \
+                 design.variables = { \"thresholds.constant\" = [lo, hi] } (or kind = \"rate\" in `etde thresholds`)",
+            ));
+        }
+        let knobs = knobs_of(&variables, &reference)?;
+        let gives = |v: &Variable| has_dotted(&base, &v.key.replace("systems.*.", "systems.1."));
+        let own = if variables.iter().all(gives) {
+            knobs.iter().map(|k| k.value(&reference)).collect()
+        } else {
+            None
+        };
         let me = Self {
             base,
             variables,
@@ -221,53 +252,47 @@ impl DesignProblem {
             max_iters,
             certified,
             certified_margin,
+            reference,
+            knobs,
+            own,
         };
-        // The user's job, as `etde thresholds` validates it (its own values:
-        // the reference design; a variable it does not give at the bounds'
-        // midpoint), so that bad input is reported in the job's own keys
-        // before any search.
-        let reference = me.reference_job()?;
-        let text = toml::to_string(&reference)
-            .map_err(|e| EtdeError::Internal(format!("the design's reference job as TOML: {e}")))?;
-        let tj = super::thresholds_job(&super::parse(&text)?)?;
-        if tj.loops.iter().any(|l| matches!(l.policy, crate::model::policy::Policy::Rate { .. })) {
-            return Err(invalid(
-                "policy.kind",
-                "\"rate\"",
-                "a policy of target event probabilities in the joint design; for one constant threshold use \
-                 design.variables = { \"thresholds.constant\" = [lo, hi] } (or kind = \"rate\" in `etde thresholds`)",
-            ));
-        }
         // Every variable must land on the job: try the bounds' midpoint.
         me.job_at(&me.midpoint())?;
+        me.point(&me.midpoint())?;
         Ok(me)
+    }
+
+    /// The validated job of the design point `x` (one value per variable):
+    /// the reference job with each variable set, checked as the job's own
+    /// validation checks those values.
+    pub fn point(&self, x: &[f64]) -> Result<ThresholdsJob, EtdeError> {
+        let mut job = self.reference.clone();
+        for (knob, &v) in self.knobs.iter().zip(x) {
+            knob.set(&mut job, v)?;
+        }
+        super::knob::finish(&mut job, &self.knobs)?;
+        Ok(job)
+    }
+
+    /// The job's own design, validated (see [`DesignProblem::point`]).
+    pub fn reference(&self) -> &ThresholdsJob {
+        &self.reference
+    }
+
+    /// The job's own values of the variables, when it gives every one.
+    pub fn own_values(&self) -> Option<&[f64]> {
+        self.own.as_deref()
     }
 
     /// The bounds' midpoint (integers: the lower bound).
     fn midpoint(&self) -> Vec<f64> {
-        self.variables.iter().map(|v| if v.integer { v.lower } else { 0.5 * (v.lower + v.upper) }).collect()
+        midpoint(&self.variables)
     }
 
     /// The job's own design: the base job with each variable the job does
     /// not give set to its bounds' midpoint.
     pub fn reference_job(&self) -> Result<Table, EtdeError> {
-        let mut t = self.base.clone();
-        for (v, m) in self.variables.iter().zip(self.midpoint()) {
-            let keys: Vec<String> = match v.key.strip_prefix("systems.*.") {
-                Some(rest) => {
-                    let n = t.get("systems").and_then(|s| s.as_array()).map_or(0, |a| a.len());
-                    (1..=n).map(|k| format!("systems.{k}.{rest}")).collect()
-                }
-                None => vec![v.key.clone()],
-            };
-            for key in keys {
-                if !has_dotted(&t, &key) {
-                    let value = if v.integer { Value::Integer(m as i64) } else { Value::Float(m) };
-                    set_dotted(&mut t, &key, value)?;
-                }
-            }
-        }
-        Ok(t)
+        reference_table(&self.base, &self.variables)
     }
 
     /// The job table at the variable values `x` (one per variable).
@@ -291,8 +316,72 @@ impl DesignProblem {
                 set_dotted(&mut t, &v.key, value)?;
             }
         }
+        // The knobs' meaning (`Knob::set`): a persistence keeps `R`, the
+        // attempts keep the persistence.
+        let (r, p) = match &self.reference.network {
+            super::NetworkChoice::Csma { csma, .. } => (csma.attempts(), csma.persistence.first().copied()),
+            super::NetworkChoice::Fixed { .. } => (1, None),
+        };
+        for (knob, &val) in self.knobs.iter().zip(x) {
+            match knob {
+                Knob::Persistence if !self.knobs.contains(&Knob::Attempts) => {
+                    set_dotted(&mut t, "network.attempts", Value::Integer(r as i64))?;
+                }
+                Knob::Attempts if !self.knobs.contains(&Knob::Persistence) => {
+                    set_dotted(&mut t, "network.persistence", Value::Float(p.unwrap_or(val)))?;
+                }
+                _ => {}
+            }
+        }
         Ok(t)
     }
+}
+
+/// The bounds' midpoint (integers: the lower bound).
+fn midpoint(variables: &[Variable]) -> Vec<f64> {
+    variables.iter().map(|v| if v.integer { v.lower } else { 0.5 * (v.lower + v.upper) }).collect()
+}
+
+/// The base job with each variable it does not give at its bounds' midpoint.
+fn reference_table(base: &Table, variables: &[Variable]) -> Result<Table, EtdeError> {
+    let mut t = base.clone();
+    for (v, m) in variables.iter().zip(midpoint(variables)) {
+        let keys: Vec<String> = match v.key.strip_prefix("systems.*.") {
+            Some(rest) => {
+                let n = t.get("systems").and_then(|s| s.as_array()).map_or(0, |a| a.len());
+                (1..=n).map(|k| format!("systems.{k}.{rest}")).collect()
+            }
+            None => vec![v.key.clone()],
+        };
+        for key in keys {
+            if !has_dotted(&t, &key) {
+                let value = if v.integer { Value::Integer(m as i64) } else { Value::Float(m) };
+                set_dotted(&mut t, &key, value)?;
+            }
+        }
+    }
+    Ok(t)
+}
+
+/// What each variable sets in the validated reference job. `R` as a
+/// variable needs one persistence for every attempt (or the persistence a
+/// variable too).
+fn knobs_of(variables: &[Variable], reference: &ThresholdsJob) -> Result<Vec<Knob>, EtdeError> {
+    let knobs = variables
+        .iter()
+        .map(|v| Knob::of(&v.key, reference, &format!("design.variables.\"{}\"", v.key)))
+        .collect::<Result<Vec<_>, _>>()?;
+    if let super::NetworkChoice::Csma { csma, .. } = &reference.network {
+        let uniform = csma.persistence.windows(2).all(|w| w[0].to_bits() == w[1].to_bits());
+        if knobs.contains(&Knob::Attempts) && !knobs.contains(&Knob::Persistence) && !uniform {
+            return Err(invalid(
+                "design.variables.\"network.attempts\"",
+                "with one network.persistence per attempt",
+                "one network.persistence for every attempt (a number), or network.persistence a variable too",
+            ));
+        }
+    }
+    Ok(knobs)
 }
 
 /// `[design]` of the job table (defaults when absent).

@@ -9,6 +9,7 @@ pub mod design;
 pub mod dotted;
 mod evolve;
 pub mod job;
+mod knob;
 pub mod majorize;
 mod matrix;
 mod network;
@@ -31,6 +32,7 @@ pub use evolve::{
     evolve_job, evolve_job_for, plot_needs_densities, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO,
 };
 pub use job::{parse, JobFile};
+pub use knob::{Knob, PolicyParam};
 pub use majorize::majorize_params;
 pub use network::{DeliverySource, NetworkChoice};
 pub use numerics::max_memory;

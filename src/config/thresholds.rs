@@ -19,6 +19,9 @@ pub struct ThresholdLoop {
     pub policy: Policy,
     /// Its targets `p_γ,d`, `d = 1..=D` (empty for `kind = "rate"`).
     pub targets: Vec<f64>,
+    /// The job key of its policy table (`policy`, or `systems.K.policy`
+    /// where the loop type gives its own), which errors name.
+    pub policy_key: String,
 }
 
 /// A validated `thresholds` job.
@@ -47,6 +50,21 @@ impl ThresholdsJob {
     /// Loops per type on a network of `nodes` (`[system]`: all of them).
     pub fn counts(&self, nodes: usize) -> Vec<usize> {
         super::evolve::counts_of(self.heterogeneous, &self.type_counts, nodes)
+    }
+
+    /// The loop types along their targets, `counts[k]` loops of type `k`.
+    pub fn loop_types(&self, counts: &[usize]) -> Vec<crate::model::joint::LoopType> {
+        self.loops
+            .iter()
+            .zip(counts)
+            .map(|(l, &count)| crate::model::joint::LoopType {
+                a: l.a,
+                noise_var: l.noise_var,
+                schedule: crate::engine::Schedule::Targets(l.targets.clone()),
+                count,
+                auto: self.auto,
+            })
+            .collect()
     }
 }
 
@@ -155,6 +173,36 @@ fn rate_policy(spec: &PolicySpec, key: &str) -> Result<Policy, EtdeError> {
     Ok(Policy::Rate { rate, of })
 }
 
+/// The targets of a loop's policy for the job's horizon (`delays`, or
+/// with `auto` the longest tried; a table's values then repeat their last);
+/// `key` names the policy table in errors.
+pub(crate) fn policy_targets(
+    policy: &Policy,
+    delays: usize,
+    auto: bool,
+    key: &str,
+) -> Result<Vec<f64>, EtdeError> {
+    if auto && policy.limit() <= 0.0 {
+        return Err(invalid(
+            &format!("{key}.kind"),
+            format!("{:?} with delays = \"auto\"", policy.kind()),
+            "a policy whose event probabilities do not vanish: p_gamma,d -> 0 geometrically makes \
+             them summable, so the idle chain has no steady state and no horizon is long enough; \
+             give a fixed delays",
+        ));
+    }
+    match (policy, auto) {
+        (Policy::Rate { .. }, _) => Ok(Vec::new()),
+        (Policy::Table(t), true) => {
+            let mut v = policy.targets(t.len().max(1), key)?;
+            let last = *v.last().unwrap_or(&0.5);
+            v.resize(delays.max(v.len()), last);
+            Ok(v)
+        }
+        _ => policy.targets(delays, key),
+    }
+}
+
 /// Validate a parsed job for `thresholds`.
 pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
     if job.thresholds.as_ref().is_some_and(|t| t.values.is_some()) {
@@ -189,26 +237,8 @@ pub fn thresholds_job(job: &JobFile) -> Result<ThresholdsJob, EtdeError> {
             }
         };
         let policy = policy_of(pspec, &key)?;
-        if auto && policy.limit() <= 0.0 {
-            return Err(invalid(
-                &format!("{key}.kind"),
-                format!("{:?} with delays = \"auto\"", pspec.kind),
-                "a policy whose event probabilities do not vanish: p_gamma,d -> 0 geometrically makes \
-                 them summable, so the idle chain has no steady state and no horizon is long enough; \
-                 give a fixed delays",
-            ));
-        }
-        let targets = match (&policy, auto) {
-            (Policy::Rate { .. }, _) => Vec::new(),
-            (Policy::Table(t), true) => {
-                let mut v = policy.targets(t.len().max(1), &key)?;
-                let last = *v.last().unwrap_or(&0.5);
-                v.resize(delays.max(v.len()), last);
-                v
-            }
-            _ => policy.targets(delays, &key)?,
-        };
-        loops.push(ThresholdLoop { a, noise_var, policy, targets });
+        let targets = policy_targets(&policy, delays, auto, &key)?;
+        loops.push(ThresholdLoop { a, noise_var, policy, targets, policy_key: key });
     }
     let network = network_choice(job.network.as_ref(), heterogeneous.then_some(type_counts.iter().sum()))?;
     let densities = densities_of(job)?;

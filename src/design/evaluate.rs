@@ -93,7 +93,7 @@ pub fn evaluate(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Ev
 /// other error (bad input, a numerical failure at a stable point) is an
 /// error.
 pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Result<Point, EtdeError> {
-    let job = job_at(pb, x)?;
+    let job = pb.point(x)?;
     let NetworkChoice::Csma { csma, nodes } = &job.network else {
         return Err(EtdeError::Unsupported("`design` needs a CSMA network".into()));
     };
@@ -103,7 +103,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
     // rerun by `etde thresholds` at the job's own tolerance).
     let mut params = job.params;
     params.horizon_tol = params.horizon_tol.max(crate::tolerances::SEARCH_HORIZON_TOL);
-    let types = loop_types(&job, &counts);
+    let types = job.loop_types(&counts);
     let sol = match crate::model::steady::solve(
         &types,
         csma,
@@ -188,30 +188,6 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
         worst_contention_ratio: certs.iter().map(|c| c.ratio).collect(),
         certificate: certs.iter().map(|c| c.status).collect(),
     }))
-}
-
-/// The validated thresholds job of the design point `x`.
-fn job_at(pb: &DesignProblem, x: &[f64]) -> Result<crate::config::ThresholdsJob, EtdeError> {
-    let table = pb.job_at(x)?;
-    let text =
-        toml::to_string(&table).map_err(|e| EtdeError::Internal(format!("a design point as TOML: {e}")))?;
-    config::thresholds_job(&config::parse(&text)?)
-}
-
-/// The job's loop types with their counts, each along its targets with an
-/// automatic horizon.
-fn loop_types(job: &config::ThresholdsJob, counts: &[usize]) -> Vec<LoopType> {
-    job.loops
-        .iter()
-        .zip(counts)
-        .map(|(l, &count)| LoopType {
-            a: l.a,
-            noise_var: l.noise_var,
-            schedule: Schedule::Targets(l.targets.clone()),
-            count,
-            auto: true,
-        })
-        .collect()
 }
 
 /// The design's objective from the loops' figures (`counts` loops of each type).

@@ -146,19 +146,6 @@ impl CostFunction for Cost<'_> {
     }
 }
 
-/// The value at a dotted key of a table (the job's own design).
-fn value_at(t: &toml::Table, key: &str) -> Option<f64> {
-    let mut cur = toml::Value::Table(t.clone());
-    for part in key.split('.') {
-        cur = match cur {
-            toml::Value::Table(t) => t.get(part)?.clone(),
-            toml::Value::Array(a) => a.get(part.parse::<usize>().ok()?.checked_sub(1)?)?.clone(),
-            _ => return None,
-        };
-    }
-    cur.as_float().or(cur.as_integer().map(|i| i as f64)).or_else(|| cur.as_array()?.first()?.as_float())
-}
-
 /// Run the design. With no variables, the job's own design is evaluated
 /// (stop reason "fixed"), e.g. to verify or calibrate it.
 pub fn optimize(pb: &DesignProblem, par: Par, progress: &Progress) -> Result<DesignResult, EtdeError> {
@@ -315,14 +302,9 @@ fn reference_design(
     pb: &DesignProblem,
     progress: &Progress,
 ) -> Result<Option<(Vec<f64>, Evaluation)>, EtdeError> {
-    let own = pb
-        .variables
-        .iter()
-        .map(|v| value_at(&pb.base, &v.key.replace("systems.*.", "systems.1.")))
-        .collect::<Option<Vec<f64>>>();
-    Ok(match own {
-        Some(r) => match evaluate_point(pb, &r, progress)? {
-            Point::Evaluated(e) => Some((r, e)),
+    Ok(match pb.own_values() {
+        Some(r) => match evaluate_point(pb, r, progress)? {
+            Point::Evaluated(e) => Some((r.to_vec(), e)),
             Point::Infeasible(_) => None,
         },
         None => None,

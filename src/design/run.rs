@@ -78,12 +78,6 @@ fn simulate_job(table: &Table, th: &[Vec<f64>]) -> Result<Table, EtdeError> {
     Ok(t)
 }
 
-fn thresholds_at(table: &Table, par: Par, progress: &Progress) -> Result<ThresholdsOutput, EtdeError> {
-    let text =
-        toml::to_string(table).map_err(|e| EtdeError::Internal(format!("a design job as TOML: {e}")))?;
-    run_thresholds(config::thresholds_job(&config::parse(&text)?)?, par, progress)
-}
-
 /// The simulation of `table` at thresholds `th` (its replications are not
 /// counted on `progress`, only its evolutions).
 fn simulate_at(
@@ -159,13 +153,13 @@ pub fn run_design(
     }
     let result = optimize(&problem, par, progress)?;
     let chosen = problem.job_at(&result.x)?;
-    let thresholds = thresholds_at(&chosen, par, progress)?;
+    let thresholds = run_thresholds(problem.point(&result.x)?, par, progress)?;
     let verify = if verify {
         let designed = verified(simulate_at(&chosen, &thresholds_of(&thresholds), par, progress)?);
         let reference = match &result.reference {
             Some((x, _)) => {
                 let t = problem.job_at(x)?;
-                let th = thresholds_at(&t, par, progress)?;
+                let th = run_thresholds(problem.point(x)?, par, progress)?;
                 Some(verified(simulate_at(&t, &thresholds_of(&th), par, progress)?))
             }
             None => None,

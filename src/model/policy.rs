@@ -64,6 +64,17 @@ impl RateOf {
 }
 
 impl Policy {
+    /// The job file's `kind` word.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Policy::Constant(_) => "constant",
+            Policy::Additive { .. } => "additive",
+            Policy::Exponential { .. } => "exponential",
+            Policy::Table(_) => "table",
+            Policy::Rate { .. } => "rate",
+        }
+    }
+
     /// `lim_{d→∞} p_γ,d`: the constant, `p_γ,1 + η/(1 − η)` (additive),
     /// `0` (exponential), the table's last value.
     pub fn limit(&self) -> f64 {

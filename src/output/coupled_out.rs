@@ -3,7 +3,7 @@
 
 use super::H5Writer;
 use crate::error::EtdeError;
-use crate::runs::CoupledFigures;
+use crate::runs::{CoupledFigures, RealLoop};
 use std::io::Write;
 
 /// What the coupled figures are to the job.
@@ -132,25 +132,23 @@ pub fn print_coupled(
     }
 }
 
-/// Whose figures the coupled group holds.
 /// A loop's verdicts below its table: the stability report, then the
 /// coupled model's figures (`model`: the job's network model) or why they
 /// are missing; `evolve` and `thresholds` both print them.
 pub(crate) fn print_verdicts(
-    stability: &crate::model::stability::StabilityReport,
-    coupled: (Option<&CoupledFigures>, Option<&str>),
+    l: &impl RealLoop,
     model: Option<crate::model::network::NetworkModel>,
-    model_variance: Option<f64>,
     to: &mut dyn Write,
 ) -> std::io::Result<()> {
-    super::print_stability(stability, &mut *to)?;
-    match coupled {
-        (Some(c), _) => print_coupled(c, role_of(model), model_variance, to),
+    super::print_stability(l.report(), &mut *to)?;
+    match l.coupled_view() {
+        (Some(c), _) => print_coupled(c, role_of(model), l.model_variance(), to),
         (None, Some(why)) => writeln!(to, "  coupled model: not computed ({why})"),
         (None, None) => Ok(()),
     }
 }
 
+/// Whose figures the coupled group holds.
 pub(crate) fn role_of(model: Option<crate::model::network::NetworkModel>) -> Role {
     if model == Some(crate::model::network::NetworkModel::Coupled) {
         Role::Own
@@ -163,11 +161,10 @@ pub(crate) fn role_of(model: Option<crate::model::network::NetworkModel>) -> Rol
 pub(crate) fn write_coupled_of(
     w: &H5Writer,
     p: &str,
-    c: Option<&CoupledFigures>,
-    missing: Option<&str>,
+    l: &impl RealLoop,
     model: Option<crate::model::network::NetworkModel>,
 ) -> Result<(), EtdeError> {
-    match (c, missing) {
+    match l.coupled_view() {
         (Some(c), _) => write_coupled(w, p, c, role_of(model)),
         (None, Some(why)) => write_missing(w, p, why),
         (None, None) => Ok(()),

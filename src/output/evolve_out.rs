@@ -16,24 +16,11 @@ pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
         write_loop(w, &p, lp)?;
         super::write_stability(w, &p, &lp.stability)?;
         let model = out.job.network.model();
-        super::coupled_out::write_coupled_of(
-            w,
-            &p,
-            lp.coupled.as_ref(),
-            lp.coupled_missing.as_deref(),
-            model,
-        )?;
+        super::coupled_out::write_coupled_of(w, &p, lp, model)?;
     }
-    let delivery: Vec<f64> = out.loops.iter().map(|l| l.problem.delivery).collect();
-    let reliability: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
-    write_network_summary(
-        w,
-        &out.job.network,
-        out.joint.as_ref(),
-        out.job.heterogeneous,
-        &delivery,
-        &reliability,
-    )
+    let per_loop: Vec<(f64, f64)> =
+        out.loops.iter().map(|l| (l.problem.delivery, l.idle.pi_idle[0])).collect();
+    write_network_summary(w, &out.job.network, out.joint.as_ref(), out.job.heterogeneous, &per_loop)
 }
 
 fn write_loop(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), EtdeError> {
@@ -312,13 +299,7 @@ pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Re
             est.max_variance_relative(),
             crate::reduce::max_nan(r.mass_outside_bound.iter().copied())
         )?;
-        super::coupled_out::print_verdicts(
-            &lp.stability,
-            (lp.coupled.as_ref(), lp.coupled_missing.as_deref()),
-            out.job.network.model(),
-            lp.horizon.expected_variance.map(|v| v.value),
-            &mut to,
-        )?;
+        super::coupled_out::print_verdicts(lp, out.job.network.model(), &mut to)?;
     }
     Ok(())
 }

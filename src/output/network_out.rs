@@ -77,15 +77,17 @@ pub fn write_joint(
 }
 
 /// The network datasets of a command's output: per loop (under `/loop_k/`
-/// when `heterogeneous`) and `/network/…` with one entry per loop type.
+/// when `heterogeneous`) and `/network/…` with one entry per loop type;
+/// `per_loop` holds each loop type's delivery probability and reliability.
 pub(crate) fn write_network_summary(
     w: &H5Writer,
     network: &NetworkChoice,
     joint: Option<&JointSolution>,
     heterogeneous: bool,
-    delivery: &[f64],
-    reliability: &[f64],
+    per_loop: &[(f64, f64)],
 ) -> Result<(), EtdeError> {
+    let (delivery, reliability): (Vec<f64>, Vec<f64>) = per_loop.iter().copied().unzip();
+    let (delivery, reliability) = (&delivery[..], &reliability[..]);
     if heterogeneous {
         for (k, (s, r)) in delivery.iter().zip(reliability).enumerate() {
             let p = format!("/loop_{}/network", k + 1);

@@ -57,29 +57,15 @@ pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), Etde
         )?;
         w.f64_scalar(&format!("{p}/markov/tail_mass"), lt.idle.tail_mass, "1", "sum of pi(I,d) over d > D")?;
         super::evolve_out::write_distortion_after_update(w, &p, lt.distortion_after_update.as_ref())?;
-        super::coupled_out::write_coupled_of(
-            w,
-            &p,
-            lt.coupled.as_ref(),
-            lt.coupled_missing.as_deref(),
-            out.job.network.model(),
-        )?;
+        super::coupled_out::write_coupled_of(w, &p, lt, out.job.network.model())?;
         if let Some(rate) = &lt.rate {
             write_rate(w, &p, rate)?;
         }
         super::write_horizon(w, &p, &lt.horizon, out.job.auto, lt.reliability_error)?;
         super::write_stability(w, &p, &lt.stability)?;
     }
-    let delivery: Vec<f64> = out.loops.iter().map(|l| l.delivery).collect();
-    let reliability: Vec<f64> = out.loops.iter().map(|l| l.idle.pi_idle[0]).collect();
-    write_network_summary(
-        w,
-        &out.job.network,
-        out.joint.as_ref(),
-        out.job.heterogeneous,
-        &delivery,
-        &reliability,
-    )
+    let per_loop: Vec<(f64, f64)> = out.loops.iter().map(|l| (l.delivery, l.idle.pi_idle[0])).collect();
+    write_network_summary(w, &out.job.network, out.joint.as_ref(), out.job.heterogeneous, &per_loop)
 }
 
 /// `thresholds/rate*` of a `kind = "rate"` loop.
@@ -220,13 +206,7 @@ pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std
                 lt.idle.pi_idle[d]
             )?;
         }
-        super::coupled_out::print_verdicts(
-            &lt.stability,
-            (lt.coupled.as_ref(), lt.coupled_missing.as_deref()),
-            out.job.network.model(),
-            lt.horizon.expected_variance.map(|v| v.value),
-            &mut to,
-        )?;
+        super::coupled_out::print_verdicts(lt, out.job.network.model(), &mut to)?;
     }
     Ok(())
 }

@@ -5,13 +5,11 @@
 //! the exact model the real network's figures at the job's thresholds,
 //! which their model leaves out.
 
-use crate::config::NetworkChoice;
 use crate::engine::scalar::{solve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest};
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
-use crate::model::coupled::{self, CoupledNetwork, CoupledSettings};
-use crate::model::joint::{JointSolution, LoopType};
-use crate::model::network::NetworkModel;
+use crate::model::coupled::{self, CoupledNetwork};
+use crate::model::joint::LoopType;
 use crate::par::Par;
 use crate::progress::Progress;
 
@@ -141,37 +139,4 @@ fn figures_like(
         f.reliability = auto.reliability;
     }
     Ok(f)
-}
-
-/// For a job on a CSMA network of more than one loop with Bianchi's or the
-/// exact model: the coupled model's network at the loops' thresholds and
-/// its figures there (`Err` with the reason when it cannot be computed).
-pub(crate) fn at_thresholds(
-    network: &NetworkChoice,
-    loops: &[(f64, f64, &[f64], usize)],
-    joint: Option<&JointSolution>,
-    params: &EvolutionParams,
-    progress: &Progress,
-) -> Option<Result<(CoupledNetwork, Vec<CoupledFigures>), String>> {
-    let NetworkChoice::Csma { csma, nodes } = network else { return None };
-    if csma.model == NetworkModel::Coupled || *nodes < 2 || joint.is_none() {
-        return None;
-    }
-    let types: Vec<LoopType> = loops
-        .iter()
-        .map(|&(a, noise_var, th, count)| LoopType {
-            a,
-            noise_var,
-            schedule: Schedule::Thresholds(th.to_vec()),
-            count,
-            auto: true,
-        })
-        .collect();
-    let run = || -> Result<(CoupledNetwork, Vec<CoupledFigures>), EtdeError> {
-        let net =
-            coupled::solve(&types, csma, params, &CoupledSettings::default(), Par::default(), progress)?;
-        let figs = coupled_figures(&types, &net, params, &vec![None; types.len()], progress)?;
-        Ok((net, figs))
-    };
-    Some(run().map_err(|e| e.to_string()))
 }

@@ -205,7 +205,7 @@ pub fn run_evolve(job: EvolveJob, par: Par, progress: &Progress) -> Result<Evolv
             coupled_missing: None,
         });
     }
-    attach_verdicts(&job, &mut loops, joint.as_ref(), progress);
+    attach_verdicts(&job, &mut loops, joint.as_ref(), par, progress);
     Ok(EvolveOutput { job, loops, joint })
 }
 
@@ -214,23 +214,10 @@ fn attach_verdicts(
     job: &EvolveJob,
     loops: &mut [LoopEvolution],
     joint: Option<&JointSolution>,
+    par: Par,
     progress: &Progress,
 ) {
-    let counts = match &job.network {
-        NetworkChoice::Csma { nodes, .. } => job.counts(*nodes),
-        NetworkChoice::Fixed { .. } => vec![1; loops.len()],
-    };
-    let vl: Vec<super::verdict::VerdictLoop<'_>> = loops
-        .iter()
-        .zip(&counts)
-        .map(|(l, &count)| super::verdict::VerdictLoop {
-            a: l.problem.a,
-            noise_var: l.problem.noise_var,
-            thresholds: &l.result.thresholds,
-            count,
-        })
-        .collect();
-    let needs = |k: usize, floor: f64| super::verdict::needs_evidence(&loops[k].stability, floor);
+    let counts = super::verdict::verdict_counts(&job.network, loops.len(), |n| job.counts(n));
     let own: Vec<LoopType> = loops
         .iter()
         .zip(&counts)
@@ -238,21 +225,14 @@ fn attach_verdicts(
         .map(|((l, &count), &auto)| LoopType {
             a: l.problem.a,
             noise_var: l.problem.noise_var,
-            schedule: Schedule::Thresholds(job_thresholds(job, l, auto)),
+            schedule: Schedule::Thresholds(l.result.thresholds.clone()),
             count,
             auto,
         })
         .collect();
     let limits = vec![None; loops.len()];
-    let side =
-        super::verdict::real_side(&job.network, &vl, (&own, &limits), joint, &job.params, &needs, progress);
-    super::verdict::attach_side(loops, side);
-}
-
-/// The thresholds a loop's evolution started from (with `delays = "auto"`
-/// the evolution's own, grown to the chosen horizon, are the same list).
-fn job_thresholds(_job: &EvolveJob, l: &LoopEvolution, _auto: bool) -> Vec<f64> {
-    l.result.thresholds.clone()
+    let side = super::verdict::JobSide { network: &job.network, joint, params: &job.params, par, progress };
+    super::verdict::attach_verdicts(&side, loops, (&own, &limits));
 }
 
 /// The busy probability of loop type `k`, when the job has a network.
@@ -304,12 +284,4 @@ pub(crate) fn check_network(sol: &JointSolution) -> Result<(), EtdeError> {
     }
 }
 
-impl super::verdict::RealLoop for LoopEvolution {
-    fn stability(&mut self) -> &mut StabilityReport {
-        &mut self.stability
-    }
-
-    fn coupled(&mut self) -> (&mut Option<super::coupled::CoupledFigures>, &mut Option<String>) {
-        (&mut self.coupled, &mut self.coupled_missing)
-    }
-}
+super::verdict::real_loop!(LoopEvolution);

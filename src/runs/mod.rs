@@ -18,5 +18,6 @@ pub use majorize::{majorize_params, run_majorize, MajorizeOutput};
 pub use rate::{run_rate, RateOutput, RateRow};
 pub use simulate::{run_simulate, CoupledPrediction, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, LoopThresholds, RateFigures, ThresholdsOutput};
+pub(crate) use verdict::RealLoop;
 mod vector;
 pub use vector::{run_vector_evolve, DelayOutput, Plane, VectorOutput, CDF_RADII, DENSITY_GRID_POINTS};

@@ -12,7 +12,7 @@ use crate::engine::scalar::{
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
 use crate::model::fixed_point::FixedPointParams;
-use crate::model::joint::{self, JointSolution, LoopType};
+use crate::model::joint::{self, JointSolution};
 use crate::model::policy::{Policy, RateOf};
 use crate::model::rate::{solve_rate, RatePlant};
 use crate::model::stability::{self, PlantBound, StabilityInput, StabilityReport};
@@ -95,13 +95,14 @@ pub fn run_thresholds(
     let (deliveries, joint) = network_of(&job, par, progress)?;
     let mut loops = Vec::with_capacity(job.loops.len());
     for (k, &s) in deliveries.iter().enumerate() {
+        let at = LoopAt { job: &job, k, s, joint: joint.as_ref(), par, progress };
         let lt = match job.loops[k].policy {
-            Policy::Rate { rate, of } => rate_loop(&job, k, s, rate, of, joint.as_ref(), par, progress)?,
-            _ => targets_loop(&job, k, s, joint.as_ref(), par, progress)?,
+            Policy::Rate { rate, of } => rate_loop(&at, rate, of)?,
+            _ => targets_loop(&at)?,
         };
         loops.push(lt);
     }
-    attach_verdicts(&job, &mut loops, joint.as_ref(), progress);
+    attach_verdicts(&job, &mut loops, joint.as_ref(), par, progress);
     Ok(ThresholdsOutput { job, loops, joint })
 }
 
@@ -110,40 +111,14 @@ fn attach_verdicts(
     job: &ThresholdsJob,
     loops: &mut [LoopThresholds],
     joint: Option<&JointSolution>,
+    par: Par,
     progress: &Progress,
 ) {
-    let counts = match &job.network {
-        NetworkChoice::Csma { nodes, .. } => job.counts(*nodes),
-        NetworkChoice::Fixed { .. } => vec![1; loops.len()],
-    };
-    let vl: Vec<super::verdict::VerdictLoop<'_>> = loops
-        .iter()
-        .zip(&job.loops)
-        .zip(&counts)
-        .map(|((l, spec), &count)| super::verdict::VerdictLoop {
-            a: spec.a,
-            noise_var: spec.noise_var,
-            thresholds: &l.result.thresholds,
-            count,
-        })
-        .collect();
-    let needs = |k: usize, floor: f64| super::verdict::needs_evidence(&loops[k].stability, floor);
-    let own: Vec<LoopType> = job
-        .loops
-        .iter()
-        .zip(&counts)
-        .map(|(l, &count)| LoopType {
-            a: l.a,
-            noise_var: l.noise_var,
-            schedule: Schedule::Targets(l.targets.clone()),
-            count,
-            auto: job.auto,
-        })
-        .collect();
+    let counts = super::verdict::verdict_counts(&job.network, loops.len(), |n| job.counts(n));
+    let own = job.loop_types(&counts);
     let limits: Vec<Option<f64>> = job.loops.iter().map(|l| Some(l.policy.limit())).collect();
-    let side =
-        super::verdict::real_side(&job.network, &vl, (&own, &limits), joint, &job.params, &needs, progress);
-    super::verdict::attach_side(loops, side);
+    let side = super::verdict::JobSide { network: &job.network, joint, params: &job.params, par, progress };
+    super::verdict::attach_verdicts(&side, loops, (&own, &limits));
 }
 
 /// The delivery probability of each loop type, and the network fixed
@@ -159,19 +134,7 @@ fn network_of(
         NetworkChoice::Fixed { delivery, .. } => return Ok((vec![*delivery; job.loops.len()], None)),
         NetworkChoice::Csma { csma, nodes } => (csma, *nodes),
     };
-    let types: Vec<LoopType> = job
-        .loops
-        .iter()
-        .map(|l| LoopType {
-            a: l.a,
-            noise_var: l.noise_var,
-            schedule: Schedule::Targets(l.targets.clone()),
-            count: 0,
-            auto: job.auto,
-        })
-        .zip(job.counts(nodes))
-        .map(|(t, count)| LoopType { count, ..t })
-        .collect();
+    let types = job.loop_types(&job.counts(nodes));
     let fp = FixedPointParams::default();
     let sol = if job.loops.iter().all(|l| !matches!(l.policy, Policy::Rate { .. })) {
         crate::model::steady::solve(&types, csma, &job.params, &fp, par, progress)?
@@ -194,16 +157,41 @@ fn network_of(
     Ok((sol.delivery.clone(), Some(sol)))
 }
 
-/// Loop type `k` of a policy of target event probabilities.
-fn targets_loop(
-    job: &ThresholdsJob,
+/// Loop type `k` of a job, at delivery probability `s`, with what its
+/// evolution runs with.
+struct LoopAt<'a> {
+    job: &'a ThresholdsJob,
     k: usize,
     s: f64,
-    joint: Option<&JointSolution>,
+    joint: Option<&'a JointSolution>,
     par: Par,
-    progress: &Progress,
-) -> Result<LoopThresholds, EtdeError> {
-    let l = &job.loops[k];
+    progress: &'a Progress,
+}
+
+impl LoopAt<'_> {
+    /// The evolution of `req` with its refined twin, and the horizon
+    /// estimate at `D` (the solve's, or `monitor`'s replay of the run).
+    fn solve_refined(
+        &self,
+        req: &EvolutionRequest,
+        monitor: impl FnOnce(&EvolutionResult) -> HorizonEstimate,
+    ) -> Result<(EvolutionResult, EvolutionResult, HorizonEstimate), EtdeError> {
+        let ev = solve(req, self.par, self.progress)?;
+        let (result, Some(fine)) = (ev.result, ev.refined) else {
+            return Err(EtdeError::Internal("the refined run is missing".into()));
+        };
+        let horizon = match ev.horizon {
+            Some(h) => h,
+            None => monitor(&result),
+        };
+        Ok((result, fine, horizon))
+    }
+}
+
+/// Loop type `k` of a policy of target event probabilities.
+fn targets_loop(at: &LoopAt<'_>) -> Result<LoopThresholds, EtdeError> {
+    let (job, s) = (at.job, at.s);
+    let l = &job.loops[at.k];
     let keep = &job.densities;
     let limit = l.policy.limit();
     let req = EvolutionRequest::new(l.a, l.noise_var, s, Schedule::Targets(l.targets.clone()))
@@ -211,18 +199,11 @@ fn targets_loop(
         .keep(keep.clone())
         .estimate(Estimate::Refined);
     let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
-    let req = match joint.and_then(|j| j.law(k)) {
+    let req = match at.joint.and_then(|j| j.law(at.k)) {
         Some(law) => req.law(law.clone()),
         None => req,
     };
-    let ev = solve(&req, par, progress)?;
-    let (result, Some(fine)) = (ev.result, ev.refined) else {
-        return Err(EtdeError::Internal("the refined run is missing".into()));
-    };
-    let horizon = match ev.horizon {
-        Some(h) => h,
-        None => result.horizon_monitor(s, Some(limit)).estimate(),
-    };
+    let (result, fine, horizon) = at.solve_refined(&req, |r| r.horizon_monitor(s, Some(limit)).estimate())?;
     let targets = l.targets[..result.delays()].to_vec();
     let delta_error = result
         .thresholds
@@ -235,22 +216,13 @@ fn targets_loop(
         Policy::Constant(p) => Some(p),
         _ => None,
     };
-    finish_loop(job, k, s, joint, (result, fine, horizon), delta_error, targets, constant_policy)
+    finish_loop(at, (result, fine, horizon), delta_error, targets, constant_policy)
 }
 
 /// Loop type `k` of `kind = "rate"`: the threshold for the rate at this
 /// delivery probability, then the evolution along it with its refined twin.
-#[allow(clippy::too_many_arguments)]
-fn rate_loop(
-    job: &ThresholdsJob,
-    k: usize,
-    s: f64,
-    rate: f64,
-    of: RateOf,
-    joint: Option<&JointSolution>,
-    par: Par,
-    progress: &Progress,
-) -> Result<LoopThresholds, EtdeError> {
+fn rate_loop(at: &LoopAt<'_>, rate: f64, of: RateOf) -> Result<LoopThresholds, EtdeError> {
+    let (job, k, s) = (at.job, at.k, at.s);
     let l = &job.loops[k];
     let key = if job.heterogeneous { format!("systems[{k}].policy.rate") } else { "policy.rate".to_string() };
     let target = of.event_rate(rate, s);
@@ -266,20 +238,15 @@ fn rate_loop(
     }
     let delays = (!job.auto).then_some(job.delays);
     let plant = RatePlant { a: l.a, noise_var: l.noise_var, delivery: s, delays };
-    let sol = solve_rate(&plant, target, None, &job.params, &key, progress)?;
+    let sol = solve_rate(&plant, target, None, &job.params, &key, at.progress)?;
     let req = plant
         .request(sol.point.delta)
         .params(job.params)
         .keep(job.densities.clone())
         .estimate(Estimate::Refined);
-    let ev = solve(&req, par, progress)?;
-    let (result, Some(fine)) = (ev.result, ev.refined) else {
-        return Err(EtdeError::Internal("the refined run is missing".into()));
-    };
-    let horizon = match ev.horizon {
-        Some(h) => h,
-        None => HorizonMonitor::replay(s, &result.p_event, &result.variance_predicted, None).estimate(),
-    };
+    let (result, fine, horizon) = at.solve_refined(&req, |r| {
+        HorizonMonitor::replay(s, &r.p_event, &r.variance_predicted, None).estimate()
+    })?;
     let event_rate = idle_distribution(&result.p_event, s).pi_idle[0] / s;
     // The run that is written against the root-find's own evaluation (equal
     // unless a kept density changed the grid).
@@ -302,24 +269,21 @@ fn rate_loop(
     };
     let delta_error = vec![sol.delta_error; result.delays()];
     let targets = vec![f64::NAN; result.delays()];
-    let mut out = finish_loop(job, k, s, joint, (result, fine, horizon), delta_error, targets, None)?;
+    let mut out = finish_loop(at, (result, fine, horizon), delta_error, targets, None)?;
     out.rate = Some(figures);
     Ok(out)
 }
 
 /// The idle chain, its errors, the stability report and the distortion of
 /// an evolved loop.
-#[allow(clippy::too_many_arguments)]
 fn finish_loop(
-    job: &ThresholdsJob,
-    k: usize,
-    s: f64,
-    joint: Option<&JointSolution>,
+    at: &LoopAt<'_>,
     (result, fine, mut horizon): (EvolutionResult, EvolutionResult, HorizonEstimate),
     delta_error: Vec<f64>,
     targets: Vec<f64>,
     constant_policy: Option<f64>,
 ) -> Result<LoopThresholds, EtdeError> {
+    let (job, k, s) = (at.job, at.k, at.s);
     let l = &job.loops[k];
     let idle = result.idle(s);
     check_steady_state(&idle, k)?;
@@ -336,7 +300,7 @@ fn finish_loop(
         variance_bound: &result.variance_bound,
         idle: &idle,
         constant_policy,
-        busy: loop_busy(job, joint, k),
+        busy: loop_busy(job, at.joint, k),
         limit: Some(&horizon),
         worst: job.network.worst_contention(),
         bound: l.policy.threshold_bound(),
@@ -362,12 +326,4 @@ fn finish_loop(
     })
 }
 
-impl super::verdict::RealLoop for LoopThresholds {
-    fn stability(&mut self) -> &mut StabilityReport {
-        &mut self.stability
-    }
-
-    fn coupled(&mut self) -> (&mut Option<super::coupled::CoupledFigures>, &mut Option<String>) {
-        (&mut self.coupled, &mut self.coupled_missing)
-    }
-}
+super::verdict::real_loop!(LoopThresholds);

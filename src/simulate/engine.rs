@@ -255,6 +255,35 @@ pub struct ReplicationOut {
     pub runs: Vec<Vec<RunCounts>>,
 }
 
+/// What one replication fills as it runs: [`ReplicationOut`]'s tallies,
+/// with the largest values still in their [`TopK`] trackers.
+struct Tallies {
+    units: Vec<Vec<NodeStats>>,
+    traces: Vec<Vec<f64>>,
+    segments: Vec<[f64; 3]>,
+    tops: Vec<TopK>,
+    runs: Vec<Vec<RunCounts>>,
+}
+
+impl Tallies {
+    /// Empty tallies for `plan`.
+    fn new(plan: &RunPlan<'_>) -> Self {
+        Tallies {
+            units: new_units(plan),
+            traces: vec![Vec::with_capacity(plan.periods); plan.traces],
+            segments: vec![[0.0; 3]; SEGMENTS * plan.nodes.len()],
+            tops: new_tops(plan),
+            runs: new_runs(plan),
+        }
+    }
+
+    /// The replication's output.
+    fn finish(self) -> ReplicationOut {
+        let Tallies { units, traces, segments, tops, runs } = self;
+        ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect(), runs }
+    }
+}
+
 /// One [`TopK`] per loop type.
 fn new_tops(plan: &RunPlan<'_>) -> Vec<TopK> {
     let types = plan.nodes.iter().map(|n| n.ty + 1).max().unwrap_or(0);

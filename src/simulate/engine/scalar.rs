@@ -3,8 +3,8 @@
 
 use super::Stream;
 use super::{
-    new_runs, new_tops, new_units, resolve, segment_start, NodeStats, ReplicationOut, RunPlan, RunTracker,
-    TopK, Trigger, BLOCK, SEGMENTS,
+    resolve, segment_start, NodeStats, ReplicationOut, RunPlan, RunTracker, Tallies, TopK, Trigger, BLOCK,
+    SEGMENTS,
 };
 
 /// Hot state of one scalar node (array of structs: one cache line, no
@@ -250,15 +250,11 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let mut nodes = initial_nodes(plan, rng);
     let mut pending = vec![0usize; m];
     let mut delivered = vec![false; m];
-    let mut units = new_units(plan);
-    let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
+    let mut tracker = RunTracker::new(plan);
+    let mut t = Tallies::new(plan);
     let types: Vec<usize> = plan.nodes.iter().map(|n| n.ty).collect();
-    let mut tops = new_tops(plan);
-    let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let mut at = Boundaries::new(plan);
     let mut hist = Histograms::new(m, plan.max_delay);
-    let mut tracker = RunTracker::new(plan);
-    let mut runs = new_runs(plan);
     for k in 0..plan.periods {
         if plan.stopping(k) {
             break;
@@ -268,20 +264,20 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
             drop_warmup(&mut nodes, &mut hist);
         }
         if counted && at.due(k) {
-            let segs = &mut segments[at.segment * m..(at.segment + 1) * m];
-            flush(&mut units[at.batch], segs, &mut nodes, &mut hist);
+            let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
+            flush(&mut t.units[at.batch], segs, &mut nodes, &mut hist);
             at.advance(k);
         }
         let len = detect_events(&mut nodes, &mut hist, &mut pending, k, plan.trigger, rng);
         if (k + 1 - plan.warmup.min(k + 1)).is_multiple_of(BLOCK) || k + 1 == plan.periods {
-            push_block_maxima(&mut nodes, &types, &mut tops, counted);
+            push_block_maxima(&mut nodes, &types, &mut t.tops, counted);
         }
         delivered.iter_mut().for_each(|v| *v = false);
         resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
-        tracker.record(k, &pending[..len], &delivered, counted.then(|| runs[at.batch].as_mut_slice()));
-        step(&mut nodes, &delivered, &mut traces, k, rng);
+        tracker.record(k, &pending[..len], &delivered, counted.then(|| t.runs[at.batch].as_mut_slice()));
+        step(&mut nodes, &delivered, &mut t.traces, k, rng);
     }
-    let segs = &mut segments[at.segment * m..(at.segment + 1) * m];
-    flush(&mut units[at.batch], segs, &mut nodes, &mut hist);
-    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect(), runs }
+    let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
+    flush(&mut t.units[at.batch], segs, &mut nodes, &mut hist);
+    t.finish()
 }

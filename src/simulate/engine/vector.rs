@@ -3,8 +3,8 @@
 
 use super::Stream;
 use super::{
-    batch_of, new_runs, new_tops, new_units, resolve, segment_start, NodePlan, NodeStats, ReplicationOut,
-    RunPlan, RunTracker, TopK, Trigger, BLOCK, SEGMENTS,
+    batch_of, resolve, segment_start, NodePlan, NodeStats, ReplicationOut, RunPlan, RunTracker, Tallies,
+    TopK, Trigger, BLOCK, SEGMENTS,
 };
 
 /// `out = mat · v` for a row-major `rows × cols` matrix.
@@ -181,14 +181,10 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
     let mut st = Nodes::new(plan.nodes, rng);
     let mut delivered = vec![false; m];
     let mut pending = vec![0usize; m];
-    let mut units = new_units(plan);
-    let mut traces = vec![Vec::with_capacity(plan.periods); plan.traces];
-    let mut tops = new_tops(plan);
-    let mut segments = vec![[0.0; 3]; SEGMENTS * m];
     let counted_total = plan.periods - plan.warmup;
     let mut segment = 0usize;
     let mut tracker = RunTracker::new(plan);
-    let mut runs = new_runs(plan);
+    let mut t = Tallies::new(plan);
     for k in 0..plan.periods {
         if plan.stopping(k) {
             break;
@@ -196,7 +192,7 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
         let counted = k >= plan.warmup;
         let batch = if counted { batch_of(plan, k) } else { 0 };
         if counted && (k - plan.warmup).is_multiple_of(BLOCK) && k > plan.warmup {
-            push_block_maxima(plan.nodes, &mut st.bmax, &mut tops, true);
+            push_block_maxima(plan.nodes, &mut st.bmax, &mut t.tops, true);
         }
         while counted
             && segment + 1 < SEGMENTS
@@ -204,15 +200,15 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut
         {
             segment += 1;
         }
-        let (unit, segs) = (&mut units[batch], &mut segments[segment * m..(segment + 1) * m]);
+        let (unit, segs) = (&mut t.units[batch], &mut t.segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });
         let len = detect_events(plan, &mut st, k, &mut pending, &mut delivered, rec, rng);
         resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
-        tracker.record(k, &pending[..len], &delivered, counted.then(|| runs[batch].as_mut_slice()));
-        let (unit, segs) = (&mut units[batch], &mut segments[segment * m..(segment + 1) * m]);
+        tracker.record(k, &pending[..len], &delivered, counted.then(|| t.runs[batch].as_mut_slice()));
+        let (unit, segs) = (&mut t.units[batch], &mut t.segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });
-        step(plan, &mut st, k, &delivered, rec, &mut traces, rng);
+        step(plan, &mut st, k, &delivered, rec, &mut t.traces, rng);
     }
-    push_block_maxima(plan.nodes, &mut st.bmax, &mut tops, false);
-    ReplicationOut { units, traces, segments, tops: tops.iter().map(TopK::values).collect(), runs }
+    push_block_maxima(plan.nodes, &mut st.bmax, &mut t.tops, false);
+    t.finish()
 }
