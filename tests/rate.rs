@@ -254,7 +254,8 @@ fn rate_defaults_to_an_automatic_horizon_and_a_fixed_one_is_kept() {
 // s = 1). For any A, D_pre = A² D_after + Σw, so the optimum of
 // D_pre + λ A² N is the optimum of D_after + λ N.
 
-use etde::commands::{Context, Design, DesignRun, JobCommand, Options, Rate, RateTable};
+use etde::commands::{Context, Design, DesignRun, JobCommand, Options, Rate};
+use etde::design::RateTable;
 
 fn design(text: &str) -> etde::design::ThresholdDesignOutput {
     match Design

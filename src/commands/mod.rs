@@ -17,7 +17,7 @@ mod majorize;
 mod order_n;
 pub use order_n::Plant;
 mod rate;
-pub use rate::{Rate, RateTable};
+pub use rate::Rate;
 mod region;
 mod simulate;
 mod thresholds;

@@ -7,6 +7,7 @@
 
 pub mod calibrate;
 pub mod evaluate;
+mod lagrangian;
 pub mod optimize;
 pub mod problem;
 mod run;
@@ -14,6 +15,7 @@ pub mod threshold;
 
 pub use calibrate::{calibrate, CalibratedDelay, Calibration};
 pub use evaluate::{evaluate, evaluate_point, Evaluation, Point};
+pub use lagrangian::{run_rate_table, RateTable};
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};
 pub use run::{check_verify, run_design, DesignOutput, Verified};

@@ -1,0 +1,64 @@
+//! `etde rate`'s table with its optimal Lagrangian points: for each
+//! communication cost `λ` listed, the threshold minimising
+//! `distortion + λ·rate`, by the `thresholds.constant` design on the
+//! table's own curve (its rows are the design's scan).
+
+use super::threshold::{design_threshold_on, ThresholdDesignOutput};
+use crate::config::{RateJob, ThresholdDesign, ThresholdObjective};
+use crate::error::EtdeError;
+use crate::par::Par;
+use crate::progress::Progress;
+use crate::runs::{run_rate, RateOutput};
+
+/// The table and its Lagrangian points.
+#[derive(Debug, Clone)]
+pub struct RateTable {
+    /// One row per rate.
+    pub table: RateOutput,
+    /// Per `λ` of `rates.communication_cost`: the optimum of
+    /// `distortion + λ·rate`.
+    pub lagrangian: Vec<(f64, ThresholdDesignOutput)>,
+}
+
+/// Run a validated `rate` job: the table (`runs::run_rate`), then its
+/// Lagrangian points. `par` runs the table's root-find runs and the
+/// points side by side; the results do not depend on it.
+pub fn run_rate_table(job: RateJob, par: Par, progress: &Progress) -> Result<RateTable, EtdeError> {
+    let table = run_rate(job, par, progress)?;
+    let lagrangian = lagrangian_points(&table, par, progress)?;
+    Ok(RateTable { table, lagrangian })
+}
+
+/// The Lagrangian point of each `λ`, on the table's curve (its rows are
+/// the scan of the design).
+fn lagrangian_points(
+    table: &RateOutput,
+    par: Par,
+    progress: &Progress,
+) -> Result<Vec<(f64, ThresholdDesignOutput)>, EtdeError> {
+    let job = &table.job;
+    let mut points: Vec<_> = table.rows.iter().map(|r| r.point).collect();
+    points.sort_by(|a, b| a.delta.total_cmp(&b.delta));
+    points.dedup_by(|a, b| a.delta.to_bits() == b.delta.to_bits());
+    let (Some(first), Some(last)) = (points.first(), points.last()) else { return Ok(Vec::new()) };
+    let (lower, upper) = (first.delta, last.delta);
+    if upper <= lower {
+        return Ok(Vec::new());
+    }
+    let runs = par.map_indexed(job.costs.len(), |k| {
+        let cost = job.costs[k];
+        let problem = ThresholdDesign {
+            plant: job.plant.clone(),
+            lower,
+            upper,
+            objective: ThresholdObjective::DistortionPlusCost { cost },
+            distortion: job.distortion,
+            of: job.of,
+            rate_cap: None,
+            distortion_cap: None,
+            scan: points.len(),
+        };
+        design_threshold_on(problem, points.clone(), progress).map(|o| (cost, o))
+    });
+    runs.into_iter().collect()
+}
