@@ -18,7 +18,7 @@ pub enum EtdeError {
     #[error("job file is not valid: {0}")]
     Parse(String),
     /// A key has a value outside its allowed range (a key that may not be
-    /// given at all has the value [`GIVEN`]: "`key` is given: why").
+    /// given at all has the value `GIVEN`: "`key` is given: why").
     #[error("{}", invalid_text(key, value, allowed))]
     Invalid {
         /// Dotted key, e.g. `system.noise_cov`.
@@ -42,6 +42,21 @@ pub enum EtdeError {
     /// A numerical limit was reached.
     #[error("numerical limit: {0}")]
     Numerics(String),
+    /// A size limit that a job key sets was reached: the run needs
+    /// `needed` where `key` allows `limit` (raising the key, or the advice
+    /// in `msg`, lets it go on). Points of a grid for
+    /// `numerics.max_points`, bytes for `numerics.max_memory`.
+    #[error("numerical limit: {msg}")]
+    Limit {
+        /// The job key that sets the limit (`numerics.max_points`, …).
+        key: String,
+        /// What the run needs, in the key's units.
+        needed: f64,
+        /// The key's value.
+        limit: f64,
+        /// The message, with what to change.
+        msg: String,
+    },
     /// An internal invariant did not hold: a bug in etde, not bad input
     /// nor a numerical limit (the message says which invariant).
     #[error("internal error (a bug in etde, please report it): {0}")]
@@ -73,7 +88,7 @@ pub enum EtdeError {
 
 /// The value of an [`EtdeError::Invalid`] for a key that may not be given
 /// at all ("`key` is given: why"); a user's own text never reads like it.
-pub const GIVEN: &str = "(given)";
+pub(crate) const GIVEN: &str = "(given)";
 
 fn invalid_text(key: &str, value: &str, allowed: &str) -> String {
     if value == GIVEN {

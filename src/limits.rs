@@ -9,12 +9,12 @@ use crate::error::{invalid, EtdeError};
 
 /// Monte Carlo node-periods above which a job is refused: about ten days
 /// at the measured 9e7 node-periods per second on two cores.
-pub const MAX_NODE_PERIODS: f64 = 1e14;
+pub(crate) const MAX_NODE_PERIODS: f64 = 1e14;
 
 /// The most threads a job may ask for (`--threads`, Python's `threads=`,
 /// `SLURM_CPUS_PER_TASK`): more is a bad-input error, not a hang while the
 /// pool starts them.
-pub const MAX_THREADS: usize = 4096;
+pub(crate) const MAX_THREADS: usize = 4096;
 
 /// `threads` checked against `[1, MAX_THREADS]`, the error naming `key`.
 pub fn check_threads(key: &str, threads: i64) -> Result<usize, EtdeError> {
@@ -30,7 +30,7 @@ pub fn threads_error(key: &str, shown: impl std::fmt::Display) -> EtdeError {
 }
 
 /// Bytes in words people read.
-pub fn human_bytes(b: f64) -> String {
+pub(crate) fn human_bytes(b: f64) -> String {
     const UNITS: [&str; 6] = ["bytes", "KiB", "MiB", "GiB", "TiB", "PiB"];
     let mut v = b;
     let mut u = 0;
@@ -47,7 +47,7 @@ pub fn human_bytes(b: f64) -> String {
 
 /// Refuse `bytes` over `limit`, naming `key` (what drives the size) and
 /// what was given.
-pub fn check_memory(
+pub(crate) fn check_memory(
     key: &str,
     given: impl std::fmt::Display,
     bytes: f64,
@@ -68,7 +68,7 @@ pub fn check_memory(
 }
 
 /// Refuse Monte Carlo work over [`MAX_NODE_PERIODS`].
-pub fn check_node_periods(nodes: usize, periods: usize, replications: usize) -> Result<(), EtdeError> {
+pub(crate) fn check_node_periods(nodes: usize, periods: usize, replications: usize) -> Result<(), EtdeError> {
     let work = nodes as f64 * periods as f64 * replications as f64;
     if work <= MAX_NODE_PERIODS {
         return Ok(());

@@ -16,7 +16,7 @@ pub enum Par {
 
 impl Par {
     /// `f(0), f(1), …, f(n − 1)` in order, in parallel under [`Par::Rayon`].
-    pub fn map_indexed<T: Send>(self, n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    pub(crate) fn map_indexed<T: Send>(self, n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
         match self {
             Par::Seq => (0..n).map(f).collect(),
             Par::Rayon => {
@@ -43,7 +43,7 @@ impl Par {
 
 /// The thread budget: `--threads`, else `SLURM_CPUS_PER_TASK`, else the
 /// machine's available parallelism.
-pub fn thread_budget(given: Option<usize>) -> Result<usize, EtdeError> {
+pub(crate) fn thread_budget(given: Option<usize>) -> Result<usize, EtdeError> {
     use crate::error::invalid;
     use crate::limits::{check_threads, MAX_THREADS};
     if let Some(t) = given {
@@ -66,7 +66,7 @@ pub fn thread_budget(given: Option<usize>) -> Result<usize, EtdeError> {
 /// one thread, [`Par::Rayon`] on the pool otherwise). Everything the work
 /// runs on rayon — also code that asks for [`Par::default`] — runs on that
 /// pool, so `threads = 1` uses one core.
-pub fn with_pool<T: Send>(threads: usize, work: impl FnOnce(Par) -> T + Send) -> Result<T, EtdeError> {
+pub(crate) fn with_pool<T: Send>(threads: usize, work: impl FnOnce(Par) -> T + Send) -> Result<T, EtdeError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("etde-{i}"))

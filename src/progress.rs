@@ -103,7 +103,8 @@ impl Progress {
     }
 
     /// Whether anything listens.
-    pub fn is_on(&self) -> bool {
+    #[cfg(test)]
+    pub(crate) fn is_on(&self) -> bool {
         self.sink.is_some()
     }
 
@@ -120,7 +121,12 @@ impl Progress {
 
     /// [`Self::report`], then [`Self::check`]: the step of a long loop that
     /// also ends the run when it is asked to stop.
-    pub fn report_or_stop(&self, what: &str, done: usize, total: Option<usize>) -> Result<(), EtdeError> {
+    pub(crate) fn report_or_stop(
+        &self,
+        what: &str,
+        done: usize,
+        total: Option<usize>,
+    ) -> Result<(), EtdeError> {
         self.report(what, done, total);
         self.check()
     }
@@ -142,7 +148,7 @@ impl Progress {
 
     /// The same sink without the [`Kind::Item`] reports (a nested run's
     /// items are not the caller's).
-    pub fn without_items(&self) -> Self {
+    pub(crate) fn without_items(&self) -> Self {
         let without = match &self.sink {
             None => Self::off(),
             Some(s) => {

@@ -1,7 +1,8 @@
 //! etde's errors as Python exceptions: `etde.JobError` (a `ValueError`
 //! with `.key`, `.value`, `.expected`) for what is wrong with a job (or
 //! what this build cannot run),
-//! `etde.NumericalError` (a `RuntimeError`) for a numerical limit,
+//! `etde.NumericalError` (a `RuntimeError`; `.key`, `.needed`, `.limit`
+//! where a job key's size limit was reached) for a numerical limit,
 //! `OSError` for files, `KeyboardInterrupt` for a stopped run, and a
 //! `RuntimeError` naming a bug for a panic or a broken internal invariant
 //! (`EtdeError::Internal`).
@@ -28,6 +29,19 @@ fn job_error(
     }
 }
 
+/// `etde.NumericalError`, with the key, the need and the limit of a size
+/// limit a job key sets (`EtdeError::Limit`).
+fn numerical_error(py: Python<'_>, msg: String, limit: Option<(String, f64, f64)>) -> PyErr {
+    let (key, needed, limit) = match limit {
+        Some((k, n, l)) => (Some(k), Some(n), Some(l)),
+        None => (None, None, None),
+    };
+    match class(py, "NumericalError").and_then(|c| c.call1((msg, key, needed, limit))) {
+        Ok(e) => PyErr::from_value(e),
+        Err(e) => e,
+    }
+}
+
 /// The Python exception of an etde error.
 pub(crate) fn to_py(py: Python<'_>, e: EtdeError) -> PyErr {
     let msg = e.to_string();
@@ -47,10 +61,8 @@ pub(crate) fn to_py(py: Python<'_>, e: EtdeError) -> PyErr {
         EtdeError::Input { .. } => PyOSError::new_err(msg),
         EtdeError::Interrupted => PyKeyboardInterrupt::new_err(msg),
         EtdeError::Internal(_) => PyRuntimeError::new_err(msg),
-        EtdeError::Numerics(_) | EtdeError::Kernel(_) => match class(py, "NumericalError") {
-            Ok(c) => c.call1((msg,)).map(PyErr::from_value).unwrap_or_else(|e| e),
-            Err(e) => e,
-        },
+        EtdeError::Numerics(_) | EtdeError::Kernel(_) => numerical_error(py, msg, None),
+        EtdeError::Limit { key, needed, limit, .. } => numerical_error(py, msg, Some((key, needed, limit))),
     }
 }
 

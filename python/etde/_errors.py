@@ -78,4 +78,18 @@ class JobError(ValueError):
 
 class NumericalError(RuntimeError):
     """A numerical limit was reached (a grid that cannot hold the density, a
-    root that does not bracket, a fixed point that does not converge)."""
+    root that does not bracket, a fixed point that does not converge).
+
+    Where the limit is a size a job key sets, ``key`` names it
+    (``"numerics.max_points"``, ``"numerics.max_memory"``), ``needed`` is
+    what the run needs and ``limit`` the key's value, in the key's units
+    (grid points, bytes); raising the key lets the run go on. Otherwise all
+    three are ``None``.
+    """
+
+    def __init__(self, message: str, key: Optional[str] = None, needed: Optional[float] = None,
+                 limit: Optional[float] = None) -> None:
+        super().__init__(message)
+        self.key = key
+        self.needed = needed
+        self.limit = limit

@@ -322,6 +322,9 @@ def test_numerical_limit_is_numerical_error(cli, tmp_path):
     e = ei.value
     assert isinstance(e, RuntimeError) and not isinstance(e, etde.JobError)
     assert "numerics.max_points" in str(e)
+    # Issue 30.4: the key that sets the limit, what the grid needs and the
+    # key's value, as fields a caller can act on.
+    assert e.key == "numerics.max_points" and e.limit == 64.0 and e.needed > 64.0, (e.key, e.needed, e.limit)
     text, _ = etde._api.job_text("evolve", DATA / "majorization_example.toml", over)
     f = tmp_path / "j.toml"
     f.write_text(text, encoding="utf-8")

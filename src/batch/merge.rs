@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use toml::Value;
 
 /// `/points/status` of a point without a result.
-pub const STATUS_MISSING: u8 = 2;
+pub(crate) const STATUS_MISSING: u8 = 2;
 
 /// What a merge found.
 #[derive(Debug, Clone, Default)]
@@ -39,7 +39,7 @@ fn err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
 }
 
 /// Read a batch folder's manifest.
-pub fn read_manifest(dir: &Path) -> Result<(String, Sweep), EtdeError> {
+pub(crate) fn read_manifest(dir: &Path) -> Result<(String, Sweep), EtdeError> {
     let path = dir.join(MANIFEST);
     if !dir.is_dir() {
         return Err(crate::error::invalid(

@@ -14,8 +14,7 @@ pub mod store;
 pub mod sweep;
 
 pub use merge::{merge, MergeReport};
-pub use run::{
-    run_batch, validate_points, BatchOutcome, BatchParams, Checked, Stop, EXIT_SOME_FAILED, EXIT_STOPPED,
-};
+pub use run::{run_batch, validate_points, BatchOutcome, BatchParams, Checked, Stop};
+pub(crate) use run::{EXIT_SOME_FAILED, EXIT_STOPPED};
 pub use shard::Shard;
 pub use sweep::{BatchCommand, Point, Sweep};

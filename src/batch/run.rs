@@ -13,13 +13,13 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 /// Exit code of a batch run in which some points failed.
-pub const EXIT_SOME_FAILED: i32 = 3;
+pub(crate) const EXIT_SOME_FAILED: i32 = 3;
 /// Exit code of a batch run stopped by SIGTERM, SIGUSR1, SIGINT or SIGHUP
 /// before its points were done (`EX_TEMPFAIL`: rerun, or requeue, resumes).
-pub const EXIT_STOPPED: i32 = 75;
+pub(crate) const EXIT_STOPPED: i32 = 75;
 
 /// The manifest: the sweep as run, self-contained.
-pub const MANIFEST: &str = "sweep.toml";
+pub(crate) const MANIFEST: &str = "sweep.toml";
 
 /// Options of a batch run.
 #[derive(Debug, Clone)]
@@ -73,7 +73,7 @@ pub enum BatchOutcome {
 
 impl BatchOutcome {
     /// The process exit code: 0, [`EXIT_SOME_FAILED`] or [`EXIT_STOPPED`].
-    pub fn exit_code(&self) -> i32 {
+    pub(crate) fn exit_code(&self) -> i32 {
         match self {
             BatchOutcome::Complete { failed: 0, .. } => 0,
             BatchOutcome::Complete { .. } => EXIT_SOME_FAILED,
@@ -85,7 +85,7 @@ impl BatchOutcome {
 /// The signals that stop a batch cleanly (SIGINT, SIGTERM, SIGHUP,
 /// SIGUSR1): installed once, at the start of `etde batch`, so a signal at
 /// any moment (reading the sweep, validating its points, reading the
-/// folder, running) ends the run with [`EXIT_STOPPED`].
+/// folder, running) ends the run with `EXIT_STOPPED`.
 #[derive(Debug, Clone, Default)]
 pub struct Stop(Arc<AtomicI32>);
 
@@ -247,7 +247,7 @@ fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Run one point in this process, catching a panic as a failure.
-pub fn run_point(cmd: BatchCommand, p: &Point) -> PointResult {
+pub(crate) fn run_point(cmd: BatchCommand, p: &Point) -> PointResult {
     let t0 = Instant::now();
     let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| point::run(cmd, &p.text)));
     let (status, error, items) = match res {
@@ -271,7 +271,7 @@ pub fn run_point(cmd: BatchCommand, p: &Point) -> PointResult {
 /// `[batch] point_timeout`: read the resolved job on stdin, run it as
 /// [`run_point`] does, write the one-point part file `out`. The child ends
 /// itself when its parent is gone.
-pub fn point_child(command: &str, id: &str, out: &Path) -> Result<(), EtdeError> {
+pub(crate) fn point_child(command: &str, id: &str, out: &Path) -> Result<(), EtdeError> {
     use std::io::Read;
     let parent = std::os::unix::process::parent_id();
     let _ = std::thread::Builder::new().name("etde-point-parent".into()).spawn(move || loop {

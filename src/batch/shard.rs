@@ -35,12 +35,12 @@ impl Shard {
     /// The shard of a Slurm array task, from `SLURM_ARRAY_TASK_ID`,
     /// `SLURM_ARRAY_TASK_COUNT` and `SLURM_ARRAY_TASK_MIN` (`None` outside
     /// an array task).
-    pub fn from_env() -> Result<Option<Self>, EtdeError> {
+    pub(crate) fn from_env() -> Result<Option<Self>, EtdeError> {
         Self::from_vars(|k| std::env::var(k).ok())
     }
 
     /// [`Self::from_env`] with the variables from `get`.
-    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, EtdeError> {
+    pub(crate) fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, EtdeError> {
         let Some(id) = get("SLURM_ARRAY_TASK_ID") else { return Ok(None) };
         let num = |k: &str, v: &str| -> Result<usize, EtdeError> {
             v.trim().parse().map_err(|_| invalid(k, v, "a non-negative integer (set by Slurm)"))
@@ -86,7 +86,7 @@ impl Shard {
     }
 
     /// Whether point `k` belongs to this shard.
-    pub fn owns(&self, k: usize) -> bool {
+    pub(crate) fn owns(&self, k: usize) -> bool {
         k % self.count == self.index
     }
 }

@@ -9,10 +9,10 @@ use std::process::Command;
 
 /// Points per array task when `--tasks` is not given (array tasks cost
 /// about 0.8 s each to start: pack many points per task).
-pub const DEFAULT_POINTS_PER_TASK: usize = 256;
+pub(crate) const DEFAULT_POINTS_PER_TASK: usize = 256;
 /// `MaxArraySize` when `scontrol show config` does not tell (Slurm's
 /// default).
-pub const DEFAULT_MAX_ARRAY_SIZE: usize = 1001;
+pub(crate) const DEFAULT_MAX_ARRAY_SIZE: usize = 1001;
 
 /// What to submit.
 #[derive(Debug, Clone)]
@@ -49,7 +49,7 @@ pub fn quote(s: &str) -> String {
 /// bash), grouping characters in double quotes and taking a backslash as
 /// escaping the next character, so `"` and `\` are escaped; `#` inside
 /// the quotes is kept (outside it would start a comment).
-pub fn sbatch_quote(s: &str) -> String {
+pub(crate) fn sbatch_quote(s: &str) -> String {
     let mut out = String::with_capacity(s.len() + 2);
     out.push('"');
     for c in s.chars() {
@@ -71,7 +71,7 @@ fn pattern_literal(s: &str) -> String {
 
 /// `MaxArraySize` from `scontrol show config` (None when scontrol is not
 /// there or does not say).
-pub fn max_array_size() -> Option<usize> {
+pub(crate) fn max_array_size() -> Option<usize> {
     let out = Command::new("scontrol").args(["show", "config"]).output().ok()?;
     let text = String::from_utf8_lossy(&out.stdout);
     text.lines().find_map(|l| {
@@ -127,7 +127,7 @@ impl SlurmPlan {
     }
 
     /// The array script for the shards `offset..offset+len`.
-    pub fn array_script(&self, offset: usize, len: usize) -> String {
+    pub(crate) fn array_script(&self, offset: usize, len: usize) -> String {
         let limit = self.array_limit.map(|t| format!("%{t}")).unwrap_or_default();
         let logs = self.logs();
         let threads = self.threads.map(|t| format!(" --threads {t}")).unwrap_or_default();
@@ -174,7 +174,7 @@ exit "$rc"
     }
 
     /// The merge script (run after every array task ended, `afterany`).
-    pub fn merge_script(&self) -> String {
+    pub(crate) fn merge_script(&self) -> String {
         format!(
             "#!/bin/bash\n#SBATCH --job-name={job_name}\n#SBATCH --output={output}\n\
              # etde merge: stack every shard's results (missing or failed points are listed).\n\
@@ -190,7 +190,7 @@ exit "$rc"
 
     /// The `sbatch` argument lists, in order: the arrays, then the merge
     /// (its dependency filled in at submission).
-    pub fn sbatch_lines(&self) -> Vec<(String, String)> {
+    pub(crate) fn sbatch_lines(&self) -> Vec<(String, String)> {
         let mut v: Vec<(String, String)> = arrays(self.tasks, self.max_array_size)
             .into_iter()
             .enumerate()

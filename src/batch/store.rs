@@ -15,7 +15,7 @@
 //! path order: a part file whose bytes
 //! changed after it was written (a bad disk, a stray write) is refused by
 //! `etde merge` and by a resuming `etde batch`, naming the file and the
-//! point ([`read_part`]). Part files of earlier versions have no digest and
+//! point (`read_part`). Part files of earlier versions have no digest and
 //! are read unchecked.
 
 use crate::error::EtdeError;
@@ -54,7 +54,7 @@ fn err(path: &Path, e: impl std::fmt::Display) -> EtdeError {
 }
 
 /// This machine's short host name (letters, digits and `-` only).
-pub fn host() -> String {
+pub(crate) fn host() -> String {
     files::host()
 }
 
@@ -65,12 +65,12 @@ pub(crate) fn tmp_suffix() -> String {
 
 /// Remove temporaries left in `dir` by killed runs of this host (their
 /// process is gone); other hosts' temporaries are left alone.
-pub fn remove_stale_temps(dir: &Path) {
+pub(crate) fn remove_stale_temps(dir: &Path) {
     files::remove_stale_temps(dir)
 }
 
 /// Write `text` to `dest` through a temporary beside it.
-pub fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
+pub(crate) fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
     files::write_atomic(dest, text)
 }
 
@@ -129,15 +129,6 @@ pub enum PartError {
     /// It reads, but a point's digest does not match its stored data: the
     /// file was changed or damaged after it was written.
     Corrupt(EtdeError),
-}
-
-impl PartError {
-    /// The error inside.
-    pub fn into_error(self) -> EtdeError {
-        match self {
-            PartError::Unreadable(e) | PartError::Corrupt(e) => e,
-        }
-    }
 }
 
 impl std::fmt::Display for PartError {
@@ -269,7 +260,7 @@ fn write_numbers(
 /// Read one part file (`with_items`: also the datasets, else only the
 /// points table) and check every point's digest (the datasets are read
 /// for that either way; without `with_items` they are dropped after).
-pub fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, PartError> {
+pub(crate) fn read_part(path: &Path, with_items: bool) -> Result<Vec<PointResult>, PartError> {
     let (mut out, status, digests) = read_part_unchecked(path).map_err(PartError::Unreadable)?;
     if let Some(stored) = digests {
         for (k, p) in out.iter().enumerate() {
@@ -410,7 +401,7 @@ pub fn part_files(dir: &Path) -> Vec<PathBuf> {
 /// files that could not be read, with why. A part file that fails its
 /// digests is an error (see [`read_part`]). `stop` is asked between files
 /// (`Some(signal)`: the read is abandoned, `Ok(None)`).
-pub fn read_folder(
+pub(crate) fn read_folder(
     dir: &Path,
     with_items: bool,
     stop: &dyn Fn() -> bool,

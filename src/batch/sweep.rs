@@ -8,13 +8,13 @@ use std::path::Path;
 use toml::{Table, Value};
 
 /// Largest number of points in one sweep.
-pub const MAX_POINTS: usize = 10_000_000;
+pub(crate) const MAX_POINTS: usize = 10_000_000;
 /// Largest `points_per_file`.
-pub const MAX_POINTS_PER_FILE: usize = 100_000;
+pub(crate) const MAX_POINTS_PER_FILE: usize = 100_000;
 /// Default `[batch] points_per_file`.
-pub const DEFAULT_POINTS_PER_FILE: usize = 64;
+pub(crate) const DEFAULT_POINTS_PER_FILE: usize = 64;
 /// Largest `[batch] point_timeout`, seconds (a year).
-pub const MAX_POINT_TIMEOUT_S: f64 = 31_536_000.0;
+pub(crate) const MAX_POINT_TIMEOUT_S: f64 = 31_536_000.0;
 
 /// A single-job command a sweep can run: a registered command
 /// ([`crate::commands::REGISTRY`]) whose spec allows batches.
@@ -197,7 +197,7 @@ impl Sweep {
     }
 
     /// The name of dimension `k` (its first axis's key).
-    pub fn dim_name(&self, k: usize) -> &str {
+    pub(crate) fn dim_name(&self, k: usize) -> &str {
         &self.axes[self.dims[k].axes[0]].key
     }
 
@@ -224,12 +224,12 @@ impl Sweep {
 
     /// `[batch] point_timeout`: seconds a point may run before it is
     /// stopped and recorded as failed (`None`: no limit).
-    pub fn point_timeout_s(&self) -> Option<f64> {
+    pub(crate) fn point_timeout_s(&self) -> Option<f64> {
         self.point_timeout_s
     }
 
     /// The index along each dimension of the point with row-major `index`.
-    pub fn coords_of(&self, index: usize) -> Vec<usize> {
+    pub(crate) fn coords_of(&self, index: usize) -> Vec<usize> {
         let mut rest = index;
         let mut c = vec![0; self.dims.len()];
         for (k, d) in self.dims.iter().enumerate().rev() {
@@ -240,7 +240,7 @@ impl Sweep {
     }
 
     /// The point's coordinates in words: `system.A = 1.3, policy.p_event = 0.7`.
-    pub fn describe(&self, coords: &[usize]) -> String {
+    pub(crate) fn describe(&self, coords: &[usize]) -> String {
         if self.axes.is_empty() {
             return "the base job".into();
         }
@@ -276,7 +276,7 @@ impl Sweep {
 
     /// The sweep as one self-contained file (the base inline as `[job]`),
     /// as stored in a batch folder.
-    pub fn self_contained_text(&self) -> Result<String, EtdeError> {
+    pub(crate) fn self_contained_text(&self) -> Result<String, EtdeError> {
         let mut top = Table::new();
         top.insert("command".into(), Value::String(self.command.name().into()));
         top.insert("job".into(), Value::Table(self.base.clone()));
@@ -309,7 +309,7 @@ impl Sweep {
 }
 
 /// A point's error: its index, coordinates and what is wrong.
-pub fn point_error(sweep: &Sweep, coords: &[usize], e: EtdeError) -> EtdeError {
+pub(crate) fn point_error(sweep: &Sweep, coords: &[usize], e: EtdeError) -> EtdeError {
     let index = coords.iter().zip(sweep.dims()).fold(0, |acc, (&c, d)| acc * d.len + c);
     let at = format!("point {index} ({})", sweep.describe(coords));
     match e {
@@ -319,7 +319,17 @@ pub fn point_error(sweep: &Sweep, coords: &[usize], e: EtdeError) -> EtdeError {
         EtdeError::Missing { key, why } => EtdeError::Missing { key: format!("{at}: {key}"), why },
         EtdeError::Parse(m) => EtdeError::Parse(format!("{at}: {m}")),
         EtdeError::Unsupported(m) => EtdeError::Unsupported(format!("{at}: {m}")),
-        other => EtdeError::Numerics(format!("{at}: {other}")),
+        EtdeError::Numerics(m) => EtdeError::Numerics(format!("{at}: {m}")),
+        EtdeError::Limit { key, needed, limit, msg } => {
+            EtdeError::Limit { key, needed, limit, msg: format!("{at}: {msg}") }
+        }
+        EtdeError::Internal(m) => EtdeError::Internal(format!("{at}: {m}")),
+        EtdeError::Input { path, msg } => EtdeError::Input { path, msg: format!("{at}: {msg}") },
+        EtdeError::Output { path, msg } => EtdeError::Output { path, msg: format!("{at}: {msg}") },
+        EtdeError::Kernel(k) => EtdeError::Numerics(format!("{at}: kernel: {k}")),
+        // A stop, a job file that cannot be read: the type is what the
+        // caller acts on.
+        other @ (EtdeError::Interrupted | EtdeError::ReadJob { .. }) => other,
     }
 }
 

@@ -15,7 +15,7 @@ use tracing_subscriber::layer::{Context, Layer, SubscriberExt};
 use tracing_subscriber::util::SubscriberInitExt;
 
 /// Install the process's subscriber (once, from `main`).
-pub fn init_logging(quiet: bool) {
+pub(crate) fn init_logging(quiet: bool) {
     use std::io::IsTerminal;
     let default = if quiet { "error" } else { "warn" };
     let filter = tracing_subscriber::EnvFilter::try_from_env("ETDE_LOG").unwrap_or_else(|_| default.into());

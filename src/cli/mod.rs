@@ -5,7 +5,8 @@ use crate::error::EtdeError;
 use clap::{CommandFactory, FromArgMatches, Parser};
 
 pub use args::{BatchArgs, BatchPointArgs, CompletionsArgs, JobArgs, MergeArgs, Other};
-pub use log::{init_logging, OncePerProcess};
+pub(crate) use log::init_logging;
+pub use log::OncePerProcess;
 
 mod args;
 mod batch;
@@ -15,7 +16,8 @@ pub(crate) mod progress;
 
 /// `etde --version`: the crate's version and the commit it was built from
 /// (`unknown` outside a git checkout).
-pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("ETDE_GIT_COMMIT"), ")");
+pub(crate) const VERSION: &str =
+    concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("ETDE_GIT_COMMIT"), ")");
 
 /// etde: event-triggered density evolution over shared CSMA networks.
 #[derive(Debug, Parser)]
@@ -62,7 +64,7 @@ impl Cli {
     }
 
     /// Parse `args` (the first is the program name).
-    pub fn try_parse_from<I, T>(args: I) -> Result<Self, clap::Error>
+    pub(crate) fn try_parse_from<I, T>(args: I) -> Result<Self, clap::Error>
     where
         I: IntoIterator<Item = T>,
         T: Into<std::ffi::OsString> + Clone,
@@ -128,7 +130,7 @@ where
 }
 
 /// Exit status for an error: 2 for bad input, 1 for anything else.
-pub fn exit_code(e: &EtdeError) -> i32 {
+pub(crate) fn exit_code(e: &EtdeError) -> i32 {
     match e {
         EtdeError::ReadJob { .. }
         | EtdeError::Parse(_)
@@ -140,7 +142,7 @@ pub fn exit_code(e: &EtdeError) -> i32 {
 }
 
 /// Run the CLI; returns the process exit code (0, or a batch's
-/// [`crate::batch::EXIT_SOME_FAILED`] / [`crate::batch::EXIT_STOPPED`]).
+/// `crate::batch::EXIT_SOME_FAILED` / `crate::batch::EXIT_STOPPED`).
 pub fn run(cli: Cli) -> Result<i32, EtdeError> {
     // A batch handles its own signals (stop cleanly, keep what is done).
     if !matches!(cli.command, Command::Other(Other::Batch(_))) {

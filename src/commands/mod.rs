@@ -81,7 +81,7 @@ pub struct Spec {
     /// Whether a sweep file may name it (`command = "…"`).
     pub batch: bool,
     /// The datasets it writes beyond the shared layout of
-    /// [`crate::output::schema::ENTRIES`] (empty for the built-in commands,
+    /// `crate::output::schema::ENTRIES` (empty for the built-in commands,
     /// whose datasets are all there).
     pub datasets: &'static [Entry],
 }

@@ -36,7 +36,7 @@ impl Objective {
     }
 
     /// Whether larger is better.
-    pub fn maximise(self) -> bool {
+    pub(crate) fn maximise(self) -> bool {
         matches!(self, Self::WorstReliability)
     }
 }
@@ -280,7 +280,7 @@ impl DesignProblem {
     }
 
     /// The job's own values of the variables, when it gives every one.
-    pub fn own_values(&self) -> Option<&[f64]> {
+    pub(crate) fn own_values(&self) -> Option<&[f64]> {
         self.own.as_deref()
     }
 
@@ -291,7 +291,7 @@ impl DesignProblem {
 
     /// The job's own design: the base job with each variable the job does
     /// not give set to its bounds' midpoint.
-    pub fn reference_job(&self) -> Result<Table, EtdeError> {
+    pub(crate) fn reference_job(&self) -> Result<Table, EtdeError> {
         reference_table(&self.base, &self.variables)
     }
 

@@ -9,7 +9,7 @@ use crate::error::{invalid, EtdeError};
 use crate::tolerances as tol;
 
 /// Densities written when `[output] densities` is not given: `d = 0..=64`.
-pub const DEFAULT_DENSITIES_UP_TO: usize = 64;
+pub(crate) const DEFAULT_DENSITIES_UP_TO: usize = 64;
 
 /// A validated `evolve` job.
 #[derive(Debug, Clone, PartialEq)]
@@ -169,7 +169,7 @@ pub fn evolve_job(job: &JobFile) -> Result<EvolveJob, EtdeError> {
 
 /// Validate a parsed job for `command` (`evolve` or `majorize`, which
 /// evolves the same job); errors name the command actually run.
-pub fn evolve_job_for(job: &JobFile, command: &str) -> Result<EvolveJob, EtdeError> {
+pub(crate) fn evolve_job_for(job: &JobFile, command: &str) -> Result<EvolveJob, EtdeError> {
     if job.policy.is_some() {
         return Err(EtdeError::Unsupported(format!(
             "[policy] (target event probabilities) in `{command}`; use `etde thresholds`, `{command}` takes \
@@ -306,7 +306,7 @@ pub(crate) fn thresholds(spec: &ThresholdSpec, key: &str) -> Result<(Vec<f64>, b
 /// `--plot` draws the kept densities `φ_d`: refuse, before anything runs, a
 /// selection that keeps none of `d = 0..=D` (`horizon` = `D`, `None` when
 /// `delays = "auto"` decides it).
-pub fn plot_needs_densities(sel: &DensitySelection, horizon: Option<usize>) -> Result<(), EtdeError> {
+pub(crate) fn plot_needs_densities(sel: &DensitySelection, horizon: Option<usize>) -> Result<(), EtdeError> {
     let shown = match sel {
         DensitySelection::None => Some("\"none\"".to_string()),
         DensitySelection::List(l) if l.is_empty() => Some("[]".to_string()),

@@ -28,24 +28,23 @@ mod vector;
 pub use crate::simulate::spec::SimulateSpec as SimulateJob;
 pub use crate::simulate::spec::{SimLoop, SimTrigger, SimulateSpec, ThresholdSource};
 pub use design::{DesignProblem, Objective, Variable};
-pub use evolve::{
-    evolve_job, evolve_job_for, plot_needs_densities, Delays, EvolveJob, DEFAULT_DENSITIES_UP_TO,
-};
+pub use evolve::{evolve_job, Delays, EvolveJob};
+pub(crate) use evolve::{evolve_job_for, plot_needs_densities};
 pub use job::{parse, JobFile};
 pub use knob::{Knob, PolicyParam};
 pub use majorize::majorize_params;
 pub use network::{DeliverySource, NetworkChoice};
 pub use numerics::max_memory;
-pub use rate::{
-    is_threshold_design, rate_job, threshold_design, Distortion, RateJob, RateLoop, ThresholdDesign,
-    ThresholdObjective, CONSTANT_THRESHOLD,
-};
-pub use read::{read_job, MAX_JOB_BYTES};
+pub(crate) use rate::{is_threshold_design, threshold_design, CONSTANT_THRESHOLD};
+pub use rate::{rate_job, Distortion, RateJob, RateLoop, ThresholdDesign, ThresholdObjective};
+pub use read::read_job;
+pub(crate) use read::MAX_JOB_BYTES;
 pub use region::region_job;
-pub use sections::{check_sections, sections_of, CommandSections, SECTIONS};
+pub use sections::{check_sections, CommandSections};
 pub use simulate::simulate_job;
 pub use thresholds::{thresholds_job, ThresholdLoop, ThresholdsJob};
-pub use vector::{vector_job, VectorJob, VectorMethod, MAX_PARTICLE_WORK};
+pub(crate) use vector::vector_job;
+pub use vector::{VectorJob, VectorMethod};
 
 /// The built-in default job of `etde evolve`: the paper's majorization
 /// example (also in `data/majorization_example.toml`).
@@ -67,8 +66,8 @@ pub const SIMULATE_EXAMPLE: &str = include_str!("../../data/simulate_example.tom
 /// example (also in `data/threshold_example.toml`).
 pub const THRESHOLD_EXAMPLE: &str = include_str!("../../data/threshold_example.toml");
 /// `etde design` with no job file.
-pub const DESIGN_EXAMPLE: &str = include_str!("../../data/design_example.toml");
+pub(crate) const DESIGN_EXAMPLE: &str = include_str!("../../data/design_example.toml");
 
 /// The built-in default job of `etde rate`: the ideal channel of the
 /// remote-estimation literature (A = 1, noise_cov = 1, delivery 1), 99 rates.
-pub const RATE_EXAMPLE: &str = include_str!("../../data/rate_example.toml");
+pub(crate) const RATE_EXAMPLE: &str = include_str!("../../data/rate_example.toml");

@@ -55,7 +55,7 @@ impl NetworkChoice {
     /// The worst-contention delivery `s_worst` of a loop of this network
     /// (the real-network certificate's lower bound on every period's
     /// delivery).
-    pub fn worst_contention(&self) -> WorstContention {
+    pub(crate) fn worst_contention(&self) -> WorstContention {
         match self {
             NetworkChoice::Fixed { delivery, .. } => WorstContention::fixed(*delivery),
             NetworkChoice::Csma { csma, nodes } => WorstContention::csma(csma, *nodes),

@@ -92,7 +92,7 @@ pub fn positive(key: &str, v: f64, what: &str) -> Result<f64, EtdeError> {
 }
 
 /// A number in `[lo, hi]` (`hi_open`: `[lo, hi)`).
-pub fn number_in(key: &str, v: f64, lo: f64, hi: f64, hi_open: bool) -> Result<f64, EtdeError> {
+pub(crate) fn number_in(key: &str, v: f64, lo: f64, hi: f64, hi_open: bool) -> Result<f64, EtdeError> {
     let high = if hi_open { v < hi } else { v <= hi };
     if v.is_finite() && v >= lo && high {
         Ok(v)
@@ -102,12 +102,12 @@ pub fn number_in(key: &str, v: f64, lo: f64, hi: f64, hi_open: bool) -> Result<f
 }
 
 /// An integer in `lo..=hi`, as `usize` (`lo ≥ 0`).
-pub fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
+pub(crate) fn int_in(key: &str, v: i64, lo: i64, hi: i64) -> Result<usize, EtdeError> {
     int_in_why(key, v, lo, hi, "")
 }
 
 /// [`int_in`] with what the bound means (`"R ≥ 1"`) after the range.
-pub fn int_in_why(key: &str, v: i64, lo: i64, hi: i64, why: &str) -> Result<usize, EtdeError> {
+pub(crate) fn int_in_why(key: &str, v: i64, lo: i64, hi: i64, why: &str) -> Result<usize, EtdeError> {
     if (lo..=hi).contains(&v) {
         // lo ≥ 0 at every call, so the value is not negative.
         Ok(v as usize)
@@ -119,7 +119,13 @@ pub fn int_in_why(key: &str, v: i64, lo: i64, hi: i64, why: &str) -> Result<usiz
 }
 
 /// An optional integer key in `lo..=hi`, `default` when absent.
-pub fn int_or(v: Option<i64>, key: &str, lo: i64, hi: i64, default: usize) -> Result<usize, EtdeError> {
+pub(crate) fn int_or(
+    v: Option<i64>,
+    key: &str,
+    lo: i64,
+    hi: i64,
+    default: usize,
+) -> Result<usize, EtdeError> {
     v.map_or(Ok(default), |x| int_in(key, x, lo, hi))
 }
 
@@ -133,10 +139,10 @@ pub fn seed(key: &str, v: i64) -> Result<u64, EtdeError> {
 }
 
 /// Smallest `numerics.max_memory` (bytes).
-pub const MIN_MEMORY: f64 = (1u64 << 20) as f64;
+pub(crate) const MIN_MEMORY: f64 = (1u64 << 20) as f64;
 
 /// Largest `numerics.max_memory` (bytes).
-pub const MAX_MEMORY: f64 = 1152921504606846976.0; // 2^60
+pub(crate) const MAX_MEMORY: f64 = 1152921504606846976.0; // 2^60
 
 /// A memory limit in bytes, in `[2^20, 2^60]`.
 pub fn bytes(key: &str, v: f64) -> Result<u64, EtdeError> {

@@ -225,15 +225,15 @@ pub struct ThresholdDesign {
 }
 
 /// The design variable of a constant threshold.
-pub const CONSTANT_THRESHOLD: &str = "thresholds.constant";
+pub(crate) const CONSTANT_THRESHOLD: &str = "thresholds.constant";
 
 /// Whether a `[design]` table asks for a constant-threshold design.
-pub fn is_threshold_design(spec: &DesignSpec) -> bool {
+pub(crate) fn is_threshold_design(spec: &DesignSpec) -> bool {
     spec.variables.as_ref().is_some_and(|v| v.contains_key(CONSTANT_THRESHOLD))
 }
 
 /// Validate a parsed `etde design` job over `thresholds.constant`.
-pub fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
+pub(crate) fn threshold_design(job: &JobFile) -> Result<ThresholdDesign, EtdeError> {
     let spec = job.design.clone().unwrap_or_default();
     let vars = spec.variables.clone().unwrap_or_default();
     if vars.len() != 1 {

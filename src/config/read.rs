@@ -6,9 +6,9 @@ use std::path::Path;
 
 /// Largest job file read (a job is a few kilobytes; this keeps `/dev/zero`
 /// or a wrong file from being read into memory).
-pub const MAX_JOB_BYTES: u64 = 16 << 20;
+pub(crate) const MAX_JOB_BYTES: u64 = 16 << 20;
 
-/// Read a job file: a regular file of at most [`MAX_JOB_BYTES`].
+/// Read a job file: a regular file of at most `MAX_JOB_BYTES`.
 pub fn read_job(p: &Path) -> Result<String, EtdeError> {
     use std::io::Read;
     let err = |source| EtdeError::ReadJob { path: p.display().to_string(), source };

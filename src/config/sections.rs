@@ -30,7 +30,7 @@ const SIM_KEYS: &[(&str, &str)] =
 
 /// Every command's sections. `batch` and `merge` read sweep files and
 /// batch folders, not job files.
-pub const SECTIONS: &[CommandSections] = &[
+pub(crate) const SECTIONS: &[CommandSections] = &[
     CommandSections {
         command: "evolve",
         reads: &["system", "systems", "network", "thresholds", "numerics", "output"],
@@ -144,7 +144,7 @@ pub(super) fn present_system_keys(s: &SystemSpec) -> Vec<&'static str> {
 }
 
 /// The rule of `command`.
-pub fn sections_of(command: &str) -> Option<&'static CommandSections> {
+pub(crate) fn sections_of(command: &str) -> Option<&'static CommandSections> {
     SECTIONS.iter().find(|c| c.command == command)
 }
 

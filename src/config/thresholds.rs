@@ -53,7 +53,7 @@ impl ThresholdsJob {
     }
 
     /// The loop types along their targets, `counts[k]` loops of type `k`.
-    pub fn loop_types(&self, counts: &[usize]) -> Vec<crate::model::joint::LoopType> {
+    pub(crate) fn loop_types(&self, counts: &[usize]) -> Vec<crate::model::joint::LoopType> {
         self.loops
             .iter()
             .zip(counts)

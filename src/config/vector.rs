@@ -71,8 +71,20 @@ pub struct VectorJob {
     pub rearranged: bool,
 }
 
+impl VectorJob {
+    /// The engine `method` names, with its settings.
+    pub fn engine(&self) -> crate::engine::vector::VectorEngine {
+        use crate::engine::vector::VectorEngine;
+        match self.method {
+            VectorMethod::Quadrature => VectorEngine::Quadrature(self.quadrature),
+            VectorMethod::Grid => VectorEngine::Grid(self.grid),
+            VectorMethod::Particles => VectorEngine::Particles(self.particles),
+        }
+    }
+}
+
 /// Largest particle work (particles × replications × delays × n²).
-pub const MAX_PARTICLE_WORK: f64 = 1e12;
+pub(crate) const MAX_PARTICLE_WORK: f64 = 1e12;
 
 fn is_matrix(m: &Option<ScalarOrMatrix>) -> bool {
     matches!(m, Some(ScalarOrMatrix::Matrix(r)) if r.len() >= 2)
@@ -81,7 +93,7 @@ fn is_matrix(m: &Option<ScalarOrMatrix>) -> bool {
 /// `command` is "evolve", "thresholds" or "majorize". `Some` when the job is for the order-n path: an `A` of order n ≥ 2, a
 /// `trigger_weight`, or `numerics.method = "quadrature" | "particles"`;
 /// `None` for the scalar engine.
-pub fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, EtdeError> {
+pub(crate) fn vector_job(job: &JobFile, command: &str) -> Result<Option<VectorJob>, EtdeError> {
     let method_word = method_word(job)?;
     let Some(sys) = order_n_system(job, method_word)? else { return Ok(None) };
     let (plant, n) = plant_of(sys)?;

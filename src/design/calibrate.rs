@@ -20,9 +20,9 @@ use crate::tolerances::{CALIBRATE_MIN_MOVE, CALIBRATE_VARIANCE_FLOOR};
 /// calibrated: their SE is too large to steer by.
 pub const MIN_COUNT: u64 = 2000;
 /// Rounds at most.
-pub const MAX_ROUNDS: usize = 25;
+pub(crate) const MAX_ROUNDS: usize = 25;
 /// The goal: every calibrated delay within this many standard errors.
-pub const Z_GOAL: f64 = 2.0;
+pub(crate) const Z_GOAL: f64 = 2.0;
 
 /// A simulation of the design at given thresholds (per loop type).
 pub type SimulateFn<'a> = dyn Fn(&[Vec<f64>]) -> Result<SimulateOutput, EtdeError> + 'a;
@@ -53,7 +53,7 @@ pub struct Calibration {
     pub rounds: usize,
     /// Largest |z| over the steered delays, before and after.
     pub max_z: (f64, f64),
-    /// Whether every steered delay ended within [`Z_GOAL`] SE.
+    /// Whether every steered delay ended within `Z_GOAL` SE.
     pub converged: bool,
     /// The calibrated thresholds per loop type.
     pub thresholds: Vec<Vec<f64>>,

@@ -43,7 +43,7 @@ pub struct Evaluation {
 }
 
 /// Relative excess over the variance cap still counted as meeting it.
-pub const CAP_TOL: f64 = 1e-6;
+pub(crate) const CAP_TOL: f64 = 1e-6;
 
 impl Evaluation {
     /// The minimised figure: the objective (negated when maximised), plus a
@@ -136,10 +136,7 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
             .params(params)
             .keep(DensitySelection::None)
             .horizon(Horizon::Auto { limit: Some(l.policy.limit()) });
-        let req = match sol.law(k) {
-            Some(law) => req.law(law.clone()),
-            None => req,
-        };
+        let req = req.law_if(sol.law(k));
         let ev = match solve(&req, Par::Seq, progress) {
             Ok(ev) => ev,
             Err(e) if unstable_limit(l.a, l.policy.limit(), s) => {

@@ -23,7 +23,7 @@ pub struct RateTable {
 /// Run a validated `rate` job: the table (`runs::run_rate`), then its
 /// Lagrangian points. `par` runs the table's root-find runs and the
 /// points side by side; the results do not depend on it.
-pub fn run_rate_table(job: RateJob, par: Par, progress: &Progress) -> Result<RateTable, EtdeError> {
+pub(crate) fn run_rate_table(job: RateJob, par: Par, progress: &Progress) -> Result<RateTable, EtdeError> {
     let table = run_rate(job, par, progress)?;
     let lagrangian = lagrangian_points(&table, par, progress)?;
     Ok(RateTable { table, lagrangian })

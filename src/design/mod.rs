@@ -15,10 +15,11 @@ pub mod threshold;
 
 pub use calibrate::{calibrate, CalibratedDelay, Calibration};
 pub use evaluate::{evaluate, evaluate_point, Evaluation, Point};
-pub use lagrangian::{run_rate_table, RateTable};
+pub(crate) use lagrangian::run_rate_table;
+pub use lagrangian::RateTable;
 pub use optimize::{optimize, DesignResult, DesignStop, Landscape};
 pub use problem::{DesignProblem, Objective, Variable};
-pub use run::{check_verify, run_design, DesignOutput, Verified};
-pub use threshold::{
-    design_threshold, design_threshold_on, ThresholdCurve, ThresholdDesignOutput, ThresholdOptimum,
-};
+pub(crate) use run::{check_verify, run_design};
+pub use run::{DesignOutput, Verified};
+pub(crate) use threshold::design_threshold;
+pub use threshold::{ThresholdCurve, ThresholdDesignOutput, ThresholdOptimum};

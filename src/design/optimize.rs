@@ -31,7 +31,7 @@ pub enum DesignStop {
 
 impl DesignStop {
     /// The stop reason of an argmin run, from its termination status.
-    pub fn from_status(status: &TerminationStatus) -> Self {
+    pub(crate) fn from_status(status: &TerminationStatus) -> Self {
         match status {
             TerminationStatus::Terminated(TerminationReason::MaxItersReached) => Self::MaxIters,
             TerminationStatus::Terminated(TerminationReason::SolverConverged) => Self::Converged,

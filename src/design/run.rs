@@ -127,7 +127,7 @@ fn verified(sim: SimulateOutput) -> Verified {
 /// Validate what `--verify` and `--calibrate` simulate (the job's
 /// `[simulate]` and plant, at the job's own design) before any search, so
 /// that bad input there is reported in the job's keys up front.
-pub fn check_verify(problem: &DesignProblem) -> Result<(), EtdeError> {
+pub(crate) fn check_verify(problem: &DesignProblem) -> Result<(), EtdeError> {
     let t = problem.reference_job()?;
     let loops = t.get("systems").and_then(|s| s.as_array()).map_or(1, |a| a.len().max(1));
     let job = simulate_job(&t, &vec![vec![1.0]; loops])?;
@@ -137,7 +137,7 @@ pub fn check_verify(problem: &DesignProblem) -> Result<(), EtdeError> {
 }
 
 /// Parse, validate and run a design job given as TOML text.
-pub fn run_design(
+pub(crate) fn run_design(
     text: &str,
     verify: bool,
     calibrate: bool,

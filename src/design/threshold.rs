@@ -74,7 +74,7 @@ pub struct ThresholdDesignOutput {
 
 /// The loop at its fixed delivery probability (`delays` as given: `None`
 /// is `delays = "auto"`).
-pub fn plant_of(problem: &ThresholdDesign, delays: Option<usize>) -> Result<RatePlant, EtdeError> {
+pub(crate) fn plant_of(problem: &ThresholdDesign, delays: Option<usize>) -> Result<RatePlant, EtdeError> {
     match problem.plant.network {
         NetworkChoice::Fixed { delivery, .. } => {
             Ok(RatePlant { a: problem.plant.a, noise_var: problem.plant.noise_var, delivery, delays })
@@ -119,7 +119,7 @@ fn point_at(
 }
 
 /// Run the design: scan the bounds, then find the optimum.
-pub fn design_threshold(
+pub(crate) fn design_threshold(
     problem: ThresholdDesign,
     par: Par,
     progress: &Progress,
@@ -139,7 +139,7 @@ pub fn design_threshold(
 /// The optimum over curve points already evaluated (`delays = "auto"`,
 /// in increasing `Δ` within the bounds): the scan of [`design_threshold`],
 /// or the rows of a rate table.
-pub fn design_threshold_on(
+pub(crate) fn design_threshold_on(
     problem: ThresholdDesign,
     points: Vec<CurvePoint>,
     progress: &Progress,

@@ -31,7 +31,7 @@ impl IdleDistribution {
 
 /// `Σ_{k≥1} (1 − ε)^k = (1 − ε)/ε` from the rate `ε` itself (the ratio
 /// `1 − ε` rounds to 1 below 1e-16; `ε` does not). `ε > 0`.
-pub fn geometric_tail(rate: f64) -> f64 {
+pub(crate) fn geometric_tail(rate: f64) -> f64 {
     (1.0 - rate) / rate
 }
 
@@ -46,7 +46,7 @@ pub fn idle_distribution(p_event: &[f64], delivery: f64) -> IdleDistribution {
 /// As [`idle_distribution`], with the events at delay `d` delivered with
 /// probability `deliveries[d − 1]` (the class-resolved evolution's `s̄_d`;
 /// the last continues the chain beyond `D`).
-pub fn idle_distribution_by_delay(p_event: &[f64], deliveries: &[f64]) -> IdleDistribution {
+pub(crate) fn idle_distribution_by_delay(p_event: &[f64], deliveries: &[f64]) -> IdleDistribution {
     idle_chain(p_event, |i| deliveries.get(i).or(deliveries.last()).copied().unwrap_or(1.0))
 }
 

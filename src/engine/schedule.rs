@@ -32,13 +32,13 @@ impl Schedule {
     }
 
     /// Whether the values are targets.
-    pub fn is_targets(&self) -> bool {
+    pub(crate) fn is_targets(&self) -> bool {
         matches!(self, Self::Targets(_))
     }
 
     /// The first `d_max` values: the list cut, or continued by its last
     /// value (empty for an empty list).
-    pub fn values_to(&self, d_max: usize) -> Vec<f64> {
+    pub(crate) fn values_to(&self, d_max: usize) -> Vec<f64> {
         let v = self.values();
         match v.last() {
             Some(&last) => (0..d_max).map(|i| v.get(i).copied().unwrap_or(last)).collect(),
@@ -69,10 +69,5 @@ impl Horizon {
     /// `Fixed(schedule.len())`: the horizon of a schedule's own list.
     pub fn of(schedule: &Schedule) -> Self {
         Self::Fixed(schedule.len())
-    }
-
-    /// Whether the horizon is chosen (`delays = "auto"`).
-    pub fn is_auto(&self) -> bool {
-        matches!(self, Self::Auto { .. })
     }
 }

@@ -61,7 +61,7 @@ impl WorstContention {
     }
 
     /// In words, for reports.
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         match &self.source {
             WorstSource::Csma { nodes, .. } => format!(
                 "every other loop (M - 1 = {}) contends from the first attempt, exact protocol",
@@ -142,14 +142,14 @@ pub fn certify(worst: WorstContention, rho: f64, bound: ThresholdBound) -> Certi
 
 /// Largest `R · min(R, M)` for which [`certified_persistence_range`] scans
 /// (each evaluation of `s_worst` costs about that many operations).
-pub const RANGE_MAX_WORK: usize = 400_000;
+pub(crate) const RANGE_MAX_WORK: usize = 400_000;
 
 /// The persistences `pα ∈ (0, 1]` (one value for every attempt) at which a
 /// network of `nodes` loops with `attempts` attempts certifies a loop of
 /// spectral radius `rho`: intervals `(lo, hi)` where
 /// `(1 − s_worst(pα)) ρ² < 1`, found by a scan of 400 points and edges
 /// refined by bisection to 1e-12. `None` when the network is too large to
-/// scan ([`RANGE_MAX_WORK`]).
+/// scan (`RANGE_MAX_WORK`).
 pub fn certified_persistence_range(nodes: usize, attempts: usize, rho: f64) -> Option<Vec<(f64, f64)>> {
     if attempts.saturating_mul(attempts.min(nodes.max(1))) > RANGE_MAX_WORK {
         return None;

@@ -91,7 +91,7 @@ pub fn certified_variance(inp: &BoundInputs<'_>) -> Option<CertifiedVariance> {
 }
 
 /// [`certified_variance`] for a scalar plant.
-pub fn certified_variance_scalar(
+pub(crate) fn certified_variance_scalar(
     a: f64,
     noise_var: f64,
     delta_max: f64,

@@ -105,7 +105,7 @@ impl FixedPointState {
 /// whatever the slope of `map` (plain iteration oscillates or diverges when
 /// the slope is below −1). `g(SATURATED_DELIVERY) ≤ 0` is saturation (no fixed
 /// point with positive delivery); `map(1) = 1` is the fixed point 1.
-pub fn solve_bracketed(
+pub(crate) fn solve_bracketed(
     params: &FixedPointParams,
     mut map: impl FnMut(f64) -> Result<f64, EtdeError>,
 ) -> Result<(f64, FixedPointReport), EtdeError> {
@@ -145,7 +145,7 @@ pub fn solve_bracketed(
 /// step `θ` halves (down to 1/64) whenever the residual does not fall, and
 /// the iteration counts as diverged only when it keeps growing at the
 /// smallest step.
-pub fn solve_damped(
+pub(crate) fn solve_damped(
     x0: Vec<f64>,
     params: &FixedPointParams,
     map: impl FnMut(&[f64]) -> Result<Vec<f64>, EtdeError>,

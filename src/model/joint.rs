@@ -5,7 +5,7 @@
 
 use crate::engine::markov::idle_distribution;
 use crate::engine::scalar::{
-    solve as evolve, DensitySelection, EvolutionParams, EvolutionRequest, HorizonMonitor,
+    solve as evolve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest, HorizonMonitor,
 };
 use crate::engine::{Horizon, Schedule};
 use crate::error::EtdeError;
@@ -29,6 +29,28 @@ pub struct LoopType {
     /// whose last value repeats, and the horizon follows
     /// `numerics.horizon_tol`.
     pub auto: bool,
+}
+
+impl LoopType {
+    /// Its evolution under the delivery law `law` (delivery `law.at(0, 0)`,
+    /// no density kept), over its schedule's own horizon, or with `auto`
+    /// the one the horizon monitor chooses with limit `limit`.
+    pub(crate) fn under_law(
+        &self,
+        law: &DeliveryLaw,
+        params: &EvolutionParams,
+        limit: Option<f64>,
+    ) -> EvolutionRequest {
+        let req = EvolutionRequest::new(self.a, self.noise_var, law.at(0, 0), self.schedule.clone())
+            .params(*params)
+            .keep(DensitySelection::None)
+            .law(law.clone());
+        if self.auto {
+            req.horizon(Horizon::Auto { limit })
+        } else {
+            req
+        }
+    }
 }
 
 /// The network's steady state with the loops.
@@ -75,7 +97,7 @@ pub fn event_rate(
 
 /// As [`event_rate`], with the horizon error of `τ` (from the error of
 /// `π(I,0)`, `δτ = δπ(I,0)/s`).
-pub fn event_rate_with_horizon(
+pub(crate) fn event_rate_with_horizon(
     lt: &LoopType,
     s: f64,
     params: &EvolutionParams,
@@ -143,7 +165,7 @@ pub fn solve(
 /// Solve `s = network(τ(s))` for loop types given by their counts and
 /// their event rate `rate(k, s) = (τ_k, horizon error of τ_k)` at delivery
 /// `s` (a policy's, or `kind = "rate"`'s own).
-pub fn solve_with(
+pub(crate) fn solve_with(
     counts: &[usize],
     csma: &Csma,
     fp: &FixedPointParams,

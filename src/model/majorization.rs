@@ -51,7 +51,7 @@ pub struct MajorizationRow {
 }
 
 /// Whether grid samples are symmetric and non-increasing in `|x|`.
-pub fn is_symmetric_decreasing(values: &[f64], rel_tol: f64) -> bool {
+pub(crate) fn is_symmetric_decreasing(values: &[f64], rel_tol: f64) -> bool {
     let n = values.len();
     let c = n / 2;
     let peak = crate::reduce::max_nan(values.iter().copied());
@@ -88,7 +88,7 @@ pub fn compare(radius: &[f64], cdf: &[f64], cdf_bound: &[f64], tol: f64) -> (f64
 /// The radius grid of the check: `0..c√P̂_d`, stopping at `cap` (the
 /// resolved radius of windowed long-horizon densities, whose rearranged CDF
 /// is then a lower bound of the true one: the taper only lowers a density).
-pub fn radius_grid(p_hat: f64, cap: f64, params: &MajorizeParams) -> Result<Vec<f64>, EtdeError> {
+pub(crate) fn radius_grid(p_hat: f64, cap: f64, params: &MajorizeParams) -> Result<Vec<f64>, EtdeError> {
     let rmax = (params.radius_sigmas * p_hat.sqrt()).min(cap);
     if !(rmax.is_finite() && rmax > 0.0) {
         return Err(EtdeError::Numerics(format!(
@@ -111,7 +111,7 @@ pub fn majorize_density(
 }
 
 /// As [`majorize_density`] on given radii.
-pub fn majorize_density_at(
+pub(crate) fn majorize_density_at(
     den: &Density1,
     p_hat: f64,
     params: &MajorizeParams,

@@ -92,7 +92,7 @@ impl Policy {
     /// Whether the thresholds that meet these targets stay bounded (the
     /// real-network certificate's premise): targets tending to 0 need
     /// thresholds without bound.
-    pub fn threshold_bound(&self) -> ThresholdBound {
+    pub(crate) fn threshold_bound(&self) -> ThresholdBound {
         match self {
             Policy::Exponential { mu, .. } => ThresholdBound::Unbounded(format!(
                 "the exponential policy's targets tend to 0 (mu = {mu}), so its thresholds grow without bound"

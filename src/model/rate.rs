@@ -72,7 +72,7 @@ impl RatePoint {
 
     /// The pre-update distortion `Σ_d π(I,d) Var φ_d` (the expected
     /// predicted-error variance) with its horizon error.
-    pub fn distortion_pre(&self) -> Option<HorizonValue> {
+    pub(crate) fn distortion_pre(&self) -> Option<HorizonValue> {
         self.horizon.expected_variance
     }
 
@@ -452,7 +452,7 @@ impl CurveErrors {
 /// The delivery probability of a `kind = "rate"` loop among `nodes`
 /// identical ones on a CSMA network: the network at `τ = α` (events), or
 /// the fixed point `s = network(α/s)` (deliveries). Errors name `key`.
-pub fn csma_delivery(
+pub(crate) fn csma_delivery(
     csma: &crate::model::network::Csma,
     nodes: usize,
     rate: f64,

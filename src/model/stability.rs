@@ -125,7 +125,7 @@ impl PlantBound {
 }
 
 /// A bound in words: 4 decimals, e notation from 1e6 (it reaches `1/s_worst`).
-pub fn bound_text(v: f64) -> String {
+pub(crate) fn bound_text(v: f64) -> String {
     if v.abs() >= 1e6 {
         format!("{v:.4e}")
     } else {
@@ -134,7 +134,7 @@ pub fn bound_text(v: f64) -> String {
 }
 
 /// The largest threshold (NaN where one is not finite).
-pub fn delta_max(thresholds: &[f64]) -> f64 {
+pub(crate) fn delta_max(thresholds: &[f64]) -> f64 {
     thresholds.iter().fold(0.0, |m: f64, &v| if v.is_nan() || m.is_nan() { f64::NAN } else { m.max(v) })
 }
 
@@ -217,7 +217,7 @@ pub struct StabilityReport {
     /// `ρ(A)`.
     pub rho: f64,
     /// The verdict in the real network (certificate, floor bound and the
-    /// coupled model's `λ*`; [`Self::attach_real`]).
+    /// coupled model's `λ*`; `Self::attach_real`).
     pub real: RealVerdict,
     /// The certified variance bound `B` (where the certificate holds).
     pub certified_variance: Option<crate::model::certified_variance::CertifiedVariance>,
@@ -226,7 +226,7 @@ pub struct StabilityReport {
 impl StabilityReport {
     /// Decide the real-network verdict from `evidence` (the floor bound
     /// and `λ*`, which need every loop of the network).
-    pub fn attach_real(&mut self, evidence: &RealEvidence) {
+    pub(crate) fn attach_real(&mut self, evidence: &RealEvidence) {
         self.real = decide(
             &self.certificate,
             self.rho,
@@ -239,7 +239,7 @@ impl StabilityReport {
     /// The verdict in words, as printed first and stored in the `verdict`
     /// attribute: the real network's ([`RealVerdict::text`]), or where
     /// nothing decides it, the certificate and the paper's model.
-    pub fn answer_text(&self) -> String {
+    pub(crate) fn answer_text(&self) -> String {
         match self.real.level {
             RealLevel::Certified => match self.certified_variance {
                 Some(b) => format!(
@@ -256,7 +256,7 @@ impl StabilityReport {
     }
 
     /// The certificate and the paper's model in words.
-    pub fn model_text(&self) -> String {
+    pub(crate) fn model_text(&self) -> String {
         let r = self.certificate.ratio;
         match (self.answer, &self.certificate.bound) {
             (Answer::Certified, _) => {

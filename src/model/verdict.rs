@@ -116,7 +116,7 @@ pub fn tail_index(lambda: f64, rho: f64) -> f64 {
 }
 
 /// The verdict from the certificate, the floor and `λ*`.
-pub fn decide(
+pub(crate) fn decide(
     cert: &Certificate,
     rho: f64,
     q_min: f64,
@@ -142,7 +142,7 @@ pub fn decide(
 
 /// `1 − x` in words with the digits that show which side of 1 a ratio
 /// near 1 lies on (`1 − 5.9e-8`).
-pub fn ratio_text(r: f64) -> String {
+pub(crate) fn ratio_text(r: f64) -> String {
     if r.is_finite() && (r - 1.0).abs() < 1e-6 && (r - 1.0).abs() > 0.0 {
         if r < 1.0 {
             format!("1 - {:.2e}", 1.0 - r)
@@ -156,7 +156,7 @@ pub fn ratio_text(r: f64) -> String {
 
 /// A probability with six decimals, or in `e` notation below 1e-4 (a
 /// worst-contention delivery of 5.9e-8 is not "0.000000").
-pub fn probability_text(p: f64) -> String {
+pub(crate) fn probability_text(p: f64) -> String {
     if p > 0.0 && p < 1e-4 {
         format!("{p:.3e}")
     } else {

@@ -30,7 +30,12 @@ impl Role {
 }
 
 /// Write `{prefix}/coupled/*`.
-pub fn write_coupled(w: &H5Writer, prefix: &str, c: &CoupledFigures, role: Role) -> Result<(), EtdeError> {
+pub(crate) fn write_coupled(
+    w: &H5Writer,
+    prefix: &str,
+    c: &CoupledFigures,
+    role: Role,
+) -> Result<(), EtdeError> {
     let g = format!("{prefix}/coupled");
     let f = &c.figures;
     let e = &c.model_error;
@@ -85,7 +90,7 @@ pub(crate) fn write_missing(w: &H5Writer, prefix: &str, why: &str) -> Result<(),
 /// The printed lines: the model error of a coupled job's figures, or the
 /// real network's figures beside a Bianchi or exact job's
 /// (`model_variance` the job's own expected variance).
-pub fn print_coupled(
+pub(crate) fn print_coupled(
     c: &CoupledFigures,
     role: Role,
     model_variance: Option<f64>,

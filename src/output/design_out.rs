@@ -59,7 +59,7 @@ fn write_verified(w: &H5Writer, g: &str, v: &Verified) -> Result<(), EtdeError> 
 }
 
 /// Write `/design/*` and the chosen design's thresholds as `etde thresholds` writes them.
-pub fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_design(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> {
     write_design_summary(w, out)?;
     write_design_reference(w, out)?;
     write_landscape(w, out)?;
@@ -231,7 +231,7 @@ fn write_calibration(w: &H5Writer, out: &DesignOutput) -> Result<(), EtdeError> 
 }
 
 /// The table on stdout.
-pub fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
+pub(crate) fn print_design(out: &DesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
     print_design_summary(out, to)?;
     print_verify(out, to)?;
     print_calibration(out, to)

@@ -71,15 +71,10 @@ fn fallback(path: &str, rank: usize) -> Vec<String> {
 
 /// The dimension names of the axes of a dataset of rank `rank` written at
 /// `path` with these attributes: the schema's ([`schema::Entry::dims`];
-/// a templated name is the dataset's own for a 1-D dataset), else
+/// a templated name is the dataset's own for a 1-D dataset), then those of
+/// a command's own entries `extra` (`Spec::datasets`), else
 /// `<name>_dim<k>`.
-pub fn dims_of(path: &str, units: &str, description: &str, rank: usize) -> Vec<String> {
-    dims_in(&[], path, units, description, rank)
-}
-
-/// As [`dims_of`], with a command's own entries (`Spec::datasets`)
-/// searched after the schema's.
-pub fn dims_in(
+pub(crate) fn dims_in(
     extra: &[schema::Entry],
     path: &str,
     units: &str,

@@ -10,7 +10,7 @@ use std::io::Write;
 
 /// Write the documented layout (`docs/guide/src/hdf5.md`). With `[[systems]]`
 /// the per-loop datasets go under `/loop_k/`.
-pub fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_evolve(w: &H5Writer, out: &EvolveOutput) -> Result<(), EtdeError> {
     for (k, lp) in out.loops.iter().enumerate() {
         let p = if out.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
         write_loop(w, &p, lp)?;
@@ -221,7 +221,7 @@ fn write_densities(w: &H5Writer, p: &str, lp: &LoopEvolution) -> Result<(), Etde
 }
 
 /// The human-readable table on stdout.
-pub fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_evolve_table(out: &EvolveOutput, mut to: impl Write) -> std::io::Result<()> {
     let src = match &out.job.network {
         NetworkChoice::Csma { csma, nodes } => {
             let j = out

@@ -7,7 +7,7 @@ use crate::output::plot::{Figure, HeatPanel, LinePanel, Panel, Series};
 use crate::runs::{EvolveOutput, MajorizeOutput, SimulateOutput, ThresholdsOutput};
 
 /// `evolve`: the densities `φ_d`, one panel per `d`, with the cut `±Δ_{d+1}`.
-pub fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, EtdeError> {
+pub(crate) fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, EtdeError> {
     let lp = &out.loops[k];
     let mut panels = Vec::new();
     for (d, den) in lp.result.densities.iter().enumerate() {
@@ -44,7 +44,7 @@ pub fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, EtdeError> 
 
 /// `majorize`: `F_d` (solid) and the Gaussian bound `F̂_d` (dashed) against
 /// the normalised radius, and their difference.
-pub fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
+pub(crate) fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
     let rows = &out.rows[k];
     let vb = &out.evolve.loops[k].result.variance_bound;
     let mut cdfs = Vec::new();
@@ -99,7 +99,7 @@ pub fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
 }
 
 /// `thresholds`: `Δ_d` and the achieved `p_γ,d` against `d`.
-pub fn thresholds_figure(out: &ThresholdsOutput) -> Figure {
+pub(crate) fn thresholds_figure(out: &ThresholdsOutput) -> Figure {
     let mut deltas = Vec::new();
     let mut probs = Vec::new();
     for (k, lt) in out.loops.iter().enumerate() {
@@ -148,7 +148,7 @@ pub fn thresholds_figure(out: &ThresholdsOutput) -> Figure {
 }
 
 /// `region`: the nested stable regions, reliability and loss.
-pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
+pub(crate) fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
     let n = r.reliability.len();
     let count: Vec<f64> = (0..n).map(|i| r.stable.iter().filter(|m| m[i] == 1).count() as f64).collect();
     let mut sorted = pb.rho.clone();
@@ -203,7 +203,7 @@ pub fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
 /// `simulate`: the kept state traces (first state component) of replication 0,
 /// over at most the first 400 periods, and the simulated event frequency
 /// per delay beside the analytic one.
-pub fn simulate_figure(out: &SimulateOutput) -> Figure {
+pub(crate) fn simulate_figure(out: &SimulateOutput) -> Figure {
     let r = &out.result;
     let mut panels = Vec::new();
     if !r.traces.is_empty() {
@@ -273,7 +273,7 @@ pub const DENSITY_BAR_LABEL: &str = "density [1/state^2]";
 /// both axes and a labelled colour bar; the radial CDFs against the
 /// Gaussian bound; and `tr Cov φ_d` by delay against `tr P̂_d` (the only
 /// panel when no density is kept, e.g. particles for n ≥ 4).
-pub fn vector_figure(out: &crate::runs::VectorOutput) -> Figure {
+pub(crate) fn vector_figure(out: &crate::runs::VectorOutput) -> Figure {
     let th = out.thresholds();
     let w = out.job.plant.weight();
     let mut panels = Vec::new();
@@ -401,7 +401,7 @@ fn variance_panel(out: &crate::runs::VectorOutput) -> Panel {
 /// objective with the optimum and the reference design marked, for one a
 /// line, beyond that the scanned objective values in increasing order with
 /// the optimum's level.
-pub fn design_figure(out: &crate::design::DesignOutput) -> Figure {
+pub(crate) fn design_figure(out: &crate::design::DesignOutput) -> Figure {
     let pb = &out.problem;
     let r = &out.result;
     let l = &r.landscape;

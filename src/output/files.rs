@@ -10,7 +10,7 @@
 //!   inode, so hard links to the old file keep the old contents).
 //! * Temporary names are `<stem>.tmp-<pid>.<ext>` in the destination's
 //!   folder; they are removed when the run fails, on SIGINT, SIGTERM and
-//!   SIGHUP (see [`install_signal_cleanup`]), and, if a run was killed with
+//!   SIGHUP (see `install_signal_cleanup`), and, if a run was killed with
 //!   SIGKILL, by the next run that writes the same destination (a temp whose
 //!   process no longer exists is stale).
 //! * Renames happen under an exclusive lock on the destination folder, so
@@ -39,7 +39,7 @@ fn unregister(p: &Path) {
 
 /// On SIGINT, SIGTERM or SIGHUP: remove this process's temporary files and
 /// exit with `128 + signal` (130, 143, 129), with a note to `progress`.
-pub fn install_signal_cleanup(progress: crate::progress::Progress) {
+pub(crate) fn install_signal_cleanup(progress: crate::progress::Progress) {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
         return;
@@ -71,7 +71,7 @@ pub enum TempStyle {
 }
 
 /// This machine's short host name (letters, digits and `-` only).
-pub fn host() -> String {
+pub(crate) fn host() -> String {
     let raw = fs::read_to_string("/proc/sys/kernel/hostname")
         .ok()
         .or_else(|| std::env::var("HOSTNAME").ok())
@@ -88,7 +88,7 @@ pub fn host() -> String {
 
 /// The suffix of this process's [`TempStyle::Hidden`] temporaries
 /// (`.tmp-<host>-<pid>`).
-pub fn tmp_suffix() -> String {
+pub(crate) fn tmp_suffix() -> String {
     format!(".tmp-{}-{}", host(), std::process::id())
 }
 
@@ -139,7 +139,7 @@ fn remove_stale(dest: &Path) {
 /// Remove [`TempStyle::Hidden`] temporaries left in `dir` by killed runs of
 /// this host (their process is gone); other hosts' temporaries are left
 /// alone.
-pub fn remove_stale_temps(dir: &Path) {
+pub(crate) fn remove_stale_temps(dir: &Path) {
     let mine = format!(".tmp-{}-", host());
     let Ok(entries) = fs::read_dir(dir) else { return };
     for e in entries.flatten() {
@@ -159,9 +159,9 @@ fn out_err(p: &Path, e: impl std::fmt::Display) -> EtdeError {
 /// One file written under a temporary name beside its destination and
 /// moved onto it by [`TempFile::commit`]: the one temp-then-rename path of
 /// etde (a command's outputs through [`OutputSet`], batch part files and
-/// manifests through [`write_atomic`] and the part writer). Dropped
+/// manifests through `write_atomic` and the part writer). Dropped
 /// uncommitted, it removes its temporary; while it exists a terminating
-/// signal removes it too (see [`install_signal_cleanup`]).
+/// signal removes it too (see `install_signal_cleanup`).
 #[derive(Debug)]
 pub struct TempFile {
     dest: PathBuf,
@@ -220,7 +220,7 @@ impl Drop for TempFile {
 
 /// Write `text` to `dest` through a hidden temporary beside it (synced,
 /// then renamed).
-pub fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
+pub(crate) fn write_atomic(dest: &Path, text: &str) -> Result<(), EtdeError> {
     let t = TempFile::beside(dest, TempStyle::Hidden);
     fs::write(t.path(), text).map_err(|e| out_err(dest, e))?;
     t.commit(true)

@@ -96,7 +96,7 @@ impl H5Writer {
 
     /// Start writing the temporary file `tmp` of `dest` without any root
     /// attribute (batch part files, the merged file).
-    pub fn create_bare(tmp: &Path, dest: &Path) -> Result<Self, EtdeError> {
+    pub(crate) fn create_bare(tmp: &Path, dest: &Path) -> Result<Self, EtdeError> {
         let sink = FileSink::create(tmp, dest)?;
         Ok(Self { backend: Backend::File(sink), dest: dest.to_path_buf(), dims: None, entries: &[] })
     }
@@ -157,7 +157,7 @@ impl H5Writer {
     /// Name the dimensions of the dataset `path`'s axes (where the
     /// schema's names are templates the writer fills in, such as a
     /// density plane's two state axes).
-    pub fn set_dims(&self, path: &str, dims: &[&str]) {
+    pub(crate) fn set_dims(&self, path: &str, dims: &[&str]) {
         let key = path.trim_start_matches('/');
         if let Some(records) = &self.dims {
             let mut v = records.lock().unwrap_or_else(|p| p.into_inner());
@@ -247,7 +247,7 @@ impl H5Writer {
 
     /// A dataset of `shape` (row-major; `[]`: a scalar) without attributes.
     /// In memory, numbers are recorded (with empty `units` and
-    /// `description` until [`Self::dataset_attr`] sets them); text datasets
+    /// `description` until `Self::dataset_attr` sets them); text datasets
     /// are refused.
     pub fn dataset(&self, path: &str, values: Values<'_>, shape: &[usize]) -> Result<(), EtdeError> {
         self.raw_dataset(path, values, shape)?;
@@ -293,7 +293,7 @@ impl H5Writer {
 
     /// A string attribute on the dataset `path` (in memory only `units`
     /// and `description` are kept).
-    pub fn dataset_attr(&self, path: &str, name: &str, value: &str) -> Result<(), EtdeError> {
+    pub(crate) fn dataset_attr(&self, path: &str, name: &str, value: &str) -> Result<(), EtdeError> {
         if let (Some(records), "units" | "description") = (&self.dims, name) {
             let key = path.trim_start_matches('/');
             let mut v = records.lock().unwrap_or_else(|p| p.into_inner());
@@ -327,7 +327,7 @@ impl H5Writer {
     /// Make the dataset `path` an HDF5 dimension scale named `name` (what
     /// netCDF readers see as a named dimension); in the tree, its
     /// dimension; nothing in memory.
-    pub fn set_scale(&self, path: &str, name: &str) -> Result<(), EtdeError> {
+    pub(crate) fn set_scale(&self, path: &str, name: &str) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.set_scale(path, name),
             Backend::Tree(t) => Self::with_tree(t, |t| t.set_scale(path, name)),
@@ -337,7 +337,7 @@ impl H5Writer {
 
     /// Attach the dimension scale `scale` to axis `axis` of the dataset
     /// `path` (in the tree: name the axis by the scale); nothing in memory.
-    pub fn attach_scale(&self, path: &str, scale: &str, axis: usize) -> Result<(), EtdeError> {
+    pub(crate) fn attach_scale(&self, path: &str, scale: &str, axis: usize) -> Result<(), EtdeError> {
         match &self.backend {
             Backend::File(f) => f.attach_scale(path, scale, axis),
             Backend::Tree(t) => Self::with_tree(t, |t| t.attach_scale(path, scale, axis)),
@@ -373,17 +373,29 @@ impl H5Writer {
     }
 
     /// A 1-D unsigned 64-bit integer dataset.
-    pub fn u64_1d(&self, path: &str, data: &[u64], units: &str, description: &str) -> Result<(), EtdeError> {
+    pub(crate) fn u64_1d(
+        &self,
+        path: &str,
+        data: &[u64],
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
         self.annotated(path, Values::U64(data), &[data.len()], units, description)
     }
 
     /// A 1-D unsigned 8-bit dataset (booleans as 0/1).
-    pub fn u8_1d(&self, path: &str, data: &[u8], units: &str, description: &str) -> Result<(), EtdeError> {
+    pub(crate) fn u8_1d(
+        &self,
+        path: &str,
+        data: &[u8],
+        units: &str,
+        description: &str,
+    ) -> Result<(), EtdeError> {
         self.annotated(path, Values::U8(data), &[data.len()], units, description)
     }
 
     /// A 2-D unsigned 8-bit dataset (row-major).
-    pub fn u8_2d(
+    pub(crate) fn u8_2d(
         &self,
         path: &str,
         data: &[u8],
@@ -395,7 +407,7 @@ impl H5Writer {
     }
 
     /// A float64 dataset of any shape (row-major).
-    pub fn f64_nd(
+    pub(crate) fn f64_nd(
         &self,
         path: &str,
         data: &[f64],
@@ -407,7 +419,7 @@ impl H5Writer {
     }
 
     /// A 2-D float64 dataset (row-major `rows × cols`).
-    pub fn f64_2d(
+    pub(crate) fn f64_2d(
         &self,
         path: &str,
         data: &[f64],

@@ -48,7 +48,7 @@ impl Stored {
     }
 
     /// The type named `name` (see [`Stored::name`]).
-    pub fn from_name(name: &str) -> Option<Stored> {
+    pub(crate) fn from_name(name: &str) -> Option<Stored> {
         [Stored::F64, Stored::U64, Stored::I64, Stored::U8].into_iter().find(|s| s.name() == name)
     }
 }

@@ -29,7 +29,7 @@ impl H5Reader {
     }
 
     /// Whether the dataset `name` exists.
-    pub fn has_dataset(&self, name: &str) -> bool {
+    pub(crate) fn has_dataset(&self, name: &str) -> bool {
         self.file.dataset(name).is_ok()
     }
 
@@ -39,23 +39,23 @@ impl H5Reader {
     }
 
     /// A float64 dataset's values (row-major).
-    pub fn f64s(&self, name: &str) -> Result<Vec<f64>, EtdeError> {
+    pub(crate) fn f64s(&self, name: &str) -> Result<Vec<f64>, EtdeError> {
         self.raw(name)
     }
 
     /// An unsigned 64-bit dataset's values (row-major).
-    pub fn u64s(&self, name: &str) -> Result<Vec<u64>, EtdeError> {
+    pub(crate) fn u64s(&self, name: &str) -> Result<Vec<u64>, EtdeError> {
         self.raw(name)
     }
 
     /// An unsigned 8-bit dataset's values (row-major).
-    pub fn u8s(&self, name: &str) -> Result<Vec<u8>, EtdeError> {
+    pub(crate) fn u8s(&self, name: &str) -> Result<Vec<u8>, EtdeError> {
         self.raw(name)
     }
 
     /// The string attribute `name` of the group `group` (`None`: no such
     /// group or attribute, or not a string).
-    pub fn group_text_attr(&self, group: &str, name: &str) -> Option<String> {
+    pub(crate) fn group_text_attr(&self, group: &str, name: &str) -> Option<String> {
         self.file
             .group(group)
             .and_then(|g| g.attr(name))
@@ -65,16 +65,11 @@ impl H5Reader {
     }
 
     /// The unsigned 64-bit attribute `name` of the group `group`.
-    pub fn group_u64_attr(&self, group: &str, name: &str) -> Result<u64, EtdeError> {
+    pub(crate) fn group_u64_attr(&self, group: &str, name: &str) -> Result<u64, EtdeError> {
         self.file
             .group(group)
             .and_then(|g| g.attr(name))
             .and_then(|a| a.read_scalar::<u64>())
             .map_err(|x| self.e(x))
-    }
-
-    /// Whether the group `group` exists.
-    pub fn has_group(&self, group: &str) -> bool {
-        self.file.group(group).is_ok()
     }
 }

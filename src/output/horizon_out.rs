@@ -28,7 +28,7 @@ pub(crate) fn table_rows(delays: usize) -> Vec<Option<usize>> {
 }
 
 /// `/markov/horizon_*` and `/markov/reliability_error_estimate` under `prefix`.
-pub fn write_horizon(
+pub(crate) fn write_horizon(
     w: &H5Writer,
     prefix: &str,
     h: &HorizonEstimate,
@@ -95,7 +95,7 @@ fn tail_text(t: &VarianceTail) -> String {
 }
 
 /// One line about the horizon.
-pub fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_horizon(h: &HorizonEstimate, auto: bool, mut to: impl Write) -> std::io::Result<()> {
     let how = if auto { "chosen by delays = \"auto\"" } else { "given" };
     let ev = match h.expected_variance {
         Some(v) if v.error.is_finite() => {

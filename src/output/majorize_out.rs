@@ -6,7 +6,7 @@ use crate::runs::MajorizeOutput;
 use std::io::Write;
 
 /// The evolve layout plus `/majorization/…` (under `/loop_k/` for `[[systems]]`).
-pub fn write_majorize(w: &H5Writer, out: &MajorizeOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_majorize(w: &H5Writer, out: &MajorizeOutput) -> Result<(), EtdeError> {
     write_evolve(w, &out.evolve)?;
     for (k, rows) in out.rows.iter().enumerate() {
         let p = if out.evolve.job.heterogeneous { format!("/loop_{}", k + 1) } else { String::new() };
@@ -69,7 +69,7 @@ pub fn write_majorize(w: &H5Writer, out: &MajorizeOutput) -> Result<(), EtdeErro
 }
 
 /// The stdout table.
-pub fn print_majorize_table(out: &MajorizeOutput, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_majorize_table(out: &MajorizeOutput, mut to: impl Write) -> std::io::Result<()> {
     super::print_evolve_table(&out.evolve, &mut to)?;
     for (k, rows) in out.rows.iter().enumerate() {
         if out.evolve.job.heterogeneous {

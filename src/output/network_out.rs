@@ -8,7 +8,7 @@ use crate::model::network::Csma;
 
 /// Write the network datasets of `j` under `group` (per loop type arrays;
 /// the per-attempt busy probabilities as loop types × R).
-pub fn write_joint(
+pub(crate) fn write_joint(
     w: &H5Writer,
     group: &str,
     csma: &Csma,

@@ -107,7 +107,7 @@ const PALETTE: [RGBColor; 8] = [
 ];
 
 /// Colour index drawn in black.
-pub const BLACK_INDEX: usize = usize::MAX;
+pub(crate) const BLACK_INDEX: usize = usize::MAX;
 
 fn color(i: usize) -> RGBColor {
     if i == BLACK_INDEX {

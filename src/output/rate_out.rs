@@ -11,7 +11,7 @@ use crate::runs::RateOutput;
 use std::io::Write;
 
 /// Write `/rate/*` and, with communication costs, `/rate/lagrangian/*`.
-pub fn write_rate(w: &H5Writer, out: &RateTable) -> Result<(), EtdeError> {
+pub(crate) fn write_rate(w: &H5Writer, out: &RateTable) -> Result<(), EtdeError> {
     write_table(out, w)?;
     write_lagrangian(out, w)
 }
@@ -105,7 +105,7 @@ fn distortion_of(o: &ThresholdDesignOutput) -> f64 {
 }
 
 /// `<stem>.csv`: the table at full precision.
-pub fn write_rate_csv(path: &std::path::Path, out: &RateTable) -> Result<(), EtdeError> {
+pub(crate) fn write_rate_csv(path: &std::path::Path, out: &RateTable) -> Result<(), EtdeError> {
     std::fs::write(path, csv(&out.table))
         .map_err(|e| EtdeError::Output { path: path.display().to_string(), msg: e.to_string() })
 }
@@ -149,7 +149,7 @@ fn digits(x: f64, decimals: usize) -> String {
 }
 
 /// The table and the Lagrangian points, as `etde rate` prints them.
-pub fn print_rate(out: &RateTable, to: &mut dyn Write) -> std::io::Result<()> {
+pub(crate) fn print_rate(out: &RateTable, to: &mut dyn Write) -> std::io::Result<()> {
     let t = &out.table;
     let j = &t.job;
     writeln!(
@@ -206,7 +206,7 @@ pub fn print_rate(out: &RateTable, to: &mut dyn Write) -> std::io::Result<()> {
 
 /// The distortion–rate curve with the Lagrangian points and their
 /// supporting lines `D = J − λ N`.
-pub fn rate_figure(out: &RateTable) -> Figure {
+pub(crate) fn rate_figure(out: &RateTable) -> Figure {
     let t = &out.table;
     let j = &t.job;
     let d_of = |p: &crate::model::rate::CurvePoint| match j.distortion {

@@ -6,7 +6,7 @@ use crate::model::region::{RegionProblem, RegionResult};
 use std::io::Write;
 
 /// Write `/region/…`.
-pub fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Result<(), EtdeError> {
+pub(crate) fn write_region(w: &H5Writer, pb: &RegionProblem, r: &RegionResult) -> Result<(), EtdeError> {
     let shape = (pb.p_event.len(), pb.persistence.len());
     w.f64_1d("/region/p_event", &pb.p_event, "1", "constant-policy event probability p_gamma (rows)")?;
     w.f64_1d("/region/persistence", &pb.persistence, "1", "persistence p_alpha (columns)")?;
@@ -174,7 +174,7 @@ fn write_coupled(
 }
 
 /// The stdout summary.
-pub fn print_region(pb: &RegionProblem, r: &RegionResult, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_region(pb: &RegionProblem, r: &RegionResult, mut to: impl Write) -> std::io::Result<()> {
     writeln!(
         to,
         "constant-policy region: M = {}, R = {}, model {:?}, {} x {} grid (p_event {:.3}..{:.3}, persistence {:.3}..{:.3})",

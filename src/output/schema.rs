@@ -1,5 +1,5 @@
 //! The schema of every HDF5 dataset and group attribute a command writes:
-//! path, units, description and shape, in one table ([`ENTRIES`]). The
+//! path, units, description and shape, in one table (`ENTRIES`). The
 //! writers' strings are these strings (`tests/schema.rs` runs every
 //! `data/` example through a memory writer and fails on a dataset that no
 //! entry matches), and the user guide's HDF5 table
@@ -32,7 +32,7 @@ pub struct Entry {
     pub path: &'static str,
     /// Shape and element type: `scalar`, `attribute`, or the names of
     /// the axes' dimensions in parentheses (`(d_event)`, `(loop, attempt)`;
-    /// see [`DIMS`]), then `u8` or `u64` where the values are not float64.
+    /// see `DIMS`), then `u8` or `u64` where the values are not float64.
     /// A name with a `{…}` part is the dataset's own name for a 1-D
     /// dataset (a coordinate) or named by its writer.
     pub shape: &'static str,
@@ -89,7 +89,7 @@ const fn coordinate(name: &'static str) -> Dim {
 }
 
 /// Every dimension name the schema uses ([`Entry::dims`]).
-pub static DIMS: &[Dim] = &[
+pub(crate) static DIMS: &[Dim] = &[
     dim("d", 0, "delay", "delay d (periods since the last delivery), d = 0..D"),
     dim("d_event", 1, "delay", "delay d of a check, d = 1..D (the delay of p_gamma,d and Delta_d)"),
     dim("d_ratio", 0, "delay", "delay d of the ratio pi(I,d+1)/pi(I,d), d = 0..D-1"),
@@ -147,7 +147,7 @@ pub static DIMS: &[Dim] = &[
     coordinate("communication_cost"),
 ];
 
-/// The dimension `name` ([`DIMS`]; a name with a `{…}` part matches its
+/// The dimension `name` (`DIMS`; a name with a `{…}` part matches its
 /// template).
 pub fn dimension(name: &str) -> Option<&'static Dim> {
     DIMS.iter().find(|d| matches(d.name.as_bytes(), name.as_bytes(), true))
@@ -165,7 +165,7 @@ pub const fn e(
 }
 
 /// Every dataset and group attribute, grouped by writer.
-pub static ENTRIES: &[Entry] = &[
+pub(crate) static ENTRIES: &[Entry] = &[
     e("design", "design/{verified}/total_variance", "scalar", "state^2", "simulated Σ_j M_j E‖x − x̂^s‖²_j"),
     e("design", "design/{verified}/total_variance_se", "scalar", "state^2", "its standard error (types independent)"),
     e("design", "design/{verified}/settled", "(loop_type) u8", "1", "1 when every loop type's simulated predicted-error second moment settled (0: verification failed)"),
@@ -519,7 +519,7 @@ fn matches(t: &[u8], s: &[u8], path: bool) -> bool {
 
 /// Whether the written path `path` (leading `/` ignored) matches the
 /// entry's path template.
-pub fn path_matches(entry: &Entry, path: &str) -> bool {
+pub(crate) fn path_matches(entry: &Entry, path: &str) -> bool {
     matches(entry.path.as_bytes(), path.trim_start_matches('/').as_bytes(), true)
 }
 
@@ -538,12 +538,8 @@ pub fn find_in<'e>(entries: &'e [Entry], path: &str, units: &str, description: &
     })
 }
 
-/// The entry of a group attribute written at `path` (`group/name`).
-pub fn find_attribute(path: &str) -> Option<&'static Entry> {
-    find_attribute_in(ENTRIES, path)
-}
-
-/// As [`find_attribute`], among `entries`.
+/// The entry of a group attribute written at `path` (`group/name`) among
+/// `entries`.
 pub fn find_attribute_in<'e>(entries: &'e [Entry], path: &str) -> Option<&'e Entry> {
     entries.iter().find(|e| e.kind() == Kind::Attribute && path_matches(e, path))
 }
@@ -551,7 +547,7 @@ pub fn find_attribute_in<'e>(entries: &'e [Entry], path: &str) -> Option<&'e Ent
 /// What a non-finite value (NaN, ±inf) means in the datasets that may hold
 /// one: path template and meaning. A writer of a float dataset with a
 /// non-finite value attaches the meaning as the dataset's `non_finite`
-/// attribute ([`non_finite_meaning`]); a non-finite value in a dataset
+/// attribute (`non_finite_meaning`); a non-finite value in a dataset
 /// with no entry here is stored without one, and the tests that scan every
 /// output for unflagged non-finite values fail on it (tests/fuzz.rs,
 /// tests/cli.rs).
@@ -589,7 +585,7 @@ pub const NON_FINITE: &[(&str, &str)] = &[
 ];
 
 /// The meaning of a non-finite value in the dataset at `path` ([`NON_FINITE`]).
-pub fn non_finite_meaning(path: &str) -> Option<&'static str> {
+pub(crate) fn non_finite_meaning(path: &str) -> Option<&'static str> {
     let p = path.trim_start_matches('/').as_bytes();
     NON_FINITE.iter().find(|(t, _)| matches(t.as_bytes(), p, true)).map(|(_, m)| *m)
 }
@@ -622,7 +618,7 @@ pub fn markdown() -> String {
 
 /// As [`markdown`], followed by `extra` sections (title, entries): the
 /// datasets of commands registered beyond the built-in ones.
-pub fn markdown_with(extra: &[(String, &[Entry])]) -> String {
+pub(crate) fn markdown_with(extra: &[(String, &[Entry])]) -> String {
     let mut out = String::new();
     for (section, title) in SECTIONS {
         let rows: Vec<&Entry> = ENTRIES.iter().filter(|e| e.section == *section).collect();

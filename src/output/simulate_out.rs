@@ -13,7 +13,7 @@ fn split(v: &[Estimate]) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// Write `/simulation/…` (per-type statistics under `/loop_k/` for `[[systems]]`).
-pub fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_simulate(w: &H5Writer, out: &SimulateOutput) -> Result<(), EtdeError> {
     let r = &out.result;
     let se_note = format!("standard error across {} {}", r.units, r.unit_kind);
     write_simulation_summary(w, out, &se_note)?;
@@ -369,7 +369,7 @@ pub(crate) fn pm_of(value: f64, se: f64) -> String {
 }
 
 /// The stdout summary with the analytic predictions beside.
-pub fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::io::Result<()> {
     let j = &out.job;
     let r = &out.result;
     writeln!(

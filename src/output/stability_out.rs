@@ -43,7 +43,7 @@ fn write_sum(w: &H5Writer, path: &str, sum: &SeriesSum, what: &str) -> Result<()
 }
 
 /// Write `/stability/…` under `prefix`.
-pub fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Result<(), EtdeError> {
+pub(crate) fn write_stability(w: &H5Writer, prefix: &str, r: &StabilityReport) -> Result<(), EtdeError> {
     let g = format!("{prefix}/stability");
     w.f64_1d(&format!("{g}/ratios"), &r.ratios, "1", "pi(I,d+1)/pi(I,d) = 1 - p_gamma,d+1 s; d = 0..D-1")?;
     w.f64_scalar(
@@ -219,7 +219,7 @@ fn fmt_sum(s: &SeriesSum) -> String {
 }
 
 /// The stdout summary.
-pub fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_stability(r: &StabilityReport, mut to: impl Write) -> std::io::Result<()> {
     writeln!(to, "stability: {}", r.answer_text())?;
     let c = &r.certificate;
     writeln!(

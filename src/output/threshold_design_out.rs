@@ -7,7 +7,7 @@ use crate::error::EtdeError;
 use std::io::Write;
 
 /// `design/*` of a `thresholds.constant` design.
-pub fn write_threshold_design(w: &H5Writer, out: &ThresholdDesignOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_threshold_design(w: &H5Writer, out: &ThresholdDesignOutput) -> Result<(), EtdeError> {
     let pb = &out.problem;
     let o = &out.optimum;
     w.group_attr("/design", "variables", crate::config::CONSTANT_THRESHOLD)?;
@@ -130,7 +130,7 @@ fn write_curve(w: &H5Writer, out: &ThresholdDesignOutput) -> Result<(), EtdeErro
 }
 
 /// The summary on stdout.
-pub fn print_threshold_design(out: &ThresholdDesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
+pub(crate) fn print_threshold_design(out: &ThresholdDesignOutput, to: &mut dyn Write) -> std::io::Result<()> {
     let pb = &out.problem;
     let o = &out.optimum;
     let p = &o.point;
@@ -200,7 +200,7 @@ pub fn print_threshold_design(out: &ThresholdDesignOutput, to: &mut dyn Write) -
 }
 
 /// The objective, `D(Δ)` and `N(Δ)` over the scanned thresholds.
-pub fn threshold_design_figure(out: &ThresholdDesignOutput) -> Figure {
+pub(crate) fn threshold_design_figure(out: &ThresholdDesignOutput) -> Figure {
     let c = &out.curve;
     let line = |label: &str, f: &dyn Fn(usize) -> f64, color: usize| Series {
         label: label.into(),

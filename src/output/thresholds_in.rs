@@ -8,7 +8,7 @@ use crate::error::EtdeError;
 /// The thresholds per loop type in the `etde thresholds` output at `path`,
 /// for a job with `types` loop types (an error names
 /// `simulate.thresholds_file`).
-pub fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeError> {
+pub(crate) fn read_thresholds_file(path: &str, types: usize) -> Result<Vec<Vec<f64>>, EtdeError> {
     let err = |e: String| EtdeError::Invalid {
         key: "simulate.thresholds_file".into(),
         value: path.into(),

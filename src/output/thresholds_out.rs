@@ -17,7 +17,7 @@ fn prefix(out: &ThresholdsOutput, k: usize) -> String {
 }
 
 /// Write the documented layout.
-pub fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_thresholds(w: &H5Writer, out: &ThresholdsOutput) -> Result<(), EtdeError> {
     for (k, lt) in out.loops.iter().enumerate() {
         let p = prefix(out, k);
         let r = &lt.result;
@@ -106,7 +106,7 @@ fn write_rate(w: &H5Writer, p: &str, r: &crate::runs::RateFigures) -> Result<(),
 
 /// Write the Δ_d table as CSV to `path` (the run's [`super::OutputSet`]
 /// gives a temporary name and renames it with the other outputs).
-pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), EtdeError> {
     let err = |e: std::io::Error| EtdeError::Output { path: path.display().to_string(), msg: e.to_string() };
     let mut text =
         String::from("loop,d,delta,delta_error_estimate,p_event_target,p_event_achieved,pi_idle\n");
@@ -128,7 +128,7 @@ pub fn write_thresholds_csv(path: &Path, out: &ThresholdsOutput) -> Result<(), E
 }
 
 /// The table on stdout.
-pub fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std::io::Result<()> {
+pub(crate) fn print_thresholds_table(out: &ThresholdsOutput, mut to: impl Write) -> std::io::Result<()> {
     match (&out.job.network, &out.joint) {
         (NetworkChoice::Csma { csma, nodes }, Some(j)) => writeln!(
             to,

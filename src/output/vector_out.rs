@@ -10,7 +10,7 @@ fn rows(m: &DMatrix<f64>) -> Vec<f64> {
 }
 
 /// Write an order-n `evolve` result.
-pub fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
+pub(crate) fn write_vector(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
     write_system(w, out)?;
     write_vector_thresholds(w, out)?;
     write_quadrature(w, out)?;
@@ -289,7 +289,7 @@ fn write_cdfs(w: &H5Writer, out: &VectorOutput) -> Result<(), EtdeError> {
 }
 
 /// The table of an order-n run.
-pub fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io::Result<()> {
+pub(crate) fn print_vector(out: &VectorOutput, to: &mut dyn std::io::Write) -> std::io::Result<()> {
     let job = &out.job;
     let th = out.thresholds();
     let bound = job.plant.bound_traces(th.len());

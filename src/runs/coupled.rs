@@ -5,8 +5,8 @@
 //! the exact model the real network's figures at the job's thresholds,
 //! which their model leaves out.
 
-use crate::engine::scalar::{solve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest};
-use crate::engine::{Horizon, Schedule};
+use crate::engine::scalar::{solve, DeliveryLaw, EvolutionParams};
+use crate::engine::Schedule;
 use crate::error::EtdeError;
 use crate::model::coupled::{self, CoupledNetwork};
 use crate::model::joint::LoopType;
@@ -52,12 +52,7 @@ pub(crate) fn figures(
     limit: Option<f64>,
     progress: &Progress,
 ) -> Result<Figures, EtdeError> {
-    let req = EvolutionRequest::new(lt.a, lt.noise_var, law.at(0, 0), lt.schedule.clone())
-        .params(*params)
-        .keep(DensitySelection::None)
-        .law(law.clone());
-    let req = if lt.auto { req.horizon(Horizon::Auto { limit }) } else { req };
-    let ev = solve(&req, Par::Seq, progress)?;
+    let ev = solve(&lt.under_law(law, params, limit), Par::Seq, progress)?;
     let r = ev.result;
     let horizon = ev.horizon.unwrap_or_else(|| r.horizon_monitor(law.at(0, 0), limit).estimate());
     Ok(Figures {

@@ -63,10 +63,7 @@ pub(crate) fn evolve_loop(
     let req =
         EvolutionRequest::from(&*problem).params(*params).keep(keep.clone()).estimate(Estimate::Refined);
     let req = if auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
-    let req = match law {
-        Some(law) => req.law(law.clone()),
-        None => req,
-    };
+    let req = req.law_if(law);
     let ev = solve(&req, par, progress)?;
     let (Some(fine), Some(est)) = (ev.refined, ev.estimate) else {
         return Err(EtdeError::Internal("the refined run is missing".into()));

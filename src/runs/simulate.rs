@@ -80,7 +80,7 @@ pub struct SimulateOutput {
 }
 
 /// Resolve the thresholds (given, or from the policy), simulate and predict.
-pub fn run_simulate(
+pub(crate) fn run_simulate(
     parsed: &JobFile,
     job: SimulateJob,
     par: Par,

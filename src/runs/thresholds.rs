@@ -199,10 +199,7 @@ fn targets_loop(at: &LoopAt<'_>) -> Result<LoopThresholds, EtdeError> {
         .keep(keep.clone())
         .estimate(Estimate::Refined);
     let req = if job.auto { req.horizon(Horizon::Auto { limit: Some(limit) }) } else { req };
-    let req = match at.joint.and_then(|j| j.law(at.k)) {
-        Some(law) => req.law(law.clone()),
-        None => req,
-    };
+    let req = req.law_if(at.joint.and_then(|j| j.law(at.k)));
     let (result, fine, horizon) = at.solve_refined(&req, |r| r.horizon_monitor(s, Some(limit)).estimate())?;
     let targets = l.targets[..result.delays()].to_vec();
     let delta_error = result

@@ -2,12 +2,11 @@
 //! engine, π(I,d), densities on grids (2-D marginals for n = 3) and radial
 //! CDFs against the Gaussian bound.
 
-use crate::config::{NetworkChoice, VectorJob, VectorMethod};
+use crate::config::{NetworkChoice, VectorJob};
 use crate::engine::markov::{idle_distribution, IdleDistribution};
 use crate::engine::scalar::EvolutionParams;
 use crate::engine::vector::{
-    ball, evolve_grid, evolve_particles, evolve_quadrature, KeptDensity, ParticleEvolution, VectorEvolution,
-    VectorRequest,
+    ball, solve, KeptDensity, ParticleEvolution, VectorEvolution, VectorRequest, VectorSolution,
 };
 use crate::engine::Schedule;
 use crate::error::EtdeError;
@@ -20,9 +19,9 @@ use crate::progress::Progress;
 use nalgebra::DMatrix;
 
 /// Points per axis of the density grids.
-pub const DENSITY_GRID_POINTS: usize = 81;
+pub(crate) const DENSITY_GRID_POINTS: usize = 81;
 /// Radii of the radial CDFs (half as many for n = 3).
-pub const CDF_RADII: usize = 32;
+pub(crate) const CDF_RADII: usize = 32;
 
 /// A density on a grid (or its 2-D marginal on axes `a`, `b`).
 #[derive(Debug, Clone)]
@@ -260,13 +259,10 @@ fn outputs_kept(kept: &[(usize, KeptDensity)], given: bool, n: usize) -> &[(usiz
 
 /// `τ(s) = π(I,0)/s` of the job's loop along its thresholds at delivery `s`.
 fn event_rate(job: &VectorJob, s: f64, par: Par, progress: &Progress) -> Result<f64, EtdeError> {
-    let req = VectorRequest::new(&job.plant, Schedule::Thresholds(job.thresholds.clone()), s);
-    let p = match job.method {
-        VectorMethod::Quadrature => evolve_quadrature(&req, &job.quadrature, par, progress)?.p_event,
-        VectorMethod::Grid => evolve_grid(&req, &job.grid, par, progress)?.p_event,
-        VectorMethod::Particles => evolve_particles(&req, &job.particles, par)?.p_event,
-    };
-    Ok(idle_distribution(&p, s).pi_idle[0] / s)
+    let req =
+        VectorRequest::new(&job.plant, Schedule::Thresholds(job.thresholds.clone()), s).engine(job.engine());
+    let p = solve(&req, par, progress)?;
+    Ok(idle_distribution(p.p_event(), s).pi_idle[0] / s)
 }
 
 /// The joint fixed point of M identical order-n loops and the network:
@@ -330,7 +326,11 @@ fn bound_covariances(job: &VectorJob, d_max: usize) -> Vec<DMatrix<f64>> {
 
 /// Run a validated order-n job: `evolve` along given thresholds, or
 /// `thresholds` (synthesis for the policy's targets, then the evolution).
-pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Result<VectorOutput, EtdeError> {
+pub(crate) fn run_vector_evolve(
+    job: VectorJob,
+    par: Par,
+    progress: &Progress,
+) -> Result<VectorOutput, EtdeError> {
     let d_max = job.targets.as_ref().map_or(job.thresholds.len(), |t| t.len());
     let keep: Vec<usize> = (0..=d_max).filter(|&d| job.densities.keeps(d)).collect();
     let (s, joint) = match &job.network {
@@ -345,18 +345,14 @@ pub fn run_vector_evolve(job: VectorJob, par: Par, progress: &Progress) -> Resul
         None => Schedule::Thresholds(job.thresholds.clone()),
         Some(t) => Schedule::Targets(t.clone()),
     };
-    let req = VectorRequest::new(plant, schedule, s).keep(keep);
-    let (quadrature, particles) = match job.method {
-        VectorMethod::Quadrature => (Some(evolve_quadrature(&req, &job.quadrature, par, progress)?), None),
-        VectorMethod::Grid => (Some(evolve_grid(&req, &job.grid, par, progress)?), None),
-        VectorMethod::Particles => (None, Some(evolve_particles(&req, &job.particles, par)?)),
-    };
-    let p = match (&quadrature, &particles) {
-        (Some(q), _) => q.p_event.clone(),
-        (_, Some(p)) => p.p_event.clone(),
-        _ => vec![],
-    };
+    let req = VectorRequest::new(plant, schedule, s).keep(keep).engine(job.engine());
+    let solution = solve(&req, par, progress)?;
+    let p = solution.p_event().to_vec();
     let idle = idle_distribution(&p, s);
+    let (quadrature, particles) = match solution {
+        VectorSolution::Densities(e) => (Some(e), None),
+        VectorSolution::Particles(p) => (None, Some(p)),
+    };
     let bounds = bound_covariances(&job, d_max);
     let delays = match &quadrature {
         Some(q) => {

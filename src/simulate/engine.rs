@@ -94,15 +94,15 @@ pub struct RunPlan<'a> {
     /// keeps (the tail-index estimate of the settling diagnostics).
     pub top_k: usize,
     /// Set when the run is asked to stop: a replication then ends early
-    /// (checked every [`STOP_CHECK`] periods) and the caller discards it.
+    /// (checked every `STOP_CHECK` periods) and the caller discards it.
     pub stop: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 /// Periods between two looks at [`RunPlan::stop`].
-pub const STOP_CHECK: usize = 4096;
+pub(crate) const STOP_CHECK: usize = 4096;
 
 impl RunPlan<'_> {
-    /// Whether the run was asked to stop (looked at every [`STOP_CHECK`]
+    /// Whether the run was asked to stop (looked at every `STOP_CHECK`
     /// periods: `k` is the period).
     pub fn stopping(&self, k: usize) -> bool {
         k.is_multiple_of(STOP_CHECK)
@@ -114,15 +114,15 @@ impl RunPlan<'_> {
 /// maxima* of `‖x − x̂^s‖²` per node (one running maximum per node, pushed
 /// every `BLOCK` periods), which costs one `max` per node-period and
 /// de-clusters the bursts Hill's estimator would otherwise count many times.
-pub const BLOCK: usize = 16;
+pub(crate) const BLOCK: usize = 16;
 
 /// Equal time segments of the counted periods of every replication (the
 /// settling diagnostics compare their means).
-pub const SEGMENTS: usize = 8;
+pub(crate) const SEGMENTS: usize = 8;
 
 /// First counted period (offset from the warm-up) of segment `j` of
 /// `counted` periods, `j = 0..=SEGMENTS`.
-pub fn segment_start(counted: usize, j: usize) -> usize {
+pub(crate) fn segment_start(counted: usize, j: usize) -> usize {
     (j * counted).div_ceil(SEGMENTS)
 }
 
@@ -174,7 +174,7 @@ impl TopK {
 
 /// Run-length bins of the failure-run statistics (the last pools longer
 /// runs).
-pub const RUN_BINS: usize = 64;
+pub(crate) const RUN_BINS: usize = 64;
 
 /// Per run length `k` (consecutive failed periods before this one), the
 /// events and their deliveries of one loop type over one unit.
@@ -247,7 +247,7 @@ pub struct ReplicationOut {
     /// `[trace][period]`, first state component.
     pub traces: Vec<Vec<f64>>,
     /// `[segment * M + node]`: `[Σ‖x‖², Σ‖x − x̂^c‖², Σ‖x − x̂^s‖²]` over
-    /// each of the [`SEGMENTS`] time segments.
+    /// each of the `SEGMENTS` time segments.
     pub segments: Vec<[f64; 3]>,
     /// Per loop type, the largest `‖x − x̂^s‖²` of the counted periods.
     pub tops: Vec<Vec<f64>>,
@@ -298,7 +298,7 @@ fn new_tops(plan: &RunPlan<'_>) -> Vec<TopK> {
 /// with `c pα (1 − pα)^{c−1}` and removes one). One uniform then draws `S`
 /// and `S` more pick the subset: exactly the protocol's distribution.
 ///
-/// The tables take `O(M²)` memory; above [`SUBSET_TABLE_MAX_NODES`] nodes
+/// The tables take `O(M²)` memory; above `SUBSET_TABLE_MAX_NODES` nodes
 /// each attempt is drawn on its own instead (one uniform decides nobody /
 /// which single sender / collision), which is the same distribution.
 #[derive(Debug, Clone, Default)]
@@ -310,7 +310,7 @@ pub struct AttemptTables {
 }
 
 /// Largest network that uses the subset tables.
-pub const SUBSET_TABLE_MAX_NODES: usize = 1024;
+pub(crate) const SUBSET_TABLE_MAX_NODES: usize = 1024;
 
 impl AttemptTables {
     /// Tables for up to `nodes` pending nodes.
@@ -367,7 +367,8 @@ impl AttemptTables {
     }
 
     /// `P(S = j | k pending)`, `j = 0..=k` (subset tables only).
-    pub fn delivered_count_distribution(&self, k: usize) -> Option<Vec<f64>> {
+    #[cfg(test)]
+    pub(crate) fn delivered_count_distribution(&self, k: usize) -> Option<Vec<f64>> {
         let c = self.cdf.get(k)?;
         let mut prev = 0.0;
         Some(

@@ -85,7 +85,7 @@ pub struct SimResult {
 /// must be numbers: a state (or a sum of its squares) beyond the f64 range
 /// is an error, not an `inf` or a `NaN` stored with exit 0. (Run after the
 /// caller's check of the moments' values, which says "diverges".)
-pub fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
+pub(crate) fn check_finite(result: &SimResult) -> Result<(), EtdeError> {
     let (types, traces, units) = (&result.types, &result.traces, result.units);
     let fail = |what: String| {
         EtdeError::Numerics(format!(

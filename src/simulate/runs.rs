@@ -8,10 +8,10 @@ use super::engine::{RunCounts, RUN_BINS};
 use super::estimate::{ratio, Estimate};
 
 /// Fewest events at run lengths `≥ k₀` the pooled estimate wants.
-pub const MIN_TAIL_EVENTS: u64 = 400;
+pub(crate) const MIN_TAIL_EVENTS: u64 = 400;
 
 /// The longest run length at which the pooled estimate may start.
-pub const MAX_START: usize = 8;
+pub(crate) const MAX_START: usize = 8;
 
 /// The failure-run rate measured in the simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,7 +44,7 @@ pub fn delivery_by_run(units: &[&RunCounts]) -> Vec<Estimate> {
 }
 
 /// The failure-run rate from the counts, starting at the longest run
-/// length `k₀ ≤ MAX_START` with at least [`MIN_TAIL_EVENTS`] events at or
+/// length `k₀ ≤ MAX_START` with at least `MIN_TAIL_EVENTS` events at or
 /// beyond it (or `k₀ = 1`); `None` without events after a failure.
 pub fn failure_run_rate(units: &[&RunCounts], rho: f64) -> Option<RunRate> {
     let beyond = |k: usize| -> u64 { units.iter().map(|u| u.attempts[k..].iter().sum::<u64>()).sum() };

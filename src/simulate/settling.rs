@@ -16,7 +16,7 @@
 //!
 //! A moment does not settle when the tail index is below 2 by more than
 //! two standard errors, or the second half exceeds the first by more than
-//! [`DRIFT_MIN`] and four standard errors, or one unit carries more than
+//! `DRIFT_MIN` and four standard errors, or one unit carries more than
 //! `min(0.5, 10/units)` of the sum (ten times its share: in a settled run
 //! the largest of `U` units exceeds `1/U` by a few coefficients of
 //! variation of the unit sums, in a run whose second moment is infinite
@@ -25,24 +25,24 @@
 use super::engine::{segment_start, SEGMENTS};
 
 /// Smallest relative growth between halves that counts as drift.
-pub const DRIFT_MIN: f64 = 0.25;
+pub(crate) const DRIFT_MIN: f64 = 0.25;
 /// Standard errors the growth between halves must exceed.
-pub const DRIFT_SIGMAS: f64 = 4.0;
+pub(crate) const DRIFT_SIGMAS: f64 = 4.0;
 /// How many times the average share (`1/units`) one unit must carry to
 /// count as dominance (at most [`DOMINANCE_CAP`]).
-pub const DOMINANCE_FACTOR: f64 = 10.0;
+pub(crate) const DOMINANCE_FACTOR: f64 = 10.0;
 /// Share of one unit that always counts as dominance.
-pub const DOMINANCE_CAP: f64 = 0.5;
+pub(crate) const DOMINANCE_CAP: f64 = 0.5;
 /// Standard errors by which the tail index must fall below 2.
-pub const TAIL_SIGMAS: f64 = 2.0;
+pub(crate) const TAIL_SIGMAS: f64 = 2.0;
 /// Counted periods per replication below which a run is too short to
 /// judge: the diagnostics compare halves and bursts of a run that has not
 /// left its start.
-pub const MIN_JUDGED_PERIODS: usize = 100;
+pub(crate) const MIN_JUDGED_PERIODS: usize = 100;
 /// Largest values kept per loop type and replication.
-pub const TOP_K: usize = 1024;
+pub(crate) const TOP_K: usize = 1024;
 /// Groups of the jackknife over replications.
-pub const JACKKNIFE_GROUPS: usize = 20;
+pub(crate) const JACKKNIFE_GROUPS: usize = 20;
 
 /// A Hill estimate of the tail index of `‖x − x̂^s‖`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,7 +72,7 @@ pub struct MomentSettling {
     pub half_ratio_se: f64,
     /// The largest unit's share of the pooled sum.
     pub largest_share: f64,
-    /// The run was too short to judge (fewer than [`MIN_JUDGED_PERIODS`]
+    /// The run was too short to judge (fewer than `MIN_JUDGED_PERIODS`
     /// counted periods per replication): not settled, and not said to
     /// diverge either.
     pub too_short: bool,
@@ -80,7 +80,7 @@ pub struct MomentSettling {
 
 impl MomentSettling {
     /// Diagnostics switched off: reported as settled, every figure NaN.
-    pub fn not_judged() -> Self {
+    pub(crate) fn not_judged() -> Self {
         Self {
             settled: true,
             reason: String::new(),

@@ -23,9 +23,9 @@
 //! `s̄_d = Σ_k m_{d−1,k} p_{d,k} s_k / Σ_k m_{d−1,k} p_{d,k}`:
 //! `π(I,d) = π(I,d−1)(1 − p_γ,d s̄_d)` ([`ClassTable::delivery`]).
 
+use super::evolve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use super::law::{ClassTable, DeliveryLaw};
 use super::params::EvolutionParams;
-use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use super::step::{Density1, Pushed, StepReport, StepSpec, Stepper};
 use super::window::Window;
 use crate::error::EtdeError;
@@ -135,10 +135,10 @@ impl<'a> ClassRun<'a> {
         let stepper = Stepper::new(params, plant.noise_var)?;
         let window = Window::new(plant.a.abs(), plant.noise_var, hint, stepper.omega_cut(), &params);
         let cap = window.map_or(f64::INFINITY, |w| w.half_width());
-        super::solve::check_cut_work(&probe, &params, stepper.omega_cut(), cap, hint)?;
-        let l0 = super::solve::initial_half_width(&probe, &params, cap);
+        super::evolve::check_cut_work(&probe, &params, stepper.omega_cut(), cap, hint)?;
+        let l0 = super::evolve::initial_half_width(&probe, &params, cap);
         let first = stepper.initial(l0)?;
-        let mut res = super::solve::empty_result(&first, plant.noise_var, rule.len());
+        let mut res = super::evolve::empty_result(&first, plant.noise_var, rule.len());
         if keep.keeps(0) {
             res.densities.push(first.clone());
             res.density_delays.push(0);
@@ -190,7 +190,7 @@ impl<'a> ClassRun<'a> {
         let delta = self.threshold(d, rule)?;
         self.p_hat = self.plant.a * self.plant.a * self.p_hat + self.plant.noise_var;
         self.ln_p_hat =
-            super::solve::ln_bound_next(self.ln_p_hat, self.plant.a * self.plant.a, self.plant.noise_var);
+            super::evolve::ln_bound_next(self.ln_p_hat, self.plant.a * self.plant.a, self.plant.noise_var);
         let spec = StepSpec {
             a: self.plant.a,
             delta,

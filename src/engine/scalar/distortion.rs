@@ -21,12 +21,12 @@
 //! from the `U_d` directly. Beyond `D` the terms are continued by the same
 //! horizon bookkeeping as the expected variance ([`super::HorizonMonitor`]).
 
+use super::evolve::EvolutionResult;
 use super::horizon::{HorizonMonitor, HorizonValue};
-use super::solve::EvolutionResult;
 
 /// `U_d`, `d = 0..D−1` (index `d`): the second moment of `φ_d` that
 /// survives the update of the period in idle state `d`.
-pub fn undelivered_second_moments(result: &EvolutionResult) -> Vec<f64> {
+pub(crate) fn undelivered_second_moments(result: &EvolutionResult) -> Vec<f64> {
     result.steps.iter().map(|s| s.undelivered_second_moment).collect()
 }
 
@@ -46,7 +46,7 @@ pub fn distortion_after_update(result: &EvolutionResult, delivery: f64) -> Optio
 
 /// `D_after` of a base and a refined run with its error estimate: the
 /// horizon error, plus `|base − refined|`, plus the rounding floor.
-pub fn distortion_after_update_with_error(
+pub(crate) fn distortion_after_update_with_error(
     base: &EvolutionResult,
     refined: &EvolutionResult,
     delivery: f64,

@@ -1,6 +1,6 @@
 //! A-posteriori error estimate: the same evolution with refined settings.
 
-use super::solve::EvolutionResult;
+use super::evolve::EvolutionResult;
 use crate::tolerances::ROUNDING_FLOOR;
 
 /// Estimated errors of an [`EvolutionResult`].
@@ -48,12 +48,12 @@ impl ErrorEstimate {
     }
 
     /// Largest `p_event` estimate.
-    pub fn max_p_event(&self) -> f64 {
+    pub(crate) fn max_p_event(&self) -> f64 {
         crate::reduce::max_nan(self.p_event.iter().copied())
     }
 
     /// Largest relative variance estimate.
-    pub fn max_variance_relative(&self) -> f64 {
+    pub(crate) fn max_variance_relative(&self) -> f64 {
         crate::reduce::max_nan(self.variance_relative.iter().copied())
     }
 }

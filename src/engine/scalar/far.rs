@@ -39,7 +39,7 @@
 //! is the radius `|A| Δ_d − FAR_SIGMAS √Σw` within which `φ_d` is the
 //! scaled free Gaussian.
 
-use super::solve::{DensitySelection, EvolutionProblem, EvolutionResult};
+use super::evolve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use super::step::StepReport;
 use crate::error::EtdeError;
 use crate::progress::Progress;
@@ -49,7 +49,7 @@ use etde_kernels::normal;
 /// Noise standard deviations of the smallest margin `|A| Δ_d − Δ_{d+1}` and
 /// of the smallest threshold for the closed form to hold (a return
 /// probability below `erfc(10/√2) = 1.5e-23` per step).
-pub const FAR_SIGMAS: f64 = 10.0;
+pub(crate) const FAR_SIGMAS: f64 = 10.0;
 
 /// Whether the closed form holds along `problem.thresholds` (the last value
 /// repeating beyond the list).
@@ -139,7 +139,7 @@ fn closed_forms(st: &Far, delta: f64, z: f64, ln_z: f64) -> (f64, f64, f64) {
 
 /// The evolution along `problem.thresholds` in the far-threshold regime
 /// (the caller checked [`applies`]); stopped early when `stop` says so.
-pub(crate) fn along_thresholds(
+pub(crate) fn in_closed_form(
     problem: &EvolutionProblem,
     keep: &DensitySelection,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
@@ -219,7 +219,7 @@ fn step(
     st.triggered = (1.0 - s) * outside;
     st.second = a * a * undelivered + q * (st.never + st.triggered);
     st.prev = Some((z, ln_z));
-    st.ln_var = super::solve::ln_bound_next(st.ln_var, a * a, q);
+    st.ln_var = super::evolve::ln_bound_next(st.ln_var, a * a, q);
     st.var = a * a * st.var + q;
     st.bound += normal::two_sided_tail(a.abs() * delta - next, q);
     let second = st.second / (st.never + st.triggered);
@@ -280,8 +280,8 @@ mod tests {
             assert!(applies(&pr));
             let mut never = |_: &EvolutionResult| false;
             let off = Progress::off();
-            let far = along_thresholds(&pr, &DensitySelection::None, &mut never, &off).unwrap();
-            let grid = crate::engine::scalar::solve::along_thresholds(
+            let far = in_closed_form(&pr, &DensitySelection::None, &mut never, &off).unwrap();
+            let grid = crate::engine::scalar::evolve::on_grids(
                 &pr,
                 &EvolutionParams::default(),
                 &DensitySelection::None,
@@ -314,7 +314,7 @@ mod tests {
     fn closed_form_matches_the_direct_sum() {
         let pr = problem(3.0, 12.0, 0.7, 30);
         let mut never = |_: &EvolutionResult| false;
-        let r = along_thresholds(&pr, &DensitySelection::None, &mut never, &Progress::off()).unwrap();
+        let r = in_closed_form(&pr, &DensitySelection::None, &mut never, &Progress::off()).unwrap();
         for (d, want) in [
             (6, 0.833_356_112_106_948_2),
             (11, 0.917_636_440_644_598),
@@ -336,12 +336,12 @@ mod tests {
     fn long_horizons_pass_the_limits_of_f64() {
         let mut never = |_: &EvolutionResult| false;
         let off = Progress::off();
-        let r = along_thresholds(&problem(3.0, 12.0, 1.0, 1500), &DensitySelection::None, &mut never, &off)
+        let r = in_closed_form(&problem(3.0, 12.0, 1.0, 1500), &DensitySelection::None, &mut never, &off)
             .unwrap();
         let v = r.variance_predicted[1500];
         assert!((v / (9.0 * 144.0 / 3.0 + 1.0) - 1.0).abs() < 1e-12, "Var = {v}");
         assert!((r.p_event[1499] * 1.5 - 1.0).abs() < 1e-12, "p = {}", r.p_event[1499]);
-        let r = along_thresholds(&problem(1.2, 60.0, 0.7, 2500), &DensitySelection::None, &mut never, &off)
+        let r = in_closed_form(&problem(1.2, 60.0, 0.7, 2500), &DensitySelection::None, &mut never, &off)
             .unwrap();
         assert!((r.p_event[2499] * 21.0 / 5.0 - 1.0).abs() < 1e-12, "p = {}", r.p_event[2499]);
         let (early, late) = (r.variance_predicted[400], r.variance_predicted[2500]);
@@ -375,7 +375,7 @@ mod tests {
     fn first_probabilities_are_the_free_tails() {
         let pr = problem(2.0, 10.0, 1.0, 3);
         let mut never = |_: &EvolutionResult| false;
-        let r = along_thresholds(&pr, &DensitySelection::None, &mut never, &Progress::off()).unwrap();
+        let r = in_closed_form(&pr, &DensitySelection::None, &mut never, &Progress::off()).unwrap();
         assert!((r.p_event[0] / 1.523_970_604_832_105e-23 - 1.0).abs() < 1e-12, "{}", r.p_event[0]);
         let t1 = libm::erfc(10.0 / 2f64.sqrt());
         let t2 = libm::erfc(10.0 / 10f64.sqrt());

@@ -49,7 +49,7 @@ impl HorizonEstimate {
     /// moved to the nearest end with the bracket's width as its error.
     /// Ends that rounding has swapped (a bracket of zero width, e.g. A = 0,
     /// where every Var φ_d = Σw) are put back in order.
-    pub fn clamp_expected_variance(&mut self, lo: f64, hi: f64) {
+    pub(crate) fn clamp_expected_variance(&mut self, lo: f64, hi: f64) {
         let (lo, hi) = (lo.min(hi), lo.max(hi));
         if let Some(v) = self.expected_variance.as_mut() {
             if v.value < lo || v.value > hi {
@@ -111,7 +111,7 @@ pub struct HorizonMonitor {
 
 /// Consecutive steps classified [`VarianceTail::Diverges`] after which the
 /// expected variance counts as diverging for the horizon choice.
-pub const DIVERGING_STEPS: usize = 8;
+pub(crate) const DIVERGING_STEPS: usize = 8;
 
 /// Keep this many of the latest values.
 const HISTORY: usize = 4;
@@ -186,7 +186,7 @@ impl HorizonMonitor {
     /// Replay a finished evolution whose events at delay `d` are
     /// delivered with probability `deliveries[d − 1]` (the class-resolved
     /// evolution's `s̄_d`).
-    pub fn replay_by_delay(
+    pub(crate) fn replay_by_delay(
         deliveries: &[f64],
         p_event: &[f64],
         variance: &[f64],
@@ -201,7 +201,7 @@ impl HorizonMonitor {
 
     /// Add delay `d` with `p_γ,d`, `Var φ_d` and the delivery probability
     /// `s̄_d` of its events (which then continues the chain beyond).
-    pub fn push_delivered(&mut self, p_event: f64, variance: f64, delivery: f64) {
+    pub(crate) fn push_delivered(&mut self, p_event: f64, variance: f64, delivery: f64) {
         self.delivery = delivery;
         self.push(p_event, variance);
     }
@@ -315,7 +315,7 @@ impl HorizonMonitor {
 
     /// Whether the horizon's effect on `π(I,0)` (absolute) and on the
     /// expected variance (relative) is below `tol`. A diverging expected
-    /// variance (classified diverging for [`DIVERGING_STEPS`] steps in a
+    /// variance (classified diverging for `DIVERGING_STEPS` steps in a
     /// row) does not hold the horizon back; an undecided one does.
     pub fn settled(&self, tol: f64) -> bool {
         let e = self.estimate();

@@ -49,7 +49,7 @@ impl DeliveryLaw {
     }
 
     /// Whether every value lies in `(0, 1]` and neither part is empty.
-    pub fn is_valid(&self) -> bool {
+    pub(crate) fn is_valid(&self) -> bool {
         !self.fresh.is_empty()
             && !self.run.is_empty()
             && self.values().all(|s| s.is_finite() && s > 0.0 && s <= 1.0)

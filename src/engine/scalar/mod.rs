@@ -4,6 +4,7 @@
 mod classes;
 mod distortion;
 mod estimate;
+mod evolve;
 mod far;
 mod horizon;
 mod law;
@@ -18,22 +19,20 @@ mod window;
 
 /// The schedule and horizon types every engine request names.
 pub use crate::engine::{Horizon, Schedule};
-pub use distortion::{
-    distortion_after_update, distortion_after_update_with_error, undelivered_second_moments,
-};
+pub use distortion::distortion_after_update;
+pub(crate) use distortion::distortion_after_update_with_error;
 pub use estimate::ErrorEstimate;
-pub use far::FAR_SIGMAS;
-pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource, DIVERGING_STEPS};
+pub(crate) use evolve::ln_bound_next;
+pub(crate) use evolve::{class_evolution_work, MIN_AUTO_DELAYS};
+pub use evolve::{DensitySelection, EvolutionProblem, EvolutionResult};
+pub use horizon::{HorizonEstimate, HorizonMonitor, HorizonValue, LimitSource};
 pub use law::{ClassTable, DeliveryLaw};
 pub use params::EvolutionParams;
-pub use request::{solve, Estimate, Evolution, EvolutionRequest};
+pub use request::{Estimate, EvolutionRequest};
 pub use series::{variance_tail, VarianceTail};
-pub(crate) use solve::ln_bound_next;
-pub use solve::{
-    class_evolution_work, DensitySelection, EvolutionProblem, EvolutionResult, MIN_AUTO_DELAYS,
-    STATIONARY_REL, STATIONARY_STEPS,
-};
+pub use solve::{solve, Evolution};
 pub use step::{Density1, StepReport, StepSpec, Stepper};
 pub use tail::{TailMixture, SMALL_P};
-pub use threshold::{central_mass, upsample};
+pub use threshold::central_mass;
+pub(crate) use threshold::upsample;
 pub use window::Window;

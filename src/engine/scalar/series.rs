@@ -48,7 +48,7 @@ pub enum VarianceTail {
 
 impl VarianceTail {
     /// The terms' asymptotic ratio, when decided.
-    pub fn term_ratio(&self) -> Option<f64> {
+    pub(crate) fn term_ratio(&self) -> Option<f64> {
         match *self {
             VarianceTail::Converges { term_ratio, .. } | VarianceTail::Diverges { term_ratio } => {
                 Some(term_ratio)

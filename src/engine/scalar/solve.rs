@@ -1,747 +1,269 @@
-//! The evolution `φ_0 → φ_1 → … → φ_D` for a scalar plant.
+//! The scalar engine's one front door: [`solve`] runs an
+//! [`EvolutionRequest`] on grids, in closed form (far thresholds) or by
+//! failure-run class (a delivery law), over a fixed or a chosen horizon,
+//! with the refined run of its error estimate.
 
+use super::classes::{evolve_classes, ClassRule};
+use super::estimate::ErrorEstimate;
+use super::evolve::{DensitySelection, EvolutionProblem, EvolutionResult};
 use super::horizon::{HorizonEstimate, HorizonMonitor};
+use super::law::{ClassTable, DeliveryLaw};
 use super::params::EvolutionParams;
-use super::step::{Density1, StepReport, StepSpec, Stepper};
-use super::tail::{TailMixture, SMALL_P};
-use super::window::Window;
-use crate::error::{invalid, EtdeError};
+use super::request::{Estimate, EvolutionRequest};
+use crate::engine::{Horizon, Schedule};
+use crate::error::EtdeError;
+use crate::par::Par;
 use crate::progress::Progress;
-use etde_kernels::normal;
 
-/// A scalar evolution problem: plant `x⁺ = A x + w`, `w ~ N(0, Σw)`,
-/// thresholds `Δ_1..Δ_D` and a fixed delivery probability `s`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EvolutionProblem {
-    /// `A` (any finite real; `0` allowed).
-    pub a: f64,
-    /// `Σw > 0`.
-    pub noise_var: f64,
-    /// `Δ_d`, `d = 1..=D` (index `d − 1`).
-    pub thresholds: Vec<f64>,
-    /// `s ∈ (0, 1]`.
-    pub delivery: f64,
-}
-
-impl EvolutionProblem {
-    /// Check every field; errors name the job key.
-    pub fn validate(&self) -> Result<(), EtdeError> {
-        if !self.a.is_finite() {
-            return Err(invalid("system.A", self.a, "a finite number"));
-        }
-        if !(self.noise_var.is_finite() && self.noise_var > 0.0) {
-            return Err(invalid("system.noise_cov", self.noise_var, "a finite number > 0"));
-        }
-        if self.thresholds.is_empty() {
-            return Err(invalid("thresholds.delays", 0, "an integer ≥ 1"));
-        }
-        for (i, &t) in self.thresholds.iter().enumerate() {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(invalid(
-                    &format!("thresholds.values[{i}] (Δ_{})", i + 1),
-                    t,
-                    "a finite number > 0",
-                ));
-            }
-        }
-        if !(self.delivery.is_finite() && self.delivery > 0.0 && self.delivery <= 1.0) {
-            return Err(invalid("delivery probability s", self.delivery, "a number in (0, 1]"));
-        }
-        Ok(())
-    }
-
-    /// Number of delays `D`.
-    pub fn delays(&self) -> usize {
-        self.thresholds.len()
-    }
-}
-
-/// Which densities `φ_d` an evolution keeps (the others are stepped
-/// through and dropped, so long horizons stay within memory).
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-#[non_exhaustive]
-pub enum DensitySelection {
-    /// Every `d = 0..=D`.
-    #[default]
-    All,
-    /// None.
-    None,
-    /// `d = 0..=k`.
-    UpTo(usize),
-    /// The listed delays.
-    List(Vec<usize>),
-}
-
-impl DensitySelection {
-    /// Whether `φ_d` is kept.
-    pub fn keeps(&self, d: usize) -> bool {
-        match self {
-            Self::All => true,
-            Self::None => false,
-            Self::UpTo(k) => d <= *k,
-            Self::List(l) => l.contains(&d),
-        }
-    }
-}
-
-/// Everything the evolution computes, index `d` as documented per field.
+/// What [`solve`] returns.
 #[derive(Debug, Clone)]
-pub struct EvolutionResult {
-    /// `p_γ,d`, `d = 1..=D` (index `d − 1`).
-    pub p_event: Vec<f64>,
-    /// `Δ_d` used, `d = 1..=D` (index `d − 1`).
-    pub thresholds: Vec<f64>,
-    /// `Var φ_d`, `d = 0..=D`.
-    pub variance_predicted: Vec<f64>,
-    /// `P̂_d`, `d = 0..=D`, saturated at `f64::MAX` where it exceeds the
-    /// range of f64 (`variance_bound_log10` holds the exact values).
-    pub variance_bound: Vec<f64>,
-    /// `log10 tr P̂_d`, `d = 0..=D`: finite where `P̂_d` exceeds f64 (there
-    /// `variance_bound` holds `f64::MAX`, saturated).
-    pub variance_bound_log10: Vec<f64>,
-    /// `∫ x φ_d`, `d = 0..=D`.
-    pub mean: Vec<f64>,
-    /// The kept densities `φ_d` on their grids, in increasing `d`
-    /// ([`Self::density_delays`] says which; all `d = 0..=D` by default).
-    pub densities: Vec<Density1>,
-    /// The delay `d` of each entry of `densities`.
-    pub density_delays: Vec<usize>,
-    /// Grid points of `φ_d`, `d = 0..=D`.
-    pub grid_points: Vec<usize>,
-    /// Radius up to which `φ_d`'s samples are the density, `d = 0..=D` (the
-    /// grid half-width, or the resolved window for long horizons).
-    pub resolved_radius: Vec<f64>,
-    /// Error bound from what the grid does not hold, `d = 0..=D`: on a full
-    /// grid the mass of `φ_d` outside its cell (`erfc(L_d / √(2 P̂_d))`, by
-    /// majorization, Lemma 3); on a windowed grid the accumulated bound on
-    /// what the far part leaks back into the window (`erfc(c/√2)` per step).
-    pub mass_outside_bound: Vec<f64>,
-    /// Per-step diagnostics, `d = 1..=D`.
-    pub steps: Vec<StepReport>,
-    /// Whether `p_event[d − 1]` came from the Gaussian-mixture tail (relative
-    /// accuracy; used below [`super::tail::SMALL_P`]), `d = 1..=D`.
-    pub p_event_relative: Vec<bool>,
-    /// The delay from which the evolution was stationary and the remaining
-    /// delays were filled with its last step (`None`: every step computed).
-    /// Stationary: the inputs (thresholds or targets) constant from there
-    /// on, and the grid size, `p_γ,d`, `Var φ_d` and the mean equal to
-    /// [`STATIONARY_REL`] to their values one step (or two, for windowed
-    /// grids alternating between two sizes) before, over
-    /// [`STATIONARY_STEPS`] steps in a row.
-    pub stationary_from: Option<usize>,
-    /// The class table of an evolution by failure-run class (a delivery
-    /// law `s_k`, `classes.rs`); `None` for one delivery probability.
-    pub classes: Option<Box<super::law::ClassTable>>,
+pub struct Evolution {
+    /// The evolution at the request's settings (its `D` is the chosen
+    /// horizon with [`Horizon::Auto`]).
+    pub result: EvolutionResult,
+    /// The refined run ([`Estimate::Refined`]).
+    pub refined: Option<EvolutionResult>,
+    /// `result` against `refined` ([`Estimate::Refined`]).
+    pub estimate: Option<ErrorEstimate>,
+    /// The horizon monitor's estimate at `D` ([`Horizon::Auto`]; for a fixed
+    /// horizon, replay the result through
+    /// [`super::HorizonMonitor::replay`]).
+    pub horizon: Option<HorizonEstimate>,
 }
 
-/// Steps in a row without change after which an evolution counts as
-/// stationary.
-pub const STATIONARY_STEPS: usize = 8;
-
-/// Relative change per step below which a quantity counts as unchanged
-/// (16 ε: rounding of one FFT step).
-pub const STATIONARY_REL: f64 = 16.0 * f64::EPSILON;
-
-/// The first delay `d` (1-based) from which `inputs[d − 1..]` are all equal,
-/// bit for bit (the last value repeats beyond the list).
-pub(crate) fn constant_from(inputs: &[f64]) -> usize {
-    let Some(&last) = inputs.last() else { return 1 };
-    let same = inputs.iter().rev().take_while(|v| v.to_bits() == last.to_bits()).count();
-    inputs.len() - same + 1
-}
-
-/// Whether the last [`STATIONARY_STEPS`] steps of `res` repeat with period
-/// `period` (1: a fixed point; 2: windowed grids that alternate between two
-/// sizes): every quantity equal, to rounding, to its value `period` steps
-/// before, on the same grid size with the same threshold.
-fn is_stationary(res: &EvolutionResult, period: usize) -> bool {
-    let d = res.p_event.len();
-    if d < STATIONARY_STEPS + period {
-        return false;
+/// Run the request. `par` decides whether the base and the refined run of
+/// a fixed horizon overlap (results never depend on it); `progress` gets
+/// the delays as they are done.
+pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Evolution, EtdeError> {
+    if let Some(law) = &req.delivery_law {
+        return solve_classes(req, law, par, progress);
     }
-    let same = |x: f64, y: f64, scale: f64| (x - y).abs() <= STATIONARY_REL * scale;
-    (d - STATIONARY_STEPS..d).all(|k| {
-        let (v, j) = (res.variance_predicted[k + 1], k - period);
-        res.thresholds[k].to_bits() == res.thresholds[j].to_bits()
-            && res.grid_points[k + 1] == res.grid_points[j + 1]
-            && same(res.p_event[k], res.p_event[j], res.p_event[k])
-            && same(v, res.variance_predicted[j + 1], v)
-            && same(res.mean[k + 1], res.mean[j + 1], v.sqrt())
-            && res.steps[k].windowed == res.steps[j].windowed
-            && res.p_event_relative[k] == res.p_event_relative[j]
-    })
-}
-
-impl EvolutionResult {
-    /// Number of delays `D`.
-    pub fn delays(&self) -> usize {
-        self.p_event.len()
-    }
-
-    /// `s̄_d`, `d = 1..=D`: the delivery probability of the events at each
-    /// delay (`s` for every `d` without a class table).
-    pub fn deliveries(&self, s: f64) -> Vec<f64> {
-        match &self.classes {
-            Some(t) => t.delivery.clone(),
-            None => vec![s; self.delays()],
+    let refined = req.params.refined();
+    match req.horizon {
+        Horizon::Fixed(d) => {
+            let far = far_regime(req, d)?;
+            let (result, fine) = match req.estimate {
+                Estimate::None => (run(req, &req.params, d, far, progress)?, None),
+                Estimate::Refined => {
+                    let (base, fine) = par.join(
+                        || run(req, &req.params, d, far, progress),
+                        || run(req, &refined, d, far, progress),
+                    );
+                    (base?, Some(fine?))
+                }
+            };
+            Ok(finish(result, fine, None))
         }
-    }
-
-    /// `π(I,d)` of the evolution: the events at delay `d` delivered with
-    /// probability `s` (or the class table's `s̄_d`).
-    pub fn idle(&self, s: f64) -> crate::engine::markov::IdleDistribution {
-        match &self.classes {
-            Some(t) => crate::engine::markov::idle_distribution_by_delay(&self.p_event, &t.delivery),
-            None => crate::engine::markov::idle_distribution(&self.p_event, s),
+        Horizon::Auto { limit } => {
+            let far = far_regime(req, req.params.max_delays.max(req.schedule.len()))?;
+            let (result, horizon) = run_auto(req, limit, far, progress)?;
+            let fine = match req.estimate {
+                Estimate::None => None,
+                Estimate::Refined => Some(run(req, &refined, result.delays(), far, progress)?),
+            };
+            Ok(finish(result, fine, Some(horizon)))
         }
-    }
-
-    /// The horizon monitor replayed over the evolution (delivery `s`, or the
-    /// class table's `s̄_d`).
-    pub fn horizon_monitor(&self, s: f64, policy_limit: Option<f64>) -> super::horizon::HorizonMonitor {
-        match &self.classes {
-            Some(t) => super::horizon::HorizonMonitor::replay_by_delay(
-                &t.delivery,
-                &self.p_event,
-                &self.variance_predicted,
-                policy_limit,
-            ),
-            None => super::horizon::HorizonMonitor::replay(
-                s,
-                &self.p_event,
-                &self.variance_predicted,
-                policy_limit,
-            ),
-        }
-    }
-
-    /// `φ_d`, when kept.
-    pub fn density(&self, d: usize) -> Option<&Density1> {
-        self.density_delays.iter().position(|&k| k == d).map(|i| &self.densities[i])
     }
 }
 
-/// The evolution along `problem.thresholds` (`D` = their count), stopped
-/// early when `stop` says so (`delays = "auto"`).
-pub(crate) fn along_thresholds(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-    keep: &DensitySelection,
-    stop: &mut dyn FnMut(&EvolutionResult) -> bool,
-    progress: &Progress,
-) -> Result<EvolutionResult, EtdeError> {
-    problem.validate()?;
-    let given = &problem.thresholds;
-    let hint = crate::reduce::max_nan(given.iter().copied());
-    let rule = |d: usize, _: &Density1, _: &mut Stepper, _: &TailMixture| Ok(given[d - 1]);
-    let inputs = Inputs { delta_hint: hint, constant_from: constant_from(given) };
-    evolve_with_rule(problem, params, keep, inputs, rule, stop, progress)
-}
-
-/// Shortest horizon `delays = "auto"` picks (the successive-change
-/// estimate needs a few values).
-pub const MIN_AUTO_DELAYS: usize = 4;
-
-/// The stop rule of `delays = "auto"`: feed each step to a horizon monitor
-/// and stop once the horizon error is below `numerics.horizon_tol`, after
-/// at least `min_delays` steps.
-pub(crate) fn auto_stop(
-    delivery: f64,
-    noise_var: f64,
-    policy_limit: Option<f64>,
-    min_delays: usize,
-    tol: f64,
-) -> (HorizonMonitor, impl FnMut(&mut HorizonMonitor, &EvolutionResult) -> bool) {
-    let mon = HorizonMonitor::new(delivery, noise_var, policy_limit);
-    let rule = move |m: &mut HorizonMonitor, r: &EvolutionResult| {
-        let d = r.delays();
-        m.push(r.p_event[d - 1], r.variance_predicted[d]);
-        if d < min_delays {
-            return false;
-        }
-        // Once the evolution repeats its last step nothing will change: a
-        // zero event rate stays zero (the caller reports the chain's lack
-        // of a steady state), and the rules below would wait for nothing.
-        if r.stationary_from.is_some() {
-            return r.p_event[d - 1] < f64::MIN_POSITIVE || m.settled(tol);
-        }
-        // Not right after a step clipped to the grid cell (p_γ,d known only
-        // to the bound on the mass outside it). Where p_γ,d is resolved
-        // (relatively accurate, or above the grid's absolute rounding level)
-        // neither while the events have not started (a far threshold's
-        // first p_γ,d underflow: π(I,0) is 0 only until they do) nor while
-        // most of the idle chain lies beyond the horizon and p_γ,d is still
-        // rising steeply (by orders of magnitude per delay before a far
-        // threshold's events). An unresolved p_γ,d (a stable plant whose
-        // events are rarer than rounding) decides as before.
-        let p = r.p_event[d - 1];
-        let relative = r.p_event_relative.get(d - 1).copied().unwrap_or(false);
-        let clipped = r.steps.last().is_some_and(|s| s.clipped);
-        // A subnormal p_γ,d (1.5e-323 before a far threshold's events) is
-        // zero for the idle chain: its geometric tail overflows.
-        let waiting = (relative && p < f64::MIN_POSITIVE)
-            || ((relative || p > crate::tolerances::AUTO_P_RESOLVED) && m.transient());
-        if clipped || waiting {
-            return false;
-        }
-        m.settled(tol)
-    };
-    (mon, rule)
-}
-
-/// Warn when `delays = "auto"` stopped at `numerics.max_delays` before the
-/// horizon tolerance was met.
-pub(crate) fn warn_unsettled(est: &HorizonEstimate, params: &EvolutionParams) {
-    let ev_err = est.expected_variance.map_or(0.0, |v| v.error / v.value.abs());
-    if est.reliability.error > params.horizon_tol || ev_err > params.horizon_tol {
+/// Whether the request runs in the far-threshold regime ([`super::far`]),
+/// decided once for its base and refined runs: wherever the regime holds,
+/// except that a request for every density (`DensitySelection::All`:
+/// majorization, `[output] densities = "all"`) stays on the grids where
+/// they can start (their cut work over `d_max` delays within the limit).
+/// The closed form keeps no densities; a warning says so when some were
+/// asked for (far thresholds on grids take minutes: `A = 1.2`, `Δ = 2000`
+/// ran more than five on the development machine).
+fn far_regime(req: &EvolutionRequest, d_max: usize) -> Result<bool, EtdeError> {
+    let Schedule::Thresholds(_) = &req.schedule else { return Ok(false) };
+    let pb = problem(req, req.schedule.values_to(d_max));
+    pb.validate()?;
+    if !super::far::applies(&pb) {
+        return Ok(false);
+    }
+    if req.keep == DensitySelection::All && super::evolve::grid_admits(&pb, &req.params) {
+        return Ok(false);
+    }
+    if req.keep != DensitySelection::None {
         tracing::warn!(
-            delays = est.delays,
-            reliability_error = est.reliability.error,
-            expected_variance_relative_error = ev_err,
-            "delays = \"auto\" reached numerics.max_delays = {} before numerics.horizon_tol = {:e}; \
-             the horizon error estimates say how far off the results are",
-            params.max_delays,
-            params.horizon_tol
+            "the thresholds lie in the far-threshold regime (unstable plant, thresholds and margins beyond \
+             {} noise standard deviations): computed in closed form, which keeps no densities \
+             ([output] densities = \"all\" keeps the grids where they can run)",
+            super::far::FAR_SIGMAS
         );
     }
+    Ok(true)
 }
 
-/// `ln P̂_d` from `ln P̂_{d−1}` for `P̂_d = A² P̂_{d−1} + Σw`, in logs so
-/// that it stays finite where `P̂_d` itself exceeds f64 (`|A| = 2` beyond
-/// `d = 511`, windowed horizons of 10⁴ delays).
-pub(crate) fn ln_bound_next(ln_prev: f64, a2: f64, noise_var: f64) -> f64 {
-    if a2 == 0.0 {
-        return noise_var.ln();
-    }
-    // ln(A² e^L + q) = ln A² + L + ln(1 + q e^{−L}/A²).
-    let rest = (noise_var.ln() - ln_prev - a2.ln()).exp();
-    if rest.is_finite() {
-        a2.ln() + ln_prev + rest.ln_1p()
-    } else {
-        noise_var.ln() + (a2.ln() + ln_prev - noise_var.ln()).exp().ln_1p()
-    }
+fn finish(
+    result: EvolutionResult,
+    refined: Option<EvolutionResult>,
+    horizon: Option<HorizonEstimate>,
+) -> Evolution {
+    let estimate = refined.as_ref().map(|fine| ErrorEstimate::between(&result, fine));
+    Evolution { result, refined, estimate, horizon }
 }
 
-/// Estimated multiply-adds of the costliest cut transform over `d = 1..=D` (each
-/// step evaluates `Ψ` at every retained mode from every Gauss–Legendre node
-/// on `[−Δ, Δ]`, whose count grows like `(1 + |A|) Δ ω_cut`; the modes grow
-/// like `L_d ω_cut` with `L_d ∝ |A|^d`): the cost that makes large `|A|`
-/// slow. `delta_hint` is the largest given threshold (0 for targets: then a
-/// Gaussian-quantile guess of 8σ of the bound).
-fn cut_work(
-    problem: &EvolutionProblem,
-    params: &EvolutionParams,
-    omega_cut: f64,
-    cap: f64,
-    delta_hint: f64,
-) -> f64 {
-    let (a2, abs_a) = (problem.a * problem.a, problem.a.abs());
-    let mut p_hat = problem.noise_var;
-    let mut work = 0.0;
-    for _ in 1..=problem.delays() {
-        let half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap);
-        let delta = if delta_hint > 0.0 { delta_hint } else { 8.0 * p_hat.sqrt() }.min(half_width);
-        p_hat = a2 * p_hat + problem.noise_var;
-        let next_half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap).max(abs_a * half_width.min(cap));
-        let nodes =
-            (2.0 * delta * (1.0 + abs_a) * omega_cut / params.panel_phase).ceil() * params.panel_nodes as f64;
-        let modes = omega_cut * next_half_width / std::f64::consts::PI;
-        work = f64::max(work, nodes * modes);
-        if !work.is_finite() || work > 1e30 {
-            break;
+/// A request with a delivery law by failure run: the class-resolved
+/// evolution, over a fixed horizon or `delays = "auto"` (the horizon
+/// monitor continues the idle chain with each delay's delivery `s̄_d`).
+fn solve_classes(
+    req: &EvolutionRequest,
+    law: &DeliveryLaw,
+    par: Par,
+    progress: &Progress,
+) -> Result<Evolution, EtdeError> {
+    let plant = problem(req, Vec::new());
+    let limit = match req.horizon {
+        Horizon::Auto { limit } => limit,
+        Horizon::Fixed(_) => None,
+    };
+    let one = |params: &EvolutionParams,
+               values: &[f64],
+               stop: &mut dyn FnMut(&EvolutionResult, &ClassTable) -> bool|
+     -> Result<(EvolutionResult, ClassTable), EtdeError> {
+        let rule = match req.schedule {
+            Schedule::Thresholds(_) => ClassRule::Thresholds(values),
+            Schedule::Targets(_) => ClassRule::Targets(values),
+        };
+        let out = evolve_classes(&plant, law, params, &req.keep, rule, stop, progress)?;
+        if req.schedule.is_targets() {
+            super::threshold::check_targets_met(&out.0, values)?;
         }
-    }
-    work
+        Ok(out)
+    };
+    let refined = req.params.refined();
+    let ((result, table), fine, horizon) = match req.horizon {
+        Horizon::Fixed(d) => {
+            let values = req.schedule.values_to(d);
+            let (base, fine) = match req.estimate {
+                Estimate::None => (one(&req.params, &values, &mut |_, _| false)?, None),
+                Estimate::Refined => {
+                    let (b, f) = par.join(
+                        || one(&req.params, &values, &mut |_, _| false),
+                        || one(&refined, &values, &mut |_, _| false),
+                    );
+                    (b?, Some(f?.0))
+                }
+            };
+            (base, fine, None)
+        }
+        Horizon::Auto { .. } => {
+            let (d_max, min_d) = match &req.schedule {
+                Schedule::Thresholds(t) => {
+                    (req.params.max_delays.max(t.len()), t.len().max(super::evolve::MIN_AUTO_DELAYS))
+                }
+                Schedule::Targets(t) => (t.len(), super::evolve::MIN_AUTO_DELAYS),
+            };
+            let values = req.schedule.values_to(d_max);
+            let mut mon = HorizonMonitor::new(law.at(0, 0), req.noise_var, limit);
+            let tol = req.params.horizon_tol;
+            let mut stop = |r: &EvolutionResult, t: &ClassTable| {
+                let d = r.delays();
+                mon.push_delivered(r.p_event[d - 1], r.variance_predicted[d], t.delivery[d - 1]);
+                let clipped = r.steps.last().is_some_and(|s| s.clipped);
+                d >= min_d && !clipped && mon.settled(tol)
+            };
+            let base = one(&req.params, &values, &mut stop)?;
+            let est = mon.estimate();
+            super::evolve::warn_unsettled(&est, &req.params);
+            let fine = match req.estimate {
+                Estimate::None => None,
+                Estimate::Refined => Some(one(&refined, &values[..base.0.delays()], &mut |_, _| false)?.0),
+            };
+            (base, fine, Some(est))
+        }
+    };
+    let estimate = fine.as_ref().map(|f| ErrorEstimate::between(&result, f));
+    let _ = table;
+    Ok(Evolution { result, refined: fine, estimate, horizon })
 }
 
-/// Estimated multiply-adds of the cut transforms of a class-resolved
-/// evolution with `classes` classes along `problem.thresholds` (their
-/// largest value for every step; the costliest step times the steps).
-pub fn class_evolution_work(problem: &EvolutionProblem, params: &EvolutionParams, classes: usize) -> f64 {
-    let Ok(stepper) = Stepper::new(*params, problem.noise_var) else { return f64::INFINITY };
-    let hint = crate::reduce::max_nan(problem.thresholds.iter().copied());
-    let window = Window::new(problem.a.abs(), problem.noise_var, hint, stepper.omega_cut(), params);
-    let cap = window.map_or(f64::INFINITY, |w| w.half_width());
-    cut_work(problem, params, stepper.omega_cut(), cap, hint) * problem.delays() as f64 * classes as f64
-}
-
-/// Whether the grids can start along `problem.thresholds`: the window they
-/// need and the cut work of the costliest step within bounds (the checks
-/// of the evolution's start, without the evolution).
-pub(crate) fn grid_admits(problem: &EvolutionProblem, params: &EvolutionParams) -> bool {
-    let Ok(stepper) = Stepper::new(*params, problem.noise_var) else { return false };
-    let hint = crate::reduce::max_nan(problem.thresholds.iter().copied());
-    let window = Window::new(problem.a.abs(), problem.noise_var, hint, stepper.omega_cut(), params);
-    let cap = window.map_or(f64::INFINITY, |w| w.half_width());
-    check_cut_work(problem, params, stepper.omega_cut(), cap, hint).is_ok()
-}
-
-/// Refuse, before the first step, an evolution whose cut transforms (with
-/// the refined twin run's) would take more than about ten seconds
-/// ([`crate::tolerances::MAX_CUT_WORK`] multiply-adds): `|A| ≳ 250` with
-/// `D = 2`, `|A| ≳ 40` with `D = 3`.
-pub(crate) fn check_cut_work(
-    problem: &EvolutionProblem,
+/// One run over `d_max` delays at `params`.
+fn run(
+    req: &EvolutionRequest,
     params: &EvolutionParams,
-    omega_cut: f64,
-    cap: f64,
-    delta_hint: f64,
-) -> Result<(), EtdeError> {
-    let work = cut_work(problem, params, omega_cut, cap, delta_hint);
-    tracing::debug!(work, "estimated cut-transform work");
-    // An infinite estimate is a grid beyond numerics.max_points: refused there.
-    if work.is_finite() && work > crate::tolerances::MAX_CUT_WORK {
-        let a = crate::error::short(problem.a.abs());
-        return Err(invalid(
-            "system.A",
-            problem.a,
-            &format!(
-                "with thresholds.delays = {} the grid engine needs about {work:.1e} operations for one step's cut \
-                 transforms (the work grows like |A|^(D+1); at most {:.0e}, about ten seconds): |A| = {a} per \
-                 period spreads the error {a}-fold per step. Sample faster (a smaller |A| per period), or shorten \
-                 thresholds.delays",
-                problem.delays(),
-                crate::tolerances::MAX_CUT_WORK,
-            ),
-        ));
+    d_max: usize,
+    far: bool,
+    progress: &Progress,
+) -> Result<EvolutionResult, EtdeError> {
+    let values = req.schedule.values_to(d_max);
+    let mut never = |_: &EvolutionResult| false;
+    match &req.schedule {
+        Schedule::Thresholds(_) => {
+            let problem = problem(req, values);
+            along_thresholds(&problem, params, &req.keep, far, &mut never, progress)
+        }
+        Schedule::Targets(_) => super::threshold::along_targets(
+            &problem(req, Vec::new()),
+            &req.keep,
+            &values,
+            params,
+            &mut never,
+            progress,
+        ),
     }
-    Ok(())
 }
 
-/// Bytes of one kept density of `n` points (values, plus the grid it
-/// implies when written).
-fn density_bytes(n: usize) -> u64 {
-    16 * n as u64
-}
-
-/// What the evolution loop knows of its rule's inputs in advance.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Inputs {
-    /// The largest threshold (it sizes the long-horizon window; 0 when
-    /// unknown).
-    pub(crate) delta_hint: f64,
-    /// The delay from which the inputs no longer change.
-    pub(crate) constant_from: usize,
-}
-
-/// The evolution loop, with `rule(d, φ_{d−1}, stepper, mixture)` choosing `Δ_d`
-/// (given values, or a root-find for a target event probability), for
-/// `d = 1..=D` with `D = problem.delays()`, or fewer when `stop` (called
-/// after each step with the result so far, densities excepted) says so.
-/// `delta_hint` is the largest threshold known in advance (it sizes the
-/// long-horizon window; 0 when unknown). From delay `constant_from` on the
-/// rule's inputs do not change: once the evolution is stationary there
-/// ([`is_stationary`]) the remaining delays repeat its last step (recorded
-/// in `stationary_from`), so long horizons of settled loops cost what their
-/// transient costs.
-pub(crate) fn evolve_with_rule(
+/// The evolution along given thresholds: in closed form in the
+/// far-threshold regime ([`far_regime`]), else on grids.
+fn along_thresholds(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     keep: &DensitySelection,
-    inputs: Inputs,
-    mut rule: impl FnMut(usize, &Density1, &mut Stepper, &TailMixture) -> Result<f64, EtdeError>,
+    far: bool,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
-    let Inputs { delta_hint, constant_from } = inputs;
-    let d_max = problem.delays();
-    let mut run = Evolution::start(problem, params, keep, delta_hint)?;
-    for d in 1..=d_max {
-        run.step(d, &mut rule)?;
-        progress.report_or_stop("evolution (base and refined runs side by side): delay", d, Some(d_max))?;
-        if stop(&run.res) {
-            break;
-        }
-        let period = run.stationary_period();
-        if let (true, Some(period)) = (d < d_max && d >= constant_from, period) {
-            run.repeat(d, period, stop, progress)?;
-            break;
-        }
-    }
-    Ok(run.finish())
-}
-
-/// The first grid's half-width: `c √Σw`, or with `|A| > 1` wide enough
-/// that the grid's growth by `|A|` per step never needs padding (up to the
-/// window's half-width `cap`, which stops the growth).
-pub(crate) fn initial_half_width(problem: &EvolutionProblem, params: &EvolutionParams, cap: f64) -> f64 {
-    let a2 = problem.a * problem.a;
-    let abs_a = problem.a.abs();
-    let need_of = |p_hat: f64| (params.domain_sigmas * p_hat.sqrt()).min(cap);
-    let mut l0 = need_of(problem.noise_var);
-    if abs_a > 1.0 {
-        let (mut p_hat, mut scale) = (problem.noise_var, 1.0);
-        for _ in 1..=problem.delays() {
-            p_hat = a2 * p_hat + problem.noise_var;
-            scale *= abs_a;
-            let need = need_of(p_hat);
-            l0 = l0.max(need / scale);
-            if need >= cap || !scale.is_finite() {
-                break;
-            }
-        }
-    }
-    l0
-}
-
-/// The result at `d = 0` (`φ_0 = first`), with room for `delays` more.
-pub(crate) fn empty_result(first: &Density1, noise_var: f64, delays: usize) -> EvolutionResult {
-    EvolutionResult {
-        p_event: Vec::with_capacity(delays.min(1 << 16)),
-        thresholds: Vec::new(),
-        variance_predicted: vec![first.variance()],
-        variance_bound: vec![noise_var],
-        variance_bound_log10: vec![noise_var.log10()],
-        mean: vec![first.mean],
-        densities: Vec::new(),
-        density_delays: Vec::new(),
-        grid_points: vec![first.grid.n()],
-        resolved_radius: vec![first.resolved_radius()],
-        mass_outside_bound: vec![normal::two_sided_tail(first.grid.half_width(), noise_var)],
-        steps: Vec::new(),
-        p_event_relative: Vec::new(),
-        stationary_from: None,
-        classes: None,
+    if far {
+        super::far::in_closed_form(problem, &DensitySelection::None, stop, progress)
+    } else {
+        super::evolve::on_grids(problem, params, keep, stop, progress)
     }
 }
 
-/// The densities kept so far and their memory.
-#[derive(Debug)]
-struct Keeper<'a> {
-    keep: &'a DensitySelection,
-    max_memory: u64,
-    bytes: u64,
+/// The scalar problem of the request with thresholds `thresholds`.
+fn problem(req: &EvolutionRequest, thresholds: Vec<f64>) -> EvolutionProblem {
+    EvolutionProblem { a: req.a, noise_var: req.noise_var, thresholds, delivery: req.delivery }
 }
 
-impl Keeper<'_> {
-    /// Keep `φ_d` in `res` when the selection asks for it, within
-    /// `numerics.max_memory`.
-    fn keep(&mut self, d: usize, den: &Density1, res: &mut EvolutionResult) -> Result<(), EtdeError> {
-        if self.keep.keeps(d) {
-            self.bytes += density_bytes(den.grid.n());
-            if self.bytes > self.max_memory {
-                return Err(EtdeError::Numerics(format!(
-                    "keeping the densities phi_0..phi_{d} needs more than numerics.max_memory = {} bytes; \
-                     choose fewer with [output] densities (e.g. \"none\" or [0, 1, 2]) or raise numerics.max_memory",
-                    self.max_memory
-                )));
-            }
-            res.densities.push(den.clone());
-            res.density_delays.push(d);
+/// `delays = "auto"`: the run up to the longest horizon, stopped by the
+/// horizon monitor; a warning when `numerics.max_delays` came first.
+fn run_auto(
+    req: &EvolutionRequest,
+    limit: Option<f64>,
+    far: bool,
+    progress: &Progress,
+) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
+    let params = &req.params;
+    let listed = req.schedule.len();
+    let (d_max, min_d) = match &req.schedule {
+        // The list is the start of a sequence whose last value repeats.
+        Schedule::Thresholds(t) => {
+            problem(req, t.clone()).validate()?;
+            (params.max_delays.max(listed), listed.max(super::evolve::MIN_AUTO_DELAYS))
         }
-        Ok(())
-    }
-}
-
-/// The evolution loop's state after delay `d`: the result so far, `φ_d`
-/// (and `φ_{d−1}`), the bound `P̂_d` and the error-bound bookkeeping.
-struct Evolution<'a> {
-    problem: &'a EvolutionProblem,
-    a2: f64,
-    /// `c` of the grid's half-width `c √P̂_d`.
-    sigmas: f64,
-    window: Option<Window>,
-    /// The window's half-width (infinite without one).
-    cap: f64,
-    stepper: Stepper,
-    mixture: TailMixture,
-    keeper: Keeper<'a>,
-    res: EvolutionResult,
-    current: Density1,
-    previous: Option<Density1>,
-    p_hat: f64,
-    ln_p_hat: f64,
-    leak_acc: f64,
-    full_bound: f64,
-    clipped: usize,
-}
-
-impl<'a> Evolution<'a> {
-    /// The state at `d = 0`: `φ_0` on a grid wide enough for the horizon.
-    fn start(
-        problem: &'a EvolutionProblem,
-        params: &EvolutionParams,
-        keep: &'a DensitySelection,
-        delta_hint: f64,
-    ) -> Result<Self, EtdeError> {
-        let a2 = problem.a * problem.a;
-        let abs_a = problem.a.abs();
-        let stepper = Stepper::new(*params, problem.noise_var)?;
-        let window = Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
-        let cap = window.map_or(f64::INFINITY, |w| w.half_width());
-        check_cut_work(problem, params, stepper.omega_cut(), cap, delta_hint)?;
-        let first = stepper.initial(initial_half_width(problem, params, cap))?;
-        let mut res = empty_result(&first, problem.noise_var, problem.delays());
-        let mixture = TailMixture::new(problem.a, problem.noise_var);
-        let mut keeper = Keeper { keep, max_memory: params.max_memory, bytes: 0 };
-        keeper.keep(0, &first, &mut res)?;
-        Ok(Self {
-            problem,
-            a2,
-            sigmas: params.domain_sigmas,
-            window,
-            cap,
-            stepper,
-            mixture,
-            keeper,
-            res,
-            current: first,
-            previous: None,
-            p_hat: problem.noise_var,
-            ln_p_hat: problem.noise_var.ln(),
-            leak_acc: 0.0,
-            full_bound: 0.0,
-            clipped: 0,
-        })
-    }
-
-    /// `P̂_d` and `ln P̂_d` from their values at `d − 1`.
-    fn advance_bound(&mut self) {
-        self.p_hat = self.a2 * self.p_hat + self.problem.noise_var;
-        self.ln_p_hat = ln_bound_next(self.ln_p_hat, self.a2, self.problem.noise_var);
-    }
-
-    /// Delay `d`: `Δ_d` from the rule, the step `φ_{d−1} → φ_d`, the
-    /// mixture's step and the bound, recorded in the result.
-    fn step(
-        &mut self,
-        d: usize,
-        rule: &mut impl FnMut(usize, &Density1, &mut Stepper, &TailMixture) -> Result<f64, EtdeError>,
-    ) -> Result<(), EtdeError> {
-        let problem = self.problem;
-        let delta = rule(d, &self.current, &mut self.stepper, &self.mixture)?;
-        self.advance_bound();
-        let spec = StepSpec {
-            a: problem.a,
-            delta,
-            delivery: problem.delivery,
-            min_half_width: (self.sigmas * self.p_hat.sqrt()).min(self.cap),
-            window: self.window,
-        };
-        let (next, report) = self.stepper.step(&self.current, &spec)?;
-        tracing::debug!(d, n = next.grid.n(), modes = report.modes, nodes = report.nodes, "step");
-        if !report.p_event.is_finite() || !next.second_moment.is_finite() {
-            return Err(EtdeError::Numerics(format!("non-finite p_event or moment at d = {d}")));
+        // The list runs to the longest horizon.
+        Schedule::Targets(_) => (listed, super::evolve::MIN_AUTO_DELAYS),
+    };
+    let (mut mon, mut rule) =
+        super::evolve::auto_stop(req.delivery, req.noise_var, limit, min_d, params.horizon_tol);
+    let values = req.schedule.values_to(d_max);
+    let mut stop = |r: &EvolutionResult| rule(&mut mon, r);
+    let res = match &req.schedule {
+        Schedule::Thresholds(_) => {
+            along_thresholds(&problem(req, values), params, &req.keep, far, &mut stop, progress)?
         }
-        self.clipped += usize::from(report.clipped);
-        // Small event probabilities from the mixture (relative accuracy),
-        // then the mixture moves on to φ_d.
-        let relative = report.p_event < SMALL_P && self.mixture.enabled();
-        let p_event = if relative { self.mixture.tail(delta) } else { report.p_event };
-        if report.clipped {
-            self.mixture.disable("a threshold beyond the grid was clipped");
-        }
-        {
-            let (nodes, weights, phi) = self.stepper.last_cut();
-            let coefficients = self.mixture.cut_coefficients(nodes, weights, phi);
-            let c_in = 1.0 / (1.0 - report.p_event * problem.delivery);
-            let c_out = (1.0 - problem.delivery) * c_in;
-            self.mixture.advance(c_out, problem.delivery * c_in, nodes, coefficients);
-        }
-        let bound = match (next.resolved, self.window) {
-            (Some(_), Some(w)) => {
-                // The aliasing bound of the last full grid, plus what the far
-                // part can leak back in each windowed step.
-                self.leak_acc += w.leak_per_step();
-                self.full_bound + self.leak_acc
-            }
-            _ => {
-                self.full_bound = normal::two_sided_tail(next.grid.half_width(), self.p_hat);
-                self.full_bound
-            }
-        };
-        let res = &mut self.res;
-        res.p_event.push(p_event);
-        res.p_event_relative.push(relative);
-        res.thresholds.push(delta);
-        res.variance_predicted.push(next.variance());
-        res.variance_bound.push(self.p_hat.min(f64::MAX));
-        res.variance_bound_log10.push(self.ln_p_hat * std::f64::consts::LOG10_E);
-        res.mean.push(next.mean);
-        res.grid_points.push(next.grid.n());
-        res.resolved_radius.push(next.resolved_radius());
-        res.mass_outside_bound.push(bound);
-        res.steps.push(report);
-        self.keeper.keep(d, &next, res)?;
-        self.previous.replace(std::mem::replace(&mut self.current, next));
-        Ok(())
-    }
-
-    /// The period (1 or 2) over which the evolution is stationary, if it is.
-    fn stationary_period(&self) -> Option<usize> {
-        if is_stationary(&self.res, 1) {
-            Some(1)
-        } else if is_stationary(&self.res, 2) {
-            Some(2)
-        } else {
-            None
-        }
-    }
-
-    /// Stationary after delay `d`: repeat the last `period` steps for
-    /// `d + 1..=D` (the bound and the leak bookkeeping go on by their
-    /// recursions), until `stop` says so.
-    fn repeat(
-        &mut self,
-        d: usize,
-        period: usize,
-        stop: &mut dyn FnMut(&EvolutionResult) -> bool,
-        progress: &Progress,
-    ) -> Result<(), EtdeError> {
-        let d_max = self.problem.delays();
-        self.res.stationary_from = Some(d + 1);
-        let radius = self.res.resolved_radius[d + 1 - period..].iter().copied().fold(f64::INFINITY, f64::min);
-        for dd in d + 1..=d_max {
-            let (k, j) = (dd - period, dd - period - 1);
-            self.advance_bound();
-            let bound = match (self.current.resolved, self.window) {
-                (Some(_), Some(w)) => {
-                    self.leak_acc += w.leak_per_step();
-                    self.full_bound + self.leak_acc
-                }
-                // The smaller cell of the cycle: the larger (safe) bound.
-                _ => normal::two_sided_tail(radius, self.p_hat),
-            };
-            let res = &mut self.res;
-            res.p_event.push(res.p_event[j]);
-            res.p_event_relative.push(res.p_event_relative[j]);
-            res.thresholds.push(res.thresholds[j]);
-            res.variance_predicted.push(res.variance_predicted[k]);
-            res.variance_bound.push(self.p_hat.min(f64::MAX));
-            res.variance_bound_log10.push(self.ln_p_hat * std::f64::consts::LOG10_E);
-            res.mean.push(res.mean[k]);
-            res.grid_points.push(res.grid_points[k]);
-            res.resolved_radius.push(res.resolved_radius[k]);
-            res.mass_outside_bound.push(bound);
-            res.steps.push(res.steps[j]);
-            let density =
-                if (dd - d).is_multiple_of(period) { Some(&self.current) } else { self.previous.as_ref() };
-            if let Some(den) = density {
-                self.keeper.keep(dd, den, res)?;
-            }
-            if dd.is_multiple_of(4096) {
-                progress.report_or_stop(
-                    "evolution (stationary: repeating the last step): delay",
-                    dd,
-                    Some(d_max),
-                )?;
-            }
-            if stop(res) {
-                break;
-            }
-        }
-        Ok(())
-    }
-
-    /// The result, with a warning when thresholds were clipped.
-    fn finish(self) -> EvolutionResult {
-        if self.clipped > 0 {
-            tracing::warn!(
-                steps = self.clipped,
-                "thresholds beyond the grid cell were clipped to it (p_event is then the mass outside the cell, \
-                 within mass_outside_grid_bound)"
-            );
-        }
-        self.res
-    }
+        Schedule::Targets(_) => super::threshold::along_targets(
+            &problem(req, Vec::new()),
+            &req.keep,
+            &values,
+            params,
+            &mut stop,
+            progress,
+        )?,
+    };
+    let est = mon.estimate();
+    super::evolve::warn_unsettled(&est, params);
+    Ok((res, est))
 }

@@ -168,7 +168,7 @@ impl Stepper {
 
     /// The cut quadrature of the last step: nodes `x_q` on `[−Δ, Δ]`, weights
     /// `w_q` and the values `φ_{d−1}(x_q)` (from the interpolant).
-    pub fn last_cut(&self) -> (&[f64], &[f64], &[f64]) {
+    pub(crate) fn last_cut(&self) -> (&[f64], &[f64], &[f64]) {
         (&self.cut_nodes, &self.cut_weights, &self.phi_nodes)
     }
 
@@ -179,12 +179,12 @@ impl Stepper {
 
     /// Frequency beyond which every `φ_d`, `d ≥ 0`, has a transform below
     /// `band_eps`.
-    pub fn omega_cut(&self) -> f64 {
+    pub(crate) fn omega_cut(&self) -> f64 {
         self.omega_cut
     }
 
     /// The grid used for a density on `[−half_width, half_width)`.
-    pub fn grid_for(&self, half_width: f64) -> Result<Grid1, EtdeError> {
+    pub(crate) fn grid_for(&self, half_width: f64) -> Result<Grid1, EtdeError> {
         self.grid_with(half_width, self.params.oversample)
     }
 
@@ -194,30 +194,45 @@ impl Stepper {
         // Checked before any allocation or size arithmetic: an overflowing
         // variance gives an infinite half-width here, never a loop.
         if !(want.is_finite() && want <= self.params.max_points as f64) {
-            return Err(EtdeError::Numerics(format!(
-                "a grid of half-width {half_width:.4e} needs {want:.3e} points, more than numerics.max_points = {}; \
-                 lower thresholds.delays, or raise numerics.max_points",
-                self.params.max_points
-            )));
+            return Err(EtdeError::Limit {
+                key: "numerics.max_points".into(),
+                needed: want,
+                limit: self.params.max_points as f64,
+                msg: format!(
+                    "a grid of half-width {half_width:.4e} needs {want:.3e} points, more than numerics.max_points = {}; \
+                     lower thresholds.delays, or raise numerics.max_points",
+                    self.params.max_points
+                ),
+            });
         }
         let n = etde_kernels::next_smooth((want as usize).max(self.params.min_points));
         // A step holds about eight buffers of this length (samples, padded
         // samples, spectra, scratch), complex ones counting twice.
         let bytes = 96.0 * n as f64;
         if bytes > self.params.max_memory as f64 {
-            return Err(EtdeError::Numerics(format!(
-                "a grid of {n} points needs about {} for one step, more than numerics.max_memory = {}; \
-                 lower numerics.max_points (or numerics.window_points)",
-                crate::limits::human_bytes(bytes),
-                crate::limits::human_bytes(self.params.max_memory as f64)
-            )));
+            return Err(EtdeError::Limit {
+                key: "numerics.max_memory".into(),
+                needed: bytes,
+                limit: self.params.max_memory as f64,
+                msg: format!(
+                    "a grid of {n} points needs about {} for one step, more than numerics.max_memory = {}; \
+                     lower numerics.max_points (or numerics.window_points)",
+                    crate::limits::human_bytes(bytes),
+                    crate::limits::human_bytes(self.params.max_memory as f64)
+                ),
+            });
         }
         if n > self.params.max_points {
-            return Err(EtdeError::Numerics(format!(
-                "a grid of half-width {half_width:.4e} needs {n} points, more than numerics.max_points = {}; \
-                 lower thresholds.delays, or raise numerics.max_points",
-                self.params.max_points
-            )));
+            return Err(EtdeError::Limit {
+                key: "numerics.max_points".into(),
+                needed: n as f64,
+                limit: self.params.max_points as f64,
+                msg: format!(
+                    "a grid of half-width {half_width:.4e} needs {n} points, more than numerics.max_points = {}; \
+                     lower thresholds.delays, or raise numerics.max_points",
+                    self.params.max_points
+                ),
+            });
         }
         Ok(Grid1::with_half_width(n, half_width)?)
     }
@@ -227,7 +242,7 @@ impl Stepper {
     }
 
     /// `φ_0 = N(0, Σw)` on a grid of the given half-width.
-    pub fn initial(&self, half_width: f64) -> Result<Density1, EtdeError> {
+    pub(crate) fn initial(&self, half_width: f64) -> Result<Density1, EtdeError> {
         let grid = self.grid_for(half_width)?;
         let values = grid.points().iter().map(|&x| normal::pdf(x, self.noise_var)).collect();
         Ok(Density1::new(grid, values, 0.0, self.noise_var, self.omega_cut))
@@ -240,7 +255,7 @@ impl Stepper {
 
     /// As [`Self::step`], with pre-built transforms (for benchmarks that
     /// hold plans fixed).
-    pub fn step_with_transforms(
+    pub(crate) fn step_with_transforms(
         &mut self,
         prev: &Density1,
         spec: &StepSpec,

@@ -100,7 +100,7 @@ impl TailMixture {
 
     /// Stop keeping the history (too large, over budget, or a cut that the
     /// grid clipped); small probabilities are then absolute only.
-    pub fn disable(&mut self, why: &str) {
+    pub(crate) fn disable(&mut self, why: &str) {
         if self.enabled {
             tracing::warn!(
                 "small event probabilities are accurate in absolute terms only from here on: {why}"
@@ -121,12 +121,12 @@ impl TailMixture {
     }
 
     /// Whether the history is complete (not dropped for size).
-    pub fn enabled(&self) -> bool {
+    pub(crate) fn enabled(&self) -> bool {
         self.enabled
     }
 
     /// Why the history was dropped, once it was.
-    pub fn disabled_because(&self) -> Option<&str> {
+    pub(crate) fn disabled_because(&self) -> Option<&str> {
         self.why_disabled.as_deref()
     }
 
@@ -181,7 +181,7 @@ impl TailMixture {
     /// The cut measure `w_q φ(x_q)` with relatively accurate small values:
     /// `phi_nodes` from the grid are replaced by the mixture's where they are
     /// below [`SMALL_VALUE`] of their largest.
-    pub fn cut_coefficients(&self, nodes: &[f64], weights: &[f64], phi_nodes: &[f64]) -> Vec<f64> {
+    pub(crate) fn cut_coefficients(&self, nodes: &[f64], weights: &[f64], phi_nodes: &[f64]) -> Vec<f64> {
         let peak = crate::reduce::max_nan(phi_nodes.iter().copied());
         nodes
             .iter()
@@ -196,7 +196,7 @@ impl TailMixture {
     /// Advance to the next density: everything is pushed and scaled by
     /// `c_out`, and the cut piece `(nodes, coefficients)` enters with weight
     /// `s c_in`.
-    pub fn advance(&mut self, c_out: f64, s_c_in: f64, nodes: &[f64], coefficients: Vec<f64>) {
+    pub(crate) fn advance(&mut self, c_out: f64, s_c_in: f64, nodes: &[f64], coefficients: Vec<f64>) {
         if self.enabled && self.over_budget() {
             self.disable("the Gaussian-mixture history exceeded its evaluation budget");
         }

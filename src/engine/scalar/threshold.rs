@@ -7,8 +7,8 @@
 //! `q'(Δ) = φ(Δ) + φ(−Δ)`; a bracketed Newton iteration solves
 //! `1 − q(Δ) = p`.
 
+use super::evolve::{evolve_with_rule, DensitySelection, EvolutionProblem, EvolutionResult, Inputs};
 use super::params::EvolutionParams;
-use super::solve::{evolve_with_rule, DensitySelection, EvolutionProblem, EvolutionResult, Inputs};
 use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
@@ -126,7 +126,7 @@ pub fn central_mass(den: &Density1, radii: &[f64]) -> Result<Vec<f64>, EtdeError
 
 /// `φ` upsampled `factor` times on the same cell, by zero-padding its
 /// transform (exact for the band-limited interpolant).
-pub fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, Vec<f64>), EtdeError> {
+pub(crate) fn upsample(den: &Density1, factor: usize) -> Result<(etde_kernels::Grid1, Vec<f64>), EtdeError> {
     let grid = den.grid;
     let mut planner = SpectralPlanner::new();
     let mut work = den.values.clone();
@@ -172,7 +172,7 @@ pub(crate) fn along_targets(
         &problem,
         params,
         keep,
-        Inputs { delta_hint: 0.0, constant_from: super::solve::constant_from(targets) },
+        Inputs { delta_hint: 0.0, constant_from: super::evolve::constant_from(targets) },
         |d, prev, _stepper, mixture| {
             let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.

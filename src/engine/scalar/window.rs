@@ -90,18 +90,18 @@ impl Window {
     }
 
     /// Smallest half-width of a windowed grid.
-    pub fn half_width(&self) -> f64 {
+    pub(crate) fn half_width(&self) -> f64 {
         self.half_width
     }
 
     /// Factor by which the taper widens the band limit.
-    pub fn band_factor(&self) -> f64 {
+    pub(crate) fn band_factor(&self) -> f64 {
         self.band_factor
     }
 
     /// Bound on the relative L¹ contribution that the removed far part can
     /// make to the window in one step (`erfc(c/√2)`).
-    pub fn leak_per_step(&self) -> f64 {
+    pub(crate) fn leak_per_step(&self) -> f64 {
         self.leak
     }
 

@@ -84,7 +84,7 @@ impl BallRule {
     }
 
     /// The points and weights on `{xᵀWx ≤ Δ²}`, `W = L Lᵀ`.
-    pub fn on_ellipsoid(&self, delta: f64, weight: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
+    pub(crate) fn on_ellipsoid(&self, delta: f64, weight: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
         let n = self.n;
         let l = weight.clone().cholesky().map(|c| c.l()).unwrap_or_else(|| DMatrix::identity(n, n));
         // x = Δ L^{-T} u.

@@ -10,7 +10,7 @@ use super::rule::{rule_for, QuadratureParams};
 /// Quadrature work (node × mixture component evaluations, both runs)
 /// above which the grid engine is preferred where it serves: about two
 /// seconds on two cores.
-pub const QUADRATURE_WORK_BUDGET: f64 = 2e8;
+pub(crate) const QUADRATURE_WORK_BUDGET: f64 = 2e8;
 
 /// Density evaluations per delay of a threshold synthesis (the
 /// root-find's steps plus the step itself).
@@ -25,7 +25,7 @@ fn weighted_spread(plant: &VectorPlant, c: &nalgebra::DMatrix<f64>) -> f64 {
 
 /// The quadrature engine's work along given thresholds, or (targets) for
 /// thresholds estimated from the Gaussian part's spread.
-pub fn quadrature_work(
+pub(crate) fn quadrature_work(
     plant: &VectorPlant,
     thresholds: &[f64],
     targets: Option<&[f64]>,
@@ -54,7 +54,7 @@ pub fn quadrature_work(
 }
 
 /// `true` when the grid engine should run a job that names no engine.
-pub fn prefer_grid(
+pub(crate) fn prefer_grid(
     plant: &VectorPlant,
     thresholds: &[f64],
     targets: Option<&[f64]>,

@@ -32,7 +32,7 @@ impl KeptDensity {
 
     /// Work of evaluating this density at `points` points (mixture
     /// components per point; a lattice's interpolation stencil).
-    pub fn evaluation_work(&self, points: usize) -> f64 {
+    pub(crate) fn evaluation_work(&self, points: usize) -> f64 {
         match self {
             Self::Mixture(m) => m.components() as f64 * points as f64,
             Self::Grid(g) => g.stencil_points() as f64 * points as f64,
@@ -56,7 +56,7 @@ impl KeptDensity {
     }
 
     /// The 2-D marginal on axes `(a, b)` at `xs × ys` (row-major).
-    pub fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+    pub(crate) fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
         match self {
             Self::Mixture(m) => m.marginal2(a, b, xs, ys),
             Self::Grid(g) => g.marginal2(a, b, xs, ys),
@@ -67,7 +67,7 @@ impl KeptDensity {
     /// its error estimate (the change from a lattice half as fine per axis), or
     /// `None` where not available (the mixture for n = 3: it has no
     /// lattice, and one fine enough costs D × nodes per point).
-    pub fn rearranged_cdf(&self, radius: &[f64]) -> Result<Option<CdfWithError>, EtdeError> {
+    pub(crate) fn rearranged_cdf(&self, radius: &[f64]) -> Result<Option<CdfWithError>, EtdeError> {
         let (fine, coarse) = match self {
             Self::Mixture(m) if m.plant().n() == 2 => {
                 let (mean, cov) = m.moments();

@@ -273,7 +273,7 @@ impl Mixture {
     /// The 2-D marginal of `φ_d` on axes `(a, b)` at the grid `xs × ys`
     /// (row-major, `xs` along the first axis): exact marginals of the
     /// mixture's Gaussians.
-    pub fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+    pub(crate) fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
         use rayon::prelude::*;
         let n = self.plant.n();
         let d = self.d;

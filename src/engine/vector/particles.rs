@@ -5,6 +5,7 @@
 //! figure its standard error; results depend on (seed, replications,
 //! particles) only, never on the thread count.
 
+pub use super::particle_params::ParticleParams;
 use super::plant::VectorPlant;
 use super::request::VectorRequest;
 use crate::engine::Schedule;
@@ -12,23 +13,6 @@ use crate::error::{invalid, EtdeError};
 use crate::par::Par;
 use etde_kernels::rng::Stream;
 use nalgebra::DMatrix;
-
-/// Tuning of the particle engine.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParticleParams {
-    /// Particles per replication.
-    pub particles: usize,
-    /// Independent replications (standard errors from their spread).
-    pub replications: usize,
-    /// Seed of the streams.
-    pub seed: u64,
-}
-
-impl Default for ParticleParams {
-    fn default() -> Self {
-        Self { particles: 20_000, replications: 16, seed: 1 }
-    }
-}
 
 /// Particle estimates with standard errors.
 #[derive(Debug, Clone)]

@@ -8,9 +8,9 @@ use crate::tolerances::{DEFINITE_MIN_RATIO, SYMMETRY_TOL};
 use nalgebra::DMatrix;
 
 /// Largest order on the quadrature engine (particles take any n).
-pub const MAX_QUADRATURE_ORDER: usize = 3;
+pub(crate) const MAX_QUADRATURE_ORDER: usize = 3;
 /// Largest order at all.
-pub const MAX_ORDER: usize = 64;
+pub(crate) const MAX_ORDER: usize = 64;
 
 /// A validated plant of order n.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,7 +22,7 @@ pub struct VectorPlant {
 }
 
 /// Check that `m` is symmetric positive definite; `key` names it.
-pub fn check_spd(m: &DMatrix<f64>, key: &str) -> Result<(), EtdeError> {
+pub(crate) fn check_spd(m: &DMatrix<f64>, key: &str) -> Result<(), EtdeError> {
     let scale = m.abs().max().max(f64::MIN_POSITIVE);
     if !m.is_square() {
         return Err(invalid(key, format!("a {}×{} matrix", m.nrows(), m.ncols()), "a square matrix"));
@@ -118,7 +118,7 @@ impl VectorPlant {
     }
 
     /// The noise's smallest standard deviation, `√λ_min(Σw)`.
-    pub fn noise_sigma_min(&self) -> f64 {
+    pub(crate) fn noise_sigma_min(&self) -> f64 {
         self.noise_cov.clone().symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min).sqrt()
     }
 
@@ -136,7 +136,7 @@ impl VectorPlant {
     /// bound on `E‖x‖²` under `φ_d` (hence on `tr Cov φ_d`) for any A when W = I. The
     /// filter only lowers the weight outside a centred ball, so it never
     /// raises `E‖x‖²`; the push raises it by at most `‖A‖₂²`. With ρ(A) in
-    /// place of ‖A‖₂ (Lemma 4, [`Self::bound_traces`]) the bound can fail
+    /// place of ‖A‖₂ (Lemma 4, `Self::bound_traces`) the bound can fail
     /// for non-normal A.
     pub fn norm_bound_traces(&self, horizon: usize) -> Vec<f64> {
         let t = self.noise_cov.trace();
@@ -153,7 +153,7 @@ impl VectorPlant {
     /// `P̂_d = ρ(A)² P̂_{d−1} + Σw`, `P̂_0 = Σw` (Lemma 4's bound on
     /// `tr Cov φ_d`; it holds for normal A, not always otherwise: see
     /// [`Self::norm_bound_traces`]).
-    pub fn bound_traces(&self, horizon: usize) -> Vec<f64> {
+    pub(crate) fn bound_traces(&self, horizon: usize) -> Vec<f64> {
         let t = self.noise_cov.trace();
         let r2 = self.rho * self.rho;
         let mut v = Vec::with_capacity(horizon + 1);

@@ -2,13 +2,28 @@
 //! [`Horizon`] (the types of the scalar engine's request), the delivery
 //! probability and the delays whose densities are kept.
 
+use super::grid::GridParams;
+use super::particle_params::ParticleParams;
 use super::plant::VectorPlant;
+use super::rule::QuadratureParams;
 use crate::engine::{Horizon, Schedule};
 use crate::error::{invalid, EtdeError};
 
-/// One order-n evolution, for any of the three engines
-/// ([`super::evolve_quadrature`], [`super::evolve_grid`],
-/// [`super::evolve_particles`]).
+/// Which order-n engine runs a request, with its settings.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum VectorEngine {
+    /// The Gaussian-mixture quadrature engine ([`super::evolve_quadrature`]).
+    Quadrature(QuadratureParams),
+    /// The lattice engine ([`super::evolve_grid`]).
+    Grid(GridParams),
+    /// The particle engine ([`super::evolve_particles`]).
+    Particles(ParticleParams),
+}
+
+/// One order-n evolution, run by [`super::solve`] on the engine it names
+/// (the quadrature engine at its defaults unless [`VectorRequest::engine`]
+/// says otherwise).
 #[derive(Debug, Clone)]
 pub struct VectorRequest<'a> {
     /// The plant.
@@ -21,13 +36,27 @@ pub struct VectorRequest<'a> {
     pub delivery: f64,
     /// The delays whose densities are kept (quadrature and grid engines).
     pub keep: Vec<usize>,
+    /// The engine that runs it.
+    pub engine: VectorEngine,
 }
 
 impl<'a> VectorRequest<'a> {
     /// The schedule over its own list (`Horizon::Fixed(len)`), keeping no
     /// density.
     pub fn new(plant: &'a VectorPlant, schedule: Schedule, delivery: f64) -> Self {
-        Self { plant, horizon: Horizon::of(&schedule), schedule, delivery, keep: Vec::new() }
+        Self {
+            plant,
+            horizon: Horizon::of(&schedule),
+            schedule,
+            delivery,
+            keep: Vec::new(),
+            engine: VectorEngine::Quadrature(QuadratureParams::default()),
+        }
+    }
+
+    /// Run on `engine`.
+    pub fn engine(self, engine: VectorEngine) -> Self {
+        Self { engine, ..self }
     }
 
     /// Keeping the densities of `keep`.

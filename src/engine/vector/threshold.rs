@@ -17,7 +17,7 @@ fn p_of(m: &Mixture, delta: f64, params: &QuadratureParams, scale: f64) -> Resul
 }
 
 /// `Δ` with `p(Δ) = target` for the current density of `m`.
-pub fn threshold_for(
+pub(crate) fn threshold_for(
     m: &Mixture,
     target: f64,
     params: &QuadratureParams,

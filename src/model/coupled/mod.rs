@@ -14,13 +14,13 @@ pub use solve::solve;
 
 /// The model error estimate of a figure from its value under the counted
 /// closure and under the next lower one ([`crate::tolerances::COUPLED_MODEL_ERROR_FACTOR`]).
-pub fn model_error(counted: f64, lower: f64) -> f64 {
+pub(crate) fn model_error(counted: f64, lower: f64) -> f64 {
     crate::tolerances::COUPLED_MODEL_ERROR_FACTOR * (counted - lower).abs()
         + crate::tolerances::COUPLED_MODEL_ERROR_FLOOR * counted.abs()
 }
 
 /// [`model_error`] of an event probability (an absolute floor).
-pub fn model_error_p(counted: f64, lower: f64) -> f64 {
+pub(crate) fn model_error_p(counted: f64, lower: f64) -> f64 {
     crate::tolerances::COUPLED_MODEL_ERROR_FACTOR * (counted - lower).abs()
         + crate::tolerances::COUPLED_P_EVENT_FLOOR
 }

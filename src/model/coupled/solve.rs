@@ -3,10 +3,7 @@
 
 use super::{CoupledLoop, CoupledNetwork, CoupledSettings};
 use crate::engine::markov::{event_rate, idle_distribution_by_delay};
-use crate::engine::scalar::{
-    solve as evolve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest,
-};
-use crate::engine::Horizon;
+use crate::engine::scalar::{solve as evolve, DeliveryLaw, EvolutionParams};
 use crate::error::EtdeError;
 use crate::model::anderson::Anderson;
 use crate::model::fixed_point::{FixedPointParams, StopReason};
@@ -67,12 +64,7 @@ fn view_of(
     settings: &CoupledSettings,
     progress: &Progress,
 ) -> Result<(LoopView, LoopView, f64, f64), EtdeError> {
-    let req = EvolutionRequest::new(lt.a, lt.noise_var, law.at(0, 0), lt.schedule.clone())
-        .params(*evo)
-        .keep(DensitySelection::None)
-        .law(law.clone());
-    let req = if lt.auto { req.horizon(Horizon::Auto { limit: None }) } else { req };
-    let ev = evolve(&req, Par::Seq, progress)?;
+    let ev = evolve(&lt.under_law(law, evo, None), Par::Seq, progress)?;
     let table = ev
         .result
         .classes

@@ -10,9 +10,7 @@
 //! in every period, contention is fresh each period and the exact
 //! intra-period model is the real network (no model error).
 
-use crate::engine::scalar::{
-    solve as evolve, DeliveryLaw, DensitySelection, EvolutionParams, EvolutionRequest,
-};
+use crate::engine::scalar::{solve as evolve, DeliveryLaw, EvolutionParams};
 use crate::engine::Schedule;
 use crate::error::EtdeError;
 use crate::model::coupled::{self, CoupledSettings};
@@ -39,7 +37,7 @@ pub struct CoupledPoint {
     pub delivery: f64,
     /// `π(I,0)`.
     pub reliability: f64,
-    /// Model error of `π(I,0)` ([`coupled::model_error`]).
+    /// Model error of `π(I,0)` (`coupled::model_error`).
     pub reliability_model_error: f64,
     /// `λ*`, the decay rate of long failure runs.
     pub failure_run_rate: f64,
@@ -116,10 +114,6 @@ fn reliability_under(
     params: &EvolutionParams,
     progress: &Progress,
 ) -> Result<f64, EtdeError> {
-    let req = EvolutionRequest::new(lt.a, lt.noise_var, law.at(0, 0), lt.schedule.clone())
-        .params(*params)
-        .keep(DensitySelection::None)
-        .law(law.clone());
-    let ev = evolve(&req, Par::Seq, progress)?;
+    let ev = evolve(&lt.under_law(law, params, None), Par::Seq, progress)?;
     Ok(ev.result.idle(law.at(0, 0)).pi_idle[0])
 }

@@ -277,7 +277,7 @@ impl GridDensity {
     }
 
     /// Lattice points one interpolation reads (the stencil's cube).
-    pub fn stencil_points(&self) -> usize {
+    pub(crate) fn stencil_points(&self) -> usize {
         let side = 2 * self.stencil.reach().max(0) as usize + 1;
         side.pow(self.plant.n() as u32)
     }
@@ -422,7 +422,7 @@ impl GridDensity {
     }
 
     /// Rounding estimate of `tr Cov φ_d` from the lattice's noise floor.
-    pub fn trace_noise(&self) -> f64 {
+    pub(crate) fn trace_noise(&self) -> f64 {
         self.trace_noise
     }
 
@@ -605,7 +605,7 @@ impl GridDensity {
     /// the density itself for n = 2; for n = 3 the trapezoid rule along the
     /// third axis (spacing the noise's smallest standard deviation, relative
     /// error ~ exp(−2π²) = 3e-9; out to `cover` standard deviations).
-    pub fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+    pub(crate) fn marginal2(&self, a: usize, b: usize, xs: &[f64], ys: &[f64]) -> Vec<f64> {
         let n = self.plant.n();
         let mut pts = Vec::with_capacity(xs.len() * ys.len() * n);
         if n == 2 {
@@ -645,7 +645,7 @@ impl GridDensity {
     /// equal volume, not a particular orientation, so the resampling is
     /// separable): cells sorted by value, cumulative mass against
     /// cumulative volume `ω_n rⁿ` (linear within a cell).
-    pub fn rearranged_cdf(&self, radius: &[f64], up: f64) -> Vec<f64> {
+    pub(crate) fn rearranged_cdf(&self, radius: &[f64], up: f64) -> Vec<f64> {
         let n = self.plant.n();
         let cc = self.frame.in_cells(&self.cov);
         let shape: Vec<usize> = (0..n)

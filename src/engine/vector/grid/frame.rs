@@ -39,7 +39,7 @@ impl Frame {
     }
 
     /// `L⁻¹`.
-    pub fn linv(&self) -> &DMatrix<f64> {
+    pub(crate) fn linv(&self) -> &DMatrix<f64> {
         &self.linv
     }
 
@@ -71,14 +71,14 @@ impl Frame {
     }
 
     /// `L⁻¹ M L⁻ᵀ`: a covariance in lattice units.
-    pub fn in_cells(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+    pub(crate) fn in_cells(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
         &self.linv * m * self.linv.transpose()
     }
 
     /// Whether this frame serves the step from the density `hold`
     /// describes: after the push `A L` the noise spans at least
     /// `resolution` cells in every direction, and the box holds what
-    /// [`Hold::half_widths`] asks.
+    /// `Hold::half_widths` asks.
     pub fn serves(
         &self,
         plant: &VectorPlant,
@@ -110,7 +110,7 @@ impl Frame {
     /// densities) and then turned by `orient` (a refit turns them so that
     /// old cells per new cell are upper triangular, which makes the
     /// resampling separable), half-widths `1/slack` times
-    /// [`Hold::half_widths`].
+    /// `Hold::half_widths`.
     pub fn fit(
         plant: &VectorPlant,
         ainv: &DMatrix<f64>,
@@ -197,7 +197,7 @@ impl Hold {
     /// deviations of `cov + A⁻¹ Σw A⁻ᵀ` (the pushed density and its noise, in
     /// the pushed frame), the Gaussian part `g N(0, Q + A⁻¹ Σw A⁻ᵀ)` down to
     /// `g · exp(−r²/2σ²) = exp(−cover²/2)`, plus the stencil.
-    pub fn half_widths(
+    pub(crate) fn half_widths(
         &self,
         linv: &DMatrix<f64>,
         ainv: &DMatrix<f64>,

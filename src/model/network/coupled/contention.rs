@@ -28,7 +28,7 @@ fn attempt_success(c: usize, pa: f64) -> f64 {
 /// attempts `persistence` (no tagged loop): the dynamic program over the
 /// number still pending. The slow, obvious form of the simulator's subset
 /// tables (`simulate::engine::AttemptTables`, which the tests compare).
-pub fn delivered_count(c: usize, persistence: &[f64]) -> Vec<f64> {
+pub(crate) fn delivered_count(c: usize, persistence: &[f64]) -> Vec<f64> {
     let mut pending = vec![0.0; c + 1];
     pending[c] = 1.0;
     for &pa in persistence {
@@ -81,7 +81,7 @@ impl ContentionTables {
     }
 
     /// `P(tagged delivered, S = j)` with the tagged loop and `c` others pending.
-    pub fn won(&self, c: usize) -> &[f64] {
+    pub(crate) fn won(&self, c: usize) -> &[f64] {
         &self.won[c]
     }
 

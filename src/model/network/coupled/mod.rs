@@ -89,13 +89,14 @@ pub struct RunDelivery {
     pub tail_reason: StopReason,
 }
 
-/// The chains a [`run_delivery`] ended with, to start the next one of a
+/// The chains a run delivery (`run_delivery_from`) ended with, to start the next one of a
 /// nearby network from (the coupled fixed point's iterations).
 #[derive(Debug, Clone, Default)]
 pub struct WarmStart(Vec<Chain>);
 
 /// `s_k` and `λ*` for every loop type.
-pub fn run_delivery(
+#[cfg(test)]
+pub(crate) fn run_delivery(
     persistence: &[f64],
     types: &[CoupledType<'_>],
     params: &CoupledParams,
@@ -106,7 +107,7 @@ pub fn run_delivery(
 
 /// [`run_delivery`] starting from `warm` where its chains fit the views,
 /// and leaving the new chains there.
-pub fn run_delivery_from(
+pub(crate) fn run_delivery_from(
     persistence: &[f64],
     types: &[CoupledType<'_>],
     params: &CoupledParams,

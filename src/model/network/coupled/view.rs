@@ -29,7 +29,7 @@ impl LoopView {
     /// event probability at the check of delay `d + 1`. Rows `d` with no
     /// `p_next` are left out. Fresh states pool delays from
     /// `fresh_cap − 1` on, run states run lengths from `run_cap` on.
-    pub fn from_classes(
+    pub(crate) fn from_classes(
         mass: &[Vec<f64>],
         p_next: &[Vec<f64>],
         fresh_cap: usize,
@@ -103,12 +103,12 @@ impl LoopView {
     }
 
     /// Run length of state `x` (0: fresh).
-    pub fn run_length(&self, x: usize) -> usize {
+    pub(crate) fn run_length(&self, x: usize) -> usize {
         self.run_len[x]
     }
 
     /// Whether `x` is a run state.
-    pub fn in_run(&self, x: usize) -> bool {
+    pub(crate) fn in_run(&self, x: usize) -> bool {
         self.run_len[x] > 0
     }
 
@@ -135,7 +135,7 @@ impl LoopView {
 
     /// The longest run length with a state of its own (the last pools the
     /// longer runs).
-    pub fn run_cap(&self) -> usize {
+    pub(crate) fn run_cap(&self) -> usize {
         self.run_len.iter().copied().max().unwrap_or(0)
     }
 }
