@@ -55,6 +55,25 @@ cluster_deps() {
 
 # The Python suite against the installed wheel, in a throwaway venv
 # (packages from PyPI; pip's cache makes a rerun quick).
+# The Rust tests that skipped (tests/common::skip appends `what: why` to
+# the log): printed and counted; with ETDE_EXPECTED_SKIPS (comma-separated
+# names, set by .ci/run) a skip of another name fails the run.
+report_skips() {
+    local log="$1" n bad
+    n="$(wc -l < "$log")"
+    echo "dev.sh: $n Rust test(s) skipped" >&2
+    sed 's/^/dev.sh:   skipped /' "$log" >&2
+    if [ -n "${ETDE_EXPECTED_SKIPS+x}" ]; then
+        bad="$(cut -d: -f1 "$log" | grep -vxF -e "" $(printf -- '-e %s ' ${ETDE_EXPECTED_SKIPS//,/ }) || true)"
+        if [ -n "$bad" ]; then
+            echo "dev.sh: unexpected skips: $(echo $bad) (ETDE_EXPECTED_SKIPS=$ETDE_EXPECTED_SKIPS)" >&2
+            rm -f "$log"
+            exit 1
+        fi
+    fi
+    rm -f "$log"
+}
+
 python_tests() {
     local tmp
     tmp="$(mktemp -d)"
@@ -70,7 +89,7 @@ python_tests() {
     # From the temp folder, `import etde` can only find the installed wheel.
     (cd "$tmp" && "$tmp/venv/bin/python" -c "import etde, sys; print('dev.sh: testing etde', etde.__version__, 'from', etde.__file__, file=sys.stderr)")
     ETDE_BIN="$PWD/target/release/etde" ETDE_EXPECT_INSTALLED=1 MPLBACKEND=Agg \
-        "$tmp/venv/bin/python" -m pytest python/tests -q -p no:cacheprovider
+        "$tmp/venv/bin/python" -m pytest python/tests -q -rs -p no:cacheprovider
 }
 
 # cmake >= 3.26 (and a build tool) for the HDF5 source build: cmake on
@@ -163,7 +182,9 @@ case "${1:-}" in
     test)
         shift
         deps
-        cargo test --release --workspace "$@"
+        skips="$(mktemp)"
+        ETDE_SKIP_LOG="$skips" cargo test --release --workspace "$@"
+        report_skips "$skips"
         python_tests
         ;;
     python)

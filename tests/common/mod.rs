@@ -7,13 +7,25 @@ use etde_kernels::{normal, GaussLegendre, Panels};
 /// A test that cannot run here says why (`skipped: …` on stderr) and
 /// returns; where `ETDE_REQUIRE` (comma-separated, set by `.ci/run`) names
 /// `what`, a skip is a failure instead, so that CI notices a machine that
-/// lost what the test needs.
+/// lost what the test needs. The skip is also counted: a line `what: why`
+/// is appended to the file `ETDE_SKIP_LOG` names (`./dev.sh test` makes it,
+/// prints the skips after the run and, with `ETDE_EXPECTED_SKIPS`, fails on
+/// one it did not expect).
 pub fn skip(what: &str, why: &str) {
     let required = std::env::var("ETDE_REQUIRE").unwrap_or_default();
     if required.split(',').any(|r| r.trim() == what) {
         panic!("the `{what}` test cannot run here ({why}) but ETDE_REQUIRE={required} requires it");
     }
     eprintln!("skipped ({what}): {why}");
+    if let Some(log) = std::env::var_os("ETDE_SKIP_LOG") {
+        use std::io::Write;
+        let line = format!("{what}: {why}\n");
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&log)
+            .unwrap_or_else(|e| panic!("ETDE_SKIP_LOG = {log:?} cannot be opened to count a skip: {e}"));
+        f.write_all(line.as_bytes()).expect("the skip log takes the line");
+    }
 }
 
 /// A tmpfs mounted at a folder of a test's own (made here), unmounted
