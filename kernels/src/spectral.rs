@@ -31,38 +31,56 @@ pub fn interpolate(
         });
     }
     let dnu = grid.frequency_step();
-    let q = xs.len();
-    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
-    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
-    for (k, &x) in xs.iter().enumerate() {
-        let (s, c) = (dnu * x).sin_cos();
-        cr[k] = c;
-        ci[k] = s;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        let done = unsafe { avx::interpolate(&spectrum[..=modes], dnu, xs, out) };
+        interpolate_body(&spectrum[..=modes], dnu, &xs[done..], &mut out[done..]);
+    } else {
+        interpolate_body(&spectrum[..=modes], dnu, xs, out);
     }
-    out.iter_mut().for_each(|o| *o = 0.5 * spectrum[0].re);
-    for (m, f) in spectrum.iter().enumerate().take(modes + 1).skip(1) {
-        if (m - 1) % RESYNC == 0 {
-            for (k, &x) in xs.iter().enumerate() {
-                let (s, c) = (m as f64 * dnu * x).sin_cos();
-                zr[k] = c;
-                zi[k] = s;
-            }
-        } else {
-            rotate(&mut zr, &mut zi, &cr, &ci);
-        }
-        let (fr, fi) = (f.re, f.im);
-        for k in 0..q {
-            out[k] += fr * zr[k] - fi * zi[k];
-        }
-    }
+    #[cfg(not(target_arch = "x86_64"))]
+    interpolate_body(&spectrum[..=modes], dnu, xs, out);
     let scale = 1.0 / grid.half_width();
     out.iter_mut().for_each(|o| *o *= scale);
     Ok(())
 }
 
+/// [`interpolate`]'s sum before its scale: per mode, the rotation and the
+/// accumulation in one pass over the nodes (the same operations, in the
+/// same order, as a rotation pass followed by an accumulation pass).
+#[inline]
+fn interpolate_body(spectrum: &[Complex64], dnu: f64, xs: &[f64], out: &mut [f64]) {
+    let q = xs.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
+    let (cr, ci) = unit_rotations(xs, dnu, 1.0);
+    out.iter_mut().for_each(|o| *o = 0.5 * spectrum[0].re);
+    for (m, f) in spectrum.iter().enumerate().skip(1) {
+        let (fr, fi) = (f.re, f.im);
+        if (m - 1) % RESYNC == 0 {
+            seed(&mut zr, &mut zi, xs, m as f64 * dnu, 1.0);
+            for k in 0..q {
+                out[k] += fr * zr[k] - fi * zi[k];
+            }
+        } else {
+            for k in 0..q {
+                let (a, b) = (zr[k], zi[k]);
+                let (r, i) = (a * cr[k] - b * ci[k], a * ci[k] + b * cr[k]);
+                zr[k] = r;
+                zi[k] = i;
+                out[k] += fr * r - fi * i;
+            }
+        }
+    }
+}
+
 /// `out[m] = Σ_q c_q e^{−i m·dnu·x_q}` for `m = 0..out.len()`: the Fourier
 /// transform, at `ν_m = m·dnu`, of a quadrature sum with nodes `xs` and
 /// weighted values `c_q = w_q f(x_q)`.
+///
+/// Each mode's sum runs over the nodes in order (one accumulator per mode);
+/// on a CPU with AVX four modes are summed side by side, which changes the
+/// speed, not the bits.
 pub fn quadrature_transform(
     xs: &[f64],
     cs: &[f64],
@@ -70,21 +88,25 @@ pub fn quadrature_transform(
     out: &mut [Complex64],
 ) -> Result<(), KernelError> {
     check_len("transform coefficients", xs.len(), cs.len())?;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        unsafe { avx::quadrature_transform(xs, cs, dnu, out) };
+        return Ok(());
+    }
+    quadrature_transform_body(xs, cs, dnu, out);
+    Ok(())
+}
+
+/// [`quadrature_transform`] on any CPU: per mode a rotation pass and the
+/// sums (the reference the AVX kernel reproduces bit for bit).
+fn quadrature_transform_body(xs: &[f64], cs: &[f64], dnu: f64, out: &mut [Complex64]) {
     let q = xs.len();
     let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
-    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
-    for (k, &x) in xs.iter().enumerate() {
-        let (s, c) = (dnu * x).sin_cos();
-        cr[k] = c;
-        ci[k] = -s;
-    }
+    let (cr, ci) = unit_rotations(xs, dnu, -1.0);
     for (m, o) in out.iter_mut().enumerate() {
         if m % RESYNC == 0 {
-            for (k, &x) in xs.iter().enumerate() {
-                let (s, c) = (m as f64 * dnu * x).sin_cos();
-                zr[k] = c;
-                zi[k] = -s;
-            }
+            seed(&mut zr, &mut zi, xs, m as f64 * dnu, -1.0);
         } else {
             rotate(&mut zr, &mut zi, &cr, &ci);
         }
@@ -95,7 +117,26 @@ pub fn quadrature_transform(
         }
         *o = Complex64::new(re, im);
     }
-    Ok(())
+}
+
+/// `(cos(dnu·x_k), sign·sin(dnu·x_k))`: one step of the rotation.
+fn unit_rotations(xs: &[f64], dnu: f64, sign: f64) -> (Vec<f64>, Vec<f64>) {
+    xs.iter()
+        .map(|&x| {
+            let (s, c) = (dnu * x).sin_cos();
+            (c, sign * s)
+        })
+        .unzip()
+}
+
+/// Exact `e^{sign·i·nu·x_k}` (a re-seed of the recurrence).
+#[inline]
+fn seed(zr: &mut [f64], zi: &mut [f64], xs: &[f64], nu: f64, sign: f64) {
+    for (k, &x) in xs.iter().enumerate() {
+        let (s, c) = (nu * x).sin_cos();
+        zr[k] = c;
+        zi[k] = sign * s;
+    }
 }
 
 /// [`interpolate`] for several *even* functions at once, at nodes `xs`:
@@ -223,10 +264,68 @@ fn rotate(zr: &mut [f64], zi: &mut [f64], cr: &[f64], ci: &[f64]) {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod avx;
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::{normal, oracle, GaussLegendre, Panels, SpectralPlanner};
+
+    /// Pseudo-random values in [−1, 1) (a fixed LCG: the test is
+    /// deterministic).
+    fn values(n: usize, seed: u64) -> Vec<f64> {
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (x >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            })
+            .collect()
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx_kernels_are_the_portable_ones_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        // Node counts around the vector widths (4, 16), mode counts around
+        // the block (4) and the re-seed period (64).
+        for (t, &q) in [1usize, 3, 4, 5, 15, 16, 17, 48, 64, 83].iter().enumerate() {
+            let xs: Vec<f64> = values(q, 11 + t as u64).iter().map(|v| 3.0 * v).collect();
+            let cs = values(q, 97 + t as u64);
+            for len in [0usize, 1, 3, 4, 5, 63, 64, 65, 66, 128, 131, 300] {
+                let mut want = vec![Complex64::new(0.0, 0.0); len];
+                quadrature_transform_body(&xs, &cs, 0.173, &mut want);
+                let mut got = want.clone();
+                // SAFETY: AVX checked above.
+                unsafe { avx::quadrature_transform(&xs, &cs, 0.173, &mut got) };
+                for (m, (a, b)) in got.iter().zip(&want).enumerate() {
+                    assert!(
+                        same(a.re, b.re) && same(a.im, b.im),
+                        "q = {q}, len = {len}, m = {m}: {a} vs {b}"
+                    );
+                }
+                if len < 2 {
+                    continue;
+                }
+                let spec: Vec<Complex64> =
+                    values(2 * len, 5 + len as u64).chunks(2).map(|p| Complex64::new(p[0], p[1])).collect();
+                let mut want = vec![0.0; q];
+                interpolate_body(&spec, 0.173, &xs, &mut want);
+                let mut got = vec![0.0; q];
+                // SAFETY: AVX checked above.
+                let done = unsafe { avx::interpolate(&spec, 0.173, &xs, &mut got) };
+                assert_eq!(done, q / 16 * 16);
+                interpolate_body(&spec, 0.173, &xs[done..], &mut got[done..]);
+                for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+                    assert!(same(*a, *b), "q = {q}, modes = {}, k = {k}: {a} vs {b}", len - 1);
+                }
+            }
+        }
+    }
 
     #[test]
     fn even_kernels_match_the_general_ones() {
