@@ -148,6 +148,14 @@ pub const DESIGN_INFEASIBLE_COST: f64 = 2e9;
 /// `etde design`: `numerics.horizon_tol` during the search (at least).
 pub const SEARCH_HORIZON_TOL: f64 = 1e-10;
 
+/// `etde design`: `numerics.window_points` during the search (at most).
+/// The search keeps no densities, so the windowed grids (|A| > 1) need
+/// only the radius the leak bound asks for, not the configured width
+/// (which keeps more of each stored density): at 64 every window is that
+/// smallest one. Windowed grids of either width agree to about 1e-15
+/// (docs: horizons); the chosen design is rerun at the job's own window.
+pub const SEARCH_WINDOW_POINTS: usize = 64;
+
 /// `etde design`: largest value a design variable `policy.p_event` may
 /// take (its range is `[1e-6, 1 − 1e-9]`: a probability below 1).
 pub const DESIGN_P_EVENT_MAX: f64 = 1.0 - 1e-9;

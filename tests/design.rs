@@ -320,3 +320,29 @@ fn design_variables_that_cannot_land_on_the_job_are_refused_up_front() {
         "{e}"
     );
 }
+
+#[test]
+fn the_searchs_small_window_gives_the_objective_of_the_jobs_own_window() {
+    // The search evolves |A| > 1 plants on the smallest safe window (no
+    // density is kept); `etde thresholds` at the job's default window
+    // (8192 points) is the independent run: at the optimum and at the
+    // paper's design the variance and π(I,0) agree far inside the
+    // search's 1e-10 horizon tolerance.
+    let pb = problem(&format!(
+        "{PAPER}[design]\nvariables = {{ \"policy.p_event\" = [0.45, 0.99], \"network.persistence\" = [0.05, 1.0] }}\n"
+    ));
+    let r = optimize(&pb, Par::Rayon, &Progress::off()).unwrap();
+    for x in [r.x.clone(), vec![0.8, 0.4]] {
+        let e = evaluate(&pb, &x, &Progress::off()).unwrap();
+        let text = PAPER
+            .replace("persistence = 0.4", &format!("persistence = {:e}", x[1]))
+            .replace("p_event = 0.8", &format!("p_event = {:e}", x[0]))
+            + "[thresholds]\ndelays = \"auto\"\n";
+        let t = etde::commands::thresholds_from_text(&text).unwrap();
+        let full = &t.loops[0];
+        let v = full.horizon.expected_variance.unwrap().value;
+        assert!((e.variance[0] - v).abs() <= 1e-10 * v, "x = {x:?}: variance {} vs {v}", e.variance[0]);
+        let rel = full.idle.pi_idle[0];
+        assert!((e.reliability[0] - rel).abs() <= 1e-11, "x = {x:?}: π(I,0) {} vs {rel}", e.reliability[0]);
+    }
+}

@@ -99,10 +99,12 @@ pub fn evaluate_point(pb: &DesignProblem, x: &[f64], progress: &Progress) -> Res
     };
     let counts = job.counts(*nodes);
     // The search needs the objective to ~1e-10, not to rounding: a looser
-    // horizon keeps slowly decaying designs cheap (the chosen design is
-    // rerun by `etde thresholds` at the job's own tolerance).
+    // horizon keeps slowly decaying designs cheap, and the smallest window
+    // (no density is kept) keeps steep plants' grids small (the chosen
+    // design is rerun by `etde thresholds` at the job's own numerics).
     let mut params = job.params;
     params.horizon_tol = params.horizon_tol.max(crate::tolerances::SEARCH_HORIZON_TOL);
+    params.window_points = params.window_points.min(crate::tolerances::SEARCH_WINDOW_POINTS);
     let types = job.loop_types(&counts);
     let sol = match crate::model::steady::solve(
         &types,
