@@ -22,6 +22,19 @@ pub fn interpolate(
     xs: &[f64],
     out: &mut [f64],
 ) -> Result<(), KernelError> {
+    interpolate_with(&mut Rotations::new(), spectrum, grid, modes, xs, out)
+}
+
+/// [`interpolate`], keeping its rotations in `rot` for the next call on the
+/// same nodes and grid (the same results, without their `sin_cos` calls).
+pub fn interpolate_with(
+    rot: &mut Rotations,
+    spectrum: &[Complex64],
+    grid: Grid1,
+    modes: usize,
+    xs: &[f64],
+    out: &mut [f64],
+) -> Result<(), KernelError> {
     check_len("interpolation output", xs.len(), out.len())?;
     if modes + 1 > spectrum.len() {
         return Err(KernelError::LengthMismatch {
@@ -30,35 +43,38 @@ pub fn interpolate(
             got: spectrum.len(),
         });
     }
-    let dnu = grid.frequency_step();
+    rot.prepare(xs, grid.frequency_step(), 1.0, 1, modes + 1);
+    let spectrum = &spectrum[..=modes];
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX (checked just above).
-        let done = unsafe { avx::interpolate(&spectrum[..=modes], dnu, xs, out) };
-        interpolate_body(&spectrum[..=modes], dnu, &xs[done..], &mut out[done..]);
+        let done = unsafe { avx::interpolate(spectrum, rot, out) };
+        interpolate_body(spectrum, rot, done, &mut out[done..]);
     } else {
-        interpolate_body(&spectrum[..=modes], dnu, xs, out);
+        interpolate_body(spectrum, rot, 0, out);
     }
     #[cfg(not(target_arch = "x86_64"))]
-    interpolate_body(&spectrum[..=modes], dnu, xs, out);
+    interpolate_body(spectrum, rot, 0, out);
     let scale = 1.0 / grid.half_width();
     out.iter_mut().for_each(|o| *o *= scale);
     Ok(())
 }
 
-/// [`interpolate`]'s sum before its scale: per mode, the rotation and the
-/// accumulation in one pass over the nodes (the same operations, in the
-/// same order, as a rotation pass followed by an accumulation pass).
-#[inline]
-fn interpolate_body(spectrum: &[Complex64], dnu: f64, xs: &[f64], out: &mut [f64]) {
-    let q = xs.len();
+/// [`interpolate`]'s sum before its scale at the nodes `from..` (`out`
+/// holds theirs): per mode, the rotation and the accumulation in one pass
+/// over the nodes (the same operations, in the same order, as a rotation
+/// pass followed by an accumulation pass).
+fn interpolate_body(spectrum: &[Complex64], rot: &Rotations, from: usize, out: &mut [f64]) {
+    let q = out.len();
+    let (cr, ci) = (&rot.cr[from..], &rot.ci[from..]);
     let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
-    let (cr, ci) = unit_rotations(xs, dnu, 1.0);
     out.iter_mut().for_each(|o| *o = 0.5 * spectrum[0].re);
     for (m, f) in spectrum.iter().enumerate().skip(1) {
         let (fr, fi) = (f.re, f.im);
         if (m - 1) % RESYNC == 0 {
-            seed(&mut zr, &mut zi, xs, m as f64 * dnu, 1.0);
+            let (sr, si) = &rot.seeds[(m - 1) / RESYNC];
+            zr.copy_from_slice(&sr[from..]);
+            zi.copy_from_slice(&si[from..]);
             for k in 0..q {
                 out[k] += fr * zr[k] - fi * zi[k];
             }
@@ -87,28 +103,43 @@ pub fn quadrature_transform(
     dnu: f64,
     out: &mut [Complex64],
 ) -> Result<(), KernelError> {
+    quadrature_transform_with(&mut Rotations::new(), xs, cs, dnu, out)
+}
+
+/// [`quadrature_transform`], keeping its rotations in `rot` for the next
+/// call on the same nodes and step (the same results, without their
+/// `sin_cos` calls).
+pub fn quadrature_transform_with(
+    rot: &mut Rotations,
+    xs: &[f64],
+    cs: &[f64],
+    dnu: f64,
+    out: &mut [Complex64],
+) -> Result<(), KernelError> {
     check_len("transform coefficients", xs.len(), cs.len())?;
+    rot.prepare(xs, dnu, -1.0, 0, out.len());
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX (checked just above).
-        unsafe { avx::quadrature_transform(xs, cs, dnu, out) };
+        unsafe { avx::quadrature_transform(rot, cs, out) };
         return Ok(());
     }
-    quadrature_transform_body(xs, cs, dnu, out);
+    quadrature_transform_body(rot, cs, out);
     Ok(())
 }
 
 /// [`quadrature_transform`] on any CPU: per mode a rotation pass and the
 /// sums (the reference the AVX kernel reproduces bit for bit).
-fn quadrature_transform_body(xs: &[f64], cs: &[f64], dnu: f64, out: &mut [Complex64]) {
-    let q = xs.len();
+fn quadrature_transform_body(rot: &Rotations, cs: &[f64], out: &mut [Complex64]) {
+    let q = cs.len();
     let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
-    let (cr, ci) = unit_rotations(xs, dnu, -1.0);
     for (m, o) in out.iter_mut().enumerate() {
         if m % RESYNC == 0 {
-            seed(&mut zr, &mut zi, xs, m as f64 * dnu, -1.0);
+            let (sr, si) = &rot.seeds[m / RESYNC];
+            zr.copy_from_slice(sr);
+            zi.copy_from_slice(si);
         } else {
-            rotate(&mut zr, &mut zi, &cr, &ci);
+            rotate(&mut zr, &mut zi, &rot.cr, &rot.ci);
         }
         let (mut re, mut im) = (0.0, 0.0);
         for k in 0..q {
@@ -119,23 +150,24 @@ fn quadrature_transform_body(xs: &[f64], cs: &[f64], dnu: f64, out: &mut [Comple
     }
 }
 
-/// `(cos(dnu·x_k), sign·sin(dnu·x_k))`: one step of the rotation.
-fn unit_rotations(xs: &[f64], dnu: f64, sign: f64) -> (Vec<f64>, Vec<f64>) {
-    xs.iter()
-        .map(|&x| {
-            let (s, c) = (dnu * x).sin_cos();
-            (c, sign * s)
-        })
-        .unzip()
-}
-
 /// Exact `e^{sign·i·nu·x_k}` (a re-seed of the recurrence).
 #[inline]
 fn seed(zr: &mut [f64], zi: &mut [f64], xs: &[f64], nu: f64, sign: f64) {
     for (k, &x) in xs.iter().enumerate() {
-        let (s, c) = (nu * x).sin_cos();
+        let (s, c) = sin_cos(nu * x);
         zr[k] = c;
         zi[k] = sign * s;
+    }
+}
+
+/// `x.sin_cos()`, with the zero argument (the mode 0, or a node at 0)
+/// written out: `(±0, 1)`, what the call returns.
+#[inline]
+fn sin_cos(x: f64) -> (f64, f64) {
+    if x == 0.0 {
+        (x, 1.0)
+    } else {
+        x.sin_cos()
     }
 }
 
@@ -174,12 +206,11 @@ pub fn interpolate_even(
         o.resize(q, 0.5 * s[0].re);
     }
     for m in 1..=modes {
-        if (m - 1) % RESYNC == 0 {
-            for (k, &x) in xs.iter().enumerate() {
-                let (s, c) = (m as f64 * dnu * x).sin_cos();
-                zr[k] = c;
-                zi[k] = s;
-            }
+        if m == 1 {
+            zr.copy_from_slice(&cr);
+            zi.copy_from_slice(&ci);
+        } else if (m - 1) % RESYNC == 0 {
+            seed(&mut zr, &mut zi, xs, m as f64 * dnu, 1.0);
         } else {
             rotate(&mut zr, &mut zi, &cr, &ci);
         }
@@ -225,11 +256,7 @@ pub fn cosine_transform(
     }
     for m in 0..len {
         if m % RESYNC == 0 {
-            for (k, &x) in xs.iter().enumerate() {
-                let (s, c) = (m as f64 * dnu * x).sin_cos();
-                zr[k] = c;
-                zi[k] = s;
-            }
+            seed(&mut zr, &mut zi, xs, m as f64 * dnu, 1.0);
         } else {
             rotate(&mut zr, &mut zi, &cr, &ci);
         }
@@ -266,6 +293,9 @@ fn rotate(zr: &mut [f64], zi: &mut [f64], cr: &[f64], ci: &[f64]) {
 
 #[cfg(target_arch = "x86_64")]
 mod avx;
+mod rotations;
+
+pub use rotations::Rotations;
 
 #[cfg(test)]
 mod tests {
@@ -297,11 +327,16 @@ mod tests {
             let xs: Vec<f64> = values(q, 11 + t as u64).iter().map(|v| 3.0 * v).collect();
             let cs = values(q, 97 + t as u64);
             for len in [0usize, 1, 3, 4, 5, 63, 64, 65, 66, 128, 131, 300] {
+                let mut rot = Rotations::new();
+                rot.prepare(&xs, 0.173, -1.0, 0, len);
                 let mut want = vec![Complex64::new(0.0, 0.0); len];
-                quadrature_transform_body(&xs, &cs, 0.173, &mut want);
+                quadrature_transform_body(&rot, &cs, &mut want);
                 let mut got = want.clone();
                 // SAFETY: AVX checked above.
-                unsafe { avx::quadrature_transform(&xs, &cs, 0.173, &mut got) };
+                unsafe { avx::quadrature_transform(&rot, &cs, &mut got) };
+                // The seeds a fresh call makes (no cache), through the API.
+                let mut fresh = want.clone();
+                quadrature_transform(&xs, &cs, 0.173, &mut fresh).unwrap();
                 for (m, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert!(
                         same(a.re, b.re) && same(a.im, b.im),
@@ -313,17 +348,57 @@ mod tests {
                 }
                 let spec: Vec<Complex64> =
                     values(2 * len, 5 + len as u64).chunks(2).map(|p| Complex64::new(p[0], p[1])).collect();
+                let mut rot = Rotations::new();
+                rot.prepare(&xs, 0.173, 1.0, 1, len);
                 let mut want = vec![0.0; q];
-                interpolate_body(&spec, 0.173, &xs, &mut want);
+                interpolate_body(&spec, &rot, 0, &mut want);
                 let mut got = vec![0.0; q];
                 // SAFETY: AVX checked above.
-                let done = unsafe { avx::interpolate(&spec, 0.173, &xs, &mut got) };
+                let done = unsafe { avx::interpolate(&spec, &rot, &mut got) };
                 assert_eq!(done, q / 16 * 16);
-                interpolate_body(&spec, 0.173, &xs[done..], &mut got[done..]);
+                interpolate_body(&spec, &rot, done, &mut got[done..]);
                 for (k, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert!(same(*a, *b), "q = {q}, modes = {}, k = {k}: {a} vs {b}", len - 1);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn kept_rotations_give_a_fresh_calls_bits_and_follow_their_inputs() {
+        let same = |a: &[Complex64], b: &[Complex64]| {
+            a.iter().zip(b).all(|(x, y)| x.re.to_bits() == y.re.to_bits() && x.im.to_bits() == y.im.to_bits())
+        };
+        let grid = Grid1::with_half_width(512, 9.0).unwrap();
+        let spec: Vec<Complex64> = values(2 * 257, 3).chunks(2).map(|p| Complex64::new(p[0], p[1])).collect();
+        let xs1: Vec<f64> = values(37, 1).iter().map(|v| 2.0 * v).collect();
+        let mut xs2 = xs1.clone();
+        xs2[20] = f64::from_bits(xs2[20].to_bits() + 1); // one ulp
+        let cs = values(37, 2);
+        let mut rot = Rotations::new();
+        let mut ipol = Rotations::new();
+        // Lengths that shrink and grow (the kept seeds extended), nodes
+        // and steps that change by an ulp (the cache dropped).
+        for (xs, dnu, len) in [
+            (&xs1, 0.3, 70),
+            (&xs1, 0.3, 200),
+            (&xs1, 0.3, 5),
+            (&xs2, 0.3, 200),
+            (&xs2, 0.3000000000000001, 200),
+        ] {
+            let mut kept = vec![Complex64::new(0.0, 0.0); len];
+            quadrature_transform_with(&mut rot, xs, &cs, dnu, &mut kept).unwrap();
+            let mut fresh = kept.clone();
+            quadrature_transform(xs, &cs, dnu, &mut fresh).unwrap();
+            assert!(same(&kept, &fresh), "transform: len = {len}, dnu = {dnu}");
+            let modes = len.min(256);
+            let (mut a, mut b) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
+            interpolate_with(&mut ipol, &spec, grid, modes, xs, &mut a).unwrap();
+            interpolate(&spec, grid, modes, xs, &mut b).unwrap();
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "interpolate: modes = {modes}"
+            );
         }
     }
 

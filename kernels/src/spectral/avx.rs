@@ -9,7 +9,7 @@
 //!   modes per block kept in registers), then a 4 × 4 transpose makes the
 //!   lanes modes, and each mode's sum runs over the nodes in order.
 
-use super::{seed, unit_rotations, RESYNC};
+use super::{Rotations, RESYNC};
 use crate::Complex64;
 use std::arch::x86_64::{
     __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd, _mm256_set1_pd,
@@ -19,7 +19,7 @@ use std::arch::x86_64::{
 /// One rotation step `(a, b) · (c, s)`: `(a c − b s, a s + b c)`, as the
 /// portable `rotate` writes it.
 #[inline(always)]
-fn rot(a: __m256d, b: __m256d, c: __m256d, s: __m256d) -> (__m256d, __m256d) {
+fn rot_step(a: __m256d, b: __m256d, c: __m256d, s: __m256d) -> (__m256d, __m256d) {
     // SAFETY: only called from functions compiled with AVX enabled.
     unsafe {
         (
@@ -40,36 +40,34 @@ const V: usize = 4;
 /// # Safety
 /// The CPU must have AVX.
 #[target_feature(enable = "avx")]
-pub(super) unsafe fn interpolate(spectrum: &[Complex64], dnu: f64, xs: &[f64], out: &mut [f64]) -> usize {
+pub(super) unsafe fn interpolate(spectrum: &[Complex64], rot: &Rotations, out: &mut [f64]) -> usize {
     let w = L * V;
-    let done = xs.len() / w * w;
-    let (cr, ci) = unit_rotations(&xs[..done], dnu, 1.0);
-    let (mut sr, mut si) = ([0.0; L * V], [0.0; L * V]);
+    let done = out.len() / w * w;
     let base = _mm256_set1_pd(0.5 * spectrum[0].re);
     for k0 in (0..done).step_by(w) {
         let (mut zr, mut zi) = ([_mm256_setzero_pd(); V], [_mm256_setzero_pd(); V]);
         let (mut c, mut s) = ([_mm256_setzero_pd(); V], [_mm256_setzero_pd(); V]);
         let mut acc = [base; V];
         for v in 0..V {
-            // SAFETY: k0 + L·v + L ≤ done ≤ the slices' lengths.
+            // SAFETY: k0 + L·v + L ≤ done ≤ the node count.
             unsafe {
-                c[v] = _mm256_loadu_pd(cr.as_ptr().add(k0 + L * v));
-                s[v] = _mm256_loadu_pd(ci.as_ptr().add(k0 + L * v));
+                c[v] = _mm256_loadu_pd(rot.cr.as_ptr().add(k0 + L * v));
+                s[v] = _mm256_loadu_pd(rot.ci.as_ptr().add(k0 + L * v));
             }
         }
         for (m, f) in spectrum.iter().enumerate().skip(1) {
             if (m - 1) % RESYNC == 0 {
-                seed(&mut sr, &mut si, &xs[k0..k0 + w], m as f64 * dnu, 1.0);
+                let (sr, si) = &rot.seeds[(m - 1) / RESYNC];
                 for v in 0..V {
-                    // SAFETY: L·v + L ≤ L·V, the seeds' length.
+                    // SAFETY: k0 + L·v + L ≤ done ≤ the node count.
                     unsafe {
-                        zr[v] = _mm256_loadu_pd(sr.as_ptr().add(L * v));
-                        zi[v] = _mm256_loadu_pd(si.as_ptr().add(L * v));
+                        zr[v] = _mm256_loadu_pd(sr.as_ptr().add(k0 + L * v));
+                        zi[v] = _mm256_loadu_pd(si.as_ptr().add(k0 + L * v));
                     }
                 }
             } else {
                 for v in 0..V {
-                    (zr[v], zi[v]) = rot(zr[v], zi[v], c[v], s[v]);
+                    (zr[v], zi[v]) = rot_step(zr[v], zi[v], c[v], s[v]);
                 }
             }
             let (fr, fi) = (_mm256_set1_pd(f.re), _mm256_set1_pd(f.im));
@@ -91,17 +89,19 @@ pub(super) unsafe fn interpolate(spectrum: &[Complex64], dnu: f64, xs: &[f64], o
 /// # Safety
 /// The CPU must have AVX.
 #[target_feature(enable = "avx")]
-pub(super) unsafe fn quadrature_transform(xs: &[f64], cs: &[f64], dnu: f64, out: &mut [Complex64]) {
-    let q = xs.len();
+pub(super) unsafe fn quadrature_transform(rot: &Rotations, cs: &[f64], out: &mut [Complex64]) {
+    let q = cs.len();
     let q4 = q / L * L;
-    let (cr, ci) = unit_rotations(xs, dnu, -1.0);
+    let (cr, ci) = (&rot.cr, &rot.ci);
     // e^{−i m x_k} of the block's last mode (carries the recurrence).
     let (mut lr, mut li) = (vec![0.0; q], vec![0.0; q]);
     let full = out.len() / L * L;
     for m0 in (0..full).step_by(L) {
         let seeded = m0 % RESYNC == 0;
         if seeded {
-            seed(&mut lr, &mut li, xs, m0 as f64 * dnu, -1.0);
+            let (sr, si) = &rot.seeds[m0 / RESYNC];
+            lr.copy_from_slice(sr);
+            li.copy_from_slice(si);
         }
         let (mut acc_r, mut acc_i) = (_mm256_setzero_pd(), _mm256_setzero_pd());
         for k in (0..q4).step_by(L) {
@@ -111,12 +111,12 @@ pub(super) unsafe fn quadrature_transform(xs: &[f64], cs: &[f64], dnu: f64, out:
                 let (mut a, mut b) =
                     (_mm256_loadu_pd(lr.as_ptr().add(k)), _mm256_loadu_pd(li.as_ptr().add(k)));
                 if !seeded {
-                    (a, b) = rot(a, b, c, s);
+                    (a, b) = rot_step(a, b, c, s);
                 }
                 let (r0, i0) = (a, b);
-                let (r1, i1) = rot(r0, i0, c, s);
-                let (r2, i2) = rot(r1, i1, c, s);
-                let (r3, i3) = rot(r2, i2, c, s);
+                let (r1, i1) = rot_step(r0, i0, c, s);
+                let (r2, i2) = rot_step(r1, i1, c, s);
+                let (r3, i3) = rot_step(r2, i2, c, s);
                 _mm256_storeu_pd(lr.as_mut_ptr().add(k), r3);
                 _mm256_storeu_pd(li.as_mut_ptr().add(k), i3);
                 let nr = transpose(r0, r1, r2, r3);
@@ -151,9 +151,11 @@ pub(super) unsafe fn quadrature_transform(xs: &[f64], cs: &[f64], dnu: f64, out:
     }
     for (m, o) in out.iter_mut().enumerate().skip(full) {
         if m % RESYNC == 0 {
-            seed(&mut lr, &mut li, xs, m as f64 * dnu, -1.0);
+            let (sr, si) = &rot.seeds[m / RESYNC];
+            lr.copy_from_slice(sr);
+            li.copy_from_slice(si);
         } else {
-            super::rotate(&mut lr, &mut li, &cr, &ci);
+            super::rotate(&mut lr, &mut li, cr, ci);
         }
         let (mut re, mut im) = (0.0, 0.0);
         for k in 0..q {

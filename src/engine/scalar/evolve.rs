@@ -340,17 +340,39 @@ fn cut_work(
     delta_hint: f64,
 ) -> f64 {
     let (a2, abs_a) = (problem.a * problem.a, problem.a.abs());
-    let mut p_hat = problem.noise_var;
-    let mut work = 0.0;
-    for _ in 1..=problem.delays() {
-        let half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap);
-        let delta = if delta_hint > 0.0 { delta_hint } else { 8.0 * p_hat.sqrt() }.min(half_width);
-        p_hat = a2 * p_hat + problem.noise_var;
-        let next_half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap).max(abs_a * half_width.min(cap));
+    // One step's work from the predicted variances before and after it.
+    let step_work = |p_before: f64, p_after: f64| {
+        let half_width = (params.domain_sigmas * p_before.sqrt()).min(cap);
+        let delta = if delta_hint > 0.0 { delta_hint } else { 8.0 * p_before.sqrt() }.min(half_width);
+        let next_half_width =
+            (params.domain_sigmas * p_after.sqrt()).min(cap).max(abs_a * half_width.min(cap));
         let nodes =
             (2.0 * delta * (1.0 + abs_a) * omega_cut / params.panel_phase).ceil() * params.panel_nodes as f64;
         let modes = omega_cut * next_half_width / std::f64::consts::PI;
-        work = f64::max(work, nodes * modes);
+        nodes * modes
+    };
+    if a2 >= 1.0 {
+        // The variances never fall, and the step's work is nondecreasing in
+        // both: the last step's is the largest (auto horizons run this over
+        // `numerics.max_delays` steps per evolution, so only the variances
+        // are iterated). A huge estimate takes the loop below, which stops
+        // at the first step beyond 1e30 and prints that one.
+        let (mut before, mut after) = (problem.noise_var, problem.noise_var);
+        for _ in 1..=problem.delays() {
+            before = after;
+            after = a2 * after + problem.noise_var;
+        }
+        let work = step_work(before, after);
+        if work.is_finite() && work <= 1e30 {
+            return work;
+        }
+    }
+    let mut p_hat = problem.noise_var;
+    let mut work = 0.0;
+    for _ in 1..=problem.delays() {
+        let before = p_hat;
+        p_hat = a2 * p_hat + problem.noise_var;
+        work = f64::max(work, step_work(before, p_hat));
         if !work.is_finite() || work > 1e30 {
             break;
         }
@@ -756,5 +778,59 @@ impl<'a> GridRun<'a> {
             );
         }
         self.res
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The estimate as first written: every step's work, the largest kept
+    /// (stopping past 1e30).
+    fn cut_work_every_step(
+        p: &EvolutionProblem,
+        params: &EvolutionParams,
+        omega: f64,
+        cap: f64,
+        hint: f64,
+    ) -> f64 {
+        let (a2, abs_a) = (p.a * p.a, p.a.abs());
+        let mut p_hat = p.noise_var;
+        let mut work = 0.0;
+        for _ in 1..=p.delays() {
+            let half_width = (params.domain_sigmas * p_hat.sqrt()).min(cap);
+            let delta = if hint > 0.0 { hint } else { 8.0 * p_hat.sqrt() }.min(half_width);
+            p_hat = a2 * p_hat + p.noise_var;
+            let next = (params.domain_sigmas * p_hat.sqrt()).min(cap).max(abs_a * half_width.min(cap));
+            let nodes =
+                (2.0 * delta * (1.0 + abs_a) * omega / params.panel_phase).ceil() * params.panel_nodes as f64;
+            work = f64::max(work, nodes * (omega * next / std::f64::consts::PI));
+            if !work.is_finite() || work > 1e30 {
+                break;
+            }
+        }
+        work
+    }
+
+    #[test]
+    fn the_cut_work_shortcut_is_the_step_by_step_estimate() {
+        let params = EvolutionParams::default();
+        for a in [0.0, 0.5, -0.99, 1.0, -1.0, 1.0001, 1.5, -3.0, 250.0] {
+            for (delays, hint) in [(1, 0.0), (6, 0.0), (12, 1.3), (10_000, 2.0), (10_000, 0.0), (300, 40.0)] {
+                for cap in [f64::INFINITY, 55.0] {
+                    let p =
+                        EvolutionProblem { a, noise_var: 0.7, thresholds: vec![1.0; delays], delivery: 0.5 };
+                    let (got, want) = (
+                        cut_work(&p, &params, 9.0, cap, hint),
+                        cut_work_every_step(&p, &params, 9.0, cap, hint),
+                    );
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "A = {a}, D = {delays}, hint = {hint}, cap = {cap}: {got} vs {want}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -132,6 +132,10 @@ pub struct Stepper {
     gauss: (f64, Vec<f64>),
     /// The window's taper on the last windowed grid.
     taper: Option<(Grid1, Window, Vec<f64>)>,
+    /// The rotations of the interpolation at the cut nodes, of the cut's
+    /// transform and of the direct sum, kept between steps on the same
+    /// grid and ball.
+    rotations: [spectral::Rotations; 3],
 }
 
 impl Stepper {
@@ -154,6 +158,7 @@ impl Stepper {
             cut_weights: Vec::new(),
             gauss: (f64::NAN, Vec::new()),
             taper: None,
+            rotations: Default::default(),
         })
     }
 
@@ -553,7 +558,14 @@ impl Stepper {
         let interp_modes =
             ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
         self.phi_nodes.resize(quad.nodes().len(), 0.0);
-        spectral::interpolate(&self.spectrum, padded_grid, interp_modes, quad.nodes(), &mut self.phi_nodes)?;
+        spectral::interpolate_with(
+            &mut self.rotations[0],
+            &self.spectrum,
+            padded_grid,
+            interp_modes,
+            quad.nodes(),
+            &mut self.phi_nodes,
+        )?;
         self.coeffs.clear();
         self.coeffs.extend(quad.weights().iter().zip(&self.phi_nodes).map(|(w, f)| w * f));
         self.cut_nodes.clear();
@@ -591,7 +603,7 @@ impl Stepper {
             let xs = prev.grid.points();
             let cs: Vec<f64> = prev.values.iter().map(|v| v * h).collect();
             let mut f = vec![Complex64::new(0.0, 0.0); psi_len];
-            spectral::quadrature_transform(&xs, &cs, push_step, &mut f)?;
+            spectral::quadrature_transform_with(&mut self.rotations[2], &xs, &cs, push_step, &mut f)?;
             self.spectrum.clear();
             self.spectrum.extend_from_slice(&f);
         }
@@ -602,7 +614,13 @@ impl Stepper {
                 *z = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
             }
         } else {
-            spectral::quadrature_transform(&self.cut_nodes, &self.coeffs, push_step, &mut self.psi)?;
+            spectral::quadrature_transform_with(
+                &mut self.rotations[1],
+                &self.cut_nodes,
+                &self.coeffs,
+                push_step,
+                &mut self.psi,
+            )?;
         }
         Ok(f_len)
     }
