@@ -26,6 +26,15 @@ impl Par {
         }
     }
 
+    /// Threads this may run on: 1 for [`Par::Seq`], the pool's size under
+    /// [`Par::Rayon`] (the `--threads` budget inside a command).
+    pub fn threads(self) -> usize {
+        match self {
+            Par::Seq => 1,
+            Par::Rayon => rayon::current_num_threads(),
+        }
+    }
+
     /// Run `a` and `b`, in parallel under [`Par::Rayon`].
     pub fn join<A, B, RA, RB>(self, a: A, b: B) -> (RA, RB)
     where

@@ -80,7 +80,7 @@ fn plot_of_an_order_4_plant_ends_with_a_figure() {
     let (code, _, err) = got.expect("evolve --plot of an order-4 plant ran past 60 s");
     assert_eq!(code, 0, "{err}");
     let svg = std::fs::read_to_string(t.path().join("p_densities.svg")).unwrap();
-    assert!(svg.contains("tr Cov phi_d by delay"), "the variance panel is drawn");
+    assert!(svg.contains("tr Cov φ_d by delay"), "the variance panel is drawn");
     assert!(t.path().join("p_densities.png").exists());
 }
 

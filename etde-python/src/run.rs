@@ -392,10 +392,14 @@ impl Run {
         Ok(String::from_utf8_lossy(&buf).into_owned())
     }
 
-    /// Draw figure `k` into `png` and `svg`.
-    fn figure(&self, py: Python<'_>, k: usize, png: PathBuf, svg: PathBuf) -> PyResult<()> {
+    /// Draw figure `k` into `png` (at `dpi`) and `svg`.
+    #[pyo3(signature = (k, png, svg, dpi = 96))]
+    fn figure(&self, py: Python<'_>, k: usize, png: PathBuf, svg: PathBuf, dpi: u32) -> PyResult<()> {
+        if !(48..=1200).contains(&dpi) {
+            return Err(PyValueError::new_err(format!("dpi = {dpi}: expected 48 to 1200 pixels per inch")));
+        }
         let fig = self.finished().figure(k).map_err(|e| to_py(py, e))?;
-        py.detach(|| etde::output::plot::save_to(&fig, &png, &svg)).map_err(|e| to_py(py, e))
+        py.detach(|| etde::output::plot::save_to(&fig, &png, &svg, dpi)).map_err(|e| to_py(py, e))
     }
 
     /// Write the file the CLI writes for this run to `path` (under a

@@ -218,8 +218,9 @@ class Result(Group):
         """The names of the figures ``figure`` can draw."""
         return list(self._run.figures) if self._run is not None else []
 
-    def figure(self, name: Optional[str] = None) -> Figure:
-        """The figure ``name`` (the first when ``None``) that ``--plot`` draws."""
+    def figure(self, name: Optional[str] = None, dpi: int = 96) -> Figure:
+        """The figure ``name`` (the first when ``None``) that ``--plot`` draws,
+        its PNG at ``dpi`` pixels per inch (48 to 1200; ``--dpi``)."""
         if self._run is None:
             raise ValueError("figures are drawn from a run; rerun the job (etde.<command>(r.job)) to draw them")
         names = self.figures
@@ -232,7 +233,7 @@ class Result(Group):
 
         with tempfile.TemporaryDirectory(prefix="etde-figure-") as d:
             png, svg = os.path.join(d, "f.png"), os.path.join(d, "f.svg")
-            self._run.figure(names.index(name), png, svg)
+            self._run.figure(names.index(name), png, svg, int(dpi))
             with open(png, "rb") as f:  # noqa: PTH123
                 png_bytes = f.read()
             with open(svg, encoding="utf-8") as f:  # noqa: PTH123

@@ -17,6 +17,8 @@ pub struct JobArgs {
     pub options: commands::Options,
     /// `--threads` as given (checked against `[1, 4096]` when the job runs).
     pub threads: Option<i64>,
+    /// `--dpi`: the PNG figures' resolution.
+    pub dpi: u32,
 }
 
 /// Batch and merge (clap-derived; the job commands come from the registry).

@@ -36,6 +36,14 @@ pub(super) fn subcommand(spec: &'static Spec, order: usize) -> clap::Command {
                 .help("Also draw the command's figures (PNG and SVG, beside the output)"),
         )
         .arg(
+            Arg::new("dpi")
+                .long("dpi")
+                .value_name("DPI")
+                .value_parser(value_parser!(u32).range(48..=1200))
+                .default_value("96")
+                .help("Resolution of the --plot PNGs, 48 to 1200 pixels per inch (300 for print); SVG is vector"),
+        )
+        .arg(
             Arg::new("threads")
                 .long("threads")
                 .value_name("N")
@@ -60,6 +68,7 @@ pub(super) fn args(spec: &'static Spec, m: &ArgMatches) -> JobArgs {
         output: m.get_one::<PathBuf>("output").cloned(),
         options: Options { plot: m.get_flag("plot"), flags },
         threads: m.get_one::<i64>("threads").copied(),
+        dpi: m.get_one::<u32>("dpi").copied().unwrap_or(crate::output::plot::BASE_DPI),
     }
 }
 
@@ -116,7 +125,7 @@ pub(super) fn run(cmd: &dyn Registered, args: &JobArgs, quiet: bool) -> Result<(
     writer.close()?;
     done.write_extras(&outs.extras)?;
     for (k, (png, svg)) in outs.plots.iter().enumerate() {
-        crate::output::plot::save_to(&done.figure(k)?, png, svg)?;
+        crate::output::plot::save_to(&done.figure(k)?, png, svg, args.dpi)?;
     }
     finish_run(outs, quiet, |to| done.print(to))
 }

@@ -17,12 +17,22 @@ pub(crate) fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, Etde
             grid.points().into_iter().zip(v).filter(|(x, _)| x.abs() <= reach).collect();
         let vlines = lp.problem.thresholds.get(d).map(|&t| vec![-t, t]).unwrap_or_default();
         panels.push(Panel::Lines(LinePanel {
-            title: format!("phi_{d} (Var {:.4})", lp.result.variance_predicted[d]),
+            title: format!(
+                "φ_{d}: density of the predicted error (Var {:.4})",
+                lp.result.variance_predicted[d]
+            ),
             x_label: "predicted error x [state units]".into(),
             y_label: "density [1/state units]".into(),
-            series: vec![Series { label: String::new(), points, color: 0, dashed: false }],
+            series: vec![Series {
+                label: String::new(),
+                points,
+                color: 0,
+                dashed: false,
+                ..Default::default()
+            }],
             vlines,
             y_range: None,
+            ..Default::default()
         }));
     }
     if panels.is_empty() {
@@ -30,12 +40,20 @@ pub(crate) fn evolve_figure(out: &EvolveOutput, k: usize) -> Result<Figure, Etde
         // probabilities by delay instead.
         let points = lp.result.p_event.iter().enumerate().map(|(i, &p)| ((i + 1) as f64, p)).collect();
         panels.push(Panel::Lines(LinePanel {
-            title: "p_gamma,d by delay (far thresholds: closed form)".into(),
-            x_label: "delay d [steps]".into(),
-            y_label: "p_gamma,d".into(),
-            series: vec![Series { label: String::new(), points, color: 0, dashed: false }],
+            title: "event probability p_γ,d by delay (far thresholds: closed form)".into(),
+            x_label: "delay d [periods]".into(),
+            y_label: "p_γ,d [1]".into(),
+            series: vec![Series {
+                label: String::new(),
+                points,
+                color: 0,
+                markers: true,
+                ..Default::default()
+            }],
             vlines: vec![],
             y_range: Some((0.0, 1.0)),
+            x_integer: true,
+            ..Default::default()
         }));
         return Ok(Figure { panels, cols: 1, panel_size: (720, 320) });
     }
@@ -57,6 +75,7 @@ pub(crate) fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
             points: x.iter().copied().zip(r.cdf.iter().copied()).collect(),
             color: d,
             dashed: false,
+            ..Default::default()
         });
         if d + 1 == rows.len() {
             // In the normalised radius every bound is the same curve.
@@ -65,6 +84,7 @@ pub(crate) fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
                 points: x.iter().copied().zip(r.cdf_bound.iter().copied()).collect(),
                 color: crate::output::plot::BLACK_INDEX,
                 dashed: true,
+                ..Default::default()
             });
         }
         gaps.push(Series {
@@ -72,25 +92,28 @@ pub(crate) fn majorize_figure(out: &MajorizeOutput, k: usize) -> Figure {
             points: x.iter().copied().zip(r.cdf.iter().zip(&r.cdf_bound).map(|(a, b)| a - b)).collect(),
             color: d,
             dashed: false,
+            ..Default::default()
         });
     }
     Figure {
         panels: vec![
             Panel::Lines(LinePanel {
-                title: "CDF of |x| under phi_d vs its Gaussian bound N(0, P_hat_d)".into(),
-                x_label: "radius r / sqrt(P_hat_d) [1]".into(),
-                y_label: "P(|x| <= r) [1]".into(),
+                title: "CDF of |x| under φ_d against its Gaussian bound N(0, P̂_d)".into(),
+                x_label: "radius r / √P̂_d [1]".into(),
+                y_label: "P(|x| ≤ r) [1]".into(),
                 series: cdfs,
                 vlines: vec![],
                 y_range: Some((0.0, 1.02)),
+                ..Default::default()
             }),
             Panel::Lines(LinePanel {
-                title: "majorization margin F_d(r) - F_hat_d(r) (>= 0: holds)".into(),
-                x_label: "radius r / sqrt(P_hat_d) [1]".into(),
+                title: "majorization margin F_d(r) − F̂_d(r) (≥ 0: the bound holds)".into(),
+                x_label: "radius r / √P̂_d [1]".into(),
                 y_label: "probability difference [1]".into(),
                 series: gaps,
                 vlines: vec![],
                 y_range: None,
+                ..Default::default()
             }),
         ],
         cols: 2,
@@ -103,43 +126,52 @@ pub(crate) fn thresholds_figure(out: &ThresholdsOutput) -> Figure {
     let mut deltas = Vec::new();
     let mut probs = Vec::new();
     for (k, lt) in out.loops.iter().enumerate() {
-        let name = if out.loops.len() > 1 { format!("loop {}", k + 1) } else { "Delta_d".into() };
+        let name = if out.loops.len() > 1 { format!("loop {}", k + 1) } else { "Δ_d".into() };
         deltas.push(Series {
             label: name,
             points: lt.result.thresholds.iter().enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect(),
             color: k,
             dashed: false,
+            markers: true,
+            ..Default::default()
         });
         probs.push(Series {
             label: if out.loops.len() > 1 { format!("loop {} achieved", k + 1) } else { "achieved".into() },
             points: lt.result.p_event.iter().enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect(),
             color: k,
             dashed: false,
+            markers: true,
+            ..Default::default()
         });
         probs.push(Series {
             label: if out.loops.len() > 1 { format!("loop {} target", k + 1) } else { "target".into() },
             points: out.job.loops[k].targets.iter().enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect(),
             color: k + 4,
             dashed: true,
+            ..Default::default()
         });
     }
     Figure {
         panels: vec![
             Panel::Lines(LinePanel {
-                title: "thresholds".into(),
+                title: "thresholds Δ_d by delay".into(),
                 x_label: "delay d [periods]".into(),
-                y_label: "Delta_d [state units]".into(),
+                y_label: "Δ_d [state units]".into(),
                 series: deltas,
                 vlines: vec![],
                 y_range: None,
+                x_integer: true,
+                ..Default::default()
             }),
             Panel::Lines(LinePanel {
-                title: "event probability".into(),
+                title: "event probability p_γ,d: achieved and target".into(),
                 x_label: "delay d [periods]".into(),
-                y_label: "p_gamma,d [1]".into(),
+                y_label: "p_γ,d [1]".into(),
                 series: probs,
                 vlines: vec![],
                 y_range: Some((0.0, 1.0)),
+                x_integer: true,
+                ..Default::default()
             }),
         ],
         cols: 2,
@@ -157,8 +189,8 @@ pub(crate) fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
     let heat = |title: &str, values: Vec<f64>, range: (f64, f64), scale: String| {
         Panel::Heat(HeatPanel {
             title: title.into(),
-            x_label: "persistence p_alpha [1]".into(),
-            y_label: "event probability p_gamma [1]".into(),
+            x_label: "persistence p_α [1]".into(),
+            y_label: "event probability p_γ [1]".into(),
             x: pb.persistence.clone(),
             y: pb.p_event.clone(),
             values,
@@ -169,7 +201,7 @@ pub(crate) fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
         })
     };
     let (basis, paper) = if pb.coupled.is_some() {
-        ("stable region, coupled model (lambda* rho^2 < 1)", "coupled model")
+        ("stable region, coupled model (λ* ρ² < 1)", "coupled model")
     } else {
         ("stable region, Theorem 2", "paper's model")
     };
@@ -184,16 +216,21 @@ pub(crate) fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
                 basis,
                 count,
                 (0.0, pb.rho.len() as f64),
-                format!("colour: how many of rho = {} are stable", rhos.join(", ")),
+                format!("colour: how many of ρ(A) = {} are stable", rhos.join(", ")),
             ),
             heat(
-                &format!("certified vs {paper}, rho = {}", pb.rho[0]),
+                &format!("certified against the {paper}, ρ(A) = {}", pb.rho[0]),
                 (0..n).map(|i| f64::from(r.stable[0][i]) + 2.0 * f64::from(r.certified[0][i])).collect(),
                 (0.0, 3.0),
                 layers.into(),
             ),
-            heat("reliability pi(I,0)", r.reliability.clone(), (0.0, 1.0), "probability [1]".into()),
-            heat("loss p_l = 1 - pi(I,0)", r.loss.clone(), (0.0, 1.0), "probability [1]".into()),
+            heat("network reliability π(I,0)", r.reliability.clone(), (0.0, 1.0), "probability [1]".into()),
+            heat(
+                "probability of loss p_l = 1 − π(I,0)",
+                r.loss.clone(),
+                (0.0, 1.0),
+                "probability [1]".into(),
+            ),
         ],
         cols: 2,
         panel_size: (600, 480),
@@ -216,49 +253,66 @@ pub(crate) fn simulate_figure(out: &SimulateOutput) -> Figure {
                 points: t.iter().take(400).enumerate().map(|(k, &v)| (k as f64, v)).collect(),
                 color: i,
                 dashed: false,
+                ..Default::default()
             })
             .collect();
         panels.push(Panel::Lines(LinePanel {
-            title: format!("state traces, M = {}", out.job.nodes()),
+            title: format!("state traces x_k of the first loops, M = {}", out.job.nodes()),
             x_label: "period k".into(),
             y_label: "state x_k (first component) [state units]".into(),
             series,
             vlines: vec![],
             y_range: None,
+            ..Default::default()
         }));
     }
     let ty = &r.types[0];
-    let visited: Vec<(f64, f64)> = ty
-        .p_event
+    let kept: Vec<(usize, &crate::simulate::estimate::Estimate)> =
+        ty.p_event.iter().enumerate().filter(|(d, e)| ty.count[*d] >= 100 && e.value.is_finite()).collect();
+    let visited: Vec<(f64, f64)> = kept.iter().map(|(d, e)| ((d + 1) as f64, e.value)).collect();
+    let band: Vec<(f64, f64, f64)> = kept
         .iter()
-        .enumerate()
-        .filter(|(d, e)| ty.count[*d] >= 100 && e.value.is_finite())
-        .map(|(d, e)| ((d + 1) as f64, e.value))
+        .filter(|(_, e)| e.se.is_finite())
+        .map(|(d, e)| ((d + 1) as f64, e.value - e.se, e.value + e.se))
         .collect();
-    let mut series =
-        vec![Series { label: "simulated".into(), points: visited.clone(), color: 0, dashed: false }];
+    let mut series = vec![Series {
+        label: "simulated network (± 1 standard error)".into(),
+        points: visited.clone(),
+        color: 0,
+        markers: true,
+        band,
+        ..Default::default()
+    }];
     if let Some(p) = out.predictions.as_ref().and_then(|p| p.first()) {
         let dmax = visited.last().map(|v| v.0 as usize).unwrap_or(1);
+        let per_delay =
+            |v: &[f64]| v.iter().take(dmax).enumerate().map(|(d, &v)| ((d + 1) as f64, v)).collect();
+        if let Some(c) = &p.coupled {
+            series.push(Series {
+                label: "coupled network model".into(),
+                points: per_delay(&c.p_event),
+                color: 2,
+                markers: true,
+                ..Default::default()
+            });
+        }
         series.push(Series {
-            label: "density evolution (Bianchi s)".into(),
-            points: p
-                .p_event_bianchi
-                .iter()
-                .take(dmax)
-                .enumerate()
-                .map(|(d, &v)| ((d + 1) as f64, v))
-                .collect(),
+            label: "paper's model (Bianchi s, independent deliveries)".into(),
+            points: per_delay(&p.p_event_bianchi),
             color: 1,
             dashed: true,
+            ..Default::default()
         });
     }
     panels.push(Panel::Lines(LinePanel {
-        title: "event probability per delay (loop type 1)".into(),
+        title: "event probability p_γ,d: simulated network against the models".into(),
         x_label: "delay d [periods]".into(),
-        y_label: "p_gamma,d [1]".into(),
+        y_label: "p_γ,d (loop type 1) [1]".into(),
         series,
         vlines: vec![],
         y_range: Some((0.0, 1.0)),
+        x_integer: true,
+        ..Default::default()
     }));
     Figure { cols: panels.len(), panels, panel_size: (620, 420) }
 }
@@ -313,12 +367,16 @@ pub(crate) fn vector_figure(out: &crate::runs::VectorOutput) -> Figure {
         }
         panels.push(Panel::Heat(HeatPanel {
             title: format!(
-                "phi_{}{}",
+                "φ_{}{}",
                 k.d,
-                if overlay.is_empty() { String::new() } else { format!(", trigger Delta_{}", k.d + 1) }
+                if overlay.is_empty() {
+                    String::new()
+                } else {
+                    format!(", trigger ellipse of Δ_{}", k.d + 1)
+                }
             ),
-            x_label: format!("x{} [state]", a + 1),
-            y_label: format!("x{} [state]", b + 1),
+            x_label: format!("x_{} [state units]", a + 1),
+            y_label: format!("x_{} [state units]", b + 1),
             x: x.clone(),
             y: y.clone(),
             values,
@@ -344,21 +402,24 @@ fn cdf_panel(delays: &[crate::runs::DelayOutput]) -> Panel {
             points: k.radius.iter().copied().zip(k.cdf.iter().copied()).collect(),
             color: c,
             dashed: false,
+            ..Default::default()
         });
         series.push(Series {
-            label: format!("bound N(0, P_{})", k.d),
+            label: format!("bound N(0, P̂_{})", k.d),
             points: k.radius.iter().copied().zip(k.cdf_bound.iter().copied()).collect(),
             color: c,
             dashed: true,
+            ..Default::default()
         });
     }
     Panel::Lines(LinePanel {
-        title: "radial CDF P(|x| <= r) against the Gaussian bound".into(),
-        x_label: "radius r [state]".into(),
+        title: "radial CDF P(|x| ≤ r) against the Gaussian bound".into(),
+        x_label: "radius r [state units]".into(),
         y_label: "probability [1]".into(),
         series,
         vlines: vec![],
         y_range: Some((0.0, 1.0)),
+        ..Default::default()
     })
 }
 
@@ -374,26 +435,41 @@ fn variance_panel(out: &crate::runs::VectorOutput) -> Panel {
     let bound = out.job.plant.bound_traces(trace.len().saturating_sub(1));
     let by_d = |v: &[f64]| -> Vec<(f64, f64)> { v.iter().enumerate().map(|(d, &y)| (d as f64, y)).collect() };
     let mut series = vec![
-        Series { label: "tr Cov phi_d".into(), points: by_d(trace), color: 0, dashed: false },
-        Series { label: "tr P_d (Lemma 4)".into(), points: by_d(&bound), color: 1, dashed: true },
+        Series {
+            label: "tr Cov φ_d".into(),
+            points: by_d(trace),
+            color: 0,
+            dashed: false,
+            ..Default::default()
+        },
+        Series {
+            label: "tr P̂_d (Lemma 4)".into(),
+            points: by_d(&bound),
+            color: 1,
+            dashed: true,
+            ..Default::default()
+        },
     ];
     if let Some(se) = se {
         for sign in [-1.0, 1.0] {
             let band: Vec<f64> = trace.iter().zip(se).map(|(t, e)| t + sign * e).collect();
-            series.push(Series { label: String::new(), points: by_d(&band), color: 0, dashed: true });
+            series.push(Series {
+                label: String::new(),
+                points: by_d(&band),
+                color: 0,
+                dashed: true,
+                ..Default::default()
+            });
         }
     }
     Panel::Lines(LinePanel {
-        title: format!(
-            "order-{} plant: tr Cov phi_d by delay ({})",
-            out.job.plant.n(),
-            out.job.method.name()
-        ),
-        x_label: "delay d [steps]".into(),
-        y_label: "tr Cov phi_d [state^2]".into(),
+        title: format!("order-{} plant: tr Cov φ_d by delay ({})", out.job.plant.n(), out.job.method.name()),
+        x_label: "delay d [periods]".into(),
+        y_label: "tr Cov φ_d [state²]".into(),
         series,
         vlines: vec![],
         y_range: None,
+        ..Default::default()
     })
 }
 
@@ -457,9 +533,11 @@ pub(crate) fn design_figure(out: &crate::design::DesignOutput) -> Figure {
                     .collect(),
                 color: 0,
                 dashed: false,
+                ..Default::default()
             }],
             vlines: vec![r.x[cont[0]]],
             y_range: None,
+            ..Default::default()
         }),
         _ => {
             let mut sorted = finite.clone();
@@ -474,16 +552,19 @@ pub(crate) fn design_figure(out: &crate::design::DesignOutput) -> Figure {
                         points: sorted.iter().enumerate().map(|(i, v)| (i as f64, *v)).collect(),
                         color: 0,
                         dashed: false,
+                        ..Default::default()
                     },
                     Series {
                         label: "design".into(),
                         points: vec![(0.0, r.eval.value), (sorted.len().max(1) as f64, r.eval.value)],
                         color: 1,
                         dashed: true,
+                        ..Default::default()
                     },
                 ],
                 vlines: vec![],
                 y_range: None,
+                ..Default::default()
             })
         }
     };

@@ -219,41 +219,59 @@ pub(crate) fn rate_figure(out: &RateTable) -> Figure {
     };
     let mut pts: Vec<(f64, f64)> = t.rows.iter().map(|r| (n_of(&r.point), d_of(&r.point))).collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Rates (and distortions) across more than a decade: log axes, on which
+    // the supporting lines are drawn as the curves they become, where D > 0.
+    let span =
+        |v: &mut dyn Iterator<Item = f64>| v.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+    let (n_lo, n_hi) = span(&mut pts.iter().map(|p| p.0));
+    let (d_lo, d_hi) = span(&mut pts.iter().map(|p| p.1));
+    let (log_x, log_y) =
+        (crate::output::plot::spans_decades(n_lo, n_hi), crate::output::plot::spans_decades(d_lo, d_hi));
     let mut series = vec![Series {
-        label: format!("D {} (k(alpha))", j.distortion.name()),
+        label: format!("D {} along k(α)", j.distortion.name()),
         points: pts,
         color: 0,
-        dashed: false,
+        ..Default::default()
     }];
     for (i, (cost, l)) in out.lagrangian.iter().enumerate() {
         let (n, d) = (rate_of(l), distortion_of(l));
-        let line: Vec<(f64, f64)> = [n - 0.15, n + 0.15].iter().map(|&x| (x, d - cost * (x - n))).collect();
+        let (lo, hi) = if log_x { (n / 1.6, n * 1.6) } else { (n - 0.15, n + 0.15) };
+        let line: Vec<(f64, f64)> = (0..=24)
+            .map(|k| lo + (hi - lo) * f64::from(k) / 24.0)
+            .map(|x| (x, d - cost * (x - n)))
+            .filter(|p| p.1 > 0.0 || !log_y)
+            .collect();
         series.push(Series {
-            label: format!("lambda = {cost}: k* = {:.4}", l.optimum.point.delta),
+            label: format!("λ = {cost}: k* = {:.4}", l.optimum.point.delta),
             points: line,
             color: 1 + i,
             dashed: true,
+            markers: false,
+            ..Default::default()
         });
-        let ring: Vec<(f64, f64)> = (0..=16)
-            .map(|k| {
-                let a = std::f64::consts::TAU * k as f64 / 16.0;
-                (n + 0.01 * a.cos(), d + 0.02 * d.abs().max(0.05) * a.sin())
-            })
-            .collect();
-        series.push(Series { label: String::new(), points: ring, color: 1 + i, dashed: false });
+        series.push(Series {
+            label: String::new(),
+            points: vec![(n, d)],
+            color: 1 + i,
+            markers: true,
+            ..Default::default()
+        });
     }
     Figure {
         panels: vec![Panel::Lines(LinePanel {
             title: format!(
-                "distortion-rate curve, A = {}, noise_cov = {}",
+                "distortion–rate curve with its Lagrangian points, A = {}, noise_cov = {}",
                 crate::error::short(j.plant.a),
                 crate::error::short(j.plant.noise_var)
             ),
-            x_label: format!("rate of {} [1/period]", j.of.name()),
-            y_label: format!("distortion {} [state^2]", j.distortion.name()),
+            x_label: format!("rate of {} N [1/period]", j.of.name()),
+            y_label: format!("distortion D {} [state²]", j.distortion.name()),
             series,
             vlines: vec![],
             y_range: None,
+            log_x,
+            log_y,
+            ..Default::default()
         })],
         cols: 1,
         panel_size: (720, 540),

@@ -374,9 +374,9 @@ pub(crate) fn print_simulate(out: &SimulateOutput, mut to: impl Write) -> std::i
     let r = &out.result;
     writeln!(
         to,
-        "simulated M = {} loops, R = {} attempts, {} replications x {} periods (warm-up {}), seed {}: {:.3e} node-periods in {:.2} s ({:.3e}/s); ± is one standard error across {} {}",
+        "simulated M = {} loops, R = {} attempts, {} replications x {} periods (warm-up {}), seed {}: {:.3e} node-periods in {:.2} s on {} thread{} ({:.3e}/s); ± is one standard error across {} {}",
         j.nodes(), j.persistence.len(), j.replications, j.periods, j.warmup, j.seed, r.node_periods as f64, out.seconds,
-        r.node_periods as f64 / out.seconds.max(1e-12), r.units, r.unit_kind
+        out.threads, if out.threads == 1 { "" } else { "s" }, r.node_periods as f64 / out.seconds.max(1e-12), r.units, r.unit_kind
     )?;
     for (k, ty) in r.types.iter().enumerate() {
         if r.types.len() > 1 {

@@ -207,25 +207,22 @@ pub(crate) fn threshold_design_figure(out: &ThresholdDesignOutput) -> Figure {
         points: (0..c.points.len()).map(|i| (c.points[i].delta, f(i))).filter(|p| p.1.is_finite()).collect(),
         color,
         dashed: false,
+        ..Default::default()
     };
     let delta = out.optimum.point.delta;
     let objective = Panel::Lines(LinePanel {
-        title: format!(
-            "{} at Delta* = {:.6}: {:.6}",
-            out.problem.objective.name(),
-            delta,
-            out.optimum.objective
-        ),
-        x_label: "constant threshold Delta [state]".into(),
+        title: format!("{} at Δ* = {:.6}: {:.6}", out.problem.objective.name(), delta, out.optimum.objective),
+        x_label: "constant threshold Δ [state units]".into(),
         y_label: "objective".into(),
         series: vec![line("objective", &|i| c.objective[i], 0)],
         vlines: vec![delta],
         y_range: None,
+        ..Default::default()
     });
     let curve = Panel::Lines(LinePanel {
         title: "distortion and rate".into(),
-        x_label: "constant threshold Delta [state]".into(),
-        y_label: "D [state^2], N [1/period]".into(),
+        x_label: "constant threshold Δ [state units]".into(),
+        y_label: "D [state²], N [1/period]".into(),
         series: vec![
             line("D after the update", &|i| c.points[i].distortion_after, 1),
             line("D before the update", &|i| c.points[i].distortion_before, 2),
@@ -233,6 +230,7 @@ pub(crate) fn threshold_design_figure(out: &ThresholdDesignOutput) -> Figure {
         ],
         vlines: vec![delta],
         y_range: None,
+        ..Default::default()
     });
     Figure { panels: vec![objective, curve], cols: 2, panel_size: (640, 480) }
 }

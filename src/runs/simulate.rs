@@ -77,6 +77,8 @@ pub struct SimulateOutput {
     pub predictions: Option<Vec<Prediction>>,
     /// Seconds of simulation compute.
     pub seconds: f64,
+    /// Threads the simulation ran on.
+    pub threads: usize,
 }
 
 /// Resolve the thresholds (given, or from the policy), simulate and predict.
@@ -135,7 +137,7 @@ pub(crate) fn run_simulate(
     } else {
         None
     };
-    Ok(SimulateOutput { job, thresholds, result, predictions, seconds })
+    Ok(SimulateOutput { job, thresholds, result, predictions, seconds, threads: par.threads() })
 }
 
 fn predict(
