@@ -150,16 +150,6 @@ fn quadrature_transform_body(rot: &Rotations, cs: &[f64], out: &mut [Complex64])
     }
 }
 
-/// Exact `e^{sign·i·nu·x_k}` (a re-seed of the recurrence).
-#[inline]
-fn seed(zr: &mut [f64], zi: &mut [f64], xs: &[f64], nu: f64, sign: f64) {
-    for (k, &x) in xs.iter().enumerate() {
-        let (s, c) = sin_cos(nu * x);
-        zr[k] = c;
-        zi[k] = sign * s;
-    }
-}
-
 /// `x.sin_cos()`, with the zero argument (the mode 0, or a node at 0)
 /// written out: `(±0, 1)`, what the call returns.
 #[inline]
@@ -182,6 +172,19 @@ pub fn interpolate_even(
     xs: &[f64],
     outs: &mut [Vec<f64>],
 ) -> Result<(), KernelError> {
+    interpolate_even_with(&mut Rotations::new(), spectra, grid, modes, xs, outs)
+}
+
+/// [`interpolate_even`], keeping its rotations in `rot` for the next call
+/// on the same nodes and grid.
+pub fn interpolate_even_with(
+    rot: &mut Rotations,
+    spectra: &[&[Complex64]],
+    grid: Grid1,
+    modes: usize,
+    xs: &[f64],
+    outs: &mut [Vec<f64>],
+) -> Result<(), KernelError> {
     check_len("even interpolation outputs", spectra.len(), outs.len())?;
     for s in spectra {
         if modes + 1 > s.len() {
@@ -192,27 +195,45 @@ pub fn interpolate_even(
             });
         }
     }
-    let dnu = grid.frequency_step();
-    let q = xs.len();
-    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
-    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
-    for (k, &x) in xs.iter().enumerate() {
-        let (s, c) = (dnu * x).sin_cos();
-        cr[k] = c;
-        ci[k] = s;
-    }
+    rot.prepare(xs, grid.frequency_step(), 1.0, 1, modes + 1);
     for (o, s) in outs.iter_mut().zip(spectra) {
         o.clear();
-        o.resize(q, 0.5 * s[0].re);
+        o.resize(xs.len(), 0.5 * s[0].re);
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        unsafe { avx::interpolate_even(rot, spectra, modes, outs) };
+    } else {
+        interpolate_even_body(rot, spectra, modes, outs);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    interpolate_even_body(rot, spectra, modes, outs);
+    let scale = 1.0 / grid.half_width();
+    for o in outs.iter_mut() {
+        o.iter_mut().for_each(|v| *v *= scale);
+    }
+    Ok(())
+}
+
+/// [`interpolate_even`]'s sums (lane-wise operations only: compiled for
+/// AVX too, with the same bits).
+#[inline(always)]
+pub(crate) fn interpolate_even_body(
+    rot: &Rotations,
+    spectra: &[&[Complex64]],
+    modes: usize,
+    outs: &mut [Vec<f64>],
+) {
+    let q = rot.cr.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
     for m in 1..=modes {
-        if m == 1 {
-            zr.copy_from_slice(&cr);
-            zi.copy_from_slice(&ci);
-        } else if (m - 1) % RESYNC == 0 {
-            seed(&mut zr, &mut zi, xs, m as f64 * dnu, 1.0);
+        if (m - 1) % RESYNC == 0 {
+            let (sr, si) = &rot.seeds[(m - 1) / RESYNC];
+            zr.copy_from_slice(sr);
+            zi.copy_from_slice(si);
         } else {
-            rotate(&mut zr, &mut zi, &cr, &ci);
+            rotate(&mut zr, &mut zi, &rot.cr, &rot.ci);
         }
         for (o, s) in outs.iter_mut().zip(spectra) {
             let fr = s[m].re;
@@ -221,11 +242,6 @@ pub fn interpolate_even(
             }
         }
     }
-    let scale = 1.0 / grid.half_width();
-    for o in outs.iter_mut() {
-        o.iter_mut().for_each(|v| *v *= scale);
-    }
-    Ok(())
 }
 
 /// `outs[k][m] = Σ_q cs[k][q] cos(m·dnu·x_q)`, `m = 0..len`, for several
@@ -238,37 +254,60 @@ pub fn cosine_transform(
     len: usize,
     outs: &mut [Vec<f64>],
 ) -> Result<(), KernelError> {
+    cosine_transform_with(&mut Rotations::new(), xs, cs, dnu, len, outs)
+}
+
+/// [`cosine_transform`], keeping its rotations in `rot` for the next call
+/// on the same nodes and step.
+pub fn cosine_transform_with(
+    rot: &mut Rotations,
+    xs: &[f64],
+    cs: &[Vec<f64>],
+    dnu: f64,
+    len: usize,
+    outs: &mut [Vec<f64>],
+) -> Result<(), KernelError> {
     check_len("cosine transform outputs", cs.len(), outs.len())?;
     for c in cs {
         check_len("cosine transform coefficients", xs.len(), c.len())?;
     }
-    let q = xs.len();
-    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
-    let (mut cr, mut ci) = (vec![0.0; q], vec![0.0; q]);
-    for (k, &x) in xs.iter().enumerate() {
-        let (s, c) = (dnu * x).sin_cos();
-        cr[k] = c;
-        ci[k] = s;
-    }
+    rot.prepare(xs, dnu, 1.0, 0, len);
     for o in outs.iter_mut() {
         o.clear();
         o.resize(len, 0.0);
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        unsafe { avx::cosine_transform(rot, cs, len, outs) };
+        return Ok(());
+    }
+    cosine_transform_body(rot, cs, len, outs);
+    Ok(())
+}
+
+/// [`cosine_transform`]'s sums (lane-wise operations only: compiled for
+/// AVX too, with the same bits).
+#[inline(always)]
+pub(crate) fn cosine_transform_body(rot: &Rotations, cs: &[Vec<f64>], len: usize, outs: &mut [Vec<f64>]) {
+    let q = rot.cr.len();
+    let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
     for m in 0..len {
         if m % RESYNC == 0 {
-            seed(&mut zr, &mut zi, xs, m as f64 * dnu, 1.0);
+            let (sr, si) = &rot.seeds[m / RESYNC];
+            zr.copy_from_slice(sr);
+            zi.copy_from_slice(si);
         } else {
-            rotate(&mut zr, &mut zi, &cr, &ci);
+            rotate(&mut zr, &mut zi, &rot.cr, &rot.ci);
         }
         for (o, c) in outs.iter_mut().zip(cs) {
             o[m] = dot(c, &zr);
         }
     }
-    Ok(())
 }
 
 /// `Σ a_i b_i` in eight interleaved partial sums (so that it vectorises).
-#[inline]
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
@@ -282,7 +321,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
-#[inline]
+#[inline(always)]
 fn rotate(zr: &mut [f64], zi: &mut [f64], cr: &[f64], ci: &[f64]) {
     for k in 0..zr.len() {
         let (a, b) = (zr[k], zi[k]);

@@ -166,6 +166,31 @@ pub(super) unsafe fn quadrature_transform(rot: &Rotations, cs: &[f64], out: &mut
     }
 }
 
+/// `super::interpolate_even_body` compiled for AVX (lane-wise operations:
+/// the same bits).
+///
+/// # Safety
+/// The CPU must have AVX.
+#[target_feature(enable = "avx")]
+pub(super) unsafe fn interpolate_even(
+    rot: &Rotations,
+    spectra: &[&[Complex64]],
+    modes: usize,
+    outs: &mut [Vec<f64>],
+) {
+    super::interpolate_even_body(rot, spectra, modes, outs);
+}
+
+/// `super::cosine_transform_body` compiled for AVX (lane-wise operations:
+/// the same bits).
+///
+/// # Safety
+/// The CPU must have AVX.
+#[target_feature(enable = "avx")]
+pub(super) unsafe fn cosine_transform(rot: &Rotations, cs: &[Vec<f64>], len: usize, outs: &mut [Vec<f64>]) {
+    super::cosine_transform_body(rot, cs, len, outs);
+}
+
 /// Rows `r_j` (mode `j`, lanes nodes) to columns (node `n`, lanes modes).
 #[inline(always)]
 fn transpose(r0: __m256d, r1: __m256d, r2: __m256d, r3: __m256d) -> [__m256d; 4] {

@@ -135,7 +135,9 @@ pub struct Stepper {
     /// The rotations of the interpolation at the cut nodes, of the cut's
     /// transform and of the direct sum, kept between steps on the same
     /// grid and ball.
-    rotations: [spectral::Rotations; 3],
+    /// The last two: the even interpolation and the cosine transform of
+    /// the class-resolved step.
+    rotations: [spectral::Rotations; 5],
 }
 
 impl Stepper {
@@ -361,11 +363,25 @@ impl Stepper {
             ((band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
         let refs: Vec<&[Complex64]> = spectra.iter().map(|v| v.as_slice()).collect();
         let mut values = vec![Vec::new(); prevs.len()];
-        spectral::interpolate_even(&refs, padded_grid, interp_modes, quad.nodes(), &mut values)?;
+        spectral::interpolate_even_with(
+            &mut self.rotations[3],
+            &refs,
+            padded_grid,
+            interp_modes,
+            quad.nodes(),
+            &mut values,
+        )?;
         let coeffs: Vec<Vec<f64>> =
             values.iter().map(|v| quad.weights().iter().zip(v).map(|(w, f)| w * f).collect()).collect();
         let mut psi = vec![Vec::new(); prevs.len()];
-        spectral::cosine_transform(quad.nodes(), &coeffs, padded_grid.frequency_step(), keep, &mut psi)?;
+        spectral::cosine_transform_with(
+            &mut self.rotations[4],
+            quad.nodes(),
+            &coeffs,
+            padded_grid.frequency_step(),
+            keep,
+            &mut psi,
+        )?;
         let full_len = (padded_grid.n() / 2).min(keep);
         Ok(spectra
             .into_iter()
