@@ -206,9 +206,9 @@ pub(crate) fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
         ("stable region, Theorem 2", "paper's model")
     };
     let layers = if pb.coupled.is_some() {
-        "0 neither, 1 coupled model only, 2 certified only, 3 both"
+        "1 coupled model, 2 certified, 3 both"
     } else {
-        "0 neither, 1 Theorem 2 only, 2 certified only, 3 both"
+        "1 Theorem 2, 2 certified, 3 both"
     };
     Figure {
         panels: vec![
@@ -216,7 +216,7 @@ pub(crate) fn region_figure(pb: &RegionProblem, r: &RegionResult) -> Figure {
                 basis,
                 count,
                 (0.0, pb.rho.len() as f64),
-                format!("colour: how many of ρ(A) = {} are stable", rhos.join(", ")),
+                format!("plants stable of ρ(A) = {}", rhos.join(", ")),
             ),
             heat(
                 &format!("certified against the {paper}, ρ(A) = {}", pb.rho[0]),
