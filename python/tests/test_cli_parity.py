@@ -179,6 +179,15 @@ def test_figure_png_svg():
     assert f._repr_png_() == f.png
     with pytest.raises(KeyError):
         r.figure("no such figure")
+    # dpi scales the PNG (the SVG is vector); out of range is refused.
+    import struct
+
+    size = lambda png: struct.unpack(">II", png[16:24])  # noqa: E731
+    big = r.figure(r.figures[0], dpi=192)
+    assert size(big.png) == tuple(2 * v for v in size(f.png))
+    assert big.svg == f.svg
+    with pytest.raises(ValueError, match="dpi"):
+        r.figure(r.figures[0], dpi=10)
 
 
 @pytest.mark.parametrize("command", ["evolve", "thresholds", "majorize", "region", "simulate"])
