@@ -28,6 +28,27 @@ class Figure:
     def _repr_png_(self) -> bytes:
         return self.png
 
+    def to_matplotlib(self) -> Any:
+        """The same drawing as a ``matplotlib.figure.Figure`` (the PNG at its
+        own size, no axes): for notebooks and scripts that collect
+        matplotlib figures (``savefig``, ``PdfPages``). Needs matplotlib
+        (``pip install etde[plot]``)."""
+        import io
+        import struct
+
+        try:
+            import matplotlib.figure
+            import matplotlib.image
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("Figure.to_matplotlib needs matplotlib (pip install etde[plot])") from e
+        width, height = struct.unpack(">II", self.png[16:24])
+        dpi = 100.0
+        fig = matplotlib.figure.Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+        ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        ax.imshow(matplotlib.image.imread(io.BytesIO(self.png), format="png"))
+        ax.set_axis_off()
+        return fig
+
     def save(self, path: "str | os.PathLike[str]") -> str:
         """Write the PNG (``.png``) or the SVG (``.svg``) to ``path``."""
         p = os.fspath(path)

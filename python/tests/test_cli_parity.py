@@ -190,6 +190,18 @@ def test_figure_png_svg():
         r.figure(r.figures[0], dpi=10)
 
 
+def test_figure_as_matplotlib():
+    """Figure.to_matplotlib(): the same drawing as a matplotlib Figure of the PNG's size."""
+    pytest.importorskip("matplotlib")
+    import struct
+
+    f = etde.thresholds().figure("thresholds")
+    m = f.to_matplotlib()
+    w, h = struct.unpack(">II", f.png[16:24])
+    assert tuple(round(v) for v in m.get_size_inches() * m.dpi) == (w, h)
+    assert len(m.axes) == 1 and m.axes[0].images
+
+
 @pytest.mark.parametrize("command", ["evolve", "thresholds", "majorize", "region", "simulate"])
 def test_figures_equal_cli_plot(cli, tmp_path, command):
     """r.figure(name) is byte for byte the PNG and SVG that `--plot` writes
