@@ -30,6 +30,7 @@ const FIGURES: &[(&str, Option<&str>, &str, &[&str])] = &[
         &["simulated network (± 1 standard error)", "(Bianchi s, independent deliveries)", "coupled network model", "p_γ,d", "loop 3"],
     ),
     ("rate", None, "x_distortion_rate", &["λ = 0.5", "k(α)", "rate of events N [1/period]"]),
+    ("design", None, "x_landscape", &["policy.p_event [1]", "network.persistence [1]", "rings: design, reference"]),
     ("evolve", Some("ORDER2"), "x_densities", &["φ_0", "x_1 [state units]", "x_2 [state units]", "tr Cov φ_d"]),
 ];
 
