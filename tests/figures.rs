@@ -31,6 +31,12 @@ const FIGURES: &[(&str, Option<&str>, &str, &[&str])] = &[
     ),
     ("rate", None, "x_distortion_rate", &["λ = 0.5", "k(α)", "rate of events N [1/period]"]),
     ("design", None, "x_landscape", &["policy.p_event [1]", "network.persistence [1]", "rings: design, reference"]),
+    (
+        "design",
+        Some("[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n[design]\nobjective = \"distortion_plus_cost\"\ncommunication_cost = 2.0\nvariables = { \"thresholds.constant\" = [0.3, 3.0] }\n"),
+        "x_landscape",
+        &["constant threshold Δ [state units]", "Δ* = ", "D after the update", "N events per period"],
+    ),
     ("evolve", Some("ORDER2"), "x_densities", &["φ_0", "x_1 [state units]", "x_2 [state units]", "tr Cov φ_d"]),
 ];
 
