@@ -7,7 +7,8 @@
 //! ```
 //!
 //! `OUT_DIR` defaults to `paper_figures/` (created if missing; files in it
-//! with the figures' names are replaced). Every figure is computed here,
+//! with the figures' names are replaced, each written under a temporary
+//! name and renamed when complete). Every figure is computed here,
 //! by the same commands a user runs (the registry's in-process runs), in
 //! well under a minute on two cores.
 
@@ -140,9 +141,12 @@ fn lower_bound() -> Figure {
 pub fn draw_all(out: &Path, dpi: u32) -> Vec<PathBuf> {
     std::fs::create_dir_all(out).expect("the output folder");
     let mut written = Vec::new();
+    // Each figure under temporary names, renamed when both files are complete.
     let mut save = |name: &str, fig: Figure| {
         let (png, svg) = (out.join(format!("{name}.png")), out.join(format!("{name}.svg")));
-        save_to(&fig, &png, &svg, dpi).expect("the figure");
+        let (tp, ts) = (out.join(format!(".{name}.tmp.png")), out.join(format!(".{name}.tmp.svg")));
+        save_to(&fig, &tp, &ts, dpi).expect("the figure");
+        std::fs::rename(&tp, &png).and_then(|()| std::fs::rename(&ts, &svg)).expect("the figure's rename");
         written.push(png);
     };
     let sim = run("simulate", SIM_RESULTS);

@@ -34,6 +34,12 @@ fn the_paper_gallery_draws_every_figure_with_its_labels() {
         ("Comparison_A2", &["ρ(A) = 2"]),
         ("MultiX", &["M = 2:", "M = 10:", "idle ratio 1 − p_γ,∞ s"]),
     ];
+    let tmp: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp."))
+        .collect();
+    assert!(tmp.is_empty(), "temporary files left: {tmp:?}");
     for (name, want) in labels {
         let svg = std::fs::read_to_string(dir.path().join(format!("{name}.svg"))).unwrap();
         for l in *want {
