@@ -8,6 +8,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use etde::engine::scalar::EvolutionParams;
 use etde::model::rate::{solve_rate, RatePlant};
+use etde::par::Par;
 use etde::progress::Progress;
 use std::time::Duration;
 
@@ -17,7 +18,7 @@ fn rate(c: &mut Criterion) {
     let plant = RatePlant { a: 1.0, noise_var: 1.0, delivery: 1.0, delays: None };
     let params = EvolutionParams::default();
     g.bench_function("root-find alpha = 0.1 (A = 1, s = 1)", |b| {
-        b.iter(|| solve_rate(&plant, 0.1, None, &params, "policy.rate", &Progress::off()).unwrap())
+        b.iter(|| solve_rate(&plant, 0.1, None, &params, "policy.rate", Par::Seq, &Progress::off()).unwrap())
     });
     let dir = tempfile::tempdir().unwrap();
     g.bench_function("etde rate, default job (99 rates, 3 lambdas), whole process", |b| {

@@ -50,6 +50,38 @@ impl Par {
     }
 }
 
+/// Work spawned from a [`Par::scope`]: started at once on the calling
+/// thread under [`Par::Seq`], queued for the pool under [`Par::Rayon`].
+pub(crate) enum Spawner<'a, 's> {
+    /// Run each job where it is spawned.
+    Seq,
+    /// Queue each job on rayon's scope.
+    Rayon(&'a rayon::Scope<'s>),
+}
+
+impl<'s> Spawner<'_, 's> {
+    /// Run `job` (now, or on the pool before the scope ends); it may spawn
+    /// more.
+    pub(crate) fn spawn(&self, job: impl for<'b> FnOnce(&Spawner<'b, 's>) + Send + 's) {
+        match self {
+            Spawner::Seq => job(&Spawner::Seq),
+            Spawner::Rayon(s) => s.spawn(move |inner| job(&Spawner::Rayon(inner))),
+        }
+    }
+}
+
+impl Par {
+    /// Run `work` with a [`Spawner`]; returns once everything spawned has
+    /// run. Jobs store their results by index, so the results do not
+    /// depend on the order they ran in.
+    pub(crate) fn scope<'s>(self, work: impl for<'b> FnOnce(&Spawner<'b, 's>) + Send + 's) {
+        match self {
+            Par::Seq => work(&Spawner::Seq),
+            Par::Rayon => rayon::scope(move |s| work(&Spawner::Rayon(s))),
+        }
+    }
+}
+
 /// The thread budget: `--threads`, else `SLURM_CPUS_PER_TASK`, else the
 /// machine's available parallelism.
 pub(crate) fn thread_budget(given: Option<usize>) -> Result<usize, EtdeError> {

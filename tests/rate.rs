@@ -508,3 +508,72 @@ fn rate_cli_writes_the_csv_beside_the_output_and_sweeps_in_batch() {
     let t = table(job);
     assert_eq!(v[[1, 0, 0]].to_bits(), t.table.rows[0].point.delta.to_bits());
 }
+
+/// The table's warm-started roots (runs of neighbouring rates, each
+/// root-find starting from the ones above it, refined evaluations left to
+/// other threads) against each rate solved alone from the coarse bracket
+/// (no guess: another path of evaluations to the same root): the
+/// thresholds agree within their error estimates, and the table's bits
+/// are the same on one thread and on three, with the small rates'
+/// kernels split over the threads (`engine::scalar::parts`).
+#[test]
+fn rate_table_roots_agree_with_cold_starts_and_bits_with_threads() {
+    use etde::model::rate::{solve_rate, RatePlant};
+    use etde::par::Par;
+    use etde::progress::Progress;
+    // 13 rates: runs of two (`runs::rate::RUNS` = 8), the second warm.
+    let rates = [0.5, 0.4, 0.3, 0.2, 0.15, 0.1, 0.08, 0.06, 0.05, 0.04, 0.03, 0.025, 0.02];
+    let text = format!(
+        "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 1.0\n[rates]\nvalues = {rates:?}\n\
+         communication_cost = [2.0]\n"
+    );
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let par = if threads == 1 { Par::Seq } else { Par::Rayon };
+        let off = Progress::off();
+        pool.install(|| Rate.run_text(&text, &Options::default(), Context { par, progress: &off })).unwrap()
+    };
+    let (one, three) = (on(1), on(3));
+    let bits = |t: &RateTable| -> Vec<u64> {
+        t.table
+            .rows
+            .iter()
+            .flat_map(|r| {
+                [
+                    r.point.delta,
+                    r.point.event_rate,
+                    r.point.distortion_after,
+                    r.errors.distortion_after,
+                    r.delta_error,
+                ]
+            })
+            .chain(t.lagrangian.iter().map(|(_, l)| l.optimum.point.delta))
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(bits(&one), bits(&three), "the table's bits depend on the threads");
+    let params = etde::engine::scalar::EvolutionParams::default();
+    let plant = RatePlant { a: 1.0, noise_var: 1.0, delivery: 1.0, delays: None };
+    let mut warm = 0;
+    let mut alone = 0;
+    for r in &one.table.rows {
+        let cold = solve_rate(&plant, r.alpha, None, &params, "test", Par::Seq, &Progress::off()).unwrap();
+        let gap = (cold.point.delta - r.point.delta).abs();
+        assert!(
+            gap <= r.delta_error + cold.delta_error,
+            "alpha {}: table {} vs alone {} (errors {:e}, {:e})",
+            r.alpha,
+            r.point.delta,
+            cold.point.delta,
+            r.delta_error,
+            cold.delta_error
+        );
+        assert!((r.point.event_rate - r.alpha).abs() <= 1e-12 * r.alpha);
+        if r.alpha < 0.1 {
+            warm += r.evaluations;
+            alone += cold.evaluations;
+        }
+    }
+    // The small rates were warm-started: fewer evolutions than alone.
+    assert!(warm < alone, "warm starts spent {warm} evolutions, cold ones {alone}");
+}

@@ -43,18 +43,41 @@ pub fn interpolate_with(
             got: spectrum.len(),
         });
     }
-    rot.prepare(xs, grid.frequency_step(), 1.0, 1, modes + 1);
+    rot.prepare_interpolation(xs, grid, modes);
+    interpolate_part(rot, spectrum, grid, modes, 0, out)
+}
+
+/// The nodes `from..from + out.len()` of [`interpolate_with`], on
+/// rotations made ready by [`Rotations::prepare_interpolation`] for all the
+/// nodes: each node's value is the one the whole call gives, bit for bit,
+/// so that parts of the nodes may run on different threads.
+pub fn interpolate_part(
+    rot: &Rotations,
+    spectrum: &[Complex64],
+    grid: Grid1,
+    modes: usize,
+    from: usize,
+    out: &mut [f64],
+) -> Result<(), KernelError> {
+    if modes + 1 > spectrum.len() {
+        return Err(KernelError::LengthMismatch {
+            what: "interpolation spectrum (modes + 1)",
+            expected: modes + 1,
+            got: spectrum.len(),
+        });
+    }
+    rot.check_ready(rotations::Kernel::Interpolation, from + out.len(), modes + 1)?;
     let spectrum = &spectrum[..=modes];
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX (checked just above).
-        let done = unsafe { avx::interpolate(spectrum, rot, out) };
-        interpolate_body(spectrum, rot, done, &mut out[done..]);
+        let done = unsafe { avx::interpolate(spectrum, rot, from, out) };
+        interpolate_body(spectrum, rot, from + done, &mut out[done..]);
     } else {
-        interpolate_body(spectrum, rot, 0, out);
+        interpolate_body(spectrum, rot, from, out);
     }
     #[cfg(not(target_arch = "x86_64"))]
-    interpolate_body(spectrum, rot, 0, out);
+    interpolate_body(spectrum, rot, from, out);
     let scale = 1.0 / grid.half_width();
     out.iter_mut().for_each(|o| *o *= scale);
     Ok(())
@@ -66,15 +89,15 @@ pub fn interpolate_with(
 /// pass followed by an accumulation pass).
 fn interpolate_body(spectrum: &[Complex64], rot: &Rotations, from: usize, out: &mut [f64]) {
     let q = out.len();
-    let (cr, ci) = (&rot.cr[from..], &rot.ci[from..]);
+    let (cr, ci) = (&rot.cr[from..from + q], &rot.ci[from..from + q]);
     let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
     out.iter_mut().for_each(|o| *o = 0.5 * spectrum[0].re);
     for (m, f) in spectrum.iter().enumerate().skip(1) {
         let (fr, fi) = (f.re, f.im);
         if (m - 1) % RESYNC == 0 {
             let (sr, si) = &rot.seeds[(m - 1) / RESYNC];
-            zr.copy_from_slice(&sr[from..]);
-            zi.copy_from_slice(&si[from..]);
+            zr.copy_from_slice(&sr[from..from + q]);
+            zi.copy_from_slice(&si[from..from + q]);
             for k in 0..q {
                 out[k] += fr * zr[k] - fi * zi[k];
             }
@@ -117,25 +140,49 @@ pub fn quadrature_transform_with(
     out: &mut [Complex64],
 ) -> Result<(), KernelError> {
     check_len("transform coefficients", xs.len(), cs.len())?;
-    rot.prepare(xs, dnu, -1.0, 0, out.len());
+    rot.prepare_transform(xs, dnu, out.len());
+    quadrature_transform_part(rot, cs, 0, out)
+}
+
+/// The modes `from..from + out.len()` of [`quadrature_transform_with`]
+/// (`from` a multiple of [`RESYNC`], where the recurrence is re-seeded), on
+/// rotations made ready by [`Rotations::prepare_transform`] for every mode:
+/// each mode's sum is the one the whole call gives, bit for bit, so that
+/// parts of the modes may run on different threads.
+pub fn quadrature_transform_part(
+    rot: &Rotations,
+    cs: &[f64],
+    from: usize,
+    out: &mut [Complex64],
+) -> Result<(), KernelError> {
+    if !from.is_multiple_of(RESYNC) {
+        return Err(KernelError::LengthMismatch {
+            what: "transform part's first mode (a multiple of RESYNC)",
+            expected: from.next_multiple_of(RESYNC),
+            got: from,
+        });
+    }
+    rot.check_ready(rotations::Kernel::Transform, cs.len(), from + out.len())?;
+    let seed0 = from / RESYNC;
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX (checked just above).
-        unsafe { avx::quadrature_transform(rot, cs, out) };
+        unsafe { avx::quadrature_transform(rot, seed0, cs, out) };
         return Ok(());
     }
-    quadrature_transform_body(rot, cs, out);
+    quadrature_transform_body(rot, seed0, cs, out);
     Ok(())
 }
 
 /// [`quadrature_transform`] on any CPU: per mode a rotation pass and the
-/// sums (the reference the AVX kernel reproduces bit for bit).
-fn quadrature_transform_body(rot: &Rotations, cs: &[f64], out: &mut [Complex64]) {
+/// sums (the reference the AVX kernel reproduces bit for bit); the modes
+/// from the re-seed `seed0` on.
+fn quadrature_transform_body(rot: &Rotations, seed0: usize, cs: &[f64], out: &mut [Complex64]) {
     let q = cs.len();
     let (mut zr, mut zi) = (vec![0.0; q], vec![0.0; q]);
     for (m, o) in out.iter_mut().enumerate() {
         if m % RESYNC == 0 {
-            let (sr, si) = &rot.seeds[m / RESYNC];
+            let (sr, si) = &rot.seeds[seed0 + m / RESYNC];
             zr.copy_from_slice(sr);
             zi.copy_from_slice(si);
         } else {
@@ -369,10 +416,10 @@ mod tests {
                 let mut rot = Rotations::new();
                 rot.prepare(&xs, 0.173, -1.0, 0, len);
                 let mut want = vec![Complex64::new(0.0, 0.0); len];
-                quadrature_transform_body(&rot, &cs, &mut want);
+                quadrature_transform_body(&rot, 0, &cs, &mut want);
                 let mut got = want.clone();
                 // SAFETY: AVX checked above.
-                unsafe { avx::quadrature_transform(&rot, &cs, &mut got) };
+                unsafe { avx::quadrature_transform(&rot, 0, &cs, &mut got) };
                 // The seeds a fresh call makes (no cache), through the API.
                 let mut fresh = want.clone();
                 quadrature_transform(&xs, &cs, 0.173, &mut fresh).unwrap();
@@ -393,7 +440,7 @@ mod tests {
                 interpolate_body(&spec, &rot, 0, &mut want);
                 let mut got = vec![0.0; q];
                 // SAFETY: AVX checked above.
-                let done = unsafe { avx::interpolate(&spec, &rot, &mut got) };
+                let done = unsafe { avx::interpolate(&spec, &rot, 0, &mut got) };
                 assert_eq!(done, q / 16 * 16);
                 interpolate_body(&spec, &rot, done, &mut got[done..]);
                 for (k, (a, b)) in got.iter().zip(&want).enumerate() {
@@ -401,6 +448,60 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn parts_give_the_whole_calls_bits() {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        let grid = Grid1::with_half_width(1024, 9.0).unwrap();
+        let spec: Vec<Complex64> = values(2 * 513, 7).chunks(2).map(|p| Complex64::new(p[0], p[1])).collect();
+        for q in [1usize, 16, 17, 83, 200] {
+            let xs: Vec<f64> = values(q, 3 + q as u64).iter().map(|v| 8.0 * v).collect();
+            let cs = values(q, 5 + q as u64);
+            for len in [1usize, 64, 65, 130, 300] {
+                let mut whole = vec![Complex64::new(0.0, 0.0); len];
+                quadrature_transform(&xs, &cs, 0.173, &mut whole).unwrap();
+                let mut rot = Rotations::new();
+                rot.prepare_transform(&xs, 0.173, len);
+                let mut parts = vec![Complex64::new(0.0, 0.0); len];
+                let mut from = 0;
+                for chunk in parts.chunks_mut(RESYNC) {
+                    quadrature_transform_part(&rot, &cs, from, chunk).unwrap();
+                    from += chunk.len();
+                }
+                for (m, (a, b)) in parts.iter().zip(&whole).enumerate() {
+                    assert!(same(a.re, b.re) && same(a.im, b.im), "q = {q}, len = {len}, m = {m}");
+                }
+                let modes = len.min(512);
+                let mut whole = vec![0.0; q];
+                interpolate(&spec, grid, modes, &xs, &mut whole).unwrap();
+                let mut rot = Rotations::new();
+                rot.prepare_interpolation(&xs, grid, modes);
+                let mut parts = vec![0.0; q];
+                let cut = q / 3;
+                let (a, b) = parts.split_at_mut(cut);
+                interpolate_part(&rot, &spec, grid, modes, 0, a).unwrap();
+                interpolate_part(&rot, &spec, grid, modes, cut, b).unwrap();
+                assert!(parts.iter().zip(&whole).all(|(a, b)| same(*a, *b)), "q = {q}, modes = {modes}");
+            }
+        }
+        // Misuse is refused with the sizes: a part off a re-seed, modes
+        // beyond the prepared ones, a transform on interpolation rotations.
+        let xs = values(10, 1);
+        let cs = values(10, 2);
+        let mut rot = Rotations::new();
+        rot.prepare_transform(&xs, 0.2, 64);
+        let mut out = vec![Complex64::new(0.0, 0.0); 8];
+        assert!(quadrature_transform_part(&rot, &cs, 3, &mut out).is_err());
+        assert!(quadrature_transform_part(&rot, &cs, 64, &mut out).is_err());
+        assert!(quadrature_transform_part(&rot, &cs[..9], 0, &mut out).is_err());
+        let mut ipol = Rotations::new();
+        ipol.prepare_interpolation(&xs, grid, 8);
+        assert!(quadrature_transform_part(&ipol, &cs, 0, &mut out).is_err());
+        let mut v = vec![0.0; 10];
+        assert!(interpolate_part(&rot, &spec, grid, 8, 0, &mut v).is_err());
+        assert!(interpolate_part(&ipol, &spec, grid, 8, 1, &mut v).is_err());
+        assert!(interpolate_part(&ipol, &spec, grid, 8, 0, &mut v).is_ok());
     }
 
     #[test]

@@ -115,7 +115,7 @@ fn point_at(
     params: &EvolutionParams,
     progress: &Progress,
 ) -> Result<CurvePoint, EtdeError> {
-    Ok(CurvePoint::of(&evaluate(plant, delta, params, progress)?, plant.delivery))
+    Ok(CurvePoint::of(&evaluate(plant, delta, params, Par::Seq, progress)?, plant.delivery))
 }
 
 /// Run the design: scan the bounds, then find the optimum.
@@ -180,7 +180,7 @@ fn feasible_start(
     }
     // The rate falls with Δ: above the cap at the upper bound, no threshold
     // within the bounds meets it (checked before the root-find).
-    let at_upper = evaluate(plant, problem.upper, params, progress)?.event_rate;
+    let at_upper = evaluate(plant, problem.upper, params, Par::Seq, progress)?.event_rate;
     if at_upper > target {
         return Err(invalid(
             "design.rate_cap",
@@ -192,7 +192,7 @@ fn feasible_start(
             ),
         ));
     }
-    let sol = solve_rate(plant, target, None, params, "design.rate_cap", progress)?;
+    let sol = solve_rate(plant, target, None, params, "design.rate_cap", Par::Seq, progress)?;
     let k = sol.point.delta;
     if k > problem.lower {
         Ok((k, Some(sol.delta_error)))
@@ -347,8 +347,8 @@ fn finish(
     params: &EvolutionParams,
     progress: &Progress,
 ) -> Result<ThresholdOptimum, EtdeError> {
-    let base = evaluate(plant, delta, params, progress)?;
-    let refined = evaluate(plant, delta, &params.refined(), progress)?;
+    let base = evaluate(plant, delta, params, Par::Seq, progress)?;
+    let refined = evaluate(plant, delta, &params.refined(), Par::Seq, progress)?;
     let point = CurvePoint::of(&base, plant.delivery);
     let errors = CurveErrors::between(&base, &refined, plant.delivery);
     let value = objective(problem, &point);

@@ -83,15 +83,17 @@ impl RatePoint {
 }
 
 /// Evaluate the constant threshold `delta` (no densities kept; the horizon
-/// chosen as by `delays = "auto"`).
+/// chosen as by `delays = "auto"`); `par`: threads its steps' kernels may
+/// split over (the bits do not depend on it).
 pub fn evaluate(
     plant: &RatePlant,
     delta: f64,
     params: &EvolutionParams,
+    par: Par,
     progress: &Progress,
 ) -> Result<RatePoint, EtdeError> {
     let req = plant.request(delta).params(*params).keep(DensitySelection::None);
-    let ev = solve(&req, Par::Seq, progress)?;
+    let ev = solve(&req, par, progress)?;
     let result = ev.result;
     let horizon = match ev.horizon {
         Some(h) => h,
@@ -140,18 +142,49 @@ pub struct RateSolution {
     pub evaluations: usize,
 }
 
+/// The root of [`find_root`] before its refined evaluation.
+#[derive(Debug, Clone)]
+pub struct RateRoot {
+    /// The evaluation at the root (base settings).
+    pub point: RatePoint,
+    /// The event rate asked for.
+    pub target: f64,
+    /// `dτ/dΔ` at the root (a secant of the root-find's evaluations).
+    pub slope: f64,
+    /// Evaluations spent.
+    pub evaluations: usize,
+}
+
 /// Root-find `Δ` with `τ(Δ) = target` (`0 < target < 1`); `key` names the
 /// job key in errors. `guess` (optional) is a threshold near the root (a
 /// neighbouring rate's, with the slope `dτ/dΔ` there if known): the
-/// bracket is grown from it.
+/// bracket is grown from it. `par`: threads the evolutions' kernels may
+/// split over (the bits do not depend on it).
 pub fn solve_rate(
     plant: &RatePlant,
     target: f64,
     guess: Option<Guess>,
     params: &EvolutionParams,
     key: &str,
+    par: Par,
     progress: &Progress,
 ) -> Result<RateSolution, EtdeError> {
+    let root = find_root(plant, target, guess, params, key, par, progress)?;
+    refine_root(plant, root, params, par, progress)
+}
+
+/// [`solve_rate`] up to the root: the evaluation there at the base
+/// settings (a table evaluates its roots' refined runs afterwards, side
+/// by side: [`refine_root`]).
+pub fn find_root(
+    plant: &RatePlant,
+    target: f64,
+    guess: Option<Guess>,
+    params: &EvolutionParams,
+    key: &str,
+    par: Par,
+    progress: &Progress,
+) -> Result<RateRoot, EtdeError> {
     if !(target.is_finite() && target > 0.0 && target < 1.0) {
         return Err(invalid(key, target, "an event rate in (0, 1) (at most one event per period)"));
     }
@@ -159,7 +192,7 @@ pub fn solve_rate(
     let mut log: Vec<(f64, f64)> = Vec::new();
     let mut kept: Option<RatePoint> = None;
     let mut f = |delta: f64| -> Result<f64, EtdeError> {
-        let p = evaluate(plant, delta, params, progress)?;
+        let p = evaluate(plant, delta, params, par, progress)?;
         let v = p.event_rate - target;
         log.push((delta, v));
         // Keep the evaluation closest to the target: Brent's answer.
@@ -174,11 +207,24 @@ pub fn solve_rate(
     let delta = root.x;
     let point = match kept {
         Some(p) if p.delta.to_bits() == delta.to_bits() => p,
-        _ => evaluate(plant, delta, params, progress)?,
+        _ => evaluate(plant, delta, params, par, progress)?,
     };
-    let refined = evaluate(plant, delta, &params.refined(), progress)?;
     let slope = secant_slope(&log, delta, point.event_rate - target);
-    let evaluations = log.len() + 1;
+    Ok(RateRoot { point, target, slope, evaluations: log.len() })
+}
+
+/// The refined evaluation at a root of [`find_root`], and the error
+/// estimates from it.
+pub fn refine_root(
+    plant: &RatePlant,
+    root: RateRoot,
+    params: &EvolutionParams,
+    par: Par,
+    progress: &Progress,
+) -> Result<RateSolution, EtdeError> {
+    let RateRoot { point, target, slope, evaluations } = root;
+    let delta = point.delta;
+    let refined = evaluate(plant, delta, &params.refined(), par, progress)?;
     let floor = tol::ROUNDING_FLOOR * target;
     let grid = (point.event_rate - refined.event_rate).abs() + point.event_rate_horizon_error;
     let miss = (point.event_rate - target).abs();
@@ -189,7 +235,7 @@ pub fn solve_rate(
         refined,
         target,
         slope,
-        evaluations,
+        evaluations: evaluations + 1,
     })
 }
 
@@ -323,8 +369,9 @@ fn bracket(
 }
 
 /// A bracket near a good guess (a neighbouring rate's threshold): steps
-/// towards the root, doubling, at most 12 of them (`None`: fall back to
-/// the coarse bracket). The first step is twice the Newton step with the
+/// towards the root, each at most twice the last (a fifth past the secant
+/// root of the last two points when that is closer), at most 12 of them
+/// (`None`: fall back to the coarse bracket). The first step is twice the Newton step with the
 /// guess's slope (1 % of `Δ` without one), so the bracket is tight and
 /// its ends are good secant points.
 fn near_bracket(
@@ -356,8 +403,14 @@ fn near_bracket(
             let b = if dir > 0.0 { ((x0, f0), (x1, f1)) } else { ((x1, f1), (x0, f0)) };
             return Ok(Some(b));
         }
+        // Not yet across: the next step goes a fifth past the secant's
+        // root when the secant points the same way (a neighbour's guess
+        // puts it close), never beyond where doubling would go.
+        let sec =
+            (f1 - f0 != 0.0).then(|| f1 * (x1 - x0) / (f0 - f1)).filter(|d| d.is_finite() && d * dir > 0.0);
+        let doubled = 2.0 * step;
+        step = sec.map_or(doubled, |d| (1.2 * d.abs()).clamp(tol::RATE_BRACKET_MIN_STEP * g, doubled));
         (x0, f0) = (x1, f1);
-        step *= 2.0;
     }
     Ok(None)
 }

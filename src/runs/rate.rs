@@ -1,16 +1,21 @@
 //! `etde rate`: the constant threshold `k(α)` of `[policy] kind = "rate"`
 //! for every rate of a list, with the rates and distortions it gives.
 //!
-//! The rates are sorted (largest first) and dealt round-robin to
-//! [`RUNS`] runs; within a run each root-find starts from the previous
-//! thresholds (extrapolated), so that a table costs a few evolutions per
-//! rate. The runs are fixed whatever the threads (`Par` only schedules
-//! them), so the bits do not depend on the threads; each root is bracketed
-//! and polished to [`crate::tolerances::RATE_ROOT_TOL`].
+//! The rates are sorted (largest first) and cut into [`RUNS`] runs of
+//! neighbouring rates; within a run each root-find starts from the
+//! previous thresholds (extrapolated), so that a table costs a few
+//! evolutions per rate. The refined evaluations that give the error
+//! estimates come afterwards, every root's side by side. The runs are
+//! fixed whatever the threads (`Par` only schedules them, and splits the
+//! large evolutions' kernels), so the bits do not depend on the threads;
+//! each root is bracketed and polished to
+//! [`crate::tolerances::RATE_ROOT_TOL`].
 
 use crate::config::{NetworkChoice, RateJob};
 use crate::error::EtdeError;
-use crate::model::rate::{csma_delivery, solve_rate, CurveErrors, CurvePoint, Guess, RatePlant};
+use crate::model::rate::{
+    csma_delivery, find_root, refine_root, CurveErrors, CurvePoint, Guess, RatePlant, RateRoot,
+};
 use crate::par::Par;
 use crate::progress::Progress;
 use crate::tolerances::RATE_ROW_TOL;
@@ -55,8 +60,8 @@ fn delivery_at(job: &RateJob, alpha: f64, key: &str) -> Result<f64, EtdeError> {
     }
 }
 
-/// One rate, with a guess of its threshold.
-fn row(job: &RateJob, i: usize, guess: Option<Guess>, progress: &Progress) -> Result<RateRow, EtdeError> {
+/// The plant and target of rate `i`, with its job key.
+fn rate_plant(job: &RateJob, i: usize) -> Result<(RatePlant, f64, String), EtdeError> {
     let alpha = job.rates[i];
     let key = format!("rates.values.{}", i + 1);
     let s = delivery_at(job, alpha, &key)?;
@@ -71,19 +76,39 @@ fn row(job: &RateJob, i: usize, guess: Option<Guess>, progress: &Progress) -> Re
         ));
     }
     let plant = RatePlant { a: job.plant.a, noise_var: job.plant.noise_var, delivery: s, delays: None };
-    let sol = solve_rate(&plant, target, guess, &job.plant.params, &key, progress)?;
+    Ok((plant, target, key))
+}
+
+/// The root of rate `i`, from a guess of its threshold.
+fn root(
+    job: &RateJob,
+    i: usize,
+    guess: Option<Guess>,
+    par: Par,
+    progress: &Progress,
+) -> Result<RateRoot, EtdeError> {
+    let (plant, target, key) = rate_plant(job, i)?;
+    let root = find_root(&plant, target, guess, &job.plant.params, &key, par, progress)?;
     // A root-find that ended away from its target must not become a row
     // (a guard: the far-threshold regime reaches what underflowed before).
-    let got = sol.point.event_rate;
+    let got = root.point.event_rate;
     if !(got.is_finite() && (got - target).abs() <= RATE_ROW_TOL * target) {
         return Err(EtdeError::Numerics(format!(
-            "`{key}` = {alpha}: the threshold found (Δ = {}) gives an event rate of {got:e}, not the target {target:e}; \
+            "`{key}` = {}: the threshold found (Δ = {}) gives an event rate of {got:e}, not the target {target:e}; \
              the rate is out of this engine's reach for this plant",
-            sol.point.delta
+            job.rates[i], root.point.delta
         )));
     }
+    Ok(root)
+}
+
+/// Rate `i`'s row: its root with the refined evaluation there.
+fn row(job: &RateJob, i: usize, root: RateRoot, par: Par, progress: &Progress) -> Result<RateRow, EtdeError> {
+    let (plant, _, _) = rate_plant(job, i)?;
+    let s = plant.delivery;
+    let sol = refine_root(&plant, root, &job.plant.params, par, progress)?;
     Ok(RateRow {
-        alpha,
+        alpha: job.rates[i],
         delivery: s,
         point: CurvePoint::of(&sol.point, s),
         errors: CurveErrors::between(&sol.point, &sol.refined, s),
@@ -96,43 +121,74 @@ fn row(job: &RateJob, i: usize, guess: Option<Guess>, progress: &Progress) -> Re
 /// Run a validated `rate` job.
 pub fn run_rate(job: RateJob, par: Par, progress: &Progress) -> Result<RateOutput, EtdeError> {
     let n = job.rates.len();
-    // Largest rate first (the cheapest evolutions), so that every small
-    // rate starts from its neighbours; rows dealt round-robin to the runs,
-    // which balances the costly small rates.
+    // Largest rate first (the cheapest evolutions), cut into runs of
+    // neighbours, so that every rate but a run's first starts from the
+    // rates just above it. The smallest rates' run costs most: it starts
+    // first, its large kernels split over idle threads, and each root's
+    // refined evaluation is left to another thread while the run goes on.
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| job.rates[b].total_cmp(&job.rates[a]));
     let chunks = RUNS.min(n).max(1);
-    let runs = par.map_indexed(chunks, |c| {
-        let mut out: Vec<(usize, RateRow)> = Vec::new();
-        for &i in order.iter().skip(c).step_by(chunks) {
-            let guess = extrapolate(&out, job.rates[i]);
-            let r = row(&job, i, guess, progress)?;
-            out.push((i, r));
-            progress.report("rate table: rates of this thread", out.len(), Some(n.div_ceil(chunks)));
+    let per = n.div_ceil(chunks);
+    let rows: Vec<std::sync::Mutex<Option<Result<RateRow, EtdeError>>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let failed: Vec<std::sync::Mutex<Option<EtdeError>>> =
+        (0..chunks).map(|_| std::sync::Mutex::new(None)).collect();
+    let (job_ref, rows_ref, failed_ref, order_ref) = (&job, &rows, &failed, &order);
+    par.scope(move |scope| {
+        for (c, failure) in failed_ref.iter().enumerate() {
+            scope.spawn(move |scope| {
+                let block = chunks - 1 - c;
+                let mut done: Vec<(usize, RateRoot)> = Vec::new();
+                for &i in order_ref.iter().skip(block * per).take(per) {
+                    let guess = extrapolate(&done, &job_ref.rates, job_ref.rates[i]);
+                    match root(job_ref, i, guess, par, progress) {
+                        Ok(r) => {
+                            let for_row = r.clone();
+                            scope.spawn(move |_| {
+                                let out = row(job_ref, i, for_row, par, progress);
+                                *lock(&rows_ref[i]) = Some(out);
+                            });
+                            done.push((i, r));
+                            progress.report("rate table: roots of this run", done.len(), Some(per));
+                        }
+                        Err(e) => {
+                            *lock(failure) = Some(e);
+                            return;
+                        }
+                    }
+                }
+            });
         }
-        Ok::<_, EtdeError>(out)
     });
-    let mut rows: Vec<Option<RateRow>> = vec![None; n];
-    for run in runs {
-        for (i, r) in run? {
-            rows[i] = Some(r);
-        }
+    // The first failure in the runs' order (the same whatever the threads).
+    if let Some(e) = failed.into_iter().find_map(|f| f.into_inner().unwrap_or_else(|p| p.into_inner())) {
+        return Err(e);
     }
     let rows = rows
         .into_iter()
-        .map(|r| r.ok_or_else(|| EtdeError::Internal("a rate of the table was not solved".into())))
+        .map(|r| {
+            r.into_inner()
+                .unwrap_or_else(|p| p.into_inner())
+                .unwrap_or_else(|| Err(EtdeError::Internal("a rate of the table was not solved".into())))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(RateOutput { job, rows })
+}
+
+/// A lock that a panicked holder does not poison for the others.
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// The threshold at `alpha` extrapolated from the solved rates: the
 /// parabola through the last three in `(ln α, ln Δ)` (for small rates
 /// `Δ` grows like a power of `1/α`), a line through two, the last one's
 /// threshold with one; with the last slope `dτ/dΔ`.
-fn extrapolate(done: &[(usize, RateRow)], alpha: f64) -> Option<Guess> {
-    let last = done.last()?.1;
+fn extrapolate(done: &[(usize, RateRoot)], rates: &[f64], alpha: f64) -> Option<Guess> {
+    let last = &done.last()?.1;
     let pts: Vec<(f64, f64)> =
-        done.iter().rev().take(3).map(|(_, r)| (r.alpha.ln(), r.point.delta.ln())).collect();
+        done.iter().rev().take(3).map(|(i, r)| (rates[*i].ln(), r.point.delta.ln())).collect();
     let x = alpha.ln();
     let g = match pts.as_slice() {
         [(x0, y0), (x1, y1), (x2, y2)] if (x0 - x1) * (x1 - x2) * (x0 - x2) != 0.0 => {

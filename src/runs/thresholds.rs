@@ -235,7 +235,7 @@ fn rate_loop(at: &LoopAt<'_>, rate: f64, of: RateOf) -> Result<LoopThresholds, E
     }
     let delays = (!job.auto).then_some(job.delays);
     let plant = RatePlant { a: l.a, noise_var: l.noise_var, delivery: s, delays };
-    let sol = solve_rate(&plant, target, None, &job.params, &key, at.progress)?;
+    let sol = solve_rate(&plant, target, None, &job.params, &key, Par::Seq, at.progress)?;
     let req = plant
         .request(sol.point.delta)
         .params(job.params)

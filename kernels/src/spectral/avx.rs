@@ -34,13 +34,19 @@ const L: usize = 4;
 /// Vectors of nodes [`interpolate`] runs side by side.
 const V: usize = 4;
 
-/// The sum of `super::interpolate_body` for the first `L·V·⌊q/(L·V)⌋`
-/// nodes; returns how many nodes it did (the caller does the rest).
+/// The sum of `super::interpolate_body` for the first `L·V·⌊q/(L·V)⌋` of
+/// the `q = out.len()` nodes from node `from` on; returns how many it did
+/// (the caller does the rest).
 ///
 /// # Safety
 /// The CPU must have AVX.
 #[target_feature(enable = "avx")]
-pub(super) unsafe fn interpolate(spectrum: &[Complex64], rot: &Rotations, out: &mut [f64]) -> usize {
+pub(super) unsafe fn interpolate(
+    spectrum: &[Complex64],
+    rot: &Rotations,
+    from: usize,
+    out: &mut [f64],
+) -> usize {
     let w = L * V;
     let done = out.len() / w * w;
     let base = _mm256_set1_pd(0.5 * spectrum[0].re);
@@ -49,20 +55,20 @@ pub(super) unsafe fn interpolate(spectrum: &[Complex64], rot: &Rotations, out: &
         let (mut c, mut s) = ([_mm256_setzero_pd(); V], [_mm256_setzero_pd(); V]);
         let mut acc = [base; V];
         for v in 0..V {
-            // SAFETY: k0 + L·v + L ≤ done ≤ the node count.
+            // SAFETY: from + k0 + L·v + L ≤ from + done ≤ the node count.
             unsafe {
-                c[v] = _mm256_loadu_pd(rot.cr.as_ptr().add(k0 + L * v));
-                s[v] = _mm256_loadu_pd(rot.ci.as_ptr().add(k0 + L * v));
+                c[v] = _mm256_loadu_pd(rot.cr.as_ptr().add(from + k0 + L * v));
+                s[v] = _mm256_loadu_pd(rot.ci.as_ptr().add(from + k0 + L * v));
             }
         }
         for (m, f) in spectrum.iter().enumerate().skip(1) {
             if (m - 1) % RESYNC == 0 {
                 let (sr, si) = &rot.seeds[(m - 1) / RESYNC];
                 for v in 0..V {
-                    // SAFETY: k0 + L·v + L ≤ done ≤ the node count.
+                    // SAFETY: from + k0 + L·v + L ≤ from + done ≤ the node count.
                     unsafe {
-                        zr[v] = _mm256_loadu_pd(sr.as_ptr().add(k0 + L * v));
-                        zi[v] = _mm256_loadu_pd(si.as_ptr().add(k0 + L * v));
+                        zr[v] = _mm256_loadu_pd(sr.as_ptr().add(from + k0 + L * v));
+                        zi[v] = _mm256_loadu_pd(si.as_ptr().add(from + k0 + L * v));
                     }
                 }
             } else {
@@ -84,12 +90,13 @@ pub(super) unsafe fn interpolate(spectrum: &[Complex64], rot: &Rotations, out: &
     done
 }
 
-/// `super::quadrature_transform_body`, bit for bit.
+/// `super::quadrature_transform_body`, bit for bit (the modes from the
+/// re-seed `seed0` on).
 ///
 /// # Safety
 /// The CPU must have AVX.
 #[target_feature(enable = "avx")]
-pub(super) unsafe fn quadrature_transform(rot: &Rotations, cs: &[f64], out: &mut [Complex64]) {
+pub(super) unsafe fn quadrature_transform(rot: &Rotations, seed0: usize, cs: &[f64], out: &mut [Complex64]) {
     let q = cs.len();
     let q4 = q / L * L;
     let (cr, ci) = (&rot.cr, &rot.ci);
@@ -99,7 +106,7 @@ pub(super) unsafe fn quadrature_transform(rot: &Rotations, cs: &[f64], out: &mut
     for m0 in (0..full).step_by(L) {
         let seeded = m0 % RESYNC == 0;
         if seeded {
-            let (sr, si) = &rot.seeds[m0 / RESYNC];
+            let (sr, si) = &rot.seeds[seed0 + m0 / RESYNC];
             lr.copy_from_slice(sr);
             li.copy_from_slice(si);
         }
@@ -151,7 +158,7 @@ pub(super) unsafe fn quadrature_transform(rot: &Rotations, cs: &[f64], out: &mut
     }
     for (m, o) in out.iter_mut().enumerate().skip(full) {
         if m % RESYNC == 0 {
-            let (sr, si) = &rot.seeds[m / RESYNC];
+            let (sr, si) = &rot.seeds[seed0 + m / RESYNC];
             lr.copy_from_slice(sr);
             li.copy_from_slice(si);
         } else {

@@ -6,6 +6,16 @@
 //! results do not depend on the cache.
 
 use super::{sin_cos, RESYNC};
+use crate::{Grid1, KernelError};
+
+/// Which kernel a set of rotations was prepared for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Kernel {
+    /// [`super::quadrature_transform_part`]: `e^{−i m dnu x}`, modes from 0.
+    Transform,
+    /// [`super::interpolate_part`]: `e^{+i m dnu x}`, modes from 1.
+    Interpolation,
+}
 
 /// `e^{sign·i·m·dnu·x_k}` at `m = 1` and at every re-seed mode
 /// `m = first + j·RESYNC`, for nodes `x_k`.
@@ -28,6 +38,48 @@ impl Rotations {
     /// An empty cache.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Ready for [`super::quadrature_transform_part`]: nodes `xs`, step
+    /// `dnu`, modes `0..len`.
+    pub fn prepare_transform(&mut self, xs: &[f64], dnu: f64, len: usize) {
+        self.prepare(xs, dnu, -1.0, 0, len);
+    }
+
+    /// Ready for [`super::interpolate_part`]: nodes `xs` on `grid`, modes
+    /// `1..=modes`.
+    pub fn prepare_interpolation(&mut self, xs: &[f64], grid: Grid1, modes: usize) {
+        self.prepare(xs, grid.frequency_step(), 1.0, 1, modes + 1);
+    }
+
+    /// Nodes prepared.
+    pub fn nodes(&self) -> usize {
+        self.cr.len()
+    }
+
+    /// An error unless prepared by `kind`'s `prepare_*` for `nodes` nodes
+    /// (at least that many, for an interpolation) and the modes below `end`.
+    pub(super) fn check_ready(&self, kind: Kernel, nodes: usize, end: usize) -> Result<(), KernelError> {
+        let (first, sign, name) = match kind {
+            Kernel::Transform => (0, -1.0f64, ["transform rotations (nodes)", "transform rotations (modes)"]),
+            Kernel::Interpolation => {
+                (1, 1.0, ["interpolation rotations (nodes)", "interpolation rotations (modes)"])
+            }
+        };
+        let same = self.ready && self.first == first && self.sign.to_bits() == sign.to_bits();
+        let fits = match kind {
+            Kernel::Transform => nodes == self.cr.len(),
+            Kernel::Interpolation => nodes <= self.cr.len(),
+        };
+        if !(same && fits) {
+            let got = if same { self.cr.len() } else { 0 };
+            return Err(KernelError::LengthMismatch { what: name[0], expected: nodes, got });
+        }
+        let covered = first + self.seeds.len() * RESYNC;
+        if end > covered {
+            return Err(KernelError::LengthMismatch { what: name[1], expected: end, got: covered });
+        }
+        Ok(())
     }
 
     /// Ready for nodes `xs`, step `dnu`, sign `sign` and the re-seeds at

@@ -6,6 +6,7 @@ use super::step::{Density1, StepReport, StepSpec, Stepper};
 use super::tail::{TailMixture, SMALL_P};
 use super::window::Window;
 use crate::error::{invalid, EtdeError};
+use crate::par::Par;
 use crate::progress::Progress;
 use etde_kernels::normal;
 
@@ -232,13 +233,14 @@ pub(crate) fn on_grids(
     params: &EvolutionParams,
     keep: &DensitySelection,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    par: Par,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
     problem.validate()?;
     let given = &problem.thresholds;
     let hint = crate::reduce::max_nan(given.iter().copied());
     let rule = |d: usize, _: &Density1, _: &mut Stepper, _: &TailMixture| Ok(given[d - 1]);
-    let inputs = Inputs { delta_hint: hint, constant_from: constant_from(given) };
+    let inputs = Inputs { delta_hint: hint, constant_from: constant_from(given), par };
     evolve_with_rule(problem, params, keep, inputs, rule, stop, progress)
 }
 
@@ -452,6 +454,8 @@ pub(crate) struct Inputs {
     pub(crate) delta_hint: f64,
     /// The delay from which the inputs no longer change.
     pub(crate) constant_from: usize,
+    /// Threads a step's kernels may split over ([`Stepper::with_par`]).
+    pub(crate) par: Par,
 }
 
 /// The evolution loop, with `rule(d, φ_{d−1}, stepper, mixture)` choosing `Δ_d`
@@ -473,9 +477,9 @@ pub(crate) fn evolve_with_rule(
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
-    let Inputs { delta_hint, constant_from } = inputs;
+    let Inputs { delta_hint, constant_from, par } = inputs;
     let d_max = problem.delays();
-    let mut run = GridRun::start(problem, params, keep, delta_hint)?;
+    let mut run = GridRun::start(problem, params, keep, delta_hint, par)?;
     for d in 1..=d_max {
         run.step(d, &mut rule)?;
         progress.report_or_stop("evolution (base and refined runs side by side): delay", d, Some(d_max))?;
@@ -598,10 +602,11 @@ impl<'a> GridRun<'a> {
         params: &EvolutionParams,
         keep: &'a DensitySelection,
         delta_hint: f64,
+        par: Par,
     ) -> Result<Self, EtdeError> {
         let a2 = problem.a * problem.a;
         let abs_a = problem.a.abs();
-        let stepper = Stepper::new(*params, problem.noise_var)?;
+        let stepper = Stepper::new(*params, problem.noise_var)?.with_par(par);
         let window = Window::new(abs_a, problem.noise_var, delta_hint, stepper.omega_cut(), params);
         let cap = window.map_or(f64::INFINITY, |w| w.half_width());
         check_cut_work(problem, params, stepper.omega_cut(), cap, delta_hint)?;

@@ -286,6 +286,7 @@ mod tests {
                 &EvolutionParams::default(),
                 &DensitySelection::None,
                 &mut never,
+                crate::par::Par::Seq,
                 &off,
             )
             .unwrap();

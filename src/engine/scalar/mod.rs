@@ -9,6 +9,7 @@ mod far;
 mod horizon;
 mod law;
 mod params;
+mod parts;
 mod request;
 mod series;
 mod solve;

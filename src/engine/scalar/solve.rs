@@ -43,11 +43,11 @@ pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Ev
         Horizon::Fixed(d) => {
             let far = far_regime(req, d)?;
             let (result, fine) = match req.estimate {
-                Estimate::None => (run(req, &req.params, d, far, progress)?, None),
+                Estimate::None => (run(req, &req.params, d, far, par, progress)?, None),
                 Estimate::Refined => {
                     let (base, fine) = par.join(
-                        || run(req, &req.params, d, far, progress),
-                        || run(req, &refined, d, far, progress),
+                        || run(req, &req.params, d, far, par, progress),
+                        || run(req, &refined, d, far, par, progress),
                     );
                     (base?, Some(fine?))
                 }
@@ -56,10 +56,10 @@ pub fn solve(req: &EvolutionRequest, par: Par, progress: &Progress) -> Result<Ev
         }
         Horizon::Auto { limit } => {
             let far = far_regime(req, req.params.max_delays.max(req.schedule.len()))?;
-            let (result, horizon) = run_auto(req, limit, far, progress)?;
+            let (result, horizon) = run_auto(req, limit, far, par, progress)?;
             let fine = match req.estimate {
                 Estimate::None => None,
-                Estimate::Refined => Some(run(req, &refined, result.delays(), far, progress)?),
+                Estimate::Refined => Some(run(req, &refined, result.delays(), far, par, progress)?),
             };
             Ok(finish(result, fine, Some(horizon)))
         }
@@ -185,6 +185,7 @@ fn run(
     params: &EvolutionParams,
     d_max: usize,
     far: bool,
+    par: Par,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
     let values = req.schedule.values_to(d_max);
@@ -192,7 +193,7 @@ fn run(
     match &req.schedule {
         Schedule::Thresholds(_) => {
             let problem = problem(req, values);
-            along_thresholds(&problem, params, &req.keep, far, &mut never, progress)
+            along_thresholds(&problem, params, &req.keep, (far, par), &mut never, progress)
         }
         Schedule::Targets(_) => super::threshold::along_targets(
             &problem(req, Vec::new()),
@@ -200,6 +201,7 @@ fn run(
             &values,
             params,
             &mut never,
+            par,
             progress,
         ),
     }
@@ -211,14 +213,14 @@ fn along_thresholds(
     problem: &EvolutionProblem,
     params: &EvolutionParams,
     keep: &DensitySelection,
-    far: bool,
+    (far, par): (bool, Par),
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
     if far {
         super::far::in_closed_form(problem, &DensitySelection::None, stop, progress)
     } else {
-        super::evolve::on_grids(problem, params, keep, stop, progress)
+        super::evolve::on_grids(problem, params, keep, stop, par, progress)
     }
 }
 
@@ -233,6 +235,7 @@ fn run_auto(
     req: &EvolutionRequest,
     limit: Option<f64>,
     far: bool,
+    par: Par,
     progress: &Progress,
 ) -> Result<(EvolutionResult, HorizonEstimate), EtdeError> {
     let params = &req.params;
@@ -252,7 +255,7 @@ fn run_auto(
     let mut stop = |r: &EvolutionResult| rule(&mut mon, r);
     let res = match &req.schedule {
         Schedule::Thresholds(_) => {
-            along_thresholds(&problem(req, values), params, &req.keep, far, &mut stop, progress)?
+            along_thresholds(&problem(req, values), params, &req.keep, (far, par), &mut stop, progress)?
         }
         Schedule::Targets(_) => super::threshold::along_targets(
             &problem(req, Vec::new()),
@@ -260,6 +263,7 @@ fn run_auto(
             &values,
             params,
             &mut stop,
+            par,
             progress,
         )?,
     };

@@ -22,6 +22,7 @@
 use super::params::EvolutionParams;
 use super::window::Window;
 use crate::error::EtdeError;
+use crate::par::Par;
 use etde_kernels::fft::{ForwardTransform, InverseTransform};
 use etde_kernels::{normal, spectral, Complex64, GaussLegendre, Grid1, Panels, SpectralPlanner};
 use std::f64::consts::PI;
@@ -138,6 +139,9 @@ pub struct Stepper {
     /// The last two: the even interpolation and the cosine transform of
     /// the class-resolved step.
     rotations: [spectral::Rotations; 5],
+    /// Threads the step's kernels may split over (results never depend
+    /// on it).
+    par: Par,
 }
 
 impl Stepper {
@@ -161,7 +165,16 @@ impl Stepper {
             gauss: (f64::NAN, Vec::new()),
             taper: None,
             rotations: Default::default(),
+            par: Par::Seq,
         })
+    }
+
+    /// The same stepper with its kernels split over `par`'s threads when
+    /// they are large ([`super::parts`]): the same bits, in less time on
+    /// otherwise idle threads.
+    pub fn with_par(mut self, par: Par) -> Self {
+        self.par = par;
+        self
     }
 
     /// `exp(−Σw (m dω)²/2)`, `m = 0..len`, cached for the last `dω`.
@@ -574,7 +587,8 @@ impl Stepper {
         let interp_modes =
             ((prev.band * padded_grid.half_width() / PI).ceil() as usize).min(padded_grid.n() / 2 - 1);
         self.phi_nodes.resize(quad.nodes().len(), 0.0);
-        spectral::interpolate_with(
+        super::parts::interpolate(
+            self.par,
             &mut self.rotations[0],
             &self.spectrum,
             padded_grid,
@@ -619,7 +633,7 @@ impl Stepper {
             let xs = prev.grid.points();
             let cs: Vec<f64> = prev.values.iter().map(|v| v * h).collect();
             let mut f = vec![Complex64::new(0.0, 0.0); psi_len];
-            spectral::quadrature_transform_with(&mut self.rotations[2], &xs, &cs, push_step, &mut f)?;
+            super::parts::transform(self.par, &mut self.rotations[2], &xs, &cs, push_step, &mut f)?;
             self.spectrum.clear();
             self.spectrum.extend_from_slice(&f);
         }
@@ -630,7 +644,8 @@ impl Stepper {
                 *z = self.spectrum.get(m).filter(|_| m < f_len).copied().unwrap_or_default();
             }
         } else {
-            spectral::quadrature_transform_with(
+            super::parts::transform(
+                self.par,
                 &mut self.rotations[1],
                 &self.cut_nodes,
                 &self.coeffs,

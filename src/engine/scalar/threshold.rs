@@ -12,6 +12,7 @@ use super::params::EvolutionParams;
 use super::step::Density1;
 use super::tail::SMALL_P;
 use crate::error::{invalid, EtdeError};
+use crate::par::Par;
 use crate::progress::Progress;
 use crate::tolerances::{
     GRID_RELATIVE_P, THRESHOLD_GUESS_MIN, THRESHOLD_ROOT_STEP, THRESHOLD_ROOT_TOL, TINY,
@@ -151,6 +152,7 @@ pub(crate) fn along_targets(
     targets: &[f64],
     params: &EvolutionParams,
     stop: &mut dyn FnMut(&EvolutionResult) -> bool,
+    par: Par,
     progress: &Progress,
 ) -> Result<EvolutionResult, EtdeError> {
     let (a, noise_var, delivery) = (plant.a, plant.noise_var, plant.delivery);
@@ -172,7 +174,7 @@ pub(crate) fn along_targets(
         &problem,
         params,
         keep,
-        Inputs { delta_hint: 0.0, constant_from: super::evolve::constant_from(targets) },
+        Inputs { delta_hint: 0.0, constant_from: super::evolve::constant_from(targets), par },
         |d, prev, _stepper, mixture| {
             let p = targets[d - 1];
             // Gaussian guess from the variance: P(|x| > Δ) = p.
