@@ -472,6 +472,10 @@ fn bad_rate_table_inputs_name_the_key() {
     assert_eq!(rate_key(&format!("{head}[rates]\nvalues = [0.2]\nrate_of = \"all\"\n")), "rates.rate_of");
     let erasure = "[system]\nA = 1.0\nnoise_cov = 1.0\n[network]\ndelivery = 0.5\n[rates]\nvalues = [0.6]\nrate_of = \"deliveries\"\n";
     assert_eq!(rate_key(erasure), "rates.values.1");
+    // A rate out of reach in the middle of the table (its run stops; the
+    // other runs and the refined runs already spawned finish first).
+    let many = format!("{head}[rates]\nvalues = [0.5, 0.4, 0.3, 0.2, 0.1, 1e-6, 0.05, 0.3, 0.6, 0.7]\n");
+    assert_eq!(rate_key(&many), "rates.values.6");
 }
 
 #[test]

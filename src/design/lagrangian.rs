@@ -6,9 +6,10 @@
 use super::threshold::{design_threshold_on, ThresholdDesignOutput};
 use crate::config::{RateJob, ThresholdDesign, ThresholdObjective};
 use crate::error::EtdeError;
+use crate::model::rate::CurvePoint;
 use crate::par::Par;
 use crate::progress::Progress;
-use crate::runs::{run_rate, RateOutput};
+use crate::runs::{run_rate_then, RateOutput};
 
 /// The table and its Lagrangian points.
 #[derive(Debug, Clone)]
@@ -20,24 +21,24 @@ pub struct RateTable {
     pub lagrangian: Vec<(f64, ThresholdDesignOutput)>,
 }
 
-/// Run a validated `rate` job: the table (`runs::run_rate`), then its
-/// Lagrangian points. `par` runs the table's root-find runs and the
-/// points side by side; the results do not depend on it.
+/// Run a validated `rate` job: the table (`runs::run_rate_then`), and
+/// its Lagrangian points once every root is found (beside the table's
+/// refined runs). `par` runs them side by side; the results do not
+/// depend on it.
 pub(crate) fn run_rate_table(job: RateJob, par: Par, progress: &Progress) -> Result<RateTable, EtdeError> {
-    let table = run_rate(job, par, progress)?;
-    let lagrangian = lagrangian_points(&table, par, progress)?;
-    Ok(RateTable { table, lagrangian })
+    let (table, lagrangian) =
+        run_rate_then(job, par, progress, |job, points| lagrangian_points(job, points, par, progress))?;
+    Ok(RateTable { table, lagrangian: lagrangian? })
 }
 
-/// The Lagrangian point of each `λ`, on the table's curve (its rows are
-/// the scan of the design).
+/// The Lagrangian point of each `λ`, on the table's curve (its roots'
+/// points, base settings, are the scan of the design).
 fn lagrangian_points(
-    table: &RateOutput,
+    job: &RateJob,
+    mut points: Vec<CurvePoint>,
     par: Par,
     progress: &Progress,
 ) -> Result<Vec<(f64, ThresholdDesignOutput)>, EtdeError> {
-    let job = &table.job;
-    let mut points: Vec<_> = table.rows.iter().map(|r| r.point).collect();
     points.sort_by(|a, b| a.delta.total_cmp(&b.delta));
     points.dedup_by(|a, b| a.delta.to_bits() == b.delta.to_bits());
     let (Some(first), Some(last)) = (points.first(), points.last()) else { return Ok(Vec::new()) };

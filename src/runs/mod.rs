@@ -15,7 +15,7 @@ pub use coupled::{CoupledFigures, Figures};
 pub(crate) use evolve::loop_busy;
 pub use evolve::{run_evolve, EvolveOutput, LoopEvolution};
 pub use majorize::{majorize_params, run_majorize, MajorizeOutput};
-pub use rate::{run_rate, RateOutput, RateRow};
+pub use rate::{run_rate, run_rate_then, RateOutput, RateRow};
 pub(crate) use simulate::run_simulate;
 pub use simulate::{CoupledPrediction, Prediction, SimulateOutput};
 pub use thresholds::{run_thresholds, LoopThresholds, RateFigures, ThresholdsOutput};

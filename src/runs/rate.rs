@@ -79,14 +79,15 @@ fn rate_plant(job: &RateJob, i: usize) -> Result<(RatePlant, f64, String), EtdeE
     Ok((plant, target, key))
 }
 
-/// The root of rate `i`, from a guess of its threshold.
+/// The root of rate `i`, from a guess of its threshold, with its curve
+/// point.
 fn root(
     job: &RateJob,
     i: usize,
     guess: Option<Guess>,
     par: Par,
     progress: &Progress,
-) -> Result<RateRoot, EtdeError> {
+) -> Result<(RateRoot, CurvePoint), EtdeError> {
     let (plant, target, key) = rate_plant(job, i)?;
     let root = find_root(&plant, target, guess, &job.plant.params, &key, par, progress)?;
     // A root-find that ended away from its target must not become a row
@@ -99,7 +100,8 @@ fn root(
             job.rates[i], root.point.delta
         )));
     }
-    Ok(root)
+    let point = CurvePoint::of(&root.point, plant.delivery);
+    Ok((root, point))
 }
 
 /// Rate `i`'s row: its root with the refined evaluation there.
@@ -120,6 +122,18 @@ fn row(job: &RateJob, i: usize, root: RateRoot, par: Par, progress: &Progress) -
 
 /// Run a validated `rate` job.
 pub fn run_rate(job: RateJob, par: Par, progress: &Progress) -> Result<RateOutput, EtdeError> {
+    run_rate_then(job, par, progress, |_, _| ()).map(|(t, _)| t)
+}
+
+/// [`run_rate`], and `then(job, points)` on the roots' curve points (base
+/// settings, in the job's order) as soon as every root is found, beside
+/// the refined runs still going (the table's Lagrangian points).
+pub fn run_rate_then<T: Send>(
+    job: RateJob,
+    par: Par,
+    progress: &Progress,
+    then: impl FnOnce(&RateJob, Vec<CurvePoint>) -> T + Send + Sync,
+) -> Result<(RateOutput, T), EtdeError> {
     let n = job.rates.len();
     // Largest rate first (the cheapest evolutions), cut into runs of
     // neighbours, so that every rate but a run's first starts from the
@@ -130,50 +144,89 @@ pub fn run_rate(job: RateJob, par: Par, progress: &Progress) -> Result<RateOutpu
     order.sort_by(|&a, &b| job.rates[b].total_cmp(&job.rates[a]));
     let chunks = RUNS.min(n).max(1);
     let per = n.div_ceil(chunks);
-    let rows: Vec<std::sync::Mutex<Option<Result<RateRow, EtdeError>>>> =
-        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
-    let failed: Vec<std::sync::Mutex<Option<EtdeError>>> =
-        (0..chunks).map(|_| std::sync::Mutex::new(None)).collect();
-    let (job_ref, rows_ref, failed_ref, order_ref) = (&job, &rows, &failed, &order);
+    let slots = Slots::new(n, chunks);
+    let left = std::sync::atomic::AtomicUsize::new(chunks);
+    let then = std::sync::Mutex::new(Some(then));
+    let after: std::sync::Mutex<Option<T>> = std::sync::Mutex::new(None);
+    let (job_ref, slots_ref, order_ref, left_ref, then_ref, after_ref) =
+        (&job, &slots, &order, &left, &then, &after);
     par.scope(move |scope| {
-        for (c, failure) in failed_ref.iter().enumerate() {
+        for (c, failure) in slots_ref.failed.iter().enumerate() {
             scope.spawn(move |scope| {
                 let block = chunks - 1 - c;
                 let mut done: Vec<(usize, RateRoot)> = Vec::new();
                 for &i in order_ref.iter().skip(block * per).take(per) {
                     let guess = extrapolate(&done, &job_ref.rates, job_ref.rates[i]);
                     match root(job_ref, i, guess, par, progress) {
-                        Ok(r) => {
+                        Ok((r, point)) => {
+                            *lock(&slots_ref.points[i]) = Some(point);
                             let for_row = r.clone();
                             scope.spawn(move |_| {
                                 let out = row(job_ref, i, for_row, par, progress);
-                                *lock(&rows_ref[i]) = Some(out);
+                                *lock(&slots_ref.rows[i]) = Some(out);
                             });
                             done.push((i, r));
                             progress.report("rate table: roots of this run", done.len(), Some(per));
                         }
                         Err(e) => {
                             *lock(failure) = Some(e);
-                            return;
+                            break;
                         }
+                    }
+                }
+                // The last run to end hands every root's point on.
+                if left_ref.fetch_sub(1, std::sync::atomic::Ordering::AcqRel) == 1 {
+                    let points: Option<Vec<CurvePoint>> = slots_ref.points.iter().map(|p| *lock(p)).collect();
+                    if let (Some(points), Some(f)) = (points, lock(then_ref).take()) {
+                        scope.spawn(move |_| *lock(after_ref) = Some(f(job_ref, points)));
                     }
                 }
             });
         }
     });
-    // The first failure in the runs' order (the same whatever the threads).
-    if let Some(e) = failed.into_iter().find_map(|f| f.into_inner().unwrap_or_else(|p| p.into_inner())) {
-        return Err(e);
+    slots.finish(job, inner(after))
+}
+
+/// What the table's jobs leave, by rate (and by run for the failures).
+struct Slots {
+    points: Vec<std::sync::Mutex<Option<CurvePoint>>>,
+    rows: Vec<std::sync::Mutex<Option<Result<RateRow, EtdeError>>>>,
+    failed: Vec<std::sync::Mutex<Option<EtdeError>>>,
+}
+
+impl Slots {
+    fn new(n: usize, runs: usize) -> Self {
+        Self { points: empty(n), rows: empty(n), failed: empty(runs) }
     }
-    let rows = rows
-        .into_iter()
-        .map(|r| {
-            r.into_inner()
-                .unwrap_or_else(|p| p.into_inner())
-                .unwrap_or_else(|| Err(EtdeError::Internal("a rate of the table was not solved".into())))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(RateOutput { job, rows })
+
+    /// The table, or the first failure in the runs' order, then in the
+    /// rates' (the same whatever the threads).
+    fn finish<T>(self, job: RateJob, after: Option<T>) -> Result<(RateOutput, T), EtdeError> {
+        if let Some(e) = self.failed.into_iter().find_map(inner) {
+            return Err(e);
+        }
+        let rows = self
+            .rows
+            .into_iter()
+            .map(|r| {
+                inner(r)
+                    .unwrap_or_else(|| Err(EtdeError::Internal("a rate of the table was not solved".into())))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let after =
+            after.ok_or_else(|| EtdeError::Internal("the table's points were not handed on".into()))?;
+        Ok((RateOutput { job, rows }, after))
+    }
+}
+
+/// `k` empty slots.
+fn empty<T>(k: usize) -> Vec<std::sync::Mutex<Option<T>>> {
+    (0..k).map(|_| std::sync::Mutex::new(None)).collect()
+}
+
+/// A slot's value, whether or not a holder panicked.
+fn inner<T>(m: std::sync::Mutex<T>) -> T {
+    m.into_inner().unwrap_or_else(|p| p.into_inner())
 }
 
 /// A lock that a panicked holder does not poison for the others.
