@@ -38,7 +38,9 @@ pub enum KernelError {
     },
 }
 
-pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), KernelError> {
+/// `Ok` when a buffer `what` has the `expected` length, else the
+/// [`KernelError::LengthMismatch`] naming it with both sizes.
+pub fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), KernelError> {
     if expected == got {
         Ok(())
     } else {

@@ -32,7 +32,7 @@ pub mod smooth;
 pub mod spectral;
 pub mod sum;
 
-pub use error::KernelError;
+pub use error::{check_len, KernelError};
 pub use fft::SpectralPlanner;
 pub use fftn::{FftnPlanner, RealFftN};
 pub use gauss_legendre::{GaussLegendre, Panels};

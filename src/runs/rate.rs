@@ -80,14 +80,14 @@ fn rate_plant(job: &RateJob, i: usize) -> Result<(RatePlant, f64, String), EtdeE
 }
 
 /// The root of rate `i`, from a guess of its threshold, with its curve
-/// point.
+/// point and its plant.
 fn root(
     job: &RateJob,
     i: usize,
     guess: Option<Guess>,
     par: Par,
     progress: &Progress,
-) -> Result<(RateRoot, CurvePoint), EtdeError> {
+) -> Result<(RateRoot, CurvePoint, RatePlant), EtdeError> {
     let (plant, target, key) = rate_plant(job, i)?;
     let root = find_root(&plant, target, guess, &job.plant.params, &key, par, progress)?;
     // A root-find that ended away from its target must not become a row
@@ -101,12 +101,17 @@ fn root(
         )));
     }
     let point = CurvePoint::of(&root.point, plant.delivery);
-    Ok((root, point))
+    Ok((root, point, plant))
 }
 
-/// Rate `i`'s row: its root with the refined evaluation there.
-fn row(job: &RateJob, i: usize, root: RateRoot, par: Par, progress: &Progress) -> Result<RateRow, EtdeError> {
-    let (plant, _, _) = rate_plant(job, i)?;
+/// Rate `i`'s row: its root on `plant` with the refined evaluation there.
+fn row(
+    job: &RateJob,
+    i: usize,
+    (root, plant): (RateRoot, RatePlant),
+    par: Par,
+    progress: &Progress,
+) -> Result<RateRow, EtdeError> {
     let s = plant.delivery;
     let sol = refine_root(&plant, root, &job.plant.params, par, progress)?;
     Ok(RateRow {
@@ -154,18 +159,18 @@ pub fn run_rate_then<T: Send>(
         for (c, failure) in slots_ref.failed.iter().enumerate() {
             scope.spawn(move |scope| {
                 let block = chunks - 1 - c;
-                let mut done: Vec<(usize, RateRoot)> = Vec::new();
+                // Each root's threshold and slope, for the next guesses.
+                let mut done: Vec<(usize, Guess)> = Vec::new();
                 for &i in order_ref.iter().skip(block * per).take(per) {
                     let guess = extrapolate(&done, &job_ref.rates, job_ref.rates[i]);
                     match root(job_ref, i, guess, par, progress) {
-                        Ok((r, point)) => {
+                        Ok((r, point, plant)) => {
                             *lock(&slots_ref.points[i]) = Some(point);
-                            let for_row = r.clone();
+                            done.push((i, Guess { delta: r.point.delta, slope: r.slope }));
                             scope.spawn(move |_| {
-                                let out = row(job_ref, i, for_row, par, progress);
+                                let out = row(job_ref, i, (r, plant), par, progress);
                                 *lock(&slots_ref.rows[i]) = Some(out);
                             });
-                            done.push((i, r));
                             progress.report("rate table: roots of this run", done.len(), Some(per));
                         }
                         Err(e) => {
@@ -238,10 +243,10 @@ fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 /// parabola through the last three in `(ln α, ln Δ)` (for small rates
 /// `Δ` grows like a power of `1/α`), a line through two, the last one's
 /// threshold with one; with the last slope `dτ/dΔ`.
-fn extrapolate(done: &[(usize, RateRoot)], rates: &[f64], alpha: f64) -> Option<Guess> {
-    let last = &done.last()?.1;
+fn extrapolate(done: &[(usize, Guess)], rates: &[f64], alpha: f64) -> Option<Guess> {
+    let last = done.last()?.1;
     let pts: Vec<(f64, f64)> =
-        done.iter().rev().take(3).map(|(i, r)| (rates[*i].ln(), r.point.delta.ln())).collect();
+        done.iter().rev().take(3).map(|(i, r)| (rates[*i].ln(), r.delta.ln())).collect();
     let x = alpha.ln();
     let g = match pts.as_slice() {
         [(x0, y0), (x1, y1), (x2, y2)] if (x0 - x1) * (x1 - x2) * (x0 - x2) != 0.0 => {
@@ -251,8 +256,8 @@ fn extrapolate(done: &[(usize, RateRoot)], rates: &[f64], alpha: f64) -> Option<
             (y0 * l0 + y1 * l1 + y2 * l2).exp()
         }
         [(x0, y0), (x1, y1), ..] if (x0 - x1).abs() > 0.0 => (y0 + (y0 - y1) / (x0 - x1) * (x - x0)).exp(),
-        _ => last.point.delta,
+        _ => last.delta,
     };
-    let delta = if g.is_finite() && g > 0.0 { g } else { last.point.delta };
+    let delta = if g.is_finite() && g > 0.0 { g } else { last.delta };
     Some(Guess { delta, slope: last.slope })
 }

@@ -63,14 +63,7 @@ pub(crate) fn interpolate(
     xs: &[f64],
     out: &mut [f64],
 ) -> Result<(), EtdeError> {
-    if xs.len() != out.len() {
-        return Err(etde_kernels::KernelError::LengthMismatch {
-            what: "interpolation output",
-            expected: xs.len(),
-            got: out.len(),
-        }
-        .into());
-    }
+    etde_kernels::check_len("interpolation output", xs.len(), out.len())?;
     rot.prepare_interpolation(xs, grid, modes);
     interpolate_from(par, rot, spectrum, grid, modes, 0, out)
 }
