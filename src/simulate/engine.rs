@@ -9,8 +9,12 @@
 //! `x̂^s`; the controller `u_k = −L x̂^c_k`; the plant
 //! `x_{k+1} = A x_k + B u_k + w_k`.
 
-use etde_kernels::rng::Stream;
+use etde_kernels::rng::BatchStream;
 
+mod contention;
+
+pub use contention::AttemptTables;
+use contention::resolve;
 mod replicate;
 mod scalar;
 mod vector;
@@ -290,160 +294,6 @@ fn new_tops(plan: &RunPlan<'_>) -> Vec<TopK> {
     (0..types).map(|_| TopK::new(plan.top_k)).collect()
 }
 
-/// The outcome of one CSMA period for `k` pending nodes. The persistence is
-/// common to all nodes, so the winner of each successful attempt is uniform
-/// among the pending nodes and the delivered set, given its size `S`, is a
-/// uniformly random subset of the pending ones. `P(S = j | k)` follows from
-/// a dynamic program over the attempts (an attempt with `c` pending succeeds
-/// with `c pα (1 − pα)^{c−1}` and removes one). One uniform then draws `S`
-/// and `S` more pick the subset: exactly the protocol's distribution.
-///
-/// The tables take `O(M²)` memory; above `SUBSET_TABLE_MAX_NODES` nodes
-/// each attempt is drawn on its own instead (one uniform decides nobody /
-/// which single sender / collision), which is the same distribution.
-#[derive(Debug, Clone, Default)]
-pub struct AttemptTables {
-    /// `cdf[k][j] = P(S ≤ j | k pending)` (empty when per-attempt).
-    cdf: Vec<Vec<f64>>,
-    /// Per attempt `r` and `k`: `[P(no sender), P(≤ 1 sender), k / P(one sender)]`.
-    attempts: Vec<Vec<[f64; 3]>>,
-}
-
-/// Largest network that uses the subset tables.
-pub(crate) const SUBSET_TABLE_MAX_NODES: usize = 1024;
-
-impl AttemptTables {
-    /// Tables for up to `nodes` pending nodes.
-    pub fn new(persistence: &[f64], nodes: usize) -> Self {
-        if nodes > SUBSET_TABLE_MAX_NODES {
-            let attempts = persistence
-                .iter()
-                .map(|&pa| {
-                    (0..=nodes)
-                        .map(|k| {
-                            let p0 = (1.0 - pa).powi(k as i32);
-                            let p1 = if k == 0 { 0.0 } else { k as f64 * pa * (1.0 - pa).powi(k as i32 - 1) };
-                            [p0, p0 + p1, if p1 > 0.0 { k as f64 / p1 } else { 0.0 }]
-                        })
-                        .collect()
-                })
-                .collect();
-            return Self { cdf: Vec::new(), attempts };
-        }
-        let cdf = (0..=nodes)
-            .map(|k| {
-                // dist[c] = P(c still pending) after the attempts so far.
-                let mut dist = vec![0.0; k + 1];
-                dist[k] = 1.0;
-                for &pa in persistence {
-                    let mut next = vec![0.0; k + 1];
-                    for (c, &w) in dist.iter().enumerate() {
-                        if w == 0.0 {
-                            continue;
-                        }
-                        let win = if c == 0 { 0.0 } else { c as f64 * pa * (1.0 - pa).powi(c as i32 - 1) };
-                        next[c] += w * (1.0 - win);
-                        if c > 0 {
-                            next[c - 1] += w * win;
-                        }
-                    }
-                    dist = next;
-                }
-                // S = k − c.
-                let mut acc = 0.0;
-                let mut out: Vec<f64> = (0..=k)
-                    .map(|j| {
-                        acc += dist[k - j];
-                        acc
-                    })
-                    .collect();
-                if let Some(last) = out.last_mut() {
-                    *last = f64::INFINITY; // guard against rounding
-                }
-                out
-            })
-            .collect();
-        Self { cdf, attempts: Vec::new() }
-    }
-
-    /// `P(S = j | k pending)`, `j = 0..=k` (subset tables only).
-    #[cfg(test)]
-    pub(crate) fn delivered_count_distribution(&self, k: usize) -> Option<Vec<f64>> {
-        let c = self.cdf.get(k)?;
-        let mut prev = 0.0;
-        Some(
-            c.iter()
-                .map(|&v| {
-                    let v = if v.is_finite() { v } else { 1.0 };
-                    let p = v - prev;
-                    prev = v;
-                    p
-                })
-                .collect(),
-        )
-    }
-}
-
-/// Resolve one period: `pending[..len]` are the nodes with an event.
-#[inline]
-fn resolve(
-    pending: &mut [usize],
-    len: usize,
-    delivered: &mut [bool],
-    tables: &AttemptTables,
-    fixed: Option<f64>,
-    rng: &mut Stream,
-) {
-    if len == 0 {
-        return;
-    }
-    if let Some(s) = fixed {
-        for &i in &pending[..len] {
-            if rng.uniform() < s {
-                delivered[i] = true;
-            }
-        }
-        return;
-    }
-    if tables.cdf.is_empty() {
-        resolve_attempts(pending, len, delivered, tables, rng);
-        return;
-    }
-    let cdf = &tables.cdf[len];
-    let u = rng.uniform();
-    let mut count = 0;
-    while u >= cdf[count] {
-        count += 1;
-    }
-    for t in 0..count {
-        let pick = t + ((rng.uniform() * (len - t) as f64) as usize).min(len - t - 1);
-        pending.swap(t, pick);
-        delivered[pending[t]] = true;
-    }
-}
-
-fn resolve_attempts(
-    pending: &mut [usize],
-    mut len: usize,
-    delivered: &mut [bool],
-    tables: &AttemptTables,
-    rng: &mut Stream,
-) {
-    for row in &tables.attempts {
-        if len == 0 {
-            break;
-        }
-        let [p0, p01, scale] = row[len];
-        let u = rng.uniform();
-        if u >= p0 && u < p01 {
-            let which = (((u - p0) * scale) as usize).min(len - 1);
-            delivered[pending[which]] = true;
-            pending[which] = pending[len - 1];
-            len -= 1;
-        }
-    }
-}
-
 /// Blank statistics, `[batch][node]`.
 fn new_units(plan: &RunPlan<'_>) -> Vec<Vec<NodeStats>> {
     let blank =
@@ -455,26 +305,4 @@ fn new_units(plan: &RunPlan<'_>) -> Vec<Vec<NodeStats>> {
 fn batch_of(plan: &RunPlan<'_>, k: usize) -> usize {
     let counted = plan.periods - plan.warmup;
     ((k - plan.warmup) * plan.batches / counted).min(plan.batches - 1)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::model::network::exact;
-
-    #[test]
-    fn subset_tables_match_the_exact_intra_period_model() {
-        // With k pending nodes (all others certain to have an event), the
-        // tagged node's delivery probability is E[S]/k; the exact model's DP
-        // with τ = 1 for every node gives the same number.
-        let pa = [0.4, 0.55, 0.3, 0.4];
-        let t = AttemptTables::new(&pa, 8);
-        for k in 1..=8 {
-            let dist = t.delivered_count_distribution(k).unwrap();
-            assert!((dist.iter().sum::<f64>() - 1.0).abs() < 1e-14);
-            let es: f64 = dist.iter().enumerate().map(|(j, p)| j as f64 * p).sum();
-            let s = exact::state(&pa, &vec![1.0; k]).delivery[0];
-            assert!((es / k as f64 - s).abs() < 1e-14, "k = {k}: {} vs {s}", es / k as f64);
-        }
-    }
 }

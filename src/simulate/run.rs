@@ -9,7 +9,7 @@ use super::spec::{SimTrigger, SimulateSpec};
 use crate::error::EtdeError;
 use crate::par::Par;
 use crate::progress::Progress;
-use etde_kernels::rng::Stream;
+use etde_kernels::rng::BatchSeed;
 
 pub use super::estimate::{ratio, Estimate};
 
@@ -204,7 +204,7 @@ pub fn simulate_with_diagnostics(
         top_k: if diagnostics { settling::TOP_K } else { 0 },
         stop: progress.stop_flag(),
     };
-    let reps = replicate(&plan, &Stream::sequence(job.seed, job.replications), par, progress);
+    let reps = replicate(&plan, &BatchSeed::sequence(job.seed, job.replications), par, progress);
     progress.check()?;
     let pooled = pool(reps);
     let m = nodes.len();
@@ -232,7 +232,7 @@ pub fn simulate_with_diagnostics(
 /// plan's traces, the others none.
 fn replicate(
     plan: &RunPlan<'_>,
-    streams: &[Stream],
+    streams: &[BatchSeed],
     par: Par,
     progress: &Progress,
 ) -> Vec<super::engine::ReplicationOut> {
@@ -240,7 +240,7 @@ fn replicate(
     let n = streams.len();
     par.map_indexed(streams.len(), |rep| {
         let plan = RunPlan { traces: if rep == 0 { plan.traces } else { 0 }, ..plan.clone() };
-        let mut rng = streams[rep].clone();
+        let mut rng = streams[rep].stream();
         let out = run(&plan, &mut rng);
         progress.item(
             "simulate",

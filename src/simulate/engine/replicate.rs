@@ -2,10 +2,10 @@
 //! loops.
 
 use super::{AttemptTables, ReplicationOut, RunPlan};
-use etde_kernels::rng::Stream;
+use etde_kernels::rng::BatchStream;
 
 /// Run one replication with its own stream.
-pub fn run(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
+pub fn run(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
     let tables = AttemptTables::new(plan.persistence, plan.nodes.len());
     let plan = &RunPlan { tables, ..plan.clone() };
     if plan.nodes.iter().all(|n| n.n == 1 && n.m == 1) {

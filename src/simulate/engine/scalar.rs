@@ -1,28 +1,43 @@
 //! The replication of first-order loops (`n = m = 1`): one flat struct per
-//! node, delay histograms in flat arrays flushed at batch and segment ends.
+//! node, per-node tallies (delay histograms, failure-run counts) in one
+//! flat array flushed at batch and segment ends.
+//!
+//! A period is one pass over the nodes that finishes the last period
+//! (delivery, observer, controller, sums, the plant's step) and starts
+//! this one (prediction, trigger, delay); then the contention. Periods
+//! that start a batch, a segment or the counted run split the pass in two
+//! so that the flush falls between them.
 
-use super::Stream;
+use super::BatchStream;
 use super::{
-    resolve, segment_start, NodeStats, ReplicationOut, RunPlan, RunTracker, Tallies, TopK, Trigger, BLOCK,
+    resolve, segment_start, ReplicationOut, RunPlan, Tallies, TopK, Trigger, BLOCK, RUN_BINS,
     SEGMENTS,
 };
 
-/// Hot state of one scalar node (array of structs: one cache line, no
-/// bounds checks in the period loop).
+/// Hot state of one scalar node (array of structs: one cache line).
 #[derive(Debug, Clone, Copy)]
 struct Scalar<'a> {
     a: f64,
     b: f64,
     sig: f64,
     l: f64,
+    /// `x_k`.
     x: f64,
+    /// `x̂^c_{k−1}`.
     xc: f64,
-    xs: f64,
+    /// `u_{k−1}`.
     u: f64,
-    last: i64,
-    delivered: bool,
+    /// `x̂^s_k`.
+    xs: f64,
+    /// `(x_k − x̂^s_k)²`.
+    e2: f64,
+    /// `d − 1` in period `k`.
+    age: usize,
+    /// Consecutive failed periods before `k` (an event, not delivered).
+    fails: usize,
+    /// Whether period `k` has an event.
+    event: bool,
     th: &'a [f64],
-    periods: u64,
     deliveries: u64,
     state2: f64,
     est2: f64,
@@ -34,12 +49,12 @@ impl Scalar<'_> {
     /// Zero the sums accumulated since the last flush.
     #[inline]
     fn clear_sums(&mut self) {
-        (self.periods, self.deliveries, self.state2, self.est2, self.pred2) = (0, 0, 0.0, 0.0, 0.0);
+        (self.deliveries, self.state2, self.est2, self.pred2) = (0, 0.0, 0.0, 0.0);
     }
 }
 
 /// The nodes at period 0: `x_0 = chol · z`, one normal per node in order.
-fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut Stream) -> Vec<Scalar<'a>> {
+fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut BatchStream) -> Vec<Scalar<'a>> {
     plan.nodes
         .iter()
         .map(|n| Scalar {
@@ -51,10 +66,11 @@ fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut Stream) -> Vec<Scalar<'a>> {
             xc: 0.0,
             xs: 0.0,
             u: 0.0,
-            last: -1,
-            delivered: false,
+            e2: 0.0,
+            age: 0,
+            fails: 0,
+            event: false,
             th: n.thresholds.as_slice(),
-            periods: 0,
             deliveries: 0,
             state2: 0.0,
             est2: 0.0,
@@ -64,24 +80,29 @@ fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut Stream) -> Vec<Scalar<'a>> {
         .collect()
 }
 
-/// Delay histograms in flat arrays (node-major), flushed per batch.
-struct Histograms {
-    /// Periods per node and delay bin.
-    count: Vec<u64>,
-    /// Events per node and delay bin.
-    events: Vec<u64>,
-    /// Delay bins per node.
+/// Per-node counts in one flat array, node-major: for each node
+/// `[periods by delay | events by delay | events by run | deliveries by run]`.
+struct Counts {
+    data: Vec<u64>,
+    /// Delay bins.
     bins: usize,
 }
 
-impl Histograms {
+impl Counts {
     fn new(nodes: usize, bins: usize) -> Self {
-        Self { count: vec![0; nodes * bins], events: vec![0; nodes * bins], bins }
+        Self { data: vec![0; nodes * Self::stride_of(bins)], bins }
+    }
+
+    fn stride_of(bins: usize) -> usize {
+        2 * bins + 2 * RUN_BINS
+    }
+
+    fn stride(&self) -> usize {
+        Self::stride_of(self.bins)
     }
 
     fn clear(&mut self) {
-        self.count.iter_mut().for_each(|v| *v = 0);
-        self.events.iter_mut().for_each(|v| *v = 0);
+        self.data.iter_mut().for_each(|v| *v = 0);
     }
 }
 
@@ -137,74 +158,161 @@ impl Boundaries {
     }
 }
 
-/// Add the nodes' sums and histograms to the batch's statistics `unit` and
-/// the segment's sums `segs`, then zero them.
-fn flush(unit: &mut [NodeStats], segs: &mut [[f64; 3]], nodes: &mut [Scalar<'_>], hist: &mut Histograms) {
-    let bins = hist.bins;
+/// Add the nodes' sums and counts (over `periods` periods) to the batch's
+/// statistics `unit`, run counts `runs` (by loop type) and the segment's
+/// sums `segs`, then zero them.
+fn flush(
+    t: &mut Tallies,
+    at: &Boundaries,
+    periods: u64,
+    nodes: &mut [Scalar<'_>],
+    types: &[usize],
+    counts: &mut Counts,
+) {
+    let m = nodes.len();
+    let (bins, stride) = (counts.bins, counts.stride());
+    let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
     for (seg, nd) in segs.iter_mut().zip(nodes.iter()) {
         seg[0] += nd.state2;
         seg[1] += nd.est2;
         seg[2] += nd.pred2;
     }
-    for (i, (st, nd)) in unit.iter_mut().zip(nodes.iter_mut()).enumerate() {
-        for d in 0..bins {
-            st.count[d] += hist.count[i * bins + d];
-            st.events[d] += hist.events[i * bins + d];
-        }
-        st.periods += nd.periods;
+    let unit = &mut t.units[at.batch];
+    let runs = &mut t.runs[at.batch];
+    for (((st, nd), c), &ty) in unit.iter_mut().zip(nodes.iter_mut()).zip(counts.data.chunks_exact(stride)).zip(types)
+    {
+        let (delay, rest) = c.split_at(bins);
+        let (events, rest) = rest.split_at(bins);
+        let (run_events, run_delivered) = rest.split_at(RUN_BINS);
+        st.count.iter_mut().zip(delay).for_each(|(s, v)| *s += v);
+        st.events.iter_mut().zip(events).for_each(|(s, v)| *s += v);
+        let r = &mut runs[ty];
+        r.attempts.iter_mut().zip(run_events).for_each(|(s, v)| *s += v);
+        r.delivered.iter_mut().zip(run_delivered).for_each(|(s, v)| *s += v);
+        st.periods += periods;
         st.delivered += nd.deliveries;
         st.sum_state2 += nd.state2;
         st.sum_est2 += nd.est2;
         st.sum_pred2 += nd.pred2;
         nd.clear_sums();
     }
-    hist.clear();
+    counts.clear();
 }
 
 /// Drop what the warm-up accumulated.
-fn drop_warmup(nodes: &mut [Scalar<'_>], hist: &mut Histograms) {
+fn drop_warmup(nodes: &mut [Scalar<'_>], counts: &mut Counts) {
     for nd in nodes.iter_mut() {
         nd.clear_sums();
         nd.bmax = 0.0;
     }
-    hist.clear();
+    counts.clear();
 }
 
-/// Predict, test the trigger and count the delay of every node in period
-/// `k`; the nodes with an event go to `pending`, whose length is returned.
-#[inline]
-fn detect_events(
+/// Finish node `nd`'s period `k − 1` (`got`: delivered): the observer
+/// `x̂^c`, the controller, the sums, the failure-run count, the trace and
+/// the plant's step to `x_k` with the normal `z`.
+#[inline(always)]
+fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], bins: usize, trace: Option<&mut Vec<f64>>, z: f64) {
+    // Branch-free selects: delivery is a coin flip for the predictor.
+    nd.xc = if got { nd.x } else { nd.xs };
+    nd.u = -nd.l * nd.xc;
+    nd.deliveries += u64::from(got);
+    nd.state2 += nd.x * nd.x;
+    // x − x̂^c is 0 when delivered and the prediction error otherwise.
+    nd.est2 += if got { 0.0 } else { nd.e2 };
+    let run = nd.fails.min(RUN_BINS - 1);
+    c[2 * bins + run] += u64::from(nd.event);
+    c[2 * bins + RUN_BINS + run] += u64::from(nd.event & got);
+    nd.fails = if nd.event & !got { nd.fails + 1 } else { 0 };
+    nd.age = if got { 0 } else { nd.age + 1 };
+    if let Some(tr) = trace {
+        tr.push(nd.x);
+    }
+    nd.x = nd.a * nd.x + nd.b * nd.u + nd.sig * z;
+}
+
+/// Start node `nd`'s period: predict, test the trigger (`coin < p` when
+/// `COIN`, else the threshold), count the delay and the predicted error;
+/// returns whether it has an event.
+#[inline(always)]
+fn start<const COIN: bool>(nd: &mut Scalar<'_>, c: &mut [u64], bins: usize, coin: f64, p: f64) -> bool {
+    nd.xs = nd.a * nd.xc + nd.b * nd.u;
+    let e = nd.x - nd.xs;
+    let event = if COIN { coin < p } else { e.abs() > nd.th[nd.age.min(nd.th.len() - 1)] };
+    nd.event = event;
+    let bin = nd.age.min(bins - 1);
+    c[bin] += 1;
+    c[bins + bin] += u64::from(event);
+    let e2 = e * e;
+    nd.e2 = e2;
+    nd.pred2 += e2;
+    nd.bmax = nd.bmax.max(e2);
+    event
+}
+
+/// The period loop's buffers: pending list, delivered flags, counts, the
+/// period's normals and trigger coins.
+struct Work {
+    pending: Vec<usize>,
+    delivered: Vec<bool>,
+    counts: Counts,
+    z: Vec<f64>,
+    coins: Vec<f64>,
+}
+
+/// One pass over the nodes: finish the last period (when `FINISH`: the
+/// nodes' normals drawn first, in node order) and start the next (when
+/// `START`: with the Bernoulli trigger's coins drawn next); the nodes with
+/// an event go to `pending`, whose length is returned.
+#[inline(always)]
+fn pass<const FINISH: bool, const START: bool>(
     nodes: &mut [Scalar<'_>],
-    hist: &mut Histograms,
-    pending: &mut [usize],
-    k: usize,
+    w: &mut Work,
+    traces: &mut [Vec<f64>],
     trigger: Trigger,
-    rng: &mut Stream,
+    rng: &mut BatchStream,
 ) -> usize {
-    let bins = hist.bins;
-    let top = bins - 1;
+    if FINISH {
+        rng.fill_normals(&mut w.z);
+    }
+    match trigger {
+        Trigger::Threshold => pass_with::<FINISH, START, false>(nodes, w, traces, 0.0),
+        Trigger::Bernoulli(p) => {
+            if START {
+                rng.fill_uniforms(&mut w.coins);
+            }
+            pass_with::<FINISH, START, true>(nodes, w, traces, p)
+        }
+    }
+}
+
+/// [`pass`] with its draws made.
+#[inline(always)]
+fn pass_with<const FINISH: bool, const START: bool, const COIN: bool>(
+    nodes: &mut [Scalar<'_>],
+    w: &mut Work,
+    traces: &mut [Vec<f64>],
+    p: f64,
+) -> usize {
+    let bins = w.counts.bins;
+    let stride = w.counts.stride();
     let mut len = 0;
-    for (i, ((nd, c), e_)) in nodes
+    let mut traces = traces.iter_mut();
+    let per_node = nodes
         .iter_mut()
-        .zip(hist.count.chunks_exact_mut(bins))
-        .zip(hist.events.chunks_exact_mut(bins))
-        .enumerate()
-    {
-        nd.xs = nd.a * nd.xc + nd.b * nd.u;
-        let e = nd.x - nd.xs;
-        let d = (k as i64 - nd.last) as usize;
-        let event = match trigger {
-            Trigger::Threshold => e.abs() > nd.th[(d - 1).min(nd.th.len() - 1)],
-            Trigger::Bernoulli(p) => rng.uniform() < p,
-        };
-        pending[len] = i;
-        len += usize::from(event);
-        let bin = (d - 1).min(top);
-        c[bin] += 1;
-        e_[bin] += u64::from(event);
-        let e2 = e * e;
-        nd.pred2 += e2;
-        nd.bmax = nd.bmax.max(e2);
+        .zip(w.counts.data.chunks_exact_mut(stride))
+        .zip(w.delivered.iter_mut())
+        .zip(w.z.iter().zip(&w.coins));
+    for (i, (((nd, c), got), (&z, &coin))) in per_node.enumerate() {
+        if FINISH {
+            finish(nd, *got, c, bins, traces.next(), z);
+            *got = false;
+        }
+        if START {
+            let event = start::<COIN>(nd, c, bins, coin, p);
+            w.pending[len] = i;
+            len += usize::from(event);
+        }
     }
     len
 }
@@ -222,62 +330,56 @@ fn push_block_maxima(nodes: &mut [Scalar<'_>], types: &[usize], tops: &mut [TopK
     }
 }
 
-/// Apply the period's deliveries: observer, controller, sums, traces, and
-/// the plant's step to `x_{k+1}` (one normal per node in order).
-#[inline]
-fn step(nodes: &mut [Scalar<'_>], delivered: &[bool], traces: &mut [Vec<f64>], k: usize, rng: &mut Stream) {
-    for (i, (nd, &got)) in nodes.iter_mut().zip(delivered).enumerate() {
-        nd.delivered = got;
-        // Branch-free selects: delivery is a coin flip for the predictor.
-        nd.xc = if got { nd.x } else { nd.xs };
-        nd.last = if got { k as i64 } else { nd.last };
-        nd.u = -nd.l * nd.xc;
-        nd.periods += 1;
-        nd.deliveries += u64::from(got);
-        nd.state2 += nd.x * nd.x;
-        let est = nd.x - nd.xc;
-        nd.est2 += est * est;
-        if i < traces.len() {
-            traces[i].push(nd.x);
-        }
-        nd.x = nd.a * nd.x + nd.b * nd.u + nd.sig * rng.normal();
-    }
-}
-
 /// Run one replication of first-order loops.
-pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
+pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
     let m = plan.nodes.len();
     let mut nodes = initial_nodes(plan, rng);
-    let mut pending = vec![0usize; m];
-    let mut delivered = vec![false; m];
-    let mut tracker = RunTracker::new(plan);
+    let mut w = Work {
+        pending: vec![0; m],
+        delivered: vec![false; m],
+        counts: Counts::new(m, plan.max_delay),
+        z: vec![0.0; m],
+        coins: vec![0.0; m],
+    };
     let mut t = Tallies::new(plan);
     let types: Vec<usize> = plan.nodes.iter().map(|n| n.ty).collect();
     let mut at = Boundaries::new(plan);
-    let mut hist = Histograms::new(m, plan.max_delay);
+    // Periods finished since the last flush (every node has the same).
+    let mut since = 0u64;
     for k in 0..plan.periods {
         if plan.stopping(k) {
             break;
         }
         let counted = k >= plan.warmup;
-        if k == plan.warmup {
-            drop_warmup(&mut nodes, &mut hist);
-        }
-        if counted && at.due(k) {
-            let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
-            flush(&mut t.units[at.batch], segs, &mut nodes, &mut hist);
-            at.advance(k);
-        }
-        let len = detect_events(&mut nodes, &mut hist, &mut pending, k, plan.trigger, rng);
+        let split = k == plan.warmup || (counted && at.due(k));
+        let len = if k > 0 && !split {
+            since += 1;
+            pass::<true, true>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng)
+        } else {
+            if k > 0 {
+                since += 1;
+                pass::<true, false>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng);
+            }
+            if k == plan.warmup {
+                drop_warmup(&mut nodes, &mut w.counts);
+                since = 0;
+            }
+            if counted && at.due(k) {
+                flush(&mut t, &at, since, &mut nodes, &types, &mut w.counts);
+                since = 0;
+                at.advance(k);
+            }
+            pass::<false, true>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng)
+        };
         if (k + 1 - plan.warmup.min(k + 1)).is_multiple_of(BLOCK) || k + 1 == plan.periods {
             push_block_maxima(&mut nodes, &types, &mut t.tops, counted);
         }
-        delivered.iter_mut().for_each(|v| *v = false);
-        resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
-        tracker.record(k, &pending[..len], &delivered, counted.then(|| t.runs[at.batch].as_mut_slice()));
-        step(&mut nodes, &delivered, &mut t.traces, k, rng);
+        resolve(&mut w.pending, len, &mut w.delivered, &plan.tables, plan.fixed_delivery, rng);
     }
-    let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
-    flush(&mut t.units[at.batch], segs, &mut nodes, &mut hist);
+    if plan.periods > 0 {
+        since += 1;
+        pass::<true, false>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng);
+    }
+    flush(&mut t, &at, since, &mut nodes, &types, &mut w.counts);
     t.finish()
 }

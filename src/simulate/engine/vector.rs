@@ -1,7 +1,7 @@
 //! The replication of order-n loops: one vector per node and quantity,
 //! statistics added to the batch's units period by period.
 
-use super::Stream;
+use super::BatchStream;
 use super::{
     batch_of, resolve, segment_start, NodePlan, NodeStats, ReplicationOut, RunPlan, RunTracker, Tallies,
     TopK, Trigger, BLOCK, SEGMENTS,
@@ -35,7 +35,7 @@ struct Nodes {
 }
 
 /// `chol · z` for `n` fresh normals `z` (drawn in order).
-fn noise(nd: &NodePlan, rng: &mut Stream) -> Vec<f64> {
+fn noise(nd: &NodePlan, rng: &mut BatchStream) -> Vec<f64> {
     let z: Vec<f64> = (0..nd.n).map(|_| rng.normal()).collect();
     let mut w = vec![0.0; nd.n];
     matvec(&nd.chol, nd.n, nd.n, &z, &mut w);
@@ -44,7 +44,7 @@ fn noise(nd: &NodePlan, rng: &mut Stream) -> Vec<f64> {
 
 impl Nodes {
     /// The nodes at period 0: `x_0 = chol · z`, node by node.
-    fn new(nodes: &[NodePlan], rng: &mut Stream) -> Self {
+    fn new(nodes: &[NodePlan], rng: &mut BatchStream) -> Self {
         let zeros = |len: &dyn Fn(&NodePlan) -> usize| -> Vec<Vec<f64>> {
             nodes.iter().map(|nd| vec![0.0; len(nd)]).collect()
         };
@@ -79,7 +79,7 @@ fn detect_events(
     pending: &mut [usize],
     delivered: &mut [bool],
     mut rec: Option<Record<'_>>,
-    rng: &mut Stream,
+    rng: &mut BatchStream,
 ) -> usize {
     let mut len = 0;
     for (i, nd) in plan.nodes.iter().enumerate() {
@@ -125,7 +125,7 @@ fn step(
     delivered: &[bool],
     mut rec: Option<Record<'_>>,
     traces: &mut [Vec<f64>],
-    rng: &mut Stream,
+    rng: &mut BatchStream,
 ) {
     for (i, nd) in plan.nodes.iter().enumerate() {
         if delivered[i] {
@@ -176,7 +176,7 @@ fn push_block_maxima(nodes: &[NodePlan], bmax: &mut [f64], tops: &mut [TopK], re
 }
 
 /// Run one replication of order-n loops.
-pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut Stream) -> ReplicationOut {
+pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
     let m = plan.nodes.len();
     let mut st = Nodes::new(plan.nodes, rng);
     let mut delivered = vec![false; m];
