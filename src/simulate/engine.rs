@@ -13,8 +13,8 @@ use etde_kernels::rng::BatchStream;
 
 mod contention;
 
-pub use contention::AttemptTables;
 use contention::resolve;
+pub use contention::AttemptTables;
 mod replicate;
 mod scalar;
 mod vector;

@@ -33,32 +33,26 @@ impl Lanes {
         Self { s }
     }
 
-    /// One step of every lane: `out[l]` is lane `l`'s next output.
-    #[inline(always)]
-    pub(crate) fn next(&mut self) -> [u64; LANES] {
-        let [s0, s1, s2, s3] = &mut self.s;
-        let mut out = [0u64; LANES];
-        for l in 0..LANES {
-            out[l] = s0[l].wrapping_add(s3[l]).rotate_left(23).wrapping_add(s0[l]);
-            let t = s1[l] << 17;
-            s2[l] ^= s0[l];
-            s3[l] ^= s1[l];
-            s1[l] ^= s2[l];
-            s0[l] ^= s3[l];
-            s2[l] ^= t;
-            s3[l] = s3[l].rotate_left(45);
-        }
-        out
-    }
-
     /// Fill `out` (a multiple of [`LANES`] long) lane-interleaved:
-    /// `out[LANES·j + l]` is lane `l`'s `j`-th output.
-    #[inline]
+    /// `out[LANES·j + l]` is lane `l`'s `j`-th output. The state stays in
+    /// locals (vector registers) for the whole fill.
+    #[inline(always)]
     pub(crate) fn fill(&mut self, out: &mut [u64]) {
         debug_assert!(out.len().is_multiple_of(LANES));
+        let [mut s0, mut s1, mut s2, mut s3] = self.s;
         for chunk in out.chunks_exact_mut(LANES) {
-            chunk.copy_from_slice(&self.next());
+            for l in 0..LANES {
+                chunk[l] = s0[l].wrapping_add(s3[l]).rotate_left(23).wrapping_add(s0[l]);
+                let t = s1[l] << 17;
+                s2[l] ^= s0[l];
+                s3[l] ^= s1[l];
+                s1[l] ^= s2[l];
+                s0[l] ^= s3[l];
+                s2[l] ^= t;
+                s3[l] = s3[l].rotate_left(45);
+            }
         }
+        self.s = [s0, s1, s2, s3];
     }
 }
 

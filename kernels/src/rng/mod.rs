@@ -113,8 +113,7 @@ impl BatchStream {
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
         if self.word_at == WORDS {
-            self.lanes.fill(&mut self.words);
-            self.word_at = 0;
+            self.refill_words();
         }
         let w = self.words[self.word_at];
         self.word_at += 1;
@@ -136,6 +135,13 @@ impl BatchStream {
         let z = self.normals[self.normal_at];
         self.normal_at += 1;
         z
+    }
+
+    /// The next [`WORDS`] words.
+    #[cold]
+    fn refill_words(&mut self) {
+        self.lanes.fill(&mut self.words);
+        self.word_at = 0;
     }
 
     /// Fill `out` with standard normals (the same numbers, in the same
@@ -231,7 +237,13 @@ mod tests {
             m2 += z * z;
             m4 += z * z * z * z;
             let b = ((z - lo) / width).floor();
-            let idx = if b < 0.0 { 0 } else if b >= bins as f64 { bins + 1 } else { b as usize + 1 };
+            let idx = if b < 0.0 {
+                0
+            } else if b >= bins as f64 {
+                bins + 1
+            } else {
+                b as usize + 1
+            };
             count[idx] += 1;
         }
         let mut chi2 = 0.0;

@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 /// Layers.
 const LAYERS: usize = 256;
 /// Right edge of the base layer (the tail starts here).
-pub(crate) const R: f64 = 3.654_152_885_361_008_8;
+pub(crate) const R: f64 = 3.654_152_885_361_009;
 /// Area of every layer (base layer with its tail included).
 const V: f64 = 0.004_928_673_233_99;
 
@@ -110,6 +110,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::excessive_precision)] // the published digits, as printed there
     fn tables_match_rand_distrs_published_ones() {
         // Values from rand_distr 0.6's ziggurat_tables.rs (ZIG_NORM_X,
         // generated there by its own script): an independent computation.

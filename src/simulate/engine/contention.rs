@@ -17,7 +17,7 @@
 //! All three are exactly the protocol's distribution (to the 2^-52
 //! resolution of the words that draw them).
 
-use super::BatchStream;
+use etde_kernels::rng::BatchStream;
 
 /// Largest pending count whose delivered set is drawn whole.
 pub(crate) const JOINT_MAX: usize = 12;
@@ -83,8 +83,9 @@ fn joint_table(persistence: &[f64], k: usize) -> Joint {
         choose[j] = choose[j - 1] * (k + 1 - j) as f64 / j as f64;
     }
     let total: f64 = counts.iter().sum();
-    let mut q: Vec<f64> =
-        (0..n).map(|c| counts[c.count_ones() as usize] / total / choose[c.count_ones() as usize] * n as f64).collect();
+    let mut q: Vec<f64> = (0..n)
+        .map(|c| counts[c.count_ones() as usize] / total / choose[c.count_ones() as usize] * n as f64)
+        .collect();
     let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..n).partition(|&c| q[c] < 1.0);
     let mut alias: Vec<u16> = (0..n as u16).collect();
     while let (Some(&s), Some(&l)) = (small.last(), large.last()) {

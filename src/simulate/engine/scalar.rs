@@ -10,8 +10,7 @@
 
 use super::BatchStream;
 use super::{
-    resolve, segment_start, ReplicationOut, RunPlan, Tallies, TopK, Trigger, BLOCK, RUN_BINS,
-    SEGMENTS,
+    resolve, segment_start, ReplicationOut, RunPlan, Tallies, TopK, Trigger, BLOCK, RUN_BINS, SEGMENTS,
 };
 
 /// Hot state of one scalar node (array of structs: one cache line).
@@ -179,7 +178,8 @@ fn flush(
     }
     let unit = &mut t.units[at.batch];
     let runs = &mut t.runs[at.batch];
-    for (((st, nd), c), &ty) in unit.iter_mut().zip(nodes.iter_mut()).zip(counts.data.chunks_exact(stride)).zip(types)
+    for (((st, nd), c), &ty) in
+        unit.iter_mut().zip(nodes.iter_mut()).zip(counts.data.chunks_exact(stride)).zip(types)
     {
         let (delay, rest) = c.split_at(bins);
         let (events, rest) = rest.split_at(bins);
