@@ -8,6 +8,12 @@
 
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+/// Uniform on `[0, 1)` from a word's 53 high bits.
+#[inline(always)]
+pub(crate) fn unit_interval(w: u64) -> f64 {
+    (w >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
 /// Lanes stepped together.
 pub(crate) const LANES: usize = 4;
 

@@ -11,7 +11,7 @@
 mod lanes;
 mod ziggurat;
 
-use lanes::{Lanes, LANES};
+use lanes::{unit_interval, Lanes, LANES};
 
 use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -38,7 +38,7 @@ impl Stream {
     /// Uniform on `[0, 1)` with 53 random bits.
     #[inline]
     pub fn uniform(&mut self) -> f64 {
-        (rand_core::Rng::next_u64(&mut self.rng) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        unit_interval(rand_core::Rng::next_u64(&mut self.rng))
     }
 
     /// Standard normal (ziggurat).
@@ -123,7 +123,7 @@ impl BatchStream {
     /// Uniform on `[0, 1)` with 53 random bits.
     #[inline]
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        unit_interval(self.next_u64())
     }
 
     /// Standard normal.

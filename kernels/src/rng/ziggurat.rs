@@ -83,7 +83,7 @@ pub(crate) fn finish(t: &Tables, w: u64, next: &mut impl FnMut() -> u64) -> f64 
         if i == 0 {
             return tail(u, next);
         }
-        let v = (next() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        let v = super::lanes::unit_interval(next());
         if t.f[i + 1] + (t.f[i] - t.f[i + 1]) * v < pdf(x) {
             return x;
         }

@@ -17,6 +17,7 @@
 //! All three are exactly the protocol's distribution (to the 2^-52
 //! resolution of the words that draw them).
 
+use crate::model::network::coupled::contention::{attempt_success, delivered_count};
 use etde_kernels::rng::BatchStream;
 
 /// Largest pending count whose delivered set is drawn whole.
@@ -48,34 +49,9 @@ pub struct AttemptTables {
     attempts: Vec<Vec<[f64; 3]>>,
 }
 
-/// `P(S = j | k pending)`, `j = 0..=k`: the dynamic program over the
-/// attempts (an attempt with `c` pending succeeds with
-/// `c pα (1 − pα)^{c−1}` and removes one).
-fn delivered_counts(persistence: &[f64], k: usize) -> Vec<f64> {
-    // dist[c] = P(c still pending) after the attempts so far.
-    let mut dist = vec![0.0; k + 1];
-    dist[k] = 1.0;
-    for &pa in persistence {
-        let mut next = vec![0.0; k + 1];
-        for (c, &w) in dist.iter().enumerate() {
-            if w == 0.0 {
-                continue;
-            }
-            let win = if c == 0 { 0.0 } else { c as f64 * pa * (1.0 - pa).powi(c as i32 - 1) };
-            next[c] += w * (1.0 - win);
-            if c > 0 {
-                next[c - 1] += w * win;
-            }
-        }
-        dist = next;
-    }
-    // S = k − c.
-    (0..=k).map(|j| dist[k - j]).collect()
-}
-
 /// Vose's alias table of the subsets of `k` pending nodes.
 fn joint_table(persistence: &[f64], k: usize) -> Joint {
-    let counts = delivered_counts(persistence, k);
+    let counts = delivered_count(k, persistence);
     let n = 1usize << k;
     // Binomial coefficients C(k, j).
     let mut choose = vec![1.0f64; k + 1];
@@ -116,7 +92,7 @@ impl AttemptTables {
                     (0..=nodes)
                         .map(|k| {
                             let p0 = (1.0 - pa).powi(k as i32);
-                            let p1 = if k == 0 { 0.0 } else { k as f64 * pa * (1.0 - pa).powi(k as i32 - 1) };
+                            let p1 = attempt_success(k, pa);
                             [p0, p0 + p1, if p1 > 0.0 { k as f64 / p1 } else { 0.0 }]
                         })
                         .collect()
@@ -127,7 +103,7 @@ impl AttemptTables {
         let cdf = (0..=nodes)
             .map(|k| {
                 let mut acc = 0.0;
-                let mut out: Vec<f64> = delivered_counts(persistence, k)
+                let mut out: Vec<f64> = delivered_count(k, persistence)
                     .into_iter()
                     .map(|p| {
                         acc += p;
@@ -225,13 +201,13 @@ mod tests {
     use crate::model::network::exact;
 
     #[test]
-    fn delivered_counts_match_the_exact_intra_period_model() {
+    fn delivered_count_matches_the_exact_intra_period_model() {
         // With k pending nodes (all others certain to have an event), the
         // tagged node's delivery probability is E[S]/k; the exact model's DP
         // with τ = 1 for every node gives the same number.
         let pa = [0.4, 0.55, 0.3, 0.4];
         for k in 1..=8 {
-            let dist = delivered_counts(&pa, k);
+            let dist = delivered_count(k, &pa);
             assert!((dist.iter().sum::<f64>() - 1.0).abs() < 1e-14);
             let es: f64 = dist.iter().enumerate().map(|(j, p)| j as f64 * p).sum();
             let s = exact::state(&pa, &vec![1.0; k]).delivery[0];
@@ -254,7 +230,7 @@ mod tests {
                 got[c] += keep / n as f64;
                 got[usize::from(t.alias[c])] += (1.0 - keep) / n as f64;
             }
-            let counts = delivered_counts(&pa, k);
+            let counts = delivered_count(k, &pa);
             let mut by_size = vec![0.0; k + 1];
             let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); k + 1];
             for (c, &p) in got.iter().enumerate() {

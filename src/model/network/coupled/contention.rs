@@ -16,7 +16,7 @@ pub struct ContentionTables {
 }
 
 /// `c pα (1 − pα)^{c−1}`: an attempt among `c` pending succeeds.
-fn attempt_success(c: usize, pa: f64) -> f64 {
+pub(crate) fn attempt_success(c: usize, pa: f64) -> f64 {
     if c == 0 {
         0.0
     } else {
@@ -26,8 +26,9 @@ fn attempt_success(c: usize, pa: f64) -> f64 {
 
 /// `P(S = j)`, `j = 0..=c`, for `c` pending loops contending through the
 /// attempts `persistence` (no tagged loop): the dynamic program over the
-/// number still pending. The slow, obvious form of the simulator's subset
-/// tables (`simulate::engine::AttemptTables`, which the tests compare).
+/// number still pending. The simulator's contention tables
+/// (`simulate::engine::AttemptTables`) are built on it; their test checks
+/// it against the exact intra-period model.
 pub(crate) fn delivered_count(c: usize, persistence: &[f64]) -> Vec<f64> {
     let mut pending = vec![0.0; c + 1];
     pending[c] = 1.0;
