@@ -11,12 +11,13 @@ use etde::commands::simulate_from_text;
 use etde::par::Par;
 use std::path::Path;
 
-/// Standard errors (combined) allowed between the two streams: some 260
+/// Standard errors (combined) allowed between the two streams: some 300
 /// comparisons, so 5 keeps the chance of a false alarm near 1e-4 even with
 /// the 8-replication example's noisier error estimates.
 const Z: f64 = 5.0;
 
-/// Counts below which a delay bin's event probability is not compared.
+/// Counts below which a delay bin's event probability (or a run length's
+/// delivery) is not compared.
 const MIN_COUNT: i64 = 1000;
 
 /// The job of an example, as previous_stream.py ran it.
@@ -97,17 +98,25 @@ fn every_example_gives_the_previous_streams_statistics_within_their_errors() {
                     compared += 1;
                 }
             }
-            for (d, old) in old["p_event"].as_array().unwrap().iter().enumerate() {
-                let count = old.as_array().unwrap()[2].as_integer().unwrap();
-                if count >= MIN_COUNT && (ty.count[d] as i64) >= MIN_COUNT {
-                    let new = &ty.p_event[d];
-                    apart(
-                        pair(old),
-                        (new.value, new.se),
-                        &format!("{name} loop {} p_event d = {}", k + 1, d + 1),
-                        &mut worst,
-                    );
-                    compared += 1;
+            // Per delay bin (d = 1..4) and per failure run (k = 0..3), with
+            // the counts behind each.
+            for (key, estimates, counts, label) in [
+                ("p_event", &ty.p_event, &ty.count, "p_event d ="),
+                ("delivery_by_run", &ty.delivery_by_run, &ty.events_by_run, "delivery after failed runs k ="),
+            ] {
+                for (j, old) in old[key].as_array().unwrap().iter().enumerate() {
+                    let count = old.as_array().unwrap()[2].as_integer().unwrap();
+                    if count >= MIN_COUNT && (counts[j] as i64) >= MIN_COUNT {
+                        let new = &estimates[j];
+                        let bin = if key == "p_event" { j + 1 } else { j };
+                        apart(
+                            pair(old),
+                            (new.value, new.se),
+                            &format!("{name} loop {} {label} {bin}", k + 1),
+                            &mut worst,
+                        );
+                        compared += 1;
+                    }
                 }
             }
         }

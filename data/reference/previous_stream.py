@@ -23,6 +23,8 @@ def moments(g):
     count = g["count"][:]
     out["p_event"] = [[float(v), float(s), int(c)] for v, s, c in
                       zip(g["p_event"][:4], g["p_event_se"][:4], count[:4])]
+    out["delivery_by_run"] = [[float(v), float(s), int(c)] for v, s, c in
+                              zip(g["delivery_by_run"][:4], g["delivery_by_run_se"][:4], g["events_by_run"][:4])]
     return out
 
 print("# Monte Carlo statistics of every data/ example that simulates, from the")
