@@ -11,9 +11,11 @@ use etde::commands::simulate_from_text;
 use etde::par::Par;
 use std::path::Path;
 
-/// Standard errors (combined) allowed between the two streams: some 300
-/// comparisons, so 5 keeps the chance of a false alarm near 1e-4 even with
-/// the 8-replication example's noisier error estimates.
+/// Standard errors (combined) allowed between the two streams. Per figure
+/// the chance of a larger distance is 6e-7 for normal errors and about 2e-3
+/// for a t with 7 degrees of freedom (the 8-replication example). Both runs
+/// are seeded, so the test is deterministic: a failure is a stream (or a
+/// reference) to look at, not noise to rerun.
 const Z: f64 = 5.0;
 
 /// Counts below which a delay bin's event probability (or a run length's
@@ -86,7 +88,8 @@ fn every_example_gives_the_previous_streams_statistics_within_their_errors() {
                 ("prediction_error_second_moment", &ty.pred2, &ty.settling.pred2),
             ] {
                 let settled = old[key].as_array().unwrap()[2].as_bool().unwrap();
-                // A fixed seed: today's verdict on settling is the previous one.
+                // The verdicts agree for these examples (the unsettled ones are
+                // heavy-tailed under any stream); a flip would need a look.
                 assert_eq!(settled, settle.settled, "{name} loop {} {key}: settled", k + 1);
                 if settled {
                     apart(

@@ -219,8 +219,9 @@ mod tests {
     fn batch_normals_pass_a_chi_square_test_and_match_the_moments() {
         // 4e6 draws in 122 bins of width 0.08 over [-4.88, 4.88] plus the two
         // tails (the ziggurat's tail beyond R = 3.654 included). Under the
-        // normal law the statistic has mean 123 and sd 15.7; a sampler off by
-        // 1 % in one layer's mass would add hundreds.
+        // normal law the statistic has mean 123 and sd 15.7. Gross errors
+        // fail it (checked by hand: without the wedge test 639, a tail 2 %
+        // too wide 345); a small error in one layer would not.
         let n = 4_000_000usize;
         let mut s = BatchStream::sequence(2026, 1).remove(0);
         let (bins, width) = (122usize, 0.08);

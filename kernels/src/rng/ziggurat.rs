@@ -22,10 +22,12 @@ pub(crate) struct Tables {
     pub(crate) f: [f64; LAYERS + 1],
 }
 
-/// `exp(−x²/2)` (the unnormalised density).
+/// `exp(−x²/2)` (the unnormalised density). `libm`'s `exp` and `log`
+/// (pure Rust) rather than the platform's, so the tables and the draws are
+/// the same bits on every machine, whatever its C library.
 #[inline]
 fn pdf(x: f64) -> f64 {
-    (-0.5 * x * x).exp()
+    libm::exp(-0.5 * x * x)
 }
 
 /// The tables, computed on first use by the recurrence
@@ -37,7 +39,7 @@ pub(crate) fn tables() -> &'static Tables {
         x[0] = V / pdf(R);
         x[1] = R;
         for i in 1..LAYERS - 1 {
-            x[i + 1] = (-2.0 * (V / x[i] + pdf(x[i])).ln()).sqrt();
+            x[i + 1] = (-2.0 * libm::log(V / x[i] + pdf(x[i]))).sqrt();
         }
         x[LAYERS] = 0.0;
         let f = std::array::from_fn(|i| pdf(x[i]));
@@ -97,8 +99,8 @@ pub(crate) fn finish(t: &Tables, w: u64, next: &mut impl FnMut() -> u64) -> f64 
 /// A normal beyond `R` with the sign of `u`.
 fn tail(u: f64, next: &mut impl FnMut() -> u64) -> f64 {
     loop {
-        let x = open01(next()).ln() / R;
-        let y = open01(next()).ln();
+        let x = libm::log(open01(next())) / R;
+        let y = libm::log(open01(next()));
         if -2.0 * y >= x * x {
             return if u < 0.0 { x - R } else { R - x };
         }

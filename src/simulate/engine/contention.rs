@@ -22,6 +22,8 @@ use etde_kernels::rng::BatchStream;
 
 /// Largest pending count whose delivered set is drawn whole.
 pub(crate) const JOINT_MAX: usize = 12;
+// The alias indices are u16 and the word's top JOINT_MAX bits pick a column.
+const _: () = assert!(JOINT_MAX <= 15);
 
 /// Largest network that uses the tables of `S`.
 pub(crate) const SUBSET_TABLE_MAX_NODES: usize = 1024;

@@ -346,10 +346,13 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> Replicati
     let mut at = Boundaries::new(plan);
     // Periods finished since the last flush (every node has the same).
     let mut since = 0u64;
+    // Whether a period was started (and must be finished after the loop).
+    let mut started = false;
     for k in 0..plan.periods {
         if plan.stopping(k) {
             break;
         }
+        started = true;
         let counted = k >= plan.warmup;
         let split = k == plan.warmup || (counted && at.due(k));
         let len = if k > 0 && !split {
@@ -376,7 +379,7 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> Replicati
         }
         resolve(&mut w.pending, len, &mut w.delivered, &plan.tables, plan.fixed_delivery, rng);
     }
-    if plan.periods > 0 {
+    if started {
         since += 1;
         pass::<true, false>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng);
     }
