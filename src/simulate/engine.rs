@@ -11,6 +11,7 @@
 
 use etde_kernels::rng::BatchStream;
 
+mod branchless;
 mod contention;
 
 use contention::resolve;

@@ -39,6 +39,12 @@ impl Lanes {
         Self { s }
     }
 
+    /// The state, `s[word][lane]` (for the AVX2 forms).
+    #[cfg(target_arch = "x86_64")]
+    pub(super) fn state_mut(&mut self) -> &mut [[u64; LANES]; 4] {
+        &mut self.s
+    }
+
     /// Fill `out` (a multiple of [`LANES`] long) lane-interleaved:
     /// `out[LANES·j + l]` is lane `l`'s `j`-th output. The state stays in
     /// locals (vector registers) for the whole fill.

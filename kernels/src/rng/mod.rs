@@ -8,6 +8,8 @@
 //!   together, words and normals made in batches (the Monte Carlo of the
 //!   network, where the draws are most of the work).
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 mod lanes;
 mod ziggurat;
 
@@ -66,6 +68,8 @@ pub struct BatchStream {
     word_at: usize,
     normals: [f64; NORMALS],
     normal_at: usize,
+    /// Where [`BatchStream::normals`] gathers a run that wraps the buffer.
+    staging: Vec<f64>,
 }
 
 /// Where a [`BatchStream`] starts: its four lanes' states (128 bytes; the
@@ -99,6 +103,7 @@ impl BatchSeed {
             word_at: WORDS,
             normals: [0.0; NORMALS],
             normal_at: NORMALS,
+            staging: Vec::new(),
         }
     }
 }
@@ -140,6 +145,13 @@ impl BatchStream {
     /// The next [`WORDS`] words.
     #[cold]
     fn refill_words(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            unsafe { avx2::fill(self.lanes.state_mut(), &mut self.words) };
+            self.word_at = 0;
+            return;
+        }
         self.lanes.fill(&mut self.words);
         self.word_at = 0;
     }
@@ -160,6 +172,31 @@ impl BatchStream {
         }
     }
 
+    /// The next `n` standard normals (the numbers of [`Self::fill_normals`]
+    /// into `n` slots), read in place when the buffer holds them.
+    #[inline]
+    pub fn normals(&mut self, n: usize) -> &[f64] {
+        if self.normal_at == NORMALS {
+            self.refill_normals();
+        }
+        if NORMALS - self.normal_at >= n {
+            let at = self.normal_at;
+            self.normal_at += n;
+            return &self.normals[at..at + n];
+        }
+        self.wrapped_normals(n)
+    }
+
+    /// [`Self::normals`] across a refill, through the staging buffer.
+    #[cold]
+    fn wrapped_normals(&mut self, n: usize) -> &[f64] {
+        let mut staging = std::mem::take(&mut self.staging);
+        staging.resize(n, 0.0);
+        self.fill_normals(&mut staging);
+        self.staging = staging;
+        &self.staging
+    }
+
     /// Fill `out` with uniforms on `[0, 1)` (as as many calls of
     /// [`Self::uniform`]).
     #[inline]
@@ -174,14 +211,34 @@ impl BatchStream {
     fn refill_normals(&mut self) {
         let t = ziggurat::tables();
         let mut words = [0u64; NORMALS];
-        self.lanes.fill(&mut words);
         let mut rejected = [0u16; NORMALS];
-        let count = ziggurat::fast(t, &words, &mut self.normals, &mut rejected);
+        let count = self.fast_normals(t, &mut words, &mut rejected);
         for &j in &rejected[..count] {
             let z = ziggurat::finish(t, words[usize::from(j)], &mut || self.next_u64());
             self.normals[usize::from(j)] = z;
         }
         self.normal_at = 0;
+    }
+
+    /// The lanes' next words into `words` and the ziggurat's fast path over
+    /// them into the normal buffer (AVX2 where the CPU has it: the same
+    /// bits); returns the count of rejected words, listed in `rejected`.
+    #[inline(always)]
+    fn fast_normals(
+        &mut self,
+        t: &ziggurat::Tables,
+        words: &mut [u64; NORMALS],
+        rejected: &mut [u16; NORMALS],
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe {
+                avx2::fill_normals(self.lanes.state_mut(), t, words, &mut self.normals, rejected)
+            };
+        }
+        self.lanes.fill(words);
+        ziggurat::fast(t, words, &mut self.normals, rejected)
     }
 }
 
@@ -208,6 +265,42 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_forms_give_the_portable_codes_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        }
+        let t = ziggurat::tables();
+        let seed = BatchSeed::sequence(11, 1).remove(0);
+        let (mut a, mut b) = (seed.lanes.clone(), seed.lanes.clone());
+        let mut total_rejected = 0;
+        for round in 0..4000 {
+            // Words alone, at a few lengths (multiples of four).
+            let len = 4 * (1 + round % 17);
+            let (mut wa, mut wb) = (vec![0u64; len], vec![0u64; len]);
+            a.fill(&mut wa);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { avx2::fill(b.state_mut(), &mut wb) };
+            assert_eq!(wa, wb, "words, round {round}");
+            // Words and the fast path, fused.
+            let (mut wa, mut wb) = ([0u64; NORMALS], [0u64; NORMALS]);
+            let (mut oa, mut ob) = ([0.0f64; NORMALS], [0.0f64; NORMALS]);
+            let (mut ra, mut rb) = ([0u16; NORMALS], [0u16; NORMALS]);
+            a.fill(&mut wa);
+            let ca = ziggurat::fast(t, &wa, &mut oa, &mut ra);
+            // SAFETY: the CPU has AVX2 (checked above).
+            let cb = unsafe { avx2::fill_normals(b.state_mut(), t, &mut wb, &mut ob, &mut rb) };
+            assert_eq!(wa, wb, "fused words, round {round}");
+            assert!(oa.iter().zip(&ob).all(|(x, y)| x.to_bits() == y.to_bits()), "candidates, round {round}");
+            assert_eq!(ra[..ca], rb[..cb], "rejected, round {round}");
+            total_rejected += ca;
+        }
+        // About 1 % of the 1.0e6 words are rejected: the lists were compared.
+        assert!(total_rejected > 5000, "{total_rejected} rejected");
     }
 
     /// `P(Z ≤ x)`.
@@ -268,11 +361,14 @@ mod tests {
         // The batch calls give the single calls' numbers.
         let (mut a, mut b) = (BatchStream::sequence(3, 1).remove(0), BatchStream::sequence(3, 1).remove(0));
         let mut buf = vec![0.0; 300];
-        for len in [1, 7, 300, 256, 5] {
-            a.fill_normals(&mut buf[..len]);
-            assert!(buf[..len].iter().all(|&z| z.to_bits() == b.normal().to_bits()));
-            a.fill_uniforms(&mut buf[..len]);
-            assert!(buf[..len].iter().all(|&u| u.to_bits() == b.uniform().to_bits()));
+        for len in [1, 7, 300, 256, 5, 250, 9, 600, 3] {
+            a.fill_normals(&mut buf[..len.min(300)]);
+            assert!(buf[..len.min(300)].iter().all(|&z| z.to_bits() == b.normal().to_bits()));
+            let z = a.normals(len);
+            assert_eq!(z.len(), len);
+            assert!(z.iter().all(|&z| z.to_bits() == b.normal().to_bits()));
+            a.fill_uniforms(&mut buf[..len.min(300)]);
+            assert!(buf[..len.min(300)].iter().all(|&u| u.to_bits() == b.uniform().to_bits()));
         }
         assert!(tail > 0, "no draw beyond 4.88: the tail branch never ran");
     }

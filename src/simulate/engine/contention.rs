@@ -17,6 +17,7 @@
 //! All three are exactly the protocol's distribution (to the 2^-52
 //! resolution of the words that draw them).
 
+use super::branchless::opaque;
 use crate::model::network::coupled::contention::{attempt_success, delivered_count};
 use etde_kernels::rng::BatchStream;
 
@@ -122,14 +123,16 @@ impl AttemptTables {
     }
 }
 
-/// Resolve one period: `pending[..len]` are the nodes with an event; the
-/// delivered ones are set in `delivered` (which the caller cleared).
-/// `fixed`: the check mode, each event delivered with this probability
-/// independently (no contention).
+/// Resolve one period: `pending[..len]` are the nodes with an event (in
+/// increasing order; `events`, where given, is their set as a bit mask,
+/// for networks of at most 64 nodes); the delivered ones are set in
+/// `delivered` (which the caller cleared). `fixed`: the check mode, each
+/// event delivered with this probability independently (no contention).
 #[inline]
 pub(super) fn resolve(
     pending: &mut [usize],
     len: usize,
+    events: Option<u64>,
     delivered: &mut [bool],
     tables: &AttemptTables,
     fixed: Option<f64>,
@@ -150,7 +153,19 @@ pub(super) fn resolve(
         let w = rng.next_u64();
         let c = (w >> (64 - len)) as usize;
         let frac = (w << len) >> 11;
-        let mut set = if frac < t.accept[c] { c } else { usize::from(t.alias[c]) };
+        // Keep `c` or take its alias, without a branch (a coin flip).
+        let keep = opaque(u64::from(frac < t.accept[c])).wrapping_neg() as usize;
+        let mut set = (c & keep) | (usize::from(t.alias[c]) & !keep);
+        if let Some(events) = events {
+            // Bit j of the set is the j-th pending node: deposited on the
+            // event mask, the set is a mask of nodes, written to every
+            // node's flag in one pass of fixed length.
+            let got = deposit(set as u64, events);
+            for (i, d) in delivered.iter_mut().enumerate() {
+                *d = (got >> i) & 1 != 0;
+            }
+            return;
+        }
         while set != 0 {
             delivered[pending[set.trailing_zeros() as usize]] = true;
             set &= set - 1;
@@ -172,6 +187,42 @@ pub(super) fn resolve(
         pending.swap(t, pick);
         delivered[pending[t]] = true;
     }
+}
+
+/// The low bits of `set` deposited, lowest first, at the set bits of
+/// `mask` (BMI2's `pdep`, where the CPU has it).
+#[inline]
+fn deposit(set: u64, mask: u64) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("bmi2") {
+        // SAFETY: the CPU has BMI2 (checked just above).
+        return unsafe { pdep(set, mask) };
+    }
+    deposit_portable(set, mask)
+}
+
+/// `pdep`.
+///
+/// # Safety
+/// The CPU must have BMI2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "bmi2")]
+unsafe fn pdep(set: u64, mask: u64) -> u64 {
+    std::arch::x86_64::_pdep_u64(set, mask)
+}
+
+/// [`deposit`] bit by bit.
+fn deposit_portable(mut set: u64, mut mask: u64) -> u64 {
+    let mut out = 0;
+    while mask != 0 {
+        let low = mask & mask.wrapping_neg();
+        if set & 1 != 0 {
+            out |= low;
+        }
+        set >>= 1;
+        mask &= mask - 1;
+    }
+    out
 }
 
 /// Each attempt on its own (networks above `SUBSET_TABLE_MAX_NODES`).
@@ -199,6 +250,27 @@ fn resolve_attempts(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn deposit_is_pdep() {
+        // Against the definition: bit j of `set` lands on the j-th set bit of `mask`.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let (set, mask) = (x & 0xfff, x.rotate_left(29) & x.rotate_left(7));
+            let bits: Vec<u32> = (0..64).filter(|b| (mask >> b) & 1 == 1).collect();
+            let want = bits
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| (set >> j) & 1 == 1)
+                .fold(0u64, |o, (_, &b)| o | 1 << b);
+            assert_eq!(deposit(set, mask), want, "set {set:#x} mask {mask:#x}");
+            assert_eq!(deposit_portable(set, mask), want);
+        }
+    }
+
     use super::*;
     use crate::model::network::exact;
 

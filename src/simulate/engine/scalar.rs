@@ -8,6 +8,7 @@
 //! that start a batch, a segment or the counted run split the pass in two
 //! so that the flush falls between them.
 
+use super::branchless::{opaque, select};
 use super::BatchStream;
 use super::{
     resolve, segment_start, ReplicationOut, RunPlan, Tallies, TopK, Trigger, BLOCK, RUN_BINS, SEGMENTS,
@@ -30,12 +31,14 @@ struct Scalar<'a> {
     xs: f64,
     /// `(x_k − x̂^s_k)²`.
     e2: f64,
-    /// `d − 1` in period `k`.
+    /// `d − 1` in period `k`, at most `th.len() − 1` (the last threshold
+    /// and the last delay bin hold for every larger delay).
     age: usize,
     /// Consecutive failed periods before `k` (an event, not delivered).
     fails: usize,
     /// Whether period `k` has an event.
     event: bool,
+    /// Thresholds by `age`, padded with the last to the node's common length.
     th: &'a [f64],
     deliveries: u64,
     state2: f64,
@@ -52,11 +55,25 @@ impl Scalar<'_> {
     }
 }
 
-/// The nodes at period 0: `x_0 = chol · z`, one normal per node in order.
-fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut BatchStream) -> Vec<Scalar<'a>> {
+/// Each node's thresholds padded with its last to `ages` entries (none
+/// under the Bernoulli trigger: infinite, never read).
+fn padded_thresholds(plan: &RunPlan<'_>, ages: usize) -> Vec<Vec<f64>> {
     plan.nodes
         .iter()
-        .map(|n| Scalar {
+        .map(|n| {
+            let th = &n.thresholds;
+            let last = th.len().saturating_sub(1);
+            (0..ages).map(|j| th.get(j.min(last)).copied().unwrap_or(f64::INFINITY)).collect()
+        })
+        .collect()
+}
+
+/// The nodes at period 0: `x_0 = chol · z`, one normal per node in order.
+fn initial_nodes<'a>(plan: &RunPlan<'_>, th: &'a [Vec<f64>], rng: &mut BatchStream) -> Vec<Scalar<'a>> {
+    plan.nodes
+        .iter()
+        .zip(th)
+        .map(|(n, th)| Scalar {
             a: n.a[0],
             b: n.b[0],
             sig: n.chol[0],
@@ -69,7 +86,7 @@ fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut BatchStream) -> Vec<Scalar<'a
             age: 0,
             fails: 0,
             event: false,
-            th: n.thresholds.as_slice(),
+            th: th.as_slice(),
             deliveries: 0,
             state2: 0.0,
             est2: 0.0,
@@ -80,24 +97,30 @@ fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut BatchStream) -> Vec<Scalar<'a
 }
 
 /// Per-node counts in one flat array, node-major: for each node
-/// `[periods by delay | events by delay | events by run | deliveries by run]`.
+/// `[periods by age | events by age | events by (run, delivered)]`, index
+/// `age`, `ages + age` (`age` up to `ages − 1`; the output's last delay
+/// bin pools the larger ones at the flush) and `2 · ages + 2 · run +
+/// delivered`.
 struct Counts {
     data: Vec<u64>,
-    /// Delay bins.
+    /// Delay bins of the output.
     bins: usize,
+    /// Ages counted (at least `bins`).
+    ages: usize,
 }
 
 impl Counts {
-    fn new(nodes: usize, bins: usize) -> Self {
-        Self { data: vec![0; nodes * Self::stride_of(bins)], bins }
+    fn new(nodes: usize, bins: usize, ages: usize) -> Self {
+        debug_assert!(ages >= bins);
+        Self { data: vec![0; nodes * Self::stride_of(ages)], bins, ages }
     }
 
-    fn stride_of(bins: usize) -> usize {
-        2 * bins + 2 * RUN_BINS
+    fn stride_of(ages: usize) -> usize {
+        2 * ages + 2 * RUN_BINS
     }
 
     fn stride(&self) -> usize {
-        Self::stride_of(self.bins)
+        Self::stride_of(self.ages)
     }
 
     fn clear(&mut self) {
@@ -169,7 +192,7 @@ fn flush(
     counts: &mut Counts,
 ) {
     let m = nodes.len();
-    let (bins, stride) = (counts.bins, counts.stride());
+    let (bins, ages, stride) = (counts.bins, counts.ages, counts.stride());
     let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
     for (seg, nd) in segs.iter_mut().zip(nodes.iter()) {
         seg[0] += nd.state2;
@@ -181,14 +204,18 @@ fn flush(
     for (((st, nd), c), &ty) in
         unit.iter_mut().zip(nodes.iter_mut()).zip(counts.data.chunks_exact(stride)).zip(types)
     {
-        let (delay, rest) = c.split_at(bins);
-        let (events, rest) = rest.split_at(bins);
-        let (run_events, run_delivered) = rest.split_at(RUN_BINS);
-        st.count.iter_mut().zip(delay).for_each(|(s, v)| *s += v);
-        st.events.iter_mut().zip(events).for_each(|(s, v)| *s += v);
+        let (at_age, rest) = c.split_at(ages);
+        let (events, by_run) = rest.split_at(ages);
+        for (age, (&n, &e)) in at_age.iter().zip(events).enumerate() {
+            let bin = age.min(bins - 1);
+            st.count[bin] += n;
+            st.events[bin] += e;
+        }
         let r = &mut runs[ty];
-        r.attempts.iter_mut().zip(run_events).for_each(|(s, v)| *s += v);
-        r.delivered.iter_mut().zip(run_delivered).for_each(|(s, v)| *s += v);
+        for (run, pair) in by_run.chunks_exact(2).enumerate() {
+            r.attempts[run] += pair[0] + pair[1];
+            r.delivered[run] += pair[1];
+        }
         st.periods += periods;
         st.delivered += nd.deliveries;
         st.sum_state2 += nd.state2;
@@ -212,19 +239,23 @@ fn drop_warmup(nodes: &mut [Scalar<'_>], counts: &mut Counts) {
 /// `x̂^c`, the controller, the sums, the failure-run count, the trace and
 /// the plant's step to `x_k` with the normal `z`.
 #[inline(always)]
-fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], bins: usize, trace: Option<&mut Vec<f64>>, z: f64) {
-    // Branch-free selects: delivery is a coin flip for the predictor.
-    nd.xc = if got { nd.x } else { nd.xs };
+fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], ages: usize, trace: Option<&mut Vec<f64>>, z: f64) {
+    // Branch-free: delivery is a coin flip for the predictor. `g` is 1 when
+    // delivered, `m` its mask.
+    let g = opaque(u64::from(got));
+    let m = g.wrapping_neg();
+    nd.xc = select(m, nd.x, nd.xs);
     nd.u = -nd.l * nd.xc;
-    nd.deliveries += u64::from(got);
+    nd.deliveries += g;
     nd.state2 += nd.x * nd.x;
     // x − x̂^c is 0 when delivered and the prediction error otherwise.
-    nd.est2 += if got { 0.0 } else { nd.e2 };
+    nd.est2 += select(m, 0.0, nd.e2);
     let run = nd.fails.min(RUN_BINS - 1);
-    c[2 * bins + run] += u64::from(nd.event);
-    c[2 * bins + RUN_BINS + run] += u64::from(nd.event & got);
-    nd.fails = if nd.event & !got { nd.fails + 1 } else { 0 };
-    nd.age = if got { 0 } else { nd.age + 1 };
+    let event = u64::from(nd.event);
+    c[2 * ages + 2 * run + g as usize] += event;
+    // The run goes on after a failed event, else ends.
+    nd.fails = (nd.fails + 1) & (event & (1 - g)).wrapping_neg() as usize;
+    nd.age = (nd.age + 1).min(nd.th.len() - 1) & !m as usize;
     if let Some(tr) = trace {
         tr.push(nd.x);
     }
@@ -235,14 +266,14 @@ fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], bins: usize, trace: Opt
 /// `COIN`, else the threshold), count the delay and the predicted error;
 /// returns whether it has an event.
 #[inline(always)]
-fn start<const COIN: bool>(nd: &mut Scalar<'_>, c: &mut [u64], bins: usize, coin: f64, p: f64) -> bool {
+fn start<const COIN: bool>(nd: &mut Scalar<'_>, c: &mut [u64], ages: usize, coin: f64, p: f64) -> bool {
     nd.xs = nd.a * nd.xc + nd.b * nd.u;
     let e = nd.x - nd.xs;
-    let event = if COIN { coin < p } else { e.abs() > nd.th[nd.age.min(nd.th.len() - 1)] };
+    let event = if COIN { coin < p } else { e.abs() > nd.th[nd.age] };
     nd.event = event;
-    let bin = nd.age.min(bins - 1);
-    c[bin] += 1;
-    c[bins + bin] += u64::from(event);
+    // Addresses that do not wait for the trigger's compare.
+    c[nd.age] += 1;
+    c[ages + nd.age] += u64::from(event);
     let e2 = e * e;
     nd.e2 = e2;
     nd.pred2 += e2;
@@ -250,12 +281,16 @@ fn start<const COIN: bool>(nd: &mut Scalar<'_>, c: &mut [u64], bins: usize, coin
     event
 }
 
-/// The period loop's buffers: pending list, delivered flags, counts, the
-/// period's normals and trigger coins.
+/// The period loop's buffers: pending list, delivered flags, counts.
 struct Work {
     pending: Vec<usize>,
     delivered: Vec<bool>,
     counts: Counts,
+}
+
+/// The period's draws when they are copied out of the stream: normals
+/// (also the stand-in when none are drawn) and the Bernoulli trigger's coins.
+struct Draws {
     z: Vec<f64>,
     coins: Vec<f64>,
 }
@@ -263,58 +298,68 @@ struct Work {
 /// One pass over the nodes: finish the last period (when `FINISH`: the
 /// nodes' normals drawn first, in node order) and start the next (when
 /// `START`: with the Bernoulli trigger's coins drawn next); the nodes with
-/// an event go to `pending`, whose length is returned.
+/// an event go to `pending`; returns its length and the nodes' event bits
+/// (bit `i mod 64` for node `i`).
 #[inline(always)]
 fn pass<const FINISH: bool, const START: bool>(
     nodes: &mut [Scalar<'_>],
     w: &mut Work,
+    draws: &mut Draws,
     traces: &mut [Vec<f64>],
     trigger: Trigger,
     rng: &mut BatchStream,
-) -> usize {
-    if FINISH {
-        rng.fill_normals(&mut w.z);
-    }
+) -> (usize, u64) {
     match trigger {
-        Trigger::Threshold => pass_with::<FINISH, START, false>(nodes, w, traces, 0.0),
+        Trigger::Threshold => {
+            // The normals read in place in the stream's buffer.
+            let z = if FINISH { rng.normals(nodes.len()) } else { &draws.z };
+            pass_with::<FINISH, START, false>(nodes, w, z, &draws.coins, traces, 0.0)
+        }
         Trigger::Bernoulli(p) => {
-            if START {
-                rng.fill_uniforms(&mut w.coins);
+            if FINISH {
+                rng.fill_normals(&mut draws.z);
             }
-            pass_with::<FINISH, START, true>(nodes, w, traces, p)
+            if START {
+                rng.fill_uniforms(&mut draws.coins);
+            }
+            pass_with::<FINISH, START, true>(nodes, w, &draws.z, &draws.coins, traces, p)
         }
     }
 }
 
-/// [`pass`] with its draws made.
+/// [`pass`] with its draws made: normals `z`, coins `coins` (one per node).
 #[inline(always)]
 fn pass_with<const FINISH: bool, const START: bool, const COIN: bool>(
     nodes: &mut [Scalar<'_>],
     w: &mut Work,
+    z: &[f64],
+    coins: &[f64],
     traces: &mut [Vec<f64>],
     p: f64,
-) -> usize {
-    let bins = w.counts.bins;
+) -> (usize, u64) {
+    let ages = w.counts.ages;
     let stride = w.counts.stride();
     let mut len = 0;
+    let mut events = 0u64;
     let mut traces = traces.iter_mut();
     let per_node = nodes
         .iter_mut()
         .zip(w.counts.data.chunks_exact_mut(stride))
         .zip(w.delivered.iter_mut())
-        .zip(w.z.iter().zip(&w.coins));
+        .zip(z.iter().zip(coins));
     for (i, (((nd, c), got), (&z, &coin))) in per_node.enumerate() {
         if FINISH {
-            finish(nd, *got, c, bins, traces.next(), z);
+            finish(nd, *got, c, ages, traces.next(), z);
             *got = false;
         }
         if START {
-            let event = start::<COIN>(nd, c, bins, coin, p);
+            let event = start::<COIN>(nd, c, ages, coin, p);
             w.pending[len] = i;
             len += usize::from(event);
+            events |= u64::from(event) << (i & 63);
         }
     }
-    len
+    (len, events)
 }
 
 /// Offer each node's block maximum to its loop type's top values (when
@@ -330,17 +375,40 @@ fn push_block_maxima(nodes: &mut [Scalar<'_>], types: &[usize], tops: &mut [TopK
     }
 }
 
-/// Run one replication of first-order loops.
+/// Run one replication of first-order loops (compiled twice: for the
+/// baseline CPU and, taken where the CPU has them, for AVX2 and BMI2,
+/// whose blends keep delivery's selects free of branches; the same
+/// operations, so the same bits).
 pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("bmi2") {
+        // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
+        return unsafe { run_scalar_avx2(plan, rng) };
+    }
+    run_scalar_body(plan, rng)
+}
+
+/// [`run_scalar_body`] compiled for AVX2 and BMI2.
+///
+/// # Safety
+/// The CPU must have AVX2 and BMI2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+unsafe fn run_scalar_avx2(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
+    run_scalar_body(plan, rng)
+}
+
+/// [`run_scalar`]'s work.
+#[inline(always)]
+fn run_scalar_body(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
     let m = plan.nodes.len();
-    let mut nodes = initial_nodes(plan, rng);
-    let mut w = Work {
-        pending: vec![0; m],
-        delivered: vec![false; m],
-        counts: Counts::new(m, plan.max_delay),
-        z: vec![0.0; m],
-        coins: vec![0.0; m],
-    };
+    // Ages counted: enough for every threshold and every delay bin.
+    let ages = plan.nodes.iter().map(|n| n.thresholds.len()).max().unwrap_or(1).max(plan.max_delay);
+    let th = padded_thresholds(plan, ages);
+    let mut nodes = initial_nodes(plan, &th, rng);
+    let mut w =
+        Work { pending: vec![0; m], delivered: vec![false; m], counts: Counts::new(m, plan.max_delay, ages) };
+    let mut draws = Draws { z: vec![0.0; m], coins: vec![0.0; m] };
     let mut t = Tallies::new(plan);
     let types: Vec<usize> = plan.nodes.iter().map(|n| n.ty).collect();
     let mut at = Boundaries::new(plan);
@@ -355,13 +423,13 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> Replicati
         started = true;
         let counted = k >= plan.warmup;
         let split = k == plan.warmup || (counted && at.due(k));
-        let len = if k > 0 && !split {
+        let (len, events) = if k > 0 && !split {
             since += 1;
-            pass::<true, true>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng)
+            pass::<true, true>(&mut nodes, &mut w, &mut draws, &mut t.traces, plan.trigger, rng)
         } else {
             if k > 0 {
                 since += 1;
-                pass::<true, false>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng);
+                pass::<true, false>(&mut nodes, &mut w, &mut draws, &mut t.traces, plan.trigger, rng);
             }
             if k == plan.warmup {
                 drop_warmup(&mut nodes, &mut w.counts);
@@ -372,17 +440,78 @@ pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> Replicati
                 since = 0;
                 at.advance(k);
             }
-            pass::<false, true>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng)
+            pass::<false, true>(&mut nodes, &mut w, &mut draws, &mut t.traces, plan.trigger, rng)
         };
         if (k + 1 - plan.warmup.min(k + 1)).is_multiple_of(BLOCK) || k + 1 == plan.periods {
             push_block_maxima(&mut nodes, &types, &mut t.tops, counted);
         }
-        resolve(&mut w.pending, len, &mut w.delivered, &plan.tables, plan.fixed_delivery, rng);
+        let events = (m <= 64).then_some(events);
+        resolve(&mut w.pending, len, events, &mut w.delivered, &plan.tables, plan.fixed_delivery, rng);
     }
     if started {
         since += 1;
-        pass::<true, false>(&mut nodes, &mut w, &mut t.traces, plan.trigger, rng);
+        pass::<true, false>(&mut nodes, &mut w, &mut draws, &mut t.traces, plan.trigger, rng);
     }
     flush(&mut t, &at, since, &mut nodes, &types, &mut w.counts);
     t.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simulate::engine::{AttemptTables, NodePlan};
+    use etde_kernels::rng::BatchSeed;
+
+    fn nodes(m: usize) -> Vec<NodePlan> {
+        (0..m)
+            .map(|i| NodePlan {
+                ty: i % 2,
+                n: 1,
+                m: 1,
+                a: vec![1.2 + 0.05 * (i % 3) as f64],
+                b: vec![1.0],
+                chol: vec![1.0],
+                l: vec![1.1],
+                thresholds: vec![0.4, 0.9, 1.3, 1.6][..1 + i % 4].to_vec(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_compiled_form_gives_the_same_bits() {
+        // The baseline body against the dispatch (the AVX2 form on CPUs that
+        // have it), on networks below and above 64 nodes (event masks or
+        // lists) and 12 (alias tables or the count's table), with both
+        // triggers and the check mode.
+        for (m, trigger, fixed) in [
+            (5, Trigger::Threshold, None),
+            (13, Trigger::Threshold, None),
+            (70, Trigger::Threshold, None),
+            (7, Trigger::Bernoulli(0.3), None),
+            (6, Trigger::Threshold, Some(0.7)),
+        ] {
+            // About one sender per attempt.
+            let persistence = [(1.0 / m as f64).min(0.4); 6];
+            let nodes = nodes(m);
+            let plan = RunPlan {
+                nodes: &nodes,
+                persistence: &persistence,
+                periods: 3000,
+                warmup: 100,
+                batches: 3,
+                max_delay: 3,
+                trigger,
+                traces: 2,
+                tables: AttemptTables::new(&persistence, m),
+                fixed_delivery: fixed,
+                top_k: 4,
+                stop: None,
+            };
+            let seed = BatchSeed::sequence(9, 1).remove(0);
+            let a = run_scalar(&plan, &mut seed.stream());
+            let b = run_scalar_body(&plan, &mut seed.stream());
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{m} nodes, {trigger:?}, {fixed:?}");
+            assert!(a.units[0].iter().all(|s| s.delivered > 0), "{m} nodes: nothing delivered");
+        }
+    }
 }

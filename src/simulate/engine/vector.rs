@@ -203,7 +203,7 @@ pub(super) fn run_vector(plan: &RunPlan<'_>, rng: &mut BatchStream) -> Replicati
         let (unit, segs) = (&mut t.units[batch], &mut t.segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });
         let len = detect_events(plan, &mut st, k, &mut pending, &mut delivered, rec, rng);
-        resolve(&mut pending, len, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
+        resolve(&mut pending, len, None, &mut delivered, &plan.tables, plan.fixed_delivery, rng);
         tracker.record(k, &pending[..len], &delivered, counted.then(|| t.runs[batch].as_mut_slice()));
         let (unit, segs) = (&mut t.units[batch], &mut t.segments[segment * m..(segment + 1) * m]);
         let rec = counted.then_some(Record { unit, segments: segs });

@@ -1,0 +1,25 @@
+//! Selects without branches for the period loop, where the conditions
+//! (delivery, the alias table's coin) are coin flips that a branch
+//! predictor gets wrong half the time.
+
+/// `x` with its value hidden from the optimiser. x86 has no conditional
+/// move for floats, so compilers turn selects on a flag into branches
+/// (even `select_unpredictable`, even bit masks they see through), which
+/// delivery, a coin flip, mispredicts; a mask made from a hidden flag stays
+/// arithmetic. An empty `asm!` hides it (no instruction is emitted).
+#[inline(always)]
+pub(super) fn opaque(mut x: u64) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: an empty template: no instruction, no memory, the register
+    // unchanged.
+    unsafe {
+        std::arch::asm!("/* {0} */", inout(reg) x, options(pure, nomem, nostack, preserves_flags));
+    }
+    x
+}
+
+/// `a` where the mask `m` is all ones, `b` where it is zero (bit for bit).
+#[inline(always)]
+pub(super) fn select(m: u64, a: f64, b: f64) -> f64 {
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
