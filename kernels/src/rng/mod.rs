@@ -176,6 +176,10 @@ impl BatchStream {
     /// into `n` slots), read in place when the buffer holds them.
     #[inline]
     pub fn normals(&mut self, n: usize) -> &[f64] {
+        if n == 0 {
+            // As `fill_normals` of nothing: no refill.
+            return &[];
+        }
         if self.normal_at == NORMALS {
             self.refill_normals();
         }
@@ -361,7 +365,7 @@ mod tests {
         // The batch calls give the single calls' numbers.
         let (mut a, mut b) = (BatchStream::sequence(3, 1).remove(0), BatchStream::sequence(3, 1).remove(0));
         let mut buf = vec![0.0; 300];
-        for len in [1, 7, 300, 256, 5, 250, 9, 600, 3] {
+        for len in [1, 7, 300, 256, 0, 5, 250, 9, 600, 3, 0, 256] {
             a.fill_normals(&mut buf[..len.min(300)]);
             assert!(buf[..len.min(300)].iter().all(|&z| z.to_bits() == b.normal().to_bits()));
             let z = a.normals(len);

@@ -1,7 +1,7 @@
 //! Standard normals by the ziggurat of Marsaglia and Tsang (2000) with 256
 //! layers, in the form of Doornik (2005) that `rand_distr` also uses: one
 //! 64-bit word gives the layer (its low 8 bits) and a signed uniform (its
-//! high 52 bits); about 99 % of words are accepted by one multiply and one
+//! high 52 bits); about 98.5 % of words are accepted by one multiply and one
 //! compare, which [`fast`] does for a whole batch; the rest finish one by
 //! one in [`finish`], drawing more words.
 

@@ -3,11 +3,13 @@
 //! predictor gets wrong half the time.
 
 /// `x` with its value hidden from the optimiser. x86 has no conditional
-/// move for floats, so compilers turn selects on a flag into branches
-/// (even `select_unpredictable`, even bit masks they see through), which
-/// delivery, a coin flip, mispredicts; a mask made from a hidden flag stays
-/// arithmetic. An empty `asm!` hides it (no instruction is emitted).
+/// move for floats, and the compiler turned this loop's selects on the
+/// delivery flag into branches (`select_unpredictable` too, and bit masks
+/// it saw through), which delivery, a coin flip, mispredicts; a mask made
+/// from a hidden flag stays arithmetic. An empty `asm!` hides it (no
+/// instruction is emitted; elsewhere than x86-64 the value passes as is).
 #[inline(always)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
 pub(super) fn opaque(mut x: u64) -> u64 {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: an empty template: no instruction, no memory, the register

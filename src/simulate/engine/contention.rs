@@ -250,6 +250,8 @@ fn resolve_attempts(
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use crate::model::network::exact;
 
     #[test]
     fn deposit_is_pdep() {
@@ -270,9 +272,6 @@ mod tests {
             assert_eq!(deposit_portable(set, mask), want);
         }
     }
-
-    use super::*;
-    use crate::model::network::exact;
 
     #[test]
     fn delivered_count_matches_the_exact_intra_period_model() {

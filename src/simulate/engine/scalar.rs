@@ -14,7 +14,7 @@ use super::{
     resolve, segment_start, ReplicationOut, RunPlan, Tallies, TopK, Trigger, BLOCK, RUN_BINS, SEGMENTS,
 };
 
-/// Hot state of one scalar node (array of structs: one cache line).
+/// Hot state of one scalar node (array of structs).
 #[derive(Debug, Clone, Copy)]
 struct Scalar<'a> {
     a: f64,
@@ -31,14 +31,15 @@ struct Scalar<'a> {
     xs: f64,
     /// `(x_k − x̂^s_k)²`.
     e2: f64,
-    /// `d − 1` in period `k`, at most `th.len() − 1` (the last threshold
-    /// and the last delay bin hold for every larger delay).
+    /// Index of the threshold of period `k`: `min(d − 1, th.len() − 1)`.
     age: usize,
+    /// Delay bin of period `k`: `min(d − 1, bins − 1)`.
+    bin: usize,
     /// Consecutive failed periods before `k` (an event, not delivered).
     fails: usize,
     /// Whether period `k` has an event.
     event: bool,
-    /// Thresholds by `age`, padded with the last to the node's common length.
+    /// `Δ_d`, `d = 1..` (the last holds for every larger `d`).
     th: &'a [f64],
     deliveries: u64,
     state2: f64,
@@ -55,25 +56,11 @@ impl Scalar<'_> {
     }
 }
 
-/// Each node's thresholds padded with its last to `ages` entries (none
-/// under the Bernoulli trigger: infinite, never read).
-fn padded_thresholds(plan: &RunPlan<'_>, ages: usize) -> Vec<Vec<f64>> {
-    plan.nodes
-        .iter()
-        .map(|n| {
-            let th = &n.thresholds;
-            let last = th.len().saturating_sub(1);
-            (0..ages).map(|j| th.get(j.min(last)).copied().unwrap_or(f64::INFINITY)).collect()
-        })
-        .collect()
-}
-
 /// The nodes at period 0: `x_0 = chol · z`, one normal per node in order.
-fn initial_nodes<'a>(plan: &RunPlan<'_>, th: &'a [Vec<f64>], rng: &mut BatchStream) -> Vec<Scalar<'a>> {
+fn initial_nodes<'a>(plan: &RunPlan<'a>, rng: &mut BatchStream) -> Vec<Scalar<'a>> {
     plan.nodes
         .iter()
-        .zip(th)
-        .map(|(n, th)| Scalar {
+        .map(|n| Scalar {
             a: n.a[0],
             b: n.b[0],
             sig: n.chol[0],
@@ -84,9 +71,10 @@ fn initial_nodes<'a>(plan: &RunPlan<'_>, th: &'a [Vec<f64>], rng: &mut BatchStre
             u: 0.0,
             e2: 0.0,
             age: 0,
+            bin: 0,
             fails: 0,
             event: false,
-            th: th.as_slice(),
+            th: n.thresholds.as_slice(),
             deliveries: 0,
             state2: 0.0,
             est2: 0.0,
@@ -97,30 +85,26 @@ fn initial_nodes<'a>(plan: &RunPlan<'_>, th: &'a [Vec<f64>], rng: &mut BatchStre
 }
 
 /// Per-node counts in one flat array, node-major: for each node
-/// `[periods by age | events by age | events by (run, delivered)]`, index
-/// `age`, `ages + age` (`age` up to `ages − 1`; the output's last delay
-/// bin pools the larger ones at the flush) and `2 · ages + 2 · run +
+/// `[periods by delay bin | events by delay bin | events by (run,
+/// delivered)]`, index `bin`, `bins + bin` and `2 · bins + 2 · run +
 /// delivered`.
 struct Counts {
     data: Vec<u64>,
-    /// Delay bins of the output.
+    /// Delay bins.
     bins: usize,
-    /// Ages counted (at least `bins`).
-    ages: usize,
 }
 
 impl Counts {
-    fn new(nodes: usize, bins: usize, ages: usize) -> Self {
-        debug_assert!(ages >= bins);
-        Self { data: vec![0; nodes * Self::stride_of(ages)], bins, ages }
+    fn new(nodes: usize, bins: usize) -> Self {
+        Self { data: vec![0; nodes * Self::stride_of(bins)], bins }
     }
 
-    fn stride_of(ages: usize) -> usize {
-        2 * ages + 2 * RUN_BINS
+    fn stride_of(bins: usize) -> usize {
+        2 * bins + 2 * RUN_BINS
     }
 
     fn stride(&self) -> usize {
-        Self::stride_of(self.ages)
+        Self::stride_of(self.bins)
     }
 
     fn clear(&mut self) {
@@ -192,7 +176,7 @@ fn flush(
     counts: &mut Counts,
 ) {
     let m = nodes.len();
-    let (bins, ages, stride) = (counts.bins, counts.ages, counts.stride());
+    let (bins, stride) = (counts.bins, counts.stride());
     let segs = &mut t.segments[at.segment * m..(at.segment + 1) * m];
     for (seg, nd) in segs.iter_mut().zip(nodes.iter()) {
         seg[0] += nd.state2;
@@ -204,13 +188,10 @@ fn flush(
     for (((st, nd), c), &ty) in
         unit.iter_mut().zip(nodes.iter_mut()).zip(counts.data.chunks_exact(stride)).zip(types)
     {
-        let (at_age, rest) = c.split_at(ages);
-        let (events, by_run) = rest.split_at(ages);
-        for (age, (&n, &e)) in at_age.iter().zip(events).enumerate() {
-            let bin = age.min(bins - 1);
-            st.count[bin] += n;
-            st.events[bin] += e;
-        }
+        let (delay, rest) = c.split_at(bins);
+        let (events, by_run) = rest.split_at(bins);
+        st.count.iter_mut().zip(delay).for_each(|(s, v)| *s += v);
+        st.events.iter_mut().zip(events).for_each(|(s, v)| *s += v);
         let r = &mut runs[ty];
         for (run, pair) in by_run.chunks_exact(2).enumerate() {
             r.attempts[run] += pair[0] + pair[1];
@@ -239,7 +220,7 @@ fn drop_warmup(nodes: &mut [Scalar<'_>], counts: &mut Counts) {
 /// `x̂^c`, the controller, the sums, the failure-run count, the trace and
 /// the plant's step to `x_k` with the normal `z`.
 #[inline(always)]
-fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], ages: usize, trace: Option<&mut Vec<f64>>, z: f64) {
+fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], bins: usize, trace: Option<&mut Vec<f64>>, z: f64) {
     // Branch-free: delivery is a coin flip for the predictor. `g` is 1 when
     // delivered, `m` its mask.
     let g = opaque(u64::from(got));
@@ -252,10 +233,12 @@ fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], ages: usize, trace: Opt
     nd.est2 += select(m, 0.0, nd.e2);
     let run = nd.fails.min(RUN_BINS - 1);
     let event = u64::from(nd.event);
-    c[2 * ages + 2 * run + g as usize] += event;
+    c[2 * bins + 2 * run + g as usize] += event;
     // The run goes on after a failed event, else ends.
     nd.fails = (nd.fails + 1) & (event & (1 - g)).wrapping_neg() as usize;
+    // Both restart at 0 on a delivery and stop at their last entry.
     nd.age = (nd.age + 1).min(nd.th.len() - 1) & !m as usize;
+    nd.bin = (nd.bin + 1).min(bins - 1) & !m as usize;
     if let Some(tr) = trace {
         tr.push(nd.x);
     }
@@ -266,14 +249,14 @@ fn finish(nd: &mut Scalar<'_>, got: bool, c: &mut [u64], ages: usize, trace: Opt
 /// `COIN`, else the threshold), count the delay and the predicted error;
 /// returns whether it has an event.
 #[inline(always)]
-fn start<const COIN: bool>(nd: &mut Scalar<'_>, c: &mut [u64], ages: usize, coin: f64, p: f64) -> bool {
+fn start<const COIN: bool>(nd: &mut Scalar<'_>, c: &mut [u64], bins: usize, coin: f64, p: f64) -> bool {
     nd.xs = nd.a * nd.xc + nd.b * nd.u;
     let e = nd.x - nd.xs;
     let event = if COIN { coin < p } else { e.abs() > nd.th[nd.age] };
     nd.event = event;
     // Addresses that do not wait for the trigger's compare.
-    c[nd.age] += 1;
-    c[ages + nd.age] += u64::from(event);
+    c[nd.bin] += 1;
+    c[bins + nd.bin] += u64::from(event);
     let e2 = e * e;
     nd.e2 = e2;
     nd.pred2 += e2;
@@ -337,7 +320,7 @@ fn pass_with<const FINISH: bool, const START: bool, const COIN: bool>(
     traces: &mut [Vec<f64>],
     p: f64,
 ) -> (usize, u64) {
-    let ages = w.counts.ages;
+    let bins = w.counts.bins;
     let stride = w.counts.stride();
     let mut len = 0;
     let mut events = 0u64;
@@ -349,11 +332,11 @@ fn pass_with<const FINISH: bool, const START: bool, const COIN: bool>(
         .zip(z.iter().zip(coins));
     for (i, (((nd, c), got), (&z, &coin))) in per_node.enumerate() {
         if FINISH {
-            finish(nd, *got, c, ages, traces.next(), z);
+            finish(nd, *got, c, bins, traces.next(), z);
             *got = false;
         }
         if START {
-            let event = start::<COIN>(nd, c, ages, coin, p);
+            let event = start::<COIN>(nd, c, bins, coin, p);
             w.pending[len] = i;
             len += usize::from(event);
             events |= u64::from(event) << (i & 63);
@@ -376,22 +359,31 @@ fn push_block_maxima(nodes: &mut [Scalar<'_>], types: &[usize], tops: &mut [TopK
 }
 
 /// Run one replication of first-order loops (compiled twice: for the
-/// baseline CPU and, taken where the CPU has them, for AVX2 and BMI2,
-/// whose blends keep delivery's selects free of branches; the same
-/// operations, so the same bits).
+/// baseline CPU and, taken where the CPU has them, for AVX2, BMI1/2, LZCNT
+/// and POPCNT — the same operations, so the same bits).
 pub(super) fn run_scalar(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("bmi2") {
-        // SAFETY: the CPU has AVX2 and BMI2 (checked just above).
+    if has_avx2_set() {
+        // SAFETY: the CPU has every feature `run_scalar_avx2` enables.
         return unsafe { run_scalar_avx2(plan, rng) };
     }
     run_scalar_body(plan, rng)
 }
 
-/// [`run_scalar_body`] compiled for AVX2 and BMI2.
+/// Whether the CPU has every feature [`run_scalar_avx2`] is compiled for.
+#[cfg(target_arch = "x86_64")]
+fn has_avx2_set() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("bmi1")
+        && std::arch::is_x86_feature_detected!("bmi2")
+        && std::arch::is_x86_feature_detected!("lzcnt")
+        && std::arch::is_x86_feature_detected!("popcnt")
+}
+
+/// [`run_scalar_body`] compiled for AVX2, BMI1/2, LZCNT and POPCNT.
 ///
 /// # Safety
-/// The CPU must have AVX2 and BMI2.
+/// The CPU must have them ([`has_avx2_set`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
 unsafe fn run_scalar_avx2(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
@@ -402,12 +394,9 @@ unsafe fn run_scalar_avx2(plan: &RunPlan<'_>, rng: &mut BatchStream) -> Replicat
 #[inline(always)]
 fn run_scalar_body(plan: &RunPlan<'_>, rng: &mut BatchStream) -> ReplicationOut {
     let m = plan.nodes.len();
-    // Ages counted: enough for every threshold and every delay bin.
-    let ages = plan.nodes.iter().map(|n| n.thresholds.len()).max().unwrap_or(1).max(plan.max_delay);
-    let th = padded_thresholds(plan, ages);
-    let mut nodes = initial_nodes(plan, &th, rng);
+    let mut nodes = initial_nodes(plan, rng);
     let mut w =
-        Work { pending: vec![0; m], delivered: vec![false; m], counts: Counts::new(m, plan.max_delay, ages) };
+        Work { pending: vec![0; m], delivered: vec![false; m], counts: Counts::new(m, plan.max_delay) };
     let mut draws = Draws { z: vec![0.0; m], coins: vec![0.0; m] };
     let mut t = Tallies::new(plan);
     let types: Vec<usize> = plan.nodes.iter().map(|n| n.ty).collect();
@@ -472,17 +461,21 @@ mod tests {
                 b: vec![1.0],
                 chol: vec![1.0],
                 l: vec![1.1],
-                thresholds: vec![0.4, 0.9, 1.3, 1.6][..1 + i % 4].to_vec(),
+                thresholds: [0.4, 0.9, 1.3, 1.6, 1.8][..1 + i % 5].to_vec(),
             })
             .collect()
     }
 
     #[test]
     fn every_compiled_form_gives_the_same_bits() {
-        // The baseline body against the dispatch (the AVX2 form on CPUs that
-        // have it), on networks below and above 64 nodes (event masks or
-        // lists) and 12 (alias tables or the count's table), with both
-        // triggers and the check mode.
+        // The two compiled forms of one source: the baseline body against
+        // the dispatch (the AVX2 form on CPUs that have it), on networks
+        // below and above 64 nodes (event masks or lists) and 12 (alias
+        // tables or the count's table), with both triggers, the check mode
+        // and threshold lists shorter and longer than the delay bins. (That
+        // the source gives the previous engine's bits was checked on every
+        // data/ example; that its statistics are right, by tests/stream.rs
+        // and the simulate tests.)
         for (m, trigger, fixed) in [
             (5, Trigger::Threshold, None),
             (13, Trigger::Threshold, None),
